@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""The workbook's two jobs, runnable with nothing but Python 3.11.
+
+    python3 tasks.py figures   # set up .venv, then execute every notebook, regenerating figures/
+    python3 tasks.py test      # set up .venv, then run the unit tests and nbval over the notebooks
+
+Both first make a virtual environment in ``.venv`` from ``environment.txt``
+(only when it is missing or ``environment.txt`` changed), then run inside it.
+Uses the standard library only.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+import time
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+VENV = ROOT / ".venv"
+PYTHON = VENV / ("Scripts/python.exe" if os.name == "nt" else "bin/python")
+STAMP = VENV / ".environment.sha256"
+REQUIREMENTS = ROOT / "environment.txt"
+NOTEBOOKS = ROOT / "notebooks"
+
+
+def _run(*args: str | os.PathLike) -> None:
+    print("+", " ".join(str(a) for a in args), flush=True)
+    subprocess.run([str(a) for a in args], cwd=ROOT, check=True)
+
+
+def setup() -> None:
+    """Create ``.venv`` and install ``environment.txt`` into it, unless already done."""
+    digest = hashlib.sha256(REQUIREMENTS.read_bytes()).hexdigest()
+    if PYTHON.exists() and STAMP.exists() and STAMP.read_text().strip() == digest:
+        return
+    if not PYTHON.exists():
+        print(f"creating the virtual environment {VENV.name}/", flush=True)
+        venv.create(VENV, with_pip=True)
+    _run(PYTHON, "-m", "pip", "install", "--disable-pip-version-check", "-q", "-r", REQUIREMENTS)
+    STAMP.write_text(digest + "\n")
+
+
+def notebooks() -> list[Path]:
+    return sorted(NOTEBOOKS.glob("*.ipynb"))
+
+
+def figures() -> None:
+    """Execute every notebook in place; each writes its figures and tables to figures/."""
+    books = notebooks()
+    if not books:
+        print("no notebooks yet")
+        return
+    total = time.perf_counter()
+    for number, book in enumerate(books, 1):
+        start = time.perf_counter()
+        print(f"[{number}/{len(books)}] {book.relative_to(ROOT)}", flush=True)
+        _run(PYTHON, "-m", "jupyter", "nbconvert", "--to", "notebook", "--execute", "--inplace",
+             "--ExecutePreprocessor.timeout=600", book.relative_to(ROOT))
+        print(f"    {time.perf_counter() - start:.1f} s", flush=True)
+    print(f"all {len(books)} notebooks executed in {time.perf_counter() - total:.0f} s")
+
+
+def test() -> None:
+    """Unit and property tests of the package, then nbval over the saved notebooks."""
+    args = [PYTHON, "-m", "pytest", "tests", "-q"]
+    if notebooks():
+        args += ["notebooks", "--nbval-lax", "--nbval-sanitize-with", "nbval_sanitize.cfg",
+                 "--nbval-cell-timeout=600"]
+    _run(*args)
+
+
+JOBS = {"setup": setup, "figures": figures, "test": test}
+
+
+def main(argv: list[str]) -> int:
+    if len(argv) != 1 or argv[0] not in JOBS:
+        print(__doc__.strip())
+        print(f"\nusage: python3 tasks.py {{{'|'.join(JOBS)}}}", file=sys.stderr)
+        return 2
+    setup()
+    if argv[0] != "setup":
+        try:
+            JOBS[argv[0]]()
+        except subprocess.CalledProcessError as error:
+            return error.returncode or 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,60 @@
+"""Shared fixtures: small, fast, deterministic test problems."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+
+def random_rigid(rng, n_frames, max_degrees=10.0, max_translation=0.01):
+    """Random rotations within ``max_degrees`` of identity and translations within a box."""
+    axes = rng.normal(size=(n_frames, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    angles = np.radians(rng.uniform(-max_degrees, max_degrees, n_frames))
+    rotation = Rotation.from_rotvec(axes * angles[:, None]).as_matrix()
+    translation = rng.uniform(-max_translation, max_translation, (n_frames, 3))
+    return rotation, translation
+
+
+def move(reference, rotation, translation):
+    """Frames = reference moved by each (rotation, translation): (F, N, 3)."""
+    return np.einsum("fij,nj->fni", rotation, reference) + translation[:, None, :]
+
+
+def rotation_error_degrees(estimated_compensation, applied_rotation):
+    """Angle of R_est @ R_applied, which is the identity for a perfect estimate."""
+    product = np.einsum("fij,fjk->fik", estimated_compensation, applied_rotation)
+    return np.degrees(Rotation.from_matrix(product).magnitude())
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20260101)
+
+
+def paper_like_case(rng, n_frames=120, deformation=0.02, noise=0.001):
+    """The paper's 651-vertex test model (face-sized) with a *separable* deformation.
+
+    Rest periods alternate with periods of full deformation (no ramps), and
+    every flexible vertex then moves by at least half the amplitude (10 mm),
+    well above the noise, so rigid and non-rigid points can be told apart.
+    Where they cannot, WCME does not separate them: see
+    ``test_moderate_deformation_is_not_separated`` and
+    ``test_smooth_falloff_case``.
+
+    Returns reference (N, 3), frames (F, N, 3), applied rotation (F, 3, 3),
+    translation (F, 3), and the truly rigid mask (N,).
+    """
+    from wcme.synthetic import make_model
+
+    mesh, flexible = make_model()
+    reference = np.asarray(mesh.vertices)
+    x, y = reference[:, 0], reference[:, 1]
+    bump = 0.5 + 0.5 * np.exp(-((x / 0.06) ** 2 + ((y + 0.08) / 0.05) ** 2))
+    amplitude = deformation * ((np.arange(n_frames) // 20) % 2 == 1)
+    offsets = amplitude[:, None, None] * (bump * flexible)[None, :, None] * np.array([0.2, -0.6, 1.0])
+    rotation, translation = random_rigid(rng, n_frames)
+    frames = move(reference, rotation, translation)
+    frames += np.einsum("fij,fnj->fni", rotation, offsets)
+    frames += rng.normal(scale=noise, size=frames.shape)
+    return reference, frames, rotation, translation, ~flexible

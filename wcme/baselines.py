@@ -1,0 +1,373 @@
+"""What a user would otherwise pick instead of WCME, with the same result type.
+
+* :func:`fit_all_points` - ordinary least squares on every point;
+* :func:`fit_points` - least squares on a predefined point set (indices or a
+  mask), e.g. forehead or skull markers;
+* :func:`fit_oracle` - least squares on the truly rigid points (only known for
+  synthetic data): the best a point selection can do;
+* :func:`fit_irls` - iteratively re-weighted least squares with Huber or
+  Tukey-biweight weights on the residual distances and a robust scale;
+* :func:`fit_ransac` - RANSAC over minimal 3-point sets, then least squares on
+  the inliers of the best set;
+* :func:`fit_lts` - least trimmed squares by concentration steps.
+
+All are closed-form (Kabsch) fits, vectorised over frames, and return a
+:class:`~wcme.motion.MotionEstimate` with
+``reference ≈ frames[f] @ rotation[f].T + translation[f]``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import rigid as _rigid
+from .motion import MotionEstimate, nan_where_missing, prepare_inputs
+
+#: Consistency factor of the median absolute deviation for a normal distribution.
+MAD_FACTOR = 1.4826
+
+
+def _result(method, reference, frames, usable, rotation, translation, weights, *,
+            iterations=None, converged=None, options=None):
+    n_frames = frames.shape[0]
+    residuals = _rigid.residual_norms(reference, frames, rotation, translation)
+    missing = ~usable
+    return MotionEstimate(
+        rotation=rotation,
+        translation=translation,
+        weights=weights,
+        rigid=weights > 0,
+        residuals=nan_where_missing(residuals, missing),
+        iterations=np.zeros(n_frames, int) if iterations is None else iterations,
+        converged=np.ones(n_frames, bool) if converged is None else converged,
+        floor_hit=np.zeros(n_frames, bool),
+        missing=missing,
+        method=method,
+        options=options or {},
+    )
+
+
+def fit_all_points(reference, frames) -> MotionEstimate:
+    """Least-squares rigid fit on every usable point (weight 1 each).
+
+    Parameters
+    ----------
+    reference : (N, 3) array, metres
+    frames : (F, N, 3) array or (N, 3), metres; NaN marks a missing point
+    """
+    inputs = prepare_inputs(reference, frames)
+    weights = inputs.usable.astype(float)
+    rotation, translation = _rigid.kabsch(inputs.reference, inputs.frames, weights)
+    return _result("all_points", inputs.reference, inputs.frames, inputs.usable,
+                   rotation, translation, weights)
+
+
+def point_mask(points, n_frames: int, n_points: int) -> np.ndarray:
+    """Turn indices, an (N,) mask or an (F, N) mask into an (F, N) bool mask."""
+    points = np.asarray(points)
+    if points.dtype == bool:
+        if points.shape == (n_points,):
+            return np.broadcast_to(points, (n_frames, n_points)).copy()
+        if points.shape == (n_frames, n_points):
+            return points.copy()
+        raise ValueError(
+            f"point mask of shape {points.shape} fits neither (N,) = ({n_points},) nor "
+            f"(F, N) = ({n_frames}, {n_points})"
+        )
+    if points.ndim != 1 or not np.issubdtype(points.dtype, np.integer):
+        raise ValueError(
+            "points must be a list of point indices or a boolean mask; got an array of "
+            f"dtype {points.dtype} and shape {points.shape}"
+        )
+    if points.size and (points.min() < -n_points or points.max() >= n_points):
+        raise ValueError(f"point indices must lie in [0, {n_points}); got {points.min()}..{points.max()}")
+    mask = np.zeros(n_points, bool)
+    mask[points] = True
+    return np.broadcast_to(mask, (n_frames, n_points)).copy()
+
+
+def fit_points(reference, frames, points, *, method: str = "predefined") -> MotionEstimate:
+    """Least-squares rigid fit on a predefined point set.
+
+    Parameters
+    ----------
+    reference : (N, 3) array, metres
+    frames : (F, N, 3) array or (N, 3), metres
+    points : int indices, (N,) bool mask or (F, N) bool mask
+        The points to fit on (missing ones are skipped frame by frame).
+    method : str
+        Name recorded in the result.
+
+    Raises
+    ------
+    ValueError
+        When a frame has fewer than 3 usable, non-collinear points in the set.
+    """
+    inputs = prepare_inputs(reference, frames)
+    n_frames, n_points = inputs.usable.shape
+    chosen = point_mask(points, n_frames, n_points) & inputs.usable
+    counts = chosen.sum(axis=1)
+    ratio = _rigid.spread_ratio(np.nan_to_num(inputs.reference), chosen.astype(float))
+    bad = np.flatnonzero((counts < 3) | (ratio < _rigid.DEGENERACY_RATIO))
+    if bad.size:
+        f = int(bad[0])
+        raise ValueError(
+            f"frame {f}: the point set has {int(counts[f])} usable points"
+            + (" (collinear)" if counts[f] >= 3 else "")
+            + "; a rigid fit needs at least 3 non-collinear ones, so choose more points"
+        )
+    weights = chosen.astype(float)
+    rotation, translation = _rigid.kabsch(inputs.reference, inputs.frames, weights)
+    return _result(method, inputs.reference, inputs.frames, inputs.usable,
+                   rotation, translation, weights)
+
+
+def fit_oracle(reference, frames, rigid_mask) -> MotionEstimate:
+    """Least squares on the truly rigid points (synthetic data only), see :func:`fit_points`."""
+    return fit_points(reference, frames, rigid_mask, method="oracle")
+
+
+def robust_scale(residuals, usable):
+    """Robust scale of residual distances per frame: ``1.4826 · median(e)``, ``(F,)``.
+
+    The median is taken over usable points; treating each distance as an
+    absolute residual makes this the median absolute deviation about zero.
+    """
+    masked = np.where(usable, residuals, np.nan)
+    return MAD_FACTOR * np.nanmedian(masked, axis=1)
+
+
+def _huber(u, c):
+    return np.where(u <= c, 1.0, c / np.maximum(u, c))
+
+
+def _tukey(u, c):
+    return np.where(u < c, (1.0 - (u / c) ** 2) ** 2, 0.0)
+
+
+LOSSES = {"huber": (_huber, 1.345), "tukey": (_tukey, 4.685)}
+
+
+def fit_irls(reference, frames, *, loss: str = "huber", tuning: float | None = None,
+             tol: float = 1e-9, max_iterations: int = 50) -> MotionEstimate:
+    """Iteratively re-weighted least squares with a robust loss on residual distances.
+
+    Starts from the all-points fit. Each iteration scales the residual
+    distances by :func:`robust_scale` and re-weights with the loss's weight
+    function, until no residual moves by more than ``tol``.
+
+    Parameters
+    ----------
+    reference : (N, 3) array, metres
+    frames : (F, N, 3) array or (N, 3), metres
+    loss : {"huber", "tukey"}
+        Huber: ``w = min(1, c/u)``; Tukey biweight: ``w = (1 - (u/c)²)²`` for
+        ``u < c``, else 0; with ``u = e / scale``.
+    tuning : float, optional
+        The constant ``c``; defaults 1.345 (Huber) and 4.685 (Tukey), the
+        usual 95 %-efficiency constants.
+    tol : float, metres
+    max_iterations : int
+    """
+    if loss not in LOSSES:
+        raise ValueError(f"loss={loss!r} is not known; use one of {tuple(LOSSES)}")
+    weight_function, default_c = LOSSES[loss]
+    c = default_c if tuning is None else float(tuning)
+    if not c > 0:
+        raise ValueError(f"tuning={tuning!r} must be positive")
+    inputs = prepare_inputs(reference, frames)
+    reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
+    n_frames = usable.shape[0]
+    weights = usable.astype(float)
+    rotation, translation = _rigid.kabsch(reference, frames, weights)
+    residuals = np.where(usable, _rigid.residual_norms(reference, frames, rotation, translation), 0.0)
+    iterations = np.zeros(n_frames, int)
+    converged = np.zeros(n_frames, bool)
+    resolution = 64 * np.finfo(float).eps * inputs.scale
+    active = np.arange(n_frames)
+    for _ in range(int(max_iterations)):
+        if active.size == 0:
+            break
+        scale = np.maximum(robust_scale(residuals[active], usable[active]), resolution)
+        new_weights = np.where(usable[active], weight_function(residuals[active] / scale[:, None], c), 0.0)
+        bad = ((new_weights > 0).sum(axis=1) < 3) | (
+            _rigid.spread_ratio(reference, new_weights) < _rigid.DEGENERACY_RATIO)
+        converged[active[bad]] = True
+        active, new_weights = active[~bad], new_weights[~bad]
+        if active.size == 0:
+            break
+        new_rotation, new_translation = _rigid.kabsch(reference, frames[active], new_weights)
+        new_residuals = np.where(
+            usable[active],
+            _rigid.residual_norms(reference, frames[active], new_rotation, new_translation), 0.0)
+        change = np.abs(new_residuals - residuals[active]).max(axis=1)
+        rotation[active], translation[active] = new_rotation, new_translation
+        residuals[active], weights[active] = new_residuals, new_weights
+        iterations[active] += 1
+        settled = change <= tol
+        converged[active[settled]] = True
+        active = active[~settled]
+    return _result(f"irls_{loss}", reference, frames, usable, rotation, translation, weights,
+                   iterations=iterations, converged=converged,
+                   options=dict(loss=loss, tuning=c, tol=tol, max_iterations=max_iterations))
+
+
+def _random_subsets(rng, usable, n_sets, size):
+    """Indices (F, S, size) of random distinct usable points per frame and set."""
+    keys = rng.random((usable.shape[0], n_sets, usable.shape[1]))
+    keys[~np.broadcast_to(usable[:, None, :], keys.shape)] = np.inf
+    return np.argpartition(keys, size - 1, axis=2)[..., :size]
+
+
+def _frame_chunks(n_frames, per_frame_cost, budget=4_000_000):
+    step = max(1, int(budget // max(per_frame_cost, 1)))
+    for start in range(0, n_frames, step):
+        yield slice(start, min(start + step, n_frames))
+
+
+def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: float | None = None,
+               threshold_factor: float = 2.5) -> MotionEstimate:
+    """RANSAC over minimal 3-point sets, then least squares on the best set's inliers.
+
+    Parameters
+    ----------
+    reference : (N, 3) array, metres
+    frames : (F, N, 3) array or (N, 3), metres
+    rng : numpy.random.Generator, optional
+        Draws the minimal sets; ``numpy.random.default_rng(0)`` if not given,
+        so results are reproducible.
+    n_trials : int
+        Minimal sets tried per frame.
+    threshold : float, metres, optional
+        Inlier distance. By default it is set per frame from the data:
+        ``threshold_factor`` times the least-median-of-squares scale
+        ``1.4826 (1 + 5/(n - 3)) · min over sets of median(e)``.
+    threshold_factor : float
+    """
+    rng = np.random.default_rng(0) if rng is None else rng
+    if int(n_trials) < 1:
+        raise ValueError(f"n_trials={n_trials!r} must be at least 1")
+    inputs = prepare_inputs(reference, frames)
+    reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
+    n_frames, n_points = usable.shape
+    n_trials = int(n_trials)
+    weights = np.zeros((n_frames, n_points))
+    for chunk in _frame_chunks(n_frames, n_trials * n_points):
+        f_count = chunk.stop - chunk.start
+        subsets = _random_subsets(rng, usable[chunk], n_trials, 3)  # (f, T, 3)
+        sample_weights = np.zeros((f_count, n_trials, n_points))
+        np.put_along_axis(sample_weights, subsets, 1.0, axis=2)
+        flat_weights = sample_weights.reshape(f_count * n_trials, n_points)
+        tiled = np.repeat(frames[chunk], n_trials, axis=0)
+        rotation, translation = _rigid.kabsch(reference, tiled, flat_weights)
+        residuals = _rigid.residual_norms(reference, tiled, rotation, translation)
+        residuals = residuals.reshape(f_count, n_trials, n_points)
+        residuals = np.where(usable[chunk][:, None, :], residuals, np.inf)
+        if threshold is None:
+            n_usable = usable[chunk].sum(axis=1)
+            medians = np.nanmedian(np.where(np.isinf(residuals), np.nan, residuals), axis=2)
+            medians = medians.min(axis=1)
+            scale = MAD_FACTOR * (1 + 5 / np.maximum(n_usable - 3, 1)) * medians
+            limit = threshold_factor * np.maximum(scale, 64 * np.finfo(float).eps * inputs.scale)
+        else:
+            limit = np.full(f_count, float(threshold))
+        inliers = residuals <= limit[:, None, None]
+        count = inliers.sum(axis=2)
+        spread = np.where(inliers, residuals, 0.0).sum(axis=2)
+        # Most inliers first; among equal counts, the smallest inlier residual sum
+        # (that sum is below n_points * limit, so the tie-break stays under 0.5).
+        tie_break = 0.5 * spread / (n_points * limit[:, None] + 1e-300)
+        best = np.argmax(count - tie_break, axis=1)
+        best_inliers = inliers[np.arange(f_count), best]
+        # Fall back to all points where the best set has too few inliers to fit.
+        too_few = best_inliers.sum(axis=1) < 3
+        best_inliers[too_few] = usable[chunk][too_few]
+        refit_rotation, refit_translation = _rigid.kabsch(reference, frames[chunk], best_inliers.astype(float))
+        refit_residuals = _rigid.residual_norms(reference, frames[chunk], refit_rotation, refit_translation)
+        final = usable[chunk] & (refit_residuals <= limit[:, None])
+        keep_best = final.sum(axis=1) < 3
+        final[keep_best] = best_inliers[keep_best]
+        weights[chunk] = final.astype(float)
+    bad = _rigid.spread_ratio(reference, weights) < _rigid.DEGENERACY_RATIO
+    weights[bad] = usable[bad].astype(float)
+    rotation, translation = _rigid.kabsch(reference, frames, weights)
+    return _result("ransac", reference, frames, usable, rotation, translation, weights,
+                   options=dict(n_trials=n_trials, threshold=threshold,
+                                threshold_factor=threshold_factor))
+
+
+def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 10,
+            max_steps: int = 50) -> MotionEstimate:
+    """Least trimmed squares: the fit whose ``h`` smallest squared residuals sum least.
+
+    Runs concentration steps (fit on the ``h`` points with the smallest
+    residuals, repeat until the set stops changing) from the all-points fit
+    and from ``n_starts`` random minimal 3-point fits, and keeps the best.
+
+    Parameters
+    ----------
+    reference : (N, 3) array, metres
+    frames : (F, N, 3) array or (N, 3), metres
+    rng : numpy.random.Generator, optional
+        Draws the random starts; ``numpy.random.default_rng(0)`` if not given.
+    keep : float in (0, 1]
+        ``h = ceil(keep · usable points)``, at least 3 (0.5: the highest
+        breakdown point).
+    n_starts : int
+        Random starts besides the all-points fit.
+    max_steps : int
+        Cap on concentration steps per start.
+    """
+    rng = np.random.default_rng(0) if rng is None else rng
+    if not 0 < keep <= 1:
+        raise ValueError(f"keep={keep!r} must be a fraction in (0, 1]")
+    inputs = prepare_inputs(reference, frames)
+    reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
+    n_frames, n_points = usable.shape
+    n_sets = int(n_starts) + 1
+    h = np.maximum(np.ceil(keep * usable.sum(axis=1) - 1e-9).astype(int), 3)
+    weights = np.zeros((n_frames, n_points))
+    steps_used = np.zeros(n_frames, int)
+    for chunk in _frame_chunks(n_frames, n_sets * n_points * 4):
+        f_count = chunk.stop - chunk.start
+        start_weights = np.zeros((f_count, n_sets, n_points))
+        start_weights[:, 0, :] = usable[chunk]
+        if n_sets > 1:
+            subsets = _random_subsets(rng, usable[chunk], n_sets - 1, 3)
+            random_weights = np.zeros((f_count, n_sets - 1, n_points))
+            np.put_along_axis(random_weights, subsets, 1.0, axis=2)
+            start_weights[:, 1:, :] = random_weights
+        flat = start_weights.reshape(f_count * n_sets, n_points)
+        tiled = np.repeat(frames[chunk], n_sets, axis=0)
+        tiled_usable = np.repeat(usable[chunk], n_sets, axis=0)
+        tiled_h = np.repeat(h[chunk], n_sets)
+        rank = np.arange(n_points)
+        for step in range(int(max_steps)):
+            rotation, translation = _rigid.kabsch(reference, tiled, flat)
+            residuals = np.where(tiled_usable,
+                                 _rigid.residual_norms(reference, tiled, rotation, translation), np.inf)
+            order = np.argsort(residuals, axis=1, kind="stable")
+            chosen = np.zeros_like(flat)
+            np.put_along_axis(chosen, order, (rank[None, :] < tiled_h[:, None]).astype(float), axis=1)
+            if np.array_equal(chosen, flat):
+                break
+            flat = chosen
+        steps_used[chunk] = step + 1
+        rotation, translation = _rigid.kabsch(reference, tiled, flat)
+        residuals = _rigid.residual_norms(reference, tiled, rotation, translation)
+        trimmed = np.where(flat > 0, residuals ** 2, 0.0).sum(axis=1).reshape(f_count, n_sets)
+        best = np.argmin(trimmed, axis=1)
+        weights[chunk] = flat.reshape(f_count, n_sets, n_points)[np.arange(f_count), best]
+    rotation, translation = _rigid.kabsch(reference, frames, weights)
+    return _result("lts", reference, frames, usable, rotation, translation, weights,
+                   iterations=steps_used,
+                   options=dict(keep=keep, n_starts=n_starts, max_steps=max_steps))
+
+
+#: Every baseline by the name used in tables and plots.
+BASELINES = {
+    "all_points": fit_all_points,
+    "irls_huber": lambda reference, frames, **kw: fit_irls(reference, frames, loss="huber", **kw),
+    "irls_tukey": lambda reference, frames, **kw: fit_irls(reference, frames, loss="tukey", **kw),
+    "ransac": fit_ransac,
+    "lts": fit_lts,
+}

@@ -1,0 +1,225 @@
+"""The result type shared by WCME and every baseline, and the input checks they share."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from scipy.spatial.transform import Rotation
+
+from . import rigid as _rigid
+
+
+@dataclass(frozen=True)
+class MotionEstimate:
+    """Rigid motion of every frame onto the reference, and how it was found.
+
+    For every frame ``f``::
+
+        reference ≈ frames[f] @ rotation[f].T + translation[f]
+
+    so ``rotation``/``translation`` *compensate* the head motion. The head
+    pose itself (reference → frame) is :meth:`pose`.
+
+    Attributes
+    ----------
+    rotation : (F, 3, 3) array
+    translation : (F, 3) array, metres
+    weights : (F, N) array
+        Final weight of each point in the fit (0 for excluded or missing).
+    rigid : (F, N) bool array
+        Points classed rigid (used in the final fit with positive weight).
+    residuals : (F, N) array, metres
+        Distance of each point to the reference after compensation (NaN where
+        the point is missing).
+    iterations : (F,) int array
+        Weight iterations after the first, all-points solve (0 for baselines
+        that do not iterate).
+    converged : (F,) bool array
+        The stopping rule was met before the iteration cap.
+    floor_hit : (F,) bool array
+        WCME only: the rigid set would have dropped below its floor, and the
+        last valid set was kept.
+    missing : (F, N) bool array
+        Points that were NaN or infinite in the frame or the reference.
+    method : str
+        Name of the estimator that made this result.
+    options : dict
+        The options it ran with.
+    """
+
+    rotation: np.ndarray
+    translation: np.ndarray
+    weights: np.ndarray
+    rigid: np.ndarray
+    residuals: np.ndarray
+    iterations: np.ndarray
+    converged: np.ndarray
+    floor_hit: np.ndarray
+    missing: np.ndarray
+    method: str
+    options: dict = field(default_factory=dict)
+
+    @property
+    def n_frames(self) -> int:
+        return self.rotation.shape[0]
+
+    @property
+    def n_rigid(self) -> np.ndarray:
+        """Number of points used (classed rigid) per frame, ``(F,)``."""
+        return self.rigid.sum(axis=1)
+
+    def compensate(self, frames) -> np.ndarray:
+        """Map ``frames`` into the reference pose (removes the rigid head motion).
+
+        Parameters
+        ----------
+        frames : (F, N, 3) or (N, 3) array, metres
+            The frames this estimate was made from (or points moving with them).
+
+        Returns
+        -------
+        (F, N, 3) array, a new array; missing points stay NaN.
+        """
+        frames = np.asarray(frames, dtype=float)
+        if frames.ndim == 2:
+            frames = frames[None]
+        if frames.ndim != 3 or frames.shape[0] != self.n_frames or frames.shape[2] != 3:
+            raise ValueError(
+                f"frames of shape {frames.shape} do not match this estimate of "
+                f"{self.n_frames} frames; pass an (F, N, 3) array with F={self.n_frames}"
+            )
+        return _rigid.apply(self.rotation, self.translation, frames)
+
+    def pose(self):
+        """Head pose per frame, the inverse transform: ``frames[f] ≈ reference @ R.T + t``.
+
+        Returns
+        -------
+        rotation : (F, 3, 3) array
+        translation : (F, 3) array, metres
+        """
+        rotation = self.rotation.transpose(0, 2, 1)
+        translation = -np.einsum("fij,fj->fi", rotation, self.translation)
+        return rotation, translation
+
+    def pose_table(self, seq: str = "xyz") -> pd.DataFrame:
+        """Head pose per frame as a table: Euler angles in degrees and translation in metres.
+
+        Parameters
+        ----------
+        seq : str
+            Extrinsic Euler axis sequence for :class:`scipy.spatial.transform.Rotation`.
+        """
+        rotation, translation = self.pose()
+        angles = Rotation.from_matrix(rotation).as_euler(seq, degrees=True)
+        table = pd.DataFrame(
+            {
+                f"rot {seq[0]} [deg]": angles[:, 0],
+                f"rot {seq[1]} [deg]": angles[:, 1],
+                f"rot {seq[2]} [deg]": angles[:, 2],
+                "tran x [m]": translation[:, 0],
+                "tran y [m]": translation[:, 1],
+                "tran z [m]": translation[:, 2],
+                "points used": self.n_rigid,
+            }
+        )
+        table.index.name = "frame"
+        return table
+
+
+@dataclass(frozen=True)
+class PreparedInputs:
+    reference: np.ndarray  # (N, 3), NaN where missing
+    frames: np.ndarray  # (F, N, 3), NaN where missing
+    usable: np.ndarray  # (F, N) bool
+    scale: float  # size of the data, metres
+
+
+def prepare_inputs(reference, frames, *, minimum_points: int = 3) -> PreparedInputs:
+    """Check and copy the inputs of an estimator.
+
+    Parameters
+    ----------
+    reference : (N, 3) array_like, metres
+    frames : (F, N, 3) or (N, 3) array_like, metres
+    minimum_points : int
+        Fewest usable (finite in both) non-collinear points a frame may have.
+
+    Raises
+    ------
+    ValueError
+        When shapes do not match, or a frame has too few usable points, or its
+        usable points are collinear; the message names the frame.
+    """
+    reference = np.array(reference, dtype=float, copy=True)
+    frames = np.array(frames, dtype=float, copy=True)
+    if reference.ndim != 2 or reference.shape[1] != 3:
+        raise ValueError(
+            f"reference has shape {reference.shape}; it must be (N, 3): one row of x, y, z "
+            "per point"
+        )
+    if frames.ndim == 2:
+        frames = frames[None]
+    if frames.ndim != 3 or frames.shape[2] != 3:
+        raise ValueError(
+            f"frames has shape {frames.shape}; it must be (F, N, 3) or a single (N, 3) frame"
+        )
+    if frames.shape[0] == 0:
+        raise ValueError("frames is empty (F = 0); pass at least one frame")
+    if frames.shape[1] != reference.shape[0]:
+        raise ValueError(
+            f"frames have {frames.shape[1]} points but the reference has "
+            f"{reference.shape[0]}; every frame must list the same points in the same order"
+        )
+    finite_reference = np.isfinite(reference).all(axis=1)
+    usable = np.isfinite(frames).all(axis=2) & finite_reference[None, :]
+    counts = usable.sum(axis=1)
+    few = np.flatnonzero(counts < minimum_points)
+    if few.size:
+        f = int(few[0])
+        raise ValueError(
+            f"frame {f} has only {int(counts[f])} usable points (finite in the frame and the "
+            f"reference); at least {minimum_points} non-collinear points are needed"
+            + (f" ({few.size} frames are affected)" if few.size > 1 else "")
+        )
+    reference[~finite_reference] = np.nan
+    frames[~usable] = np.nan
+    flat = np.flatnonzero(_rigid.spread_ratio(np.where(finite_reference[:, None], reference, 0.0),
+                                              usable.astype(float)) < _rigid.DEGENERACY_RATIO)
+    if flat.size:
+        f = int(flat[0])
+        raise ValueError(
+            f"frame {f}: its {int(counts[f])} usable points are collinear in the reference, so "
+            "no rotation about that line can be found; add points off the line"
+            + (f" ({flat.size} frames are affected)" if flat.size > 1 else "")
+        )
+    finite_values = np.abs(reference[finite_reference])
+    scale = float(finite_values.max()) if finite_values.size else 1.0
+    return PreparedInputs(reference, frames, usable, max(scale, 1e-300))
+
+
+def resolve_count(value, usable_counts, name: str) -> np.ndarray:
+    """Turn a count-or-fraction option into a per-frame count of at least 3.
+
+    ``value`` is an int (a number of points) or a float in (0, 1) (a fraction
+    of each frame's usable points, rounded up).
+    """
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name}={value!r} must be a count (int >= 3) or a fraction in (0, 1)")
+    if isinstance(value, (int, np.integer)):
+        if value < 1:
+            raise ValueError(f"{name}={value!r} must be a positive count or a fraction in (0, 1)")
+        counts = np.full(usable_counts.shape, int(value))
+    elif isinstance(value, (float, np.floating)) and 0.0 < value < 1.0:
+        counts = np.ceil(value * usable_counts - 1e-9).astype(int)
+    else:
+        raise ValueError(f"{name}={value!r} must be a count (int >= 3) or a fraction in (0, 1)")
+    return np.maximum(counts, 3)
+
+
+def nan_where_missing(values, missing):
+    """Copy of ``values`` (F, N) with NaN where ``missing``."""
+    out = np.array(values, dtype=float, copy=True)
+    out[missing] = np.nan
+    return out

@@ -1,0 +1,92 @@
+"""Plot chrome and figure output shared by every notebook.
+
+Nothing here changes matplotlib's state on import: call :func:`use_style` once
+at the top of a notebook.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib as mpl
+import matplotlib.pyplot as plt
+
+from .paths import figure_path, relative
+
+#: Colours used consistently across the workbook (the paper's Fig. 3/4 colours
+#: where it has them: blue for applied/rigid, red for estimated/flexible,
+#: green for deformation amplitude).
+COLORS = {
+    "applied": "tab:blue",
+    "estimated": "tab:red",
+    "rigid": "tab:blue",
+    "flexible": "tab:red",
+    "deformation": "tab:green",
+    "wcme": "tab:green",
+    "predefined": "tab:blue",
+    "oracle": "black",
+    "all_points": "tab:gray",
+    "huber": "tab:orange",
+    "tukey": "tab:purple",
+    "ransac": "tab:brown",
+    "lts": "tab:pink",
+}
+
+_STYLE = {
+    "figure.figsize": (7.0, 4.0),
+    "figure.dpi": 100,
+    "savefig.dpi": 120,
+    "savefig.bbox": "tight",
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "legend.frameon": False,
+    "font.size": 10,
+    "image.cmap": "coolwarm",
+}
+
+
+def use_style() -> None:
+    """Apply the workbook's plot style (call once at the top of a notebook)."""
+    mpl.rcParams.update(_STYLE)
+
+
+def decorate(ax=None, *, title=None, xlabel=None, ylabel=None, legend=None, **kwargs):
+    """Set the labels, title and legend of ``ax`` in one call.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes, optional
+        Defaults to the current axes.
+    title, xlabel, ylabel : str, optional
+    legend : bool, optional
+        Draw a legend; by default one is drawn when any artist has a label.
+    **kwargs
+        Passed to ``ax.set`` (``xlim``, ``ylim``, ``yscale`` ...).
+    """
+    ax = plt.gca() if ax is None else ax
+    if title is not None:
+        ax.set_title(title)
+    if xlabel is not None:
+        ax.set_xlabel(xlabel)
+    if ylabel is not None:
+        ax.set_ylabel(ylabel)
+    if kwargs:
+        ax.set(**kwargs)
+    handles, _ = ax.get_legend_handles_labels()
+    if legend or (legend is None and handles):
+        ax.legend()
+    return ax
+
+
+def savefig(name: str, fig=None) -> Path:
+    """Save ``fig`` (default: the current figure) as ``figures/<name>.png``.
+
+    The PNG carries no timestamp, so regenerating an unchanged figure gives an
+    unchanged file. Returns the path; prints it relative to the repository.
+    """
+    fig = plt.gcf() if fig is None else fig
+    path = figure_path(name, ".png")
+    fig.savefig(path, metadata={"Software": None})
+    print(f"saved {relative(path)}")
+    return path
