@@ -8,7 +8,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib as mpl
+import matplotlib.colors as mcolors
 import matplotlib.pyplot as plt
+import matplotlib.tri as mtri
+import numpy as np
 
 from .paths import figure_path, relative
 
@@ -90,3 +93,42 @@ def savefig(name: str, fig=None) -> Path:
     fig.savefig(path, metadata={"Software": None})
     print(f"saved {relative(path)}")
     return path
+
+
+def draw_mesh(ax, vertices, faces, values=None, *, axes=(0, 1), cmap="coolwarm", vmin=None,
+              vmax=None, edgecolor=None, color="0.8", shading="gouraud"):
+    """Draw a triangle mesh in a 2-D projection, optionally coloured per vertex.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes (2-D)
+    vertices : (N, 3) array, metres
+    faces : (M, 3) int array
+    values : (N,) array, optional
+        Per-vertex values to colour by (e.g. a deformation map); without
+        them the mesh is drawn in one ``color``.
+    axes : pair of int
+        Which coordinates to show (default x, y: a frontal view).
+    cmap, vmin, vmax : colour mapping of ``values``
+    edgecolor : colour of triangle edges, optional
+    shading : "gouraud" (smooth) or "flat"
+
+    Returns
+    -------
+    The artist (pass it to ``plt.colorbar`` when ``values`` are given).
+    """
+    vertices = np.asarray(vertices, float)
+    faces = np.asarray(faces, int)
+    first, second = axes
+    triangulation = mtri.Triangulation(vertices[:, first], vertices[:, second], faces)
+    if values is None:
+        artist = ax.triplot(triangulation, color=edgecolor or "0.5", lw=0.4)
+        ax.tripcolor(triangulation, np.zeros(len(vertices)), cmap=mcolors.ListedColormap([color]),
+                     shading="flat")
+    else:
+        artist = ax.tripcolor(triangulation, np.asarray(values, float), cmap=cmap, vmin=vmin,
+                              vmax=vmax, shading=shading)
+        if edgecolor is not None:
+            ax.triplot(triangulation, color=edgecolor, lw=0.3)
+    ax.set_aspect("equal")
+    return artist

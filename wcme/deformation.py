@@ -1,0 +1,187 @@
+"""Facial deformation after rigid compensation (the paper's sections 2.3-2.4, Fig. 5-7).
+
+Once the head motion is estimated, the deformation of frame ``f`` is the
+compensated frame minus the reference. This module measures it per frame
+(Fig. 5a), per vertex (the deformation map, Fig. 6), and decomposes it into
+basis shapes by a singular value decomposition (Fig. 7).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+
+def compensated_deformation(reference, frames, result) -> np.ndarray:
+    """Deformation left after removing the estimated rigid motion, ``(F, N, 3)``, metres.
+
+    Parameters
+    ----------
+    reference : (N, 3) array, metres
+    frames : (F, N, 3) array, metres
+    result : MotionEstimate
+        The rigid motion estimated from ``frames`` (any estimator).
+    """
+    reference = np.asarray(reference, float)
+    compensated = result.compensate(frames)
+    if compensated.shape[1:] != reference.shape:
+        raise ValueError(
+            f"reference of shape {reference.shape} does not match frames of shape "
+            f"{compensated.shape}; pass the reference the motion was estimated against"
+        )
+    return compensated - reference[None]
+
+
+def vertex_distances(deformation) -> np.ndarray:
+    """Euclidean length of each vertex's deformation, ``(F, N)``, metres (NaN where missing)."""
+    deformation = np.asarray(deformation, float)
+    if deformation.ndim != 3 or deformation.shape[2] != 3:
+        raise ValueError(f"deformation has shape {deformation.shape}; it must be (F, N, 3)")
+    return np.linalg.norm(deformation, axis=2)
+
+
+def frame_distance_summary(deformation) -> pd.DataFrame:
+    """Maximum and mean vertex distance to the reference per frame (Fig. 5a), metres.
+
+    Missing vertices (NaN) are skipped.
+    """
+    distances = vertex_distances(deformation)
+    with np.errstate(invalid="ignore"):
+        table = pd.DataFrame({"max [m]": np.nanmax(distances, axis=1),
+                              "mean [m]": np.nanmean(distances, axis=1)})
+    table.index.name = "frame"
+    return table
+
+
+STATISTICS = ("mean", "rms", "max")
+
+
+def deformation_map(deformation, *, statistic: str = "mean", normalise: bool = True) -> np.ndarray:
+    """Level of deformation of each vertex over the sequence (Fig. 6), ``(N,)``.
+
+    Parameters
+    ----------
+    deformation : (F, N, 3) array, metres
+    statistic : {"mean", "rms", "max"}
+        How a vertex's distances over the frames are summarised (the paper
+        does not say; the mean by default).
+    normalise : bool
+        Divide by the largest level so the map runs from 0 to 1, as in the
+        paper's "normalized level of deformation"; otherwise metres.
+    """
+    if statistic not in STATISTICS:
+        raise ValueError(f"statistic={statistic!r} is not known; use one of {STATISTICS}")
+    distances = vertex_distances(deformation)
+    with np.errstate(invalid="ignore"):
+        if statistic == "mean":
+            level = np.nanmean(distances, axis=0)
+        elif statistic == "rms":
+            level = np.sqrt(np.nanmean(distances ** 2, axis=0))
+        else:
+            level = np.nanmax(distances, axis=0)
+    if normalise:
+        top = np.nanmax(level)
+        if not top > 0:
+            raise ValueError("the deformation is zero everywhere, so it cannot be normalised; "
+                             "pass normalise=False")
+        level = level / top
+    return level
+
+
+@dataclass(frozen=True)
+class BasisShapes:
+    """Eigen basis shapes of a deformation sequence.
+
+    ``deformation[f] ≈ mean + Σ_k coefficients[f, k] · shapes[k]``
+
+    Attributes
+    ----------
+    mean : (N, 3) array, metres (zeros when not centred)
+    shapes : (K, N, 3) array
+        Orthonormal basis shapes (as flattened vectors), most energy first.
+    singular_values : (K,) array, metres
+    coefficients : (F, K) array, metres
+    centred : bool
+    """
+
+    mean: np.ndarray
+    shapes: np.ndarray
+    singular_values: np.ndarray
+    coefficients: np.ndarray
+    centred: bool
+
+    @property
+    def explained_variance_ratio(self) -> np.ndarray:
+        """Share of the total squared deformation each shape explains, ``(K,)``."""
+        energy = self.singular_values ** 2
+        return energy / energy.sum()
+
+    def reconstruct(self, k: int) -> np.ndarray:
+        """The sequence rebuilt from the first ``k`` shapes, ``(F, N, 3)``, metres."""
+        k = int(k)
+        if not 0 <= k <= self.shapes.shape[0]:
+            raise ValueError(f"k={k} must lie between 0 and {self.shapes.shape[0]} (the rank)")
+        flat = self.coefficients[:, :k] @ self.shapes[:k].reshape(k, -1)
+        return self.mean[None] + flat.reshape((-1,) + self.mean.shape)
+
+
+def basis_shapes(deformation, *, centre: bool = False) -> BasisShapes:
+    """Basis shapes of a deformation sequence by singular value decomposition.
+
+    Parameters
+    ----------
+    deformation : (F, N, 3) array, metres, no NaN
+    centre : bool
+        Subtract the mean deformation first (PCA). The default, False,
+        decomposes the deformation relative to the reference (neutral) shape
+        itself, so ``k = 0`` is the neutral face.
+    """
+    deformation = np.asarray(deformation, float)
+    if deformation.ndim != 3 or deformation.shape[2] != 3:
+        raise ValueError(f"deformation has shape {deformation.shape}; it must be (F, N, 3)")
+    if not np.isfinite(deformation).all():
+        raise ValueError("deformation holds NaN (missing points); fill the gaps or drop those "
+                         "points before computing basis shapes")
+    n_frames, n_points, _ = deformation.shape
+    flat = deformation.reshape(n_frames, -1)
+    mean = flat.mean(axis=0) if centre else np.zeros(flat.shape[1])
+    u, s, vt = np.linalg.svd(flat - mean, full_matrices=False)
+    return BasisShapes(mean=mean.reshape(n_points, 3), shapes=vt.reshape(-1, n_points, 3),
+                       singular_values=s, coefficients=u * s, centred=centre)
+
+
+def reconstruction_error(deformation, basis: BasisShapes, ks=None) -> pd.Series:
+    """Mean reconstruction error per vertex for each number of shapes ``k`` (Fig. 7).
+
+    The error of a vertex in a frame is the Euclidean distance between its
+    deformation and the reconstruction; the mean runs over every vertex and
+    frame of the sequence.
+
+    Parameters
+    ----------
+    deformation : (F, N, 3) array, metres
+    basis : BasisShapes
+    ks : iterable of int, optional
+        Default: every k from 0 to the rank.
+
+    Returns
+    -------
+    pandas.Series indexed by k, metres.
+    """
+    deformation = np.asarray(deformation, float)
+    rank = basis.shapes.shape[0]
+    wanted = sorted({int(k) for k in (range(rank + 1) if ks is None else ks)})
+    if wanted and not 0 <= wanted[0] <= wanted[-1] <= rank:
+        raise ValueError(f"every k must lie between 0 and {rank} (the rank); got {wanted}")
+    # Peel the shapes off one at a time: residual_k = residual_(k-1) - c_k ⊗ shape_k.
+    residual = deformation - basis.mean[None]
+    errors = {}
+    for k in range(wanted[-1] + 1 if wanted else 0):
+        if k in wanted:
+            errors[k] = float(np.linalg.norm(residual, axis=2).mean())
+        if k < rank:
+            residual = residual - basis.coefficients[:, k, None, None] * basis.shapes[k][None]
+    series = pd.Series(errors, name="mean error per vertex [m]")
+    series.index.name = "k"
+    return series

@@ -1,0 +1,54 @@
+"""Headline numbers of each notebook, saved for the claims ledger.
+
+A notebook calls :func:`record` with the numbers it measured; they are kept in
+``figures/measurements/<notebook>.json`` (merged with what is already there),
+and the claims ledger reads them all back with :func:`load`. Nothing here is
+typed by hand: every value is what a notebook computed.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from .paths import FIGURES
+
+FOLDER = FIGURES / "measurements"
+
+
+def _plain(value):
+    if hasattr(value, "item"):
+        value = value.item()
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ValueError(f"measured value {value!r} is not finite; record only real numbers")
+        return float(f"{value:.6g}")
+    if isinstance(value, (int, bool, str)) or value is None:
+        return value
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    raise TypeError(f"cannot record a value of type {type(value).__name__}; use numbers or strings")
+
+
+def record(notebook: str, **values) -> Path:
+    """Save measured numbers under the notebook's stem; returns the file written.
+
+    Values are rounded to 6 significant digits so that re-running an
+    unchanged notebook leaves the file unchanged.
+    """
+    if not notebook or "/" in notebook:
+        raise ValueError(f"notebook={notebook!r} must be a notebook's file stem")
+    FOLDER.mkdir(parents=True, exist_ok=True)
+    path = FOLDER / f"{notebook}.json"
+    stored = json.loads(path.read_text()) if path.exists() else {}
+    stored.update({key: _plain(value) for key, value in values.items()})
+    path.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n")
+    return path
+
+
+def load(folder: Path | None = None) -> dict[str, dict]:
+    """Every notebook's recorded numbers: ``{notebook stem: {name: value}}``."""
+    folder = FOLDER if folder is None else Path(folder)
+    return {path.stem: json.loads(path.read_text()) for path in sorted(folder.glob("*.json"))}
