@@ -43,8 +43,13 @@ def setup() -> None:
     STAMP.write_text(digest + "\n")
 
 
+#: Notebooks that read what the others wrote, so they run after them.
+RUN_LAST = ("claims_ledger",)
+
+
 def notebooks() -> list[Path]:
-    return sorted(NOTEBOOKS.glob("*.ipynb"))
+    """Every notebook, in the order the main job runs them."""
+    return sorted(NOTEBOOKS.glob("*.ipynb"), key=lambda path: (path.stem in RUN_LAST, path.name))
 
 
 def figures() -> None:
@@ -57,6 +62,10 @@ def figures() -> None:
     for number, book in enumerate(books, 1):
         start = time.perf_counter()
         print(f"[{number}/{len(books)}] {book.relative_to(ROOT)}", flush=True)
+        script = book.with_suffix(".py")
+        if script.exists():  # the paired py:percent source is the one people edit
+            _run(PYTHON, "-m", "jupytext", "--quiet", "--to", "ipynb", "--update",
+                 script.relative_to(ROOT))
         _run(PYTHON, "-m", "jupyter", "nbconvert", "--to", "notebook", "--execute", "--inplace",
              "--ExecutePreprocessor.timeout=600", book.relative_to(ROOT))
         print(f"    {time.perf_counter() - start:.1f} s", flush=True)
