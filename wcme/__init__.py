@@ -5,6 +5,8 @@ Importing it prints nothing and changes no global state.
 """
 from .estimator import ConvergenceWarning, estimate, wcme_weights
 from .motion import MotionEstimate
+from .capture import Capture, CaptureError, read_capture
 
 __all__ = ["ConvergenceWarning", "MotionEstimate", "estimate", "wcme_weights"]
+__all__ += ["Capture", "CaptureError", "read_capture"]
 __version__ = "0.1.0"

@@ -1,0 +1,901 @@
+"""Reading and writing marker captures: Maya ASCII, C3D, TRC, CSV and mesh sequences.
+
+:func:`read_capture` reads any supported file into a :class:`Capture` with
+points in metres, one name per marker and the frame rate in Hz, dispatching
+on the file type:
+
+``.ma``
+    Maya ASCII scenes in which every marker has three ``animCurveTL`` nodes
+    (its ``translateX|Y|Z`` curves), as in the AnimFace clips
+    (:mod:`wcme.datasets`). The scene's ``currentUnit -l`` (linear unit) and
+    ``-t`` (time unit) are honoured. See :func:`read_maya_ascii`.
+``.c3d``
+    C3D marker files, read with ``ezc3d``; the ``POINT:UNITS`` parameter
+    is honoured. See :func:`read_c3d`.
+``.trc``
+    Track Row Column marker tables (the OpenSim / Motion Analysis layout).
+    See :func:`read_trc`.
+``.csv``
+    Wide marker tables, one row per frame (layout in :func:`read_csv`).
+a folder, a glob pattern or a list of ``.obj`` / ``.ply`` files
+    One mesh per frame with one topology, read with ``trimesh``
+    (``process=False``, so the vertex order is kept). See
+    :func:`read_mesh_sequence`.
+
+Missing samples become NaN (the estimators treat them as missing). A file
+that cannot be read raises :class:`CaptureError` (a ``ValueError``) naming
+the file and the problem. Writers for C3D, TRC and CSV are here too.
+"""
+from __future__ import annotations
+
+import csv
+import glob
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+#: Metres per length unit, under every spelling the readers accept (lower case).
+LENGTH_UNITS = {
+    "mm": 1e-3, "millimeter": 1e-3, "millimeters": 1e-3, "millimetre": 1e-3, "millimetres": 1e-3,
+    "cm": 1e-2, "centimeter": 1e-2, "centimeters": 1e-2, "centimetre": 1e-2, "centimetres": 1e-2,
+    "m": 1.0, "meter": 1.0, "meters": 1.0, "metre": 1.0, "metres": 1.0,
+    "km": 1e3, "kilometer": 1e3, "kilometre": 1e3,
+    "in": 0.0254, "inch": 0.0254, "inches": 0.0254,
+    "ft": 0.3048, "foot": 0.3048, "feet": 0.3048,
+    "yd": 0.9144, "yard": 0.9144, "yards": 0.9144,
+    "mi": 1609.344, "mile": 1609.344, "miles": 1609.344,
+}
+
+#: Maya's named time units, in units per second (``currentUnit -t``); ``<N>fps`` is read too.
+MAYA_TIME_UNITS = {
+    "game": 15.0, "film": 24.0, "pal": 25.0, "ntsc": 30.0, "show": 48.0, "palf": 50.0,
+    "ntscf": 60.0, "hour": 1 / 3600, "min": 1 / 60, "sec": 1.0, "millisec": 1000.0,
+    "2fps": 2.0, "3fps": 3.0, "4fps": 4.0, "5fps": 5.0, "6fps": 6.0, "8fps": 8.0,
+    "10fps": 10.0, "12fps": 12.0, "16fps": 16.0, "20fps": 20.0, "40fps": 40.0,
+    "75fps": 75.0, "80fps": 80.0, "100fps": 100.0, "120fps": 120.0, "125fps": 125.0,
+    "150fps": 150.0, "200fps": 200.0, "240fps": 240.0, "250fps": 250.0, "300fps": 300.0,
+    "375fps": 375.0, "400fps": 400.0, "500fps": 500.0, "600fps": 600.0, "750fps": 750.0,
+    "1200fps": 1200.0, "1500fps": 1500.0, "2000fps": 2000.0, "3000fps": 3000.0,
+    "6000fps": 6000.0, "23.976fps": 24000 / 1001, "29.97fps": 30000 / 1001,
+    "29.97df": 30000 / 1001, "47.952fps": 48000 / 1001, "59.94fps": 60000 / 1001,
+    "44100fps": 44100.0, "48000fps": 48000.0,
+}
+
+#: Maya's defaults when a scene declares no ``currentUnit``.
+MAYA_DEFAULT_LINEAR_UNIT = "centimeter"
+MAYA_DEFAULT_TIME_UNIT = "film"
+
+#: Mesh file endings read by :func:`read_mesh_sequence`.
+MESH_SUFFIXES = (".obj", ".ply")
+
+#: Capture file endings :func:`read_capture` dispatches on (besides mesh sequences).
+FILE_SUFFIXES = (".ma", ".c3d", ".trc", ".csv")
+
+#: How far a key time may sit off the frame grid, as a fraction of the frame interval.
+GRID_TOLERANCE = 1e-3
+
+
+class CaptureError(ValueError):
+    """A capture file could not be read; the message names the file and the problem."""
+
+
+@dataclass(frozen=True)
+class Capture:
+    """Marker (or vertex) positions over time.
+
+    Attributes
+    ----------
+    points : (F, N, 3) array, metres
+        Position of every marker in every frame; NaN where a sample is missing.
+    marker_names : list of str
+        One name per marker, in the order of ``points``' second axis.
+    frame_rate : float, Hz
+        Samples per second.
+    source : str
+        File name the capture was read from (no folders), for labels.
+    start_time : float, seconds
+        Time of the first frame.
+    faces : (M, 3) int array or None
+        Triangles, for mesh sequences (one topology for every frame).
+    """
+
+    points: np.ndarray
+    marker_names: list
+    frame_rate: float
+    source: str = ""
+    start_time: float = 0.0
+    faces: np.ndarray | None = field(default=None, repr=False)
+
+    def __post_init__(self):
+        points = np.asarray(self.points, dtype=float)
+        if points.ndim != 3 or points.shape[2] != 3:
+            raise ValueError(f"points has shape {points.shape}; a capture needs (F, N, 3)")
+        if len(self.marker_names) != points.shape[1]:
+            raise ValueError(
+                f"{len(self.marker_names)} marker names for {points.shape[1]} markers; give one "
+                "name per marker"
+            )
+        if len(set(self.marker_names)) != len(self.marker_names):
+            seen, repeated = set(), []
+            for name in self.marker_names:
+                if name in seen:
+                    repeated.append(name)
+                seen.add(name)
+            raise ValueError(f"marker names repeat ({', '.join(sorted(set(repeated))[:5])}); "
+                             "every marker needs its own name")
+        if not (np.isfinite(self.frame_rate) and self.frame_rate > 0):
+            raise ValueError(f"frame_rate={self.frame_rate!r} must be a positive number of Hz")
+        object.__setattr__(self, "points", points)
+        object.__setattr__(self, "marker_names", [str(name) for name in self.marker_names])
+        object.__setattr__(self, "frame_rate", float(self.frame_rate))
+
+    @property
+    def n_frames(self) -> int:
+        return self.points.shape[0]
+
+    @property
+    def n_markers(self) -> int:
+        return self.points.shape[1]
+
+    @property
+    def times(self) -> np.ndarray:
+        """Time of every frame, ``(F,)``, seconds."""
+        return self.start_time + np.arange(self.n_frames) / self.frame_rate
+
+    @property
+    def missing(self) -> np.ndarray:
+        """Samples that are not finite, ``(F, N)`` bool."""
+        return ~np.isfinite(self.points).all(axis=2)
+
+    def marker_indices(self, names) -> np.ndarray:
+        """Positions of the named markers in ``marker_names``, ``(K,)`` int.
+
+        Raises
+        ------
+        ValueError
+            Naming every marker that the capture does not have.
+        """
+        if isinstance(names, str):
+            names = [names]
+        lookup = {name: index for index, name in enumerate(self.marker_names)}
+        unknown = [name for name in names if name not in lookup]
+        if unknown:
+            shown = ", ".join(self.marker_names[:12]) + (" ..." if self.n_markers > 12 else "")
+            raise ValueError(f"marker(s) {', '.join(unknown)} not in {self.source or 'the capture'}; "
+                             f"it has {shown}")
+        return np.array([lookup[name] for name in names], dtype=int)
+
+
+def length_unit_scale(unit: str, where: str = "") -> float:
+    """Metres per ``unit`` (``"mm"``, ``"centimeter"``, ``"in"`` ...).
+
+    Raises
+    ------
+    ValueError
+        For a unit not in :data:`LENGTH_UNITS`.
+    """
+    key = str(unit).strip().strip('"').lower()
+    if key not in LENGTH_UNITS:
+        raise ValueError(f"{where + ': ' if where else ''}length unit {unit!r} is not known; use one "
+                         "of mm, cm, m, in, ft (or pass units=...)")
+    return LENGTH_UNITS[key]
+
+
+def maya_time_unit_rate(unit: str, where: str = "") -> float:
+    """Units per second of a Maya time unit (``"film"`` = 24, ``"ntscf"`` = 60, ``"90fps"`` = 90)."""
+    key = str(unit).strip().strip('"').lower()
+    if key in MAYA_TIME_UNITS:
+        return MAYA_TIME_UNITS[key]
+    match = re.fullmatch(r"(\d+(?:\.\d+)?)fps", key)
+    if match and float(match.group(1)) > 0:
+        return float(match.group(1))
+    raise CaptureError(f"{where + ': ' if where else ''}Maya time unit {unit!r} is not known; "
+                       "expected game, film, pal, ntsc, show, palf, ntscf, sec, millisec or <N>fps")
+
+
+def _fail(path, problem) -> CaptureError:
+    return CaptureError(f"{path}: {problem}")
+
+
+def _check_file(path) -> Path:
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such file; check the path")
+    if not path.is_file():
+        raise _fail(path, "is not a file")
+    return path
+
+
+def _scale_or_fail(unit, path) -> float:
+    try:
+        return length_unit_scale(unit)
+    except ValueError as error:
+        raise _fail(path, str(error)) from None
+
+
+# ---------------------------------------------------------------------------------------------
+# Maya ASCII
+
+_MAYA_AXES = {"tx": 0, "ty": 1, "tz": 2, "translatex": 0, "translatey": 1, "translatez": 2}
+_CURVE_NAME = re.compile(r"^(?P<marker>.+?)_(?:translate|t)(?P<axis>[XYZxyz])$")
+_KTV = re.compile(
+    r'^setAttr\s+(?:-(?:s|size)\s+(?P<size>\d+)\s+)?(?:-\w+\s+(?:on|off|yes|no|true|false)\s+)*'
+    r'"\.(?:ktv|keyTimeValue)(?:\[(?P<start>\d+)(?::(?P<stop>\d+))?\])?"\s*(?P<values>.*)$',
+    re.S,
+)
+_NODE_NAME = re.compile(r'-n(?:ame)?\s+"([^"]+)"')
+_CONNECT = re.compile(r'^connectAttr\s+(?:-\w+\s+)*"([^"]+)"\s+"([^"]+)"')
+
+
+def _maya_statements(text: str):
+    """Split Maya ASCII text into statements (``;``-terminated, quote-aware), comments dropped.
+
+    Returns the statements and whatever text trails the last ``;``.
+    """
+    text = re.sub(r"(?m)^[ \t]*//[^\n]*", "", text)
+    pieces = text.split(";")
+    statements, pending, inside_string = [], [], False
+    for piece in pieces[:-1]:
+        pending.append(piece)
+        quotes = piece.count('"') - piece.count('\\"')
+        if quotes % 2:
+            inside_string = not inside_string
+        if not inside_string:
+            statements.append(";".join(pending).strip())
+            pending = []
+    trailing = ";".join(pending + [pieces[-1]]).strip()
+    return statements, trailing
+
+
+def _maya_current_unit(statement: str, path):
+    """Linear and time unit of a ``currentUnit`` statement (None for those not given)."""
+    tokens = statement.split()
+    linear = time = None
+    for flag, value in zip(tokens[1:], tokens[2:]):
+        if flag in ("-l", "-linear"):
+            linear = value.strip('"')
+        elif flag in ("-t", "-time"):
+            time = value.strip('"')
+    return linear, time
+
+
+def _parse_key_values(match, node, path):
+    """(indices, times, values) of one ``.ktv`` statement of node ``node``."""
+    numbers = match.group("values").split()
+    try:
+        values = np.array(numbers, dtype=float)
+    except ValueError:
+        raise _fail(path, f"curve {node!r} has a key list that is not numbers") from None
+    if values.size % 2:
+        raise _fail(path, f"curve {node!r} has an odd number of values in a key list "
+                          "(time-value pairs expected; truncated file?)")
+    start = int(match.group("start") or 0)
+    stop = int(match.group("stop") or (start + values.size // 2 - 1))
+    if stop - start + 1 != values.size // 2:
+        raise _fail(path, f"curve {node!r} declares keys [{start}:{stop}] but lists "
+                          f"{values.size // 2} (truncated file?)")
+    return np.arange(start, stop + 1), values[0::2], values[1::2]
+
+
+def read_maya_ascii(path, *, units: str | None = None) -> Capture:
+    """Read marker curves from a Maya ASCII scene.
+
+    Every ``animCurveTL`` node that drives a ``translateX|Y|Z`` attribute
+    (found from its ``connectAttr``, or else from a node name
+    ``<Marker>_translateX|Y|Z``) is one coordinate of the marker it drives.
+    Key times are converted with the scene's ``currentUnit -t`` (Maya's
+    default, film = 24 per second, when absent) and must lie on one grid of
+    evenly spaced frames; the frame rate is the inverse of that spacing.
+    Values are converted with ``currentUnit -l`` (default centimetres). The
+    values are the curves' own (local translation); parent transforms are
+    not applied.
+
+    Frames a marker has no key for are NaN. The three curves of one marker
+    must have the same key times.
+
+    Parameters
+    ----------
+    path : str or Path
+    units : str, optional
+        Overrides the scene's linear unit.
+
+    Returns
+    -------
+    Capture, markers in the order their first curve appears in the scene.
+
+    Raises
+    ------
+    CaptureError
+        No marker curves; a marker without all three curves; curves of one
+        marker of unequal length (or with different key times); key times off
+        an even grid; a key list that does not match its declared size or
+        range, or a statement cut off at the end (truncated file).
+    """
+    path = _check_file(path)
+    text = path.read_text(encoding="utf-8", errors="replace")
+    statements, trailing = _maya_statements(text)
+    if trailing:
+        raise _fail(path, f"ends inside a statement ({trailing[:40]!r}...); the file looks truncated")
+    linear_unit, time_unit = MAYA_DEFAULT_LINEAR_UNIT, MAYA_DEFAULT_TIME_UNIT
+    curves: dict[str, dict] = {}
+    connections: dict[str, str] = {}
+    current = None  # the animCurveTL node that relative setAttr statements apply to
+    for statement in statements:
+        head = statement[:16]
+        if head.startswith("currentUnit"):
+            linear, time = _maya_current_unit(statement, path)
+            linear_unit = linear or linear_unit
+            time_unit = time or time_unit
+        elif head.startswith("createNode") or head.startswith("select"):
+            current = None
+            if statement.split(None, 2)[1:2] == ["animCurveTL"]:
+                name = _NODE_NAME.search(statement)
+                if name is None:
+                    raise _fail(path, f"an animCurveTL node has no name ({statement[:60]!r})")
+                current = curves.setdefault(name.group(1), {"size": None, "keys": []})
+        elif current is not None and head.startswith("setAttr"):
+            match = _KTV.match(statement)
+            if match is None:
+                continue
+            if match.group("start") is None and not match.group("values").strip():
+                current["size"] = int(match.group("size")) if match.group("size") else None
+            else:
+                current["keys"].append(match)
+        elif head.startswith("connectAttr"):
+            match = _CONNECT.match(statement)
+            if match:
+                source, target = match.groups()
+                node, _, attribute = source.rpartition(".")
+                if attribute in ("o", "output"):
+                    connections[node.split("|")[-1]] = target
+
+    # Which marker coordinate does each curve drive?
+    coordinates: dict[str, dict[int, str]] = {}
+    for node in curves:
+        marker = axis = None
+        target = connections.get(node)
+        if target is not None:
+            target_node, _, attribute = target.rpartition(".")
+            if attribute.lower() in _MAYA_AXES:
+                marker, axis = target_node.split("|")[-1], _MAYA_AXES[attribute.lower()]
+        if marker is None:
+            match = _CURVE_NAME.match(node)
+            if match:
+                marker, axis = match.group("marker"), "xyz".index(match.group("axis").lower())
+        if marker is None:
+            continue  # an animCurveTL that drives something other than a translation
+        axes = coordinates.setdefault(marker, {})
+        if axis in axes:
+            raise _fail(path, f"marker {marker!r} has two curves for axis {'xyz'[axis]} "
+                              f"({axes[axis]!r} and {node!r})")
+        axes[axis] = node
+    if not coordinates:
+        raise _fail(path, "holds no marker curves (animCurveTL nodes driving translateX|Y|Z); "
+                          "is it a motion-capture scene?")
+
+    time_rate = maya_time_unit_rate(time_unit, str(path))
+    scale = length_unit_scale(units, str(path)) if units else _scale_or_fail(linear_unit, path)
+
+    # Keys of every curve: check against its declared size and index range.
+    samples: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for marker, axes in coordinates.items():
+        missing_axes = [("X", "Y", "Z")[a] for a in range(3) if a not in axes]
+        if missing_axes:
+            raise _fail(path, f"marker {marker!r} has no translate{'/'.join(missing_axes)} curve "
+                              "(truncated file?)")
+        for axis in range(3):
+            node = axes[axis]
+            parsed = [_parse_key_values(match, node, path) for match in curves[node]["keys"]]
+            if not parsed:
+                raise _fail(path, f"curve {node!r} has no keys")
+            indices = np.concatenate([p[0] for p in parsed])
+            times = np.concatenate([p[1] for p in parsed])
+            values = np.concatenate([p[2] for p in parsed])
+            size = curves[node]["size"]
+            if size is not None and (indices.size != size
+                                     or not np.array_equal(np.sort(indices), np.arange(size))):
+                raise _fail(path, f"curve {node!r} declares {size} keys but holds {indices.size} "
+                                  "(truncated file?)")
+            order = np.argsort(times, kind="stable")
+            samples[node] = times[order], values[order]
+        lengths = [samples[axes[a]][0].size for a in range(3)]
+        if len(set(lengths)) > 1:
+            raise _fail(path, f"curves of unequal length for marker {marker!r}: "
+                              + ", ".join(f"{axes[a]} has {n} keys" for a, n in enumerate(lengths)))
+        if not (np.array_equal(samples[axes[0]][0], samples[axes[1]][0])
+                and np.array_equal(samples[axes[0]][0], samples[axes[2]][0])):
+            raise _fail(path, f"the X, Y and Z curves of marker {marker!r} have different key times")
+
+    # One frame grid for all curves.
+    all_times = [samples[axes[0]][0] for axes in coordinates.values()]
+    spacings = np.concatenate([np.diff(times) for times in all_times])
+    if np.any(spacings <= 0):
+        raise _fail(path, "a curve has two keys at the same time")
+    if spacings.size == 0:
+        raise _fail(path, "every curve has a single key, so no frame rate can be found")
+    step = float(np.median(spacings))
+    start = min(float(times[0]) for times in all_times)
+    positions = [(times - start) / step for times in all_times]
+    off_grid = [np.abs(p - np.round(p)).max() for p in positions]
+    if max(off_grid) > GRID_TOLERANCE:
+        marker = list(coordinates)[int(np.argmax(off_grid))]
+        raise _fail(path, f"key times of marker {marker!r} are not on an even grid of frames "
+                          f"{step:g} {time_unit} apart")
+    frame_indices = [np.round(p).astype(int) for p in positions]
+    n_frames = max(int(index[-1]) for index in frame_indices) + 1
+    points = np.full((n_frames, len(coordinates), 3), np.nan)
+    for m, (axes, index) in enumerate(zip(coordinates.values(), frame_indices)):
+        for axis in range(3):
+            points[index, m, axis] = samples[axes[axis]][1] * scale
+    frame_rate = float(np.round(time_rate / step, 6))
+    return Capture(points=points, marker_names=list(coordinates), frame_rate=frame_rate,
+                   source=path.name, start_time=start / time_rate)
+
+
+# ---------------------------------------------------------------------------------------------
+# C3D
+
+def _ezc3d():
+    try:
+        import ezc3d
+    except ImportError:  # pragma: no cover - ezc3d is pinned in environment.txt
+        raise ImportError("reading C3D files needs ezc3d: pip install ezc3d "
+                          "(or pip install wcme[capture])") from None
+    return ezc3d
+
+
+def read_c3d(path, *, units: str | None = None) -> Capture:
+    """Read the 3-D points of a C3D file with ezc3d.
+
+    The ``POINT:UNITS`` parameter gives the unit (C3D's usual ``mm`` when it
+    is empty), ``POINT:RATE`` the frame rate and ``POINT:LABELS`` (with
+    ``LABELS2``... for long lists) the names. Samples that are not finite or
+    have a negative residual (C3D's "invalid" flag) are NaN.
+
+    Parameters
+    ----------
+    path : str or Path
+    units : str, optional
+        Overrides ``POINT:UNITS``.
+
+    Raises
+    ------
+    CaptureError
+        When ezc3d cannot read the file, it holds no points, or it has fewer
+        frames than its header declares (truncated file).
+    """
+    path = _check_file(path)
+    ezc3d = _ezc3d()
+    try:
+        c3d = ezc3d.c3d(str(path))
+    except Exception as error:  # ezc3d raises OSError/RuntimeError with terse messages
+        raise _fail(path, f"is not a readable C3D file ({error})") from None
+    point = c3d["parameters"]["POINT"]
+    data = np.asarray(c3d["data"]["points"], dtype=float)  # (4, N, F)
+    if data.ndim != 3 or data.shape[1] == 0:
+        raise _fail(path, "holds no 3-D points")
+    header = c3d["header"]["points"]
+    declared = int(header["last_frame"]) - int(header["first_frame"]) + 1
+    if data.shape[2] < declared:
+        raise _fail(path, f"holds {data.shape[2]} frames but its header declares {declared} "
+                          "(truncated file?)")
+    labels = list(point["LABELS"]["value"])
+    extra = 2
+    while f"LABELS{extra}" in point:
+        labels += list(point[f"LABELS{extra}"]["value"])
+        extra += 1
+    labels = [str(label).strip() for label in labels[: data.shape[1]]]
+    labels += [f"point{i}" for i in range(len(labels), data.shape[1])]
+    declared_units = [str(u).strip() for u in point.get("UNITS", {}).get("value", [])]
+    unit = units or (declared_units[0] if declared_units and declared_units[0] else "mm")
+    scale = _scale_or_fail(unit, path)
+    points = data[:3].transpose(2, 1, 0) * scale
+    residuals = np.asarray(c3d["data"]["meta_points"]["residuals"], float)
+    if residuals.shape == (1, data.shape[1], data.shape[2]):
+        points[residuals[0].T < 0] = np.nan
+    rate = float(np.asarray(point["RATE"]["value"]).ravel()[0])
+    first = int(header["first_frame"])
+    return Capture(points=points, marker_names=labels, frame_rate=rate, source=path.name,
+                   start_time=first / rate)
+
+
+def write_c3d(path, capture: Capture, *, units: str = "mm") -> Path:
+    """Write a capture's points to a C3D file with ezc3d (floating point, NaN = invalid).
+
+    Parameters
+    ----------
+    path : str or Path
+    capture : Capture
+    units : str
+        Unit written to ``POINT:UNITS`` (the values are converted to it).
+    """
+    ezc3d = _ezc3d()
+    scale = length_unit_scale(units)
+    c3d = ezc3d.c3d()
+    c3d["parameters"]["POINT"]["RATE"]["value"] = [capture.frame_rate]
+    c3d["parameters"]["POINT"]["LABELS"]["value"] = tuple(capture.marker_names)
+    c3d.add_parameter("POINT", "UNITS", [units])
+    data = np.ones((4, capture.n_markers, capture.n_frames))
+    data[:3] = (capture.points / scale).transpose(2, 1, 0)
+    c3d["data"]["points"] = data
+    path = Path(path)
+    c3d.write(str(path))
+    return path
+
+
+# ---------------------------------------------------------------------------------------------
+# TRC
+
+def read_trc(path, *, units: str | None = None) -> Capture:
+    """Read a TRC (Track Row Column) marker table.
+
+    Layout (tab separated): a ``PathFileType`` line; a line of header names
+    (``DataRate CameraRate NumFrames NumMarkers Units ...``) and a line of
+    their values; a line ``Frame# Time <marker> <blank> <blank> <marker> ...``;
+    a line ``<blank> <blank> X1 Y1 Z1 X2 ...``; then one row per frame. Empty
+    cells are missing samples (NaN).
+
+    Raises
+    ------
+    CaptureError
+        A header that is not TRC, marker count or frame count not matching the
+        header, or a row with too few cells (truncated file).
+    """
+    path = _check_file(path)
+    lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    if len(lines) < 5 or not lines[0].startswith("PathFileType"):
+        raise _fail(path, "is not a TRC file (its first line should start with PathFileType)")
+    keys = [k.strip() for k in lines[1].split("\t")]
+    values = [v.strip() for v in lines[2].split("\t")]
+    header = dict(zip(keys, values))
+    try:
+        rate = float(header.get("DataRate") or header["CameraRate"])
+        n_frames = int(header["NumFrames"])
+        n_markers = int(header["NumMarkers"])
+    except (KeyError, ValueError):
+        raise _fail(path, "its header lacks DataRate, NumFrames or NumMarkers") from None
+    names = [n.strip() for n in lines[3].split("\t")[2:] if n.strip()]
+    if len(names) != n_markers:
+        raise _fail(path, f"header declares {n_markers} markers but names {len(names)}")
+    scale = _scale_or_fail(units or header.get("Units", "mm"), path)
+    rows = [line for line in lines[5:] if line.strip()]
+    if len(rows) < n_frames:
+        raise _fail(path, f"holds {len(rows)} frames but its header declares {n_frames} "
+                          "(truncated file?)")
+    table = np.full((n_frames, 2 + 3 * n_markers), np.nan)
+    for r, row in enumerate(rows[:n_frames]):
+        cells = row.split("\t")
+        # Short rows inside the table are padded (some writers drop trailing empty cells);
+        # a short last row is a file cut off mid-row.
+        if len(cells) < 2 + 3 * n_markers and r == len(rows) - 1:
+            raise _fail(path, f"the last row has {len(cells)} of {2 + 3 * n_markers} cells "
+                              "(truncated file?)")
+        try:
+            numbers = [float(c) if c.strip() else np.nan for c in cells[: 2 + 3 * n_markers]]
+        except ValueError:
+            raise _fail(path, f"row {r + 6} holds a cell that is not a number") from None
+        table[r, : len(numbers)] = numbers
+    points = table[:, 2:].reshape(n_frames, n_markers, 3) * scale
+    start_time = float(table[0, 1]) if n_frames and np.isfinite(table[0, 1]) else 0.0
+    return Capture(points=points, marker_names=names, frame_rate=rate, source=path.name,
+                   start_time=start_time)
+
+
+def write_trc(path, capture: Capture, *, units: str = "mm") -> Path:
+    """Write a capture as a TRC table (tab separated, NaN as empty cells); see :func:`read_trc`."""
+    scale = length_unit_scale(units)
+    path = Path(path)
+    n_frames, n_markers = capture.n_frames, capture.n_markers
+    rate = f"{capture.frame_rate:g}"
+    lines = [
+        f"PathFileType\t4\t(X/Y/Z)\t{path.name}",
+        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame"
+        "\tOrigNumFrames",
+        f"{rate}\t{rate}\t{n_frames}\t{n_markers}\t{units}\t{rate}\t1\t{n_frames}",
+        "Frame#\tTime\t" + "\t".join(f"{name}\t\t" for name in capture.marker_names).rstrip("\t"),
+        "\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, n_markers + 1)),
+    ]
+    values = capture.points / scale
+    for f, time in enumerate(capture.times):
+        cells = ["" if not math.isfinite(v) else repr(float(v)) for v in values[f].ravel()]
+        lines.append(f"{f + 1}\t{time!r}\t" + "\t".join(cells))
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+# ---------------------------------------------------------------------------------------------
+# CSV
+
+_AXIS_SUFFIX = re.compile(r"^(?P<marker>.+?)[ _.:]?(?P<axis>[XYZxyz])$")
+_TIME_COLUMNS = ("time", "time [s]", "time_s", "t")
+_FRAME_COLUMNS = ("frame", "frame#", "frame_index")
+
+
+def read_csv(path, *, units: str | None = None, frame_rate: float | None = None) -> Capture:
+    """Read a wide CSV marker table.
+
+    Accepted layout (comma separated, one row per frame)::
+
+        # units: mm            <- optional metadata lines starting with '#'
+        # frame_rate: 60       <-   (key: value; units default metres)
+        frame,time,Nose_x,Nose_y,Nose_z,Chin_x,Chin_y,Chin_z
+        0,0.0,1.5,2.0,3.1,,,   <- empty cells (or NaN) are missing samples
+
+    * ``frame`` (optional) is ignored; ``time`` (optional) is in seconds;
+    * every other column is one coordinate, named ``<marker><sep><axis>``
+      with ``sep`` one of ``_ . : space`` or nothing, and ``axis`` x, y or z
+      (either case); each marker needs all three, in any column order;
+    * the frame rate comes from the ``frame_rate`` argument, else the
+      metadata, else the (evenly spaced) ``time`` column.
+
+    Raises
+    ------
+    CaptureError
+        Columns that are not marker coordinates, a marker missing an axis, a
+        row with a different number of cells than the header (a truncated
+        file), a cell that is not a number, or no way to know the frame rate.
+    """
+    path = _check_file(path)
+    metadata, header, rows = {}, None, []
+    with path.open(newline="", encoding="utf-8", errors="replace") as handle:
+        for line_number, row in enumerate(csv.reader(handle), 1):
+            if not row or not "".join(row).strip():
+                continue
+            if header is None and row[0].lstrip().startswith("#"):
+                key, _, value = ",".join(row).lstrip("# ").partition(":")
+                metadata[key.strip().lower()] = value.strip()
+                continue
+            if header is None:
+                header = [cell.strip() for cell in row]
+                continue
+            if len(row) != len(header):
+                raise _fail(path, f"line {line_number} has {len(row)} cells but the header has "
+                                  f"{len(header)} (truncated file?)")
+            rows.append(row)
+    if header is None:
+        raise _fail(path, "has no header row")
+    if not rows:
+        raise _fail(path, "has a header but no frames")
+    try:
+        table = np.array([[float(c) if c.strip() else np.nan for c in row] for row in rows])
+    except ValueError:
+        raise _fail(path, "holds a cell that is not a number") from None
+
+    time_column = None
+    markers: dict[str, dict[int, int]] = {}
+    for column, name in enumerate(header):
+        lowered = name.lower()
+        if lowered in _TIME_COLUMNS:
+            time_column = column
+            continue
+        if lowered in _FRAME_COLUMNS:
+            continue
+        match = _AXIS_SUFFIX.match(name)
+        if match is None:
+            raise _fail(path, f"column {name!r} is not <marker>_x|y|z, time or frame")
+        axes = markers.setdefault(match.group("marker"), {})
+        axis = "xyz".index(match.group("axis").lower())
+        if axis in axes:
+            raise _fail(path, f"marker {match.group('marker')!r} has two {'xyz'[axis]} columns")
+        axes[axis] = column
+    if not markers:
+        raise _fail(path, "has no marker columns (<marker>_x, <marker>_y, <marker>_z)")
+    for marker, axes in markers.items():
+        if len(axes) != 3:
+            raise _fail(path, f"marker {marker!r} lacks a column for "
+                              + "/".join("xyz"[a] for a in range(3) if a not in axes))
+    columns = np.array([[axes[a] for a in range(3)] for axes in markers.values()])
+    scale = _scale_or_fail(units or metadata.get("units", "m"), path)
+    points = table[:, columns] * scale
+    start_time = 0.0
+    if frame_rate is None and "frame_rate" in metadata:
+        try:
+            frame_rate = float(metadata["frame_rate"])
+        except ValueError:
+            raise _fail(path, f"frame_rate {metadata['frame_rate']!r} is not a number") from None
+    if time_column is not None:
+        times = table[:, time_column]
+        start_time = float(times[0])
+        if frame_rate is None:
+            spacing = np.diff(times)
+            if spacing.size == 0 or not np.all(spacing > 0):
+                raise _fail(path, "its time column is not increasing; pass frame_rate=")
+            step = float(np.median(spacing))
+            if np.abs(spacing - step).max() > GRID_TOLERANCE * step:
+                raise _fail(path, "its time column is not evenly spaced; pass frame_rate=")
+            frame_rate = float(np.round(1.0 / step, 6))
+    if frame_rate is None:
+        raise _fail(path, "gives no frame rate (no time column or '# frame_rate:' line); "
+                          "pass frame_rate=")
+    return Capture(points=points, marker_names=list(markers), frame_rate=frame_rate,
+                   source=path.name, start_time=start_time)
+
+
+def write_csv(path, capture: Capture, *, units: str = "m") -> Path:
+    """Write a capture as a wide CSV table in the layout :func:`read_csv` reads."""
+    scale = length_unit_scale(units)
+    path = Path(path)
+    values = (capture.points / scale).reshape(capture.n_frames, -1)
+    with path.open("w", newline="", encoding="utf-8") as handle:
+        handle.write(f"# units: {units}\n# frame_rate: {capture.frame_rate!r}\n")
+        writer = csv.writer(handle)
+        writer.writerow(["frame", "time"] + [f"{name}_{axis}" for name in capture.marker_names
+                                             for axis in "xyz"])
+        for f, time in enumerate(capture.times):
+            writer.writerow([f, repr(float(time))]
+                            + ["" if not math.isfinite(v) else repr(float(v)) for v in values[f]])
+    return path
+
+
+# ---------------------------------------------------------------------------------------------
+# Mesh sequences
+
+def _natural_key(path: Path):
+    return [int(part) if part.isdigit() else part.lower() for part in re.split(r"(\d+)", path.name)]
+
+
+def mesh_files(source) -> list[Path]:
+    """The mesh files of a sequence, in natural order (``frame2`` before ``frame10``).
+
+    Parameters
+    ----------
+    source : folder, glob pattern (``"scan_*.obj"``) or list of paths
+    """
+    if isinstance(source, (list, tuple)):
+        files = [Path(p) for p in source]
+    elif Path(source).is_dir():
+        files = sorted((p for p in Path(source).iterdir() if p.suffix.lower() in MESH_SUFFIXES),
+                       key=_natural_key)
+    elif any(char in str(source) for char in "*?["):
+        files = sorted((Path(p) for p in glob.glob(str(source))), key=_natural_key)
+    else:
+        files = [Path(source)]
+    if not files:
+        raise CaptureError(f"{source}: no .obj or .ply files found")
+    return files
+
+
+def read_mesh_sequence(source, *, frame_rate: float | None = None, units: str = "m") -> Capture:
+    """Read one mesh per frame (OBJ/PLY, one topology) with trimesh; vertices become markers.
+
+    Parameters
+    ----------
+    source : folder, glob pattern or list of paths (see :func:`mesh_files`)
+    frame_rate : float, Hz
+        Mesh files carry no timing, so it must be given.
+    units : str
+        Unit of the vertex coordinates (default metres).
+
+    Returns
+    -------
+    Capture with marker names ``v0, v1, ...`` and the first mesh's ``faces``.
+
+    Raises
+    ------
+    CaptureError
+        A file trimesh cannot read, or meshes whose vertex counts (or faces)
+        differ.
+    """
+    import trimesh
+
+    files = mesh_files(source)
+    if frame_rate is None:
+        raise CaptureError(f"{files[0]}: mesh files carry no timing; pass frame_rate= (Hz)")
+    scale = length_unit_scale(units)
+    vertices, faces = [], None
+    for file in files:
+        _check_file(file)
+        if file.suffix.lower() not in MESH_SUFFIXES:
+            raise _fail(file, f"is not a mesh file ({', '.join(MESH_SUFFIXES)})")
+        try:
+            mesh = trimesh.load(file, process=False, force="mesh")
+        except Exception as error:
+            raise _fail(file, f"trimesh cannot read it ({error})") from None
+        if len(mesh.vertices) == 0:
+            raise _fail(file, "holds no vertices (empty or truncated file?)")
+        if faces is None:
+            faces = np.asarray(mesh.faces, int)
+        elif len(mesh.vertices) != vertices[0].shape[0]:
+            raise _fail(file, f"has {len(mesh.vertices)} vertices but {files[0].name} has "
+                              f"{vertices[0].shape[0]}; every mesh needs the same topology")
+        elif not np.array_equal(np.asarray(mesh.faces, int), faces):
+            raise _fail(file, f"its faces differ from those of {files[0].name}; every mesh needs "
+                              "the same topology")
+        vertices.append(np.asarray(mesh.vertices, float))
+    points = np.stack(vertices) * scale
+    names = [f"v{i}" for i in range(points.shape[1])]
+    return Capture(points=points, marker_names=names, frame_rate=frame_rate,
+                   source=files[0].name if len(files) == 1 else f"{files[0].name}..{files[-1].name}",
+                   faces=faces)
+
+
+# ---------------------------------------------------------------------------------------------
+# Dispatch
+
+def read_capture(path, *, units: str | None = None, frame_rate: float | None = None) -> Capture:
+    """Read any supported capture (see the module docs), points in metres.
+
+    Parameters
+    ----------
+    path : str or Path, or a list of mesh paths
+        A ``.ma``, ``.c3d``, ``.trc`` or ``.csv`` file; or a mesh sequence: a
+        folder of ``.obj``/``.ply`` files, a glob pattern, a list of paths or
+        a single mesh file.
+    units : str, optional
+        Length unit overriding what the file declares (``"mm"``, ``"cm"``,
+        ``"m"``...); for mesh sequences and undeclared CSV it defaults to metres.
+    frame_rate : float, optional, Hz
+        Needed for mesh sequences and CSV tables without timing; ignored
+        for formats that declare their rate.
+
+    Returns
+    -------
+    Capture
+
+    Raises
+    ------
+    FileNotFoundError
+        When the path does not exist.
+    CaptureError (a ValueError)
+        For an unknown file type or a file that cannot be read, naming the
+        file and the problem.
+    """
+    if isinstance(path, (list, tuple)):
+        return read_mesh_sequence(path, frame_rate=frame_rate, units=units or "m")
+    text = str(path)
+    target = Path(path)
+    if target.is_dir() or (any(char in text for char in "*?[") and not target.exists()):
+        return read_mesh_sequence(path, frame_rate=frame_rate, units=units or "m")
+    suffix = target.suffix.lower()
+    if suffix in MESH_SUFFIXES:
+        return read_mesh_sequence([target], frame_rate=frame_rate, units=units or "m")
+    if not target.exists():
+        raise FileNotFoundError(f"{path}: no such file; check the path")
+    if suffix == ".ma":
+        return read_maya_ascii(target, units=units)
+    if suffix == ".c3d":
+        return read_c3d(target, units=units)
+    if suffix == ".trc":
+        return read_trc(target, units=units)
+    if suffix == ".csv":
+        return read_csv(target, units=units, frame_rate=frame_rate)
+    raise CaptureError(
+        f"{path}: unknown capture type {suffix or '(no extension)'!r}; supported are "
+        f"{', '.join(FILE_SUFFIXES + MESH_SUFFIXES)} files or a folder of meshes"
+    )
+
+
+def marker_layout_triangles(positions, *, axes=(0, 1), max_edge: float | None = None) -> np.ndarray:
+    """Triangulate a marker layout for drawing: Delaunay on a 2-D projection.
+
+    Parameters
+    ----------
+    positions : (N, 3) array, metres
+        One frame of marker positions (e.g. the reference), no NaN.
+    axes : pair of int
+        The coordinates of the projection (default x, y: a frontal view of a
+        y-up scene).
+    max_edge : float, metres, optional
+        Drop triangles with a projected edge longer than this (long slivers
+        along the hull); by default every Delaunay triangle is kept.
+
+    Returns
+    -------
+    (M, 3) int array of marker indices.
+    """
+    from scipy.spatial import Delaunay
+
+    positions = np.asarray(positions, float)
+    if positions.ndim != 2 or positions.shape[1] != 3 or not np.isfinite(positions).all():
+        raise ValueError(f"positions has shape {positions.shape} or holds NaN; pass one finite "
+                         "(N, 3) frame")
+    flat = positions[:, list(axes)]
+    triangles = Delaunay(flat).simplices
+    if max_edge is not None:
+        corners = flat[triangles]
+        edges = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)
+        triangles = triangles[edges <= max_edge]
+    return np.asarray(triangles, int)

@@ -1,0 +1,177 @@
+"""Comparing head-pose tracks of different estimators where there is no ground truth.
+
+On a real capture nobody knows the true head motion, so estimators are
+compared with each other and by how plausible their tracks are:
+
+* :func:`rotation_angle_between` - per-frame angle between two estimates;
+* :func:`pose_angles` - the head pose as Euler angles per frame;
+* :func:`high_frequency_rms` - the jitter of a track: the RMS of its content
+  above a cutoff frequency (a real head moves smoothly, so energy at high
+  frequencies is mostly estimation noise);
+* :func:`estimate_without_floor` - the paper's WCME loop as printed, with no
+  floor on the rigid set, to show what the floor in :func:`wcme.estimate`
+  prevents.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from . import rigid as _rigid
+from .estimator import wcme_weights
+from .motion import MotionEstimate, nan_where_missing, prepare_inputs
+
+
+def _rotations(value) -> np.ndarray:
+    if isinstance(value, MotionEstimate):
+        return value.rotation
+    rotation = np.asarray(value, float)
+    if rotation.ndim != 3 or rotation.shape[1:] != (3, 3):
+        raise ValueError(f"rotations have shape {rotation.shape}; pass (F, 3, 3) matrices or a "
+                         "MotionEstimate")
+    return rotation
+
+
+def rotation_angle_between(first, second) -> np.ndarray:
+    """Angle of the rotation that takes one estimate to the other, per frame, degrees.
+
+    Parameters
+    ----------
+    first, second : MotionEstimate or (F, 3, 3) rotation arrays
+        Two estimates of the same frames. The angle is the same whether
+        compensating rotations or head poses (their transposes) are compared.
+
+    Returns
+    -------
+    (F,) array, degrees in [0, 180].
+    """
+    a, b = _rotations(first), _rotations(second)
+    if a.shape != b.shape:
+        raise ValueError(f"the estimates cover {a.shape[0]} and {b.shape[0]} frames; compare "
+                         "estimates of the same frames")
+    return np.degrees(Rotation.from_matrix(a @ b.transpose(0, 2, 1)).magnitude())
+
+
+def pose_angles(result: MotionEstimate, *, seq: str = "xyz") -> np.ndarray:
+    """Head pose (reference -> frame) as Euler angles, ``(F, 3)``, degrees.
+
+    Parameters
+    ----------
+    result : MotionEstimate
+    seq : str
+        Extrinsic axis sequence for :class:`scipy.spatial.transform.Rotation`.
+    """
+    rotation, _ = result.pose()
+    return Rotation.from_matrix(rotation).as_euler(seq, degrees=True)
+
+
+def high_frequency_rms(tracks, frame_rate: float, *, cutoff_hz: float = 5.0,
+                       detrend: bool = True) -> np.ndarray:
+    """RMS of the part of each track above ``cutoff_hz`` (the track's jitter).
+
+    The track (minus its mean, and its straight line from first to last
+    sample when ``detrend``, so the jump between the ends does not leak into
+    high frequencies) is transformed with a real FFT; by Parseval's theorem,
+    the square root of the summed one-sided power above the cutoff is the
+    RMS of the high-pass-filtered track.
+
+    Parameters
+    ----------
+    tracks : (F,) or (F, K) array
+        Evenly sampled tracks (e.g. Euler angles in degrees), no NaN.
+    frame_rate : float, Hz
+    cutoff_hz : float, Hz
+        Frequencies strictly above this count as jitter. Default 5 Hz: head
+        movements of a performer doing facial exercises are slower.
+    detrend : bool
+
+    Returns
+    -------
+    (K,) array (a float for a 1-D track), in the unit of ``tracks``.
+    """
+    tracks = np.asarray(tracks, float)
+    single = tracks.ndim == 1
+    tracks = tracks[:, None] if single else tracks
+    if tracks.ndim != 2 or tracks.shape[0] < 4:
+        raise ValueError(f"tracks have shape {tracks.shape}; pass (F,) or (F, K) with F >= 4")
+    if not np.isfinite(tracks).all():
+        raise ValueError("tracks hold NaN or infinite values; fill or drop them first")
+    if not (frame_rate > 0 and 0 <= cutoff_hz < frame_rate / 2):
+        raise ValueError(f"cutoff_hz={cutoff_hz} must lie in [0, {frame_rate / 2}) (the Nyquist "
+                         f"frequency of frame_rate={frame_rate} Hz)")
+    n = tracks.shape[0]
+    centred = tracks - tracks.mean(axis=0)
+    if detrend:
+        ramp = np.linspace(0.0, 1.0, n)[:, None]
+        centred = centred - (centred[0] + ramp * (centred[-1] - centred[0]))
+        centred = centred - centred.mean(axis=0)
+    spectrum = np.fft.rfft(centred, axis=0)
+    frequencies = np.fft.rfftfreq(n, 1.0 / frame_rate)
+    power = np.abs(spectrum) ** 2 / n ** 2
+    power[1: (n + 1) // 2] *= 2  # one-sided: every bin but 0 (and Nyquist for even n) twice
+    rms = np.sqrt(power[frequencies > cutoff_hz].sum(axis=0))
+    return float(rms[0]) if single else rms
+
+
+def estimate_without_floor(reference, frames, *, power: float = 2.0, tol: float = 1e-9,
+                           max_iterations: int = 1000) -> MotionEstimate:
+    """The paper's WCME loop as printed: no floor on the rigid set (for comparison only).
+
+    Identical to :func:`wcme.estimate` with the closed-form solver, except
+    that the rigid set may shrink to a single point; a frame stops only when
+    no point would stay rigid (the last set is then kept) or its residuals
+    settle. With two or fewer rigid points the rotation is not determined,
+    which is what the floor in :func:`wcme.estimate` prevents. Use
+    :func:`wcme.estimate` for real work.
+
+    Parameters
+    ----------
+    reference : (N, 3) array, metres
+    frames : (F, N, 3) array, metres; NaN marks a missing point
+    power, tol, max_iterations : as in :func:`wcme.estimate`
+
+    Returns
+    -------
+    MotionEstimate with ``method="wcme_no_floor"``; ``floor_hit`` marks frames
+    that stopped because the rigid set would have become empty.
+    """
+    inputs = prepare_inputs(reference, frames)
+    reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
+    n_frames = frames.shape[0]
+    resolution = 64 * np.finfo(float).eps * inputs.scale
+    weights = usable.astype(float)
+    rigid_set = usable.copy()
+    rotation, translation = _rigid.kabsch(reference, frames, weights)
+    residuals = np.where(usable, _rigid.residual_norms(reference, frames, rotation, translation),
+                         0.0)
+    iterations = np.zeros(n_frames, int)
+    converged = np.zeros(n_frames, bool)
+    emptied = np.zeros(n_frames, bool)
+    active = np.arange(n_frames)
+    for _ in range(int(max_iterations)):
+        if active.size == 0:
+            break
+        new_weights, new_rigid = wcme_weights(residuals[active], rigid_set[active], power=power,
+                                              resolution=resolution)
+        empty = new_rigid.sum(axis=1) == 0
+        emptied[active[empty]] = True
+        converged[active[empty]] = True
+        active, new_weights, new_rigid = active[~empty], new_weights[~empty], new_rigid[~empty]
+        if active.size == 0:
+            break
+        new_rotation, new_translation = _rigid.kabsch(reference, frames[active], new_weights)
+        new_residuals = np.where(usable[active], _rigid.residual_norms(
+            reference, frames[active], new_rotation, new_translation), 0.0)
+        change = np.abs(new_residuals - residuals[active]).max(axis=1)
+        rotation[active], translation[active] = new_rotation, new_translation
+        residuals[active], weights[active], rigid_set[active] = new_residuals, new_weights, new_rigid
+        iterations[active] += 1
+        settled = change <= tol
+        converged[active[settled]] = True
+        active = active[~settled]
+    return MotionEstimate(
+        rotation=rotation, translation=translation, weights=weights, rigid=rigid_set,
+        residuals=nan_where_missing(residuals, ~usable), iterations=iterations,
+        converged=converged, floor_hit=emptied, missing=~usable, method="wcme_no_floor",
+        options=dict(power=power, tol=tol, max_iterations=max_iterations),
+    )
