@@ -79,6 +79,7 @@ def test_loop_starts_from_all_points_and_never_grows_the_rigid_set():
                                linefit.line_fit_error(samples.x, slope, intercept, *samples.inlier_fit()))
     assert (np.diff(history.n_rigid, axis=0) <= 0).all()
     assert (history.n_rigid >= 2).all()
+    np.testing.assert_array_equal(history.rigid.sum(axis=1), history.n_rigid[-1])
     assert history.error.shape == (21, 40)
     # The first re-weighting removes most of the outliers' pull.
     assert np.median(history.error[1]) < 0.3 * np.median(history.error[0])
@@ -129,9 +130,12 @@ def test_paper_ordering_reads_the_errors():
 
 
 def test_ordering_table_has_every_setup():
-    table = linefit.ordering_table(np.random.default_rng(8), outlier_counts=(5,), n_trials=10,
-                                   n_iterations=5)
-    assert len(table) == 4
+    curves = linefit.compare_setups(np.random.default_rng(8), outlier_counts=(5, 10), n_trials=10,
+                                    n_iterations=5)
+    assert len(curves) == 2 * 2 * 4 * 6
+    table = linefit.ordering_table(curves)
+    assert len(table) == 2 * 2 * 2
+    assert table.index.get_level_values("stage").unique().tolist() == ["single re-weighting", "end of loop"]
     assert set(table.best_power) <= {1, 2, 4, 8}
 
 

@@ -224,6 +224,8 @@ class LoopHistory:
     outliers_rigid : (I + 1, T) int array
         Of those, how many are outliers.
     slope, intercept : (I + 1, T) arrays
+    rigid : (T, N) bool array
+        The rigid set at the end of the loop.
     stopped_at : (T,) int array
         Last iteration that changed the fit.
     floor_hit : (T,) bool array
@@ -237,6 +239,7 @@ class LoopHistory:
     outliers_rigid: np.ndarray
     slope: np.ndarray
     intercept: np.ndarray
+    rigid: np.ndarray
     stopped_at: np.ndarray
     floor_hit: np.ndarray
     power: float
@@ -312,13 +315,25 @@ def weight_loop(samples: LineSamples, *, power: float = 2.0, residual: str = "ve
     history = {key: np.array(value) for key, value in rows.items()}
     error = np.array([line_fit_error(x, a, b, *reference)
                       for a, b in zip(history["slope"], history["intercept"])])
-    return LoopHistory(error=error, stopped_at=stopped_at, floor_hit=floor_hit, power=float(power),
+    return LoopHistory(error=error, rigid=rigid, stopped_at=stopped_at, floor_hit=floor_hit,
+                       power=float(power),
                        residual=residual, **history)
 
 
-def compare_powers(samples: LineSamples, *, powers=POWERS, residual: str = "vertical",
-                   n_iterations: int = 30, **loop_options) -> pd.DataFrame:
+def run_powers(samples: LineSamples, *, powers=POWERS, **loop_options) -> dict:
+    """:func:`weight_loop` for every weight power on the same samples: ``{power: LoopHistory}``."""
+    return {power: weight_loop(samples, power=power, **loop_options) for power in powers}
+
+
+def compare_powers(samples_or_histories, *, powers=POWERS, **loop_options) -> pd.DataFrame:
     """The error over the weight loop for every weight power (Fig. 2).
+
+    Parameters
+    ----------
+    samples_or_histories : LineSamples or dict of {power: LoopHistory}
+        Samples to run :func:`run_powers` on, or its result.
+    powers, **loop_options
+        Passed to :func:`run_powers` when samples are given.
 
     Returns
     -------
@@ -328,10 +343,11 @@ def compare_powers(samples: LineSamples, *, powers=POWERS, residual: str = "vert
         ``mean_error``, and the median number of rigid points ``n_rigid``
         and of rigid outliers ``outliers_rigid``.
     """
+    histories = samples_or_histories
+    if isinstance(histories, LineSamples):
+        histories = run_powers(histories, powers=powers, **loop_options)
     parts = []
-    for power in powers:
-        history = weight_loop(samples, power=power, residual=residual,
-                              n_iterations=n_iterations, **loop_options)
+    for power, history in histories.items():
         parts.append(pd.DataFrame({
             "power": power,
             "iteration": np.arange(history.error.shape[0]),
@@ -345,21 +361,18 @@ def compare_powers(samples: LineSamples, *, powers=POWERS, residual: str = "vert
     return pd.concat(parts, ignore_index=True)
 
 
-def ordering_table(rng: np.random.Generator, *, outlier_counts=(5, 10, 20), residuals=RESIDUALS,
-                   powers=POWERS, stages=None, n_iterations: int = 30,
-                   **sample_options) -> pd.DataFrame:
-    """Median error of every weight power under several setups, and which power wins.
+def compare_setups(rng: np.random.Generator, *, outlier_counts=(5, 10, 20), residuals=RESIDUALS,
+                   powers=POWERS, n_iterations: int = 30, **sample_options) -> pd.DataFrame:
+    """:func:`compare_powers` for several outlier counts and both residuals.
 
     Parameters
     ----------
     rng : numpy.random.Generator
-        One sample set is drawn per (outlier count, residual) from it.
+        One sample set is drawn per outlier count from it; both residuals are
+        run on the same samples.
     outlier_counts : sequence of int
     residuals : sequence of {"vertical", "perpendicular"}
     powers : sequence of float
-    stages : dict of {name: iteration}, optional
-        Which iterations of the loop to report; default
-        ``{"single re-weighting": 1, "iterated": n_iterations}``.
     n_iterations : int
     **sample_options
         Passed to :func:`make_samples`.
@@ -367,26 +380,47 @@ def ordering_table(rng: np.random.Generator, *, outlier_counts=(5, 10, 20), resi
     Returns
     -------
     pandas.DataFrame
-        Index (``n_outliers``, ``residual``, ``stage``); one column of median
-        error per power, then ``best_power`` and ``paper_ordering`` (True when
-        cos² or cos⁴ is best and both beat cos and cos⁸, the paper's reading
-        of Fig. 2).
+        The rows of :func:`compare_powers` with ``n_outliers`` and ``residual``.
     """
-    stages = {"single re-weighting": 1, "iterated": int(n_iterations)} if stages is None else stages
-    rows = []
+    parts = []
     for n_outliers in outlier_counts:
+        samples = make_samples(rng, n_outliers=n_outliers, **sample_options)
         for residual in residuals:
-            samples = make_samples(rng, n_outliers=n_outliers, **sample_options)
-            histories = {p: weight_loop(samples, power=p, residual=residual,
-                                        n_iterations=n_iterations) for p in powers}
-            for stage, iteration in stages.items():
-                medians = {p: float(np.median(h.error[iteration])) for p, h in histories.items()}
-                row = dict(n_outliers=n_outliers, residual=residual, stage=stage)
-                row.update({f"cos{p}": value for p, value in medians.items()})
-                best = min(medians, key=medians.get)
-                row["best_power"] = best
-                row["paper_ordering"] = paper_ordering(medians)
-                rows.append(row)
+            curves = compare_powers(samples, powers=powers, residual=residual, n_iterations=n_iterations)
+            parts.append(curves.assign(n_outliers=n_outliers, residual=residual))
+    return pd.concat(parts, ignore_index=True)
+
+
+def ordering_table(setup_curves: pd.DataFrame, *, stages=None) -> pd.DataFrame:
+    """Median error of every weight power per setup and stage, and which power wins.
+
+    Parameters
+    ----------
+    setup_curves : pandas.DataFrame
+        From :func:`compare_setups`.
+    stages : dict of {name: iteration}, optional
+        Which iterations of the loop to report; default
+        ``{"single re-weighting": 1, "end of loop": last iteration}``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index (``n_outliers``, ``residual``, ``stage``); one column of median
+        error per power (``cos1`` ...), then ``best_power`` and
+        ``paper_ordering`` (:func:`paper_ordering`).
+    """
+    last = int(setup_curves.iteration.max())
+    stages = {"single re-weighting": 1, "end of loop": last} if stages is None else stages
+    rows = []
+    for (n_outliers, residual), group in setup_curves.groupby(["n_outliers", "residual"], sort=False):
+        for stage, iteration in stages.items():
+            at = group[group.iteration == iteration]
+            medians = dict(zip(at.power, at["median"]))
+            row = dict(n_outliers=n_outliers, residual=residual, stage=stage)
+            row.update({f"cos{p}": float(value) for p, value in medians.items()})
+            row["best_power"] = min(medians, key=medians.get)
+            row["paper_ordering"] = paper_ordering(medians)
+            rows.append(row)
     return pd.DataFrame(rows).set_index(["n_outliers", "residual", "stage"])
 
 
@@ -511,3 +545,47 @@ def rigid_share_3d(rng: np.random.Generator, *, n_frames: int = 10, n_iterations
             result = estimate(reference, frames, max_iterations=iteration)
             rows.append(dict(iteration=iteration, kept=float(result.rigid.mean())))
     return pd.DataFrame(rows)
+
+
+def summarise_curves(curves: pd.DataFrame) -> pd.DataFrame:
+    """Headline numbers of :func:`compare_powers` per power.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``power``; median error of the all-points fit (``all_points``),
+        after one re-weighting (``single_reweighting``), the lowest median over
+        the loop (``lowest``) and the iteration it occurs (``lowest_at``), at
+        the end of the loop (``final``), and the median rigid points at the end
+        (``final_rigid_points``).
+    """
+    rows = {}
+    for power, curve in curves.groupby("power"):
+        curve = curve.sort_values("iteration")
+        lowest = curve["median"].idxmin()
+        rows[power] = dict(all_points=curve["median"].iloc[0], single_reweighting=curve["median"].iloc[1],
+                           lowest=curve.loc[lowest, "median"], lowest_at=int(curve.loc[lowest, "iteration"]),
+                           final=curve["median"].iloc[-1], final_rigid_points=curve["n_rigid"].iloc[-1])
+    table = pd.DataFrame.from_dict(rows, orient="index")
+    table.index.name = "power"
+    return table
+
+
+def win_shares(histories: dict, *, iteration: int = -1) -> pd.DataFrame:
+    """Share of trials in which the row's power has a lower error than the column's.
+
+    Ties (the same error, e.g. when both loops end on the same two points)
+    count for neither, so ``share[a, b] + share[b, a]`` can be below 1.
+
+    Parameters
+    ----------
+    histories : dict of {power: LoopHistory}
+        Loops run on the same samples (paired trials).
+    iteration : int
+        Which row of the loop to compare (default the end).
+    """
+    powers = list(histories)
+    errors = {p: histories[p].error[iteration] for p in powers}
+    shares = [[float(np.mean(errors[a] < errors[b])) if a != b else np.nan for b in powers]
+              for a in powers]
+    return pd.DataFrame(shares, index=pd.Index(powers, name="power"), columns=powers)

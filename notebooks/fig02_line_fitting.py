@@ -1,0 +1,296 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+
+import wcme
+from wcme import linefit, measurements, plotting
+from wcme.paths import figure_path, relative
+
+RANDOM_SEED = 2
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
+
+# %% [markdown]
+# # Fig. 2: line fitting with cos, cos², cos⁴ and cos⁸ weights
+#
+# **The paper's claim (Fig. 2, section 2.1).** On a line fit with outliers,
+# WCME's weights control how much the outliers pull the fit; their pull only
+# vanishes where their weight is zero. Measured against a fit that leaves the
+# outliers out, cos² (the chosen weight) and cos⁴ reach the lowest error,
+# cos⁸ deviates measurably, and cos never reaches the lowest error.
+#
+# The paper gives neither the data, nor the residual, nor what Fig. 2's x axis
+# is. Our choices (all parameters below or of `wcme.linefit`):
+#
+# * 50 points at even x in [0, 10] on the line y = 0.5 x + 1, Gaussian noise
+#   σ = 0.1 in y; 10 of them (20 %) are outliers pushed up by 5–30 σ
+#   (arbitrary units);
+# * residual: vertical, |y − (a x + b)|, since the paper writes the fit as
+#   S = Σ w (y − f(x))²; the perpendicular distance is tried as well;
+# * **error measure**: the sum over the 50 sample x positions of the distance
+#   between the weighted line and the least-squares line on the inliers only,
+#   Σᵢ |Δa xᵢ + Δb| (the paper's "total sum" of the Euclidean distance
+#   between the two fits, read point by point at the samples);
+# * the weight loop is WCME's own (`wcme.estimator.wcme_weights`): iteration 0
+#   fits all points with weight 1, every later iteration re-weights from the
+#   previous fit's residuals (cut at twice the mean residual of the rigid
+#   points, w = cos^p(π e / 4ē)); **x axis = iteration of that loop**, run
+#   until no residual changes (at most 100 iterations);
+# * 400 independent trials; we show medians and interquartile ranges.
+
+# %%
+N_TRIALS = 400
+N_POINTS = 50
+N_OUTLIERS = 10
+NOISE = 0.1
+OUTLIER_OFFSET = (5.0, 30.0)  # in units of NOISE
+N_ITERATIONS = 100
+POWERS = linefit.POWERS
+POWER_COLORS = {1: "tab:orange", 2: "tab:green", 4: "tab:blue", 8: "tab:purple"}
+
+# %% [markdown]
+# ## The paper-like setup: vertical residuals, 10 outliers in 50, iterated
+
+# %%
+samples = linefit.make_samples(rng, n_trials=N_TRIALS, n_points=N_POINTS, n_outliers=N_OUTLIERS,
+                               noise=NOISE, outlier_offset=OUTLIER_OFFSET)
+histories = linefit.run_powers(samples, powers=POWERS, residual="vertical", n_iterations=N_ITERATIONS)
+curves = linefit.compare_powers(histories)
+
+# %% [markdown]
+# How far the loop got: the share of trials whose residuals stopped changing
+# before the cap, and how many points the trials end with.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+for power, history in histories.items():
+    converged = np.mean(history.stopped_at < N_ITERATIONS)
+    print(f"cos^{power}: {converged:.0%} converged, median iterations {np.median(history.stopped_at):.0f}, "
+          f"median rigid points at the end {np.median(history.n_rigid[-1]):.0f} of {N_POINTS}")
+
+# %% [markdown]
+# The figure: (a) one trial, (b) the error over the weight loop, (c) how many
+# points stay rigid, (d) why the rigid set keeps shrinking (explained below).
+
+# %%
+trial = 0
+cuts = linefit.scale_rule_cutoffs((1, 2, 3), n_iterations=30)
+share_3d = linefit.rigid_share_3d(rng, n_iterations=30)
+no_outliers = linefit.weight_loop(
+    linefit.make_samples(rng, n_trials=N_TRIALS, n_points=N_POINTS, n_outliers=0, noise=NOISE),
+    power=2, n_iterations=30)
+
+# %%
+fig, axes = plt.subplots(2, 2, figsize=(11, 8))
+ax = axes[0, 0]
+x, y, outlier = samples.x, samples.y[trial], samples.outlier[trial]
+ax.plot(x[~outlier], y[~outlier], "o", color="0.3", ms=4, label="inliers")
+ax.plot(x[outlier], y[outlier], "x", color="tab:red", ms=6, label="outliers")
+reference_slope, reference_intercept = samples.inlier_fit()
+lines = {"fit on inliers only (reference)": (reference_slope[trial], reference_intercept[trial], "k", "-"),
+         "all points (iteration 0)": (histories[2].slope[0, trial], histories[2].intercept[0, trial], "0.6", "--"),
+         "cos², after 1 re-weighting": (histories[2].slope[1, trial], histories[2].intercept[1, trial],
+                                        POWER_COLORS[2], "-"),
+         "cos², end of the loop": (histories[2].slope[-1, trial], histories[2].intercept[-1, trial],
+                                   POWER_COLORS[2], ":")}
+for label, (a, b, color, style) in lines.items():
+    ax.plot(x, a * x + b, color=color, ls=style, lw=1.5, label=label)
+last_rigid = histories[2].rigid[trial]
+ax.plot(x[last_rigid], y[last_rigid], "s", mfc="none", mec=POWER_COLORS[2], ms=9,
+        label="points left rigid at the end")
+plotting.decorate(ax, title="(a) one trial", xlabel="x", ylabel="y")
+ax.legend(fontsize=8)
+
+ax = axes[0, 1]
+for power in POWERS:
+    curve = curves[curves.power == power]
+    ax.plot(curve.iteration, curve["median"], color=POWER_COLORS[power], label=f"cos$^{power}$")
+    ax.fill_between(curve.iteration, curve.q25, curve.q75, color=POWER_COLORS[power], alpha=0.15)
+plotting.decorate(ax, title="(b) error against the inlier fit (median, IQR)",
+                       xlabel="iteration of the weight loop", ylabel="Σ distance between the lines",
+                       yscale="log", xscale="symlog", xlim=(0, N_ITERATIONS))
+
+ax = axes[1, 0]
+for power in POWERS:
+    curve = curves[curves.power == power]
+    ax.plot(curve.iteration, curve.n_rigid / N_POINTS, color=POWER_COLORS[power],
+            label=f"line, {N_OUTLIERS} outliers, cos$^{power}$")
+ax.plot(np.arange(no_outliers.n_rigid.shape[0]), np.median(no_outliers.n_rigid, axis=1) / N_POINTS,
+        color="k", ls="--", label="line, no outliers, cos²")
+ax.plot(share_3d.iteration, share_3d.kept, color="tab:red", lw=2,
+        label="3-D WCME, rigid model (651 vertices)")
+ax.axhline(1 - N_OUTLIERS / N_POINTS, color="0.5", lw=0.8, ls=":")
+plotting.decorate(ax, title="(c) share of points classed rigid (median)",
+                       xlabel="iteration of the weight loop", ylabel="share rigid",
+                       xscale="symlog", xlim=(0, N_ITERATIONS), ylim=(0, 1.05))
+ax.legend(fontsize=8)
+
+ax = axes[1, 1]
+for k, style in zip((1, 2, 3), ("-", "--", "-.")):
+    part = cuts[cuts.dimensions == k]
+    ax.plot(part.iteration, part.cut, color="k", ls=style, label=f"{k}-D residuals")
+plotting.decorate(ax, title="(d) the cut 2·mean on pure noise, no refitting",
+                       xlabel="iteration", ylabel="cut e = 2ē [noise σ]", ylim=(0, 3.5))
+fig.suptitle("Fig. 2: WCME weights on a line fit, 400 trials", y=1.0)
+fig.tight_layout()
+plotting.savefig("fig02_line_fitting");
+
+# %% [markdown]
+# The median error at the stages of the loop (units of y, summed over the 50
+# sample positions): the all-points fit, one re-weighting, the lowest point of
+# the median curve and where it is, and the end of the loop.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+summary = linefit.summarise_curves(curves)
+print(summary.round(3).to_string())
+
+# %% [markdown]
+# At the end of the loop the differences between cos, cos² and cos⁴ are small
+# against the trial-to-trial spread: the share of the (paired) trials in which
+# the row's power ends with a lower error than the column's.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print("end of the loop:")
+print(linefit.win_shares(histories).round(2).to_string())
+print("after one re-weighting:")
+print(linefit.win_shares(histories, iteration=1).round(2).to_string())
+
+# %% [markdown]
+# ## Why the error grows again: the scale rule on 1-D residuals
+#
+# WCME cuts a point when its residual is at least twice the mean residual of
+# the rigid points. For a line the residual is one number per point, and the
+# absolute value of 1-D Gaussian noise, |r|, has its density's **mode at
+# zero**: below any cut c the density falls, so the mean of the kept points is
+# always less than c/2, and the next cut 2ē is lower than the last. On pure
+# noise the cut sinks without end (panel d, solid). For a 3-D residual norm
+# the density grows like e² near zero, so for a small cut the kept mean is
+# near 3c/4 and the next cut is *higher*: the rule settles at a fixed point.
+# Refitting the line to the shrinking set lowers the kept residuals further,
+# so the real loop falls faster than panel (d): the set shrinks until the line
+# passes through two points (panel c), and the error against the inlier fit
+# grows again (panel b). On the 3-D test model without deformation, the same
+# estimator keeps about 98 % of the vertices from the second iteration on.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+for k in (1, 2, 3):
+    part = cuts[cuts.dimensions == k].set_index("iteration")
+    print(f"{k}-D: cut after 1, 5, 30 iterations = "
+          + ", ".join(f"{part.cut[i]:.3f}" for i in (1, 5, 30))
+          + f" σ (keeps {part.kept[30]:.1%} of noise points); fixed point {linefit.fixed_point_cut(k):.3f} σ")
+print(f"3-D WCME on the rigid test model: {share_3d.kept.iloc[-1]:.1%} of vertices rigid after 30 iterations")
+print(f"line without outliers: median {np.median(no_outliers.n_rigid[-1]):.0f} of {N_POINTS} points rigid "
+      "after 30 iterations")
+
+# %% [markdown]
+# ## Does the paper's ordering hold? Other setups
+#
+# The same experiment with 5, 10 and 20 outliers of 50, vertical and
+# perpendicular residuals, after one re-weighting and at the end of the loop.
+# `paper_ordering` is True when the better of cos² and cos⁴ beats both cos
+# and cos⁸.
+
+# %%
+setup_curves = linefit.compare_setups(rng, outlier_counts=(5, 10, 20), n_iterations=N_ITERATIONS,
+                                      n_trials=N_TRIALS, n_points=N_POINTS, noise=NOISE,
+                                      outlier_offset=OUTLIER_OFFSET)
+setups = linefit.ordering_table(setup_curves)
+setups.to_csv(figure_path("fig02_line_fitting_setups", ".csv"), float_format="%.5g")
+print(f"saved {relative(figure_path('fig02_line_fitting_setups', '.csv'))}")
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print(setups.round(3).to_string())
+
+# %%
+fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), sharey=True)
+for ax, (n_outliers, group) in zip(axes, setup_curves.groupby("n_outliers")):
+    for (residual, power), curve in group.groupby(["residual", "power"]):
+        ax.plot(curve.iteration, curve["median"], color=POWER_COLORS[power],
+                ls="-" if residual == "vertical" else "--",
+                label=f"cos$^{power}$, {residual}" if ax is axes[0] else None)
+    plotting.decorate(ax, title=f"{n_outliers} outliers of {N_POINTS}",
+                      xlabel="iteration of the weight loop", yscale="log", xscale="symlog",
+                      xlim=(0, N_ITERATIONS))
+axes[0].set_ylabel("median Σ distance between the lines")
+axes[0].legend(fontsize=7, ncol=2)
+fig.suptitle("Fig. 2 under other setups (solid: vertical residuals, dashed: perpendicular)")
+fig.tight_layout()
+plotting.savefig("fig02_line_fitting_setups");
+
+# %% [markdown]
+# The headline numbers for the claims ledger (paper-like setup: vertical
+# residuals, 10 outliers of 50, the loop run to its end).
+
+# %%
+final = summary["final"]
+best_power = int(final.idxmin())
+measurements.record(
+    "fig02_line_fitting",
+    **{f"final_error_cos{p}": final[p] for p in POWERS},
+    best_power=best_power,
+    **{f"single_reweighting_error_cos{p}": summary.loc[p, "single_reweighting"] for p in POWERS},
+    single_reweighting_best_power=int(summary["single_reweighting"].idxmin()),
+    **{f"lowest_error_cos{p}": summary.loc[p, "lowest"] for p in POWERS},
+    lowest_error_best_power=int(summary["lowest"].idxmin()),
+    final_median_rigid_points=float(summary["final_rigid_points"].min()),
+    final_cos2_beats_cos1_share=float(linefit.win_shares(histories).loc[2, 1]),
+    final_cos2_beats_cos8_share=float(linefit.win_shares(histories).loc[2, 8]),
+    cut_fixed_point_3d_sigma=linefit.fixed_point_cut(3),
+);
+
+# %% [markdown]
+# ## What we found
+#
+# * **The weight loop does not settle at its best fit.** With vertical
+#   residuals and 10 outliers of 50, one re-weighting removes most of the
+#   outliers' pull (median error 17.5 → 2.7–3.8). The error is lowest after
+#   3–8 iterations (cos 0.59, cos² 0.86, cos⁴ 1.29, cos⁸ 2.01) and then grows
+#   again while the rigid set shrinks to two points; the loop ends at 1.54
+#   (cos²) to 2.03 (cos⁸), up to 2.6 times its lowest value. A line without
+#   any outliers collapses to two points the same way.
+# * **Why:** WCME's cut at twice the mean residual is stable for 3-D residual
+#   norms (fixed point 3.11 σ; WCME on the undeformed 3-D test model keeps
+#   97.8 % of the vertices) but not for 1-D residuals, whose absolute values
+#   have their density's mode at zero: the cut falls in every iteration
+#   (1.60 σ → 0.43 σ after 30 iterations on pure noise, before any refitting).
+# * **Does the paper's ordering hold?** It depends on where the loop stops:
+#   * after **one re-weighting with 10 or 20 outliers of 50**: yes, cos² is
+#     best, cos⁴ and cos close, cos⁸ worst (cos² beats cos in 65 % of paired
+#     trials, cos⁸ in 94 %). With 5 outliers: no, cos is best (0.67 against
+#     1.11 for cos²);
+#   * at the **lowest point of the loop** (iterations 3–8): the opposite of
+#     the paper, cos best and the error rising with the power;
+#   * at the **end of the loop** (the paper's stopping rule): the medians
+#     follow the paper in every setup tried (cos² lowest), but cos, cos² and
+#     cos⁴ differ by less than 0.2 on about 1.5 and often tie exactly (same
+#     two final points; cos² beats cos in 52 % of trials, loses in 40 %); only
+#     cos⁸ is clearly worse. The recorded `best_power` (2) is this weak
+#     ordering, at an error two to three times the loop's own minimum.
+# * Perpendicular residuals change none of this: they too are one number per
+#   point.
+
+# %%
+# NBVAL_IGNORE_OUTPUT
+import platform  # noqa: E402
+
+import pandas  # noqa: E402
+import scipy  # noqa: E402
+
+print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
+      f"pandas {pandas.__version__}, wcme {wcme.__version__}")
