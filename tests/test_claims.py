@@ -1,0 +1,182 @@
+"""The claims ledger: its columns, the verdict rules on made-up numbers, missing measurements."""
+import math
+
+import pytest
+from hypothesis import given, strategies as st
+
+from wcme import claims
+from wcme.claims import Threshold, WithinFactor
+
+
+def made_up_measurements():
+    """A complete, invented set of recorded measurements (no notebook has to have run)."""
+    table1 = {"model_width_m": 0.2, "model_height_m": 0.3, "n_seeds": 3,
+              "gauss_newton_gap_deg": {"1": 0.01, "2": 1e-6, "3": 1e-9}}
+    for method in ("wcme", "oracle"):
+        for stat, scale in (("mean", 1.0), ("max", 4.0)):
+            for column, value in (("rot_x_deg", 0.012), ("rot_y_deg", 0.013), ("rot_z_deg", 0.009),
+                                  ("tran_x_m", 6e-5), ("tran_y_m", 6e-5), ("tran_z_m", 7e-5)):
+                factor = 1.0 if method == "wcme" else 0.9
+                table1[f"{method}_{stat}_{column}"] = value * scale * factor
+    # the paper's maxima are not exactly 4 × the means: put them in where we want "holds"
+    table1.update(wcme_max_rot_x_deg=0.053, wcme_max_rot_y_deg=0.065, wcme_max_rot_z_deg=0.042,
+                  wcme_max_tran_x_m=0.00025, wcme_max_tran_y_m=0.00031, wcme_max_tran_z_m=0.00032)
+    return {
+        "table1_synthetic_errors": table1,
+        "fig02_line_fitting": {"final_error_cos1": 0.5, "final_error_cos2": 0.1,
+                               "final_error_cos4": 0.11, "final_error_cos8": 0.3, "best_power": 2},
+        "fig04_vertex_counts": {"min_vertices_used": 400, "rigid_vertex_count": 315,
+                                "mean_used_at_rest": 640.0, "mean_used_deformed": 520.0},
+        "fig05a_deformation_error": {"wcme_mean_distance_mm": 1.0, "predefined_mean_distance_mm": 1.0,
+                                     "pause_residual_mm": 0.5, "wcme_pose_error_deg": 0.2,
+                                     "predefined_pose_error_deg": 0.3},
+        "fig05b_vertices_used": {"used_in_pauses_mean": 40.0, "used_at_peaks_mean": 20.0,
+                                 "min_used": 12, "n_vertices": 41,
+                                 "min_used_upper_face_fraction": 0.9},
+        "fig06_deformation_map": {"forehead_level": 0.15, "mouth_level": 0.8,
+                                  "max_forehead_level": 0.3},
+        "fig07_eigen_reconstruction": {"error_k1_mm": 1.0, "error_k2_mm": 0.6, "error_k3_mm": 0.42,
+                                       "error_k8_mm": 0.26, "first_k_below_0p3mm": 8},
+        "real_animface_markers": {
+            key: value for clip in claims.REAL_CLIPS for key, value in {
+                f"{clip}_median_angle_to_skull_deg": 0.8, f"{clip}_floor_hits": 0,
+                f"{clip}_min_markers_used": 10, f"{clip}_mean_residual_wcme_mm": 1.0,
+                f"{clip}_mean_residual_skull_mm": 1.1}.items()},
+    }
+
+
+def test_ledger_has_the_columns_and_a_row_for_every_claim():
+    table = claims.ledger(made_up_measurements())
+    assert tuple(table.columns[:6]) == claims.COLUMNS == (
+        "claim", "source", "paper", "measured", "verdict", "notebook")
+    assert len(table) == len(claims.default_claims())
+    assert set(table["verdict"]) <= set(claims.VERDICTS)
+    assert (table["source"] == "Table 1").sum() == 12
+    for source in ("Fig. 2", "Fig. 4", "Fig. 5a", "Fig. 5b", "Fig. 6", "Fig. 7"):
+        assert (table["source"] == source).any(), source
+    assert table["claim"].is_unique
+
+
+def test_the_papers_own_numbers_hold():
+    table = claims.ledger(made_up_measurements())
+    assert (table["verdict"] == "holds").all(), table.loc[table["verdict"] != "holds",
+                                                          ["claim", "measured", "verdict"]]
+
+
+def test_table1_claims_name_the_model_size_they_ran_on():
+    table = claims.ledger(made_up_measurements())
+    rows = table[table["source"] == "Table 1"]
+    assert rows["claim"].str.contains("our model is 0.2 × 0.3 m").all()
+    assert rows["claim"].str.contains("does not give the model's size").all()
+    assert list(rows["paper"][:3]) == ["0.012", "0.013", "0.009"]
+
+
+def test_verdicts_follow_the_numbers():
+    values = made_up_measurements()
+    values["table1_synthetic_errors"]["wcme_mean_rot_x_deg"] = 0.06  # 5x the paper's 0.012
+    values["table1_synthetic_errors"]["wcme_mean_rot_y_deg"] = 0.026  # 2x
+    values["fig07_eigen_reconstruction"]["first_k_below_0p3mm"] = None  # never below
+    values["fig04_vertex_counts"]["min_vertices_used"] = 315  # reaches the rigid count
+    values["fig02_line_fitting"].update(final_error_cos4=0.05, best_power=4)  # cos4 best, cos2 2x
+    table = claims.ledger(values).set_index("claim")
+    verdict = table["verdict"]
+    rot_x = next(c for c in verdict.index if "mean absolute error of rot x" in c)
+    rot_y = next(c for c in verdict.index if "mean absolute error of rot y" in c)
+    assert verdict[rot_x] == "differs" and verdict[rot_y] == "partly"
+    first_k = next(c for c in verdict.index if "from 8 eigenvectors on" in c)
+    assert verdict[first_k] == "differs" and table.loc[first_k, "measured"] == "never"
+    rigid_count = next(c for c in verdict.index if "never falls" in c)
+    assert verdict[rigid_count] == "partly"
+    cos2 = next(c for c in verdict.index if "reaches the lowest error" in c)
+    assert verdict[cos2] == "differs"
+    assert "best p = 4" in table.loc[cos2, "measured"]
+    assert "cos^4 < cos^2" in table.loc[cos2, "measured"]
+
+
+def test_missing_measurements_name_notebook_and_key():
+    values = made_up_measurements()
+    del values["fig07_eigen_reconstruction"]
+    del values["fig04_vertex_counts"]["rigid_vertex_count"]
+    with pytest.raises(claims.MissingMeasurementError) as error:
+        claims.ledger(values)
+    message = str(error.value)
+    assert "fig07_eigen_reconstruction: error_k3_mm" in message
+    assert "fig04_vertex_counts: rigid_vertex_count" in message
+    assert "No measurements at all from fig07_eigen_reconstruction" in message
+    assert "python3 tasks.py figures" in message
+    assert ("fig04_vertex_counts", "rigid_vertex_count") in claims.missing_measurements(values)
+
+
+def test_a_key_used_only_in_the_claim_text_is_required_too():
+    values = made_up_measurements()
+    del values["table1_synthetic_errors"]["model_width_m"]
+    assert ("table1_synthetic_errors", "model_width_m") in claims.missing_measurements(values)
+
+
+def test_markdown_has_every_row_and_states_each_rule():
+    table = claims.ledger(made_up_measurements())
+    text = claims.to_markdown(table)
+    lines = text.splitlines()
+    assert lines[0].startswith("| claim | source | paper | measured | verdict | rule | notebook |")
+    body = [line for line in lines[2:] if line.startswith("| ")]
+    assert len(body) == len(table)
+    n_rules = table["rule"].nunique()
+    for number in range(1, n_rules + 1):
+        assert f"- **R{number}**: " in text
+    assert f"- **R{n_rules + 1}**" not in text
+    assert f"{len(table)} claims: {len(table)} holds, 0 partly, 0 differs." in text
+    with pytest.raises(ValueError, match="no 'rule' column"):
+        claims.to_markdown(table.drop(columns="rule"))
+
+
+def test_markdown_escapes_pipes():
+    table = claims.ledger(made_up_measurements()).head(1).copy()
+    table.loc[0, "claim"] = "a | b"
+    assert "a \\| b" in claims.to_markdown(table)
+
+
+@pytest.mark.parametrize("measured, verdict", [
+    (0.012, "holds"), (0.015, "holds"), (0.0096, "holds"), (0.0151, "partly"), (0.037, "partly"),
+    (0.0038, "partly"), (0.04, "differs"), (0.001, "differs"), (0.0, "differs"), (-1.0, "differs"),
+    (None, "differs"),
+])
+def test_within_factor_rule(measured, verdict):
+    assert WithinFactor(1.25, math.sqrt(10)).verdict(measured, 0.012) == verdict
+
+
+@given(st.floats(1e-6, 1e6), st.floats(1e-6, 1e6))
+def test_within_factor_is_symmetric_in_the_ratio(paper, factor):
+    rule = WithinFactor(1.25, math.sqrt(10))
+    assert rule.verdict(paper * factor, paper) == rule.verdict(paper / factor, paper)
+
+
+def test_threshold_rules():
+    below = Threshold("below", 1.25, 2.0, "ratio")
+    assert [below.verdict(x) for x in (0.5, 1.25, 1.5, 2.0, 2.1, None)] == [
+        "holds", "holds", "partly", "partly", "differs", "differs"]
+    above = Threshold("above", 1.0, 0.9, "ratio", strict=True)
+    assert [above.verdict(x) for x in (1.2, 1.0, 0.95, 0.9, 0.5)] == [
+        "holds", "partly", "partly", "differs", "differs"]
+    assert above.describe() == "ratio: holds if > 1, partly if > 0.9, differs otherwise"
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: Threshold("sideways", 1, 2, "x"), "direction"),
+    (lambda: Threshold("below", 2, 1, "x"), "looser"),
+    (lambda: Threshold("above", 1, 2, "x"), "looser"),
+    (lambda: WithinFactor(2.0, 1.5), "holds <= partly"),
+])
+def test_bad_rules_are_refused(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()
+
+
+def test_rules_describe_themselves():
+    text = claims.PAPER_NUMBER.describe()
+    assert "factor 1.25" in text and "3.16" in text
+    assert "≤ 1.25" in claims.AS_GOOD_AS.describe()
+
+
+def test_format_number():
+    assert [claims.format_number(v) for v in (0.012, 6e-05, 0.0, 1234.5, None, 3)] == [
+        "0.012", "6e-05", "0", "1.23e+03", "none", "3"]

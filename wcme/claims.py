@@ -1,0 +1,536 @@
+"""The claims ledger: every checkable claim of the paper against what the notebooks measured.
+
+Each :class:`Claim` names its source in the paper (figure, table or
+section), the paper's value, the notebook whose recorded measurements
+(:mod:`wcme.measurements`) it reads, a function of those measurements that
+gives the measured value, and a :class:`Rule` that turns measured against
+paper into a verdict, one of :data:`VERDICTS`. Nothing in the ledger is typed
+by hand except the paper's side: the measured values come from
+``figures/measurements/<notebook>.json`` and the verdicts from the rules.
+
+Rules (each prints itself in words, see :meth:`Rule.describe`):
+
+* :class:`WithinFactor` - for a number the paper states: holds when the
+  measured value is within a factor ``holds`` of it (either way), partly
+  within a wider factor ``partly``, differs beyond;
+* :class:`Threshold` - for a stated comparison ("fewer", "never down to",
+  "below 0.3 mm"): holds when the measured value is on the right side of
+  one limit, partly of a looser one, differs otherwise.
+
+:func:`ledger` evaluates every claim (and names every missing notebook or
+key at once), :func:`to_markdown` renders the table and its rules.
+"""
+from __future__ import annotations
+
+import math
+import string
+from dataclasses import dataclass
+from typing import Callable
+
+import pandas as pd
+
+VERDICTS = ("holds", "partly", "differs")
+
+#: Columns of figures/claims.csv.
+COLUMNS = ("claim", "source", "paper", "measured", "verdict", "notebook")
+
+
+class MissingMeasurementError(LookupError):
+    """A claim needs a measurement that no notebook has recorded (yet)."""
+
+
+def format_number(value, digits: int = 3) -> str:
+    """A number to ``digits`` significant digits, without trailing noise (``0.012``, ``1.5e-05``)."""
+    if value is None:
+        return "none"
+    if isinstance(value, (bool, str)):
+        return str(value)
+    value = float(value)
+    if not math.isfinite(value):
+        return str(value)
+    if value == 0:
+        return "0"
+    return f"{value:.{digits}g}"
+
+
+def _check_number(value, what):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{what} must be a number; got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Rule:
+    """How a verdict is decided from the measured value (and the paper's value)."""
+
+    def verdict(self, measured, paper) -> str:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def describe(self) -> str:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class WithinFactor(Rule):
+    """Measured against a number the paper gives, as a ratio either way.
+
+    ``factor = max(measured / paper, paper / measured)`` (both positive):
+    holds when ``factor <= holds``, partly when ``factor <= partly``, differs
+    otherwise (and when the measured value is missing or not positive).
+    """
+
+    holds: float = 1.25
+    partly: float = math.sqrt(10.0)
+
+    def __post_init__(self):
+        if not 1 <= self.holds <= self.partly:
+            raise ValueError(f"need 1 <= holds <= partly; got holds={self.holds}, partly={self.partly}")
+
+    def verdict(self, measured, paper) -> str:
+        paper = _check_number(paper, "the paper's value of a WithinFactor claim")
+        if paper <= 0:
+            raise ValueError(f"the paper's value {paper!r} must be positive to compare ratios")
+        if measured is None:
+            return "differs"
+        measured = _check_number(measured, "the measured value")
+        if not measured > 0:
+            return "differs"
+        # the limits are inclusive, with room for round-off (0.012 / 0.0096 is 1.25 + 2e-16)
+        factor = max(measured / paper, paper / measured) * (1 - 1e-12)
+        if factor <= self.holds:
+            return "holds"
+        return "partly" if factor <= self.partly else "differs"
+
+    def describe(self) -> str:
+        wide = ("√10 ≈ 3.16, the same order of magnitude" if math.isclose(self.partly, math.sqrt(10))
+                else format_number(self.partly))
+        return (f"holds if the measured value is within a factor {format_number(self.holds)} of the "
+                f"paper's (either way), partly if within a factor {wide}, differs otherwise")
+
+
+@dataclass(frozen=True)
+class Threshold(Rule):
+    """A stated comparison of the measured value with fixed limits.
+
+    ``direction="below"``: holds when ``measured <= holds`` (``<`` when
+    ``strict``), partly when ``measured <= partly``, differs otherwise.
+    ``direction="above"``: the same with ``>=`` (``>``). A missing (None)
+    measured value differs. ``meaning`` says in words what is compared.
+    """
+
+    direction: str
+    holds: float
+    partly: float
+    meaning: str
+    strict: bool = False
+
+    def __post_init__(self):
+        if self.direction not in ("below", "above"):
+            raise ValueError(f"direction={self.direction!r} must be 'below' or 'above'")
+        looser = self.partly >= self.holds if self.direction == "below" else self.partly <= self.holds
+        if not looser:
+            raise ValueError(f"the partly limit {self.partly} must be looser than the holds limit "
+                             f"{self.holds} for direction={self.direction!r}")
+
+    def _passes(self, measured, limit):
+        if self.direction == "below":
+            return measured < limit if self.strict else measured <= limit
+        return measured > limit if self.strict else measured >= limit
+
+    def verdict(self, measured, paper=None) -> str:
+        if measured is None:
+            return "differs"
+        measured = _check_number(measured, "the measured value")
+        if self._passes(measured, self.holds):
+            return "holds"
+        return "partly" if self._passes(measured, self.partly) else "differs"
+
+    def describe(self) -> str:
+        sign = {("below", False): "≤", ("below", True): "<",
+                ("above", False): "≥", ("above", True): ">"}[(self.direction, self.strict)]
+        partly = (f", partly if {sign} {format_number(self.partly)}"
+                  if self.partly != self.holds else "")
+        return (f"{self.meaning}: holds if {sign} {format_number(self.holds)}{partly}, "
+                "differs otherwise")
+
+
+def _fields(template: str) -> list[str]:
+    return [name for _, name, _, _ in string.Formatter().parse(template) if name]
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One checkable claim of the paper.
+
+    Attributes
+    ----------
+    claim : str
+        The claim in our words; ``{key}`` placeholders are filled from the
+        notebook's measurements (e.g. the model size Table 1 was run with).
+    source : str
+        Where the paper makes it ("Table 1", "Fig. 7", "Sec. 2.1").
+    paper : float or str
+        The paper's value: a number the rule compares with, or words.
+    notebook : str
+        Stem of the notebook whose measurements are read.
+    keys : tuple of str
+        The measurement keys ``measure`` reads (checked before measuring).
+    measure : callable
+        ``measure(values) -> number or None``, ``values`` the notebook's dict.
+    rule : Rule
+    show : callable, optional
+        ``show(values) -> str``: how the measured value is written in the
+        ledger; by default the number to 3 significant digits.
+    """
+
+    claim: str
+    source: str
+    paper: float | str
+    notebook: str
+    keys: tuple
+    measure: Callable
+    rule: Rule
+    show: Callable | None = None
+
+    def required_keys(self) -> tuple:
+        """Every key this claim reads, including those of the claim text."""
+        return tuple(dict.fromkeys((*self.keys, *_fields(self.claim))))
+
+    def evaluate(self, values: dict) -> dict:
+        """The ledger row of this claim from the notebook's measurements ``values``."""
+        measured = self.measure(values)
+        return {
+            "claim": self.claim.format_map(values),
+            "source": self.source,
+            "paper": self.paper if isinstance(self.paper, str) else format_number(self.paper),
+            "measured": self.show(values) if self.show else format_number(measured),
+            "verdict": self.rule.verdict(measured, self.paper if not isinstance(self.paper, str) else None),
+            "notebook": self.notebook,
+        }
+
+
+# --- the claims ---------------------------------------------------------------------------
+
+#: A number the paper states: within 25 % holds, within the same order of magnitude partly.
+PAPER_NUMBER = WithinFactor(holds=1.25, partly=math.sqrt(10.0))
+
+#: "About as good as": our error at most 25 % above the other's holds, at most twice partly.
+AS_GOOD_AS = Threshold("below", 1.25, 2.0, "ratio of WCME's error to the other method's")
+
+#: "Fewer": the ratio at most 0.99 (at least 1 % fewer) holds, below 1 partly.
+FEWER = Threshold("below", 0.99, 1.0, "ratio of vertex counts (deformed or peak / rest or pause)")
+
+TABLE1_NOTEBOOK = "table1_synthetic_errors"
+#: Table 1 of the paper: (column key, label, mean, max).
+TABLE1 = (
+    ("rot_x_deg", "rot x [deg]", 0.012, 0.053),
+    ("rot_y_deg", "rot y [deg]", 0.013, 0.065),
+    ("rot_z_deg", "rot z [deg]", 0.009, 0.042),
+    ("tran_x_m", "tran x [m]", 0.00006, 0.00025),
+    ("tran_y_m", "tran y [m]", 0.00006, 0.00031),
+    ("tran_z_m", "tran z [m]", 0.00007, 0.00032),
+)
+ROTATION_AXES = ("rot_x_deg", "rot_y_deg", "rot_z_deg")
+REAL_CLIPS = ("jaw", "cheeks", "eyebrows")
+POWERS = (1, 2, 4, 8)
+
+
+def _key(name):
+    return lambda values: values[name]
+
+
+def _ratio(top, bottom):
+    return lambda values: values[top] / values[bottom]
+
+
+def _table1_claims():
+    claims = []
+    for stat, position, word in (("mean", 2, "mean"), ("max", 3, "maximum")):
+        for entry in TABLE1:
+            column, label = entry[0], entry[1]
+            key = f"wcme_{stat}_{column}"
+            claims.append(Claim(
+                claim=(f"Synthetic test, WCME's {word} absolute error of {label} (our model is "
+                       "{model_width_m:g} × {model_height_m:g} m; the paper does not give the "
+                       "model's size, and rotation errors scale with 1/size)"),
+                source="Table 1", paper=entry[position], notebook=TABLE1_NOTEBOOK, keys=(key,),
+                measure=_key(key), rule=PAPER_NUMBER))
+    return claims
+
+
+def _mean_wcme_rotation_error(values):
+    return sum(values[f"wcme_mean_{axis}"] for axis in ROTATION_AXES) / len(ROTATION_AXES)
+
+
+def _gauss_newton_measure(values):
+    return values["gauss_newton_gap_deg"]["2"] / _mean_wcme_rotation_error(values)
+
+
+def _gauss_newton_show(values):
+    gaps = values["gauss_newton_gap_deg"]
+    passes = ", ".join(f"{k} pass{'es' if k != '1' else ''}: {format_number(gaps[k])}°"
+                       for k in sorted(gaps, key=int))
+    return (f"{format_number(_gauss_newton_measure(values))} (max gap to closed form {passes}; "
+            f"WCME's mean error {format_number(_mean_wcme_rotation_error(values))}°)")
+
+
+def _oracle_ratio(values):
+    ratios = [values[f"wcme_mean_{axis}"] / values[f"oracle_mean_{axis}"] for axis in ROTATION_AXES]
+    return sum(ratios) / len(ratios)
+
+
+def _line_errors(values):
+    return {p: values[f"final_error_cos{p}"] for p in POWERS}
+
+
+def _cos2_to_best(values):
+    errors = _line_errors(values)
+    return errors[2] / min(errors.values())
+
+
+def _ordering(values):
+    errors = _line_errors(values)
+    order = sorted(errors, key=errors.get)
+    return " < ".join(f"cos^{p}" if p != 1 else "cos" for p in order)
+
+
+def _cos2_to_best_show(values):
+    return (f"{format_number(_cos2_to_best(values))} (best p = {values['best_power']}; "
+            f"{_ordering(values)})")
+
+
+def _extremes_over_cos2(values):
+    errors = _line_errors(values)
+    return min(errors[1], errors[8]) / errors[2]
+
+
+def _first_k_show(values):
+    k = values["first_k_below_0p3mm"]
+    return "never" if k is None else f"k = {k}"
+
+
+def _real_capture_claims():
+    claims = []
+    notebook = "real_animface_markers"
+    for clip in REAL_CLIPS:
+        angle = f"{clip}_median_angle_to_skull_deg"
+        claims.append(Claim(
+            claim=(f"Real capture, {clip} clip: WCME's head rotation agrees with a fit on the skull "
+                   "markers (a predefined rigid set), median angle between them in degrees"),
+            source="Fig. 5a, Sec. 3", paper="similar to a predefined set (≈ 1° expected)",
+            notebook=notebook, keys=(angle,), measure=_key(angle),
+            rule=Threshold("below", 1.0, 3.0, "median angle in degrees")))
+        wcme_key, skull_key = f"{clip}_mean_residual_wcme_mm", f"{clip}_mean_residual_skull_mm"
+        claims.append(Claim(
+            claim=(f"Real capture, {clip} clip: WCME's mean marker residual after compensation is "
+                   "about that of the skull-marker fit (ratio WCME / skull markers)"),
+            source="Fig. 5a, Sec. 3", paper="almost similar (ratio ≈ 1)", notebook=notebook,
+            keys=(wcme_key, skull_key), measure=_ratio(wcme_key, skull_key), rule=AS_GOOD_AS,
+            show=lambda v, w=wcme_key, s=skull_key: (
+                f"{format_number(v[w] / v[s])} ({format_number(v[w])} / {format_number(v[s])} mm)")))
+    return claims
+
+
+def default_claims() -> list[Claim]:
+    """Every claim of the ledger, in the paper's order."""
+    claims = _table1_claims()
+    claims += [
+        Claim(
+            claim=("WCME picks the rigid vertices by itself: its mean rotation error on the "
+                   "synthetic test is about that of a fit on the truly rigid vertices "
+                   "(ratio WCME / oracle, mean over the three axes)"),
+            source="Sec. 2.1-2.2", paper="implied (ratio ≈ 1)", notebook=TABLE1_NOTEBOOK,
+            keys=tuple(f"{m}_mean_{a}" for m in ("wcme", "oracle") for a in ROTATION_AXES),
+            measure=_oracle_ratio, rule=AS_GOOD_AS),
+        Claim(
+            claim=("Two Gauss-Newton passes of the linearised solver suffice: the largest rotation "
+                   "gap to the closed-form solve, relative to WCME's mean rotation error"),
+            source="Sec. 2.1", paper="2 passes suffice", notebook=TABLE1_NOTEBOOK,
+            keys=("gauss_newton_gap_deg", *(f"wcme_mean_{a}" for a in ROTATION_AXES)),
+            measure=_gauss_newton_measure,
+            rule=Threshold("below", 0.1, 1.0, "gap at 2 passes / WCME's mean error"),
+            show=_gauss_newton_show),
+        Claim(
+            claim=("Line fitting: cos² weighting reaches the lowest error of cos, cos², cos⁴, cos⁸ "
+                   "(cos⁴ about as low); ratio of cos²'s final error to the lowest"),
+            source="Fig. 2", paper="cos² lowest (cos⁴ similar)", notebook="fig02_line_fitting",
+            keys=(*(f"final_error_cos{p}" for p in POWERS), "best_power"),
+            measure=_cos2_to_best,
+            rule=Threshold("below", 1.0, 1.25, "cos² error / lowest error"),
+            show=_cos2_to_best_show),
+        Claim(
+            claim=("Line fitting: the flattest (cos) and the steepest (cos⁸) weighting both end "
+                   "above cos²; the lower of their final errors over cos²'s"),
+            source="Fig. 2", paper="cos and cos⁸ worse", notebook="fig02_line_fitting",
+            keys=tuple(f"final_error_cos{p}" for p in POWERS),
+            measure=_extremes_over_cos2,
+            rule=Threshold("above", 1.0, 0.8, "min(cos, cos⁸ error) / cos² error", strict=True)),
+        Claim(
+            claim=("Fewer vertices are used while the model deforms than at rest "
+                   "(mean used while deformed / at rest)"),
+            source="Fig. 4", paper="fewer under deformation", notebook="fig04_vertex_counts",
+            keys=("mean_used_deformed", "mean_used_at_rest"),
+            measure=_ratio("mean_used_deformed", "mean_used_at_rest"), rule=FEWER,
+            show=lambda v: (f"{format_number(v['mean_used_deformed'] / v['mean_used_at_rest'])} "
+                            f"({format_number(v['mean_used_deformed'], 4)} / "
+                            f"{format_number(v['mean_used_at_rest'], 4)})")),
+        Claim(
+            claim=("The number of vertices used never falls to the number of truly rigid vertices "
+                   "(fewest used / rigid count)"),
+            source="Fig. 4", paper="never reached", notebook="fig04_vertex_counts",
+            keys=("min_vertices_used", "rigid_vertex_count"),
+            measure=_ratio("min_vertices_used", "rigid_vertex_count"),
+            rule=Threshold("above", 1.0, 0.9, "fewest used / rigid count", strict=True),
+            show=lambda v: (f"{format_number(v['min_vertices_used'] / v['rigid_vertex_count'])} "
+                            f"({v['min_vertices_used']} / {v['rigid_vertex_count']})")),
+        Claim(
+            claim=("WCME is about as good as a predefined set of rigid points: mean vertex distance "
+                   "after compensation (ratio WCME / predefined set)"),
+            source="Fig. 5a", paper="almost similar (ratio ≈ 1)", notebook="fig05a_deformation_error",
+            keys=("wcme_mean_distance_mm", "predefined_mean_distance_mm"),
+            measure=_ratio("wcme_mean_distance_mm", "predefined_mean_distance_mm"), rule=AS_GOOD_AS,
+            show=lambda v: (
+                f"{format_number(v['wcme_mean_distance_mm'] / v['predefined_mean_distance_mm'])} "
+                f"({format_number(v['wcme_mean_distance_mm'])} / "
+                f"{format_number(v['predefined_mean_distance_mm'])} mm)")),
+        Claim(
+            claim=("WCME is about as good as a predefined set of rigid points: mean rotation error "
+                   "against the true head pose (ratio WCME / predefined set)"),
+            source="Fig. 5a", paper="almost similar (ratio ≈ 1)", notebook="fig05a_deformation_error",
+            keys=("wcme_pose_error_deg", "predefined_pose_error_deg"),
+            measure=_ratio("wcme_pose_error_deg", "predefined_pose_error_deg"), rule=AS_GOOD_AS,
+            show=lambda v: (
+                f"{format_number(v['wcme_pose_error_deg'] / v['predefined_pose_error_deg'])} "
+                f"({format_number(v['wcme_pose_error_deg'])}° / "
+                f"{format_number(v['predefined_pose_error_deg'])}°)")),
+        Claim(
+            claim=("Most vertices are used in pauses, fewest at peaks of deformation "
+                   "(mean used at peaks / in pauses)"),
+            source="Fig. 5b", paper="max in pauses, min at peaks", notebook="fig05b_vertices_used",
+            keys=("used_at_peaks_mean", "used_in_pauses_mean"),
+            measure=_ratio("used_at_peaks_mean", "used_in_pauses_mean"), rule=FEWER,
+            show=lambda v: (f"{format_number(v['used_at_peaks_mean'] / v['used_in_pauses_mean'])} "
+                            f"({format_number(v['used_at_peaks_mean'], 4)} / "
+                            f"{format_number(v['used_in_pauses_mean'], 4)})")),
+        Claim(
+            claim=("The vertices still used at the fewest lie on the forehead "
+                   "(share of them on the forehead / upper face)"),
+            source="Fig. 5b", paper="on the forehead", notebook="fig05b_vertices_used",
+            keys=("min_used_upper_face_fraction",), measure=_key("min_used_upper_face_fraction"),
+            rule=Threshold("above", 0.8, 0.5, "share on the upper face")),
+        Claim(
+            claim=("Even the forehead vertices deform (mean normalised deformation level of the "
+                   "forehead vertices, 1 = the most deformed vertex)"),
+            source="Fig. 6", paper="some deformation", notebook="fig06_deformation_map",
+            keys=("forehead_level",), measure=_key("forehead_level"),
+            rule=Threshold("above", 0.1, 0.03, "forehead level")),
+        Claim(
+            claim=("The deformation concentrates around the mouth and cheeks "
+                   "(mean level of the mouth vertices / of the forehead vertices)"),
+            source="Fig. 6, Sec. 3", paper="mouth and cheeks most", notebook="fig06_deformation_map",
+            keys=("mouth_level", "forehead_level"), measure=_ratio("mouth_level", "forehead_level"),
+            rule=Threshold("above", 2.0, 1.0, "mouth level / forehead level", strict=True)),
+        Claim(
+            claim="Mean reconstruction error per vertex from the first 3 eigenvectors, mm",
+            source="Fig. 7", paper=0.42, notebook="fig07_eigen_reconstruction",
+            keys=("error_k3_mm",), measure=_key("error_k3_mm"), rule=PAPER_NUMBER),
+        Claim(
+            claim="Mean reconstruction error per vertex from the first 8 eigenvectors, mm",
+            source="Fig. 7", paper=0.26, notebook="fig07_eigen_reconstruction",
+            keys=("error_k8_mm",), measure=_key("error_k8_mm"), rule=PAPER_NUMBER),
+        Claim(
+            claim=("The mean reconstruction error is below 0.3 mm from 8 eigenvectors on "
+                   "(the fewest eigenvectors that reach it)"),
+            source="Fig. 7, Sec. 3", paper="k = 8", notebook="fig07_eigen_reconstruction",
+            keys=("first_k_below_0p3mm",), measure=_key("first_k_below_0p3mm"),
+            rule=Threshold("below", 8, 16, "fewest eigenvectors below 0.3 mm"), show=_first_k_show),
+    ]
+    claims += _real_capture_claims()
+    return claims
+
+
+# --- evaluation and output ----------------------------------------------------------------
+
+def missing_measurements(measurements: dict, claims=None) -> list[tuple[str, str]]:
+    """The (notebook, key) pairs the claims need and ``measurements`` lacks, in claim order."""
+    claims = default_claims() if claims is None else claims
+    missing = []
+    for claim in claims:
+        values = measurements.get(claim.notebook)
+        for key in claim.required_keys():
+            if (values is None or key not in values) and (claim.notebook, key) not in missing:
+                missing.append((claim.notebook, key))
+    return missing
+
+
+def ledger(measurements: dict, claims=None) -> pd.DataFrame:
+    """Evaluate every claim against the recorded measurements.
+
+    Parameters
+    ----------
+    measurements : dict
+        ``{notebook stem: {key: value}}``, as :func:`wcme.measurements.load` returns.
+    claims : list of Claim, optional
+        Default :func:`default_claims`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per claim with the columns :data:`COLUMNS` (numbers written
+        to 3 significant digits) and a ``rule`` column with the rule in words.
+
+    Raises
+    ------
+    MissingMeasurementError
+        Naming every notebook and key that is missing, and what to run.
+    """
+    claims = default_claims() if claims is None else claims
+    missing = missing_measurements(measurements, claims)
+    if missing:
+        absent = sorted({notebook for notebook, _ in missing if notebook not in measurements})
+        lines = [f"  {notebook}: {key}" for notebook, key in missing]
+        hint = (f" No measurements at all from {', '.join(absent)} "
+                f"(figures/measurements/<notebook>.json missing)." if absent else "")
+        raise MissingMeasurementError(
+            f"the claims ledger needs {len(missing)} measurement(s) that no notebook has recorded:\n"
+            + "\n".join(lines) + f"\n{hint} Run those notebooks first (python3 tasks.py figures "
+            "runs them all, the ledger last).")
+    rows = []
+    for claim in claims:
+        row = claim.evaluate(measurements[claim.notebook])
+        row["rule"] = claim.rule.describe()
+        rows.append(row)
+    return pd.DataFrame(rows, columns=[*COLUMNS, "rule"])
+
+
+def verdict_counts(table: pd.DataFrame) -> pd.Series:
+    """How many claims hold, partly hold and differ."""
+    return table["verdict"].value_counts().reindex(list(VERDICTS), fill_value=0)
+
+
+def _cell(text) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def to_markdown(table: pd.DataFrame) -> str:
+    """The ledger as a Markdown table, followed by the verdict rules it used.
+
+    Each distinct rule gets a number (R1, R2 ...) in order of first use; the
+    table's ``rule`` column refers to it and the section below states it.
+    """
+    if "rule" not in table.columns:
+        raise ValueError("the table has no 'rule' column; pass the output of claims.ledger()")
+    numbers: dict[str, str] = {}
+    for text in table["rule"]:
+        numbers.setdefault(text, f"R{len(numbers) + 1}")
+    header = ["claim", "source", "paper", "measured", "verdict", "rule", "notebook"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    for _, row in table.iterrows():
+        cells = [row["claim"], row["source"], row["paper"], row["measured"], f"**{row['verdict']}**",
+                 numbers[row["rule"]], f"`{row['notebook']}`"]
+        lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
+    counts = verdict_counts(table)
+    lines += ["", f"{len(table)} claims: " + ", ".join(f"{n} {v}" for v, n in counts.items()) + ".",
+              "", "Verdict rules (computed from the measured numbers, never typed):", ""]
+    lines += [f"- **{number}**: {text}." for text, number in numbers.items()]
+    return "\n".join(lines) + "\n"
