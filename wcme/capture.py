@@ -32,6 +32,7 @@ import csv
 import glob
 import math
 import re
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -447,6 +448,24 @@ def _ezc3d():
     return ezc3d
 
 
+def _c3d_declared_frames(path: Path) -> int | None:
+    """Frame count in the raw C3D header (ezc3d reports what it could read instead).
+
+    None when the header cannot be decoded; 16-bit header fields saturate on
+    very long captures, which only makes the truncation check lenient.
+    """
+    try:
+        with path.open("rb") as handle:
+            header = handle.read(512)
+            handle.seek((header[0] - 1) * 512)
+            parameter_header = handle.read(4)
+        endian = ">" if parameter_header[3] - 83 == 3 else "<"  # 3 = MIPS (big-endian)
+        first, last = struct.unpack(endian + "HH", header[6:10])
+    except (OSError, IndexError, struct.error):
+        return None
+    return last - first + 1 if last >= first else None
+
+
 def read_c3d(path, *, units: str | None = None) -> Capture:
     """Read the 3-D points of a C3D file with ezc3d.
 
@@ -478,8 +497,8 @@ def read_c3d(path, *, units: str | None = None) -> Capture:
     if data.ndim != 3 or data.shape[1] == 0:
         raise _fail(path, "holds no 3-D points")
     header = c3d["header"]["points"]
-    declared = int(header["last_frame"]) - int(header["first_frame"]) + 1
-    if data.shape[2] < declared:
+    declared = _c3d_declared_frames(path)
+    if declared is not None and data.shape[2] < declared:
         raise _fail(path, f"holds {data.shape[2]} frames but its header declares {declared} "
                           "(truncated file?)")
     labels = list(point["LABELS"]["value"])
@@ -601,7 +620,7 @@ def write_trc(path, capture: Capture, *, units: str = "mm") -> Path:
     values = capture.points / scale
     for f, time in enumerate(capture.times):
         cells = ["" if not math.isfinite(v) else repr(float(v)) for v in values[f].ravel()]
-        lines.append(f"{f + 1}\t{time!r}\t" + "\t".join(cells))
+        lines.append(f"{f + 1}\t{float(time)!r}\t" + "\t".join(cells))
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
 

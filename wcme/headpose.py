@@ -5,9 +5,9 @@ compared with each other and by how plausible their tracks are:
 
 * :func:`rotation_angle_between` - per-frame angle between two estimates;
 * :func:`pose_angles` - the head pose as Euler angles per frame;
-* :func:`high_frequency_rms` - the jitter of a track: the RMS of its content
-  above a cutoff frequency (a real head moves smoothly, so energy at high
-  frequencies is mostly estimation noise);
+* :func:`high_frequency_rms` - the jitter of a track: the RMS of what a
+  high-pass filter lets through (a real head moves smoothly, so energy at
+  high frequencies is mostly estimation noise);
 * :func:`estimate_without_floor` - the paper's WCME loop as printed, with no
   floor on the rigid set, to show what the floor in :func:`wcme.estimate`
   prevents.
@@ -66,14 +66,15 @@ def pose_angles(result: MotionEstimate, *, seq: str = "xyz") -> np.ndarray:
 
 
 def high_frequency_rms(tracks, frame_rate: float, *, cutoff_hz: float = 5.0,
-                       detrend: bool = True) -> np.ndarray:
+                       order: int = 4) -> np.ndarray:
     """RMS of the part of each track above ``cutoff_hz`` (the track's jitter).
 
-    The track (minus its mean, and its straight line from first to last
-    sample when ``detrend``, so the jump between the ends does not leak into
-    high frequencies) is transformed with a real FFT; by Parseval's theorem,
-    the square root of the summed one-sided power above the cutoff is the
-    RMS of the high-pass-filtered track.
+    Each track's straight-line trend is removed, then it is high-pass
+    filtered with a Butterworth filter of ``order`` run forwards and
+    backwards (zero phase, :func:`scipy.signal.sosfiltfilt`), and the RMS of
+    what passes is returned. A head moving smoothly leaves
+    little above a few hertz, so this is mostly estimation noise. Constant
+    offsets and straight drifts do not pass.
 
     Parameters
     ----------
@@ -81,35 +82,31 @@ def high_frequency_rms(tracks, frame_rate: float, *, cutoff_hz: float = 5.0,
         Evenly sampled tracks (e.g. Euler angles in degrees), no NaN.
     frame_rate : float, Hz
     cutoff_hz : float, Hz
-        Frequencies strictly above this count as jitter. Default 5 Hz: head
+        Corner frequency of the high-pass filter. Default 5 Hz: the head
         movements of a performer doing facial exercises are slower.
-    detrend : bool
+    order : int
+        Order of the Butterworth filter (applied twice).
 
     Returns
     -------
     (K,) array (a float for a 1-D track), in the unit of ``tracks``.
     """
+    from scipy.signal import butter, detrend, sosfiltfilt
+
     tracks = np.asarray(tracks, float)
     single = tracks.ndim == 1
     tracks = tracks[:, None] if single else tracks
-    if tracks.ndim != 2 or tracks.shape[0] < 4:
-        raise ValueError(f"tracks have shape {tracks.shape}; pass (F,) or (F, K) with F >= 4")
+    if tracks.ndim != 2 or tracks.shape[0] < 16 * int(order):
+        raise ValueError(f"tracks have shape {tracks.shape}; pass (F,) or (F, K) with at least "
+                         f"{16 * int(order)} frames")
     if not np.isfinite(tracks).all():
         raise ValueError("tracks hold NaN or infinite values; fill or drop them first")
-    if not (frame_rate > 0 and 0 <= cutoff_hz < frame_rate / 2):
-        raise ValueError(f"cutoff_hz={cutoff_hz} must lie in [0, {frame_rate / 2}) (the Nyquist "
+    if not (frame_rate > 0 and 0 < cutoff_hz < frame_rate / 2):
+        raise ValueError(f"cutoff_hz={cutoff_hz} must lie in (0, {frame_rate / 2}) (the Nyquist "
                          f"frequency of frame_rate={frame_rate} Hz)")
-    n = tracks.shape[0]
-    centred = tracks - tracks.mean(axis=0)
-    if detrend:
-        ramp = np.linspace(0.0, 1.0, n)[:, None]
-        centred = centred - (centred[0] + ramp * (centred[-1] - centred[0]))
-        centred = centred - centred.mean(axis=0)
-    spectrum = np.fft.rfft(centred, axis=0)
-    frequencies = np.fft.rfftfreq(n, 1.0 / frame_rate)
-    power = np.abs(spectrum) ** 2 / n ** 2
-    power[1: (n + 1) // 2] *= 2  # one-sided: every bin but 0 (and Nyquist for even n) twice
-    rms = np.sqrt(power[frequencies > cutoff_hz].sum(axis=0))
+    sections = butter(int(order), cutoff_hz, btype="highpass", fs=frame_rate, output="sos")
+    high = sosfiltfilt(sections, detrend(tracks, axis=0, type="linear"), axis=0)
+    rms = np.sqrt(np.mean(high ** 2, axis=0))
     return float(rms[0]) if single else rms
 
 
