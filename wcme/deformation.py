@@ -122,11 +122,14 @@ class BasisShapes:
         k = int(k)
         if not 0 <= k <= self.shapes.shape[0]:
             raise ValueError(f"k={k} must lie between 0 and {self.shapes.shape[0]} (the rank)")
-        flat = self.coefficients[:, :k] @ self.shapes[:k].reshape(k, -1)
+        flat = self.coefficients[:, :k] @ self.shapes[:k].reshape(k, self.mean.size)
         return self.mean[None] + flat.reshape((-1,) + self.mean.shape)
 
 
-def basis_shapes(deformation, *, centre: bool = False) -> BasisShapes:
+BASIS_METHODS = ("svd", "gram")
+
+
+def basis_shapes(deformation, *, centre: bool = False, method: str = "svd") -> BasisShapes:
     """Basis shapes of a deformation sequence by singular value decomposition.
 
     Parameters
@@ -136,7 +139,17 @@ def basis_shapes(deformation, *, centre: bool = False) -> BasisShapes:
         Subtract the mean deformation first (PCA). The default, False,
         decomposes the deformation relative to the reference (neutral) shape
         itself, so ``k = 0`` is the neutral face.
+    method : {"svd", "gram"}
+        ``"svd"`` (default): LAPACK's SVD of the ``(F, 3N)`` matrix.
+        ``"gram"``: eigen-decomposition of the smaller of its two Gram
+        matrices, several times faster for thousands of frames; the shapes
+        agree with the SVD's to round-off except for singular values below
+        about 1e-7 of the largest, which are dropped (so the rank may be
+        lower), and the reconstruction at full rank is still exact to
+        round-off.
     """
+    if method not in BASIS_METHODS:
+        raise ValueError(f"method={method!r} is not known; use one of {BASIS_METHODS}")
     deformation = np.asarray(deformation, float)
     if deformation.ndim != 3 or deformation.shape[2] != 3:
         raise ValueError(f"deformation has shape {deformation.shape}; it must be (F, N, 3)")
@@ -146,9 +159,28 @@ def basis_shapes(deformation, *, centre: bool = False) -> BasisShapes:
     n_frames, n_points, _ = deformation.shape
     flat = deformation.reshape(n_frames, -1)
     mean = flat.mean(axis=0) if centre else np.zeros(flat.shape[1])
-    u, s, vt = np.linalg.svd(flat - mean, full_matrices=False)
+    if method == "svd":
+        u, s, vt = np.linalg.svd(flat - mean, full_matrices=False)
+    else:
+        u, s, vt = _gram_svd(flat - mean)
     return BasisShapes(mean=mean.reshape(n_points, 3), shapes=vt.reshape(-1, n_points, 3),
                        singular_values=s, coefficients=u * s, centred=centre)
+
+
+def _gram_svd(matrix, relative_floor=1e-7):
+    """Thin SVD of ``matrix`` from the eigen-decomposition of its smaller Gram matrix."""
+    tall = matrix.shape[0] >= matrix.shape[1]
+    work = matrix.T if tall else matrix                  # rows <= columns
+    eigenvalues, vectors = np.linalg.eigh(work @ work.T)
+    order = np.argsort(eigenvalues)[::-1]
+    eigenvalues, vectors = eigenvalues[order], vectors[:, order]
+    singular = np.sqrt(np.clip(eigenvalues, 0.0, None))
+    keep = singular > relative_floor * (singular[0] if singular.size else 0.0)
+    singular, vectors = singular[keep], vectors[:, keep]
+    other = (vectors.T @ work) / singular[:, None]        # orthonormal rows, round-off aside
+    if tall:
+        return other.T, singular, vectors.T
+    return vectors, singular, other
 
 
 def reconstruction_error(deformation, basis: BasisShapes, ks=None) -> pd.Series:
@@ -185,3 +217,76 @@ def reconstruction_error(deformation, basis: BasisShapes, ks=None) -> pd.Series:
     series = pd.Series(errors, name="mean error per vertex [m]")
     series.index.name = "k"
     return series
+
+
+def reconstruction_error_at(deformation, basis: BasisShapes, k: int) -> float:
+    """Mean reconstruction error per vertex with the first ``k`` shapes, metres.
+
+    The same number as ``reconstruction_error(deformation, basis, [k])``,
+    computed directly from :meth:`BasisShapes.reconstruct` (cheaper for a
+    single large ``k``).
+    """
+    deformation = np.asarray(deformation, float)
+    return float(np.linalg.norm(deformation - basis.reconstruct(k), axis=2).mean())
+
+
+def first_k_below(deformation, basis: BasisShapes, threshold: float) -> int | None:
+    """Smallest number of shapes whose mean reconstruction error per vertex is below ``threshold``.
+
+    Found by bisection over ``k`` (the error falls with ``k``: each shape
+    removes the largest remaining share of the squared error), so it costs a
+    dozen reconstructions even when the answer is in the hundreds.
+
+    Parameters
+    ----------
+    deformation : (F, N, 3) array, metres
+    basis : BasisShapes
+    threshold : float, metres
+
+    Returns
+    -------
+    int, or None when even the full rank does not get below ``threshold``.
+    """
+    if not threshold > 0:
+        raise ValueError(f"threshold={threshold!r} must be a positive distance in metres")
+    low, high = 0, basis.shapes.shape[0]
+    if reconstruction_error_at(deformation, basis, high) >= threshold:
+        return None
+    if reconstruction_error_at(deformation, basis, low) < threshold:
+        return 0
+    while high - low > 1:        # error(low) >= threshold > error(high)
+        middle = (low + high) // 2
+        if reconstruction_error_at(deformation, basis, middle) < threshold:
+            high = middle
+        else:
+            low = middle
+    return high
+
+
+def region_summary(values, regions) -> pd.DataFrame:
+    """Mean and maximum of per-vertex ``values`` in each region.
+
+    Parameters
+    ----------
+    values : (N,) array
+        E.g. a deformation map.
+    regions : dict of name -> (N,) bool array
+
+    Returns
+    -------
+    pandas.DataFrame indexed by region, columns ``mean``, ``max``, ``vertices``.
+    """
+    values = np.asarray(values, float)
+    rows = {}
+    for name, mask in regions.items():
+        mask = np.asarray(mask, bool)
+        if mask.shape != values.shape:
+            raise ValueError(f"region {name!r} has a mask of shape {mask.shape}; it must match "
+                             f"the values' shape {values.shape}")
+        chosen = values[mask]
+        rows[name] = dict(mean=float(np.nanmean(chosen)) if chosen.size else np.nan,
+                          max=float(np.nanmax(chosen)) if chosen.size else np.nan,
+                          vertices=int(mask.sum()))
+    table = pd.DataFrame.from_dict(rows, orient="index")
+    table.index.name = "region"
+    return table
