@@ -98,7 +98,8 @@ def amplitude_wave(n_frames: int, *, rest_frames: int = 50, deform_frames: int =
 
 
 def deformation_field(mesh, flexible, *, handles=None, handle_offsets=None,
-                      kernel: str = "thin_plate_spline", pin_rigid: bool = True) -> np.ndarray:
+                      kernel: str = "thin_plate_spline", pin_rigid: bool = True,
+                      epsilon: float | None = None, degree: int | None = None) -> np.ndarray:
     """Per-vertex offset for a unit handle offset, ``(N, 3)``, metres per metre of amplitude.
 
     Two handle vertices of the flexible part get the given offsets; every
@@ -120,7 +121,17 @@ def deformation_field(mesh, flexible, *, handles=None, handle_offsets=None,
     kernel : str
         RBF kernel name for scipy (default the thin-plate spline).
     pin_rigid : bool
-        Interpolate with zero offset at every rigid vertex.
+        Interpolate with zero offset at every rigid vertex (default). With
+        False the two handles are the only sites: the offset then spreads
+        from them by the kernel alone and is cut off at the rigid part. Two
+        sites are too few for the thin-plate spline's linear polynomial; use
+        a decaying kernel, e.g. ``kernel="gaussian", epsilon=20.0, degree=-1``.
+    epsilon : float, 1/metres, optional
+        Shape parameter of the kernel (scipy's ``epsilon``; needed for
+        kernels that are not scale-free, such as ``"gaussian"``).
+    degree : int, optional
+        Degree of scipy's added polynomial (its default for the kernel when
+        None; -1 for none, so that a Gaussian field decays to zero).
     """
     vertices = np.asarray(mesh.vertices)
     flexible = np.asarray(flexible, bool)
@@ -145,7 +156,20 @@ def deformation_field(mesh, flexible, *, handles=None, handle_offsets=None,
     if pin_rigid:
         sites = np.vstack([vertices[~flexible], sites])
         values = np.vstack([np.zeros(((~flexible).sum(), 3)), values])
-    field = RBFInterpolator(sites, values, kernel=kernel)(vertices)
+    options = {"kernel": kernel}
+    if epsilon is not None:
+        options["epsilon"] = float(epsilon)
+    if degree is not None:
+        options["degree"] = int(degree)
+    try:
+        interpolator = RBFInterpolator(sites, values, **options)
+    except ValueError as error:
+        raise ValueError(
+            f"the RBF deformation with kernel={kernel!r}, epsilon={epsilon!r}, degree={degree!r} "
+            f"on {len(sites)} sites (pin_rigid={pin_rigid}) cannot be built: {error}. Without "
+            "pinning only the two handles are sites; use e.g. kernel='gaussian', epsilon=20.0, "
+            "degree=-1") from None
+    field = interpolator(vertices)
     field[~flexible] = 0.0
     field[handles] = handle_offsets
     return field
@@ -220,9 +244,39 @@ class SyntheticSequence:
         return ~self.flexible
 
     @property
+    def n_frames(self) -> int:
+        return self.frames.shape[0]
+
+    @property
+    def displacement(self) -> np.ndarray:
+        """Length of each vertex's deformation offset per frame, ``(F, N)``, metres."""
+        return np.linalg.norm(self.deformation, axis=2)
+
+    @property
     def displaced(self) -> np.ndarray:
         """Vertices with a non-zero deformation in each frame, ``(F, N)`` bool."""
-        return np.linalg.norm(self.deformation, axis=2) > 0
+        return self.displacement > 0
+
+    @property
+    def deformed(self) -> np.ndarray:
+        """Frames with a non-zero deformation amplitude, ``(F,)`` bool."""
+        return self.amplitude > 0
+
+    def select_frames(self, index) -> "SyntheticSequence":
+        """The same sequence restricted to some frames (a slice, indices or an (F,) mask).
+
+        The reference, model and ground truth of the kept frames are unchanged,
+        so the estimators see exactly those frames of the full sequence.
+        """
+        keep = np.arange(self.n_frames)[index]
+        if keep.size == 0:
+            raise ValueError(f"frame selection {index!r} keeps no frame of {self.n_frames}")
+        return SyntheticSequence(
+            mesh=self.mesh, flexible=self.flexible, reference=self.reference,
+            frames=self.frames[keep], rotation=self.rotation[keep],
+            translation=self.translation[keep], euler_deg=self.euler_deg[keep],
+            amplitude=self.amplitude[keep], deformation=self.deformation[keep], noise=self.noise,
+            params=dict(self.params, frames_selected=keep.tolist()))
 
     def pose_errors(self, result) -> pd.DataFrame:
         """Absolute error of the estimated head pose per frame, Table 1's six columns.
@@ -246,8 +300,9 @@ class SyntheticSequence:
 def make_sequence(rng: np.random.Generator, *, n_frames: int = 400, noise: float = 0.001,
                   noisy_reference: bool = True, max_deformation: float = 0.02,
                   rest_frames: int = 50, deform_frames: int = 50, kernel: str = "thin_plate_spline",
-                  pin_rigid: bool = True, handles=None, handle_offsets=None,
-                  max_rotation_deg: float = 10.0, max_translation: float = 0.01,
+                  pin_rigid: bool = True, epsilon: float | None = None, degree: int | None = None,
+                  handles=None, handle_offsets=None, max_rotation_deg: float = 10.0,
+                  max_translation: float = 0.01,
                   rotation_period: float = 200.0, translation_period: float = 150.0,
                   **model_options) -> SyntheticSequence:
     """Make the paper's synthetic test sequence (section 2.2).
@@ -267,8 +322,10 @@ def make_sequence(rng: np.random.Generator, *, n_frames: int = 400, noise: float
         Peak offset of the two handle vertices (paper: not stated; 0.02).
     rest_frames, deform_frames : int
         Lengths of the rest and deformation periods of the amplitude wave.
-    kernel, pin_rigid, handles, handle_offsets
-        The deformation field, see :func:`deformation_field`.
+    kernel, pin_rigid, epsilon, degree, handles, handle_offsets
+        The deformation field, see :func:`deformation_field` (default: a
+        thin-plate spline pinned to zero on the rigid part, so the offset
+        fades from the handles to the rigid part).
     max_rotation_deg, max_translation, rotation_period, translation_period
         The rigid motion, see :func:`sine_motion` (paper: ±10°, ±0.01 m).
     **model_options
@@ -281,7 +338,7 @@ def make_sequence(rng: np.random.Generator, *, n_frames: int = 400, noise: float
     mesh, flexible = make_model(**model_options)
     model = np.asarray(mesh.vertices)
     field = deformation_field(mesh, flexible, handles=handles, handle_offsets=handle_offsets,
-                              kernel=kernel, pin_rigid=pin_rigid)
+                              kernel=kernel, pin_rigid=pin_rigid, epsilon=epsilon, degree=degree)
     amplitude = amplitude_wave(n_frames, rest_frames=rest_frames, deform_frames=deform_frames,
                                max_deformation=max_deformation)
     rotation, translation, euler = sine_motion(
@@ -295,10 +352,406 @@ def make_sequence(rng: np.random.Generator, *, n_frames: int = 400, noise: float
     params = dict(n_frames=n_frames, noise=noise, noisy_reference=noisy_reference,
                   max_deformation=max_deformation, rest_frames=rest_frames,
                   deform_frames=deform_frames, kernel=kernel, pin_rigid=pin_rigid,
-                  max_rotation_deg=max_rotation_deg, max_translation=max_translation,
+                  epsilon=epsilon, degree=degree, max_rotation_deg=max_rotation_deg, max_translation=max_translation,
                   rotation_period=rotation_period, translation_period=translation_period,
                   **model_options)
     return SyntheticSequence(mesh=mesh, flexible=flexible, reference=reference, frames=frames,
                              rotation=rotation, translation=translation, euler_deg=euler,
                              amplitude=amplitude, deformation=deformation, noise=noise,
                              params=params)
+
+
+# ---------------------------------------------------------------------------
+# Table 1 and its baselines: every estimator on the synthetic sequence.
+
+#: The estimators compared on the synthetic test, by the names :func:`run_method` knows.
+METHODS = ("wcme", "wcme_linearised", "oracle", "all_points", "irls_huber", "irls_tukey",
+           "ransac", "lts")
+
+#: The paper's Table 1: WCME's mean and max absolute error on its synthetic sequence.
+PAPER_TABLE1 = pd.DataFrame(
+    {"mean": [0.012, 0.013, 0.009, 0.00006, 0.00006, 0.00007],
+     "max": [0.053, 0.065, 0.042, 0.00025, 0.00031, 0.00032]},
+    index=pd.Index(TABLE1_COLUMNS, name="column"))
+
+
+def run_method(method: str, sequence: SyntheticSequence, *, rng=None, **options):
+    """Estimate the sequence's rigid motion with one named estimator.
+
+    Parameters
+    ----------
+    method : str
+        One of :data:`METHODS`: ``"wcme"`` (closed-form solver),
+        ``"wcme_linearised"`` (the paper's linearised solver), ``"oracle"``
+        (least squares on the truly rigid vertices), ``"all_points"``,
+        ``"irls_huber"``, ``"irls_tukey"``, ``"ransac"``, ``"lts"``.
+    sequence : SyntheticSequence
+    rng : numpy.random.Generator, optional
+        For the randomised baselines (RANSAC, LTS).
+    **options
+        Passed to the estimator (e.g. ``gauss_newton_iterations``).
+
+    Returns
+    -------
+    wcme.MotionEstimate
+    """
+    from . import baselines
+    from .estimator import estimate
+
+    reference, frames = sequence.reference, sequence.frames
+    if method == "wcme":
+        return estimate(reference, frames, **options)
+    if method == "wcme_linearised":
+        return estimate(reference, frames, solver="linearised", **options)
+    if method == "oracle":
+        return baselines.fit_oracle(reference, frames, sequence.rigid_mask, **options)
+    if method == "all_points":
+        return baselines.fit_all_points(reference, frames, **options)
+    if method in ("irls_huber", "irls_tukey"):
+        return baselines.fit_irls(reference, frames, loss=method.split("_")[1], **options)
+    if method == "ransac":
+        return baselines.fit_ransac(reference, frames, rng=rng, **options)
+    if method == "lts":
+        return baselines.fit_lts(reference, frames, rng=rng, **options)
+    raise ValueError(f"method={method!r} is not known; use one of {METHODS}")
+
+
+def error_statistics(sequence: SyntheticSequence, result) -> pd.DataFrame:
+    """Table 1 for one estimate: mean and max absolute error per column.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``statistic`` (``mean``, ``max``), the six columns of
+        :data:`TABLE1_COLUMNS` (degrees and metres).
+    """
+    errors = sequence.pose_errors(result)
+    table = pd.DataFrame({"mean": errors.mean(), "max": errors.max()}).T
+    table.index.name = "statistic"
+    return table
+
+
+def table1_runs(rng: np.random.Generator, *, n_seeds: int = 3, methods=METHODS,
+                seeds_by_method: dict | None = None, frame_step_by_method: dict | None = None,
+                method_options: dict | None = None, **sequence_options) -> pd.DataFrame:
+    """Run every method on ``n_seeds`` noise draws of the synthetic sequence.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Spawns one independent generator per seed; each makes that seed's
+        sequence (its noise) and then draws for the randomised baselines.
+    n_seeds : int
+        Noise draws of the sequence.
+    methods : sequence of str
+        Names of :func:`run_method`.
+    seeds_by_method : dict of {method: int}, optional
+        Run a (slow) method on only its first so many seeds.
+    frame_step_by_method : dict of {method: int}, optional
+        Run a (slow) method on every k-th frame only (frames 0, k, 2k, ...);
+        the mean error over such frames estimates the full mean without bias,
+        the max over them can only be lower than the full max.
+    method_options : dict of {method: dict}, optional
+        Options passed to that method's estimator.
+    **sequence_options
+        Passed to :func:`make_sequence` (``width``, ``max_deformation`` ...).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per method, seed and statistic (``mean``/``max``), with the six
+        error columns, ``n_frames`` (frames the method was scored on) and
+        ``not_converged`` (WCME frames that reached the iteration cap; their
+        :class:`~wcme.ConvergenceWarning` is counted here instead of shown).
+    """
+    import warnings
+
+    from .estimator import ConvergenceWarning
+
+    seeds_by_method = seeds_by_method or {}
+    frame_step_by_method = frame_step_by_method or {}
+    method_options = method_options or {}
+    unknown = (set(seeds_by_method) | set(frame_step_by_method) | set(method_options)) - set(methods)
+    if unknown:
+        raise ValueError(f"options are given for {sorted(unknown)}, which are not in methods={methods}")
+    if int(n_seeds) < 1:
+        raise ValueError(f"n_seeds={n_seeds!r} must be at least 1")
+    parts = []
+    for seed, seed_rng in enumerate(rng.spawn(int(n_seeds))):
+        sequence = make_sequence(seed_rng, **sequence_options)
+        for method in methods:
+            if seed >= seeds_by_method.get(method, n_seeds):
+                continue
+            part = sequence.select_frames(slice(None, None, int(frame_step_by_method.get(method, 1))))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                result = run_method(method, part, rng=seed_rng, **method_options.get(method, {}))
+            table = error_statistics(part, result).reset_index()
+            table.insert(0, "seed", seed)
+            table.insert(0, "method", method)
+            table["n_frames"] = part.n_frames
+            table["not_converged"] = int((~result.converged).sum())
+            parts.append(table)
+    return pd.concat(parts, ignore_index=True)
+
+
+def summarise_runs(runs: pd.DataFrame) -> pd.DataFrame:
+    """Mean and standard deviation over seeds of :func:`table1_runs`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index (``method``, ``statistic``, ``column``); columns ``mean``, ``sd``
+        (over seeds; NaN for one seed), ``n_seeds`` and ``n_frames``.
+    """
+    long = runs.melt(id_vars=["method", "seed", "statistic", "n_frames"], value_vars=TABLE1_COLUMNS,
+                     var_name="column", value_name="error")
+    grouped = long.groupby(["method", "statistic", "column"], sort=False)
+    summary = pd.DataFrame({"mean": grouped.error.mean(), "sd": grouped.error.std(ddof=1),
+                            "n_seeds": grouped.seed.nunique(), "n_frames": grouped.n_frames.first()})
+    return summary.sort_index()
+
+
+def table1_beside_paper(summary: pd.DataFrame, *, method: str = "wcme",
+                        oracle: str = "oracle") -> pd.DataFrame:
+    """Table 1: one method's errors beside the paper's, and against the oracle.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index the six columns; for ``mean`` and ``max``: the paper's value,
+        ours (mean over seeds) and its sd, ours over the paper's, and ours
+        over the ``oracle`` method's (the truly rigid points' fit).
+    """
+    table = {}
+    for statistic in ("mean", "max"):
+        ours = summary.loc[(method, statistic)]
+        reference = summary.loc[(oracle, statistic)]
+        table[(statistic, "paper")] = PAPER_TABLE1[statistic]
+        table[(statistic, "ours")] = ours["mean"]
+        table[(statistic, "sd")] = ours["sd"]
+        table[(statistic, "ours / paper")] = ours["mean"] / PAPER_TABLE1[statistic]
+        table[(statistic, f"ours / {oracle}")] = ours["mean"] / reference["mean"]
+    result = pd.DataFrame(table).reindex(TABLE1_COLUMNS)
+    result.index.name = "column"
+    return result
+
+
+def methods_table(summary: pd.DataFrame, *, statistic: str = "mean") -> pd.DataFrame:
+    """Every method's errors side by side, ``method × column``, mean over seeds."""
+    table = summary.xs(statistic, level="statistic")["mean"].unstack("column")
+    order = [m for m in METHODS if m in table.index] + [m for m in table.index if m not in METHODS]
+    return table.reindex(index=order, columns=TABLE1_COLUMNS)
+
+
+def frame_errors(sequence: SyntheticSequence, results: dict) -> pd.DataFrame:
+    """Rotation error per frame of several estimates, beside the deformation amplitude.
+
+    Parameters
+    ----------
+    sequence : SyntheticSequence
+    results : dict of {name: MotionEstimate}
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``frame``; ``amplitude_mm`` and one column per result: the angle
+        of the residual rotation (degrees, :meth:`SyntheticSequence.rotation_error_deg`).
+    """
+    table = pd.DataFrame({"amplitude_mm": sequence.amplitude * 1e3})
+    for name, result in results.items():
+        table[name] = sequence.rotation_error_deg(result)
+    table.index.name = "frame"
+    return table
+
+
+def error_by_phase(table: pd.DataFrame) -> pd.DataFrame:
+    """Mean of :func:`frame_errors` columns at rest, while deformed, and over all frames."""
+    values = table.drop(columns="amplitude_mm")
+    deformed = table["amplitude_mm"] > 0
+    return pd.DataFrame({"at rest": values[~deformed].mean(), "deformed": values[deformed].mean(),
+                         "all frames": values.mean()}).T
+
+
+def rigid_set_composition(sequence: SyntheticSequence, result, *,
+                          edges_in_noise=(1.0, 3.0, 10.0)) -> pd.DataFrame:
+    """Which vertices an estimate used, per frame: truly rigid ones, and flexible ones by offset.
+
+    Parameters
+    ----------
+    sequence : SyntheticSequence
+    result : MotionEstimate
+        Its ``rigid`` mask is the set of vertices used.
+    edges_in_noise : sequence of float
+        Bin edges of the flexible vertices' offset, in units of the noise σ.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``frame``; ``amplitude_mm``, ``used``, ``rigid used`` (truly
+        rigid vertices used) and one column per offset bin, e.g.
+        ``"flexible 1-3σ used"``; ``used`` is the sum of the others.
+    """
+    used = np.asarray(result.rigid, bool)
+    if used.shape != (sequence.n_frames, len(sequence.flexible)):
+        raise ValueError(f"result covers {used.shape} frames × vertices but the sequence has "
+                         f"{(sequence.n_frames, len(sequence.flexible))}; pass the estimate of this sequence")
+    scale = sequence.noise if sequence.noise > 0 else 1.0
+    offset = sequence.displacement / scale
+    edges = [0.0, *[float(e) for e in edges_in_noise], np.inf]
+    table = pd.DataFrame({"amplitude_mm": sequence.amplitude * 1e3, "used": used.sum(axis=1),
+                          "rigid used": (used & sequence.rigid_mask).sum(axis=1)})
+    for low, high in zip(edges[:-1], edges[1:]):
+        label = f"flexible {low:g}-{high:g}σ used" if np.isfinite(high) else f"flexible ≥{low:g}σ used"
+        in_bin = sequence.flexible & (offset >= low) & (offset < high)
+        table[label] = (used & in_bin).sum(axis=1)
+    table.index.name = "frame"
+    return table
+
+
+def kept_share_by_offset(sequence: SyntheticSequence, result, *, edges_mm=None) -> pd.DataFrame:
+    """Share of flexible vertices an estimate kept, by their offset, over the deformed frames.
+
+    Parameters
+    ----------
+    sequence, result
+        As for :func:`rigid_set_composition`.
+    edges_mm : sequence of float, optional
+        Bin edges of the offset in millimetres (default 0, 0.5, 1, 2, ..., 64).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per bin: ``low_mm``, ``high_mm``, ``vertex_frames`` (flexible
+        vertex-frames in the bin) and ``kept_share``.
+    """
+    edges = np.array([0, 0.5, 1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 64.0]) if edges_mm is None else \
+        np.asarray(edges_mm, float)
+    deformed = sequence.deformed
+    offset = sequence.displacement[deformed][:, sequence.flexible] * 1e3
+    kept = np.asarray(result.rigid, bool)[deformed][:, sequence.flexible]
+    rows = []
+    for low, high in zip(edges[:-1], edges[1:]):
+        in_bin = (offset >= low) & (offset < high)
+        rows.append(dict(low_mm=low, high_mm=high, vertex_frames=int(in_bin.sum()),
+                         kept_share=float(kept[in_bin].mean()) if in_bin.any() else np.nan))
+    return pd.DataFrame(rows)
+
+
+def sensitivity(rng: np.random.Generator, variants: dict, *, methods=("wcme", "oracle", "all_points"),
+                **common_options) -> pd.DataFrame:
+    """Mean rotation error of some methods over variants of the synthetic sequence.
+
+    Every variant is made from the same seed (a copy of ``rng``'s state), so
+    the variants differ only in their options.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Not advanced; each variant uses a generator in the same state.
+    variants : dict of {label: dict}
+        Options of :func:`make_sequence` per variant (over ``common_options``).
+    methods : sequence of str
+        Names of :func:`run_method`.
+    **common_options
+        Options shared by every variant (e.g. ``n_frames``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per variant and method: the mean rotation error angle in
+        degrees at rest, deformed and over all frames, the method's fewest
+        used vertices in a frame (``min_used``), and ``vs_oracle`` (the
+        all-frames error over the oracle's, when the oracle is among the
+        methods). Frames that reach WCME's iteration cap are not warned about.
+    """
+    import warnings
+
+    from .estimator import ConvergenceWarning
+
+    rows = []
+    state = rng.bit_generator.state
+    for label, options in variants.items():
+        variant_rng = np.random.Generator(type(rng.bit_generator)())
+        variant_rng.bit_generator.state = state
+        sequence = make_sequence(variant_rng, **{**common_options, **options})
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            results = {method: run_method(method, sequence, rng=variant_rng) for method in methods}
+        phases = error_by_phase(frame_errors(sequence, results))
+        for method in methods:
+            row = dict(variant=label, method=method, **{k: phases.loc[k, method] for k in phases.index})
+            row["min_used"] = int(results[method].n_rigid.min())
+            rows.append(row)
+    table = pd.DataFrame(rows).set_index(["variant", "method"])
+    if "oracle" in methods:
+        oracle = table.xs("oracle", level="method")["all frames"]
+        table["vs_oracle"] = table["all frames"] / oracle.reindex(table.index.get_level_values("variant")).to_numpy()
+    return table
+
+
+def solver_gaps_deg(sequence: SyntheticSequence, *, passes=(1, 2, 3), **options) -> dict:
+    """Largest rotation gap between WCME's linearised and closed-form solvers.
+
+    For each number of Gauss-Newton passes, WCME is run with the paper's
+    linearised solver and compared frame by frame with the closed-form run.
+
+    Returns
+    -------
+    dict of {passes: float}
+        Max over frames of the angle between the two rotations, degrees.
+    """
+    from .estimator import estimate
+
+    closed = estimate(sequence.reference, sequence.frames, **options).rotation
+    gaps = {}
+    for count in passes:
+        linear = estimate(sequence.reference, sequence.frames, solver="linearised",
+                          gauss_newton_iterations=int(count), **options).rotation
+        between = np.einsum("fji,fjk->fik", linear, closed)
+        gaps[int(count)] = float(np.degrees(Rotation.from_matrix(between).magnitude()).max())
+    return gaps
+
+
+def small_offset_fits(sequence: SyntheticSequence, *, thresholds_in_noise=(1, 2, 3, 5, 8)) -> pd.DataFrame:
+    """What keeping the slightly displaced flexible vertices costs a least-squares fit.
+
+    For each threshold ``k``, a least-squares fit per frame on the truly rigid
+    vertices plus the flexible vertices whose offset in that frame is below
+    ``k`` noise σ (an oracle that cannot tell small offsets from noise).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per threshold: ``threshold_sigma``, the mean rotation error
+        angle in degrees over the deformed frames (``deformed_error_deg``) and
+        the mean number of vertices used there (``used``).
+    """
+    from . import baselines
+
+    scale = sequence.noise if sequence.noise > 0 else 1.0
+    offset = sequence.displacement / scale
+    deformed = sequence.deformed
+    if not deformed.any():
+        raise ValueError("the sequence has no deformed frame; make it with max_deformation > 0")
+    rows = []
+    for k in thresholds_in_noise:
+        mask = sequence.rigid_mask[None, :] | (sequence.flexible[None, :] & (offset < float(k)))
+        result = baselines.fit_points(sequence.reference, sequence.frames, mask,
+                                      method=f"rigid + offset < {k:g} sigma")
+        rows.append(dict(threshold_sigma=float(k),
+                         deformed_error_deg=float(sequence.rotation_error_deg(result)[deformed].mean()),
+                         used=float(mask[deformed].sum(axis=1).mean())))
+    return pd.DataFrame(rows)
+
+
+def offset_profile(sequence: SyntheticSequence, *, edges_in_noise=(1.0, 5.0)) -> pd.Series:
+    """Share of flexible vertex-frames (deformed frames) per band of offset, in noise σ."""
+    scale = sequence.noise if sequence.noise > 0 else 1.0
+    offset = sequence.displacement[sequence.deformed][:, sequence.flexible] / scale
+    edges = [0.0, *[float(e) for e in edges_in_noise], np.inf]
+    shares = {}
+    for low, high in zip(edges[:-1], edges[1:]):
+        label = f"{low:g}-{high:g}σ" if np.isfinite(high) else f"≥{low:g}σ"
+        shares[label] = float(((offset >= low) & (offset < high)).mean())
+    return pd.Series(shares, name="share of flexible vertex-frames")

@@ -1,0 +1,199 @@
+"""The synthetic test of section 2.2: model, motion, deformation, noise, ground truth, Table 1 runs."""
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+import trimesh
+from hypothesis import given, settings, strategies as st
+from scipy.spatial.transform import Rotation
+
+from wcme import baselines, synthetic
+
+
+@pytest.fixture(scope="module")
+def sequence():
+    return synthetic.make_sequence(np.random.default_rng(11), n_frames=200)
+
+
+def test_model_has_the_papers_counts_and_about_half_flexible():
+    mesh, flexible = synthetic.make_model()
+    assert isinstance(mesh, trimesh.Trimesh)
+    assert len(mesh.vertices) == 651 and len(mesh.faces) == 1200
+    assert flexible.sum() == 336 and 0.45 < flexible.mean() < 0.55
+    # Flexible is the lower ("chin") part; the rigid part is above it.
+    assert mesh.vertices[flexible, 1].max() < mesh.vertices[~flexible, 1].min()
+    # Every triangle is used once, faces point the same way (+z, towards the viewer).
+    assert len(np.unique(np.sort(mesh.faces, axis=1), axis=0)) == 1200
+    assert (mesh.face_normals[:, 2] > 0).all() or (mesh.face_normals[:, 2] < 0).all()
+    extent = mesh.vertices.max(axis=0) - mesh.vertices.min(axis=0)
+    np.testing.assert_allclose(extent[:2], [0.2, 0.3])
+
+
+@settings(max_examples=20, deadline=None)
+@given(n_cols=st.integers(2, 30), n_rows=st.integers(2, 30))
+def test_grid_gives_two_triangles_per_cell(n_cols, n_rows):
+    faces = synthetic.grid_faces(n_cols, n_rows)
+    assert faces.shape == (2 * (n_cols - 1) * (n_rows - 1), 3)
+    assert faces.min() == 0 and faces.max() == n_cols * n_rows - 1
+
+
+def test_applied_motion_is_sine_shaped_within_the_papers_limits(sequence):
+    assert np.abs(sequence.euler_deg).max() <= 10 + 1e-9
+    assert np.abs(sequence.euler_deg).max() > 9.9
+    assert np.abs(sequence.translation).max() <= 0.01 + 1e-12
+    assert np.abs(sequence.translation).max() > 0.0099
+    # Phase-shifted axes: no two axes move alike.
+    correlation = np.corrcoef(sequence.euler_deg.T)
+    assert (np.abs(correlation[np.triu_indices(3, 1)]) < 0.9).all()
+    np.testing.assert_allclose(
+        Rotation.from_euler("xyz", sequence.euler_deg, degrees=True).as_matrix(), sequence.rotation)
+
+
+def test_frames_are_the_moved_deformed_model_plus_the_stated_noise(sequence):
+    model = np.asarray(sequence.mesh.vertices)
+    clean = np.einsum("fij,fnj->fni", sequence.rotation, model + sequence.deformation)
+    clean += sequence.translation[:, None, :]
+    noise = sequence.frames - clean
+    assert abs(noise.std() - 0.001) < 2e-5
+    assert abs(noise.mean()) < 2e-5
+    assert abs(np.corrcoef(noise[..., 0].ravel(), noise[..., 1].ravel())[0, 1]) < 0.01
+    reference_noise = sequence.reference - model
+    assert abs(reference_noise.std() - 0.001) < 1e-4
+
+
+def test_clean_reference_is_the_model():
+    clean = synthetic.make_sequence(np.random.default_rng(0), n_frames=5, noisy_reference=False)
+    np.testing.assert_array_equal(clean.reference, clean.mesh.vertices)
+
+
+def test_same_generator_state_same_sequence_and_different_seeds_differ():
+    a = synthetic.make_sequence(np.random.default_rng(3), n_frames=10)
+    b = synthetic.make_sequence(np.random.default_rng(3), n_frames=10)
+    c = synthetic.make_sequence(np.random.default_rng(4), n_frames=10)
+    np.testing.assert_array_equal(a.frames, b.frames)
+    np.testing.assert_array_equal(a.reference, b.reference)
+    assert not np.allclose(a.frames, c.frames)
+
+
+def test_deformation_ground_truth(sequence):
+    amplitude = sequence.amplitude
+    assert amplitude.max() == pytest.approx(0.02)
+    assert (amplitude[:51] == 0).all() and (amplitude[51:100] > 0).all() and (amplitude[100:151] == 0).all()
+    np.testing.assert_array_equal(sequence.deformed, amplitude > 0)
+    # Only flexible vertices move, and only in deformed frames.
+    assert not sequence.displaced[:, ~sequence.flexible].any()
+    assert not sequence.displaced[~sequence.deformed].any()
+    assert sequence.displaced[sequence.deformed][:, sequence.flexible].mean() > 0.95
+    # The two handles move by exactly the amplitude; nothing moves further.
+    np.testing.assert_allclose(sequence.displacement.max(axis=1), amplitude, rtol=0.8)
+    handle_moves = np.isclose(sequence.displacement, amplitude[:, None], rtol=1e-9, atol=0)
+    assert (handle_moves[sequence.deformed].sum(axis=1) >= 2).all()
+
+
+def test_pinned_field_fades_into_the_rigid_part():
+    mesh, flexible = synthetic.make_model()
+    field = np.linalg.norm(synthetic.deformation_field(mesh, flexible), axis=1)
+    rows = np.repeat(np.arange(31), 21)
+    boundary_row = rows[flexible].max()  # the flexible row next to the rigid part
+    assert field[rows == boundary_row].max() < 0.25 * field.max()
+    assert field[~flexible].max() == 0
+
+
+def test_unpinned_field_needs_a_decaying_kernel():
+    mesh, flexible = synthetic.make_model()
+    with pytest.raises(ValueError, match="gaussian"):
+        synthetic.deformation_field(mesh, flexible, pin_rigid=False)
+    field = synthetic.deformation_field(mesh, flexible, pin_rigid=False, kernel="gaussian",
+                                        epsilon=20.0, degree=-1)
+    assert np.abs(field[~flexible]).max() == 0
+    assert np.linalg.norm(field, axis=1).max() == pytest.approx(1.0)
+
+
+def test_select_frames_keeps_the_ground_truth_of_those_frames(sequence):
+    part = sequence.select_frames(slice(3, None, 7))
+    np.testing.assert_array_equal(part.frames, sequence.frames[3::7])
+    np.testing.assert_array_equal(part.euler_deg, sequence.euler_deg[3::7])
+    np.testing.assert_array_equal(part.reference, sequence.reference)
+    with pytest.raises(ValueError, match="keeps no frame"):
+        sequence.select_frames(slice(0, 0))
+
+
+def test_pose_errors_vanish_for_an_exact_estimate():
+    clean = synthetic.make_sequence(np.random.default_rng(0), n_frames=30, noise=0.0)
+    result = baselines.fit_oracle(clean.reference, clean.frames, clean.rigid_mask)
+    errors = clean.pose_errors(result)
+    assert list(errors.columns) == synthetic.TABLE1_COLUMNS
+    assert errors.to_numpy().max() < 1e-9
+    assert clean.rotation_error_deg(result).max() < 1e-9
+
+
+def test_bad_options_are_named():
+    with pytest.raises(ValueError, match="noise"):
+        synthetic.make_sequence(np.random.default_rng(0), noise=-1)
+    with pytest.raises(ValueError, match="flexible_fraction"):
+        synthetic.make_model(flexible_fraction=1.0)
+    with pytest.raises(ValueError, match="method"):
+        synthetic.run_method("icp", synthetic.make_sequence(np.random.default_rng(0), n_frames=2))
+
+
+def test_table1_runs_structure_and_slow_method_options():
+    runs = synthetic.table1_runs(np.random.default_rng(0), n_seeds=2, methods=("wcme", "oracle", "lts"),
+                                 seeds_by_method={"lts": 1}, frame_step_by_method={"lts": 5},
+                                 method_options={"lts": dict(n_starts=2)}, n_frames=20)
+    counts = runs.groupby("method").seed.nunique()
+    assert counts["wcme"] == 2 and counts["oracle"] == 2 and counts["lts"] == 1
+    assert set(runs[runs.method == "lts"].n_frames) == {4}
+    assert set(runs.statistic) == {"mean", "max"}
+    means = runs[runs.statistic == "mean"].set_index(["method", "seed"])[synthetic.TABLE1_COLUMNS]
+    maxima = runs[runs.statistic == "max"].set_index(["method", "seed"])[synthetic.TABLE1_COLUMNS]
+    assert (means <= maxima).all().all()
+    summary = synthetic.summarise_runs(runs)
+    assert summary.loc[("lts", "mean", "rot x [deg]"), "n_seeds"] == 1
+    table = synthetic.table1_beside_paper(summary)
+    assert list(table.index) == synthetic.TABLE1_COLUMNS
+    np.testing.assert_allclose(table[("mean", "paper")], synthetic.PAPER_TABLE1["mean"])
+    assert list(synthetic.methods_table(summary).index) == ["wcme", "oracle", "lts"]
+    with pytest.raises(ValueError, match="ransac"):
+        synthetic.table1_runs(np.random.default_rng(0), methods=("wcme",), seeds_by_method={"ransac": 1})
+
+
+def test_rigid_set_composition_adds_up(sequence):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = synthetic.run_method("wcme", sequence)
+    table = synthetic.rigid_set_composition(sequence, result)
+    parts = table.drop(columns=["amplitude_mm", "used"]).sum(axis=1)
+    np.testing.assert_array_equal(parts, table["used"])
+    np.testing.assert_array_equal(table["used"], result.n_rigid)
+    shares = synthetic.kept_share_by_offset(sequence, result, edges_mm=(0, 1, 10, 100))
+    # Offsets below the noise are kept, offsets beyond ten noise levels almost never.
+    assert shares.kept_share.iloc[0] > 0.9 and shares.kept_share.iloc[-1] < 0.01
+    assert shares.vertex_frames.sum() == sequence.deformed.sum() * sequence.flexible.sum()
+
+
+def test_small_offset_fits_end_at_the_all_points_fit(sequence):
+    table = synthetic.small_offset_fits(sequence, thresholds_in_noise=(0, 1e9))
+    oracle = baselines.fit_oracle(sequence.reference, sequence.frames, sequence.rigid_mask)
+    every = baselines.fit_all_points(sequence.reference, sequence.frames)
+    deformed = sequence.deformed
+    np.testing.assert_allclose(table.deformed_error_deg,
+                               [sequence.rotation_error_deg(oracle)[deformed].mean(),
+                                sequence.rotation_error_deg(every)[deformed].mean()])
+
+
+def test_sensitivity_variants_share_the_noise():
+    table = synthetic.sensitivity(np.random.default_rng(0), {"a": {}, "b": {}}, n_frames=20)
+    np.testing.assert_allclose(table.xs("a").to_numpy(float), table.xs("b").to_numpy(float))
+    assert (table.xs("oracle", level="method")["vs_oracle"] == 1).all()
+
+
+def test_two_gauss_newton_passes_match_the_closed_form(sequence):
+    gaps = synthetic.solver_gaps_deg(sequence.select_frames(slice(None, None, 10)), passes=(1, 2))
+    assert gaps[2] < 1e-4 < gaps[1]
+
+
+def test_offset_profile_shares_sum_to_one(sequence):
+    profile = synthetic.offset_profile(sequence)
+    assert profile.sum() == pytest.approx(1.0)
+    assert isinstance(profile, pd.Series)
