@@ -132,3 +132,24 @@ def draw_mesh(ax, vertices, faces, values=None, *, axes=(0, 1), cmap="coolwarm",
             ax.triplot(triangulation, color=edgecolor, lw=0.3)
     ax.set_aspect("equal")
     return artist
+
+
+def mark_onsets(ax, times, labels=None, *, color="0.35", label="word onset"):
+    """Dashed vertical lines at ``times`` (e.g. word onsets), optionally labelled at the top.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    times : sequence of float, in the x axis's unit
+    labels : sequence of str, optional
+        Written just above the axes at each line (e.g. the words).
+    color : line colour
+    label : str
+        Legend entry of the first line (None for none).
+    """
+    for index, time in enumerate(times):
+        ax.axvline(time, color=color, ls="--", lw=0.8, label=label if index == 0 else None)
+        if labels is not None:
+            ax.text(time, 1.01, f" {labels[index]}", transform=ax.get_xaxis_transform(),
+                    fontsize=8, color=color, ha="left", va="bottom")
+    return ax
