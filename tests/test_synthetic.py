@@ -85,8 +85,10 @@ def test_deformation_ground_truth(sequence):
     assert not sequence.displaced[:, ~sequence.flexible].any()
     assert not sequence.displaced[~sequence.deformed].any()
     assert sequence.displaced[sequence.deformed][:, sequence.flexible].mean() > 0.95
-    # The two handles move by exactly the amplitude; nothing moves further.
-    np.testing.assert_allclose(sequence.displacement.max(axis=1), amplitude, rtol=0.8)
+    # The two handles move by exactly the amplitude; the thin-plate spline carries the
+    # chin edge beyond them further (up to 1.8x), but never the rigid part.
+    assert (sequence.displacement.max(axis=1) <= 1.8 * amplitude + 1e-12).all()
+    assert (sequence.displacement.max(axis=1) >= amplitude - 1e-12).all()
     handle_moves = np.isclose(sequence.displacement, amplitude[:, None], rtol=1e-9, atol=0)
     assert (handle_moves[sequence.deformed].sum(axis=1) >= 2).all()
 

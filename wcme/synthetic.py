@@ -106,7 +106,9 @@ def deformation_field(mesh, flexible, *, handles=None, handle_offsets=None,
     other vertex is interpolated by :class:`scipy.interpolate.RBFInterpolator`.
     With ``pin_rigid`` the rigid vertices are interpolation sites of zero
     offset, so the deformation fades smoothly from the handles to the rigid
-    part (the rigid part only moves rigidly either way).
+    part (the rigid part only moves rigidly either way). The thin-plate
+    spline extrapolates past the handles: on the default model the chin edge
+    moves up to about 1.7 times the handle offset.
 
     Parameters
     ----------

@@ -1,0 +1,175 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %%
+import matplotlib.colors as mcolors
+import matplotlib.pyplot as plt
+import numpy as np
+
+import wcme
+from wcme import measurements, plotting, synthetic
+
+RANDOM_SEED = 3
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
+
+# %% [markdown]
+# # Fig. 3: the synthetic test model and the rotation WCME recovers
+#
+# **The paper's claim (Fig. 3, section 2.2).** The test model has 651
+# vertices and 1200 triangles; about half of them are flexible (3a, red) and
+# the rest only move rigidly (blue). A sine-shaped rotation, phase-shifted
+# between the axes and within ±10°, is applied to the whole model, and the
+# rotation WCME estimates follows the applied one on every axis (3b).
+#
+# The model's shape and size are not given. Ours (`wcme.synthetic`): a 21 × 31
+# vertex grid (exactly 651 vertices, 1200 triangles) bent into a face-sized
+# cap, 0.2 m wide and 0.3 m high, 6 cm deep; the lower 16 rows (336 vertices,
+# the "chin" half) are flexible. Two vertices like mouth corners are offset,
+# and a thin-plate-spline RBF pinned to zero on the rigid part carries the
+# offset to the other flexible vertices, with rest and sin²-shaped
+# deformation periods (peak 2 cm). Noise: σ = 1 mm per vertex and axis, also
+# on the reference. The Table 1 notebook shows how much the size and the
+# deformation model matter.
+
+# %%
+sequence = synthetic.make_sequence(rng)
+mesh, flexible = sequence.mesh, sequence.flexible
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print(f"{len(mesh.vertices)} vertices, {len(mesh.faces)} triangles, {flexible.sum()} flexible "
+      f"({flexible.mean():.1%}), {sequence.n_frames} frames")
+print(f"applied rotation within ±{np.abs(sequence.euler_deg).max():.2f}°, "
+      f"translation within ±{np.abs(sequence.translation).max() * 1e3:.2f} mm, "
+      f"peak deformation {sequence.amplitude.max() * 1e3:.0f} mm")
+
+# %% [markdown]
+# ## Fig. 3a: the test model
+#
+# Front view (x–y) and side view (z–y) with the rigid part blue and the
+# flexible part red; the two offset vertices are marked, and the side view
+# shows the deformation at its peak.
+
+# %%
+peak = int(np.argmax(sequence.amplitude))
+vertices = np.asarray(mesh.vertices)
+deformed_shape = vertices + sequence.deformation[peak]
+handles = np.flatnonzero(np.isclose(sequence.displacement[peak], sequence.amplitude[peak]))
+two_colours = mcolors.ListedColormap([plotting.COLORS["rigid"], plotting.COLORS["flexible"]])
+
+# %%
+fig, (front, side) = plt.subplots(1, 2, figsize=(9, 5.5), gridspec_kw=dict(width_ratios=[2, 1.2]))
+plotting.draw_mesh(front, vertices, mesh.faces, flexible.astype(float), cmap=two_colours, vmin=0,
+                   vmax=1, edgecolor="white", shading="flat")
+front.plot(*vertices[handles, :2].T, "k*", ms=12, label="the two offset vertices")
+plotting.decorate(front, title="(a) test model, front", xlabel="x [m]", ylabel="y [m]")
+front.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1))
+side.scatter(vertices[~flexible, 2], vertices[~flexible, 1], s=4, color=plotting.COLORS["rigid"],
+             label="rigid (rest shape)")
+side.scatter(vertices[flexible, 2], vertices[flexible, 1], s=4, color=plotting.COLORS["flexible"],
+             label="flexible (rest shape)")
+side.scatter(deformed_shape[flexible, 2], deformed_shape[flexible, 1], s=4, color="0.4", marker="x",
+             label="flexible at peak deformation")
+side.set_aspect("equal")
+plotting.decorate(side, title="side", xlabel="z [m]", ylabel="y [m]")
+side.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.1))
+fig.suptitle(f"Fig. 3a: {len(vertices)} vertices, {len(mesh.faces)} triangles; "
+             f"blue rigid ({(~flexible).sum()}), red flexible ({flexible.sum()})")
+fig.tight_layout()
+plotting.savefig("fig03_synthetic_motion_model");
+
+# %% [markdown]
+# ## Fig. 3b: applied and estimated rotation
+#
+# WCME with the paper's settings (cos² weights, run until the residuals stop
+# changing) on every frame against the noisy reference.
+
+# %%
+result = wcme.estimate(sequence.reference, sequence.frames)
+estimated = result.pose_table()
+errors = sequence.pose_errors(result)
+
+# %%
+fig, axes = plt.subplots(4, 1, figsize=(9, 8), sharex=True,
+                         gridspec_kw=dict(height_ratios=[1, 1, 1, 0.8]))
+frame = np.arange(sequence.n_frames)
+for axis, ax in enumerate(axes[:3]):
+    name = "xyz"[axis]
+    ax.plot(frame, sequence.euler_deg[:, axis], color=plotting.COLORS["applied"], lw=2.5, label="applied")
+    ax.plot(frame, estimated[f"rot {name} [deg]"], color=plotting.COLORS["estimated"], lw=1,
+            label="estimated (WCME)")
+    plotting.decorate(ax, ylabel=f"rot {name} [deg]", legend=axis == 0)
+ax = axes[3]
+for axis, colour in zip(range(3), ("tab:blue", "tab:orange", "tab:purple")):
+    ax.plot(frame, errors.iloc[:, axis], color=colour, lw=0.8, label=f"|error| rot {'xyz'[axis]}")
+twin = ax.twinx()
+twin.fill_between(frame, sequence.amplitude * 1e3, color=plotting.COLORS["deformation"], alpha=0.2)
+twin.set_ylabel("deformation [mm]", color=plotting.COLORS["deformation"])
+twin.grid(False)
+plotting.decorate(ax, xlabel="frame", ylabel="|error| [deg]")
+ax.legend(fontsize=8, ncol=3, loc="upper left")
+fig.suptitle("Fig. 3b: applied (blue) and WCME-estimated (red) rotation, axes phase-shifted")
+fig.tight_layout()
+plotting.savefig("fig03_synthetic_motion");
+
+# %% [markdown]
+# The estimate follows the applied rotation closely enough that the curves
+# overlap at this scale; the bottom panel shows the absolute error, which
+# rises in the deformation periods (green), mostly about the x axis, and most
+# where the deformation starts and ends (a few millimetres), not at its peak.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+at_rest = ~sequence.deformed
+print("mean |error| [deg], x y z:  all frames", errors.iloc[:, :3].mean().round(4).tolist())
+print("                            at rest   ", errors[at_rest].iloc[:, :3].mean().round(4).tolist())
+print("                            deformed  ", errors[~at_rest].iloc[:, :3].mean().round(4).tolist())
+print(f"largest |error| {errors.iloc[:, :3].to_numpy().max():.3f} deg against an applied range of "
+      f"±{np.abs(sequence.euler_deg).max():.1f} deg")
+
+# %%
+measurements.record(
+    "fig03_synthetic_motion",
+    n_vertices=len(vertices), n_triangles=len(mesh.faces), n_flexible=int(flexible.sum()),
+    max_applied_rotation_deg=float(np.abs(sequence.euler_deg).max()),
+    wcme_mean_error_rot_x_deg=errors.iloc[:, 0].mean(),
+    wcme_mean_error_rot_y_deg=errors.iloc[:, 1].mean(),
+    wcme_mean_error_rot_z_deg=errors.iloc[:, 2].mean(),
+    wcme_max_error_deg=errors.iloc[:, :3].to_numpy().max(),
+);
+
+# %% [markdown]
+# ## What we found
+#
+# * The generator gives the paper's counts exactly: 651 vertices, 1200
+#   triangles, 336 flexible (51.6 %), rotation within ±10° and translation
+#   within ±10 mm, sine-shaped and phase-shifted (Fig. 3a, 3b).
+# * As in the paper's Fig. 3b, the WCME rotation lies on the applied one on
+#   all three axes at the plot's scale: mean absolute errors of 0.25°
+#   (x), 0.062° (y) and 0.034° (z) on a ±10° motion, the largest 1.45°.
+# * Unlike what Fig. 3b lets one see, the error is not uniform: at rest it is
+#   0.03–0.06° on every axis; in the deformation periods it grows to 0.45°
+#   about x (the axis the chin deformation tilts the face about), while y and
+#   z stay below 0.07°. The peaks (over 1°) sit where the deformation starts
+#   and ends, at amplitudes of a few millimetres, not at the 20 mm peak. Why,
+#   and how this compares to a fit on the truly rigid vertices and to the
+#   paper's Table 1, is in `table1_synthetic_errors`.
+
+# %%
+# NBVAL_IGNORE_OUTPUT
+import platform  # noqa: E402
+
+import scipy  # noqa: E402
+
+print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
+      f"wcme {wcme.__version__}")
