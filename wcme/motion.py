@@ -136,6 +136,112 @@ class PreparedInputs:
     scale: float  # size of the data, metres
 
 
+def check_reference(reference):
+    """Check and copy a reference shape.
+
+    Returns
+    -------
+    reference : (N, 3) float array, a copy, NaN in rows that are not finite
+    finite : (N,) bool array, rows that are finite
+    scale : float, metres, the largest absolute finite coordinate (the data's size)
+    """
+    reference = np.array(reference, dtype=float, copy=True)
+    if reference.ndim != 2 or reference.shape[1] != 3:
+        raise ValueError(
+            f"reference has shape {reference.shape}; it must be (N, 3): one row of x, y, z "
+            "per point"
+        )
+    finite = np.isfinite(reference).all(axis=1)
+    reference[~finite] = np.nan
+    finite_values = np.abs(reference[finite])
+    scale = float(finite_values.max()) if finite_values.size else 1.0
+    return reference, finite, max(scale, 1e-300)
+
+
+def as_frames(frames, n_points: int) -> np.ndarray:
+    """``frames`` as an (F, N, 3) array, without copying a float64 array (never modify it).
+
+    A single (N, 3) frame becomes a sequence of one frame.
+    """
+    if isinstance(frames, np.ndarray) and frames.dtype == np.float64:
+        view = frames
+    else:
+        view = np.asarray(frames, dtype=float)
+    if view.ndim == 2:
+        view = view[None]
+    if view.ndim != 3 or view.shape[2] != 3:
+        raise ValueError(
+            f"frames has shape {view.shape}; it must be (F, N, 3) or a single (N, 3) frame"
+        )
+    if view.shape[0] == 0:
+        raise ValueError("frames is empty (F = 0); pass at least one frame")
+    if view.shape[1] != n_points:
+        raise ValueError(
+            f"frames have {view.shape[1]} points but the reference has "
+            f"{n_points}; every frame must list the same points in the same order"
+        )
+    return view
+
+
+def usable_points(frames, finite_reference) -> np.ndarray:
+    """Points finite in the frame and in the reference, ``(F, N)`` bool."""
+    return np.isfinite(frames).all(axis=2) & finite_reference[None, :]
+
+
+class UsableCheck:
+    """Checks every frame's usable points, one chunk of frames at a time.
+
+    Call :meth:`add` for consecutive chunks, then :meth:`raise_errors`; the
+    errors name the first bad frame and count all of them, whatever the chunks.
+    """
+
+    def __init__(self, reference, finite_reference, minimum_points: int = 3):
+        self.points = np.where(finite_reference[:, None], reference, 0.0)
+        self.finite_reference = finite_reference
+        self.minimum_points = minimum_points
+        self._full_ratio = None
+        self.few, self.flat = [], []  # (frame, usable count) of bad frames, in order
+        self.n_few = self.n_flat = 0
+
+    def add(self, usable, first_frame: int = 0):
+        counts = usable.sum(axis=1)
+        few = np.flatnonzero(counts < self.minimum_points)
+        self.n_few += few.size
+        if few.size and not self.few:
+            self.few.append((first_frame + int(few[0]), int(counts[few[0]])))
+        # A frame using every finite reference point has the ratio of the full set.
+        partial = np.flatnonzero((usable != self.finite_reference[None, :]).any(axis=1))
+        ratio = np.empty(usable.shape[0])
+        if partial.size < usable.shape[0]:
+            if self._full_ratio is None:
+                self._full_ratio = _rigid.spread_ratio(
+                    self.points, self.finite_reference[None].astype(float))[0]
+            ratio[:] = self._full_ratio
+        if partial.size:
+            ratio[partial] = _rigid.spread_ratio(self.points, usable[partial].astype(float))
+        flat = np.flatnonzero(ratio < _rigid.DEGENERACY_RATIO)
+        self.n_flat += flat.size
+        if flat.size and not self.flat:
+            self.flat.append((first_frame + int(flat[0]), int(counts[flat[0]])))
+        return counts
+
+    def raise_errors(self):
+        if self.few:
+            f, count = self.few[0]
+            raise ValueError(
+                f"frame {f} has only {count} usable points (finite in the frame and the "
+                f"reference); at least {self.minimum_points} non-collinear points are needed"
+                + (f" ({self.n_few} frames are affected)" if self.n_few > 1 else "")
+            )
+        if self.flat:
+            f, count = self.flat[0]
+            raise ValueError(
+                f"frame {f}: its {count} usable points are collinear in the reference, so "
+                "no rotation about that line can be found; add points off the line"
+                + (f" ({self.n_flat} frames are affected)" if self.n_flat > 1 else "")
+            )
+
+
 def prepare_inputs(reference, frames, *, minimum_points: int = 3) -> PreparedInputs:
     """Check and copy the inputs of an estimator.
 
@@ -152,51 +258,14 @@ def prepare_inputs(reference, frames, *, minimum_points: int = 3) -> PreparedInp
         When shapes do not match, or a frame has too few usable points, or its
         usable points are collinear; the message names the frame.
     """
-    reference = np.array(reference, dtype=float, copy=True)
-    frames = np.array(frames, dtype=float, copy=True)
-    if reference.ndim != 2 or reference.shape[1] != 3:
-        raise ValueError(
-            f"reference has shape {reference.shape}; it must be (N, 3): one row of x, y, z "
-            "per point"
-        )
-    if frames.ndim == 2:
-        frames = frames[None]
-    if frames.ndim != 3 or frames.shape[2] != 3:
-        raise ValueError(
-            f"frames has shape {frames.shape}; it must be (F, N, 3) or a single (N, 3) frame"
-        )
-    if frames.shape[0] == 0:
-        raise ValueError("frames is empty (F = 0); pass at least one frame")
-    if frames.shape[1] != reference.shape[0]:
-        raise ValueError(
-            f"frames have {frames.shape[1]} points but the reference has "
-            f"{reference.shape[0]}; every frame must list the same points in the same order"
-        )
-    finite_reference = np.isfinite(reference).all(axis=1)
-    usable = np.isfinite(frames).all(axis=2) & finite_reference[None, :]
-    counts = usable.sum(axis=1)
-    few = np.flatnonzero(counts < minimum_points)
-    if few.size:
-        f = int(few[0])
-        raise ValueError(
-            f"frame {f} has only {int(counts[f])} usable points (finite in the frame and the "
-            f"reference); at least {minimum_points} non-collinear points are needed"
-            + (f" ({few.size} frames are affected)" if few.size > 1 else "")
-        )
-    reference[~finite_reference] = np.nan
+    reference, finite_reference, scale = check_reference(reference)
+    frames = np.array(as_frames(frames, reference.shape[0]), dtype=float, copy=True)
+    usable = usable_points(frames, finite_reference)
+    check = UsableCheck(reference, finite_reference, minimum_points)
+    check.add(usable)
+    check.raise_errors()
     frames[~usable] = np.nan
-    flat = np.flatnonzero(_rigid.spread_ratio(np.where(finite_reference[:, None], reference, 0.0),
-                                              usable.astype(float)) < _rigid.DEGENERACY_RATIO)
-    if flat.size:
-        f = int(flat[0])
-        raise ValueError(
-            f"frame {f}: its {int(counts[f])} usable points are collinear in the reference, so "
-            "no rotation about that line can be found; add points off the line"
-            + (f" ({flat.size} frames are affected)" if flat.size > 1 else "")
-        )
-    finite_values = np.abs(reference[finite_reference])
-    scale = float(finite_values.max()) if finite_values.size else 1.0
-    return PreparedInputs(reference, frames, usable, max(scale, 1e-300))
+    return PreparedInputs(reference, frames, usable, scale)
 
 
 def resolve_count(value, usable_counts, name: str) -> np.ndarray:

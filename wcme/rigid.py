@@ -192,13 +192,19 @@ def spread_ratio(points, weights):
     -------
     (F,) array
     """
-    mask = (weights > 0).astype(float)
-    points = _broadcast_reference(points, weights.shape[0])
-    safe = np.where(mask[..., None] > 0, points, 0.0)
+    mask = (np.asarray(weights) > 0).astype(float)
+    points = np.asarray(points, dtype=float)
+    if points.ndim == 2:
+        # (3, N) rows of coordinates, shared by every frame
+        rows = np.ascontiguousarray(np.where(np.isfinite(points), points, 0.0).T)[None]
+    else:
+        rows = np.ascontiguousarray(np.where(mask[..., None] > 0, points, 0.0).transpose(0, 2, 1))
     count = np.maximum(mask.sum(axis=1), 1.0)
-    centre = np.einsum("fn,fnk->fk", mask, safe) / count[:, None]
-    centred = (safe - centre[:, None, :]) * mask[..., None]
-    scatter = np.einsum("fni,fnj->fij", centred, centred)
+    # One small matrix product per frame (rows never mix, whatever the batch).
+    centre = (rows @ mask[:, :, None])[..., 0] / count[:, None]  # (F, 3)
+    centred = rows - centre[:, :, None]
+    centred *= mask[:, None, :]
+    scatter = centred @ centred.transpose(0, 2, 1)
     singular = np.sqrt(np.clip(np.linalg.eigvalsh(scatter)[:, ::-1], 0.0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
         ratio = np.where(singular[:, 0] > 0, singular[:, 1] / singular[:, 0], 0.0)

@@ -1,0 +1,167 @@
+"""The straightforward WCME loop: one frame at a time, one closed-form solve per weight iteration.
+
+This is the estimator written the way the paper describes it, without any
+vectorisation over frames. It implements exactly the rules of
+:func:`wcme.estimate` (the weight rule, the floor on the rigid set, the
+resolution floor on the residuals and the stopping rule) and exists for two
+reasons:
+
+* the tests check that the fast, vectorised :func:`wcme.estimate` gives the
+  same result (``tests/test_speed_equivalence.py``);
+* the benchmark (``benchmarks/speed.py``) times it side by side with
+  :func:`wcme.estimate`.
+
+Use :func:`wcme.estimate` for real work; it is many times faster.
+"""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from . import rigid as _rigid
+from .estimator import ConvergenceWarning, wcme_weights
+from .motion import MotionEstimate, nan_where_missing, prepare_inputs, resolve_count
+
+
+def kabsch_frame(reference, frame, weights):
+    """Closed-form weighted rigid fit of one frame: ``reference ≈ frame @ R.T + t``.
+
+    Parameters
+    ----------
+    reference, frame : (n, 3) arrays, metres (only the points with weight > 0)
+    weights : (n,) array, positive
+
+    Returns
+    -------
+    rotation : (3, 3) array
+    translation : (3,) array, metres
+    """
+    total = weights.sum()
+    source_centre = weights @ frame / total
+    target_centre = weights @ reference / total
+    cross = ((frame - source_centre) * weights[:, None]).T @ (reference - target_centre)
+    u, _, vt = np.linalg.svd(cross)
+    d = 1.0 if np.linalg.det(vt.T @ u.T) >= 0 else -1.0
+    rotation = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    return rotation, target_centre - rotation @ source_centre
+
+
+def linearised_frame(reference, frame, weights, initial_rotation, gauss_newton_iterations):
+    """The paper's linearised fit of one frame, refined by Gauss-Newton passes.
+
+    Parameters as :func:`kabsch_frame`, plus the rotation the linearisation
+    starts from, ``(3, 3)``, and the number of passes.
+    """
+    total = weights.sum()
+    source_centre = weights @ frame / total
+    target_centre = weights @ reference / total
+    source = frame - source_centre
+    target = reference - target_centre
+    rotation = np.array(initial_rotation, dtype=float)
+    for _ in range(int(gauss_newton_iterations)):
+        rotated = source @ rotation.T
+        normal = (weights @ (rotated ** 2).sum(axis=1)) * np.eye(3) - (rotated * weights[:, None]).T @ rotated
+        rhs = weights @ np.cross(rotated, target)
+        delta = np.linalg.solve(normal, rhs)
+        rotation = Rotation.from_rotvec(delta).as_matrix() @ rotation
+    return rotation, target_centre - rotation @ source_centre
+
+
+def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
+             gauss_newton_iterations: int = 2, tol: float = 1e-9, max_iterations: int = 100,
+             min_rigid: int | float = 0.1) -> MotionEstimate:
+    """WCME, frame by frame; same parameters, rules and result as :func:`wcme.estimate`.
+
+    For each frame: fit on every usable point, then repeat
+
+    1. new weights and rigid set from the last residuals (:func:`wcme.wcme_weights`);
+    2. if fewer than the floor's count of points (or collinear ones) would stay
+       rigid, keep the last fit and stop (``floor_hit``);
+    3. fit with the new weights (warm-started from the last rotation for the
+       linearised solver) and compute the residuals of every point;
+    4. stop when the rigid set did not change in step 1 and no residual moved
+       by more than ``tol``; or after ``max_iterations`` passes.
+    """
+    if solver not in _rigid.SOLVERS:
+        raise ValueError(f"solver={solver!r} is not known; use one of {_rigid.SOLVERS}")
+    if solver == "linearised" and int(gauss_newton_iterations) < 1:
+        raise ValueError(
+            f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; "
+            "the paper uses 2"
+        )
+    inputs = prepare_inputs(reference, frames)
+    reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
+    n_frames, n_points = usable.shape
+    floor = resolve_count(min_rigid, usable.sum(axis=1), "min_rigid")
+    resolution = 64 * np.finfo(float).eps * inputs.scale
+
+    rotation = np.zeros((n_frames, 3, 3))
+    translation = np.zeros((n_frames, 3))
+    weights = np.zeros((n_frames, n_points))
+    rigid_set = np.zeros((n_frames, n_points), dtype=bool)
+    residuals = np.zeros((n_frames, n_points))
+    iterations = np.zeros(n_frames, dtype=int)
+    converged = np.zeros(n_frames, dtype=bool)
+    floor_hit = np.zeros(n_frames, dtype=bool)
+
+    def fit(f, frame_weights, start):
+        used = frame_weights > 0
+        if solver == "kabsch":
+            return kabsch_frame(reference[used], frames[f, used], frame_weights[used])
+        return linearised_frame(reference[used], frames[f, used], frame_weights[used], start,
+                                gauss_newton_iterations)
+
+    def residuals_of(f, frame_rotation, frame_translation):
+        mapped = frames[f] @ frame_rotation.T + frame_translation
+        return np.where(usable[f], np.linalg.norm(mapped - reference, axis=1), 0.0)
+
+    for f in range(n_frames):
+        # Iteration 0: every usable point is rigid with weight 1.
+        frame_weights = usable[f].astype(float)
+        frame_rigid = usable[f].copy()
+        frame_rotation, frame_translation = fit(f, frame_weights, np.eye(3))
+        frame_residuals = residuals_of(f, frame_rotation, frame_translation)
+        for _ in range(int(max_iterations)):
+            new_weights, new_rigid = wcme_weights(frame_residuals[None], frame_rigid[None],
+                                                  power=power, resolution=resolution)
+            new_weights, new_rigid = new_weights[0], new_rigid[0]
+            set_changed = new_rigid.sum() < frame_rigid.sum()
+            # An unchanged set was checked for collinearity before (or by prepare_inputs).
+            if new_rigid.sum() < floor[f] or (
+                set_changed
+                and _rigid.spread_ratio(reference, new_rigid[None].astype(float))[0]
+                < _rigid.DEGENERACY_RATIO
+            ):
+                floor_hit[f] = converged[f] = True
+                break
+            new_rotation, new_translation = fit(f, new_weights, frame_rotation)
+            new_residuals = residuals_of(f, new_rotation, new_translation)
+            change = np.abs(new_residuals - frame_residuals).max()
+            frame_rotation, frame_translation = new_rotation, new_translation
+            frame_residuals, frame_weights, frame_rigid = new_residuals, new_weights, new_rigid
+            iterations[f] += 1
+            if change <= tol and not set_changed:
+                converged[f] = True
+                break
+        rotation[f], translation[f] = frame_rotation, frame_translation
+        weights[f], rigid_set[f], residuals[f] = frame_weights, frame_rigid, frame_residuals
+
+    if not converged.all():
+        first = int(np.flatnonzero(~converged)[0])
+        warnings.warn(
+            f"{int((~converged).sum())} of {n_frames} frames reached max_iterations="
+            f"{max_iterations} before their residuals settled to tol={tol:g} m (first: frame "
+            f"{first}); raise max_iterations or tol",
+            ConvergenceWarning,
+            stacklevel=2,
+        )
+    missing = ~usable
+    return MotionEstimate(
+        rotation=rotation, translation=translation, weights=weights, rigid=rigid_set,
+        residuals=nan_where_missing(residuals, missing), iterations=iterations,
+        converged=converged, floor_hit=floor_hit, missing=missing, method="wcme",
+        options=dict(power=power, solver=solver, gauss_newton_iterations=gauss_newton_iterations,
+                     tol=tol, max_iterations=max_iterations, min_rigid=min_rigid),
+    )
