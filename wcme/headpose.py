@@ -172,3 +172,103 @@ def estimate_without_floor(reference, frames, *, power: float = 2.0, tol: float 
         converged=converged, floor_hit=emptied, missing=~usable, method="wcme_no_floor",
         options=dict(power=power, tol=tol, max_iterations=max_iterations),
     )
+
+
+#: Estimators compared on real captures, in table order, with plot labels.
+METHOD_LABELS = {
+    "wcme": "WCME (floor 10 %)",
+    "wcme_min3": "WCME (floor 3)",
+    "wcme_no_floor": "WCME, no floor (paper's loop)",
+    "predefined": "predefined markers",
+    "all_points": "all markers",
+}
+
+
+def fit_methods(reference, frames, predefined, *, power: float = 2.0,
+                min_rigid: int | float = 0.1, low_min_rigid: int = 3,
+                max_iterations: int = 1000) -> dict[str, MotionEstimate]:
+    """Head motion of every frame by each estimator of :data:`METHOD_LABELS`.
+
+    Parameters
+    ----------
+    reference : (N, 3) array, metres
+    frames : (F, N, 3) array, metres
+    predefined : int indices or (N,) bool mask
+        The predefined rigid set (e.g. the skull markers).
+    power : float
+        Weight exponent of every WCME variant.
+    min_rigid : int or float
+        Floor of ``"wcme"`` (the library default, 10 % of the markers).
+    low_min_rigid : int
+        Floor of ``"wcme_min3"``, the lowest :func:`wcme.estimate` allows.
+    max_iterations : int
+        Iteration cap of every WCME variant.
+
+    Returns
+    -------
+    dict of method name -> MotionEstimate
+    """
+    from .baselines import fit_all_points, fit_points
+    from .estimator import estimate
+
+    return {
+        "wcme": estimate(reference, frames, power=power, min_rigid=min_rigid,
+                         max_iterations=max_iterations),
+        "wcme_min3": estimate(reference, frames, power=power, min_rigid=int(low_min_rigid),
+                              max_iterations=max_iterations),
+        "wcme_no_floor": estimate_without_floor(reference, frames, power=power,
+                                                max_iterations=max_iterations),
+        "predefined": fit_points(reference, frames, predefined),
+        "all_points": fit_all_points(reference, frames),
+    }
+
+
+def compare_methods(results: dict, frame_rate: float, *, against: str = "predefined",
+                    cutoff_hz: float = 5.0, collapse_degrees: float = 10.0):
+    """One row per method: agreement with one of them, rigid sets, residuals and jitter.
+
+    Parameters
+    ----------
+    results : dict of name -> MotionEstimate
+        Estimates of the same frames (e.g. from :func:`fit_methods`).
+    frame_rate : float, Hz
+    against : str
+        The method the others are compared with (default the predefined set).
+    cutoff_hz : float, Hz
+        Corner frequency of the jitter measure (:func:`high_frequency_rms`).
+    collapse_degrees : float, degrees
+        A frame whose rotation differs from ``against`` by more than this
+        counts as a collapse (the head turns only a few degrees in these clips).
+
+    Returns
+    -------
+    pandas.DataFrame indexed by method with columns: median / 95th percentile
+    / max angle to ``against`` [deg], collapsed frames, floor hits, min /
+    median markers used, mean residual [mm] (mean over frames and markers of
+    the distance to the reference after compensation), jitter [deg] (RMS
+    length of the high-passed Euler-angle vector of the head pose), unsettled
+    frames.
+    """
+    import pandas as pd
+
+    if against not in results:
+        raise ValueError(f"against={against!r} is not among the methods {list(results)}")
+    rows = {}
+    for name, result in results.items():
+        angle = rotation_angle_between(result, results[against])
+        jitter = high_frequency_rms(pose_angles(result), frame_rate, cutoff_hz=cutoff_hz)
+        rows[name] = {
+            "median angle [deg]": float(np.median(angle)),
+            "p95 angle [deg]": float(np.percentile(angle, 95)),
+            "max angle [deg]": float(angle.max()),
+            "collapsed frames": int((angle > collapse_degrees).sum()),
+            "floor hits": int(result.floor_hit.sum()),
+            "min markers used": int(result.n_rigid.min()),
+            "median markers used": float(np.median(result.n_rigid)),
+            "mean residual [mm]": float(np.nanmean(result.residuals) * 1000),
+            "jitter [deg]": float(np.sqrt(np.sum(jitter ** 2))),
+            "unsettled frames": int((~result.converged).sum()),
+        }
+    table = pd.DataFrame.from_dict(rows, orient="index")
+    table.index.name = "method"
+    return table
