@@ -214,7 +214,8 @@ def fit_irls(reference, frames, *, loss: str = "huber", tuning: float | None = N
 def _random_subsets(rng, usable, n_sets, size):
     """Indices (F, S, size) of random distinct usable points per frame and set."""
     keys = rng.random((usable.shape[0], n_sets, usable.shape[1]))
-    keys[~np.broadcast_to(usable[:, None, :], keys.shape)] = np.inf
+    if not usable.all():
+        keys[~np.broadcast_to(usable[:, None, :], keys.shape)] = np.inf
     return np.argpartition(keys, size - 1, axis=2)[..., :size]
 
 
@@ -222,6 +223,84 @@ def _frame_chunks(n_frames, per_frame_cost, budget=4_000_000):
     step = max(1, int(budget // max(per_frame_cost, 1)))
     for start in range(0, n_frames, step):
         yield slice(start, min(start + step, n_frames))
+
+
+def _kabsch_sets(reference, frames, weights):
+    """Weighted rigid fits of many point sets per frame, ``(F, S, 3, 3)`` and ``(F, S, 3)``.
+
+    ``reference`` (N, 3) finite, ``frames`` (F, N, 3) finite (0 where missing),
+    ``weights`` (F, S, N) non-negative: one fit per frame and set, each
+    computed from its own row only (the same centred formulas as
+    :func:`wcme.rigid.kabsch`).
+    """
+    total = weights.sum(axis=2)  # (F, S)
+    source_centre = (weights @ frames) / total[..., None]  # (F, S, 3)
+    target_centre = (weights @ reference) / total[..., None]
+    # H = Σ w x yᵀ - W cx cyᵀ
+    cross = (frames.transpose(0, 2, 1)[:, None] * weights[:, :, None, :]) @ reference
+    cross -= total[..., None, None] * source_centre[..., :, None] * target_centre[..., None, :]
+    return _rotation_from_cross(cross, source_centre, target_centre)
+
+
+def _rotation_from_cross(cross, source_centre, target_centre):
+    u, _, vt = np.linalg.svd(cross)
+    v = vt.swapaxes(-1, -2)
+    ut = u.swapaxes(-1, -2)
+    flip = np.linalg.det(v @ ut) < 0
+    v[flip, :, 2] *= -1.0
+    rotation = v @ ut
+    translation = target_centre - (rotation @ source_centre[..., None])[..., 0]
+    return rotation, translation
+
+
+def _kabsch_triples(reference, frames, subsets):
+    """Rigid fits on 3-point sets, ``subsets`` (F, S, 3) point indices, like :func:`_kabsch_sets`."""
+    frame_index = np.arange(frames.shape[0])[:, None, None]
+    source = frames[frame_index, subsets]  # (F, S, 3, 3): point, axis
+    target = reference[subsets]
+    source_centre = source.mean(axis=2)
+    target_centre = target.mean(axis=2)
+    cross = (source - source_centre[..., None, :]).swapaxes(-1, -2) @ (target - target_centre[..., None, :])
+    return _rotation_from_cross(cross, source_centre, target_centre)
+
+
+def _set_residuals(reference_rows, frame_rows, rotation, translation):
+    """Distances (F, S, N) of every point after each set's fit; rows are (F, 3, N) and (3, N).
+
+    Frame by frame, so the work stays in cache; each fit is its own small
+    product (large single products would start BLAS threads, slow on a busy
+    machine).
+    """
+    n_frames, n_sets = rotation.shape[:2]
+    out = np.empty((n_frames, n_sets, reference_rows.shape[1]))
+    for f in range(n_frames):
+        mapped = rotation[f] @ frame_rows[f]  # (S, 3, N)
+        mapped += translation[f][..., None]
+        mapped -= reference_rows
+        np.multiply(mapped, mapped, out=mapped)
+        squared = out[f]
+        np.add(mapped[:, 0], mapped[:, 1], out=squared)
+        squared += mapped[:, 2]
+        np.sqrt(squared, out=squared)
+    return out
+
+
+def _row_medians(values, counts):
+    """Median of the first ``counts[f]`` sorted values of each row, ``values`` (F, S, N) with inf last.
+
+    Equals ``np.median`` of each row's finite values (the mean of the two middle
+    ones for an even count).
+    """
+    out = np.empty(values.shape[:2])
+    for count in np.unique(counts):
+        rows = np.flatnonzero(counts == count)
+        low, high = (count - 1) // 2, count // 2
+        part = np.partition(values[rows], [low, high], axis=2)
+        if low == high:
+            out[rows] = part[..., low]
+        else:
+            out[rows] = np.mean(part[..., [low, high]], axis=2)
+    return out
 
 
 def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: float | None = None,
@@ -250,22 +329,23 @@ def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: f
     reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
     n_frames, n_points = usable.shape
     n_trials = int(n_trials)
+    safe_reference = np.nan_to_num(reference)
+    reference_rows = np.ascontiguousarray(safe_reference.T)
     weights = np.zeros((n_frames, n_points))
+    # The random draws are made chunk by chunk in frame order, as in the first version.
     for chunk in _frame_chunks(n_frames, n_trials * n_points):
         f_count = chunk.stop - chunk.start
         subsets = _random_subsets(rng, usable[chunk], n_trials, 3)  # (f, T, 3)
-        sample_weights = np.zeros((f_count, n_trials, n_points))
-        np.put_along_axis(sample_weights, subsets, 1.0, axis=2)
-        flat_weights = sample_weights.reshape(f_count * n_trials, n_points)
-        tiled = np.repeat(frames[chunk], n_trials, axis=0)
-        rotation, translation = _rigid.kabsch(reference, tiled, flat_weights)
-        residuals = _rigid.residual_norms(reference, tiled, rotation, translation)
-        residuals = residuals.reshape(f_count, n_trials, n_points)
-        residuals = np.where(usable[chunk][:, None, :], residuals, np.inf)
+        chunk_usable = usable[chunk]
+        safe_frames = np.where(chunk_usable[..., None], frames[chunk], 0.0)
+        frame_rows = np.ascontiguousarray(safe_frames.transpose(0, 2, 1))
+        rotation, translation = _kabsch_triples(safe_reference, safe_frames, subsets)
+        residuals = _set_residuals(reference_rows, frame_rows, rotation, translation)
+        if not chunk_usable.all():
+            residuals[~np.broadcast_to(chunk_usable[:, None, :], residuals.shape)] = np.inf
+        n_usable = chunk_usable.sum(axis=1)
         if threshold is None:
-            n_usable = usable[chunk].sum(axis=1)
-            medians = np.nanmedian(np.where(np.isinf(residuals), np.nan, residuals), axis=2)
-            medians = medians.min(axis=1)
+            medians = _row_medians(residuals, n_usable).min(axis=1)
             scale = MAD_FACTOR * (1 + 5 / np.maximum(n_usable - 3, 1)) * medians
             limit = threshold_factor * np.maximum(scale, 64 * np.finfo(float).eps * inputs.scale)
         else:
@@ -280,10 +360,10 @@ def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: f
         best_inliers = inliers[np.arange(f_count), best]
         # Fall back to all points where the best set has too few inliers to fit.
         too_few = best_inliers.sum(axis=1) < 3
-        best_inliers[too_few] = usable[chunk][too_few]
+        best_inliers[too_few] = chunk_usable[too_few]
         refit_rotation, refit_translation = _rigid.kabsch(reference, frames[chunk], best_inliers.astype(float))
         refit_residuals = _rigid.residual_norms(reference, frames[chunk], refit_rotation, refit_translation)
-        final = usable[chunk] & (refit_residuals <= limit[:, None])
+        final = chunk_usable & (refit_residuals <= limit[:, None])
         keep_best = final.sum(axis=1) < 3
         final[keep_best] = best_inliers[keep_best]
         weights[chunk] = final.astype(float)
@@ -293,6 +373,21 @@ def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: f
     return _result("ransac", reference, frames, usable, rotation, translation, weights,
                    options=dict(n_trials=n_trials, threshold=threshold,
                                 threshold_factor=threshold_factor))
+
+
+def _smallest(residuals, h):
+    """Mask of the ``h[f]`` smallest values of each row, ties to the lower index (like a stable sort).
+
+    ``residuals`` is (F, S, N), ``h`` (F,).
+    """
+    kth = np.empty(residuals.shape[:2] + (1,))
+    for value in np.unique(h):
+        rows = np.flatnonzero(h == value)
+        kth[rows] = np.partition(residuals[rows], value - 1, axis=2)[..., value - 1 : value]
+    below = residuals < kth
+    tied = residuals == kth
+    room = h[:, None] - below.sum(axis=2)
+    return below | (tied & (np.cumsum(tied, axis=2) <= room[..., None]))
 
 
 def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 10,
@@ -315,7 +410,8 @@ def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 1
     n_starts : int
         Random starts besides the all-points fit.
     max_steps : int
-        Cap on concentration steps per start.
+        Cap on concentration steps per start (``iterations`` reports the steps
+        of the group of frames a frame was processed with).
     """
     rng = np.random.default_rng(0) if rng is None else rng
     if not 0 < keep <= 1:
@@ -325,38 +421,43 @@ def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 1
     n_frames, n_points = usable.shape
     n_sets = int(n_starts) + 1
     h = np.maximum(np.ceil(keep * usable.sum(axis=1) - 1e-9).astype(int), 3)
+    safe_reference = np.nan_to_num(reference)
+    reference_rows = np.ascontiguousarray(safe_reference.T)
     weights = np.zeros((n_frames, n_points))
     steps_used = np.zeros(n_frames, int)
+    # The same groups of frames as the first version, so the same draws and step counts.
     for chunk in _frame_chunks(n_frames, n_sets * n_points * 4):
         f_count = chunk.stop - chunk.start
+        chunk_usable = usable[chunk]
         start_weights = np.zeros((f_count, n_sets, n_points))
-        start_weights[:, 0, :] = usable[chunk]
+        start_weights[:, 0, :] = chunk_usable
         if n_sets > 1:
-            subsets = _random_subsets(rng, usable[chunk], n_sets - 1, 3)
-            random_weights = np.zeros((f_count, n_sets - 1, n_points))
-            np.put_along_axis(random_weights, subsets, 1.0, axis=2)
-            start_weights[:, 1:, :] = random_weights
-        flat = start_weights.reshape(f_count * n_sets, n_points)
-        tiled = np.repeat(frames[chunk], n_sets, axis=0)
-        tiled_usable = np.repeat(usable[chunk], n_sets, axis=0)
-        tiled_h = np.repeat(h[chunk], n_sets)
-        rank = np.arange(n_points)
+            subsets = _random_subsets(rng, chunk_usable, n_sets - 1, 3)
+            np.put_along_axis(start_weights[:, 1:, :], subsets, 1.0, axis=2)
+        safe_frames = np.where(chunk_usable[..., None], frames[chunk], 0.0)
+        frame_rows = np.ascontiguousarray(safe_frames.transpose(0, 2, 1))
+        sets = start_weights  # (f, S, N), 0/1
+        moving = np.ones((f_count, n_sets), dtype=bool)  # sets whose h-subset still changes
         for step in range(int(max_steps)):
-            rotation, translation = _rigid.kabsch(reference, tiled, flat)
-            residuals = np.where(tiled_usable,
-                                 _rigid.residual_norms(reference, tiled, rotation, translation), np.inf)
-            order = np.argsort(residuals, axis=1, kind="stable")
-            chosen = np.zeros_like(flat)
-            np.put_along_axis(chosen, order, (rank[None, :] < tiled_h[:, None]).astype(float), axis=1)
-            if np.array_equal(chosen, flat):
+            # A set that stopped changing would refit to itself: only frames with a
+            # set still changing are refitted.
+            rows = np.flatnonzero(moving.any(axis=1))
+            rotation, translation = _kabsch_sets(safe_reference, safe_frames[rows], sets[rows])
+            residuals = _set_residuals(reference_rows, frame_rows[rows], rotation, translation)
+            if not chunk_usable[rows].all():
+                residuals[~np.broadcast_to(chunk_usable[rows][:, None, :], residuals.shape)] = np.inf
+            chosen = _smallest(residuals, h[chunk][rows])
+            same = (chosen == (sets[rows] > 0)).all(axis=2)
+            sets[rows] = chosen
+            moving[rows] = ~same
+            if not moving.any():
                 break
-            flat = chosen
         steps_used[chunk] = step + 1
-        rotation, translation = _rigid.kabsch(reference, tiled, flat)
-        residuals = _rigid.residual_norms(reference, tiled, rotation, translation)
-        trimmed = np.where(flat > 0, residuals ** 2, 0.0).sum(axis=1).reshape(f_count, n_sets)
+        rotation, translation = _kabsch_sets(safe_reference, safe_frames, sets)
+        residuals = _set_residuals(reference_rows, frame_rows, rotation, translation)
+        trimmed = np.where(sets > 0, residuals ** 2, 0.0).sum(axis=2)
         best = np.argmin(trimmed, axis=1)
-        weights[chunk] = flat.reshape(f_count, n_sets, n_points)[np.arange(f_count), best]
+        weights[chunk] = sets[np.arange(f_count), best]
     rotation, translation = _rigid.kabsch(reference, frames, weights)
     return _result("lts", reference, frames, usable, rotation, translation, weights,
                    iterations=steps_used,
