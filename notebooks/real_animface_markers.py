@@ -66,7 +66,8 @@ REFERENCE_FRAME = 0  # the paper's reference: the first frame
 POWER = 2.0  # cos² weights, the paper's choice
 MIN_RIGID = 0.1  # wcme.estimate's default floor: 10 % of 41 markers = 5
 LOW_MIN_RIGID = 3  # the lowest floor wcme.estimate allows
-MAX_ITERATIONS = 1000  # the library's 100 leaves 1-10 % of these frames unsettled
+MAX_ITERATIONS = 2000  # the library default, 100, leaves up to 10 % of these frames unsettled;
+#                        all settle within 988 here
 COLLAPSE_DEGREES = 10.0  # a frame this far from the skull fit is a collapse
 JITTER_CUTOFF_HZ = 5.0  # head-pose content above this counts as jitter
 JITTER_CUTOFFS_HZ = (2.0, 5.0, 10.0)  # sensitivity of the jitter ranking
@@ -413,7 +414,7 @@ print(relative(saved))
 #   its floor of 5; the floor stops the loop in 142 (jaw) and 168 (cheeks)
 #   frames and in none of the eyebrows clip.
 # * **The floor is needed, but 3 is already enough here.** The paper's loop
-#   with no floor collapses in 90 (jaw) and 96 (cheeks) frames to two
+#   with no floor collapses in 90 (jaw) and 95 (cheeks) frames to two
 #   markers and turns the head by up to 180°; 3 and 12 of its frames never
 #   settle. With the lowest floor `wcme.estimate` allows (3 markers, plus its
 #   check against collinear sets) nothing collapses (max 0.94° and 3.6° from

@@ -32,9 +32,9 @@ PROGRAM = "wcme"
 #: Frames estimated per step; progress is reported after each step.
 DEFAULT_CHUNK_FRAMES = 500
 
-#: Iteration cap of the command (the library's default, 100, leaves a few
-#: percent of the AnimFace frames unsettled at tol = 1e-9 m; all settle by 1000).
-DEFAULT_MAX_ITERATIONS = 1000
+#: Iteration cap of the command (the library's default, 100, leaves up to 10 %
+#: of the AnimFace frames unsettled at tol = 1e-9 m; all settle within 988).
+DEFAULT_MAX_ITERATIONS = 2000
 
 OUTPUT_FORMAT = """\
 output files:

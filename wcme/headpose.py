@@ -111,13 +111,14 @@ def high_frequency_rms(tracks, frame_rate: float, *, cutoff_hz: float = 5.0,
 
 
 def estimate_without_floor(reference, frames, *, power: float = 2.0, tol: float = 1e-9,
-                           max_iterations: int = 1000) -> MotionEstimate:
+                           max_iterations: int = 2000) -> MotionEstimate:
     """The paper's WCME loop as printed: no floor on the rigid set (for comparison only).
 
-    Identical to :func:`wcme.estimate` with the closed-form solver, except
-    that the rigid set may shrink to a single point; a frame stops only when
-    no point would stay rigid (the last set is then kept) or its residuals
-    settle. With two or fewer rigid points the rotation is not determined,
+    The loop of :func:`wcme.estimate` with the closed-form solver (same
+    weights, same stopping rule: rigid set unchanged and no residual moved by
+    more than ``tol``), except that the rigid set may shrink to a single
+    point and is never checked for collinearity; a frame also stops when no
+    point would stay rigid (the last set is then kept). With two or fewer rigid points the rotation is not determined,
     which is what the floor in :func:`wcme.estimate` prevents. Use
     :func:`wcme.estimate` for real work.
 
@@ -150,10 +151,12 @@ def estimate_without_floor(reference, frames, *, power: float = 2.0, tol: float 
             break
         new_weights, new_rigid = wcme_weights(residuals[active], rigid_set[active], power=power,
                                               resolution=resolution)
+        set_changed = new_rigid.sum(axis=1) < rigid_set[active].sum(axis=1)
         empty = new_rigid.sum(axis=1) == 0
         emptied[active[empty]] = True
         converged[active[empty]] = True
         active, new_weights, new_rigid = active[~empty], new_weights[~empty], new_rigid[~empty]
+        set_changed = set_changed[~empty]
         if active.size == 0:
             break
         new_rotation, new_translation = _rigid.kabsch(reference, frames[active], new_weights)
@@ -163,7 +166,7 @@ def estimate_without_floor(reference, frames, *, power: float = 2.0, tol: float 
         rotation[active], translation[active] = new_rotation, new_translation
         residuals[active], weights[active], rigid_set[active] = new_residuals, new_weights, new_rigid
         iterations[active] += 1
-        settled = change <= tol
+        settled = (change <= tol) & ~set_changed
         converged[active[settled]] = True
         active = active[~settled]
     return MotionEstimate(
@@ -186,7 +189,7 @@ METHOD_LABELS = {
 
 def fit_methods(reference, frames, predefined, *, power: float = 2.0,
                 min_rigid: int | float = 0.1, low_min_rigid: int = 3,
-                max_iterations: int = 1000) -> dict[str, MotionEstimate]:
+                max_iterations: int = 2000) -> dict[str, MotionEstimate]:
     """Head motion of every frame by each estimator of :data:`METHOD_LABELS`.
 
     Parameters
