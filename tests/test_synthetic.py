@@ -160,6 +160,19 @@ def test_table1_runs_structure_and_slow_method_options():
         synthetic.table1_runs(np.random.default_rng(0), methods=("wcme",), seeds_by_method={"ransac": 1})
 
 
+def test_table1_runs_by_phase_are_the_frames_of_the_full_run():
+    options = dict(n_seeds=1, methods=("oracle",), n_frames=120)
+    rest = synthetic.table1_runs(np.random.default_rng(2), phase="rest", **options)
+    full = synthetic.make_sequence(np.random.default_rng(2).spawn(1)[0], n_frames=120)
+    at_rest = full.select_frames(~full.deformed)
+    expected = synthetic.error_statistics(at_rest, synthetic.run_method("oracle", at_rest))
+    np.testing.assert_allclose(rest.set_index("statistic").loc[["mean", "max"], synthetic.TABLE1_COLUMNS],
+                               expected.loc[["mean", "max"]])
+    assert rest.n_frames.iloc[0] == (~full.deformed).sum()
+    with pytest.raises(ValueError, match="phase"):
+        synthetic.table1_runs(np.random.default_rng(0), phase="peak", **options)
+
+
 def test_rigid_set_composition_adds_up(sequence):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

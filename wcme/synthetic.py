@@ -12,6 +12,7 @@ dependence instead of fixing it to match Table 1.
 """
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 
 import numpy as np
@@ -225,7 +226,8 @@ class SyntheticSequence:
         Offsets in model coordinates, before the rigid motion.
     noise : float, metres
     params : dict
-        Every parameter the sequence was made with.
+        Every parameter the sequence was made with, the model's included
+        (``width``, ``height`` ... with their defaults when not given).
     """
 
     mesh: trimesh.Trimesh
@@ -355,8 +357,10 @@ def make_sequence(rng: np.random.Generator, *, n_frames: int = 400, noise: float
                   max_deformation=max_deformation, rest_frames=rest_frames,
                   deform_frames=deform_frames, kernel=kernel, pin_rigid=pin_rigid,
                   epsilon=epsilon, degree=degree, max_rotation_deg=max_rotation_deg, max_translation=max_translation,
-                  rotation_period=rotation_period, translation_period=translation_period,
-                  **model_options)
+                  rotation_period=rotation_period, translation_period=translation_period)
+    model_defaults = {name: parameter.default
+                      for name, parameter in inspect.signature(make_model).parameters.items()}
+    params.update({**model_defaults, **model_options})
     return SyntheticSequence(mesh=mesh, flexible=flexible, reference=reference, frames=frames,
                              rotation=rotation, translation=translation, euler_deg=euler,
                              amplitude=amplitude, deformation=deformation, noise=noise,
@@ -418,6 +422,21 @@ def run_method(method: str, sequence: SyntheticSequence, *, rng=None, **options)
     raise ValueError(f"method={method!r} is not known; use one of {METHODS}")
 
 
+def run_methods(sequence: SyntheticSequence, methods=METHODS, *, rng=None) -> dict:
+    """:func:`run_method` for several methods: ``{method: MotionEstimate}``.
+
+    WCME's :class:`~wcme.ConvergenceWarning` is not shown (a frame or two of
+    400 may reach the iteration cap); each result's ``converged`` says which.
+    """
+    import warnings
+
+    from .estimator import ConvergenceWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        return {method: run_method(method, sequence, rng=rng) for method in methods}
+
+
 def error_statistics(sequence: SyntheticSequence, result) -> pd.DataFrame:
     """Table 1 for one estimate: mean and max absolute error per column.
 
@@ -435,7 +454,8 @@ def error_statistics(sequence: SyntheticSequence, result) -> pd.DataFrame:
 
 def table1_runs(rng: np.random.Generator, *, n_seeds: int = 3, methods=METHODS,
                 seeds_by_method: dict | None = None, frame_step_by_method: dict | None = None,
-                method_options: dict | None = None, **sequence_options) -> pd.DataFrame:
+                method_options: dict | None = None, phase: str = "all",
+                **sequence_options) -> pd.DataFrame:
     """Run every method on ``n_seeds`` noise draws of the synthetic sequence.
 
     Parameters
@@ -455,6 +475,10 @@ def table1_runs(rng: np.random.Generator, *, n_seeds: int = 3, methods=METHODS,
         the max over them can only be lower than the full max.
     method_options : dict of {method: dict}, optional
         Options passed to that method's estimator.
+    phase : {"all", "rest", "deformed"}
+        Score every frame, or only the frames at rest (amplitude 0) or only
+        the deformed ones (each frame is estimated on its own, so this is the
+        same as picking those frames from a full run).
     **sequence_options
         Passed to :func:`make_sequence` (``width``, ``max_deformation`` ...).
 
@@ -478,9 +502,13 @@ def table1_runs(rng: np.random.Generator, *, n_seeds: int = 3, methods=METHODS,
         raise ValueError(f"options are given for {sorted(unknown)}, which are not in methods={methods}")
     if int(n_seeds) < 1:
         raise ValueError(f"n_seeds={n_seeds!r} must be at least 1")
+    if phase not in ("all", "rest", "deformed"):
+        raise ValueError(f"phase={phase!r} is not known; use 'all', 'rest' or 'deformed'")
     parts = []
     for seed, seed_rng in enumerate(rng.spawn(int(n_seeds))):
         sequence = make_sequence(seed_rng, **sequence_options)
+        if phase != "all":
+            sequence = sequence.select_frames(sequence.deformed == (phase == "deformed"))
         for method in methods:
             if seed >= seeds_by_method.get(method, n_seeds):
                 continue
@@ -575,6 +603,35 @@ def error_by_phase(table: pd.DataFrame) -> pd.DataFrame:
                          "all frames": values.mean()}).T
 
 
+def error_by_amplitude(table: pd.DataFrame, *, edges_mm=(0, 1, 2, 3, 5, 8, 12, 16, 20)) -> pd.DataFrame:
+    """Mean of :func:`frame_errors` columns per band of deformation amplitude.
+
+    Rest frames (amplitude 0) form their own row ``"rest"``; the deformed
+    frames are binned by ``edges_mm`` (left-closed bands; the last band
+    includes its upper edge).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index the band labels; ``frames`` (count) and one column per method.
+    """
+    values = table.drop(columns="amplitude_mm")
+    amplitude = table["amplitude_mm"].to_numpy()
+    edges = np.asarray(edges_mm, float)
+    rows, labels = [], []
+    rest = amplitude == 0
+    if rest.any():
+        rows.append(dict(frames=int(rest.sum()), **values[rest].mean().to_dict()))
+        labels.append("rest")
+    for i, (low, high) in enumerate(zip(edges[:-1], edges[1:])):
+        last = i == len(edges) - 2
+        band = (amplitude > 0) & (amplitude >= low) & ((amplitude <= high) if last else (amplitude < high))
+        if band.any():
+            rows.append(dict(frames=int(band.sum()), **values[band].mean().to_dict()))
+            labels.append(f"{low:g}-{high:g} mm")
+    return pd.DataFrame(rows, index=pd.Index(labels, name="amplitude"))
+
+
 def rigid_set_composition(sequence: SyntheticSequence, result, *,
                           edges_in_noise=(1.0, 3.0, 10.0)) -> pd.DataFrame:
     """Which vertices an estimate used, per frame: truly rigid ones, and flexible ones by offset.
@@ -667,19 +724,13 @@ def sensitivity(rng: np.random.Generator, variants: dict, *, methods=("wcme", "o
         all-frames error over the oracle's, when the oracle is among the
         methods). Frames that reach WCME's iteration cap are not warned about.
     """
-    import warnings
-
-    from .estimator import ConvergenceWarning
-
     rows = []
     state = rng.bit_generator.state
     for label, options in variants.items():
         variant_rng = np.random.Generator(type(rng.bit_generator)())
         variant_rng.bit_generator.state = state
         sequence = make_sequence(variant_rng, **{**common_options, **options})
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ConvergenceWarning)
-            results = {method: run_method(method, sequence, rng=variant_rng) for method in methods}
+        results = run_methods(sequence, methods, rng=variant_rng)
         phases = error_by_phase(frame_errors(sequence, results))
         for method in methods:
             row = dict(variant=label, method=method, **{k: phases.loc[k, method] for k in phases.index})
