@@ -41,7 +41,8 @@ def made_up_measurements():
             key: value for clip in claims.REAL_CLIPS for key, value in {
                 f"{clip}_median_angle_to_skull_deg": 0.8, f"{clip}_floor_hits": 0,
                 f"{clip}_min_markers_used": 10, f"{clip}_mean_residual_wcme_mm": 1.0,
-                f"{clip}_mean_residual_skull_mm": 1.1}.items()},
+                f"{clip}_mean_residual_skull_mm": 1.1, f"{clip}_error_k3_mm": 0.4,
+                f"{clip}_error_k8_mm": 0.3, f"{clip}_first_k_below_0p3mm": 7}.items()},
     }
 
 
@@ -55,6 +56,7 @@ def test_ledger_has_the_columns_and_a_row_for_every_claim():
     for source in ("Fig. 2", "Fig. 4", "Fig. 5a", "Fig. 5b", "Fig. 6", "Fig. 7"):
         assert (table["source"] == source).any(), source
     assert table["claim"].is_unique
+    assert table["label"].is_unique and all(c.label for c in claims.default_claims())
 
 
 def test_the_papers_own_numbers_hold():
@@ -100,9 +102,10 @@ def test_missing_measurements_name_notebook_and_key():
     with pytest.raises(claims.MissingMeasurementError) as error:
         claims.ledger(values)
     message = str(error.value)
-    assert "fig07_eigen_reconstruction: error_k3_mm" in message
-    assert "fig04_vertex_counts: rigid_vertex_count" in message
-    assert "No measurements at all from fig07_eigen_reconstruction" in message
+    assert ("notebooks/fig07_eigen_reconstruction.ipynb (nothing recorded: figures/measurements/"
+            "fig07_eigen_reconstruction.json does not exist): error_k3_mm, error_k8_mm") in message
+    assert ("notebooks/fig04_vertex_counts.ipynb (recorded, but without these keys): "
+            "rigid_vertex_count") in message
     assert "python3 tasks.py figures" in message
     assert ("fig04_vertex_counts", "rigid_vertex_count") in claims.missing_measurements(values)
 
@@ -180,3 +183,13 @@ def test_rules_describe_themselves():
 def test_format_number():
     assert [claims.format_number(v) for v in (0.012, 6e-05, 0.0, 1234.5, None, 3)] == [
         "0.012", "6e-05", "0", "1.23e+03", "none", "3"]
+
+
+def test_numeric_comparisons_are_the_claims_with_a_paper_number():
+    values = made_up_measurements()
+    values["fig07_eigen_reconstruction"]["error_k3_mm"] = 0.84
+    table = claims.numeric_comparisons(values)
+    assert len(table) == 20  # 12 of Table 1, 2 of Fig. 7, 2 of Fig. 7 for each of 3 real clips
+    row = table[table["label"] == "Fig. 7, error with 3 eigenvectors [mm]"].iloc[0]
+    assert row["measured"] / row["paper"] == pytest.approx(2.0) and row["verdict"] == "partly"
+    assert table["label"].str.startswith("Table 1, mean rot x").any()

@@ -110,16 +110,16 @@ def made_up_summary(ratios):
     return pd.DataFrame(rows)
 
 
-def test_breakdown_is_where_the_ratio_leaves_and_stays_out_of_the_neighbourhood():
+def test_breakdown_is_where_the_ratio_first_leaves_the_neighbourhood():
     summary = made_up_summary({
-        "wcme": (1.2, 1.4, 1.9, 6.0),     # leaves at 0.8
-        "lts": (2.5, 1.5, 2.5, 3.0),      # a noisy excursion at 0.1, out from 0.5 on
-        "oracle": (1.0, 1.0, 1.0, 1.0),   # never
-        "all_points": (4.0, 8.0, 9.0, 9.0),  # out from the start
-        "predefined": (3.0, 2.5, 1.5, 0.7),  # comes back: no breakdown
+        "wcme": (1.2, 1.4, 1.9, 6.0),        # leaves at 0.8
+        "lts": (1.5, 2.5, 1.5, 3.0),         # leaves at 0.3 (and comes back once)
+        "oracle": (1.0, 1.0, 1.0, 1.0),      # never
+        "all_points": (4.0, 8.0, 9.0, 1.9),  # outside from the start
+        "predefined": (1.5, 1.9, 2.0, 0.7),  # at the limit is still inside: never
     })
     points = robustness.breakdown_points(summary, neighbourhood=2.0)
-    assert points["wcme"] == 0.8 and points["lts"] == 0.5 and points["all_points"] == 0.1
+    assert points["wcme"] == 0.8 and points["lts"] == 0.3 and points["all_points"] == 0.1
     assert math.isnan(points["oracle"]) and math.isnan(points["predefined"])
     assert robustness.breakdown_points(summary, neighbourhood=7.0)["all_points"] == 0.3
     with pytest.raises(ValueError, match="neighbourhood"):
@@ -187,3 +187,11 @@ def test_full_design_is_larger():
     quick, full = robustness.quick_design(), robustness.full_design()
     assert full.n_sequences > 3 * quick.n_sequences
     assert full.n_frames >= 200 and full.ransac_trials == 200
+
+
+def test_progress_bar_goes_to_stderr_only_when_asked(capsys):
+    design = tiny_design(n_seeds=1, methods=("wcme", "oracle"), powers=(2,))
+    robustness.run_study(np.random.default_rng(0), design)
+    assert capsys.readouterr().err == ""
+    robustness.run_study(np.random.default_rng(0), design, progress=True)
+    assert "robustness study" in capsys.readouterr().err

@@ -181,6 +181,8 @@ class Claim:
     show : callable, optional
         ``show(values) -> str``: how the measured value is written in the
         ledger; by default the number to 3 significant digits.
+    label : str, optional
+        A short name for plots (default: the source).
     """
 
     claim: str
@@ -191,6 +193,7 @@ class Claim:
     measure: Callable
     rule: Rule
     show: Callable | None = None
+    label: str | None = None
 
     def required_keys(self) -> tuple:
         """Every key this claim reads, including those of the claim text."""
@@ -219,6 +222,9 @@ AS_GOOD_AS = Threshold("below", 1.25, 2.0, "ratio of WCME's error to the other m
 
 #: "Fewer": the ratio at most 0.99 (at least 1 % fewer) holds, below 1 partly.
 FEWER = Threshold("below", 0.99, 1.0, "ratio of vertex counts (deformed or peak / rest or pause)")
+
+#: "Below 0.3 mm from 8 eigenvectors on": by 8 holds, by twice as many partly.
+FIRST_K_BELOW = Threshold("below", 8, 16, "fewest eigenvectors below 0.3 mm")
 
 TABLE1_NOTEBOOK = "table1_synthetic_errors"
 #: Table 1 of the paper: (column key, label, mean, max).
@@ -254,7 +260,7 @@ def _table1_claims():
                        "{model_width_m:g} × {model_height_m:g} m; the paper does not give the "
                        "model's size, and rotation errors scale with 1/size)"),
                 source="Table 1", paper=entry[position], notebook=TABLE1_NOTEBOOK, keys=(key,),
-                measure=_key(key), rule=PAPER_NUMBER))
+                measure=_key(key), rule=PAPER_NUMBER, label=f"Table 1, {stat} {label}"))
     return claims
 
 
@@ -315,6 +321,7 @@ def _real_capture_claims():
     for clip in REAL_CLIPS:
         angle = f"{clip}_median_angle_to_skull_deg"
         claims.append(Claim(
+            label=f"Real {clip}: angle to skull-marker fit [deg]",
             claim=(f"Real capture, {clip} clip: WCME's head rotation agrees with a fit on the skull "
                    "markers (a predefined rigid set), median angle between them in degrees"),
             source="Fig. 5a, Sec. 3", paper="similar to a predefined set (≈ 1° expected)",
@@ -322,12 +329,29 @@ def _real_capture_claims():
             rule=Threshold("below", 1.0, 3.0, "median angle in degrees")))
         wcme_key, skull_key = f"{clip}_mean_residual_wcme_mm", f"{clip}_mean_residual_skull_mm"
         claims.append(Claim(
+            label=f"Real {clip}: residual WCME / skull markers",
             claim=(f"Real capture, {clip} clip: WCME's mean marker residual after compensation is "
                    "about that of the skull-marker fit (ratio WCME / skull markers)"),
             source="Fig. 5a, Sec. 3", paper="almost similar (ratio ≈ 1)", notebook=notebook,
             keys=(wcme_key, skull_key), measure=_ratio(wcme_key, skull_key), rule=AS_GOOD_AS,
             show=lambda v, w=wcme_key, s=skull_key: (
                 f"{format_number(v[w] / v[s])} ({format_number(v[w])} / {format_number(v[s])} mm)")))
+    for clip in REAL_CLIPS:
+        for k, paper in ((3, 0.42), (8, 0.26)):
+            key = f"{clip}_error_k{k}_mm"
+            claims.append(Claim(
+                claim=(f"Real capture, {clip} clip (not the paper's sequence): mean reconstruction "
+                       f"error per marker from the first {k} eigenvectors, mm"),
+                source="Fig. 7", paper=paper, notebook=notebook, keys=(key,), measure=_key(key),
+                rule=PAPER_NUMBER, label=f"Real {clip}: error with {k} eigenvectors [mm]"))
+        key = f"{clip}_first_k_below_0p3mm"
+        claims.append(Claim(
+            label=f"Real {clip}: fewest eigenvectors below 0.3 mm",
+            claim=(f"Real capture, {clip} clip (not the paper's sequence): the fewest eigenvectors "
+                   "with a mean reconstruction error below 0.3 mm"),
+            source="Fig. 7, Sec. 3", paper="k = 8", notebook=notebook, keys=(key,),
+            measure=_key(key), rule=FIRST_K_BELOW,
+            show=lambda v, key=key: "never" if v[key] is None else f"k = {v[key]}"))
     return claims
 
 
@@ -336,6 +360,7 @@ def default_claims() -> list[Claim]:
     claims = _table1_claims()
     claims += [
         Claim(
+            label="Synthetic: WCME / oracle rotation error",
             claim=("WCME picks the rigid vertices by itself: its mean rotation error on the "
                    "synthetic test is about that of a fit on the truly rigid vertices "
                    "(ratio WCME / oracle, mean over the three axes)"),
@@ -343,6 +368,7 @@ def default_claims() -> list[Claim]:
             keys=tuple(f"{m}_mean_{a}" for m in ("wcme", "oracle") for a in ROTATION_AXES),
             measure=_oracle_ratio, rule=AS_GOOD_AS),
         Claim(
+            label="Two Gauss-Newton passes suffice",
             claim=("Two Gauss-Newton passes of the linearised solver suffice: the largest rotation "
                    "gap to the closed-form solve, relative to WCME's mean rotation error"),
             source="Sec. 2.1", paper="2 passes suffice", notebook=TABLE1_NOTEBOOK,
@@ -351,6 +377,7 @@ def default_claims() -> list[Claim]:
             rule=Threshold("below", 0.1, 1.0, "gap at 2 passes / WCME's mean error"),
             show=_gauss_newton_show),
         Claim(
+            label="Fig. 2: cos² lowest",
             claim=("Line fitting: cos² weighting reaches the lowest error of cos, cos², cos⁴, cos⁸ "
                    "(cos⁴ about as low); ratio of cos²'s final error to the lowest"),
             source="Fig. 2", paper="cos² lowest (cos⁴ similar)", notebook="fig02_line_fitting",
@@ -359,6 +386,7 @@ def default_claims() -> list[Claim]:
             rule=Threshold("below", 1.0, 1.25, "cos² error / lowest error"),
             show=_cos2_to_best_show),
         Claim(
+            label="Fig. 2: cos and cos⁸ worse than cos²",
             claim=("Line fitting: the flattest (cos) and the steepest (cos⁸) weighting both end "
                    "above cos²; the lower of their final errors over cos²'s"),
             source="Fig. 2", paper="cos and cos⁸ worse", notebook="fig02_line_fitting",
@@ -366,6 +394,7 @@ def default_claims() -> list[Claim]:
             measure=_extremes_over_cos2,
             rule=Threshold("above", 1.0, 0.8, "min(cos, cos⁸ error) / cos² error", strict=True)),
         Claim(
+            label="Fig. 4: fewer vertices when deformed",
             claim=("Fewer vertices are used while the model deforms than at rest "
                    "(mean used while deformed / at rest)"),
             source="Fig. 4", paper="fewer under deformation", notebook="fig04_vertex_counts",
@@ -375,6 +404,7 @@ def default_claims() -> list[Claim]:
                             f"({format_number(v['mean_used_deformed'], 4)} / "
                             f"{format_number(v['mean_used_at_rest'], 4)})")),
         Claim(
+            label="Fig. 4: never down to the rigid count",
             claim=("The number of vertices used never falls to the number of truly rigid vertices "
                    "(fewest used / rigid count)"),
             source="Fig. 4", paper="never reached", notebook="fig04_vertex_counts",
@@ -384,6 +414,7 @@ def default_claims() -> list[Claim]:
             show=lambda v: (f"{format_number(v['min_vertices_used'] / v['rigid_vertex_count'])} "
                             f"({v['min_vertices_used']} / {v['rigid_vertex_count']})")),
         Claim(
+            label="Fig. 5a: distance WCME / predefined",
             claim=("WCME is about as good as a predefined set of rigid points: mean vertex distance "
                    "after compensation (ratio WCME / predefined set)"),
             source="Fig. 5a", paper="almost similar (ratio ≈ 1)", notebook="fig05a_deformation_error",
@@ -394,6 +425,7 @@ def default_claims() -> list[Claim]:
                 f"({format_number(v['wcme_mean_distance_mm'])} / "
                 f"{format_number(v['predefined_mean_distance_mm'])} mm)")),
         Claim(
+            label="Fig. 5a: pose error WCME / predefined",
             claim=("WCME is about as good as a predefined set of rigid points: mean rotation error "
                    "against the true head pose (ratio WCME / predefined set)"),
             source="Fig. 5a", paper="almost similar (ratio ≈ 1)", notebook="fig05a_deformation_error",
@@ -404,6 +436,7 @@ def default_claims() -> list[Claim]:
                 f"({format_number(v['wcme_pose_error_deg'])}° / "
                 f"{format_number(v['predefined_pose_error_deg'])}°)")),
         Claim(
+            label="Fig. 5b: fewest used at peaks",
             claim=("Most vertices are used in pauses, fewest at peaks of deformation "
                    "(mean used at peaks / in pauses)"),
             source="Fig. 5b", paper="max in pauses, min at peaks", notebook="fig05b_vertices_used",
@@ -413,18 +446,21 @@ def default_claims() -> list[Claim]:
                             f"({format_number(v['used_at_peaks_mean'], 4)} / "
                             f"{format_number(v['used_in_pauses_mean'], 4)})")),
         Claim(
+            label="Fig. 5b: the last used are on the forehead",
             claim=("The vertices still used at the fewest lie on the forehead "
                    "(share of them on the forehead / upper face)"),
             source="Fig. 5b", paper="on the forehead", notebook="fig05b_vertices_used",
             keys=("min_used_upper_face_fraction",), measure=_key("min_used_upper_face_fraction"),
             rule=Threshold("above", 0.8, 0.5, "share on the upper face")),
         Claim(
+            label="Fig. 6: forehead deforms too",
             claim=("Even the forehead vertices deform (mean normalised deformation level of the "
                    "forehead vertices, 1 = the most deformed vertex)"),
             source="Fig. 6", paper="some deformation", notebook="fig06_deformation_map",
             keys=("forehead_level",), measure=_key("forehead_level"),
             rule=Threshold("above", 0.1, 0.03, "forehead level")),
         Claim(
+            label="Fig. 6: mouth more than forehead",
             claim=("The deformation concentrates around the mouth and cheeks "
                    "(mean level of the mouth vertices / of the forehead vertices)"),
             source="Fig. 6, Sec. 3", paper="mouth and cheeks most", notebook="fig06_deformation_map",
@@ -433,17 +469,20 @@ def default_claims() -> list[Claim]:
         Claim(
             claim="Mean reconstruction error per vertex from the first 3 eigenvectors, mm",
             source="Fig. 7", paper=0.42, notebook="fig07_eigen_reconstruction",
-            keys=("error_k3_mm",), measure=_key("error_k3_mm"), rule=PAPER_NUMBER),
+            keys=("error_k3_mm",), measure=_key("error_k3_mm"), rule=PAPER_NUMBER,
+            label="Fig. 7, error with 3 eigenvectors [mm]"),
         Claim(
             claim="Mean reconstruction error per vertex from the first 8 eigenvectors, mm",
             source="Fig. 7", paper=0.26, notebook="fig07_eigen_reconstruction",
-            keys=("error_k8_mm",), measure=_key("error_k8_mm"), rule=PAPER_NUMBER),
+            keys=("error_k8_mm",), measure=_key("error_k8_mm"), rule=PAPER_NUMBER,
+            label="Fig. 7, error with 8 eigenvectors [mm]"),
         Claim(
+            label="Fig. 7: below 0.3 mm from k = 8",
             claim=("The mean reconstruction error is below 0.3 mm from 8 eigenvectors on "
                    "(the fewest eigenvectors that reach it)"),
             source="Fig. 7, Sec. 3", paper="k = 8", notebook="fig07_eigen_reconstruction",
             keys=("first_k_below_0p3mm",), measure=_key("first_k_below_0p3mm"),
-            rule=Threshold("below", 8, 16, "fewest eigenvectors below 0.3 mm"), show=_first_k_show),
+            rule=FIRST_K_BELOW, show=_first_k_show),
     ]
     claims += _real_capture_claims()
     return claims
@@ -477,7 +516,8 @@ def ledger(measurements: dict, claims=None) -> pd.DataFrame:
     -------
     pandas.DataFrame
         One row per claim with the columns :data:`COLUMNS` (numbers written
-        to 3 significant digits) and a ``rule`` column with the rule in words.
+        to 3 significant digits), ``rule`` (the rule in words) and ``label``
+        (a short name).
 
     Raises
     ------
@@ -487,20 +527,42 @@ def ledger(measurements: dict, claims=None) -> pd.DataFrame:
     claims = default_claims() if claims is None else claims
     missing = missing_measurements(measurements, claims)
     if missing:
-        absent = sorted({notebook for notebook, _ in missing if notebook not in measurements})
-        lines = [f"  {notebook}: {key}" for notebook, key in missing]
-        hint = (f" No measurements at all from {', '.join(absent)} "
-                f"(figures/measurements/<notebook>.json missing)." if absent else "")
+        by_notebook: dict[str, list[str]] = {}
+        for notebook, key in missing:
+            by_notebook.setdefault(notebook, []).append(key)
+        lines = []
+        for notebook, keys in by_notebook.items():
+            state = ("nothing recorded: figures/measurements/" f"{notebook}.json does not exist"
+                     if notebook not in measurements else "recorded, but without these keys")
+            lines.append(f"  - notebooks/{notebook}.ipynb ({state}): {', '.join(keys)}")
         raise MissingMeasurementError(
-            f"the claims ledger needs {len(missing)} measurement(s) that no notebook has recorded:\n"
-            + "\n".join(lines) + f"\n{hint} Run those notebooks first (python3 tasks.py figures "
-            "runs them all, the ledger last).")
+            f"the claims ledger needs {len(missing)} measurement(s) that no notebook has recorded "
+            "yet:\n" + "\n".join(lines) + "\nRun those notebooks first (python3 tasks.py figures "
+            "runs them all, this ledger last), or record the keys under these names.")
     rows = []
     for claim in claims:
         row = claim.evaluate(measurements[claim.notebook])
         row["rule"] = claim.rule.describe()
+        row["label"] = claim.label or claim.source
         rows.append(row)
-    return pd.DataFrame(rows, columns=[*COLUMNS, "rule"])
+    return pd.DataFrame(rows, columns=[*COLUMNS, "rule", "label"])
+
+
+def numeric_comparisons(measurements: dict, claims=None) -> pd.DataFrame:
+    """The claims with a number in the paper: label, paper, measured (numbers) and verdict.
+
+    For a plot of measured over paper; raises like :func:`ledger` when a
+    measurement is missing.
+    """
+    claims = default_claims() if claims is None else claims
+    chosen = [c for c in claims if not isinstance(c.paper, str)]
+    table = ledger(measurements, chosen)
+    return pd.DataFrame({
+        "label": [c.label or c.source for c in chosen],
+        "paper": [float(c.paper) for c in chosen],
+        "measured": [c.measure(measurements[c.notebook]) for c in chosen],
+        "verdict": list(table["verdict"]),
+    })
 
 
 def verdict_counts(table: pd.DataFrame) -> pd.Series:
