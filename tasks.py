@@ -26,9 +26,16 @@ REQUIREMENTS = ROOT / "environment.txt"
 NOTEBOOKS = ROOT / "notebooks"
 
 
+#: Single-threaded BLAS for the jobs: the matrices here are small, two threads per
+#: process on a two-core machine only contend, and one thread gives the same
+#: floating-point results run after run. Set them yourself to override.
+THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
 def _run(*args: str | os.PathLike) -> None:
     print("+", " ".join(str(a) for a in args), flush=True)
-    subprocess.run([str(a) for a in args], cwd=ROOT, check=True)
+    env = {**THREADS, **os.environ}
+    subprocess.run([str(a) for a in args], cwd=ROOT, check=True, env=env)
 
 
 def setup() -> None:
