@@ -19,6 +19,9 @@ def made_up_measurements():
                 factor = 1.0 if method == "wcme" else 0.9
                 table1[f"{method}_{stat}_{column}"] = value * scale * factor
     # the paper's maxima are not exactly 4 × the means: put them in where we want "holds"
+    table1.update({f"wcme_1m_model_mean_{column}": table1[f"wcme_mean_{column}"]
+                   for column in ("rot_x_deg", "rot_y_deg", "rot_z_deg", "tran_x_m", "tran_y_m",
+                                  "tran_z_m")})
     table1.update(wcme_max_rot_x_deg=0.053, wcme_max_rot_y_deg=0.065, wcme_max_rot_z_deg=0.042,
                   wcme_max_tran_x_m=0.00025, wcme_max_tran_y_m=0.00031, wcme_max_tran_z_m=0.00032)
     return {
@@ -29,14 +32,18 @@ def made_up_measurements():
                                 "mean_used_at_rest": 640.0, "mean_used_deformed": 520.0},
         "fig05a_deformation_error": {"wcme_mean_distance_mm": 1.0, "predefined_mean_distance_mm": 1.0,
                                      "pause_residual_mm": 0.5, "wcme_pose_error_deg": 0.2,
+                                     "true_pause_residual_mm": 0.5,
+                                     "noise_only_mean_distance_mm": 0.45,
                                      "predefined_pose_error_deg": 0.3},
         "fig05b_vertices_used": {"used_in_pauses_mean": 40.0, "used_at_peaks_mean": 20.0,
                                  "min_used": 12, "n_vertices": 41,
                                  "min_used_upper_face_fraction": 0.9},
         "fig06_deformation_map": {"forehead_level": 0.15, "mouth_level": 0.8,
+                                  "true_forehead_level": 0.1,
                                   "max_forehead_level": 0.3},
         "fig07_eigen_reconstruction": {"error_k1_mm": 1.0, "error_k2_mm": 0.6, "error_k3_mm": 0.42,
-                                       "error_k8_mm": 0.26, "first_k_below_0p3mm": 8},
+                                       "error_k8_mm": 0.26, "first_k_below_0p3mm": 8,
+                                       "noise_floor_mm": 0.1},
         "real_animface_markers": {
             key: value for clip in claims.REAL_CLIPS for key, value in {
                 f"{clip}_median_angle_to_skull_deg": 0.8, f"{clip}_floor_hits": 0,
@@ -52,7 +59,7 @@ def test_ledger_has_the_columns_and_a_row_for_every_claim():
         "claim", "source", "paper", "measured", "verdict", "notebook")
     assert len(table) == len(claims.default_claims())
     assert set(table["verdict"]) <= set(claims.VERDICTS)
-    assert (table["source"] == "Table 1").sum() == 12
+    assert (table["source"] == "Table 1").sum() == 18  # 12 on our model, 6 means on a 1 m one
     for source in ("Fig. 2", "Fig. 4", "Fig. 5a", "Fig. 5b", "Fig. 6", "Fig. 7"):
         assert (table["source"] == source).any(), source
     assert table["claim"].is_unique
@@ -67,7 +74,7 @@ def test_the_papers_own_numbers_hold():
 
 def test_table1_claims_name_the_model_size_they_ran_on():
     table = claims.ledger(made_up_measurements())
-    rows = table[table["source"] == "Table 1"]
+    rows = table[table["source"] == "Table 1"].head(12)
     assert rows["claim"].str.contains("our model is 0.2 × 0.3 m").all()
     assert rows["claim"].str.contains("does not give the model's size").all()
     assert list(rows["paper"][:3]) == ["0.012", "0.013", "0.009"]
@@ -103,7 +110,7 @@ def test_missing_measurements_name_notebook_and_key():
         claims.ledger(values)
     message = str(error.value)
     assert ("notebooks/fig07_eigen_reconstruction.ipynb (nothing recorded: figures/measurements/"
-            "fig07_eigen_reconstruction.json does not exist): error_k3_mm, error_k8_mm") in message
+            "fig07_eigen_reconstruction.json does not exist): error_k3_mm, noise_floor_mm, error_k8_mm") in message
     assert ("notebooks/fig04_vertex_counts.ipynb (recorded, but without these keys): "
             "rigid_vertex_count") in message
     assert "python3 tasks.py figures" in message
@@ -189,7 +196,7 @@ def test_numeric_comparisons_are_the_claims_with_a_paper_number():
     values = made_up_measurements()
     values["fig07_eigen_reconstruction"]["error_k3_mm"] = 0.84
     table = claims.numeric_comparisons(values)
-    assert len(table) == 20  # 12 of Table 1, 2 of Fig. 7, 2 of Fig. 7 for each of 3 real clips
+    assert len(table) == 27  # 18 of Table 1, Fig. 5a's pause residual, 2 of Fig. 7, 6 real
     row = table[table["label"] == "Fig. 7, error with 3 eigenvectors [mm]"].iloc[0]
     assert row["measured"] / row["paper"] == pytest.approx(2.0) and row["verdict"] == "partly"
     assert table["label"].str.startswith("Table 1, mean rot x").any()

@@ -261,6 +261,14 @@ def _table1_claims():
                        "model's size, and rotation errors scale with 1/size)"),
                 source="Table 1", paper=entry[position], notebook=TABLE1_NOTEBOOK, keys=(key,),
                 measure=_key(key), rule=PAPER_NUMBER, label=f"Table 1, {stat} {label}"))
+    for entry in TABLE1:
+        column, label = entry[0], entry[1]
+        key = f"wcme_1m_model_mean_{column}"
+        claims.append(Claim(
+            claim=(f"Synthetic test on a 1 m model (our guess at a size that fits Table 1), WCME's "
+                   f"mean absolute error of {label}"),
+            source="Table 1", paper=entry[2], notebook=TABLE1_NOTEBOOK, keys=(key,),
+            measure=_key(key), rule=PAPER_NUMBER, label=f"Table 1 (1 m model), mean {label}"))
     return claims
 
 
@@ -281,8 +289,8 @@ def _gauss_newton_show(values):
 
 
 def _oracle_ratio(values):
-    ratios = [values[f"wcme_mean_{axis}"] / values[f"oracle_mean_{axis}"] for axis in ROTATION_AXES]
-    return sum(ratios) / len(ratios)
+    wcme = sum(values[f"wcme_mean_{axis}"] for axis in ROTATION_AXES)
+    return wcme / sum(values[f"oracle_mean_{axis}"] for axis in ROTATION_AXES)
 
 
 def _line_errors(values):
@@ -363,7 +371,7 @@ def default_claims() -> list[Claim]:
             label="Synthetic: WCME / oracle rotation error",
             claim=("WCME picks the rigid vertices by itself: its mean rotation error on the "
                    "synthetic test is about that of a fit on the truly rigid vertices "
-                   "(ratio WCME / oracle, mean over the three axes)"),
+                   "(ratio of the mean errors summed over the three axes, WCME / oracle)"),
             source="Sec. 2.1-2.2", paper="implied (ratio ≈ 1)", notebook=TABLE1_NOTEBOOK,
             keys=tuple(f"{m}_mean_{a}" for m in ("wcme", "oracle") for a in ROTATION_AXES),
             measure=_oracle_ratio, rule=AS_GOOD_AS),
@@ -436,6 +444,14 @@ def default_claims() -> list[Claim]:
                 f"({format_number(v['wcme_pose_error_deg'])}° / "
                 f"{format_number(v['predefined_pose_error_deg'])}°)")),
         Claim(
+            label="Fig. 5a: residual in pauses [mm]",
+            claim=("Between the words about 0.5 mm of deformation remains, mean vertex distance in "
+                   "the pauses after WCME, mm (a property of the data: our talking face is built "
+                   "with {true_pause_residual_mm:g} mm, and its noise alone gives "
+                   "{noise_only_mean_distance_mm:.2g} mm)"),
+            source="Fig. 5a", paper=0.5, notebook="fig05a_deformation_error",
+            keys=("pause_residual_mm",), measure=_key("pause_residual_mm"), rule=PAPER_NUMBER),
+        Claim(
             label="Fig. 5b: fewest used at peaks",
             claim=("Most vertices are used in pauses, fewest at peaks of deformation "
                    "(mean used at peaks / in pauses)"),
@@ -455,7 +471,9 @@ def default_claims() -> list[Claim]:
         Claim(
             label="Fig. 6: forehead deforms too",
             claim=("Even the forehead vertices deform (mean normalised deformation level of the "
-                   "forehead vertices, 1 = the most deformed vertex)"),
+                   "forehead vertices, 1 = the most deformed vertex; it includes the noise and "
+                   "the error of the motion estimate: the synthetic face's true forehead level is "
+                   "{true_forehead_level:.2g})"),
             source="Fig. 6", paper="some deformation", notebook="fig06_deformation_map",
             keys=("forehead_level",), measure=_key("forehead_level"),
             rule=Threshold("above", 0.1, 0.03, "forehead level")),
@@ -467,19 +485,22 @@ def default_claims() -> list[Claim]:
             keys=("mouth_level", "forehead_level"), measure=_ratio("mouth_level", "forehead_level"),
             rule=Threshold("above", 2.0, 1.0, "mouth level / forehead level", strict=True)),
         Claim(
-            claim="Mean reconstruction error per vertex from the first 3 eigenvectors, mm",
+            claim=("Mean reconstruction error per vertex from the first 3 eigenvectors, mm "
+                   "(talking face; its noise alone gives {noise_floor_mm:.2g} mm)"),
             source="Fig. 7", paper=0.42, notebook="fig07_eigen_reconstruction",
             keys=("error_k3_mm",), measure=_key("error_k3_mm"), rule=PAPER_NUMBER,
             label="Fig. 7, error with 3 eigenvectors [mm]"),
         Claim(
-            claim="Mean reconstruction error per vertex from the first 8 eigenvectors, mm",
+            claim=("Mean reconstruction error per vertex from the first 8 eigenvectors, mm "
+                   "(talking face; its noise alone gives {noise_floor_mm:.2g} mm)"),
             source="Fig. 7", paper=0.26, notebook="fig07_eigen_reconstruction",
             keys=("error_k8_mm",), measure=_key("error_k8_mm"), rule=PAPER_NUMBER,
             label="Fig. 7, error with 8 eigenvectors [mm]"),
         Claim(
             label="Fig. 7: below 0.3 mm from k = 8",
             claim=("The mean reconstruction error is below 0.3 mm from 8 eigenvectors on "
-                   "(the fewest eigenvectors that reach it)"),
+                   "(the fewest eigenvectors that reach it; talking face, noise floor "
+                   "{noise_floor_mm:.2g} mm)"),
             source="Fig. 7, Sec. 3", paper="k = 8", notebook="fig07_eigen_reconstruction",
             keys=("first_k_below_0p3mm",), measure=_key("first_k_below_0p3mm"),
             rule=FIRST_K_BELOW, show=_first_k_show),
