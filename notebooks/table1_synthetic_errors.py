@@ -146,7 +146,7 @@ sequence = synthetic.make_sequence(rng, **SEQUENCE_OPTIONS)
 results = synthetic.run_methods(sequence, ("wcme", "oracle", "all_points"))
 model_params = sequence.params
 per_frame = synthetic.frame_errors(sequence, results)
-by_amplitude = synthetic.error_by_amplitude(per_frame)
+by_amplitude = synthetic.mean_by_amplitude(per_frame)
 composition = synthetic.rigid_set_composition(sequence, results["wcme"], edges_in_noise=(1, 3, 5, 10))
 kept = synthetic.kept_share_by_offset(sequence, results["wcme"])
 localised = dict(kernel="gaussian", epsilon=20.0, degree=-1)

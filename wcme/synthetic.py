@@ -603,8 +603,11 @@ def error_by_phase(table: pd.DataFrame) -> pd.DataFrame:
                          "all frames": values.mean()}).T
 
 
-def error_by_amplitude(table: pd.DataFrame, *, edges_mm=(0, 1, 2, 3, 5, 8, 12, 16, 20)) -> pd.DataFrame:
-    """Mean of :func:`frame_errors` columns per band of deformation amplitude.
+def mean_by_amplitude(table: pd.DataFrame, *, edges_mm=(0, 1, 2, 3, 5, 8, 12, 16, 20)) -> pd.DataFrame:
+    """Mean of a per-frame table's columns per band of deformation amplitude.
+
+    ``table`` is indexed by frame and has an ``amplitude_mm`` column, like
+    :func:`frame_errors` or :func:`rigid_set_composition`.
 
     Rest frames (amplitude 0) form their own row ``"rest"``; the deformed
     frames are binned by ``edges_mm`` (left-closed bands; the last band
@@ -613,7 +616,7 @@ def error_by_amplitude(table: pd.DataFrame, *, edges_mm=(0, 1, 2, 3, 5, 8, 12, 1
     Returns
     -------
     pandas.DataFrame
-        Index the band labels; ``frames`` (count) and one column per method.
+        Index the band labels; ``frames`` (count) and the mean of every other column.
     """
     values = table.drop(columns="amplitude_mm")
     amplitude = table["amplitude_mm"].to_numpy()
