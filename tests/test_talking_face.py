@@ -204,3 +204,18 @@ def test_wcme_uses_fewest_vertices_at_peak_deformation(sequence, compensated):
     lowest = compensated.wcme.rigid[np.argmin(used)]
     assert not (lowest & sequence.face.mask("chin")).any()
     assert (lowest & sequence.face.mask("forehead")).sum() > 0.9 * sequence.face.mask("forehead").sum()
+
+
+def test_lead_in_is_exactly_neutral(sequence):
+    lead_in = sequence.lead_in_mask()
+    assert lead_in.sum() > 0.1 * sequence.fps and not lead_in[0]
+    assert np.abs(sequence.deformation[lead_in]).max() == 0.0
+
+
+def test_word_at_names_the_word_or_the_pause(sequence):
+    start, stop = sequence.utterance_spans[2]
+    assert sequence.word_at(start) == "three" and sequence.word_at(stop - 1) == "three"
+    assert sequence.word_at(stop) == "pause after three"
+    assert sequence.word_at(0) == "lead-in"
+    with pytest.raises(ValueError, match="outside"):
+        sequence.word_at(sequence.n_frames)

@@ -206,14 +206,15 @@ def reconstruction_error(deformation, basis: BasisShapes, ks=None) -> pd.Series:
     wanted = sorted({int(k) for k in (range(rank + 1) if ks is None else ks)})
     if wanted and not 0 <= wanted[0] <= wanted[-1] <= rank:
         raise ValueError(f"every k must lie between 0 and {rank} (the rank); got {wanted}")
-    # Peel the shapes off one at a time: residual_k = residual_(k-1) - c_k ⊗ shape_k.
-    residual = deformation - basis.mean[None]
-    errors = {}
-    for k in range(wanted[-1] + 1 if wanted else 0):
-        if k in wanted:
-            errors[k] = float(np.linalg.norm(residual, axis=2).mean())
-        if k < rank:
-            residual = residual - basis.coefficients[:, k, None, None] * basis.shapes[k][None]
+    # Peel the shapes off block by block: residual_k2 = residual_k1 - C[:, k1:k2] @ S[k1:k2].
+    flat_shapes = basis.shapes.reshape(rank, -1)
+    residual = (deformation - basis.mean[None]).reshape(deformation.shape[0], -1)
+    errors, done = {}, 0
+    for k in wanted:
+        if k > done:
+            residual = residual - basis.coefficients[:, done:k] @ flat_shapes[done:k]
+            done = k
+        errors[k] = _mean_length(residual.reshape(deformation.shape))
     series = pd.Series(errors, name="mean error per vertex [m]")
     series.index.name = "k"
     return series
@@ -227,15 +228,21 @@ def reconstruction_error_at(deformation, basis: BasisShapes, k: int) -> float:
     single large ``k``).
     """
     deformation = np.asarray(deformation, float)
-    return float(np.linalg.norm(deformation - basis.reconstruct(k), axis=2).mean())
+    return _mean_length(deformation - basis.reconstruct(k))
+
+
+def _mean_length(vectors) -> float:
+    """Mean Euclidean length of the 3-vectors of an ``(F, N, 3)`` array."""
+    return float(np.sqrt(np.einsum("fni,fni->fn", vectors, vectors)).mean())
 
 
 def first_k_below(deformation, basis: BasisShapes, threshold: float) -> int | None:
     """Smallest number of shapes whose mean reconstruction error per vertex is below ``threshold``.
 
-    Found by bisection over ``k`` (the error falls with ``k``: each shape
-    removes the largest remaining share of the squared error), so it costs a
-    dozen reconstructions even when the answer is in the hundreds.
+    Found by a doubling search over ``k`` (1, 2, 4, ...) and then bisection
+    (the error falls with ``k``: each shape removes the largest remaining
+    share of the squared error), so the cost grows with the answer, not with
+    the rank.
 
     Parameters
     ----------
@@ -249,11 +256,14 @@ def first_k_below(deformation, basis: BasisShapes, threshold: float) -> int | No
     """
     if not threshold > 0:
         raise ValueError(f"threshold={threshold!r} must be a positive distance in metres")
-    low, high = 0, basis.shapes.shape[0]
-    if reconstruction_error_at(deformation, basis, high) >= threshold:
-        return None
-    if reconstruction_error_at(deformation, basis, low) < threshold:
+    rank = basis.shapes.shape[0]
+    if reconstruction_error_at(deformation, basis, 0) < threshold:
         return 0
+    low, high = 0, 1
+    while reconstruction_error_at(deformation, basis, high) >= threshold:
+        if high == rank:
+            return None
+        low, high = high, min(2 * high, rank)
     while high - low > 1:        # error(low) >= threshold > error(high)
         middle = (low + high) // 2
         if reconstruction_error_at(deformation, basis, middle) < threshold:

@@ -778,6 +778,27 @@ class TalkingFace:
             mask[min(end + margin, stop):max(stop - margin, end)] = True
         return mask
 
+    def word_at(self, frame: int) -> str:
+        """What is happening at ``frame``: the word being spoken, ``"lead-in"`` or ``"pause after <word>"``."""
+        frame = int(frame)
+        if not 0 <= frame < self.n_frames:
+            raise ValueError(f"frame {frame} is outside the sequence's {self.n_frames} frames")
+        for word, (start, stop) in zip(self.words, self.utterance_spans):
+            if start <= frame < stop:
+                return word
+        before = np.flatnonzero(self.utterance_spans[:, 1] <= frame)
+        return f"pause after {self.words[before[-1]]}" if before.size else "lead-in"
+
+    def lead_in_mask(self, settle: float = 0.15) -> np.ndarray:
+        """Frames of the neutral lead-in after frame 0, ending ``settle`` seconds before the first word.
+
+        The face is exactly neutral there, so these frames differ from the
+        reference by head motion and noise only.
+        """
+        mask = np.zeros(self.n_frames, bool)
+        mask[1:max(int(self.word_onsets[0]) - int(round(settle * self.fps)), 1)] = True
+        return mask
+
     def peak_mask(self, fraction: float = 0.8) -> np.ndarray:
         """Frames near each word's peak: true mean deformation ≥ ``fraction`` of that word's maximum."""
         if not 0 < fraction <= 1:

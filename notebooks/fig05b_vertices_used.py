@@ -1,0 +1,159 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+import wcme
+from wcme import measurements, plotting, talking_face
+
+RANDOM_SEED = 5
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
+
+# %% [markdown]
+# # Fig. 5b: how many vertices WCME uses, frame by frame, and where they are
+#
+# **The paper's claim (Fig. 5b, section 2.3).** WCME keeps as many vertices
+# in the rigid fit as it can: the most in the silent periods (sometimes all
+# of them), the fewest where the face deforms most, and those few lie on the
+# forehead.
+#
+# **Our stand-in.** The generated talking face of `fig05a_deformation_error`
+# (same seed and parameters: six words, one-second pauses settling 0.5 mm
+# off neutral, 0.2 mm sensor noise, head motion of up to 3° and 1 cm); see
+# `wcme.talking_face`. Because the deformation is known, "peak deformation"
+# is defined from the truth: the frames of each word whose true mean vertex
+# displacement is at least 80 % of that word's maximum.
+
+# %%
+FRAMES_PER_SECOND = 100         # the paper: 200 (about twice the run time)
+NOISE = 0.0002                  # m, per vertex and axis
+PAUSE_RESIDUAL = 0.0005         # m
+PEAK_FRACTION = 0.8             # "peak": true mean displacement >= this share of the word's maximum
+
+# %%
+sequence = talking_face.make_sequence(rng, fps=FRAMES_PER_SECOND, noise=NOISE,
+                                      pause_residual=PAUSE_RESIDUAL)
+face = sequence.face
+compensated = talking_face.analyse(sequence)
+result = compensated.wcme
+print(f"{face.n_vertices} vertices, {sequence.n_frames} frames at {sequence.fps:g} fps")
+
+# %% [markdown]
+# The number of vertices WCME classes as rigid in each frame, against the
+# true mean deformation.
+
+# %%
+used = result.n_rigid
+pauses, peaks, lead_in = sequence.pause_mask(), sequence.peak_mask(PEAK_FRACTION), sequence.lead_in_mask()
+true_mean_mm = sequence.true_distance.mean(axis=1) * 1e3
+fewest = int(np.argmin(used))
+pause_frames = np.flatnonzero(pauses)
+most_in_pause = int(pause_frames[np.argmax(used[pauses])])
+
+# %%
+fig = plt.figure(figsize=(11, 8))
+grid = fig.add_gridspec(2, 3, height_ratios=[1, 1.35])
+count_ax = fig.add_subplot(grid[0, :])
+time_s = sequence.time
+count_ax.plot(time_s, used, color=plotting.COLORS["rigid"], lw=1, label="vertices used by WCME")
+count_ax.axhline(face.n_vertices, color="0.5", lw=0.8, ls=":", label=f"all {face.n_vertices} vertices")
+count_ax.plot(time_s[peaks], used[peaks], ".", ms=3, color=plotting.COLORS["flexible"],
+              label=f"peak frames (≥ {PEAK_FRACTION:.0%} of the word's maximum)")
+plotting.mark_onsets(count_ax, sequence.word_onsets / sequence.fps, sequence.words)
+plotting.decorate(count_ax, xlabel="time [s]", ylabel="vertices used")
+count_ax.set_ylim(top=face.n_vertices * 1.06)
+count_ax.legend(fontsize=8, loc="upper center", ncol=4)
+twin = count_ax.twinx()
+twin.fill_between(time_s, true_mean_mm, color=plotting.COLORS["deformation"], alpha=0.2)
+twin.set_ylabel("true mean deformation [mm]", color=plotting.COLORS["deformation"])
+twin.grid(False)
+panels = [(most_in_pause, f"most used in a pause (t = {time_s[most_in_pause]:.2f} s)"),
+          (fewest, f"fewest used (t = {time_s[fewest]:.2f} s)")]
+vertices_cm = face.vertices * 100
+for column, (frame, title) in enumerate(panels):
+    ax = fig.add_subplot(grid[1, column])
+    rigid = result.rigid[frame]
+    plotting.draw_mesh(ax, vertices_cm, face.faces, color="0.93", edgecolor="0.8")
+    ax.scatter(*vertices_cm[rigid, :2].T, s=4, color=plotting.COLORS["rigid"], label="used")
+    ax.scatter(*vertices_cm[~rigid, :2].T, s=4, color=plotting.COLORS["flexible"], label="left out")
+    plotting.decorate(ax, title=f"{title}: {rigid.sum()}", xlabel="x [cm]", ylabel="y [cm]",
+                      legend=False)
+    ax.title.set_fontsize(9)
+ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
+ax = fig.add_subplot(grid[1, 2])
+share_speaking = result.rigid[sequence.speaking_mask()].mean(axis=0)
+artist = plotting.draw_mesh(ax, vertices_cm, face.faces, share_speaking, cmap="coolwarm_r", vmin=0, vmax=1)
+fig.colorbar(artist, ax=ax, shrink=0.8, label="share of speaking frames used")
+plotting.decorate(ax, title="how often each vertex is used while speaking", xlabel="x [cm]",
+                  ylabel="y [cm]")
+ax.title.set_fontsize(9)
+fig.suptitle("Fig. 5b: vertices used by WCME per frame (top) and where they lie (bottom)")
+fig.tight_layout()
+plotting.savefig("fig05b_vertices_used");
+
+# %% [markdown]
+# ## Headline numbers
+# Counts of vertices used, and where the vertices used at the minimum lie.
+
+# %%
+rigid_at_fewest = result.rigid[fewest]
+upper_face_share = (rigid_at_fewest & face.upper_face).sum() / rigid_at_fewest.sum()
+by_region = pd.DataFrame({
+    "vertices": {name: int(mask.sum()) for name, mask in face.regions.items()},
+    "used at the minimum": {name: int((mask & rigid_at_fewest).sum()) for name, mask in face.regions.items()},
+    "used in pauses [share]": {name: result.rigid[pauses][:, mask].mean() for name, mask in face.regions.items()},
+    "used at peaks [share]": {name: result.rigid[peaks][:, mask].mean() for name, mask in face.regions.items()},
+})
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print(f"vertices: {face.n_vertices}")
+print(f"used before speaking (neutral, noise only): mean {used[lead_in].mean():.1f}")
+print(f"used in pauses: mean {used[pauses].mean():.1f}, max {used[pauses].max()}")
+print(f"used at peaks:  mean {used[peaks].mean():.1f}")
+print(f"fewest used: {used.min()} (frame {fewest}, {sequence.word_at(fewest)!r})")
+print(f"frames after frame 0 using every vertex: {int((used[1:] == face.n_vertices).sum())}")
+print(f"share of the vertices used at the minimum on the upper face "
+      f"({', '.join(talking_face.UPPER_FACE)}): {upper_face_share:.3f}")
+print(by_region.map(lambda value: f"{value:.3g}").to_string())
+
+# %%
+measurements.record(
+    "fig05b_vertices_used",
+    used_in_pauses_mean=used[pauses].mean(),
+    used_at_peaks_mean=used[peaks].mean(),
+    used_before_speaking_mean=used[lead_in].mean(),
+    min_used=int(used.min()),
+    n_vertices=face.n_vertices,
+    min_used_upper_face_fraction=upper_face_share,
+    min_used_forehead_fraction=(rigid_at_fewest & face.mask("forehead")).sum() / rigid_at_fewest.sum(),
+    frames_using_all_vertices=int((used[1:] == face.n_vertices).sum()),
+    n_frames=sequence.n_frames, fps=sequence.fps,
+);
+
+# %% [markdown]
+# ## What we found
+#
+# FILLED IN AFTER THE RUN
+
+# %%
+# NBVAL_IGNORE_OUTPUT
+import platform  # noqa: E402
+
+import scipy  # noqa: E402
+
+print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
+      f"wcme {wcme.__version__}")

@@ -1,0 +1,148 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+import wcme
+from wcme import deformation, measurements, plotting, talking_face
+from wcme.paths import figure_path, relative
+
+RANDOM_SEED = 5
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
+
+# %% [markdown]
+# # Fig. 6: the deformation map
+#
+# **The paper's claim (Fig. 6, section 2.4).** After the head pose of every
+# frame is compensated, the deformation of each vertex over the sequence,
+# normalised to the largest, shows which parts of the face take part in
+# speaking: a wide area around the mouth and the cheeks (red), little
+# elsewhere (blue). Even the forehead vertices deform somewhat, so they are
+# not a safe choice of rigid points on their own.
+#
+# **Our stand-in.** The generated talking face of `fig05a_deformation_error`
+# (same seed and parameters), compensated by WCME. The paper does not say
+# how a vertex's deformation is summed over the frames; we take the mean
+# vertex distance to the reference (`deformation_map(statistic="mean")`)
+# and show the RMS and the maximum as well. Because the truth is known, the
+# map of the true, noise-free deformation is drawn beside it: the
+# difference is what the sensor noise and the compensation add.
+
+# %%
+FRAMES_PER_SECOND = 100         # the paper: 200 (about twice the run time)
+NOISE = 0.0002                  # m, per vertex and axis
+PAUSE_RESIDUAL = 0.0005         # m
+STATISTIC = "mean"              # how a vertex's distances are summarised over the frames
+MOUTH_REGIONS = ("lips",)       # the "mouth" of the headline numbers
+
+# %%
+sequence = talking_face.make_sequence(rng, fps=FRAMES_PER_SECOND, noise=NOISE,
+                                      pause_residual=PAUSE_RESIDUAL)
+face = sequence.face
+compensated = talking_face.analyse(sequence)
+print(f"{face.n_vertices} vertices, {sequence.n_frames} frames at {sequence.fps:g} fps")
+
+# %% [markdown]
+# The map from WCME's compensation, and from the true deformation.
+
+# %%
+level = deformation.deformation_map(compensated.deformation, statistic=STATISTIC)
+true_level = deformation.deformation_map(sequence.deformation, statistic=STATISTIC)
+level_mm = deformation.deformation_map(compensated.deformation, statistic=STATISTIC, normalise=False) * 1e3
+
+# %%
+vertices_cm = face.vertices * 100
+fig, axes = plt.subplots(1, 2, figsize=(10, 5.5), sharey=True, layout="constrained")
+for ax, values, title in zip(axes, (level, true_level),
+                             ("after WCME compensation\n(what a capture gives)",
+                              "true deformation, no noise\n(known here only)")):
+    artist = plotting.draw_mesh(ax, vertices_cm, face.faces, values, cmap="coolwarm", vmin=0, vmax=1)
+    plotting.decorate(ax, title=title, xlabel="x [cm]", ylabel="y [cm]" if ax is axes[0] else None)
+    ax.title.set_fontsize(10)
+fig.colorbar(artist, ax=axes, shrink=0.85, label=f"normalised level of deformation ({STATISTIC} distance)")
+fig.suptitle("Fig. 6: deformation map of the counting sequence (red: more, blue: less)")
+plotting.savefig("fig06_deformation_map");
+
+# %% [markdown]
+# ## Per region
+# Mean and maximum normalised level of each region, measured (after WCME)
+# and true; the mean distance in millimetres for scale.
+
+# %%
+measured = deformation.region_summary(level, face.regions)
+truth = deformation.region_summary(true_level, face.regions)
+in_mm = deformation.region_summary(level_mm, face.regions)
+regions = pd.DataFrame({
+    "vertices": measured["vertices"],
+    "mean level": measured["mean"], "max level": measured["max"],
+    "true mean level": truth["mean"], "true max level": truth["max"],
+    "mean distance [mm]": in_mm["mean"],
+}).sort_values("mean level", ascending=False)
+regions.to_csv(figure_path("fig06_deformation_map", ".csv"), float_format="%.4g")
+print("wrote", relative(figure_path("fig06_deformation_map", ".csv")))
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print(regions.map(lambda value: f"{value:.3g}").to_string())
+
+# %% [markdown]
+# How much of the forehead's level is noise: the eyes do not move at all
+# in the articulation model, so their level is the floor the noise sets.
+# The same regions with the other two ways of summing over frames:
+
+# %%
+statistics = {}
+for statistic in deformation.STATISTICS:
+    other = deformation.deformation_map(compensated.deformation, statistic=statistic)
+    statistics[statistic] = deformation.region_summary(other, face.regions)["mean"]
+statistics = pd.DataFrame(statistics)
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print("mean normalised level per region, by statistic")
+print(statistics.loc[regions.index].map(lambda value: f"{value:.3g}").to_string())
+
+# %%
+mouth = face.mask(*MOUTH_REGIONS)
+forehead = face.mask("forehead")
+measurements.record(
+    "fig06_deformation_map",
+    forehead_level=level[forehead].mean(),
+    mouth_level=level[mouth].mean(),
+    max_forehead_level=level[forehead].max(),
+    chin_level=level[face.mask("chin")].mean(),
+    cheeks_level=level[face.mask("cheeks")].mean(),
+    eyes_level=level[face.mask("eyes")].mean(),
+    true_forehead_level=true_level[forehead].mean(),
+    true_max_forehead_level=true_level[forehead].max(),
+    true_mouth_level=true_level[mouth].mean(),
+    statistic=STATISTIC,
+    n_frames=sequence.n_frames, fps=sequence.fps,
+);
+
+# %% [markdown]
+# ## What we found
+#
+# FILLED IN AFTER THE RUN
+
+# %%
+# NBVAL_IGNORE_OUTPUT
+import platform  # noqa: E402
+
+import scipy  # noqa: E402
+
+print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
+      f"wcme {wcme.__version__}")

@@ -1,0 +1,229 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+import wcme
+from wcme import deformation, measurements, plotting, talking_face
+
+RANDOM_SEED = 5
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
+
+# %% [markdown]
+# # Fig. 7: reconstruction from the first k eigenvectors
+#
+# **The paper's claim (Fig. 7, section 3).** The compensated deformation of
+# the counting sequence is decomposed into basis shapes (eigenvectors). A
+# face at a frame of high deformation is rebuilt from the first 1, 2, 3 and
+# 8 of them; over the whole sequence the mean reconstruction error per
+# vertex is 0.42 mm with 3 eigenvectors and 0.26 mm with 8, and below
+# 0.3 mm from 8 on, so eight basis shapes suffice.
+#
+# **Our stand-in.** The generated talking face of `fig05a_deformation_error`
+# (same seed and parameters), compensated by WCME. Our numbers depend on the
+# generated model: five articulators drive the deformation (so it is close
+# to rank five, plus the reference's noise) and the sensor noise is 0.2 mm
+# per axis. They are not a reproduction of a capture we do not have; they
+# show what the analysis gives on a sequence whose make-up is known.
+#
+# **Centred or not.** The paper does not say. We decompose the deformation
+# as it is, relative to the first frame (not centred): then k = 0 is the
+# reference face and a reconstruction from k eigenvectors uses exactly k
+# shapes. Centring (PCA about the mean deformation) adds the mean shape on
+# top of the k eigenvectors; its numbers are shown beside ours.
+
+# %%
+FRAMES_PER_SECOND = 100         # the paper: 200 (about twice the run time)
+NOISE = 0.0002                  # m, per vertex and axis
+PAUSE_RESIDUAL = 0.0005         # m
+CENTRE = False                  # our choice (see above); the other is shown too
+SHOWN_KS = (1, 2, 3, 8)         # the paper's panels
+K_MAX = 20                      # error curve from k = 0 to this
+THRESHOLD = 0.0003              # m, the paper's "below 0.3 mm"
+ENLARGE = 3                     # displacements drawn this many times enlarged
+PAPER_ERRORS_MM = {3: 0.42, 8: 0.26}
+NOISE_LEVELS = (0.0001, 0.0002, 0.0003)  # m, for the sensitivity study
+SENSITIVITY_FPS = 25            # a shorter run for the sensitivity study
+SENSITIVITY_K_MAX = 10
+
+# %%
+sequence = talking_face.make_sequence(rng, fps=FRAMES_PER_SECOND, noise=NOISE,
+                                      pause_residual=PAUSE_RESIDUAL)
+face = sequence.face
+compensated = talking_face.analyse(sequence)
+measured = compensated.deformation
+print(f"{face.n_vertices} vertices, {sequence.n_frames} frames at {sequence.fps:g} fps")
+
+# %% [markdown]
+# Basis shapes of the compensated deformation, both ways (the Gram route is
+# the SVD computed from the smaller Gram matrix; same shapes, faster).
+
+# %%
+bases = {centre: deformation.basis_shapes(measured, centre=centre, method="gram")
+         for centre in (CENTRE, not CENTRE)}
+errors = {centre: deformation.reconstruction_error(measured, basis, ks=range(K_MAX + 1))
+          for centre, basis in bases.items()}
+first_below = {centre: deformation.first_k_below(measured, basis, THRESHOLD)
+               for centre, basis in bases.items()}
+noise_floor = NOISE * np.sqrt(8 / np.pi)  # mean length of one frame's noise vector
+
+# %% [markdown]
+# ## How the error floor depends on the noise
+# The same generated face at three noise levels (a shorter run at
+# 25 fps, compensated with the true head motion to isolate the noise; the
+# mean error per vertex does not depend on the frame count for small k).
+
+# %%
+sensitivity, sensitivity_curves = {}, {}
+for level in NOISE_LEVELS:
+    varied = talking_face.make_sequence(np.random.default_rng(RANDOM_SEED), fps=SENSITIVITY_FPS,
+                                        noise=level, pause_residual=PAUSE_RESIDUAL)
+    varied_deformation = deformation.compensated_deformation(varied.reference, varied.frames,
+                                                             varied.true_motion())
+    varied_basis = deformation.basis_shapes(varied_deformation, centre=CENTRE, method="gram")
+    curve_k = deformation.reconstruction_error(varied_deformation, varied_basis,
+                                               ks=range(SENSITIVITY_K_MAX + 1))
+    sensitivity_curves[level] = curve_k
+    sensitivity[f"{level * 1e3:g} mm"] = {
+        **{f"k = {k} [mm]": curve_k[k] * 1e3 for k in SHOWN_KS},
+        "noise floor [mm]": level * np.sqrt(8 / np.pi) * 1e3,
+    }
+
+# %% [markdown]
+# ## The face rebuilt at a frame of high deformation
+# The frame with the largest mean vertex distance after compensation (the
+# paper shows its frame 1975). Grey: rebuilt from k eigenvectors; red
+# wireframe: the compensated original; the lower face, displacements drawn
+# enlarged.
+
+# %%
+shown_frame = int(np.argmax(deformation.frame_distance_summary(measured)["mean [m]"]))
+basis = bases[CENTRE]
+neutral_cm = sequence.reference * 100
+original_cm = neutral_cm + ENLARGE * measured[shown_frame] * 100
+lower_face = face.vertices[:, 1] < 0.0
+lower_triangles = face.faces[lower_face[face.faces].all(axis=1)]
+
+# %%
+fig = plt.figure(figsize=(12, 8.5))
+grid = fig.add_gridspec(2, 4, height_ratios=[1, 1.1])
+for column, k in enumerate(SHOWN_KS):
+    ax = fig.add_subplot(grid[0, column])
+    rebuilt = basis.reconstruct(k)[shown_frame]
+    rebuilt_cm = neutral_cm + ENLARGE * rebuilt * 100
+    frame_error = np.linalg.norm(measured[shown_frame] - rebuilt, axis=1).mean() * 1e3
+    plotting.draw_mesh(ax, rebuilt_cm, lower_triangles, color="0.72", edgecolor="0.72")
+    ax.triplot(original_cm[:, 0], original_cm[:, 1], lower_triangles, color=plotting.COLORS["flexible"],
+               lw=0.35)
+    shown = original_cm[np.unique(lower_triangles)]
+    ax.set(xlim=(shown[:, 0].min() - 1, shown[:, 0].max() + 1),
+           ylim=(shown[:, 1].min() - 1, shown[:, 1].max() + 1))
+    plotting.decorate(ax, title=f"k = {k}: {frame_error:.2f} mm here,\n"
+                                f"{errors[CENTRE][k] * 1e3:.3f} mm over the sequence",
+                      xlabel="x [cm]", ylabel="y [cm]" if column == 0 else None)
+    ax.title.set_fontsize(9)
+curve = fig.add_subplot(grid[1, :2])
+for centre, series in errors.items():
+    label = ("centred (mean shape + k)" if centre else "not centred (k shapes)") \
+        + (", our choice" if centre == CENTRE else "")
+    curve.plot(series.index, series * 1e3, "o-", ms=3, lw=1,
+               color="tab:green" if centre == CENTRE else "tab:gray", label=label)
+curve.plot(list(PAPER_ERRORS_MM), list(PAPER_ERRORS_MM.values()), "k*", ms=11, label="paper (its capture)")
+curve.axhline(THRESHOLD * 1e3, color="k", lw=0.8, ls="--", label="0.3 mm")
+curve.axhline(noise_floor * 1e3, color="tab:orange", lw=0.8, ls=":",
+              label=f"noise floor σ√(8/π) = {noise_floor * 1e3:.2f} mm")
+plotting.decorate(curve, title="mean reconstruction error per vertex, whole sequence",
+                  xlabel="number of eigenvectors k", ylabel="error [mm]", ylim=(0, 1.0))
+curve.legend(fontsize=8)
+curve.xaxis.set_major_locator(plt.MaxNLocator(integer=True))
+noise_ax = fig.add_subplot(grid[1, 2:])
+for level, series in sensitivity_curves.items():
+    line, = noise_ax.plot(series.index, series * 1e3, "o-", ms=3, lw=1, label=f"noise {level * 1e3:g} mm")
+    noise_ax.axhline(level * np.sqrt(8 / np.pi) * 1e3, color=line.get_color(), lw=0.7, ls=":")
+noise_ax.plot(list(PAPER_ERRORS_MM), list(PAPER_ERRORS_MM.values()), "k*", ms=11, label="paper")
+noise_ax.axhline(THRESHOLD * 1e3, color="k", lw=0.8, ls="--")
+plotting.decorate(noise_ax, title=f"sensitivity to the sensor noise (true compensation, {SENSITIVITY_FPS} fps)",
+                  xlabel="number of eigenvectors k", ylabel="error [mm]", ylim=(0, 1.0))
+noise_ax.legend(fontsize=8)
+fig.suptitle(f"Fig. 7: the face at frame {shown_frame} ({sequence.word_at(shown_frame)!r}) rebuilt from "
+             f"k eigenvectors (grey) against the original (red), displacements ×{ENLARGE}",
+             fontsize=10)
+fig.tight_layout()
+plotting.savefig("fig07_eigen_reconstruction");
+
+# %% [markdown]
+# ## Headline numbers
+
+# %%
+# NBVAL_CHECK_OUTPUT
+comparison = pd.DataFrame({
+    "paper [mm]": {k: PAPER_ERRORS_MM.get(k, np.nan) for k in (0,) + SHOWN_KS},
+    "ours, not centred [mm]": {k: errors[False][k] * 1e3 for k in (0,) + SHOWN_KS},
+    "ours, centred [mm]": {k: errors[True][k] * 1e3 for k in (0,) + SHOWN_KS},
+})
+comparison.index.name = "k"
+print(comparison.map(lambda value: f"{value:.3g}").to_string())
+print(f"first k below 0.3 mm: not centred {first_below[False]}, centred {first_below[True]} "
+      f"(paper: 8); rank {basis.shapes.shape[0]}")
+print(f"noise floor {noise_floor * 1e3:.3f} mm; energy in the first 5 shapes "
+      f"{bases[CENTRE].explained_variance_ratio[:5].sum():.4f}")
+
+# %% [markdown]
+# Beyond the first few shapes, each further one mostly fits noise, and the
+# noise is spread over every frame: the k at which the curve crosses 0.3 mm
+# then grows with the number of frames. Every second frame only:
+
+# %%
+half = measured[::2]
+half_first_below = deformation.first_k_below(half, deformation.basis_shapes(half, centre=CENTRE,
+                                                                              method="gram"), THRESHOLD)
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print(f"first k below 0.3 mm with {len(half)} frames: {half_first_below} "
+      f"(with {len(measured)} frames: {first_below[CENTRE]})")
+print(f"sensitivity to the noise (true compensation, {SENSITIVITY_FPS} fps):")
+print(pd.DataFrame(sensitivity).map(lambda value: f"{value:.3g}").to_string())
+
+# %%
+measurements.record(
+    "fig07_eigen_reconstruction",
+    **{f"error_k{k}_mm": errors[CENTRE][k] * 1e3 for k in SHOWN_KS},
+    first_k_below_0p3mm=first_below[CENTRE],
+    **{f"centred_error_k{k}_mm": errors[True][k] * 1e3 for k in SHOWN_KS},
+    centred_first_k_below_0p3mm=first_below[True],
+    first_k_below_0p3mm_half_frames=half_first_below,
+    error_k0_mm=errors[CENTRE][0] * 1e3,
+    noise_floor_mm=noise_floor * 1e3,
+    centred=CENTRE, shown_frame=shown_frame,
+    n_frames=sequence.n_frames, fps=sequence.fps, noise_m=NOISE,
+    **{f"noise_{level * 1e3:g}mm_error_k8_mm".replace(".", "p"): sensitivity_curves[level][8] * 1e3
+       for level in NOISE_LEVELS},
+);
+
+# %% [markdown]
+# ## What we found
+#
+# FILLED IN AFTER THE RUN
+
+# %%
+# NBVAL_IGNORE_OUTPUT
+import platform  # noqa: E402
+
+import scipy  # noqa: E402
+
+print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
+      f"wcme {wcme.__version__}")
