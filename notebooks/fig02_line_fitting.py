@@ -100,7 +100,8 @@ ax.plot(x[~outlier], y[~outlier], "o", color="0.3", ms=4, label="inliers")
 ax.plot(x[outlier], y[outlier], "x", color="tab:red", ms=6, label="outliers")
 reference_slope, reference_intercept = samples.inlier_fit()
 lines = {"fit on inliers only (reference)": (reference_slope[trial], reference_intercept[trial], "k", "-"),
-         "all points (iteration 0)": (histories[2].slope[0, trial], histories[2].intercept[0, trial], "0.6", "--"),
+         "all points (iteration 0)": (histories[2].slope[0, trial], histories[2].intercept[0, trial],
+                                      "0.6", "--"),
          "cos², after 1 re-weighting": (histories[2].slope[1, trial], histories[2].intercept[1, trial],
                                         POWER_COLORS[2], "-"),
          "cos², end of the loop": (histories[2].slope[-1, trial], histories[2].intercept[-1, trial],
@@ -160,7 +161,9 @@ print(summary.round(3).to_string())
 # %% [markdown]
 # At the end of the loop the differences between cos, cos² and cos⁴ are small
 # against the trial-to-trial spread: the share of the (paired) trials in which
-# the row's power ends with a lower error than the column's.
+# the row's power ends with a lower error than the column's (equal errors,
+# up to round-off, count for neither: often both loops end on the same two
+# points).
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -192,7 +195,8 @@ for k in (1, 2, 3):
     part = cuts[cuts.dimensions == k].set_index("iteration")
     print(f"{k}-D: cut after 1, 5, 30 iterations = "
           + ", ".join(f"{part.cut[i]:.3f}" for i in (1, 5, 30))
-          + f" σ (keeps {part.kept[30]:.1%} of noise points); fixed point {linefit.fixed_point_cut(k):.3f} σ")
+          + f" σ (keeps {part.kept[30]:.1%} of noise points); "
+          f"fixed point {linefit.fixed_point_cut(k):.3f} σ")
 print(f"3-D WCME on the rigid test model: {share_3d.kept.iloc[-1]:.1%} of vertices rigid after 30 iterations")
 print(f"line without outliers: median {np.median(no_outliers.n_rigid[-1]):.0f} of {N_POINTS} points rigid "
       "after 30 iterations")
@@ -278,10 +282,12 @@ measurements.record(
 #     the paper, cos best and the error rising with the power;
 #   * at the **end of the loop** (the paper's stopping rule): the medians
 #     follow the paper in every setup tried (cos² lowest), but cos, cos² and
-#     cos⁴ differ by less than 0.2 on about 1.5 and often tie exactly (same
-#     two final points; cos² beats cos in 52 % of trials, loses in 40 %); only
-#     cos⁸ is clearly worse. The recorded `best_power` (2) is this weak
-#     ordering, at an error two to three times the loop's own minimum.
+#     cos⁴ differ by less than 0.2 on about 1.5, and in half the trials two
+#     powers end on the same two points with the same line (cos² ends below
+#     cos in 29 % of the paired trials, above it in 20 %, equal in 51 %);
+#     cos⁸ is worse more often than not (below cos² in 24 %, above in 58 %).
+#     The recorded `best_power` (2) is this weak ordering, at an error two
+#     to three times the loop's own minimum.
 # * Perpendicular residuals change none of this: they too are one number per
 #   point.
 

@@ -58,8 +58,10 @@ print(f"frames that hit the floor on the rigid set: {int(result.floor_hit.sum())
 AMPLITUDES = (0.005, 0.02, 0.08)  # metres
 counts_by_amplitude = {}
 for amplitude in AMPLITUDES:
-    variant = synthetic.make_sequence(np.random.default_rng(RANDOM_SEED), n_frames=100, max_deformation=amplitude)
-    counts_by_amplitude[amplitude] = (variant.amplitude, synthetic.run_methods(variant, ("wcme",))["wcme"].n_rigid)
+    variant = synthetic.make_sequence(np.random.default_rng(RANDOM_SEED), n_frames=100,
+                                      max_deformation=amplitude)
+    counts = synthetic.run_methods(variant, ("wcme",))["wcme"].n_rigid
+    counts_by_amplitude[amplitude] = (variant.amplitude, counts)
 
 # %%
 fig, (by_frame, by_amplitude, by_peak) = plt.subplots(
@@ -67,7 +69,8 @@ fig, (by_frame, by_amplitude, by_peak) = plt.subplots(
 frame = np.arange(sequence.n_frames)
 by_frame.plot(frame, used, color=plotting.COLORS["applied"], lw=1.2, label="vertices used by WCME")
 by_frame.axhline(rigid_count, color="k", ls="--", lw=1, label=f"truly rigid vertices ({rigid_count})")
-by_frame.axhline(len(sequence.flexible), color="0.5", ls=":", lw=1, label=f"all vertices ({len(sequence.flexible)})")
+by_frame.axhline(len(sequence.flexible), color="0.5", ls=":", lw=1,
+                 label=f"all vertices ({len(sequence.flexible)})")
 twin = by_frame.twinx()
 twin.plot(frame, sequence.amplitude * 1e3, color=plotting.COLORS["deformation"], lw=1.5)
 twin.set_ylabel("deformation amplitude [mm]", color=plotting.COLORS["deformation"])
@@ -81,7 +84,8 @@ by_amplitude.axhline(rigid_count, color="k", ls="--", lw=1)
 plotting.decorate(by_amplitude, title="(b) against the amplitude", xlabel="deformation amplitude [mm]",
                   ylabel="vertices used", ylim=(0, 680))
 
-for (amplitude, (wave, counts)), colour in zip(counts_by_amplitude.items(), ("tab:olive", "tab:blue", "tab:purple")):
+peak_colours = ("tab:olive", "tab:blue", "tab:purple")
+for (amplitude, (wave, counts)), colour in zip(counts_by_amplitude.items(), peak_colours):
     by_peak.plot(wave * 1e3 / (amplitude * 1e3), counts, ".", ms=4, color=colour,
                       label=f"peak {amplitude * 1e3:g} mm (fewest {counts.min()})")
 by_peak.axhline(rigid_count, color="k", ls="--", lw=1)

@@ -82,7 +82,8 @@ print("WCME frames that reached the iteration cap:", int(runs[runs.method == "wc
 
 # %%
 table1 = synthetic.table1_beside_paper(summary)
-table1.to_csv(figure_path("table1_synthetic_errors", ".csv"), float_format="%.6g")
+table1.set_axis([f"{statistic} {name}" for statistic, name in table1.columns], axis=1).to_csv(
+    figure_path("table1_synthetic_errors", ".csv"), float_format="%.6g")
 print(f"saved {relative(figure_path('table1_synthetic_errors', '.csv'))}")
 
 # %%
@@ -97,7 +98,8 @@ print(table1.map(lambda v: f"{v:.3g}").to_string())
 ratios = table1[[("mean", "ours / oracle"), ("max", "ours / oracle")]].droplevel(1, axis=1)
 within = ratios <= RATIO_LIMIT
 print(ratios.round(2).assign(**{"mean ok": within["mean"], "max ok": within["max"]}).to_string())
-print(f"rows within {RATIO_LIMIT}x of the oracle: mean {within['mean'].sum()} of 6, max {within['max'].sum()} of 6")
+print(f"rows within {RATIO_LIMIT}x of the oracle: mean {within['mean'].sum()} of 6, "
+      f"max {within['max'].sum()} of 6")
 
 # %% [markdown]
 # ## Every baseline, and the linearised solver
@@ -125,13 +127,16 @@ print(methods_max.map(lambda v: f"{v:.3g}").to_string())
 # the frames (every 4th frame of one sequence in the quick run).
 
 # %%
-gap_sequence = synthetic.make_sequence(rng, **SEQUENCE_OPTIONS).select_frames(slice(None, None, GAP_FRAME_STEP))
+gap_sequence = synthetic.make_sequence(rng, **SEQUENCE_OPTIONS)
+gap_sequence = gap_sequence.select_frames(slice(None, None, GAP_FRAME_STEP))
 gaps = synthetic.solver_gaps_deg(gap_sequence, passes=(1, 2, 3))
 
 # %%
 # NBVAL_CHECK_OUTPUT
+ROUND_OFF_DEG = 1e-8  # gaps below this are floating-point noise and differ between machines
 for passes, gap in gaps.items():
-    print(f"{passes} Gauss-Newton pass(es): max gap to the closed form {gap:.1e} deg over "
+    shown = f"{gap:.1e} deg" if gap >= ROUND_OFF_DEG else f"below {ROUND_OFF_DEG:.0e} deg (round-off)"
+    print(f"{passes} Gauss-Newton pass(es): max gap to the closed form {shown} over "
           f"{gap_sequence.n_frames} frames")
 
 # %% [markdown]
@@ -150,7 +155,8 @@ by_amplitude = synthetic.mean_by_amplitude(per_frame)
 composition = synthetic.rigid_set_composition(sequence, results["wcme"], edges_in_noise=(1, 3, 5, 10))
 kept = synthetic.kept_share_by_offset(sequence, results["wcme"])
 localised = dict(kernel="gaussian", epsilon=20.0, degree=-1)
-bump_sequence = synthetic.make_sequence(np.random.default_rng(RANDOM_SEED), **{**SEQUENCE_OPTIONS, **localised})
+bump_sequence = synthetic.make_sequence(np.random.default_rng(RANDOM_SEED),
+                                       **{**SEQUENCE_OPTIONS, **localised})
 bump_errors = synthetic.frame_errors(bump_sequence, synthetic.run_methods(bump_sequence, ("wcme", "oracle")))
 offset_fits = {
     "pinned thin-plate spline (default)": synthetic.small_offset_fits(sequence),
@@ -283,7 +289,8 @@ print(pd.DataFrame({label: table.set_index("threshold_sigma").deformed_error_deg
 # %%
 DEFAULT = "default"
 groups = {
-    "model size": {DEFAULT: {}, **{f"{w:g} × {1.5 * w:g} m": dict(width=w, height=1.5 * w) for w in (0.5, 1.0)}},
+    "model size": {DEFAULT: {}, **{f"{w:g} × {1.5 * w:g} m": dict(width=w, height=1.5 * w)
+                                   for w in (0.5, 1.0)}},
     "amplitude": {f"{a * 1e3:g} mm": dict(max_deformation=a) for a in (0.0025, 0.005, 0.01)}
     | {DEFAULT: {}, "80 mm": dict(max_deformation=0.08)},
     "deformation model": {DEFAULT: {}, "pinned Gaussian bump": localised,
@@ -314,7 +321,8 @@ for ax, (group, members) in zip(axes, groups.items()):
     ax.set_xticks(x, labels, rotation=30, ha="right", fontsize=8)
     plotting.decorate(ax, title=group, ylabel="mean rotation error [deg]", yscale="log", legend=False)
 fig.legend(loc="lower center", ncol=4, fontsize=8, bbox_to_anchor=(0.5, -0.02))
-fig.suptitle(f"Sensitivity of WCME and the truly-rigid fit ({SENSITIVITY_FRAMES} frames per variant, same noise)")
+fig.suptitle("Sensitivity of WCME and the truly-rigid fit "
+             f"({SENSITIVITY_FRAMES} frames per variant, same noise)")
 fig.tight_layout(rect=(0, 0.05, 1, 1))
 plotting.savefig("table1_synthetic_errors_sensitivity");
 
@@ -367,7 +375,8 @@ measurements.record(
        for c, v in synthetic.methods_table(large["rest"]).loc["wcme"].items()},
     **{f"wcme_1m_model_mean_{column_keys[c]}": v
        for c, v in synthetic.methods_table(large["all"]).loc["wcme"].items()},
-    wcme_over_oracle_all_frames_gaussian_bump=sensitivity_table.loc[("pinned Gaussian bump", "wcme"), "vs_oracle"],
+    wcme_over_oracle_all_frames_gaussian_bump=sensitivity_table.loc[
+        ("pinned Gaussian bump", "wcme"), "vs_oracle"],
 );
 
 # %% [markdown]
@@ -385,7 +394,8 @@ measurements.record(
 #   the biased all-points fit. LTS (50 % trimmed) is on a par with WCME
 #   (0.22° about x, but worse about y and z). The paper's linearised solver
 #   gives the same table as the closed form: two Gauss-Newton passes differ
-#   from it by at most 1.3e-7° (one pass 7.2e-3°, three 9.3e-10°).
+#   from it by at most 1.3e-7° (one pass 7.2e-3°, three passes below 1e-8°,
+#   floating-point round-off).
 # * **Against the paper's numbers** our errors are 4–19× larger in rotation
 #   and 1.6–5× in translation. The model's size sets the rotation error for
 #   a given noise: on a 1 × 1.5 m model WCME's error at rest is 0.006 /

@@ -129,6 +129,17 @@ def test_paper_ordering_reads_the_errors():
         linefit.paper_ordering({1: 1.0, 2: 1.0})
 
 
+def test_win_shares_count_round_off_as_ties():
+    def history(errors):
+        errors = np.asarray(errors, float)[None]
+        return linefit.LoopHistory(error=errors, n_rigid=errors, outliers_rigid=errors, slope=errors,
+                                   intercept=errors, rigid=errors, stopped_at=errors[0],
+                                   floor_hit=errors[0], power=1.0, residual="vertical")
+
+    shares = linefit.win_shares({1: history([1.0, 2.0, 3.0]), 2: history([1.0 + 1e-14, 1.0, 4.0])})
+    assert shares.loc[1, 2] == pytest.approx(1 / 3) and shares.loc[2, 1] == pytest.approx(1 / 3)
+
+
 def test_ordering_table_has_every_setup():
     curves = linefit.compare_setups(np.random.default_rng(8), outlier_counts=(5, 10), n_trials=10,
                                     n_iterations=5)

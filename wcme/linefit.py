@@ -571,11 +571,13 @@ def summarise_curves(curves: pd.DataFrame) -> pd.DataFrame:
     return table
 
 
-def win_shares(histories: dict, *, iteration: int = -1) -> pd.DataFrame:
+def win_shares(histories: dict, *, iteration: int = -1, rtol: float = 1e-9) -> pd.DataFrame:
     """Share of trials in which the row's power has a lower error than the column's.
 
-    Ties (the same error, e.g. when both loops end on the same two points)
-    count for neither, so ``share[a, b] + share[b, a]`` can be below 1.
+    Ties count for neither, so ``share[a, b] + share[b, a]`` can be below 1.
+    Errors within ``rtol`` of each other are ties: when two loops end on the
+    same two points their lines agree up to floating-point round-off, and
+    which one is "lower" would differ between machines.
 
     Parameters
     ----------
@@ -586,6 +588,9 @@ def win_shares(histories: dict, *, iteration: int = -1) -> pd.DataFrame:
     """
     powers = list(histories)
     errors = {p: histories[p].error[iteration] for p in powers}
-    shares = [[float(np.mean(errors[a] < errors[b])) if a != b else np.nan for b in powers]
-              for a in powers]
+    def beats(a, b):
+        margin = rtol * np.maximum(np.abs(errors[a]), np.abs(errors[b]))
+        return float(np.mean(errors[a] < errors[b] - margin))
+
+    shares = [[beats(a, b) if a != b else np.nan for b in powers] for a in powers]
     return pd.DataFrame(shares, index=pd.Index(powers, name="power"), columns=powers)

@@ -356,7 +356,8 @@ def make_sequence(rng: np.random.Generator, *, n_frames: int = 400, noise: float
     params = dict(n_frames=n_frames, noise=noise, noisy_reference=noisy_reference,
                   max_deformation=max_deformation, rest_frames=rest_frames,
                   deform_frames=deform_frames, kernel=kernel, pin_rigid=pin_rigid,
-                  epsilon=epsilon, degree=degree, max_rotation_deg=max_rotation_deg, max_translation=max_translation,
+                  epsilon=epsilon, degree=degree, max_rotation_deg=max_rotation_deg,
+                  max_translation=max_translation,
                   rotation_period=rotation_period, translation_period=translation_period)
     model_defaults = {name: parameter.default
                       for name, parameter in inspect.signature(make_model).parameters.items()}
@@ -742,7 +743,8 @@ def sensitivity(rng: np.random.Generator, variants: dict, *, methods=("wcme", "o
     table = pd.DataFrame(rows).set_index(["variant", "method"])
     if "oracle" in methods:
         oracle = table.xs("oracle", level="method")["all frames"]
-        table["vs_oracle"] = table["all frames"] / oracle.reindex(table.index.get_level_values("variant")).to_numpy()
+        per_row = oracle.reindex(table.index.get_level_values("variant")).to_numpy()
+        table["vs_oracle"] = table["all frames"] / per_row
     return table
 
 
