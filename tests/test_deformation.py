@@ -176,3 +176,10 @@ def test_first_k_below_matches_a_scan_of_every_k(seed, rank, threshold_mm):
                                errors[expected], rtol=1e-12, atol=1e-18)
     with pytest.raises(ValueError, match="threshold"):
         dm.first_k_below(deformation, basis, 0.0)
+
+
+def test_first_k_below_is_none_when_even_full_rank_misses(rng):
+    deformation = low_rank_sequence(rng, n_frames=6, n_points=4, rank=2)
+    basis = dm.basis_shapes(deformation)
+    assert dm.first_k_below(deformation, basis, 1e-300) is None
+    assert dm.first_k_below(deformation, basis, 1.0) == 0

@@ -91,6 +91,11 @@ class FaceLayout:
     chin_y: float = -0.085         #: centre of the chin's bulge
     face_curvature_x: float = 9.0  #: z drop per x² (1/m): the sides recede ~5 cm at ±7.5 cm
     face_curvature_y: float = 2.0  #: z drop per y² (1/m)
+    brow_ridge: float = 0.006      #: how far the brow ridge stands out
+    eye_socket_depth: float = 0.009  #: how deep the eye sockets sink
+    cheekbone_height: float = 0.005  #: how far the cheekbones stand out
+    lip_protrusion: float = 0.008  #: how far the lips stand out
+    chin_protrusion: float = 0.007  #: how far the chin stands out
 
     def half_width(self, y):
         """Half-width of the face's outline at height ``y`` (metres)."""
@@ -130,13 +135,14 @@ class FaceLayout:
         z = z + nose_profile * np.exp(-(x / self.nose_width(y)) ** 2)
         # Brow ridge, eye sockets, cheekbones, lips and chin.
         lateral = np.exp(-(x / 0.06) ** 6)
-        z = z + 0.006 * np.exp(-((y - self.brow_y) / 0.009) ** 2) * lateral
-        z = z - 0.009 * np.exp(-((np.abs(x) - self.eye_x) / 0.016) ** 2
+        z = z + self.brow_ridge * np.exp(-((y - self.brow_y) / 0.009) ** 2) * lateral
+        z = z - self.eye_socket_depth * np.exp(-((np.abs(x) - self.eye_x) / 0.016) ** 2
                                - ((y - self.eye_y) / 0.011) ** 2)
-        z = z + 0.005 * np.exp(-((np.abs(x) - 0.045) / 0.015) ** 2 - ((y + 0.005) / 0.015) ** 2)
-        z = z + 0.008 * np.exp(-(x / self.mouth_half_width) ** 4
+        z = z + self.cheekbone_height * np.exp(-((np.abs(x) - 0.045) / 0.015) ** 2
+                                               - ((y + 0.005) / 0.015) ** 2)
+        z = z + self.lip_protrusion * np.exp(-(x / self.mouth_half_width) ** 4
                                - ((y - self.mouth_y) / (1.1 * self.lip_height)) ** 2)
-        z = z + 0.007 * np.exp(-(x / 0.02) ** 2 - ((y - self.chin_y) / 0.012) ** 2)
+        z = z + self.chin_protrusion * np.exp(-(x / 0.02) ** 2 - ((y - self.chin_y) / 0.012) ** 2)
         return z
 
 
@@ -374,7 +380,9 @@ class Articulation:
 
 def make_articulation(face: Face, *, hinge=(0.0, -0.005, -0.085), cheek_falloff_top: float = 0.0,
                       jaw_line_y: float = -0.08, forehead_falloff: float = 0.02,
-                      brow_half_width: float = 0.065) -> Articulation:
+                      brow_half_width: float = 0.065, upper_lip_share: float = 0.5,
+                      rounding_protrusion: float = 0.8, cheek_centre=(0.042, -0.025),
+                      cheek_size=(0.018, 0.02), cheek_forward: float = 0.3) -> Articulation:
     """The articulation model of ``face``.
 
     Parameters
@@ -397,7 +405,21 @@ def make_articulation(face: Face, *, hinge=(0.0, -0.005, -0.085), cheek_falloff_
         deforms a little (the paper's Fig. 6 remark).
     brow_half_width : float, metres
         Lateral extent of the brow raise.
+    upper_lip_share : float in [0, 1]
+        Share of the lip opening taken by the upper lip (the lower lip takes
+        the rest); default half each.
+    rounding_protrusion : float
+        Forward (z) motion of the lips per unit of inward motion of the
+        corners when rounding.
+    cheek_centre : (x, y) metres
+        Centre of each cheek raise (mirrored in x): the cheek apples.
+    cheek_size : (x, y) metres
+        Gaussian widths of the cheek raise.
+    cheek_forward : float
+        Forward (z) motion of the cheeks per unit of upward motion.
     """
+    if not 0 <= upper_lip_share <= 1:
+        raise ValueError(f"upper_lip_share={upper_lip_share!r} must lie between 0 and 1")
     layout = face.layout
     vertices = face.vertices
     x, y = vertices[:, 0], vertices[:, 1]
@@ -413,18 +435,19 @@ def make_articulation(face: Face, *, hinge=(0.0, -0.005, -0.085), cheek_falloff_
     # Lips: opening parts them vertically; rounding pulls the corners in and pushes forward.
     lip_band = np.exp(-((y - layout.mouth_y) / layout.lip_height) ** 2)
     along = np.exp(-(x / (1.1 * hw)) ** 4)
-    side = np.where(y >= layout.mouth_y, 1.0, -1.0)
+    side = np.where(y >= layout.mouth_y, upper_lip_share, upper_lip_share - 1.0)
     lip_field = np.zeros_like(vertices)
-    lip_field[:, 1] = 0.5 * side * lip_band * along
+    lip_field[:, 1] = side * lip_band * along
     mouth = np.exp(-(x / (1.4 * hw)) ** 2 - ((y - layout.mouth_y) / (1.6 * layout.lip_height)) ** 2)
     rounding_field = np.zeros_like(vertices)
     rounding_field[:, 0] = -(x / hw) * mouth
-    rounding_field[:, 2] = 0.8 * mouth
+    rounding_field[:, 2] = rounding_protrusion * mouth
     # Cheeks: the cheek apples rise and come forward (smiling, spreading).
-    apple = np.exp(-((np.abs(x) - 0.042) / 0.018) ** 2 - ((y + 0.025) / 0.02) ** 2)
+    apple = np.exp(-((np.abs(x) - cheek_centre[0]) / cheek_size[0]) ** 2
+                   - ((y - cheek_centre[1]) / cheek_size[1]) ** 2)
     cheek_field = np.zeros_like(vertices)
     cheek_field[:, 1] = apple
-    cheek_field[:, 2] = 0.3 * apple
+    cheek_field[:, 2] = cheek_forward * apple
     # Brows: up, fading exponentially into the forehead and quickly towards the eyes.
     above = np.exp(-np.clip(y - layout.brow_y, 0, None) / forehead_falloff)
     below = np.exp(-(np.clip(layout.brow_y - y, 0, None) / 0.008) ** 2)
@@ -567,7 +590,7 @@ def articulator_tracks(rng: np.random.Generator, articulation: Articulation, *,
         shares = np.array([rng.uniform(0.5, 1.0), rng.uniform(0.0, 1.0), rng.uniform(-1.0, 1.0),
                            rng.uniform(0.0, 1.0)])
         values = np.append(shares * scale[:4], 0.0)
-        # The model is linear but for the jaw's rotation, so two rescalings settle the size.
+        # The model is linear but for the jaw's rotation, so a few rescalings settle the size.
         for _ in range(3):
             size = np.linalg.norm(articulation.deform(values)[0], axis=1).mean()
             values = values * (pause_residual / size) if size > 0 else values
@@ -779,7 +802,7 @@ class TalkingFace:
         return mask
 
     def word_at(self, frame: int) -> str:
-        """What is happening at ``frame``: the word being spoken, ``"lead-in"`` or ``"pause after <word>"``."""
+        """What happens at ``frame``: the word spoken, ``"lead-in"`` or ``"pause after <word>"``."""
         frame = int(frame)
         if not 0 <= frame < self.n_frames:
             raise ValueError(f"frame {frame} is outside the sequence's {self.n_frames} frames")
@@ -790,7 +813,7 @@ class TalkingFace:
         return f"pause after {self.words[before[-1]]}" if before.size else "lead-in"
 
     def lead_in_mask(self, settle: float = 0.15) -> np.ndarray:
-        """Frames of the neutral lead-in after frame 0, ending ``settle`` seconds before the first word.
+        """Frames of the neutral lead-in: after frame 0, up to ``settle`` s before the first word.
 
         The face is exactly neutral there, so these frames differ from the
         reference by head motion and noise only.
@@ -800,7 +823,11 @@ class TalkingFace:
         return mask
 
     def peak_mask(self, fraction: float = 0.8) -> np.ndarray:
-        """Frames near each word's peak: true mean deformation ≥ ``fraction`` of that word's maximum."""
+        """Frames near each word's peak, ``(F,)`` bool.
+
+        A frame is a peak frame when its true mean vertex displacement is at
+        least ``fraction`` of the largest within the same word.
+        """
         if not 0 < fraction <= 1:
             raise ValueError(f"fraction={fraction!r} must lie in (0, 1]")
         mean = self.true_distance.mean(axis=1)
