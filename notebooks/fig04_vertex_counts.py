@@ -46,6 +46,8 @@ print(f"{len(sequence.flexible)} vertices, {rigid_count} truly rigid")
 print(f"vertices used: at rest {used[at_rest].mean():.1f} on average, deformed {used[~at_rest].mean():.1f}, "
       f"fewest {used.min()} (frame {int(np.argmin(used))}, amplitude "
       f"{sequence.amplitude[np.argmin(used)] * 1e3:.1f} mm)")
+
+# %%
 print(f"frames that hit the floor on the rigid set: {int(result.floor_hit.sum())}; "
       f"frames that reached the iteration cap: {int((~result.converged).sum())}")
 

@@ -71,7 +71,15 @@ summary = synthetic.summarise_runs(runs)
 print(f"{N_SEEDS} seeds of "
       f"{runs.n_frames.max()} frames; RANSAC and LTS: {runs[runs.method == 'ransac'].seed.nunique()} "
       f"seed(s) of {runs[runs.method == 'ransac'].n_frames.max()} frames")
-print("WCME frames that reached the iteration cap:", int(runs[runs.method == "wcme"].not_converged.sum() / 2))
+
+# %% [markdown]
+# WCME frames that reached the iteration cap (100) before their residuals
+# settled (counted over all seeds; not checked by nbval, since whether a
+# frame ends a hair above or below the tolerance may differ between
+# machines):
+
+# %%
+print(int(runs[runs.method == "wcme"].not_converged.sum() / 2))
 
 # %% [markdown]
 # ## Table 1, ours beside the paper's
