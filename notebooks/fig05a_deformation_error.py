@@ -216,7 +216,34 @@ measurements.record(
 # %% [markdown]
 # ## What we found
 #
-# FILLED IN AFTER THE RUN
+# * **The distance curves of Fig. 5a look alike for both methods, as in the
+#   paper.** Mean over frames of the per-frame mean vertex distance:
+#   0.959 mm after WCME, 1.00 mm after the forehead fit (the true,
+#   noise-free deformation: 0.647 mm); mean of the per-frame maximum:
+#   4.70 mm and 4.89 mm (truth 4.22 mm). WCME is slightly lower throughout.
+# * **Pauses.** Between the words the mean distance is 0.824 mm (WCME) and
+#   0.854 mm (forehead), where the model's rest posture is 0.50 mm off
+#   neutral. The noise alone reads 0.451 mm on the neutral frames before the
+#   first word (2.26 × 0.2 mm), and adds to the rest posture. The paper's
+#   "about 0.5 mm" is a measurement that includes its own noise, so the two
+#   numbers are not directly comparable: with 0.2 mm noise, a perfectly
+#   neutral pause would already read 0.45 mm here.
+# * **Head pose (beyond the paper; the truth is known only here).** The
+#   similar distance curves hide a difference in pose. WCME's rotation
+#   error is 0.049° on average (largest 0.122°), the forehead fit's 0.077°
+#   (largest 0.304°). While a word is spoken the difference is threefold,
+#   0.040° against 0.132°, because the 1 mm brow raise carries up into the
+#   lower forehead and tilts the forehead fit. The brow sweep shows it: the
+#   forehead fit's mean error is 0.050°, 0.063°, 0.077° and 0.107° for brow
+#   raises of 0, 0.5, 1 and 2 mm (0.051° to 0.219° while speaking). This is
+#   the paper's point that forehead points are a compromise.
+# * **Where WCME is worse.** In the pauses WCME's error (0.057°) is above
+#   the forehead fit's (0.049°). The rest posture moves the lower face by
+#   a little less than twice the mean residual, so part of it stays in
+#   WCME's rigid set and biases the fit (see `fig05b_vertices_used`). WCME
+#   wins overall because it wins while the face moves.
+# * These numbers belong to our generated model (noise level, articulators,
+#   rest posture) and are not a reproduction of the paper's capture.
 
 # %%
 # NBVAL_IGNORE_OUTPUT

@@ -147,7 +147,28 @@ measurements.record(
 # %% [markdown]
 # ## What we found
 #
-# FILLED IN AFTER THE RUN
+# * **Most vertices in the silence, fewest at the peaks, as in the paper.**
+#   On the neutral lead-in WCME uses 889.6 of 909 vertices on average
+#   (97.9 %: the cut at twice the mean residual drops the tail of the
+#   noise). In the pauses between the words it uses 731.7 (at most 756),
+#   at the peaks 658.4, and 627 at the fewest (frame 358, in "three").
+# * **Never every vertex.** No frame after frame 0 uses all 909 vertices;
+#   the paper saw that sometimes in silent periods. Two things prevent it
+#   here. With 0.2 mm of noise, a few vertices always exceed twice the mean
+#   residual. And after the first word the face rests 0.5 mm (mean) off the
+#   reference, mostly as a slightly open jaw, so chin and lips stay out in
+#   the pauses (chin used in 0 % of the pause frames, lips in 28 %).
+# * **Where the fewest lie.** At the minimum WCME keeps 270 of 276 forehead,
+#   74 of 80 brow, all 41 eye and 51 of 54 nose vertices, 191 of 329 cheek
+#   vertices, and no lip or chin vertex. That puts 61.4 % on the upper face
+#   (forehead, brows, eyes) and 43.1 % on the forehead alone. The paper
+#   places its minimum set on the forehead. Ours also keeps the nose and
+#   the upper cheeks, because the generated articulation leaves them still.
+#   A real face, whose cheeks rise when it speaks, would shift the share
+#   towards the forehead.
+# * WCME's set follows the articulation without being told the regions: the
+#   bottom-right panel is close to a map of where the model does not move
+#   (compare `fig06_deformation_map`).
 
 # %%
 # NBVAL_IGNORE_OUTPUT

@@ -136,7 +136,27 @@ measurements.record(
 # %% [markdown]
 # ## What we found
 #
-# FILLED IN AFTER THE RUN
+# * **The map shows where the model speaks.** The chin is red (mean
+#   normalised level 0.833) and so is the lower lip (lips: mean 0.580, the
+#   maximum 1.0 on the lower lip). The cheeks are mixed (mean 0.181, up to
+#   0.901 near the jaw line), and the rest of the face is blue. The jaw
+#   drives our generated deformation, so the red area is narrower than the
+#   paper's "wide area around the mouth and the cheeks". That comes from the
+#   generated articulators, not from the method.
+# * **"Even the forehead deforms": reproduced, but mostly noise.** The
+#   forehead's mean level is 0.107 (at most 0.195), which is the
+#   light-blue forehead in the left panel. The eyes (0.105) and the nose
+#   (0.105) come out the same, yet the model barely moves them (true levels
+#   0.003 and 0.014): their level is the floor set by the 0.2 mm noise (a
+#   mean distance of 0.46 mm). The
+#   true forehead level is 0.010 (at most 0.042; right panel). So a map of
+#   the mean distance cannot tell slight forehead motion from noise, and the
+#   paper's remark needs a noise estimate before it proves forehead motion.
+#   That the forehead does move a little, and that this matters, is shown
+#   by the pose error in `fig05a_deformation_error`.
+# * Summing the frames by RMS or by maximum gives the same picture (forehead
+#   0.104 and 0.082, eyes 0.102 and 0.081). The per-region table is in
+#   `figures/fig06_deformation_map.csv`.
 
 # %%
 # NBVAL_IGNORE_OUTPUT

@@ -217,7 +217,31 @@ measurements.record(
 # %% [markdown]
 # ## What we found
 #
-# FILLED IN AFTER THE RUN
+# * **Ours beside the paper's numbers** (mean reconstruction error per
+#   vertex over the whole sequence, not centred). k = 1: 0.450 mm,
+#   k = 2: 0.359 mm, **k = 3: 0.327 mm (paper 0.42 mm)**, **k = 8:
+#   0.317 mm (paper 0.26 mm)**. The face rebuilt at frame 653 ("five")
+#   errs by 0.68, 0.67, 0.34 and 0.32 mm with 1, 2, 3 and 8 eigenvectors.
+# * **Our curve falls faster and then stays higher.** It falls faster
+#   because the generated deformation comes from five articulators: the
+#   first five shapes carry 95.2 % of the energy, and from k = 3 on we are
+#   within 3 % of the floor. It then stays at the noise floor,
+#   σ·√(8/π) = 0.319 mm, which is above 0.3 mm, so the paper's "below
+#   0.3 mm from k = 8 on" does not hold here. The curve first drops below
+#   0.3 mm at k = 51. That number counts shapes that fit noise, not
+#   deformation: it falls to 32 when we keep every second frame.
+# * **What the paper's numbers suggest.** At 0.1 mm of noise our error at
+#   k = 8 is 0.156 mm, at 0.3 mm it is 0.467 mm, and the floor is always
+#   1.6 σ. If the paper's noise were isotropic and Gaussian, its 0.26 mm at
+#   k = 8 would put the noise at about 0.16 mm per axis or less. Its slower
+#   fall from 0.42 mm (k = 3) to 0.26 mm (k = 8) suggests a real face with
+#   more independent modes of deformation than our five articulators. Both
+#   are readings of their numbers, not something we can check.
+# * **Centring.** We do not centre, so a k-shape reconstruction holds
+#   exactly k shapes and k = 0 is the reference face. Centring only helps
+#   at k ≤ 2, where its mean shape acts as an extra one (0.427 mm at k = 1,
+#   0.328 mm at k = 2). From k = 3 on the two agree (0.323 and 0.317 mm),
+#   and both first drop below 0.3 mm at k = 51.
 
 # %%
 # NBVAL_IGNORE_OUTPUT
