@@ -122,9 +122,9 @@ def draw_mesh(ax, vertices, faces, values=None, *, axes=(0, 1), cmap="coolwarm",
     first, second = axes
     triangulation = mtri.Triangulation(vertices[:, first], vertices[:, second], faces)
     if values is None:
-        artist = ax.triplot(triangulation, color=edgecolor or "0.5", lw=0.4)
         ax.tripcolor(triangulation, np.zeros(len(vertices)), cmap=mcolors.ListedColormap([color]),
                      shading="flat")
+        artist = ax.triplot(triangulation, color=edgecolor or "0.5", lw=0.4)
     else:
         artist = ax.tripcolor(triangulation, np.asarray(values, float), cmap=cmap, vmin=vmin,
                               vmax=vmax, shading=shading)
