@@ -174,9 +174,16 @@ def fit_lines(x, y, weights, *, residual: str = "vertical"):
         slope = sxy / sxx
     else:
         syy = (weights * dy * dy).sum(axis=1)
-        # Direction of the larger eigenvector of [[sxx, sxy], [sxy, syy]].
-        slope = (syy - sxx + np.sqrt((syy - sxx) ** 2 + 4 * sxy ** 2)) / (2 * np.where(sxy == 0, 1e-300, sxy))
-        slope = np.where(sxy == 0, 0.0, slope)
+        # Direction of the larger eigenvector of [[sxx, sxy], [sxy, syy]]:
+        # slope = (A + S) / B = B / (S - A) with A = syy - sxx, B = 2 sxy,
+        # S = sqrt(A² + B²); each form is used where it does not cancel.
+        spread, coupling = syy - sxx, 2 * sxy
+        root = np.hypot(spread, coupling)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope = np.where(spread <= 0, coupling / (root - spread), (spread + root) / coupling)
+        if not np.all(np.isfinite(slope)):
+            raise ValueError("a trial's weighted points have no finite principal slope (they lie on a "
+                             "vertical line or spread alike in every direction)")
     return slope, mean_y - slope * mean_x
 
 
