@@ -266,8 +266,8 @@ measurements.record(
 #   outliers' pull (median error 17.5 → 2.7–3.8). The error is lowest after
 #   3–8 iterations (cos 0.59, cos² 0.86, cos⁴ 1.29, cos⁸ 2.01) and then grows
 #   again while the rigid set shrinks to two points; the loop ends at 1.54
-#   (cos²) to 2.03 (cos⁸), up to 2.6 times its lowest value. A line without
-#   any outliers collapses to two points the same way.
+#   (cos²) to 2.03 (cos⁸), 2.6 times the lowest value any power reached
+#   (0.59). A line without any outliers collapses to two points the same way.
 # * **Why:** WCME's cut at twice the mean residual is stable for 3-D residual
 #   norms (fixed point 3.11 σ; WCME on the undeformed 3-D test model keeps
 #   97.8 % of the vertices) but not for 1-D residuals, whose absolute values
@@ -286,8 +286,8 @@ measurements.record(
 #     powers end on the same two points with the same line (cos² ends below
 #     cos in 29 % of the paired trials, above it in 20 %, equal in 51 %);
 #     cos⁸ is worse more often than not (below cos² in 24 %, above in 58 %).
-#     The recorded `best_power` (2) is this weak ordering, at an error two
-#     to three times the loop's own minimum.
+#     The recorded `best_power` (2) is this weak ordering, at an error 2.6
+#     times the loop's best (cos after three iterations).
 # * Perpendicular residuals change none of this: they too are one number per
 #   point.
 
