@@ -404,8 +404,8 @@ measurements.record(
 #   gives the same table as the closed form: two Gauss-Newton passes differ
 #   from it by at most 1.3e-7° (one pass 7.2e-3°, three passes below 1e-8°,
 #   floating-point round-off).
-# * **Against the paper's numbers** our errors are 4–19× larger in rotation
-#   and 1.6–5× in translation. The model's size sets the rotation error for
+# * **Against the paper's numbers** our errors are 3.7–19× larger in rotation
+#   and 1.6–5.2× in translation. The model's size sets the rotation error for
 #   a given noise: on a 1 × 1.5 m model WCME's error at rest is 0.006 /
 #   0.010 / 0.005° and 0.05 mm per axis, the paper's order (0.012 / 0.013 /
 #   0.009°, 0.06–0.07 mm); over all frames rot x and tran z stay 4–5× the
