@@ -74,7 +74,8 @@ def figures() -> None:
             _run(PYTHON, "-m", "jupytext", "--quiet", "--to", "ipynb", "--update",
                  script.relative_to(ROOT))
         _run(PYTHON, "-m", "jupyter", "nbconvert", "--to", "notebook", "--execute", "--inplace",
-             "--ExecutePreprocessor.timeout=600", book.relative_to(ROOT))
+             "--ExecutePreprocessor.timeout=600", "--ExecutePreprocessor.record_timing=False",
+             book.relative_to(ROOT))
         print(f"    {time.perf_counter() - start:.1f} s", flush=True)
     print(f"all {len(books)} notebooks executed in {time.perf_counter() - total:.0f} s")
 
