@@ -11,6 +11,7 @@ Uses the standard library only.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import subprocess
 import sys
@@ -59,6 +60,14 @@ def notebooks() -> list[Path]:
     return sorted(NOTEBOOKS.glob("*.ipynb"), key=lambda path: (path.stem in RUN_LAST, path.name))
 
 
+def _strip_timestamps(book: Path) -> None:
+    """Drop per-cell execution timestamps so an unchanged notebook saves unchanged."""
+    notebook = json.loads(book.read_text(encoding="utf-8"))
+    for cell in notebook.get("cells", []):
+        cell.get("metadata", {}).pop("execution", None)
+    book.write_text(json.dumps(notebook, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+
+
 def figures() -> None:
     """Execute every notebook in place; each writes its figures and tables to figures/."""
     books = notebooks()
@@ -76,6 +85,7 @@ def figures() -> None:
         _run(PYTHON, "-m", "jupyter", "nbconvert", "--to", "notebook", "--execute", "--inplace",
              "--ExecutePreprocessor.timeout=600", "--ExecutePreprocessor.record_timing=False",
              book.relative_to(ROOT))
+        _strip_timestamps(book)
         print(f"    {time.perf_counter() - start:.1f} s", flush=True)
     print(f"all {len(books)} notebooks executed in {time.perf_counter() - total:.0f} s")
 
