@@ -65,7 +65,7 @@ def _strip_timestamps(book: Path) -> None:
     notebook = json.loads(book.read_text(encoding="utf-8"))
     for cell in notebook.get("cells", []):
         cell.get("metadata", {}).pop("execution", None)
-    book.write_text(json.dumps(notebook, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+    book.write_text(json.dumps(notebook, indent=1, sort_keys=True, ensure_ascii=False) + "\n", encoding="utf-8")
 
 
 def figures() -> None:
