@@ -27,7 +27,10 @@ def made_up_measurements():
     return {
         "table1_synthetic_errors": table1,
         "fig02_line_fitting": {"final_error_cos1": 0.5, "final_error_cos2": 0.1,
-                               "final_error_cos4": 0.11, "final_error_cos8": 0.3, "best_power": 2},
+                               "final_error_cos4": 0.11, "final_error_cos8": 0.3, "best_power": 2,
+                               "lowest_error_cos1": 0.08, "lowest_error_cos2": 0.05,
+                               "lowest_error_cos4": 0.055, "lowest_error_cos8": 0.2,
+                               "lowest_error_best_power": 2},
         "fig04_vertex_counts": {"min_vertices_used": 400, "rigid_vertex_count": 315,
                                 "mean_used_at_rest": 640.0, "mean_used_deformed": 520.0},
         "fig05a_deformation_error": {"wcme_mean_distance_mm": 1.0, "predefined_mean_distance_mm": 1.0,

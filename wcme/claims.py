@@ -293,24 +293,25 @@ def _oracle_ratio(values):
     return wcme / sum(values[f"oracle_mean_{axis}"] for axis in ROTATION_AXES)
 
 
-def _line_errors(values):
-    return {p: values[f"final_error_cos{p}"] for p in POWERS}
+def _line_errors(values, stage="final"):
+    return {p: values[f"{stage}_error_cos{p}"] for p in POWERS}
 
 
-def _cos2_to_best(values):
-    errors = _line_errors(values)
+def _cos2_to_best(values, stage="final"):
+    errors = _line_errors(values, stage)
     return errors[2] / min(errors.values())
 
 
-def _ordering(values):
-    errors = _line_errors(values)
+def _ordering(values, stage="final"):
+    errors = _line_errors(values, stage)
     order = sorted(errors, key=errors.get)
     return " < ".join(f"cos^{p}" if p != 1 else "cos" for p in order)
 
 
-def _cos2_to_best_show(values):
-    return (f"{format_number(_cos2_to_best(values))} (best p = {values['best_power']}; "
-            f"{_ordering(values)})")
+def _cos2_to_best_show(values, stage="final"):
+    best = values["best_power" if stage == "final" else f"{stage}_error_best_power"]
+    return (f"{format_number(_cos2_to_best(values, stage))} (best p = {best}; "
+            f"{_ordering(values, stage)})")
 
 
 def _extremes_over_cos2(values):
@@ -393,6 +394,16 @@ def default_claims() -> list[Claim]:
             measure=_cos2_to_best,
             rule=Threshold("below", 1.0, 1.25, "cos² error / lowest error"),
             show=_cos2_to_best_show),
+        Claim(
+            label="Fig. 2: cos² lowest at the loop's best iteration",
+            claim=("Line fitting, judged where the iterated weight loop comes closest to the "
+                   "inlier fit (its lowest median error, iterations 3-8) instead of where it "
+                   "stops: ratio of cos²'s error to the lowest"),
+            source="Fig. 2", paper="cos² lowest (cos⁴ similar)", notebook="fig02_line_fitting",
+            keys=(*(f"lowest_error_cos{p}" for p in POWERS), "lowest_error_best_power"),
+            measure=lambda v: _cos2_to_best(v, "lowest"),
+            rule=Threshold("below", 1.0, 1.25, "cos² error / lowest error"),
+            show=lambda v: _cos2_to_best_show(v, "lowest")),
         Claim(
             label="Fig. 2: cos and cos⁸ worse than cos²",
             claim=("Line fitting: the flattest (cos) and the steepest (cos⁸) weighting both end "
