@@ -106,6 +106,15 @@ def test_chunked_and_unchunked_results_are_identical(solver):
         assert_identical(chunked, whole)
 
 
+def test_threads_give_identical_results():
+    sequence = make_sequence(np.random.default_rng(4), n_frames=90, rest_frames=10,
+                             deform_frames=20)
+    one = wcme.estimate(sequence.reference, sequence.frames, chunk_size=16, workers=1)
+    for workers in (2, 3):
+        assert_identical(wcme.estimate(sequence.reference, sequence.frames, chunk_size=16,
+                                       workers=workers), one)
+
+
 def test_progress_callback_counts_every_frame(rng):
     ref, frames, _, _, _ = paper_like_case(rng, n_frames=9)
     calls = []
@@ -115,11 +124,12 @@ def test_progress_callback_counts_every_frame(rng):
     assert [done for done, _ in calls] == sorted(done for done, _ in calls)
 
 
-@pytest.mark.parametrize("chunk_size", [0, -3, 2.5, True])
-def test_bad_chunk_size_is_named(rng, chunk_size):
+@pytest.mark.parametrize("option", ["chunk_size", "workers"])
+@pytest.mark.parametrize("value", [0, -3, 2.5, True])
+def test_bad_chunk_size_or_workers_is_named(rng, option, value):
     ref = rng.normal(size=(10, 3))
-    with pytest.raises(ValueError, match="chunk_size"):
-        wcme.estimate(ref, ref + 0.01, chunk_size=chunk_size)
+    with pytest.raises(ValueError, match=option):
+        wcme.estimate(ref, ref + 0.01, **{option: value})
 
 
 def test_errors_name_the_first_bad_frame_across_chunks(rng):
@@ -131,20 +141,18 @@ def test_errors_name_the_first_bad_frame_across_chunks(rng):
         wcme.estimate(ref, frames, chunk_size=3)
 
 
-def test_the_weight_rule_of_the_fast_path_is_wcme_weights(rng):
-    from wcme.estimator import _weights_step, _Problem
-
+@pytest.mark.parametrize("power", [1.0, 2.0, 4.0, 8.0])
+def test_the_weight_rule_is_cos_to_the_power_p(rng, power):
     residuals = np.abs(rng.normal(scale=1e-3, size=(5, 40)))
     rigid = rng.random((5, 40)) > 0.2
-    problem = _Problem(reference=np.zeros((40, 3)), finite_reference=np.ones(40, bool),
-                       frames=np.zeros((5, 40, 3)), missing=np.zeros((5, 40), bool),
-                       floor=np.full(5, 3), power=2.0, solver="kabsch", gauss_newton_iterations=2,
-                       tol=1e-9, max_iterations=10, resolution=1e-15)
-    buffers = [np.empty((5, 40)) for _ in range(3)] + [np.empty((5, 40), bool)]
-    weights, new_rigid = _weights_step(problem, residuals, rigid, rigid.sum(axis=1), *buffers)
-    expected_weights, expected_rigid = wcme.wcme_weights(residuals, rigid, resolution=1e-15)
-    np.testing.assert_array_equal(weights, expected_weights)
+    weights, new_rigid = wcme.wcme_weights(residuals, rigid, power=power, resolution=1e-15)
+    mean = np.where(rigid, residuals, 0).sum(axis=1) / rigid.sum(axis=1)
+    x = residuals / (4 * mean[:, None])
+    expected_rigid = rigid & (x < 0.5)
     np.testing.assert_array_equal(new_rigid, expected_rigid)
+    expected = np.where(expected_rigid, np.cos(np.pi * np.minimum(x, 0.5)) ** power, 0.0)
+    np.testing.assert_allclose(weights, expected, rtol=1e-13, atol=1e-15)
+    assert (weights[~expected_rigid] == 0).all()
 
 
 def test_a_step_that_drops_a_point_is_never_the_last():

@@ -24,7 +24,10 @@ Two guards that the paper does not need on its data but real data does
 """
 from __future__ import annotations
 
+import os
+import threading
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,13 +64,34 @@ def wcme_weights(residuals, rigid, *, power=2.0, resolution=0.0):
     weights : (F, N) array in [0, 1]
     new_rigid : (F, N) bool array
     """
-    residuals = np.maximum(np.where(rigid, residuals, 0.0), resolution)
-    count = rigid.sum(axis=1)
-    mean = np.where(rigid, residuals, 0.0).sum(axis=1) / np.maximum(count, 1)
+    residuals = np.where(rigid, np.asarray(residuals, dtype=float), 0.0)
+    rigid = np.asarray(rigid, dtype=bool)
+    shape = residuals.shape
+    return _reweight(residuals, rigid, rigid.sum(axis=1), float(power), resolution,
+                     np.empty(shape), np.empty(shape), np.empty(shape, dtype=bool))
+
+
+def _reweight(residuals, rigid, count, power, resolution, floored, weights, new_rigid):
+    """The WCME weight rule into the given (F, N) buffers; see :func:`wcme_weights`.
+
+    ``residuals`` must be finite. ``cos²(π x)`` is computed as
+    ``1 / (1 + tan²(π x))`` (numpy's tan is vectorised, its cos is not; the two
+    agree to a few units in the last place), and ``cos^p`` as its ``p/2``-th power.
+    """
+    np.maximum(residuals, resolution, out=floored)
+    # mean residual over the rigid points, ē; norm = ē / acos(√0.5) · π
+    mean = np.einsum("fn,fn->f", floored, rigid) / np.maximum(count, 1)
     norm = mean / _ACOS_SQRT_HALF * np.pi
-    x = residuals / norm[:, None]
-    new_rigid = rigid & (x < 0.5)
-    weights = np.where(new_rigid, np.cos(np.pi * np.where(new_rigid, x, 0.0)) ** power, 0.0)
+    x = np.divide(floored, norm[:, None], out=floored)
+    np.less(x, 0.5, out=new_rigid)
+    new_rigid &= rigid
+    np.multiply(x, np.pi, out=x)
+    np.tan(x, out=x)  # any value where not rigid: the weight there is set to 0 below
+    np.multiply(x, x, out=x)
+    x += 1.0
+    np.divide(new_rigid, x, out=weights)  # cos² = 1 / (1 + tan²), 0 where not rigid
+    if power != 2.0:
+        np.power(weights, power / 2.0, out=weights)
     return weights, new_rigid
 
 
@@ -86,6 +110,7 @@ def estimate(
     max_iterations: int = 100,
     min_rigid: int | float = 0.1,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
+    workers: int | None = None,
     progress=False,
 ) -> MotionEstimate:
     """Estimate the rigid motion of every frame onto the reference with WCME.
@@ -143,9 +168,15 @@ def estimate(
         markers this is 5, and on the 651-vertex test model 66. When fewer
         points would stay rigid, the last valid set is kept.
     chunk_size : int
-        Frames worked on at once (default 256). The working memory is about
-        ``chunk_size · N · 200`` bytes (33 MB for 651 points), whatever the
-        length of the capture; the result is the same for every value.
+        Frames worked on at once by each worker (default 256). The working
+        memory is about ``workers · chunk_size · N · 250`` bytes (42 MB per
+        worker for 651 points), whatever the length of the capture; the result
+        is the same for every value.
+    workers : int, optional
+        Threads that fit frames at the same time, each with its own chunk
+        (numpy releases the GIL in its loops). Default: one per CPU core, at
+        most 4 and at most one per ``chunk_size`` frames. The result is the
+        same for every value.
     progress : bool or callable
         ``True`` shows a tqdm progress bar over the frames; a callable is
         called as ``progress(frames_done, n_frames)`` whenever frames finish.
@@ -178,6 +209,9 @@ def estimate(
     if isinstance(chunk_size, (bool, np.bool_)) or int(chunk_size) != chunk_size or chunk_size < 1:
         raise ValueError(f"chunk_size={chunk_size!r} must be a positive whole number of frames")
     chunk_size = int(chunk_size)
+    if workers is not None and (isinstance(workers, (bool, np.bool_)) or int(workers) != workers
+                                or workers < 1):
+        raise ValueError(f"workers={workers!r} must be a positive whole number of threads or None")
     reference, finite_reference, scale = check_reference(reference)
     frames = as_frames(frames, reference.shape[0])
     n_frames, n_points = frames.shape[:2]
@@ -202,8 +236,23 @@ def estimate(
         max_iterations=int(max_iterations), resolution=64 * np.finfo(float).eps * scale,
     )
     report = _progress_reporter(progress, n_frames)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        _run_pool(problem, result, chunk_size, report)
+    source = _FrameSource(n_frames)
+    capacity = min(chunk_size, n_frames)
+    n_workers = _worker_count(workers, n_frames, chunk_size)
+    if n_workers == 1:
+        _run_pool(problem, result, capacity, report, source)
+    else:
+        lock = threading.Lock()
+
+        def locked_report(count):
+            with lock:
+                report(count)
+
+        with ThreadPoolExecutor(n_workers) as executor:
+            jobs = [executor.submit(_run_pool, problem, result, capacity, locked_report, source)
+                    for _ in range(n_workers)]
+            for job in jobs:
+                job.result()
     report(None)
 
     if not result.converged.all():
@@ -271,6 +320,37 @@ class _Problem:
         shifted = np.where(finite[:, None], self.reference - self.reference_shift, 0.0)
         self.target_rows = np.ascontiguousarray(shifted.T)  # (3, N)
         self.target_ext = np.column_stack([shifted, np.ones(len(shifted))])  # (N, 4)
+        # [1, y, y yᵀ (upper)] per point: the moments of any subset, for a quick spread test
+        upper = np.triu_indices(3)
+        self.target_powers = np.column_stack(
+            [finite.astype(float), shifted, (shifted[:, :, None] * shifted[:, None, :])[:, upper[0], upper[1]]])
+        # a few points per frame whose residual change is a lower bound of the largest one
+        n_points = len(shifted)
+        self.sample_points = np.unique(np.linspace(0, n_points - 1, min(n_points, 32)).astype(int))
+
+    def collinear(self, rigid):
+        """Whether each (k, N) rigid set is collinear, exactly as :func:`wcme.rigid.spread_ratio` decides.
+
+        A quick estimate from the moments of the shifted reference first; only
+        sets it cannot clear by a wide margin go to the exact test.
+        """
+        moments = (rigid[:, None, :].astype(float) @ self.target_powers)[:, 0]  # (k, 10)
+        count = moments[:, 0]
+        centre = moments[:, 1:4] / count[:, None]
+        second = np.empty((len(count), 3, 3))
+        upper = np.triu_indices(3)
+        second[:, upper[0], upper[1]] = moments[:, 4:]
+        second[:, upper[1], upper[0]] = moments[:, 4:]
+        scatter = second - count[:, None, None] * centre[:, :, None] * centre[:, None, :]
+        eigen = np.linalg.eigvalsh(scatter)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            clear = eigen[:, 1] > 1e-8 * eigen[:, 2]  # spread ratio above 1e-4, far from 1e-9
+        result = np.zeros(len(count), dtype=bool)
+        doubtful = np.flatnonzero(~clear)
+        if doubtful.size:
+            result[doubtful] = (_rigid.spread_ratio(self.reference, rigid[doubtful])
+                                < _rigid.DEGENERACY_RATIO)
+        return result
 
 
 class _Result:
@@ -283,6 +363,13 @@ class _Result:
         self.iterations = np.zeros(n_frames, dtype=int)
         self.converged = np.zeros(n_frames, dtype=bool)
         self.floor_hit = np.zeros(n_frames, dtype=bool)
+
+
+def _worker_count(workers, n_frames, chunk_size):
+    """Threads to use: ``workers``, or by default one per core (at most 4) with a full chunk each."""
+    if workers is None:
+        return max(1, min(os.cpu_count() or 1, 4, n_frames // chunk_size))
+    return int(workers)
 
 
 def _progress_reporter(progress, n_frames):
@@ -311,31 +398,26 @@ def _progress_reporter(progress, n_frames):
     return report
 
 
-def _fit_moments(problem, points, weights, initial_rotation, scratch):
+def _fit_moments(problem, points, weighted, initial_rotation):
     """Weighted fit of each slot in shifted coordinates: rotation (S, 3, 3), translation (S, 3).
 
-    ``points`` is (S, 4, N): the shifted frame coordinates and a row of ones;
-    ``scratch`` an (S, 4, N) buffer.
+    ``points`` is (S, 7, N): shifted frame coordinates, a row of ones and the
+    shifted reference. ``weighted`` is an (S, 4, N) buffer whose last row holds
+    the weights; its first three rows are overwritten with ``w · x``.
     """
-    np.multiply(points, weights[:, None, :], out=scratch)
-    moments = scratch @ problem.target_ext  # (S, 4, 4)
+    np.multiply(points[:, :3], weighted[:, 3:4], out=weighted[:, :3])
+    moments = weighted @ problem.target_ext  # (S, 4, 4)
     total = moments[:, 3, 3]
     source_centre = moments[:, :3, 3] / total[:, None]
     target_centre = moments[:, 3, :3] / total[:, None]
     # H = Σ w (x - cx)(y - cy)ᵀ
     cross = moments[:, :3, :3] - moments[:, :3, 3, None] * target_centre[:, None, :]
     if problem.solver == "kabsch":
-        u, _, vt = np.linalg.svd(cross)
-        v = vt.transpose(0, 2, 1)
-        ut = u.transpose(0, 2, 1)
-        flip = np.linalg.det(v @ ut) < 0
-        if flip.any():
-            v[flip, :, 2] *= -1.0
-        rotation = v @ ut
+        rotation = _kabsch_rotation(cross)
     else:
         # Gauss-Newton on the moments: with p = R x̃, Σ w p pᵀ = R S Rᵀ and
         # Σ w p × ỹ is the axial vector of R H - (R H)ᵀ.
-        second = scratch[:, :3, :] @ points[:, :3, :].transpose(0, 2, 1)  # Σ w x xᵀ
+        second = weighted[:, :3, :] @ points[:, :3, :].transpose(0, 2, 1)  # Σ w x xᵀ
         scatter = second - moments[:, :3, 3, None] * source_centre[:, None, :]
         trace = np.trace(scatter, axis1=1, axis2=2)
         rotation = np.array(initial_rotation, dtype=float, copy=True)
@@ -351,14 +433,43 @@ def _fit_moments(problem, points, weights, initial_rotation, scratch):
     return rotation, translation
 
 
-def _residuals(problem, points, usable, rotation, translation, mapped, out):
+def _kabsch_rotation(cross):
+    """The proper rotation R maximising tr(R H) for each cross-covariance H, (S, 3, 3).
+
+    With H = U Σ Vᵀ the answer is R = V D Uᵀ, D = diag(1, 1, sign det H) on the
+    smallest singular value. Computed as R = V D Σ⁻¹ Vᵀ Hᵀ from the symmetric
+    eigenproblem HᵀH = V Σ² Vᵀ (faster than a batched SVD; accurate to about
+    ε κ(H)²), with the SVD for ill-conditioned H.
+    """
+    eigenvalues, v = np.linalg.eigh(cross.transpose(0, 2, 1) @ cross)  # ascending
+    singular = np.sqrt(np.maximum(eigenvalues, 0.0))
+    sign = np.where(np.linalg.det(cross) < 0, -1.0, 1.0)
+    with np.errstate(divide="ignore"):
+        scale = 1.0 / singular
+    scale[:, 0] *= sign
+    rotation = (v * scale[:, None, :]) @ v.transpose(0, 2, 1) @ cross.transpose(0, 2, 1)
+    poor = np.flatnonzero(~(singular[:, 0] > 1e-3 * singular[:, 2]))
+    if poor.size:
+        u, _, vt = np.linalg.svd(cross[poor])
+        v_svd = vt.transpose(0, 2, 1)
+        ut = u.transpose(0, 2, 1)
+        v_svd[:, :, 2] *= np.where(np.linalg.det(v_svd @ ut) < 0, -1.0, 1.0)[:, None]
+        rotation[poor] = v_svd @ ut
+    return rotation
+
+
+def _residuals(points, usable, rotation, translation, mapped, out):
     """Distance of every point to the reference after the fit, (S, N); 0 where not usable.
 
+    ``[R | t | -I] @ [x; 1; y]`` gives ``R x + t - y`` in one product per slot.
     ``mapped`` is an (S, 3, N) buffer, ``out`` an (S, N) one.
     """
-    transform = np.concatenate([rotation, translation[:, :, None]], axis=2)  # (S, 3, 4)
+    n_slots = len(rotation)
+    transform = np.empty((n_slots, 3, 7))
+    transform[:, :, :3] = rotation
+    transform[:, :, 3] = translation
+    transform[:, :, 4:] = -np.eye(3)
     np.matmul(transform, points, out=mapped)
-    mapped -= problem.target_rows
     np.einsum("sin,sin->sn", mapped, mapped, out=out)
     np.sqrt(out, out=out)
     if not usable.all():
@@ -366,34 +477,11 @@ def _residuals(problem, points, usable, rotation, translation, mapped, out):
     return out
 
 
-def _weights_step(problem, residuals, rigid, count, floored, masked, weights, new_rigid):
-    """:func:`wcme_weights` for the pool, into the given (S, N) buffers.
-
-    The same operations as :func:`wcme_weights`, so the same numbers.
-    """
-    np.maximum(residuals, problem.resolution, out=floored)
-    np.multiply(floored, rigid, out=masked)
-    mean = masked.sum(axis=1) / np.maximum(count, 1)
-    norm = mean / _ACOS_SQRT_HALF * np.pi
-    x = np.divide(floored, norm[:, None], out=floored)
-    np.less(x, 0.5, out=new_rigid)
-    new_rigid &= rigid
-    np.minimum(x, 0.5, out=x)  # only x < 0.5 is used; far points would slow cos down
-    np.multiply(x, np.pi, out=x)
-    np.cos(x, out=x)
-    if problem.power == 2.0:
-        np.multiply(x, x, out=x)
-    else:
-        x **= problem.power
-    np.multiply(x, new_rigid, out=weights)
-    return weights, new_rigid
-
-
 class _Pool:
     """The frames being fitted, one per slot; every array has the slots as first axis."""
 
     #: Per-slot state: arrays moved together when the pool shrinks.
-    STATE = ("frame", "live", "points", "source_shift", "usable", "rigid", "count", "weights",
+    STATE = ("frame", "live", "points", "source_shift", "usable", "rigid", "count", "weighted",
              "residuals", "rotation", "translation", "iterations", "floor")
 
     def __init__(self, problem, capacity):
@@ -402,13 +490,15 @@ class _Pool:
         self.capacity = capacity
         self.frame = np.full(capacity, -1)  # frame index per slot
         self.live = np.zeros(capacity, dtype=bool)  # still iterating (else parked)
-        self.points = np.zeros((capacity, 4, n_points))  # shifted frame, and a row of ones
+        # shifted frame coordinates, a row of ones, the shifted reference
+        self.points = np.zeros((capacity, 7, n_points))
         self.points[:, 3] = 1.0
+        self.points[:, 4:] = problem.target_rows
         self.source_shift = np.zeros((capacity, 3))
         self.usable = np.zeros((capacity, n_points), dtype=bool)
         self.rigid = np.zeros((capacity, n_points), dtype=bool)
         self.count = np.zeros(capacity, dtype=int)  # size of the rigid set
-        self.weights = np.zeros((capacity, n_points))
+        self.weighted = np.zeros((capacity, 4, n_points))  # w x of the last fit; row 3: w
         self.residuals = np.zeros((capacity, n_points))
         self.rotation = np.broadcast_to(np.eye(3), (capacity, 3, 3)).copy()
         self.translation = np.zeros((capacity, 3))
@@ -418,10 +508,10 @@ class _Pool:
 
     def _buffers(self):
         shape = self.residuals.shape
-        self.scratch = np.empty(self.points.shape)
+        self.spare_weighted = np.zeros(self.weighted.shape)
         self.mapped = np.empty((shape[0], 3, shape[1]))
-        self.floored, self.masked = np.empty(shape), np.empty(shape)
-        self.new_weights, self.new_residuals = np.empty(shape), np.empty(shape)
+        self.floored = np.empty(shape)
+        self.new_residuals = np.empty(shape)
         self.new_rigid = np.empty(shape, dtype=bool)
 
     def load(self, slots, frame_indices):
@@ -432,15 +522,16 @@ class _Pool:
         counts = usable.sum(axis=1)
         raw = np.where(usable[..., None], raw, 0.0)
         shift = raw.sum(axis=1) / counts[:, None]
-        points = np.empty((len(slots), 4, raw.shape[1]))
+        points = np.empty((len(slots), 7, raw.shape[1]))
         points[:, :3] = (raw - shift[:, None, :]).transpose(0, 2, 1)
         points[:, :3] *= usable[:, None, :]
         points[:, 3] = 1.0
-        weights = usable.astype(float)
+        points[:, 4:] = problem.target_rows
+        weighted = np.empty((len(slots), 4, raw.shape[1]))
+        weighted[:, 3] = usable
         initial = np.broadcast_to(np.eye(3), (len(slots), 3, 3))
-        rotation, translation = _fit_moments(problem, points, weights, initial,
-                                             np.empty_like(points))
-        residuals = _residuals(problem, points, usable, rotation, translation,
+        rotation, translation = _fit_moments(problem, points, weighted, initial)
+        residuals = _residuals(points, usable, rotation, translation,
                                np.empty((len(slots), 3, raw.shape[1])), np.empty(usable.shape))
         self.frame[slots] = frame_indices
         self.live[slots] = True
@@ -449,7 +540,7 @@ class _Pool:
         self.usable[slots] = usable
         self.rigid[slots] = usable
         self.count[slots] = counts
-        self.weights[slots] = weights
+        self.weighted[slots] = weighted
         self.residuals[slots] = residuals
         self.rotation[slots] = rotation
         self.translation[slots] = translation
@@ -465,7 +556,7 @@ class _Pool:
         # back from shifted coordinates: t = t' + a - R b
         result.translation[frames] = (self.translation[slots] + problem.reference_shift
                                       - (rotation @ self.source_shift[slots][..., None])[..., 0])
-        result.weights[frames] = self.weights[slots]
+        result.weights[frames] = self.weighted[slots, 3]
         result.rigid[frames] = self.rigid[slots]
         result.residuals[frames] = self.residuals[slots]
         result.iterations[frames] = self.iterations[slots]
@@ -484,9 +575,10 @@ class _Pool:
     def step(self, result):
         """One re-weighting pass over every slot; returns how many frames finished."""
         problem = self.problem
-        weights, rigid = _weights_step(problem, self.residuals, self.rigid, self.count,
-                                       self.floored, self.masked, self.new_weights,
-                                       self.new_rigid)
+        weighted = self.spare_weighted
+        weights, rigid = _reweight(self.residuals, self.rigid, self.count, problem.power,
+                                   problem.resolution, self.floored, weighted[:, 3],
+                                   self.new_rigid)
         count = rigid.sum(axis=1)
         changed = count < self.count
         too_few = count < self.floor
@@ -494,31 +586,33 @@ class _Pool:
         check = np.flatnonzero(changed & ~too_few & self.live)
         if check.size:
             stop = too_few.copy()
-            stop[check] = (_rigid.spread_ratio(problem.reference, rigid[check])
-                           < _rigid.DEGENERACY_RATIO)
+            stop[check] = problem.collinear(rigid[check])
         at_floor = np.flatnonzero(stop & self.live)
         if at_floor.size:
             self.finish(at_floor, result, converged=True, floor_hit=True)
         frozen = np.flatnonzero(~self.live)
         if frozen.size:  # parked slots repeat their last fit (valid, and never read)
-            weights[frozen] = self.weights[frozen]
+            weights[frozen] = self.weighted[frozen, 3]
             rigid[frozen] = self.rigid[frozen]
             count[frozen] = self.count[frozen]
-        rotation, translation = _fit_moments(problem, self.points, weights, self.rotation,
-                                             self.scratch)
-        residuals = _residuals(problem, self.points, self.usable, rotation, translation,
-                               self.mapped, self.new_residuals)
-        np.subtract(residuals, self.residuals, out=self.floored)
-        np.abs(self.floored, out=self.floored)
-        change = self.floored.max(axis=1)
+        rotation, translation = _fit_moments(problem, self.points, weighted, self.rotation)
+        residuals = _residuals(self.points, self.usable, rotation, translation, self.mapped,
+                               self.new_residuals)
+        # Stopping rule: unchanged rigid set and no residual moved by more than tol.
+        # The change at a few sample points is a lower bound of the largest change;
+        # only where it is within tol is the largest change computed.
+        candidates = self.live & ~changed
+        cols = problem.sample_points
+        sampled = np.abs(residuals[:, cols] - self.residuals[:, cols]).max(axis=1)
+        rows = np.flatnonzero(candidates & (sampled <= problem.tol))
+        settled = rows[np.abs(residuals[rows] - self.residuals[rows]).max(axis=1) <= problem.tol]
         # the new state becomes the current one; the old arrays are the next buffers
         self.new_residuals, self.residuals = self.residuals, residuals
-        self.new_weights, self.weights = self.weights, weights
+        self.spare_weighted, self.weighted = self.weighted, weighted
         self.new_rigid, self.rigid = self.rigid, rigid
         self.count = count
         self.rotation, self.translation = rotation, translation
         self.iterations += self.live
-        settled = np.flatnonzero(self.live & (change <= problem.tol) & ~changed)
         if settled.size:
             self.finish(settled, result, converged=True, floor_hit=False)
         capped = np.flatnonzero(self.live & (self.iterations >= problem.max_iterations))
@@ -527,20 +621,38 @@ class _Pool:
         return at_floor.size + settled.size + capped.size
 
 
-def _run_pool(problem, result, chunk_size, report):
-    """Fit every frame: keep the pool full while frames are left, then let it drain."""
-    n_frames = problem.frames.shape[0]
-    pool = _Pool(problem, min(chunk_size, n_frames))
-    next_frame = 0
-    while True:
-        parked = np.flatnonzero(~pool.live)
-        if next_frame < n_frames:
-            if parked.size >= max(1, pool.capacity // 8):
-                slots = parked[: n_frames - next_frame]
-                pool.load(slots, np.arange(next_frame, next_frame + slots.size))
-                next_frame += slots.size
-        elif parked.size == pool.capacity:
-            return
-        elif parked.size > pool.capacity // 2:
-            pool.shrink()
-        report(pool.step(result))
+class _FrameSource:
+    """Hands out the next frame indices to the pools (thread-safe)."""
+
+    def __init__(self, n_frames):
+        self.n_frames = n_frames
+        self.next = 0
+        self.lock = threading.Lock()
+
+    def take(self, count):
+        with self.lock:
+            start = self.next
+            self.next = min(start + count, self.n_frames)
+            return np.arange(start, self.next)
+
+    @property
+    def exhausted(self):
+        return self.next >= self.n_frames
+
+
+def _run_pool(problem, result, capacity, report, source):
+    """Fit frames from ``source``: keep the pool full while frames are left, then let it drain."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pool = _Pool(problem, capacity)
+        while True:
+            parked = np.flatnonzero(~pool.live)
+            if parked.size >= max(1, pool.capacity // 16):
+                frames = source.take(parked.size)
+                if frames.size:
+                    pool.load(parked[: frames.size], frames)
+                    parked = parked[frames.size:]
+            if parked.size == pool.capacity:
+                return
+            if source.exhausted and parked.size > pool.capacity // 4:
+                pool.shrink()
+            report(pool.step(result))

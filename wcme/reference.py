@@ -54,6 +54,16 @@ def kabsch_frame(reference, frame, weights):
     return rotation, target_centre - rotation @ source_centre
 
 
+def align_vectors_frame(reference, frame, weights):
+    """The same fit as :func:`kabsch_frame` through :meth:`scipy.spatial.transform.Rotation.align_vectors`."""
+    total = weights.sum()
+    source_centre = weights @ frame / total
+    target_centre = weights @ reference / total
+    rotation = Rotation.align_vectors(reference - target_centre, frame - source_centre,
+                                      weights)[0].as_matrix()
+    return rotation, target_centre - rotation @ source_centre
+
+
 def linearised_frame(reference, frame, weights, initial_rotation, gauss_newton_iterations):
     """The paper's linearised fit of one frame, refined by Gauss-Newton passes.
 
@@ -77,8 +87,13 @@ def linearised_frame(reference, frame, weights, initial_rotation, gauss_newton_i
 
 def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
              gauss_newton_iterations: int = 2, tol: float = 1e-9, max_iterations: int = 100,
-             min_rigid: int | float = 0.1) -> MotionEstimate:
+             min_rigid: int | float = 0.1, rotation_fit: str = "svd") -> MotionEstimate:
     """WCME, frame by frame; same parameters, rules and result as :func:`wcme.estimate`.
+
+    ``rotation_fit`` chooses the closed-form solve of the ``"kabsch"`` solver:
+    ``"svd"`` (numpy's SVD of the weighted cross-covariance, as
+    :func:`kabsch_frame`) or ``"align_vectors"`` (scipy's
+    :meth:`~scipy.spatial.transform.Rotation.align_vectors`).
 
     For each frame: fit on every usable point, then repeat
 
@@ -97,6 +112,9 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
             f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; "
             "the paper uses 2"
         )
+    closed_form = {"svd": kabsch_frame, "align_vectors": align_vectors_frame}.get(rotation_fit)
+    if closed_form is None:
+        raise ValueError(f"rotation_fit={rotation_fit!r} is not known; use 'svd' or 'align_vectors'")
     inputs = prepare_inputs(reference, frames)
     reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
     n_frames, n_points = usable.shape
@@ -115,7 +133,7 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
     def fit(f, frame_weights, start):
         used = frame_weights > 0
         if solver == "kabsch":
-            return kabsch_frame(reference[used], frames[f, used], frame_weights[used])
+            return closed_form(reference[used], frames[f, used], frame_weights[used])
         return linearised_frame(reference[used], frames[f, used], frame_weights[used], start,
                                 gauss_newton_iterations)
 
