@@ -96,7 +96,7 @@ def _reweight(residuals, rigid, count, power, resolution, floored, weights, new_
 
 
 #: Frames processed together by default (see ``chunk_size`` of :func:`estimate`).
-DEFAULT_CHUNK_SIZE = 256
+DEFAULT_CHUNK_SIZE = 128
 
 
 def estimate(
@@ -168,8 +168,8 @@ def estimate(
         markers this is 5, and on the 651-vertex test model 66. When fewer
         points would stay rigid, the last valid set is kept.
     chunk_size : int
-        Frames worked on at once by each worker (default 256). The working
-        memory is about ``workers · chunk_size · N · 250`` bytes (42 MB per
+        Frames worked on at once by each worker (default 128). The working
+        memory is about ``workers · chunk_size · N · 300`` bytes (25 MB per
         worker for 651 points), whatever the length of the capture; the result
         is the same for every value.
     workers : int, optional
@@ -518,21 +518,25 @@ class _Pool:
         """Put frames into parked slots and make their first, all-points fit."""
         problem = self.problem
         usable = ~problem.missing[frame_indices]
-        raw = problem.frames[frame_indices]
+        complete = usable.all()
         counts = usable.sum(axis=1)
-        raw = np.where(usable[..., None], raw, 0.0)
-        shift = raw.sum(axis=1) / counts[:, None]
-        points = np.empty((len(slots), 7, raw.shape[1]))
-        points[:, :3] = (raw - shift[:, None, :]).transpose(0, 2, 1)
-        points[:, :3] *= usable[:, None, :]
+        points = np.empty((len(slots), 7, usable.shape[1]))
+        coordinates = points[:, :3]
+        coordinates[...] = problem.frames[frame_indices].transpose(0, 2, 1)
+        if not complete:
+            coordinates[np.broadcast_to(~usable[:, None, :], coordinates.shape)] = 0.0
+        shift = coordinates.sum(axis=2) / counts[:, None]
+        coordinates -= shift[:, :, None]
+        if not complete:
+            coordinates *= usable[:, None, :]
         points[:, 3] = 1.0
         points[:, 4:] = problem.target_rows
-        weighted = np.empty((len(slots), 4, raw.shape[1]))
+        weighted = np.empty((len(slots), 4, usable.shape[1]))
         weighted[:, 3] = usable
         initial = np.broadcast_to(np.eye(3), (len(slots), 3, 3))
         rotation, translation = _fit_moments(problem, points, weighted, initial)
         residuals = _residuals(points, usable, rotation, translation,
-                               np.empty((len(slots), 3, raw.shape[1])), np.empty(usable.shape))
+                               np.empty((len(slots), 3, usable.shape[1])), np.empty(usable.shape))
         self.frame[slots] = frame_indices
         self.live[slots] = True
         self.points[slots] = points
