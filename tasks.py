@@ -88,6 +88,24 @@ def figures() -> None:
         _strip_timestamps(book)
         print(f"    {time.perf_counter() - start:.1f} s", flush=True)
     print(f"all {len(books)} notebooks executed in {time.perf_counter() - total:.0f} s")
+    _show_ledger_in_readme()
+
+
+def _show_ledger_in_readme() -> None:
+    """Copy figures/claims.md (written by the ledger notebook) between README's ledger markers."""
+    ledger, readme = ROOT / "figures" / "claims.md", ROOT / "README.md"
+    if not ledger.exists():
+        return
+    start, end = "<!-- ledger:start -->\n", "<!-- ledger:end -->"
+    text = readme.read_text(encoding="utf-8")
+    if start not in text or end not in text:
+        print("README.md has no ledger markers; the ledger is left out of it")
+        return
+    before, rest = text.split(start, 1)
+    after = rest.split(end, 1)[1]
+    body = ledger.read_text(encoding="utf-8").strip()
+    readme.write_text(f"{before}{start}{body}\n{end}{after}", encoding="utf-8")
+    print("README.md shows the current claims ledger")
 
 
 def test() -> None:
