@@ -132,8 +132,12 @@ def robust_scale(residuals, usable):
     The median is taken over usable points; treating each distance as an
     absolute residual makes this the median absolute deviation about zero.
     """
-    masked = np.where(usable, residuals, np.nan)
-    return MAD_FACTOR * np.nanmedian(masked, axis=1)
+    usable = np.asarray(usable, dtype=bool)
+    if usable.all():
+        return MAD_FACTOR * np.median(residuals, axis=1)
+    # the same as np.nanmedian over the usable points, without its slow row loop
+    masked = np.where(usable, residuals, np.inf)[:, None, :]
+    return MAD_FACTOR * _row_medians(masked, usable.sum(axis=1))[:, 0]
 
 
 def _huber(u, c):

@@ -64,24 +64,35 @@ def kabsch(reference, frames, weights):
     rotation : (F, 3, 3) array, proper rotations (det +1)
     translation : (F, 3) array, metres
     """
-    n_frames = frames.shape[0]
-    target = _broadcast_reference(reference, n_frames)
-    used = weights > 0
-    source = np.where(used[..., None], frames, 0.0)
-    target = np.where(used[..., None], target, 0.0)
-    source_centre = weighted_centroids(source, weights)
-    target_centre = weighted_centroids(target, weights)
-    # Cross-covariance H = Σ w (x - cx)(y - cy)^T; the fit is R = V diag(1, 1, d) U^T.
+    weights = np.asarray(weights, dtype=float)
+    source = _zero_where_unused(frames, weights)
+    target = _zero_where_unused(reference, weights)
+    total = weights.sum(axis=1)
+    source_centre = (weights[:, None, :] @ source)[:, 0, :] / total[:, None]
+    target_centre = (weights[:, None, :] @ target)[..., 0, :] / total[:, None]
+    # Cross-covariance H = Σ w (x - cx)(y - cy)ᵀ = Σ w (x - cx) yᵀ (as Σ w (x - cx) = 0);
+    # the fit is R = V diag(1, 1, d) Uᵀ.
     weighted_source = (source - source_centre[:, None, :]) * weights[..., None]
-    cross = weighted_source.transpose(0, 2, 1) @ (target - target_centre[:, None, :])
+    cross = weighted_source.transpose(0, 2, 1) @ target
     u, _, vt = np.linalg.svd(cross)
-    d = np.sign(np.linalg.det(vt.transpose(0, 2, 1) @ u.transpose(0, 2, 1)))
-    d[d == 0] = 1.0
-    correction = np.ones((n_frames, 3))
-    correction[:, 2] = d
-    rotation = np.einsum("fji,fj,fkj->fik", vt, correction, u)
-    translation = target_centre - np.einsum("fij,fj->fi", rotation, source_centre)
+    v = vt.transpose(0, 2, 1)
+    ut = u.transpose(0, 2, 1)
+    v[:, :, 2] *= np.where(np.linalg.det(v @ ut) < 0, -1.0, 1.0)[:, None]
+    rotation = v @ ut
+    translation = target_centre - (rotation @ source_centre[..., None])[..., 0]
     return rotation, translation
+
+
+def _zero_where_unused(points, weights):
+    """``points`` (N, 3) or (F, N, 3) with 0 at points of weight 0 (which may hold NaN).
+
+    Returned as given (not copied) when every coordinate is finite.
+    """
+    if np.isfinite(points).all():
+        return points
+    if points.ndim == 2:
+        return np.where(np.isfinite(points), points, 0.0)
+    return np.where((weights > 0)[..., None], points, 0.0)
 
 
 def linearised(reference, frames, weights, *, initial_rotation=None, gauss_newton_iterations=2):
@@ -174,7 +185,8 @@ def apply(rotation, translation, frames):
 def residual_norms(reference, frames, rotation, translation):
     """Euclidean distance of each point to the reference after the fit, ``(F, N)``."""
     mapped = apply(rotation, translation, frames)
-    return np.linalg.norm(mapped - reference, axis=-1)
+    mapped -= reference
+    return np.sqrt(np.einsum("fni,fni->fn", mapped, mapped))
 
 
 def spread_ratio(points, weights):
