@@ -96,7 +96,7 @@ def _reweight(residuals, rigid, count, power, resolution, floored, weights, new_
 
 
 #: Frames processed together by default (see ``chunk_size`` of :func:`estimate`).
-DEFAULT_CHUNK_SIZE = 128
+DEFAULT_CHUNK_SIZE = 256
 
 
 def estimate(
@@ -168,8 +168,8 @@ def estimate(
         markers this is 5, and on the 651-vertex test model 66. When fewer
         points would stay rigid, the last valid set is kept.
     chunk_size : int
-        Frames worked on at once by each worker (default 128). The working
-        memory is about ``workers · chunk_size · N · 300`` bytes (25 MB per
+        Frames worked on at once by each worker (default 256). The working
+        memory is about ``workers · chunk_size · N · 200`` bytes (33 MB per
         worker for 651 points), whatever the length of the capture; the result
         is the same for every value.
     workers : int, optional
@@ -651,10 +651,13 @@ def _run_pool(problem, result, capacity, report, source):
         while True:
             parked = np.flatnonzero(~pool.live)
             if parked.size >= max(1, pool.capacity // 16):
-                frames = source.take(parked.size)
-                if frames.size:
-                    pool.load(parked[: frames.size], frames)
-                    parked = parked[frames.size:]
+                # in batches of at most a quarter of the pool, which bounds the temporaries
+                for start in range(0, parked.size, max(16, pool.capacity // 4)):
+                    batch = parked[start: start + max(16, pool.capacity // 4)]
+                    frames = source.take(batch.size)
+                    if frames.size:
+                        pool.load(batch[: frames.size], frames)
+                parked = np.flatnonzero(~pool.live)
             if parked.size == pool.capacity:
                 return
             if source.exhausted and parked.size > pool.capacity // 4:
