@@ -247,7 +247,7 @@ def main(argv=None) -> int:
     parser.add_argument("--frames", type=int, default=2000)
     parser.add_argument("--long-frames", type=int, default=120_000)
     parser.add_argument("--short-frames", type=int, default=12_000)
-    parser.add_argument("--chunk-sizes", type=int, nargs="+", default=[128, 32, 512])
+    parser.add_argument("--chunk-sizes", type=int, nargs="+", default=[256, 32, 1024])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--quick", action="store_true",

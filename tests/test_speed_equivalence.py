@@ -153,6 +153,12 @@ def test_the_weight_rule_is_cos_to_the_power_p(rng, power):
     expected = np.where(expected_rigid, np.cos(np.pi * np.minimum(x, 0.5)) ** power, 0.0)
     np.testing.assert_allclose(weights, expected, rtol=1e-13, atol=1e-15)
     assert (weights[~expected_rigid] == 0).all()
+    # the fast path's version of the rule (cos² as 1 / (1 + tan²)) agrees
+    for frame in range(5):
+        fast_weights, fast_rigid = reference.weight_rule(residuals[frame], rigid[frame], power,
+                                                          1e-15)
+        np.testing.assert_array_equal(fast_rigid, new_rigid[frame])
+        np.testing.assert_allclose(fast_weights, weights[frame], rtol=1e-13, atol=1e-15)
 
 
 def test_a_step_that_drops_a_point_is_never_the_last():

@@ -64,19 +64,25 @@ def wcme_weights(residuals, rigid, *, power=2.0, resolution=0.0):
     weights : (F, N) array in [0, 1]
     new_rigid : (F, N) bool array
     """
-    residuals = np.where(rigid, np.asarray(residuals, dtype=float), 0.0)
-    rigid = np.asarray(rigid, dtype=bool)
-    shape = residuals.shape
-    return _reweight(residuals, rigid, rigid.sum(axis=1), float(power), resolution,
-                     np.empty(shape), np.empty(shape), np.empty(shape, dtype=bool))
+    residuals = np.maximum(np.where(rigid, residuals, 0.0), resolution)
+    count = rigid.sum(axis=1)
+    mean = np.where(rigid, residuals, 0.0).sum(axis=1) / np.maximum(count, 1)
+    norm = mean / _ACOS_SQRT_HALF * np.pi
+    x = residuals / norm[:, None]
+    new_rigid = rigid & (x < 0.5)
+    weights = np.where(new_rigid, np.cos(np.pi * np.where(new_rigid, x, 0.0)) ** power, 0.0)
+    return weights, new_rigid
 
 
 def _reweight(residuals, rigid, count, power, resolution, floored, weights, new_rigid):
-    """The WCME weight rule into the given (F, N) buffers; see :func:`wcme_weights`.
+    """The WCME weight rule into the given (F, N) buffers, as :func:`wcme.estimate` uses it.
 
-    ``residuals`` must be finite. ``cos²(π x)`` is computed as
-    ``1 / (1 + tan²(π x))`` (numpy's tan is vectorised, its cos is not; the two
-    agree to a few units in the last place), and ``cos^p`` as its ``p/2``-th power.
+    The rule of :func:`wcme_weights`, written for speed: ``residuals`` must be
+    finite, and ``cos²(π x)`` is computed as ``1 / (1 + tan²(π x))`` (numpy's
+    tan is vectorised, its cos is not), ``cos^p`` as its ``p/2``-th power.
+    The weights agree with :func:`wcme_weights` to a few units in the last
+    place and the rigid sets exactly (up to ties at that level).
+    :mod:`wcme.reference` uses this function too.
     """
     np.maximum(residuals, resolution, out=floored)
     # mean residual over the rigid points, ē; norm = ē / acos(√0.5) · π
@@ -436,26 +442,14 @@ def _fit_moments(problem, points, weighted, initial_rotation):
 def _kabsch_rotation(cross):
     """The proper rotation R maximising tr(R H) for each cross-covariance H, (S, 3, 3).
 
-    With H = U Σ Vᵀ the answer is R = V D Uᵀ, D = diag(1, 1, sign det H) on the
-    smallest singular value. Computed as R = V D Σ⁻¹ Vᵀ Hᵀ from the symmetric
-    eigenproblem HᵀH = V Σ² Vᵀ (faster than a batched SVD; accurate to about
-    ε κ(H)²), with the SVD for ill-conditioned H.
+    With H = U Σ Vᵀ (batched SVD) the answer is R = V D Uᵀ, D = diag(1, 1, d),
+    d = sign det(V Uᵀ) on the smallest singular value (no reflections).
     """
-    eigenvalues, v = np.linalg.eigh(cross.transpose(0, 2, 1) @ cross)  # ascending
-    singular = np.sqrt(np.maximum(eigenvalues, 0.0))
-    sign = np.where(np.linalg.det(cross) < 0, -1.0, 1.0)
-    with np.errstate(divide="ignore"):
-        scale = 1.0 / singular
-    scale[:, 0] *= sign
-    rotation = (v * scale[:, None, :]) @ v.transpose(0, 2, 1) @ cross.transpose(0, 2, 1)
-    poor = np.flatnonzero(~(singular[:, 0] > 1e-3 * singular[:, 2]))
-    if poor.size:
-        u, _, vt = np.linalg.svd(cross[poor])
-        v_svd = vt.transpose(0, 2, 1)
-        ut = u.transpose(0, 2, 1)
-        v_svd[:, :, 2] *= np.where(np.linalg.det(v_svd @ ut) < 0, -1.0, 1.0)[:, None]
-        rotation[poor] = v_svd @ ut
-    return rotation
+    u, _, vt = np.linalg.svd(cross)
+    v = vt.transpose(0, 2, 1)
+    ut = u.transpose(0, 2, 1)
+    v[:, :, 2] *= np.where(np.linalg.det(v @ ut) < 0, -1.0, 1.0)[:, None]
+    return v @ ut
 
 
 def _residuals(points, usable, rotation, translation, mapped, out):

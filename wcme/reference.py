@@ -26,7 +26,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from . import rigid as _rigid
-from .estimator import ConvergenceWarning, wcme_weights
+from .estimator import ConvergenceWarning, _reweight
 from .baselines import MAD_FACTOR, _result
 from .motion import MotionEstimate, nan_where_missing, prepare_inputs, resolve_count
 
@@ -85,6 +85,16 @@ def linearised_frame(reference, frame, weights, initial_rotation, gauss_newton_i
     return rotation, target_centre - rotation @ source_centre
 
 
+def weight_rule(residuals, rigid, power, resolution):
+    """:func:`wcme.wcme_weights` for one frame, ``(N,)`` arrays, computed as :func:`wcme.estimate` does."""
+    residuals = np.where(rigid, residuals, 0.0)[None]
+    rigid = rigid[None]
+    shape = residuals.shape
+    weights, new_rigid = _reweight(residuals, rigid, rigid.sum(axis=1), float(power), resolution,
+                                   np.empty(shape), np.empty(shape), np.empty(shape, dtype=bool))
+    return weights[0], new_rigid[0]
+
+
 def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
              gauss_newton_iterations: int = 2, tol: float = 1e-9, max_iterations: int = 100,
              min_rigid: int | float = 0.1, rotation_fit: str = "svd") -> MotionEstimate:
@@ -97,7 +107,8 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
 
     For each frame: fit on every usable point, then repeat
 
-    1. new weights and rigid set from the last residuals (:func:`wcme.wcme_weights`);
+    1. new weights and rigid set from the last residuals (:func:`wcme.wcme_weights`,
+       computed as in :func:`wcme.estimate`, see :func:`weight_rule`);
     2. if fewer than the floor's count of points (or collinear ones) would stay
        rigid, keep the last fit and stop (``floor_hit``);
     3. fit with the new weights (warm-started from the last rotation for the
@@ -148,9 +159,7 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
         frame_rotation, frame_translation = fit(f, frame_weights, np.eye(3))
         frame_residuals = residuals_of(f, frame_rotation, frame_translation)
         for _ in range(int(max_iterations)):
-            new_weights, new_rigid = wcme_weights(frame_residuals[None], frame_rigid[None],
-                                                  power=power, resolution=resolution)
-            new_weights, new_rigid = new_weights[0], new_rigid[0]
+            new_weights, new_rigid = weight_rule(frame_residuals, frame_rigid, power, resolution)
             set_changed = new_rigid.sum() < frame_rigid.sum()
             # An unchanged set was checked for collinearity before (or by prepare_inputs).
             if new_rigid.sum() < floor[f] or (

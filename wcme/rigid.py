@@ -70,16 +70,17 @@ def kabsch(reference, frames, weights):
     total = weights.sum(axis=1)
     source_centre = (weights[:, None, :] @ source)[:, 0, :] / total[:, None]
     target_centre = (weights[:, None, :] @ target)[..., 0, :] / total[:, None]
-    # Cross-covariance H = Σ w (x - cx)(y - cy)ᵀ = Σ w (x - cx) yᵀ (as Σ w (x - cx) = 0);
-    # the fit is R = V diag(1, 1, d) Uᵀ.
+    # Cross-covariance H = Σ w (x - cx)(y - cy)ᵀ; the fit is R = V diag(1, 1, d) Uᵀ.
+    # (The arithmetic is the first version's, so results are the same to the last bit.)
     weighted_source = (source - source_centre[:, None, :]) * weights[..., None]
-    cross = weighted_source.transpose(0, 2, 1) @ target
+    cross = weighted_source.transpose(0, 2, 1) @ (target - target_centre[:, None, :])
     u, _, vt = np.linalg.svd(cross)
-    v = vt.transpose(0, 2, 1)
-    ut = u.transpose(0, 2, 1)
-    v[:, :, 2] *= np.where(np.linalg.det(v @ ut) < 0, -1.0, 1.0)[:, None]
-    rotation = v @ ut
-    translation = target_centre - (rotation @ source_centre[..., None])[..., 0]
+    d = np.sign(np.linalg.det(vt.transpose(0, 2, 1) @ u.transpose(0, 2, 1)))
+    d[d == 0] = 1.0
+    correction = np.ones((len(d), 3))
+    correction[:, 2] = d
+    rotation = np.einsum("fji,fj,fkj->fik", vt, correction, u)
+    translation = target_centre - np.einsum("fij,fj->fi", rotation, source_centre)
     return rotation, translation
 
 
@@ -185,8 +186,7 @@ def apply(rotation, translation, frames):
 def residual_norms(reference, frames, rotation, translation):
     """Euclidean distance of each point to the reference after the fit, ``(F, N)``."""
     mapped = apply(rotation, translation, frames)
-    mapped -= reference
-    return np.sqrt(np.einsum("fni,fni->fn", mapped, mapped))
+    return np.linalg.norm(mapped - reference, axis=-1)
 
 
 def spread_ratio(points, weights):
