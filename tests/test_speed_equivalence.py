@@ -185,3 +185,19 @@ def test_fast_ransac_and_lts_equal_their_first_versions(rng, name):
     np.testing.assert_array_equal(fast.weights, first.weights)
     np.testing.assert_array_equal(fast.iterations, first.iterations)
     np.testing.assert_allclose(fast.rotation, first.rotation, rtol=0, atol=1e-12)
+
+
+def test_witness_triangles_prove_sets_are_not_collinear(rng):
+    from wcme import rigid
+    from wcme.estimator import _witness_triangles
+
+    points = rng.normal(size=(200, 3)) * np.array([0.1, 0.15, 0.02])
+    triangles = _witness_triangles(points, np.ones(200, bool))
+    assert len(triangles) >= 8
+    for triangle in triangles:
+        keep = np.zeros(200, bool)
+        keep[triangle] = True
+        keep[rng.choice(200, 20)] = True  # any set holding the triangle
+        assert rigid.spread_ratio(points, keep[None].astype(float))[0] > 1e-4
+    line = np.column_stack([np.arange(50.0), 2 * np.arange(50.0), np.zeros(50)])
+    assert len(_witness_triangles(line, np.ones(50, bool))) == 0

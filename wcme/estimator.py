@@ -333,13 +333,27 @@ class _Problem:
         # a few points per frame whose residual change is a lower bound of the largest one
         n_points = len(shifted)
         self.sample_points = np.unique(np.linspace(0, n_points - 1, min(n_points, 32)).astype(int))
+        self.witnesses = _witness_triangles(shifted, finite)
 
     def collinear(self, rigid):
         """Whether each (k, N) rigid set is collinear, exactly as :func:`wcme.rigid.spread_ratio` decides.
 
-        A quick estimate from the moments of the shifted reference first; only
-        sets it cannot clear by a wide margin go to the exact test.
+        A set holding a witness triangle is not (see :func:`_witness_triangles`);
+        the others get a quick estimate from the moments of the shifted
+        reference, and only sets it cannot clear by a wide margin go to the
+        exact test.
         """
+        result = np.zeros(len(rigid), dtype=bool)
+        if len(self.witnesses):
+            held = rigid[:, self.witnesses].all(axis=2).any(axis=1)
+            rest = np.flatnonzero(~held)
+            if rest.size:
+                result[rest] = self._collinear_screened(rigid[rest])
+            return result
+        return self._collinear_screened(rigid)
+
+    def _collinear_screened(self, rigid):
+
         moments = (rigid[:, None, :].astype(float) @ self.target_powers)[:, 0]  # (k, 10)
         count = moments[:, 0]
         centre = moments[:, 1:4] / count[:, None]
@@ -357,6 +371,46 @@ class _Problem:
             result[doubtful] = (_rigid.spread_ratio(self.reference, rigid[doubtful])
                                 < _rigid.DEGENERACY_RATIO)
         return result
+
+
+def _witness_triangles(points, finite, n_cells: int = 4):
+    """Triangles of reference points whose presence proves a set is not collinear, (T, 3) indices.
+
+    For a set holding a triangle T, the second eigenvalue of the set's centred
+    scatter is at least T's own (the centroid minimises the scatter), and the
+    first at most the trace of the scatter of all points; so the set's spread
+    ratio is at least sqrt(λ₂(T) / trace(all)). Only triangles that keep this
+    bound above 1e-4 (far above the 1e-9 degeneracy threshold) are kept. One
+    triangle is built, from points far apart, in each cell of an
+    ``n_cells × n_cells`` grid over the two main axes of the points, so that
+    some survive when parts of the face drop out of the rigid set.
+    """
+    index = np.flatnonzero(finite)
+    if index.size < 3:
+        return np.zeros((0, 3), dtype=int)
+    centred = points[index] - points[index].mean(axis=0)
+    total = (centred ** 2).sum()
+    axes = np.linalg.svd(centred, full_matrices=False)[2][:2]
+    coordinates = centred @ axes.T  # (n, 2): position along the two main axes
+    edges = [np.quantile(coordinates[:, k], np.linspace(0, 1, n_cells + 1)[1:-1]) for k in (0, 1)]
+    cell = np.searchsorted(edges[0], coordinates[:, 0]) * n_cells + np.searchsorted(edges[1], coordinates[:, 1])
+    triangles = []
+    for number in range(n_cells * n_cells):
+        members = index[cell == number]
+        if members.size < 3:
+            continue
+        p = points[members]
+        a = np.argmax(((p - p.mean(axis=0)) ** 2).sum(axis=1))
+        b = np.argmax(((p - p[a]) ** 2).sum(axis=1))
+        line = (p[b] - p[a]) / max(np.linalg.norm(p[b] - p[a]), 1e-300)
+        offset = (p - p[a]) - ((p - p[a]) @ line)[:, None] * line
+        c = np.argmax((offset ** 2).sum(axis=1))
+        triangle = p[[a, b, c]]
+        centred = triangle - triangle.mean(axis=0)
+        second = np.linalg.eigvalsh(centred.T @ centred)[1]
+        if len({a, b, c}) == 3 and second > 1e-8 * total:
+            triangles.append(members[[a, b, c]])
+    return np.array(triangles, dtype=int).reshape(-1, 3)
 
 
 class _Result:
