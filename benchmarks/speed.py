@@ -24,7 +24,8 @@ What it does, all in one run on the same data (the paper's synthetic test,
    ``chunk_size``, not the capture length;
 3. that chunked and unchunked results are identical.
 
-Timings are the best of ``--repeats`` runs (the machine may be shared).
+Timings are the best of ``--repeats`` runs (one fewer for the slow loops; the
+machine may be shared).
 Benchmarks are not tests: the unit tests only check that the fast path equals
 the loop and that chunking changes nothing (tests/test_speed_equivalence.py).
 """
@@ -127,7 +128,8 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
     }
     rows, results = {}, {}
     for name, function in runs.items():
-        seconds, results[name] = timed(function, repeats if name.startswith("wcme") else 1)
+        seconds, results[name] = timed(function, repeats if name.startswith("wcme") else
+                                       max(1, repeats - 1))
         rows[name] = dict(frames=n_frames, seconds=seconds, frames_per_s=n_frames / seconds)
         print(f"  {name}: {n_frames / seconds:.0f} frames/s", flush=True)
     loop_name = "per-frame loop (numpy SVD)"
@@ -203,7 +205,7 @@ def markdown(results: dict) -> str:
         f"Written by `python benchmarks/speed.py` on {m['date']}: {m['cpu']}, {m['cores']} cores, "
         f"{m['memory_gb']} GB, {m['system']}, Python {m['python']}, numpy {m['numpy']}, "
         f"scipy {m['scipy']}; load average at start {m['load_average_at_start']} (the machine "
-        "was shared with other work; timings of wcme.estimate are the best of several runs).",
+        "was shared with other work; timings are the best of several runs).",
         "",
         f"Data: the synthetic test sequence, {s['n_frames']} frames × {s['n_points']} vertices, "
         f"every method on the same frames. Weight iterations per frame: mean "
