@@ -10,7 +10,9 @@ fit, so that deforming points drop out of the rigid fit:
   (= 4 ē) and ``x = e / norm``; a point with ``x ≥ 0.5`` (``e ≥ 2 ē``) is
   non-rigid (weight 0), the others get ``w = cos^p(π x)`` (the paper: p = 2,
   so a point at the mean residual gets weight 0.5);
-* stop when the residuals no longer change between two iterations.
+* stop when the residuals no longer change between two iterations (here: no
+  residual moved by more than ``tol`` *and* the rigid set did not change, so
+  a step that drops a point, which changes ``ē``, is never the last).
 
 Two guards that the paper does not need on its data but real data does
 (see ``../shared/METHOD.md``, "what trying it showed"):
@@ -21,6 +23,10 @@ Two guards that the paper does not need on its data but real data does
 * residuals below the numerical resolution of the data are treated as equal,
   so a frame identical to the reference or noise-free data gives the exact
   transform instead of dividing by zero.
+
+:func:`estimate` is written for speed (frames in a pool, chunk by chunk, on
+worker threads; see the notes above ``_Pool``); :mod:`wcme.reference` is the
+same loop one frame at a time, and the tests check that both agree.
 """
 from __future__ import annotations
 
