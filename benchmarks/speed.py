@@ -11,14 +11,15 @@ Run from the repository root (about 3-5 minutes here):
 What it does, all in one run on the same data (the paper's synthetic test,
 651 vertices, ``wcme.synthetic.make_sequence``):
 
-1. times ``wcme.estimate`` (the vectorised, chunked fast path; with its default
-   worker threads and with one), the per-frame
+1. times ``wcme.estimate`` with its compiled numba backend (the default when
+   numba imports) and with its vectorised numpy backend, each with its default
+   worker threads and with one, the per-frame
    loop ``wcme.reference.estimate`` (one frame at a time, one closed-form SVD
    solve per weight iteration) and the same loop with scipy's
    ``Rotation.align_vectors`` as the closed-form solve; prints frames/s, the
    ratios, the largest differences in rotation and translation, and peak
    memory (tracemalloc, numpy's allocations included);
-2. peak extra memory of ``wcme.estimate`` for several ``chunk_size`` values
+2. peak extra memory of ``wcme.estimate`` (each backend) for several ``chunk_size`` values
    on a 12,000-frame capture, and on a long one (default 120,000 frames: 10
    minutes at 200 fps, the 2,000-frame sequence repeated): the peak follows
    ``chunk_size``, not the capture length;
@@ -51,6 +52,15 @@ from wcme.synthetic import make_sequence
 HERE = Path(__file__).resolve().parent
 
 
+def numba_version():
+    """numba's version, or None when it does not import (then only the numpy backend runs)."""
+    try:
+        import numba
+    except ImportError:
+        return None
+    return numba.__version__
+
+
 def machine() -> dict:
     """What the numbers were measured on."""
     cpu = platform.processor() or "unknown"
@@ -75,6 +85,7 @@ def machine() -> dict:
     return dict(cpu=cpu, cores=os.cpu_count(), memory_gb=memory_gb,
                 system=f"{platform.system()} {platform.release()}",
                 python=platform.python_version(), numpy=np.__version__, scipy=scipy.__version__,
+                numba=numba_version(),
                 load_average_at_start=load, date=date.today().isoformat())
 
 
@@ -117,15 +128,22 @@ def largest_difference(a, b) -> dict:
 def speed(n_frames: int, repeats: int, seed: int) -> dict:
     sequence = make_sequence(np.random.default_rng(seed), n_frames=n_frames)
     reference, frames = sequence.reference, sequence.frames
-    wcme.estimate(reference, frames[:50])  # warm up imports and caches
+    start = time.perf_counter()
+    wcme.estimate(reference, frames[:50])  # warm up imports and caches (and load the kernel)
+    first_call_s = time.perf_counter() - start
     workers = wcme.estimator._worker_count(None, n_frames, wcme.estimator.DEFAULT_CHUNK_SIZE)
-    runs = {
-        f"wcme.estimate (default: {workers} worker threads)": lambda: wcme.estimate(reference, frames),
-        "wcme.estimate (workers=1)": lambda: wcme.estimate(reference, frames, workers=1),
+    backends = ["numba", "numpy"] if numba_version() else ["numpy"]
+    runs = {}
+    for backend in backends:
+        runs[f"wcme.estimate, {backend} (default: {workers} worker threads)"] = (
+            lambda backend=backend: wcme.estimate(reference, frames, backend=backend))
+        runs[f"wcme.estimate, {backend} (workers=1)"] = (
+            lambda backend=backend: wcme.estimate(reference, frames, backend=backend, workers=1))
+    runs.update({
         "per-frame loop (numpy SVD)": lambda: loop.estimate(reference, frames),
         "per-frame loop (scipy align_vectors)":
             lambda: loop.estimate(reference, frames, rotation_fit="align_vectors"),
-    }
+    })
     rows, results = {}, {}
     for name, function in runs.items():
         seconds, results[name] = timed(function, repeats if name.startswith("wcme") else
@@ -137,7 +155,9 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
         row["speed_up_over_per_frame_loop"] = row["frames_per_s"] / rows[loop_name]["frames_per_s"]
     memory_frames = min(n_frames, 500)
     for name, function in [
-        ("wcme.estimate (workers=1)", lambda: wcme.estimate(reference, frames[:memory_frames], workers=1)),
+        *[(f"wcme.estimate, {backend} (workers=1)",
+           lambda backend=backend: wcme.estimate(reference, frames[:memory_frames], workers=1,
+                                                 backend=backend)) for backend in backends],
         (loop_name, lambda: loop.estimate(reference, frames[:memory_frames])),
     ]:
         peak, result = peak_memory(function)
@@ -145,13 +165,16 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
         rows[name]["peak_memory_frames"] = memory_frames
         rows[name]["output_mb"] = result_bytes(result) / 1e6
     fast = results[next(iter(runs))]
+    numpy_fast = results[f"wcme.estimate, numpy (default: {workers} worker threads)"]
     return dict(
         n_frames=n_frames, n_points=reference.shape[0], workers=workers,
+        default_backend=backends[0], first_call_s=first_call_s,
         weight_iterations=dict(mean=float(fast.iterations.mean()),
                                median=float(np.median(fast.iterations)),
                                max=int(fast.iterations.max())),
         methods=rows,
         difference_to_loop=largest_difference(fast, results[loop_name]),
+        numpy_backend_difference_to_loop=largest_difference(numpy_fast, results[loop_name]),
         difference_to_scipy_loop=largest_difference(
             fast, results["per-frame loop (scipy align_vectors)"]),
         sequence=dict(seed=seed, maker="wcme.synthetic.make_sequence", noise_m=sequence.noise),
@@ -159,29 +182,35 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
 
 
 def memory(long_frames: int, short_frames: int, chunk_sizes, seed: int) -> dict:
-    """Peak extra memory of wcme.estimate (one worker) on long captures."""
+    """Peak extra memory of wcme.estimate (one worker, each backend) on long captures.
+
+    tracemalloc sees numpy's allocations but not those numba's compiled code
+    makes itself (a few arrays of N values per kernel call, freed at its end).
+    """
     base = make_sequence(np.random.default_rng(seed), n_frames=2000)
     reference = base.reference
     repeats = -(-long_frames // 2000)
     capture = np.tile(base.frames, (repeats, 1, 1))[:long_frames]
     rows = []
 
-    def run(frames, chunk_size):
+    def run(frames, chunk_size, backend):
         start = time.perf_counter()
         peak, result = peak_memory(
-            lambda: wcme.estimate(reference, frames, chunk_size=chunk_size, workers=1))
+            lambda: wcme.estimate(reference, frames, chunk_size=chunk_size, workers=1,
+                                  backend=backend))
         seconds = time.perf_counter() - start
         output = result_bytes(result)
-        rows.append(dict(chunk_size=chunk_size, frames=frames.shape[0], seconds=seconds,
-                         input_mb=frames.nbytes / 1e6, peak_mb=peak / 1e6,
+        rows.append(dict(backend=backend, chunk_size=chunk_size, frames=frames.shape[0],
+                         seconds=seconds, input_mb=frames.nbytes / 1e6, peak_mb=peak / 1e6,
                          output_mb=output / 1e6, peak_extra_mb=(peak - output) / 1e6))
-        print(f"  {frames.shape[0]} frames, chunk_size {chunk_size}: peak extra memory "
+        print(f"  {backend}, {frames.shape[0]} frames, chunk_size {chunk_size}: peak extra memory "
               f"{(peak - output) / 1e6:.1f} MB (returned arrays {output / 1e6:.0f} MB, input "
               f"{frames.nbytes / 1e6:.0f} MB not copied), {seconds:.1f} s", flush=True)
 
-    for chunk_size in chunk_sizes:  # the bound follows chunk_size ...
-        run(capture[:short_frames], chunk_size)
-    run(capture, chunk_sizes[0])  # ... and not the length of the capture
+    for backend in (["numba", "numpy"] if numba_version() else ["numpy"]):
+        for chunk_size in chunk_sizes:  # the bound follows chunk_size ...
+            run(capture[:short_frames], chunk_size, backend)
+        run(capture, chunk_sizes[0], backend)  # ... and not the length of the capture
     return dict(runs=rows)
 
 
@@ -204,7 +233,7 @@ def markdown(results: dict) -> str:
         "",
         f"Written by `python benchmarks/speed.py` on {m['date']}: {m['cpu']}, {m['cores']} cores, "
         f"{m['memory_gb']} GB, {m['system']}, Python {m['python']}, numpy {m['numpy']}, "
-        f"scipy {m['scipy']}; load average at start {m['load_average_at_start']} (the machine "
+        f"scipy {m['scipy']}, numba {m.get('numba')}; load average at start {m['load_average_at_start']} (the machine "
         "was shared with other work; timings are the best of several runs).",
         "",
         f"Data: the synthetic test sequence, {s['n_frames']} frames × {s['n_points']} vertices, "
@@ -220,24 +249,35 @@ def markdown(results: dict) -> str:
                        if "peak_memory_mb" in row else "")
         lines.append(f"| {name} | {row['frames_per_s']:.0f} | "
                      f"{row['speed_up_over_per_frame_loop']:.1f} | {memory_text} |")
-    d = s["difference_to_loop"]
+    lines += [""]
+    for label, key in [(f"wcme.estimate ({s['default_backend']} backend, the default)",
+                        "difference_to_loop"),
+                       ("the numpy backend", "numpy_backend_difference_to_loop")]:
+        d = s[key]
+        lines.append(
+            f"Largest difference of {label} to the per-frame loop: rotation {d['rotation']:.1e}, "
+            f"translation {d['translation_m']:.1e} m; rigid sets differ in "
+            f"{d['rigid_sets_differ_in_frames']} frames, iteration counts in "
+            f"{d['iterations_differ_in_frames']}.")
     lines += [
         "",
-        f"Largest difference of wcme.estimate to the per-frame loop: rotation {d['rotation']:.1e}, "
-        f"translation {d['translation_m']:.1e} m; rigid sets differ in "
-        f"{d['rigid_sets_differ_in_frames']} frames, iteration counts in "
-        f"{d['iterations_differ_in_frames']}.",
+        f"The first call in this process (50 frames) took {s['first_call_s']:.2f} s: it loads the "
+        "compiled kernel from numba's on-disk cache (compiling it, the first time ever, takes "
+        "a few seconds more).",
         "",
         "## Memory on long captures (one worker)",
         "",
         "Peak extra memory is the traced peak (tracemalloc, numpy included) minus the arrays",
-        "returned; the input is not copied.",
+        "returned; the input is not copied. tracemalloc does not see what numba's compiled",
+        "kernel allocates itself: a few arrays of N values per call, freed when it returns.",
         "",
-        "| frames | chunk_size | peak extra memory (MB) | returned arrays (MB) | input (MB) | seconds |",
-        "| ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| backend | frames | chunk_size | peak extra memory (MB) | returned arrays (MB) | input (MB) "
+        "| seconds |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for row in results["memory"]["runs"]:
-        lines.append(f"| {row['frames']} | {row['chunk_size']} | {row['peak_extra_mb']:.1f} | "
+        lines.append(f"| {row.get('backend', 'numpy')} | {row['frames']} | {row['chunk_size']} | "
+                     f"{row['peak_extra_mb']:.1f} | "
                      f"{row['output_mb']:.0f} | {row['input_mb']:.0f} | {row['seconds']:.0f} |")
     lines += ["", "Chunked results identical to unchunked (chunk sizes 1, 37, 256 against 1000 "
               f"frames at once): {results['chunking_identical']}.", ""]

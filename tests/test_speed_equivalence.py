@@ -13,6 +13,12 @@ from test_estimator import collapsing_case
 
 FIELDS = ("weights", "rigid", "iterations", "converged", "floor_hit", "missing")
 
+try:
+    import numba  # noqa: F401
+    BACKENDS = ["numba", "numpy"]
+except ImportError:  # the numpy path alone
+    BACKENDS = ["numpy"]
+
 
 def assert_same_estimate(fast, loop, atol=1e-9):
     """Rotation and translation within ``atol``, the same rigid sets and iteration counts."""
@@ -32,56 +38,103 @@ def assert_identical(a, b):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
-@pytest.mark.parametrize("solver", ["kabsch", "linearised"])
-def test_fast_path_equals_the_reference_loop_on_the_synthetic_sequence(solver):
+@pytest.mark.parametrize("solver, backend", [("kabsch", b) for b in BACKENDS + ["auto"]]
+                         + [("linearised", "numpy"), ("linearised", "auto")])
+def test_fast_path_equals_the_reference_loop_on_the_synthetic_sequence(solver, backend):
     sequence = make_sequence(np.random.default_rng(1), n_frames=60, rest_frames=10,
                              deform_frames=20)
-    fast = wcme.estimate(sequence.reference, sequence.frames, solver=solver)
+    fast = wcme.estimate(sequence.reference, sequence.frames, solver=solver, backend=backend)
     loop = reference.estimate(sequence.reference, sequence.frames, solver=solver)
     assert_same_estimate(fast, loop)
     assert fast.iterations.max() > 5 and (fast.n_rigid < 651).any()
 
 
-def test_fast_path_equals_the_reference_loop_with_missing_points(rng):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_fast_path_equals_the_reference_loop_with_missing_points(rng, backend):
     ref, frames, _, _, _ = paper_like_case(rng, n_frames=12)
     frames = frames.copy()
     frames[2, rng.choice(651, 100, replace=False)] = np.nan
     frames[5, :30] = np.inf
+    frames[9, 300:] = np.nan  # most of a frame missing
     ref = ref.copy()
     ref[7] = np.nan
-    assert_same_estimate(wcme.estimate(ref, frames), reference.estimate(ref, frames))
+    fast = wcme.estimate(ref, frames, backend=backend)
+    assert_same_estimate(fast, reference.estimate(ref, frames))
+    assert fast.missing[9, 300:].all() and np.isnan(fast.residuals[9, 300:]).all()
+    assert (fast.weights[fast.missing] == 0).all() and not fast.rigid[fast.missing].any()
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("min_rigid", [3, 12, 0.5])
-def test_fast_path_equals_the_reference_loop_at_the_floor(min_rigid):
+def test_fast_path_equals_the_reference_loop_at_the_floor(min_rigid, backend):
     ref, frame = collapsing_case()
     frames = np.stack([frame, ref, frame + 1e-5])
-    fast = wcme.estimate(ref, frames, min_rigid=min_rigid)
+    fast = wcme.estimate(ref, frames, min_rigid=min_rigid, backend=backend)
     loop = reference.estimate(ref, frames, min_rigid=min_rigid)
     assert_same_estimate(fast, loop)
+    if min_rigid != 3:
+        assert fast.floor_hit[[0, 2]].all()
 
 
-def test_fast_path_equals_the_reference_loop_at_the_iteration_cap():
+def line_and_outliers_case(rng, exact_line):
+    """30 reference points on a line and 4 off it that move: the rigid set shrinks to the line.
+
+    On a coordinate axis the line's spread ratio is exactly 0 (the floor holds
+    the last valid set); on a slanted line it is at round-off level (about
+    1e-8), where the compiled kernel hands the frame back to the numpy path.
+    """
+    t = np.linspace(-0.1, 0.1, 30)
+    line = np.column_stack([t, 0 * t, 0 * t]) if exact_line else np.column_stack([t, 2 * t, t / 2])
+    ref = np.vstack([line, rng.normal(scale=0.05, size=(4, 3))])
+    frame = ref.copy()
+    frame[30:] += rng.normal(scale=0.02, size=(4, 3))
+    return ref, np.stack([frame, ref + 1e-3, frame])
+
+
+def test_a_rigid_set_shrinking_to_a_line_hits_the_floor_in_every_backend():
+    ref, frames = line_and_outliers_case(np.random.default_rng(5), exact_line=True)
+    loop = reference.estimate(ref, frames, min_rigid=3)
+    assert loop.floor_hit.tolist() == [True, False, True]
+    for backend in BACKENDS:
+        assert_same_estimate(wcme.estimate(ref, frames, min_rigid=3, backend=backend), loop)
+
+
+def test_near_collinear_sets_give_the_numpy_result_with_numba():
+    pytest.importorskip("numba")
+    ref, frames = line_and_outliers_case(np.random.default_rng(5), exact_line=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wcme.ConvergenceWarning)
+        compiled = wcme.estimate(ref, frames, min_rigid=3, backend="numba")
+        pool = wcme.estimate(ref, frames, min_rigid=3, backend="numpy")
+    assert_same_estimate(compiled, pool, atol=1e-12)
+    for name in ("rotation", "translation", "residuals") + FIELDS:  # frames 0, 2: handed back
+        np.testing.assert_array_equal(getattr(compiled, name)[[0, 2]],
+                                      getattr(pool, name)[[0, 2]], err_msg=name)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_fast_path_equals_the_reference_loop_at_the_iteration_cap(backend):
     ref, frame = collapsing_case()
     with pytest.warns(wcme.ConvergenceWarning):
-        fast = wcme.estimate(ref, frame, max_iterations=2, min_rigid=3)
+        fast = wcme.estimate(ref, frame, max_iterations=2, min_rigid=3, backend=backend)
     with pytest.warns(wcme.ConvergenceWarning):
         loop = reference.estimate(ref, frame, max_iterations=2, min_rigid=3)
     assert_same_estimate(fast, loop)
     assert not fast.converged[0]
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("power", [1.0, 4.0])
-def test_fast_path_equals_the_reference_loop_for_other_powers(rng, power):
+def test_fast_path_equals_the_reference_loop_for_other_powers(rng, power, backend):
     ref, frames, _, _, _ = paper_like_case(rng, n_frames=6)
-    assert_same_estimate(wcme.estimate(ref, frames, power=power),
+    assert_same_estimate(wcme.estimate(ref, frames, power=power, backend=backend),
                          reference.estimate(ref, frames, power=power))
 
 
 @settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), noise=st.sampled_from([0.0, 1e-4, 1e-3]),
-       n_points=st.integers(8, 80))
-def test_fast_path_equals_the_reference_loop_on_random_problems(seed, noise, n_points):
+       n_points=st.integers(8, 80), backend=st.sampled_from(BACKENDS))
+def test_fast_path_equals_the_reference_loop_on_random_problems(seed, noise, n_points, backend):
     rng = np.random.default_rng(seed)
     ref = rng.normal(scale=0.1, size=(n_points, 3))
     rotation, translation = random_rigid(rng, 5)
@@ -89,36 +142,66 @@ def test_fast_path_equals_the_reference_loop_on_random_problems(seed, noise, n_p
     frames[:, : n_points // 4] += 0.01 * rng.normal(size=(5, n_points // 4, 3))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", wcme.ConvergenceWarning)
-        fast = wcme.estimate(ref, frames, min_rigid=3)
+        fast = wcme.estimate(ref, frames, min_rigid=3, backend=backend)
         loop = reference.estimate(ref, frames, min_rigid=3)
     assert_same_estimate(fast, loop)
 
 
-@pytest.mark.parametrize("solver", ["kabsch", "linearised"])
-def test_chunked_and_unchunked_results_are_identical(solver):
+@pytest.mark.parametrize("solver, backend", [("kabsch", b) for b in BACKENDS]
+                         + [("linearised", "numpy")])
+def test_chunked_and_unchunked_results_are_identical(solver, backend):
     sequence = make_sequence(np.random.default_rng(2), n_frames=70, rest_frames=10,
                              deform_frames=15)
     frames = sequence.frames.copy()
     frames[3, :50] = np.nan
-    whole = wcme.estimate(sequence.reference, frames, solver=solver, chunk_size=1000)
-    for chunk_size in (1, 7, 32):
-        chunked = wcme.estimate(sequence.reference, frames, solver=solver, chunk_size=chunk_size)
+    whole = wcme.estimate(sequence.reference, frames, solver=solver, chunk_size=1000,
+                          backend=backend)
+    for chunk_size in (1, 7, 32, 100):
+        chunked = wcme.estimate(sequence.reference, frames, solver=solver, chunk_size=chunk_size,
+                                backend=backend)
         assert_identical(chunked, whole)
 
 
-def test_threads_give_identical_results():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_threads_give_identical_results(backend):
     sequence = make_sequence(np.random.default_rng(4), n_frames=90, rest_frames=10,
                              deform_frames=20)
-    one = wcme.estimate(sequence.reference, sequence.frames, chunk_size=16, workers=1)
+    one = wcme.estimate(sequence.reference, sequence.frames, chunk_size=16, workers=1,
+                        backend=backend)
     for workers in (2, 3):
         assert_identical(wcme.estimate(sequence.reference, sequence.frames, chunk_size=16,
-                                       workers=workers), one)
+                                       workers=workers, backend=backend), one)
+
+
+def test_the_numba_and_numpy_backends_agree_on_a_longer_sequence():
+    pytest.importorskip("numba")
+    sequence = make_sequence(np.random.default_rng(6), n_frames=300)
+    frames = sequence.frames.copy()
+    frames[10:20, 100:160] = np.nan
+    compiled = wcme.estimate(sequence.reference, frames, backend="numba", workers=2,
+                             chunk_size=40)
+    assert_same_estimate(compiled, wcme.estimate(sequence.reference, frames, backend="numpy"),
+                         atol=1e-12)
+    assert_identical(compiled, wcme.estimate(sequence.reference, frames))  # auto: numba
+
+
+def test_bad_backend_is_named(rng):
+    ref = rng.normal(size=(10, 3))
+    with pytest.raises(ValueError, match="backend='gpu' is not known"):
+        wcme.estimate(ref, ref + 0.01, backend="gpu")
+    if "numba" in BACKENDS:
+        with pytest.raises(ValueError, match="solver='kabsch' only"):
+            wcme.estimate(ref, ref + 0.01, solver="linearised", backend="numba")
 
 
 def test_progress_callback_counts_every_frame(rng):
     ref, frames, _, _, _ = paper_like_case(rng, n_frames=9)
     calls = []
     wcme.estimate(ref, frames, chunk_size=4, progress=lambda done, total: calls.append((done, total)))
+    assert calls[-1] == (9, 9)
+    calls = []
+    wcme.estimate(ref, frames, chunk_size=4, backend="numpy",
+                  progress=lambda done, total: calls.append((done, total)))
     assert calls[-1] == (9, 9)
     assert all(total == 9 for _, total in calls)
     assert [done for done, _ in calls] == sorted(done for done, _ in calls)

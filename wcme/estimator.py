@@ -24,9 +24,12 @@ Two guards that the paper does not need on its data but real data does
   so a frame identical to the reference or noise-free data gives the exact
   transform instead of dividing by zero.
 
-:func:`estimate` is written for speed (frames in a pool, chunk by chunk, on
-worker threads; see the notes above ``_Pool``); :mod:`wcme.reference` is the
-same loop one frame at a time, and the tests check that both agree.
+:func:`estimate` is written for speed, with two backends: a compiled numba
+kernel that runs each frame's whole loop (:mod:`wcme._kernel`, the default
+when numba imports) and a vectorised numpy pool of frames (see the notes
+above ``_Pool``), both chunk by chunk on worker threads;
+:mod:`wcme.reference` is the same loop one frame at a time, and the tests
+check that all three agree.
 """
 from __future__ import annotations
 
@@ -124,6 +127,7 @@ def estimate(
     chunk_size: int = DEFAULT_CHUNK_SIZE,
     workers: int | None = None,
     progress=False,
+    backend: str = "auto",
 ) -> MotionEstimate:
     """Estimate the rigid motion of every frame onto the reference with WCME.
 
@@ -180,19 +184,31 @@ def estimate(
         markers this is 5, and on the 651-vertex test model 66. When fewer
         points would stay rigid, the last valid set is kept.
     chunk_size : int
-        Frames worked on at once by each worker (default 256). The working
-        memory is about ``workers · chunk_size · N · 200`` bytes (33 MB per
-        worker for 651 points), whatever the length of the capture; the result
-        is the same for every value.
+        Frames worked on at once by each worker (default 256). With the numpy
+        backend the working memory is about ``workers · chunk_size · N · 200``
+        bytes (33 MB per worker for 651 points), whatever the length of the
+        capture; the numba backend needs only a few arrays of ``N`` per worker
+        and calls its kernel on at most 64 of the ``chunk_size`` frames at a
+        time. The result is the same for every value.
     workers : int, optional
         Threads that fit frames at the same time, each with its own chunk
-        (numpy releases the GIL in its loops). Default: one per CPU core, at
-        most 4 and at most one per ``chunk_size`` frames. The result is the
+        (numpy releases the GIL in its loops, the numba kernel throughout).
+        Default: one per CPU core, at most 4 and at most one per
+        ``chunk_size`` frames. The result is the
         same for every value.
     progress : bool or callable
         ``True`` shows a tqdm progress bar over the frames; a callable is
         called as ``progress(frames_done, n_frames)`` whenever frames finish.
         Off by default.
+    backend : {"auto", "numba", "numpy"}
+        How the loop runs. ``"numba"``: a compiled kernel
+        (:mod:`wcme._kernel`) runs each frame's whole loop with the passes
+        over the points fused, one chunk of frames per call on the worker
+        threads (``solver="kabsch"`` only; compiled on first use, about 4 s here,
+        and cached on disk for later processes). ``"numpy"``: the vectorised
+        pool of frames described below. ``"auto"`` (default): numba when it
+        can be imported and the solver is ``"kabsch"``, else numpy. Both give
+        the result of :mod:`wcme.reference` (the tests check this).
 
     Returns
     -------
@@ -224,6 +240,7 @@ def estimate(
     if workers is not None and (isinstance(workers, (bool, np.bool_)) or int(workers) != workers
                                 or workers < 1):
         raise ValueError(f"workers={workers!r} must be a positive whole number of threads or None")
+    kernel = _numba_kernel(backend, solver)
     reference, finite_reference, scale = check_reference(reference)
     frames = as_frames(frames, reference.shape[0])
     n_frames, n_points = frames.shape[:2]
@@ -243,7 +260,7 @@ def estimate(
     result = _Result(n_frames, n_points)
     problem = _Problem(
         reference=reference, finite_reference=finite_reference, frames=frames, missing=missing,
-        floor=floor, power=float(power), solver=solver,
+        floor=np.ascontiguousarray(floor, dtype=np.int64), power=float(power), solver=solver,
         gauss_newton_iterations=int(gauss_newton_iterations), tol=float(tol),
         max_iterations=int(max_iterations), resolution=64 * np.finfo(float).eps * scale,
     )
@@ -251,8 +268,9 @@ def estimate(
     source = _FrameSource(n_frames)
     capacity = min(chunk_size, n_frames)
     n_workers = _worker_count(workers, n_frames, chunk_size)
+    run = _run_pool if kernel is None else _run_kernel
     if n_workers == 1:
-        _run_pool(problem, result, capacity, report, source)
+        run(problem, result, capacity, report, source)
     else:
         lock = threading.Lock()
 
@@ -261,7 +279,7 @@ def estimate(
                 report(count)
 
         with ThreadPoolExecutor(n_workers) as executor:
-            jobs = [executor.submit(_run_pool, problem, result, capacity, locked_report, source)
+            jobs = [executor.submit(run, problem, result, capacity, locked_report, source)
                     for _ in range(n_workers)]
             for job in jobs:
                 job.result()
@@ -293,6 +311,64 @@ def estimate(
             tol=tol, max_iterations=max_iterations, min_rigid=min_rigid,
         ),
     )
+
+
+BACKENDS = ("auto", "numba", "numpy")
+
+
+def _numba_kernel(backend, solver):
+    """The compiled kernel :func:`wcme._kernel.wcme_frames`, or None for the numpy path."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend={backend!r} is not known; use one of {BACKENDS}")
+    if backend == "numpy" or (backend == "auto" and solver != "kabsch"):
+        return None
+    if solver != "kabsch":
+        raise ValueError(f"backend='numba' runs solver='kabsch' only, not solver={solver!r}; "
+                         "use backend='numpy' or 'auto' for it")
+    try:
+        from ._kernel import wcme_frames
+    except ImportError as error:
+        if backend == "auto":
+            return None
+        raise ValueError(f"backend='numba' needs numba ({error}); install it or use "
+                         "backend='numpy'") from error
+    return wcme_frames
+
+
+#: Frames per call of the compiled kernel (its memory does not depend on it;
+#: small batches keep the worker threads evenly loaded and the progress fine).
+_KERNEL_BATCH = 64
+
+
+def _run_kernel(problem, result, capacity, report, source):
+    """Fit frames from ``source`` with the compiled kernel, a batch per call (it releases the GIL).
+
+    Frames the kernel hands back (a changed rigid set whose collinearity it
+    cannot decide exactly, see :func:`wcme._kernel._collinear`) are fitted
+    again from the start by the numpy pool, which decides it with
+    :func:`wcme.rigid.spread_ratio`.
+    """
+    from ._kernel import wcme_frames
+
+    batch = max(1, min(capacity, _KERNEL_BATCH))
+    deferred = np.zeros(batch, dtype=bool)
+    while True:
+        frames = source.take(batch)
+        if not frames.size:
+            return
+        part = slice(int(frames[0]), int(frames[-1]) + 1)
+        # (a copy of the batch only when the frames are not contiguous: one compiled version)
+        wcme_frames(np.ascontiguousarray(problem.frames[part]), problem.missing[part],
+                    problem.target_points, problem.witnesses, problem.floor[part], problem.power,
+                    problem.resolution, problem.tol, problem.max_iterations, result.rotation[part],
+                    result.translation[part], result.weights[part], result.rigid[part],
+                    result.residuals[part], result.iterations[part], result.converged[part],
+                    result.floor_hit[part], deferred[: frames.size])
+        result.translation[part] += problem.reference_shift
+        again = frames[deferred[: frames.size]]
+        report(frames.size - again.size)
+        if again.size:
+            _run_pool(problem, result, min(capacity, again.size), report, _FrameList(again))
 
 
 # ---------------------------------------------------------------------------
@@ -331,6 +407,7 @@ class _Problem:
         self.reference_shift = self.reference[finite].mean(axis=0)
         shifted = np.where(finite[:, None], self.reference - self.reference_shift, 0.0)
         self.target_rows = np.ascontiguousarray(shifted.T)  # (3, N)
+        self.target_points = self.target_rows  # (3, N), for the compiled kernel
         self.target_ext = np.column_stack([shifted, np.ones(len(shifted))])  # (N, 4)
         # [1, y, y yᵀ (upper)] per point: the moments of any subset, for a quick spread test
         upper = np.triu_indices(3)
@@ -339,7 +416,7 @@ class _Problem:
         # a few points per frame whose residual change is a lower bound of the largest one
         n_points = len(shifted)
         self.sample_points = np.unique(np.linspace(0, n_points - 1, min(n_points, 32)).astype(int))
-        self.witnesses = _witness_triangles(shifted, finite)
+        self.witnesses = np.ascontiguousarray(_witness_triangles(shifted, finite), dtype=np.int64)
 
     def collinear(self, rigid):
         """Whether each (k, N) rigid set is collinear, exactly as :func:`wcme.rigid.spread_ratio` decides.
@@ -696,6 +773,23 @@ class _FrameSource:
     @property
     def exhausted(self):
         return self.next >= self.n_frames
+
+
+class _FrameList:
+    """Hands out the given frame indices (one worker only), as :class:`_FrameSource` does."""
+
+    def __init__(self, frames):
+        self.frames = np.asarray(frames)
+        self.next = 0
+
+    def take(self, count):
+        start = self.next
+        self.next = min(start + count, self.frames.size)
+        return self.frames[start: self.next]
+
+    @property
+    def exhausted(self):
+        return self.next >= self.frames.size
 
 
 def _run_pool(problem, result, capacity, report, source):

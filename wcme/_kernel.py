@@ -1,0 +1,343 @@
+"""The numba backend of :func:`wcme.estimate`: the whole WCME loop of a frame, compiled.
+
+:func:`wcme_frames` runs, for each frame of a chunk, the same loop as
+:mod:`wcme.reference` (closed-form weighted Kabsch solve, ``solver="kabsch"``)
+with every per-iteration pass over the points in three tight loops:
+
+1. the weight rule (as :func:`wcme.estimator._reweight`; ``cos(π x)`` as a
+   polynomial exact to round-off, so the loop vectorises);
+2. the weighted moments (Σ w, Σ w x, Σ w y, Σ w x yᵀ), from which the 3 × 3
+   cross-covariance about the weighted centroids follows, then a 3 × 3 SVD
+   with the reflection fix;
+3. the residuals of every usable point, the largest residual change (the
+   stopping rule) and the sum of the floored residuals over the new rigid set
+   (the mean ``ē`` of the next re-weighting).
+
+The floor on the size of the rigid set is checked here; a changed rigid set
+that might be collinear (no witness triangle, spread ratio below 1e-6) is
+not decided here: the frame is handed back and :func:`wcme.estimate` fits
+it again with the numpy path, which decides with
+:func:`wcme.rigid.spread_ratio` exactly as :mod:`wcme.reference` does.
+
+Coordinates are shifted as in the numpy path (the reference by the centroid
+of its finite points, each frame by the centroid of its usable points); the
+translation is shifted back at the end.
+
+The kernel releases the GIL (``nogil=True``), so :func:`wcme.estimate` calls
+it from its worker threads, a batch of frames per call; it is compiled on
+first use and cached on disk (``cache=True``), so later processes load it.
+Importing this module needs numba; :mod:`wcme.estimator` imports it lazily.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+#: acos(√0.5) = π/4, as in :mod:`wcme.estimator`.
+_ACOS_SQRT_HALF = float(np.arccos(np.sqrt(0.5)))
+
+
+@numba.njit(cache=True, nogil=True)
+def _collinear(target, rigid, witnesses):
+    """0 where the rigid set is clearly not collinear, -1 where in doubt.
+
+    A set holding one of the ``witnesses`` (T, 3), triangles of reference
+    points that prove a set is not collinear (see
+    :func:`wcme.estimator._witness_triangles`), is not; the others are not
+    when their spread ratio (as :func:`wcme.rigid.spread_ratio`) is far above
+    :data:`wcme.rigid.DEGENERACY_RATIO`. Near it the ratio is at the level of
+    round-off (the square root of an eigenvalue ratio near ``eps``) and would
+    not decide exactly as :func:`wcme.rigid.spread_ratio` does, so such frames
+    are handed back (``deferred``) to the numpy path, which uses that function.
+    """
+    for k in range(witnesses.shape[0]):
+        if rigid[witnesses[k, 0]] and rigid[witnesses[k, 1]] and rigid[witnesses[k, 2]]:
+            return 0
+    ratio = _spread_ratio(target, rigid)
+    if ratio < _DOUBTFUL_RATIO:
+        return -1
+    return 0
+
+
+@numba.njit(cache=True, nogil=True)
+def _spread_ratio(target, rigid):
+    """Second over first singular value of the centred rigid reference points.
+
+    As :func:`wcme.rigid.spread_ratio` computes it, up to round-off.
+    """
+    n_points = target.shape[1]
+    count = 0
+    centre = np.zeros(3)
+    for n in range(n_points):
+        if rigid[n]:
+            count += 1
+            for i in range(3):
+                centre[i] += target[i, n]
+    if count == 0:
+        return 0.0
+    for i in range(3):
+        centre[i] /= count
+    scatter = np.zeros((3, 3))
+    for n in range(n_points):
+        if rigid[n]:
+            for i in range(3):
+                a = target[i, n] - centre[i]
+                for j in range(3):
+                    scatter[i, j] += a * (target[j, n] - centre[j])
+    eigen = np.linalg.eigvalsh(scatter)  # ascending
+    first = math.sqrt(max(eigen[2], 0.0))
+    second = math.sqrt(max(eigen[1], 0.0))
+    if first > 0.0:
+        return second / first
+    return 0.0
+
+
+@numba.njit(cache=True, nogil=True)
+def _solve(moments, rotation, translation):
+    """Kabsch fit from the weighted moments into ``rotation`` (3, 3) and ``translation`` (3,).
+
+    ``moments`` (16,): Σ w, Σ w x (3), Σ w y (3), Σ w x yᵀ (9, row-major),
+    with x the shifted frame points and y the shifted reference.
+    """
+    total = moments[0]
+    source_centre = np.empty(3)
+    target_centre = np.empty(3)
+    for i in range(3):
+        source_centre[i] = moments[1 + i] / total
+        target_centre[i] = moments[4 + i] / total
+    cross = np.empty((3, 3))  # H = Σ w (x - cx)(y - cy)ᵀ = Σ w x yᵀ - (Σ w x) cyᵀ
+    for i in range(3):
+        for j in range(3):
+            cross[i, j] = moments[7 + 3 * i + j] - moments[1 + i] * target_centre[j]
+    u, _, vt = np.linalg.svd(cross)
+    # R = V diag(1, 1, d) Uᵀ, d = sign det(V Uᵀ) (no reflections)
+    for i in range(3):
+        for j in range(3):
+            rotation[i, j] = vt[0, i] * u[j, 0] + vt[1, i] * u[j, 1] + vt[2, i] * u[j, 2]
+    det = (rotation[0, 0] * (rotation[1, 1] * rotation[2, 2] - rotation[1, 2] * rotation[2, 1])
+           - rotation[0, 1] * (rotation[1, 0] * rotation[2, 2] - rotation[1, 2] * rotation[2, 0])
+           + rotation[0, 2] * (rotation[1, 0] * rotation[2, 1] - rotation[1, 1] * rotation[2, 0]))
+    if det < 0.0:
+        for i in range(3):
+            for j in range(3):
+                rotation[i, j] -= 2.0 * vt[2, i] * u[j, 2]
+    for i in range(3):
+        translation[i] = target_centre[i] - (rotation[i, 0] * source_centre[0]
+                                             + rotation[i, 1] * source_centre[1]
+                                             + rotation[i, 2] * source_centre[2])
+
+
+#: Spread ratio below which the kernel does not decide collinearity itself.
+_DOUBTFUL_RATIO = 1e-6
+
+#: Taylor coefficients of cos(y) in z = y², (-1)^k / (2k)!, k = 0 … 11: on
+#: 0 ≤ y ≤ π/2 the first term left out is below 1e-19, so the sum is cos(y)
+#: to round-off (a few units in the last place).
+_COS_COEFFICIENTS = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(12))
+
+
+@numba.njit(cache=True, nogil=True)
+def _reweight(residuals, rigid, resolution, factor, half_power, weights, new_rigid):
+    """The weight rule into ``weights`` and ``new_rigid``; returns the size of the new rigid set.
+
+    As :func:`wcme.estimator._reweight`: ``x = max(e, resolution) / norm`` with
+    ``norm = ē / acos(√0.5) · π`` (``factor = 1 / norm``), rigid where
+    ``x < 0.5`` among the rigid points, ``w = cos^p(π x)`` there, else 0.
+    ``cos(π x)`` is its Taylor polynomial on ``[0, π/2]`` (exact to round-off;
+    a loop without branches or calls, which LLVM vectorises).
+    """
+    c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11 = _COS_COEFFICIENTS
+    count = 0
+    for n in range(residuals.shape[0]):
+        x = max(residuals[n], resolution) * factor
+        keep = rigid[n] & (x < 0.5)
+        y = math.pi * min(x, 0.5)
+        z = y * y
+        c = c0 + z * (c1 + z * (c2 + z * (c3 + z * (c4 + z * (c5 + z * (
+            c6 + z * (c7 + z * (c8 + z * (c9 + z * (c10 + z * c11))))))))))
+        weights[n] = c * c if keep else 0.0
+        new_rigid[n] = keep
+        count += np.int64(keep)
+    if half_power != 1.0:
+        for n in range(residuals.shape[0]):
+            weights[n] = weights[n] ** half_power
+    return count
+
+
+# Reassociating the sums lets LLVM vectorise this loop; it changes only the
+# rounding of the sums (as any other order of summation would).
+@numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
+def _moments(weights, source, target, moments):
+    """Σ w, Σ w x (3), Σ w y (3), Σ w x yᵀ (9, row-major) into ``moments`` (16,).
+
+    ``source`` and ``target`` are (3, N): the shifted frame and reference.
+    """
+    m0 = m1 = m2 = m3 = m4 = m5 = m6 = 0.0
+    m7 = m8 = m9 = m10 = m11 = m12 = m13 = m14 = m15 = 0.0
+    for n in range(weights.shape[0]):
+        w = weights[n]
+        a0, a1, a2 = w * source[0, n], w * source[1, n], w * source[2, n]
+        y0, y1, y2 = target[0, n], target[1, n], target[2, n]
+        m0 += w
+        m1 += a0
+        m2 += a1
+        m3 += a2
+        m4 += w * y0
+        m5 += w * y1
+        m6 += w * y2
+        m7 += a0 * y0
+        m8 += a0 * y1
+        m9 += a0 * y2
+        m10 += a1 * y0
+        m11 += a1 * y1
+        m12 += a1 * y2
+        m13 += a2 * y0
+        m14 += a2 * y1
+        m15 += a2 * y2
+    moments[0], moments[1], moments[2], moments[3] = m0, m1, m2, m3
+    moments[4], moments[5], moments[6], moments[7] = m4, m5, m6, m7
+    moments[8], moments[9], moments[10], moments[11] = m8, m9, m10, m11
+    moments[12], moments[13], moments[14], moments[15] = m12, m13, m14, m15
+
+
+@numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
+def _residuals(source, target, usable, rigid, rotation, translation, resolution, old, out):
+    """Residuals into ``out`` (0 where not usable).
+
+    Returns the largest change from ``old`` and Σ max(e, resolution) over the
+    rigid points.
+    """
+    n_points = source.shape[1]
+    change = 0.0
+    floored_sum = 0.0
+    r00, r01, r02 = rotation[0, 0], rotation[0, 1], rotation[0, 2]
+    r10, r11, r12 = rotation[1, 0], rotation[1, 1], rotation[1, 2]
+    r20, r21, r22 = rotation[2, 0], rotation[2, 1], rotation[2, 2]
+    t0, t1, t2 = translation[0], translation[1], translation[2]
+    for n in range(n_points):
+        x0, x1, x2 = source[0, n], source[1, n], source[2, n]
+        d0 = r00 * x0 + r01 * x1 + r02 * x2 + t0 - target[0, n]
+        d1 = r10 * x0 + r11 * x1 + r12 * x2 + t1 - target[1, n]
+        d2 = r20 * x0 + r21 * x1 + r22 * x2 + t2 - target[2, n]
+        value = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) if usable[n] else 0.0
+        out[n] = value
+        change = max(change, abs(value - old[n]))
+        floored_sum += max(value, resolution) if rigid[n] else 0.0
+    return change, floored_sum
+
+
+@numba.njit(cache=True, nogil=True)
+def wcme_frames(frames, missing, target, witnesses, floor, power, resolution, tol,
+                max_iterations, rotation_out, translation_out, weights_out, rigid_out,
+                residuals_out, iterations_out, converged_out, floor_hit_out, deferred_out):
+    """Fit every frame of a chunk with WCME (``solver="kabsch"``) into the ``*_out`` arrays.
+
+    Parameters
+    ----------
+    frames : (K, N, 3) float array, metres (missing points may hold anything)
+    missing : (K, N) bool array
+    target : (3, N) float array, the reference shifted by the centroid of its
+        finite points, 0 where not finite, metres
+    witnesses : (T, 3) int array, triangles of points proving a set holding
+        one is not collinear (:func:`wcme.estimator._witness_triangles`)
+    floor : (K,) int array, the smallest rigid set per frame
+    power, resolution, tol : float (resolution and tol in metres)
+    max_iterations : int
+    rotation_out (K, 3, 3), translation_out (K, 3), weights_out (K, N),
+    rigid_out (K, N) bool, residuals_out (K, N), iterations_out (K,),
+    converged_out (K,) bool, floor_hit_out (K,) bool, deferred_out (K,) bool
+        Written. A deferred frame (a changed rigid set near collinear, see
+        :func:`_collinear`) must be fitted again by the numpy path. The
+        caller adds the reference's shift to ``translation_out``; residuals
+        are 0 at missing points.
+    """
+    n_frames, n_points = frames.shape[0], frames.shape[1]
+    scale = _ACOS_SQRT_HALF / math.pi  # x = e / norm = e · scale / ē
+    half_power = power / 2.0
+    source = np.empty((3, n_points))
+    usable = np.empty(n_points, dtype=np.bool_)
+    weights = np.empty(n_points)
+    new_weights = np.empty(n_points)
+    rigid = np.empty(n_points, dtype=np.bool_)
+    new_rigid = np.empty(n_points, dtype=np.bool_)
+    residuals = np.empty(n_points)
+    new_residuals = np.empty(n_points)
+    moments = np.empty(16)
+    rotation = np.empty((3, 3))
+    translation = np.empty(3)
+    new_rotation = np.empty((3, 3))
+    new_translation = np.empty(3)
+    for f in range(n_frames):
+        # shift the frame by the centroid of its usable points
+        count = 0
+        shift = np.zeros(3)
+        for n in range(n_points):
+            usable[n] = not missing[f, n]
+            if usable[n]:
+                count += 1
+                for i in range(3):
+                    shift[i] += frames[f, n, i]
+        for i in range(3):
+            shift[i] /= count
+        for n in range(n_points):
+            for i in range(3):
+                source[i, n] = frames[f, n, i] - shift[i] if usable[n] else 0.0
+            weights[n] = 1.0 if usable[n] else 0.0
+            rigid[n] = usable[n]
+            residuals[n] = 0.0
+        # iteration 0: every usable point is rigid with weight 1
+        _moments(weights, source, target, moments)
+        _solve(moments, rotation, translation)
+        _, floored_sum = _residuals(source, target, usable, rigid, rotation, translation,
+                                    resolution, residuals, residuals)
+        iterations = 0
+        converged = False
+        floor_hit = False
+        deferred = False
+        for _ in range(max_iterations):
+            # 1. the weight rule (as wcme.estimator._reweight)
+            mean = floored_sum / max(count, 1)
+            new_count = _reweight(residuals, rigid, resolution, scale / mean, half_power,
+                                  new_weights, new_rigid)
+            changed = new_count < count
+            # 2. the floor on the rigid set (size, collinearity of a changed set)
+            if new_count < floor[f]:
+                floor_hit = converged = True
+                break
+            if changed and _collinear(target, new_rigid, witnesses) < 0:
+                deferred = True
+                break
+            # 3. the weighted fit and the residuals
+            _moments(new_weights, source, target, moments)
+            _solve(moments, new_rotation, new_translation)
+            change, floored_sum = _residuals(source, target, usable, new_rigid, new_rotation,
+                                             new_translation, resolution, residuals,
+                                             new_residuals)
+            rotation, new_rotation = new_rotation, rotation
+            translation, new_translation = new_translation, translation
+            residuals, new_residuals = new_residuals, residuals
+            weights, new_weights = new_weights, weights
+            rigid, new_rigid = new_rigid, rigid
+            count = new_count
+            iterations += 1
+            # 4. the stopping rule
+            if change <= tol and not changed:
+                converged = True
+                break
+        # back from shifted coordinates: t = t' - R b (the caller adds the reference shift)
+        for i in range(3):
+            for j in range(3):
+                rotation_out[f, i, j] = rotation[i, j]
+            translation_out[f, i] = translation[i] - (rotation[i, 0] * shift[0]
+                                                      + rotation[i, 1] * shift[1]
+                                                      + rotation[i, 2] * shift[2])
+        for n in range(n_points):
+            weights_out[f, n] = weights[n]
+            rigid_out[f, n] = rigid[n]
+            residuals_out[f, n] = residuals[n]
+        iterations_out[f] = iterations
+        converged_out[f] = converged
+        floor_hit_out[f] = floor_hit
+        deferred_out[f] = deferred
