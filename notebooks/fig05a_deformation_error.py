@@ -52,9 +52,8 @@ plotting.use_style()
 # for the paper's frame count (about twice the run time).
 
 # %%
-FRAMES_PER_SECOND = 100         # the paper: 200
-NOISE = 0.0002                  # m, per vertex and axis
-PAUSE_RESIDUAL = 0.0005         # m, mean displacement of the rest posture in the pauses
+SEQUENCE = talking_face.WORKBOOK_SEQUENCE  # shared by the Fig. 5-7 notebooks (the paper: 200 fps)
+FRAMES_PER_SECOND, NOISE, PAUSE_RESIDUAL = SEQUENCE["fps"], SEQUENCE["noise"], SEQUENCE["pause_residual"]
 PREDEFINED_REGIONS = ("forehead",)
 BROW_RAISES = (0.0, 0.0005, 0.001, 0.002)  # m, for the sensitivity of the forehead fit
 

@@ -38,9 +38,8 @@ plotting.use_style()
 # displacement is at least 80 % of that word's maximum.
 
 # %%
-FRAMES_PER_SECOND = 100         # the paper: 200 (about twice the run time)
-NOISE = 0.0002                  # m, per vertex and axis
-PAUSE_RESIDUAL = 0.0005         # m
+SEQUENCE = talking_face.WORKBOOK_SEQUENCE  # shared by the Fig. 5-7 notebooks (the paper: 200 fps)
+FRAMES_PER_SECOND, NOISE, PAUSE_RESIDUAL = SEQUENCE["fps"], SEQUENCE["noise"], SEQUENCE["pause_residual"]
 PEAK_FRACTION = 0.8             # "peak": true mean displacement >= this share of the word's maximum
 
 # %%

@@ -42,9 +42,8 @@ plotting.use_style()
 # difference is what the sensor noise and the compensation add.
 
 # %%
-FRAMES_PER_SECOND = 100         # the paper: 200 (about twice the run time)
-NOISE = 0.0002                  # m, per vertex and axis
-PAUSE_RESIDUAL = 0.0005         # m
+SEQUENCE = talking_face.WORKBOOK_SEQUENCE  # shared by the Fig. 5-7 notebooks (the paper: 200 fps)
+FRAMES_PER_SECOND, NOISE, PAUSE_RESIDUAL = SEQUENCE["fps"], SEQUENCE["noise"], SEQUENCE["pause_residual"]
 STATISTIC = "mean"              # how a vertex's distances are summarised over the frames
 MOUTH_REGIONS = ("lips",)       # the "mouth" of the headline numbers
 

@@ -46,9 +46,8 @@ plotting.use_style()
 # top of the k eigenvectors; its numbers are shown beside ours.
 
 # %%
-FRAMES_PER_SECOND = 100         # the paper: 200 (about twice the run time)
-NOISE = 0.0002                  # m, per vertex and axis
-PAUSE_RESIDUAL = 0.0005         # m
+SEQUENCE = talking_face.WORKBOOK_SEQUENCE  # shared by the Fig. 5-7 notebooks (the paper: 200 fps)
+FRAMES_PER_SECOND, NOISE, PAUSE_RESIDUAL = SEQUENCE["fps"], SEQUENCE["noise"], SEQUENCE["pause_residual"]
 CENTRE = False                  # our choice (see above); the other is shown too
 SHOWN_KS = (1, 2, 3, 8)         # the paper's panels
 K_MAX = 20                      # error curve from k = 0 to this

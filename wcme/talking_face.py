@@ -864,6 +864,13 @@ class TalkingFace:
         return np.linalg.norm(translation - self.translation, axis=1)
 
 
+#: The counting sequence that the Fig. 5a, 5b, 6 and 7 notebooks share, so they
+#: analyse the same frames: 100 frames per second (half the paper's 200, to keep
+#: each notebook fast), 0.2 mm sensor noise per axis, pauses settling 0.5 mm off
+#: neutral. ``make_sequence(rng, **WORKBOOK_SEQUENCE)``.
+WORKBOOK_SEQUENCE = dict(fps=100, noise=0.0002, pause_residual=0.0005)
+
+
 def make_sequence(rng: np.random.Generator, *, fps: float = 200.0, noise: float = 0.0002,
                   spacing: float = 0.0055, layout: FaceLayout | None = None, maxima=None,
                   pause: float = 1.0, pause_residual: float = 0.0005,
