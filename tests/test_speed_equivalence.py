@@ -106,7 +106,11 @@ def test_near_collinear_sets_give_the_numpy_result_with_numba():
         warnings.simplefilter("ignore", wcme.ConvergenceWarning)
         compiled = wcme.estimate(ref, frames, min_rigid=3, backend="numba")
         pool = wcme.estimate(ref, frames, min_rigid=3, backend="numpy")
+        loop = reference.estimate(ref, frames, min_rigid=3)
     assert_same_estimate(compiled, pool, atol=1e-12)
+    # A slanted line is caught as collinear like an axis-aligned one (floor hit).
+    assert loop.floor_hit.tolist() == [True, False, True]
+    assert_same_estimate(pool, loop)
     for name in ("rotation", "translation", "residuals") + FIELDS:  # frames 0, 2: handed back
         np.testing.assert_array_equal(getattr(compiled, name)[[0, 2]],
                                       getattr(pool, name)[[0, 2]], err_msg=name)

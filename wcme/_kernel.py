@@ -14,7 +14,7 @@ with every per-iteration pass over the points in three tight loops:
    (the mean ``ē`` of the next re-weighting).
 
 The floor on the size of the rigid set is checked here; a changed rigid set
-that might be collinear (no witness triangle, spread ratio below 1e-6) is
+that might be collinear (no witness triangle, spread ratio below 1e-4) is
 not decided here: the frame is handed back and :func:`wcme.estimate` fits
 it again with the numpy path, which decides with
 :func:`wcme.rigid.spread_ratio` exactly as :mod:`wcme.reference` does.
@@ -130,7 +130,7 @@ def _solve(moments, rotation, translation):
 
 
 #: Spread ratio below which the kernel does not decide collinearity itself.
-_DOUBTFUL_RATIO = 1e-6
+_DOUBTFUL_RATIO = 1e-4  # a margin above wcme.rigid.DEGENERACY_RATIO (1e-6)
 
 #: Taylor coefficients of cos(y) in z = y², (-1)^k / (2k)!, k = 0 … 11: on
 #: 0 ≤ y ≤ π/2 the first term left out is below 1e-19, so the sum is cos(y)

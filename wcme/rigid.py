@@ -24,8 +24,12 @@ from scipy.spatial.transform import Rotation
 SOLVERS = ("kabsch", "linearised")
 
 #: Relative size of the second singular value of a point set below which the
-#: set is taken as collinear (or a single point).
-DEGENERACY_RATIO = 1e-9
+#: set is taken as collinear (or a single point). :func:`spread_ratio` takes
+#: the square root of an eigenvalue ratio, so it cannot resolve ratios below
+#: about 1e-8; the limit sits well above that, where points within a
+#: millionth of the set's size of a line leave the rotation about that line
+#: undetermined in practice.
+DEGENERACY_RATIO = 1e-6
 
 
 def weighted_centroids(points, weights):
