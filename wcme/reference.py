@@ -27,7 +27,7 @@ from scipy.spatial.transform import Rotation
 
 from . import rigid as _rigid
 from .estimator import ConvergenceWarning, _reweight
-from .baselines import MAD_FACTOR, _result
+from .baselines import MAD_FACTOR, _frame_chunks, _random_subsets, _result
 from .motion import MotionEstimate, nan_where_missing, prepare_inputs, resolve_count
 
 
@@ -205,38 +205,9 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
 # ---------------------------------------------------------------------------
 
 
-def _random_subsets(rng, usable, n_sets, size):
-    """Indices (F, S, size) of random distinct usable points per frame and set."""
-    keys = rng.random((usable.shape[0], n_sets, usable.shape[1]))
-    keys[~np.broadcast_to(usable[:, None, :], keys.shape)] = np.inf
-    return np.argpartition(keys, size - 1, axis=2)[..., :size]
-
-
-def _frame_chunks(n_frames, per_frame_cost, budget=4_000_000):
-    step = max(1, int(budget // max(per_frame_cost, 1)))
-    for start in range(0, n_frames, step):
-        yield slice(start, min(start + step, n_frames))
-
-
 def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: float | None = None,
                threshold_factor: float = 2.5) -> MotionEstimate:
-    """RANSAC over minimal 3-point sets, then least squares on the best set's inliers.
-
-    Parameters
-    ----------
-    reference : (N, 3) array, metres
-    frames : (F, N, 3) array or (N, 3), metres
-    rng : numpy.random.Generator, optional
-        Draws the minimal sets; ``numpy.random.default_rng(0)`` if not given,
-        so results are reproducible.
-    n_trials : int
-        Minimal sets tried per frame.
-    threshold : float, metres, optional
-        Inlier distance. By default it is set per frame from the data:
-        ``threshold_factor`` times the least-median-of-squares scale
-        ``1.4826 (1 + 5/(n - 3)) · min over sets of median(e)``.
-    threshold_factor : float
-    """
+    """The first version of :func:`wcme.baselines.fit_ransac` (same parameters, same draws)."""
     rng = np.random.default_rng(0) if rng is None else rng
     if int(n_trials) < 1:
         raise ValueError(f"n_trials={n_trials!r} must be at least 1")
@@ -291,26 +262,7 @@ def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: f
 
 def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 10,
             max_steps: int = 50) -> MotionEstimate:
-    """Least trimmed squares: the fit whose ``h`` smallest squared residuals sum least.
-
-    Runs concentration steps (fit on the ``h`` points with the smallest
-    residuals, repeat until the set stops changing) from the all-points fit
-    and from ``n_starts`` random minimal 3-point fits, and keeps the best.
-
-    Parameters
-    ----------
-    reference : (N, 3) array, metres
-    frames : (F, N, 3) array or (N, 3), metres
-    rng : numpy.random.Generator, optional
-        Draws the random starts; ``numpy.random.default_rng(0)`` if not given.
-    keep : float in (0, 1]
-        ``h = ceil(keep · usable points)``, at least 3 (0.5: the highest
-        breakdown point).
-    n_starts : int
-        Random starts besides the all-points fit.
-    max_steps : int
-        Cap on concentration steps per start.
-    """
+    """The first version of :func:`wcme.baselines.fit_lts` (same parameters, same draws)."""
     rng = np.random.default_rng(0) if rng is None else rng
     if not 0 < keep <= 1:
         raise ValueError(f"keep={keep!r} must be a fraction in (0, 1]")
