@@ -181,3 +181,28 @@ def load_clip(name: str, *, download: bool = True) -> Capture:
     Capture of 41 markers in metres at 60 Hz.
     """
     return read_capture(fetch(name, download=download))
+
+
+#: The real datasets a notebook can require, by name, and the files each needs.
+DATASETS = {"animface": tuple(ANIMFACE_FILES)}
+
+
+def missing_reason(dataset: str) -> str | None:
+    """Why a dataset cannot be used here, in one line, or None when every file is available locally.
+
+    Never downloads. A notebook that needs the data (its metadata says
+    ``wcme: requires_data: [...]``) is skipped with this reason when it is not None.
+
+    Parameters
+    ----------
+    dataset : str
+        A key of :data:`DATASETS` (``"animface"``).
+    """
+    if dataset not in DATASETS:
+        raise ValueError(f"{dataset!r} is not a dataset of the workbook; use one of {', '.join(DATASETS)}")
+    missing = [name for name in DATASETS[dataset] if find_local(name) is None]
+    if not missing:
+        return None
+    return (f"{dataset} data not found ({', '.join(missing)}): put the files in a folder and set "
+            f"{ENV_VAR} to it, or place them in ../shared/data/{dataset} beside the repository "
+            f"(sources and hashes: wcme.datasets; e.g. {url(missing[0])})")
