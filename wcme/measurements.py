@@ -52,3 +52,40 @@ def load(folder: Path | None = None) -> dict[str, dict]:
     """Every notebook's recorded numbers: ``{notebook stem: {name: value}}``."""
     folder = FOLDER if folder is None else Path(folder)
     return {path.stem: json.loads(path.read_text()) for path in sorted(folder.glob("*.json"))}
+
+
+def findings(notebook: str, template: str, folder: Path | None = None):
+    """A notebook's closing "what we found", with every number filled in from its recordings.
+
+    ``template`` is Markdown with :meth:`str.format` fields naming recorded
+    values (``{wcme_mean_deg:.3f}``, nested: ``{clips[jaw]:.2f}``), so no
+    number in the text is typed by hand: re-running the notebook re-renders
+    the text from what it measured.
+
+    Parameters
+    ----------
+    notebook : str
+        The notebook's file stem, whose ``figures/measurements/<stem>.json`` is read.
+    template : str
+        Markdown text with format fields.
+
+    Returns
+    -------
+    IPython.display.Markdown, shown as formatted text by Jupyter.
+
+    Raises
+    ------
+    KeyError
+        A field names a value the notebook has not recorded; the message lists what it has.
+    """
+    from IPython.display import Markdown
+
+    values = load(folder).get(notebook)
+    if values is None:
+        raise KeyError(f"notebook {notebook!r} has recorded nothing yet; call measurements.record first")
+    try:
+        text = template.format(**values)
+    except KeyError as error:
+        raise KeyError(f"{notebook} has not recorded {error.args[0]!r}; recorded: "
+                       f"{', '.join(sorted(values))}") from None
+    return Markdown(text.strip())
