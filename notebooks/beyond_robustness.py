@@ -17,9 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-import wcme
-from wcme import measurements, plotting, robustness
-from wcme.paths import figure_path, relative
+from wcme import measurements, plotting, robustness, workbook
 
 RANDOM_SEED = 6
 rng = np.random.default_rng(RANDOM_SEED)
@@ -111,8 +109,7 @@ runs = robustness.run_study(rng, design, progress=SHOW_PROGRESS)
 summary = robustness.summarise(runs)
 
 # %%
-robustness.rounded(summary).to_csv(figure_path("beyond_robustness", ".csv"), index=False)
-print(f"saved {relative(figure_path('beyond_robustness', '.csv'))}: median, min and max over seeds")
+workbook.save_table(robustness.rounded(summary), "beyond_robustness", index=False)
 
 # %% [markdown]
 # ## Error relative to the oracle, one factor at a time
@@ -391,10 +388,4 @@ measurements.record(
 #   already at the paper's setting.
 
 # %%
-# NBVAL_IGNORE_OUTPUT
-import platform  # noqa: E402
-
-import scipy  # noqa: E402
-
-print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-      f"pandas {pd.__version__}, wcme {wcme.__version__}")
+workbook.print_versions()

@@ -15,9 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-import wcme
-from wcme import claims, measurements, plotting
-from wcme.paths import figure_path, relative
+from wcme import claims, measurements, plotting, workbook
 
 RANDOM_SEED = 0  # nothing here is random; kept for the common skeleton
 rng = np.random.default_rng(RANDOM_SEED)
@@ -57,9 +55,8 @@ for notebook, values in recorded.items():
 
 # %%
 table = claims.ledger(recorded)
-table[list(claims.COLUMNS)].to_csv(figure_path("claims", ".csv"), index=False)
-figure_path("claims", ".md").write_text(claims.to_markdown(table))
-print(f"saved {relative(figure_path('claims', '.csv'))} and {relative(figure_path('claims', '.md'))}")
+workbook.save_table(table[list(claims.COLUMNS)], "claims", index=False)
+workbook.save_text(claims.to_markdown(table), "claims", ".md")
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -162,10 +159,4 @@ for verdict in ("differs", "partly"):
 #   `figures/claims.csv` and `figures/claims.md`.
 
 # %%
-# NBVAL_IGNORE_OUTPUT
-import platform  # noqa: E402
-
-import scipy  # noqa: E402
-
-print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-      f"pandas {pd.__version__}, wcme {wcme.__version__}")
+workbook.print_versions()

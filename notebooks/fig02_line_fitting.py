@@ -14,9 +14,7 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-import wcme
-from wcme import linefit, measurements, plotting
-from wcme.paths import figure_path, relative
+from wcme import linefit, measurements, plotting, workbook
 
 RANDOM_SEED = 2
 rng = np.random.default_rng(RANDOM_SEED)
@@ -214,8 +212,7 @@ setup_curves = linefit.compare_setups(rng, outlier_counts=(5, 10, 20), n_iterati
                                       n_trials=N_TRIALS, n_points=N_POINTS, noise=NOISE,
                                       outlier_offset=OUTLIER_OFFSET)
 setups = linefit.ordering_table(setup_curves)
-setups.to_csv(figure_path("fig02_line_fitting_setups", ".csv"), float_format="%.5g")
-print(f"saved {relative(figure_path('fig02_line_fitting_setups', '.csv'))}")
+workbook.save_table(setups, "fig02_line_fitting_setups", float_format="%.5g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -292,11 +289,4 @@ measurements.record(
 #   point.
 
 # %%
-# NBVAL_IGNORE_OUTPUT
-import platform  # noqa: E402
-
-import pandas  # noqa: E402
-import scipy  # noqa: E402
-
-print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-      f"pandas {pandas.__version__}, wcme {wcme.__version__}")
+workbook.print_versions()

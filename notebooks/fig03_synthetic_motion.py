@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import wcme
-from wcme import measurements, plotting, synthetic
+from wcme import measurements, plotting, synthetic, workbook
 
 RANDOM_SEED = 3
 rng = np.random.default_rng(RANDOM_SEED)
@@ -112,10 +112,7 @@ for axis, ax in enumerate(axes[:3]):
 ax = axes[3]
 for axis, colour in zip(range(3), ("tab:blue", "tab:orange", "tab:purple")):
     ax.plot(frame, errors.iloc[:, axis], color=colour, lw=0.8, label=f"|error| rot {'xyz'[axis]}")
-twin = ax.twinx()
-twin.fill_between(frame, sequence.amplitude * 1e3, color=plotting.COLORS["deformation"], alpha=0.2)
-twin.set_ylabel("deformation [mm]", color=plotting.COLORS["deformation"])
-twin.grid(False)
+plotting.deformation_axis(ax, frame, sequence.amplitude * 1e3, ylabel="deformation [mm]")
 plotting.decorate(ax, xlabel="frame", ylabel="|error| [deg]")
 ax.legend(fontsize=8, ncol=3, loc="upper left")
 fig.suptitle("Fig. 3b: applied (blue) and WCME-estimated (red) rotation, axes phase-shifted")
@@ -166,10 +163,4 @@ measurements.record(
 #   paper's Table 1, is in `table1_synthetic_errors`.
 
 # %%
-# NBVAL_IGNORE_OUTPUT
-import platform  # noqa: E402
-
-import scipy  # noqa: E402
-
-print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-      f"wcme {wcme.__version__}")
+workbook.print_versions()

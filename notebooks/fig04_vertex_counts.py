@@ -14,8 +14,7 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-import wcme
-from wcme import measurements, plotting, synthetic
+from wcme import measurements, plotting, synthetic, workbook
 
 RANDOM_SEED = 3
 rng = np.random.default_rng(RANDOM_SEED)
@@ -73,10 +72,7 @@ by_frame.plot(frame, used, color=plotting.COLORS["applied"], lw=1.2, label="vert
 by_frame.axhline(rigid_count, color="k", ls="--", lw=1, label=f"truly rigid vertices ({rigid_count})")
 by_frame.axhline(len(sequence.flexible), color="0.5", ls=":", lw=1,
                  label=f"all vertices ({len(sequence.flexible)})")
-twin = by_frame.twinx()
-twin.plot(frame, sequence.amplitude * 1e3, color=plotting.COLORS["deformation"], lw=1.5)
-twin.set_ylabel("deformation amplitude [mm]", color=plotting.COLORS["deformation"])
-twin.grid(False)
+plotting.deformation_axis(by_frame, frame, sequence.amplitude * 1e3, fill=False)
 plotting.decorate(by_frame, title="(a) vertices used per frame (blue), deformation (green)", xlabel="frame",
                   ylabel="vertices used", ylim=(0, 680), legend=False)
 by_frame.legend(loc="lower left", fontsize=8)
@@ -145,10 +141,4 @@ measurements.record(
 #   noise give, not a property of the method.
 
 # %%
-# NBVAL_IGNORE_OUTPUT
-import platform  # noqa: E402
-
-import scipy  # noqa: E402
-
-print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-      f"wcme {wcme.__version__}")
+workbook.print_versions()

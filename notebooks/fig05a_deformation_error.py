@@ -15,8 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-import wcme
-from wcme import baselines, deformation, measurements, plotting, talking_face
+from wcme import baselines, deformation, measurements, plotting, talking_face, workbook
 
 RANDOM_SEED = 5
 rng = np.random.default_rng(RANDOM_SEED)
@@ -92,7 +91,7 @@ plotting.savefig("fig05a_deformation_error_face");
 # Both fits map every frame onto frame 0; WCME with the paper's settings.
 
 # %%
-compensated = talking_face.analyse(sequence, predefined_regions=PREDEFINED_REGIONS)
+compensated = deformation.analyse(sequence, predefined_regions=PREDEFINED_REGIONS)
 print(f"WCME: {int((~compensated.wcme.converged).sum())} frames hit the iteration cap, "
       f"{int(compensated.wcme.floor_hit.sum())} hit the rigid-set floor")
 
@@ -245,10 +244,4 @@ measurements.record(
 #   rest posture) and are not a reproduction of the paper's capture.
 
 # %%
-# NBVAL_IGNORE_OUTPUT
-import platform  # noqa: E402
-
-import scipy  # noqa: E402
-
-print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-      f"wcme {wcme.__version__}")
+workbook.print_versions()

@@ -15,8 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-import wcme
-from wcme import measurements, plotting, talking_face
+from wcme import deformation, measurements, plotting, talking_face, workbook
 
 RANDOM_SEED = 5
 rng = np.random.default_rng(RANDOM_SEED)
@@ -46,7 +45,7 @@ PEAK_FRACTION = 0.8             # "peak": true mean displacement >= this share o
 sequence = talking_face.make_sequence(rng, fps=FRAMES_PER_SECOND, noise=NOISE,
                                       pause_residual=PAUSE_RESIDUAL)
 face = sequence.face
-compensated = talking_face.analyse(sequence)
+compensated = deformation.analyse(sequence)
 result = compensated.wcme
 print(f"{face.n_vertices} vertices, {sequence.n_frames} frames at {sequence.fps:g} fps")
 
@@ -75,10 +74,7 @@ plotting.mark_onsets(count_ax, sequence.word_onsets / sequence.fps, sequence.wor
 plotting.decorate(count_ax, xlabel="time [s]", ylabel="vertices used")
 count_ax.set_ylim(top=face.n_vertices * 1.06)
 count_ax.legend(fontsize=8, loc="upper center", ncol=4)
-twin = count_ax.twinx()
-twin.fill_between(time_s, true_mean_mm, color=plotting.COLORS["deformation"], alpha=0.2)
-twin.set_ylabel("true mean deformation [mm]", color=plotting.COLORS["deformation"])
-twin.grid(False)
+plotting.deformation_axis(count_ax, time_s, true_mean_mm, ylabel="true mean deformation [mm]")
 panels = [(most_in_pause, f"most used in a pause (t = {time_s[most_in_pause]:.2f} s)"),
           (fewest, f"fewest used (t = {time_s[fewest]:.2f} s)")]
 vertices_cm = face.vertices * 100
@@ -170,10 +166,4 @@ measurements.record(
 #   (compare `fig06_deformation_map`).
 
 # %%
-# NBVAL_IGNORE_OUTPUT
-import platform  # noqa: E402
-
-import scipy  # noqa: E402
-
-print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-      f"wcme {wcme.__version__}")
+workbook.print_versions()

@@ -15,9 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-import wcme
-from wcme import deformation, measurements, plotting, talking_face
-from wcme.paths import figure_path, relative
+from wcme import deformation, measurements, plotting, talking_face, workbook
 
 RANDOM_SEED = 5
 rng = np.random.default_rng(RANDOM_SEED)
@@ -51,7 +49,7 @@ MOUTH_REGIONS = ("lips",)       # the "mouth" of the headline numbers
 sequence = talking_face.make_sequence(rng, fps=FRAMES_PER_SECOND, noise=NOISE,
                                       pause_residual=PAUSE_RESIDUAL)
 face = sequence.face
-compensated = talking_face.analyse(sequence)
+compensated = deformation.analyse(sequence)
 print(f"{face.n_vertices} vertices, {sequence.n_frames} frames at {sequence.fps:g} fps")
 
 # %% [markdown]
@@ -90,8 +88,7 @@ regions = pd.DataFrame({
     "true mean level": truth["mean"], "true max level": truth["max"],
     "mean distance [mm]": in_mm["mean"],
 }).sort_values("mean level", ascending=False)
-regions.to_csv(figure_path("fig06_deformation_map", ".csv"), float_format="%.4g")
-print("wrote", relative(figure_path("fig06_deformation_map", ".csv")))
+workbook.save_table(regions, "fig06_deformation_map", float_format="%.4g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -158,10 +155,4 @@ measurements.record(
 #   `figures/fig06_deformation_map.csv`.
 
 # %%
-# NBVAL_IGNORE_OUTPUT
-import platform  # noqa: E402
-
-import scipy  # noqa: E402
-
-print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-      f"wcme {wcme.__version__}")
+workbook.print_versions()

@@ -15,8 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-import wcme
-from wcme import deformation, measurements, plotting, talking_face
+from wcme import deformation, measurements, plotting, talking_face, workbook
 
 RANDOM_SEED = 5
 rng = np.random.default_rng(RANDOM_SEED)
@@ -62,7 +61,7 @@ SENSITIVITY_K_MAX = 10
 sequence = talking_face.make_sequence(rng, fps=FRAMES_PER_SECOND, noise=NOISE,
                                       pause_residual=PAUSE_RESIDUAL)
 face = sequence.face
-compensated = talking_face.analyse(sequence)
+compensated = deformation.analyse(sequence)
 measured = compensated.deformation
 print(f"{face.n_vertices} vertices, {sequence.n_frames} frames at {sequence.fps:g} fps")
 
@@ -243,10 +242,4 @@ measurements.record(
 #   and both first drop below 0.3 mm at k = 51.
 
 # %%
-# NBVAL_IGNORE_OUTPUT
-import platform  # noqa: E402
-
-import scipy  # noqa: E402
-
-print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-      f"wcme {wcme.__version__}")
+workbook.print_versions()

@@ -15,10 +15,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-import wcme
-from wcme import datasets, deformation, headpose, measurements, plotting
+from wcme import datasets, deformation, headpose, measurements, plotting, workbook
 from wcme.capture import marker_layout_triangles
-from wcme.paths import figure_path, relative
+from wcme.paths import relative
 
 RANDOM_SEED = 5
 rng = np.random.default_rng(RANDOM_SEED)  # nothing here is random; kept for the skeleton
@@ -117,7 +116,7 @@ summary = pd.concat({
     clip: headpose.compare_methods(results[clip], captures[clip].frame_rate, against="predefined",
                                    cutoff_hz=JITTER_CUTOFF_HZ, collapse_degrees=COLLAPSE_DEGREES)
     for clip in CLIPS}, names=["clip", "method"])
-summary.to_csv(figure_path("real_animface_markers", ".csv"), float_format="%.6g")
+workbook.save_table(summary, "real_animface_markers", float_format="%.6g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -448,10 +447,4 @@ print(relative(saved))
 #   energy) is the jaw opening: the chin and lower lip moving down.
 
 # %%
-# NBVAL_IGNORE_OUTPUT
-import platform  # noqa: E402
-
-import scipy  # noqa: E402
-
-print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-      f"pandas {pd.__version__}, wcme {wcme.__version__}")
+workbook.print_versions()

@@ -15,9 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-import wcme
-from wcme import measurements, plotting, synthetic
-from wcme.paths import figure_path, relative
+from wcme import measurements, plotting, synthetic, workbook
 
 RANDOM_SEED = 1
 rng = np.random.default_rng(RANDOM_SEED)
@@ -90,9 +88,8 @@ print(int(runs[runs.method == "wcme"].not_converged.sum() / 2))
 
 # %%
 table1 = synthetic.table1_beside_paper(summary)
-table1.set_axis([f"{statistic} {name}" for statistic, name in table1.columns], axis=1).to_csv(
-    figure_path("table1_synthetic_errors", ".csv"), float_format="%.6g")
-print(f"saved {relative(figure_path('table1_synthetic_errors', '.csv'))}")
+workbook.save_table(table1.set_axis([f"{statistic} {name}" for statistic, name in table1.columns], axis=1),
+                    "table1_synthetic_errors", float_format="%.6g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -119,8 +116,7 @@ print(f"rows within {RATIO_LIMIT}x of the oracle: mean {within['mean'].sum()} of
 methods_mean = synthetic.methods_table(summary, statistic="mean")
 methods_max = synthetic.methods_table(summary, statistic="max")
 methods_csv = summary.reset_index()
-methods_csv.to_csv(figure_path("table1_synthetic_errors_methods", ".csv"), index=False, float_format="%.6g")
-print(f"saved {relative(figure_path('table1_synthetic_errors_methods', '.csv'))}")
+workbook.save_table(methods_csv, "table1_synthetic_errors_methods", index=False, float_format="%.6g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -186,10 +182,7 @@ ax = axes[0, 0]
 for name in ("all_points", "oracle", "wcme"):
     ax.plot(per_frame.index, per_frame[name], color=plotting.COLORS[name], lw=0.8 if name != "wcme" else 1.2,
             label=names[name], zorder=3 if name == "wcme" else 2)
-twin = ax.twinx()
-twin.fill_between(per_frame.index, per_frame.amplitude_mm, color=plotting.COLORS["deformation"], alpha=0.2)
-twin.set_ylabel("deformation amplitude [mm]", color=plotting.COLORS["deformation"])
-twin.grid(False)
+plotting.deformation_axis(ax, per_frame.index, per_frame.amplitude_mm)
 plotting.decorate(ax, title="(a) rotation error per frame", xlabel="frame",
                   ylabel="rotation error [deg]", yscale="log")
 ax.legend(fontsize=8, loc="upper left")
@@ -209,10 +202,7 @@ columns = [c for c in composition.columns if c.endswith("used") and c != "used"]
 colours = [plotting.COLORS["rigid"], "#fdd0a2", "#fdae6b", "#f16913", "#d94801", "#7f2704"]
 ax.stackplot(composition.index, *[composition[c] for c in columns], labels=columns, colors=colours)
 ax.axhline(sequence.rigid_mask.sum(), color="k", ls="--", lw=1, label="truly rigid vertices")
-twin = ax.twinx()
-twin.plot(composition.index, composition.amplitude_mm, color=plotting.COLORS["deformation"], lw=1)
-twin.set_ylabel("deformation amplitude [mm]", color=plotting.COLORS["deformation"])
-twin.grid(False)
+plotting.deformation_axis(ax, composition.index, composition.amplitude_mm, fill=False, lw=1)
 plotting.decorate(ax, title="(c) vertices WCME uses, by offset (σ = 1 mm)", xlabel="frame",
                   ylabel="vertices used", legend=False)
 ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.12))
@@ -307,8 +297,7 @@ groups = {
 }
 variants = {label: options for group in groups.values() for label, options in group.items()}
 sensitivity_table = synthetic.sensitivity(rng, variants, n_frames=SENSITIVITY_FRAMES, **SEQUENCE_OPTIONS)
-sensitivity_table.to_csv(figure_path("table1_synthetic_errors_sensitivity", ".csv"), float_format="%.6g")
-print(f"saved {relative(figure_path('table1_synthetic_errors_sensitivity', '.csv'))}")
+workbook.save_table(sensitivity_table, "table1_synthetic_errors_sensitivity", float_format="%.6g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -431,10 +420,4 @@ measurements.record(
 #   and report both.
 
 # %%
-# NBVAL_IGNORE_OUTPUT
-import platform  # noqa: E402
-
-import scipy  # noqa: E402
-
-print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-      f"pandas {pd.__version__}, wcme {wcme.__version__}")
+workbook.print_versions()

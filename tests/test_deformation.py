@@ -1,13 +1,15 @@
 """Deformation analysis: compensation, distances, the deformation map, basis shapes."""
+
 import numpy as np
 import pandas as pd
 import pytest
-from hypothesis import given, settings, strategies as st
+from conftest import move, random_rigid
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import wcme
 from wcme import deformation as dm
 from wcme import talking_face as tf
-from conftest import move, random_rigid
 
 
 @pytest.fixture(scope="module")
@@ -25,6 +27,7 @@ def low_rank_sequence(rng, n_frames=40, n_points=30, rank=4):
 
 
 # --- compensation and distances ------------------------------------------------------------
+
 
 def test_compensation_of_a_known_rigid_motion_is_exact_without_noise(rng):
     face = tf.make_face(spacing=0.008)
@@ -55,7 +58,7 @@ def test_compensated_deformation_rejects_a_foreign_reference(rng):
 
 def test_distances_are_vertex_lengths_and_skip_missing():
     deformation = np.zeros((2, 3, 3))
-    deformation[0, 0] = [0.003, 0.004, 0.0]      # 5 mm
+    deformation[0, 0] = [0.003, 0.004, 0.0]  # 5 mm
     deformation[1, 2] = [0.0, 0.0, 0.002]
     deformation[1, 1] = np.nan
     distances = dm.vertex_distances(deformation)
@@ -68,6 +71,7 @@ def test_distances_are_vertex_lengths_and_skip_missing():
 
 
 # --- the deformation map ---------------------------------------------------------------------
+
 
 def test_deformation_map_is_highest_where_the_articulation_moves_most(talking):
     sequence, deformation = talking
@@ -89,10 +93,12 @@ def test_deformation_map_statistics_and_units():
     deformation = np.zeros((4, 2, 3))
     deformation[:, 0, 0] = [0.001, 0.001, 0.001, 0.005]
     np.testing.assert_allclose(dm.deformation_map(deformation, normalise=False), [0.002, 0.0])
-    np.testing.assert_allclose(dm.deformation_map(deformation, statistic="max", normalise=False),
-                               [0.005, 0.0])
-    np.testing.assert_allclose(dm.deformation_map(deformation, statistic="rms", normalise=False),
-                               [np.sqrt((3e-6 + 25e-6) / 4), 0.0])
+    np.testing.assert_allclose(
+        dm.deformation_map(deformation, statistic="max", normalise=False), [0.005, 0.0]
+    )
+    np.testing.assert_allclose(
+        dm.deformation_map(deformation, statistic="rms", normalise=False), [np.sqrt((3e-6 + 25e-6) / 4), 0.0]
+    )
     with pytest.raises(ValueError, match="statistic"):
         dm.deformation_map(deformation, statistic="median")
     with pytest.raises(ValueError, match="zero everywhere"):
@@ -109,6 +115,7 @@ def test_region_summary_checks_mask_shapes():
 
 # --- basis shapes ------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("centre", [False, True])
 def test_reconstruction_error_falls_with_k_and_is_zero_at_full_rank(rng, centre):
     deformation = low_rank_sequence(rng) + rng.normal(scale=2e-4, size=(40, 30, 3))
@@ -117,13 +124,13 @@ def test_reconstruction_error_falls_with_k_and_is_zero_at_full_rank(rng, centre)
     assert errors.index[0] == 0 and errors.index[-1] == basis.shapes.shape[0]
     assert np.all(np.diff(errors.to_numpy()) <= 1e-15)
     assert errors.iloc[-1] < 1e-15
-    assert errors.iloc[0] > 5 * errors.iloc[5]       # rank 4 (+1 for an offset), then noise
+    assert errors.iloc[0] > 5 * errors.iloc[5]  # rank 4 (+1 for an offset), then noise
     np.testing.assert_allclose(basis.explained_variance_ratio.sum(), 1.0)
     np.testing.assert_allclose(basis.reconstruct(0), np.broadcast_to(basis.mean, deformation.shape))
 
 
 def test_centring_puts_the_mean_in_the_basis(rng):
-    deformation = low_rank_sequence(rng) + 0.002          # a constant offset on every vertex
+    deformation = low_rank_sequence(rng) + 0.002  # a constant offset on every vertex
     plain, centred = dm.basis_shapes(deformation), dm.basis_shapes(deformation, centre=True)
     np.testing.assert_allclose(centred.mean, deformation.mean(axis=0))
     assert np.abs(plain.mean).max() == 0.0
@@ -133,10 +140,11 @@ def test_centring_puts_the_mean_in_the_basis(rng):
     assert dm.reconstruction_error(deformation, plain, [4]).iloc[0] > 1e-6
 
 
-@pytest.mark.parametrize("n_frames", [20, 200])       # wide and tall matrices
+@pytest.mark.parametrize("n_frames", [20, 200])  # wide and tall matrices
 def test_gram_route_agrees_with_the_svd(rng, n_frames):
-    deformation = low_rank_sequence(rng, n_frames=n_frames, n_points=20, rank=6) \
-        + rng.normal(scale=1e-4, size=(n_frames, 20, 3))
+    deformation = low_rank_sequence(rng, n_frames=n_frames, n_points=20, rank=6) + rng.normal(
+        scale=1e-4, size=(n_frames, 20, 3)
+    )
     exact = dm.basis_shapes(deformation)
     fast = dm.basis_shapes(deformation, method="gram")
     rank = fast.shapes.shape[0]
@@ -161,19 +169,20 @@ def test_basis_shapes_reject_missing_points_and_bad_k(rng):
 
 
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), rank=st.integers(1, 6),
-       threshold_mm=st.floats(0.01, 2.0))
+@given(seed=st.integers(0, 2**32 - 1), rank=st.integers(1, 6), threshold_mm=st.floats(0.01, 2.0))
 def test_first_k_below_matches_a_scan_of_every_k(seed, rank, threshold_mm):
     rng = np.random.default_rng(seed)
-    deformation = low_rank_sequence(rng, n_frames=15, n_points=8, rank=rank) \
-        + rng.normal(scale=1e-4, size=(15, 8, 3))
+    deformation = low_rank_sequence(rng, n_frames=15, n_points=8, rank=rank) + rng.normal(
+        scale=1e-4, size=(15, 8, 3)
+    )
     basis = dm.basis_shapes(deformation)
     errors = dm.reconstruction_error(deformation, basis)
     threshold = threshold_mm * 1e-3
     expected = int(errors.index[np.argmax(errors.to_numpy() < threshold)])
     assert dm.first_k_below(deformation, basis, threshold) == expected
-    np.testing.assert_allclose(dm.reconstruction_error_at(deformation, basis, expected),
-                               errors[expected], rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(
+        dm.reconstruction_error_at(deformation, basis, expected), errors[expected], rtol=1e-12, atol=1e-18
+    )
     with pytest.raises(ValueError, match="threshold"):
         dm.first_k_below(deformation, basis, 0.0)
 

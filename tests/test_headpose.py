@@ -1,14 +1,15 @@
 """Head-pose comparison helpers: angles between estimates, jitter, the loop without a floor."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import move, random_rigid
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import wcme
-from conftest import move, random_rigid
 from wcme import headpose
 from wcme.baselines import fit_all_points
 
@@ -17,8 +18,7 @@ def test_rotation_angle_between_known_rotations():
     angles = np.radians([0, 10, 90, 180])
     first = Rotation.from_rotvec(angles[:, None] * [0.0, 0.0, 1.0]).as_matrix()
     second = np.broadcast_to(np.eye(3), first.shape)
-    np.testing.assert_allclose(headpose.rotation_angle_between(first, second), [0, 10, 90, 180],
-                               atol=1e-9)
+    np.testing.assert_allclose(headpose.rotation_angle_between(first, second), [0, 10, 90, 180], atol=1e-9)
     with pytest.raises(ValueError, match="same frames"):
         headpose.rotation_angle_between(first, second[:2])
 
@@ -32,8 +32,7 @@ def test_rotation_angle_is_symmetric_and_invariant_to_a_common_rotation(seed):
     common = Rotation.random(random_state=rng.integers(2**31)).as_matrix()
     forward = headpose.rotation_angle_between(a, b)
     np.testing.assert_allclose(forward, headpose.rotation_angle_between(b, a), atol=1e-8)
-    np.testing.assert_allclose(forward, headpose.rotation_angle_between(a @ common, b @ common),
-                               atol=1e-6)
+    np.testing.assert_allclose(forward, headpose.rotation_angle_between(a @ common, b @ common), atol=1e-6)
 
 
 def test_high_frequency_rms_of_sinusoids():
@@ -48,8 +47,7 @@ def test_high_frequency_rms_of_sinusoids():
     assert headpose.high_frequency_rms(5 * t, rate, cutoff_hz=5.0) < 1e-9
     # White noise: about the share of its power above the cutoff (here half the band).
     noise = np.random.default_rng(0).normal(size=20000)
-    assert headpose.high_frequency_rms(noise, rate, cutoff_hz=15.0) == pytest.approx(
-        np.sqrt(0.5), rel=0.05)
+    assert headpose.high_frequency_rms(noise, rate, cutoff_hz=15.0) == pytest.approx(np.sqrt(0.5), rel=0.05)
     with pytest.raises(ValueError, match="Nyquist"):
         headpose.high_frequency_rms(slow, rate, cutoff_hz=30.0)
     with pytest.raises(ValueError, match="NaN"):
@@ -60,9 +58,9 @@ def test_pose_angles_are_the_applied_motion(rng):
     reference = rng.uniform(-0.1, 0.1, (20, 3))
     rotation, translation = random_rigid(rng, 10)
     result = fit_all_points(reference, move(reference, rotation, translation))
-    np.testing.assert_allclose(headpose.pose_angles(result),
-                               Rotation.from_matrix(rotation).as_euler("xyz", degrees=True),
-                               atol=1e-8)
+    np.testing.assert_allclose(
+        headpose.pose_angles(result), Rotation.from_matrix(rotation).as_euler("xyz", degrees=True), atol=1e-8
+    )
 
 
 def test_loop_without_floor_matches_wcme_when_the_floor_is_not_reached(rng):
@@ -82,8 +80,9 @@ def test_loop_without_floor_can_shrink_below_three_points():
     # Points whose residuals keep splitting: the rigid set runs down without a floor.
     rng = np.random.default_rng(3)
     reference = rng.uniform(-0.1, 0.1, (12, 3))
-    frames = reference[None] + rng.standard_exponential(size=(40, 12, 1)) ** 3 * \
-        rng.normal(scale=0.01, size=(40, 12, 3))
+    frames = reference[None] + rng.standard_exponential(size=(40, 12, 1)) ** 3 * rng.normal(
+        scale=0.01, size=(40, 12, 3)
+    )
     unguarded = headpose.estimate_without_floor(reference, frames)
     guarded = wcme.estimate(reference, frames, min_rigid=3, max_iterations=1000)
     assert unguarded.n_rigid.min() < 3

@@ -1,4 +1,5 @@
 """The generated talking face: size, units, script, pauses, head motion, determinism, analysis."""
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -16,10 +17,11 @@ def sequence():
 
 @pytest.fixture(scope="module")
 def compensated(sequence):
-    return tf.analyse(sequence)
+    return dm.analyse(sequence)
 
 
 # --- the face ---------------------------------------------------------------------------
+
 
 def test_face_is_a_face_sized_triangle_mesh_in_metres():
     face = tf.make_face()
@@ -27,12 +29,14 @@ def test_face_is_a_face_sized_triangle_mesh_in_metres():
     extent = vertices.max(axis=0) - vertices.min(axis=0)
     assert 500 <= face.n_vertices <= 1500
     assert 0.13 <= extent[0] <= 0.17 and 0.18 <= extent[1] <= 0.22
-    assert 0.03 <= extent[2] <= 0.1                           # relief of a few centimetres
+    assert 0.03 <= extent[2] <= 0.1  # relief of a few centimetres
     assert face.faces.shape[1] == 3 and face.faces.max() == face.n_vertices - 1
     assert np.all(face.mesh.area_faces > 0)
     # Every triangle faces the camera (+z) in the frontal projection.
-    normals_z = np.cross(vertices[face.faces[:, 1]] - vertices[face.faces[:, 0]],
-                         vertices[face.faces[:, 2]] - vertices[face.faces[:, 0]])[:, 2]
+    normals_z = np.cross(
+        vertices[face.faces[:, 1]] - vertices[face.faces[:, 0]],
+        vertices[face.faces[:, 2]] - vertices[face.faces[:, 0]],
+    )[:, 2]
     assert np.all(normals_z > 0)
 
 
@@ -43,9 +47,11 @@ def test_nose_tip_stands_out_and_the_lips_are_cut_apart():
     # No triangle joins the upper and the lower lip.
     layout = face.layout
     corners = vertices[face.faces]
-    spans = ((corners[:, :, 1].min(axis=1) < layout.mouth_y)
-             & (corners[:, :, 1].max(axis=1) > layout.mouth_y)
-             & (np.abs(corners[:, :, 0].mean(axis=1)) < layout.mouth_half_width))
+    spans = (
+        (corners[:, :, 1].min(axis=1) < layout.mouth_y)
+        & (corners[:, :, 1].max(axis=1) > layout.mouth_y)
+        & (np.abs(corners[:, :, 0].mean(axis=1)) < layout.mouth_half_width)
+    )
     assert not spans.any()
 
 
@@ -56,8 +62,14 @@ def test_regions_partition_the_vertices_and_sit_where_named():
     assert np.array_equal(sum(mask.astype(int) for mask in masks.values()), np.ones(face.n_vertices))
     assert all(mask.sum() >= 10 for mask in masks.values())
     height = {name: face.vertices[mask, 1].mean() for name, mask in masks.items()}
-    assert height["forehead"] > height["brows"] > height["eyes"] > height["nose"] > height["lips"] \
+    assert (
+        height["forehead"]
+        > height["brows"]
+        > height["eyes"]
+        > height["nose"]
+        > height["lips"]
         > height["chin"]
+    )
     assert face.upper_face.sum() == sum(masks[name].sum() for name in tf.UPPER_FACE)
 
 
@@ -80,6 +92,7 @@ def test_bad_inputs_say_what_is_wrong():
 
 # --- the articulation model ---------------------------------------------------------------
 
+
 def test_jaw_opening_is_a_rotation_about_the_hinge_for_the_chin():
     face = tf.make_face()
     articulation = tf.make_articulation(face)
@@ -93,7 +106,7 @@ def test_jaw_opening_is_a_rotation_about_the_hinge_for_the_chin():
     # The chin goes down; the upper face does not move.
     assert moved[face.mask("chin"), 1].mean() < -0.005
     assert np.abs(moved[face.mask("forehead", "brows", "eyes")]).max() == 0.0
-    assert np.abs(moved[face.mask("nose")]).max() < 1e-4        # only the nose's base, barely
+    assert np.abs(moved[face.mask("nose")]).max() < 1e-4  # only the nose's base, barely
 
 
 def test_brow_raise_reaches_the_forehead_a_little():
@@ -108,13 +121,14 @@ def test_brow_raise_reaches_the_forehead_a_little():
 
 # --- the sequence --------------------------------------------------------------------------
 
+
 def test_six_words_with_pauses_in_order(sequence):
     assert sequence.words == ("one", "two", "three", "four", "five", "six")
     spans = sequence.utterance_spans
     assert spans.shape == (6, 2) and np.array_equal(spans[:, 0], sequence.word_onsets)
     assert np.all(spans[:, 1] > spans[:, 0])
     gaps = (spans[1:, 0] - spans[:-1, 1]) / sequence.fps
-    assert np.all((gaps > 0.7) & (gaps < 1.3))                    # pauses of about a second
+    assert np.all((gaps > 0.7) & (gaps < 1.3))  # pauses of about a second
     assert sequence.word_onsets[0] > 0 and spans[-1, 1] < sequence.n_frames
 
 
@@ -145,7 +159,7 @@ def test_head_motion_is_small_smooth_and_within_bounds(sequence):
     euler = sequence.euler_deg
     bound = sequence.params["max_rotation_deg"]
     assert np.abs(euler).max() <= bound + 1e-9
-    assert np.abs(euler).max(axis=0).min() > 0.9 * bound            # every axis moves
+    assert np.abs(euler).max(axis=0).min() > 0.9 * bound  # every axis moves
     _, _, _, pivot_shift = tf.head_motion(np.random.default_rng(3), 500)
     assert np.abs(pivot_shift).max() <= 0.01 + 1e-12
     # Smooth: no more than a few hundredths of a degree between frames at 50 fps.
@@ -157,8 +171,9 @@ def test_head_motion_is_small_smooth_and_within_bounds(sequence):
 
 def test_frames_are_the_moved_deformed_face_plus_noise(sequence):
     model = sequence.face.vertices
-    clean = (model + sequence.deformation) @ sequence.rotation.transpose(0, 2, 1) \
-        + sequence.translation[:, None, :]
+    clean = (model + sequence.deformation) @ sequence.rotation.transpose(0, 2, 1) + sequence.translation[
+        :, None, :
+    ]
     noise = sequence.frames - clean
     assert abs(noise.std() - sequence.noise) < 0.05 * sequence.noise
     assert abs(noise.mean()) < 0.05 * sequence.noise
@@ -182,6 +197,7 @@ def test_fps_changes_the_frame_count_not_the_script():
 
 # --- the shared analysis --------------------------------------------------------------------
 
+
 def test_true_motion_compensates_exactly_on_noise_free_data():
     clean = tf.make_sequence(np.random.default_rng(2), fps=25, noise=0.0)
     residual = dm.compensated_deformation(clean.reference, clean.frames, clean.true_motion())
@@ -192,7 +208,7 @@ def test_wcme_recovers_the_head_pose_and_beats_the_forehead_fit_while_speaking(s
     wcme_error = sequence.rotation_error_deg(compensated.wcme)
     forehead_error = sequence.rotation_error_deg(compensated.predefined)
     speaking = sequence.speaking_mask()
-    assert wcme_error.mean() < 0.1 and wcme_error.max() < 0.5          # degrees
+    assert wcme_error.mean() < 0.1 and wcme_error.max() < 0.5  # degrees
     assert wcme_error[speaking].mean() < forehead_error[speaking].mean()
     assert sequence.translation_error(compensated.wcme).mean() < 0.0005
     assert compensated.predefined_mask.sum() == sequence.face.mask("forehead").sum()

@@ -3,14 +3,24 @@
 Once the head motion is estimated, the deformation of frame ``f`` is the
 compensated frame minus the reference. This module measures it per frame
 (Fig. 5a), per vertex (the deformation map, Fig. 6), and decomposes it into
-basis shapes by a singular value decomposition (Fig. 7).
+basis shapes by a singular value decomposition (Fig. 7). :func:`analyse`
+compensates a generated talking face (:mod:`wcme.talking_face`) by WCME and
+by predefined points, the starting point shared by the Fig. 5a, 5b, 6 and 7
+notebooks.
 """
+
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+
+from .baselines import fit_points
+from .estimator import ConvergenceWarning, estimate
+from .motion import MotionEstimate
+from .talking_face import TalkingFace
 
 
 def compensated_deformation(reference, frames, result) -> np.ndarray:
@@ -48,8 +58,9 @@ def frame_distance_summary(deformation) -> pd.DataFrame:
     """
     distances = vertex_distances(deformation)
     with np.errstate(invalid="ignore"):
-        table = pd.DataFrame({"max [m]": np.nanmax(distances, axis=1),
-                              "mean [m]": np.nanmean(distances, axis=1)})
+        table = pd.DataFrame(
+            {"max [m]": np.nanmax(distances, axis=1), "mean [m]": np.nanmean(distances, axis=1)}
+        )
     table.index.name = "frame"
     return table
 
@@ -77,14 +88,15 @@ def deformation_map(deformation, *, statistic: str = "mean", normalise: bool = T
         if statistic == "mean":
             level = np.nanmean(distances, axis=0)
         elif statistic == "rms":
-            level = np.sqrt(np.nanmean(distances ** 2, axis=0))
+            level = np.sqrt(np.nanmean(distances**2, axis=0))
         else:
             level = np.nanmax(distances, axis=0)
     if normalise:
         top = np.nanmax(level)
         if not top > 0:
-            raise ValueError("the deformation is zero everywhere, so it cannot be normalised; "
-                             "pass normalise=False")
+            raise ValueError(
+                "the deformation is zero everywhere, so it cannot be normalised; pass normalise=False"
+            )
         level = level / top
     return level
 
@@ -114,7 +126,7 @@ class BasisShapes:
     @property
     def explained_variance_ratio(self) -> np.ndarray:
         """Share of the total squared deformation each shape explains, ``(K,)``."""
-        energy = self.singular_values ** 2
+        energy = self.singular_values**2
         return energy / energy.sum()
 
     def reconstruct(self, k: int) -> np.ndarray:
@@ -154,8 +166,10 @@ def basis_shapes(deformation, *, centre: bool = False, method: str = "svd") -> B
     if deformation.ndim != 3 or deformation.shape[2] != 3:
         raise ValueError(f"deformation has shape {deformation.shape}; it must be (F, N, 3)")
     if not np.isfinite(deformation).all():
-        raise ValueError("deformation holds NaN (missing points); fill the gaps or drop those "
-                         "points before computing basis shapes")
+        raise ValueError(
+            "deformation holds NaN (missing points); fill the gaps or drop those "
+            "points before computing basis shapes"
+        )
     n_frames, n_points, _ = deformation.shape
     flat = deformation.reshape(n_frames, -1)
     mean = flat.mean(axis=0) if centre else np.zeros(flat.shape[1])
@@ -163,21 +177,26 @@ def basis_shapes(deformation, *, centre: bool = False, method: str = "svd") -> B
         u, s, vt = np.linalg.svd(flat - mean, full_matrices=False)
     else:
         u, s, vt = _gram_svd(flat - mean)
-    return BasisShapes(mean=mean.reshape(n_points, 3), shapes=vt.reshape(-1, n_points, 3),
-                       singular_values=s, coefficients=u * s, centred=centre)
+    return BasisShapes(
+        mean=mean.reshape(n_points, 3),
+        shapes=vt.reshape(-1, n_points, 3),
+        singular_values=s,
+        coefficients=u * s,
+        centred=centre,
+    )
 
 
 def _gram_svd(matrix, relative_floor=1e-7):
     """Thin SVD of ``matrix`` from the eigen-decomposition of its smaller Gram matrix."""
     tall = matrix.shape[0] >= matrix.shape[1]
-    work = matrix.T if tall else matrix                  # rows <= columns
+    work = matrix.T if tall else matrix  # rows <= columns
     eigenvalues, vectors = np.linalg.eigh(work @ work.T)
     order = np.argsort(eigenvalues)[::-1]
     eigenvalues, vectors = eigenvalues[order], vectors[:, order]
     singular = np.sqrt(np.clip(eigenvalues, 0.0, None))
     keep = singular > relative_floor * (singular[0] if singular.size else 0.0)
     singular, vectors = singular[keep], vectors[:, keep]
-    other = (vectors.T @ work) / singular[:, None]        # orthonormal rows, round-off aside
+    other = (vectors.T @ work) / singular[:, None]  # orthonormal rows, round-off aside
     if tall:
         return other.T, singular, vectors.T
     return vectors, singular, other
@@ -264,7 +283,7 @@ def first_k_below(deformation, basis: BasisShapes, threshold: float) -> int | No
         if high == rank:
             return None
         low, high = high, min(2 * high, rank)
-    while high - low > 1:        # error(low) >= threshold > error(high)
+    while high - low > 1:  # error(low) >= threshold > error(high)
         middle = (low + high) // 2
         if reconstruction_error_at(deformation, basis, middle) < threshold:
             high = middle
@@ -291,12 +310,77 @@ def region_summary(values, regions) -> pd.DataFrame:
     for name, mask in regions.items():
         mask = np.asarray(mask, bool)
         if mask.shape != values.shape:
-            raise ValueError(f"region {name!r} has a mask of shape {mask.shape}; it must match "
-                             f"the values' shape {values.shape}")
+            raise ValueError(
+                f"region {name!r} has a mask of shape {mask.shape}; it must match "
+                f"the values' shape {values.shape}"
+            )
         chosen = values[mask]
-        rows[name] = dict(mean=float(np.nanmean(chosen)) if chosen.size else np.nan,
-                          max=float(np.nanmax(chosen)) if chosen.size else np.nan,
-                          vertices=int(mask.sum()))
+        rows[name] = dict(
+            mean=float(np.nanmean(chosen)) if chosen.size else np.nan,
+            max=float(np.nanmax(chosen)) if chosen.size else np.nan,
+            vertices=int(mask.sum()),
+        )
     table = pd.DataFrame.from_dict(rows, orient="index")
     table.index.name = "region"
     return table
+
+
+# Compensating a talking face: the analysis shared by the Fig. 5a, 5b, 6 and 7 notebooks
+
+
+@dataclass(frozen=True)
+class CompensatedSequence:
+    """A talking-face sequence with its rigid motion removed by WCME and by predefined points.
+
+    Attributes
+    ----------
+    sequence : TalkingFace
+    wcme : MotionEstimate
+        WCME with the reference = frame 0.
+    predefined : MotionEstimate
+        Least squares on the predefined points (``predefined_mask``).
+    predefined_mask : (N,) bool array
+    deformation : (F, N, 3) array, metres
+        What is left after WCME's compensation (deformation and noise).
+    predefined_deformation : (F, N, 3) array, metres
+        The same after the predefined-points compensation.
+    """
+
+    sequence: TalkingFace
+    wcme: MotionEstimate
+    predefined: MotionEstimate
+    predefined_mask: np.ndarray
+    deformation: np.ndarray
+    predefined_deformation: np.ndarray
+
+
+def analyse(
+    sequence: TalkingFace, *, predefined_regions=("forehead",), **estimate_options
+) -> CompensatedSequence:
+    """Compensate the head motion of ``sequence`` with WCME and with predefined points.
+
+    Parameters
+    ----------
+    sequence : TalkingFace
+    predefined_regions : tuple of str
+        Regions whose vertices form the predefined rigid set (default the
+        forehead, the usual choice for skull-fixed points).
+    **estimate_options
+        Passed to :func:`wcme.estimate` (paper defaults otherwise). Frames
+        that reach the iteration cap are not warned about here; they are in
+        ``result.wcme.converged``.
+    """
+    mask = sequence.face.mask(*predefined_regions)
+    with warnings.catch_warnings():
+        # Frames that reach the iteration cap are reported in wcme.converged instead.
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        wcme_result = estimate(sequence.reference, sequence.frames, **estimate_options)
+    predefined = fit_points(sequence.reference, sequence.frames, mask)
+    return CompensatedSequence(
+        sequence=sequence,
+        wcme=wcme_result,
+        predefined=predefined,
+        predefined_mask=mask,
+        deformation=compensated_deformation(sequence.reference, sequence.frames, wcme_result),
+        predefined_deformation=compensated_deformation(sequence.reference, sequence.frames, predefined),
+    )

@@ -15,8 +15,11 @@ compared with each other and by how plausible their tracks are:
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
+from scipy.signal import butter, detrend, sosfiltfilt
 from scipy.spatial.transform import Rotation
 
+from . import methods
 from . import rigid as _rigid
 from .estimator import wcme_weights
 from .motion import MotionEstimate, nan_where_missing, prepare_inputs
@@ -91,8 +94,6 @@ def high_frequency_rms(tracks, frame_rate: float, *, cutoff_hz: float = 5.0,
     -------
     (K,) array (a float for a 1-D track), in the unit of ``tracks``.
     """
-    from scipy.signal import butter, detrend, sosfiltfilt
-
     tracks = np.asarray(tracks, float)
     single = tracks.ndim == 1
     tracks = tracks[:, None] if single else tracks
@@ -177,20 +178,16 @@ def estimate_without_floor(reference, frames, *, power: float = 2.0, tol: float 
     )
 
 
-#: Estimators compared on real captures, in table order, with plot labels.
-METHOD_LABELS = {
-    "wcme": "WCME (floor 10 %)",
-    "wcme_min3": "WCME (floor 3)",
-    "wcme_no_floor": "WCME, no floor (paper's loop)",
-    "predefined": "predefined markers",
-    "all_points": "all markers",
-}
+#: Estimators compared on real captures, in table order (names of :data:`wcme.methods.METHODS`).
+CAPTURE_METHODS = ("wcme", "wcme_min3", "wcme_no_floor", "predefined", "all_points")
+#: Their labels on marker captures, from the registry :mod:`wcme.methods`.
+METHOD_LABELS = methods.labels(CAPTURE_METHODS, context="capture")
 
 
 def fit_methods(reference, frames, predefined, *, power: float = 2.0,
                 min_rigid: int | float = 0.1, low_min_rigid: int = 3,
                 max_iterations: int = 2000) -> dict[str, MotionEstimate]:
-    """Head motion of every frame by each estimator of :data:`METHOD_LABELS`.
+    """Head motion of every frame by each estimator of :data:`CAPTURE_METHODS`.
 
     Parameters
     ----------
@@ -211,19 +208,15 @@ def fit_methods(reference, frames, predefined, *, power: float = 2.0,
     -------
     dict of method name -> MotionEstimate
     """
-    from .baselines import fit_all_points, fit_points
-    from .estimator import estimate
-
-    return {
-        "wcme": estimate(reference, frames, power=power, min_rigid=min_rigid,
-                         max_iterations=max_iterations),
-        "wcme_min3": estimate(reference, frames, power=power, min_rigid=int(low_min_rigid),
-                              max_iterations=max_iterations),
-        "wcme_no_floor": estimate_without_floor(reference, frames, power=power,
-                                                max_iterations=max_iterations),
-        "predefined": fit_points(reference, frames, predefined),
-        "all_points": fit_all_points(reference, frames),
+    wcme_options = {"power": power, "max_iterations": max_iterations}
+    options = {
+        "wcme": {**wcme_options, "min_rigid": min_rigid},
+        "wcme_min3": {**wcme_options, "min_rigid": int(low_min_rigid)},
+        "wcme_no_floor": wcme_options,
     }
+    return {name: methods.fit(name, reference, frames, predefined=predefined,
+                              **options.get(name, {}))
+            for name in CAPTURE_METHODS}
 
 
 def compare_methods(results: dict, frame_rate: float, *, against: str = "predefined",
@@ -252,8 +245,6 @@ def compare_methods(results: dict, frame_rate: float, *, against: str = "predefi
     length of the high-passed Euler-angle vector of the head pose), unsettled
     frames.
     """
-    import pandas as pd
-
     if against not in results:
         raise ValueError(f"against={against!r} is not among the methods {list(results)}")
     rows = {}

@@ -1,4 +1,5 @@
 """Where things live: every path in the workbook is resolved here, from this file."""
+
 from __future__ import annotations
 
 from pathlib import Path

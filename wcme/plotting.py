@@ -13,25 +13,23 @@ import matplotlib.pyplot as plt
 import matplotlib.tri as mtri
 import numpy as np
 
+from .methods import colors as method_colors
 from .paths import figure_path, relative
 
 #: Colours used consistently across the workbook (the paper's Fig. 3/4 colours
 #: where it has them: blue for applied/rigid, red for estimated/flexible,
-#: green for deformation amplitude).
+#: green for deformation amplitude). Each estimator's colour comes from the
+#: method registry (:data:`wcme.methods.METHODS`); ``huber`` and ``tukey`` are
+#: short names of the two IRLS methods' colours.
 COLORS = {
     "applied": "tab:blue",
     "estimated": "tab:red",
     "rigid": "tab:blue",
     "flexible": "tab:red",
     "deformation": "tab:green",
-    "wcme": "tab:green",
-    "predefined": "tab:blue",
-    "oracle": "black",
-    "all_points": "tab:gray",
-    "huber": "tab:orange",
-    "tukey": "tab:purple",
-    "ransac": "tab:brown",
-    "lts": "tab:pink",
+    **method_colors(),
+    "huber": method_colors(["irls_huber"])["irls_huber"],
+    "tukey": method_colors(["irls_tukey"])["irls_tukey"],
 }
 
 _STYLE = {
@@ -153,3 +151,38 @@ def mark_onsets(ax, times, labels=None, *, color="0.35", label="word onset"):
             ax.text(time, 1.01, f" {labels[index]}", transform=ax.get_xaxis_transform(),
                     fontsize=8, color=color, ha="left", va="bottom")
     return ax
+
+
+def deformation_axis(ax, x, amplitude, *, ylabel: str = "deformation amplitude [mm]",
+                     fill: bool = True, alpha: float = 0.2, lw: float = 1.5):
+    """Show a deformation amplitude on a second y axis of ``ax``, in the deformation colour.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        The axes whose x axis the amplitude shares.
+    x : (F,) array
+        Positions on that x axis (frames or seconds).
+    amplitude : (F,) array
+        The amplitude, in the unit ``ylabel`` names (e.g. millimetres).
+    ylabel : str
+        Label of the second axis, coloured like the amplitude.
+    fill : bool
+        Shade the area under the amplitude (``alpha``); else draw a line (``lw``).
+    alpha, lw : float
+        Opacity of the shading, width of the line.
+
+    Returns
+    -------
+    matplotlib Axes
+        The second axis (without grid lines, so they do not cross the first's).
+    """
+    color = COLORS["deformation"]
+    twin = ax.twinx()
+    if fill:
+        twin.fill_between(x, amplitude, color=color, alpha=alpha)
+    else:
+        twin.plot(x, amplitude, color=color, lw=lw)
+    twin.set_ylabel(ylabel, color=color)
+    twin.grid(False)
+    return twin

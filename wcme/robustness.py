@@ -33,6 +33,7 @@ numbers, so differences between values are not noise of the draw), and
 per method: the smallest swept fraction at which the method's median
 rotation-error ratio to the oracle exceeds a stated ``neighbourhood``.
 """
+
 from __future__ import annotations
 
 import math
@@ -43,25 +44,15 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from . import baselines
+from . import methods
 from .estimator import ConvergenceWarning
-from .synthetic import SyntheticSequence, make_sequence, run_method
+from .synthetic import SyntheticSequence, make_sequence
 
 #: The methods compared, in the order of tables and legends.
 METHODS = ("wcme", "all_points", "oracle", "predefined", "irls_huber", "irls_tukey", "ransac", "lts")
 
-#: Names for tables and plots.
-METHOD_LABELS = {
-    "wcme": "WCME",
-    "wcme_linearised": "WCME (linearised)",
-    "all_points": "all points",
-    "oracle": "oracle (truly rigid)",
-    "predefined": "predefined set",
-    "irls_huber": "IRLS Huber",
-    "irls_tukey": "IRLS Tukey",
-    "ransac": "RANSAC",
-    "lts": "LTS",
-}
+#: Names for tables and plots (from the registry :mod:`wcme.methods`).
+METHOD_LABELS = methods.labels((*METHODS, "wcme_linearised"))
 
 #: The swept factors: column name in the results, label with unit, and the
 #: scale from the stored value (metres or a fraction) to the label's unit.
@@ -77,9 +68,17 @@ PAPER_SETTING = {"flexible_fraction": 0.5, "noise": 0.001, "max_deformation": 0.
 
 #: Metrics of :func:`sequence_metrics`, in table order.
 METRICS = (
-    "rot_error_deg", "rot_error_max_deg", "rot_error_deformed_deg", "tran_error_mm",
-    "rot_ratio", "tran_ratio", "rigid_precision", "rigid_recall", "used_fraction",
-    "iterations", "converged_fraction",
+    "rot_error_deg",
+    "rot_error_max_deg",
+    "rot_error_deformed_deg",
+    "tran_error_mm",
+    "rot_ratio",
+    "tran_ratio",
+    "rigid_precision",
+    "rigid_recall",
+    "used_fraction",
+    "iterations",
+    "converged_fraction",
 )
 
 
@@ -178,8 +177,7 @@ class StudyDesign:
             ``(flexible_fraction, noise, max_deformation) -> [(factor, value), ...]``;
             the paper's setting also serves every ``("power", p)``.
         """
-        paper = (PAPER_SETTING["flexible_fraction"], PAPER_SETTING["noise"],
-                 PAPER_SETTING["max_deformation"])
+        paper = (PAPER_SETTING["flexible_fraction"], PAPER_SETTING["noise"], PAPER_SETTING["max_deformation"])
         settings: dict[tuple, list[tuple]] = {}
         for position, factor in enumerate(("flexible_fraction", "noise", "max_deformation")):
             for value in getattr(self, factor + "s"):
@@ -207,11 +205,15 @@ def full_design(**changes) -> StudyDesign:
     """
     return replace(
         StudyDesign(
-            n_seeds=10, n_frames=200, rest_frames=25, deform_frames=25,
+            n_seeds=10,
+            n_frames=200,
+            rest_frames=25,
+            deform_frames=25,
             flexible_fractions=(0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8),
             noises=(0.0001, 0.0002, 0.0005, 0.001, 0.002, 0.003),
             max_deformations=(0.0, 0.002, 0.005, 0.01, 0.02, 0.03, 0.05, 0.08),
-            ransac_trials=200, lts_starts=10,
+            ransac_trials=200,
+            lts_starts=10,
         ),
         **changes,
     )
@@ -233,20 +235,34 @@ def predefined_mask(mesh, top_rows: int) -> np.ndarray:
     return np.round(np.asarray(mesh.vertices)[:, 1], 12) >= heights[-int(top_rows)]
 
 
-def make_study_sequence(seed: int, design: StudyDesign, *, flexible_fraction: float,
-                        noise: float, max_deformation: float) -> SyntheticSequence:
+def make_study_sequence(
+    seed: int, design: StudyDesign, *, flexible_fraction: float, noise: float, max_deformation: float
+) -> SyntheticSequence:
     """One sequence of the study, its noise drawn from ``numpy.random.default_rng(seed)``."""
     period = design.motion_periods * design.n_frames
     return make_sequence(
-        np.random.default_rng(seed), n_frames=design.n_frames, rest_frames=design.rest_frames,
-        deform_frames=design.deform_frames, noise=noise, max_deformation=max_deformation,
-        rotation_period=period, translation_period=0.75 * period,
-        flexible_fraction=flexible_fraction, **design.sequence_options,
+        np.random.default_rng(seed),
+        n_frames=design.n_frames,
+        rest_frames=design.rest_frames,
+        deform_frames=design.deform_frames,
+        noise=noise,
+        max_deformation=max_deformation,
+        rotation_period=period,
+        translation_period=0.75 * period,
+        flexible_fraction=flexible_fraction,
+        **design.sequence_options,
     )
 
 
-def fit_method(name: str, sequence: SyntheticSequence, design: StudyDesign, *, seed: int = 0,
-               power: float = 2.0, solver: str = "kabsch"):
+def fit_method(
+    name: str,
+    sequence: SyntheticSequence,
+    design: StudyDesign,
+    *,
+    seed: int = 0,
+    power: float = 2.0,
+    solver: str = "kabsch",
+):
     """Fit one method of :data:`METHODS` to a sequence.
 
     Parameters
@@ -265,15 +281,23 @@ def fit_method(name: str, sequence: SyntheticSequence, design: StudyDesign, *, s
     """
     if name not in METHODS:
         raise ValueError(f"method {name!r} is not known; use one of {METHODS}")
-    if name == "predefined":
-        return baselines.fit_points(sequence.reference, sequence.frames,
-                                    predefined_mask(sequence.mesh, design.predefined_top_rows),
-                                    method="predefined")
-    if name == "wcme":
-        return run_method("wcme" if solver == "kabsch" else f"wcme_{solver}", sequence, power=power)
-    options = {"ransac": {"n_trials": design.ransac_trials},
-               "lts": {"n_starts": design.lts_starts}}.get(name, {})
-    return run_method(name, sequence, rng=np.random.default_rng(seed), **options)
+    options = {
+        "wcme": {"power": power},
+        "ransac": {"n_trials": design.ransac_trials},
+        "lts": {"n_starts": design.lts_starts},
+    }.get(name, {})
+    if name == "wcme" and solver != "kabsch":
+        name = f"wcme_{solver}"
+    predefined = predefined_mask(sequence.mesh, design.predefined_top_rows) if name == "predefined" else None
+    return methods.fit(
+        name,
+        sequence.reference,
+        sequence.frames,
+        rigid_mask=sequence.rigid_mask,
+        predefined=predefined,
+        rng=np.random.default_rng(seed),
+        **options,
+    )
 
 
 def rigid_truth(sequence: SyntheticSequence, tolerance: float) -> np.ndarray:
@@ -298,8 +322,10 @@ def rigid_set_scores(classed_rigid, truly_rigid) -> tuple[float, float]:
     classed_rigid = np.asarray(classed_rigid, bool)
     truly_rigid = np.asarray(truly_rigid, bool)
     if classed_rigid.shape != truly_rigid.shape:
-        raise ValueError(f"rigid sets of shapes {classed_rigid.shape} and {truly_rigid.shape} "
-                         "differ; pass two (F, N) masks of the same sequence")
+        raise ValueError(
+            f"rigid sets of shapes {classed_rigid.shape} and {truly_rigid.shape} "
+            "differ; pass two (F, N) masks of the same sequence"
+        )
     hits = np.count_nonzero(classed_rigid & truly_rigid)
     classed, true = np.count_nonzero(classed_rigid), np.count_nonzero(truly_rigid)
     return (hits / classed if classed else math.nan, hits / true if true else math.nan)
@@ -353,8 +379,9 @@ def _fits_for(labels, design):
     return wanted
 
 
-def run_study(rng: np.random.Generator, design: StudyDesign | None = None, *,
-              progress: bool = False) -> pd.DataFrame:
+def run_study(
+    rng: np.random.Generator, design: StudyDesign | None = None, *, progress: bool = False
+) -> pd.DataFrame:
     """Run every setting of the design for every replicate and score every method.
 
     Parameters
@@ -380,19 +407,23 @@ def run_study(rng: np.random.Generator, design: StudyDesign | None = None, *,
     seeds = [int(s) for s in rng.integers(0, 2**32, size=int(design.n_seeds))]
     settings = design.settings()
     rows = []
-    bar = tqdm(total=len(settings) * len(seeds), disable=not progress, desc="robustness study",
-               unit="sequence")
+    bar = tqdm(
+        total=len(settings) * len(seeds), disable=not progress, desc="robustness study", unit="sequence"
+    )
     with warnings.catch_warnings(), bar:
         # Frames that hit WCME's iteration cap are counted in converged_fraction.
         warnings.simplefilter("ignore", ConvergenceWarning)
         for replicate, seed in enumerate(seeds):
             for (fraction, noise, deformation), labels in settings.items():
-                sequence = make_study_sequence(seed, design, flexible_fraction=fraction,
-                                               noise=noise, max_deformation=deformation)
+                sequence = make_study_sequence(
+                    seed, design, flexible_fraction=fraction, noise=noise, max_deformation=deformation
+                )
                 scores = {
                     key: sequence_metrics(
-                        sequence, fit_method(name, sequence, design, seed=seed, **options),
-                        rigid_tolerance=design.rigid_tolerance)
+                        sequence,
+                        fit_method(name, sequence, design, seed=seed, **options),
+                        rigid_tolerance=design.rigid_tolerance,
+                    )
                     for key, (name, options) in _fits_for(labels, design).items()
                 }
                 oracle = scores["oracle"]
@@ -409,12 +440,17 @@ def run_study(rng: np.random.Generator, design: StudyDesign | None = None, *,
                             continue
                         else:
                             method = key
-                        rows.append({
-                            "factor": factor, "value": value, "replicate": replicate,
-                            "method": method, **score,
-                            "rot_ratio": score["rot_error_deg"] / oracle["rot_error_deg"],
-                            "tran_ratio": score["tran_error_mm"] / oracle["tran_error_mm"],
-                        })
+                        rows.append(
+                            {
+                                "factor": factor,
+                                "value": value,
+                                "replicate": replicate,
+                                "method": method,
+                                **score,
+                                "rot_ratio": score["rot_error_deg"] / oracle["rot_error_deg"],
+                                "tran_ratio": score["tran_error_mm"] / oracle["tran_error_mm"],
+                            }
+                        )
                 bar.update()
     table = pd.DataFrame(rows)
     return table[["factor", "value", "replicate", "method", *METRICS]]
@@ -452,8 +488,9 @@ def sweep(summary: pd.DataFrame, factor: str, metric: str, stat: str = "median")
     return table
 
 
-def breakdown_points(summary: pd.DataFrame, *, neighbourhood: float = 3.0,
-                     metric: str = "rot_ratio") -> pd.Series:
+def breakdown_points(
+    summary: pd.DataFrame, *, neighbourhood: float = 3.0, metric: str = "rot_ratio"
+) -> pd.Series:
     """Flexible fraction at which each method leaves the oracle's neighbourhood.
 
     Parameters
@@ -482,8 +519,10 @@ def breakdown_points(summary: pd.DataFrame, *, neighbourhood: float = 3.0,
         raise ValueError(f"neighbourhood={neighbourhood!r} must be a ratio >= 1 (1: the oracle's error)")
     ratios = sweep(summary, "flexible_fraction", metric)
     outside = ratios > neighbourhood
-    points = {method: (float(outside.index[outside[method].to_numpy()][0])
-                       if outside[method].any() else math.nan) for method in ratios.columns}
+    points = {
+        method: (float(outside.index[outside[method].to_numpy()][0]) if outside[method].any() else math.nan)
+        for method in ratios.columns
+    }
     series = pd.Series(points, name=f"breakdown flexible fraction ({metric} > {neighbourhood:g})")
     series.index.name = "method"
     return series
@@ -491,8 +530,10 @@ def breakdown_points(summary: pd.DataFrame, *, neighbourhood: float = 3.0,
 
 def rounded(table: pd.DataFrame, digits: int = 4) -> pd.DataFrame:
     """Copy with every float rounded to ``digits`` significant digits (stable CSV output)."""
+
     def round_value(value):
         if isinstance(value, float) and math.isfinite(value) and value != 0:
             return float(f"{value:.{digits}g}")
         return value
+
     return table.apply(lambda column: column.map(round_value) if column.dtype.kind == "f" else column)

@@ -22,10 +22,10 @@ The pieces, each a function with named parameters:
   neutral one (the paper saw about 0.5 mm remain);
 * :func:`head_motion` - small smooth head motion about a pivot behind the face;
 * :func:`make_sequence` - all of it together, with sensor noise, returning a
-  :class:`TalkingFace` with the ground truth;
-* :func:`analyse` - the rigid compensation of the sequence by WCME and by a
-  fit on predefined forehead points, shared by the Fig. 5a, 5b, 6 and 7
-  notebooks.
+  :class:`TalkingFace` with the ground truth.
+
+The rigid compensation of such a sequence and the analysis of what is left
+(:func:`wcme.deformation.analyse`) live in :mod:`wcme.deformation`.
 
 Coordinates: x to the subject's left (image right), y up, z out of the face
 towards the camera; metres. The origin lies at the centre of the face's
@@ -33,9 +33,9 @@ outline in the x-y plane, at the depth of the outline's centre.
 Nothing here is fitted to the paper's numbers; the defaults are plausible
 values for an adult face, each documented where it is defined.
 """
+
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,9 +45,6 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.spatial import Delaunay, cKDTree
 from scipy.spatial.transform import Rotation
 
-from . import baselines
-from .deformation import compensated_deformation
-from .estimator import ConvergenceWarning, estimate
 from .motion import MotionEstimate
 
 #: Region names, in the order they are assigned (a vertex gets the first that claims it).
@@ -62,6 +59,7 @@ ARTICULATORS = ("jaw", "lip_opening", "rounding", "cheek_raise", "brow_raise")
 # The face surface
 # --------------------------------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class FaceLayout:
     """Where the features of the face lie, metres (x left-right, y up; see the module docs).
@@ -71,27 +69,27 @@ class FaceLayout:
     wide mouth.
     """
 
-    width: float = 0.15            #: widest extent in x (at the cheekbones)
-    height: float = 0.20           #: hairline to chin
-    chin_taper: float = 0.35       #: how much the outline narrows towards the chin (0: an ellipse)
-    brow_y: float = 0.035          #: height of the brows
-    eye_y: float = 0.018           #: height of the eye centres
-    eye_x: float = 0.032           #: half the distance between the eye centres
+    width: float = 0.15  #: widest extent in x (at the cheekbones)
+    height: float = 0.20  #: hairline to chin
+    chin_taper: float = 0.35  #: how much the outline narrows towards the chin (0: an ellipse)
+    brow_y: float = 0.035  #: height of the brows
+    eye_y: float = 0.018  #: height of the eye centres
+    eye_x: float = 0.032  #: half the distance between the eye centres
     eye_half_width: float = 0.013  #: half-width of each eye opening (a hole in the mesh)
     eye_half_height: float = 0.005
-    nose_bridge_y: float = 0.026   #: top of the nose
-    nose_tip_y: float = -0.022     #: most protruding point of the nose
-    nose_base_y: float = -0.033    #: base of the nose
-    nose_height: float = 0.022     #: how far the nose tip stands out of the face
+    nose_bridge_y: float = 0.026  #: top of the nose
+    nose_tip_y: float = -0.022  #: most protruding point of the nose
+    nose_base_y: float = -0.033  #: base of the nose
+    nose_height: float = 0.022  #: how far the nose tip stands out of the face
     nose_half_width: float = 0.017  #: half-width of the nose at its base
-    mouth_y: float = -0.055        #: height of the lip line
+    mouth_y: float = -0.055  #: height of the lip line
     mouth_half_width: float = 0.025
-    mouth_gap: float = 0.004       #: height of the slit between the lips (a cut in the mesh)
-    lip_height: float = 0.013      #: height of each lip
-    chin_y: float = -0.085         #: centre of the chin's bulge
+    mouth_gap: float = 0.004  #: height of the slit between the lips (a cut in the mesh)
+    lip_height: float = 0.013  #: height of each lip
+    chin_y: float = -0.085  #: centre of the chin's bulge
     face_curvature_x: float = 9.0  #: z drop per x² (1/m): the sides recede ~5 cm at ±7.5 cm
     face_curvature_y: float = 2.0  #: z drop per y² (1/m)
-    brow_ridge: float = 0.006      #: how far the brow ridge stands out
+    brow_ridge: float = 0.006  #: how far the brow ridge stands out
     eye_socket_depth: float = 0.009  #: how deep the eye sockets sink
     cheekbone_height: float = 0.005  #: how far the cheekbones stand out
     lip_protrusion: float = 0.008  #: how far the lips stand out
@@ -100,49 +98,56 @@ class FaceLayout:
     def half_width(self, y):
         """Half-width of the face's outline at height ``y`` (metres)."""
         v = np.clip(np.asarray(y, float) / (self.height / 2), -1.0, 1.0)
-        upper = (1.0 - np.abs(v) ** 2.5) ** (1 / 2.5)           # a broad forehead
-        lower = np.sqrt(1.0 - v ** 2) * (1.0 - self.chin_taper * np.abs(v))  # a narrower chin
+        upper = (1.0 - np.abs(v) ** 2.5) ** (1 / 2.5)  # a broad forehead
+        lower = np.sqrt(1.0 - v**2) * (1.0 - self.chin_taper * np.abs(v))  # a narrower chin
         return self.width / 2 * np.where(v >= 0, upper, lower)
 
     def nose_width(self, y):
         """Half-width of the nose at height ``y``: narrow at the bridge, widest at the base."""
-        share = np.clip((self.nose_bridge_y - np.asarray(y, float))
-                        / (self.nose_bridge_y - self.nose_base_y), 0.0, 1.0)
+        share = np.clip(
+            (self.nose_bridge_y - np.asarray(y, float)) / (self.nose_bridge_y - self.nose_base_y), 0.0, 1.0
+        )
         return self.nose_half_width * (0.45 + 0.55 * share)
 
     def in_eye(self, x, y, scale=1.0):
         """Points within ``scale`` times an eye opening's ellipse, ``(N,)`` bool."""
-        distance = ((np.abs(x) - self.eye_x) / (scale * self.eye_half_width)) ** 2 \
-            + ((y - self.eye_y) / (scale * self.eye_half_height)) ** 2
+        distance = ((np.abs(x) - self.eye_x) / (scale * self.eye_half_width)) ** 2 + (
+            (y - self.eye_y) / (scale * self.eye_half_height)
+        ) ** 2
         return distance <= 1.0
 
     def in_mouth_gap(self, x, y):
         """Points inside the slit between the lips, ``(N,)`` bool."""
         ratio = np.clip(1.0 - (x / self.mouth_half_width) ** 2, 0.0, None)
-        return (np.abs(x) < self.mouth_half_width) & (np.abs(y - self.mouth_y)
-                                                      < self.mouth_gap / 2 * np.sqrt(ratio) + 1e-4)
+        return (np.abs(x) < self.mouth_half_width) & (
+            np.abs(y - self.mouth_y) < self.mouth_gap / 2 * np.sqrt(ratio) + 1e-4
+        )
 
     def depth(self, x, y):
         """Relief of the face, z in metres, at points ``(x, y)``."""
         x, y = np.asarray(x, float), np.asarray(y, float)
-        z = -self.face_curvature_x * x ** 2 - self.face_curvature_y * y ** 2
+        z = -self.face_curvature_x * x**2 - self.face_curvature_y * y**2
         # Nose: a ridge rising from the bridge to the tip, dropping back at the base.
         rise = np.clip((self.nose_bridge_y - y) / (self.nose_bridge_y - self.nose_tip_y), 0, 1)
-        drop = np.exp(-np.clip(self.nose_tip_y - y, 0, None) ** 2 / (0.5 * (self.nose_tip_y
-                                                                           - self.nose_base_y)) ** 2)
-        above_bridge = np.exp(-np.clip(y - self.nose_bridge_y, 0, None) ** 2 / 0.008 ** 2)
-        nose_profile = self.nose_height * (0.25 + 0.75 * rise ** 1.5) * drop * above_bridge
-        z = z + nose_profile * np.exp(-(x / self.nose_width(y)) ** 2)
+        drop = np.exp(
+            -(np.clip(self.nose_tip_y - y, 0, None) ** 2) / (0.5 * (self.nose_tip_y - self.nose_base_y)) ** 2
+        )
+        above_bridge = np.exp(-(np.clip(y - self.nose_bridge_y, 0, None) ** 2) / 0.008**2)
+        nose_profile = self.nose_height * (0.25 + 0.75 * rise**1.5) * drop * above_bridge
+        z = z + nose_profile * np.exp(-((x / self.nose_width(y)) ** 2))
         # Brow ridge, eye sockets, cheekbones, lips and chin.
-        lateral = np.exp(-(x / 0.06) ** 6)
-        z = z + self.brow_ridge * np.exp(-((y - self.brow_y) / 0.009) ** 2) * lateral
-        z = z - self.eye_socket_depth * np.exp(-((np.abs(x) - self.eye_x) / 0.016) ** 2
-                               - ((y - self.eye_y) / 0.011) ** 2)
-        z = z + self.cheekbone_height * np.exp(-((np.abs(x) - 0.045) / 0.015) ** 2
-                                               - ((y + 0.005) / 0.015) ** 2)
-        z = z + self.lip_protrusion * np.exp(-(x / self.mouth_half_width) ** 4
-                               - ((y - self.mouth_y) / (1.1 * self.lip_height)) ** 2)
-        z = z + self.chin_protrusion * np.exp(-(x / 0.02) ** 2 - ((y - self.chin_y) / 0.012) ** 2)
+        lateral = np.exp(-((x / 0.06) ** 6))
+        z = z + self.brow_ridge * np.exp(-(((y - self.brow_y) / 0.009) ** 2)) * lateral
+        z = z - self.eye_socket_depth * np.exp(
+            -(((np.abs(x) - self.eye_x) / 0.016) ** 2) - ((y - self.eye_y) / 0.011) ** 2
+        )
+        z = z + self.cheekbone_height * np.exp(
+            -(((np.abs(x) - 0.045) / 0.015) ** 2) - ((y + 0.005) / 0.015) ** 2
+        )
+        z = z + self.lip_protrusion * np.exp(
+            -((x / self.mouth_half_width) ** 4) - ((y - self.mouth_y) / (1.1 * self.lip_height)) ** 2
+        )
+        z = z + self.chin_protrusion * np.exp(-((x / 0.02) ** 2) - ((y - self.chin_y) / 0.012) ** 2)
         return z
 
 
@@ -200,13 +205,15 @@ def _assign_regions(x, y, layout: FaceLayout) -> np.ndarray:
     region = np.full(x.shape, "cheeks", dtype=object)
     claimed = np.zeros(x.shape, bool)
     brow_low, brow_high = layout.brow_y - 0.007, layout.brow_y + 0.008
-    lips = ((x / (layout.mouth_half_width + 0.006)) ** 2
-            + ((y - layout.mouth_y) / (layout.lip_height + 0.002)) ** 2) <= 1.0
+    lips = (
+        (x / (layout.mouth_half_width + 0.006)) ** 2
+        + ((y - layout.mouth_y) / (layout.lip_height + 0.002)) ** 2
+    ) <= 1.0
     rules = {
         "eyes": layout.in_eye(x, y, scale=1.7),
         "lips": lips,
         "brows": (y >= brow_low) & (y <= brow_high) & (np.abs(x) >= 0.011) & (np.abs(x) <= 0.064),
-        "forehead": y >= brow_low,          # above the brows, between them and the temples
+        "forehead": y >= brow_low,  # above the brows, between them and the temples
         "nose": (y >= layout.nose_base_y) & (y < brow_low) & (np.abs(x) < layout.nose_width(y)),
         "chin": (y < layout.mouth_y - layout.lip_height) & (np.abs(x) < 0.04),
     }
@@ -236,8 +243,12 @@ def _boundaries(layout: FaceLayout, spacing: float):
     angle = np.linspace(0, 2 * np.pi, 400, endpoint=False)
     rings = []
     for side in (-1.0, 1.0):
-        ellipse = np.column_stack([side * layout.eye_x + layout.eye_half_width * np.cos(angle),
-                                   layout.eye_y + layout.eye_half_height * np.sin(angle)])
+        ellipse = np.column_stack(
+            [
+                side * layout.eye_x + layout.eye_half_width * np.cos(angle),
+                layout.eye_y + layout.eye_half_height * np.sin(angle),
+            ]
+        )
         rings.append(_resample_closed(ellipse, 0.8 * spacing))
     across = np.linspace(-layout.mouth_half_width, layout.mouth_half_width, 401)
     opening = layout.mouth_gap / 2 * np.sqrt(np.clip(1 - (across / layout.mouth_half_width) ** 2, 0, 1))
@@ -286,19 +297,21 @@ def make_face(*, spacing: float = 0.0055, layout: FaceLayout | None = None) -> F
     clear = cKDTree(boundary).query(lattice)[0] > 0.6 * spacing
     points = np.vstack([boundary, lattice[inside & clear]])
     triangles = Delaunay(points).simplices
-    corners = points[triangles]                                  # (M, 3, 2)
+    corners = points[triangles]  # (M, 3, 2)
     centroid = corners.mean(axis=1)
     keep = np.abs(centroid[:, 0]) < layout.half_width(centroid[:, 1])
     keep &= ~layout.in_eye(centroid[:, 0], centroid[:, 1], scale=0.999)
-    crosses_lips = ((corners[:, :, 1].min(axis=1) < layout.mouth_y - 1e-9)
-                    & (corners[:, :, 1].max(axis=1) > layout.mouth_y + 1e-9)
-                    & (np.abs(centroid[:, 0]) < layout.mouth_half_width))
+    crosses_lips = (
+        (corners[:, :, 1].min(axis=1) < layout.mouth_y - 1e-9)
+        & (corners[:, :, 1].max(axis=1) > layout.mouth_y + 1e-9)
+        & (np.abs(centroid[:, 0]) < layout.mouth_half_width)
+    )
     keep &= ~crosses_lips
     # No slivers (three nearly collinear boundary vertices): quality 1 for an equilateral triangle.
     side = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2)
     edge_a, edge_b = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
     area = 0.5 * np.abs(edge_a[:, 0] * edge_b[:, 1] - edge_a[:, 1] * edge_b[:, 0])
-    keep &= 4 * np.sqrt(3) * area / (side ** 2).sum(axis=1) > 0.15
+    keep &= 4 * np.sqrt(3) * area / (side**2).sum(axis=1) > 0.15
     triangles = triangles[keep]
     used = np.unique(triangles)
     renumber = np.full(len(points), -1)
@@ -307,8 +320,10 @@ def make_face(*, spacing: float = 0.0055, layout: FaceLayout | None = None) -> F
     x, y = points[:, 0], points[:, 1]
     vertices = np.column_stack([x, y, layout.depth(x, y)])
     # Orient every triangle towards the camera (+z).
-    normal_z = np.cross(vertices[triangles[:, 1]] - vertices[triangles[:, 0]],
-                        vertices[triangles[:, 2]] - vertices[triangles[:, 0]])[:, 2]
+    normal_z = np.cross(
+        vertices[triangles[:, 1]] - vertices[triangles[:, 0]],
+        vertices[triangles[:, 2]] - vertices[triangles[:, 0]],
+    )[:, 2]
     triangles = np.where((normal_z < 0)[:, None], triangles[:, ::-1], triangles)
     mesh = trimesh.Trimesh(vertices=vertices, faces=triangles, process=False)
     return Face(mesh=mesh, region=_assign_regions(x, y, layout), layout=layout)
@@ -317,6 +332,7 @@ def make_face(*, spacing: float = 0.0055, layout: FaceLayout | None = None) -> F
 # --------------------------------------------------------------------------------------------
 # The articulation model
 # --------------------------------------------------------------------------------------------
+
 
 def _smoothstep(value):
     value = np.clip(value, 0.0, 1.0)
@@ -363,26 +379,38 @@ class Articulation:
         """
         values = np.atleast_2d(np.asarray(values, float))
         if values.ndim != 2 or values.shape[1] != len(ARTICULATORS):
-            raise ValueError(f"articulator values have shape {values.shape}; they must be "
-                             f"(F, {len(ARTICULATORS)}) with columns {ARTICULATORS}")
-        angle = values[:, :1] * self.jaw_weight[None]             # (F, N)
-        arm = self.vertices - self.hinge                            # (N, 3)
+            raise ValueError(
+                f"articulator values have shape {values.shape}; they must be "
+                f"(F, {len(ARTICULATORS)}) with columns {ARTICULATORS}"
+            )
+        angle = values[:, :1] * self.jaw_weight[None]  # (F, N)
+        arm = self.vertices - self.hinge  # (N, 3)
         cos, sin = np.cos(angle), np.sin(angle)
         displacement = np.zeros((values.shape[0],) + self.vertices.shape)
         # Rotation about +x: y' = y cos - z sin, z' = y sin + z cos (positive opens the jaw).
         displacement[..., 1] = arm[:, 1] * (cos - 1) - arm[:, 2] * sin
         displacement[..., 2] = arm[:, 1] * sin + arm[:, 2] * (cos - 1)
-        for column, field_ in zip(range(1, 5), (self.lip_field, self.rounding_field,
-                                                self.cheek_field, self.brow_field)):
+        for column, field_ in zip(
+            range(1, 5), (self.lip_field, self.rounding_field, self.cheek_field, self.brow_field), strict=True
+        ):
             displacement += values[:, column, None, None] * field_[None]
         return displacement
 
 
-def make_articulation(face: Face, *, hinge=(0.0, -0.005, -0.085), cheek_falloff_top: float = 0.0,
-                      jaw_line_y: float = -0.08, forehead_falloff: float = 0.02,
-                      brow_half_width: float = 0.065, upper_lip_share: float = 0.5,
-                      rounding_protrusion: float = 0.8, cheek_centre=(0.042, -0.025),
-                      cheek_size=(0.018, 0.02), cheek_forward: float = 0.3) -> Articulation:
+def make_articulation(
+    face: Face,
+    *,
+    hinge=(0.0, -0.005, -0.085),
+    cheek_falloff_top: float = 0.0,
+    jaw_line_y: float = -0.08,
+    forehead_falloff: float = 0.02,
+    brow_half_width: float = 0.065,
+    upper_lip_share: float = 0.5,
+    rounding_protrusion: float = 0.8,
+    cheek_centre=(0.042, -0.025),
+    cheek_size=(0.018, 0.02),
+    cheek_forward: float = 0.3,
+) -> Articulation:
     """The articulation model of ``face``.
 
     Parameters
@@ -433,35 +461,43 @@ def make_articulation(face: Face, *, hinge=(0.0, -0.005, -0.085), cheek_falloff_
     jaw_weight = (1 - lateral) * central + lateral * cheek
     jaw_weight = jaw_weight * (y < cheek_falloff_top)
     # Lips: opening parts them vertically; rounding pulls the corners in and pushes forward.
-    lip_band = np.exp(-((y - layout.mouth_y) / layout.lip_height) ** 2)
-    along = np.exp(-(x / (1.1 * hw)) ** 4)
+    lip_band = np.exp(-(((y - layout.mouth_y) / layout.lip_height) ** 2))
+    along = np.exp(-((x / (1.1 * hw)) ** 4))
     side = np.where(y >= layout.mouth_y, upper_lip_share, upper_lip_share - 1.0)
     lip_field = np.zeros_like(vertices)
     lip_field[:, 1] = side * lip_band * along
-    mouth = np.exp(-(x / (1.4 * hw)) ** 2 - ((y - layout.mouth_y) / (1.6 * layout.lip_height)) ** 2)
+    mouth = np.exp(-((x / (1.4 * hw)) ** 2) - ((y - layout.mouth_y) / (1.6 * layout.lip_height)) ** 2)
     rounding_field = np.zeros_like(vertices)
     rounding_field[:, 0] = -(x / hw) * mouth
     rounding_field[:, 2] = rounding_protrusion * mouth
     # Cheeks: the cheek apples rise and come forward (smiling, spreading).
-    apple = np.exp(-((np.abs(x) - cheek_centre[0]) / cheek_size[0]) ** 2
-                   - ((y - cheek_centre[1]) / cheek_size[1]) ** 2)
+    apple = np.exp(
+        -(((np.abs(x) - cheek_centre[0]) / cheek_size[0]) ** 2) - ((y - cheek_centre[1]) / cheek_size[1]) ** 2
+    )
     cheek_field = np.zeros_like(vertices)
     cheek_field[:, 1] = apple
     cheek_field[:, 2] = cheek_forward * apple
     # Brows: up, fading exponentially into the forehead and quickly towards the eyes.
     above = np.exp(-np.clip(y - layout.brow_y, 0, None) / forehead_falloff)
-    below = np.exp(-(np.clip(layout.brow_y - y, 0, None) / 0.008) ** 2)
-    brow_lateral = np.exp(-(np.abs(x) / brow_half_width) ** 6)
+    below = np.exp(-((np.clip(layout.brow_y - y, 0, None) / 0.008) ** 2))
+    brow_lateral = np.exp(-((np.abs(x) / brow_half_width) ** 6))
     brow_field = np.zeros_like(vertices)
     brow_field[:, 1] = np.where(y >= layout.brow_y, above, below) * brow_lateral
-    return Articulation(hinge=np.asarray(hinge, float), jaw_weight=jaw_weight, lip_field=lip_field,
-                        rounding_field=rounding_field, cheek_field=cheek_field,
-                        brow_field=brow_field, vertices=vertices)
+    return Articulation(
+        hinge=np.asarray(hinge, float),
+        jaw_weight=jaw_weight,
+        lip_field=lip_field,
+        rounding_field=rounding_field,
+        cheek_field=cheek_field,
+        brow_field=brow_field,
+        vertices=vertices,
+    )
 
 
 # --------------------------------------------------------------------------------------------
 # The script: counting from "one" to "six"
 # --------------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class Word:
@@ -485,26 +521,69 @@ class Word:
 #: (about 8 mm for "one" and "four", 12 mm for "five", 4-5 mm for the others). The brows
 #: rise once per word on their own schedule (see articulator_tracks).
 COUNTING_SCRIPT = (
-    Word("one", ((0.0, {}), (0.08, dict(rounding=0.9, jaw=0.2)),
-                 (0.22, dict(jaw=0.65, rounding=0.2, lip_opening=0.5)),
-                 (0.36, dict(jaw=0.3, lip_opening=0.1)), (0.48, {}))),
-    Word("two", ((0.0, {}), (0.06, dict(jaw=0.2)),
-                 (0.2, dict(rounding=1.0, jaw=0.35, lip_opening=0.2)),
-                 (0.38, dict(rounding=0.8, jaw=0.25)), (0.5, {}))),
-    Word("three", ((0.0, {}), (0.08, dict(jaw=0.25, lip_opening=0.3)),
-                   (0.16, dict(rounding=0.4, jaw=0.25)),
-                   (0.3, dict(rounding=-0.8, cheek_raise=0.8, jaw=0.35, lip_opening=0.2)),
-                   (0.48, dict(rounding=-0.5, cheek_raise=0.5, jaw=0.15)), (0.58, {}))),
-    Word("four", ((0.0, {}), (0.07, dict(lip_opening=-0.6, jaw=0.15)),
-                  (0.22, dict(jaw=0.65, rounding=0.6, lip_opening=0.4)),
-                  (0.4, dict(jaw=0.4, rounding=0.5)), (0.52, {}))),
-    Word("five", ((0.0, {}), (0.07, dict(lip_opening=-0.6, jaw=0.15)),
-                  (0.22, dict(jaw=1.0, lip_opening=0.7)),
-                  (0.34, dict(jaw=0.45, rounding=-0.5, cheek_raise=0.5)),
-                  (0.44, dict(lip_opening=-0.5, jaw=0.15)), (0.56, {}))),
-    Word("six", ((0.0, {}), (0.07, dict(jaw=0.2, rounding=-0.5, cheek_raise=0.3)),
-                 (0.2, dict(jaw=0.4, rounding=-0.7, cheek_raise=0.7, lip_opening=0.3)),
-                 (0.3, dict(jaw=0.25)), (0.42, dict(jaw=0.2, rounding=-0.5)), (0.54, {}))),
+    Word(
+        "one",
+        (
+            (0.0, {}),
+            (0.08, dict(rounding=0.9, jaw=0.2)),
+            (0.22, dict(jaw=0.65, rounding=0.2, lip_opening=0.5)),
+            (0.36, dict(jaw=0.3, lip_opening=0.1)),
+            (0.48, {}),
+        ),
+    ),
+    Word(
+        "two",
+        (
+            (0.0, {}),
+            (0.06, dict(jaw=0.2)),
+            (0.2, dict(rounding=1.0, jaw=0.35, lip_opening=0.2)),
+            (0.38, dict(rounding=0.8, jaw=0.25)),
+            (0.5, {}),
+        ),
+    ),
+    Word(
+        "three",
+        (
+            (0.0, {}),
+            (0.08, dict(jaw=0.25, lip_opening=0.3)),
+            (0.16, dict(rounding=0.4, jaw=0.25)),
+            (0.3, dict(rounding=-0.8, cheek_raise=0.8, jaw=0.35, lip_opening=0.2)),
+            (0.48, dict(rounding=-0.5, cheek_raise=0.5, jaw=0.15)),
+            (0.58, {}),
+        ),
+    ),
+    Word(
+        "four",
+        (
+            (0.0, {}),
+            (0.07, dict(lip_opening=-0.6, jaw=0.15)),
+            (0.22, dict(jaw=0.65, rounding=0.6, lip_opening=0.4)),
+            (0.4, dict(jaw=0.4, rounding=0.5)),
+            (0.52, {}),
+        ),
+    ),
+    Word(
+        "five",
+        (
+            (0.0, {}),
+            (0.07, dict(lip_opening=-0.6, jaw=0.15)),
+            (0.22, dict(jaw=1.0, lip_opening=0.7)),
+            (0.34, dict(jaw=0.45, rounding=-0.5, cheek_raise=0.5)),
+            (0.44, dict(lip_opening=-0.5, jaw=0.15)),
+            (0.56, {}),
+        ),
+    ),
+    Word(
+        "six",
+        (
+            (0.0, {}),
+            (0.07, dict(jaw=0.2, rounding=-0.5, cheek_raise=0.3)),
+            (0.2, dict(jaw=0.4, rounding=-0.7, cheek_raise=0.7, lip_opening=0.3)),
+            (0.3, dict(jaw=0.25)),
+            (0.42, dict(jaw=0.2, rounding=-0.5)),
+            (0.54, {}),
+        ),
+    ),
 )
 
 
@@ -526,12 +605,24 @@ class ScriptTiming:
     n_frames: int
 
 
-def articulator_tracks(rng: np.random.Generator, articulation: Articulation, *,
-                       script=COUNTING_SCRIPT, fps: float = 200.0, lead_silence: float = 0.4,
-                       pause: float = 1.0, tail_silence: float = 1.0, timing_jitter: float = 0.1,
-                       amplitude_jitter: float = 0.1, coarticulation: float = 0.03,
-                       maxima=None, pause_residual: float = 0.0005, brow_rise: float = 0.12,
-                       brow_hold: float = 0.12, brow_fall: float = 0.2):
+def articulator_tracks(
+    rng: np.random.Generator,
+    articulation: Articulation,
+    *,
+    script=COUNTING_SCRIPT,
+    fps: float = 200.0,
+    lead_silence: float = 0.4,
+    pause: float = 1.0,
+    tail_silence: float = 1.0,
+    timing_jitter: float = 0.1,
+    amplitude_jitter: float = 0.1,
+    coarticulation: float = 0.03,
+    maxima=None,
+    pause_residual: float = 0.0005,
+    brow_rise: float = 0.12,
+    brow_hold: float = 0.12,
+    brow_fall: float = 0.2,
+):
     """Articulator values per frame for the script, and when each word is spoken.
 
     Between keyframes the values are linear, then smoothed by a Gaussian of
@@ -578,8 +669,15 @@ def articulator_tracks(rng: np.random.Generator, articulation: Articulation, *,
         raise ValueError(f"fps={fps!r} must be a positive frame rate")
     if not script:
         raise ValueError("the script is empty; give at least one Word")
-    scale = np.array([np.radians(maxima["jaw_deg"]), maxima["lip_opening"], maxima["rounding"],
-                      maxima["cheek_raise"], maxima["brow_raise"]])
+    scale = np.array(
+        [
+            np.radians(maxima["jaw_deg"]),
+            maxima["lip_opening"],
+            maxima["rounding"],
+            maxima["cheek_raise"],
+            maxima["brow_raise"],
+        ]
+    )
 
     def jitter(spread, size=None):
         return 1.0 + rng.uniform(-spread, spread, size)
@@ -587,8 +685,9 @@ def articulator_tracks(rng: np.random.Generator, articulation: Articulation, *,
     def rest_posture():
         # Shares of each articulator's maximum: the jaw (which moves most vertices) always
         # takes part, so no single small articulator has to carry the whole residual.
-        shares = np.array([rng.uniform(0.5, 1.0), rng.uniform(0.0, 1.0), rng.uniform(-1.0, 1.0),
-                           rng.uniform(0.0, 1.0)])
+        shares = np.array(
+            [rng.uniform(0.5, 1.0), rng.uniform(0.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(0.0, 1.0)]
+        )
         values = np.append(shares * scale[:4], 0.0)
         # The model is linear but for the jaw's rotation, so a few rescalings settle the size.
         for _ in range(3):
@@ -634,8 +733,11 @@ def articulator_tracks(rng: np.random.Generator, articulation: Articulation, *,
         brow += np.where(t >= 0, rise * fall, 0.0) * size * scale[4]
     values[:, 4] = brow
     values[clock < lead_silence - 4 * coarticulation] = 0.0  # exactly neutral before speaking
-    timing = ScriptTiming(onsets=np.round(np.array(onsets) * fps).astype(int),
-                          ends=np.round(np.array(ends) * fps).astype(int), n_frames=n_frames)
+    timing = ScriptTiming(
+        onsets=np.round(np.array(onsets) * fps).astype(int),
+        ends=np.round(np.array(ends) * fps).astype(int),
+        n_frames=n_frames,
+    )
     return values, timing
 
 
@@ -648,17 +750,25 @@ def default_maxima() -> dict:
     ``cheek_raise`` 2 mm; ``brow_raise`` 1 mm (slight: the paper's remark that
     even the forehead deforms a little).
     """
-    return dict(jaw_deg=5.0, lip_opening=0.003, rounding=0.005, cheek_raise=0.002,
-                brow_raise=0.001)
+    return dict(jaw_deg=5.0, lip_opening=0.003, rounding=0.005, cheek_raise=0.002, brow_raise=0.001)
 
 
 # --------------------------------------------------------------------------------------------
 # Head motion
 # --------------------------------------------------------------------------------------------
 
-def head_motion(rng: np.random.Generator, n_frames: int, *, fps: float = 200.0,
-                max_rotation_deg: float = 3.0, max_translation: float = 0.01,
-                pivot=(0.0, -0.07, -0.09), frequencies=(0.05, 0.4), n_components: int = 3):
+
+def head_motion(
+    rng: np.random.Generator,
+    n_frames: int,
+    *,
+    fps: float = 200.0,
+    max_rotation_deg: float = 3.0,
+    max_translation: float = 0.01,
+    pivot=(0.0, -0.07, -0.09),
+    frequencies=(0.05, 0.4),
+    n_components: int = 3,
+):
     """Small smooth head motion, starting at rest (identity) in frame 0.
 
     Each Euler angle and each translation of the pivot is a sum of
@@ -698,8 +808,9 @@ def head_motion(rng: np.random.Generator, n_frames: int, *, fps: float = 200.0,
         frequency = rng.uniform(*frequencies, (n_components, 6))
         phase = rng.uniform(0, 2 * np.pi, (n_components, 6))
         weight = rng.uniform(0.5, 1.0, (n_components, 6))
-        signal = (weight[None] * np.sin(2 * np.pi * frequency[None] * clock[:, None, None]
-                                        + phase[None])).sum(axis=1)
+        signal = (
+            weight[None] * np.sin(2 * np.pi * frequency[None] * clock[:, None, None] + phase[None])
+        ).sum(axis=1)
         signal = signal - signal[:1]
         top = np.abs(signal).max(axis=0)
         return signal / np.where(top > 0, top, 1.0)
@@ -716,6 +827,7 @@ def head_motion(rng: np.random.Generator, n_frames: int, *, fps: float = 200.0,
 # --------------------------------------------------------------------------------------------
 # The sequence
 # --------------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class TalkingFace:
@@ -797,8 +909,8 @@ class TalkingFace:
         margin = int(round(settle * self.fps))
         mask = np.zeros(self.n_frames, bool)
         stops = list(self.word_onsets[1:]) + [self.n_frames]
-        for (_, end), stop in zip(self.utterance_spans, stops):
-            mask[min(end + margin, stop):max(stop - margin, end)] = True
+        for (_, end), stop in zip(self.utterance_spans, stops, strict=True):
+            mask[min(end + margin, stop) : max(stop - margin, end)] = True
         return mask
 
     def word_at(self, frame: int) -> str:
@@ -806,7 +918,7 @@ class TalkingFace:
         frame = int(frame)
         if not 0 <= frame < self.n_frames:
             raise ValueError(f"frame {frame} is outside the sequence's {self.n_frames} frames")
-        for word, (start, stop) in zip(self.words, self.utterance_spans):
+        for word, (start, stop) in zip(self.words, self.utterance_spans, strict=True):
             if start <= frame < stop:
                 return word
         before = np.flatnonzero(self.utterance_spans[:, 1] <= frame)
@@ -819,7 +931,7 @@ class TalkingFace:
         reference by head motion and noise only.
         """
         mask = np.zeros(self.n_frames, bool)
-        mask[1:max(int(self.word_onsets[0]) - int(round(settle * self.fps)), 1)] = True
+        mask[1 : max(int(self.word_onsets[0]) - int(round(settle * self.fps)), 1)] = True
         return mask
 
     def peak_mask(self, fraction: float = 0.8) -> np.ndarray:
@@ -848,10 +960,17 @@ class TalkingFace:
         mapped = self.frames @ self.rotation + translation[:, None, :]
         shape = self.frames.shape[:2]
         return MotionEstimate(
-            rotation=rotation, translation=translation, weights=np.ones(shape),
-            rigid=np.ones(shape, bool), residuals=np.linalg.norm(mapped - self.reference, axis=2),
-            iterations=np.zeros(shape[0], int), converged=np.ones(shape[0], bool),
-            floor_hit=np.zeros(shape[0], bool), missing=np.zeros(shape, bool), method="truth")
+            rotation=rotation,
+            translation=translation,
+            weights=np.ones(shape),
+            rigid=np.ones(shape, bool),
+            residuals=np.linalg.norm(mapped - self.reference, axis=2),
+            iterations=np.zeros(shape[0], int),
+            converged=np.ones(shape[0], bool),
+            floor_hit=np.zeros(shape[0], bool),
+            missing=np.zeros(shape, bool),
+            method="truth",
+        )
 
     def rotation_error_deg(self, result: MotionEstimate) -> np.ndarray:
         """Angle between the estimated and the true head rotation per frame, ``(F,)`` degrees."""
@@ -871,12 +990,23 @@ class TalkingFace:
 WORKBOOK_SEQUENCE = dict(fps=100, noise=0.0002, pause_residual=0.0005)
 
 
-def make_sequence(rng: np.random.Generator, *, fps: float = 200.0, noise: float = 0.0002,
-                  spacing: float = 0.0055, layout: FaceLayout | None = None, maxima=None,
-                  pause: float = 1.0, pause_residual: float = 0.0005,
-                  max_rotation_deg: float = 3.0, max_translation: float = 0.01,
-                  pivot=(0.0, -0.07, -0.09), articulation_options=None,
-                  script=COUNTING_SCRIPT, **track_options) -> TalkingFace:
+def make_sequence(
+    rng: np.random.Generator,
+    *,
+    fps: float = 200.0,
+    noise: float = 0.0002,
+    spacing: float = 0.0055,
+    layout: FaceLayout | None = None,
+    maxima=None,
+    pause: float = 1.0,
+    pause_residual: float = 0.0005,
+    max_rotation_deg: float = 3.0,
+    max_translation: float = 0.01,
+    pivot=(0.0, -0.07, -0.09),
+    articulation_options=None,
+    script=COUNTING_SCRIPT,
+    **track_options,
+) -> TalkingFace:
     """Generate a face counting from "one" to "six", with ground truth.
 
     Parameters
@@ -920,12 +1050,24 @@ def make_sequence(rng: np.random.Generator, *, fps: float = 200.0, noise: float 
     face = make_face(spacing=spacing, layout=layout)
     articulation = make_articulation(face, **(articulation_options or {}))
     maxima = {**default_maxima(), **(maxima or {})}
-    values, timing = articulator_tracks(rng, articulation, script=script, fps=fps, pause=pause,
-                                        maxima=maxima, pause_residual=pause_residual,
-                                        **track_options)
+    values, timing = articulator_tracks(
+        rng,
+        articulation,
+        script=script,
+        fps=fps,
+        pause=pause,
+        maxima=maxima,
+        pause_residual=pause_residual,
+        **track_options,
+    )
     rotation, translation, euler, _ = head_motion(
-        rng, timing.n_frames, fps=fps, max_rotation_deg=max_rotation_deg,
-        max_translation=max_translation, pivot=pivot)
+        rng,
+        timing.n_frames,
+        fps=fps,
+        max_rotation_deg=max_rotation_deg,
+        max_translation=max_translation,
+        pivot=pivot,
+    )
     model = face.vertices
     deformation = articulation.deform(values)
     frames = (model[None] + deformation) @ rotation.transpose(0, 2, 1) + translation[:, None, :]
@@ -934,71 +1076,33 @@ def make_sequence(rng: np.random.Generator, *, fps: float = 200.0, noise: float 
     articulators = articulators.rename(columns={"jaw [m]": "jaw [deg]"})
     articulators["jaw [deg]"] = np.degrees(articulators["jaw [deg]"])
     articulators.index.name = "frame"
-    params = dict(fps=fps, noise=noise, spacing=spacing, maxima=maxima, pause=pause,
-                  pause_residual=pause_residual, max_rotation_deg=max_rotation_deg,
-                  max_translation=max_translation, pivot=tuple(pivot),
-                  articulation_options=dict(articulation_options or {}), **track_options)
+    params = dict(
+        fps=fps,
+        noise=noise,
+        spacing=spacing,
+        maxima=maxima,
+        pause=pause,
+        pause_residual=pause_residual,
+        max_rotation_deg=max_rotation_deg,
+        max_translation=max_translation,
+        pivot=tuple(pivot),
+        articulation_options=dict(articulation_options or {}),
+        **track_options,
+    )
     return TalkingFace(
-        face=face, articulation=articulation, reference=frames[0].copy(), frames=frames,
-        rotation=rotation, translation=translation, euler_deg=euler, deformation=deformation,
-        articulators=articulators, words=tuple(word.text for word in script),
-        word_onsets=timing.onsets, utterance_spans=np.column_stack([timing.onsets, timing.ends]),
-        fps=fps, noise=noise, params=params)
-
-
-# --------------------------------------------------------------------------------------------
-# The analysis shared by the Fig. 5a, 5b, 6 and 7 notebooks
-# --------------------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class CompensatedSequence:
-    """A talking-face sequence with its rigid motion removed by WCME and by predefined points.
-
-    Attributes
-    ----------
-    sequence : TalkingFace
-    wcme : MotionEstimate
-        WCME with the reference = frame 0.
-    predefined : MotionEstimate
-        Least squares on the predefined points (``predefined_mask``).
-    predefined_mask : (N,) bool array
-    deformation : (F, N, 3) array, metres
-        What is left after WCME's compensation (deformation and noise).
-    predefined_deformation : (F, N, 3) array, metres
-        The same after the predefined-points compensation.
-    """
-
-    sequence: TalkingFace
-    wcme: MotionEstimate
-    predefined: MotionEstimate
-    predefined_mask: np.ndarray
-    deformation: np.ndarray
-    predefined_deformation: np.ndarray
-
-
-def analyse(sequence: TalkingFace, *, predefined_regions=("forehead",),
-            **estimate_options) -> CompensatedSequence:
-    """Compensate the head motion of ``sequence`` with WCME and with predefined points.
-
-    Parameters
-    ----------
-    sequence : TalkingFace
-    predefined_regions : tuple of str
-        Regions whose vertices form the predefined rigid set (default the
-        forehead, the usual choice for skull-fixed points).
-    **estimate_options
-        Passed to :func:`wcme.estimate` (paper defaults otherwise). Frames
-        that reach the iteration cap are not warned about here; they are in
-        ``result.wcme.converged``.
-    """
-    mask = sequence.face.mask(*predefined_regions)
-    with warnings.catch_warnings():
-        # Frames that reach the iteration cap are reported in wcme.converged instead.
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        wcme_result = estimate(sequence.reference, sequence.frames, **estimate_options)
-    predefined = baselines.fit_points(sequence.reference, sequence.frames, mask)
-    return CompensatedSequence(
-        sequence=sequence, wcme=wcme_result, predefined=predefined, predefined_mask=mask,
-        deformation=compensated_deformation(sequence.reference, sequence.frames, wcme_result),
-        predefined_deformation=compensated_deformation(sequence.reference, sequence.frames,
-                                                       predefined))
+        face=face,
+        articulation=articulation,
+        reference=frames[0].copy(),
+        frames=frames,
+        rotation=rotation,
+        translation=translation,
+        euler_deg=euler,
+        deformation=deformation,
+        articulators=articulators,
+        words=tuple(word.text for word in script),
+        word_onsets=timing.onsets,
+        utterance_spans=np.column_stack([timing.onsets, timing.ends]),
+        fps=fps,
+        noise=noise,
+        params=params,
+    )
