@@ -1,0 +1,111 @@
+"""The method registry: every method known, each dispatching to its estimator with its inputs."""
+
+import matplotlib.colors as mcolors
+import numpy as np
+import pytest
+
+from wcme import baselines, estimate, headpose, methods, plotting, robustness, synthetic
+
+
+@pytest.fixture(scope="module")
+def sequence():
+    return synthetic.make_sequence(
+        np.random.default_rng(3), n_frames=8, rest_frames=2, deform_frames=2, noise=0.001
+    )
+
+
+def same_motion(first, second):
+    np.testing.assert_array_equal(first.rotation, second.rotation)
+    np.testing.assert_array_equal(first.translation, second.translation)
+    np.testing.assert_array_equal(first.rigid, second.rigid)
+    assert first.method == second.method
+
+
+def test_every_method_the_studies_name_is_registered_with_a_label_and_a_colour():
+    named = {*synthetic.METHODS, *robustness.METHODS, *headpose.CAPTURE_METHODS}
+    assert named <= set(methods.METHODS)
+    for name, method in methods.METHODS.items():
+        assert method.name == name and method.label
+        assert mcolors.is_color_like(method.color), name
+    assert len(set(methods.labels().values())) == len(methods.METHODS)  # no two alike
+
+
+def test_plot_colours_and_study_labels_come_from_the_registry():
+    for name, method in methods.METHODS.items():
+        assert plotting.COLORS[name] == method.color
+    assert plotting.COLORS["huber"] == methods.get("irls_huber").color
+    assert robustness.METHOD_LABELS["lts"] == "LTS"
+    assert headpose.METHOD_LABELS["all_points"] == "all markers"  # the capture's wording
+    assert list(headpose.METHOD_LABELS) == list(headpose.CAPTURE_METHODS)
+
+
+def test_fit_calls_the_estimator_with_its_fixed_and_given_options(sequence):
+    reference, frames = sequence.reference, sequence.frames
+    same_motion(
+        methods.fit("wcme_linearised", reference, frames, power=4),
+        estimate(reference, frames, solver="linearised", power=4),
+    )
+    # Options given to fit override the entry's fixed ones.
+    same_motion(
+        methods.fit("wcme_min3", reference, frames, min_rigid=50),
+        estimate(reference, frames, min_rigid=50),
+    )
+    same_motion(
+        methods.fit("irls_tukey", reference, frames),
+        baselines.fit_irls(reference, frames, loss="tukey"),
+    )
+    same_motion(
+        methods.fit("wcme_no_floor", reference, frames),
+        headpose.estimate_without_floor(reference, frames),
+    )
+
+
+def test_point_sets_and_generators_go_only_to_the_methods_that_take_them(sequence):
+    reference, frames, truth = sequence.reference, sequence.frames, sequence.rigid_mask
+    chosen = np.flatnonzero(truth)[:20]
+    inputs = dict(rigid_mask=truth, predefined=chosen)
+    same_motion(
+        methods.fit("oracle", reference, frames, **inputs),
+        baselines.fit_oracle(reference, frames, truth),
+    )
+    same_motion(
+        methods.fit("predefined", reference, frames, **inputs),
+        baselines.fit_points(reference, frames, chosen),
+    )
+    same_motion(
+        methods.fit("all_points", reference, frames, **inputs, rng=np.random.default_rng(1)),
+        baselines.fit_all_points(reference, frames),
+    )
+    same_motion(
+        methods.fit("ransac", reference, frames, rng=np.random.default_rng(5), n_trials=20),
+        baselines.fit_ransac(reference, frames, rng=np.random.default_rng(5), n_trials=20),
+    )
+
+
+def test_missing_inputs_and_unknown_names_are_named(sequence):
+    with pytest.raises(ValueError, match="'oracle' fits on a given point set; pass rigid_mask"):
+        methods.fit("oracle", sequence.reference, sequence.frames)
+    with pytest.raises(ValueError, match="method='icp' is not known"):
+        methods.fit("icp", sequence.reference, sequence.frames)
+    with pytest.raises(ValueError, match=r"methods \['icp'\] are not known"):
+        methods.labels(["wcme", "icp"])
+    with pytest.raises(ValueError, match="needs unknown inputs"):
+        methods.Method("x", "x", "black", estimate, needs=("weights",))
+
+
+def test_the_study_dispatch_matches_the_estimators_it_names(sequence):
+    design = robustness.quick_design(n_seeds=1, ransac_trials=20, lts_starts=2)
+    reference, frames = sequence.reference, sequence.frames
+    same_motion(
+        robustness.fit_method("wcme", sequence, design, power=4, solver="linearised"),
+        estimate(reference, frames, power=4, solver="linearised"),
+    )
+    same_motion(
+        robustness.fit_method("lts", sequence, design, seed=9),
+        baselines.fit_lts(reference, frames, rng=np.random.default_rng(9), n_starts=2),
+    )
+    top = robustness.predefined_mask(sequence.mesh, design.predefined_top_rows)
+    same_motion(
+        robustness.fit_method("predefined", sequence, design),
+        baselines.fit_points(reference, frames, top),
+    )
