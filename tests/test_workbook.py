@@ -22,14 +22,14 @@ def repository(tmp_path, monkeypatch):
 
 def test_save_table_writes_the_csv_and_prints_a_repository_path(repository, capsys):
     table = pd.DataFrame({"a": [1.23456789, 2.0], "b": ["x", "y"]})
-    shown = workbook.save_table(table, "demo", index=False, float_format="%.3g")
-    assert shown == "figures/demo.csv"
+    assert workbook.save_table(table, "demo", index=False, float_format="%.3g") is None
     assert capsys.readouterr().out == "saved figures/demo.csv\n"
     assert (repository / "figures" / "demo.csv").read_text().splitlines() == ["a,b", "1.23,x", "2,y"]
 
 
 def test_save_text_and_bad_inputs(repository, capsys):
-    assert workbook.save_text("# ledger\n", "demo") == "figures/demo.md"
+    workbook.save_text("# ledger\n", "demo")
+    assert capsys.readouterr().out == "saved figures/demo.md\n"
     assert (repository / "figures" / "demo.md").read_text() == "# ledger\n"
     with pytest.raises(TypeError, match="pass a pandas DataFrame"):
         workbook.save_table([[1, 2]], "demo")

@@ -12,10 +12,12 @@ notebooks.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from .baselines import fit_points
 from .estimator import ConvergenceWarning, estimate
@@ -23,7 +25,7 @@ from .motion import MotionEstimate
 from .talking_face import TalkingFace
 
 
-def compensated_deformation(reference, frames, result) -> np.ndarray:
+def compensated_deformation(reference: ArrayLike, frames: ArrayLike, result: MotionEstimate) -> np.ndarray:
     """Deformation left after removing the estimated rigid motion, ``(F, N, 3)``, metres.
 
     Parameters
@@ -43,7 +45,7 @@ def compensated_deformation(reference, frames, result) -> np.ndarray:
     return compensated - reference[None]
 
 
-def vertex_distances(deformation) -> np.ndarray:
+def vertex_distances(deformation: ArrayLike) -> np.ndarray:
     """Euclidean length of each vertex's deformation, ``(F, N)``, metres (NaN where missing)."""
     deformation = np.asarray(deformation, float)
     if deformation.ndim != 3 or deformation.shape[2] != 3:
@@ -51,7 +53,7 @@ def vertex_distances(deformation) -> np.ndarray:
     return np.linalg.norm(deformation, axis=2)
 
 
-def frame_distance_summary(deformation) -> pd.DataFrame:
+def frame_distance_summary(deformation: ArrayLike) -> pd.DataFrame:
     """Maximum and mean vertex distance to the reference per frame (Fig. 5a), metres.
 
     Missing vertices (NaN) are skipped.
@@ -68,7 +70,7 @@ def frame_distance_summary(deformation) -> pd.DataFrame:
 STATISTICS = ("mean", "rms", "max")
 
 
-def deformation_map(deformation, *, statistic: str = "mean", normalise: bool = True) -> np.ndarray:
+def deformation_map(deformation: ArrayLike, *, statistic: str = "mean", normalise: bool = True) -> np.ndarray:
     """Level of deformation of each vertex over the sequence (Fig. 6), ``(N,)``.
 
     Parameters
@@ -141,7 +143,7 @@ class BasisShapes:
 BASIS_METHODS = ("svd", "gram")
 
 
-def basis_shapes(deformation, *, centre: bool = False, method: str = "svd") -> BasisShapes:
+def basis_shapes(deformation: ArrayLike, *, centre: bool = False, method: str = "svd") -> BasisShapes:
     """Basis shapes of a deformation sequence by singular value decomposition.
 
     Parameters
@@ -202,7 +204,9 @@ def _gram_svd(matrix, relative_floor=1e-7):
     return vectors, singular, other
 
 
-def reconstruction_error(deformation, basis: BasisShapes, ks=None) -> pd.Series:
+def reconstruction_error(
+    deformation: ArrayLike, basis: BasisShapes, ks: Iterable[int] | None = None
+) -> pd.Series:
     """Mean reconstruction error per vertex for each number of shapes ``k`` (Fig. 7).
 
     The error of a vertex in a frame is the Euclidean distance between its
@@ -239,7 +243,7 @@ def reconstruction_error(deformation, basis: BasisShapes, ks=None) -> pd.Series:
     return series
 
 
-def reconstruction_error_at(deformation, basis: BasisShapes, k: int) -> float:
+def reconstruction_error_at(deformation: ArrayLike, basis: BasisShapes, k: int) -> float:
     """Mean reconstruction error per vertex with the first ``k`` shapes, metres.
 
     The same number as ``reconstruction_error(deformation, basis, [k])``,
@@ -255,7 +259,7 @@ def _mean_length(vectors) -> float:
     return float(np.sqrt(np.einsum("fni,fni->fn", vectors, vectors)).mean())
 
 
-def first_k_below(deformation, basis: BasisShapes, threshold: float) -> int | None:
+def first_k_below(deformation: ArrayLike, basis: BasisShapes, threshold: float) -> int | None:
     """Smallest number of shapes whose mean reconstruction error per vertex is below ``threshold``.
 
     Found by a doubling search over ``k`` (1, 2, 4, ...) and then bisection
@@ -292,7 +296,7 @@ def first_k_below(deformation, basis: BasisShapes, threshold: float) -> int | No
     return high
 
 
-def region_summary(values, regions) -> pd.DataFrame:
+def region_summary(values: ArrayLike, regions: Mapping[str, ArrayLike]) -> pd.DataFrame:
     """Mean and maximum of per-vertex ``values`` in each region.
 
     Parameters
@@ -355,7 +359,7 @@ class CompensatedSequence:
 
 
 def analyse(
-    sequence: TalkingFace, *, predefined_regions=("forehead",), **estimate_options
+    sequence: TalkingFace, *, predefined_regions: tuple[str, ...] = ("forehead",), **estimate_options
 ) -> CompensatedSequence:
     """Compensate the head motion of ``sequence`` with WCME and with predefined points.
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 from scipy.signal import butter, detrend, sosfiltfilt
 from scipy.spatial.transform import Rotation
 
@@ -35,7 +36,8 @@ def _rotations(value) -> np.ndarray:
     return rotation
 
 
-def rotation_angle_between(first, second) -> np.ndarray:
+def rotation_angle_between(first: MotionEstimate | ArrayLike,
+                           second: MotionEstimate | ArrayLike) -> np.ndarray:
     """Angle of the rotation that takes one estimate to the other, per frame, degrees.
 
     Parameters
@@ -68,8 +70,8 @@ def pose_angles(result: MotionEstimate, *, seq: str = "xyz") -> np.ndarray:
     return Rotation.from_matrix(rotation).as_euler(seq, degrees=True)
 
 
-def high_frequency_rms(tracks, frame_rate: float, *, cutoff_hz: float = 5.0,
-                       order: int = 4) -> np.ndarray:
+def high_frequency_rms(tracks: ArrayLike, frame_rate: float, *, cutoff_hz: float = 5.0,
+                       order: int = 4) -> np.ndarray | float:
     """RMS of the part of each track above ``cutoff_hz`` (the track's jitter).
 
     Each track's straight-line trend is removed, then it is high-pass
@@ -184,7 +186,7 @@ CAPTURE_METHODS = ("wcme", "wcme_min3", "wcme_no_floor", "predefined", "all_poin
 METHOD_LABELS = methods.labels(CAPTURE_METHODS, context="capture")
 
 
-def fit_methods(reference, frames, predefined, *, power: float = 2.0,
+def fit_methods(reference: ArrayLike, frames: ArrayLike, predefined: ArrayLike, *, power: float = 2.0,
                 min_rigid: int | float = 0.1, low_min_rigid: int = 3,
                 max_iterations: int = 2000) -> dict[str, MotionEstimate]:
     """Head motion of every frame by each estimator of :data:`CAPTURE_METHODS`.
@@ -219,8 +221,9 @@ def fit_methods(reference, frames, predefined, *, power: float = 2.0,
             for name in CAPTURE_METHODS}
 
 
-def compare_methods(results: dict, frame_rate: float, *, against: str = "predefined",
-                    cutoff_hz: float = 5.0, collapse_degrees: float = 10.0):
+def compare_methods(results: dict[str, MotionEstimate], frame_rate: float, *,
+                    against: str = "predefined", cutoff_hz: float = 5.0,
+                    collapse_degrees: float = 10.0) -> pd.DataFrame:
     """One row per method: agreement with one of them, rigid sets, residuals and jitter.
 
     Parameters

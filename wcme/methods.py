@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .baselines import fit_all_points, fit_irls, fit_lts, fit_oracle, fit_points, fit_ransac
 from .estimator import estimate
@@ -95,11 +96,11 @@ class Method:
 
     def fit(
         self,
-        reference,
-        frames,
+        reference: ArrayLike,
+        frames: ArrayLike,
         *,
-        rigid_mask=None,
-        predefined=None,
+        rigid_mask: ArrayLike | None = None,
+        predefined: ArrayLike | None = None,
         rng: np.random.Generator | None = None,
         **options,
     ) -> MotionEstimate:
@@ -184,7 +185,7 @@ def check(names: Iterable[str]) -> tuple[str, ...]:
     return names
 
 
-def fit(name: str, reference, frames, **inputs) -> MotionEstimate:
+def fit(name: str, reference: ArrayLike, frames: ArrayLike, **inputs) -> MotionEstimate:
     """Fit the method called ``name``: ``get(name).fit(reference, frames, **inputs)``.
 
     See :meth:`Method.fit` for ``rigid_mask``, ``predefined``, ``rng`` and

@@ -42,10 +42,13 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
+import trimesh
+from numpy.typing import ArrayLike
 from tqdm import tqdm
 
 from . import methods
 from .estimator import ConvergenceWarning
+from .motion import MotionEstimate
 from .synthetic import SyntheticSequence, make_sequence
 
 #: The methods compared, in the order of tables and legends.
@@ -219,7 +222,7 @@ def full_design(**changes) -> StudyDesign:
     )
 
 
-def predefined_mask(mesh, top_rows: int) -> np.ndarray:
+def predefined_mask(mesh: trimesh.Trimesh, top_rows: int) -> np.ndarray:
     """The predefined point set: the ``top_rows`` highest grid rows (largest y), ``(N,)`` bool.
 
     Parameters
@@ -262,7 +265,7 @@ def fit_method(
     seed: int = 0,
     power: float = 2.0,
     solver: str = "kabsch",
-):
+) -> MotionEstimate:
     """Fit one method of :data:`METHODS` to a sequence.
 
     Parameters
@@ -305,7 +308,7 @@ def rigid_truth(sequence: SyntheticSequence, tolerance: float) -> np.ndarray:
     return np.linalg.norm(sequence.deformation, axis=2) <= tolerance
 
 
-def rigid_set_scores(classed_rigid, truly_rigid) -> tuple[float, float]:
+def rigid_set_scores(classed_rigid: ArrayLike, truly_rigid: ArrayLike) -> tuple[float, float]:
     """Precision and recall of a rigid set, pooled over every frame and vertex.
 
     Parameters
@@ -331,13 +334,15 @@ def rigid_set_scores(classed_rigid, truly_rigid) -> tuple[float, float]:
     return (hits / classed if classed else math.nan, hits / true if true else math.nan)
 
 
-def translation_errors(sequence: SyntheticSequence, result) -> np.ndarray:
+def translation_errors(sequence: SyntheticSequence, result: MotionEstimate) -> np.ndarray:
     """Distance between estimated and true head-pose translation per frame, ``(F,)``, metres."""
     _, translation = result.pose()
     return np.linalg.norm(translation - sequence.translation, axis=1)
 
 
-def sequence_metrics(sequence: SyntheticSequence, result, *, rigid_tolerance: float = 0.001) -> dict:
+def sequence_metrics(
+    sequence: SyntheticSequence, result: MotionEstimate, *, rigid_tolerance: float = 0.001
+) -> dict:
     """Score one fit against the truth (ratios to the oracle are added by :func:`run_study`).
 
     Returns
@@ -456,7 +461,7 @@ def run_study(
     return table[["factor", "value", "replicate", "method", *METRICS]]
 
 
-def summarise(runs: pd.DataFrame, metrics=METRICS) -> pd.DataFrame:
+def summarise(runs: pd.DataFrame, metrics: tuple[str, ...] = METRICS) -> pd.DataFrame:
     """Median and spread over replicates of each metric, per factor, value and method.
 
     Returns

@@ -36,11 +36,13 @@ values for an adult face, each documented where it is defined.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 import trimesh
+from numpy.typing import ArrayLike
 from scipy.ndimage import gaussian_filter1d
 from scipy.spatial import Delaunay, cKDTree
 from scipy.spatial.transform import Rotation
@@ -95,35 +97,35 @@ class FaceLayout:
     lip_protrusion: float = 0.008  #: how far the lips stand out
     chin_protrusion: float = 0.007  #: how far the chin stands out
 
-    def half_width(self, y):
+    def half_width(self, y: ArrayLike) -> np.ndarray:
         """Half-width of the face's outline at height ``y`` (metres)."""
         v = np.clip(np.asarray(y, float) / (self.height / 2), -1.0, 1.0)
         upper = (1.0 - np.abs(v) ** 2.5) ** (1 / 2.5)  # a broad forehead
         lower = np.sqrt(1.0 - v**2) * (1.0 - self.chin_taper * np.abs(v))  # a narrower chin
         return self.width / 2 * np.where(v >= 0, upper, lower)
 
-    def nose_width(self, y):
+    def nose_width(self, y: ArrayLike) -> np.ndarray:
         """Half-width of the nose at height ``y``: narrow at the bridge, widest at the base."""
         share = np.clip(
             (self.nose_bridge_y - np.asarray(y, float)) / (self.nose_bridge_y - self.nose_base_y), 0.0, 1.0
         )
         return self.nose_half_width * (0.45 + 0.55 * share)
 
-    def in_eye(self, x, y, scale=1.0):
+    def in_eye(self, x: ArrayLike, y: ArrayLike, scale: float = 1.0) -> np.ndarray:
         """Points within ``scale`` times an eye opening's ellipse, ``(N,)`` bool."""
         distance = ((np.abs(x) - self.eye_x) / (scale * self.eye_half_width)) ** 2 + (
             (y - self.eye_y) / (scale * self.eye_half_height)
         ) ** 2
         return distance <= 1.0
 
-    def in_mouth_gap(self, x, y):
+    def in_mouth_gap(self, x: ArrayLike, y: ArrayLike) -> np.ndarray:
         """Points inside the slit between the lips, ``(N,)`` bool."""
         ratio = np.clip(1.0 - (x / self.mouth_half_width) ** 2, 0.0, None)
         return (np.abs(x) < self.mouth_half_width) & (
             np.abs(y - self.mouth_y) < self.mouth_gap / 2 * np.sqrt(ratio) + 1e-4
         )
 
-    def depth(self, x, y):
+    def depth(self, x: ArrayLike, y: ArrayLike) -> np.ndarray:
         """Relief of the face, z in metres, at points ``(x, y)``."""
         x, y = np.asarray(x, float), np.asarray(y, float)
         z = -self.face_curvature_x * x**2 - self.face_curvature_y * y**2
@@ -371,7 +373,7 @@ class Articulation:
     brow_field: np.ndarray
     vertices: np.ndarray
 
-    def deform(self, values) -> np.ndarray:
+    def deform(self, values: ArrayLike) -> np.ndarray:
         """Displacement of every vertex, ``(F, N, 3)``, metres, for ``values`` ``(F, 5)``.
 
         Columns of ``values`` in :data:`ARTICULATORS` order: jaw angle in
@@ -400,15 +402,15 @@ class Articulation:
 def make_articulation(
     face: Face,
     *,
-    hinge=(0.0, -0.005, -0.085),
+    hinge: Sequence[float] = (0.0, -0.005, -0.085),
     cheek_falloff_top: float = 0.0,
     jaw_line_y: float = -0.08,
     forehead_falloff: float = 0.02,
     brow_half_width: float = 0.065,
     upper_lip_share: float = 0.5,
     rounding_protrusion: float = 0.8,
-    cheek_centre=(0.042, -0.025),
-    cheek_size=(0.018, 0.02),
+    cheek_centre: Sequence[float] = (0.042, -0.025),
+    cheek_size: Sequence[float] = (0.018, 0.02),
     cheek_forward: float = 0.3,
 ) -> Articulation:
     """The articulation model of ``face``.
@@ -609,7 +611,7 @@ def articulator_tracks(
     rng: np.random.Generator,
     articulation: Articulation,
     *,
-    script=COUNTING_SCRIPT,
+    script: Sequence[Word] = COUNTING_SCRIPT,
     fps: float = 200.0,
     lead_silence: float = 0.4,
     pause: float = 1.0,
@@ -617,12 +619,12 @@ def articulator_tracks(
     timing_jitter: float = 0.1,
     amplitude_jitter: float = 0.1,
     coarticulation: float = 0.03,
-    maxima=None,
+    maxima: dict[str, float] | None = None,
     pause_residual: float = 0.0005,
     brow_rise: float = 0.12,
     brow_hold: float = 0.12,
     brow_fall: float = 0.2,
-):
+) -> tuple[np.ndarray, ScriptTiming]:
     """Articulator values per frame for the script, and when each word is spoken.
 
     Between keyframes the values are linear, then smoothed by a Gaussian of
@@ -741,7 +743,7 @@ def articulator_tracks(
     return values, timing
 
 
-def default_maxima() -> dict:
+def default_maxima() -> dict[str, float]:
     """Articulator maxima used by :func:`make_sequence` (jaw in degrees, others metres).
 
     ``jaw_deg`` 5°: the chin drops about 1 cm (plus the rest posture) on the
@@ -765,10 +767,10 @@ def head_motion(
     fps: float = 200.0,
     max_rotation_deg: float = 3.0,
     max_translation: float = 0.01,
-    pivot=(0.0, -0.07, -0.09),
-    frequencies=(0.05, 0.4),
+    pivot: Sequence[float] = (0.0, -0.07, -0.09),
+    frequencies: tuple[float, float] = (0.05, 0.4),
     n_components: int = 3,
-):
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Small smooth head motion, starting at rest (identity) in frame 0.
 
     Each Euler angle and each translation of the pivot is a sum of
@@ -997,15 +999,15 @@ def make_sequence(
     noise: float = 0.0002,
     spacing: float = 0.0055,
     layout: FaceLayout | None = None,
-    maxima=None,
+    maxima: dict[str, float] | None = None,
     pause: float = 1.0,
     pause_residual: float = 0.0005,
     max_rotation_deg: float = 3.0,
     max_translation: float = 0.01,
-    pivot=(0.0, -0.07, -0.09),
-    articulation_options=None,
-    script=COUNTING_SCRIPT,
-    **track_options,
+    pivot: Sequence[float] = (0.0, -0.07, -0.09),
+    articulation_options: dict | None = None,
+    script: Sequence[Word] = COUNTING_SCRIPT,
+    **track_options: float,
 ) -> TalkingFace:
     """Generate a face counting from "one" to "six", with ground truth.
 

@@ -19,7 +19,7 @@ from .paths import figure_path, relative
 VERSIONED_PACKAGES = ("numpy", "scipy", "pandas", "matplotlib")
 
 
-def save_table(table: pd.DataFrame | pd.Series, name: str, **to_csv) -> str:
+def save_table(table: pd.DataFrame | pd.Series, name: str, **to_csv) -> None:
     """Write ``table`` to ``figures/<name>.csv`` and print where, relative to the repository.
 
     Parameters
@@ -31,35 +31,23 @@ def save_table(table: pd.DataFrame | pd.Series, name: str, **to_csv) -> str:
         Passed to :meth:`pandas.DataFrame.to_csv` (``index=False``,
         ``float_format="%.6g"`` ...).
 
-    Returns
-    -------
-    str
-        The repository-relative path written (``figures/<name>.csv``).
+    Nothing is returned, so a cell ending in this call shows the printed
+    line only (``saved figures/<name>.csv``).
     """
     if not isinstance(table, (pd.DataFrame, pd.Series)):
         raise TypeError(f"table is a {type(table).__name__}; pass a pandas DataFrame or Series")
     path = figure_path(name, ".csv")
     table.to_csv(path, **to_csv)
-    shown = relative(path)
-    print(f"saved {shown}")
-    return shown
+    print(f"saved {relative(path)}")
 
 
-def save_text(text: str, name: str, suffix: str = ".md") -> str:
-    """Write ``text`` to ``figures/<name><suffix>`` (UTF-8) and print where, like :func:`save_table`.
-
-    Returns
-    -------
-    str
-        The repository-relative path written.
-    """
+def save_text(text: str, name: str, suffix: str = ".md") -> None:
+    """Write ``text`` to ``figures/<name><suffix>`` (UTF-8) and print where, like :func:`save_table`."""
     if not isinstance(text, str):
         raise TypeError(f"text is a {type(text).__name__}; pass the file's content as a str")
     path = figure_path(name, suffix)
     path.write_text(text, encoding="utf-8")
-    shown = relative(path)
-    print(f"saved {shown}")
-    return shown
+    print(f"saved {relative(path)}")
 
 
 def versions(packages: tuple[str, ...] = VERSIONED_PACKAGES) -> dict[str, str]:
