@@ -521,72 +521,29 @@ class Word:
 #: /f/ and /v/), rounding (> 0) or spreading (< 0), cheek raise, each a share of its maximum,
 #: added on top of the rest posture. The jaw shares follow typical chin drops while counting
 #: (about 8 mm for "one" and "four", 12 mm for "five", 4-5 mm for the others). The brows
-#: rise once per word on their own schedule (see articulator_tracks).
+#: rise once per word on their own schedule (see articulator_tracks). One word a row.
 COUNTING_SCRIPT = (
-    Word(
-        "one",
-        (
-            (0.0, {}),
-            (0.08, dict(rounding=0.9, jaw=0.2)),
-            (0.22, dict(jaw=0.65, rounding=0.2, lip_opening=0.5)),
-            (0.36, dict(jaw=0.3, lip_opening=0.1)),
-            (0.48, {}),
-        ),
-    ),
-    Word(
-        "two",
-        (
-            (0.0, {}),
-            (0.06, dict(jaw=0.2)),
-            (0.2, dict(rounding=1.0, jaw=0.35, lip_opening=0.2)),
-            (0.38, dict(rounding=0.8, jaw=0.25)),
-            (0.5, {}),
-        ),
-    ),
-    Word(
-        "three",
-        (
-            (0.0, {}),
-            (0.08, dict(jaw=0.25, lip_opening=0.3)),
-            (0.16, dict(rounding=0.4, jaw=0.25)),
-            (0.3, dict(rounding=-0.8, cheek_raise=0.8, jaw=0.35, lip_opening=0.2)),
-            (0.48, dict(rounding=-0.5, cheek_raise=0.5, jaw=0.15)),
-            (0.58, {}),
-        ),
-    ),
-    Word(
-        "four",
-        (
-            (0.0, {}),
-            (0.07, dict(lip_opening=-0.6, jaw=0.15)),
-            (0.22, dict(jaw=0.65, rounding=0.6, lip_opening=0.4)),
-            (0.4, dict(jaw=0.4, rounding=0.5)),
-            (0.52, {}),
-        ),
-    ),
-    Word(
-        "five",
-        (
-            (0.0, {}),
-            (0.07, dict(lip_opening=-0.6, jaw=0.15)),
-            (0.22, dict(jaw=1.0, lip_opening=0.7)),
-            (0.34, dict(jaw=0.45, rounding=-0.5, cheek_raise=0.5)),
-            (0.44, dict(lip_opening=-0.5, jaw=0.15)),
-            (0.56, {}),
-        ),
-    ),
-    Word(
-        "six",
-        (
-            (0.0, {}),
-            (0.07, dict(jaw=0.2, rounding=-0.5, cheek_raise=0.3)),
-            (0.2, dict(jaw=0.4, rounding=-0.7, cheek_raise=0.7, lip_opening=0.3)),
-            (0.3, dict(jaw=0.25)),
-            (0.42, dict(jaw=0.2, rounding=-0.5)),
-            (0.54, {}),
-        ),
-    ),
-)
+    Word("one", ((0.0, {}), (0.08, dict(rounding=0.9, jaw=0.2)),
+                 (0.22, dict(jaw=0.65, rounding=0.2, lip_opening=0.5)),
+                 (0.36, dict(jaw=0.3, lip_opening=0.1)), (0.48, {}))),
+    Word("two", ((0.0, {}), (0.06, dict(jaw=0.2)),
+                 (0.2, dict(rounding=1.0, jaw=0.35, lip_opening=0.2)),
+                 (0.38, dict(rounding=0.8, jaw=0.25)), (0.5, {}))),
+    Word("three", ((0.0, {}), (0.08, dict(jaw=0.25, lip_opening=0.3)),
+                   (0.16, dict(rounding=0.4, jaw=0.25)),
+                   (0.3, dict(rounding=-0.8, cheek_raise=0.8, jaw=0.35, lip_opening=0.2)),
+                   (0.48, dict(rounding=-0.5, cheek_raise=0.5, jaw=0.15)), (0.58, {}))),
+    Word("four", ((0.0, {}), (0.07, dict(lip_opening=-0.6, jaw=0.15)),
+                  (0.22, dict(jaw=0.65, rounding=0.6, lip_opening=0.4)),
+                  (0.4, dict(jaw=0.4, rounding=0.5)), (0.52, {}))),
+    Word("five", ((0.0, {}), (0.07, dict(lip_opening=-0.6, jaw=0.15)),
+                  (0.22, dict(jaw=1.0, lip_opening=0.7)),
+                  (0.34, dict(jaw=0.45, rounding=-0.5, cheek_raise=0.5)),
+                  (0.44, dict(lip_opening=-0.5, jaw=0.15)), (0.56, {}))),
+    Word("six", ((0.0, {}), (0.07, dict(jaw=0.2, rounding=-0.5, cheek_raise=0.3)),
+                 (0.2, dict(jaw=0.4, rounding=-0.7, cheek_raise=0.7, lip_opening=0.3)),
+                 (0.3, dict(jaw=0.25)), (0.42, dict(jaw=0.2, rounding=-0.5)), (0.54, {}))),
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
