@@ -3,13 +3,14 @@
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import move, random_rigid
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import wcme
 from wcme import deformation as dm
 from wcme import talking_face as tf
+
+from conftest import move, random_rigid
 
 
 @pytest.fixture(scope="module")
@@ -192,3 +193,34 @@ def test_first_k_below_is_none_when_even_full_rank_misses(rng):
     basis = dm.basis_shapes(deformation)
     assert dm.first_k_below(deformation, basis, 1e-300) is None
     assert dm.first_k_below(deformation, basis, 1.0) == 0
+
+
+# --- compensating a talking face (the Fig. 5-7 analysis) -----------------------------------
+
+
+@pytest.fixture(scope="module")
+def sequence():
+    return tf.make_sequence(np.random.default_rng(7), fps=50)
+
+
+@pytest.fixture(scope="module")
+def compensated(sequence):
+    return dm.analyse(sequence)
+
+
+def test_wcme_recovers_the_head_pose_and_beats_the_forehead_fit_while_speaking(sequence, compensated):
+    wcme_error = sequence.rotation_error_deg(compensated.wcme)
+    forehead_error = sequence.rotation_error_deg(compensated.predefined)
+    speaking = sequence.speaking_mask()
+    assert wcme_error.mean() < 0.1 and wcme_error.max() < 0.5  # degrees
+    assert wcme_error[speaking].mean() < forehead_error[speaking].mean()
+    assert sequence.translation_error(compensated.wcme).mean() < 0.0005
+    assert compensated.predefined_mask.sum() == sequence.face.mask("forehead").sum()
+
+
+def test_wcme_uses_fewest_vertices_at_peak_deformation(sequence, compensated):
+    used = compensated.wcme.n_rigid
+    assert used[sequence.pause_mask()].mean() > used[sequence.peak_mask()].mean()
+    lowest = compensated.wcme.rigid[np.argmin(used)]
+    assert not (lowest & sequence.face.mask("chin")).any()
+    assert (lowest & sequence.face.mask("forehead")).sum() > 0.9 * sequence.face.mask("forehead").sum()

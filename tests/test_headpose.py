@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import move, random_rigid
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
@@ -12,6 +11,8 @@ from scipy.spatial.transform import Rotation
 import wcme
 from wcme import headpose
 from wcme.baselines import fit_all_points
+
+from conftest import move, random_rigid
 
 
 def test_rotation_angle_between_known_rotations():

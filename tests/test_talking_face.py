@@ -1,4 +1,4 @@
-"""The generated talking face: size, units, script, pauses, head motion, determinism, analysis."""
+"""The generated talking face: size, units, script, pauses, head motion, determinism, ground truth."""
 
 import numpy as np
 import pytest
@@ -13,11 +13,6 @@ FPS = 50  # a quarter of the paper's rate keeps the tests fast; the script is in
 @pytest.fixture(scope="module")
 def sequence():
     return tf.make_sequence(np.random.default_rng(7), fps=FPS)
-
-
-@pytest.fixture(scope="module")
-def compensated(sequence):
-    return dm.analyse(sequence)
 
 
 # --- the face ---------------------------------------------------------------------------
@@ -195,31 +190,13 @@ def test_fps_changes_the_frame_count_not_the_script():
     np.testing.assert_allclose(fast.word_onsets / fast.fps, slow.word_onsets / slow.fps, atol=0.03)
 
 
-# --- the shared analysis --------------------------------------------------------------------
+# --- the ground truth ----------------------------------------------------------------------
 
 
 def test_true_motion_compensates_exactly_on_noise_free_data():
     clean = tf.make_sequence(np.random.default_rng(2), fps=25, noise=0.0)
     residual = dm.compensated_deformation(clean.reference, clean.frames, clean.true_motion())
     np.testing.assert_allclose(residual, clean.deformation, atol=1e-15)
-
-
-def test_wcme_recovers_the_head_pose_and_beats_the_forehead_fit_while_speaking(sequence, compensated):
-    wcme_error = sequence.rotation_error_deg(compensated.wcme)
-    forehead_error = sequence.rotation_error_deg(compensated.predefined)
-    speaking = sequence.speaking_mask()
-    assert wcme_error.mean() < 0.1 and wcme_error.max() < 0.5  # degrees
-    assert wcme_error[speaking].mean() < forehead_error[speaking].mean()
-    assert sequence.translation_error(compensated.wcme).mean() < 0.0005
-    assert compensated.predefined_mask.sum() == sequence.face.mask("forehead").sum()
-
-
-def test_wcme_uses_fewest_vertices_at_peak_deformation(sequence, compensated):
-    used = compensated.wcme.n_rigid
-    assert used[sequence.pause_mask()].mean() > used[sequence.peak_mask()].mean()
-    lowest = compensated.wcme.rigid[np.argmin(used)]
-    assert not (lowest & sequence.face.mask("chin")).any()
-    assert (lowest & sequence.face.mask("forehead")).sum() > 0.9 * sequence.face.mask("forehead").sum()
 
 
 def test_lead_in_is_exactly_neutral(sequence):

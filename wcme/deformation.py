@@ -373,6 +373,11 @@ def analyse(
         Passed to :func:`wcme.estimate` (paper defaults otherwise). Frames
         that reach the iteration cap are not warned about here; they are in
         ``result.wcme.converged``.
+
+    Returns
+    -------
+    CompensatedSequence
+        Both estimates and the ``(F, N, 3)`` deformation each leaves, metres.
     """
     mask = sequence.face.mask(*predefined_regions)
     with warnings.catch_warnings():
