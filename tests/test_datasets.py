@@ -87,12 +87,17 @@ def test_local_copy_is_used_without_network(fake_file, no_network):
     assert no_network == []
 
 
-def test_local_copy_with_wrong_hash_fails(fake_file, no_network):
+def test_local_copy_with_wrong_hash_fails(fake_file, no_network, monkeypatch):
     folder, content = fake_file
+    monkeypatch.setitem(datasets.DATASETS, "animface", ("Fake.ma",))
     (folder / "Fake.ma").write_bytes(content + b"changed")
-    with pytest.raises(ValueError, match=r"Fake\.ma: sha256 .* differs from the recorded"):
+    with pytest.raises(datasets.DatasetCorruptedError, match=r"Fake\.ma: sha256 .* differs from the recorded"):
         datasets.fetch("Fake.ma")
-    assert not datasets.is_available("Fake.ma")
+    # A damaged file is an error everywhere, never "not available" (a test would skip and hide it).
+    with pytest.raises(datasets.DatasetCorruptedError, match="damaged or different file"):
+        datasets.is_available("Fake.ma")
+    with pytest.raises(datasets.DatasetCorruptedError, match="Fake.ma"):
+        datasets.missing_reason("animface")
     assert no_network == []
 
 
@@ -130,3 +135,82 @@ def test_load_clip_reads_the_real_eyebrows_clip(no_network):
     capture = datasets.load_clip("eyebrows", download=False)
     assert capture.points.shape == (902, 41, 3)
     assert no_network == []
+
+
+# --------------------------------------------------------------------------- the data folder
+
+def test_a_missing_data_folder_is_an_error_and_never_created(monkeypatch, tmp_path, no_network):
+    absent = tmp_path / "nowhere"
+    monkeypatch.setenv(datasets.ENV_VAR, str(absent))
+    for call in (lambda: datasets.fetch("jaw"), lambda: datasets.is_available("jaw"),
+                 lambda: datasets.missing_reason("grid-mediapipe"), datasets.cache_folder):
+        with pytest.raises(datasets.DataFolderError, match=f"{datasets.ENV_VAR}=.*nowhere is not an "
+                                                            "existing folder; create it"):
+            call()
+    assert not absent.exists()
+    assert no_network == []
+
+
+def test_data_folder_with_one_sub_folder_per_dataset(monkeypatch, tmp_path, no_network):
+    content = b"//Maya ASCII test\n"
+    monkeypatch.setitem(datasets.ANIMFACE_FILES, "Fake.ma", hashlib.sha256(content).hexdigest())
+    (tmp_path / "animface").mkdir()
+    (tmp_path / "animface" / "Fake.ma").write_bytes(content)
+    monkeypatch.setenv(datasets.ENV_VAR, str(tmp_path))
+    assert datasets.local_folder("animface") == tmp_path / "animface"
+    assert datasets.fetch("Fake.ma") == tmp_path / "animface" / "Fake.ma"
+    assert datasets.cache_folder() == tmp_path / "animface"
+    # The older flat layout still works: files directly in the data folder.
+    (tmp_path / "animface" / "Fake.ma").unlink()
+    (tmp_path / "Fake.ma").write_bytes(content)
+    assert datasets.fetch("Fake.ma") == tmp_path / "Fake.ma"
+    assert no_network == []
+
+
+def test_grid_files_are_registered_with_hashes():
+    assert len(datasets.GRID_CLIPS) == 7
+    assert set(datasets.DATASETS) == {"animface", "grid-mediapipe"}
+    assert len(datasets.DATASETS["grid-mediapipe"]) == 8
+    assert all(len(digest) == 64 for digest in datasets.GRID_FILES.values())
+    assert datasets.grid_file_name("bbaf2n") == "bbaf2n_mediapipe478.npy"
+    with pytest.raises(ValueError, match="not a GRID clip"):
+        datasets.grid_file_name("jaw")
+
+
+def test_grid_sentence_spells_the_file_name():
+    assert datasets.grid_sentence("bbaf2n") == "bin blue at f two now"
+    assert datasets.grid_sentence("pwij3p") == "place white in j three please"
+    assert datasets.grid_sentence("swiz3n") == "set white in z three now"
+    with pytest.raises(ValueError, match="'x' is not a word code"):
+        datasets.grid_sentence("xbaf2n")
+    with pytest.raises(ValueError, match="six characters"):
+        datasets.grid_sentence("bba")
+
+
+def test_grid_without_local_files_gives_a_reason_and_no_download(monkeypatch, tmp_path, no_network):
+    monkeypatch.setenv(datasets.ENV_VAR, str(tmp_path))
+    reason = datasets.missing_reason("grid-mediapipe")
+    assert reason.startswith("grid-mediapipe data not found (bbaf2n_mediapipe478.npy")
+    assert "scripts/mediapipe_facemesh.py" in reason and datasets.ENV_VAR in reason
+    assert "\n" not in reason
+    with pytest.raises(datasets.DatasetUnavailableError, match="scripts/mediapipe_facemesh.py"):
+        datasets.fetch("bbaf2n")
+    assert no_network == []
+
+
+def test_a_damaged_grid_file_is_reported_not_skipped(monkeypatch, tmp_path):
+    folder = tmp_path / "grid-mediapipe"
+    folder.mkdir()
+    (folder / datasets.GRID_GEOMETRY_FILE).write_text("input_source: FACE_LANDMARK_PIPELINE\n")
+    monkeypatch.setenv(datasets.ENV_VAR, str(tmp_path))
+    with pytest.raises(datasets.DatasetCorruptedError, match=datasets.GRID_GEOMETRY_FILE):
+        datasets.missing_reason("grid-mediapipe")
+
+
+def test_the_shared_grid_files_match_their_hashes(monkeypatch):
+    monkeypatch.delenv(datasets.ENV_VAR, raising=False)
+    reason = datasets.missing_reason("grid-mediapipe")
+    if reason is not None:
+        pytest.skip(reason)
+    for name in datasets.DATASETS["grid-mediapipe"]:
+        assert datasets.fetch(name, download=False).parent == datasets.SHARED_ROOT / "grid-mediapipe"

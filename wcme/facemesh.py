@@ -1,0 +1,494 @@
+"""MediaPipe's face mesh: its geometry file, landmark tracks made with it, and its head pose.
+
+MediaPipe FaceMesh estimates 478 landmarks per video frame: the 468
+vertices of MediaPipe's canonical face mesh (numbered as the mesh's
+vertices) and 10 iris points. MediaPipe's face-geometry file
+(``geometry_pipeline_metadata_landmarks.pbtxt``, protobuf text format,
+Apache-2.0) holds the canonical mesh (vertices in centimetres, texture
+coordinates, 898 triangles) and the ``procrustes_landmark_basis``: 33
+landmarks with the weights MediaPipe's own pipeline uses in a weighted
+Procrustes fit of the head pose. This module
+
+* parses that file without a protobuf dependency (:func:`parse_text_proto`,
+  :func:`read_geometry`, :func:`load_geometry`);
+* reads the workbook's GRID landmark tracks with an approximate metric
+  scale (:func:`metres_per_pixel`, :func:`load_clip`);
+* fits MediaPipe-style weighted Procrustes head pose with the workbook's
+  closed-form weighted Kabsch solve (:func:`fit_procrustes`);
+* names regions of the canonical mesh for summaries (:func:`mesh_regions`).
+
+What the tracks are: x and y are image pixels; z is the network's relative
+depth put on x's scale. z is **not measured** and has no physical unit, so
+any metric scale given to the tracks is approximate, and is exact in no
+axis: it rests on an assumed face size (:data:`ASSUMED_EYE_CORNER_DISTANCE_M`).
+"""
+from __future__ import annotations
+
+import dataclasses
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import rigid as _rigid
+from .capture import Capture, read_npy
+from .motion import MotionEstimate, prepare_inputs
+
+#: Landmarks of a FaceMesh track with irises (``refine_landmarks=True``).
+N_LANDMARKS = 478
+#: Landmarks that are vertices of the canonical mesh (0-467); 468-477 are the irises.
+N_MESH_VERTICES = 468
+#: Nose tip.
+NOSE_TIP = 1
+#: Middle of the upper and of the lower inner lip (their distance is the lip opening).
+UPPER_LIP, LOWER_LIP = 13, 14
+#: Outer eye corners (image left = the talker's right eye, then the other).
+OUTER_EYE_CORNERS = (33, 263)
+
+#: Assumed distance between the outer eye corners of an adult face, metres (an assumption,
+#: not a measurement: typical adult values are about 8.5-10 cm; MediaPipe's canonical mesh has
+#: 8.9 cm). Used to give pixel tracks an approximate metric scale.
+ASSUMED_EYE_CORNER_DISTANCE_M = 0.09
+
+#: Canonical-mesh vertices at least this high (y, centimetres; the eye corners sit at 2.7 cm,
+#: the point between the brows at 4.9 cm) form the forehead region.
+FOREHEAD_ABOVE_CM = 5.0
+#: Canonical-mesh vertices within this in-plane distance (centimetres) of the middle of the inner
+#: lips (landmarks 13, 14) form the mouth region (the mouth corners are 2.5 cm from it).
+MOUTH_RADIUS_CM = 2.6
+
+
+class GeometryFileError(ValueError):
+    """The face-geometry file cannot be parsed or does not hold what MediaPipe's schema says."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Protobuf text format
+
+_TOKEN = re.compile(r"""
+    (?P<space>\s+|\#[^\n]*)
+  | (?P<string>"(?:[^"\\\n]|\\.)*"|'(?:[^'\\\n]|\\.)*')
+  | (?P<number>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?[fF]?)
+  | (?P<name>[A-Za-z_][\w.]*|\[[\w./]+\])
+  | (?P<punct>[:{}<>\[\],;])
+""", re.VERBOSE)
+
+
+def _tokens(text):
+    position = 0
+    line = 1
+    while position < len(text):
+        match = _TOKEN.match(text, position)
+        if match is None:
+            raise GeometryFileError(f"line {line}: cannot read {text[position:position + 20]!r}")
+        kind = match.lastgroup
+        value = match.group()
+        if kind != "space":
+            yield kind, value, line
+        line += value.count("\n")
+        position = match.end()
+
+
+def _scalar(kind, value, line):
+    if kind == "number":
+        number = value.rstrip("fF")
+        if re.fullmatch(r"[-+]?\d+", number):
+            return int(number)
+        return float(number)
+    if kind == "string":
+        return bytes(value[1:-1], "utf-8").decode("unicode_escape")
+    if kind == "name":
+        lowered = value.lower()
+        if lowered in ("true", "t"):
+            return True
+        if lowered in ("false", "f"):
+            return False
+        if lowered in ("inf", "infinity", "-inf", "nan"):
+            return float(lowered)
+        return value  # an enum value
+    raise GeometryFileError(f"line {line}: expected a value, found {value!r}")
+
+
+def parse_text_proto(text: str) -> dict:
+    """Parse protobuf text format into nested dicts of lists (no schema needed).
+
+    Every field maps to the list of its values in file order (a field that
+    appears once gives a one-element list): numbers become int or float,
+    strings str, enum values their name (str), ``true``/``false`` bool, and
+    messages (``name { ... }``, ``name: { ... }`` or ``name < ... >``) dicts
+    of the same kind. ``#`` comments are skipped; ``[a, b]`` lists are read.
+
+    Raises
+    ------
+    GeometryFileError
+        Naming the line of the first thing that is not protobuf text format.
+    """
+    tokens = list(_tokens(text))
+    position = 0
+
+    def parse_message(closing):
+        nonlocal position
+        fields: dict[str, list] = {}
+        while True:
+            if position >= len(tokens):
+                if closing is None:
+                    return fields
+                raise GeometryFileError(f"the text ends inside a message (a {closing!r} is missing)")
+            kind, value, line = tokens[position]
+            if closing is not None and kind == "punct" and value == closing:
+                position += 1
+                return fields
+            if kind != "name":
+                raise GeometryFileError(f"line {line}: expected a field name, found {value!r}")
+            position += 1
+            name = value
+            if position >= len(tokens):
+                raise GeometryFileError(f"line {line}: field {name!r} has no value")
+            kind, value, line = tokens[position]
+            colon = kind == "punct" and value == ":"
+            if colon:
+                position += 1
+                if position >= len(tokens):
+                    raise GeometryFileError(f"line {line}: field {name!r} has no value")
+                kind, value, line = tokens[position]
+            if kind == "punct" and value in "{<":
+                position += 1
+                fields.setdefault(name, []).append(parse_message("}" if value == "{" else ">"))
+            elif not colon:
+                raise GeometryFileError(f"line {line}: expected ':' or '{{' after {name!r}")
+            elif kind == "punct" and value == "[":
+                position += 1
+                while True:
+                    kind, value, line = tokens[position]
+                    if kind == "punct" and value == "]":
+                        position += 1
+                        break
+                    if kind == "punct" and value in "{<":
+                        position += 1
+                        fields.setdefault(name, []).append(
+                            parse_message("}" if value == "{" else ">"))
+                    else:
+                        fields.setdefault(name, []).append(_scalar(kind, value, line))
+                        position += 1
+                    if tokens[position][:2] == ("punct", ","):
+                        position += 1
+            else:
+                fields.setdefault(name, []).append(_scalar(kind, value, line))
+                position += 1
+            if position < len(tokens) and tokens[position][0] == "punct" and tokens[position][1] in ",;":
+                position += 1
+
+    return parse_message(None)
+
+
+# ---------------------------------------------------------------------------------------------
+# The face-geometry file
+
+@dataclass(frozen=True)
+class FaceGeometry:
+    """MediaPipe's canonical face mesh and its weighted Procrustes landmark basis.
+
+    Attributes
+    ----------
+    vertices : (468, 3) array, centimetres
+        The canonical face (MediaPipe's schema gives its unit as cm); y up,
+        z towards the viewer. Vertex i is landmark i of FaceMesh tracks.
+    uv : (468, 2) array
+        Texture coordinates.
+    triangles : (898, 3) int array
+        Vertex numbers of each triangle.
+    procrustes_ids : (33,) int array
+        Landmarks of MediaPipe's weighted Procrustes head-pose fit.
+    procrustes_weights : (33,) array
+        Their weights (positive; they need not sum to 1).
+    input_source : str
+        The file's ``input_source`` (``FACE_LANDMARK_PIPELINE``).
+    """
+
+    vertices: np.ndarray
+    uv: np.ndarray
+    triangles: np.ndarray
+    procrustes_ids: np.ndarray
+    procrustes_weights: np.ndarray
+    input_source: str
+
+    @property
+    def n_vertices(self) -> int:
+        return self.vertices.shape[0]
+
+    def point_weights(self, n_points: int = N_MESH_VERTICES) -> np.ndarray:
+        """MediaPipe's Procrustes weight of every landmark, ``(n_points,)`` (0 off the basis)."""
+        if self.procrustes_ids.max() >= n_points:
+            raise ValueError(f"n_points={n_points} is too few for landmark {self.procrustes_ids.max()} "
+                             "of the Procrustes basis")
+        weights = np.zeros(int(n_points))
+        weights[self.procrustes_ids] = self.procrustes_weights
+        return weights
+
+    def boundary_vertices(self) -> np.ndarray:
+        """Vertices on the mesh's open edges (edges of one triangle only), ``(N,)`` bool."""
+        edges = np.sort(np.concatenate([self.triangles[:, [0, 1]], self.triangles[:, [1, 2]],
+                                        self.triangles[:, [2, 0]]]), axis=1)
+        unique, counts = np.unique(edges, axis=0, return_counts=True)
+        mask = np.zeros(self.n_vertices, bool)
+        mask[unique[counts == 1].ravel()] = True
+        return mask
+
+
+def _single(fields, name, where, kinds):
+    values = fields.get(name)
+    if not values or len(values) != 1 or not isinstance(values[0], kinds):
+        raise GeometryFileError(f"{where}: needs exactly one {name!r}; found {values!r:.60}")
+    return values[0]
+
+
+def geometry_from_text(text: str, where: str = "the geometry file") -> FaceGeometry:
+    """Build a :class:`FaceGeometry` from the text of a face-geometry file (see :func:`read_geometry`)."""
+    fields = parse_text_proto(text)
+    source = _single(fields, "input_source", where, str)
+    basis = fields.get("procrustes_landmark_basis", [])
+    if not basis:
+        raise GeometryFileError(f"{where}: holds no procrustes_landmark_basis entries")
+    ids, weights = [], []
+    for entry in basis:
+        if not isinstance(entry, dict):
+            raise GeometryFileError(f"{where}: a procrustes_landmark_basis entry is not a message")
+        ids.append(_single(entry, "landmark_id", where, int))
+        weights.append(float(_single(entry, "weight", where, (int, float))))
+    mesh = _single(fields, "canonical_mesh", where, dict)
+    vertex_type = _single(mesh, "vertex_type", where, str)
+    primitive = _single(mesh, "primitive_type", where, str)
+    if vertex_type != "VERTEX_PT" or primitive != "TRIANGLE":
+        raise GeometryFileError(f"{where}: the mesh is {vertex_type}/{primitive}; VERTEX_PT/TRIANGLE "
+                                "(x, y, z, u, v per vertex; triangles) is what this reader handles")
+    buffer = np.asarray(mesh.get("vertex_buffer", []), float)
+    index = np.asarray(mesh.get("index_buffer", []))
+    if buffer.size == 0 or buffer.size % 5:
+        raise GeometryFileError(f"{where}: vertex_buffer holds {buffer.size} numbers; a VERTEX_PT "
+                                "mesh needs 5 per vertex (truncated file?)")
+    if index.size == 0 or index.size % 3 or index.dtype.kind not in "iu":
+        raise GeometryFileError(f"{where}: index_buffer holds {index.size} values; triangles need "
+                                "whole vertex numbers, 3 per triangle (truncated file?)")
+    vertices = buffer.reshape(-1, 5)
+    triangles = index.reshape(-1, 3).astype(int)
+    n_vertices = vertices.shape[0]
+    if triangles.min() < 0 or triangles.max() >= n_vertices:
+        raise GeometryFileError(f"{where}: index_buffer refers to vertex {triangles.max()} of a mesh "
+                                f"with {n_vertices}")
+    ids = np.asarray(ids, int)
+    weights = np.asarray(weights, float)
+    if ids.min() < 0 or ids.max() >= n_vertices or len(set(ids.tolist())) != ids.size:
+        raise GeometryFileError(f"{where}: the Procrustes landmark ids must be distinct vertices of "
+                                f"the mesh (0-{n_vertices - 1})")
+    if not (np.isfinite(weights).all() and (weights > 0).all()):
+        raise GeometryFileError(f"{where}: the Procrustes weights must be positive numbers")
+    if not np.isfinite(vertices).all():
+        raise GeometryFileError(f"{where}: vertex_buffer holds a value that is not finite")
+    return FaceGeometry(vertices=vertices[:, :3].copy(), uv=vertices[:, 3:].copy(),
+                        triangles=triangles, procrustes_ids=ids, procrustes_weights=weights,
+                        input_source=source)
+
+
+def read_geometry(path) -> FaceGeometry:
+    """Read MediaPipe's ``geometry_pipeline_metadata_landmarks.pbtxt``.
+
+    Raises
+    ------
+    GeometryFileError
+        Naming the file and what is wrong: not protobuf text, a missing or
+        repeated field, a mesh that is not VERTEX_PT triangles, buffers of
+        the wrong length, triangle or landmark numbers outside the mesh,
+        weights that are not positive.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such file; check the path")
+    try:
+        return geometry_from_text(path.read_text(encoding="utf-8"), where=path.name)
+    except GeometryFileError as error:
+        message = str(error)
+        raise GeometryFileError(message if message.startswith(path.name) else f"{path.name}: {message}") from None
+
+
+def load_geometry() -> FaceGeometry:
+    """MediaPipe's face geometry from the ``grid-mediapipe`` dataset (found and hash-checked by :mod:`wcme.datasets`)."""
+    from . import datasets
+
+    return read_geometry(datasets.fetch(datasets.GRID_GEOMETRY_FILE))
+
+
+def mesh_regions(geometry: FaceGeometry, *, forehead_above_cm: float = FOREHEAD_ABOVE_CM,
+                 mouth_radius_cm: float = MOUTH_RADIUS_CM) -> dict[str, np.ndarray]:
+    """Regions of the canonical mesh, as ``(468,)`` bool masks, chosen by position on the canonical face.
+
+    * ``"forehead"``: vertices with canonical y >= ``forehead_above_cm``;
+    * ``"mouth"``: vertices within ``mouth_radius_cm`` (in x, y) of the middle
+      of landmarks 13 and 14;
+    * ``"outline"``: vertices on the mesh's open boundary
+      (:meth:`FaceGeometry.boundary_vertices`; MediaPipe's mesh closes the
+      eyes and the mouth, so this is the outline of the face);
+    * ``"rest"``: the others.
+    """
+    vertices = geometry.vertices
+    forehead = vertices[:, 1] >= forehead_above_cm
+    lips = vertices[[UPPER_LIP, LOWER_LIP], :2].mean(axis=0)
+    mouth = np.linalg.norm(vertices[:, :2] - lips, axis=1) <= mouth_radius_cm
+    outline = geometry.boundary_vertices()
+    rest = ~(forehead | mouth | outline)
+    return {"forehead": forehead, "mouth": mouth, "outline": outline, "rest": rest}
+
+
+# ---------------------------------------------------------------------------------------------
+# Landmark tracks
+
+def metres_per_pixel(points, *, eye_corner_distance_m: float = ASSUMED_EYE_CORNER_DISTANCE_M,
+                     eye_corners=OUTER_EYE_CORNERS, axes=(0, 1)) -> float:
+    """Approximate metric scale of pixel landmark tracks from an assumed eye-corner distance.
+
+    The median over frames of the distance between the outer eye corners,
+    in the image plane (``axes``, default x and y: z is not measured), is
+    set equal to ``eye_corner_distance_m``.
+
+    Parameters
+    ----------
+    points : (F, N, 3) array, pixels
+    eye_corner_distance_m : float, metres
+        The assumed distance (default :data:`ASSUMED_EYE_CORNER_DISTANCE_M`).
+    eye_corners : pair of int
+        Landmark numbers of the outer eye corners.
+    axes : tuple of int
+        Coordinates the distance is measured in.
+
+    Returns
+    -------
+    float, metres per pixel (approximate: it is only as right as the assumption).
+    """
+    if not (np.isfinite(eye_corner_distance_m) and eye_corner_distance_m > 0):
+        raise ValueError(f"eye_corner_distance_m={eye_corner_distance_m!r} must be a positive length "
+                         "in metres")
+    points = np.asarray(points, float)
+    first, second = eye_corners
+    if points.ndim != 3 or points.shape[1] <= max(first, second):
+        raise ValueError(f"points of shape {points.shape} do not hold landmarks {first} and {second}")
+    gap = points[:, first, list(axes)] - points[:, second, list(axes)]
+    distance = np.linalg.norm(gap, axis=1)
+    distance = distance[np.isfinite(distance)]
+    if distance.size == 0 or not np.median(distance) > 0:
+        raise ValueError(f"landmarks {first} and {second} are missing or coincide in every frame; the "
+                         "scale cannot be set from them")
+    return float(eye_corner_distance_m / np.median(distance))
+
+
+def lip_opening(points, *, axes=(0, 1)) -> np.ndarray:
+    """Distance between the middle of the upper and lower inner lip (landmarks 13, 14) per frame, ``(F,)``.
+
+    In the unit of ``points``; measured in the image plane by default (``axes``).
+    """
+    points = np.asarray(points, float)
+    return np.linalg.norm(points[:, UPPER_LIP, list(axes)] - points[:, LOWER_LIP, list(axes)], axis=1)
+
+
+@dataclass(frozen=True)
+class LandmarkClip:
+    """A FaceMesh landmark track with its approximate metric scale.
+
+    Attributes
+    ----------
+    name : str
+        Clip name (the GRID file name, which spells the sentence).
+    sentence : str
+    capture : Capture
+        The 478 landmarks in approximate metres (pixels × ``metres_per_pixel``,
+        z on x's scale), at the video's frame rate.
+    metres_per_pixel : float
+        The scale used (from the assumed eye-corner distance).
+    eye_corner_distance_m : float
+        The assumption it rests on, metres.
+    """
+
+    name: str
+    sentence: str
+    capture: Capture
+    metres_per_pixel: float
+    eye_corner_distance_m: float
+
+    @property
+    def mesh_points(self) -> np.ndarray:
+        """The 468 mesh landmarks (irises left out), ``(F, 468, 3)``, approximate metres."""
+        return self.capture.points[:, :N_MESH_VERTICES]
+
+
+def read_clip(path, *, frame_rate: float, name: str | None = None, sentence: str = "",
+              eye_corner_distance_m: float = ASSUMED_EYE_CORNER_DISTANCE_M) -> LandmarkClip:
+    """Read a FaceMesh ``.npy`` track (``(F, 478, 3)``, pixels) and scale it to approximate metres.
+
+    The scale comes from :func:`metres_per_pixel` with ``eye_corner_distance_m``.
+    """
+    pixels = read_npy(path, frame_rate=frame_rate, units=1.0, n_points=N_LANDMARKS,
+                      marker_names=[f"lm{i}" for i in range(N_LANDMARKS)])
+    scale = metres_per_pixel(pixels.points, eye_corner_distance_m=eye_corner_distance_m)
+    capture = dataclasses.replace(pixels, points=pixels.points * scale)
+    return LandmarkClip(name=name or Path(path).stem, sentence=sentence, capture=capture,
+                        metres_per_pixel=scale, eye_corner_distance_m=float(eye_corner_distance_m))
+
+
+def load_clip(clip: str, *, eye_corner_distance_m: float = ASSUMED_EYE_CORNER_DISTANCE_M) -> LandmarkClip:
+    """A GRID clip of the ``grid-mediapipe`` dataset (``"bbaf2n"`` ...), at 25 fps, approximate metres."""
+    from . import datasets
+
+    return read_clip(datasets.fetch(datasets.grid_file_name(clip)), frame_rate=datasets.GRID_FRAME_RATE,
+                     name=clip, sentence=datasets.grid_sentence(clip),
+                     eye_corner_distance_m=eye_corner_distance_m)
+
+
+# ---------------------------------------------------------------------------------------------
+# MediaPipe-style head pose
+
+def fit_procrustes(reference, frames, weights, *, method: str = "mediapipe_procrustes") -> MotionEstimate:
+    """Weighted least-squares rigid fit with fixed per-landmark weights (MediaPipe's head-pose rule).
+
+    Every frame is fitted onto the reference by the closed-form weighted
+    Kabsch solve of :func:`wcme.rigid.kabsch` with the same weights in every
+    frame (missing landmarks get weight 0). With
+    :meth:`FaceGeometry.point_weights` these are the 33 landmarks and weights
+    of MediaPipe's face-geometry pipeline. MediaPipe fits the canonical mesh
+    to each frame and estimates a scale as well; here, as for WCME, each
+    frame is fitted onto the first one with rotation and translation only,
+    so the two differ only in how the points are weighted.
+
+    Parameters
+    ----------
+    reference : (N, 3) array, metres
+    frames : (F, N, 3) array, metres; NaN marks a missing point
+    weights : (N,) array, non-negative
+    method : str
+        Name recorded in the result.
+
+    Returns
+    -------
+    MotionEstimate (``rigid`` marks the points of positive weight).
+
+    Raises
+    ------
+    ValueError
+        For weights of the wrong shape or sign, or a frame with fewer than
+        3 usable points of positive weight.
+    """
+    from .baselines import _result
+
+    inputs = prepare_inputs(reference, frames)
+    n_frames, n_points = inputs.usable.shape
+    weights = np.asarray(weights, float)
+    if weights.shape != (n_points,) or not np.isfinite(weights).all() or (weights < 0).any():
+        raise ValueError(f"weights of shape {weights.shape} must be ({n_points},), finite and "
+                         "non-negative, one per point")
+    per_frame = np.where(inputs.usable, weights[None, :], 0.0)
+    counts = (per_frame > 0).sum(axis=1)
+    if (counts < 3).any():
+        f = int(np.flatnonzero(counts < 3)[0])
+        raise ValueError(f"frame {f} has {int(counts[f])} usable points of positive weight; a rigid "
+                         "fit needs at least 3")
+    rotation, translation = _rigid.kabsch(inputs.reference, inputs.frames, per_frame)
+    return _result(method, inputs.reference, inputs.frames, inputs.usable, rotation, translation,
+                   per_frame)
