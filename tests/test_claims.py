@@ -53,7 +53,22 @@ def made_up_measurements():
                 f"{clip}_min_markers_used": 10, f"{clip}_mean_residual_wcme_mm": 1.0,
                 f"{clip}_mean_residual_skull_mm": 1.1, f"{clip}_error_k3_mm": 0.4,
                 f"{clip}_error_k8_mm": 0.3, f"{clip}_first_k_below_0p3mm": 7}.items()},
+        "real_grid_speech": made_up_speech(),
     }
+
+
+def made_up_speech():
+    """Invented measurements of the real-speech notebook, all on the paper's side."""
+    return {"n_clips": 7, "n_procrustes": 33, "eye_corner_distance_cm": 9.0, "peak_share": 0.2,
+            "wcme_mean_distance_mm": 1.2, "mediapipe_mean_distance_mm": 1.2,
+            "used_widest_lips_mean": 200.0, "used_narrowest_lips_mean": 280.0,
+            "clips_fewer_used_at_widest": 7, "mean_map_mouth_level": 0.5,
+            "mean_map_forehead_level": 0.15, "clips_mouth_above_forehead": 7,
+            "frame0_mean_map_mouth_level": 0.5, "frame0_mean_map_forehead_level": 0.2,
+            "clips_mouth_above_forehead_frame0": 7, "error_k3_mm_mean": 0.42,
+            "error_k8_mm_mean": 0.26, "first_k_below_0p3mm_median": 8.0,
+            "first_k_below_0p3mm_min": 6, "first_k_below_0p3mm_max": 9,
+            "median_angle_wcme_mediapipe_deg": 0.3}
 
 
 def test_ledger_has_the_columns_and_a_row_for_every_claim():
@@ -199,7 +214,30 @@ def test_numeric_comparisons_are_the_claims_with_a_paper_number():
     values = made_up_measurements()
     values["fig07_eigen_reconstruction"]["error_k3_mm"] = 0.84
     table = claims.numeric_comparisons(values)
-    assert len(table) == 27  # 18 of Table 1, Fig. 5a's pause residual, 2 of Fig. 7, 6 real
+    assert len(table) == 29  # 18 of Table 1, Fig. 5a's pause residual, 2 of Fig. 7, 6 AnimFace, 2 speech
     row = table[table["label"] == "Fig. 7, error with 3 eigenvectors [mm]"].iloc[0]
     assert row["measured"] / row["paper"] == pytest.approx(2.0) and row["verdict"] == "partly"
     assert table["label"].str.startswith("Table 1, mean rot x").any()
+
+
+def test_real_speech_claims_compute_their_verdicts():
+    values = made_up_measurements()
+    speech = values["real_grid_speech"]
+    speech.update(frame0_mean_map_forehead_level=0.4, clips_mouth_above_forehead_frame0=5,
+                  error_k3_mm_mean=1.5, median_angle_wcme_mediapipe_deg=4.0,
+                  used_widest_lips_mean=280.0, first_k_below_0p3mm_median=None)
+    table = claims.ledger(values).set_index("label")
+    speech_rows = table[table["notebook"] == "real_grid_speech"]
+    assert len(speech_rows) == 8
+    assert speech_rows["claim"].str.contains("7 GRID talkers").all()
+    verdict = speech_rows["verdict"]
+    assert verdict["Real speech, Fig. 6 with frame 0 as reference"] == "partly"        # ratio 1.25
+    assert "5 of 7 clips" in speech_rows.loc["Real speech, Fig. 6 with frame 0 as reference",
+                                             "measured"]
+    assert verdict["Real speech, Fig. 7: error with 3 shapes [mm]"] == "differs"       # 3.6x
+    assert verdict["Real speech: angle WCME to MediaPipe-33 [deg]"] == "differs"
+    assert verdict["Real speech, Fig. 5b: fewer used at wide-open lips"] == "partly"   # ratio 1
+    assert verdict["Real speech, Fig. 7: fewest shapes below 0.3 mm"] == "differs"
+    assert speech_rows.loc["Real speech, Fig. 7: fewest shapes below 0.3 mm", "measured"] == "never"
+    assert verdict["Real speech, Fig. 5a: distance WCME / MediaPipe-33"] == "holds"
+    assert "approximate mm" in speech_rows.loc["Real speech, Fig. 7: error with 8 shapes [mm]", "claim"]

@@ -184,3 +184,48 @@ def test_read_clip_scales_pixels(tmp_path, rng):
     np.save(tmp_path / "short.npy", pixels[:, :468])
     with pytest.raises(wcme.CaptureError, match="has 468 points per frame but 478 are expected"):
         facemesh.read_clip(tmp_path / "short.npy", frame_rate=30.0)
+
+
+# --------------------------------------------------------------------------- analysis helpers
+
+def test_reference_frame_rules():
+    lips = np.array([3.0, 1.0, 0.2, 5.0])
+    assert facemesh.reference_frame(lips, "first") == 0
+    assert facemesh.reference_frame(lips, "lips_closed") == 2
+    with pytest.raises(ValueError, match="rule='middle' is not known"):
+        facemesh.reference_frame(lips, "middle")
+
+
+def test_still_frames_picks_the_longest_calm_run():
+    lips = np.array([0, 5, 5.1, 5.0, 9, 1, 1.05, 1.1, 1.0, 1.02, 7.0])
+    np.testing.assert_array_equal(np.flatnonzero(facemesh.still_frames(lips, max_step=0.2, min_run=3)),
+                                  [5, 6, 7, 8, 9])
+    assert not facemesh.still_frames(lips, max_step=0.2, min_run=6).any()
+
+
+def test_rest_noise_is_the_rms_about_the_mean(rng):
+    compensated = np.zeros((6, 2, 3))
+    compensated[:, 0, 1] = [1, -1, 1, -1, 100, 100]
+    noise = facemesh.rest_noise(compensated, np.array([1, 1, 1, 1, 0, 0], bool))
+    np.testing.assert_allclose(noise, [[0, 1, 0], [0, 0, 0]])
+    with pytest.raises(ValueError, match="at least 2 frames"):
+        facemesh.rest_noise(compensated, np.array([1, 0, 0, 0, 0, 0], bool))
+
+
+def test_rotation_noise_floor_matches_a_simulation(rng):
+    reference = rng.normal(scale=0.05, size=(30, 3))
+    weights = rng.uniform(0.2, 1.0, 30)
+    sigma = np.column_stack([np.full(30, 0.001), np.full(30, 0.001), np.full(30, 0.003)])
+    predicted = facemesh.rotation_noise_floor_deg(reference, weights, sigma)
+    frames = reference + rng.normal(size=(4000, 30, 3)) * sigma
+    fitted = facemesh.fit_procrustes(reference, frames, weights)
+    from scipy.spatial.transform import Rotation
+    measured = np.sqrt(np.mean(np.degrees(Rotation.from_matrix(fitted.rotation).magnitude()) ** 2))
+    assert measured == pytest.approx(predicted, rel=0.05)
+
+
+def test_weight_share_by_region():
+    regions = {"a": np.array([1, 1, 0], bool), "b": np.array([0, 0, 1], bool)}
+    assert facemesh.weight_share_by_region(np.array([1.0, 1.0, 2.0]), regions) == {"a": 0.5, "b": 0.5}
+    assert facemesh.weight_share_by_region(np.array([[1.0, 0, 0], [0, 0, 3.0]]), regions) == \
+        {"a": 0.25, "b": 0.75}

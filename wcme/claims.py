@@ -364,6 +364,102 @@ def _real_capture_claims():
     return claims
 
 
+SPEECH_NOTEBOOK = "real_grid_speech"
+#: How the real-speech claims qualify their millimetres.
+_SPEECH_SCALE = ("approximate mm: the tracks are in pixels, scaled by an assumed "
+                 "{eye_corner_distance_cm:g} cm between the outer eye corners")
+
+
+def _real_speech_claims():
+    """Fig. 5-7 measured on MediaPipe face meshes of real speech (GRID, notebook real_grid_speech)."""
+    notebook = SPEECH_NOTEBOOK
+    where = "Real speech ({n_clips} GRID talkers, MediaPipe face meshes)"
+    return [
+        Claim(
+            label="Real speech, Fig. 5a: distance WCME / MediaPipe-33",
+            claim=(f"{where}: WCME is about as good as a predefined rigid set, here MediaPipe's "
+                   "{n_procrustes} weighted head-pose landmarks: mean landmark distance after "
+                   "compensation, ratio WCME / MediaPipe (mean over clips)"),
+            source="Fig. 5a", paper="almost similar (ratio ≈ 1)", notebook=notebook,
+            keys=("wcme_mean_distance_mm", "mediapipe_mean_distance_mm"),
+            measure=_ratio("wcme_mean_distance_mm", "mediapipe_mean_distance_mm"), rule=AS_GOOD_AS,
+            show=lambda v: (
+                f"{format_number(v['wcme_mean_distance_mm'] / v['mediapipe_mean_distance_mm'])} "
+                f"({format_number(v['wcme_mean_distance_mm'])} / "
+                f"{format_number(v['mediapipe_mean_distance_mm'])} mm)")),
+        Claim(
+            label="Real speech, Fig. 5b: fewer used at wide-open lips",
+            claim=(f"{where}: fewest landmarks are used at the peaks of deformation (mean used at "
+                   "the widest {peak_share:.0%} of lip openings / at the narrowest, over clips)"),
+            source="Fig. 5b", paper="max in pauses, min at peaks", notebook=notebook,
+            keys=("used_widest_lips_mean", "used_narrowest_lips_mean", "clips_fewer_used_at_widest"),
+            measure=_ratio("used_widest_lips_mean", "used_narrowest_lips_mean"), rule=FEWER,
+            show=lambda v: (
+                f"{format_number(v['used_widest_lips_mean'] / v['used_narrowest_lips_mean'])} "
+                f"({format_number(v['used_widest_lips_mean'], 4)} / "
+                f"{format_number(v['used_narrowest_lips_mean'], 4)}; fewer in "
+                f"{v['clips_fewer_used_at_widest']} of {v['n_clips']} clips)")),
+        Claim(
+            label="Real speech, Fig. 6: mouth more than forehead",
+            claim=(f"{where}: the deformation concentrates around the mouth (mean level of the "
+                   "mouth region / of the forehead on the mean map of the clips; reference = "
+                   "the frame with the lips most closed)"),
+            source="Fig. 6, Sec. 3", paper="mouth and cheeks most", notebook=notebook,
+            keys=("mean_map_mouth_level", "mean_map_forehead_level", "clips_mouth_above_forehead"),
+            measure=_ratio("mean_map_mouth_level", "mean_map_forehead_level"),
+            rule=Threshold("above", 2.0, 1.0, "mouth level / forehead level", strict=True),
+            show=lambda v: (
+                f"{format_number(v['mean_map_mouth_level'] / v['mean_map_forehead_level'])} "
+                f"(mouth above forehead in {v['clips_mouth_above_forehead']} of {v['n_clips']} clips)")),
+        Claim(
+            label="Real speech, Fig. 6 with frame 0 as reference",
+            claim=(f"{where}, with the paper's reference (frame 0, which MediaPipe tracks "
+                   "differently from the later frames): mean level of the mouth region / of the "
+                   "forehead, mean over clips"),
+            source="Fig. 6, Sec. 3", paper="mouth and cheeks most", notebook=notebook,
+            keys=("frame0_mean_map_mouth_level", "frame0_mean_map_forehead_level",
+                  "clips_mouth_above_forehead_frame0"),
+            measure=_ratio("frame0_mean_map_mouth_level", "frame0_mean_map_forehead_level"),
+            rule=Threshold("above", 2.0, 1.0, "mouth level / forehead level", strict=True),
+            show=lambda v: (
+                f"{format_number(v['frame0_mean_map_mouth_level'] / v['frame0_mean_map_forehead_level'])} "
+                f"(mouth above forehead in {v['clips_mouth_above_forehead_frame0']} of "
+                f"{v['n_clips']} clips)")),
+        Claim(
+            label="Real speech, Fig. 7: error with 3 shapes [mm]",
+            claim=(f"{where}: mean reconstruction error per landmark from the first 3 basis "
+                   f"shapes, mean over clips ({_SPEECH_SCALE})"),
+            source="Fig. 7", paper=0.42, notebook=notebook, keys=("error_k3_mm_mean",),
+            measure=_key("error_k3_mm_mean"), rule=PAPER_NUMBER),
+        Claim(
+            label="Real speech, Fig. 7: error with 8 shapes [mm]",
+            claim=(f"{where}: mean reconstruction error per landmark from the first 8 basis "
+                   f"shapes, mean over clips ({_SPEECH_SCALE})"),
+            source="Fig. 7", paper=0.26, notebook=notebook, keys=("error_k8_mm_mean",),
+            measure=_key("error_k8_mm_mean"), rule=PAPER_NUMBER),
+        Claim(
+            label="Real speech, Fig. 7: fewest shapes below 0.3 mm",
+            claim=(f"{where}: the fewest basis shapes with a mean error below 0.3 mm, median over "
+                   f"clips ({_SPEECH_SCALE})"),
+            source="Fig. 7, Sec. 3", paper="k = 8", notebook=notebook,
+            keys=("first_k_below_0p3mm_median", "first_k_below_0p3mm_min",
+                  "first_k_below_0p3mm_max"),
+            measure=_key("first_k_below_0p3mm_median"), rule=FIRST_K_BELOW,
+            show=lambda v: ("never" if v["first_k_below_0p3mm_median"] is None else
+                            f"k = {format_number(v['first_k_below_0p3mm_median'])} "
+                            f"({v['first_k_below_0p3mm_min']}-{v['first_k_below_0p3mm_max']})")),
+        Claim(
+            label="Real speech: angle WCME to MediaPipe-33 [deg]",
+            claim=(f"{where}: WCME's head rotation agrees with MediaPipe's own weighted "
+                   "{n_procrustes}-landmark Procrustes fit (median over clips of the median "
+                   "angle between them, degrees)"),
+            source="Fig. 5a, Sec. 3", paper="similar to a predefined set (≈ 1° expected)",
+            notebook=notebook, keys=("median_angle_wcme_mediapipe_deg",),
+            measure=_key("median_angle_wcme_mediapipe_deg"),
+            rule=Threshold("below", 1.0, 3.0, "median angle in degrees")),
+    ]
+
+
 def default_claims() -> list[Claim]:
     """Every claim of the ledger, in the paper's order."""
     claims = _table1_claims()
@@ -517,6 +613,7 @@ def default_claims() -> list[Claim]:
             rule=FIRST_K_BELOW, show=_first_k_show),
     ]
     claims += _real_capture_claims()
+    claims += _real_speech_claims()
     return claims
 
 

@@ -492,3 +492,226 @@ def fit_procrustes(reference, frames, weights, *, method: str = "mediapipe_procr
     rotation, translation = _rigid.kabsch(inputs.reference, inputs.frames, per_frame)
     return _result(method, inputs.reference, inputs.frames, inputs.usable, rotation, translation,
                    per_frame)
+
+
+# ---------------------------------------------------------------------------------------------
+# Analysis of a tracked clip
+
+REFERENCE_RULES = ("first", "lips_closed")
+
+
+def reference_frame(lip_opening, rule: str = "lips_closed") -> int:
+    """The frame used as the reference shape, by a stated rule.
+
+    Parameters
+    ----------
+    lip_opening : (F,) array
+        Lip opening per frame (:func:`lip_opening`).
+    rule : {"first", "lips_closed"}
+        ``"first"``: frame 0 (the paper's choice). ``"lips_closed"``: the
+        frame with the smallest lip opening (the closest to a neutral mouth;
+        a clip may start with the lips apart).
+    """
+    if rule not in REFERENCE_RULES:
+        raise ValueError(f"rule={rule!r} is not known; use one of {REFERENCE_RULES}")
+    lip_opening = np.asarray(lip_opening, float)
+    if rule == "first":
+        return 0
+    return int(np.nanargmin(lip_opening))
+
+
+def still_frames(lip_opening, *, max_step: float, min_run: int) -> np.ndarray:
+    """The longest run of frames in which the lip opening barely changes, ``(F,)`` bool.
+
+    A frame belongs to a still stretch when the lip opening changes by at most
+    ``max_step`` from the frame before; the longest stretch of at least
+    ``min_run`` frames is returned (all False when there is none). Still
+    lips are a sign of a pause in speech, not a proof: the rest of the face
+    (eyes, brows) may still move.
+
+    Parameters
+    ----------
+    lip_opening : (F,) array, in the unit of ``max_step``
+    max_step : float
+        Largest change per frame that counts as still.
+    min_run : int
+        Fewest frames of a still stretch.
+    """
+    lip_opening = np.asarray(lip_opening, float)
+    calm = np.abs(np.diff(lip_opening)) <= max_step        # step f -> f + 1
+    best_start, best_length, start = 0, 0, None
+    for index, value in enumerate(np.append(calm, False)):
+        if value and start is None:
+            start = index
+        elif not value and start is not None:
+            length = index - start + 1                      # steps start..index-1 join frames start..index
+            if length > best_length:
+                best_start, best_length = start, length
+            start = None
+    mask = np.zeros(lip_opening.size, bool)
+    if best_length >= int(min_run):
+        mask[best_start:best_start + best_length] = True
+    return mask
+
+
+def rest_noise(compensated, frames_mask) -> np.ndarray:
+    """How much each point moves over a set of frames after compensation, per axis, ``(N, 3)``.
+
+    The RMS over the chosen frames of each coordinate's deviation from its
+    mean over those frames. Over a pause in speech this is the tracker's own
+    non-rigid noise (plus whatever the face does at rest, such as blinks).
+
+    Parameters
+    ----------
+    compensated : (F, N, 3) array, metres
+        Frames with the head motion removed (e.g. ``MotionEstimate.compensate``).
+    frames_mask : (F,) bool array, at least 2 frames chosen
+    """
+    compensated = np.asarray(compensated, float)
+    frames_mask = np.asarray(frames_mask, bool)
+    if frames_mask.shape != compensated.shape[:1] or frames_mask.sum() < 2:
+        raise ValueError(f"frames_mask must be ({compensated.shape[0]},) bool with at least 2 frames "
+                         "chosen")
+    chosen = compensated[frames_mask]
+    return np.sqrt(np.nanmean((chosen - np.nanmean(chosen, axis=0)) ** 2, axis=0))
+
+
+def rotation_noise_floor_deg(reference, weights, noise) -> float:
+    """RMS rotation error a weighted rigid fit gets from point noise alone, degrees (first order).
+
+    For small rotations the weighted least-squares rotation vector is
+    ``δ = A⁻¹ Σ w p × n`` with ``A = Σ w (|p|² I - p pᵀ)`` (``p`` the points
+    about their weighted centre, ``n`` their noise), so its covariance is
+    ``A⁻¹ (Σ w² [p]× diag(σ²) [p]×ᵀ) A⁻¹``; the result is the square root of
+    its trace. No estimator that uses these points with these weights can
+    be steadier than this when the noise is independent between points.
+
+    Parameters
+    ----------
+    reference : (N, 3) array, metres
+    weights : (N,) array, non-negative (at least 3 positive, not collinear)
+    noise : (N, 3) array, metres
+        Standard deviation of each point's coordinates (e.g. :func:`rest_noise`).
+    """
+    reference = np.asarray(reference, float)
+    weights = np.asarray(weights, float)
+    noise = np.asarray(noise, float)
+    used = weights > 0
+    if used.sum() < 3:
+        raise ValueError("at least 3 points need a positive weight")
+    points, w, sigma = reference[used], weights[used], noise[used]
+    points = points - (w[:, None] * points).sum(axis=0) / w.sum()
+    cross = np.zeros((points.shape[0], 3, 3))
+    cross[:, 0, 1], cross[:, 0, 2], cross[:, 1, 2] = -points[:, 2], points[:, 1], -points[:, 0]
+    cross -= cross.transpose(0, 2, 1)
+    normal = np.einsum("n,nji,njk->ik", w, cross, cross)          # Σ w [p]×ᵀ [p]×
+    spread = np.einsum("n,nij,nj,nkj->ik", w ** 2, cross, sigma ** 2, cross)
+    inverse = np.linalg.inv(normal)
+    covariance = inverse @ spread @ inverse
+    return float(np.degrees(np.sqrt(np.trace(covariance))))
+
+
+def weight_share_by_region(weights, regions) -> dict[str, float]:
+    """Share of the total weight a head-pose fit gives each region.
+
+    Parameters
+    ----------
+    weights : (N,) or (F, N) array
+        Per-point weights (per frame: summed over frames).
+    regions : dict of name -> (N,) bool array
+    """
+    weights = np.asarray(weights, float)
+    totals = weights.sum(axis=0) if weights.ndim == 2 else weights
+    total = totals.sum()
+    if not total > 0:
+        raise ValueError("the weights sum to zero")
+    return {name: float(totals[np.asarray(mask, bool)].sum() / total) for name, mask in regions.items()}
+
+
+#: Head-pose estimators compared on landmark tracks, in table order, with plot labels.
+POSE_METHODS = {
+    "wcme": "WCME",
+    "mediapipe_procrustes": "MediaPipe's 33 weighted landmarks",
+    "all_points": "all 468 landmarks",
+}
+
+
+@dataclass(frozen=True)
+class ClipAnalysis:
+    """Head pose and deformation of one tracked clip (see :func:`analyse_clip`).
+
+    Attributes
+    ----------
+    clip : LandmarkClip
+    reference_index : int
+        The frame used as the reference shape.
+    lip_opening : (F,) array, approximate metres
+    reference : (468, 3) array, approximate metres
+    results : dict of method -> MotionEstimate
+        Keys of :data:`POSE_METHODS`.
+    deformation : dict of method -> (F, 468, 3) array, approximate metres
+        What each method's compensation leaves.
+    still : (F,) bool array
+        The longest still stretch of the lips (:func:`still_frames`).
+    rest_noise : (468, 3) array, approximate metres
+        Per-axis movement of each landmark over ``still`` after WCME's compensation.
+    """
+
+    clip: LandmarkClip
+    reference_index: int
+    lip_opening: np.ndarray
+    reference: np.ndarray
+    results: dict
+    deformation: dict
+    still: np.ndarray
+    rest_noise: np.ndarray
+
+
+def analyse_clip(clip: LandmarkClip, geometry: FaceGeometry, *, reference_rule: str = "lips_closed",
+                 max_iterations: int = 2000, still_max_step_m: float = 0.0005,
+                 still_min_run: int = 6, axes=(0, 1, 2), **wcme_options) -> ClipAnalysis:
+    """Fit the head pose of a clip's 468 mesh landmarks three ways and keep what each leaves.
+
+    The methods (:data:`POSE_METHODS`): :func:`wcme.estimate`; the fixed
+    weights of MediaPipe's Procrustes basis (:func:`fit_procrustes`); an
+    unweighted fit on all 468 landmarks (:func:`wcme.baselines.fit_all_points`).
+    Every frame is fitted onto the reference frame chosen by ``reference_rule``.
+
+    Parameters
+    ----------
+    clip : LandmarkClip
+    geometry : FaceGeometry
+    reference_rule : {"first", "lips_closed"}
+        See :func:`reference_frame`.
+    max_iterations : int
+        WCME's iteration cap.
+    still_max_step_m, still_min_run : float (metres), int
+        The still stretch of the lips (:func:`still_frames`).
+    axes : tuple of int
+        Coordinates used, default all three; ``(0, 1)`` fits in the image
+        plane only (z set to 0), a check that needs no network depth.
+    **wcme_options
+        Passed to :func:`wcme.estimate` (e.g. ``power``, ``min_rigid``).
+    """
+    from .baselines import fit_all_points
+    from .deformation import compensated_deformation
+    from .estimator import estimate
+
+    points = np.array(clip.mesh_points, float)
+    dropped = [axis for axis in range(3) if axis not in axes]
+    points[..., dropped] = 0.0
+    lips = lip_opening(clip.capture.points)
+    index = reference_frame(lips, reference_rule)
+    reference = points[index]
+    results = {
+        "wcme": estimate(reference, points, max_iterations=max_iterations, **wcme_options),
+        "mediapipe_procrustes": fit_procrustes(reference, points, geometry.point_weights()),
+        "all_points": fit_all_points(reference, points),
+    }
+    deformation = {name: compensated_deformation(reference, points, result)
+                   for name, result in results.items()}
+    still = still_frames(lips, max_step=still_max_step_m, min_run=still_min_run)
+    noise = (rest_noise(results["wcme"].compensate(points), still) if still.sum() >= 2
+             else np.full(points.shape[1:], np.nan))
+    return ClipAnalysis(clip=clip, reference_index=index, lip_opening=lips, reference=reference,
+                        results=results, deformation=deformation, still=still, rest_noise=noise)
