@@ -198,12 +198,14 @@ for row, (name, analysis) in zip(axes, analyses.items()):
                            ("mediapipe_procrustes", plotting.COLORS["predefined"])):
         table = deformation.frame_distance_summary(analysis.deformation[method]) * 1000
         row[0].plot(time, table["mean [m]"], color=colour, label=f"{facemesh.POSE_METHODS[method]}, mean")
-        row[0].plot(time, table["max [m]"], color=colour, ls=":", label="max")
+        row[0].plot(time, table["max [m]"], color=colour, ls=":",
+                    label=f"{facemesh.POSE_METHODS[method]}, max")
     row[1].plot(time, analysis.results["wcme"].n_rigid, color=plotting.COLORS["wcme"],
                 label="landmarks used by WCME")
     for ax in row:
         lips = ax.twinx()
-        lips.plot(time, analysis.lip_opening * 1000, color="0.6", lw=0.8)
+        lips_line, = lips.plot(time, analysis.lip_opening * 1000, color="0.6", lw=0.8,
+                               label="lip opening (right axis)")
         lips.set_ylabel("lips [mm]", color="0.5")
         lips.grid(False)
     plotting.decorate(row[0], title=f"{name}: {analysis.clip.sentence}", ylabel="distance [mm]",
@@ -211,10 +213,10 @@ for row, (name, analysis) in zip(axes, analyses.items()):
     plotting.decorate(row[1], ylabel="landmarks", legend=False)
 for ax in axes[-1]:
     ax.set_xlabel("time [s]")
-handles = [h for ax in axes[0] for h in ax.get_legend_handles_labels()[0]]
-fig.suptitle(f"Fig. 5a/5b on real speech; distances in {LABEL_MM}", y=1.015)
+handles = [h for ax in axes[0] for h in ax.get_legend_handles_labels()[0]] + [lips_line]
+fig.suptitle(f"Fig. 5a/5b on real speech; distances in {LABEL_MM}", y=1.035)
 fig.tight_layout()
-fig.legend(handles, [h.get_label() for h in handles] , loc="lower center", ncol=5, fontsize=8,
+fig.legend(handles, [h.get_label() for h in handles], loc="lower center", ncol=3, fontsize=8,
            bbox_to_anchor=(0.5, 0.985))
 credit(fig)
 plotting.savefig("real_grid_speech_fig5", fig);

@@ -1019,7 +1019,7 @@ def read_npy(path, *, frame_rate: float | None = None, units=None, key: str | No
             if key is None:
                 if len(names) != 1:
                     raise _fail(path, f"holds {len(names)} arrays ({', '.join(names) or 'none'}); "
-                                      "pass key= to choose one")
+                                      "pass key= to wcme.capture.read_npy to choose one")
                 key = names[0]
             elif key not in names:
                 raise _fail(path, f"holds no array {key!r}; it has {', '.join(names) or 'none'}")
