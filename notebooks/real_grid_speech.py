@@ -291,18 +291,17 @@ levels.round(2)
 
 # %%
 # NBVAL_CHECK_OUTPUT
-def first_step(analysis):
+def first_steps_mm(analysis):
     compensated = analysis.results["wcme"].compensate(analysis.clip.mesh_points)
-    steps = deformation.vertex_distances(np.diff(compensated, axis=0)) * 1000   # (F-1, N) mm
     row = {}
     for region in ("forehead", "outline", "mouth"):
-        per_frame = steps[:, regions[region]].mean(axis=1)
-        row[f"{region}: 0 -> 1 [mm]"] = float(per_frame[0])
-        row[f"{region}: median step [mm]"] = float(np.median(per_frame[1:]))
+        first, usual = facemesh.first_step(compensated, regions[region])
+        row[f"{region}: 0 -> 1 [mm]"] = 1000 * first
+        row[f"{region}: median step [mm]"] = 1000 * usual
     return row
 
 
-first_steps = pd.DataFrame({name: first_step(a) for name, a in analyses.items()}).T
+first_steps = pd.DataFrame({name: first_steps_mm(a) for name, a in analyses.items()}).T
 first_steps.round(2)
 
 # %% [markdown]
@@ -631,9 +630,10 @@ measurements.findings("real_grid_speech", """
   mm on the forehead, {rest_noise_outline_mm_mean:.2f} mm on the outline,
   {rest_noise_rest_mm_mean:.2f} mm on the rest of the face (mouth {rest_noise_mouth_mm_mean:.2f}
   mm), {rest_noise_xy_per_axis_mm_mean:.2f} mm per image axis against
-  {rest_noise_depth_mm_mean:.2f} mm in depth. So the forehead and outline movement is mostly in
-  the image plane, not only the network's depth; WCME drops any landmark whose residual passes
-  twice the mean, so these noisy landmarks are classed as deforming wherever they sit.
+  {rest_noise_depth_mm_mean:.2f} mm in depth (all landmarks): the movement is larger in the image
+  plane than in depth, so it is not only the network's depth. WCME drops any landmark whose
+  residual passes twice the mean, so landmarks that move at rest are classed as deforming
+  wherever they sit.
 * **Fig. 7 (basis shapes).** Mean error per landmark {error_k0_mm_mean:.2f} mm with no shape,
   {error_k3_mm_mean:.2f} mm with 3 (paper {paper_error_k3_mm} mm) and {error_k8_mm_mean:.2f} mm
   with 8 (paper {paper_error_k8_mm} mm); below 0.3 mm from k = {first_k_below_0p3mm_min} to

@@ -229,3 +229,13 @@ def test_weight_share_by_region():
     assert facemesh.weight_share_by_region(np.array([1.0, 1.0, 2.0]), regions) == {"a": 0.5, "b": 0.5}
     assert facemesh.weight_share_by_region(np.array([[1.0, 0, 0], [0, 0, 3.0]]), regions) == \
         {"a": 0.25, "b": 0.75}
+
+
+def test_first_step_against_the_usual_step():
+    frames = np.zeros((5, 3, 3))
+    frames[1:, :2, 0] = 2.0                        # frame 0 differs by 2, later frames are still
+    frames[2:, :2, 1] = [[0.1], [0.2], [0.3]]      # then steps of 0.1
+    first, usual = facemesh.first_step(frames, np.array([True, True, False]))
+    assert first == pytest.approx(2.0) and usual == pytest.approx(0.1)
+    with pytest.raises(ValueError, match="needs"):
+        facemesh.first_step(frames[:2], np.array([True, True, False]))

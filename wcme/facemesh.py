@@ -715,3 +715,33 @@ def analyse_clip(clip: LandmarkClip, geometry: FaceGeometry, *, reference_rule: 
              else np.full(points.shape[1:], np.nan))
     return ClipAnalysis(clip=clip, reference_index=index, lip_opening=lips, reference=reference,
                         results=results, deformation=deformation, still=still, rest_noise=noise)
+
+
+def first_step(compensated, mask) -> tuple[float, float]:
+    """How far a group of points moves from frame 0 to frame 1, against the usual frame step.
+
+    A tracker that finds the face afresh in the first frame and tracks it
+    afterwards can give the first frame a shape of its own; a step 0 -> 1
+    several times the usual one shows it (and makes frame 0 a poor reference).
+
+    Parameters
+    ----------
+    compensated : (F, N, 3) array, metres, F >= 3
+        Frames with the head motion removed.
+    mask : (N,) bool array
+        The points to average over (e.g. a region of :func:`mesh_regions`).
+
+    Returns
+    -------
+    first : float, metres
+        Mean distance the chosen points move from frame 0 to frame 1.
+    usual : float, metres
+        Median over the later steps (f -> f + 1, f >= 1) of the same mean.
+    """
+    compensated = np.asarray(compensated, float)
+    mask = np.asarray(mask, bool)
+    if compensated.ndim != 3 or compensated.shape[0] < 3 or mask.shape != compensated.shape[1:2]:
+        raise ValueError(f"compensated of shape {compensated.shape} needs (F >= 3, N, 3) and mask "
+                         "(N,)")
+    steps = np.linalg.norm(np.diff(compensated[:, mask], axis=0), axis=2).mean(axis=1)
+    return float(steps[0]), float(np.median(steps[1:]))
