@@ -359,6 +359,20 @@ pose[["median angle [deg]", "p95 angle [deg]", "max angle [deg]", "median marker
       "jitter [deg]"]].round(3)
 
 # %% [markdown]
+# The same comparison with the fits made in the image plane only (z set to
+# 0, so only the in-plane rotation is estimated and the network's depth
+# plays no part):
+
+# %%
+# NBVAL_CHECK_OUTPUT
+pose_in_plane = pd.concat({
+    name: headpose.compare_methods(a.results, a.clip.capture.frame_rate,
+                                   against="mediapipe_procrustes", cutoff_hz=JITTER_CUTOFF_HZ)
+    for name, a in in_plane.items()}, names=["clip", "method"])
+pose_in_plane[["median angle [deg]", "p95 angle [deg]", "median markers used",
+               "jitter [deg]"]].round(3)
+
+# %% [markdown]
 # Which landmarks each method relies on: the share of its total weight on
 # each region (for WCME, its final weights summed over the frames and
 # clips), and the share of MediaPipe's weight that falls on landmarks WCME
@@ -542,6 +556,12 @@ headline = {
         [per_clip[name]["median_angle_wcme_mediapipe_deg"] for name in CLIPS])),
     "median_angle_all_mediapipe_deg": float(np.median(
         [per_clip[name]["median_angle_all_mediapipe_deg"] for name in CLIPS])),
+    "in_plane_median_angle_wcme_mediapipe_deg": float(np.median(
+        [pose_in_plane.loc[(name, "wcme"), "median angle [deg]"] for name in CLIPS])),
+    "in_plane_jitter_wcme_deg_mean": float(np.mean(
+        [pose_in_plane.loc[(name, "wcme"), "jitter [deg]"] for name in CLIPS])),
+    "in_plane_jitter_mediapipe_deg_mean": float(np.mean(
+        [pose_in_plane.loc[(name, "mediapipe_procrustes"), "jitter [deg]"] for name in CLIPS])),
     "jitter_wcme_deg_mean": float(bounds["jitter WCME [deg]"].mean()),
     "jitter_mediapipe_deg_mean": float(bounds["jitter MediaPipe-33 [deg]"].mean()),
     "jitter_all_deg_mean": float(bounds["jitter all [deg]"].mean()),
@@ -648,7 +668,10 @@ measurements.findings("real_grid_speech", """
   {mediapipe_weight_on_wcme_kept:.0%} of MediaPipe's weight sits on landmarks WCME keeps in at
   least half of the frames. Jitter above {jitter_cutoff_hz:g} Hz: WCME {jitter_wcme_deg_mean:.3f}°,
   MediaPipe {jitter_mediapipe_deg_mean:.3f}°, all landmarks {jitter_all_deg_mean:.3f}°: WCME's
-  track is the roughest, its rigid set changing from frame to frame.
+  track is the roughest, its rigid set changing from frame to frame. In the image plane only
+  (no network depth) WCME is a median {in_plane_median_angle_wcme_mediapipe_deg:.2f}° from
+  MediaPipe's fit, with jitter {in_plane_jitter_wcme_deg_mean:.3f}° against
+  {in_plane_jitter_mediapipe_deg_mean:.3f}°.
 * **The bound.** Were the noise seen in the pauses independent from landmark to landmark, a fit
   on all landmarks would have a rotation error of {floor_all_deg_mean:.3f}° and MediaPipe's
   {n_procrustes} landmarks {floor_ratio_mediapipe_to_all:.1f} times more. Measured, the jitter of
