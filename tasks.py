@@ -1,11 +1,17 @@
 #!/usr/bin/env python3
-"""The workbook's two jobs, runnable with nothing but Python 3.11.
+"""The workbook's jobs, runnable with nothing but Python 3.11.
 
-    python3 tasks.py figures   # set up .venv, then execute every notebook, regenerating figures/
-    python3 tasks.py test      # set up .venv, then run the unit tests and nbval over the notebooks
+    python3 tasks.py figures          # execute every notebook, regenerating figures/
+    python3 tasks.py figures NAME...  # only the notebooks named (then the claims ledger)
+    python3 tasks.py test             # the unit tests, then nbval over the saved notebooks
+    python3 tasks.py unit             # the unit tests alone
+    python3 tasks.py book             # the HTML book from the executed notebooks (build/book/)
 
-Both first make a virtual environment in ``.venv`` from ``environment.txt``
-(only when it is missing or ``environment.txt`` changed), then run inside it.
+Each first makes a virtual environment in ``.venv`` from ``environment.txt``
+(only when it is missing or ``environment.txt`` changed), then runs inside it.
+Notebooks whose real data is missing are skipped, with the reason. The
+claims ledger's notebook reads every other notebook's recorded numbers, so
+it runs last, and ``figures NAME`` reruns it after the notebooks named.
 Uses the standard library only.
 """
 from __future__ import annotations
@@ -51,8 +57,12 @@ def setup() -> None:
     STAMP.write_text(digest + "\n")
 
 
-#: Notebooks that read what the others wrote, so they run after them.
+#: Notebooks that read what the others recorded, so they run after them in every job
+#: (the same rule as ``wcme.workbook.RUN_LAST``, which nbval's ordering uses).
 RUN_LAST = ("claims_ledger",)
+
+#: Where the main job keeps each notebook's execution log (shown only when it fails).
+LOGS = ROOT / "build" / "logs"
 
 
 def notebooks() -> list[Path]:
@@ -68,27 +78,97 @@ def _strip_timestamps(book: Path) -> None:
     book.write_text(json.dumps(notebook, indent=1, sort_keys=True, ensure_ascii=False) + "\n", encoding="utf-8")
 
 
-def figures() -> None:
-    """Execute every notebook in place; each writes its figures and tables to figures/."""
+def _quiet(*args: str | os.PathLike, log: Path | None = None) -> subprocess.CompletedProcess:
+    """Run a command in the venv's environment, its output captured (into ``log`` when given)."""
+    env = {**THREADS, **os.environ}
+    result = subprocess.run([str(a) for a in args], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    if log is not None:
+        log.parent.mkdir(parents=True, exist_ok=True)
+        log.write_text(result.stdout, encoding="utf-8")
+    return result
+
+
+def _select(names: list[str]) -> list[Path]:
+    """The notebooks named (stems or paths), plus the ledger when a notebook it reads is among them."""
     books = notebooks()
+    if not names:
+        return books
+    by_stem = {book.stem: book for book in books}
+    chosen, unknown = set(), []
+    for name in names:
+        stem = Path(name).stem
+        (chosen.add(stem) if stem in by_stem else unknown.append(name))
+    if unknown:
+        raise SystemExit(f"no notebook named {', '.join(unknown)}; choose from: {', '.join(by_stem)}")
+    # Every notebook records numbers that the ledger reads: rerun it after them.
+    if chosen - set(RUN_LAST):
+        chosen |= {stem for stem in RUN_LAST if stem in by_stem}
+    return [book for book in books if book.stem in chosen]
+
+
+def _missing_data(books: list[Path]) -> dict[str, str]:
+    """``{stem: one-line reason}`` for the notebooks whose real data is not available here."""
+    code = ("import json, sys; from wcme.workbook import missing_data; "
+            "print(json.dumps({a: missing_data(a) for a in sys.argv[1:]}))")
+    result = _quiet(PYTHON, "-c", code, *(book.stem for book in books))
+    if result.returncode != 0:
+        raise SystemExit(f"could not read the notebooks' data requirements:\n{result.stdout}")
+    reasons = json.loads(result.stdout.strip().splitlines()[-1])
+    return {stem: reason for stem, reason in reasons.items() if reason}
+
+
+def figures(names: list[str] | None = None) -> int:
+    """Execute the notebooks in place (all, or those named); each writes its files to figures/.
+
+    Prints one line per notebook (ran, skipped with the reason, or failed, and
+    the time it took) and a summary; the log of a notebook is shown only when
+    it fails. A failure does not stop the others; the exit code is 1 when any
+    failed. A notebook whose real data is missing is skipped and keeps its
+    last executed outputs; the ledger then reads its recorded numbers.
+    """
+    books = _select(list(names or []))
     if not books:
         print("no notebooks yet")
-        return
+        return 0
     total = time.perf_counter()
+    scripts = [book.with_suffix(".py").relative_to(ROOT) for book in books
+               if book.with_suffix(".py").exists()]
+    if scripts:  # the paired py:percent source is the one people edit
+        synced = _quiet(PYTHON, "-m", "jupytext", "--quiet", "--to", "ipynb", "--update", *scripts)
+        if synced.returncode != 0:
+            print(synced.stdout)
+            raise SystemExit("jupytext could not update the notebooks from their .py scripts")
+    missing = _missing_data(books)
+    width = max(len(book.stem) for book in books)
+    status = {"ran": [], "skipped": [], "failed": []}
     for number, book in enumerate(books, 1):
+        print(f"[{number:>2}/{len(books)}] {book.stem:<{width}} ", end="", flush=True)
+        if book.stem in missing:
+            status["skipped"].append(book.stem)
+            print(f"skipped   0.0 s  ({missing[book.stem]})", flush=True)
+            continue
         start = time.perf_counter()
-        print(f"[{number}/{len(books)}] {book.relative_to(ROOT)}", flush=True)
-        script = book.with_suffix(".py")
-        if script.exists():  # the paired py:percent source is the one people edit
-            _run(PYTHON, "-m", "jupytext", "--quiet", "--to", "ipynb", "--update",
-                 script.relative_to(ROOT))
-        _run(PYTHON, "-m", "jupyter", "nbconvert", "--to", "notebook", "--execute", "--inplace",
-             "--ExecutePreprocessor.timeout=600", "--ExecutePreprocessor.record_timing=False",
-             book.relative_to(ROOT))
-        _strip_timestamps(book)
-        print(f"    {time.perf_counter() - start:.1f} s", flush=True)
-    print(f"all {len(books)} notebooks executed in {time.perf_counter() - total:.0f} s")
-    _show_ledger_in_readme()
+        log = LOGS / f"{book.stem}.log"
+        result = _quiet(PYTHON, "-m", "jupyter", "nbconvert", "--to", "notebook", "--execute",
+                        "--inplace", "--ExecutePreprocessor.timeout=600",
+                        "--ExecutePreprocessor.record_timing=False", book.relative_to(ROOT), log=log)
+        seconds = time.perf_counter() - start
+        if result.returncode == 0:
+            _strip_timestamps(book)
+            status["ran"].append(book.stem)
+            print(f"ran     {seconds:5.1f} s", flush=True)
+        else:
+            status["failed"].append(book.stem)
+            print(f"FAILED  {seconds:5.1f} s  (log: {log.relative_to(ROOT)}; its end follows)", flush=True)
+            lines = result.stdout.rstrip().splitlines()
+            print("\n".join("    | " + line for line in lines[-60:]), flush=True)
+    if set(RUN_LAST) & set(status["ran"]):
+        _show_ledger_in_readme()
+    print(f"{len(books)} notebooks: {len(status['ran'])} ran, {len(status['skipped'])} skipped, "
+          f"{len(status['failed'])} failed, in {time.perf_counter() - total:.0f} s"
+          + (f"; failed: {', '.join(status['failed'])}" if status["failed"] else ""))
+    return 1 if status["failed"] else 0
 
 
 def _show_ledger_in_readme() -> None:
@@ -108,30 +188,57 @@ def _show_ledger_in_readme() -> None:
     print("README.md shows the current claims ledger")
 
 
-def test() -> None:
-    """Unit and property tests of the package, then nbval over the saved notebooks."""
+NBVAL = ["--nbval-lax", "--nbval-sanitize-with", "nbval_sanitize.cfg", "--nbval-cell-timeout=600"]
+
+
+def test() -> int:
+    """Unit and property tests of the package, then nbval over the saved notebooks.
+
+    ``tests/conftest.py`` runs the ledger's notebook last and skips, with the
+    reason, the cells of notebooks whose real data is missing.
+    """
     args = [PYTHON, "-m", "pytest", "tests", "-q"]
     if notebooks():
-        args += ["notebooks", "--nbval-lax", "--nbval-sanitize-with", "nbval_sanitize.cfg",
-                 "--nbval-cell-timeout=600"]
-    _run(*args)
+        args += ["notebooks", *NBVAL]
+    return _call(*args)
 
 
-JOBS = {"setup": setup, "figures": figures, "test": test}
+def unit() -> int:
+    """The unit and property tests of the package alone (no notebooks)."""
+    return _call(PYTHON, "-m", "pytest", "tests", "-q")
+
+
+def book() -> int:
+    """Build the HTML book from the executed notebooks (never re-executing them).
+
+    The last line printed is the path of the site's ``index.html``.
+    """
+    return _call(PYTHON, ROOT / "docs" / "book.py")
+
+
+def _call(*args: str | os.PathLike) -> int:
+    env = {**THREADS, **os.environ}
+    return subprocess.run([str(a) for a in args], cwd=ROOT, env=env).returncode
+
+
+JOBS = {"setup": setup, "figures": figures, "test": test, "unit": unit, "book": book}
+USAGE = "python3 tasks.py {setup | figures [NAME ...] | test | unit | book}"
 
 
 def main(argv: list[str]) -> int:
-    if len(argv) != 1 or argv[0] not in JOBS:
+    if not argv or argv[0] not in JOBS or (argv[0] != "figures" and len(argv) > 1):
         print(__doc__.strip())
-        print(f"\nusage: python3 tasks.py {{{'|'.join(JOBS)}}}", file=sys.stderr)
+        print(f"\nusage: {USAGE}", file=sys.stderr)
         return 2
-    setup()
-    if argv[0] != "setup":
-        try:
-            JOBS[argv[0]]()
-        except subprocess.CalledProcessError as error:
-            return error.returncode or 1
-    return 0
+    job, names = argv[0], argv[1:]
+    try:
+        setup()
+        if job == "setup":
+            return 0
+        code = figures(names) if job == "figures" else JOBS[job]()
+    except subprocess.CalledProcessError as error:
+        return error.returncode or 1
+    return code or 0
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 import wcme
-from wcme import claims, measurements, plotting
+from wcme import claims, measurements, plotting, workbook
 from wcme.paths import figure_path, relative
 
 RANDOM_SEED = 0  # nothing here is random; kept for the common skeleton
@@ -65,6 +65,18 @@ print(f"saved {relative(figure_path('claims', '.csv'))} and {relative(figure_pat
 # NBVAL_CHECK_OUTPUT
 with pd.option_context("display.max_colwidth", 90, "display.width", 250):
     print(table.set_index("label")[["paper", "measured", "verdict"]].to_string())
+
+# %% [markdown]
+# A notebook that needs real data missing on this machine is not re-run by
+# the main job: its rows show the numbers it recorded when it last ran.
+
+# %%
+# NBVAL_IGNORE_OUTPUT
+for notebook, rows in table.groupby("notebook", sort=False):
+    reason = workbook.missing_data(notebook)
+    if reason:
+        print(f"{notebook} ({len(rows)} claims): not re-run here, recorded numbers shown; {reason}")
+print("every other row's notebook can run here (python3 tasks.py figures re-runs it)")
 
 # %% [markdown]
 # The rules, numbered as in `figures/claims.md`:

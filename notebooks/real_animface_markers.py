@@ -8,6 +8,9 @@
 #     display_name: Python 3 (ipykernel)
 #     language: python
 #     name: python3
+#   wcme:
+#     requires_data:
+#     - animface
 # ---
 
 # %%

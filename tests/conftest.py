@@ -1,4 +1,4 @@
-"""Shared fixtures: small, fast, deterministic test problems."""
+"""Shared fixtures: small, fast, deterministic test problems; the notebooks' order and data skips."""
 from __future__ import annotations
 
 import numpy as np
@@ -58,3 +58,27 @@ def paper_like_case(rng, n_frames=120, deformation=0.02, noise=0.001):
     frames += np.einsum("fij,fnj->fni", rotation, offsets)
     frames += rng.normal(scale=noise, size=frames.shape)
     return reference, frames, rotation, translation, ~flexible
+
+
+def pytest_collection_modifyitems(config, items):
+    """nbval: run the ledger's notebook last, and skip notebooks whose real data is missing.
+
+    The claims ledger reads what the other notebooks recorded, so its cells
+    move after every other item (:data:`wcme.workbook.RUN_LAST`). The cells of
+    a notebook whose metadata ``wcme.requires_data`` names a dataset that is
+    not available here are skipped with the one-line reason of
+    :func:`wcme.workbook.missing_data` (how to get the data).
+    """
+    from wcme.workbook import RUN_LAST, missing_data
+
+    reasons = {}
+    for item in items:
+        path = getattr(item, "path", None)
+        if path is None or path.suffix != ".ipynb":
+            continue
+        if path not in reasons:
+            reasons[path] = missing_data(path)
+        if reasons[path]:
+            item.add_marker(pytest.mark.skip(reason=f"{path.name}: {reasons[path]}"))
+    items.sort(key=lambda item: getattr(item, "path", None) is not None
+               and item.path.suffix == ".ipynb" and item.path.stem in RUN_LAST)

@@ -5,8 +5,6 @@ at the top of a notebook.
 """
 from __future__ import annotations
 
-from pathlib import Path
-
 import matplotlib as mpl
 import matplotlib.colors as mcolors
 import matplotlib.pyplot as plt
@@ -82,17 +80,40 @@ def decorate(ax=None, *, title=None, xlabel=None, ylabel=None, legend=None, **kw
     return ax
 
 
-def savefig(name: str, fig=None) -> Path:
-    """Save ``fig`` (default: the current figure) as ``figures/<name>.png``.
+#: Formats :func:`savefig` writes: a PNG for the notebooks and the book, and an
+#: SVG (vector, scales without loss) for papers and slides.
+FORMATS = (".png", ".svg")
 
-    The PNG carries no timestamp, so regenerating an unchanged figure gives an
-    unchanged file. Returns the path; prints it relative to the repository.
+#: Fixed salt for the ids matplotlib writes into SVG files (by default random),
+#: so that regenerating an unchanged figure gives an unchanged file.
+SVG_HASH_SALT = "wcme"
+
+
+def savefig(name: str, fig=None) -> None:
+    """Save ``fig`` (default: the current figure) as ``figures/<name>.png`` and ``figures/<name>.svg``.
+
+    Neither file carries a timestamp or a machine path (the SVG's element ids
+    use the fixed :data:`SVG_HASH_SALT`), so regenerating an unchanged figure
+    gives unchanged files. Prints the files written, relative to the
+    repository, and returns None, so a cell ending on this call shows no
+    path of this machine.
+
+    Parameters
+    ----------
+    name : str
+        File stem, conventionally the notebook's stem.
+    fig : matplotlib Figure, optional
+        Defaults to the current figure.
     """
     fig = plt.gcf() if fig is None else fig
-    path = figure_path(name, ".png")
-    fig.savefig(path, metadata={"Software": None})
-    print(f"saved {relative(path)}")
-    return path
+    written = []
+    for suffix in FORMATS:
+        path = figure_path(name, suffix)
+        metadata = {"Software": None} if suffix == ".png" else {"Date": None}
+        with mpl.rc_context({"svg.hashsalt": SVG_HASH_SALT}):
+            fig.savefig(path, metadata=metadata)
+        written.append(relative(path))
+    print(f"saved {written[0]} (vector: {', '.join(written[1:])})")
 
 
 def draw_mesh(ax, vertices, faces, values=None, *, axes=(0, 1), cmap="coolwarm", vmin=None,
