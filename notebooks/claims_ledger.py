@@ -72,11 +72,13 @@ with pd.option_context("display.max_colwidth", 90, "display.width", 250):
 
 # %%
 # NBVAL_IGNORE_OUTPUT
-for notebook, rows in table.groupby("notebook", sort=False):
-    reason = workbook.missing_data(notebook)
-    if reason:
-        print(f"{notebook} ({len(rows)} claims): not re-run here, recorded numbers shown; {reason}")
-print("every other row's notebook can run here (python3 tasks.py figures re-runs it)")
+not_rerun = {notebook: workbook.missing_data(notebook) for notebook in table["notebook"].unique()}
+not_rerun = {notebook: reason for notebook, reason in not_rerun.items() if reason}
+for notebook, reason in not_rerun.items():
+    count = int((table["notebook"] == notebook).sum())
+    print(f"{notebook} ({count} claims): not re-run here, its recorded numbers are shown; {reason}")
+print(f"{'every other' if not_rerun else 'every'} row's notebook can run here "
+      "(python3 tasks.py figures re-runs it)")
 
 # %% [markdown]
 # The rules, numbered as in `figures/claims.md`:

@@ -15,7 +15,7 @@ fit, so that deforming points drop out of the rigid fit:
   a step that drops a point, which changes ``ē``, is never the last).
 
 Two guards that the paper does not need on its data but real data does
-(see ``../shared/METHOD.md``, "what trying it showed"):
+(see ``docs/method.md``, "The traps"):
 
 * a floor on the rigid set: when fewer than ``min_rigid`` points would stay
   rigid (or they would be collinear), the last valid set is kept and the

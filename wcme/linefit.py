@@ -22,7 +22,7 @@ named parameter:
   absolute residuals (``ē`` = mean over the rigid points, cut at ``e ≥ 2ē``,
   ``w = cos^p(π e / 4ē)``); x axis of Fig. 2 = this iteration.
 
-The trap (``../shared/METHOD.md``): a line's residuals are 1-D, and the
+The trap (``docs/method.md``, "The traps"): a line's residuals are 1-D, and the
 absolute value of 1-D Gaussian noise has its density's mode at zero. Then the
 mean of the points kept below ``2ē`` is always less than half the cut, so
 the cut moves in every iteration, and the rigid set shrinks until the line
