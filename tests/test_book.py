@@ -132,7 +132,8 @@ def visited(site, server, browser):
                 "row.querySelector('a.page-link').href,"
                 "Array.from(row.querySelectorAll('a.figure-file')).map(a => a.textContent)])")
             SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
-            page.screenshot(path=str(SCREENSHOT))
+            page.screenshot(path=str(SCREENSHOT), full_page=True,
+                            clip={"x": 0, "y": 0, "width": 1280, "height": 1500})
             if os.environ.get("WCME_UPDATE_SCREENSHOT"):
                 shutil.copyfile(SCREENSHOT, README_SCREENSHOT)
     context.close()
