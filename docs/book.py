@@ -270,6 +270,16 @@ data
 """
 
 
+def title_first(notebook: dict) -> dict:
+    """The notebook with its title cell first, for the page: a leading imports cell without output
+    moves below the title and the paper's claim (the saved notebook is not changed)."""
+    cells = notebook["cells"]
+    if (len(cells) > 1 and cells[0]["cell_type"] == "code" and not cells[0].get("outputs")
+            and cells[1]["cell_type"] == "markdown" and "".join(cells[1]["source"]).startswith("# ")):
+        notebook = {**notebook, "cells": [cells[1], cells[0], *cells[2:]]}
+    return notebook
+
+
 def stage() -> None:
     """Lay out the Sphinx source folder in :data:`STAGE` (replacing an earlier one)."""
     if STAGE.exists():
@@ -278,8 +288,9 @@ def stage() -> None:
     (STAGE / "notebooks").mkdir()
     books = {}
     for path in sorted(NOTEBOOKS.glob("*.ipynb")):
-        shutil.copy2(path, STAGE / "notebooks" / path.name)
-        books[path.stem] = json.loads(path.read_text(encoding="utf-8"))
+        notebook = json.loads(path.read_text(encoding="utf-8"))
+        books[path.stem] = notebook
+        (STAGE / "notebooks" / path.name).write_text(json.dumps(title_first(notebook)), encoding="utf-8")
     extra = STAGE / "_extra" / "figures"
     shutil.copytree(FIGURES, extra)
     (STAGE / "index.md").write_text(landing_page(books), encoding="utf-8")
