@@ -90,19 +90,26 @@ def cell_text(cell: dict) -> str:
     return "\n".join(parts)
 
 
-def measuring_section(notebook: dict, keys) -> str:
-    """Title of the section that measures a claim's keys.
+def measuring_section(notebook: dict, keys, source: str = "") -> str:
+    """Title of the section that measures a claim.
 
-    The rule: the section of the first cell whose source or printed output
-    names one of the claim's measurement keys; otherwise the notebook's
-    "What we found" section, where every notebook states its numbers against
-    the paper's claim; otherwise the page's title.
+    The rule, in order: a section (below the title) whose heading names the
+    claim's source in the paper ("Table 1, ours beside the paper's" for a
+    Table 1 claim); the section of the first code cell whose source or
+    printed output names one of the claim's measurement keys (the cell that
+    records them excepted); the notebook's "What we found" section, where
+    every notebook states its numbers against the paper's claim; the title.
     """
     found = sections(notebook)
+    label = source.split(",")[0].strip()
+    if label:
+        for level, title, _ in found:
+            if level > 1 and re.search(rf"\b{re.escape(label)}(?![\w])", title):
+                return title
     for key in keys:
         for level, title, cells in found:
             if level > 1 and any(re.search(rf"\b{re.escape(key)}\b", cell_text(notebook["cells"][c]))
-                                 and "measurements.record(" not in notebook["cells"][c]["source"]
+                                 and "measurements.record(" not in "".join(notebook["cells"][c]["source"])
                                  for c in cells if notebook["cells"][c]["cell_type"] == "code"):
                 return title
     for level, title, _ in found:
@@ -178,7 +185,7 @@ def landing_page(books: dict[str, dict]) -> str:
         stem = row["notebook"]
         book = books.get(stem)
         if book is not None:
-            section = measuring_section(book, claim_keys)
+            section = measuring_section(book, claim_keys, row["source"])
             where = (f'<a class="claim-link" href="notebooks/{stem}.html#{anchor(section)}">'
                      f'{html.escape(paper_label(notebook_title(book)) if stem not in BEYOND else stem)}'
                      f' § {html.escape(section)}</a>')
