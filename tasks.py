@@ -162,7 +162,10 @@ def figures(names: list[str] | None = None) -> int:
             status["failed"].append(book.stem)
             print(f"FAILED  {seconds:5.1f} s  (log: {log.relative_to(ROOT)}; its end follows)", flush=True)
             lines = result.stdout.rstrip().splitlines()
-            print("\n".join("    | " + line for line in lines[-60:]), flush=True)
+            # nbconvert's own call stack is noise: show from the failing cell on, when it names one
+            first = next((i for i, line in enumerate(lines) if "An error occurred while executing" in line), 0)
+            shown = lines[first:][-80:] if first else lines[-60:]
+            print("\n".join("    | " + line for line in shown), flush=True)
     if set(RUN_LAST) & set(status["ran"]):
         _show_ledger_in_readme()
     print(f"{len(books)} notebooks: {len(status['ran'])} ran, {len(status['skipped'])} skipped, "
