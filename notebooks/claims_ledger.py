@@ -15,7 +15,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+import wcme
 from wcme import claims, measurements, plotting, workbook
+from wcme.paths import figure_path, relative
 
 RANDOM_SEED = 0  # nothing here is random; kept for the common skeleton
 rng = np.random.default_rng(RANDOM_SEED)
@@ -62,6 +64,20 @@ workbook.save_text(claims.to_markdown(table), "claims", ".md")
 # NBVAL_CHECK_OUTPUT
 with pd.option_context("display.max_colwidth", 90, "display.width", 250):
     print(table.set_index("label")[["paper", "measured", "verdict"]].to_string())
+
+# %% [markdown]
+# A notebook that needs real data missing on this machine is not re-run by
+# the main job: its rows show the numbers it recorded when it last ran.
+
+# %%
+# NBVAL_IGNORE_OUTPUT
+not_rerun = {notebook: workbook.missing_data(notebook) for notebook in table["notebook"].unique()}
+not_rerun = {notebook: reason for notebook, reason in not_rerun.items() if reason}
+for notebook, reason in not_rerun.items():
+    count = int((table["notebook"] == notebook).sum())
+    print(f"{notebook} ({count} claims): not re-run here, its recorded numbers are shown; {reason}")
+print(f"{'every other' if not_rerun else 'every'} row's notebook can run here "
+      "(python3 tasks.py figures re-runs it)")
 
 # %% [markdown]
 # The rules, numbered as in `figures/claims.md`:
