@@ -238,6 +238,82 @@ fig.tight_layout()
 plotting.savefig("fig02_line_fitting_setups");
 
 # %% [markdown]
+# ## The ordering decided on paired trials, ties reported
+#
+# Medians hide that at the end of the loop many paired trials **tie**: two
+# powers end on the same points with the same line. We count, for every
+# pair of powers, the trials each wins, and the ties; the ordering is then
+# decided on the untied trials only (a power beats another when it wins
+# most of the trials where they differ; two-sided sign test beside it).
+# `worst win share` is cos²'s lowest share of untied wins against any other
+# power: above 0.5 it beats all of them. Seeds: the 400 trials in 4 blocks
+# of 100 independent draws, each judged on its own.
+
+# %%
+N_BLOCKS = 4
+end_errors = {p: histories[p].error[-1] for p in POWERS}
+pairs_end = linefit.paired_comparison(end_errors)
+blocks = np.array_split(np.arange(N_TRIALS), N_BLOCKS)
+end_block_shares = [linefit.worst_win_share({p: e[b] for p, e in end_errors.items()})
+                    for b in blocks]
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print(pairs_end[pairs_end.a == 2].round(3).to_string(index=False))
+print(f"order on untied trials: {linefit.paired_order(end_errors)}; cos^2's worst win share "
+      f"{linefit.worst_win_share(end_errors):.2f}; per block of 100: "
+      + ", ".join(f"{v:.2f}" for v in end_block_shares))
+
+# %% [markdown]
+# ## The second reading: the outliers' offset on the x axis
+#
+# Fig. 2's x axis may instead be the outliers' offset: every outlier
+# displaced by exactly the same amount (3-30 σ), the all-points fit
+# re-weighted once in closed form, each power on the same samples.
+
+# %%
+OFFSETS = (3.0, 5.0, 10.0, 20.0, 30.0)
+offset_table = linefit.offset_reading(rng, OFFSETS, n_trials=N_TRIALS, n_points=N_POINTS,
+                                      n_outliers=N_OUTLIERS, noise=NOISE)
+offset_summary = offset_table.groupby(["offset_sigma", "power"]).error.median().unstack("power")
+offset_shares = {k: linefit.worst_win_share(linefit.errors_by_power(offset_table, offset_sigma=k))
+                 for k in OFFSETS}
+offset_orders = {k: linefit.paired_order(linefit.errors_by_power(offset_table, offset_sigma=k))
+                 for k in OFFSETS}
+offset_ties = {k: float(linefit.paired_comparison(linefit.errors_by_power(offset_table, offset_sigma=k))
+                        .tied_share.max()) for k in OFFSETS}
+pooled = linefit.errors_by_power(offset_table)
+offset_block_shares = [linefit.worst_win_share({
+    p: offset_table[(offset_table.power == p) & offset_table.trial.isin(b)]
+    .sort_values(["offset_sigma", "trial"]).error.to_numpy() for p in POWERS}) for b in blocks]
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print("median error after one re-weighting, by offset [sigma] and power:")
+print(offset_summary.round(3).to_string())
+for k in OFFSETS:
+    print(f"offset {k:g} sigma: {offset_orders[k]}; cos^2's worst win share {offset_shares[k]:.2f}; "
+          f"largest tied share {offset_ties[k]:.0%}")
+
+# %%
+fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+ax = axes[0]
+for power in POWERS:
+    ax.plot(offset_summary.index, offset_summary[power], "o-", color=POWER_COLORS[power],
+            label=f"cos$^{power}$")
+plotting.decorate(ax, title="(a) second reading: one re-weighting, fixed offsets",
+                  xlabel="outliers' offset [noise σ]", ylabel="median Σ distance between the lines",
+                  yscale="log")
+ax = axes[1]
+ax.bar(["loop end\n(iteration axis)", *[f"{k:g} σ" for k in OFFSETS]],
+       [linefit.worst_win_share(end_errors), *offset_shares.values()], color="tab:green")
+ax.axhline(0.5, color="k", ls="--", lw=1)
+plotting.decorate(ax, title="(b) cos²'s lowest win share against any power (untied trials)",
+                  ylabel="win share", ylim=(0, 1), legend=False)
+fig.tight_layout()
+plotting.savefig("fig02_line_fitting_readings");
+
+# %% [markdown]
 # The headline numbers for the claims ledger (paper-like setup: vertical
 # residuals, 10 outliers of 50, the loop run to its end).
 
@@ -256,40 +332,44 @@ measurements.record(
     final_cos2_beats_cos1_share=float(linefit.win_shares(histories).loc[2, 1]),
     final_cos2_beats_cos8_share=float(linefit.win_shares(histories).loc[2, 8]),
     cut_fixed_point_3d_sigma=linefit.fixed_point_cut(3),
+    end_worst_win_share=linefit.worst_win_share(end_errors),
+    end_worst_win_share_per_block=end_block_shares,
+    end_paired_order=linefit.paired_order(end_errors),
+    end_tied_share_cos2_cos1=float(pairs_end.query("a == 2 and b == 1").tied_share.iloc[0]),
+    end_tied_share_cos2_cos8=float(pairs_end.query("a == 2 and b == 8").tied_share.iloc[0]),
+    end_win_share_cos2_cos1=float(pairs_end.query("a == 2 and b == 1").win_share.iloc[0]),
+    offset_worst_win_share=linefit.worst_win_share(pooled),
+    offset_worst_win_share_per_block=offset_block_shares,
+    offset_worst_win_share_by_offset={f"{k:g}": v for k, v in offset_shares.items()},
+    offset_paired_order=linefit.paired_order(pooled),
+    offset_orders={f"{k:g}": v for k, v in offset_orders.items()},
+    offset_min_sigma=min(OFFSETS), offset_max_sigma=max(OFFSETS),
+    n_trials=N_TRIALS, n_blocks=N_BLOCKS, n_outliers=N_OUTLIERS, n_points=N_POINTS,
+    lowest_error_min=float(summary["lowest"].min()),
 );
 
 # %% [markdown]
 # ## What we found
-#
-# * **The weight loop does not settle at its best fit.** With vertical
-#   residuals and 10 outliers of 50, one re-weighting removes most of the
-#   outliers' pull (median error 17.5 → 2.7–3.8). The error is lowest after
-#   3–8 iterations (cos 0.59, cos² 0.86, cos⁴ 1.29, cos⁸ 2.01) and then grows
-#   again while the rigid set shrinks to two points; the loop ends at 1.54
-#   (cos²) to 2.03 (cos⁸), 2.6 times the lowest value any power reached
-#   (0.59). A line without any outliers collapses to two points the same way.
-# * **Why:** WCME's cut at twice the mean residual is stable for 3-D residual
-#   norms (fixed point 3.11 σ; WCME on the undeformed 3-D test model keeps
-#   97.8 % of the vertices) but not for 1-D residuals, whose absolute values
-#   have their density's mode at zero: the cut falls in every iteration
-#   (1.60 σ → 0.43 σ after 30 iterations on pure noise, before any refitting).
-# * **Does the paper's ordering hold?** It depends on where the loop stops:
-#   * after **one re-weighting with 10 or 20 outliers of 50**: yes, cos² is
-#     best, cos⁴ and cos close, cos⁸ worst (cos² beats cos in 65 % of paired
-#     trials, cos⁸ in 94 %). With 5 outliers: no, cos is best (0.67 against
-#     1.11 for cos²);
-#   * at the **lowest point of the loop** (iterations 3–8): the opposite of
-#     the paper, cos best and the error rising with the power;
-#   * at the **end of the loop** (the paper's stopping rule): the medians
-#     follow the paper in every setup tried (cos² lowest), but cos, cos² and
-#     cos⁴ differ by less than 0.2 on about 1.5, and in half the trials two
-#     powers end on the same two points with the same line (cos² ends below
-#     cos in 29 % of the paired trials, above it in 20 %, equal in 51 %);
-#     cos⁸ is worse more often than not (below cos² in 24 %, above in 58 %).
-#     The recorded `best_power` (2) is this weak ordering, at an error 2.6
-#     times the loop's best (cos after three iterations).
-# * Perpendicular residuals change none of this: they too are one number per
-#   point.
+
+# %%
+measurements.findings("fig02_line_fitting", """
+* **Two readings of Fig. 2, opposite answers.** Read with the iteration of the weight loop on the
+  x axis and judged at its end (the paper's stopping rule), the medians put cos² lowest (best power
+  {best_power}), but many paired trials tie: cos² and cos end on the same line in
+  {end_tied_share_cos2_cos1:.0%} of the trials, cos² and cos⁸ in {end_tied_share_cos2_cos8:.0%}.
+  Ignoring ties, the paired order is {end_paired_order}, and cos²'s lowest win share against any
+  other power is {end_worst_win_share:.2f} (per block of 100 trials:
+  {end_worst_win_share_per_block[0]:.2f}, {end_worst_win_share_per_block[1]:.2f},
+  {end_worst_win_share_per_block[2]:.2f}, {end_worst_win_share_per_block[3]:.2f}).
+* Read with the **outliers' offset on the x axis** ({offset_min_sigma:g}-{offset_max_sigma:g} σ, one
+  closed-form re-weighting, fixed offsets), the paired order over all offsets is
+  {offset_paired_order}, and cos²'s lowest win share is {offset_worst_win_share:.2f}.
+* **The weight loop does not settle at its best fit.** The lowest median error along the loop is
+  {lowest_error_min:.2f}; the loop ends at {final_error_cos2:.2f} (cos²) to {final_error_cos8:.2f}
+  (cos⁸), while the rigid set shrinks to about {final_median_rigid_points:.0f} points. WCME's cut at
+  twice the mean residual has a fixed point for 3-D residual norms ({cut_fixed_point_3d_sigma:.2f} σ)
+  but none for 1-D residuals, whose absolute values have their density's mode at zero.
+""")
 
 # %%
 # NBVAL_IGNORE_OUTPUT

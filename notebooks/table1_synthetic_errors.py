@@ -15,8 +15,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from matplotlib.colors import ListedColormap
+
 import wcme
-from wcme import measurements, plotting, synthetic
+from wcme import claims, measurements, plotting, synthetic
 from wcme.paths import figure_path, relative
 
 RANDOM_SEED = 1
@@ -35,11 +37,15 @@ pd.set_option("display.width", 160)
 # We run WCME (closed-form and the paper's linearised solver) and every
 # baseline on several noise draws of our version of that sequence
 # (`wcme.synthetic`; 0.2 × 0.3 m face-sized model, thin-plate-spline
-# deformation pinned to the rigid part, peak 2 cm, σ = 1 mm), report mean
-# and max absolute errors beside the paper's, and ask the question the issue
-# poses: is WCME within 1.3× of a least-squares fit on the truly rigid
-# vertices (the "oracle") on every row? Then we show why not, and how the
-# answer depends on choices the paper does not state.
+# deformation pinned to the rigid part, peak 2 cm, handle offsets about 30°
+# from the model's normal, σ = 1 mm), report mean and max absolute errors
+# beside the paper's, and ask whether WCME is within 1.3× of a
+# least-squares fit on the truly rigid vertices (the "oracle") on every row,
+# the workbook's criterion for "WCME picks the rigid vertices by itself".
+# Then we show why not, and how the answer depends on choices the paper does
+# not state: the model's size, the direction of the two handle offsets and
+# the peak amplitude (the *readings* of the paper's section 2.2), with the
+# noise floor that no estimator can beat.
 
 # %% [markdown]
 # ## Parameters
@@ -57,9 +63,17 @@ SLOW_METHODS = ("ransac", "lts")
 SEEDS_BY_METHOD = {} if FULL_RUN else {method: 1 for method in SLOW_METHODS}
 FRAME_STEP_BY_METHOD = {} if FULL_RUN else {method: 10 for method in SLOW_METHODS}
 SEQUENCE_OPTIONS = {}  # the generator's documented defaults
-RATIO_LIMIT = 1.3  # the issue's criterion: WCME within 1.3x of the oracle
+RATIO_LIMIT = 1.3  # the workbook's criterion: WCME within 1.3x of the oracle
 GAP_FRAME_STEP = 1 if FULL_RUN else 4  # frames for the solver comparison
 SENSITIVITY_FRAMES = 200  # two rest and two deformation periods per variant
+# The readings of section 2.2: every combination of model width (height 1.5x),
+# direction phi of the handle offsets (0 = out of the plane, 90 = in it) and
+# peak; 3 noise draws each, every 2nd frame of 400 (see the readings section).
+READING_WIDTHS = (0.2, 0.5, 0.7, 1.0)
+READING_DIRECTIONS = (0.0, synthetic.DEFAULT_OFFSET_DIRECTION_DEG, 60.0, 90.0)
+READING_PEAKS_MM = (10.0, 20.0, 40.0)
+READING_SEEDS = 10 if FULL_RUN else 3
+READING_FRAME_STEP = 1 if FULL_RUN else 2
 
 # %%
 runs = synthetic.table1_runs(rng, n_seeds=N_SEEDS, seeds_by_method=SEEDS_BY_METHOD,
@@ -162,13 +176,15 @@ per_frame = synthetic.frame_errors(sequence, results)
 by_amplitude = synthetic.mean_by_amplitude(per_frame)
 composition = synthetic.rigid_set_composition(sequence, results["wcme"], edges_in_noise=(1, 3, 5, 10))
 kept = synthetic.kept_share_by_offset(sequence, results["wcme"])
-localised = dict(kernel="gaussian", epsilon=20.0, degree=-1)
+# A local bump: a Gaussian of width 1/60 m pinned to the rigid part (condition number
+# about 1e5; at 20/m it would be about 1e18, and the field would rest on round-off).
+localised = dict(kernel="gaussian", epsilon=60.0, degree=-1)
 bump_sequence = synthetic.make_sequence(np.random.default_rng(RANDOM_SEED),
                                        **{**SEQUENCE_OPTIONS, **localised})
 bump_errors = synthetic.frame_errors(bump_sequence, synthetic.run_methods(bump_sequence, ("wcme", "oracle")))
 offset_fits = {
     "pinned thin-plate spline (default)": synthetic.small_offset_fits(sequence),
-    "pinned Gaussian bump (ε = 20/m)": synthetic.small_offset_fits(bump_sequence),
+    "pinned Gaussian bump (ε = 60/m)": synthetic.small_offset_fits(bump_sequence),
 }
 
 # %% [markdown]
@@ -268,6 +284,9 @@ plotting.savefig("table1_synthetic_errors");
 #   truly rigid vertices plus the flexible ones displaced by less than 5 σ is
 #   as wrong as WCME, for our default deformation. For a more local
 #   deformation (a pinned Gaussian bump) the same small offsets bias far less.
+#   (The Gaussian bump is 1/60 m wide: pinned to the 315 rigid vertices at
+#   the wider 1/20 m its interpolation system has a condition number near
+#   1e18 and its field would rest on round-off, so the generator refuses it.)
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -302,7 +321,8 @@ groups = {
     "amplitude": {f"{a * 1e3:g} mm": dict(max_deformation=a) for a in (0.0025, 0.005, 0.01)}
     | {DEFAULT: {}, "80 mm": dict(max_deformation=0.08)},
     "deformation model": {DEFAULT: {}, "pinned Gaussian bump": localised,
-                          "unpinned Gaussian bump": dict(pin_rigid=False, **localised),
+                          "unpinned Gaussian bump": dict(pin_rigid=False, kernel="gaussian",
+                                                         epsilon=20.0, degree=-1),
                           "clean reference": dict(noisy_reference=False)},
 }
 variants = {label: options for group in groups.values() for label, options in group.items()}
@@ -335,36 +355,198 @@ fig.tight_layout(rect=(0, 0.05, 1, 1))
 plotting.savefig("table1_synthetic_errors_sensitivity");
 
 # %% [markdown]
-# The model's size against the paper's Table 1: WCME and the oracle on a
-# 1 × 1.5 m model (one seed), over all frames and over the frames at rest.
+# ## Table 1 under the plausible readings of section 2.2
+#
+# Section 2.2 does not give the model's size, which way the two handle
+# vertices move, or how far. All three matter: rotation errors scale with
+# 1/size for a given noise, and a deformation pushed out of the model's plane
+# (φ = 0°) looks to a rigid fit like a tilt about x, while one in the plane
+# (φ = 90°) does not. We run WCME and the oracle on every combination of
+# width (0.2, 0.5, 0.7, 1 m; height 1.5 × width), direction φ (0°, the
+# default 29.9°, 60°, 90°) and peak (10, 20, 40 mm), on 3 noise draws each
+# (the same draws for every reading), scoring every 2nd frame of 400 to keep
+# the run short (each frame is estimated on its own, so thinning changes no
+# estimate; `FULL_RUN` uses every frame and 10 draws).
+#
+# The **noise floor**: least squares on all points of the undeformed
+# face-sized sequence. With nothing deforming, every vertex is rigid and this
+# fit uses them all: no estimator does better on average at that size and
+# noise.
+#
+# The **paper-consistent** reading is chosen by one computed rule: the
+# smallest RMS of log10(ours / paper) over the six rotation entries of
+# Table 1 (mean and max per axis; `synthetic.paper_distance`). Translation
+# is not used to choose it, so whether the paper's translation rows hold
+# there is a test, not a fit; its rotation rows agree partly by
+# construction.
 
 # %%
-LARGE_MODEL = dict(width=1.0, height=1.5)
-large = {phase: synthetic.summarise_runs(synthetic.table1_runs(
-    np.random.default_rng(RANDOM_SEED), n_seeds=1, methods=("wcme", "oracle"), phase=phase,
-    **{**SEQUENCE_OPTIONS, **LARGE_MODEL})) for phase in ("all", "rest")}
-large_table = pd.DataFrame({
-    ("paper", "mean"): synthetic.PAPER_TABLE1["mean"],
-    **{(f"{method}, {phase} frames", "mean"): synthetic.methods_table(table).loc[method]
-       for phase, table in large.items() for method in ("wcme", "oracle")},
-})
+reading_runs = synthetic.readings_runs(RANDOM_SEED, widths=READING_WIDTHS,
+                                       directions_deg=READING_DIRECTIONS, peaks_mm=READING_PEAKS_MM,
+                                       n_seeds=READING_SEEDS, frame_step=READING_FRAME_STEP)
+floor_runs = synthetic.noise_floor_runs(RANDOM_SEED, n_seeds=READING_SEEDS,
+                                        frame_step=READING_FRAME_STEP)
+readings = synthetic.readings_table(reading_runs, floor_runs)
+is_reading = readings.reading != "noise floor"
+distance = synthetic.paper_distance(readings[is_reading]).set_axis(readings.reading[is_reading])
+paper_consistent = distance.idxmin()
+readings = synthetic.readings_table(reading_runs, floor_runs, paper_consistent=paper_consistent)
+readings.to_csv(figure_path("table1_readings", ".csv"), index=False, float_format="%.6g")
+by_reading = readings.set_index("reading")
+print(f"saved {relative(figure_path('table1_readings', '.csv'))}")
+
+# %% [markdown]
+# The readings closest to the paper's rotation rows (distance 0 = an exact
+# match, 0.1 about 26 % off on average), with WCME / oracle on rot x:
 
 # %%
 # NBVAL_CHECK_OUTPUT
-print(large_table.droplevel(1, axis=1).map(lambda v: f"{v:.3g}").to_string())
+ranked = by_reading.loc[distance.sort_values().index].assign(paper_distance=distance.sort_values())
+print(f"paper-consistent reading: {paper_consistent}")
+print(ranked[["paper_distance", "rot_x_mean", "rot_y_mean", "rot_z_mean", "rot_x_mean_ratio"]]
+      .head(6).map(lambda v: f"{v:.3g}").to_string())
 
 # %% [markdown]
-# The headline numbers for the claims ledger.
+# ## The headline: WCME / oracle per axis, beside the paper and the noise floor
+#
+# For the default reading (face-sized, φ = 29.9°, 20 mm) and the
+# paper-consistent one: WCME's mean absolute error, its ratio to the
+# oracle's, and the face-sized noise floor. A paper value below the noise
+# floor is below what any estimator reaches on a face-sized model with 1 mm
+# noise.
+
+# %%
+components = list(synthetic.COMPONENTS)
+paper_row = pd.Series({c: synthetic.paper_value(f"{c}_mean") for c in components})
+floor_row = pd.Series({c: by_reading.loc["noise floor", f"{c}_mean"] for c in components})
+default_wcme = pd.Series({c: summary.loc[("wcme", "mean", col), "mean"]
+                         for c, col in zip(components, synthetic.TABLE1_COLUMNS)})
+default_oracle = pd.Series({c: summary.loc[("oracle", "mean", col), "mean"]
+                           for c, col in zip(components, synthetic.TABLE1_COLUMNS)})
+chosen = by_reading.loc["paper-consistent"]
+headline = pd.DataFrame({
+    "paper": paper_row,
+    "noise floor (0.2 m, undeformed)": floor_row,
+    "WCME, default": default_wcme,
+    "WCME / oracle, default": default_wcme / default_oracle,
+    "WCME, paper-consistent": pd.Series({c: chosen[f"{c}_mean"] for c in components}),
+    "WCME / oracle, paper-consistent": pd.Series({c: chosen[f"{c}_mean_ratio"] for c in components}),
+})
+below_floor = [c for c in components if paper_row[c] < floor_row[c]]
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print(headline.T.map(lambda v: f"{v:.3g}").to_string())
+print("paper values below the face-sized noise floor:", ", ".join(below_floor) or "none")
+
+# %% [markdown]
+# Which of the paper's twelve entries hold under each reading (rule R1 of
+# the ledger: within a factor 1.25 holds, within √10 partly), and how
+# WCME / oracle on rot x and the distance to the paper depend on the
+# direction, the size and the peak.
+
+# %%
+entries = [f"{c}_{s}" for s in ("mean", "max") for c in components]
+shown = [r for r in by_reading.index if r != "noise floor"]
+verdicts = pd.DataFrame({entry: [claims.PAPER_NUMBER.verdict(by_reading.loc[r, entry],
+                                                             synthetic.paper_value(entry))
+                                 for r in shown] for entry in entries}, index=shown)
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print(verdicts.loc[["paper-consistent"]].T.to_string())
+
+# %%
+fig, axes = plt.subplots(1, 3, figsize=(16, 7), gridspec_kw=dict(width_ratios=(1.4, 1, 1)))
+ax = axes[0]
+code = verdicts.replace({"holds": 2, "partly": 1, "differs": 0}).astype(int).to_numpy()
+ax.imshow(code, aspect="auto", cmap=ListedColormap(["#d73027", "#fee08b", "#1a9850"]), vmin=0, vmax=2)
+ax.set_xticks(range(len(entries)), [e.replace("_", " ") for e in entries], rotation=60, ha="right",
+              fontsize=7)
+ax.set_yticks(range(len(shown)), shown, fontsize=6)
+ax.grid(False)
+plotting.decorate(ax, title="(a) the paper's Table 1 entries under each reading\n"
+                  "(green holds, yellow partly, red differs)", legend=False)
+width_colours = dict(zip(READING_WIDTHS, ("tab:red", "tab:orange", "tab:green", "tab:blue")))
+ax = axes[1]
+for width, colour in width_colours.items():
+    part = by_reading.loc[shown].query("width_m == @width and peak_mm == 20")
+    ax.plot(part.offset_direction_deg, part.rot_x_mean_ratio, "o-", color=colour, label=f"{width:g} m")
+ax.axhline(RATIO_LIMIT, color="k", ls="--", lw=1, label=f"{RATIO_LIMIT}× (criterion)")
+plotting.decorate(ax, title="(b) WCME / oracle, mean rot x (20 mm peak)",
+                  xlabel="offset direction φ [deg from +z]", ylabel="WCME / oracle", yscale="log")
+ax = axes[2]
+for peak, style in zip(READING_PEAKS_MM, (":", "-", "--")):
+    for width, colour in width_colours.items():
+        part = by_reading.loc[distance.index].query("width_m == @width and peak_mm == @peak")
+        ax.plot(part.offset_direction_deg, distance[part.index], ls=style, marker="o", ms=3,
+                color=colour, label=f"{width:g} m, {peak:g} mm")
+plotting.decorate(ax, title="(c) distance to the paper's rotation rows",
+                  xlabel="offset direction φ [deg from +z]", ylabel="RMS of log10(ours / paper)")
+ax.legend(fontsize=6, ncol=3)
+fig.suptitle(f"Table 1 under the readings of section 2.2; paper-consistent: {paper_consistent}")
+fig.tight_layout()
+plotting.savefig("table1_synthetic_errors_readings");
+
+# %% [markdown]
+# The headline numbers for the claims ledger: the default reading (mean over
+# seeds and per seed), every reading of section 2.2 (mean over its seeds),
+# the paper-consistent reading per seed, the noise floor and the paper's
+# values quoted below.
 
 # %%
 column_keys = dict(zip(synthetic.TABLE1_COLUMNS,
                        ["rot_x_deg", "rot_y_deg", "rot_z_deg", "tran_x_m", "tran_y_m", "tran_z_m"]))
 values = {f"{method}_{statistic}_{column_keys[column]}": row["mean"]
           for (method, statistic, column), row in summary.iterrows()}
+per_seed = {f"{method}_{statistic}_{column_keys[column]}": part.sort_values("seed")[column].tolist()
+            for (method, statistic), part in runs.groupby(["method", "statistic"])
+            for column in synthetic.TABLE1_COLUMNS}
+oracle_by_reading = (reading_runs[reading_runs.method == "oracle"]
+                     .groupby("reading")[[f"{c}_mean" for c in components]].mean())
+recorded_readings = {
+    reading: {**{entry: row[entry] for entry in entries},
+              **{f"{entry}_ratio": row[f"{entry}_ratio"] for entry in entries if reading != "noise floor"},
+              **({f"oracle_{c}_mean": oracle_by_reading.loc[reading, f"{c}_mean"] for c in components}
+                 if reading in oracle_by_reading.index else {})}
+    for reading, row in by_reading.drop(index="paper-consistent").iterrows()}
+chosen_runs = reading_runs[reading_runs.reading == paper_consistent].sort_values("seed")
+paper_consistent_per_seed = {
+    f"{method}_{entry}": chosen_runs[chosen_runs.method == method][entry].tolist()
+    for method in ("wcme", "oracle") for entry in entries}
 measurements.record(
     "table1_synthetic_errors",
     **values,
+    per_seed=per_seed,
+    readings=recorded_readings,
+    paper_consistent_reading=paper_consistent,
+    paper_consistent_per_seed=paper_consistent_per_seed,
+    paper_distance={reading: d for reading, d in distance.items()},
+    paper_consistent_distance=distance[paper_consistent],
+    default_reading=synthetic.reading_label(0.2, synthetic.DEFAULT_OFFSET_DIRECTION_DEG, 20),
+    default_offset_direction_deg=synthetic.DEFAULT_OFFSET_DIRECTION_DEG,
+    n_readings=len(distance),
+    n_seeds_readings=READING_SEEDS,
+    n_frames_readings=int(len(range(0, 400, READING_FRAME_STEP))),
+    **{f"paper_mean_{c}": paper_row[c] for c in components},
+    **{f"paper_max_{c}": synthetic.paper_value(f"{c}_max") for c in components},
+    **{f"noise_floor_mean_{c}": floor_row[c] for c in components},
+    noise_floor_per_seed={f"{c}_mean": floor_runs.sort_values("seed")[f"{c}_mean"].tolist()
+                          for c in components},
+    paper_below_floor=", ".join(c.replace("_", " ") for c in below_floor) or "none",
+    n_paper_below_floor=len(below_floor),
+    paper_consistent_holds=int((verdicts.loc["paper-consistent"] == "holds").sum()),
+    paper_consistent_partly=int((verdicts.loc["paper-consistent"] == "partly").sum()),
+    paper_consistent_differs=int((verdicts.loc["paper-consistent"] == "differs").sum()),
+    paper_consistent_rot_x_ratio=chosen["rot_x_mean_ratio"],
+    ratio_rot_x_0p2m_phi0=by_reading.loc[synthetic.reading_label(0.2, 0, 20), "rot_x_mean_ratio"],
+    ratio_rot_x_0p2m_phi90=by_reading.loc[synthetic.reading_label(0.2, 90, 20), "rot_x_mean_ratio"],
+    paper_rot_x_over_rot_y=paper_row["rot_x"] / paper_row["rot_y"],
+    floor_rot_x_over_rot_y=floor_row["rot_x"] / floor_row["rot_y"],
+    default_rot_x_over_rot_y=default_wcme["rot_x"] / default_wcme["rot_y"],
+    paper_consistent_rot_x_over_rot_y=chosen["rot_x_mean"] / chosen["rot_y_mean"],
     gauss_newton_gap_deg={str(k): v for k, v in gaps.items()},
+    gauss_newton_gap_2_passes_deg=gaps[2],
     n_seeds=N_SEEDS,
     n_seeds_ransac_lts=int(runs[runs.method == "ransac"].seed.nunique()),
     n_frames=int(runs.n_frames.max()),
@@ -373,62 +555,80 @@ measurements.record(
     model_height_m=model_params["height"],
     rows_within_1p3x_oracle_mean=int(within["mean"].sum()),
     rows_within_1p3x_oracle_max=int(within["max"].sum()),
-    wcme_over_oracle_mean_rot_x=ratios.loc["rot x [deg]", "mean"],
+    ratio_limit=RATIO_LIMIT,
+    **{f"wcme_over_oracle_{stat}_{c}": ratios.loc[col, stat]
+       for c, col in zip(components, synthetic.TABLE1_COLUMNS) for stat in ("mean", "max")},
     wcme_deformed_rotation_error_deg=per_frame.wcme[deformed_frames].mean(),
     oracle_deformed_rotation_error_deg=per_frame.oracle[deformed_frames].mean(),
     wcme_rest_rotation_error_deg=per_frame.wcme[~deformed_frames].mean(),
     oracle_rest_rotation_error_deg=per_frame.oracle[~deformed_frames].mean(),
     wcme_rest_rotation_error_1m_model_deg=sensitivity_table.loc[("1 × 1.5 m", "wcme"), "at rest"],
-    **{f"wcme_1m_model_rest_mean_{column_keys[c]}": v
-       for c, v in synthetic.methods_table(large["rest"]).loc["wcme"].items()},
-    **{f"wcme_1m_model_mean_{column_keys[c]}": v
-       for c, v in synthetic.methods_table(large["all"]).loc["wcme"].items()},
     wcme_over_oracle_all_frames_gaussian_bump=sensitivity_table.loc[
         ("pinned Gaussian bump", "wcme"), "vs_oracle"],
+    wcme_over_oracle_all_frames_unpinned_bump=sensitivity_table.loc[
+        ("unpinned Gaussian bump", "wcme"), "vs_oracle"],
+    wcme_over_oracle_all_frames_default=sensitivity_table.loc[(DEFAULT, "wcme"), "vs_oracle"],
+    wcme_over_oracle_all_frames_80mm=sensitivity_table.loc[("80 mm", "wcme"), "vs_oracle"],
+    wcme_over_oracle_all_frames_clean_reference=sensitivity_table.loc[
+        ("clean reference", "wcme"), "vs_oracle"],
+    least_squares_5sigma_deformed_deg=offset_fits["pinned thin-plate spline (default)"]
+    .set_index("threshold_sigma").deformed_error_deg[5.0],
+    mean_flexible_used_deformed=float(composition[deformed_frames].drop(
+        columns=["amplitude_mm", "used", "rigid used"]).sum(axis=1).mean()),
+    mean_used_deformed=float(composition.used[deformed_frames].mean()),
 );
 
 # %% [markdown]
 # ## What we found
-#
-# * **Not within 1.3× of the oracle on every row.** With the default
-#   generator (3 seeds of 400 frames) WCME's mean errors are 0.232° (rot x),
-#   0.053° (y), 0.033° (z) and 0.10 / 0.26 / 0.36 mm. Against the fit on the
-#   truly rigid vertices that is 3.1× about x and 3.2× and 2.9× in tran y and
-#   z, while rot y, rot z and tran x are within 1.3× (0.86–1.18×): 3 of 6
-#   mean rows and 2 of 6 max rows (rot y 1.26×, rot z 1.03×) pass.
-# * **Baselines:** all points, Huber and Tukey IRLS and RANSAC are all near
-#   1.4° about x, six times worse than WCME: with a third of the vertices
-#   displaced by centimetres their robust scales and consensus sets follow
-#   the biased all-points fit. LTS (50 % trimmed) is on a par with WCME
-#   (0.22° about x, but worse about y and z). The paper's linearised solver
-#   gives the same table as the closed form: two Gauss-Newton passes differ
-#   from it by at most 1.3e-7° (one pass 7.2e-3°, three passes below 1e-8°,
-#   floating-point round-off).
-# * **Against the paper's numbers** our errors are 3.7–19× larger in rotation
-#   and 1.6–5.2× in translation. The model's size sets the rotation error for
-#   a given noise: on a 1 × 1.5 m model WCME's error at rest is 0.006 /
-#   0.010 / 0.005° and 0.05 mm per axis, the paper's order (0.012 / 0.013 /
-#   0.009°, 0.06–0.07 mm); over all frames rot x and tran z stay 4–5× the
-#   paper's. We keep the face-sized default and show the dependence.
-# * **Why:** (1) while the deformation is 1–5 mm (one to five noise levels)
-#   it is absorbed by the first, all-points fit and WCME has the all-points
-#   error (0.46–1.07° against 0.45–1.18°); (2) once it separates (from about
-#   8 mm) WCME still keeps the flexible vertices displaced by less than about
-#   5 mm (on average 176 flexible of 486 used vertices while deformed), and a
-#   least-squares fit on the rigid vertices plus exactly the flexible ones
-#   displaced by less than 5 σ is as biased as WCME (0.55° against 0.55° in
-#   deformed frames; the oracle 0.11°). At rest WCME beats the oracle (0.073°
-#   against 0.105°) because it keeps the flexible half too.
-# * **Sensitivity** (200 frames per variant, over all frames): the ratio to
-#   the oracle does not depend on the model's size (2.0–2.1× for 0.2 to 1 m,
-#   though every error scales with 1/size); it is largest at 5 mm amplitude
-#   (2.8×) and falls to 1.4× at 80 mm; and it depends most on the
-#   deformation model: with a local Gaussian bump pinned to the rigid part
-#   WCME is as good as the oracle (0.94×), unpinned it is 2.2×; a clean
-#   reference lowers every error but not the ratio (1.9×). So the issue's
-#   1.3× criterion holds for some deformations the paper's description
-#   allows and not for others; we keep the smooth thin-plate spline default
-#   and report both.
+
+# %%
+measurements.findings("table1_synthetic_errors", """
+* **Below the noise floor at face size.** On the undeformed {model_width_m:g} × {model_height_m:g} m
+  model with 1 mm noise, least squares on all points has mean rotation errors of
+  {noise_floor_mean_rot_x:.3f} / {noise_floor_mean_rot_y:.3f} / {noise_floor_mean_rot_z:.3f}° against
+  the paper's {paper_mean_rot_x:.3f} / {paper_mean_rot_y:.3f} / {paper_mean_rot_z:.3f}°: the paper's
+  values for {paper_below_floor} are below what any estimator reaches at face size, so the paper's
+  model cannot have been face-sized at this noise.
+* **WCME / oracle, default reading** ({default_reading}, {n_seeds} seeds of {n_frames} frames): mean
+  rot x {wcme_over_oracle_mean_rot_x:.2f}×, rot y {wcme_over_oracle_mean_rot_y:.2f}×, rot z
+  {wcme_over_oracle_mean_rot_z:.2f}×, tran x / y / z {wcme_over_oracle_mean_tran_x:.2f} /
+  {wcme_over_oracle_mean_tran_y:.2f} / {wcme_over_oracle_mean_tran_z:.2f}×; within {ratio_limit:g}×
+  on {rows_within_1p3x_oracle_mean} of 6 mean rows and {rows_within_1p3x_oracle_max} of 6 max rows.
+  WCME's mean errors are {wcme_mean_rot_x_deg:.3f} / {wcme_mean_rot_y_deg:.3f} /
+  {wcme_mean_rot_z_deg:.3f}°.
+* **The direction of the handle offsets decides WCME / oracle on rot x**: at 0.2 m and 20 mm it is
+  {ratio_rot_x_0p2m_phi0:.2g}× with the offsets straight out of the plane (φ = 0°) and
+  {ratio_rot_x_0p2m_phi90:.2g}× in the plane (φ = 90°). The size-free ratio of mean rot x to rot y
+  error is {paper_rot_x_over_rot_y:.2f} in the paper, {floor_rot_x_over_rot_y:.2f} on undeformed
+  data, {default_rot_x_over_rot_y:.2f} in our default: the paper's own pattern argues against an
+  out-of-plane deformation.
+* **Paper-consistent reading** (smallest RMS of log10(ours / paper) over the six rotation entries,
+  {n_readings} readings): **{paper_consistent_reading}**, distance {paper_consistent_distance:.3f}.
+  There {paper_consistent_holds} of the paper's 12 entries hold, {paper_consistent_partly} partly,
+  {paper_consistent_differs} differ (see the verdicts printed above: translation is not used in the
+  choice); WCME / oracle on rot x is {paper_consistent_rot_x_ratio:.2f}× and rot x / rot y
+  {paper_consistent_rot_x_over_rot_y:.2f}.
+* **Why WCME trails the oracle in the default reading:** while the deformation is a few noise levels
+  it is absorbed by the first, all-points fit; once it separates, WCME still keeps flexible vertices
+  displaced by less than about 5 σ (on average {mean_flexible_used_deformed:.0f} flexible of
+  {mean_used_deformed:.0f} used vertices while deformed), and least squares on the rigid vertices
+  plus exactly the flexible ones below 5 σ is as biased ({least_squares_5sigma_deformed_deg:.2f}°
+  against WCME's {wcme_deformed_rotation_error_deg:.2f}° in deformed frames; the oracle
+  {oracle_deformed_rotation_error_deg:.2f}°). At rest WCME beats the oracle
+  ({wcme_rest_rotation_error_deg:.3f}° against {oracle_rest_rotation_error_deg:.3f}°) because it
+  keeps the flexible half too.
+* **Sensitivity** (one sequence of 200 frames per variant, all frames): WCME / oracle is
+  {wcme_over_oracle_all_frames_default:.2f}× by default, {wcme_over_oracle_all_frames_80mm:.2f}× at
+  80 mm, {wcme_over_oracle_all_frames_gaussian_bump:.2f}× for a local Gaussian bump pinned to the
+  rigid part, {wcme_over_oracle_all_frames_unpinned_bump:.2f}× for a wider unpinned one, and
+  {wcme_over_oracle_all_frames_clean_reference:.2f}× with a clean reference. The two Gauss-Newton
+  passes of the paper's linearised solver differ from the closed form by at most
+  {gauss_newton_gap_2_passes_deg:.1e}°.
+* **The generator's default stays** face-sized and mostly out of the plane (φ =
+  {default_offset_direction_deg:.1f}°): the rule is that a default is never chosen by how well it
+  matches the paper's numbers. It is the hard case among the readings; the paper-consistent reading
+  is reported beside it.
+""")
 
 # %%
 # NBVAL_IGNORE_OUTPUT

@@ -10,6 +10,7 @@ from wcme.claims import Threshold, WithinFactor
 
 def made_up_measurements():
     """A complete, invented set of recorded measurements (no notebook has to have run)."""
+    columns = ("rot_x_deg", "rot_y_deg", "rot_z_deg", "tran_x_m", "tran_y_m", "tran_z_m")
     table1 = {"model_width_m": 0.2, "model_height_m": 0.3, "n_seeds": 3,
               "gauss_newton_gap_deg": {"1": 0.01, "2": 1e-6, "3": 1e-9}}
     for method in ("wcme", "oracle"):
@@ -24,13 +25,33 @@ def made_up_measurements():
                                   "tran_z_m")})
     table1.update(wcme_max_rot_x_deg=0.053, wcme_max_rot_y_deg=0.065, wcme_max_rot_z_deg=0.042,
                   wcme_max_tran_x_m=0.00025, wcme_max_tran_y_m=0.00031, wcme_max_tran_z_m=0.00032)
+    names = ("rot_x", "rot_y", "rot_z", "tran_x", "tran_y", "tran_z")
+    reading = {f"{n}_{stat}": table1[f"wcme_{stat}_{column}"] for n, column in zip(names, columns)
+               for stat in ("mean", "max")}
+    reading.update({f"{k}_ratio": 1.0 for k in list(reading)})
+    reading.update({f"oracle_{n}_mean": reading[f"{n}_mean"] for n in names})
+    table1.update(
+        default_offset_direction_deg=29.9, paper_consistent_reading="0.7 m, φ 90°, 10 mm",
+        readings={"0.7 m, φ 90°, 10 mm": reading, "0.2 m, φ 0°, 20 mm": dict(reading),
+                  "noise floor": {k: v for k, v in reading.items() if not k.endswith("_ratio")}},
+        per_seed={key: [value, value] for key, value in table1.items() if key.startswith(("wcme_", "oracle_"))},
+        paper_consistent_per_seed={f"wcme_{k}": [v, v] for k, v in reading.items()},
+        **{f"paper_mean_{n}": v for n, v in zip(names[:3], (0.012, 0.013, 0.009))},
+        **{f"noise_floor_mean_{n}": v for n, v in zip(names[:3], (0.01, 0.01, 0.008))},
+        noise_floor_per_seed={f"{n}_mean": [v, v] for n, v in zip(names[:3], (0.01, 0.01, 0.008))})
     return {
         "table1_synthetic_errors": table1,
         "fig02_line_fitting": {"final_error_cos1": 0.5, "final_error_cos2": 0.1,
                                "final_error_cos4": 0.11, "final_error_cos8": 0.3, "best_power": 2,
                                "lowest_error_cos1": 0.08, "lowest_error_cos2": 0.05,
                                "lowest_error_cos4": 0.055, "lowest_error_cos8": 0.2,
-                               "lowest_error_best_power": 2},
+                               "lowest_error_best_power": 2, "end_worst_win_share": 0.6,
+                               "end_worst_win_share_per_block": [0.55, 0.65],
+                               "end_paired_order": "cos^2 < cos^4 < cos < cos^8",
+                               "end_tied_share_cos2_cos1": 0.5, "offset_worst_win_share": 0.7,
+                               "offset_worst_win_share_per_block": [0.7, 0.7],
+                               "offset_paired_order": "cos^2 < cos^4 < cos < cos^8",
+                               "offset_min_sigma": 3, "offset_max_sigma": 30},
         "fig04_vertex_counts": {"min_vertices_used": 400, "rigid_vertex_count": 315,
                                 "mean_used_at_rest": 640.0, "mean_used_deformed": 520.0},
         "fig05a_deformation_error": {"wcme_mean_distance_mm": 1.0, "predefined_mean_distance_mm": 1.0,
@@ -58,11 +79,11 @@ def made_up_measurements():
 
 def test_ledger_has_the_columns_and_a_row_for_every_claim():
     table = claims.ledger(made_up_measurements())
-    assert tuple(table.columns[:6]) == claims.COLUMNS == (
-        "claim", "source", "paper", "measured", "verdict", "notebook")
+    assert tuple(table.columns[:8]) == claims.COLUMNS == (
+        "claim", "source", "paper", "measured", "verdict", "verdict_range", "stable_over_seeds",
+        "notebook")
     assert len(table) == len(claims.default_claims())
     assert set(table["verdict"]) <= set(claims.VERDICTS)
-    assert (table["source"] == "Table 1").sum() == 18  # 12 on our model, 6 means on a 1 m one
     for source in ("Fig. 2", "Fig. 4", "Fig. 5a", "Fig. 5b", "Fig. 6", "Fig. 7"):
         assert (table["source"] == source).any(), source
     assert table["claim"].is_unique
@@ -79,7 +100,7 @@ def test_table1_claims_name_the_model_size_they_ran_on():
     table = claims.ledger(made_up_measurements())
     rows = table[table["source"] == "Table 1"].head(12)
     assert rows["claim"].str.contains("our model is 0.2 × 0.3 m").all()
-    assert rows["claim"].str.contains("does not give the model's size").all()
+    assert rows["claim"].str.contains("the paper gives neither").all()
     assert list(rows["paper"][:3]) == ["0.012", "0.013", "0.009"]
 
 
@@ -89,7 +110,7 @@ def test_verdicts_follow_the_numbers():
     values["table1_synthetic_errors"]["wcme_mean_rot_y_deg"] = 0.026  # 2x
     values["fig07_eigen_reconstruction"]["first_k_below_0p3mm"] = None  # never below
     values["fig04_vertex_counts"]["min_vertices_used"] = 315  # reaches the rigid count
-    values["fig02_line_fitting"].update(final_error_cos4=0.05, best_power=4)  # cos4 best, cos2 2x
+    values["fig02_line_fitting"].update(end_worst_win_share=0.3)  # cos2 loses most untied trials
     table = claims.ledger(values).set_index("claim")
     verdict = table["verdict"]
     rot_x = next(c for c in verdict.index if "mean absolute error of rot x" in c)
@@ -99,10 +120,10 @@ def test_verdicts_follow_the_numbers():
     assert verdict[first_k] == "differs" and table.loc[first_k, "measured"] == "never"
     rigid_count = next(c for c in verdict.index if "never falls" in c)
     assert verdict[rigid_count] == "partly"
-    cos2 = next(c for c in verdict.index if "reaches the lowest error" in c)
+    cos2 = next(c for c in verdict.index if "judged at the loop's end" in c)
     assert verdict[cos2] == "differs"
-    assert "best p = 4" in table.loc[cos2, "measured"]
-    assert "cos^4 < cos^2" in table.loc[cos2, "measured"]
+    assert table.loc[cos2, "verdict_range"] == ("differs at the iteration axis (loop's end); "
+                                                "holds at the offset axis (one re-weighting)")
 
 
 def test_missing_measurements_name_notebook_and_key():
@@ -130,7 +151,8 @@ def test_markdown_has_every_row_and_states_each_rule():
     table = claims.ledger(made_up_measurements())
     text = claims.to_markdown(table)
     lines = text.splitlines()
-    assert lines[0].startswith("| claim | source | paper | measured | verdict | rule | notebook |")
+    assert lines[0].startswith("| claim | source | paper | measured | verdict | verdict range | "
+                               "stable over seeds | rule | notebook |")
     body = [line for line in lines[2:] if line.startswith("| ")]
     assert len(body) == len(table)
     n_rules = table["rule"].nunique()
@@ -199,7 +221,42 @@ def test_numeric_comparisons_are_the_claims_with_a_paper_number():
     values = made_up_measurements()
     values["fig07_eigen_reconstruction"]["error_k3_mm"] = 0.84
     table = claims.numeric_comparisons(values)
-    assert len(table) == 27  # 18 of Table 1, Fig. 5a's pause residual, 2 of Fig. 7, 6 real
+    numeric = [c for c in claims.default_claims() if not isinstance(c.paper, str)]
+    assert len(table) == len(numeric) and list(table["label"]) == [c.label for c in numeric]
     row = table[table["label"] == "Fig. 7, error with 3 eigenvectors [mm]"].iloc[0]
     assert row["measured"] / row["paper"] == pytest.approx(2.0) and row["verdict"] == "partly"
     assert table["label"].str.startswith("Table 1, mean rot x").any()
+
+
+def _claim(**options):
+    return claims.Claim(claim="made-up", source="Fig. 0", paper=1.0, notebook="nb", keys=("x",),
+                        measure=lambda v: v["x"], rule=claims.PAPER_NUMBER, **options)
+
+
+def test_stable_over_seeds_follows_the_per_seed_verdicts():
+    assert _claim(per_seed=lambda v: [1.0, 1.1]).stable_over_seeds({"x": 1}) == "yes"
+    assert _claim(per_seed=lambda v: [1.0, 2.0]).stable_over_seeds({"x": 1}) == "no"  # holds, partly
+    assert _claim().stable_over_seeds({"x": 1}) == "n/a (one seed measured)"
+    assert _claim(data="real").stable_over_seeds({"x": 1}) == "n/a (real data)"
+
+
+def test_verdict_range_lists_few_readings_and_counts_many():
+    few = _claim(readings=lambda v: {"a": 1.0, "b": 5.0})
+    assert few.verdict_range({"x": 1}) == "holds at a; differs at b"
+    many = _claim(readings=lambda v: {f"r{i}": value for i, value in enumerate((1, 1, 2, 9, 9))})
+    assert many.verdict_range({"x": 1}) == ("holds in 2, partly in 1, differs in 2 of 5 readings "
+                                            "(e.g. holds at r0; partly at r2; differs at r3)")
+    assert _claim().verdict_range({"x": 1}) == "holds (one reading measured)"
+    with pytest.raises(ValueError, match="real data"):
+        _claim(data="real", per_seed=lambda v: [1.0])
+
+
+def test_every_generated_claim_gets_both_columns_and_real_ones_say_so():
+    table = claims.ledger(made_up_measurements())
+    real = table["notebook"] == "real_animface_markers"
+    assert (table.loc[real, ["verdict_range", "stable_over_seeds"]] == claims.REAL_DATA).all().all()
+    assert table.loc[~real, "verdict_range"].str.len().gt(0).all()
+    assert table.loc[~real, "stable_over_seeds"].isin(["yes", "no", "n/a (one seed measured)"]).all()
+    table1 = table[table["source"] == "Table 1"]
+    assert table1["stable_over_seeds"].isin(["yes", "no"]).all()
+    assert table1["verdict_range"].head(24).str.contains("at 0.7 m, φ 90°, 10 mm").all()

@@ -19,6 +19,30 @@ Rules (each prints itself in words, see :meth:`Rule.describe`):
 
 :func:`ledger` evaluates every claim (and names every missing notebook or
 key at once), :func:`to_markdown` renders the table and its rules.
+
+What a verdict rests on (two columns of the ledger)
+---------------------------------------------------
+A claim measured on generated data can say how its verdict depends on the
+choices the paper leaves open and on the noise draw. Give the claim
+
+* ``readings=lambda values: {label: measured, ...}``: the measured value
+  under each plausible reading (e.g. ``"0.2 m, φ 0°, 20 mm"``); the column
+  ``verdict_range`` then lists the verdicts the claim's rule gives them
+  (all of them when there are at most :data:`LIST_READINGS`, else the
+  counts and one example per verdict);
+* ``per_seed=lambda values: [measured, ...]``: the measured value for every
+  seed (noise draw) measured; ``stable_over_seeds`` is ``yes`` when the
+  rule gives every seed the same verdict, else ``no``;
+* ``data="real"`` for a claim measured on real recordings: both columns
+  then read ``n/a (real data)``.
+
+A generated-data claim without ``readings`` gets ``<verdict> (one reading
+measured)``; without ``per_seed`` (or with a single seed),
+``n/a (one seed measured)``. Both functions read the notebook's recorded
+values, so a notebook adding a claim records its per-reading and per-seed
+numbers (any JSON layout, e.g. ``per_seed={"key": [...]}``) and passes the
+two lambdas; nothing else changes. Add the keys they read to ``keys`` so a
+missing recording is named.
 """
 from __future__ import annotations
 
@@ -32,7 +56,14 @@ import pandas as pd
 VERDICTS = ("holds", "partly", "differs")
 
 #: Columns of figures/claims.csv.
-COLUMNS = ("claim", "source", "paper", "measured", "verdict", "notebook")
+COLUMNS = ("claim", "source", "paper", "measured", "verdict", "verdict_range", "stable_over_seeds",
+           "notebook")
+
+#: Up to this many readings, ``verdict_range`` names the verdict of each.
+LIST_READINGS = 4
+
+#: What the two columns say for claims measured on real data.
+REAL_DATA = "n/a (real data)"
 
 
 class MissingMeasurementError(LookupError):
@@ -183,6 +214,13 @@ class Claim:
         ledger; by default the number to 3 significant digits.
     label : str, optional
         A short name for plots (default: the source).
+    readings : callable, optional
+        ``readings(values) -> {label: measured}``, the measured value under
+        each plausible reading (see the module's docstring).
+    per_seed : callable, optional
+        ``per_seed(values) -> [measured, ...]``, one value per seed measured.
+    data : {"generated", "real"}
+        What the claim was measured on.
     """
 
     claim: str
@@ -194,6 +232,46 @@ class Claim:
     rule: Rule
     show: Callable | None = None
     label: str | None = None
+    readings: Callable | None = None
+    per_seed: Callable | None = None
+    data: str = "generated"
+
+    def __post_init__(self):
+        if self.data not in ("generated", "real"):
+            raise ValueError(f"data={self.data!r} must be 'generated' or 'real'")
+        if self.data == "real" and (self.readings or self.per_seed):
+            raise ValueError("a claim on real data has no readings or seeds to vary; leave them out")
+
+    def _paper_number(self):
+        return None if isinstance(self.paper, str) else self.paper
+
+    def verdict_range(self, values: dict) -> str:
+        """The verdicts under every reading the claim was measured at, in words."""
+        if self.data == "real":
+            return REAL_DATA
+        if self.readings is None:
+            return f"{self.rule.verdict(self.measure(values), self._paper_number())} (one reading measured)"
+        verdicts = {label: self.rule.verdict(value, self._paper_number())
+                    for label, value in self.readings(values).items()}
+        if not verdicts:
+            raise ValueError(f"claim {self.claim!r}: its readings gave no values")
+        if len(verdicts) <= LIST_READINGS:
+            return "; ".join(f"{verdict} at {label}" for label, verdict in verdicts.items())
+        counts = [(v, sum(1 for x in verdicts.values() if x == v)) for v in VERDICTS]
+        summary = ", ".join(f"{v} in {n}" for v, n in counts if n) + f" of {len(verdicts)} readings"
+        examples = [f"{v} at {next(label for label, x in verdicts.items() if x == v)}"
+                    for v, n in counts if n]
+        return f"{summary} (e.g. {'; '.join(examples)})"
+
+    def stable_over_seeds(self, values: dict) -> str:
+        """``yes`` when every seed measured gets the same verdict, ``no`` otherwise."""
+        if self.data == "real":
+            return REAL_DATA
+        seeds = list(self.per_seed(values)) if self.per_seed is not None else []
+        if len(seeds) < 2:
+            return "n/a (one seed measured)"
+        verdicts = {self.rule.verdict(value, self._paper_number()) for value in seeds}
+        return "yes" if len(verdicts) == 1 else "no"
 
     def required_keys(self) -> tuple:
         """Every key this claim reads, including those of the claim text."""
@@ -207,7 +285,9 @@ class Claim:
             "source": self.source,
             "paper": self.paper if isinstance(self.paper, str) else format_number(self.paper),
             "measured": self.show(values) if self.show else format_number(measured),
-            "verdict": self.rule.verdict(measured, self.paper if not isinstance(self.paper, str) else None),
+            "verdict": self.rule.verdict(measured, self._paper_number()),
+            "verdict_range": self.verdict_range(values),
+            "stable_over_seeds": self.stable_over_seeds(values),
             "notebook": self.notebook,
         }
 
@@ -249,26 +329,58 @@ def _ratio(top, bottom):
     return lambda values: values[top] / values[bottom]
 
 
+COMPONENT_NAMES = ("rot_x", "rot_y", "rot_z", "tran_x", "tran_y", "tran_z")
+
+
+def _table1_readings(entry):
+    """``readings`` of a Table 1 claim: WCME's value of ``entry`` under every recorded reading."""
+    return lambda values: {label: row[entry] for label, row in values["readings"].items()
+                           if label != "noise floor"}
+
+
 def _table1_claims():
     claims = []
     for stat, position, word in (("mean", 2, "mean"), ("max", 3, "maximum")):
-        for entry in TABLE1:
+        for entry, name in zip(TABLE1, COMPONENT_NAMES):
             column, label = entry[0], entry[1]
             key = f"wcme_{stat}_{column}"
             claims.append(Claim(
-                claim=(f"Synthetic test, WCME's {word} absolute error of {label} (our model is "
-                       "{model_width_m:g} × {model_height_m:g} m; the paper does not give the "
-                       "model's size, and rotation errors scale with 1/size)"),
-                source="Table 1", paper=entry[position], notebook=TABLE1_NOTEBOOK, keys=(key,),
-                measure=_key(key), rule=PAPER_NUMBER, label=f"Table 1, {stat} {label}"))
-    for entry in TABLE1:
-        column, label = entry[0], entry[1]
-        key = f"wcme_1m_model_mean_{column}"
+                claim=(f"Synthetic test, default reading, WCME's {word} absolute error of {label} "
+                       "(our model is {model_width_m:g} × {model_height_m:g} m, handle offsets "
+                       "{default_offset_direction_deg:.0f}° from the model's normal; the paper "
+                       "gives neither, and rotation errors scale with 1/size)"),
+                source="Table 1", paper=entry[position], notebook=TABLE1_NOTEBOOK,
+                keys=(key, "per_seed", "readings"), measure=_key(key), rule=PAPER_NUMBER,
+                label=f"Table 1, {stat} {label}", readings=_table1_readings(f"{name}_{stat}"),
+                per_seed=lambda v, key=key: v["per_seed"][key]))
+    for stat, position, word in (("mean", 2, "mean"), ("max", 3, "maximum")):
+        for entry, name in zip(TABLE1, COMPONENT_NAMES):
+            label, field = entry[1], f"{name}_{stat}"
+            claims.append(Claim(
+                claim=(f"Synthetic test, paper-consistent reading ({{paper_consistent_reading}}, "
+                       f"chosen as the reading closest to the paper's rotation rows), WCME's {word} "
+                       f"absolute error of {label}"),
+                source="Table 1", paper=entry[position], notebook=TABLE1_NOTEBOOK,
+                keys=("readings", "paper_consistent_reading", "paper_consistent_per_seed"),
+                measure=lambda v, f=field: v["readings"][v["paper_consistent_reading"]][f],
+                rule=PAPER_NUMBER, label=f"Table 1 (paper-consistent), {stat} {label}",
+                readings=_table1_readings(field),
+                per_seed=lambda v, f=field: v["paper_consistent_per_seed"][f"wcme_{f}"]))
+    for name, label in zip(COMPONENT_NAMES[:3], ("rot x", "rot y", "rot z")):
         claims.append(Claim(
-            claim=(f"Synthetic test on a 1 m model (our guess at a size that fits Table 1), WCME's "
-                   f"mean absolute error of {label}"),
-            source="Table 1", paper=entry[2], notebook=TABLE1_NOTEBOOK, keys=(key,),
-            measure=_key(key), rule=PAPER_NUMBER, label=f"Table 1 (1 m model), mean {label}"))
+            claim=(f"Table 1's mean {label} error can be reached on a face-sized model "
+                   "({model_width_m:g} m): the paper's value over the noise floor (least squares "
+                   "on all points of the undeformed sequence, which no estimator beats on average)"),
+            source="Table 1", paper="≥ 1 (implied by a face model)", notebook=TABLE1_NOTEBOOK,
+            keys=(f"paper_mean_{name}", f"noise_floor_mean_{name}", "noise_floor_per_seed"),
+            measure=lambda v, n=name: v[f"paper_mean_{n}"] / v[f"noise_floor_mean_{n}"],
+            rule=Threshold("above", 1.0, 0.8, "paper's value / noise floor"),
+            label=f"Table 1, {label} against the face-sized noise floor",
+            per_seed=lambda v, n=name: [v[f"paper_mean_{n}"] / f
+                                        for f in v["noise_floor_per_seed"][f"{n}_mean"]],
+            show=lambda v, n=name: (
+                f"{format_number(v[f'paper_mean_{n}'] / v[f'noise_floor_mean_{n}'])} "
+                f"({format_number(v[f'paper_mean_{n}'])}° / {format_number(v[f'noise_floor_mean_{n}'])}°)")))
     return claims
 
 
@@ -314,6 +426,16 @@ def _cos2_to_best_show(values, stage="final"):
             f"{_ordering(values, stage)})")
 
 
+#: "cos² lowest", decided on paired trials: cos² wins most untied trials against every power.
+PAIRED_WINS = Threshold("above", 0.5, 0.4, "cos²'s lowest share of untied wins against any power",
+                        strict=True)
+
+
+def _fig2_readings(values):
+    return {"the iteration axis (loop's end)": values["end_worst_win_share"],
+            "the offset axis (one re-weighting)": values["offset_worst_win_share"]}
+
+
 def _extremes_over_cos2(values):
     errors = _line_errors(values)
     return min(errors[1], errors[8]) / errors[2]
@@ -335,7 +457,7 @@ def _real_capture_claims():
                    "markers (a predefined rigid set), median angle between them in degrees"),
             source="Fig. 5a, Sec. 3", paper="similar to a predefined set (≈ 1° expected)",
             notebook=notebook, keys=(angle,), measure=_key(angle),
-            rule=Threshold("below", 1.0, 3.0, "median angle in degrees")))
+            rule=Threshold("below", 1.0, 3.0, "median angle in degrees"), data="real"))
         wcme_key, skull_key = f"{clip}_mean_residual_wcme_mm", f"{clip}_mean_residual_skull_mm"
         claims.append(Claim(
             label=f"Real {clip}: residual WCME / skull markers",
@@ -343,7 +465,7 @@ def _real_capture_claims():
                    "about that of the skull-marker fit (ratio WCME / skull markers)"),
             source="Fig. 5a, Sec. 3", paper="almost similar (ratio ≈ 1)", notebook=notebook,
             keys=(wcme_key, skull_key), measure=_ratio(wcme_key, skull_key), rule=AS_GOOD_AS,
-            show=lambda v, w=wcme_key, s=skull_key: (
+            data="real", show=lambda v, w=wcme_key, s=skull_key: (
                 f"{format_number(v[w] / v[s])} ({format_number(v[w])} / {format_number(v[s])} mm)")))
     for clip in REAL_CLIPS:
         for k, paper in ((3, 0.42), (8, 0.26)):
@@ -352,14 +474,15 @@ def _real_capture_claims():
                 claim=(f"Real capture, {clip} clip (not the paper's sequence): mean reconstruction "
                        f"error per marker from the first {k} eigenvectors, mm"),
                 source="Fig. 7", paper=paper, notebook=notebook, keys=(key,), measure=_key(key),
-                rule=PAPER_NUMBER, label=f"Real {clip}: error with {k} eigenvectors [mm]"))
+                rule=PAPER_NUMBER, label=f"Real {clip}: error with {k} eigenvectors [mm]",
+                data="real"))
         key = f"{clip}_first_k_below_0p3mm"
         claims.append(Claim(
             label=f"Real {clip}: fewest eigenvectors below 0.3 mm",
             claim=(f"Real capture, {clip} clip (not the paper's sequence): the fewest eigenvectors "
                    "with a mean reconstruction error below 0.3 mm"),
             source="Fig. 7, Sec. 3", paper="k = 8", notebook=notebook, keys=(key,),
-            measure=_key(key), rule=FIRST_K_BELOW,
+            measure=_key(key), rule=FIRST_K_BELOW, data="real",
             show=lambda v, key=key: "never" if v[key] is None else f"k = {v[key]}"))
     return claims
 
@@ -375,7 +498,15 @@ def default_claims() -> list[Claim]:
                    "(ratio of the mean errors summed over the three axes, WCME / oracle)"),
             source="Sec. 2.1-2.2", paper="implied (ratio ≈ 1)", notebook=TABLE1_NOTEBOOK,
             keys=tuple(f"{m}_mean_{a}" for m in ("wcme", "oracle") for a in ROTATION_AXES),
-            measure=_oracle_ratio, rule=AS_GOOD_AS),
+            measure=_oracle_ratio, rule=AS_GOOD_AS,
+            readings=lambda v: {
+                label: sum(row[f"{c}_mean"] for c in COMPONENT_NAMES[:3])
+                / sum(row[f"oracle_{c}_mean"] for c in COMPONENT_NAMES[:3])
+                for label, row in v["readings"].items() if label != "noise floor"},
+            per_seed=lambda v: [
+                sum(v["per_seed"][f"wcme_mean_{a}"][k] for a in ROTATION_AXES)
+                / sum(v["per_seed"][f"oracle_mean_{a}"][k] for a in ROTATION_AXES)
+                for k in range(len(v["per_seed"]["wcme_mean_rot_x_deg"]))]),
         Claim(
             label="Two Gauss-Newton passes suffice",
             claim=("Two Gauss-Newton passes of the linearised solver suffice: the largest rotation "
@@ -386,14 +517,30 @@ def default_claims() -> list[Claim]:
             rule=Threshold("below", 0.1, 1.0, "gap at 2 passes / WCME's mean error"),
             show=_gauss_newton_show),
         Claim(
-            label="Fig. 2: cos² lowest",
-            claim=("Line fitting: cos² weighting reaches the lowest error of cos, cos², cos⁴, cos⁸ "
-                   "(cos⁴ about as low); ratio of cos²'s final error to the lowest"),
+            label="Fig. 2: cos² lowest (iteration axis, paired)",
+            claim=("Line fitting, Fig. 2 read with the weight loop's iteration on the x axis and "
+                   "judged at the loop's end: cos² reaches a lower error than cos, cos⁴ and cos⁸ "
+                   "on the same trials (cos²'s lowest share of wins against any other power, tied "
+                   "trials ignored)"),
             source="Fig. 2", paper="cos² lowest (cos⁴ similar)", notebook="fig02_line_fitting",
-            keys=(*(f"final_error_cos{p}" for p in POWERS), "best_power"),
-            measure=_cos2_to_best,
-            rule=Threshold("below", 1.0, 1.25, "cos² error / lowest error"),
-            show=_cos2_to_best_show),
+            keys=("end_worst_win_share", "end_worst_win_share_per_block", "end_paired_order",
+                  "end_tied_share_cos2_cos1", "offset_worst_win_share"),
+            measure=_key("end_worst_win_share"), rule=PAIRED_WINS,
+            show=lambda v: (f"{format_number(v['end_worst_win_share'])} ({v['end_paired_order']}; "
+                            f"{v['end_tied_share_cos2_cos1']:.0%} of cos²/cos trials tie)"),
+            readings=_fig2_readings, per_seed=_key("end_worst_win_share_per_block")),
+        Claim(
+            label="Fig. 2: cos² lowest (offset axis, paired)",
+            claim=("Line fitting, Fig. 2 read with the outliers' offset on the x axis ({offset_min_sigma:g}"
+                   "-{offset_max_sigma:g} σ, one closed-form re-weighting, fixed offsets): cos² "
+                   "reaches a lower error than cos, cos⁴ and cos⁸ on the same trials (cos²'s lowest "
+                   "share of wins against any other power, tied trials ignored)"),
+            source="Fig. 2", paper="cos² lowest (cos⁴ similar)", notebook="fig02_line_fitting",
+            keys=("offset_worst_win_share", "offset_worst_win_share_per_block", "offset_paired_order",
+                  "end_worst_win_share"),
+            measure=_key("offset_worst_win_share"), rule=PAIRED_WINS,
+            show=lambda v: f"{format_number(v['offset_worst_win_share'])} ({v['offset_paired_order']})",
+            readings=_fig2_readings, per_seed=_key("offset_worst_win_share_per_block")),
         Claim(
             label="Fig. 2: cos² lowest at the loop's best iteration",
             claim=("Line fitting, judged where the iterated weight loop comes closest to the "
@@ -617,14 +764,20 @@ def to_markdown(table: pd.DataFrame) -> str:
     numbers: dict[str, str] = {}
     for text in table["rule"]:
         numbers.setdefault(text, f"R{len(numbers) + 1}")
-    header = ["claim", "source", "paper", "measured", "verdict", "rule", "notebook"]
+    header = ["claim", "source", "paper", "measured", "verdict", "verdict range", "stable over seeds",
+              "rule", "notebook"]
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     for _, row in table.iterrows():
         cells = [row["claim"], row["source"], row["paper"], row["measured"], f"**{row['verdict']}**",
-                 numbers[row["rule"]], f"`{row['notebook']}`"]
+                 row["verdict_range"], row["stable_over_seeds"], numbers[row["rule"]],
+                 f"`{row['notebook']}`"]
         lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
     counts = verdict_counts(table)
     lines += ["", f"{len(table)} claims: " + ", ".join(f"{n} {v}" for v, n in counts.items()) + ".",
               "", "Verdict rules (computed from the measured numbers, never typed):", ""]
     lines += [f"- **{number}**: {text}." for text, number in numbers.items()]
+    lines += ["", "*verdict range*: the verdict of the same rule under each plausible reading of what "
+              "the paper leaves open (model size, direction and size of the deformation; for Fig. 2 "
+              "what its x axis is); *stable over seeds*: yes when every noise draw measured gets the "
+              "same verdict. Claims on real data have neither (n/a)."]
     return "\n".join(lines) + "\n"

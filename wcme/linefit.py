@@ -601,3 +601,111 @@ def win_shares(histories: dict, *, iteration: int = -1, rtol: float = 1e-9) -> p
 
     shares = [[beats(a, b) if a != b else np.nan for b in powers] for a in powers]
     return pd.DataFrame(shares, index=pd.Index(powers, name="power"), columns=powers)
+
+
+def _untied(errors_a, errors_b, rtol):
+    margin = rtol * np.maximum(np.abs(errors_a), np.abs(errors_b))
+    return errors_a < errors_b - margin, errors_b < errors_a - margin
+
+
+def paired_comparison(errors: dict, *, rtol: float = 1e-9) -> pd.DataFrame:
+    """Every pair of powers compared trial by trial, ties reported and then ignored.
+
+    Parameters
+    ----------
+    errors : dict of {power: (T,) array}
+        Each power's error on the same T trials (paired).
+    rtol : float
+        Errors within this relative distance are ties (both loops on the same
+        points give the same line up to round-off).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per ordered pair ``(a, b)``, ``a != b``: ``wins`` (trials with
+        a lower error for ``a``), ``losses``, ``ties``, ``tied_share``,
+        ``win_share`` (wins over the untied trials; NaN when all tie) and
+        ``p_value`` (two-sided sign test on the untied trials).
+    """
+    from scipy.stats import binomtest
+
+    powers = list(errors)
+    rows = []
+    for a in powers:
+        for b in powers:
+            if a == b:
+                continue
+            lower, higher = _untied(np.asarray(errors[a]), np.asarray(errors[b]), rtol)
+            wins, losses = int(lower.sum()), int(higher.sum())
+            ties = len(errors[a]) - wins - losses
+            rows.append(dict(a=a, b=b, wins=wins, losses=losses, ties=ties,
+                             tied_share=ties / len(errors[a]),
+                             win_share=wins / (wins + losses) if wins + losses else np.nan,
+                             p_value=binomtest(wins, wins + losses).pvalue if wins + losses else 1.0))
+    return pd.DataFrame(rows)
+
+
+def worst_win_share(errors: dict, power=2, *, rtol: float = 1e-9) -> float:
+    """``power``'s lowest win share (untied trials) against any other power.
+
+    Above 0.5 ``power`` beats every other power in most trials where they
+    differ; this is how the workbook decides "cos² is lowest" on paired trials.
+    """
+    table = paired_comparison(errors, rtol=rtol)
+    return float(table[table.a == power].win_share.min())
+
+
+def paired_order(errors: dict, *, rtol: float = 1e-9) -> str:
+    """Powers ordered by their paired wins (untied trials), e.g. ``"cos < cos^2 < cos^4"``.
+
+    Each power scores the number of other powers it beats in most untied
+    trials; the order is by that score, ties in score by median error.
+    """
+    table = paired_comparison(errors, rtol=rtol)
+    score = {p: int((table[table.a == p].win_share > 0.5).sum()) for p in errors}
+    order = sorted(errors, key=lambda p: (-score[p], float(np.median(errors[p]))))
+    return " < ".join("cos" if p == 1 else f"cos^{p:g}" for p in order)
+
+
+def offset_reading(rng: np.random.Generator, offsets_in_noise=(3, 5, 10, 20, 30), *, powers=POWERS,
+                   n_trials: int = 400, residual: str = "vertical", **sample_options) -> pd.DataFrame:
+    """Fig. 2 read with the outliers' offset on the x axis: one closed-form re-weighting.
+
+    For each offset ``k`` every outlier is displaced by exactly ``k`` noise
+    σ; the all-points fit is re-weighted once with ``cos^p`` weights (the
+    loop's iteration 1) and scored against the inlier fit. All powers see
+    the same samples (paired trials).
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    offsets_in_noise : sequence of float
+    powers : sequence of float
+    n_trials : int
+    residual : {"vertical", "perpendicular"}
+    **sample_options
+        Passed to :func:`make_samples` (``n_points``, ``n_outliers``, ``noise``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per offset, power and trial: ``offset_sigma``, ``power``,
+        ``trial``, ``error``.
+    """
+    rows = []
+    for k in offsets_in_noise:
+        samples = make_samples(rng, n_trials=n_trials, outlier_offset=(float(k), float(k)),
+                               **sample_options)
+        for power in powers:
+            history = weight_loop(samples, power=power, residual=residual, n_iterations=1)
+            rows.append(pd.DataFrame(dict(offset_sigma=float(k), power=power,
+                                          trial=np.arange(n_trials), error=history.error[1])))
+    return pd.concat(rows, ignore_index=True)
+
+
+def errors_by_power(table: pd.DataFrame, **where) -> dict:
+    """``{power: (T,) errors}`` from :func:`offset_reading`'s table, filtered by column values."""
+    for column, value in where.items():
+        table = table[table[column] == value]
+    return {p: part.sort_values(["offset_sigma", "trial"]).error.to_numpy()
+            for p, part in table.groupby("power")}

@@ -98,9 +98,88 @@ def amplitude_wave(n_frames: int, *, rest_frames: int = 50, deform_frames: int =
     return max_deformation * burst
 
 
+#: The default direction of the handle offsets, degrees from +z towards the model's plane:
+#: the offsets (∓0.3, -0.4, 0.87) normalised, "outward and down", mostly out of the plane.
+DEFAULT_OFFSET_DIRECTION_DEG = float(np.degrees(np.arctan2(0.5, 0.87)))
+
+#: Largest condition number accepted for the interpolation system of a deformation field.
+MAX_CONDITION = 1e10
+
+#: scipy's RBF kernels as functions of the scaled distance r (its documented definitions),
+#: with the polynomial degree scipy adds by default.
+_KERNELS = {
+    "linear": (lambda r: -r, 0), "thin_plate_spline": (lambda r: _xlogx(r), 1),
+    "cubic": (lambda r: r ** 3, 1), "quintic": (lambda r: -r ** 5, 2),
+    "multiquadric": (lambda r: -np.sqrt(r ** 2 + 1), 0),
+    "inverse_multiquadric": (lambda r: 1 / np.sqrt(r ** 2 + 1), -1),
+    "inverse_quadratic": (lambda r: 1 / (r ** 2 + 1), -1), "gaussian": (lambda r: np.exp(-r ** 2), -1),
+}
+
+
+def _xlogx(r):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(r > 0, r ** 2 * np.log(np.where(r > 0, r, 1.0)), 0.0)
+
+
+def interpolation_condition(sites, *, kernel: str = "thin_plate_spline", epsilon: float | None = None,
+                            degree: int | None = None) -> float:
+    """Condition number of the RBF interpolation system on ``sites`` (N, 3), metres.
+
+    The system scipy's :class:`~scipy.interpolate.RBFInterpolator` solves:
+    the kernel matrix bordered by the added polynomial (its monomials on the
+    sites centred and scaled to unit half-range, as scipy does). Above about
+    1e10 the interpolated field depends on round-off: a change of the
+    vertices far below any physical scale changes it visibly.
+    """
+    if kernel not in _KERNELS:
+        raise ValueError(f"kernel={kernel!r} is not one of scipy's RBF kernels {sorted(_KERNELS)}")
+    function, default_degree = _KERNELS[kernel]
+    degree = default_degree if degree is None else int(degree)
+    sites = np.asarray(sites, float)
+    distance = np.linalg.norm(sites[:, None] - sites[None], axis=2)
+    matrix = function((1.0 if epsilon is None else float(epsilon)) * distance)
+    if degree >= 0:
+        low, high = sites.min(axis=0), sites.max(axis=0)
+        scaled = (sites - (low + high) / 2) / np.where(high > low, (high - low) / 2, 1.0)
+        columns = [np.ones(len(sites))]
+        if degree >= 1:
+            columns += list(scaled.T)
+        if degree >= 2:
+            columns += [scaled[:, i] * scaled[:, j] for i in range(3) for j in range(i, 3)]
+        poly = np.column_stack(columns)
+        size = poly.shape[1]
+        matrix = np.block([[matrix, poly], [poly.T, np.zeros((size, size))]])
+    return float(np.linalg.cond(matrix))
+
+
+def _nearest(points, target, candidates) -> int:
+    """Index of the candidate nearest to ``target`` (x, y); ties (within 1e-9 of the spread) go
+    to the lowest index, so a change of the vertices far below the grid spacing never flips it."""
+    distance = np.hypot(points[candidates, 0] - target[0], points[candidates, 1] - target[1])
+    scale = np.ptp(points[:, :2]) or 1.0
+    return int(candidates[np.flatnonzero(distance <= distance.min() + 1e-9 * scale)[0]])
+
+
+def handle_offset_directions(offset_direction_deg: float = DEFAULT_OFFSET_DIRECTION_DEG) -> np.ndarray:
+    """The two handles' unit offsets for a direction φ, ``(2, 3)``.
+
+    ``cos φ · ẑ + sin φ · (∓0.6, -0.8, 0)``: φ = 0° pushes both handles
+    straight out of the model's plane (+z), φ = 90° moves them in the plane,
+    outward and down, mirrored left/right; the default φ ≈ 29.9° is the
+    offset (∓0.3, -0.4, 0.87) normalised.
+    """
+    phi = np.radians(float(offset_direction_deg))
+    if not np.isfinite(phi):
+        raise ValueError(f"offset_direction_deg={offset_direction_deg!r} must be a finite angle in degrees")
+    return np.array([[-0.6 * np.sin(phi), -0.8 * np.sin(phi), np.cos(phi)],
+                     [0.6 * np.sin(phi), -0.8 * np.sin(phi), np.cos(phi)]])
+
+
 def deformation_field(mesh, flexible, *, handles=None, handle_offsets=None,
+                      offset_direction_deg: float | None = None,
                       kernel: str = "thin_plate_spline", pin_rigid: bool = True,
-                      epsilon: float | None = None, degree: int | None = None) -> np.ndarray:
+                      epsilon: float | None = None, degree: int | None = None,
+                      max_condition: float = MAX_CONDITION) -> np.ndarray:
     """Per-vertex offset for a unit handle offset, ``(N, 3)``, metres per metre of amplitude.
 
     Two handle vertices of the flexible part get the given offsets; every
@@ -117,10 +196,16 @@ def deformation_field(mesh, flexible, *, handles=None, handle_offsets=None,
     flexible : (N,) bool array
     handles : pair of int, optional
         Vertex indices; by default the flexible vertices nearest to
-        (±0.25 width, middle of the flexible rows), like two mouth corners.
+        (±0.25 width, middle of the flexible rows), like two mouth corners
+        (ties go to the lower index, so both handles lie on one grid row).
     handle_offsets : (2, 3) array, optional
-        Offset directions (unit amplitude); default outward and down,
-        mirrored left/right: (∓0.3, -0.4, 0.87) normalised.
+        Offset directions (unit amplitude). Give either these or
+        ``offset_direction_deg``, not both.
+    offset_direction_deg : float, degrees, optional
+        Angle φ of both offsets from +z (out of the model's plane) towards
+        the plane, see :func:`handle_offset_directions`; default
+        :data:`DEFAULT_OFFSET_DIRECTION_DEG` (≈ 29.9°, mostly out of plane).
+        The paper does not say which way its two vertices move.
     kernel : str
         RBF kernel name for scipy (default the thin-plate spline).
     pin_rigid : bool
@@ -135,22 +220,33 @@ def deformation_field(mesh, flexible, *, handles=None, handle_offsets=None,
     degree : int, optional
         Degree of scipy's added polynomial (its default for the kernel when
         None; -1 for none, so that a Gaussian field decays to zero).
+    max_condition : float
+        Refuse fields whose interpolation system has a larger condition
+        number (:func:`interpolation_condition`): their values rest on
+        round-off. A Gaussian pinned to the 315 rigid vertices of the
+        default grid at ε = 20/m has about 1e18.
+
+    Raises
+    ------
+    ValueError
+        For bad handles or offsets, and for an ill-conditioned interpolation.
     """
     vertices = np.asarray(mesh.vertices)
     flexible = np.asarray(flexible, bool)
     if handles is None:
         span = vertices.max(axis=0) - vertices.min(axis=0)
         middle_y = np.median(vertices[flexible, 1])
-        targets = [(-0.25 * span[0], middle_y), (0.25 * span[0], middle_y)]
         candidates = np.flatnonzero(flexible)
-        handles = [int(candidates[np.argmin((vertices[candidates, 0] - tx) ** 2
-                                            + (vertices[candidates, 1] - ty) ** 2)])
-                   for tx, ty in targets]
+        handles = [_nearest(vertices, (sign * 0.25 * span[0], middle_y), candidates)
+                   for sign in (-1, 1)]
     handles = [int(h) for h in handles]
     if len(handles) != 2 or len(set(handles)) != 2 or not all(flexible[h] for h in handles):
         raise ValueError(f"handles={handles!r} must be two different flexible vertices")
+    if handle_offsets is not None and offset_direction_deg is not None:
+        raise ValueError("give either handle_offsets or offset_direction_deg, not both")
     if handle_offsets is None:
-        handle_offsets = np.array([[-0.3, -0.4, 0.87], [0.3, -0.4, 0.87]])
+        handle_offsets = handle_offset_directions(
+            DEFAULT_OFFSET_DIRECTION_DEG if offset_direction_deg is None else offset_direction_deg)
     handle_offsets = np.asarray(handle_offsets, float)
     if handle_offsets.shape != (2, 3):
         raise ValueError(f"handle_offsets must have shape (2, 3); got {handle_offsets.shape}")
@@ -172,6 +268,13 @@ def deformation_field(mesh, flexible, *, handles=None, handle_offsets=None,
             f"on {len(sites)} sites (pin_rigid={pin_rigid}) cannot be built: {error}. Without "
             "pinning only the two handles are sites; use e.g. kernel='gaussian', epsilon=20.0, "
             "degree=-1") from None
+    condition = interpolation_condition(sites, kernel=kernel, epsilon=epsilon, degree=degree)
+    if not condition <= max_condition:
+        raise ValueError(
+            f"the RBF deformation with kernel={kernel!r}, epsilon={epsilon!r} on {len(sites)} sites "
+            f"(pin_rigid={pin_rigid}) is ill-conditioned (condition number {condition:.1e} > "
+            f"{max_condition:.0e}), so its values would rest on round-off; use a larger epsilon "
+            "(a narrower kernel), fewer sites (pin_rigid=False) or the thin-plate spline")
     field = interpolator(vertices)
     field[~flexible] = 0.0
     field[handles] = handle_offsets
@@ -305,7 +408,8 @@ def make_sequence(rng: np.random.Generator, *, n_frames: int = 400, noise: float
                   noisy_reference: bool = True, max_deformation: float = 0.02,
                   rest_frames: int = 50, deform_frames: int = 50, kernel: str = "thin_plate_spline",
                   pin_rigid: bool = True, epsilon: float | None = None, degree: int | None = None,
-                  handles=None, handle_offsets=None, max_rotation_deg: float = 10.0,
+                  handles=None, handle_offsets=None, offset_direction_deg: float | None = None,
+                  max_rotation_deg: float = 10.0,
                   max_translation: float = 0.01,
                   rotation_period: float = 200.0, translation_period: float = 150.0,
                   **model_options) -> SyntheticSequence:
@@ -330,6 +434,13 @@ def make_sequence(rng: np.random.Generator, *, n_frames: int = 400, noise: float
         The deformation field, see :func:`deformation_field` (default: a
         thin-plate spline pinned to zero on the rigid part, so the offset
         fades from the handles to the rigid part).
+    offset_direction_deg : float, degrees, optional
+        Direction φ of the two handle offsets, from +z (0°, straight out of
+        the model's plane) towards the plane (90°), see
+        :func:`handle_offset_directions`; default
+        :data:`DEFAULT_OFFSET_DIRECTION_DEG` (≈ 29.9°). The paper does not
+        state it; it decides how much the deformation looks like a tilt
+        about x to a rigid fit (``table1_synthetic_errors`` shows it).
     max_rotation_deg, max_translation, rotation_period, translation_period
         The rigid motion, see :func:`sine_motion` (paper: ±10°, ±0.01 m).
     **model_options
@@ -342,7 +453,8 @@ def make_sequence(rng: np.random.Generator, *, n_frames: int = 400, noise: float
     mesh, flexible = make_model(**model_options)
     model = np.asarray(mesh.vertices)
     field = deformation_field(mesh, flexible, handles=handles, handle_offsets=handle_offsets,
-                              kernel=kernel, pin_rigid=pin_rigid, epsilon=epsilon, degree=degree)
+                              offset_direction_deg=offset_direction_deg, kernel=kernel,
+                              pin_rigid=pin_rigid, epsilon=epsilon, degree=degree)
     amplitude = amplitude_wave(n_frames, rest_frames=rest_frames, deform_frames=deform_frames,
                                max_deformation=max_deformation)
     rotation, translation, euler = sine_motion(
@@ -356,7 +468,10 @@ def make_sequence(rng: np.random.Generator, *, n_frames: int = 400, noise: float
     params = dict(n_frames=n_frames, noise=noise, noisy_reference=noisy_reference,
                   max_deformation=max_deformation, rest_frames=rest_frames,
                   deform_frames=deform_frames, kernel=kernel, pin_rigid=pin_rigid,
-                  epsilon=epsilon, degree=degree, max_rotation_deg=max_rotation_deg,
+                  epsilon=epsilon, degree=degree,
+                  offset_direction_deg=(DEFAULT_OFFSET_DIRECTION_DEG if offset_direction_deg is None
+                                        and handle_offsets is None else offset_direction_deg),
+                  max_rotation_deg=max_rotation_deg,
                   max_translation=max_translation,
                   rotation_period=rotation_period, translation_period=translation_period)
     model_defaults = {name: parameter.default
@@ -813,3 +928,167 @@ def offset_profile(sequence: SyntheticSequence, *, edges_in_noise=(1.0, 5.0)) ->
         label = f"{low:g}-{high:g}σ" if np.isfinite(high) else f"≥{low:g}σ"
         shares[label] = float(((offset >= low) & (offset < high)).mean())
     return pd.Series(shares, name="share of flexible vertex-frames")
+
+
+# ---------------------------------------------------------------------------
+# Table 1 under the plausible readings of what the paper leaves unstated.
+
+#: Short names of Table 1's columns, as used in table1_readings.csv.
+COMPONENTS = ("rot_x", "rot_y", "rot_z", "tran_x", "tran_y", "tran_z")
+
+#: Columns of figures/table1_readings.csv, in order.
+READINGS_COLUMNS = (
+    "reading", "width_m", "offset_direction_deg", "peak_mm",
+    *[f"{c}_{s}" for c in COMPONENTS for s in ("mean", "max")],
+    *[f"{c}_{s}_ratio" for c in COMPONENTS for s in ("mean", "max")],
+)
+
+
+def reading_label(width: float, offset_direction_deg: float, peak_mm: float) -> str:
+    """A reading's name, e.g. ``"0.2 m, φ 30°, 20 mm"``."""
+    return f"{width:g} m, φ {offset_direction_deg:.0f}°, {peak_mm:g} mm"
+
+
+def readings_runs(seed: int, *, widths=(0.2, 0.5, 0.7, 1.0),
+                  directions_deg=(0.0, DEFAULT_OFFSET_DIRECTION_DEG, 60.0, 90.0),
+                  peaks_mm=(10.0, 20.0, 40.0), n_seeds: int = 3, frame_step: int = 2,
+                  height_ratio: float = 1.5, methods=("wcme", "oracle"),
+                  **sequence_options) -> pd.DataFrame:
+    """Table 1's errors for every combination of model width, offset direction and peak.
+
+    Parameters
+    ----------
+    seed : int
+        Seed ``s`` of noise draw ``k`` is ``numpy.random.default_rng([seed, k])``;
+        every reading uses the same draws (common random numbers), so readings
+        differ only in what they change.
+    widths : sequence of float, metres
+        Model widths; the height is ``height_ratio`` times the width.
+    directions_deg : sequence of float, degrees
+        Offset directions φ (:func:`handle_offset_directions`).
+    peaks_mm : sequence of float, millimetres
+        Peak handle offsets (``max_deformation``).
+    n_seeds : int
+        Noise draws per reading.
+    frame_step : int
+        Score every ``frame_step``-th frame only (each frame is estimated on
+        its own, so this thins the sample without changing any estimate).
+    methods : sequence of str
+        Names of :func:`run_method`.
+    **sequence_options
+        Passed to :func:`make_sequence` (``n_frames``, ``noise`` ...).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per reading, seed and method: ``reading``, ``width_m``,
+        ``offset_direction_deg``, ``peak_mm``, ``seed``, ``method`` and
+        ``<component>_mean`` / ``<component>_max`` (degrees, metres).
+    """
+    if int(n_seeds) < 1 or int(frame_step) < 1:
+        raise ValueError(f"n_seeds={n_seeds!r} and frame_step={frame_step!r} must be at least 1")
+    rows = []
+    for k in range(int(n_seeds)):
+        for width in widths:
+            for direction in directions_deg:
+                for peak in peaks_mm:
+                    sequence = make_sequence(
+                        np.random.default_rng([int(seed), k]), width=float(width),
+                        height=height_ratio * float(width), offset_direction_deg=float(direction),
+                        max_deformation=float(peak) * 1e-3, **sequence_options)
+                    part = sequence.select_frames(slice(None, None, int(frame_step)))
+                    results = run_methods(part, methods)
+                    for method, result in results.items():
+                        stats = error_statistics(part, result)
+                        row = dict(reading=reading_label(width, direction, peak), width_m=float(width),
+                                   offset_direction_deg=float(direction), peak_mm=float(peak), seed=k,
+                                   method=method)
+                        for name, column in zip(COMPONENTS, TABLE1_COLUMNS):
+                            row[f"{name}_mean"] = stats.loc["mean", column]
+                            row[f"{name}_max"] = stats.loc["max", column]
+                        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def noise_floor_runs(seed: int, *, n_seeds: int = 3, frame_step: int = 2, width: float = 0.2,
+                     height: float = 0.3, **sequence_options) -> pd.DataFrame:
+    """Least squares on all points of the undeformed sequence: what any estimator faces.
+
+    With no deformation every vertex is rigid, so the all-points fit is the
+    best unbiased rigid fit the data allow: its errors are the noise floor
+    of the pose at this model size and noise. Same seeds and layout as
+    :func:`readings_runs` (``method`` is ``"all_points"``, ``peak_mm`` 0).
+    """
+    return readings_runs(seed, widths=(width,), directions_deg=(DEFAULT_OFFSET_DIRECTION_DEG,),
+                         peaks_mm=(0.0,), n_seeds=n_seeds, frame_step=frame_step,
+                         height_ratio=height / width, methods=("all_points",), **sequence_options)
+
+
+def readings_table(runs: pd.DataFrame, noise_floor: pd.DataFrame | None = None,
+                   paper_consistent: str | None = None) -> pd.DataFrame:
+    """``figures/table1_readings.csv``: mean over seeds per reading, WCME / oracle per component.
+
+    Parameters
+    ----------
+    runs : pandas.DataFrame
+        :func:`readings_runs` with the methods ``wcme`` and ``oracle``.
+    noise_floor : pandas.DataFrame, optional
+        :func:`noise_floor_runs`; appended as the row ``"noise floor"`` (its
+        ratio columns are empty: there is no WCME in it).
+    paper_consistent : str, optional
+        A reading of ``runs`` repeated as the row ``"paper-consistent"``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`READINGS_COLUMNS`, one row per reading.
+    """
+    keys = ["reading", "width_m", "offset_direction_deg", "peak_mm"]
+    errors = [f"{c}_{s}" for c in COMPONENTS for s in ("mean", "max")]
+    mean = runs.groupby(keys + ["method"], sort=False)[errors].mean().reset_index()
+    wcme = mean[mean.method == "wcme"].drop(columns="method").set_index(keys)
+    oracle = mean[mean.method == "oracle"].drop(columns="method").set_index(keys)
+    if wcme.empty or oracle.empty:
+        raise ValueError("runs need both the 'wcme' and the 'oracle' method; run readings_runs with both")
+    ratio = (wcme / oracle.reindex(wcme.index)).add_suffix("_ratio")
+    table = pd.concat([wcme, ratio], axis=1).reset_index()
+    extra = []
+    if noise_floor is not None:
+        floor = noise_floor.groupby(keys, sort=False)[errors].mean().reset_index()
+        floor["reading"] = "noise floor"
+        extra.append(floor)
+    if paper_consistent is not None:
+        if paper_consistent not in set(table.reading):
+            raise ValueError(f"paper_consistent={paper_consistent!r} is not a reading of the runs")
+        chosen = table[table.reading == paper_consistent].copy()
+        chosen["reading"] = "paper-consistent"
+        extra.append(chosen)
+    table = pd.concat([table, *extra], ignore_index=True)
+    return table.reindex(columns=list(READINGS_COLUMNS))
+
+
+def paper_distance(table: pd.DataFrame, *, columns=("rot_x_mean", "rot_y_mean", "rot_z_mean",
+                                                    "rot_x_max", "rot_y_max", "rot_z_max")) -> pd.Series:
+    """How far each reading's errors are from the paper's Table 1: RMS of log10(ours / paper).
+
+    The default compares the six rotation entries (mean and max per axis):
+    0 is an exact match, 0.1 about 26 % off on average, 1 a factor of ten.
+    Translation is left out because the paper's rigid translation depends on
+    where the model's origin is, which it does not give either.
+
+    Returns
+    -------
+    pandas.Series indexed like ``table``.
+    """
+    paper = {f"{c}_{s}": PAPER_TABLE1.loc[column, s]
+             for c, column in zip(COMPONENTS, TABLE1_COLUMNS) for s in ("mean", "max")}
+    logs = np.log10(table[list(columns)].astype(float) / pd.Series({c: paper[c] for c in columns}))
+    return np.sqrt((logs ** 2).mean(axis=1)).rename("paper_distance")
+
+
+def paper_value(component_statistic: str) -> float:
+    """The paper's Table 1 value of e.g. ``"rot_x_mean"`` (degrees or metres)."""
+    component, statistic = component_statistic.rsplit("_", 1)
+    if component not in COMPONENTS or statistic not in ("mean", "max"):
+        raise ValueError(f"{component_statistic!r} is not a Table 1 entry like 'rot_x_mean'")
+    return float(PAPER_TABLE1.loc[TABLE1_COLUMNS[COMPONENTS.index(component)], statistic])
