@@ -339,56 +339,62 @@ measurements.record(
     wcme_best_power=float(power_ratio_wcme.idxmin()),
     **{f"wcme_rot_ratio_power{p:g}": float(r) for p, r in power_ratio_wcme.items()},
     linearised_vs_closed_form_max_relative_gap=float(solver_gap),
+    wcme_rot_error_paper_setting_deg=paper_value("wcme", "rot_error_deg"),
+    oracle_rot_error_paper_setting_deg=paper_value("oracle", "rot_error_deg"),
+    predefined_rot_error_paper_setting_deg=paper_value("predefined", "rot_error_deg"),
+    **{f"{end}_{factor}_{label}": float(value)
+       for factor in ("flexible_fraction", "noise", "max_deformation")
+       for end, position in (("lowest", 0), ("highest", -1))
+       for label, value in (
+           ("value", robustness.sweep(summary, factor, "rot_ratio").index[position]
+            * robustness.FACTORS[factor][1]),
+           ("wcme_rot_ratio", robustness.sweep(summary, factor, "rot_ratio")["wcme"].iloc[position]),
+           ("all_points_rot_ratio",
+            robustness.sweep(summary, factor, "rot_ratio")["all_points"].iloc[position]))},
+    breakdown_limit=NEIGHBOURHOOD,
 );
 
 # %% [markdown]
 # ## What we found
-#
-# (5 seeds of 24 frames, medians over seeds; the spread between seeds is
-# wide, e.g. WCME's ratio at the paper's setting ranges over 1.6–3.1 with
-# 5 seeds, so read the second digit with care. `FULL_STUDY = True` for tighter
-# numbers.)
-#
-# * **At the paper's setting WCME's rotation error is 2.45 times the
-#   oracle's** (0.32° against 0.13° mean; translation 0.60 against 0.21 mm).
-#   The deformation fades into the rigid part, and flexible vertices that
-#   move by about the noise level stay in WCME's rigid set: precision 0.90,
-#   recall 0.98 (it uses 88 % of the vertices). It is the best automatic
-#   method there together with LTS (2.48×). The fit on all points, IRLS
-#   Huber, IRLS Tukey and RANSAC are all at about 11.4×, no better than
-#   ignoring the deformation: their robust scales come from the residuals of
-#   the all-points fit, which the deforming half inflates, so they keep
-#   nearly every vertex (recall 1, precision 0.81 = the share truly rigid).
-# * **The predefined forehead set (168 vertices) beats WCME at the paper's
-#   setting**: 0.24° (1.92×), WCME/predefined = 1.31. On this model the
-#   paper's "about as good as a predefined set" (Fig. 5a) only partly holds.
-# * **Share of flexible vertices.** WCME is 1.3× the oracle at 10–30 %
-#   flexible, 2.5× at 50–65 % and 4.7× at 80 %, where it has become the
-#   all-points fit (4.9×). Breakdown (first share above 3× the oracle): WCME
-#   80 %, IRLS and RANSAC 30 %, all points 10 %; LTS never (at most 3.0×,
-#   it always keeps a fixed half). The predefined set's error does not depend
-#   on the deformation: 3.6× the oracle at 10 % flexible (where the oracle
-#   has 90 % of the vertices), 0.81× at 80 %, where its 168 vertices
-#   outnumber the 126 truly rigid ones.
-# * **Noise.** At σ = 0.1 mm WCME matches the oracle (0.95×); at 0.3 mm
-#   1.14×, at 3 mm 2.85×. Low noise makes the small deformation near the
-#   rigid part stand out; the all-points fit is 112× the oracle at 0.1 mm.
-# * **Deformation amplitude.** Without deformation WCME beats the oracle
-#   (0.57×) by keeping the flexible vertices (the all-points fit, 0.47×, is
-#   best then). The hardest case is a small coherent deformation: at a 5 mm
-#   peak WCME is at 2.93×, next to the all-points fit's 3.16×, i.e. it does
-#   not separate it (the first, all-points fit absorbs it); at 10–20 mm
-#   2.2–2.5×, at 50 mm 1.3×.
-# * **Weight power and solver.** The ratio falls from cos (2.64×) over cos²
-#   (2.45×) to cos⁴ and cos⁸ (2.25×, 2.24×), while the iterations per frame
-#   grow (17, 23, 35, 57; 4 % of the frames reach the cap of 100 with cos⁸).
-#   So in 3-D the steeper weights are slightly better here, not worse as in
-#   the paper's Fig. 2 line fit, and the differences are within the spread
-#   over seeds. The linearised solver with two Gauss-Newton passes gives the
-#   closed-form answer to three digits at every power.
-# * **The breakdown point depends on the neighbourhood chosen** (table
-#   above): at 2× the oracle WCME is out from 50 % on, since it is at 2.45×
-#   already at the paper's setting.
+
+# %%
+measurements.findings("beyond_robustness", """
+({n_seeds} seeds of {n_frames} frames, medians over seeds, on the generator's default reading: a
+face-sized model with the handle offsets mostly out of its plane, the hard case of
+`table1_synthetic_errors`. The spread between seeds is wide, so read the second digit with care;
+`FULL_STUDY = True` gives tighter numbers.)
+
+* **At the paper's setting WCME's rotation error is {rot_ratio_paper_setting_wcme:.2f} times the
+  oracle's** ({wcme_rot_error_paper_setting_deg:.2g}° against {oracle_rot_error_paper_setting_deg:.2g}°).
+  Flexible vertices that move by about the noise level stay in WCME's rigid set: precision
+  {wcme_rigid_precision:.2f}, recall {wcme_rigid_recall:.2f}. It is the best automatic method there
+  together with LTS ({rot_ratio_paper_setting_lts:.2f}×). The fit on all points, IRLS Huber, IRLS Tukey
+  and RANSAC are at {rot_ratio_paper_setting_all_points:.1f}×, {rot_ratio_paper_setting_irls_huber:.1f}×,
+  {rot_ratio_paper_setting_irls_tukey:.1f}× and {rot_ratio_paper_setting_ransac:.1f}×: their robust
+  scales come from the residuals of the all-points fit, which the deforming half inflates.
+* **The predefined forehead set beats WCME at the paper's setting**
+  ({predefined_rot_error_paper_setting_deg:.2g}°, {rot_ratio_paper_setting_predefined:.2f}× the oracle;
+  WCME / predefined = {wcme_over_predefined_rot_error:.2f}): on this model the paper's "about as good
+  as a predefined set" (Fig. 5a) only partly holds.
+* **Share of flexible vertices.** WCME is {lowest_flexible_fraction_wcme_rot_ratio:.2f}× the oracle at
+  {lowest_flexible_fraction_value:.0f} % flexible and {highest_flexible_fraction_wcme_rot_ratio:.2f}× at
+  {highest_flexible_fraction_value:.0f} % (all points {highest_flexible_fraction_all_points_rot_ratio:.2f}×).
+  First share above {breakdown_limit:g}× the oracle: WCME {breakdown_flexible_fraction_wcme:.0%}, IRLS
+  Huber {breakdown_flexible_fraction_irls_huber:.0%}, RANSAC {breakdown_flexible_fraction_ransac:.0%},
+  all points {breakdown_flexible_fraction_all_points:.0%}; LTS none within the sweep.
+* **Noise.** At σ = {lowest_noise_value:g} mm WCME is {lowest_noise_wcme_rot_ratio:.2f}× the oracle, at
+  {highest_noise_value:g} mm {highest_noise_wcme_rot_ratio:.2f}×: low noise makes the small deformation
+  near the rigid part stand out (the all-points fit is {lowest_noise_all_points_rot_ratio:.0f}× at the
+  lowest noise).
+* **Deformation amplitude.** Without deformation WCME beats the oracle
+  ({wcme_rot_ratio_no_deformation:.2f}×) by keeping the flexible vertices; at the largest peak
+  ({highest_max_deformation_value:g} mm) it is {highest_max_deformation_wcme_rot_ratio:.2f}×.
+* **Weight power and solver.** The ratio is {wcme_rot_ratio_power1:.2f}× with cos,
+  {wcme_rot_ratio_power2:.2f}× with cos², {wcme_rot_ratio_power4:.2f}× with cos⁴ and
+  {wcme_rot_ratio_power8:.2f}× with cos⁸: in 3-D the steeper weights are slightly better here, within
+  the spread over seeds. The linearised solver with two Gauss-Newton passes differs from the closed
+  form by at most {linearised_vs_closed_form_max_relative_gap:.1e} (relative) at every power.
+""")
 
 # %%
 # NBVAL_IGNORE_OUTPUT

@@ -39,9 +39,14 @@ plotting.use_style()
 # differs). This notebook runs last (`python3 tasks.py figures`); if a
 # measurement is missing it stops and names the notebook and key.
 #
-# Table 1's numbers depend on the size of the test model, which the paper
-# does not give (rotation errors scale with 1/size): the claim text names the
-# size our Table 1 notebook used.
+# Table 1's numbers depend on choices the paper does not state: the size of
+# the test model (rotation errors scale with 1/size), the direction and the
+# size of the deformation. The ledger gives Table 1 under the generator's
+# default reading and under the reading closest to the paper's rotation rows,
+# and two columns say what each verdict rests on: `verdict_range`, the
+# verdicts under every plausible reading measured, and `stable_over_seeds`,
+# whether every noise draw measured gets the same verdict (claims on real
+# data have neither).
 
 # %% [markdown]
 # ## The measurements on record
@@ -64,7 +69,16 @@ print(f"saved {relative(figure_path('claims', '.csv'))} and {relative(figure_pat
 # %%
 # NBVAL_CHECK_OUTPUT
 with pd.option_context("display.max_colwidth", 90, "display.width", 250):
-    print(table.set_index("label")[["paper", "measured", "verdict"]].to_string())
+    print(table.set_index("label")[["paper", "measured", "verdict", "stable_over_seeds"]].to_string())
+
+# %% [markdown]
+# What the verdicts of the claims on generated data rest on: the verdicts
+# across the readings, and whether they are the same for every seed.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+with pd.option_context("display.max_colwidth", 140, "display.width", 250):
+    print(table.set_index("label")[["verdict", "verdict_range"]].to_string())
 
 # %% [markdown]
 # The rules, numbered as in `figures/claims.md`:
@@ -127,39 +141,61 @@ for verdict in ("differs", "partly"):
         print(f"  {row['label']}: paper {row['paper']}, measured {row['measured']}")
 
 # %% [markdown]
+# The ledger's own summary numbers, recorded for the closing text (every
+# value is counted from the table above or copied from a notebook's record).
+
+# %%
+by_label = table.set_index("label")
+default_rows = by_label[by_label.index.str.match(r"Table 1, (mean|max) ")]
+consistent_rows = by_label[by_label.index.str.startswith("Table 1 (paper-consistent)")]
+floor_rows = by_label[by_label.index.str.endswith("against the face-sized noise floor")]
+generated = table[table["stable_over_seeds"] != claims.REAL_DATA]
+table1_values = recorded["table1_synthetic_errors"]
+fig2 = by_label.loc[["Fig. 2: cos² lowest (iteration axis, paired)",
+                     "Fig. 2: cos² lowest (offset axis, paired)"], "verdict"]
+measurements.record(
+    "claims_ledger",
+    n_claims=len(table), **{f"n_{verdict}": int(n) for verdict, n in counts.items()},
+    **{f"default_table1_{verdict}": int((default_rows.verdict == verdict).sum()) for verdict in claims.VERDICTS},
+    **{f"consistent_table1_{verdict}": int((consistent_rows.verdict == verdict).sum())
+       for verdict in claims.VERDICTS},
+    n_table1_rows=len(default_rows),
+    paper_consistent_reading=table1_values["paper_consistent_reading"],
+    default_reading=table1_values["default_reading"],
+    n_below_noise_floor=int((floor_rows.verdict == "differs").sum()), n_floor_claims=len(floor_rows),
+    n_generated=len(generated),
+    n_stable=int((generated.stable_over_seeds == "yes").sum()),
+    n_unstable=int((generated.stable_over_seeds == "no").sum()),
+    n_one_seed=int(generated.stable_over_seeds.str.startswith("n/a").sum()),
+    unstable_claims="; ".join(generated.loc[generated.stable_over_seeds == "no", "label"]) or "none",
+    fig2_iteration_verdict=fig2.iloc[0], fig2_offset_verdict=fig2.iloc[1],
+    oracle_ratio_verdict=by_label.loc["Synthetic: WCME / oracle rotation error", "verdict"],
+    oracle_ratio_range=by_label.loc["Synthetic: WCME / oracle rotation error", "verdict_range"],
+    n_real=int((table.stable_over_seeds == claims.REAL_DATA).sum()),
+);
+
+# %% [markdown]
 # ## What we found
-#
-# * **Table 1 does not hold on a face-sized model.** On our 0.2 × 0.3 m
-#   model WCME's mean rotation errors are 0.23° / 0.053° / 0.033° (x / y / z)
-#   against the paper's 0.012° / 0.013° / 0.009°, and the maxima 3.6–25 times
-#   the paper's; translations are 1.6–6 times the paper's. On a 1 m model
-#   the y and z rotation errors come near the paper's (0.011°, 0.006°), x
-#   stays 4 times higher. The paper does not give its model's size, so
-#   Table 1 cannot be checked more closely: 12 of its 12 numbers differ or
-#   only partly hold on our model.
-# * **WCME is not as good as the truly rigid vertices on the synthetic test**
-#   (summed mean rotation error 1.8 times the oracle's; `table1_synthetic_errors`
-#   and `beyond_robustness` say why: the deformation fades into the rigid
-#   part). Two Gauss-Newton passes do suffice: the linearised solver is then
-#   within 1.3·10⁻⁷ degrees of the closed form.
-# * **The vertex counts behave as the paper says** (Fig. 4: 483 vertices used
-#   on average while deforming against 636 at rest, never fewer than 365,
-#   above the 315 truly rigid ones; Fig. 5b: fewest at the peaks), but the
-#   vertices left at the fewest lie only 61 % on the upper face, not all on
-#   the forehead.
-# * **Fig. 2's ordering holds only weakly** (cos² lowest at the end of the
-#   loop, but cos within 5 %; see `fig02_line_fitting` for where it reverses).
-# * **WCME is about as good as a predefined set** on the talking face (mean
-#   distance ratio 0.96, pose error ratio 0.64) and on the real capture
-#   (median angle to the skull-marker fit 0.2–1.1°, residuals 0.70–0.97 of
-#   the skull markers'). In the robustness study's synthetic test, a
-#   forehead set beats it (`beyond_robustness`).
-# * **The eigenvector claims (Fig. 7) depend on the noise.** On the talking
-#   face, 3 eigenvectors give 0.33 mm and 8 give 0.32 mm, but the noise alone
-#   costs 0.32 mm, so 0.3 mm is reached only at k = 51; on the real clips 8
-#   eigenvectors give 0.39–0.76 mm, and 0.3 mm is reached at k = 13–28.
-# * The counts above are the ledger's verdicts; every number is in
-#   `figures/claims.csv` and `figures/claims.md`.
+
+# %%
+measurements.findings("claims_ledger", """
+* **{n_claims} claims: {n_holds} hold, {n_partly} partly, {n_differs} differ.**
+* **Table 1 under the default reading** ({default_reading}): of its {n_table1_rows} entries
+  {default_table1_holds} hold, {default_table1_partly} partly, {default_table1_differs} differ. Under
+  the paper-consistent reading ({paper_consistent_reading}, the reading closest to the paper's
+  rotation rows) {consistent_table1_holds} hold, {consistent_table1_partly} partly,
+  {consistent_table1_differs} differ. The paper's mean rotation errors are below the face-sized noise
+  floor on {n_below_noise_floor} of {n_floor_claims} axes: no estimator reaches them on a face-sized
+  model with the paper's noise, so the paper's model was larger or its noise lower.
+* **WCME against the truly rigid vertices** on the synthetic test: {oracle_ratio_verdict} by
+  default; across the readings: {oracle_ratio_range}.
+* **Fig. 2, decided on paired trials with ties ignored:** {fig2_iteration_verdict} with the loop's
+  iteration on the x axis, {fig2_offset_verdict} with the outliers' offset on it.
+* **Stability over seeds:** of the {n_generated} claims on generated data, {n_stable} get the same
+  verdict for every seed measured, {n_unstable} do not ({unstable_claims}), and {n_one_seed} were
+  measured on one seed only. The {n_real} claims on the real capture have one recording each.
+* Every number is in `figures/claims.csv` and `figures/claims.md`, with the rule behind each verdict.
+""")
 
 # %%
 # NBVAL_IGNORE_OUTPUT

@@ -344,7 +344,7 @@ measurements.record(
     offset_paired_order=linefit.paired_order(pooled),
     offset_orders={f"{k:g}": v for k, v in offset_orders.items()},
     offset_min_sigma=min(OFFSETS), offset_max_sigma=max(OFFSETS),
-    n_trials=N_TRIALS, n_blocks=N_BLOCKS, n_outliers=N_OUTLIERS, n_points=N_POINTS,
+    n_trials=N_TRIALS, n_blocks=N_BLOCKS, trials_per_block=N_TRIALS // N_BLOCKS, n_outliers=N_OUTLIERS, n_points=N_POINTS,
     lowest_error_min=float(summary["lowest"].min()),
 );
 
@@ -358,7 +358,7 @@ measurements.findings("fig02_line_fitting", """
   {best_power}), but many paired trials tie: cos² and cos end on the same line in
   {end_tied_share_cos2_cos1:.0%} of the trials, cos² and cos⁸ in {end_tied_share_cos2_cos8:.0%}.
   Ignoring ties, the paired order is {end_paired_order}, and cos²'s lowest win share against any
-  other power is {end_worst_win_share:.2f} (per block of 100 trials:
+  other power is {end_worst_win_share:.2f} (per block of {trials_per_block} trials:
   {end_worst_win_share_per_block[0]:.2f}, {end_worst_win_share_per_block[1]:.2f},
   {end_worst_win_share_per_block[2]:.2f}, {end_worst_win_share_per_block[3]:.2f}).
 * Read with the **outliers' offset on the x axis** ({offset_min_sigma:g}-{offset_max_sigma:g} σ, one

@@ -146,24 +146,36 @@ measurements.record(
     wcme_mean_error_rot_y_deg=errors.iloc[:, 1].mean(),
     wcme_mean_error_rot_z_deg=errors.iloc[:, 2].mean(),
     wcme_max_error_deg=errors.iloc[:, :3].to_numpy().max(),
+    flexible_percent=100 * float(flexible.mean()),
+    max_applied_translation_mm=float(np.abs(sequence.translation).max() * 1e3),
+    **{f"wcme_{phase}_error_rot_{axis}_deg": part.iloc[:, i].mean()
+       for phase, part in (("rest", errors[at_rest]), ("deformed", errors[~at_rest]))
+       for i, axis in enumerate("xyz")},
+    peak_deformation_mm=float(sequence.amplitude.max() * 1e3),
 );
 
 # %% [markdown]
 # ## What we found
-#
-# * The generator gives the paper's counts exactly: 651 vertices, 1200
-#   triangles, 336 flexible (51.6 %), rotation within ±10° and translation
-#   within ±10 mm, sine-shaped and phase-shifted (Fig. 3a, 3b).
-# * As in the paper's Fig. 3b, the WCME rotation lies on the applied one on
-#   all three axes at the plot's scale: mean absolute errors of 0.25°
-#   (x), 0.062° (y) and 0.034° (z) on a ±10° motion, the largest 1.45°.
-# * Unlike what Fig. 3b lets one see, the error is not uniform: at rest it is
-#   0.03–0.06° on every axis; in the deformation periods it grows to 0.45°
-#   about x (the axis the chin deformation tilts the face about), while y and
-#   z stay below 0.07°. The peaks (over 1°) sit where the deformation starts
-#   and ends, at amplitudes of a few millimetres, not at the 20 mm peak. Why,
-#   and how this compares to a fit on the truly rigid vertices and to the
-#   paper's Table 1, is in `table1_synthetic_errors`.
+
+# %%
+measurements.findings("fig03_synthetic_motion", """
+* The generator gives the paper's counts exactly: {n_vertices} vertices, {n_triangles} triangles,
+  {n_flexible} flexible ({flexible_percent:.1f} %), rotation within ±{max_applied_rotation_deg:.0f}°
+  and translation within ±{max_applied_translation_mm:.0f} mm, sine-shaped and phase-shifted
+  (Fig. 3a, 3b).
+* As in the paper's Fig. 3b, the WCME rotation lies on the applied one on all three axes at the
+  plot's scale: mean absolute errors of {wcme_mean_error_rot_x_deg:.2g}° (x),
+  {wcme_mean_error_rot_y_deg:.2g}° (y) and {wcme_mean_error_rot_z_deg:.2g}° (z), the largest
+  {wcme_max_error_deg:.2f}°.
+* Unlike what Fig. 3b lets one see, the error is not uniform: at rest it is
+  {wcme_rest_error_rot_x_deg:.2g} / {wcme_rest_error_rot_y_deg:.2g} / {wcme_rest_error_rot_z_deg:.2g}°
+  (x / y / z); in the deformation periods {wcme_deformed_error_rot_x_deg:.2g} /
+  {wcme_deformed_error_rot_y_deg:.2g} / {wcme_deformed_error_rot_z_deg:.2g}°, largest about x (the axis
+  the chin deformation, mostly out of the model's plane, tilts the face about). The peaks sit where
+  the deformation starts and ends, at amplitudes of a few millimetres, not at the
+  {peak_deformation_mm:.0f} mm peak. Why, and how this depends on the direction of the deformation
+  and the model's size, is in `table1_synthetic_errors`.
+""")
 
 # %%
 # NBVAL_IGNORE_OUTPUT

@@ -111,6 +111,43 @@ print(bands.round(1).to_string())
 for amplitude, (_, counts) in counts_by_amplitude.items():
     print(f"peak {amplitude * 1e3:g} mm: fewest vertices used {counts.min()} (truly rigid: {rigid_count})")
 
+# %% [markdown]
+# ## The two claims over seeds and readings
+#
+# Both claims again on 3 noise draws of the default sequence, and under
+# other readings of section 2.2 (model width 0.2 or 1 m, handle offsets out
+# of the plane, φ = 0°, the default 29.9°, or in it, 90°; 20 mm peak, first
+# noise draw): the mean count while deformed over the count at rest, and the
+# fewest used over the truly rigid count.
+
+# %%
+READING_SEEDS = 3
+READING_WIDTHS = (0.2, 1.0)
+READING_DIRECTIONS = (0.0, synthetic.DEFAULT_OFFSET_DIRECTION_DEG, 90.0)
+
+
+def count_ratios(variant):
+    counts = synthetic.run_methods(variant, ("wcme",))["wcme"].n_rigid
+    rest = ~variant.deformed
+    return (float(counts[~rest].mean() / counts[rest].mean()),
+            float(counts.min() / variant.rigid_mask.sum()))
+
+
+seed_ratios = [count_ratios(synthetic.make_sequence(np.random.default_rng([RANDOM_SEED, k])))
+               for k in range(READING_SEEDS)]
+reading_ratios = {
+    synthetic.reading_label(width, direction, 20): count_ratios(synthetic.make_sequence(
+        np.random.default_rng([RANDOM_SEED, 0]), width=width, height=1.5 * width,
+        offset_direction_deg=direction))
+    for width in READING_WIDTHS for direction in READING_DIRECTIONS}
+
+# %%
+# NBVAL_CHECK_OUTPUT
+for k, (fewer, floor) in enumerate(seed_ratios):
+    print(f"seed {k}: deformed / rest {fewer:.3f}, fewest / rigid {floor:.3f}")
+for label, (fewer, floor) in reading_ratios.items():
+    print(f"{label}: deformed / rest {fewer:.3f}, fewest / rigid {floor:.3f}")
+
 # %%
 measurements.record(
     "fig04_vertex_counts",
@@ -121,28 +158,37 @@ measurements.record(
     n_vertices=len(sequence.flexible),
     **{f"min_vertices_used_peak_{amplitude * 1e3:g}mm": int(counts.min())
        for amplitude, (_, counts) in counts_by_amplitude.items()},
+    deformed_over_rest_per_seed=[fewer for fewer, _ in seed_ratios],
+    fewest_over_rigid_per_seed=[floor for _, floor in seed_ratios],
+    deformed_over_rest_by_reading={label: fewer for label, (fewer, _) in reading_ratios.items()},
+    fewest_over_rigid_by_reading={label: floor for label, (_, floor) in reading_ratios.items()},
+    fewest_over_rigid_lowest_reading=min(floor for _, floor in reading_ratios.values()),
+    deformed_over_rest_highest_reading=max(fewer for fewer, _ in reading_ratios.values()),
+    min_used_amplitude_mm=float(sequence.amplitude[np.argmin(used)] * 1e3),
+    floor_hits=int(result.floor_hit.sum()),
+    n_readings=len(reading_ratios),
+    n_seeds=READING_SEEDS,
 );
 
 # %% [markdown]
 # ## What we found
-#
-# * **The paper's Fig. 4 holds on our sequence.** At rest WCME uses 636 of
-#   651 vertices on average (the cut at twice the mean residual drops the
-#   noise's tail, about 2 %, so never quite all); while deforming it uses
-#   483 on average, and the fewest, 365 (at 17 mm), stays above the 315
-#   truly rigid vertices. The floor on the rigid set was never hit.
-# * The count follows the amplitude with a sharp step: up to 5 mm WCME still
-#   uses about 635 vertices, although in the 2–5 mm band 67 of them are
-#   flexible vertices displaced by 5 σ or more (the deformation is absorbed
-#   by the first fit and not separated); between 5 and 10 mm the count
-#   drops, and at 15–20 mm it is 375: 309 truly rigid, 21 flexible ones
-#   displaced by less than 1 σ, 40 by 1–5 σ and 5 by more.
-# * The gap to the rigid count is those flexible vertices with offsets of a
-#   few noise levels; the Table 1 notebook shows that they are what biases
-#   WCME. With an 80 mm peak more of them move further and the fewest comes
-#   to 320, five above the rigid count; with a 5 mm peak it stays at 617. So
-#   "never down to the rigid count" is what a smooth deformation and the
-#   noise give, not a property of the method.
+
+# %%
+measurements.findings("fig04_vertex_counts", """
+* **The paper's Fig. 4 holds on our sequence.** At rest WCME uses {mean_used_at_rest:.0f} of
+  {n_vertices} vertices on average (the cut at twice the mean residual drops the noise's tail, so
+  never quite all); while deforming it uses {mean_used_deformed:.0f} on average, and the fewest,
+  {min_vertices_used} (at {min_used_amplitude_mm:.0f} mm), stays above the {rigid_vertex_count}
+  truly rigid vertices. Frames that hit the floor on the rigid set: {floor_hits}.
+* **Over seeds and readings** ({n_seeds} noise draws; {n_readings} readings of model size and
+  offset direction): the deformed / rest ratio is at most {deformed_over_rest_highest_reading:.2f}
+  and the fewest / rigid ratio at least {fewest_over_rigid_lowest_reading:.2f}.
+* The gap to the rigid count is flexible vertices with offsets of a few noise levels; the Table 1
+  notebook shows that they are what biases WCME. With a larger peak more of them move further
+  (fewest {min_vertices_used_peak_80mm} at the largest peak, {min_vertices_used_peak_5mm} at the
+  smallest), so "never down to the rigid count" is what a smooth deformation and the noise give, not
+  a property of the method.
+""")
 
 # %%
 # NBVAL_IGNORE_OUTPUT

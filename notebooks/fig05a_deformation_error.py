@@ -210,39 +210,51 @@ measurements.record(
     predefined_pose_error_no_brow_deg=sweep["0 mm"]["all frames [deg]"],
     n_frames=sequence.n_frames, n_vertices=face.n_vertices, fps=sequence.fps,
     noise_m=NOISE, model_pause_residual_m=PAUSE_RESIDUAL,
+
+    wcme_max_distance_mm=table.loc["max distance, all frames [mm]", "WCME"],
+    predefined_max_distance_mm=table.loc["max distance, all frames [mm]", "forehead points"],
+    true_max_distance_mm=table.loc["max distance, all frames [mm]", "truth, no noise"],
+    wcme_max_pose_error_deg=table.loc["rotation error, max [deg]", "WCME"],
+    predefined_max_pose_error_deg=table.loc["rotation error, max [deg]", "forehead points"],
+    noise_mm=NOISE * 1e3, model_pause_residual_mm=PAUSE_RESIDUAL * 1e3, paper_pause_residual_mm=0.5,
+    noise_only_over_noise=table.loc["mean distance, before speaking [mm]", "WCME"] / (NOISE * 1e3),
+    brow_raise_largest_mm=max(BROW_RAISES) * 1e3,
+    predefined_pose_error_largest_brow_deg=sweep[f"{max(BROW_RAISES) * 1e3:g} mm"]["all frames [deg]"],
+    predefined_pose_error_speaking_largest_brow_deg=sweep[f"{max(BROW_RAISES) * 1e3:g} mm"]["speaking [deg]"],
 );
 
 # %% [markdown]
 # ## What we found
-#
-# * **The distance curves of Fig. 5a look alike for both methods, as in the
-#   paper.** Mean over frames of the per-frame mean vertex distance:
-#   0.959 mm after WCME, 1.00 mm after the forehead fit (the true,
-#   noise-free deformation: 0.647 mm); mean of the per-frame maximum:
-#   4.70 mm and 4.89 mm (truth 4.22 mm). WCME is slightly lower throughout.
-# * **Pauses.** Between the words the mean distance is 0.824 mm (WCME) and
-#   0.854 mm (forehead), where the model's rest posture is 0.50 mm off
-#   neutral. The noise alone reads 0.451 mm on the neutral frames before the
-#   first word (2.26 × 0.2 mm), and adds to the rest posture. The paper's
-#   "about 0.5 mm" is a measurement that includes its own noise, so the two
-#   numbers are not directly comparable: with 0.2 mm noise, a perfectly
-#   neutral pause would already read 0.45 mm here.
-# * **Head pose (beyond the paper; the truth is known only here).** The
-#   similar distance curves hide a difference in pose. WCME's rotation
-#   error is 0.049° on average (largest 0.122°), the forehead fit's 0.077°
-#   (largest 0.304°). While a word is spoken the difference is threefold,
-#   0.040° against 0.132°, because the 1 mm brow raise carries up into the
-#   lower forehead and tilts the forehead fit. The brow sweep shows it: the
-#   forehead fit's mean error is 0.050°, 0.063°, 0.077° and 0.107° for brow
-#   raises of 0, 0.5, 1 and 2 mm (0.051° to 0.219° while speaking). This is
-#   the paper's point that forehead points are a compromise.
-# * **Where WCME is worse.** In the pauses WCME's error (0.057°) is above
-#   the forehead fit's (0.049°). The rest posture moves the lower face by
-#   a little less than twice the mean residual, so part of it stays in
-#   WCME's rigid set and biases the fit (see `fig05b_vertices_used`). WCME
-#   wins overall because it wins while the face moves.
-# * These numbers belong to our generated model (noise level, articulators,
-#   rest posture) and are not a reproduction of the paper's capture.
+
+# %%
+measurements.findings("fig05a_deformation_error", """
+* **The distance curves of Fig. 5a look alike for both methods, as in the paper.** Mean over frames
+  of the per-frame mean vertex distance: {wcme_mean_distance_mm:.3g} mm after WCME,
+  {predefined_mean_distance_mm:.3g} mm after the forehead fit (the true, noise-free deformation:
+  {true_mean_distance_mm:.3g} mm); mean of the per-frame maximum: {wcme_max_distance_mm:.3g} mm and
+  {predefined_max_distance_mm:.3g} mm (truth {true_max_distance_mm:.3g} mm).
+* **Pauses.** Between the words the mean distance is {pause_residual_mm:.3g} mm (WCME) and
+  {predefined_pause_residual_mm:.3g} mm (forehead), where the model's rest posture is
+  {model_pause_residual_mm:.2g} mm off neutral. The noise alone reads {noise_only_mean_distance_mm:.3g}
+  mm on the neutral frames before the first word ({noise_only_over_noise:.3g} × {noise_mm:g} mm) and
+  adds to the rest posture. The paper's "about {paper_pause_residual_mm:g} mm" is a measurement that
+  includes its own noise, so the two numbers are not directly comparable.
+* **Head pose (beyond the paper; the truth is known only here).** WCME's rotation error is
+  {wcme_pose_error_deg:.2g}° on average (largest {wcme_max_pose_error_deg:.3g}°), the forehead fit's
+  {predefined_pose_error_deg:.2g}° (largest {predefined_max_pose_error_deg:.3g}°); while a word is
+  spoken {wcme_pose_error_speaking_deg:.2g}° against {predefined_pose_error_speaking_deg:.3g}°, because
+  the brow raise carries up into the lower forehead and tilts the forehead fit. Without a brow raise
+  the forehead fit's mean error is {predefined_pose_error_no_brow_deg:.2g}°, with a
+  {brow_raise_largest_mm:g} mm raise {predefined_pose_error_largest_brow_deg:.3g}°
+  ({predefined_pose_error_speaking_largest_brow_deg:.3g}° while speaking): the paper's point that
+  forehead points are a compromise.
+* **Where WCME is worse.** In the pauses WCME's error ({wcme_pose_error_pauses_deg:.2g}°) is above
+  the forehead fit's ({predefined_pose_error_pauses_deg:.2g}°): the rest posture moves the lower face
+  by a little less than twice the mean residual, so part of it stays in WCME's rigid set (see
+  `fig05b_vertices_used`). WCME wins overall because it wins while the face moves.
+* These numbers belong to our generated model (noise level, articulators, rest posture), not to the
+  paper's capture.
+""")
 
 # %%
 # NBVAL_IGNORE_OUTPUT

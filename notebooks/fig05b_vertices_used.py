@@ -141,33 +141,43 @@ measurements.record(
     min_used_forehead_fraction=(rigid_at_fewest & face.mask("forehead")).sum() / rigid_at_fewest.sum(),
     frames_using_all_vertices=int((used[1:] == face.n_vertices).sum()),
     n_frames=sequence.n_frames, fps=sequence.fps,
+
+    used_before_speaking_share=used[lead_in].mean() / face.n_vertices,
+    used_in_pauses_max=int(used[pauses].max()),
+    min_used_frame=fewest,
+    min_used_word=str(sequence.word_at(fewest)),
+    **{f"min_used_{name}": int((mask & rigid_at_fewest).sum()) for name, mask in face.regions.items()},
+    **{f"region_size_{name}": int(mask.sum()) for name, mask in face.regions.items()},
+    **{f"pause_share_used_{name}": float(result.rigid[pauses][:, mask].mean())
+       for name, mask in face.regions.items()},
 );
 
 # %% [markdown]
 # ## What we found
-#
-# * **Most vertices in the silence, fewest at the peaks, as in the paper.**
-#   On the neutral lead-in WCME uses 889.6 of 909 vertices on average
-#   (97.9 %: the cut at twice the mean residual drops the tail of the
-#   noise). In the pauses between the words it uses 731.7 (at most 756),
-#   at the peaks 658.4, and 627 at the fewest (frame 358, in "three").
-# * **Never every vertex.** No frame after frame 0 uses all 909 vertices;
-#   the paper saw that sometimes in silent periods. Two things prevent it
-#   here. With 0.2 mm of noise, a few vertices always exceed twice the mean
-#   residual. And after the first word the face rests 0.5 mm (mean) off the
-#   reference, mostly as a slightly open jaw, so chin and lips stay out in
-#   the pauses (chin used in 0 % of the pause frames, lips in 28 %).
-# * **Where the fewest lie.** At the minimum WCME keeps 270 of 276 forehead,
-#   74 of 80 brow, all 41 eye and 51 of 54 nose vertices, 191 of 329 cheek
-#   vertices, and no lip or chin vertex. That puts 61.4 % on the upper face
-#   (forehead, brows, eyes) and 43.1 % on the forehead alone. The paper
-#   places its minimum set on the forehead. Ours also keeps the nose and
-#   the upper cheeks, because the generated articulation leaves them still.
-#   A real face, whose cheeks rise when it speaks, would shift the share
-#   towards the forehead.
-# * WCME's set follows the articulation without being told the regions: the
-#   bottom-right panel is close to a map of where the model does not move
-#   (compare `fig06_deformation_map`).
+
+# %%
+measurements.findings("fig05b_vertices_used", """
+* **Most vertices in the silence, fewest at the peaks, as in the paper.** On the neutral lead-in
+  WCME uses {used_before_speaking_mean:.1f} of {n_vertices} vertices on average
+  ({used_before_speaking_share:.1%}: the cut at twice the mean residual drops the tail of the noise).
+  In the pauses between the words it uses {used_in_pauses_mean:.1f} (at most {used_in_pauses_max}), at
+  the peaks {used_at_peaks_mean:.1f}, and {min_used} at the fewest (frame {min_used_frame}, in
+  "{min_used_word}").
+* **Never every vertex.** Frames after the first that use all {n_vertices} vertices:
+  {frames_using_all_vertices}; the paper saw that sometimes in silent periods. With the noise, a few
+  vertices always exceed twice the mean residual, and after the first word the face rests slightly
+  off the reference, mostly as a slightly open jaw, so chin and lips stay out in the pauses (chin used
+  in {pause_share_used_chin:.0%} of the pause frames, lips in {pause_share_used_lips:.0%}).
+* **Where the fewest lie.** At the minimum WCME keeps {min_used_forehead} of {region_size_forehead}
+  forehead, {min_used_brows} of {region_size_brows} brow, {min_used_eyes} of {region_size_eyes} eye and
+  {min_used_nose} of {region_size_nose} nose vertices, {min_used_cheeks} of {region_size_cheeks} cheek
+  vertices, {min_used_lips} lip and {min_used_chin} chin vertices: {min_used_upper_face_fraction:.1%}
+  on the upper face (forehead, brows, eyes) and {min_used_forehead_fraction:.1%} on the forehead
+  alone. The paper places its minimum set on the forehead; ours also keeps the nose and the upper
+  cheeks, because the generated articulation leaves them still.
+* WCME's set follows the articulation without being told the regions: the bottom-right panel is close
+  to a map of where the model does not move (compare `fig06_deformation_map`).
+""")
 
 # %%
 # NBVAL_IGNORE_OUTPUT

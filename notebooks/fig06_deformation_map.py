@@ -130,32 +130,45 @@ measurements.record(
     true_mouth_level=true_level[mouth].mean(),
     statistic=STATISTIC,
     n_frames=sequence.n_frames, fps=sequence.fps,
+
+    lips_level=level[face.mask("lips")].mean(),
+    lips_max_level=level[face.mask("lips")].max(),
+    cheeks_max_level=level[face.mask("cheeks")].max(),
+    nose_level=level[face.mask("nose")].mean(),
+    true_eyes_level=true_level[face.mask("eyes")].mean(),
+    true_nose_level=true_level[face.mask("nose")].mean(),
+    eyes_mean_distance_mm=float(regions.loc["eyes", "mean distance [mm]"]),
+    noise_mm=float(sequence.noise * 1e3),
+    **{f"forehead_level_{statistic}": float(statistics.loc["forehead", statistic])
+       for statistic in statistics.columns},
+    **{f"eyes_level_{statistic}": float(statistics.loc["eyes", statistic])
+       for statistic in statistics.columns},
 );
 
 # %% [markdown]
 # ## What we found
-#
-# * **The map shows where the model speaks.** The chin is red (mean
-#   normalised level 0.833) and so is the lower lip (lips: mean 0.580, the
-#   maximum 1.0 on the lower lip). The cheeks are mixed (mean 0.181, up to
-#   0.901 near the jaw line), and the rest of the face is blue. The jaw
-#   drives our generated deformation, so the red area is narrower than the
-#   paper's "wide area around the mouth and the cheeks". That comes from the
-#   generated articulators, not from the method.
-# * **"Even the forehead deforms": reproduced, but mostly noise.** The
-#   forehead's mean level is 0.107 (at most 0.195), which is the
-#   light-blue forehead in the left panel. The eyes (0.105) and the nose
-#   (0.105) come out the same, yet the model barely moves them (true levels
-#   0.003 and 0.014): their level is the floor set by the 0.2 mm noise (a
-#   mean distance of 0.46 mm). The
-#   true forehead level is 0.010 (at most 0.042; right panel). So a map of
-#   the mean distance cannot tell slight forehead motion from noise, and the
-#   paper's remark needs a noise estimate before it proves forehead motion.
-#   That the forehead does move a little, and that this matters, is shown
-#   by the pose error in `fig05a_deformation_error`.
-# * Summing the frames by RMS or by maximum gives the same picture (forehead
-#   0.104 and 0.082, eyes 0.102 and 0.081). The per-region table is in
-#   `figures/fig06_deformation_map.csv`.
+
+# %%
+measurements.findings("fig06_deformation_map", """
+* **The map shows where the model speaks.** The chin is red (mean normalised level
+  {chin_level:.3g}) and so is the lower lip (lips: mean {lips_level:.3g}, at most
+  {lips_max_level:.3g}). The cheeks are mixed (mean {cheeks_level:.3g}, up to {cheeks_max_level:.3g}
+  near the jaw line), and the rest of the face is blue. The jaw drives our generated deformation, so
+  the red area is narrower than the paper's "wide area around the mouth and the cheeks": that comes
+  from the generated articulators, not from the method.
+* **"Even the forehead deforms": reproduced, but mostly noise.** The forehead's mean level is
+  {forehead_level:.3g} (at most {max_forehead_level:.3g}). The eyes ({eyes_level:.3g}) and the nose
+  ({nose_level:.3g}) come out the same, yet the model barely moves them (true levels
+  {true_eyes_level:.2g} and {true_nose_level:.2g}): their level is the floor set by the
+  {noise_mm:g} mm noise (a mean distance of {eyes_mean_distance_mm:.2g} mm). The true forehead level
+  is {true_forehead_level:.2g} (at most {true_max_forehead_level:.2g}). So a map of the mean distance
+  cannot tell slight forehead motion from noise; the paper's remark needs a noise estimate before it
+  proves forehead motion. That the forehead does move a little, and that this matters, is shown by
+  the pose error in `fig05a_deformation_error`.
+* Summing the frames by RMS or by maximum gives the same picture (forehead {forehead_level_rms:.3g}
+  and {forehead_level_max:.3g}, eyes {eyes_level_rms:.3g} and {eyes_level_max:.3g}). The per-region
+  table is in `figures/fig06_deformation_map.csv`.
+""")
 
 # %%
 # NBVAL_IGNORE_OUTPUT

@@ -211,36 +211,51 @@ measurements.record(
     n_frames=sequence.n_frames, fps=sequence.fps, noise_m=NOISE,
     **{f"noise_{level * 1e3:g}mm_error_k8_mm".replace(".", "p"): sensitivity_curves[level][8] * 1e3
        for level in NOISE_LEVELS},
+
+    **{f"paper_error_k{k}_mm": v for k, v in PAPER_ERRORS_MM.items()},
+    paper_first_k_below=8, threshold_mm=THRESHOLD * 1e3, k_shown=list(SHOWN_KS), k_reference=0,
+    noise_levels_low_mm=min(NOISE_LEVELS) * 1e3, noise_levels_high_mm=max(NOISE_LEVELS) * 1e3,
+    shown_word=str(sequence.word_at(shown_frame)),
+    **{f"shown_frame_error_k{k}_mm": float(np.linalg.norm(
+        measured[shown_frame] - bases[CENTRE].reconstruct(k)[shown_frame], axis=1).mean() * 1e3)
+       for k in SHOWN_KS},
+    energy_first_5_shapes=float(bases[CENTRE].explained_variance_ratio[:5].sum()),
+    k3_over_floor=errors[CENTRE][3] / noise_floor,
+    floor_over_sigma=float(np.sqrt(8 / np.pi)),
+    paper_k8_implied_noise_mm=PAPER_ERRORS_MM[8] / np.sqrt(8 / np.pi),
 );
 
 # %% [markdown]
 # ## What we found
-#
-# * **Ours beside the paper's numbers** (mean reconstruction error per
-#   vertex over the whole sequence, not centred). k = 1: 0.450 mm,
-#   k = 2: 0.359 mm, **k = 3: 0.327 mm (paper 0.42 mm)**, **k = 8:
-#   0.317 mm (paper 0.26 mm)**. The face rebuilt at frame 653 ("five")
-#   errs by 0.68, 0.67, 0.34 and 0.32 mm with 1, 2, 3 and 8 eigenvectors.
-# * **Our curve falls faster and then stays higher.** It falls faster
-#   because the generated deformation comes from five articulators: the
-#   first five shapes carry 95.2 % of the energy, and from k = 3 on we are
-#   within 3 % of the floor. It then stays at the noise floor,
-#   σ·√(8/π) = 0.319 mm, which is above 0.3 mm, so the paper's "below
-#   0.3 mm from k = 8 on" does not hold here. The curve first drops below
-#   0.3 mm at k = 51. That number counts shapes that fit noise, not
-#   deformation: it falls to 32 when we keep every second frame.
-# * **What the paper's numbers suggest.** At 0.1 mm of noise our error at
-#   k = 8 is 0.156 mm, at 0.3 mm it is 0.467 mm, and the floor is always
-#   1.6 σ. If the paper's noise were isotropic and Gaussian, its 0.26 mm at
-#   k = 8 would put the noise at about 0.16 mm per axis or less. Its slower
-#   fall from 0.42 mm (k = 3) to 0.26 mm (k = 8) suggests a real face with
-#   more independent modes of deformation than our five articulators. Both
-#   are readings of their numbers, not something we can check.
-# * **Centring.** We do not centre, so a k-shape reconstruction holds
-#   exactly k shapes and k = 0 is the reference face. Centring only helps
-#   at k ≤ 2, where its mean shape acts as an extra one (0.427 mm at k = 1,
-#   0.328 mm at k = 2). From k = 3 on the two agree (0.323 and 0.317 mm),
-#   and both first drop below 0.3 mm at k = 51.
+
+# %%
+measurements.findings("fig07_eigen_reconstruction", """
+* **Ours beside the paper's numbers** (mean reconstruction error per vertex over the whole sequence,
+  not centred): k = {k_shown[0]}: {error_k1_mm:.3f} mm, k = {k_shown[1]}: {error_k2_mm:.3f} mm, **k = {k_shown[2]}: {error_k3_mm:.3f} mm
+  (paper {paper_error_k3_mm:g} mm)**, **k = {k_shown[3]}: {error_k8_mm:.3f} mm (paper {paper_error_k8_mm:g} mm)**.
+  The face rebuilt at frame {shown_frame} ("{shown_word}") errs by {shown_frame_error_k1_mm:.2f},
+  {shown_frame_error_k2_mm:.2f}, {shown_frame_error_k3_mm:.2f} and {shown_frame_error_k8_mm:.2f} mm
+  with {k_shown[0]}, {k_shown[1]}, {k_shown[2]} and {k_shown[3]} eigenvectors.
+* **Our curve falls faster and then stays higher.** The generated deformation comes from five
+  articulators: the first five shapes carry {energy_first_5_shapes:.1%} of the energy, and at k = {k_shown[2]}
+  the error is {k3_over_floor:.3f} times the noise floor (the mean length of a noise vector, {floor_over_sigma:.3f} σ = {noise_floor_mm:.3f} mm), which is
+  above {threshold_mm:g} mm, so the paper's "below {threshold_mm:g} mm from k = {paper_first_k_below}
+  on" does not hold here. The curve first drops below {threshold_mm:g} mm at
+  k = {first_k_below_0p3mm}; that counts shapes that fit noise, not deformation: it falls to
+  {first_k_below_0p3mm_half_frames} when we keep every second frame.
+* **What the paper's numbers suggest.** At {noise_levels_low_mm:g} mm of noise our error at k = {k_shown[3]} is
+  {noise_0p1mm_error_k8_mm:.3f} mm, at {noise_levels_high_mm:g} mm it is {noise_0p3mm_error_k8_mm:.3f} mm,
+  and the floor is always {floor_over_sigma:.2f} σ. If the paper's noise were isotropic and Gaussian,
+  its {paper_error_k8_mm:g} mm at k = {k_shown[3]} would put the noise at about {paper_k8_implied_noise_mm:.2f} mm
+  per axis or less. Its slower fall from k = {k_shown[2]} to k = {k_shown[3]} suggests a real face with more independent
+  modes of deformation than our five articulators. Both are readings of its numbers, not something we
+  can check.
+* **Centring.** We do not centre, so a k-shape reconstruction holds exactly k shapes and k = {k_reference} is the
+  reference face. Centring only helps at small k, where its mean shape acts as an extra one
+  ({centred_error_k1_mm:.3f} mm at k = {k_shown[0]}, {centred_error_k2_mm:.3f} mm at k = {k_shown[1]}); at k = {k_shown[2]} the two are
+  {centred_error_k3_mm:.3f} and {error_k3_mm:.3f} mm, and centred the curve first drops below
+  {threshold_mm:g} mm at k = {centred_first_k_below_0p3mm}.
+""")
 
 # %%
 # NBVAL_IGNORE_OUTPUT

@@ -384,6 +384,10 @@ for clip in CLIPS:
     })
 headline["jitter_cutoff_hz"] = JITTER_CUTOFF_HZ
 headline["collapse_threshold_deg"] = COLLAPSE_DEGREES
+headline["low_min_rigid"] = LOW_MIN_RIGID
+headline["percentile"] = 95  # the "p95 angle" column of the summary
+headline["threshold_mm"] = 0.3
+headline.update(paper_error_k3_mm=0.42, paper_error_k8_mm=0.26, paper_first_k_below=8)
 for key, value in headline.items():
     print(f"{key:48s} {value:.4g}" if isinstance(value, float) else f"{key:48s} {value}")
 
@@ -393,59 +397,52 @@ print(relative(saved))
 
 # %% [markdown]
 # ## What we found
-#
-# * **The clips read correctly**: 1590, 1499 and 902 frames of 41 markers at
-#   60 Hz (Maya's *film* time unit, 24 per second, with keys 0.4 apart), no
-#   missing samples, a face 13.4 cm wide.
-# * **WCME agrees with the skull-marker fit to about a degree**: the median
-#   angle between the two rotations is 0.21° (jaw), 1.14° (cheeks) and 0.90°
-#   (eyebrows); the 95th percentile 0.71°, 2.9° and 1.8°; never more than
-#   3.6°. A fit on all markers is about as close in the median (0.90°,
-#   0.97°, 0.76°) but strays up to 6.5° in the jaw clip, where the chin and
-#   mouth move by centimetres (top figure, and the nodding angle in the
-#   jitter figure). With no ground truth the skull fit is a reference, not
-#   the truth: in the eyebrows clip the skull markers themselves deform
-#   (mean level 0.36 of the largest, the forehead markers up to 0.67), and
-#   WCME uses them in only 39 % of the frames against 65 % for the others.
-# * **Markers used**: WCME keeps a median of 24, 14 and 25 of the 41 markers
-#   and drops the ones that move — the chin and mouth in the jaw clip, the
-#   cheeks and mouth in the cheeks clip, the brows and forehead in the
-#   eyebrows clip — as the paper's Fig. 4/5b describe. It never falls below
-#   its floor of 5; the floor stops the loop in 142 (jaw) and 168 (cheeks)
-#   frames and in none of the eyebrows clip.
-# * **The floor is needed, but 3 is already enough here.** The paper's loop
-#   with no floor collapses in 90 (jaw) and 95 (cheeks) frames to two
-#   markers and turns the head by up to 180°; 3 and 12 of its frames never
-#   settle. With the lowest floor `wcme.estimate` allows (3 markers, plus its
-#   check against collinear sets) nothing collapses (max 0.94° and 3.6° from
-#   the skull fit, floor hits 113 and 126), and the poses are within
-#   hundredths of a degree of those with the default floor of 5. So the
-#   collapses come only from one- and two-marker sets: `min_rigid=3` is not
-#   an unguarded loop.
-# * **Mean residual after compensation** (mean over frames and markers):
-#   WCME 2.38 / 4.26 / 1.78 mm against 2.45 / 4.46 / 2.56 mm for the skull
-#   fit — lower in every clip, as in Fig. 5a. A fit on all markers leaves
-#   less in the jaw and cheeks clips (2.26, 3.81 mm), as least squares over
-#   all markers must: a lower residual is not a better head pose.
-# * **Jitter: WCME's head track is the roughest.** Above 5 Hz its RMS is
-#   0.056°, 0.19° and 0.054°, against 0.005°, 0.024° and 0.047° for the
-#   skull fit and 0.004°, 0.019° and 0.026° for all markers. Above 10 Hz the
-#   skull and all-marker tracks hold almost nothing (≤ 0.006°: the marker
-#   data look low-pass filtered already), while WCME keeps 0.035–0.13°:
-#   markers switching in and out of the rigid set from frame to frame make
-#   the pose jump. With a 2 Hz cutoff, real head motion enters and the
-#   ranking is no longer clear (in the eyebrows clip the skull fit is then
-#   the roughest, 0.16° against WCME's 0.12°). The jitter is a fraction of
-#   a degree, but a user who needs a smooth track should filter WCME's pose
-#   or smooth its weights over time.
-# * **Basis shapes** (after WCME): the mean error per marker falls from
-#   2.38 / 4.26 / 1.78 mm (k = 0) to 0.88 / 1.60 / 0.62 mm with 3 shapes and
-#   0.44 / 0.76 / 0.39 mm with 8, and drops below 0.3 mm at k = 16, 28 and
-#   13. The paper's Fig. 7 reaches 0.42 mm with 3 and 0.26 mm with 8 on its
-#   own data; these real exercises need more shapes (marker noise and pose
-#   error are in the deformation too). The skull-compensated deformation
-#   needs about as many. In the jaw clip the first shape (78 % of the
-#   energy) is the jaw opening: the chin and lower lip moving down.
+
+# %%
+measurements.findings("real_animface_markers", """
+* **WCME agrees with the skull-marker fit to about a degree**: the median angle between the two
+  rotations is {jaw_median_angle_to_skull_deg:.2f}° (jaw), {cheeks_median_angle_to_skull_deg:.2f}°
+  (cheeks) and {eyebrows_median_angle_to_skull_deg:.2f}° (eyebrows); the {percentile}th percentile
+  {jaw_p95_angle_to_skull_deg:.2g}°, {cheeks_p95_angle_to_skull_deg:.2g}° and
+  {eyebrows_p95_angle_to_skull_deg:.2g}°. A fit on all markers is about as close in the median
+  ({jaw_median_angle_all_points_to_skull_deg:.2f}°, {cheeks_median_angle_all_points_to_skull_deg:.2f}°,
+  {eyebrows_median_angle_all_points_to_skull_deg:.2f}°) but strays further in the jaw clip, where the
+  chin and mouth move by centimetres. With no ground truth the skull fit is a reference, not the
+  truth: in the eyebrows clip the skull markers themselves deform.
+* **Markers used**: WCME keeps a median of {jaw_median_markers_used:.0f}, {cheeks_median_markers_used:.0f}
+  and {eyebrows_median_markers_used:.0f} markers and drops the ones that move, as the paper's Fig. 4
+  and Fig. 5b describe; the fewest are {jaw_min_markers_used}, {cheeks_min_markers_used} and
+  {eyebrows_min_markers_used}, and the floor on the rigid set stops the loop in {jaw_floor_hits},
+  {cheeks_floor_hits} and {eyebrows_floor_hits} frames.
+* **The floor is needed.** The paper's loop with no floor collapses (more than
+  {collapse_threshold_deg:g}° from the skull fit) in {jaw_collapsed_frames_no_floor} (jaw),
+  {cheeks_collapsed_frames_no_floor} (cheeks) and {eyebrows_collapsed_frames_no_floor} (eyebrows)
+  frames. With the lowest floor `wcme.estimate` allows ({low_min_rigid} markers) it collapses in
+  {jaw_collapsed_frames_min3}, {cheeks_collapsed_frames_min3} and {eyebrows_collapsed_frames_min3};
+  with the default floor in {jaw_collapsed_frames_wcme}, {cheeks_collapsed_frames_wcme} and
+  {eyebrows_collapsed_frames_wcme}. The collapses come from one- and two-marker sets.
+* **Mean residual after compensation**: WCME {jaw_mean_residual_wcme_mm:.2f} /
+  {cheeks_mean_residual_wcme_mm:.2f} / {eyebrows_mean_residual_wcme_mm:.2f} mm against
+  {jaw_mean_residual_skull_mm:.2f} / {cheeks_mean_residual_skull_mm:.2f} /
+  {eyebrows_mean_residual_skull_mm:.2f} mm for the skull fit, as in Fig. 5a; a fit on all markers
+  leaves {jaw_mean_residual_all_points_mm:.2f} / {cheeks_mean_residual_all_points_mm:.2f} /
+  {eyebrows_mean_residual_all_points_mm:.2f} mm, as least squares over all markers must: a lower
+  residual is not a better head pose.
+* **Jitter: WCME's head track is the roughest.** Above {jitter_cutoff_hz:g} Hz its RMS is
+  {jaw_jitter_wcme_deg:.2g}°, {cheeks_jitter_wcme_deg:.2g}° and {eyebrows_jitter_wcme_deg:.2g}°, against
+  {jaw_jitter_skull_deg:.2g}°, {cheeks_jitter_skull_deg:.2g}° and {eyebrows_jitter_skull_deg:.2g}° for
+  the skull fit and {jaw_jitter_all_points_deg:.2g}°, {cheeks_jitter_all_points_deg:.2g}° and
+  {eyebrows_jitter_all_points_deg:.2g}° for all markers: markers switching in and out of the rigid set
+  from frame to frame make the pose jump. A user who needs a smooth track should filter WCME's pose
+  or smooth its weights over time.
+* **Basis shapes** (after WCME): the mean error per marker is {jaw_error_k3_mm:.2f} /
+  {cheeks_error_k3_mm:.2f} / {eyebrows_error_k3_mm:.2f} mm with three shapes and {jaw_error_k8_mm:.2f} /
+  {cheeks_error_k8_mm:.2f} / {eyebrows_error_k8_mm:.2f} mm with eight, and drops below
+  {threshold_mm:g} mm at k = {jaw_first_k_below_0p3mm}, {cheeks_first_k_below_0p3mm} and
+  {eyebrows_first_k_below_0p3mm}. The paper's Fig. 7 reaches {paper_error_k3_mm:g} mm with three and
+  {paper_error_k8_mm:g} mm with eight on its own data; these real exercises need more shapes (marker
+  noise and pose error are in the deformation too).
+""")
 
 # %%
 # NBVAL_IGNORE_OUTPUT

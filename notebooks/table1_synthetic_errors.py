@@ -535,6 +535,9 @@ measurements.record(
                           for c in components},
     paper_below_floor=", ".join(c.replace("_", " ") for c in below_floor) or "none",
     n_paper_below_floor=len(below_floor),
+    noise_mm=sequence.noise * 1e3, n_table_rows=len(components), n_table_entries=len(entries),
+    default_width_m=0.2, default_peak_mm=20.0, phi_out_of_plane=0.0, phi_in_plane=90.0,
+    small_offset_sigma=5.0, sensitivity_frames=SENSITIVITY_FRAMES, large_peak_mm=80.0,
     paper_consistent_holds=int((verdicts.loc["paper-consistent"] == "holds").sum()),
     paper_consistent_partly=int((verdicts.loc["paper-consistent"] == "partly").sum()),
     paper_consistent_differs=int((verdicts.loc["paper-consistent"] == "differs").sum()),
@@ -584,7 +587,7 @@ measurements.record(
 # %%
 measurements.findings("table1_synthetic_errors", """
 * **Below the noise floor at face size.** On the undeformed {model_width_m:g} × {model_height_m:g} m
-  model with 1 mm noise, least squares on all points has mean rotation errors of
+  model with {noise_mm:g} mm noise, least squares on all points has mean rotation errors of
   {noise_floor_mean_rot_x:.3f} / {noise_floor_mean_rot_y:.3f} / {noise_floor_mean_rot_z:.3f}° against
   the paper's {paper_mean_rot_x:.3f} / {paper_mean_rot_y:.3f} / {paper_mean_rot_z:.3f}°: the paper's
   values for {paper_below_floor} are below what any estimator reaches at face size, so the paper's
@@ -593,33 +596,33 @@ measurements.findings("table1_synthetic_errors", """
   rot x {wcme_over_oracle_mean_rot_x:.2f}×, rot y {wcme_over_oracle_mean_rot_y:.2f}×, rot z
   {wcme_over_oracle_mean_rot_z:.2f}×, tran x / y / z {wcme_over_oracle_mean_tran_x:.2f} /
   {wcme_over_oracle_mean_tran_y:.2f} / {wcme_over_oracle_mean_tran_z:.2f}×; within {ratio_limit:g}×
-  on {rows_within_1p3x_oracle_mean} of 6 mean rows and {rows_within_1p3x_oracle_max} of 6 max rows.
+  on {rows_within_1p3x_oracle_mean} of {n_table_rows} mean rows and {rows_within_1p3x_oracle_max} of {n_table_rows} max rows.
   WCME's mean errors are {wcme_mean_rot_x_deg:.3f} / {wcme_mean_rot_y_deg:.3f} /
   {wcme_mean_rot_z_deg:.3f}°.
-* **The direction of the handle offsets decides WCME / oracle on rot x**: at 0.2 m and 20 mm it is
-  {ratio_rot_x_0p2m_phi0:.2g}× with the offsets straight out of the plane (φ = 0°) and
-  {ratio_rot_x_0p2m_phi90:.2g}× in the plane (φ = 90°). The size-free ratio of mean rot x to rot y
+* **The direction of the handle offsets decides WCME / oracle on rot x**: at {default_width_m:g} m and {default_peak_mm:g} mm it is
+  {ratio_rot_x_0p2m_phi0:.2g}× with the offsets straight out of the plane (φ = {phi_out_of_plane:g}°) and
+  {ratio_rot_x_0p2m_phi90:.2g}× in the plane (φ = {phi_in_plane:g}°). The size-free ratio of mean rot x to rot y
   error is {paper_rot_x_over_rot_y:.2f} in the paper, {floor_rot_x_over_rot_y:.2f} on undeformed
   data, {default_rot_x_over_rot_y:.2f} in our default: the paper's own pattern argues against an
   out-of-plane deformation.
 * **Paper-consistent reading** (smallest RMS of log10(ours / paper) over the six rotation entries,
   {n_readings} readings): **{paper_consistent_reading}**, distance {paper_consistent_distance:.3f}.
-  There {paper_consistent_holds} of the paper's 12 entries hold, {paper_consistent_partly} partly,
+  There {paper_consistent_holds} of the paper's {n_table_entries} entries hold, {paper_consistent_partly} partly,
   {paper_consistent_differs} differ (see the verdicts printed above: translation is not used in the
   choice); WCME / oracle on rot x is {paper_consistent_rot_x_ratio:.2f}× and rot x / rot y
   {paper_consistent_rot_x_over_rot_y:.2f}.
 * **Why WCME trails the oracle in the default reading:** while the deformation is a few noise levels
   it is absorbed by the first, all-points fit; once it separates, WCME still keeps flexible vertices
-  displaced by less than about 5 σ (on average {mean_flexible_used_deformed:.0f} flexible of
+  displaced by less than about {small_offset_sigma:g} σ (on average {mean_flexible_used_deformed:.0f} flexible of
   {mean_used_deformed:.0f} used vertices while deformed), and least squares on the rigid vertices
-  plus exactly the flexible ones below 5 σ is as biased ({least_squares_5sigma_deformed_deg:.2f}°
+  plus exactly the flexible ones below {small_offset_sigma:g} σ is as biased ({least_squares_5sigma_deformed_deg:.2f}°
   against WCME's {wcme_deformed_rotation_error_deg:.2f}° in deformed frames; the oracle
   {oracle_deformed_rotation_error_deg:.2f}°). At rest WCME beats the oracle
   ({wcme_rest_rotation_error_deg:.3f}° against {oracle_rest_rotation_error_deg:.3f}°) because it
   keeps the flexible half too.
-* **Sensitivity** (one sequence of 200 frames per variant, all frames): WCME / oracle is
+* **Sensitivity** (one sequence of {sensitivity_frames} frames per variant, all frames): WCME / oracle is
   {wcme_over_oracle_all_frames_default:.2f}× by default, {wcme_over_oracle_all_frames_80mm:.2f}× at
-  80 mm, {wcme_over_oracle_all_frames_gaussian_bump:.2f}× for a local Gaussian bump pinned to the
+  {large_peak_mm:g} mm, {wcme_over_oracle_all_frames_gaussian_bump:.2f}× for a local Gaussian bump pinned to the
   rigid part, {wcme_over_oracle_all_frames_unpinned_bump:.2f}× for a wider unpinned one, and
   {wcme_over_oracle_all_frames_clean_reference:.2f}× with a clean reference. The two Gauss-Newton
   passes of the paper's linearised solver differ from the closed form by at most

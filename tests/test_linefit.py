@@ -162,3 +162,27 @@ def test_ordering_table_has_every_setup():
 def test_bad_input_is_named(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+def test_paired_comparison_reports_ties_and_ignores_them():
+    errors = {1: np.array([1.0, 2.0, 3.0, 5.0]), 2: np.array([1.0, 1.0, 4.0, 5.0 * (1 + 1e-12)])}
+    table = linefit.paired_comparison(errors).set_index(["a", "b"])
+    row = table.loc[(2, 1)]
+    assert (row.wins, row.losses, row.ties) == (1, 1, 2)
+    assert row.tied_share == 0.5 and row.win_share == 0.5
+    assert table.loc[(1, 2)].win_share == 0.5
+    assert linefit.worst_win_share(errors) == 0.5
+    clear = {1: np.arange(10.0) + 1, 2: np.arange(10.0), 4: np.arange(10.0) + 2}
+    assert linefit.worst_win_share(clear) == 1.0
+    assert linefit.paired_order(clear) == "cos^2 < cos < cos^4"
+
+
+def test_offset_reading_scores_one_reweighting_on_paired_samples():
+    table = linefit.offset_reading(np.random.default_rng(4), (5.0, 20.0), n_trials=30)
+    assert set(table.offset_sigma) == {5.0, 20.0} and set(table.power) == set(linefit.POWERS)
+    assert len(table) == 2 * len(linefit.POWERS) * 30
+    by_power = linefit.errors_by_power(table, offset_sigma=20.0)
+    assert all(len(v) == 30 for v in by_power.values())
+    # re-weighting cuts far outliers well below their pull on the all-points fit
+    samples = linefit.make_samples(np.random.default_rng(4), n_trials=30, outlier_offset=(5.0, 5.0))
+    assert np.isfinite(by_power[2]).all() and samples.y.shape == (30, 50)

@@ -212,3 +212,88 @@ def test_offset_profile_shares_sum_to_one(sequence):
     profile = synthetic.offset_profile(sequence)
     assert profile.sum() == pytest.approx(1.0)
     assert isinstance(profile, pd.Series)
+
+
+#: Every deformation model the notebooks use (the pinned thin-plate spline default at several
+#: offset directions and sizes, the pinned local Gaussian bump, the unpinned Gaussian bump).
+DEFORMATION_MODELS = {
+    "thin-plate spline, default": ({}, {}),
+    "thin-plate spline, out of plane": ({}, dict(offset_direction_deg=0.0)),
+    "thin-plate spline, in plane": ({}, dict(offset_direction_deg=90.0)),
+    "thin-plate spline, 1 m model": (dict(width=1.0, height=1.5), {}),
+    "pinned Gaussian bump": ({}, dict(kernel="gaussian", epsilon=60.0, degree=-1)),
+    "unpinned Gaussian bump": ({}, dict(kernel="gaussian", epsilon=20.0, degree=-1, pin_rigid=False)),
+}
+
+
+@pytest.mark.parametrize("name", DEFORMATION_MODELS)
+def test_deformation_fields_do_not_rest_on_round_off(name):
+    model_options, field_options = DEFORMATION_MODELS[name]
+    mesh, flexible = synthetic.make_model(**model_options)
+    field = synthetic.deformation_field(mesh, flexible, **field_options)
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        moved = trimesh.Trimesh(np.asarray(mesh.vertices) + rng.normal(scale=1e-12, size=mesh.vertices.shape),
+                                mesh.faces, process=False)
+        changed = synthetic.deformation_field(moved, flexible, **field_options)
+        assert np.abs(changed - field).max() < 1e-9 * np.abs(field).max(), name
+
+
+def test_an_ill_conditioned_field_is_refused():
+    mesh, flexible = synthetic.make_model()
+    with pytest.raises(ValueError, match="ill-conditioned"):
+        synthetic.deformation_field(mesh, flexible, kernel="gaussian", epsilon=20.0, degree=-1)
+    sites = np.asarray(mesh.vertices)[~flexible]
+    assert synthetic.interpolation_condition(sites, kernel="gaussian", epsilon=20.0, degree=-1) > 1e15
+    assert synthetic.interpolation_condition(sites, kernel="gaussian", epsilon=60.0, degree=-1) < 1e6
+
+
+def test_default_handles_lie_on_one_row_mirrored():
+    mesh, flexible = synthetic.make_model()
+    field = synthetic.deformation_field(mesh, flexible)
+    vertices = np.asarray(mesh.vertices)
+    handles = np.flatnonzero(np.isclose(np.linalg.norm(field, axis=1), 1.0)
+                             & (np.abs(np.abs(vertices[:, 0]) - 0.05) < 1e-9))
+    assert len(handles) == 2
+    assert vertices[handles[0], 1] == vertices[handles[1], 1]
+
+
+def test_offset_direction_runs_from_out_of_plane_to_in_plane():
+    out, inside = synthetic.handle_offset_directions(0.0), synthetic.handle_offset_directions(90.0)
+    np.testing.assert_allclose(out, [[0, 0, 1], [0, 0, 1]], atol=1e-15)
+    np.testing.assert_allclose(inside[:, 2], 0, atol=1e-15)
+    np.testing.assert_allclose(inside, [[-0.6, -0.8, 0], [0.6, -0.8, 0]], atol=1e-15)
+    default = synthetic.handle_offset_directions()
+    legacy = np.array([[-0.3, -0.4, 0.87], [0.3, -0.4, 0.87]])
+    np.testing.assert_allclose(default, legacy / np.linalg.norm(legacy, axis=1, keepdims=True), atol=1e-15)
+    mesh, flexible = synthetic.make_model()
+    with pytest.raises(ValueError, match="not both"):
+        synthetic.deformation_field(mesh, flexible, handle_offsets=legacy, offset_direction_deg=10.0)
+    sequence = synthetic.make_sequence(np.random.default_rng(0), n_frames=100, offset_direction_deg=90.0)
+    assert sequence.params["offset_direction_deg"] == 90.0
+    assert np.abs(sequence.deformation[..., :2]).max() > 0.01
+    assert np.abs(sequence.deformation[..., 2]).max() < 1e-12
+
+
+def test_readings_table_has_the_stated_columns_and_rows():
+    runs = synthetic.readings_runs(3, widths=(0.2, 1.0), directions_deg=(0.0, 90.0), peaks_mm=(20.0,),
+                                   n_seeds=2, frame_step=20, n_frames=100)
+    floor = synthetic.noise_floor_runs(3, n_seeds=2, frame_step=20, n_frames=100)
+    table = synthetic.readings_table(runs, floor, paper_consistent="1 m, φ 90°, 20 mm")
+    assert tuple(table.columns) == synthetic.READINGS_COLUMNS
+    assert table.columns[4:8].tolist() == ["rot_x_mean", "rot_x_max", "rot_y_mean", "rot_y_max"]
+    assert list(table.reading) == ["0.2 m, φ 0°, 20 mm", "0.2 m, φ 90°, 20 mm", "1 m, φ 0°, 20 mm",
+                                   "1 m, φ 90°, 20 mm", "noise floor", "paper-consistent"]
+    assert table.loc[table.reading == "noise floor", "rot_x_mean_ratio"].isna().all()
+    # out of plane, WCME trails the oracle about x far more than in the plane
+    assert table.rot_x_mean_ratio[0] > 2 * table.rot_x_mean_ratio[1]
+    # rotation errors shrink with the model's size
+    assert table.rot_y_mean[2] < table.rot_y_mean[0] / 2
+    distance = synthetic.paper_distance(table)
+    exact = table.iloc[[0]].copy()
+    for entry in ("rot_x_mean", "rot_y_mean", "rot_z_mean", "rot_x_max", "rot_y_max", "rot_z_max"):
+        exact[entry] = synthetic.paper_value(entry)
+    assert synthetic.paper_distance(exact).iloc[0] == pytest.approx(0.0, abs=1e-12)
+    assert (distance > 0).all()
+    with pytest.raises(ValueError, match="not a reading"):
+        synthetic.readings_table(runs, floor, paper_consistent="2 m, φ 0°, 20 mm")

@@ -564,8 +564,10 @@ def default_claims() -> list[Claim]:
             claim=("Fewer vertices are used while the model deforms than at rest "
                    "(mean used while deformed / at rest)"),
             source="Fig. 4", paper="fewer under deformation", notebook="fig04_vertex_counts",
-            keys=("mean_used_deformed", "mean_used_at_rest"),
+            keys=("mean_used_deformed", "mean_used_at_rest", "deformed_over_rest_by_reading",
+                  "deformed_over_rest_per_seed"),
             measure=_ratio("mean_used_deformed", "mean_used_at_rest"), rule=FEWER,
+            readings=_key("deformed_over_rest_by_reading"), per_seed=_key("deformed_over_rest_per_seed"),
             show=lambda v: (f"{format_number(v['mean_used_deformed'] / v['mean_used_at_rest'])} "
                             f"({format_number(v['mean_used_deformed'], 4)} / "
                             f"{format_number(v['mean_used_at_rest'], 4)})")),
@@ -574,8 +576,10 @@ def default_claims() -> list[Claim]:
             claim=("The number of vertices used never falls to the number of truly rigid vertices "
                    "(fewest used / rigid count)"),
             source="Fig. 4", paper="never reached", notebook="fig04_vertex_counts",
-            keys=("min_vertices_used", "rigid_vertex_count"),
+            keys=("min_vertices_used", "rigid_vertex_count", "fewest_over_rigid_by_reading",
+                  "fewest_over_rigid_per_seed"),
             measure=_ratio("min_vertices_used", "rigid_vertex_count"),
+            readings=_key("fewest_over_rigid_by_reading"), per_seed=_key("fewest_over_rigid_per_seed"),
             rule=Threshold("above", 1.0, 0.9, "fewest used / rigid count", strict=True),
             show=lambda v: (f"{format_number(v['min_vertices_used'] / v['rigid_vertex_count'])} "
                             f"({v['min_vertices_used']} / {v['rigid_vertex_count']})")),

@@ -89,3 +89,36 @@ def findings(notebook: str, template: str, folder: Path | None = None):
         raise KeyError(f"{notebook} has not recorded {error.args[0]!r}; recorded: "
                        f"{', '.join(sorted(values))}") from None
     return Markdown(text.strip())
+
+
+#: What a closing text may hold with digits although no number was measured: references to the
+#: paper's figures, tables and sections ("Fig. 5a", "Figs. 5-7", "Table 1", "Sec. 2.1",
+#: "section 2.2"), dimension names ("3-D"), powers written with a caret ("cos^2") and the ledger's
+#: rule names ("R1") and "log10". Superscripts (cos²) are not ASCII digits and need no exception.
+ALLOWED_NUMBER_PATTERNS = (
+    r"\b(?:Figs?|Tables?|Secs?|[Ss]ections?)\.?\s*\d+[a-z]?(?:\.\d+)*"
+    r"(?:\s*(?:[-–,]|and)\s*\d+[a-z]?(?:\.\d+)*)*",
+    r"\b\d-D\b",
+    r"\^\d+",
+    r"\bR\d+\b",
+    r"\blog10\b",
+)
+
+
+def hand_typed_numbers(template: str) -> list[str]:
+    """The numbers a closing-text template types by hand instead of taking from a format field.
+
+    The rule: remove every format field (``{key:.3g}``), every inline code
+    span (```name_with_digits_2```) and every match of
+    :data:`ALLOWED_NUMBER_PATTERNS`; whatever still contains an ASCII digit
+    is a hand-typed number. Returns those runs (e.g. ``["0.23", "51"]``),
+    empty when the text is clean.
+    """
+    import re
+    import string
+
+    text = "".join(literal for literal, _, _, _ in string.Formatter().parse(template))
+    text = re.sub(r"`[^`]*`", " ", text)
+    for pattern in ALLOWED_NUMBER_PATTERNS:
+        text = re.sub(pattern, " ", text)
+    return re.findall(r"\d[\d.,]*", text)
