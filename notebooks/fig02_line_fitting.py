@@ -48,6 +48,9 @@ plotting.use_style()
 #   previous fit's residuals (cut at twice the mean residual of the rigid
 #   points, w = cos^p(π e / 4ē)); **x axis = iteration of that loop**, run
 #   until no residual changes (at most 100 iterations);
+#   the other reading of the figure, **x axis = the outliers' offset**, with one
+#   closed-form re-weighting at fixed offsets, is measured as well (last sections);
+#   which power is lowest is decided on paired trials, ties reported and ignored;
 # * 400 independent trials; we show medians and interquartile ranges.
 
 # %%

@@ -264,3 +264,19 @@ def test_every_generated_claim_gets_both_columns_and_real_ones_say_so():
     table1 = table[table["source"] == "Table 1"]
     assert table1["stable_over_seeds"].isin(["yes", "no"]).all()
     assert table1["verdict_range"].head(24).str.contains("at 0.7 m, φ 90°, 10 mm").all()
+
+
+def test_the_saved_ledger_follows_from_the_recorded_numbers():
+    from pathlib import Path
+
+    import pandas as pd
+
+    from wcme import measurements
+
+    saved = Path(__file__).resolve().parents[1] / "figures" / "claims.csv"
+    if not saved.exists():
+        pytest.skip("figures/claims.csv has not been written yet (run python3 tasks.py figures)")
+    recomputed = claims.ledger(measurements.load())[list(claims.COLUMNS)]
+    on_file = pd.read_csv(saved, dtype=str, keep_default_na=False)
+    assert list(on_file.columns) == list(claims.COLUMNS)
+    pd.testing.assert_frame_equal(on_file, recomputed.astype(str), check_dtype=False)

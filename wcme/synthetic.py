@@ -6,9 +6,20 @@ phase-shifted, within ±10° and ±0.01 m; deformation by offsetting two
 vertices and interpolating the rest with a radial basis function, its
 amplitude a wave (Fig. 4, green); Gaussian noise of σ = 0.001 m per vertex and
 axis. Everything else is a named parameter of :func:`make_sequence` with a
-default documented there. The choice that matters most is the model's
-physical size (rotation errors scale with 1/size); the notebooks show that
-dependence instead of fixing it to match Table 1.
+default documented there. Two choices matter most: the model's physical
+size (rotation errors scale with 1/size) and the direction of the two
+handle offsets (``offset_direction_deg``: out of the model's plane a
+deformation looks like a tilt about x to a rigid fit, in the plane it does
+not). The notebooks show both dependences (:func:`readings_runs`,
+:func:`readings_table`, :func:`paper_distance`) instead of fixing them to
+match Table 1.
+
+The defaults stay face-sized (0.2 × 0.3 m) with the offsets about 30° from
+the model's normal, the hardest of the plausible readings for WCME; the
+rule is that a default is never chosen by how well it matches the paper's
+numbers. Deformation fields whose interpolation system is ill-conditioned
+(:func:`interpolation_condition` above :data:`MAX_CONDITION`) are refused,
+since their values would rest on round-off.
 """
 from __future__ import annotations
 
