@@ -152,6 +152,10 @@ print(methods_max.map(lambda v: f"{v:.3g}").to_string())
 gap_sequence = synthetic.make_sequence(rng, **SEQUENCE_OPTIONS)
 gap_sequence = gap_sequence.select_frames(slice(None, None, GAP_FRAME_STEP))
 gaps = synthetic.solver_gaps_deg(gap_sequence, passes=(1, 2, 3))
+# two passes on further noise draws, for the ledger's stability column
+gaps_per_seed = [synthetic.solver_gaps_deg(
+    synthetic.make_sequence(np.random.default_rng([RANDOM_SEED, k]), **SEQUENCE_OPTIONS)
+    .select_frames(slice(None, None, GAP_FRAME_STEP)), passes=(2,))[2] for k in range(N_SEEDS)]
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -550,6 +554,7 @@ measurements.record(
     paper_consistent_rot_x_over_rot_y=chosen["rot_x_mean"] / chosen["rot_y_mean"],
     gauss_newton_gap_deg={str(k): v for k, v in gaps.items()},
     gauss_newton_gap_2_passes_deg=gaps[2],
+    gauss_newton_gap_2_passes_per_seed_deg=gaps_per_seed,
     n_seeds=N_SEEDS,
     n_seeds_ransac_lts=int(runs[runs.method == "ransac"].seed.nunique()),
     n_frames=int(runs.n_frames.max()),

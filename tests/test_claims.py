@@ -12,7 +12,8 @@ def made_up_measurements():
     """A complete, invented set of recorded measurements (no notebook has to have run)."""
     columns = ("rot_x_deg", "rot_y_deg", "rot_z_deg", "tran_x_m", "tran_y_m", "tran_z_m")
     table1 = {"model_width_m": 0.2, "model_height_m": 0.3, "n_seeds": 3,
-              "gauss_newton_gap_deg": {"1": 0.01, "2": 1e-6, "3": 1e-9}}
+              "gauss_newton_gap_deg": {"1": 0.01, "2": 1e-6, "3": 1e-9},
+              "gauss_newton_gap_2_passes_per_seed_deg": [1e-6, 2e-6]}
     for method in ("wcme", "oracle"):
         for stat, scale in (("mean", 1.0), ("max", 4.0)):
             for column, value in (("rot_x_deg", 0.012), ("rot_y_deg", 0.013), ("rot_z_deg", 0.009),

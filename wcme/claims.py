@@ -512,8 +512,12 @@ def default_claims() -> list[Claim]:
             claim=("Two Gauss-Newton passes of the linearised solver suffice: the largest rotation "
                    "gap to the closed-form solve, relative to WCME's mean rotation error"),
             source="Sec. 2.1", paper="2 passes suffice", notebook=TABLE1_NOTEBOOK,
-            keys=("gauss_newton_gap_deg", *(f"wcme_mean_{a}" for a in ROTATION_AXES)),
+            keys=("gauss_newton_gap_deg", "gauss_newton_gap_2_passes_per_seed_deg", "per_seed",
+                  *(f"wcme_mean_{a}" for a in ROTATION_AXES)),
             measure=_gauss_newton_measure,
+            per_seed=lambda v: [
+                gap / (sum(v["per_seed"][f"wcme_mean_{a}"][k] for a in ROTATION_AXES) / len(ROTATION_AXES))
+                for k, gap in enumerate(v["gauss_newton_gap_2_passes_per_seed_deg"])],
             rule=Threshold("below", 0.1, 1.0, "gap at 2 passes / WCME's mean error"),
             show=_gauss_newton_show),
         Claim(
@@ -783,5 +787,6 @@ def to_markdown(table: pd.DataFrame) -> str:
     lines += ["", "*verdict range*: the verdict of the same rule under each plausible reading of what "
               "the paper leaves open (model size, direction and size of the deformation; for Fig. 2 "
               "what its x axis is); *stable over seeds*: yes when every noise draw measured gets the "
-              "same verdict. Claims on real data have neither (n/a)."]
+              "same verdict; n/a (one seed measured) where the notebook measured one noise draw. "
+              "Claims on real data have neither (n/a)."]
     return "\n".join(lines) + "\n"
