@@ -74,6 +74,9 @@ READING_DIRECTIONS = (0.0, synthetic.DEFAULT_OFFSET_DIRECTION_DEG, 60.0, 90.0)
 READING_PEAKS_MM = (10.0, 20.0, 40.0)
 READING_SEEDS = 10 if FULL_RUN else 3
 READING_FRAME_STEP = 1 if FULL_RUN else 2
+DEFAULT_WIDTH, DEFAULT_PEAK_MM = 0.2, 20.0  # the generator's defaults, as readings
+OUT_OF_PLANE, IN_PLANE = 0.0, 90.0  # the two extreme offset directions, degrees from +z
+SMALL_OFFSET_SIGMA = 5.0  # flexible vertices displaced by less than this many sigma, below
 
 # %%
 runs = synthetic.table1_runs(rng, n_seeds=N_SEEDS, seeds_by_method=SEEDS_BY_METHOD,
@@ -474,7 +477,7 @@ plotting.decorate(ax, title="(a) the paper's Table 1 entries under each reading\
 width_colours = dict(zip(READING_WIDTHS, ("tab:red", "tab:orange", "tab:green", "tab:blue")))
 ax = axes[1]
 for width, colour in width_colours.items():
-    part = by_reading.loc[shown].query("width_m == @width and peak_mm == 20")
+    part = by_reading.loc[shown].query("width_m == @width and peak_mm == @DEFAULT_PEAK_MM")
     ax.plot(part.offset_direction_deg, part.rot_x_mean_ratio, "o-", color=colour, label=f"{width:g} m")
 ax.axhline(RATIO_LIMIT, color="k", ls="--", lw=1, label=f"{RATIO_LIMIT}× (criterion)")
 plotting.decorate(ax, title="(b) WCME / oracle, mean rot x (20 mm peak)",
@@ -527,7 +530,8 @@ measurements.record(
     paper_consistent_per_seed=paper_consistent_per_seed,
     paper_distance={reading: d for reading, d in distance.items()},
     paper_consistent_distance=distance[paper_consistent],
-    default_reading=synthetic.reading_label(0.2, synthetic.DEFAULT_OFFSET_DIRECTION_DEG, 20),
+    default_reading=synthetic.reading_label(DEFAULT_WIDTH, synthetic.DEFAULT_OFFSET_DIRECTION_DEG,
+                                            DEFAULT_PEAK_MM),
     default_offset_direction_deg=synthetic.DEFAULT_OFFSET_DIRECTION_DEG,
     n_readings=len(distance),
     n_seeds_readings=READING_SEEDS,
@@ -540,14 +544,17 @@ measurements.record(
     paper_below_floor=", ".join(c.replace("_", " ") for c in below_floor) or "none",
     n_paper_below_floor=len(below_floor),
     noise_mm=sequence.noise * 1e3, n_table_rows=len(components), n_table_entries=len(entries),
-    default_width_m=0.2, default_peak_mm=20.0, phi_out_of_plane=0.0, phi_in_plane=90.0,
-    small_offset_sigma=5.0, sensitivity_frames=SENSITIVITY_FRAMES, large_peak_mm=80.0,
+    default_width_m=DEFAULT_WIDTH, default_peak_mm=DEFAULT_PEAK_MM, phi_out_of_plane=OUT_OF_PLANE,
+    phi_in_plane=IN_PLANE, small_offset_sigma=SMALL_OFFSET_SIGMA,
+    sensitivity_frames=SENSITIVITY_FRAMES, large_peak_mm=80.0,
     paper_consistent_holds=int((verdicts.loc["paper-consistent"] == "holds").sum()),
     paper_consistent_partly=int((verdicts.loc["paper-consistent"] == "partly").sum()),
     paper_consistent_differs=int((verdicts.loc["paper-consistent"] == "differs").sum()),
     paper_consistent_rot_x_ratio=chosen["rot_x_mean_ratio"],
-    ratio_rot_x_0p2m_phi0=by_reading.loc[synthetic.reading_label(0.2, 0, 20), "rot_x_mean_ratio"],
-    ratio_rot_x_0p2m_phi90=by_reading.loc[synthetic.reading_label(0.2, 90, 20), "rot_x_mean_ratio"],
+    ratio_rot_x_0p2m_phi0=by_reading.loc[
+        synthetic.reading_label(DEFAULT_WIDTH, OUT_OF_PLANE, DEFAULT_PEAK_MM), "rot_x_mean_ratio"],
+    ratio_rot_x_0p2m_phi90=by_reading.loc[
+        synthetic.reading_label(DEFAULT_WIDTH, IN_PLANE, DEFAULT_PEAK_MM), "rot_x_mean_ratio"],
     paper_rot_x_over_rot_y=paper_row["rot_x"] / paper_row["rot_y"],
     floor_rot_x_over_rot_y=floor_row["rot_x"] / floor_row["rot_y"],
     default_rot_x_over_rot_y=default_wcme["rot_x"] / default_wcme["rot_y"],
@@ -580,7 +587,7 @@ measurements.record(
     wcme_over_oracle_all_frames_clean_reference=sensitivity_table.loc[
         ("clean reference", "wcme"), "vs_oracle"],
     least_squares_5sigma_deformed_deg=offset_fits["pinned thin-plate spline (default)"]
-    .set_index("threshold_sigma").deformed_error_deg[5.0],
+    .set_index("threshold_sigma").deformed_error_deg[SMALL_OFFSET_SIGMA],
     mean_flexible_used_deformed=float(composition[deformed_frames].drop(
         columns=["amplitude_mm", "used", "rigid used"]).sum(axis=1).mean()),
     mean_used_deformed=float(composition.used[deformed_frames].mean()),

@@ -380,7 +380,8 @@ def _table1_claims():
                                         for f in v["noise_floor_per_seed"][f"{n}_mean"]],
             show=lambda v, n=name: (
                 f"{format_number(v[f'paper_mean_{n}'] / v[f'noise_floor_mean_{n}'])} "
-                f"({format_number(v[f'paper_mean_{n}'])}° / {format_number(v[f'noise_floor_mean_{n}'])}°)")))
+                f"({format_number(v[f'paper_mean_{n}'])}° / "
+                f"{format_number(v[f'noise_floor_mean_{n}'])}°)")))
     return claims
 
 
