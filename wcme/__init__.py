@@ -6,6 +6,7 @@ Importing it prints nothing and changes no global state.
 from .estimator import ConvergenceWarning, estimate, wcme_weights
 from .motion import MotionEstimate
 from .capture import Capture, CaptureError, read_capture
+from .sequence import estimate_sequence
 
 __all__ = ["ConvergenceWarning", "MotionEstimate", "estimate", "wcme_weights"]
 __all__ += ["Capture", "CaptureError", "read_capture"]
