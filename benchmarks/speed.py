@@ -23,7 +23,10 @@ What it does, all in one run on the same data (the paper's synthetic test,
    on a 12,000-frame capture, and on a long one (default 120,000 frames: 10
    minutes at 200 fps, the 2,000-frame sequence repeated): the peak follows
    ``chunk_size``, not the capture length;
-3. that chunked and unchunked results are identical.
+3. that chunked and unchunked results are identical;
+4. times ``wcme.estimate_sequence`` (beyond the paper: the rigid points chosen
+   from the whole sequence) against ``wcme.estimate`` on the same frames, in
+   the same run (``--sequence-only`` runs just this part and writes nothing).
 
 Timings are the best of ``--repeats`` runs (one fewer for the slow loops; the
 machine may be shared).
@@ -226,6 +229,38 @@ def chunking_identical(seed: int) -> dict:
     return same
 
 
+def sequence_timing(n_frames: int, repeats: int, seed: int) -> dict:
+    """frames/s of wcme.estimate_sequence and wcme.estimate on the same frames, and their ratio."""
+    sequence = make_sequence(np.random.default_rng(seed), n_frames=n_frames)
+    reference, frames = sequence.reference, sequence.frames
+    wcme.estimate_sequence(reference, frames[:50])  # warm up (kernel, imports)
+    rows = {}
+    for name, function in (("wcme.estimate", lambda: wcme.estimate(reference, frames)),
+                           ("wcme.estimate_sequence", lambda: wcme.estimate_sequence(reference,
+                                                                                     frames))):
+        seconds, _ = timed(function, repeats)
+        rows[name] = dict(frames=n_frames, seconds=seconds, frames_per_s=n_frames / seconds)
+        print(f"  {name}: {n_frames / seconds:.0f} frames/s", flush=True)
+    ratio = rows["wcme.estimate_sequence"]["seconds"] / rows["wcme.estimate"]["seconds"]
+    return dict(n_frames=n_frames, n_points=reference.shape[0], methods=rows,
+                sequence_over_per_frame_time=ratio)
+
+
+def sequence_markdown(timing: dict) -> str:
+    """The estimate_sequence section of the report."""
+    lines = ["## wcme.estimate_sequence (beyond the paper)", "",
+             f"The same synthetic sequence, {timing['n_frames']} frames × {timing['n_points']} "
+             "vertices, default options of both.", "",
+             "| method | frames/s | seconds |", "| --- | ---: | ---: |"]
+    for name, row in timing["methods"].items():
+        lines.append(f"| {name} | {row['frames_per_s']:.0f} | {row['seconds']:.2f} |")
+    lines += ["", f"estimate_sequence takes {timing['sequence_over_per_frame_time']:.1f} times as "
+              "long as per-frame WCME: it runs WCME twice (on the raw and on the denoised "
+              "frames), one SVD of the whole compensated sequence and a few least-squares "
+              "refits.", ""]
+    return "\n".join(lines)
+
+
 def markdown(results: dict) -> str:
     m, s = results["machine"], results["speed"]
     lines = [
@@ -281,6 +316,8 @@ def markdown(results: dict) -> str:
                      f"{row['output_mb']:.0f} | {row['input_mb']:.0f} | {row['seconds']:.0f} |")
     lines += ["", "Chunked results identical to unchunked (chunk sizes 1, 37, 256 against 1000 "
               f"frames at once): {results['chunking_identical']}.", ""]
+    if "sequence" in results:
+        lines += [sequence_markdown(results["sequence"])]
     return "\n".join(lines)
 
 
@@ -294,7 +331,13 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--quick", action="store_true",
                         help="300 frames, captures of 2,000 and 10,000 frames; writes nothing")
+    parser.add_argument("--sequence-only", action="store_true",
+                        help="only time wcme.estimate_sequence against wcme.estimate; writes nothing")
     args = parser.parse_args(argv)
+    if args.sequence_only:
+        timing = sequence_timing(args.frames, args.repeats, args.seed)
+        print(sequence_markdown(timing))
+        return 0
     if args.quick:
         args.frames, args.short_frames, args.long_frames = 300, 2000, 10_000
     results = dict(machine=machine())
@@ -309,6 +352,8 @@ def main(argv=None) -> int:
     results["memory"] = memory(args.long_frames, args.short_frames, args.chunk_sizes, args.seed)
     results["chunking_identical"] = chunking_identical(args.seed)
     print("chunked == unchunked:", results["chunking_identical"], flush=True)
+    print("estimate_sequence:", flush=True)
+    results["sequence"] = sequence_timing(args.frames, args.repeats, args.seed)
     if not args.quick:
         (HERE / "results.json").write_text(json.dumps(results, indent=2) + "\n")
         (HERE / "results.md").write_text(markdown(results))

@@ -364,6 +364,104 @@ def _real_capture_claims():
     return claims
 
 
+SEQUENCE_NOTEBOOK = "beyond_sequence"
+SEQUENCE_REAL_NOTEBOOK = "beyond_sequence_real"
+
+#: Beyond the paper: within 1.1x of the oracle holds, within 1.5x partly.
+NEAR_ORACLE = Threshold("below", 1.1, 1.5, "worst ratio to the oracle over the mean and max of "
+                        "rot x, y, z")
+
+#: "Below the others": a ratio under 1 holds, up to 1.25 partly.
+BELOW_OTHERS = Threshold("below", 1.0, 1.25, "ratio to the better of the methods compared",
+                         strict=True)
+
+#: "No worse than": a ratio up to 1 holds, up to 1.25 partly.
+NO_WORSE = Threshold("below", 1.0, 1.25, "ratio to per-frame WCME's")
+
+#: Never below the floor: the fewest points used over the floor, at least 1.
+AT_FLOOR_OR_ABOVE = Threshold("above", 1.0, 1.0, "fewest points used / floor")
+
+
+def _lower_ratio(key, *others):
+    return lambda values: values[key] / min(values[other] for other in others)
+
+
+def _sequence_claims():
+    """Goals of estimate_sequence (beyond the paper), measured in beyond_sequence(_real)."""
+    notebook = SEQUENCE_NOTEBOOK
+    source = "Beyond the paper (Sec. 2.1)"
+    claims = []
+    for reading, label in (("out_of_plane", "out-of-plane handle offsets, the default"),
+                           ("in_plane", "in-plane handle offsets")):
+        key = f"{reading}_worst_ratio_sequence"
+        claims.append(Claim(
+            label=f"Sequence WCME: synthetic test ({reading.replace('_', '-')}) / oracle",
+            claim=(f"Synthetic test ({label}): estimate_sequence is within 1.1x of the oracle on "
+                   "the mean and the max of every rotation axis (worst of the six ratios over "
+                   "the test seeds; per-frame WCME: {" + f"{reading}_worst_ratio_wcme" + ":.3g})"),
+            source=source, paper="goal: ≤ 1.1x the oracle", notebook=notebook, keys=(key,),
+            measure=_key(key), rule=NEAR_ORACLE))
+    for reading in ("out_of_plane", "in_plane"):
+        key = f"grid_worst_ratio_sequence_{reading}"
+        claims.append(Claim(
+            label=f"Sequence WCME: robustness grid ({reading.replace('_', '-')}) / oracle",
+            claim=(f"Robustness grid up to 65 % flexible points ({reading.replace('_', '-')} "
+                   "offsets, 24-frame sequences): estimate_sequence within 1.1x of the oracle "
+                   "(worst ratio over seeds and fractions; per-frame WCME: {"
+                   + f"grid_worst_ratio_wcme_{reading}" + ":.3g})"),
+            source=source, paper="goal: ≤ 1.1x the oracle", notebook=notebook, keys=(key,),
+            measure=_key(key), rule=NEAR_ORACLE))
+    face = ("talking_face_error_sequence_deg", "talking_face_error_wcme_deg",
+            "talking_face_error_forehead_deg")
+    claims.append(Claim(
+        label="Sequence WCME: talking-face pose error / best other",
+        claim=("Talking face: estimate_sequence's mean head-rotation error is below per-frame "
+               "WCME's and the forehead fit's (ratio to the lower of the two)"),
+        source=source, paper="goal: below both", notebook=notebook, keys=face,
+        measure=_lower_ratio(*face), rule=BELOW_OTHERS,
+        show=lambda v: (f"{format_number(_lower_ratio(*face)(v))} ({format_number(v[face[0]])}° / "
+                        f"WCME {format_number(v[face[1]])}°, forehead {format_number(v[face[2]])}°)")))
+    for where in ("synthetic", "talking_face"):
+        key = f"min_points_over_floor_{where}"
+        claims.append(Claim(
+            label=f"Sequence WCME: no collapse ({where.replace('_', ' ')})",
+            claim=(f"No collapse on the {where.replace('_', ' ')} test: estimate_sequence never "
+                   "uses fewer points than the rigid floor (fewest used / floor)"),
+            source=source, paper="goal: never below the floor", notebook=notebook, keys=(key,),
+            measure=_key(key), rule=AT_FLOOR_OR_ABOVE))
+    real = SEQUENCE_REAL_NOTEBOOK
+    for clip in REAL_CLIPS:
+        jitter = (f"{clip}_jitter_sequence_deg", f"{clip}_jitter_wcme_deg", f"{clip}_jitter_skull_deg")
+        claims.append(Claim(
+            label=f"Sequence WCME: real {clip} jitter / best other",
+            claim=(f"Real capture, {clip} clip: estimate_sequence's head-pose jitter above "
+                   "{jitter_cutoff_hz:g} Hz is below per-frame WCME's and the skull-marker fit's "
+                   "(ratio to the lower of the two)"),
+            source=source, paper="goal: below both", notebook=real, keys=jitter,
+            measure=_lower_ratio(*jitter), rule=BELOW_OTHERS,
+            show=lambda v, j=jitter: (
+                f"{format_number(_lower_ratio(*j)(v))} ({format_number(v[j[0]])}° / WCME "
+                f"{format_number(v[j[1]])}°, skull {format_number(v[j[2]])}°)")))
+        angle = (f"{clip}_median_angle_sequence_deg", f"{clip}_median_angle_wcme_deg")
+        claims.append(Claim(
+            label=f"Sequence WCME: real {clip} agreement / WCME's",
+            claim=(f"Real capture, {clip} clip: estimate_sequence agrees with the skull-marker fit "
+                   "no worse than per-frame WCME (ratio of the median angles to it)"),
+            source=source, paper="goal: no worse", notebook=real, keys=angle,
+            measure=_ratio(*angle), rule=NO_WORSE,
+            show=lambda v, a=angle: (f"{format_number(v[a[0]] / v[a[1]])} "
+                                     f"({format_number(v[a[0]])}° / {format_number(v[a[1]])}°)")))
+        key = f"{clip}_min_markers_over_floor_sequence"
+        claims.append(Claim(
+            label=f"Sequence WCME: real {clip} no collapse",
+            claim=(f"Real capture, {clip} clip: estimate_sequence never uses fewer markers than "
+                   "the floor (fewest used / floor; frames more than 10° from the skull fit: {"
+                   + f"{clip}_collapsed_frames_sequence" + "})"),
+            source=source, paper="goal: never below the floor", notebook=real, keys=(key,),
+            measure=_key(key), rule=AT_FLOOR_OR_ABOVE))
+    return claims
+
+
 def default_claims() -> list[Claim]:
     """Every claim of the ledger, in the paper's order."""
     claims = _table1_claims()
@@ -517,6 +615,7 @@ def default_claims() -> list[Claim]:
             rule=FIRST_K_BELOW, show=_first_k_show),
     ]
     claims += _real_capture_claims()
+    claims += _sequence_claims()
     return claims
 
 

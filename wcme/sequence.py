@@ -34,7 +34,12 @@ estimators and without changing them:
    ``min_rigid`` non-collinear points per frame, WCME's floor) are the
    candidates, and the final motion is fitted to the *raw* frames on them
    (``final_fit``: least squares by default, or WCME restricted to them).
-   ``passes > 1`` repeats steps 2-3 from the refined motion.
+   ``passes > 1`` repeats steps 2-3 from the refined motion. Last,
+   optionally (``smooth_frames``), each point's weight is averaged over a
+   few neighbouring frames and the motion refitted: a hysteresis in time,
+   so that points entering or leaving the set move the pose gradually (on
+   real markers, switching points are what makes per-frame WCME's head
+   track jitter).
 
 Why this and not the alternatives tried (the notebook ``beyond_sequence``
 shows the numbers): a per-point prior (keep points classed rigid in most
@@ -174,7 +179,8 @@ def estimate_sequence(
     final_fit: str = "trimmed",
     trim_factor: float = MAXWELL_Q999_OVER_MEDIAN,
     trim_iterations: int = 10,
-    passes: int = 2,
+    passes: int = 1,
+    smooth_frames: int = 5,
     power: float = 2.0,
     tol: float = 1e-9,
     max_iterations: int = 100,
@@ -224,7 +230,17 @@ def estimate_sequence(
     trim_iterations : int
         Most refits of ``final_fit="trimmed"`` (default 10).
     passes : int
-        Times steps 2-3 run, each from the last motion (default 2, chosen in the notebook ``beyond_sequence`` by a stated rule on the default synthetic test).
+        Times steps 2-3 run, each from the last motion (default 1, chosen in
+        the notebook ``beyond_sequence`` by a stated rule on the default
+        synthetic test).
+    smooth_frames : int
+        Hysteresis in time: with more than 1, each point's final weight is
+        averaged over this many neighbouring frames (centred) and the motion
+        refitted with those weights, so a point that drops in and out of the
+        chosen set moves the pose gradually instead of by a jump; 1 turns it
+        off. Default 5, chosen with ``passes`` by the rule of the notebook
+        ``beyond_sequence`` (lowest worst ratio to the oracle on the tuning
+        seeds of the default synthetic test).
     power, tol, max_iterations, min_rigid, workers
         Passed to every :func:`wcme.estimate` call (see there); ``min_rigid``
         is also the floor of the chosen set in every frame.
@@ -250,6 +266,9 @@ def estimate_sequence(
     if not (np.isfinite(trim_factor) and trim_factor > 1):
         raise ValueError(f"trim_factor={trim_factor!r} must be a finite ratio > 1 (residual limit "
                          "over the median residual of the chosen points)")
+    if isinstance(smooth_frames, bool) or int(smooth_frames) != smooth_frames or smooth_frames < 1:
+        raise ValueError(f"smooth_frames={smooth_frames!r} must be a whole number of frames >= 1 "
+                         "(1: no smoothing)")
     if isinstance(trim_iterations, bool) or int(trim_iterations) != trim_iterations or trim_iterations < 1:
         raise ValueError(f"trim_iterations={trim_iterations!r} must be a whole number >= 1")
     estimate_options = dict(power=power, tol=tol, max_iterations=max_iterations,
@@ -290,6 +309,8 @@ def estimate_sequence(
             if final_fit == "wcme":
                 iterations += motion.iterations
                 converged &= motion.converged
+        if int(smooth_frames) > 1:
+            motion = _smoothed_fit(reference, frames, motion, missing, int(smooth_frames))
     if not converged.all():
         unsettled = np.flatnonzero(~converged)
         warnings.warn(
@@ -303,9 +324,24 @@ def estimate_sequence(
         rigid=motion.rigid, residuals=residuals, iterations=iterations, converged=converged,
         floor_hit=floor_hit, missing=missing, method="wcme_sequence",
         options=dict(rank=rank, offset=offset, final_fit=final_fit, trim_factor=trim_factor,
-                     trim_iterations=trim_iterations, passes=passes, power=power,
+                     trim_iterations=trim_iterations, passes=passes,
+                     smooth_frames=smooth_frames, power=power,
                      tol=tol, max_iterations=max_iterations, min_rigid=min_rigid,
                      components_kept=kept))
+
+
+def _smoothed_fit(reference, frames, motion, missing, window):
+    """Least squares with each point's final weights averaged over ``window`` frames."""
+    from scipy.ndimage import uniform_filter1d
+
+    weights = uniform_filter1d(motion.weights, size=window, axis=0, mode="nearest")
+    weights[missing] = 0.0
+    weights[weights < 1e-12] = 0.0
+    rotation, translation = _rigid.kabsch(reference, frames, weights)
+    return MotionEstimate(
+        rotation=rotation, translation=translation, weights=weights, rigid=motion.rigid,
+        residuals=motion.residuals, iterations=motion.iterations, converged=motion.converged,
+        floor_hit=motion.floor_hit, missing=missing, method=motion.method)
 
 
 def _final_fit(reference, frames, chosen, missing, final_fit, estimate_options, floor,
