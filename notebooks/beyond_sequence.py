@@ -132,7 +132,8 @@ METHODS = {
 }
 LABELS = {"wcme": "per-frame WCME", "sequence": "estimate_sequence", "prior_90": "prior (90 %)",
           "all_points": "all points", "oracle": "oracle", "forehead": "forehead points",
-          "sequence_least_squares": "estimate_sequence, final_fit='least_squares'"}
+          "sequence_least_squares": "estimate_sequence, final_fit='least_squares'",
+          "sequence_3_passes": "sequence, 3 passes, no smoothing"}
 
 # %% [markdown]
 # ## Choosing the options (tuning seeds of the default model)
@@ -193,7 +194,7 @@ def synthetic_table(seeds, **sequence_options):
 
 def ratios_to_oracle(table):
     """Each method's statistics over the oracle's on the same seed (points used dropped)."""
-    stats = table.drop(columns="min points used")
+    stats = table.loc[:, ["mean", "max"]]
     return stats.div(stats.xs("oracle", level="method"), level="seed")
 
 
@@ -231,12 +232,21 @@ worst_in.round(2)
 # The robustness study's quick design (24 frames, two rest and two
 # deformation periods of 6 frames, one motion cycle, 5 seeds per fraction):
 # per-frame WCME and `estimate_sequence` against the oracle, both offset
-# directions, worst ratio over the six statistics, per seed.
+# directions, worst ratio over the six statistics, per seed. Its bursts of
+# deformation last 6 frames, against 50 in the tuning data, so the default
+# smoothing window of 5 frames spans almost a whole burst; two variants that
+# are *not* the defaults show what that costs: no smoothing, and no
+# smoothing with three passes.
 
 # %%
 design = robustness.quick_design()
 grid_seeds = [int(s) for s in np.random.default_rng(GRID_SEED).integers(0, 2**32, design.n_seeds)]
 grid_methods = {k: METHODS[k] for k in ("wcme", "sequence", "oracle")}
+# sensitivity (not the defaults): no smoothing, and no smoothing with three passes
+grid_methods["sequence_no_smoothing"] = lambda s: wcme.estimate_sequence(s.reference, s.frames,
+                                                                         smooth_frames=1)
+grid_methods["sequence_3_passes"] = lambda s: wcme.estimate_sequence(s.reference, s.frames,
+                                                                     smooth_frames=1, passes=3)
 grid_rows = []
 for (direction, offsets), fraction, (replicate, seed) in itertools.product(
         (("out of plane", None), ("in plane", np.array(IN_PLANE_OFFSETS))), GRID_FRACTIONS,
@@ -246,7 +256,7 @@ for (direction, offsets), fraction, (replicate, seed) in itertools.product(
                                               noise=0.001, max_deformation=0.02)
     stats = {name: axis_errors(sequence, result)
              for name, result in fit_all(sequence, grid_methods).items()}
-    for name in ("wcme", "sequence"):
+    for name in ("wcme", "sequence", "sequence_no_smoothing", "sequence_3_passes"):
         grid_rows.append({"offsets": direction, "flexible fraction": fraction,
                           "replicate": replicate, "method": name,
                           "worst ratio": float((stats[name] / stats["oracle"]).max()),
@@ -312,14 +322,16 @@ axes[0].set_zorder(twin.get_zorder() + 1)
 axes[0].patch.set_visible(False)
 plotting.decorate(axes[0], title="Synthetic test (out-of-plane offsets): rot x error",
                   xlabel="frame", ylabel="absolute error [deg]")
-for (direction, name), style in zip(itertools.product(("out of plane", "in plane"), ("wcme", "sequence")),
-                                    ("-o", "-s", "--o", "--s")):
+for (direction, name), style in zip(itertools.product(("out of plane", "in plane"),
+                                                      ("wcme", "sequence", "sequence_3_passes")),
+                                    ("-o", "-s", "-^", "--o", "--s", "--^")):
     part = grid[(grid.offsets == direction) & (grid.method == name)].groupby("flexible fraction")
     median, low, high = (part["worst ratio"].median(), part["worst ratio"].min(),
                          part["worst ratio"].max())
     axes[1].errorbar(100 * median.index, median, yerr=[median - low, high - median], fmt=style,
                      capsize=3, ms=4, label=f"{LABELS[name]}, {direction}",
-                     color=plotting.COLORS["wcme"] if name == "wcme" else "tab:purple")
+                     color={"wcme": plotting.COLORS["wcme"], "sequence": "tab:purple"}.get(
+                         name, "tab:olive"))
 axes[1].axhline(GOAL_RATIO, color="black", ls=":", lw=0.8, label="goal (1.1x)")
 plotting.decorate(axes[1], title="Robustness grid: worst ratio to the oracle",
                   xlabel="flexible vertices [%]", ylabel="worst of the 6 ratios", yscale="log")
@@ -370,6 +382,14 @@ headline = {
     "grid_worst_ratio_sequence_in_plane": float(grid_worst["in plane", "sequence"]),
     "grid_worst_ratio_wcme_out_of_plane": float(grid_worst["out of plane", "wcme"]),
     "grid_worst_ratio_wcme_in_plane": float(grid_worst["in plane", "wcme"]),
+    "grid_worst_ratio_no_smoothing_out_of_plane": float(grid_worst["out of plane", "sequence_no_smoothing"]),
+    "grid_worst_ratio_3_passes_out_of_plane": float(grid_worst["out of plane", "sequence_3_passes"]),
+    "grid_worst_ratio_no_smoothing_in_plane": float(grid_worst["in plane", "sequence_no_smoothing"]),
+    "grid_worst_ratio_3_passes_in_plane": float(grid_worst["in plane", "sequence_3_passes"]),
+    "grid_worst_ratio_sequence_by_fraction_out_of_plane": {
+        f"{f:g}": float(grid[(grid.method == "sequence") & (grid.offsets == "out of plane")
+                             & (grid["flexible fraction"] == f)]["worst ratio"].max())
+        for f in GRID_FRACTIONS},
     "grid_median_worst_ratio_sequence": float(grid[grid.method == "sequence"]["worst ratio"].median()),
     "grid_share_within_goal_sequence": float((grid[grid.method == "sequence"]["worst ratio"]
                                               <= GOAL_RATIO).mean()),
@@ -383,8 +403,8 @@ headline = {
     "talking_face_max_error_sequence_deg": float(face_errors["sequence"].max()),
     "talking_face_max_error_wcme_deg": float(face_errors["wcme"].max()),
     "min_points_over_floor_synthetic": float(min(
-        (out_of_plane.xs("sequence", level="method")["min points used"] / synthetic_floor).min(),
-        (in_plane.xs("sequence", level="method")["min points used"] / synthetic_floor).min())),
+        (out_of_plane.xs("sequence", level="method")[("min points used", "")] / synthetic_floor).min(),
+        (in_plane.xs("sequence", level="method")[("min points used", "")] / synthetic_floor).min())),
     "min_points_over_floor_talking_face": float(face_results["sequence"].n_rigid.min() / face_floor),
 }
 for key, value in headline.items():
@@ -415,10 +435,15 @@ measurements.findings("beyond_sequence", """
   over all seeds and fractions is {grid_worst_ratio_sequence_out_of_plane:.2f} (out of plane) and
   {grid_worst_ratio_sequence_in_plane:.2f} (in plane), against {grid_worst_ratio_wcme_out_of_plane:.2f}
   and {grid_worst_ratio_wcme_in_plane:.2f} for WCME; {grid_share_within_goal_sequence:.0%} of its runs
-  are within the goal (WCME {grid_share_within_goal_wcme:.0%}). The 1.1x goal on the *max* of every
-  axis is not met everywhere: with 24 frames of 1 mm noise, the max of a few frames is itself noisy,
-  and a method that uses a slightly different point set than the oracle differs from it by more than
-  10 % in single frames even when it is as good on average.
+  are within the goal (WCME {grid_share_within_goal_wcme:.0%}). Far from the goal at 50-65 %
+  flexible out of plane. Part of the reason is the default smoothing window: these bursts last 6
+  frames and the 5-frame window blurs them; without smoothing the worst ratio is
+  {grid_worst_ratio_no_smoothing_out_of_plane:.2f} (out of plane) and
+  {grid_worst_ratio_no_smoothing_in_plane:.2f} (in plane), with three passes and no smoothing
+  {grid_worst_ratio_3_passes_out_of_plane:.2f} and {grid_worst_ratio_3_passes_in_plane:.2f}. The window
+  is in frames and suits deformations much slower than it; these variants are shown, not adopted.
+  Another part is the max over only 24 frames: a single frame's error is noisy, and a method whose
+  point set differs slightly from the oracle's differs from it by more than 10 % in single frames.
 * **Talking face**: mean head-rotation error {talking_face_error_sequence_deg:.3g}° against
   {talking_face_error_wcme_deg:.3g}° for per-frame WCME and {talking_face_error_forehead_deg:.3g}° for
   the forehead fit (the 90 % prior: {talking_face_error_prior_deg:.3g}°). With a plain

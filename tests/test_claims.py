@@ -53,6 +53,20 @@ def made_up_measurements():
                 f"{clip}_min_markers_used": 10, f"{clip}_mean_residual_wcme_mm": 1.0,
                 f"{clip}_mean_residual_skull_mm": 1.1, f"{clip}_error_k3_mm": 0.4,
                 f"{clip}_error_k8_mm": 0.3, f"{clip}_first_k_below_0p3mm": 7}.items()},
+        "beyond_sequence": {
+            "out_of_plane_worst_ratio_sequence": 1.05, "out_of_plane_worst_ratio_wcme": 5.0,
+            "in_plane_worst_ratio_sequence": 1.0, "in_plane_worst_ratio_wcme": 1.4,
+            "grid_worst_ratio_sequence_out_of_plane": 1.08, "grid_worst_ratio_wcme_out_of_plane": 9.0,
+            "grid_worst_ratio_sequence_in_plane": 1.02, "grid_worst_ratio_wcme_in_plane": 2.3,
+            "talking_face_error_sequence_deg": 0.03, "talking_face_error_wcme_deg": 0.05,
+            "talking_face_error_forehead_deg": 0.08, "min_points_over_floor_synthetic": 4.0,
+            "min_points_over_floor_talking_face": 1.0},
+        "beyond_sequence_real": {"jitter_cutoff_hz": 5.0, **{
+            key: value for clip in claims.REAL_CLIPS for key, value in {
+                f"{clip}_jitter_sequence_deg": 0.01, f"{clip}_jitter_wcme_deg": 0.05,
+                f"{clip}_jitter_skull_deg": 0.02, f"{clip}_median_angle_sequence_deg": 0.5,
+                f"{clip}_median_angle_wcme_deg": 0.5, f"{clip}_min_markers_over_floor_sequence": 1.0,
+                f"{clip}_collapsed_frames_sequence": 0}.items()}},
     }
 
 
@@ -203,3 +217,17 @@ def test_numeric_comparisons_are_the_claims_with_a_paper_number():
     row = table[table["label"] == "Fig. 7, error with 3 eigenvectors [mm]"].iloc[0]
     assert row["measured"] / row["paper"] == pytest.approx(2.0) and row["verdict"] == "partly"
     assert table["label"].str.startswith("Table 1, mean rot x").any()
+
+
+def test_sequence_goals_follow_the_numbers():
+    values = made_up_measurements()
+    values["beyond_sequence"]["out_of_plane_worst_ratio_sequence"] = 1.3  # within 1.5x: partly
+    values["beyond_sequence"]["talking_face_error_sequence_deg"] = 0.05  # equal to WCME: not below
+    values["beyond_sequence_real"]["jaw_median_angle_sequence_deg"] = 0.7  # 1.4x WCME's: differs
+    values["beyond_sequence_real"]["cheeks_min_markers_over_floor_sequence"] = 0.8  # below floor
+    table = claims.ledger(values).set_index("label")["verdict"]
+    assert table["Sequence WCME: synthetic test (out-of-plane) / oracle"] == "partly"
+    assert table["Sequence WCME: talking-face pose error / best other"] == "partly"
+    assert table["Sequence WCME: real jaw agreement / WCME's"] == "differs"
+    assert table["Sequence WCME: real cheeks no collapse"] == "differs"
+    assert table["Sequence WCME: real eyebrows jitter / best other"] == "holds"
