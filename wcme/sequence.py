@@ -33,7 +33,9 @@ estimators and without changing them:
    being a rigid motion, is what that fit removes. Its rigid sets (at least
    ``min_rigid`` non-collinear points per frame, WCME's floor) are the
    candidates, and the final motion is fitted to the *raw* frames on them
-   (``final_fit``: least squares by default, or WCME restricted to them).
+   (``final_fit``: by default least squares trimmed of the chosen points
+   whose residual is beyond what noise gives; or plain least squares; or
+   WCME restricted to them).
    ``passes > 1`` repeats steps 2-3 from the refined motion. Last,
    optionally (``smooth_frames``), each point's weight is averaged over a
    few neighbouring frames and the motion refitted: a hysteresis in time,
@@ -41,8 +43,8 @@ estimators and without changing them:
    real markers, switching points are what makes per-frame WCME's head
    track jitter).
 
-Why this and not the alternatives tried (the notebook ``beyond_sequence``
-shows the numbers): a per-point prior (keep points classed rigid in most
+Why this and not the alternatives tried while building it (the notebook
+``beyond_sequence`` shows the prior and the other final fits): a per-point prior (keep points classed rigid in most
 frames of the first pass) removes the worst points but keeps the weakly
 deforming band, since the first pass cannot see it either; thresholding the
 denoised displacement directly (or a moving average of it) settles on a
@@ -52,7 +54,15 @@ which caused that error, looks still. Re-running WCME on the denoised
 frames separates the two: a pose error is a rigid motion, deformation is
 not. The final least-squares fit on raw data is the oracle's estimator on
 the chosen set; WCME's re-weighting inside the set would drop points for
-their noise alone.
+their noise alone; plain least squares is ruined by the few deforming
+points the low-rank model misses (on the generated talking face it is
+worse than per-frame WCME), hence the trim at the 99.9 % quantile of the
+noise.
+
+Where it falls short (measured in ``beyond_sequence``): the smoothing
+window is counted in frames, and on sequences whose deformation bursts
+last only a few frames it blurs them; with short sequences the low-rank
+denoising has few frames to work with.
 """
 from __future__ import annotations
 
