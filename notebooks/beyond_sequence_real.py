@@ -116,11 +116,12 @@ shown = ["wcme", *[f"sequence_w{w}" for w in SMOOTH_FRAMES], "predefined", "all_
 labels = {"wcme": "per-frame WCME", "predefined": "skull markers", "all_points": "all markers",
           **{f"sequence_w{w}": f"sequence, smooth {w}" for w in SMOOTH_FRAMES}}
 fig, axes = plt.subplots(2, 1, figsize=(10, 7))
-for ax, column, scale in ((axes[0], "jitter [deg]", "log"), (axes[1], "median angle [deg]", "linear")):
+for ax, column, scale, title in (
+        (axes[0], "jitter [deg]", "log", f"Jitter of the head pose above {JITTER_CUTOFF_HZ:g} Hz"),
+        (axes[1], "median angle [deg]", "linear", "Median angle to the skull-marker fit")):
     table = summary[column].unstack("method")[shown].loc[list(CLIPS)].rename(columns=labels)
-    table.plot.bar(ax=ax, rot=0, logy=scale == "log")
-    plotting.decorate(ax, title=f"{column.split(' [')[0]} per clip", xlabel="clip", ylabel=column,
-                      legend=ax is axes[0])
+    table.plot.bar(ax=ax, rot=0, logy=scale == "log", legend=ax is axes[0])
+    plotting.decorate(ax, title=title, xlabel="clip", ylabel=column, legend=False)
 axes[0].legend(ncols=3, fontsize=8)
 fig.text(0.01, 0.0, "Data: AnimFace, Miguel Ramos Carretero, CC BY-SA 4.0", fontsize=8)
 fig.tight_layout()
