@@ -407,8 +407,15 @@ headline = {
         (in_plane.xs("sequence", level="method")[("min points used", "")] / synthetic_floor).min())),
     "min_points_over_floor_talking_face": float(face_results["sequence"].n_rigid.min() / face_floor),
 }
+def rounded(value):
+    """Floats to 4 significant digits, in dicts too (what is printed is checked by nbval)."""
+    if isinstance(value, dict):
+        return {k: rounded(v) for k, v in value.items()}
+    return float(f"{value:.4g}") if isinstance(value, float) else value
+
+
 for key, value in headline.items():
-    print(f"{key:46s} {value:.4g}" if isinstance(value, float) else f"{key:46s} {value}")
+    print(f"{key:46s} {rounded(value)}")
 
 # %%
 saved = measurements.record("beyond_sequence", **headline)
