@@ -44,9 +44,10 @@ estimators and without changing them:
    track jitter).
 
 Why this and not the alternatives tried while building it (the notebook
-``beyond_sequence`` shows the prior and the other final fits): a per-point prior (keep points classed rigid in most
-frames of the first pass) removes the worst points but keeps the weakly
-deforming band, since the first pass cannot see it either; thresholding the
+``beyond_sequence`` shows the prior and the other final fits): a per-point
+prior (keep points classed rigid in most frames of the first pass)
+removes the worst points but keeps the weakly deforming band, since the
+first pass cannot see it either; thresholding the
 denoised displacement directly (or a moving average of it) settles on a
 wrong but self-consistent set, because the first pass's pose error makes
 rigid points far from the rotation axis look displaced while the band,
@@ -279,7 +280,8 @@ def estimate_sequence(
     if isinstance(smooth_frames, bool) or int(smooth_frames) != smooth_frames or smooth_frames < 1:
         raise ValueError(f"smooth_frames={smooth_frames!r} must be a whole number of frames >= 1 "
                          "(1: no smoothing)")
-    if isinstance(trim_iterations, bool) or int(trim_iterations) != trim_iterations or trim_iterations < 1:
+    if (isinstance(trim_iterations, bool) or int(trim_iterations) != trim_iterations
+            or trim_iterations < 1):
         raise ValueError(f"trim_iterations={trim_iterations!r} must be a whole number >= 1")
     estimate_options = dict(power=power, tol=tol, max_iterations=max_iterations,
                             min_rigid=min_rigid, workers=workers)
