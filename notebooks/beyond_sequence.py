@@ -215,6 +215,29 @@ worst_out = out_ratio.groupby(level="method").max().loc[list(METHODS)]
 worst_out.round(2)
 
 # %% [markdown]
+# Where the excess error sits: the mean rotation error (angle) by band of
+# deformation amplitude, pooled over the test seeds, as a ratio to the
+# oracle's in the same frames; beside the defaults, the sequence method
+# without the weight smoothing (a sensitivity, not the default).
+
+# %%
+BANDS_MM = (0, 2, 5, 10, 20)
+band_tables = []
+for seed in TEST_SEEDS:
+    sequence = synthetic.make_sequence(np.random.default_rng(seed))
+    band_results = fit_all(sequence, {
+        "wcme": METHODS["wcme"], "sequence": METHODS["sequence"], "oracle": METHODS["oracle"],
+        "sequence_no_smoothing": lambda s: wcme.estimate_sequence(s.reference, s.frames,
+                                                                  smooth_frames=1)})
+    band_tables.append(synthetic.frame_errors(sequence, band_results))
+by_band = synthetic.mean_by_amplitude(pd.concat(band_tables, ignore_index=True), edges_mm=BANDS_MM)
+band_ratio = by_band.drop(columns=["frames", "oracle"]).div(by_band["oracle"], axis=0)
+
+# %%
+# NBVAL_CHECK_OUTPUT
+band_ratio.assign(frames=by_band["frames"]).round(2)
+
+# %% [markdown]
 # ## Goal 1b: in-plane handle offsets (same seeds)
 
 # %%
@@ -375,6 +398,16 @@ headline = {
     "out_of_plane_max_rot_x_ratio_sequence": float(summary_out.loc["sequence", ("max", "rot x [deg]")]),
     "out_of_plane_max_rot_x_ratio_wcme": float(summary_out.loc["wcme", ("max", "rot x [deg]")]),
     "out_of_plane_worst_ratio_sequence_by_seed": worst_by_seed(out_ratio, "sequence"),
+    "band_ratio_sequence": {band: float(v) for band, v in band_ratio["sequence"].items()},
+    "band_ratio_wcme": {band: float(v) for band, v in band_ratio["wcme"].items()},
+    "band_ratio_sequence_low": float(band_ratio.loc["0-2 mm", "sequence"]),
+    "band_ratio_sequence_2_5mm": float(band_ratio.loc["2-5 mm", "sequence"]),
+    "band_ratio_sequence_5_10mm": float(band_ratio.loc["5-10 mm", "sequence"]),
+    "band_ratio_sequence_no_smoothing_2_5mm": float(band_ratio.loc["2-5 mm", "sequence_no_smoothing"]),
+    "band_ratio_sequence_no_smoothing_5_10mm": float(band_ratio.loc["5-10 mm",
+                                                                    "sequence_no_smoothing"]),
+    "band_ratio_sequence_rest": float(band_ratio.loc["rest", "sequence"]),
+    "band_ratio_sequence_high": float(band_ratio.loc["10-20 mm", "sequence"]),
     "in_plane_worst_ratio_sequence": float(worst_in.loc["sequence"].max()),
     "in_plane_worst_ratio_wcme": float(worst_in.loc["wcme"].max()),
     "in_plane_worst_ratio_sequence_by_seed": worst_by_seed(in_ratio, "sequence"),
@@ -434,7 +467,15 @@ measurements.findings("beyond_sequence", """
   `estimate_sequence` brings them to {out_of_plane_mean_rot_x_ratio_sequence:.2f}x and
   {out_of_plane_max_rot_x_ratio_sequence:.2f}x. The worst of the six ratios over the seeds is
   {out_of_plane_worst_ratio_sequence:.2f} (WCME {out_of_plane_worst_ratio_wcme:.2f}, the 90 % prior
-  {out_of_plane_worst_ratio_prior:.2f}); the goal is {goal_ratio:.2g}.
+  {out_of_plane_worst_ratio_prior:.2f}); the goal is {goal_ratio:.2g}. The excess sits in the frames where
+  a burst of deformation grows or fades through a few millimetres: the mean error is
+  {band_ratio_sequence_2_5mm:.2f}x the oracle's at 2-5 mm and {band_ratio_sequence_5_10mm:.2f}x at
+  5-10 mm ({band_ratio_sequence_no_smoothing_2_5mm:.2f}x and
+  {band_ratio_sequence_no_smoothing_5_10mm:.2f}x without the weight smoothing), against
+  {band_ratio_sequence_low:.2f}x below 2 mm, {band_ratio_sequence_high:.2f}x at 10-20 mm and
+  {band_ratio_sequence_rest:.2f}x at rest. In those frames the points of the fading band are
+  displaced by only one or two noise levels while the handles are not yet far off, and the
+  selection keeps some of them.
 * **In-plane offsets**: worst ratio {in_plane_worst_ratio_sequence:.2f} (WCME
   {in_plane_worst_ratio_wcme:.2f}). Here per-frame WCME already beats the oracle on rot x, because it
   keeps the flexible points at rest; the sequence method gives part of that up.
