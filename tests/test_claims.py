@@ -82,6 +82,8 @@ def made_up_measurements():
         "real_grid_speech": made_up_speech(),
         "beyond_sequence": {
             "out_of_plane_worst_ratio_sequence": 1.05, "out_of_plane_worst_ratio_wcme": 5.0,
+            "out_of_plane_worst_ratio_sequence_by_seed": {"3": 1.0, "4": 1.05},
+            "in_plane_worst_ratio_sequence_by_seed": {"3": 1.0, "4": 0.98},
             "in_plane_worst_ratio_sequence": 1.0, "in_plane_worst_ratio_wcme": 1.4,
             "grid_worst_ratio_sequence_out_of_plane": 1.08, "grid_worst_ratio_wcme_out_of_plane": 9.0,
             "grid_worst_ratio_sequence_in_plane": 1.02, "grid_worst_ratio_wcme_in_plane": 2.3,
@@ -310,7 +312,7 @@ def test_verdict_range_lists_few_readings_and_counts_many():
 
 def test_every_generated_claim_gets_both_columns_and_real_ones_say_so():
     table = claims.ledger(made_up_measurements())
-    real = table["notebook"].isin(["real_animface_markers", "real_grid_speech"])
+    real = table["notebook"].isin(["real_animface_markers", "real_grid_speech", "beyond_sequence_real"])
     assert (table.loc[real, ["verdict_range", "stable_over_seeds"]] == claims.REAL_DATA).all().all()
     assert table.loc[~real, "verdict_range"].str.len().gt(0).all()
     assert table.loc[~real, "stable_over_seeds"].isin(["yes", "no", "n/a (one seed measured)"]).all()

@@ -606,6 +606,13 @@ def _lower_ratio(key, *others):
     return lambda values: values[key] / min(values[other] for other in others)
 
 
+#: The readings of the synthetic goals of estimate_sequence: handle offsets out of / in the plane.
+_SEQUENCE_READINGS = {"out-of-plane offsets": "out_of_plane_worst_ratio_sequence",
+                      "in-plane offsets": "in_plane_worst_ratio_sequence"}
+_GRID_READINGS = {"out-of-plane offsets": "grid_worst_ratio_sequence_out_of_plane",
+                  "in-plane offsets": "grid_worst_ratio_sequence_in_plane"}
+
+
 def _sequence_claims():
     """Goals of estimate_sequence (beyond the paper), measured in beyond_sequence(_real)."""
     notebook = SEQUENCE_NOTEBOOK
@@ -619,8 +626,11 @@ def _sequence_claims():
             claim=(f"Synthetic test ({label}): estimate_sequence is within 1.1x of the oracle on "
                    "the mean and the max of every rotation axis (worst of the six ratios over "
                    "the test seeds; per-frame WCME: {" + f"{reading}_worst_ratio_wcme" + ":.3g})"),
-            source=source, paper="goal: ≤ 1.1x the oracle", notebook=notebook, keys=(key,),
-            measure=_key(key), rule=NEAR_ORACLE))
+            source=source, paper="goal: ≤ 1.1x the oracle", notebook=notebook,
+            keys=(key, f"{key}_by_seed", *_SEQUENCE_READINGS.values()),
+            measure=_key(key), rule=NEAR_ORACLE,
+            readings=lambda v: {label: v[k] for label, k in _SEQUENCE_READINGS.items()},
+            per_seed=lambda v, k=f"{key}_by_seed": list(v[k].values())))
     for reading in ("out_of_plane", "in_plane"):
         key = f"grid_worst_ratio_sequence_{reading}"
         claims.append(Claim(
@@ -629,8 +639,9 @@ def _sequence_claims():
                    "offsets, 24-frame sequences): estimate_sequence within 1.1x of the oracle "
                    "(worst ratio over seeds and fractions; per-frame WCME: {"
                    + f"grid_worst_ratio_wcme_{reading}" + ":.3g})"),
-            source=source, paper="goal: ≤ 1.1x the oracle", notebook=notebook, keys=(key,),
-            measure=_key(key), rule=NEAR_ORACLE))
+            source=source, paper="goal: ≤ 1.1x the oracle", notebook=notebook,
+            keys=(key, *_GRID_READINGS.values()), measure=_key(key), rule=NEAR_ORACLE,
+            readings=lambda v: {label: v[k] for label, k in _GRID_READINGS.items()}))
     face = ("talking_face_error_sequence_deg", "talking_face_error_wcme_deg",
             "talking_face_error_forehead_deg")
     claims.append(Claim(
@@ -657,7 +668,7 @@ def _sequence_claims():
             claim=(f"Real capture, {clip} clip: estimate_sequence's head-pose jitter above "
                    "{jitter_cutoff_hz:g} Hz is below per-frame WCME's and the skull-marker fit's "
                    "(ratio to the lower of the two)"),
-            source=source, paper="goal: below both", notebook=real, keys=jitter,
+            source=source, paper="goal: below both", notebook=real, data="real", keys=jitter,
             measure=_lower_ratio(*jitter), rule=BELOW_OTHERS,
             show=lambda v, j=jitter: (
                 f"{format_number(_lower_ratio(*j)(v))} ({format_number(v[j[0]])}° / WCME "
@@ -667,7 +678,7 @@ def _sequence_claims():
             label=f"Sequence WCME: real {clip} agreement / WCME's",
             claim=(f"Real capture, {clip} clip: estimate_sequence agrees with the skull-marker fit "
                    "no worse than per-frame WCME (ratio of the median angles to it)"),
-            source=source, paper="goal: no worse", notebook=real, keys=angle,
+            source=source, paper="goal: no worse", notebook=real, data="real", keys=angle,
             measure=_ratio(*angle), rule=NO_WORSE,
             show=lambda v, a=angle: (f"{format_number(v[a[0]] / v[a[1]])} "
                                      f"({format_number(v[a[0]])}° / {format_number(v[a[1]])}°)")))
@@ -677,7 +688,7 @@ def _sequence_claims():
             claim=(f"Real capture, {clip} clip: estimate_sequence never uses fewer markers than "
                    "the floor (fewest used / floor; frames more than 10° from the skull fit: {"
                    + f"{clip}_collapsed_frames_sequence" + "})"),
-            source=source, paper="goal: never below the floor", notebook=real, keys=(key,),
+            source=source, paper="goal: never below the floor", notebook=real, data="real", keys=(key,),
             measure=_key(key), rule=AT_FLOOR_OR_ABOVE))
     return claims
 
