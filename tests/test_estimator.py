@@ -7,6 +7,7 @@ from hypothesis import given, settings, strategies as st
 from scipy.spatial.transform import Rotation
 
 import wcme
+from wcme.motion import BadFrameWarning
 from wcme import baselines
 from conftest import move, paper_like_case, random_rigid, rotation_error_degrees
 
@@ -178,8 +179,17 @@ def test_single_frame_input(rng):
     assert result.rotation.shape == (1, 3, 3) and result.weights.shape == (1, reference.shape[0])
 
 
+#: Options that switch the frame screen's scale and wild-sample checks off, for the
+#: constructed cases below whose points move by up to kilometres on purpose.
+UNSCREENED = dict(wild_factor=np.inf, scale_tolerance=np.inf)
+
+
 def collapsing_case(n_points=41):
-    """Residuals that grow geometrically: each re-weighting halves the rigid set."""
+    """Residuals that grow geometrically: each re-weighting halves the rigid set.
+
+    Most points move by more than the shape's size (up to 15 km), which the
+    frame screen would report; pass :data:`UNSCREENED` to study the loop itself.
+    """
     rng = np.random.default_rng(3)
     reference = rng.normal(scale=0.05, size=(n_points, 3))
     frame = reference.copy()
@@ -191,20 +201,21 @@ def collapsing_case(n_points=41):
 
 def test_unguarded_loop_collapses_and_the_floor_holds():
     reference, frame = collapsing_case()
-    bare = wcme.estimate(reference, frame, min_rigid=3)
+    bare = wcme.estimate(reference, frame, min_rigid=3, **UNSCREENED)
     assert bare.n_rigid[0] <= 5  # the plain rule keeps cutting the rigid set down
-    guarded = wcme.estimate(reference, frame, min_rigid=12)
+    guarded = wcme.estimate(reference, frame, min_rigid=12, **UNSCREENED)
     assert guarded.floor_hit[0]
     assert guarded.n_rigid[0] >= 12
-    fraction = wcme.estimate(reference, frame, min_rigid=0.5)
+    fraction = wcme.estimate(reference, frame, min_rigid=0.5, **UNSCREENED)
     assert fraction.n_rigid[0] >= 21
 
 
 def test_iteration_cap_warns_with_the_count():
     reference, frame = collapsing_case()
     with pytest.warns(wcme.ConvergenceWarning, match="1 of 1 frames"):
-        result = wcme.estimate(reference, frame, max_iterations=1, min_rigid=3)
+        result = wcme.estimate(reference, frame, max_iterations=1, min_rigid=3, **UNSCREENED)
     assert not result.converged[0]
+    assert result.status.tolist() == ["not converged"]
 
 
 def test_weight_is_half_at_the_mean_and_zero_at_twice_the_mean():
@@ -233,21 +244,27 @@ def test_shape_errors_name_the_problem(reference, frames, message):
         wcme.estimate(reference, frames)
 
 
-def test_too_few_usable_points_names_the_frame(rng):
+def test_a_frame_with_too_few_usable_points_gets_its_status_and_no_pose(rng):
     reference = rng.normal(size=(5, 3))
     frames = np.stack([reference, reference])
     frames[1, :3] = np.nan
-    with pytest.raises(ValueError, match="frame 1 has only 2 usable points"):
-        wcme.estimate(reference, frames)
+    with pytest.warns(BadFrameWarning, match=r"1 too few points \(first: frame 1\)"):
+        result = wcme.estimate(reference, frames)
+    assert result.status.tolist() == ["ok", "too few points"]
+    assert np.isnan(result.rotation[1]).all() and np.isnan(result.translation[1]).all()
+    assert not result.rigid[1].any() and not result.converged[1]
+    np.testing.assert_allclose(result.rotation[0], np.eye(3), atol=1e-12)
 
 
-def test_collinear_points_name_the_frame():
+def test_collinear_points_make_the_frame_degenerate():
     reference = np.column_stack([np.arange(6.0), np.zeros(6), np.zeros(6)])
     reference[5] = [0.0, 1.0, 0.0]
     frames = np.stack([reference, reference, reference])
     frames[2, 5] = np.nan  # the only point off the line goes missing in frame 2
-    with pytest.raises(ValueError, match="frame 2: its 5 usable points are collinear"):
-        wcme.estimate(reference, frames)
+    with pytest.warns(BadFrameWarning, match="1 degenerate"):
+        result = wcme.estimate(reference, frames)
+    assert result.status.tolist() == ["ok", "ok", "degenerate"]
+    assert np.isnan(result.rotation[2]).all()
 
 
 @pytest.mark.parametrize(

@@ -87,4 +87,4 @@ def test_loop_without_floor_can_shrink_below_three_points():
     unguarded = headpose.estimate_without_floor(reference, frames)
     guarded = wcme.estimate(reference, frames, min_rigid=3, max_iterations=1000)
     assert unguarded.n_rigid.min() < 3
-    assert guarded.n_rigid.min() >= 3
+    assert guarded.n_rigid[~guarded.failed].min() >= 3

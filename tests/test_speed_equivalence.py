@@ -9,7 +9,7 @@ import wcme
 from wcme import reference
 from wcme.synthetic import make_sequence
 from conftest import move, paper_like_case, random_rigid
-from test_estimator import collapsing_case
+from test_estimator import UNSCREENED, collapsing_case
 
 FIELDS = ("weights", "rigid", "iterations", "converged", "floor_hit", "missing")
 
@@ -69,8 +69,8 @@ def test_fast_path_equals_the_reference_loop_with_missing_points(rng, backend):
 def test_fast_path_equals_the_reference_loop_at_the_floor(min_rigid, backend):
     ref, frame = collapsing_case()
     frames = np.stack([frame, ref, frame + 1e-5])
-    fast = wcme.estimate(ref, frames, min_rigid=min_rigid, backend=backend)
-    loop = reference.estimate(ref, frames, min_rigid=min_rigid)
+    fast = wcme.estimate(ref, frames, min_rigid=min_rigid, backend=backend, **UNSCREENED)
+    loop = reference.estimate(ref, frames, min_rigid=min_rigid, **UNSCREENED)
     assert_same_estimate(fast, loop)
     if min_rigid != 3:
         assert fast.floor_hit[[0, 2]].all()
@@ -120,9 +120,10 @@ def test_near_collinear_sets_give_the_numpy_result_with_numba():
 def test_fast_path_equals_the_reference_loop_at_the_iteration_cap(backend):
     ref, frame = collapsing_case()
     with pytest.warns(wcme.ConvergenceWarning):
-        fast = wcme.estimate(ref, frame, max_iterations=2, min_rigid=3, backend=backend)
+        fast = wcme.estimate(ref, frame, max_iterations=2, min_rigid=3, backend=backend,
+                             **UNSCREENED)
     with pytest.warns(wcme.ConvergenceWarning):
-        loop = reference.estimate(ref, frame, max_iterations=2, min_rigid=3)
+        loop = reference.estimate(ref, frame, max_iterations=2, min_rigid=3, **UNSCREENED)
     assert_same_estimate(fast, loop)
     assert not fast.converged[0]
 
@@ -219,13 +220,24 @@ def test_bad_chunk_size_or_workers_is_named(rng, option, value):
         wcme.estimate(ref, ref + 0.01, **{option: value})
 
 
-def test_errors_name_the_first_bad_frame_across_chunks(rng):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_bad_frames_get_the_same_status_across_chunks_and_backends(rng, backend):
     ref = rng.normal(size=(6, 3))
-    frames = np.stack([ref] * 10)
+    frames = np.stack([ref] * 10) + rng.normal(scale=1e-3, size=(10, 6, 3))
     frames[6, :4] = np.nan
     frames[8, :5] = np.nan
-    with pytest.raises(ValueError, match=r"frame 6 has only 2 usable points.*\(2 frames"):
-        wcme.estimate(ref, frames, chunk_size=3)
+    frames[3] = 0.0  # a frame of zeros
+    with pytest.warns(wcme.motion.BadFrameWarning, match=r"3 of 10 frames.*\(first: frame 3\)"):
+        fast = wcme.estimate(ref, frames, chunk_size=3, backend=backend)
+    with pytest.warns(wcme.motion.BadFrameWarning):
+        loop = reference.estimate(ref, frames)
+    assert fast.status[[3, 6, 8]].tolist() == ["degenerate", "too few points", "too few points"]
+    np.testing.assert_array_equal(fast.status, loop.status)
+    good = ~fast.failed
+    assert good.sum() == 7 and np.isfinite(fast.rotation[good]).all()
+    assert np.isnan(fast.rotation[~good]).all() and np.isnan(loop.rotation[~good]).all()
+    np.testing.assert_allclose(fast.rotation[good], loop.rotation[good], atol=1e-9)
+    np.testing.assert_array_equal(fast.rigid, loop.rigid)
 
 
 @pytest.mark.parametrize("power", [1.0, 2.0, 4.0, 8.0])

@@ -43,7 +43,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from . import rigid as _rigid
-from .motion import MotionEstimate, UsableCheck, as_frames, check_reference, resolve_count, usable_points
+from . import motion as _motion
+from .motion import (BadFrameWarning, FrameScreen, MotionEstimate, as_frames, check_reference,
+                     reference_size, resolve_count, usable_points)
 
 #: acos(√0.5) = π/4: the norm rule puts weight 0.5 at the mean residual for cos².
 _ACOS_SQRT_HALF = float(np.arccos(np.sqrt(0.5)))
@@ -113,6 +115,63 @@ def _reweight(residuals, rigid, count, power, resolution, floored, weights, new_
 #: Frames processed together by default (see ``chunk_size`` of :func:`estimate`).
 DEFAULT_CHUNK_SIZE = 256
 
+#: Cap on re-weighting iterations per frame, used by :func:`estimate`, the command
+#: line and :mod:`wcme.headpose`. The AnimFace clips need up to about 1,000 (the
+#: eyebrows clip 988 at a tolerance of 1e-9 m); a cap of 100 left up to 10 % of
+#: their frames unsettled.
+DEFAULT_MAX_ITERATIONS = 2000
+
+#: Largest ``max_iterations`` accepted (a frame needing more has not converged).
+MAX_ITERATIONS_LIMIT = 10_000_000
+
+#: Default stopping tolerance, relative to the size of the reference
+#: (:func:`wcme.motion.reference_size`, the RMS distance of its points to their
+#: centroid): on a face of about 0.1 m this is 1e-9 m, the tolerance the
+#: workbook used in metres before it was made unit-free.
+DEFAULT_TOL = 1e-8
+
+#: Largest weight exponent accepted: ``cos^p`` of points near twice the mean
+#: residual underflows to 0 for much larger ``p``, leaving no weight to fit on.
+MAX_POWER = 64.0
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_))
+
+
+def check_options(*, power, tol, max_iterations) -> tuple[float, float, int]:
+    """Validate the options shared by the WCME estimators; returns them as float, float, int.
+
+    Raises
+    ------
+    ValueError
+        With a one-line reason: ``power`` not a number in (0, :data:`MAX_POWER`],
+        ``tol`` not a finite number >= 0, ``max_iterations`` not a whole number
+        in [1, :data:`MAX_ITERATIONS_LIMIT`].
+    """
+    if not _is_number(power) or not (0.0 < float(power) <= MAX_POWER):
+        raise ValueError(f"power={power!r} must be a number in (0, {MAX_POWER:g}] (the exponent "
+                         "of the cos^p weights; the paper uses 2)")
+    if not _is_number(tol) or not (np.isfinite(float(tol)) and float(tol) >= 0.0):
+        raise ValueError(f"tol={tol!r} must be a finite number >= 0 (relative to the size of the "
+                         f"reference; default {DEFAULT_TOL:g})")
+    if (not _is_number(max_iterations) or not np.isfinite(float(max_iterations))
+            or float(max_iterations) != int(max_iterations)
+            or not 1 <= int(max_iterations) <= MAX_ITERATIONS_LIMIT):
+        raise ValueError(f"max_iterations={max_iterations!r} must be a whole number from 1 to "
+                         f"{MAX_ITERATIONS_LIMIT:,} (default {DEFAULT_MAX_ITERATIONS})")
+    return float(power), float(tol), int(max_iterations)
+
+
+def check_min_rigid(min_rigid, n_points: int) -> None:
+    """Reject a ``min_rigid`` count above the number of points (WCME would reduce to least squares)."""
+    if (isinstance(min_rigid, (int, np.integer)) and not isinstance(min_rigid, (bool, np.bool_))
+            and min_rigid > n_points):
+        raise ValueError(f"min_rigid={min_rigid} is more than the {n_points} points of the "
+                         f"reference, so no point could ever be dropped; give a count up to "
+                         f"{n_points} or a fraction such as 0.1")
+
 
 def estimate(
     reference,
@@ -121,17 +180,25 @@ def estimate(
     power: float = 2.0,
     solver: str = "kabsch",
     gauss_newton_iterations: int = 2,
-    tol: float = 1e-9,
-    max_iterations: int = 100,
+    tol: float = DEFAULT_TOL,
+    max_iterations: int = DEFAULT_MAX_ITERATIONS,
     min_rigid: int | float = 0.1,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
     workers: int | None = None,
     progress=False,
     backend: str = "auto",
+    wild_factor: float = _motion.WILD_FACTOR,
+    scale_tolerance: float = _motion.SCALE_TOLERANCE,
 ) -> MotionEstimate:
     """Estimate the rigid motion of every frame onto the reference with WCME.
 
-    Each frame is fitted on its usable points with weight 1, then re-weighted
+    Each frame is first screened (:class:`wcme.motion.FrameScreen`): frames
+    with fewer than 3 usable points, coinciding or collinear points, or point
+    distances at another scale than the reference's get their status and a
+    NaN pose, and wild samples (far from where the frame's other points put
+    them) are dropped as missing, so that no single sample can steer the first
+    fit (the robust start). Every other frame is fitted on its usable points
+    with weight 1, then re-weighted
     (:func:`wcme_weights`) and re-fitted until it stops. One pass of the loop:
 
     1. new weights and rigid set from the last fit's residuals;
@@ -140,14 +207,20 @@ def estimate(
     3. the weighted fit, warm-started from the last rotation for the
        linearised solver, and the residuals of every usable point;
     4. the stopping rule: the frame stops when the rigid set was not changed
-       by step 1 *and* no residual moved by more than ``tol``; it also stops
-       after ``max_iterations`` passes (``converged`` False, with a warning).
+       by step 1 *and* no residual moved by more than ``tol`` times the size
+       of the reference (:func:`wcme.motion.reference_size`), so the result
+       does not depend on the unit; it also stops after ``max_iterations``
+       passes (``converged`` False, status ``"not converged"``, with a warning).
 
     The rigid set can only shrink, and when it shrinks the mean residual that
     the weights are scaled by changes, so a step that drops a point is never
     the last one even when the fit barely moved (dropping a point of nearly
     zero weight moves it very little). :mod:`wcme.reference` is the same loop
     written one frame at a time, and gives the same result.
+
+    The status of every frame is in ``status`` of the result (see
+    :data:`wcme.motion.STATUSES`); frames that got no pose or had wild
+    samples are announced by a :class:`wcme.motion.BadFrameWarning`.
 
     Frames are independent and processed ``chunk_size`` at a time, so the
     extra memory is bounded by ``chunk_size``, not by the number of frames,
@@ -159,30 +232,37 @@ def estimate(
         The reference shape (the paper uses the first frame).
     frames : (F, N, 3) array or a single (N, 3) frame, metres
         Points in the same order as ``reference``; NaN marks a missing point,
-        which gets weight 0 and is reported in ``missing``. Not copied (and
-        never modified) when it is a float64 array.
+        which gets weight 0 and is reported in ``missing`` (so do masked
+        entries of a ``numpy.ma`` array). Not copied (and never modified)
+        when it is a float64 array.
     power : float
         Exponent ``p`` of the weight function ``cos^p(π x)``; the paper chose
         2 and compared 1, 4 and 8 (Fig. 2). The norm rule (zero weight at
-        twice the mean residual) is the same for every ``p``.
+        twice the mean residual) is the same for every ``p``. Must lie in
+        (0, :data:`MAX_POWER`].
     solver : {"kabsch", "linearised"}
         How each weighted fit is solved: closed form, or the paper's
         linearised rotation with Gauss-Newton passes.
     gauss_newton_iterations : int
         Passes of the linearised solver per weighted fit (paper: 2). Every
         weighted fit after the first starts from the previous estimate.
-    tol : float, metres
+    tol : float, relative to the reference's size (no unit)
         The paper stops when the residuals are "the same" in two iterations;
-        here, when no residual changed by more than ``tol`` and the rigid set
-        did not change (step 4 above).
+        here, when no residual changed by more than ``tol`` times the RMS
+        distance of the reference points to their centroid and the rigid set
+        did not change (step 4 above). Default :data:`DEFAULT_TOL`.
     max_iterations : int
-        Cap on re-weighting iterations per frame; frames that reach it are
-        reported in ``converged`` and a :class:`ConvergenceWarning` is issued.
+        Cap on re-weighting iterations per frame (default
+        :data:`DEFAULT_MAX_ITERATIONS`, at most :data:`MAX_ITERATIONS_LIMIT`);
+        frames that reach it are reported in ``converged`` and ``status``, and
+        a :class:`ConvergenceWarning` is issued.
     min_rigid : int or float
         Floor on the rigid set: a count (>= 3), or a fraction of each frame's
         usable points (rounded up, at least 3). Default 0.1: on 41 real
         markers this is 5, and on the 651-vertex test model 66. When fewer
-        points would stay rigid, the last valid set is kept.
+        points would stay rigid, the last valid set is kept. A count above
+        the number of points is an error (it would make WCME a plain
+        least-squares fit).
     chunk_size : int
         Frames worked on at once by each worker (default 256). With the numpy
         backend the working memory is about ``workers · chunk_size · N · 200``
@@ -209,6 +289,16 @@ def estimate(
         pool of frames described below. ``"auto"`` (default): numba when it
         can be imported and the solver is ``"kabsch"``, else numpy. Both give
         the result of :mod:`wcme.reference` (the tests check this).
+    wild_factor : float
+        The robust start: a sample whose median change of distance to the
+        other points exceeds ``wild_factor`` reference sizes is dropped before
+        the first fit (default :data:`wcme.motion.WILD_FACTOR`, a change as
+        large as the whole shape; ``numpy.inf`` turns this check off).
+    scale_tolerance : float
+        A frame whose median ratio of point distances to the reference's lies
+        outside ``[1/scale_tolerance, scale_tolerance]`` gets status
+        ``"scale mismatch"`` and no pose (default
+        :data:`wcme.motion.SCALE_TOLERANCE`; ``numpy.inf`` turns it off).
 
     Returns
     -------
@@ -218,17 +308,18 @@ def estimate(
     Raises
     ------
     ValueError
-        For mismatched shapes, a frame with fewer than 3 usable points or with
-        collinear points (naming the frame), or an invalid option.
+        For mismatched shapes or an invalid option (bad frames are not an
+        error: they get their status).
     """
     if solver not in _rigid.SOLVERS:
         raise ValueError(f"solver={solver!r} is not known; use one of {_rigid.SOLVERS}")
-    if not np.isfinite(power) or power <= 0:
-        raise ValueError(f"power={power!r} must be a positive number (the paper uses 2)")
-    if not tol >= 0:
-        raise ValueError(f"tol={tol!r} must be a non-negative distance in metres")
-    if int(max_iterations) < 1:
-        raise ValueError(f"max_iterations={max_iterations!r} must be at least 1")
+    power, tol, max_iterations = check_options(power=power, tol=tol,
+                                               max_iterations=max_iterations)
+    if not _is_number(wild_factor) or not float(wild_factor) > 0:
+        raise ValueError(f"wild_factor={wild_factor!r} must be a positive number (or numpy.inf)")
+    if not _is_number(scale_tolerance) or not float(scale_tolerance) > 1:
+        raise ValueError(f"scale_tolerance={scale_tolerance!r} must be a number above 1 "
+                         "(or numpy.inf)")
     if solver == "linearised" and int(gauss_newton_iterations) < 1:
         raise ValueError(
             f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; "
@@ -242,30 +333,43 @@ def estimate(
         raise ValueError(f"workers={workers!r} must be a positive whole number of threads or None")
     kernel = _numba_kernel(backend, solver)
     reference, finite_reference, scale = check_reference(reference)
+    check_min_rigid(min_rigid, int(finite_reference.sum()))
+    frames, masked = _unmask(frames)
     frames = as_frames(frames, reference.shape[0])
     n_frames, n_points = frames.shape[:2]
+    if masked is not None:
+        masked = np.broadcast_to(masked, frames.shape).any(axis=2)
 
-    # Check every frame first (chunk by chunk), so errors name the first bad frame.
+    # Screen every frame first (chunk by chunk): statuses of frames that cannot be fitted,
+    # wild samples dropped (the robust start).
     missing = np.empty((n_frames, n_points), dtype=bool)
-    counts = np.empty(n_frames, dtype=int)
-    check = UsableCheck(reference, finite_reference)
+    status = np.empty(n_frames, dtype=f"<U{max(len(name) for name in _motion.STATUSES)}")
+    screen = FrameScreen(reference, finite_reference, wild_factor=wild_factor,
+                         scale_tolerance=scale_tolerance)
     for start in range(0, n_frames, chunk_size):
         stop = min(start + chunk_size, n_frames)
         usable = usable_points(frames[start:stop], finite_reference)
-        counts[start:stop] = check.add(usable, start)
-        missing[start:stop] = ~usable
-    check.raise_errors()
-    floor = resolve_count(min_rigid, counts, "min_rigid")
+        if masked is not None:
+            usable &= ~masked[start:stop]
+        screened = screen.screen(frames[start:stop], usable)
+        missing[start:stop] = ~screened.usable
+        status[start:stop] = screened.status
+    failed = np.isin(status, _motion.FAILED_STATUSES)
+    floor = resolve_count(min_rigid, (~missing).sum(axis=1), "min_rigid")
 
     result = _Result(n_frames, n_points)
     problem = _Problem(
         reference=reference, finite_reference=finite_reference, frames=frames, missing=missing,
-        floor=np.ascontiguousarray(floor, dtype=np.int64), power=float(power), solver=solver,
-        gauss_newton_iterations=int(gauss_newton_iterations), tol=float(tol),
-        max_iterations=int(max_iterations), resolution=64 * np.finfo(float).eps * scale,
+        floor=np.ascontiguousarray(floor, dtype=np.int64), power=power, solver=solver,
+        gauss_newton_iterations=int(gauss_newton_iterations),
+        tol=tol * reference_size(reference, finite_reference),
+        max_iterations=max_iterations, resolution=64 * np.finfo(float).eps * scale,
     )
+    fitted = np.flatnonzero(~failed)
     report = _progress_reporter(progress, n_frames)
-    source = _FrameSource(n_frames)
+    if failed.any():
+        report(int(failed.sum()))
+    source = _FrameSource(fitted)
     capacity = min(chunk_size, n_frames)
     n_workers = _worker_count(workers, n_frames, chunk_size)
     run = _run_pool if kernel is None else _run_kernel
@@ -285,15 +389,19 @@ def estimate(
                 job.result()
     report(None)
 
-    if not result.converged.all():
-        unsettled = np.flatnonzero(~result.converged)
+    result.converged[failed] = False
+    unsettled = np.flatnonzero(~result.converged & ~failed)
+    if unsettled.size:
         warnings.warn(
             f"{unsettled.size} of {n_frames} frames reached max_iterations={max_iterations} before "
-            f"their residuals settled to tol={tol:g} m (first: frame {int(unsettled[0])}); raise "
-            "max_iterations or tol",
+            f"their residuals settled to tol={tol:g} of the reference's size (first: frame "
+            f"{int(unsettled[0])}); raise max_iterations or tol",
             ConvergenceWarning,
             stacklevel=2,
         )
+    status = _final_status(status, result.converged, result.floor_hit)
+    _warn_bad_frames(status, stacklevel=3)
+    mark_failed(result, failed)
     result.residuals[missing] = np.nan
     return MotionEstimate(
         rotation=result.rotation,
@@ -308,9 +416,58 @@ def estimate(
         method="wcme",
         options=dict(
             power=power, solver=solver, gauss_newton_iterations=gauss_newton_iterations,
-            tol=tol, max_iterations=max_iterations, min_rigid=min_rigid,
+            tol=tol, max_iterations=max_iterations, min_rigid=min_rigid, wild_factor=wild_factor,
+            scale_tolerance=scale_tolerance,
         ),
+        status=status,
     )
+
+
+def _unmask(frames):
+    """A ``numpy.ma`` array as (its data, its mask); anything else as (itself, None)."""
+    if isinstance(frames, np.ma.MaskedArray):
+        mask = np.ma.getmaskarray(frames)
+        return np.asarray(frames.data, dtype=float), (mask if mask.any() else None)
+    return frames, None
+
+
+def _final_status(screened, converged, floor_hit):
+    """Status of every frame from the screen's and the loop's outcome (see :data:`wcme.motion.STATUSES`)."""
+    status = np.array(screened, copy=True)
+    fitted = ~np.isin(status, _motion.FAILED_STATUSES)
+    status[fitted & (status == "")] = _motion.STATUS_OK
+    status[fitted & floor_hit & (status == _motion.STATUS_OK)] = _motion.STATUS_FLOOR_HIT
+    status[fitted & ~converged] = _motion.STATUS_NOT_CONVERGED
+    return status
+
+
+def _warn_bad_frames(status, stacklevel=2):
+    """One :class:`wcme.motion.BadFrameWarning` counting the frames without pose or with wild samples."""
+    counts = {name: int((status == name).sum())
+              for name in _motion.FAILED_STATUSES + (_motion.STATUS_WILD,)}
+    counts = {name: count for name, count in counts.items() if count}
+    if counts:
+        first = int(np.flatnonzero(np.isin(status, list(counts)))[0])
+        warnings.warn(
+            f"{sum(counts.values())} of {status.size} frames: "
+            + ", ".join(f"{count} {name}" for name, count in counts.items())
+            + f" (first: frame {first}); frames without a pose have NaN rotation and "
+            "translation, see the result's status",
+            BadFrameWarning, stacklevel=stacklevel + 1)
+
+
+def mark_failed(result, failed) -> None:
+    """Give the ``failed`` frames (F,) bool a NaN pose, no weights and no rigid points, in place."""
+    if not np.any(failed):
+        return
+    result.rotation[failed] = np.nan
+    result.translation[failed] = np.nan
+    result.weights[failed] = 0.0
+    result.rigid[failed] = False
+    result.residuals[failed] = np.nan
+    result.iterations[failed] = 0
+    result.converged[failed] = False
+    result.floor_hit[failed] = False
 
 
 BACKENDS = ("auto", "numba", "numpy")
@@ -356,15 +513,23 @@ def _run_kernel(problem, result, capacity, report, source):
         frames = source.take(batch)
         if not frames.size:
             return
-        part = slice(int(frames[0]), int(frames[-1]) + 1)
+        if int(frames[-1]) - int(frames[0]) + 1 == frames.size:  # consecutive: write in place
+            part = slice(int(frames[0]), int(frames[-1]) + 1)
+            out = result
+        else:  # frames around a failed one: fit a gathered copy, then scatter
+            part = slice(0, frames.size)
+            out = _Result(frames.size, problem.frames.shape[1])
         # (a copy of the batch only when the frames are not contiguous: one compiled version)
-        wcme_frames(np.ascontiguousarray(problem.frames[part]), problem.missing[part],
-                    problem.target_points, problem.witnesses, problem.floor[part], problem.power,
-                    problem.resolution, problem.tol, problem.max_iterations, result.rotation[part],
-                    result.translation[part], result.weights[part], result.rigid[part],
-                    result.residuals[part], result.iterations[part], result.converged[part],
-                    result.floor_hit[part], deferred[: frames.size])
-        result.translation[part] += problem.reference_shift
+        wcme_frames(np.ascontiguousarray(problem.frames[frames if out is not result else part]),
+                    np.ascontiguousarray(problem.missing[frames]), problem.target_points,
+                    problem.witnesses, np.ascontiguousarray(problem.floor[frames]), problem.power,
+                    problem.resolution, problem.tol, problem.max_iterations, out.rotation[part],
+                    out.translation[part], out.weights[part], out.rigid[part],
+                    out.residuals[part], out.iterations[part], out.converged[part],
+                    out.floor_hit[part], deferred[: frames.size])
+        out.translation[part] += problem.reference_shift
+        if out is not result:
+            out.scatter(result, frames)
         again = frames[deferred[: frames.size]]
         report(frames.size - again.size)
         if again.size:
@@ -506,6 +671,15 @@ class _Result:
         self.iterations = np.zeros(n_frames, dtype=int)
         self.converged = np.zeros(n_frames, dtype=bool)
         self.floor_hit = np.zeros(n_frames, dtype=bool)
+
+    FIELDS = ("rotation", "translation", "weights", "rigid", "residuals", "iterations",
+              "converged", "floor_hit")
+
+    def scatter(self, result, frames):
+        """Copy this result's rows into ``result`` at the given frame indices."""
+        for name in self.FIELDS:
+            getattr(result, name)[frames] = getattr(self, name)
+
 
 
 def _worker_count(workers, n_frames, chunk_size):
@@ -757,22 +931,22 @@ class _Pool:
 
 
 class _FrameSource:
-    """Hands out the next frame indices to the pools (thread-safe)."""
+    """Hands out the next of the given frame indices to the pools (thread-safe)."""
 
-    def __init__(self, n_frames):
-        self.n_frames = n_frames
+    def __init__(self, frames):
+        self.frames = np.asarray(frames, dtype=np.int64)
         self.next = 0
         self.lock = threading.Lock()
 
     def take(self, count):
         with self.lock:
             start = self.next
-            self.next = min(start + count, self.n_frames)
-            return np.arange(start, self.next)
+            self.next = min(start + count, self.frames.size)
+            return self.frames[start:self.next]
 
     @property
     def exhausted(self):
-        return self.next >= self.n_frames
+        return self.next >= self.frames.size
 
 
 class _FrameList:

@@ -1,6 +1,7 @@
 """The result type shared by WCME and every baseline, and the input checks they share."""
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -8,6 +9,51 @@ import pandas as pd
 from scipy.spatial.transform import Rotation
 
 from . import rigid as _rigid
+
+# ---------------------------------------------------------------------------
+# Per-frame status of an estimate.
+# ---------------------------------------------------------------------------
+
+#: The frame was fitted and its stopping rule met.
+STATUS_OK = "ok"
+#: Fitted; WCME kept the last rigid set because fewer than ``min_rigid`` points would stay.
+STATUS_FLOOR_HIT = "floor hit"
+#: Fitted, but the weights had not settled at ``max_iterations``: the pose is the last iterate.
+STATUS_NOT_CONVERGED = "not converged"
+#: Fitted after samples far from where the rest of the frame puts them were dropped as missing.
+STATUS_WILD = "wild samples dropped"
+#: No pose: fewer than 3 usable points (finite in the frame and the reference).
+STATUS_TOO_FEW = "too few points"
+#: No pose: the usable points are collinear or coincide (e.g. a frame of zeros).
+STATUS_DEGENERATE = "degenerate"
+#: No pose: the frame's distances between points are not those of the reference
+#: (more than :data:`SCALE_TOLERANCE` times larger or smaller), e.g. mixed units.
+STATUS_SCALE = "scale mismatch"
+
+#: Every status, best first.
+STATUSES = (STATUS_OK, STATUS_FLOOR_HIT, STATUS_WILD, STATUS_NOT_CONVERGED, STATUS_TOO_FEW,
+            STATUS_DEGENERATE, STATUS_SCALE)
+#: Statuses of frames that got no pose (NaN rotation and translation).
+FAILED_STATUSES = (STATUS_TOO_FEW, STATUS_DEGENERATE, STATUS_SCALE)
+#: Statuses that need attention (``wcme stabilize --on-bad-frame fail`` stops on them).
+BAD_STATUSES = (STATUS_WILD, STATUS_NOT_CONVERGED) + FAILED_STATUSES
+
+#: How much larger or smaller a frame's point distances may be than the reference's
+#: (median ratio over point pairs) before the frame is a "scale mismatch". A rigid
+#: motion keeps every distance, and facial deformation changes them by a few per cent.
+SCALE_TOLERANCE = 2.0
+
+#: Default of ``wild_factor``: a sample whose median change of distance to the
+#: other points exceeds this many reference sizes (RMS distance of the reference
+#: points to their centroid) is dropped as a wild sample before the first fit.
+WILD_FACTOR = 1.0
+
+#: Anchor points the robust screen measures each point's distances to.
+SCREEN_ANCHORS = 16
+
+
+class BadFrameWarning(UserWarning):
+    """Some frames got no pose (too few points, degenerate, scale mismatch) or had wild samples."""
 
 
 @dataclass(frozen=True)
@@ -46,6 +92,12 @@ class MotionEstimate:
         Name of the estimator that made this result.
     options : dict
         The options it ran with.
+    status : (F,) str array
+        What happened to each frame, one of :data:`STATUSES` (``"ok"``,
+        ``"floor hit"``, ``"wild samples dropped"``, ``"not converged"``,
+        ``"too few points"``, ``"degenerate"``, ``"scale mismatch"``). Frames
+        with a status in :data:`FAILED_STATUSES` have a NaN pose. When not
+        given it is derived from ``converged`` and ``floor_hit``.
     """
 
     rotation: np.ndarray
@@ -59,10 +111,35 @@ class MotionEstimate:
     missing: np.ndarray
     method: str
     options: dict = field(default_factory=dict)
+    status: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.status is None:
+            status = np.where(self.floor_hit, STATUS_FLOOR_HIT,
+                              np.where(self.converged, STATUS_OK, STATUS_NOT_CONVERGED))
+        else:
+            status = np.asarray(self.status)
+        object.__setattr__(self, "status", np.asarray(status, dtype=f"<U{_STATUS_WIDTH}"))
 
     @property
     def n_frames(self) -> int:
         return self.rotation.shape[0]
+
+    @property
+    def failed(self) -> np.ndarray:
+        """Frames that got no pose (status in :data:`FAILED_STATUSES`), ``(F,)`` bool."""
+        return np.isin(self.status, FAILED_STATUSES)
+
+    @property
+    def bad(self) -> np.ndarray:
+        """Frames that need attention (status in :data:`BAD_STATUSES`), ``(F,)`` bool."""
+        return np.isin(self.status, BAD_STATUSES)
+
+    def summary(self) -> dict:
+        """Number of frames with each status that occurs, in the order of :data:`STATUSES`."""
+        names, counts = np.unique(self.status, return_counts=True)
+        found = dict(zip(names.tolist(), counts.tolist()))
+        return {name: found[name] for name in STATUSES if name in found}
 
     @property
     def n_rigid(self) -> np.ndarray:
@@ -112,7 +189,10 @@ class MotionEstimate:
             Extrinsic Euler axis sequence for :class:`scipy.spatial.transform.Rotation`.
         """
         rotation, translation = self.pose()
-        angles = Rotation.from_matrix(rotation).as_euler(seq, degrees=True)
+        angles = np.full((self.n_frames, 3), np.nan)
+        posed = np.isfinite(rotation).all(axis=(1, 2))
+        if posed.any():
+            angles[posed] = Rotation.from_matrix(rotation[posed]).as_euler(seq, degrees=True)
         table = pd.DataFrame(
             {
                 f"rot {seq[0]} [deg]": angles[:, 0],
@@ -126,6 +206,9 @@ class MotionEstimate:
         )
         table.index.name = "frame"
         return table
+
+
+_STATUS_WIDTH = max(len(name) for name in STATUSES)
 
 
 @dataclass(frozen=True)
@@ -292,3 +375,116 @@ def nan_where_missing(values, missing):
     out = np.array(values, dtype=float, copy=True)
     out[missing] = np.nan
     return out
+
+
+def reference_size(reference, finite_reference) -> float:
+    """Size of a reference shape: RMS distance of its finite points to their centroid, metres.
+
+    The unit-free stopping rule of :func:`wcme.estimate` and the wild-sample
+    screen measure distances in this size. 0 when fewer than 2 points are finite.
+    """
+    points = np.asarray(reference, dtype=float)[finite_reference]
+    if points.shape[0] < 2:
+        return 0.0
+    return float(np.sqrt(((points - points.mean(axis=0)) ** 2).sum(axis=1).mean()))
+
+
+@dataclass
+class ScreenResult:
+    usable: np.ndarray  # (F, N) bool, after dropping wild samples
+    wild: np.ndarray  # (F, N) bool, samples dropped as wild
+    status: np.ndarray  # (F,) str: a failed status, STATUS_WILD, or "" (to be fitted)
+
+
+class FrameScreen:
+    """Checks frames before any fit and gives each one that cannot be fitted its status.
+
+    In order, for each frame:
+
+    1. fewer than 3 usable points: ``"too few points"``;
+    2. the median, over pairs of a point and an anchor (up to
+       :data:`SCREEN_ANCHORS` reference points spread over the index range),
+       of the ratio of their distance in the frame to that in the reference:
+       near 0 (below :data:`~wcme.rigid.DEGENERACY_RATIO`) the points coincide
+       (``"degenerate"``, e.g. a frame of zeros), outside ``[1/scale_tolerance,
+       scale_tolerance]`` the frame is not the reference's shape at its scale
+       (``"scale mismatch"``, e.g. millimetres against metres);
+    3. the robust start: a usable point whose median change of distance to the
+       anchors exceeds ``wild_factor`` times the reference's size
+       (:func:`reference_size`) is a wild sample and is dropped (treated as
+       missing). Distances are unchanged by any rigid motion, and a median
+       over anchors is not moved by a few wild anchors, so a sample at 1e10 m
+       cannot steer the all-points first fit of WCME;
+    4. again fewer than 3 points, or usable points collinear in the reference
+       or in the frame: ``"too few points"`` / ``"degenerate"``.
+
+    Frames that pass get status ``""`` (or ``"wild samples dropped"``).
+    """
+
+    def __init__(self, reference, finite_reference, *, wild_factor: float = WILD_FACTOR,
+                 scale_tolerance: float = SCALE_TOLERANCE, minimum_points: int = 3):
+        self.reference = np.where(finite_reference[:, None], reference, 0.0)
+        self.finite_reference = finite_reference
+        self.size = reference_size(reference, finite_reference)
+        self.wild_factor = float(wild_factor)
+        self.scale_tolerance = float(scale_tolerance)
+        self.minimum_points = int(minimum_points)
+        n_points = self.reference.shape[0]
+        finite = np.flatnonzero(finite_reference)
+        pick = np.unique(np.linspace(0, max(finite.size - 1, 0), min(finite.size, SCREEN_ANCHORS))
+                         .round().astype(int)) if finite.size else np.zeros(0, int)
+        self.anchors = finite[pick]
+        # reference distance of every point to every anchor, (N, A)
+        self.reference_distance = np.linalg.norm(
+            self.reference[:, None, :] - self.reference[self.anchors][None], axis=2)
+        self.self_anchor = np.arange(n_points)[:, None] == self.anchors[None, :]
+
+    def screen(self, frames, usable) -> ScreenResult:
+        """Screen a chunk of frames, ``(F, N, 3)`` with their ``(F, N)`` usable mask."""
+        n_frames, n_points = usable.shape
+        usable = usable.copy()
+        wild = np.zeros_like(usable)
+        status = np.full(n_frames, "", dtype=f"<U{_STATUS_WIDTH}")
+        status[usable.sum(axis=1) < self.minimum_points] = STATUS_TOO_FEW
+        n_anchors = self.anchors.size
+        step = max(1, 2_000_000 // max(1, n_points * n_anchors))
+        for start in range(0, n_frames, step):
+            part = slice(start, min(start + step, n_frames))
+            self._screen_part(frames[part], usable[part], wild[part], status[part])
+        counts = usable.sum(axis=1)
+        status[(status == "") & (counts < self.minimum_points)] = STATUS_TOO_FEW
+        open_ = np.flatnonzero(status == "")
+        if open_.size:
+            mask = usable[open_].astype(float)
+            flat = _rigid.spread_ratio(self.reference, mask) < _rigid.DEGENERACY_RATIO
+            points = np.where(usable[open_][..., None], frames[open_], 0.0)
+            flat |= _rigid.spread_ratio(points, mask) < _rigid.DEGENERACY_RATIO
+            status[open_[flat]] = STATUS_DEGENERATE
+        status[(status == "") & wild.any(axis=1)] = STATUS_WILD
+        return ScreenResult(usable=usable, wild=wild, status=status)
+
+    def _screen_part(self, frames, usable, wild, status):
+        anchors = self.anchors
+        anchor_usable = usable[:, anchors]  # (F, A)
+        pair = usable[:, :, None] & anchor_usable[:, None, :] & ~self.self_anchor[None]
+        points = np.where(usable[..., None], frames, 0.0)
+        with np.errstate(invalid="ignore", over="ignore"):
+            distance = np.linalg.norm(points[:, :, None, :] - points[:, anchors][:, None], axis=3)
+            ratio = np.where(pair & (self.reference_distance[None] > 0),
+                             distance / np.where(self.reference_distance > 0,
+                                                 self.reference_distance, 1.0)[None], np.nan)
+            change = np.where(pair, np.abs(distance - self.reference_distance[None]), np.nan)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: too few points
+            scale = np.nanmedian(ratio.reshape(len(frames), -1), axis=1)
+            typical = np.nanmedian(change, axis=2)  # (F, N)
+        pending = status == ""
+        degenerate = pending & (scale < _rigid.DEGENERACY_RATIO)
+        mismatch = pending & ~degenerate & ((scale > self.scale_tolerance)
+                                            | (scale < 1.0 / self.scale_tolerance))
+        status[degenerate] = STATUS_DEGENERATE
+        status[mismatch] = STATUS_SCALE
+        limit = self.wild_factor * self.size
+        dropped = (status == "")[:, None] & usable & (typical > limit)
+        wild |= dropped
+        usable &= ~dropped

@@ -26,9 +26,12 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from . import rigid as _rigid
-from .estimator import ConvergenceWarning, _reweight
+from . import motion as _motion
+from .estimator import (DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, ConvergenceWarning, _final_status,
+                        _reweight, _unmask, _warn_bad_frames, check_min_rigid, check_options)
 from .baselines import MAD_FACTOR, _frame_chunks, _random_subsets, _result
-from .motion import MotionEstimate, nan_where_missing, prepare_inputs, resolve_count
+from .motion import (FrameScreen, MotionEstimate, as_frames, check_reference, nan_where_missing,
+                     prepare_inputs, reference_size, resolve_count, usable_points)
 
 
 def kabsch_frame(reference, frame, weights):
@@ -96,8 +99,10 @@ def weight_rule(residuals, rigid, power, resolution):
 
 
 def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
-             gauss_newton_iterations: int = 2, tol: float = 1e-9, max_iterations: int = 100,
-             min_rigid: int | float = 0.1, rotation_fit: str = "svd") -> MotionEstimate:
+             gauss_newton_iterations: int = 2, tol: float = DEFAULT_TOL,
+             max_iterations: int = DEFAULT_MAX_ITERATIONS, min_rigid: int | float = 0.1,
+             rotation_fit: str = "svd", wild_factor: float = _motion.WILD_FACTOR,
+             scale_tolerance: float = _motion.SCALE_TOLERANCE) -> MotionEstimate:
     """WCME, frame by frame; same parameters, rules and result as :func:`wcme.estimate`.
 
     ``rotation_fit`` chooses the closed-form solve of the ``"kabsch"`` solver:
@@ -105,7 +110,9 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
     :func:`kabsch_frame`) or ``"align_vectors"`` (scipy's
     :meth:`~scipy.spatial.transform.Rotation.align_vectors`).
 
-    For each frame: fit on every usable point, then repeat
+    Every frame is first screened (:class:`wcme.motion.FrameScreen`, the same
+    screen as :func:`wcme.estimate`); frames it fails get their status and a
+    NaN pose. For each other frame: fit on every usable point, then repeat
 
     1. new weights and rigid set from the last residuals (:func:`wcme.wcme_weights`,
        computed as in :func:`wcme.estimate`, see :func:`weight_rule`);
@@ -114,7 +121,8 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
     3. fit with the new weights (warm-started from the last rotation for the
        linearised solver) and compute the residuals of every point;
     4. stop when the rigid set did not change in step 1 and no residual moved
-       by more than ``tol``; or after ``max_iterations`` passes.
+       by more than ``tol`` times the reference's size; or after
+       ``max_iterations`` passes.
     """
     if solver not in _rigid.SOLVERS:
         raise ValueError(f"solver={solver!r} is not known; use one of {_rigid.SOLVERS}")
@@ -123,14 +131,27 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
             f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; "
             "the paper uses 2"
         )
+    power, tol, max_iterations = check_options(power=power, tol=tol,
+                                               max_iterations=max_iterations)
     closed_form = {"svd": kabsch_frame, "align_vectors": align_vectors_frame}.get(rotation_fit)
     if closed_form is None:
         raise ValueError(f"rotation_fit={rotation_fit!r} is not known; use 'svd' or 'align_vectors'")
-    inputs = prepare_inputs(reference, frames)
-    reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
+    reference, finite_reference, scale = check_reference(reference)
+    check_min_rigid(min_rigid, int(finite_reference.sum()))
+    frames, masked = _unmask(frames)
+    frames = np.array(as_frames(frames, reference.shape[0]), dtype=float, copy=True)
+    usable = usable_points(frames, finite_reference)
+    if masked is not None:
+        usable &= ~np.broadcast_to(masked, frames.shape).any(axis=2)
+    screened = FrameScreen(reference, finite_reference, wild_factor=wild_factor,
+                           scale_tolerance=scale_tolerance).screen(frames, usable)
+    usable = screened.usable
+    frames[~usable] = np.nan
+    failed = np.isin(screened.status, _motion.FAILED_STATUSES)
     n_frames, n_points = usable.shape
     floor = resolve_count(min_rigid, usable.sum(axis=1), "min_rigid")
-    resolution = 64 * np.finfo(float).eps * inputs.scale
+    resolution = 64 * np.finfo(float).eps * scale
+    distance_tol = tol * reference_size(reference, finite_reference)
 
     rotation = np.zeros((n_frames, 3, 3))
     translation = np.zeros((n_frames, 3))
@@ -152,7 +173,7 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
         mapped = frames[f] @ frame_rotation.T + frame_translation
         return np.where(usable[f], np.linalg.norm(mapped - reference, axis=1), 0.0)
 
-    for f in range(n_frames):
+    for f in np.flatnonzero(~failed):
         # Iteration 0: every usable point is rigid with weight 1.
         frame_weights = usable[f].astype(float)
         frame_rigid = usable[f].copy()
@@ -161,7 +182,7 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
         for _ in range(int(max_iterations)):
             new_weights, new_rigid = weight_rule(frame_residuals, frame_rigid, power, resolution)
             set_changed = new_rigid.sum() < frame_rigid.sum()
-            # An unchanged set was checked for collinearity before (or by prepare_inputs).
+            # An unchanged set was checked for collinearity before (or by the screen).
             if new_rigid.sum() < floor[f] or (
                 set_changed
                 and _rigid.spread_ratio(reference, new_rigid[None].astype(float))[0]
@@ -175,28 +196,36 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
             frame_rotation, frame_translation = new_rotation, new_translation
             frame_residuals, frame_weights, frame_rigid = new_residuals, new_weights, new_rigid
             iterations[f] += 1
-            if change <= tol and not set_changed:
+            if change <= distance_tol and not set_changed:
                 converged[f] = True
                 break
         rotation[f], translation[f] = frame_rotation, frame_translation
         weights[f], rigid_set[f], residuals[f] = frame_weights, frame_rigid, frame_residuals
 
-    if not converged.all():
-        first = int(np.flatnonzero(~converged)[0])
+    unsettled = np.flatnonzero(~converged & ~failed)
+    if unsettled.size:
         warnings.warn(
-            f"{int((~converged).sum())} of {n_frames} frames reached max_iterations="
-            f"{max_iterations} before their residuals settled to tol={tol:g} m (first: frame "
-            f"{first}); raise max_iterations or tol",
+            f"{unsettled.size} of {n_frames} frames reached max_iterations="
+            f"{max_iterations} before their residuals settled to tol={tol:g} of the reference's "
+            f"size (first: frame {int(unsettled[0])}); raise max_iterations or tol",
             ConvergenceWarning,
             stacklevel=2,
         )
+    status = _final_status(screened.status, converged, floor_hit)
+    _warn_bad_frames(status, stacklevel=2)
+    rotation[failed] = np.nan
+    translation[failed] = np.nan
     missing = ~usable
+    residuals = nan_where_missing(residuals, missing)
+    residuals[failed] = np.nan
     return MotionEstimate(
         rotation=rotation, translation=translation, weights=weights, rigid=rigid_set,
-        residuals=nan_where_missing(residuals, missing), iterations=iterations,
+        residuals=residuals, iterations=iterations,
         converged=converged, floor_hit=floor_hit, missing=missing, method="wcme",
         options=dict(power=power, solver=solver, gauss_newton_iterations=gauss_newton_iterations,
-                     tol=tol, max_iterations=max_iterations, min_rigid=min_rigid),
+                     tol=tol, max_iterations=max_iterations, min_rigid=min_rigid,
+                     wild_factor=wild_factor, scale_tolerance=scale_tolerance),
+        status=status,
     )
 
 
