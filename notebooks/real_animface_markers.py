@@ -66,8 +66,8 @@ REFERENCE_FRAME = 0  # the paper's reference: the first frame
 POWER = 2.0  # cos² weights, the paper's choice
 MIN_RIGID = 0.1  # wcme.estimate's default floor: 10 % of 41 markers = 5
 LOW_MIN_RIGID = 3  # the lowest floor wcme.estimate allows
-MAX_ITERATIONS = 2000  # the library default, 100, leaves up to 10 % of these frames unsettled;
-#                        all settle within 988 here
+MAX_ITERATIONS = wcme.estimator.DEFAULT_MAX_ITERATIONS  # the library's cap (2000); these
+#                        clips need up to about 1,000 iterations
 COLLAPSE_DEGREES = 10.0  # a frame this far from the skull fit is a collapse
 JITTER_CUTOFF_HZ = 5.0  # head-pose content above this counts as jitter
 JITTER_CUTOFFS_HZ = (2.0, 5.0, 10.0)  # sensitivity of the jitter ranking

@@ -165,7 +165,7 @@ def test_maya_curves_found_by_name_without_connections(tmp_path, scene_values):
 def test_maya_without_marker_curves_fails_naming_file(tmp_path):
     path = tmp_path / "empty_scene.ma"
     path.write_text('//Maya ASCII\ncurrentUnit -l centimeter -t film;\n'
-                    'createNode transform -n "persp";\n\tsetAttr ".v" no;\n')
+                    'createNode transform -n "persp";\n\tsetAttr ".v" no;\n// End of empty_scene.ma\n')
     with pytest.raises(ValueError, match=r"empty_scene\.ma.*no marker curves"):
         wcme.read_capture(path)
 

@@ -17,10 +17,14 @@ All are closed-form (Kabsch) fits, vectorised over frames, and return a
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from . import rigid as _rigid
-from .motion import MotionEstimate, nan_where_missing, prepare_inputs
+from .motion import (STATUS_DEGENERATE, STATUS_OK, STATUS_TOO_FEW, MotionEstimate, as_frames,
+                     as_generator, check_reference, nan_where_missing, prepare_inputs,
+                     usable_points)
 
 #: Consistency factor of the median absolute deviation for a normal distribution.
 MAD_FACTOR = 1.4826
@@ -85,7 +89,8 @@ def point_mask(points, n_frames: int, n_points: int) -> np.ndarray:
     return np.broadcast_to(mask, (n_frames, n_points)).copy()
 
 
-def fit_points(reference, frames, points, *, method: str = "predefined") -> MotionEstimate:
+def fit_points(reference, frames, points, *, method: str = "predefined",
+               on_bad_frame: str = "raise") -> MotionEstimate:
     """Least-squares rigid fit on a predefined point set.
 
     Parameters
@@ -96,29 +101,52 @@ def fit_points(reference, frames, points, *, method: str = "predefined") -> Moti
         The points to fit on (missing ones are skipped frame by frame).
     method : str
         Name recorded in the result.
+    on_bad_frame : {"raise", "status"}
+        What a frame with fewer than 3 usable (or only collinear) points of
+        the set does: raise, or get status ``"too few points"`` /
+        ``"degenerate"`` and a NaN pose (as in :func:`wcme.estimate`).
 
     Raises
     ------
     ValueError
-        When a frame has fewer than 3 usable, non-collinear points in the set.
+        With ``on_bad_frame="raise"``, when a frame has fewer than 3 usable,
+        non-collinear points in the set.
     """
-    inputs = prepare_inputs(reference, frames)
-    n_frames, n_points = inputs.usable.shape
-    chosen = point_mask(points, n_frames, n_points) & inputs.usable
+    if on_bad_frame not in ("raise", "status"):
+        raise ValueError(f"on_bad_frame={on_bad_frame!r} must be 'raise' or 'status'")
+    if on_bad_frame == "raise":
+        inputs = prepare_inputs(reference, frames)
+        reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
+    else:
+        reference, finite_reference, _ = check_reference(reference)
+        frames = np.array(as_frames(frames, reference.shape[0]), dtype=float, copy=True)
+        usable = usable_points(frames, finite_reference)
+        frames[~usable] = np.nan
+    n_frames, n_points = usable.shape
+    chosen = point_mask(points, n_frames, n_points) & usable
     counts = chosen.sum(axis=1)
-    ratio = _rigid.spread_ratio(np.nan_to_num(inputs.reference), chosen.astype(float))
-    bad = np.flatnonzero((counts < 3) | (ratio < _rigid.DEGENERACY_RATIO))
-    if bad.size:
-        f = int(bad[0])
+    ratio = _rigid.spread_ratio(np.nan_to_num(reference), chosen.astype(float))
+    bad = (counts < 3) | (ratio < _rigid.DEGENERACY_RATIO)
+    if bad.any() and on_bad_frame == "raise":
+        f = int(np.flatnonzero(bad)[0])
         raise ValueError(
             f"frame {f}: the point set has {int(counts[f])} usable points"
             + (" (collinear)" if counts[f] >= 3 else "")
             + "; a rigid fit needs at least 3 non-collinear ones, so choose more points"
         )
     weights = chosen.astype(float)
-    rotation, translation = _rigid.kabsch(inputs.reference, inputs.frames, weights)
-    return _result(method, inputs.reference, inputs.frames, inputs.usable,
-                   rotation, translation, weights)
+    weights[bad] = 0.0
+    good = ~bad
+    rotation = np.full((n_frames, 3, 3), np.nan)
+    translation = np.full((n_frames, 3), np.nan)
+    if good.any():
+        rotation[good], translation[good] = _rigid.kabsch(reference, frames[good], weights[good])
+    status = np.where(counts < 3, STATUS_TOO_FEW, np.where(bad, STATUS_DEGENERATE, STATUS_OK))
+    result = _result(method, reference, frames, usable, rotation, translation, weights,
+                     converged=good.copy())
+    if not bad.any():
+        return result
+    return dataclasses.replace(result, status=status)
 
 
 def fit_oracle(reference, frames, rigid_mask) -> MotionEstimate:
@@ -315,7 +343,7 @@ def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: f
     ----------
     reference : (N, 3) array, metres
     frames : (F, N, 3) array or (N, 3), metres
-    rng : numpy.random.Generator, optional
+    rng : numpy.random.Generator or int seed, optional
         Draws the minimal sets; ``numpy.random.default_rng(0)`` if not given,
         so results are reproducible.
     n_trials : int
@@ -326,7 +354,7 @@ def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: f
         ``1.4826 (1 + 5/(n - 3)) · min over sets of median(e)``.
     threshold_factor : float
     """
-    rng = np.random.default_rng(0) if rng is None else rng
+    rng = as_generator(rng)
     if int(n_trials) < 1:
         raise ValueError(f"n_trials={n_trials!r} must be at least 1")
     inputs = prepare_inputs(reference, frames)
@@ -406,7 +434,7 @@ def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 1
     ----------
     reference : (N, 3) array, metres
     frames : (F, N, 3) array or (N, 3), metres
-    rng : numpy.random.Generator, optional
+    rng : numpy.random.Generator or int seed, optional
         Draws the random starts; ``numpy.random.default_rng(0)`` if not given.
     keep : float in (0, 1]
         ``h = ceil(keep · usable points)``, at least 3 (0.5: the highest
@@ -417,7 +445,7 @@ def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 1
         Cap on concentration steps per start (``iterations`` reports the steps
         of the group of frames a frame was processed with).
     """
-    rng = np.random.default_rng(0) if rng is None else rng
+    rng = as_generator(rng)
     if not 0 < keep <= 1:
         raise ValueError(f"keep={keep!r} must be a fraction in (0, 1]")
     inputs = prepare_inputs(reference, frames)

@@ -10,16 +10,17 @@ on the file type:
     (:mod:`wcme.datasets`). The scene's ``currentUnit -l`` (linear unit) and
     ``-t`` (time unit) are honoured. See :func:`read_maya_ascii`.
 ``.c3d``
-    C3D marker files, read with ``ezc3d``; the ``POINT:UNITS`` parameter
-    is honoured. See :func:`read_c3d`.
+    C3D marker files, read with the ``c3d`` package (frame by frame for long
+    captures, :class:`C3DStream`); the ``POINT:UNITS`` parameter is
+    honoured. See :func:`read_c3d`.
 ``.trc``
     Track Row Column marker tables (the OpenSim / Motion Analysis layout).
     See :func:`read_trc`.
 ``.csv``
     Wide marker tables, one row per frame (layout in :func:`read_csv`).
 a folder, a glob pattern or a list of ``.obj`` / ``.ply`` files
-    One mesh per frame with one topology, read with ``trimesh``
-    (``process=False``, so the vertex order is kept). See
+    One mesh per frame with one topology, vertices exactly as listed in the
+    files (OBJ parsed directly, PLY with ``trimesh`` unprocessed). See
     :func:`read_mesh_sequence`.
 
 Missing samples become NaN (the estimators treat them as missing). A file
@@ -33,6 +34,7 @@ import glob
 import math
 import re
 import struct
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -101,6 +103,9 @@ class Capture:
         Time of the first frame.
     faces : (M, 3) int array or None
         Triangles, for mesh sequences (one topology for every frame).
+    time : (F,) array or None, seconds
+        Time of every frame when the file gives it (e.g. a CSV time column,
+        which need not be evenly spaced); None: ``start_time + f / frame_rate``.
     """
 
     points: np.ndarray
@@ -109,8 +114,12 @@ class Capture:
     source: str = ""
     start_time: float = 0.0
     faces: np.ndarray | None = field(default=None, repr=False)
+    time: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self):
+        if isinstance(self.points, np.ma.MaskedArray):  # masked samples are missing
+            mask = np.ma.getmaskarray(self.points)
+            object.__setattr__(self, "points", np.where(mask, np.nan, self.points.data))
         points = np.asarray(self.points, dtype=float)
         if points.ndim != 3 or points.shape[2] != 3:
             raise ValueError(f"points has shape {points.shape}; a capture needs (F, N, 3)")
@@ -129,6 +138,13 @@ class Capture:
                              "every marker needs its own name")
         if not (np.isfinite(self.frame_rate) and self.frame_rate > 0):
             raise ValueError(f"frame_rate={self.frame_rate!r} must be a positive number of Hz")
+        if self.time is not None:
+            time = np.asarray(self.time, dtype=float)
+            if time.shape != (points.shape[0],) or not np.isfinite(time).all() or (
+                    time.size > 1 and not np.all(np.diff(time) > 0)):
+                raise ValueError(f"time must be {points.shape[0]} finite, increasing seconds "
+                                 "(one per frame)")
+            object.__setattr__(self, "time", time)
         object.__setattr__(self, "points", points)
         object.__setattr__(self, "marker_names", [str(name) for name in self.marker_names])
         object.__setattr__(self, "frame_rate", float(self.frame_rate))
@@ -143,7 +159,9 @@ class Capture:
 
     @property
     def times(self) -> np.ndarray:
-        """Time of every frame, ``(F,)``, seconds."""
+        """Time of every frame, ``(F,)``, seconds (``time`` when the file gave it)."""
+        if self.time is not None:
+            return self.time
         return self.start_time + np.arange(self.n_frames) / self.frame_rate
 
     @property
@@ -197,6 +215,44 @@ def maya_time_unit_rate(unit: str, where: str = "") -> float:
                        "expected game, film, pal, ntsc, show, palf, ntscf, sec, millisec or <N>fps")
 
 
+def unique_labels(labels, n_markers: int) -> list[str]:
+    """One distinct, non-empty name per marker from a file's labels.
+
+    Empty (or absent) labels become ``point<i>`` (``i`` counting from 1);
+    a label that repeats gets ``_2``, ``_3``... on its later occurrences, so
+    files with blank or duplicate labels (common in C3D) can be read.
+    """
+    names = [str(label).strip() for label in list(labels)[:n_markers]]
+    names += [""] * (n_markers - len(names))
+    names = [name or f"point{i + 1}" for i, name in enumerate(names)]
+    seen: dict[str, int] = {}
+    taken = set(names)
+    out = []
+    for name in names:
+        if name in seen:
+            k = seen[name] + 1
+            while f"{name}_{k}" in taken:
+                k += 1
+            seen[name] = k
+            new = f"{name}_{k}"
+            taken.add(new)
+            out.append(new)
+        else:
+            seen[name] = 1
+            out.append(name)
+    return out
+
+
+def zeros_as_missing(points) -> np.ndarray:
+    """Set samples at exactly (0, 0, 0) to NaN, in place; returns ``points``.
+
+    Many capture tools (C3D and TRC exporters) write occluded markers as the
+    origin instead of leaving them empty.
+    """
+    points[(points == 0.0).all(axis=-1)] = np.nan
+    return points
+
+
 def _fail(path, problem) -> CaptureError:
     return CaptureError(f"{path}: {problem}")
 
@@ -228,6 +284,7 @@ _KTV = re.compile(
     re.S,
 )
 _NODE_NAME = re.compile(r'-n(?:ame)?\s+"([^"]+)"')
+_MAYA_END = re.compile(r"(?m)^//\s*End of\b[^\n]*\s*\Z")
 _CONNECT = re.compile(r'^connectAttr\s+(?:-\w+\s+)*"([^"]+)"\s+"([^"]+)"')
 
 
@@ -317,6 +374,9 @@ def read_maya_ascii(path, *, units: str | None = None) -> Capture:
     """
     path = _check_file(path)
     text = path.read_text(encoding="utf-8", errors="replace")
+    if text.startswith("//Maya ASCII") and _MAYA_END.search(text) is None:
+        raise _fail(path, "has no closing '// End of <name>.ma' line, which Maya writes last; "
+                          "the file looks truncated (copy it again)")
     statements, trailing = _maya_statements(text)
     if trailing:
         raise _fail(path, f"ends inside a statement ({trailing[:40]!r}...); the file looks truncated")
@@ -466,13 +526,153 @@ def _c3d_declared_frames(path: Path) -> int | None:
     return last - first + 1 if last >= first else None
 
 
+def _c3d_package():
+    try:
+        import c3d
+    except ImportError:  # pragma: no cover - c3d is pinned in environment.txt
+        raise ImportError("reading C3D files frame by frame needs the c3d package: "
+                          "pip install c3d") from None
+    return c3d
+
+
+class C3DStream:
+    """A C3D file's 3-D points, read a chunk of frames at a time (the ``c3d`` package).
+
+    Only the header and parameters are read on opening; :meth:`chunks` then
+    reads the frames in order, so the memory needed is that of one chunk
+    whatever the length of the capture. Floating-point Intel files (what
+    most tools and :func:`write_c3d` write) are read a chunk per call; other
+    encodings frame by frame through ``c3d.Reader.read_frames``.
+
+    Attributes
+    ----------
+    marker_names : list of str
+        ``POINT:LABELS`` (with ``LABELS2``...), blanks and repeats made
+        distinct by :func:`unique_labels`.
+    frame_rate : float, Hz
+    n_frames, n_markers : int
+    start_time : float, seconds
+    scale : float, metres per file unit (``POINT:UNITS``, default mm)
+    source : str, the file name
+
+    Samples flagged invalid (negative residual), not finite, or at exactly
+    (0, 0, 0) are NaN.
+    """
+
+    def __init__(self, path, *, units: str | None = None):
+        self.path = path = _check_file(path)
+        c3d = _c3d_package()
+        self._handle = path.open("rb")
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                self._reader = reader = c3d.Reader(self._handle)
+            self.n_markers = int(reader.point_used)
+            self.frame_rate = float(reader.point_rate)
+            self.n_frames = int(reader.frame_count)
+            first_frame = int(reader.first_frame)
+            labels = list(reader.point_labels) if self.n_markers else []
+            unit_param = reader.get("POINT:UNITS")
+            declared = unit_param.string_value.strip() if unit_param is not None else ""
+        except CaptureError:
+            self.close()
+            raise
+        except Exception as error:  # the c3d package raises many kinds on junk input
+            self.close()
+            raise _fail(path, f"is not a readable C3D file ({error})") from None
+        if self.n_markers == 0:
+            self.close()
+            raise _fail(path, "holds no 3-D points")
+        if not (np.isfinite(self.frame_rate) and self.frame_rate > 0):
+            self.close()
+            raise _fail(path, f"declares a POINT:RATE of {self.frame_rate!r} Hz; pass a file "
+                              "with a positive rate")
+        self.marker_names = unique_labels(labels, self.n_markers)
+        self.scale = _scale_or_fail(units or declared or "mm", path)
+        self.start_time = max(first_frame - 1, 0) / self.frame_rate
+        self.source = path.name
+
+    def close(self):
+        self._handle.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _float_layout(self):
+        """(bytes per frame, float32 dtype) when the frames can be read in bulk, else None."""
+        reader = self._reader
+        if reader.point_scale >= 0 or not (reader.proc_type in (84, 85)):
+            return None
+        dtype = np.dtype("<f4") if reader.proc_type == 84 else None
+        if dtype is None:
+            return None
+        analog_words = int(reader.analog_used) * int(reader.analog_per_frame)
+        return 4 * (4 * self.n_markers + analog_words), dtype
+
+    def chunks(self, chunk_frames: int = 10_000):
+        """Yield the frames in order as ``(k, N, 3)`` float arrays in metres, ``k <= chunk_frames``.
+
+        Raises
+        ------
+        CaptureError
+            When the file ends before the frame count its header declares.
+        """
+        reader, n_markers = self._reader, self.n_markers
+        layout = self._float_layout()
+        done = 0
+        if layout is not None:
+            frame_bytes, dtype = layout
+            self._handle.seek((int(reader.header.data_block) - 1) * 512)
+            while done < self.n_frames:
+                k = min(chunk_frames, self.n_frames - done)
+                raw = self._handle.read(k * frame_bytes)
+                got = len(raw) // frame_bytes
+                if got:
+                    words = np.frombuffer(raw[: got * frame_bytes], dtype=dtype).reshape(got, -1)
+                    block = words[:, : 4 * n_markers].reshape(got, n_markers, 4)
+                    yield self._points(block[..., :3], block[..., 3] < 0)
+                    done += got
+                if got < k:
+                    break
+        else:
+            buffer, invalid, count = [], [], 0
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                for _, points, _ in reader.read_frames(copy=False):
+                    buffer.append(np.array(points[:, :3], dtype=float))
+                    invalid.append(points[:, 3] < 0)
+                    count += 1
+                    if len(buffer) == chunk_frames:
+                        yield self._points(np.stack(buffer), np.stack(invalid))
+                        done += len(buffer)
+                        buffer, invalid = [], []
+            if buffer:
+                yield self._points(np.stack(buffer), np.stack(invalid))
+                done += len(buffer)
+        if done < self.n_frames:
+            raise _fail(self.path, f"holds {done} frames but its header declares {self.n_frames} "
+                                   "(truncated file?)")
+
+    def _points(self, xyz, invalid):
+        points = np.asarray(xyz, dtype=float) * self.scale
+        points[invalid] = np.nan
+        points[~np.isfinite(points).all(axis=2)] = np.nan
+        return zeros_as_missing(points)
+
+
 def read_c3d(path, *, units: str | None = None) -> Capture:
-    """Read the 3-D points of a C3D file with ezc3d.
+    """Read the 3-D points of a C3D file (with :class:`C3DStream`).
 
     The ``POINT:UNITS`` parameter gives the unit (C3D's usual ``mm`` when it
     is empty), ``POINT:RATE`` the frame rate and ``POINT:LABELS`` (with
-    ``LABELS2``... for long lists) the names. Samples that are not finite or
-    have a negative residual (C3D's "invalid" flag) are NaN.
+    ``LABELS2``... for long lists) the names; empty labels become
+    ``point<i>`` and repeated ones get ``_2``, ``_3``... (:func:`unique_labels`).
+    Samples that are not finite, have a negative residual (C3D's "invalid"
+    flag) or sit at exactly (0, 0, 0) (many tools' way of writing an occluded
+    marker) are NaN.
 
     Parameters
     ----------
@@ -483,42 +683,94 @@ def read_c3d(path, *, units: str | None = None) -> Capture:
     Raises
     ------
     CaptureError
-        When ezc3d cannot read the file, it holds no points, or it has fewer
-        frames than its header declares (truncated file).
+        When the file is not a readable C3D file, holds no points, or has
+        fewer frames than its header declares (truncated file).
     """
-    path = _check_file(path)
-    ezc3d = _ezc3d()
-    try:
-        c3d = ezc3d.c3d(str(path))
-    except Exception as error:  # ezc3d raises OSError/RuntimeError with terse messages
-        raise _fail(path, f"is not a readable C3D file ({error})") from None
-    point = c3d["parameters"]["POINT"]
-    data = np.asarray(c3d["data"]["points"], dtype=float)  # (4, N, F)
-    if data.ndim != 3 or data.shape[1] == 0:
-        raise _fail(path, "holds no 3-D points")
-    header = c3d["header"]["points"]
-    declared = _c3d_declared_frames(path)
-    if declared is not None and data.shape[2] < declared:
-        raise _fail(path, f"holds {data.shape[2]} frames but its header declares {declared} "
-                          "(truncated file?)")
-    labels = list(point["LABELS"]["value"])
-    extra = 2
-    while f"LABELS{extra}" in point:
-        labels += list(point[f"LABELS{extra}"]["value"])
-        extra += 1
-    labels = [str(label).strip() for label in labels[: data.shape[1]]]
-    labels += [f"point{i}" for i in range(len(labels), data.shape[1])]
-    declared_units = [str(u).strip() for u in point.get("UNITS", {}).get("value", [])]
-    unit = units or (declared_units[0] if declared_units and declared_units[0] else "mm")
-    scale = _scale_or_fail(unit, path)
-    points = data[:3].transpose(2, 1, 0) * scale
-    residuals = np.asarray(c3d["data"]["meta_points"]["residuals"], float)
-    if residuals.shape == (1, data.shape[1], data.shape[2]):
-        points[residuals[0].T < 0] = np.nan
-    rate = float(np.asarray(point["RATE"]["value"]).ravel()[0])
-    first = int(header["first_frame"])
-    return Capture(points=points, marker_names=labels, frame_rate=rate, source=path.name,
-                   start_time=first / rate)
+    with C3DStream(path, units=units) as stream:
+        chunks = list(stream.chunks(max(1, stream.n_frames)))
+        points = (np.concatenate(chunks) if chunks
+                  else np.zeros((0, stream.n_markers, 3)))
+        return Capture(points=points, marker_names=stream.marker_names,
+                       frame_rate=stream.frame_rate, source=stream.source,
+                       start_time=stream.start_time)
+
+
+class C3DWriter:
+    """Write a C3D file (floating point, Intel) a chunk of frames at a time.
+
+    The header and parameters (labels, rate, units, frame count) are written
+    on opening through the ``c3d`` package's :class:`c3d.Writer`; then
+    :meth:`write` appends frames. NaN samples are written as invalid
+    (residual -1, coordinates 0).
+
+    Parameters
+    ----------
+    handle : binary file opened for writing
+    marker_names : list of str
+    frame_rate : float, Hz
+    n_frames : int, the number of frames that will be written
+    units : str, written to ``POINT:UNITS`` (values are converted to it)
+    first_frame : int, the file's first frame number (1-based)
+    """
+
+    def __init__(self, handle, marker_names, frame_rate: float, n_frames: int, *,
+                 units: str = "mm", first_frame: int = 1):
+        c3d = _c3d_package()
+        self.handle = handle
+        self.n_markers = len(marker_names)
+        self.n_frames = int(n_frames)
+        self.scale = length_unit_scale(units)
+        self.written = 0
+        writer = c3d.Writer(point_rate=float(frame_rate), point_units=units)
+        writer.set_point_labels(list(marker_names))
+        group = writer.point_group
+        nframes = self.n_frames
+        group.set("USED", "Number of point samples", 2, "<H", self.n_markers)
+        group.set("FRAMES", "Total frame count", 2, "<H", min(65535, nframes))
+        if nframes >= 65535:
+            group.set("LONG_FRAMES", "Total frame count", 4, "<f", np.float32(nframes))
+        group.set("DATA_START", "First data block containing frame samples.", 2, "<H", 0)
+        group.set("SCALE", "Point data scaling factor", 4, "<f", np.float32(-1.0))
+        group.set("RATE", "Point data sample rate", 4, "<f", np.float32(frame_rate))
+        group.add_str("UNITS", "Units used for point data measurements.", units, len(units))
+        group.add_str("DESCRIPTIONS", "Channel descriptions.", " " * self.n_markers, 1,
+                      self.n_markers)
+        analog = writer.analog_group
+        analog.set("USED", "Analog channel count", 2, "<H", 0)
+        analog.set("RATE", "Analog samples per second", 4, "<f", np.float32(0.0))
+        writer.set_analog_scales(None)
+        writer.set_analog_offsets(None)
+        analog.add_str("DESCRIPTIONS", "Channel descriptions.", "", 1, 0)
+        writer.set_start_frame(int(first_frame))
+        writer._set_last_frame(int(first_frame) + nframes - 1)
+        blocks = writer.parameter_blocks()
+        writer.get("POINT:DATA_START").bytes = struct.pack("<H", 2 + blocks)
+        writer._header.data_block = np.uint16(2 + blocks)
+        writer._header.point_count = np.uint16(self.n_markers)
+        writer._header.analog_count = np.uint16(0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "No analog data found in file"
+            writer._write_metadata(handle)
+        self._writer = writer
+
+    def write(self, points) -> None:
+        """Append frames, ``(k, N, 3)`` float array in metres (NaN = missing)."""
+        points = np.asarray(points, dtype=float)
+        raw = np.zeros(points.shape[:2] + (4,), dtype="<f4")
+        valid = np.isfinite(points).all(axis=2)
+        raw[..., :3] = np.where(valid[..., None], points / self.scale, 0.0)
+        raw[..., 3] = np.where(valid, 0.0, -1.0)
+        self.handle.write(raw.tobytes())
+        self.written += points.shape[0]
+
+    def close(self) -> None:
+        """Pad the last block; the frame count written must match the declared one."""
+        if self.written != self.n_frames:
+            raise ValueError(f"C3DWriter: {self.written} frames written but {self.n_frames} "
+                             "declared")
+        extra = self.handle.tell() % 512
+        if extra:
+            self.handle.write(b"\x00" * (512 - extra))
 
 
 def write_c3d(path, capture: Capture, *, units: str = "mm") -> Path:
@@ -579,6 +831,7 @@ def read_trc(path, *, units: str | None = None) -> Capture:
     names = [n.strip() for n in lines[3].split("\t")[2:] if n.strip()]
     if len(names) != n_markers:
         raise _fail(path, f"header declares {n_markers} markers but names {len(names)}")
+    names = unique_labels(names, n_markers)
     scale = _scale_or_fail(units or header.get("Units", "mm"), path)
     rows = [line for line in lines[5:] if line.strip()]
     if len(rows) < n_frames:
@@ -597,10 +850,51 @@ def read_trc(path, *, units: str | None = None) -> Capture:
         except ValueError:
             raise _fail(path, f"row {r + 6} holds a cell that is not a number") from None
         table[r, : len(numbers)] = numbers
-    points = table[:, 2:].reshape(n_frames, n_markers, 3) * scale
+    points = zeros_as_missing(table[:, 2:].reshape(n_frames, n_markers, 3) * scale)
     start_time = float(table[0, 1]) if n_frames and np.isfinite(table[0, 1]) else 0.0
     return Capture(points=points, marker_names=names, frame_rate=rate, source=path.name,
                    start_time=start_time)
+
+
+class TRCWriter:
+    """Write a TRC table a chunk of frames at a time (the layout of :func:`write_trc`).
+
+    Parameters
+    ----------
+    handle : text file opened for writing
+    name : str, the file name written in the first line
+    marker_names : list of str
+    frame_rate : float, Hz
+    n_frames : int, the number of frames that will be written
+    units : str, the length unit of the table (values are converted to it)
+    """
+
+    def __init__(self, handle, name, marker_names, frame_rate: float, n_frames: int, *,
+                 units: str = "mm"):
+        self.handle = handle
+        self.scale = length_unit_scale(units)
+        self.n_markers = len(marker_names)
+        self.written = 0
+        rate = f"{frame_rate:g}"
+        handle.write("\n".join([
+            f"PathFileType\t4\t(X/Y/Z)\t{name}",
+            "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate"
+            "\tOrigDataStartFrame\tOrigNumFrames",
+            f"{rate}\t{rate}\t{n_frames}\t{self.n_markers}\t{units}\t{rate}\t1\t{n_frames}",
+            "Frame#\tTime\t" + "\t".join(f"{n}\t\t" for n in marker_names).rstrip("\t"),
+            "\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, self.n_markers + 1)),
+        ]) + "\n")
+
+    def write(self, points, times) -> None:
+        """Append frames: ``(k, N, 3)`` points in metres (NaN = empty cell), ``(k,)`` times in s."""
+        values = (np.asarray(points, dtype=float) / self.scale).reshape(len(points), -1)
+        text = np.char.mod("%.9g", values)
+        text[~np.isfinite(values)] = ""
+        lines = []
+        for k in range(len(values)):
+            lines.append(f"{self.written + k + 1}\t{float(times[k]):.9g}\t" + "\t".join(text[k]))
+        self.handle.write("\n".join(lines) + "\n")
+        self.written += len(values)
 
 
 def write_trc(path, capture: Capture, *, units: str = "mm") -> Path:
@@ -633,55 +927,80 @@ _TIME_COLUMNS = ("time", "time [s]", "time_s", "t")
 _FRAME_COLUMNS = ("frame", "frame#", "frame_index")
 
 
+_UNIT_KEYS = ("units", "unit", "length_unit", "length unit", "length_units")
+_RATE_KEYS = ("frame_rate", "frame rate", "framerate", "rate", "fps")
+_METADATA = re.compile(r"^#\s*(?P<key>[^:=]+?)\s*[:=]\s*(?P<value>.*?)\s*$")
+
+
 def read_csv(path, *, units: str | None = None, frame_rate: float | None = None) -> Capture:
     """Read a wide CSV marker table.
 
-    Accepted layout (comma separated, one row per frame)::
+    Accepted layout (one row per frame, comma or semicolon separated, UTF-8
+    with or without a byte-order mark)::
 
-        # units: mm            <- optional metadata lines starting with '#'
-        # frame_rate: 60       <-   (key: value; units default metres)
+        # units: mm            <- optional metadata lines starting with '#',
+        # frame_rate: 60       <-   "key: value" or "key = value"
         frame,time,Nose_x,Nose_y,Nose_z,Chin_x,Chin_y,Chin_z
         0,0.0,1.5,2.0,3.1,,,   <- empty cells (or NaN) are missing samples
 
-    * ``frame`` (optional) is ignored; ``time`` (optional) is in seconds;
+    * ``frame`` (optional) is ignored; ``time`` (optional) is in seconds and,
+      when present, gives every frame's time (it need not be evenly spaced,
+      so frames dropped from a table keep their times);
     * every other column is one coordinate, named ``<marker><sep><axis>``
       with ``sep`` one of ``_ . : space`` or nothing, and ``axis`` x, y or z
       (either case); each marker needs all three, in any column order;
+    * the length unit comes from the ``units`` argument, else a ``# units:``
+      (or ``# unit:``) line, else metres; an unknown unit is an error;
     * the frame rate comes from the ``frame_rate`` argument, else the
-      metadata, else the (evenly spaced) ``time`` column.
+      metadata, else the median spacing of the ``time`` column.
 
     Raises
     ------
     CaptureError
         Columns that are not marker coordinates, a marker missing an axis, a
         row with a different number of cells than the header (a truncated
-        file), a cell that is not a number, or no way to know the frame rate.
+        file), a cell that is not a number, an unknown unit, a time column
+        that does not increase, or no way to know the frame rate.
     """
     path = _check_file(path)
-    metadata, header, rows = {}, None, []
-    with path.open(newline="", encoding="utf-8", errors="replace") as handle:
-        for line_number, row in enumerate(csv.reader(handle), 1):
-            if not row or not "".join(row).strip():
+    metadata, header, rows, delimiter = {}, None, [], ","
+    with path.open(newline="", encoding="utf-8-sig", errors="replace") as handle:
+        lines = iter(handle)
+        for line_number, line in enumerate(lines, 1):
+            stripped = line.strip()
+            if not stripped:
                 continue
-            if header is None and row[0].lstrip().startswith("#"):
-                key, _, value = ",".join(row).lstrip("# ").partition(":")
-                metadata[key.strip().lower()] = value.strip()
+            if stripped.startswith("#"):
+                match = _METADATA.match(stripped)
+                if match:
+                    metadata[match.group("key").strip().lower()] = match.group("value").strip('"\' ')
                 continue
-            if header is None:
-                header = [cell.strip() for cell in row]
-                continue
-            if len(row) != len(header):
-                raise _fail(path, f"line {line_number} has {len(row)} cells but the header has "
-                                  f"{len(header)} (truncated file?)")
-            rows.append(row)
+            delimiter = ";" if stripped.count(";") > stripped.count(",") else ","
+            header = [cell.strip() for cell in next(csv.reader([stripped], delimiter=delimiter))]
+            break
+        if header is not None:
+            for line_number, row in enumerate(csv.reader(lines, delimiter=delimiter),
+                                              line_number + 1):
+                if not row or not "".join(row).strip():
+                    continue
+                if len(row) != len(header):
+                    raise _fail(path, f"line {line_number} has {len(row)} cells but the header "
+                                      f"has {len(header)} (truncated file, or a delimiter other "
+                                      f"than {delimiter!r}?)")
+                rows.append(row)
     if header is None:
         raise _fail(path, "has no header row")
+    if len(header) < 3:
+        raise _fail(path, f"its header has {len(header)} column(s) ({','.join(header)[:60]!r}); "
+                          "columns must be separated by ',' or ';'")
     if not rows:
         raise _fail(path, "has a header but no frames")
     try:
         table = np.array([[float(c) if c.strip() else np.nan for c in row] for row in rows])
     except ValueError:
-        raise _fail(path, "holds a cell that is not a number") from None
+        bad = next(c for row in rows for c in row if c.strip() and not _is_float(c))
+        raise _fail(path, f"holds a cell that is not a number ({bad[:30]!r}); use '.' as the "
+                          "decimal mark and ',' or ';' between cells") from None
 
     time_column = None
     markers: dict[str, dict[int, int]] = {}
@@ -707,30 +1026,46 @@ def read_csv(path, *, units: str | None = None, frame_rate: float | None = None)
             raise _fail(path, f"marker {marker!r} lacks a column for "
                               + "/".join("xyz"[a] for a in range(3) if a not in axes))
     columns = np.array([[axes[a] for a in range(3)] for axes in markers.values()])
-    scale = _scale_or_fail(units or metadata.get("units", "m"), path)
+    declared_unit = next((metadata[key] for key in _UNIT_KEYS if key in metadata), None)
+    scale = _scale_or_fail(units or declared_unit or "m", path)
     points = table[:, columns] * scale
-    start_time = 0.0
-    if frame_rate is None and "frame_rate" in metadata:
+    declared_rate = next((metadata[key] for key in _RATE_KEYS if key in metadata), None)
+    if frame_rate is None and declared_rate is not None:
         try:
-            frame_rate = float(metadata["frame_rate"])
+            frame_rate = float(declared_rate)
         except ValueError:
-            raise _fail(path, f"frame_rate {metadata['frame_rate']!r} is not a number") from None
+            raise _fail(path, f"frame_rate {declared_rate!r} is not a number") from None
+    times = None
+    start_time = 0.0
     if time_column is not None:
         times = table[:, time_column]
+        if not np.isfinite(times).all():
+            raise _fail(path, "its time column has empty or non-numeric cells; fill them or "
+                              "drop the column")
+        spacing = np.diff(times)
+        if not np.all(spacing > 0):
+            row = int(np.flatnonzero(spacing <= 0)[0]) + 1
+            raise _fail(path, f"its time column does not increase at frame {row}; sort the rows "
+                              "or drop the column")
         start_time = float(times[0])
         if frame_rate is None:
-            spacing = np.diff(times)
-            if spacing.size == 0 or not np.all(spacing > 0):
-                raise _fail(path, "its time column is not increasing; pass frame_rate=")
-            step = float(np.median(spacing))
-            if np.abs(spacing - step).max() > GRID_TOLERANCE * step:
-                raise _fail(path, "its time column is not evenly spaced; pass frame_rate=")
-            frame_rate = float(np.round(1.0 / step, 6))
+            if spacing.size == 0:
+                raise _fail(path, "has a single frame and no '# frame_rate:' line; pass "
+                                  "frame_rate=")
+            frame_rate = float(np.round(1.0 / float(np.median(spacing)), 6))
     if frame_rate is None:
         raise _fail(path, "gives no frame rate (no time column or '# frame_rate:' line); "
                           "pass frame_rate=")
     return Capture(points=points, marker_names=list(markers), frame_rate=frame_rate,
-                   source=path.name, start_time=start_time)
+                   source=path.name, start_time=start_time, time=times)
+
+
+def _is_float(text) -> bool:
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return False
 
 
 def write_csv(path, capture: Capture, *, units: str = "m") -> Path:
@@ -777,8 +1112,62 @@ def mesh_files(source) -> list[Path]:
     return files
 
 
+def read_obj_vertices(path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and faces of an OBJ file exactly as listed in it.
+
+    Only ``v`` lines (the first three numbers of each) and ``f`` lines (the
+    vertex index of each corner, 1-based or negative; polygons split into a
+    fan of triangles) are read, so the vertex order and count are the file's:
+    no vertex is split at texture seams or dropped for being unreferenced.
+
+    Returns
+    -------
+    vertices : (V, 3) float array, file units
+    faces : (M, 3) int array of 0-based vertex indices
+    """
+    path = Path(path)
+    vertices, faces = [], []
+    with path.open(encoding="utf-8", errors="replace") as handle:
+        for number, line in enumerate(handle, 1):
+            if line.startswith("v "):
+                parts = line.split()
+                try:
+                    vertices.append([float(parts[1]), float(parts[2]), float(parts[3])])
+                except (IndexError, ValueError):
+                    raise _fail(path, f"line {number} is a vertex ('v') line without three "
+                                      "numbers (truncated file?)") from None
+            elif line.startswith("f "):
+                try:
+                    corners = [int(part.split("/")[0]) for part in line.split()[1:]]
+                except ValueError:
+                    raise _fail(path, f"line {number} is a face ('f') line whose vertex indices "
+                                      "are not whole numbers") from None
+                corners = [c - 1 if c > 0 else len(vertices) + c for c in corners]
+                for k in range(1, len(corners) - 1):
+                    faces.append([corners[0], corners[k], corners[k + 1]])
+    return np.array(vertices, float).reshape(-1, 3), np.array(faces, int).reshape(-1, 3)
+
+
+def _read_mesh(file) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices, faces) of one OBJ or PLY file, vertices in the file's order and number."""
+    if file.suffix.lower() == ".obj":
+        return read_obj_vertices(file)
+    import trimesh
+
+    try:
+        mesh = trimesh.load(file, process=False, maintain_order=True, force="mesh")
+    except Exception as error:
+        raise _fail(file, f"trimesh cannot read it ({error})") from None
+    return np.asarray(mesh.vertices, float), np.asarray(mesh.faces, int).reshape(-1, 3)
+
+
 def read_mesh_sequence(source, *, frame_rate: float | None = None, units: str = "m") -> Capture:
-    """Read one mesh per frame (OBJ/PLY, one topology) with trimesh; vertices become markers.
+    """Read one mesh per frame (OBJ/PLY, one topology); vertices become markers.
+
+    The vertices are those listed in each file, in its order and number (OBJ
+    files are parsed directly, see :func:`read_obj_vertices`; PLY files are
+    read with trimesh without any processing), so vertex ``n`` is the same
+    point in every frame.
 
     Parameters
     ----------
@@ -795,11 +1184,9 @@ def read_mesh_sequence(source, *, frame_rate: float | None = None, units: str = 
     Raises
     ------
     CaptureError
-        A file trimesh cannot read, or meshes whose vertex counts (or faces)
-        differ.
+        A file that cannot be read, or meshes whose vertex counts (as listed
+        in the files) or faces differ.
     """
-    import trimesh
-
     files = mesh_files(source)
     if frame_rate is None:
         raise CaptureError(f"{files[0]}: mesh files carry no timing; pass frame_rate= (Hz)")
@@ -809,21 +1196,18 @@ def read_mesh_sequence(source, *, frame_rate: float | None = None, units: str = 
         _check_file(file)
         if file.suffix.lower() not in MESH_SUFFIXES:
             raise _fail(file, f"is not a mesh file ({', '.join(MESH_SUFFIXES)})")
-        try:
-            mesh = trimesh.load(file, process=False, force="mesh")
-        except Exception as error:
-            raise _fail(file, f"trimesh cannot read it ({error})") from None
-        if len(mesh.vertices) == 0:
+        mesh_vertices, mesh_faces = _read_mesh(file)
+        if len(mesh_vertices) == 0:
             raise _fail(file, "holds no vertices (empty or truncated file?)")
         if faces is None:
-            faces = np.asarray(mesh.faces, int)
-        elif len(mesh.vertices) != vertices[0].shape[0]:
-            raise _fail(file, f"has {len(mesh.vertices)} vertices but {files[0].name} has "
+            faces = mesh_faces
+        elif len(mesh_vertices) != vertices[0].shape[0]:
+            raise _fail(file, f"has {len(mesh_vertices)} vertices but {files[0].name} has "
                               f"{vertices[0].shape[0]}; every mesh needs the same topology")
-        elif not np.array_equal(np.asarray(mesh.faces, int), faces):
+        elif not np.array_equal(mesh_faces, faces):
             raise _fail(file, f"its faces differ from those of {files[0].name}; every mesh needs "
                               "the same topology")
-        vertices.append(np.asarray(mesh.vertices, float))
+        vertices.append(mesh_vertices)
     points = np.stack(vertices) * scale
     names = [f"v{i}" for i in range(points.shape[1])]
     return Capture(points=points, marker_names=names, frame_rate=frame_rate,

@@ -19,7 +19,8 @@ from scipy.spatial.transform import Rotation
 
 from . import rigid as _rigid
 from .estimator import wcme_weights
-from .motion import MotionEstimate, nan_where_missing, prepare_inputs
+from .estimator import DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, check_options
+from .motion import MotionEstimate, nan_where_missing, prepare_inputs, reference_size
 
 
 def _rotations(value) -> np.ndarray:
@@ -110,13 +111,13 @@ def high_frequency_rms(tracks, frame_rate: float, *, cutoff_hz: float = 5.0,
     return float(rms[0]) if single else rms
 
 
-def estimate_without_floor(reference, frames, *, power: float = 2.0, tol: float = 1e-9,
-                           max_iterations: int = 2000) -> MotionEstimate:
+def estimate_without_floor(reference, frames, *, power: float = 2.0, tol: float = DEFAULT_TOL,
+                           max_iterations: int = DEFAULT_MAX_ITERATIONS) -> MotionEstimate:
     """The paper's WCME loop as printed: no floor on the rigid set (for comparison only).
 
     The loop of :func:`wcme.estimate` with the closed-form solver (same
     weights, same stopping rule: rigid set unchanged and no residual moved by
-    more than ``tol``), except that the rigid set may shrink to a single
+    more than ``tol`` times the reference's size), except that the rigid set may shrink to a single
     point and is never checked for collinearity; a frame also stops when no
     point would stay rigid (the last set is then kept). With two or fewer rigid points the rotation is not determined,
     which is what the floor in :func:`wcme.estimate` prevents. Use
@@ -133,10 +134,13 @@ def estimate_without_floor(reference, frames, *, power: float = 2.0, tol: float 
     MotionEstimate with ``method="wcme_no_floor"``; ``floor_hit`` marks frames
     that stopped because the rigid set would have become empty.
     """
+    power, tol, max_iterations = check_options(power=power, tol=tol,
+                                               max_iterations=max_iterations)
     inputs = prepare_inputs(reference, frames)
     reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
     n_frames = frames.shape[0]
     resolution = 64 * np.finfo(float).eps * inputs.scale
+    distance_tol = tol * reference_size(reference, np.isfinite(reference).all(axis=1))
     weights = usable.astype(float)
     rigid_set = usable.copy()
     rotation, translation = _rigid.kabsch(reference, frames, weights)
@@ -166,7 +170,7 @@ def estimate_without_floor(reference, frames, *, power: float = 2.0, tol: float 
         rotation[active], translation[active] = new_rotation, new_translation
         residuals[active], weights[active], rigid_set[active] = new_residuals, new_weights, new_rigid
         iterations[active] += 1
-        settled = (change <= tol) & ~set_changed
+        settled = (change <= distance_tol) & ~set_changed
         converged[active[settled]] = True
         active = active[~settled]
     return MotionEstimate(
@@ -189,7 +193,7 @@ METHOD_LABELS = {
 
 def fit_methods(reference, frames, predefined, *, power: float = 2.0,
                 min_rigid: int | float = 0.1, low_min_rigid: int = 3,
-                max_iterations: int = 2000) -> dict[str, MotionEstimate]:
+                max_iterations: int = DEFAULT_MAX_ITERATIONS) -> dict[str, MotionEstimate]:
     """Head motion of every frame by each estimator of :data:`METHOD_LABELS`.
 
     Parameters
@@ -205,7 +209,8 @@ def fit_methods(reference, frames, predefined, *, power: float = 2.0,
     low_min_rigid : int
         Floor of ``"wcme_min3"``, the lowest :func:`wcme.estimate` allows.
     max_iterations : int
-        Iteration cap of every WCME variant.
+        Iteration cap of every WCME variant (default
+        :data:`wcme.estimator.DEFAULT_MAX_ITERATIONS`).
 
     Returns
     -------

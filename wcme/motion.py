@@ -488,3 +488,24 @@ class FrameScreen:
         dropped = (status == "")[:, None] & usable & (typical > limit)
         wild |= dropped
         usable &= ~dropped
+
+
+def as_generator(rng, default_seed: int = 0) -> np.random.Generator:
+    """``rng`` as a :class:`numpy.random.Generator`.
+
+    Accepts a Generator (used as is), an int seed (``default_rng(seed)``) or
+    None (``default_rng(default_seed)``, so results are reproducible).
+
+    Raises
+    ------
+    ValueError
+        For anything else, e.g. a legacy ``RandomState`` or a float.
+    """
+    if rng is None:
+        return np.random.default_rng(default_seed)
+    if isinstance(rng, np.random.Generator):
+        return rng
+    if isinstance(rng, (int, np.integer)) and not isinstance(rng, (bool, np.bool_)) and rng >= 0:
+        return np.random.default_rng(int(rng))
+    raise ValueError(f"rng={rng!r} must be a numpy.random.Generator or a non-negative int seed "
+                     "(e.g. rng=42 or rng=numpy.random.default_rng(42))")

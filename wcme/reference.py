@@ -30,7 +30,7 @@ from . import motion as _motion
 from .estimator import (DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, ConvergenceWarning, _final_status,
                         _reweight, _unmask, _warn_bad_frames, check_min_rigid, check_options)
 from .baselines import MAD_FACTOR, _frame_chunks, _random_subsets, _result
-from .motion import (FrameScreen, MotionEstimate, as_frames, check_reference, nan_where_missing,
+from .motion import (FrameScreen, as_generator, MotionEstimate, as_frames, check_reference, nan_where_missing,
                      prepare_inputs, reference_size, resolve_count, usable_points)
 
 
@@ -237,7 +237,7 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
 def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: float | None = None,
                threshold_factor: float = 2.5) -> MotionEstimate:
     """The first version of :func:`wcme.baselines.fit_ransac` (same parameters, same draws)."""
-    rng = np.random.default_rng(0) if rng is None else rng
+    rng = as_generator(rng)
     if int(n_trials) < 1:
         raise ValueError(f"n_trials={n_trials!r} must be at least 1")
     inputs = prepare_inputs(reference, frames)
@@ -292,7 +292,7 @@ def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: f
 def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 10,
             max_steps: int = 50) -> MotionEstimate:
     """The first version of :func:`wcme.baselines.fit_lts` (same parameters, same draws)."""
-    rng = np.random.default_rng(0) if rng is None else rng
+    rng = as_generator(rng)
     if not 0 < keep <= 1:
         raise ValueError(f"keep={keep!r} must be a fraction in (0, 1]")
     inputs = prepare_inputs(reference, frames)
