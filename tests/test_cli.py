@@ -49,7 +49,7 @@ def test_stabilize_writes_the_documented_files(tmp_path, moving_face, capsys):
     assert set(archive.files) == {
         "marker_names", "frame_rate", "time", "reference_frame", "pose_rotation",
         "pose_translation", "stabilised_points", "rigid_mask", "weights", "residuals",
-        "floor_hit", "converged", "method", "options"}
+        "floor_hit", "converged", "status", "method", "options", "summary"}
     for name in archive.files:  # every name is documented in --help
         assert name in cli.OUTPUT_FORMAT
     assert archive["marker_names"].tolist() == capture.marker_names

@@ -1,49 +1,76 @@
-"""The ``wcme`` command: stabilise a capture of your own with WCME.
+"""The ``wcme`` command: stabilise captures of your own with WCME.
 
-    python -m wcme stabilize CAPTURE -o OUT [options]
+    python -m wcme stabilize CAPTURE [CAPTURE ...] -o OUT [options]
     python -m wcme info CAPTURE
 
-``stabilize`` reads any capture :func:`wcme.read_capture` supports, estimates
-the rigid head motion of every frame onto a reference frame with
-:func:`wcme.estimate` (or a least-squares fit on a predefined marker set),
-and writes the result (format in :data:`OUTPUT_FORMAT`). Bad input ends the
-command with exit status 1 and a one-line reason on stderr.
+``stabilize`` reads any capture :func:`wcme.read_capture` supports (C3D files
+a chunk of frames at a time, so an hour of capture needs the memory of one
+chunk), estimates the rigid head motion of every frame onto a reference frame
+with :func:`wcme.estimate` (or a least-squares fit on a predefined marker
+set), and writes the result (format in :data:`OUTPUT_FORMAT`). Every frame
+gets a status (:data:`wcme.motion.STATUSES`); frames that cannot be fitted get
+a NaN pose and are counted in the summary, or stop the run with
+``--on-bad-frame fail``.
+
+Files are never overwritten without ``--force``, an input never (even with
+it), and a symbolic link in place of an output is refused. Every output of
+one capture is written to a temporary file beside its final name and moved
+into place (``os.replace``) only when all of them are complete, so a failed
+run leaves the previous outputs (or none) and no partial files.
+
+Bad input ends the command with exit status 1 and a one-line reason on stderr.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
-import re
+import os
 import sys
+import tempfile
 import warnings
-from dataclasses import fields
+import zipfile
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from . import __version__
+from . import motion as _motion
 from .baselines import fit_points
-from .capture import Capture, read_capture
-from .estimator import ConvergenceWarning, estimate
-from .motion import MotionEstimate, resolve_count
+from .capture import (FILE_SUFFIXES, MESH_SUFFIXES, C3DStream, C3DWriter, Capture, TRCWriter,
+                      read_capture)
+from .estimator import (DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, ConvergenceWarning, check_min_rigid,
+                        check_options, estimate)
+from .motion import BadFrameWarning, MotionEstimate, resolve_count
 
 PROGRAM = "wcme"
 
-#: Frames estimated per step; progress is reported after each step.
-DEFAULT_CHUNK_FRAMES = 500
+#: Frames read and estimated per step; the memory of a run is bounded by this
+#: (about 2 kB per frame for 41 markers), and progress is reported after each step.
+DEFAULT_CHUNK_FRAMES = 2000
 
-#: Iteration cap of the command (the library's default, 100, leaves up to 10 %
-#: of the AnimFace frames unsettled at tol = 1e-9 m; all settle within 988).
-DEFAULT_MAX_ITERATIONS = 2000
+#: Output files of one capture, by key of ``--formats``: the suffix added to OUT.
+OUTPUT_SUFFIXES = {"npz": ".npz", "csv": "_pose.csv", "c3d": "_stabilised.c3d",
+                   "trc": "_stabilised.trc"}
 
-OUTPUT_FORMAT = """\
-output files:
+#: Length unit of the stabilised C3D and TRC files.
+MARKER_FILE_UNITS = "mm"
+
+#: ``--on-bad-frame`` choices.
+ON_BAD_FRAME = ("skip", "fail")
+
+OUTPUT_FORMAT = f"""\
+output files (OUT is -o OUT for one capture; for several, -o is a folder and
+OUT is FOLDER/<capture name without suffix>):
   OUT.npz (numpy archive; numpy.load(path) gives these named arrays)
     marker_names       (N,) str      marker names, in the order of every N axis
     frame_rate         ()  float     Hz
     time               (F,) float    seconds
     reference_frame    ()  int       frame the head motion is measured against
     pose_rotation      (F, 3, 3)     head pose: points[f] ~ reference @ R[f].T + t[f]
+                                     (NaN for frames without a pose)
     pose_translation   (F, 3)        metres
     stabilised_points  (F, N, 3)     metres, the points with the head motion removed
                                      (mapped into the reference frame's pose); NaN = missing
@@ -52,17 +79,117 @@ output files:
     residuals          (F, N)        metres, distance to the reference after stabilising
     floor_hit          (F,) bool     WCME stopped at its floor on the rigid set
     converged          (F,) bool     the weights settled before --max-iterations
+    status             (F,) str      ok, floor hit, wild samples dropped, not converged,
+                                     too few points, degenerate or scale mismatch
     method             ()  str       "wcme" or "predefined"
     options            ()  str       JSON of the options used and the input file name
+    summary            ()  str       JSON: number of frames of each status
   OUT_pose.csv (one row per frame)
     frame, time [s], rot x/y/z [deg] (extrinsic x-y-z Euler angles of the head pose),
-    tran x/y/z [m], points used, floor hit, converged
-  (OUT may end in .npz; the CSV is written beside it.)"""
+    tran x/y/z [m], points used, floor hit, converged, status (empty pose cells for
+    frames without a pose)
+  OUT_stabilised.c3d, OUT_stabilised.trc
+    the stabilised markers with the input's marker names and frame rate, in
+    {MARKER_FILE_UNITS} (C3D: 32-bit float, missing = invalid; TRC: missing = empty cells)
+  (OUT may end in .npz; the other files are written beside it. --formats picks a subset.)"""
+
+
+# ---------------------------------------------------------------------------------------------
+# Captures as a sequence of chunks
+
+@dataclass
+class Source:
+    """A capture to stabilise: its description and a way to read its frames in chunks."""
+
+    name: str  # file name, for labels
+    marker_names: list
+    frame_rate: float
+    n_frames: int
+    inputs: list  # the input files (never written)
+    capture: Capture | None = None  # in memory, or None for a streamed C3D file
+    stream_path: Path | None = None
+    units: str | None = None
+
+    def chunks(self, chunk_frames: int):
+        """Yield ``(start, points (k, N, 3) metres, times (k,) s)`` in frame order."""
+        if self.capture is not None:
+            times = self.capture.times
+            for start in range(0, self.n_frames, chunk_frames):
+                stop = min(start + chunk_frames, self.n_frames)
+                yield start, self.capture.points[start:stop], times[start:stop]
+            return
+        with C3DStream(self.stream_path, units=self.units) as stream:
+            start = 0
+            for points in stream.chunks(chunk_frames):
+                times = stream.start_time + np.arange(start, start + len(points)) / self.frame_rate
+                yield start, points, times
+                start += len(points)
+
+    def frame(self, index: int) -> np.ndarray:
+        """The points of one frame, ``(N, 3)`` metres."""
+        if self.capture is not None:
+            return self.capture.points[index]
+        for start, points, _ in self.chunks(DEFAULT_CHUNK_FRAMES):
+            if start <= index < start + len(points):
+                return points[index - start]
+        raise ValueError(f"frame {index} is outside the capture")
+
+
+def open_source(spec, *, units=None, frame_rate=None) -> Source:
+    """A :class:`Source` for a capture path (C3D files are streamed, others read whole)."""
+    path = Path(spec)
+    if path.suffix.lower() == ".c3d" and path.is_file():
+        with C3DStream(path, units=units) as stream:
+            return Source(name=stream.source, marker_names=stream.marker_names,
+                          frame_rate=stream.frame_rate, n_frames=stream.n_frames,
+                          inputs=[path], stream_path=path, units=units)
+    capture = read_capture(spec, units=units, frame_rate=frame_rate)
+    if path.is_dir():
+        inputs = [p for p in path.iterdir() if p.suffix.lower() in MESH_SUFFIXES]
+    elif any(char in str(spec) for char in "*?[") and not path.exists():
+        import glob
+
+        inputs = [Path(p) for p in glob.glob(str(spec))]
+    else:
+        inputs = [path]
+    return Source(name=capture.source, marker_names=capture.marker_names,
+                  frame_rate=capture.frame_rate, n_frames=capture.n_frames, inputs=inputs,
+                  capture=capture)
+
+
+def expand_inputs(specs) -> list:
+    """The captures named on the command line: a folder of capture files gives each of them;
+    a folder of meshes (or a glob pattern) is one mesh sequence."""
+    captures = []
+    for spec in specs:
+        path = Path(spec)
+        if path.is_dir():
+            files = sorted(p for p in path.iterdir()
+                           if p.is_file() and p.suffix.lower() in FILE_SUFFIXES)
+            if files:
+                captures.extend(str(p) for p in files)
+                continue
+        captures.append(str(spec))
+    return captures
+
+
+# ---------------------------------------------------------------------------------------------
+# Estimation
+
+def _estimate_chunk(reference, points, *, predefined_indices, power, min_rigid, max_iterations,
+                    tol) -> MotionEstimate:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        warnings.simplefilter("ignore", BadFrameWarning)
+        if predefined_indices is None:
+            return estimate(reference, points, power=power, min_rigid=min_rigid,
+                            max_iterations=max_iterations, tol=tol)
+        return fit_points(reference, points, predefined_indices, on_bad_frame="status")
 
 
 def stabilise(capture: Capture, *, reference_frame: int = 0, power: float = 2.0,
               min_rigid: int | float = 0.1, predefined=None,
-              max_iterations: int = DEFAULT_MAX_ITERATIONS,
+              max_iterations: int = DEFAULT_MAX_ITERATIONS, tol: float = DEFAULT_TOL,
               chunk_frames: int = DEFAULT_CHUNK_FRAMES, progress=None) -> MotionEstimate:
     """Estimate the head motion of every frame of a capture onto one of its frames.
 
@@ -75,7 +202,7 @@ def stabilise(capture: Capture, *, reference_frame: int = 0, power: float = 2.0,
     capture : Capture
     reference_frame : int
         Index of the frame the motion is measured against (the paper: 0).
-    power, min_rigid, max_iterations : see :func:`wcme.estimate`
+    power, min_rigid, max_iterations, tol : see :func:`wcme.estimate`
     predefined : list of str, optional
         Fit by least squares on these markers instead of WCME.
     chunk_frames : int
@@ -84,33 +211,45 @@ def stabilise(capture: Capture, *, reference_frame: int = 0, power: float = 2.0,
 
     Returns
     -------
-    MotionEstimate covering every frame (``reference ≈ points[f] @ R.T + t``).
+    MotionEstimate covering every frame (``reference ≈ points[f] @ R.T + t``),
+    with each frame's ``status``.
     """
     n_frames = capture.n_frames
-    if not -n_frames <= int(reference_frame) < n_frames:
-        raise ValueError(f"reference frame {reference_frame} is outside the capture's "
-                         f"{n_frames} frames (0..{n_frames - 1})")
+    reference_frame = _check_reference_frame(reference_frame, capture.points, n_frames,
+                                             "reference frame")
     if int(chunk_frames) < 1:
         raise ValueError(f"chunk_frames={chunk_frames} must be at least 1")
-    reference = capture.points[int(reference_frame)]
+    reference = capture.points[reference_frame]
     indices = None if predefined is None else capture.marker_indices(list(predefined))
     chunks = []
     for start in range(0, n_frames, int(chunk_frames)):
         frames = capture.points[start:start + int(chunk_frames)]
-        try:
-            if indices is None:
-                result = estimate(reference, frames, power=power, min_rigid=min_rigid,
-                                  max_iterations=max_iterations)
-            else:
-                result = fit_points(reference, frames, indices)
-        except ValueError as error:  # renumber the chunk's frame to the capture's
-            message = re.sub(r"^frame (\d+)", lambda m: f"frame {int(m.group(1)) + start}",
-                             str(error))
-            raise ValueError(message) from None
-        chunks.append(result)
+        chunks.append(_estimate_chunk(reference, frames, predefined_indices=indices, power=power,
+                                      min_rigid=min_rigid, max_iterations=max_iterations,
+                                      tol=tol))
         if progress is not None:
             progress(frames.shape[0])
     return concatenate(chunks)
+
+
+def _check_reference_frame(reference_frame, points_of, n_frames, label) -> int:
+    """The reference frame index (negative counts from the end), checked to be in range and usable.
+
+    ``points_of`` is an (F, N, 3) array or a function giving the (N, 3) frame.
+    """
+    if isinstance(reference_frame, (bool, np.bool_)) or int(reference_frame) != reference_frame:
+        raise ValueError(f"{label} {reference_frame!r} must be a whole frame number")
+    if not -n_frames <= int(reference_frame) < n_frames:
+        raise ValueError(f"{label} {reference_frame} is outside the capture's "
+                         f"{n_frames} frames (0..{n_frames - 1})")
+    index = int(reference_frame) % n_frames
+    frame = points_of(index) if callable(points_of) else points_of[index]
+    usable = int(np.isfinite(frame).all(axis=1).sum())
+    if usable < 3:
+        raise ValueError(f"{label} {reference_frame}: frame {index} has only {usable} usable "
+                         "markers (at least 3 are needed); choose a frame where the markers are "
+                         "visible")
+    return index
 
 
 def concatenate(results) -> MotionEstimate:
@@ -125,43 +264,242 @@ def concatenate(results) -> MotionEstimate:
     return MotionEstimate(**joined)
 
 
-def output_paths(out) -> tuple[Path, Path]:
-    """The archive and pose-table paths for ``-o OUT``: ``OUT.npz`` and ``OUT_pose.csv``."""
+# ---------------------------------------------------------------------------------------------
+# Outputs
+
+def output_paths(out, formats=tuple(OUTPUT_SUFFIXES)) -> dict:
+    """The output paths for ``-o OUT`` by format key: ``OUT.npz``, ``OUT_pose.csv``, ..."""
     out = Path(out)
-    archive = out if out.suffix == ".npz" else out.with_name(out.name + ".npz")
-    return archive, archive.with_name(archive.stem + "_pose.csv")
+    stem = out.with_suffix("") if out.suffix == ".npz" else out
+    return {key: stem.with_name(stem.name + OUTPUT_SUFFIXES[key]) for key in formats}
+
+
+def check_outputs(paths, inputs, *, force: bool) -> None:
+    """Refuse outputs that are inputs, symbolic links, or existing files (without ``force``).
+
+    Raises
+    ------
+    ValueError
+        Naming the first output that may not be written and what to do.
+    """
+    resolved_inputs = set()
+    for item in inputs:
+        with contextlib.suppress(OSError):
+            resolved_inputs.add(Path(item).resolve())
+    for path in paths:
+        path = Path(path)
+        if path.is_symlink():
+            raise ValueError(f"{path} is a symbolic link; outputs are never written through "
+                             "links, so remove it or choose another -o")
+        if path.resolve() in resolved_inputs or any(
+                path.exists() and _same_file(path, item) for item in inputs):
+            raise ValueError(f"{path} is an input of this run; choose another -o so the "
+                             "capture is not overwritten")
+        if path.exists() and not force:
+            raise ValueError(f"{path} exists; pass --force to replace it, or choose another -o")
+        if path.exists() and not path.is_file():
+            raise ValueError(f"{path} exists and is not a file; choose another -o")
+
+
+def _same_file(a, b) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+class _NpyColumn:
+    """One array of the archive, written a chunk of frames at a time to a temporary .npy file."""
+
+    def __init__(self, folder, name, dtype, shape):
+        self.name = name
+        self.dtype = np.dtype(dtype)
+        self.shape = tuple(shape)
+        handle, path = tempfile.mkstemp(prefix=f".{name}.", suffix=".npy.part", dir=folder)
+        self.path = Path(path)
+        self.handle = os.fdopen(handle, "wb")
+        np.lib.format.write_array_header_2_0(
+            self.handle, {"descr": np.lib.format.dtype_to_descr(self.dtype),
+                          "fortran_order": False, "shape": self.shape})
+        self.written = 0
+
+    def write(self, values):
+        values = np.ascontiguousarray(values, dtype=self.dtype)
+        self.handle.write(values.tobytes())
+        self.written += values.shape[0]
+
+
+class OutputSet:
+    """The output files of one capture, written to temporary files and moved into place together.
+
+    Parameters
+    ----------
+    paths : dict of format key -> final Path (see :func:`output_paths`)
+    source : Source
+    reference_frame : int
+    method : str
+    options : dict
+    """
+
+    def __init__(self, paths, source: Source, *, reference_frame: int, method: str, options: dict):
+        self.paths = {key: Path(path) for key, path in paths.items()}
+        self.source = source
+        self.n_frames = source.n_frames
+        n_markers = len(source.marker_names)
+        self.temporary = {}  # key -> temporary Path
+        self.handles = {}
+        self.columns = {}
+        self.meta = dict(reference_frame=reference_frame, method=method, options=options)
+        self.summary: dict = {}
+        for path in self.paths.values():
+            path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            for key, path in self.paths.items():
+                if key == "npz":
+                    f, n = self.n_frames, n_markers
+                    status_dtype = f"<U{max(len(s) for s in _motion.STATUSES)}"
+                    spec = dict(time=("f8", (f,)), pose_rotation=("f8", (f, 3, 3)),
+                                pose_translation=("f8", (f, 3)),
+                                stabilised_points=("f8", (f, n, 3)), rigid_mask=("?", (f, n)),
+                                weights=("f8", (f, n)), residuals=("f8", (f, n)),
+                                floor_hit=("?", (f,)), converged=("?", (f,)),
+                                status=(status_dtype, (f,)))
+                    for name, (dtype, shape) in spec.items():
+                        self.columns[name] = _NpyColumn(path.parent, name, dtype, shape)
+                    continue
+                handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part",
+                                                     dir=path.parent)
+                self.temporary[key] = Path(temporary)
+                if key == "csv":
+                    self.handles[key] = os.fdopen(handle, "w", newline="", encoding="utf-8")
+                elif key == "trc":
+                    self.handles[key] = os.fdopen(handle, "w", encoding="utf-8")
+                    self.trc = TRCWriter(self.handles[key], path.name, source.marker_names,
+                                         source.frame_rate, self.n_frames,
+                                         units=MARKER_FILE_UNITS)
+                elif key == "c3d":
+                    self.handles[key] = os.fdopen(handle, "wb")
+                    self.c3d = C3DWriter(self.handles[key], source.marker_names,
+                                         source.frame_rate, self.n_frames,
+                                         units=MARKER_FILE_UNITS)
+        except BaseException:
+            self.abort()
+            raise
+        self._csv_header = True
+
+    def write(self, start, points, times, result: MotionEstimate) -> None:
+        """Append the outputs of frames ``start ...`` (their points, times and estimate)."""
+        stabilised = result.compensate(points)
+        rotation, translation = result.pose()
+        if self.columns:
+            values = dict(time=times, pose_rotation=rotation, pose_translation=translation,
+                          stabilised_points=stabilised, rigid_mask=result.rigid,
+                          weights=result.weights, residuals=result.residuals,
+                          floor_hit=result.floor_hit, converged=result.converged,
+                          status=result.status)
+            for name, column in self.columns.items():
+                column.write(values[name])
+        if "csv" in self.handles:
+            table = result.pose_table()
+            table.index = pd.RangeIndex(start, start + len(table), name="frame")
+            table.insert(0, "time [s]", times)
+            table["floor hit"] = result.floor_hit
+            table["converged"] = result.converged
+            table["status"] = result.status
+            table.to_csv(self.handles["csv"], float_format="%.9g", header=self._csv_header)
+            self._csv_header = False
+        if "trc" in self.handles:
+            self.trc.write(stabilised, times)
+        if "c3d" in self.handles:
+            self.c3d.write(stabilised)
+        for name, count in result.summary().items():
+            self.summary[name] = self.summary.get(name, 0) + count
+
+    def commit(self) -> list:
+        """Finish every file and move them all into place; returns the final paths."""
+        try:
+            if "c3d" in self.handles:
+                self.c3d.close()
+            for handle in self.handles.values():
+                handle.flush()
+                os.fsync(handle.fileno())
+                handle.close()
+            if self.columns:
+                self.temporary["npz"] = self._write_archive()
+            for key in self.paths:
+                os.replace(self.temporary[key], self.paths[key])
+        except BaseException:
+            self.abort()
+            raise
+        self._remove_columns()
+        return list(self.paths.values())
+
+    def _write_archive(self) -> Path:
+        path = self.paths["npz"]
+        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part",
+                                             dir=path.parent)
+        os.close(handle)
+        for column in self.columns.values():
+            column.handle.close()
+            if column.written != column.shape[0]:
+                raise ValueError(f"internal: {column.written} of {column.shape[0]} frames written "
+                                 f"to {column.name}")
+        scalars = dict(
+            marker_names=np.array(self.source.marker_names, dtype=str),
+            frame_rate=np.float64(self.source.frame_rate),
+            reference_frame=np.int64(self.meta["reference_frame"]),
+            method=np.array(self.meta["method"]),
+            options=np.array(json.dumps(self.meta["options"], sort_keys=True)),
+            summary=np.array(json.dumps(self.summary)),
+        )
+        with zipfile.ZipFile(temporary, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1,
+                             allowZip64=True) as archive:
+            for name, value in scalars.items():
+                with archive.open(name + ".npy", "w", force_zip64=True) as member:
+                    np.lib.format.write_array(member, value, allow_pickle=False)
+            for name, column in self.columns.items():
+                archive.write(column.path, arcname=name + ".npy")
+        return Path(temporary)
+
+    def _remove_columns(self):
+        for column in self.columns.values():
+            with contextlib.suppress(OSError):
+                column.handle.close()
+            with contextlib.suppress(OSError):
+                column.path.unlink()
+
+    def abort(self) -> None:
+        """Close and delete every temporary file (the final paths are left as they were)."""
+        for handle in self.handles.values():
+            with contextlib.suppress(OSError, ValueError):
+                handle.close()
+        for temporary in self.temporary.values():
+            with contextlib.suppress(OSError):
+                temporary.unlink()
+        self._remove_columns()
 
 
 def write_stabilised(out, capture: Capture, result: MotionEstimate, *, reference_frame: int,
-                     options: dict) -> tuple[Path, Path]:
-    """Write the result of :func:`stabilise` in the format of :data:`OUTPUT_FORMAT`."""
-    archive, table_path = output_paths(out)
-    archive.parent.mkdir(parents=True, exist_ok=True)
-    rotation, translation = result.pose()
-    np.savez_compressed(
-        archive,
-        marker_names=np.array(capture.marker_names, dtype=str),
-        frame_rate=np.float64(capture.frame_rate),
-        time=capture.times,
-        reference_frame=np.int64(reference_frame % capture.n_frames),
-        pose_rotation=rotation,
-        pose_translation=translation,
-        stabilised_points=result.compensate(capture.points),
-        rigid_mask=result.rigid,
-        weights=result.weights,
-        residuals=result.residuals,
-        floor_hit=result.floor_hit,
-        converged=result.converged,
-        method=np.array("wcme" if result.method == "wcme" else "predefined"),
-        options=np.array(json.dumps(options, sort_keys=True)),
-    )
-    table = result.pose_table()
-    table.insert(0, "time [s]", capture.times)
-    table["floor hit"] = result.floor_hit
-    table["converged"] = result.converged
-    table.to_csv(table_path, float_format="%.9g")
-    return archive, table_path
+                     options: dict, formats=tuple(OUTPUT_SUFFIXES), force: bool = False) -> list:
+    """Write a :func:`stabilise` result in the format of :data:`OUTPUT_FORMAT`; returns the paths."""
+    source = Source(name=capture.source, marker_names=capture.marker_names,
+                    frame_rate=capture.frame_rate, n_frames=capture.n_frames, inputs=[],
+                    capture=capture)
+    paths = output_paths(out, formats)
+    check_outputs(paths.values(), [], force=force)
+    outputs = OutputSet(paths, source, reference_frame=reference_frame % capture.n_frames,
+                        method="wcme" if result.method == "wcme" else "predefined",
+                        options=options)
+    try:
+        outputs.write(0, capture.points, capture.times, result)
+    except BaseException:
+        outputs.abort()
+        raise
+    return outputs.commit()
 
+
+# ---------------------------------------------------------------------------------------------
+# Command line
 
 def _min_rigid(text: str):
     try:
@@ -182,6 +520,14 @@ def _marker_list(text: str) -> list[str]:
     return names
 
 
+def _formats(text: str) -> list[str]:
+    names = [name.strip().lower() for name in text.split(",") if name.strip()]
+    unknown = [name for name in names if name not in OUTPUT_SUFFIXES]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"{text!r}: choose from {','.join(OUTPUT_SUFFIXES)}")
+    return list(dict.fromkeys(names))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROGRAM,
@@ -190,23 +536,38 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
+    statuses = ", ".join(_motion.STATUSES)
     stabilize = commands.add_parser(
         "stabilize", aliases=["stabilise"],
-        help="remove the rigid head motion from a capture",
-        description="Read a capture, estimate the head pose of every frame with WCME (or a "
+        help="remove the rigid head motion from captures",
+        description="Read captures, estimate the head pose of every frame with WCME (or a "
                     "predefined marker set), and write the pose, the stabilised points and the "
-                    "rigid mask. Captures: Maya ASCII (.ma, animCurveTL marker curves), C3D, "
-                    "TRC, CSV (columns <marker>_x,_y,_z; optional time in s; '# units: mm' and "
-                    "'# frame_rate: 60' lines), or a folder / glob of OBJ/PLY meshes with one "
-                    "topology.",
-        epilog=OUTPUT_FORMAT + "\n\nexit status: 0 done, 1 bad input (one-line reason on "
-               "stderr), 2 bad command line.",
+                    "rigid mask. Captures: Maya ASCII (.ma, animCurveTL marker curves), C3D "
+                    "(streamed a chunk at a time), TRC, CSV (columns <marker>_x,_y,_z; optional "
+                    "time in s; '# units: mm' and '# frame_rate: 60' lines), or a folder / glob "
+                    "of OBJ/PLY meshes with one topology. A folder of capture files, or several "
+                    "captures, give one output set each in the folder -o.",
+        epilog=OUTPUT_FORMAT + f"\n\nframe status: {statuses}. Frames that are too few points, "
+               "degenerate or a scale mismatch get no pose (NaN).\n\nexit status: 0 done, 1 bad "
+               "input or a capture failed (one-line reason on stderr), 2 bad command line.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    stabilize.add_argument("capture", metavar="CAPTURE",
-                           help="capture file, or a folder / glob pattern of mesh files")
+    stabilize.add_argument("capture", metavar="CAPTURE", nargs="+",
+                           help="capture file, a folder of capture files, or a folder / glob "
+                                "pattern of mesh files")
     stabilize.add_argument("-o", "--output", metavar="OUT", required=True,
-                           help="output path: writes OUT.npz and OUT_pose.csv")
+                           help="output path: writes OUT.npz, OUT_pose.csv, "
+                                "OUT_stabilised.c3d and OUT_stabilised.trc (a folder for "
+                                "several captures)")
+    stabilize.add_argument("--force", action="store_true",
+                           help="replace existing output files (never an input)")
+    stabilize.add_argument("--formats", type=_formats, default=list(OUTPUT_SUFFIXES),
+                           metavar="F[,F...]",
+                           help=f"output files to write (default {','.join(OUTPUT_SUFFIXES)})")
+    stabilize.add_argument("--on-bad-frame", choices=ON_BAD_FRAME, default="skip",
+                           help="skip: frames that cannot be fitted get a NaN pose and are "
+                                "counted (default); fail: stop at the first frame whose status "
+                                "is not ok or floor hit, writing nothing")
     stabilize.add_argument("--reference-frame", type=int, default=0, metavar="F",
                            help="frame the head motion is measured against (default 0; "
                                 "negative counts from the end)")
@@ -221,13 +582,16 @@ def build_parser() -> argparse.ArgumentParser:
     stabilize.add_argument("--max-iterations", type=int, default=DEFAULT_MAX_ITERATIONS,
                            metavar="N", help="cap on WCME iterations per frame (default "
                                              f"{DEFAULT_MAX_ITERATIONS})")
+    stabilize.add_argument("--tol", type=float, default=DEFAULT_TOL, metavar="T",
+                           help="stopping tolerance, relative to the size of the reference "
+                                f"(default {DEFAULT_TOL:g})")
     stabilize.add_argument("--units", metavar="UNIT",
                            help="length unit of the capture, overriding the file's (mm, cm, m...)")
     stabilize.add_argument("--frame-rate", type=float, metavar="HZ",
                            help="frame rate for captures that do not declare one (meshes, CSV)")
     stabilize.add_argument("--chunk-frames", type=int, default=DEFAULT_CHUNK_FRAMES, metavar="N",
-                           help=f"frames per step of the progress bar (default "
-                                f"{DEFAULT_CHUNK_FRAMES})")
+                           help=f"frames read and estimated per step (default "
+                                f"{DEFAULT_CHUNK_FRAMES}); bounds the memory")
     stabilize.add_argument("-q", "--quiet", action="store_true",
                            help="no progress bar or summary")
     stabilize.set_defaults(run=_run_stabilize)
@@ -241,78 +605,189 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _read(arguments) -> Capture:
-    return read_capture(arguments.capture, units=arguments.units, frame_rate=arguments.frame_rate)
-
-
 def _run_info(arguments) -> int:
-    capture = _read(arguments)
-    missing = capture.missing
-    print(f"{capture.source}: {capture.n_frames} frames x {capture.n_markers} markers at "
-          f"{capture.frame_rate:g} Hz ({capture.n_frames / capture.frame_rate:.2f} s), "
-          f"{int(missing.sum())} missing samples")
-    print("markers: " + ", ".join(capture.marker_names))
+    source = open_source(arguments.capture, units=arguments.units,
+                         frame_rate=arguments.frame_rate)
+    missing = sum(int((~np.isfinite(points).all(axis=2)).sum())
+                  for _, points, _ in source.chunks(DEFAULT_CHUNK_FRAMES * 10))
+    print(f"{source.name}: {source.n_frames} frames x {len(source.marker_names)} markers at "
+          f"{source.frame_rate:g} Hz ({source.n_frames / source.frame_rate:.2f} s), "
+          f"{missing} missing samples")
+    print("markers: " + ", ".join(source.marker_names))
     return 0
 
 
-def _check_options(arguments, capture: Capture) -> None:
-    """Reject bad options before any work starts (ValueError with a one-line reason)."""
-    if not -capture.n_frames <= arguments.reference_frame < capture.n_frames:
-        raise ValueError(f"--reference-frame {arguments.reference_frame} is outside the "
-                         f"capture's {capture.n_frames} frames (0..{capture.n_frames - 1})")
-    if not (np.isfinite(arguments.power) and arguments.power > 0):
-        raise ValueError(f"--power {arguments.power} must be a positive number (the paper: 2)")
-    resolve_count(arguments.min_rigid, np.array([capture.n_markers]), "--min-rigid")
-    if arguments.max_iterations < 1:
-        raise ValueError(f"--max-iterations {arguments.max_iterations} must be at least 1")
+def _check_options(arguments) -> None:
+    """Reject bad options before any input is read (ValueError with a one-line reason)."""
+    try:
+        check_options(power=arguments.power, tol=arguments.tol,
+                      max_iterations=arguments.max_iterations)
+    except ValueError as error:
+        raise ValueError("--" + str(error).replace("_", "-", 1).replace("=", " ", 1)) from None
+    resolve_count(arguments.min_rigid, np.array([100]), "--min-rigid")
     if arguments.chunk_frames < 1:
         raise ValueError(f"--chunk-frames {arguments.chunk_frames} must be at least 1")
+
+
+class BadFrameError(ValueError):
+    """A frame's status stopped the run (``--on-bad-frame fail``)."""
+
+
+@dataclass
+class Outcome:
+    name: str
+    n_frames: int = 0
+    summary: dict | None = None
+    error: str | None = None
+    written: list | None = None
+    used: tuple | None = None  # (min, median, max) markers used per frame
+
+
+def stabilize_one(spec, out, arguments, *, progress_position=0) -> Outcome:
+    """Stabilise one capture into the outputs for ``out``; exceptions are bad input."""
+    source = open_source(spec, units=arguments.units, frame_rate=arguments.frame_rate)
+    outcome = Outcome(name=source.name, n_frames=source.n_frames)
+    if source.n_frames == 0:
+        raise ValueError(f"{source.name} holds no frames")
+    check_min_rigid(arguments.min_rigid, len(source.marker_names))
+    paths = output_paths(out, arguments.formats)
+    check_outputs(paths.values(), source.inputs, force=arguments.force)
+    indices = None
     if arguments.predefined is not None:
-        capture.marker_indices(arguments.predefined)
-
-
-def _run_stabilize(arguments) -> int:
-    capture = _read(arguments)
-    _check_options(arguments, capture)
-    show = not arguments.quiet and capture.n_frames > arguments.chunk_frames
+        lookup = {name: i for i, name in enumerate(source.marker_names)}
+        unknown = [name for name in arguments.predefined if name not in lookup]
+        if unknown:
+            shown = ", ".join(source.marker_names[:12]) + (" ..." if len(lookup) > 12 else "")
+            raise ValueError(f"marker(s) {', '.join(unknown)} not in {source.name}; it has {shown}")
+        indices = np.array([lookup[name] for name in arguments.predefined])
+    reference_frame = _check_reference_frame(arguments.reference_frame, source.frame,
+                                             source.n_frames, "--reference-frame")
+    reference = np.array(source.frame(reference_frame), dtype=float)
+    options = dict(
+        capture=source.name, reference_frame=arguments.reference_frame,
+        power=arguments.power, min_rigid=arguments.min_rigid, predefined=arguments.predefined,
+        max_iterations=arguments.max_iterations, tol=arguments.tol, units=arguments.units,
+        frame_rate=source.frame_rate, on_bad_frame=arguments.on_bad_frame,
+    )
+    outputs = OutputSet(paths, source, reference_frame=reference_frame,
+                        method="wcme" if indices is None else "predefined", options=options)
     bar = None
-    if show:
+    if not arguments.quiet and source.n_frames > arguments.chunk_frames:
         from tqdm import tqdm
 
-        bar = tqdm(total=capture.n_frames, unit="frame", file=sys.stderr, desc="stabilize",
-                   leave=False)
+        bar = tqdm(total=source.n_frames, unit="frame", file=sys.stderr, desc=source.name,
+                   leave=False, mininterval=0.5, position=progress_position)
+    used_min, used_max, used_counts = None, None, np.zeros(len(source.marker_names) + 1, int)
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ConvergenceWarning)
-            result = stabilise(
-                capture, reference_frame=arguments.reference_frame, power=arguments.power,
-                min_rigid=arguments.min_rigid, predefined=arguments.predefined,
-                max_iterations=arguments.max_iterations, chunk_frames=arguments.chunk_frames,
-                progress=bar.update if bar is not None else None,
-            )
+        for start, points, times in source.chunks(arguments.chunk_frames):
+            result = _estimate_chunk(reference, points, predefined_indices=indices,
+                                     power=arguments.power, min_rigid=arguments.min_rigid,
+                                     max_iterations=arguments.max_iterations, tol=arguments.tol)
+            if arguments.on_bad_frame == "fail" and result.bad.any():
+                first = int(np.flatnonzero(result.bad)[0])
+                raise BadFrameError(
+                    f"{source.name}: frame {start + first} is '{result.status[first]}' and "
+                    "--on-bad-frame fail stops there; nothing was written (use --on-bad-frame "
+                    "skip to give such frames a NaN pose)")
+            outputs.write(start, points, times, result)
+            fitted = result.n_rigid[~result.failed]
+            if fitted.size:
+                used_counts += np.bincount(fitted, minlength=used_counts.size)
+            if bar is not None:
+                bar.update(len(points))
+        written = outputs.commit()
+    except BaseException:
+        outputs.abort()
+        raise
     finally:
         if bar is not None:
             bar.close()
-    options = dict(
-        capture=capture.source, reference_frame=arguments.reference_frame,
-        power=arguments.power, min_rigid=arguments.min_rigid, predefined=arguments.predefined,
-        max_iterations=arguments.max_iterations, units=arguments.units,
-        frame_rate=capture.frame_rate,
-    )
-    archive, table = write_stabilised(arguments.output, capture, result,
-                                      reference_frame=arguments.reference_frame, options=options)
-    unsettled = int((~result.converged).sum())
-    if unsettled:
-        print(f"{PROGRAM} stabilize: warning: {unsettled} of {capture.n_frames} frames reached "
-              f"--max-iterations={arguments.max_iterations} before their weights settled",
-              file=sys.stderr)
-    if not arguments.quiet:
-        used = result.n_rigid
-        print(f"{capture.source}: {capture.n_frames} frames, {capture.n_markers} markers; "
-              f"markers used per frame {int(used.min())}-{int(used.max())} "
-              f"(median {float(np.median(used)):g}), floor hits {int(result.floor_hit.sum())}; "
-              f"wrote {archive} and {table}", file=sys.stderr)
-    return 0
+    outcome.summary = outputs.summary
+    outcome.written = written
+    if used_counts.sum():
+        present = np.flatnonzero(used_counts)
+        cumulative = np.cumsum(used_counts)
+        median = int(np.searchsorted(cumulative, cumulative[-1] / 2))
+        outcome.used = (int(present[0]), median, int(present[-1]))
+    return outcome
+
+
+def _describe(outcome: Outcome) -> str:
+    summary = outcome.summary or {}
+    counts = ", ".join(f"{name} {count}" for name, count in summary.items())
+    used = ""
+    if outcome.used:
+        used = (f"; markers used per frame {outcome.used[0]}-{outcome.used[2]} "
+                f"(median {outcome.used[1]})")
+    floor = summary.get(_motion.STATUS_FLOOR_HIT, 0)
+    return (f"{outcome.name}: {outcome.n_frames} frames ({counts}){used}, floor hits {floor}; "
+            f"wrote {', '.join(str(p) for p in outcome.written)}")
+
+
+def _summary_table(outcomes) -> str:
+    columns = ["capture", "frames"] + list(_motion.STATUSES) + ["result"]
+    rows = []
+    for outcome in outcomes:
+        summary = outcome.summary or {}
+        rows.append([outcome.name, str(outcome.n_frames) if outcome.error is None else "-"]
+                    + [str(summary.get(name, 0)) if outcome.error is None else "-"
+                       for name in _motion.STATUSES]
+                    + ["done" if outcome.error is None else f"FAILED: {outcome.error}"])
+    widths = [max(len(columns[k]), *(len(row[k]) for row in rows)) for k in range(len(columns) - 1)]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(columns[:-1], widths)) + "  " + columns[-1]]
+    for row in rows:
+        lines.append("  ".join(c.ljust(w) for c, w in zip(row[:-1], widths)) + "  " + row[-1])
+    return "\n".join(lines)
+
+
+def _run_stabilize(arguments) -> int:
+    _check_options(arguments)
+    captures = expand_inputs(arguments.capture)
+    several = len(captures) > 1
+    if several:
+        folder = Path(arguments.output)
+        if folder.exists() and not folder.is_dir():
+            raise ValueError(f"-o {folder} must be a folder when stabilising {len(captures)} "
+                             "captures")
+        stems = [Path(c).stem if Path(c).suffix else Path(c).name for c in captures]
+        repeated = sorted({s for s in stems if stems.count(s) > 1})
+        if repeated:
+            raise ValueError(f"captures {', '.join(repeated)} would share output names in "
+                             f"{folder}; stabilise them into different folders")
+        targets = [folder / stem for stem in stems]
+    else:
+        out = Path(arguments.output)
+        if out.is_dir():
+            spec = Path(captures[0])
+            out = out / (spec.stem if spec.suffix else spec.name)
+        targets = [out]
+    if not several:
+        outcome = stabilize_one(captures[0], targets[0], arguments)
+        _report_bad_frames(outcome)
+        if not arguments.quiet:
+            print(_describe(outcome), file=sys.stderr)
+        return 0
+    outcomes = []
+    for spec, target in zip(captures, targets):
+        try:
+            outcome = stabilize_one(spec, target, arguments)
+            _report_bad_frames(outcome)
+        except (ValueError, OSError, ImportError) as error:
+            outcome = Outcome(name=Path(spec).name, error=_one_line(error))
+            print(f"{PROGRAM} stabilize: error: {_one_line(error)}", file=sys.stderr)
+        outcomes.append(outcome)
+    print(_summary_table(outcomes), file=sys.stderr)
+    return 1 if any(outcome.error for outcome in outcomes) else 0
+
+
+def _report_bad_frames(outcome: Outcome) -> None:
+    summary = outcome.summary or {}
+    bad = {name: count for name, count in summary.items() if name in _motion.BAD_STATUSES}
+    if bad:
+        print(f"{PROGRAM} stabilize: warning: {outcome.name}: "
+              + ", ".join(f"{count} of {outcome.n_frames} frames {name}"
+                          for name, count in bad.items())
+              + " (see the status column; frames without a pose have NaN)", file=sys.stderr)
 
 
 def _one_line(error: BaseException) -> str:
@@ -328,6 +803,11 @@ def main(argv=None) -> int:
         return int(exit_.code or 0)
     try:
         return arguments.run(arguments)
+    except BrokenPipeError:  # e.g. `wcme info ... | head -1`: the reader left, not an error
+        with contextlib.suppress(OSError, ValueError):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except (ValueError, OSError, ImportError) as error:
         print(f"{PROGRAM} {arguments.command}: error: {_one_line(error)}", file=sys.stderr)
         return 1
