@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 import wcme
 from wcme import baselines, cli, datasets, headpose, motion, reference
 from wcme import capture as cap
-from wcme.estimator import DEFAULT_MAX_ITERATIONS
+from wcme import estimator
 from conftest import move, random_rigid
 from test_capture import maya_scene
 
@@ -388,6 +388,7 @@ def test_the_same_real_clip_in_m_mm_and_um_gives_the_same_result():
 def test_one_iteration_default_everywhere():
     import inspect
 
+    DEFAULT_MAX_ITERATIONS = estimator.DEFAULT_MAX_ITERATIONS
     assert DEFAULT_MAX_ITERATIONS >= 988  # the eyebrows clip needs up to 988
     for function in (wcme.estimate, reference.estimate, headpose.estimate_without_floor,
                      headpose.fit_methods, cli.stabilise):
@@ -414,7 +415,7 @@ def test_c3d_with_blank_and_repeated_labels_is_read(tmp_path, face):
 def test_info_into_a_closed_pipe_prints_no_error(tmp_path, face):
     capture, _ = face
     big = wcme.Capture(points=capture.points, frame_rate=50.0,
-                       marker_names=[f"a_marker_with_a_long_name_{i}" * 20 for i in range(41)])
+                       marker_names=[f"a_marker_with_a_long_name_{i}" * 100 for i in range(41)])
     source = cap.write_csv(tmp_path / "take.csv", big)
     shell = (f"{sys.executable} -m wcme info {source} | head -c 10 >/dev/null; "
              "echo \"status ${PIPESTATUS[0]}\"")

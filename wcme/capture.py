@@ -888,12 +888,14 @@ class TRCWriter:
     def write(self, points, times) -> None:
         """Append frames: ``(k, N, 3)`` points in metres (NaN = empty cell), ``(k,)`` times in s."""
         values = (np.asarray(points, dtype=float) / self.scale).reshape(len(points), -1)
-        text = np.char.mod("%.9g", values)
-        text[~np.isfinite(values)] = ""
-        lines = []
-        for k in range(len(values)):
-            lines.append(f"{self.written + k + 1}\t{float(times[k]):.9g}\t" + "\t".join(text[k]))
-        self.handle.write("\n".join(lines) + "\n")
+        row = "%d\t%.9g\t" + "\t".join(["%.9g"] * values.shape[1])
+        numbers = np.arange(self.written + 1, self.written + 1 + len(values))
+        text = "\n".join(row % (n, t, *v) for n, t, v in zip(numbers.tolist(),
+                                                           np.asarray(times, float).tolist(),
+                                                           values.tolist()))
+        if not np.isfinite(values).all():  # NaN as empty cells
+            text = re.sub(r"(?<![\w.])nan(?![\w.])", "", text)
+        self.handle.write(text + "\n")
         self.written += len(values)
 
 

@@ -377,6 +377,19 @@ def nan_where_missing(values, missing):
     return out
 
 
+def _row_nanmedian(values) -> np.ndarray:
+    """Median of each row of a 2-D array ignoring NaN (NaN for all-NaN rows); fast for full rows."""
+    out = np.full(values.shape[0], np.nan)
+    holes = np.isnan(values).any(axis=1)
+    if (~holes).any():
+        out[~holes] = np.median(values[~holes], axis=1)
+    if holes.any():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: too few points
+            out[holes] = np.nanmedian(values[holes], axis=1)
+    return out
+
+
 def reference_size(reference, finite_reference) -> float:
     """Size of a reference shape: RMS distance of its finite points to their centroid, metres.
 
@@ -466,18 +479,22 @@ class FrameScreen:
     def _screen_part(self, frames, usable, wild, status):
         anchors = self.anchors
         anchor_usable = usable[:, anchors]  # (F, A)
-        pair = usable[:, :, None] & anchor_usable[:, None, :] & ~self.self_anchor[None]
+        # pairs of a usable point and a usable anchor; a point paired with itself counts as
+        # unchanged (ratio 1, change 0), which keeps full frames on the fast median path
+        pair = usable[:, :, None] & anchor_usable[:, None, :]
         points = np.where(usable[..., None], frames, 0.0)
         with np.errstate(invalid="ignore", over="ignore"):
-            distance = np.linalg.norm(points[:, :, None, :] - points[:, anchors][:, None], axis=3)
-            ratio = np.where(pair & (self.reference_distance[None] > 0),
-                             distance / np.where(self.reference_distance > 0,
-                                                 self.reference_distance, 1.0)[None], np.nan)
+            difference = points[:, :, None, :] - points[:, anchors][:, None]
+            distance = np.sqrt(np.einsum("fnai,fnai->fna", difference, difference))
+            positive = self.reference_distance > 0
+            ratio = np.where(pair, distance / np.where(positive, self.reference_distance,
+                                                       1.0)[None], np.nan)
+            ratio[:, ~positive & self.self_anchor] = 1.0
+            ratio[:, ~positive & ~self.self_anchor] = np.nan  # coinciding reference points
+            ratio[~pair] = np.nan
             change = np.where(pair, np.abs(distance - self.reference_distance[None]), np.nan)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: too few points
-            scale = np.nanmedian(ratio.reshape(len(frames), -1), axis=1)
-            typical = np.nanmedian(change, axis=2)  # (F, N)
+        scale = _row_nanmedian(ratio.reshape(len(frames), -1))
+        typical = _row_nanmedian(change.reshape(-1, change.shape[2])).reshape(change.shape[:2])
         pending = status == ""
         degenerate = pending & (scale < _rigid.DEGENERACY_RATIO)
         mismatch = pending & ~degenerate & ((scale > self.scale_tolerance)
