@@ -332,7 +332,7 @@ def estimate(
                                 or workers < 1):
         raise ValueError(f"workers={workers!r} must be a positive whole number of threads or None")
     kernel = _numba_kernel(backend, solver)
-    reference, finite_reference, scale = check_reference(reference)
+    reference, finite_reference, scale = check_reference(_masked_as_nan(reference))
     check_min_rigid(min_rigid, int(finite_reference.sum()))
     frames, masked = _unmask(frames)
     frames = as_frames(frames, reference.shape[0])
@@ -429,6 +429,16 @@ def _unmask(frames):
         mask = np.ma.getmaskarray(frames)
         return np.asarray(frames.data, dtype=float), (mask if mask.any() else None)
     return frames, None
+
+
+def _masked_as_nan(values):
+    """A ``numpy.ma`` array with NaN at its masked entries (whole rows); anything else as is."""
+    data, mask = _unmask(values)
+    if mask is None:
+        return data
+    data = np.array(data, dtype=float, copy=True)
+    data[np.broadcast_to(mask, data.shape).any(axis=-1)] = np.nan
+    return data
 
 
 def _final_status(screened, converged, floor_hit):

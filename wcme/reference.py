@@ -28,10 +28,12 @@ from scipy.spatial.transform import Rotation
 from . import rigid as _rigid
 from . import motion as _motion
 from .estimator import (DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, ConvergenceWarning, _final_status,
-                        _reweight, _unmask, _warn_bad_frames, check_min_rigid, check_options)
+                        _masked_as_nan, _reweight, _unmask, _warn_bad_frames, check_min_rigid,
+                        check_options)
 from .baselines import MAD_FACTOR, _frame_chunks, _random_subsets, _result
-from .motion import (FrameScreen, as_generator, MotionEstimate, as_frames, check_reference, nan_where_missing,
-                     prepare_inputs, reference_size, resolve_count, usable_points)
+from .motion import (FrameScreen, MotionEstimate, as_frames, as_generator, check_reference,
+                     nan_where_missing, prepare_inputs, reference_size, resolve_count,
+                     usable_points)
 
 
 def kabsch_frame(reference, frame, weights):
@@ -136,7 +138,7 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
     closed_form = {"svd": kabsch_frame, "align_vectors": align_vectors_frame}.get(rotation_fit)
     if closed_form is None:
         raise ValueError(f"rotation_fit={rotation_fit!r} is not known; use 'svd' or 'align_vectors'")
-    reference, finite_reference, scale = check_reference(reference)
+    reference, finite_reference, scale = check_reference(_masked_as_nan(reference))
     check_min_rigid(min_rigid, int(finite_reference.sum()))
     frames, masked = _unmask(frames)
     frames = np.array(as_frames(frames, reference.shape[0]), dtype=float, copy=True)
