@@ -95,6 +95,11 @@ def run_stabilize(source: Path, out: Path) -> dict:
                 exit_status=child.returncode, summary=summary[-1] if summary else stderr[-400:])
 
 
+def _label(name: str, n_frames: int) -> str:
+    """``out_72000_pose.csv`` -> ``pose.csv``."""
+    return name[len(f"out_{n_frames}"):].lstrip("_.")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="smaller sizes, writes nothing")
@@ -152,8 +157,8 @@ def main(argv=None) -> int:
                   f"wall time × {b['seconds'] / a['seconds']:.2f}, peak memory × "
                   f"{b['peak_rss_mb'] / a['peak_rss_mb']:.2f}."]
     lines += ["", "Outputs (MB): " + "; ".join(
-        f"{row['frames']:,} frames: " + ", ".join(f"{k.split('_', 2)[-1]} {v:g}"
-                                                  for k, v in row["output_mb"].items())
+        f"{row['frames']:,} frames: " + ", ".join(
+            f"{_label(name, row['frames'])} {size:g}" for name, size in row["output_mb"].items())
         for row in rows), ""]
     (HERE / "streaming_results.md").write_text("\n".join(lines))
     return 0
