@@ -11,8 +11,17 @@ fit, so that deforming points drop out of the rigid fit:
   non-rigid (weight 0), the others get ``w = cos^p(π x)`` (the paper: p = 2,
   so a point at the mean residual gets weight 0.5);
 * stop when the residuals no longer change between two iterations (here: no
-  residual moved by more than ``tol`` *and* the rigid set did not change, so
-  a step that drops a point, which changes ``ē``, is never the last).
+  residual moved by more than ``tol`` times the size of the reference, the
+  RMS distance of its points to their centroid, so the rule has no unit,
+  *and* the rigid set did not change, so a step that drops a point, which
+  changes ``ē``, is never the last).
+
+Before any fit every frame is screened (:class:`wcme.motion.FrameScreen`):
+frames with too few or degenerate points, or at another scale than the
+reference, get a status and a NaN pose instead of an exception, and wild
+samples are dropped so that the all-points first fit starts from a sane
+point set (the robust start; the alternative, reporting such frames as
+failed, would lose frames that a single glitch makes unusable).
 
 Two guards that the paper does not need on its data but real data does
 (see ``../shared/METHOD.md``, "what trying it showed"):
