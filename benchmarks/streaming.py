@@ -90,7 +90,9 @@ def run_stabilize(source: Path, out: Path) -> dict:
     stderr = child.stderr.read().decode(errors="replace")
     child.stderr.close()
     child.returncode = os.waitstatus_to_exitcode(status)
-    summary = [line for line in stderr.splitlines() if line.startswith(source.name)]
+    # the command's summary line, without the output paths (temporary folders)
+    summary = [line.split("; wrote ")[0] for line in stderr.splitlines()
+               if line.startswith(source.name)]
     return dict(seconds=round(wall, 1), peak_rss_mb=round(usage.ru_maxrss / 1024, 1),
                 exit_status=child.returncode, summary=summary[-1] if summary else stderr[-400:])
 
