@@ -146,7 +146,7 @@ for row, clip in enumerate(CLIPS):
 axes[0, 1].legend(loc="upper right", ncols=2, frameon=True, framealpha=0.9)
 fig.text(0.01, -0.01, "Data: AnimFace, Miguel Ramos Carretero, CC BY-SA 4.0", fontsize=8)
 fig.tight_layout()
-plotting.savefig("real_animface_markers", fig)
+plotting.savefig("real_animface_markers", fig);
 
 # %% [markdown]
 # ## The floor on the rigid set
@@ -176,7 +176,7 @@ for ax, clip in zip(axes, ("jaw", "cheeks")):
     plotting.decorate(ax, title=f"{clip}: rotation difference to the skull-marker fit",
                       xlabel="time [s]", ylabel="angle [deg] (log)", legend=clip == "jaw")
 fig.tight_layout()
-plotting.savefig("real_animface_markers_floor", fig)
+plotting.savefig("real_animface_markers_floor", fig);
 
 # %% [markdown]
 # ## Deformation left after compensation (Fig. 5a on real markers)
@@ -201,7 +201,7 @@ for ax, clip in zip(axes, CLIPS):
                       ylabel="distance [mm]", legend=clip == CLIPS[0])
 axes[-1].set_xlabel("time [s]")
 fig.tight_layout()
-plotting.savefig("real_animface_markers_residual", fig)
+plotting.savefig("real_animface_markers_residual", fig);
 
 # %% [markdown]
 # ## Deformation map over the 41 markers (Fig. 6 on real markers)
@@ -240,7 +240,7 @@ fig.legend(loc="lower right")
 fig.text(0.01, 0.0, "Data: AnimFace, Miguel Ramos Carretero, CC BY-SA 4.0. Frontal view of the "
          "reference frame (x, y); dots are markers.", fontsize=8)
 fig.tight_layout()
-plotting.savefig("real_animface_markers_map", fig)
+plotting.savefig("real_animface_markers_map", fig);
 
 # %% [markdown]
 # The markers that deform most, and how much the skull markers deform, per clip:
@@ -310,7 +310,7 @@ for k in range(3):
 fig.text(0.01, 0.0, "Arrows: frontal (x, y) part of each shape at its RMS amplitude over the clip "
          "(own scale per panel). Data: AnimFace, M. Ramos Carretero, CC BY-SA 4.0.", fontsize=8)
 fig.tight_layout()
-plotting.savefig("real_animface_markers_basis", fig)
+plotting.savefig("real_animface_markers_basis", fig);
 
 # %% [markdown]
 # ## Jitter of the head-pose tracks
@@ -337,7 +337,7 @@ jitter.rename(columns=lambda m: "skull markers" if m == "predefined" else headpo
 plotting.decorate(axes[1], title=f"Jitter of the head pose above {JITTER_CUTOFF_HZ:g} Hz",
                   xlabel="clip", ylabel="RMS [deg] (log)")
 fig.tight_layout()
-plotting.savefig("real_animface_markers_jitter", fig)
+plotting.savefig("real_animface_markers_jitter", fig);
 
 # %% [markdown]
 # How the jitter depends on the cutoff (RMS in degrees):
