@@ -89,6 +89,7 @@ PRIOR_SHARE = 0.9  # a simple alternative: keep points classed rigid in >= 90 % 
 # the option grid the rule chooses from (one factor at a time around the first block)
 FINAL_FITS = ("trimmed", "least_squares", "wcme")
 PASSES = (1, 2)
+VARIANT_PASSES = 3  # a sensitivity variant on the robustness grid (not a default)
 SMOOTH_FRAMES = (1, 5, 9, 15)
 OFFSETS = ("median", "mean")
 AXES = ("rot x [deg]", "rot y [deg]", "rot z [deg]")
@@ -269,7 +270,7 @@ grid_methods = {k: METHODS[k] for k in ("wcme", "sequence", "oracle")}
 grid_methods["sequence_no_smoothing"] = lambda s: wcme.estimate_sequence(s.reference, s.frames,
                                                                          smooth_frames=1)
 grid_methods["sequence_3_passes"] = lambda s: wcme.estimate_sequence(s.reference, s.frames,
-                                                                     smooth_frames=1, passes=3)
+                                                                     smooth_frames=1, passes=VARIANT_PASSES)
 grid_rows = []
 for (direction, offsets), fraction, (replicate, seed) in itertools.product(
         (("out of plane", None), ("in plane", np.array(IN_PLANE_OFFSETS))), GRID_FRACTIONS,
@@ -451,7 +452,14 @@ for key, value in headline.items():
     print(f"{key:46s} {rounded(value)}")
 
 # %%
-saved = measurements.record("beyond_sequence", **headline)
+design_constants = dict(prior_percent=round(100 * PRIOR_SHARE), bands_mm=list(BANDS_MM),
+                        grid_frames=int(design.n_frames), grid_burst_frames=int(design.deform_frames),
+                        grid_percent_low=round(100 * min(GRID_FRACTIONS)),
+                        grid_percent_high=round(100 * max(GRID_FRACTIONS)),
+                        grid_percent_hard=round(100 * GRID_FRACTIONS[-2]),
+                        default_smooth_frames=int(package_defaults["smooth_frames"]),
+                        n_grid_passes=VARIANT_PASSES, goal_excess_percent=round(100 * (GOAL_RATIO - 1)))
+saved = measurements.record("beyond_sequence", **headline, **design_constants)
 print(relative(saved))
 
 # %% [markdown]
@@ -466,39 +474,39 @@ measurements.findings("beyond_sequence", """
   {out_of_plane_mean_rot_x_ratio_wcme:.2f}x the oracle's and its max {out_of_plane_max_rot_x_ratio_wcme:.2f}x;
   `estimate_sequence` brings them to {out_of_plane_mean_rot_x_ratio_sequence:.2f}x and
   {out_of_plane_max_rot_x_ratio_sequence:.2f}x. The worst of the six ratios over the seeds is
-  {out_of_plane_worst_ratio_sequence:.2f} (WCME {out_of_plane_worst_ratio_wcme:.2f}, the 90 % prior
+  {out_of_plane_worst_ratio_sequence:.2f} (WCME {out_of_plane_worst_ratio_wcme:.2f}, the {prior_percent} % prior
   {out_of_plane_worst_ratio_prior:.2f}); the goal is {goal_ratio:.2g}. The excess sits in the frames where
   a burst of deformation grows or fades through a few millimetres: the mean error is
-  {band_ratio_sequence_2_5mm:.2f}x the oracle's at 2-5 mm and {band_ratio_sequence_5_10mm:.2f}x at
-  5-10 mm ({band_ratio_sequence_no_smoothing_2_5mm:.2f}x and
+  {band_ratio_sequence_2_5mm:.2f}x the oracle's at {bands_mm[1]}-{bands_mm[2]} mm and {band_ratio_sequence_5_10mm:.2f}x at
+  {bands_mm[2]}-{bands_mm[3]} mm ({band_ratio_sequence_no_smoothing_2_5mm:.2f}x and
   {band_ratio_sequence_no_smoothing_5_10mm:.2f}x without the weight smoothing), against
-  {band_ratio_sequence_low:.2f}x below 2 mm, {band_ratio_sequence_high:.2f}x at 10-20 mm and
+  {band_ratio_sequence_low:.2f}x below {bands_mm[1]} mm, {band_ratio_sequence_high:.2f}x at {bands_mm[3]}-{bands_mm[4]} mm and
   {band_ratio_sequence_rest:.2f}x at rest. In those frames the points of the fading band are
   displaced by only one or two noise levels while the handles are not yet far off, and the
   selection keeps some of them.
 * **In-plane offsets**: worst ratio {in_plane_worst_ratio_sequence:.2f} (WCME
   {in_plane_worst_ratio_wcme:.2f}). Here per-frame WCME already beats the oracle on rot x, because it
   keeps the flexible points at rest; the sequence method gives part of that up.
-* **Robustness grid** (24-frame sequences, 10-65 % flexible): the worst ratio of the sequence method
+* **Robustness grid** ({grid_frames}-frame sequences, {grid_percent_low}-{grid_percent_high} % flexible): the worst ratio of the sequence method
   over all seeds and fractions is {grid_worst_ratio_sequence_out_of_plane:.2f} (out of plane) and
   {grid_worst_ratio_sequence_in_plane:.2f} (in plane), against {grid_worst_ratio_wcme_out_of_plane:.2f}
   and {grid_worst_ratio_wcme_in_plane:.2f} for WCME; {grid_share_within_goal_sequence:.0%} of its runs
-  are within the goal (WCME {grid_share_within_goal_wcme:.0%}). Far from the goal at 50-65 %
-  flexible out of plane. Part of the reason is the default smoothing window: these bursts last 6
-  frames and the 5-frame window blurs them; without smoothing the worst ratio is
+  are within the goal (WCME {grid_share_within_goal_wcme:.0%}). Far from the goal at {grid_percent_hard}-{grid_percent_high} %
+  flexible out of plane. Part of the reason is the default smoothing window: these bursts last {grid_burst_frames}
+  frames and the {default_smooth_frames}-frame window blurs them; without smoothing the worst ratio is
   {grid_worst_ratio_no_smoothing_out_of_plane:.2f} (out of plane) and
-  {grid_worst_ratio_no_smoothing_in_plane:.2f} (in plane), with three passes and no smoothing
+  {grid_worst_ratio_no_smoothing_in_plane:.2f} (in plane), with {n_grid_passes} passes and no smoothing
   {grid_worst_ratio_3_passes_out_of_plane:.2f} and {grid_worst_ratio_3_passes_in_plane:.2f}. The window
   is in frames and suits deformations much slower than it; these variants are shown, not adopted.
-  Another part is the max over only 24 frames: a single frame's error is noisy, and a method whose
-  point set differs slightly from the oracle's differs from it by more than 10 % in single frames.
+  Another part is the max over only {grid_frames} frames: a single frame's error is noisy, and a method whose
+  point set differs slightly from the oracle's differs from it by more than {goal_excess_percent} % in single frames.
 * **Talking face**: mean head-rotation error {talking_face_error_sequence_deg:.3g}° against
   {talking_face_error_wcme_deg:.3g}° for per-frame WCME and {talking_face_error_forehead_deg:.3g}° for
-  the forehead fit (the 90 % prior: {talking_face_error_prior_deg:.3g}°). With a plain
+  the forehead fit (the {prior_percent} % prior: {talking_face_error_prior_deg:.3g}°). With a plain
   least-squares final fit it would be {talking_face_error_sequence_least_squares_deg:.3g}°: the few
   deforming points the denoised selection keeps ruin an untrimmed fit.
 * **No collapse**: the fewest points used are {min_points_over_floor_synthetic:.2g}x the floor on the
-  synthetic tests and {min_points_over_floor_talking_face:.2g}x on the talking face (never below 1:
+  synthetic tests and {min_points_over_floor_talking_face:.2g}x on the talking face (never below the floor:
   the chosen set is a WCME rigid set, which keeps its floor).
 """)
 

@@ -177,7 +177,7 @@ for key, value in headline.items():
     print(f"{key:44s} {rounded(value)}")
 
 # %%
-saved = measurements.record("beyond_sequence_real", **headline)
+saved = measurements.record("beyond_sequence_real", **headline, collapse_degrees=COLLAPSE_DEGREES)
 print(relative(saved))
 
 # %% [markdown]
@@ -209,7 +209,7 @@ measurements.findings("beyond_sequence_real", """
   {cheeks_median_markers_wcme:.3g} and {eyebrows_median_markers_wcme:.3g}, and a pose from fewer markers
   can move away from the skull fit's without being worse.
 * **No collapse**: {jaw_collapsed_frames_sequence}, {cheeks_collapsed_frames_sequence} and
-  {eyebrows_collapsed_frames_sequence} frames more than 10° from the skull fit; the fewest markers used
+  {eyebrows_collapsed_frames_sequence} frames more than {collapse_degrees:g}° from the skull fit; the fewest markers used
   are {jaw_min_markers_over_floor_sequence:.2g}x, {cheeks_min_markers_over_floor_sequence:.2g}x and
   {eyebrows_min_markers_over_floor_sequence:.2g}x the floor.
 """)

@@ -80,6 +80,7 @@ STILL_MAX_STEP_M = 0.0005  # lips "still": opening changes by at most 0.5 mm per
 STILL_MIN_RUN = 6  # ... for at least 6 frames (0.24 s): the longest such stretch is the pause
 PEAK_SHARE = 0.2  # Fig. 5b: the widest / narrowest 20 % of lip openings of a clip
 KS = range(0, 31)  # numbers of basis shapes for Fig. 7
+PAPER_KS = (3, 8)  # Fig. 7: the paper quotes the error with 3 and with 8 eigenvectors
 THRESHOLD_MM = 0.3  # Fig. 7: the paper's "below 0.3 mm from 8 eigenvectors on"
 CLIPS = datasets.GRID_CLIPS
 LABEL_MM = f"mm (scale: {EYE_CORNER_DISTANCE_M * 100:g} cm between the outer eye corners, assumed)"
@@ -610,7 +611,8 @@ for key, value in headline.items():
         print(f"{key:40s} {value:.4g}" if isinstance(value, float) else f"{key:40s} {value}")
 
 # %%
-saved = measurements.record("real_grid_speech", **headline)
+saved = measurements.record("real_grid_speech", **headline, k_small=PAPER_KS[0], k_large=PAPER_KS[1],
+                             threshold_mm=THRESHOLD_MM)
 print(relative(saved))
 
 # %% [markdown]
@@ -639,11 +641,11 @@ measurements.findings("real_grid_speech", """
   outline's {mean_map_outline_level:.2f}; the mouth is above the forehead in
   {clips_mouth_above_forehead} of {n_clips} clips, and in {clips_mouth_above_forehead_in_plane}
   of {n_clips} when fitting and mapping in the image plane only. The reference matters: with
-  frame 0 as the reference (the paper's choice) the mean forehead level rises from
+  the first frame as the reference (the paper's choice) the mean forehead level rises from
   {lips_closed_forehead_level_mean:.2f} to {frame0_mean_map_forehead_level:.2f}, the outline's
   from {lips_closed_outline_level_mean:.2f} to {frame0_mean_map_outline_level:.2f}, and the mouth
   stays above the forehead in only {clips_mouth_above_forehead_frame0} of {n_clips} clips.
-  MediaPipe's first frame is an outlier shape: the step from frame 0 to frame 1 is
+  MediaPipe's first frame is an outlier shape: the step from the first frame to the second is
   {first_step_forehead_ratio_mean:.1f} times the median later step on the forehead and
   {first_step_outline_ratio_mean:.1f} times on the outline (mouth: {first_step_mouth_ratio_mean:.1f}).
 * **Noise at rest.** In the pauses the landmarks still move: RMS {rest_noise_forehead_mm_mean:.2f}
@@ -655,8 +657,8 @@ measurements.findings("real_grid_speech", """
   residual passes twice the mean, so landmarks that move at rest are classed as deforming
   wherever they sit.
 * **Fig. 7 (basis shapes).** Mean error per landmark {error_k0_mm_mean:.2f} mm with no shape,
-  {error_k3_mm_mean:.2f} mm with 3 (paper {paper_error_k3_mm} mm) and {error_k8_mm_mean:.2f} mm
-  with 8 (paper {paper_error_k8_mm} mm); below 0.3 mm from k = {first_k_below_0p3mm_min} to
+  {error_k3_mm_mean:.2f} mm with {k_small} (paper {paper_error_k3_mm} mm) and {error_k8_mm_mean:.2f} mm
+  with {k_large} (paper {paper_error_k8_mm} mm); below {threshold_mm:g} mm from k = {first_k_below_0p3mm_min} to
   {first_k_below_0p3mm_max} (median {first_k_below_0p3mm_median:g}). These are other data than the paper's, at an
   assumed scale, and with {n_frames} frames and the noise at rest above, much of what the
   later shapes rebuild is tracker noise: a close number here is no sign of the same face model.
