@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from wcme import datasets, deformation, headpose, measurements, plotting, workbook
+from wcme.estimator import DEFAULT_MAX_ITERATIONS
 from wcme.capture import marker_layout_triangles
 from wcme.paths import relative
 
@@ -68,7 +69,7 @@ REFERENCE_FRAME = 0  # the paper's reference: the first frame
 POWER = 2.0  # cos² weights, the paper's choice
 MIN_RIGID = 0.1  # wcme.estimate's default floor: 10 % of 41 markers = 5
 LOW_MIN_RIGID = 3  # the lowest floor wcme.estimate allows
-MAX_ITERATIONS = wcme.estimator.DEFAULT_MAX_ITERATIONS  # the library's cap (2000); these
+MAX_ITERATIONS = DEFAULT_MAX_ITERATIONS  # the library's cap (2000); these
 #                        clips need up to about 1,000 iterations
 COLLAPSE_DEGREES = 10.0  # a frame this far from the skull fit is a collapse
 JITTER_CUTOFF_HZ = 5.0  # head-pose content above this counts as jitter
