@@ -631,7 +631,7 @@ measurements.findings("real_grid_speech", """
   {clips_fewer_used_at_widest} of {n_clips} clips (median Spearman correlation of used landmarks
   with the lip opening {spearman_used_lips_median:.2f}). The count is restless: it changes by a
   median {used_change_per_frame_median:.0f} landmarks from one frame to the next. The lip opening is only a rough measure of articulation
-  (closed lips in /b/ and /p/ are articulation too).
+  (the closed lips of a "b" or a "p" are articulation too).
 * **Fig. 5a (distance left).** Mean landmark distance after compensation: WCME
   {wcme_mean_distance_mm:.2f} mm, MediaPipe's {n_procrustes} weighted landmarks
   {mediapipe_mean_distance_mm:.2f} mm, all landmarks {all_mean_distance_mm:.2f} mm (means over
