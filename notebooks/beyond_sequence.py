@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 import wcme
-from wcme import baselines, measurements, plotting, robustness, synthetic, talking_face
+from wcme import baselines, measurements, plotting, robustness, synthetic, table1, talking_face
 from wcme.motion import resolve_count
 from wcme.paths import figure_path, relative
 
@@ -229,8 +229,8 @@ for seed in TEST_SEEDS:
         "wcme": METHODS["wcme"], "sequence": METHODS["sequence"], "oracle": METHODS["oracle"],
         "sequence_no_smoothing": lambda s: wcme.estimate_sequence(s.reference, s.frames,
                                                                   smooth_frames=1)})
-    band_tables.append(synthetic.frame_errors(sequence, band_results))
-by_band = synthetic.mean_by_amplitude(pd.concat(band_tables, ignore_index=True), edges_mm=BANDS_MM)
+    band_tables.append(table1.frame_errors(sequence, band_results))
+by_band = table1.mean_by_amplitude(pd.concat(band_tables, ignore_index=True), edges_mm=BANDS_MM)
 band_ratio = by_band.drop(columns=["frames", "oracle"]).div(by_band["oracle"], axis=0)
 
 # %%

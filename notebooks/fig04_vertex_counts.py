@@ -14,7 +14,7 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from wcme import measurements, plotting, synthetic, workbook
+from wcme import measurements, plotting, synthetic, table1, workbook
 
 RANDOM_SEED = 3
 rng = np.random.default_rng(RANDOM_SEED)
@@ -34,7 +34,7 @@ plotting.use_style()
 
 # %%
 sequence = synthetic.make_sequence(rng)
-result = synthetic.run_methods(sequence, ("wcme",))["wcme"]
+result = table1.run_methods(sequence, ("wcme",))["wcme"]
 used = result.n_rigid
 rigid_count = int(sequence.rigid_mask.sum())
 at_rest = ~sequence.deformed
@@ -61,7 +61,7 @@ counts_by_amplitude = {}
 for amplitude in AMPLITUDES:
     variant = synthetic.make_sequence(np.random.default_rng(RANDOM_SEED), n_frames=100,
                                       max_deformation=amplitude)
-    counts = synthetic.run_methods(variant, ("wcme",))["wcme"].n_rigid
+    counts = table1.run_methods(variant, ("wcme",))["wcme"].n_rigid
     counts_by_amplitude[amplitude] = (variant.amplitude, counts)
 
 # %%
@@ -101,8 +101,8 @@ plotting.savefig("fig04_vertex_counts");
 
 # %%
 # NBVAL_CHECK_OUTPUT
-composition = synthetic.rigid_set_composition(sequence, result, edges_in_noise=(1, 5))
-bands = synthetic.mean_by_amplitude(composition, edges_mm=(0, 1, 2, 5, 10, 15, 20))
+composition = table1.rigid_set_composition(sequence, result, edges_in_noise=(1, 5))
+bands = table1.mean_by_amplitude(composition, edges_mm=(0, 1, 2, 5, 10, 15, 20))
 print(bands.round(1).to_string())
 for amplitude, (_, counts) in counts_by_amplitude.items():
     print(f"peak {amplitude * 1e3:g} mm: fewest vertices used {counts.min()} (truly rigid: {rigid_count})")
@@ -123,7 +123,7 @@ READING_DIRECTIONS = (0.0, synthetic.DEFAULT_OFFSET_DIRECTION_DEG, 90.0)
 
 
 def count_ratios(variant):
-    counts = synthetic.run_methods(variant, ("wcme",))["wcme"].n_rigid
+    counts = table1.run_methods(variant, ("wcme",))["wcme"].n_rigid
     rest = ~variant.deformed
     return (float(counts[~rest].mean() / counts[rest].mean()),
             float(counts.min() / variant.rigid_mask.sum()))
@@ -132,7 +132,7 @@ def count_ratios(variant):
 seed_ratios = [count_ratios(synthetic.make_sequence(np.random.default_rng([RANDOM_SEED, k])))
                for k in range(READING_SEEDS)]
 reading_ratios = {
-    synthetic.reading_label(width, direction, 20): count_ratios(synthetic.make_sequence(
+    table1.reading_label(width, direction, 20): count_ratios(synthetic.make_sequence(
         np.random.default_rng([RANDOM_SEED, 0]), width=width, height=1.5 * width,
         offset_direction_deg=direction))
     for width in READING_WIDTHS for direction in READING_DIRECTIONS}

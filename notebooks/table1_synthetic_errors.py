@@ -18,7 +18,7 @@ import pandas as pd
 from matplotlib.colors import ListedColormap
 
 import wcme
-from wcme import claims, measurements, plotting, synthetic, workbook
+from wcme import claims, measurements, plotting, synthetic, table1, workbook
 from wcme.paths import figure_path, relative
 
 RANDOM_SEED = 1
@@ -79,9 +79,9 @@ OUT_OF_PLANE, IN_PLANE = 0.0, 90.0  # the two extreme offset directions, degrees
 SMALL_OFFSET_SIGMA = 5.0  # flexible vertices displaced by less than this many sigma, below
 
 # %%
-runs = synthetic.table1_runs(rng, n_seeds=N_SEEDS, seeds_by_method=SEEDS_BY_METHOD,
+runs = table1.table1_runs(rng, n_seeds=N_SEEDS, seeds_by_method=SEEDS_BY_METHOD,
                              frame_step_by_method=FRAME_STEP_BY_METHOD, **SEQUENCE_OPTIONS)
-summary = synthetic.summarise_runs(runs)
+summary = table1.summarise_runs(runs)
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -106,20 +106,20 @@ print(int(runs[runs.method == "wcme"].not_converged.sum() / 2))
 # oracle's.
 
 # %%
-table1 = synthetic.table1_beside_paper(summary)
-workbook.save_table(table1.set_axis([f"{statistic} {name}" for statistic, name in table1.columns], axis=1),
+table1_paper = table1.table1_beside_paper(summary)
+workbook.save_table(table1_paper.set_axis([f"{statistic} {name}" for statistic, name in table1_paper.columns], axis=1),
                     "table1_synthetic_errors", float_format="%.6g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
-print(table1.map(lambda v: f"{v:.3g}").to_string())
+print(table1_paper.map(lambda v: f"{v:.3g}").to_string())
 
 # %% [markdown]
 # Is WCME within 1.3× of the truly-rigid fit on every row?
 
 # %%
 # NBVAL_CHECK_OUTPUT
-ratios = table1[[("mean", "ours / oracle"), ("max", "ours / oracle")]].droplevel(1, axis=1)
+ratios = table1_paper[[("mean", "ours / oracle"), ("max", "ours / oracle")]].droplevel(1, axis=1)
 within = ratios <= RATIO_LIMIT
 print(ratios.round(2).assign(**{"mean ok": within["mean"], "max ok": within["max"]}).to_string())
 print(f"rows within {RATIO_LIMIT}x of the oracle: mean {within['mean'].sum()} of 6, "
@@ -132,8 +132,8 @@ print(f"rows within {RATIO_LIMIT}x of the oracle: mean {within['mean'].sum()} of
 # error, mean over the seeds each method ran on.
 
 # %%
-methods_mean = synthetic.methods_table(summary, statistic="mean")
-methods_max = synthetic.methods_table(summary, statistic="max")
+methods_mean = table1.methods_table(summary, statistic="mean")
+methods_max = table1.methods_table(summary, statistic="max")
 methods_csv = summary.reset_index()
 workbook.save_table(methods_csv, "table1_synthetic_errors_methods", index=False, float_format="%.6g")
 
@@ -152,9 +152,9 @@ print(methods_max.map(lambda v: f"{v:.3g}").to_string())
 # %%
 gap_sequence = synthetic.make_sequence(rng, **SEQUENCE_OPTIONS)
 gap_sequence = gap_sequence.select_frames(slice(None, None, GAP_FRAME_STEP))
-gaps = synthetic.solver_gaps_deg(gap_sequence, passes=(1, 2, 3))
+gaps = table1.solver_gaps_deg(gap_sequence, passes=(1, 2, 3))
 # two passes on further noise draws, for the ledger's stability column
-gaps_per_seed = [synthetic.solver_gaps_deg(
+gaps_per_seed = [table1.solver_gaps_deg(
     synthetic.make_sequence(np.random.default_rng([RANDOM_SEED, k]), **SEQUENCE_OPTIONS)
     .select_frames(slice(None, None, GAP_FRAME_STEP)), passes=(2,))[2] for k in range(N_SEEDS)]
 
@@ -175,21 +175,21 @@ for passes, gap in gaps.items():
 
 # %%
 sequence = synthetic.make_sequence(rng, **SEQUENCE_OPTIONS)
-results = synthetic.run_methods(sequence, ("wcme", "oracle", "all_points"))
+results = table1.run_methods(sequence, ("wcme", "oracle", "all_points"))
 model_params = sequence.params
-per_frame = synthetic.frame_errors(sequence, results)
-by_amplitude = synthetic.mean_by_amplitude(per_frame)
-composition = synthetic.rigid_set_composition(sequence, results["wcme"], edges_in_noise=(1, 3, 5, 10))
-kept = synthetic.kept_share_by_offset(sequence, results["wcme"])
+per_frame = table1.frame_errors(sequence, results)
+by_amplitude = table1.mean_by_amplitude(per_frame)
+composition = table1.rigid_set_composition(sequence, results["wcme"], edges_in_noise=(1, 3, 5, 10))
+kept = table1.kept_share_by_offset(sequence, results["wcme"])
 # A local bump: a Gaussian of width 1/60 m pinned to the rigid part (condition number
 # about 1e5; at 20/m it would be about 1e18, and the field would rest on round-off).
 localised = dict(kernel="gaussian", epsilon=60.0, degree=-1)
 bump_sequence = synthetic.make_sequence(np.random.default_rng(RANDOM_SEED),
                                        **{**SEQUENCE_OPTIONS, **localised})
-bump_errors = synthetic.frame_errors(bump_sequence, synthetic.run_methods(bump_sequence, ("wcme", "oracle")))
+bump_errors = table1.frame_errors(bump_sequence, table1.run_methods(bump_sequence, ("wcme", "oracle")))
 offset_fits = {
-    "pinned thin-plate spline (default)": synthetic.small_offset_fits(sequence),
-    "pinned Gaussian bump (ε = 60/m)": synthetic.small_offset_fits(bump_sequence),
+    "pinned thin-plate spline (default)": table1.small_offset_fits(sequence),
+    "pinned Gaussian bump (ε = 60/m)": table1.small_offset_fits(bump_sequence),
 }
 
 # %% [markdown]
@@ -325,7 +325,7 @@ groups = {
                           "clean reference": dict(noisy_reference=False)},
 }
 variants = {label: options for group in groups.values() for label, options in group.items()}
-sensitivity_table = synthetic.sensitivity(rng, variants, n_frames=SENSITIVITY_FRAMES, **SEQUENCE_OPTIONS)
+sensitivity_table = table1.sensitivity(rng, variants, n_frames=SENSITIVITY_FRAMES, **SEQUENCE_OPTIONS)
 workbook.save_table(sensitivity_table, "table1_synthetic_errors_sensitivity", float_format="%.6g")
 
 # %%
@@ -373,22 +373,22 @@ plotting.savefig("table1_synthetic_errors_sensitivity");
 #
 # The **paper-consistent** reading is chosen by one computed rule: the
 # smallest RMS of log10(ours / paper) over the six rotation entries of
-# Table 1 (mean and max per axis; `synthetic.paper_distance`). Translation
+# Table 1 (mean and max per axis; `table1.paper_distance`). Translation
 # is not used to choose it, so whether the paper's translation rows hold
 # there is a test, not a fit; its rotation rows agree partly by
 # construction.
 
 # %%
-reading_runs = synthetic.readings_runs(RANDOM_SEED, widths=READING_WIDTHS,
+reading_runs = table1.readings_runs(RANDOM_SEED, widths=READING_WIDTHS,
                                        directions_deg=READING_DIRECTIONS, peaks_mm=READING_PEAKS_MM,
                                        n_seeds=READING_SEEDS, frame_step=READING_FRAME_STEP)
-floor_runs = synthetic.noise_floor_runs(RANDOM_SEED, n_seeds=READING_SEEDS,
+floor_runs = table1.noise_floor_runs(RANDOM_SEED, n_seeds=READING_SEEDS,
                                         frame_step=READING_FRAME_STEP)
-readings = synthetic.readings_table(reading_runs, floor_runs)
+readings = table1.readings_table(reading_runs, floor_runs)
 is_reading = readings.reading != "noise floor"
-distance = synthetic.paper_distance(readings[is_reading]).set_axis(readings.reading[is_reading])
+distance = table1.paper_distance(readings[is_reading]).set_axis(readings.reading[is_reading])
 paper_consistent = distance.idxmin()
-readings = synthetic.readings_table(reading_runs, floor_runs, paper_consistent=paper_consistent)
+readings = table1.readings_table(reading_runs, floor_runs, paper_consistent=paper_consistent)
 readings.to_csv(figure_path("table1_readings", ".csv"), index=False, float_format="%.6g")
 by_reading = readings.set_index("reading")
 print(f"saved {relative(figure_path('table1_readings', '.csv'))}")
@@ -414,8 +414,8 @@ print(ranked[["paper_distance", "rot_x_mean", "rot_y_mean", "rot_z_mean", "rot_x
 # noise.
 
 # %%
-components = list(synthetic.COMPONENTS)
-paper_row = pd.Series({c: synthetic.paper_value(f"{c}_mean") for c in components})
+components = list(table1.COMPONENTS)
+paper_row = pd.Series({c: table1.paper_value(f"{c}_mean") for c in components})
 floor_row = pd.Series({c: by_reading.loc["noise floor", f"{c}_mean"] for c in components})
 default_wcme = pd.Series({c: summary.loc[("wcme", "mean", col), "mean"]
                          for c, col in zip(components, synthetic.TABLE1_COLUMNS)})
@@ -447,7 +447,7 @@ print("paper values below the face-sized noise floor:", ", ".join(below_floor) o
 entries = [f"{c}_{s}" for s in ("mean", "max") for c in components]
 shown = [r for r in by_reading.index if r != "noise floor"]
 verdicts = pd.DataFrame({entry: [claims.PAPER_NUMBER.verdict(by_reading.loc[r, entry],
-                                                             synthetic.paper_value(entry))
+                                                             table1.paper_value(entry))
                                  for r in shown] for entry in entries}, index=shown)
 
 # %%
@@ -521,14 +521,14 @@ measurements.record(
     paper_consistent_per_seed=paper_consistent_per_seed,
     paper_distance={reading: d for reading, d in distance.items()},
     paper_consistent_distance=distance[paper_consistent],
-    default_reading=synthetic.reading_label(DEFAULT_WIDTH, synthetic.DEFAULT_OFFSET_DIRECTION_DEG,
+    default_reading=table1.reading_label(DEFAULT_WIDTH, synthetic.DEFAULT_OFFSET_DIRECTION_DEG,
                                             DEFAULT_PEAK_MM),
     default_offset_direction_deg=synthetic.DEFAULT_OFFSET_DIRECTION_DEG,
     n_readings=len(distance),
     n_seeds_readings=READING_SEEDS,
     n_frames_readings=int(len(range(0, 400, READING_FRAME_STEP))),
     **{f"paper_mean_{c}": paper_row[c] for c in components},
-    **{f"paper_max_{c}": synthetic.paper_value(f"{c}_max") for c in components},
+    **{f"paper_max_{c}": table1.paper_value(f"{c}_max") for c in components},
     **{f"noise_floor_mean_{c}": floor_row[c] for c in components},
     noise_floor_per_seed={f"{c}_mean": floor_runs.sort_values("seed")[f"{c}_mean"].tolist()
                           for c in components},
@@ -543,9 +543,9 @@ measurements.record(
     paper_consistent_differs=int((verdicts.loc["paper-consistent"] == "differs").sum()),
     paper_consistent_rot_x_ratio=chosen["rot_x_mean_ratio"],
     ratio_rot_x_0p2m_phi0=by_reading.loc[
-        synthetic.reading_label(DEFAULT_WIDTH, OUT_OF_PLANE, DEFAULT_PEAK_MM), "rot_x_mean_ratio"],
+        table1.reading_label(DEFAULT_WIDTH, OUT_OF_PLANE, DEFAULT_PEAK_MM), "rot_x_mean_ratio"],
     ratio_rot_x_0p2m_phi90=by_reading.loc[
-        synthetic.reading_label(DEFAULT_WIDTH, IN_PLANE, DEFAULT_PEAK_MM), "rot_x_mean_ratio"],
+        table1.reading_label(DEFAULT_WIDTH, IN_PLANE, DEFAULT_PEAK_MM), "rot_x_mean_ratio"],
     paper_rot_x_over_rot_y=paper_row["rot_x"] / paper_row["rot_y"],
     floor_rot_x_over_rot_y=floor_row["rot_x"] / floor_row["rot_y"],
     default_rot_x_over_rot_y=default_wcme["rot_x"] / default_wcme["rot_y"],

@@ -4,7 +4,7 @@ import matplotlib.colors as mcolors
 import numpy as np
 import pytest
 
-from wcme import baselines, estimate, headpose, methods, plotting, robustness, synthetic
+from wcme import baselines, estimate, headpose, methods, plotting, robustness, synthetic, table1
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +22,7 @@ def same_motion(first, second):
 
 
 def test_every_method_the_studies_name_is_registered_with_a_label_and_a_colour():
-    named = {*synthetic.METHODS, *robustness.METHODS, *headpose.CAPTURE_METHODS}
+    named = {*table1.METHODS, *robustness.METHODS, *headpose.CAPTURE_METHODS}
     assert named <= set(methods.METHODS)
     for name, method in methods.METHODS.items():
         assert method.name == name and method.label

@@ -8,7 +8,7 @@ import trimesh
 from hypothesis import given, settings, strategies as st
 from scipy.spatial.transform import Rotation
 
-from wcme import baselines, synthetic
+from wcme import baselines, synthetic, table1
 
 
 @pytest.fixture(scope="module")
@@ -136,11 +136,11 @@ def test_bad_options_are_named():
     with pytest.raises(ValueError, match="flexible_fraction"):
         synthetic.make_model(flexible_fraction=1.0)
     with pytest.raises(ValueError, match="method"):
-        synthetic.run_method("icp", synthetic.make_sequence(np.random.default_rng(0), n_frames=2))
+        table1.run_method("icp", synthetic.make_sequence(np.random.default_rng(0), n_frames=2))
 
 
 def test_table1_runs_structure_and_slow_method_options():
-    runs = synthetic.table1_runs(np.random.default_rng(0), n_seeds=2, methods=("wcme", "oracle", "lts"),
+    runs = table1.table1_runs(np.random.default_rng(0), n_seeds=2, methods=("wcme", "oracle", "lts"),
                                  seeds_by_method={"lts": 1}, frame_step_by_method={"lts": 5},
                                  method_options={"lts": dict(n_starts=2)}, n_frames=20)
     counts = runs.groupby("method").seed.nunique()
@@ -150,45 +150,45 @@ def test_table1_runs_structure_and_slow_method_options():
     means = runs[runs.statistic == "mean"].set_index(["method", "seed"])[synthetic.TABLE1_COLUMNS]
     maxima = runs[runs.statistic == "max"].set_index(["method", "seed"])[synthetic.TABLE1_COLUMNS]
     assert (means <= maxima).all().all()
-    summary = synthetic.summarise_runs(runs)
+    summary = table1.summarise_runs(runs)
     assert summary.loc[("lts", "mean", "rot x [deg]"), "n_seeds"] == 1
-    table = synthetic.table1_beside_paper(summary)
+    table = table1.table1_beside_paper(summary)
     assert list(table.index) == synthetic.TABLE1_COLUMNS
-    np.testing.assert_allclose(table[("mean", "paper")], synthetic.PAPER_TABLE1["mean"])
-    assert list(synthetic.methods_table(summary).index) == ["wcme", "oracle", "lts"]
+    np.testing.assert_allclose(table[("mean", "paper")], table1.PAPER_TABLE1["mean"])
+    assert list(table1.methods_table(summary).index) == ["wcme", "oracle", "lts"]
     with pytest.raises(ValueError, match="ransac"):
-        synthetic.table1_runs(np.random.default_rng(0), methods=("wcme",), seeds_by_method={"ransac": 1})
+        table1.table1_runs(np.random.default_rng(0), methods=("wcme",), seeds_by_method={"ransac": 1})
 
 
 def test_table1_runs_by_phase_are_the_frames_of_the_full_run():
     options = dict(n_seeds=1, methods=("oracle",), n_frames=120)
-    rest = synthetic.table1_runs(np.random.default_rng(2), phase="rest", **options)
+    rest = table1.table1_runs(np.random.default_rng(2), phase="rest", **options)
     full = synthetic.make_sequence(np.random.default_rng(2).spawn(1)[0], n_frames=120)
     at_rest = full.select_frames(~full.deformed)
-    expected = synthetic.error_statistics(at_rest, synthetic.run_method("oracle", at_rest))
+    expected = table1.error_statistics(at_rest, table1.run_method("oracle", at_rest))
     np.testing.assert_allclose(rest.set_index("statistic").loc[["mean", "max"], synthetic.TABLE1_COLUMNS],
                                expected.loc[["mean", "max"]])
     assert rest.n_frames.iloc[0] == (~full.deformed).sum()
     with pytest.raises(ValueError, match="phase"):
-        synthetic.table1_runs(np.random.default_rng(0), phase="peak", **options)
+        table1.table1_runs(np.random.default_rng(0), phase="peak", **options)
 
 
 def test_rigid_set_composition_adds_up(sequence):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        result = synthetic.run_method("wcme", sequence)
-    table = synthetic.rigid_set_composition(sequence, result)
+        result = table1.run_method("wcme", sequence)
+    table = table1.rigid_set_composition(sequence, result)
     parts = table.drop(columns=["amplitude_mm", "used"]).sum(axis=1)
     np.testing.assert_array_equal(parts, table["used"])
     np.testing.assert_array_equal(table["used"], result.n_rigid)
-    shares = synthetic.kept_share_by_offset(sequence, result, edges_mm=(0, 1, 10, 100))
+    shares = table1.kept_share_by_offset(sequence, result, edges_mm=(0, 1, 10, 100))
     # Offsets below the noise are kept, offsets beyond ten noise levels almost never.
     assert shares.kept_share.iloc[0] > 0.9 and shares.kept_share.iloc[-1] < 0.01
     assert shares.vertex_frames.sum() == sequence.deformed.sum() * sequence.flexible.sum()
 
 
 def test_small_offset_fits_end_at_the_all_points_fit(sequence):
-    table = synthetic.small_offset_fits(sequence, thresholds_in_noise=(0, 1e9))
+    table = table1.small_offset_fits(sequence, thresholds_in_noise=(0, 1e9))
     oracle = baselines.fit_oracle(sequence.reference, sequence.frames, sequence.rigid_mask)
     every = baselines.fit_all_points(sequence.reference, sequence.frames)
     deformed = sequence.deformed
@@ -198,18 +198,18 @@ def test_small_offset_fits_end_at_the_all_points_fit(sequence):
 
 
 def test_sensitivity_variants_share_the_noise():
-    table = synthetic.sensitivity(np.random.default_rng(0), {"a": {}, "b": {}}, n_frames=20)
+    table = table1.sensitivity(np.random.default_rng(0), {"a": {}, "b": {}}, n_frames=20)
     np.testing.assert_allclose(table.xs("a").to_numpy(float), table.xs("b").to_numpy(float))
     assert (table.xs("oracle", level="method")["vs_oracle"] == 1).all()
 
 
 def test_two_gauss_newton_passes_match_the_closed_form(sequence):
-    gaps = synthetic.solver_gaps_deg(sequence.select_frames(slice(None, None, 10)), passes=(1, 2))
+    gaps = table1.solver_gaps_deg(sequence.select_frames(slice(None, None, 10)), passes=(1, 2))
     assert gaps[2] < 1e-4 < gaps[1]
 
 
 def test_offset_profile_shares_sum_to_one(sequence):
-    profile = synthetic.offset_profile(sequence)
+    profile = table1.offset_profile(sequence)
     assert profile.sum() == pytest.approx(1.0)
     assert isinstance(profile, pd.Series)
 
@@ -276,11 +276,11 @@ def test_offset_direction_runs_from_out_of_plane_to_in_plane():
 
 
 def test_readings_table_has_the_stated_columns_and_rows():
-    runs = synthetic.readings_runs(3, widths=(0.2, 1.0), directions_deg=(0.0, 90.0), peaks_mm=(20.0,),
+    runs = table1.readings_runs(3, widths=(0.2, 1.0), directions_deg=(0.0, 90.0), peaks_mm=(20.0,),
                                    n_seeds=2, frame_step=20, n_frames=100)
-    floor = synthetic.noise_floor_runs(3, n_seeds=2, frame_step=20, n_frames=100)
-    table = synthetic.readings_table(runs, floor, paper_consistent="1 m, φ 90°, 20 mm")
-    assert tuple(table.columns) == synthetic.READINGS_COLUMNS
+    floor = table1.noise_floor_runs(3, n_seeds=2, frame_step=20, n_frames=100)
+    table = table1.readings_table(runs, floor, paper_consistent="1 m, φ 90°, 20 mm")
+    assert tuple(table.columns) == table1.READINGS_COLUMNS
     assert table.columns[4:8].tolist() == ["rot_x_mean", "rot_x_max", "rot_y_mean", "rot_y_max"]
     assert list(table.reading) == ["0.2 m, φ 0°, 20 mm", "0.2 m, φ 90°, 20 mm", "1 m, φ 0°, 20 mm",
                                    "1 m, φ 90°, 20 mm", "noise floor", "paper-consistent"]
@@ -289,11 +289,11 @@ def test_readings_table_has_the_stated_columns_and_rows():
     assert table.rot_x_mean_ratio[0] > 2 * table.rot_x_mean_ratio[1]
     # rotation errors shrink with the model's size
     assert table.rot_y_mean[2] < table.rot_y_mean[0] / 2
-    distance = synthetic.paper_distance(table)
+    distance = table1.paper_distance(table)
     exact = table.iloc[[0]].copy()
     for entry in ("rot_x_mean", "rot_y_mean", "rot_z_mean", "rot_x_max", "rot_y_max", "rot_z_max"):
-        exact[entry] = synthetic.paper_value(entry)
-    assert synthetic.paper_distance(exact).iloc[0] == pytest.approx(0.0, abs=1e-12)
+        exact[entry] = table1.paper_value(entry)
+    assert table1.paper_distance(exact).iloc[0] == pytest.approx(0.0, abs=1e-12)
     assert (distance > 0).all()
     with pytest.raises(ValueError, match="not a reading"):
-        synthetic.readings_table(runs, floor, paper_consistent="2 m, φ 0°, 20 mm")
+        table1.readings_table(runs, floor, paper_consistent="2 m, φ 0°, 20 mm")

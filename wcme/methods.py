@@ -3,7 +3,7 @@
 One registry, :data:`METHODS`, maps each method name to a :class:`Method`:
 the estimator it calls (with any fixed options), the label tables and plots
 use, and its colour (:data:`wcme.plotting.COLORS` takes its method colours
-from here). Table 1 (:mod:`wcme.synthetic`), the robustness study
+from here). Table 1 (:mod:`wcme.table1`), the robustness study
 (:mod:`wcme.robustness`) and the head-pose comparison on real captures
 (:mod:`wcme.headpose`) all fit through :func:`fit`.
 
