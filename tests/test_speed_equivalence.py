@@ -271,21 +271,6 @@ def test_a_step_that_drops_a_point_is_never_the_last():
     np.testing.assert_array_equal(again[settled], result.rigid[settled])
 
 
-@pytest.mark.parametrize("name", ["fit_ransac", "fit_lts"])
-def test_fast_ransac_and_lts_equal_their_first_versions(rng, name):
-    from wcme import baselines
-
-    ref, frames, _, _, _ = paper_like_case(rng, n_frames=6)
-    frames = frames.copy()
-    frames[1, :40] = np.nan
-    options = dict(n_trials=40) if name == "fit_ransac" else dict(n_starts=4)
-    fast = getattr(baselines, name)(ref, frames, rng=np.random.default_rng(7), **options)
-    first = getattr(reference, name)(ref, frames, rng=np.random.default_rng(7), **options)
-    np.testing.assert_array_equal(fast.weights, first.weights)
-    np.testing.assert_array_equal(fast.iterations, first.iterations)
-    np.testing.assert_allclose(fast.rotation, first.rotation, rtol=0, atol=1e-12)
-
-
 def test_witness_triangles_prove_sets_are_not_collinear(rng):
     from wcme import rigid
     from wcme.estimator import _witness_triangles

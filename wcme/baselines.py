@@ -30,8 +30,38 @@ from .motion import (STATUS_DEGENERATE, STATUS_OK, STATUS_TOO_FEW, MotionEstimat
 MAD_FACTOR = 1.4826
 
 
-def _result(method, reference, frames, usable, rotation, translation, weights, *,
-            iterations=None, converged=None, options=None):
+def fit_result(method: str, reference: np.ndarray, frames: np.ndarray, usable: np.ndarray,
+               rotation: np.ndarray, translation: np.ndarray, weights: np.ndarray, *,
+               iterations: np.ndarray | None = None, converged: np.ndarray | None = None,
+               options: dict | None = None) -> MotionEstimate:
+    """The :class:`~wcme.motion.MotionEstimate` of a fixed-weight fit, its residuals computed here.
+
+    Parameters
+    ----------
+    method : str
+        The estimate's ``method`` name.
+    reference : (N, 3) array, metres
+    frames : (F, N, 3) array, metres
+    usable : (F, N) bool array
+        Points present in both frame and reference; the others are ``missing``
+        and get a NaN residual.
+    rotation : (F, 3, 3) array
+    translation : (F, 3) array, metres
+        The fit, ``reference ≈ frames[f] @ rotation[f].T + translation[f]``.
+    weights : (F, N) array
+        The weights of the fit; ``rigid`` marks the positive ones.
+    iterations : (F,) int array, optional
+        Default 0 (a closed-form fit).
+    converged : (F,) bool array, optional
+        Default all True.
+    options : dict, optional
+        The estimator's options, kept in the result.
+
+    Returns
+    -------
+    MotionEstimate
+        Never at the floor (``floor_hit`` all False).
+    """
     n_frames = frames.shape[0]
     residuals = _rigid.residual_norms(reference, frames, rotation, translation)
     missing = ~usable
@@ -61,7 +91,7 @@ def fit_all_points(reference, frames) -> MotionEstimate:
     inputs = prepare_inputs(reference, frames)
     weights = inputs.usable.astype(float)
     rotation, translation = _rigid.kabsch(inputs.reference, inputs.frames, weights)
-    return _result("all_points", inputs.reference, inputs.frames, inputs.usable,
+    return fit_result("all_points", inputs.reference, inputs.frames, inputs.usable,
                    rotation, translation, weights)
 
 
@@ -142,7 +172,7 @@ def fit_points(reference, frames, points, *, method: str = "predefined",
     if good.any():
         rotation[good], translation[good] = _rigid.kabsch(reference, frames[good], weights[good])
     status = np.where(counts < 3, STATUS_TOO_FEW, np.where(bad, STATUS_DEGENERATE, STATUS_OK))
-    result = _result(method, reference, frames, usable, rotation, translation, weights,
+    result = fit_result(method, reference, frames, usable, rotation, translation, weights,
                      converged=good.copy())
     if not bad.any():
         return result
@@ -238,7 +268,7 @@ def fit_irls(reference, frames, *, loss: str = "huber", tuning: float | None = N
         settled = change <= tol
         converged[active[settled]] = True
         active = active[~settled]
-    return _result(f"irls_{loss}", reference, frames, usable, rotation, translation, weights,
+    return fit_result(f"irls_{loss}", reference, frames, usable, rotation, translation, weights,
                    iterations=iterations, converged=converged,
                    options=dict(loss=loss, tuning=c, tol=tol, max_iterations=max_iterations))
 
@@ -364,7 +394,8 @@ def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: f
     safe_reference = np.nan_to_num(reference)
     reference_rows = np.ascontiguousarray(safe_reference.T)
     weights = np.zeros((n_frames, n_points))
-    # The random draws are made chunk by chunk in frame order, as in the first version.
+    # The random draws are made chunk by chunk in frame order: a frame's draws depend only on
+    # the frames before it and on the chunk size.
     for chunk in _frame_chunks(n_frames, n_trials * n_points):
         f_count = chunk.stop - chunk.start
         subsets = _random_subsets(rng, usable[chunk], n_trials, 3)  # (f, T, 3)
@@ -402,7 +433,7 @@ def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: f
     bad = _rigid.spread_ratio(reference, weights) < _rigid.DEGENERACY_RATIO
     weights[bad] = usable[bad].astype(float)
     rotation, translation = _rigid.kabsch(reference, frames, weights)
-    return _result("ransac", reference, frames, usable, rotation, translation, weights,
+    return fit_result("ransac", reference, frames, usable, rotation, translation, weights,
                    options=dict(n_trials=n_trials, threshold=threshold,
                                 threshold_factor=threshold_factor))
 
@@ -457,7 +488,8 @@ def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 1
     reference_rows = np.ascontiguousarray(safe_reference.T)
     weights = np.zeros((n_frames, n_points))
     steps_used = np.zeros(n_frames, int)
-    # The same groups of frames as the first version, so the same draws and step counts.
+    # Frames are processed in groups of a fixed cost; ``iterations`` counts the steps of a
+    # frame's group, and the draws follow the group order.
     for chunk in _frame_chunks(n_frames, n_sets * n_points * 4):
         f_count = chunk.stop - chunk.start
         chunk_usable = usable[chunk]
@@ -491,16 +523,7 @@ def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 1
         best = np.argmin(trimmed, axis=1)
         weights[chunk] = sets[np.arange(f_count), best]
     rotation, translation = _rigid.kabsch(reference, frames, weights)
-    return _result("lts", reference, frames, usable, rotation, translation, weights,
+    return fit_result("lts", reference, frames, usable, rotation, translation, weights,
                    iterations=steps_used,
                    options=dict(keep=keep, n_starts=n_starts, max_steps=max_steps))
 
-
-#: Every baseline by the name used in tables and plots.
-BASELINES = {
-    "all_points": fit_all_points,
-    "irls_huber": lambda reference, frames, **kw: fit_irls(reference, frames, loss="huber", **kw),
-    "irls_tukey": lambda reference, frames, **kw: fit_irls(reference, frames, loss="tukey", **kw),
-    "ransac": fit_ransac,
-    "lts": fit_lts,
-}

@@ -31,8 +31,12 @@ from pathlib import Path
 
 import numpy as np
 
+from . import datasets
 from . import rigid as _rigid
+from .baselines import fit_all_points, fit_result
 from .capture import Capture, read_npy
+from .deformation import compensated_deformation
+from .estimator import estimate
 from .motion import MotionEstimate, prepare_inputs
 
 #: Landmarks of a FaceMesh track with irises (``refine_landmarks=True``).
@@ -313,8 +317,6 @@ def read_geometry(path) -> FaceGeometry:
 
 def load_geometry() -> FaceGeometry:
     """MediaPipe's face geometry from the ``grid-mediapipe`` dataset (found and hash-checked by :mod:`wcme.datasets`)."""
-    from . import datasets
-
     return read_geometry(datasets.fetch(datasets.GRID_GEOMETRY_FILE))
 
 
@@ -435,8 +437,6 @@ def read_clip(path, *, frame_rate: float, name: str | None = None, sentence: str
 
 def load_clip(clip: str, *, eye_corner_distance_m: float = ASSUMED_EYE_CORNER_DISTANCE_M) -> LandmarkClip:
     """A GRID clip of the ``grid-mediapipe`` dataset (``"bbaf2n"`` ...), at 25 fps, approximate metres."""
-    from . import datasets
-
     return read_clip(datasets.fetch(datasets.grid_file_name(clip)), frame_rate=datasets.GRID_FRAME_RATE,
                      name=clip, sentence=datasets.grid_sentence(clip),
                      eye_corner_distance_m=eye_corner_distance_m)
@@ -475,8 +475,6 @@ def fit_procrustes(reference, frames, weights, *, method: str = "mediapipe_procr
         For weights of the wrong shape or sign, or a frame with fewer than
         3 usable points of positive weight.
     """
-    from .baselines import _result
-
     inputs = prepare_inputs(reference, frames)
     n_frames, n_points = inputs.usable.shape
     weights = np.asarray(weights, float)
@@ -490,7 +488,7 @@ def fit_procrustes(reference, frames, weights, *, method: str = "mediapipe_procr
         raise ValueError(f"frame {f} has {int(counts[f])} usable points of positive weight; a rigid "
                          "fit needs at least 3")
     rotation, translation = _rigid.kabsch(inputs.reference, inputs.frames, per_frame)
-    return _result(method, inputs.reference, inputs.frames, inputs.usable, rotation, translation,
+    return fit_result(method, inputs.reference, inputs.frames, inputs.usable, rotation, translation,
                    per_frame)
 
 
@@ -693,10 +691,6 @@ def analyse_clip(clip: LandmarkClip, geometry: FaceGeometry, *, reference_rule: 
     **wcme_options
         Passed to :func:`wcme.estimate` (e.g. ``power``, ``min_rigid``).
     """
-    from .baselines import fit_all_points
-    from .deformation import compensated_deformation
-    from .estimator import estimate
-
     points = np.array(clip.mesh_points, float)
     dropped = [axis for axis in range(3) if axis not in axes]
     points[..., dropped] = 0.0

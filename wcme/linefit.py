@@ -32,13 +32,16 @@ computes this without any fitting.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from scipy.spatial.transform import Rotation
 from scipy.special import gamma, gammainc
 
-from .estimator import wcme_weights
+from .estimator import ConvergenceWarning, estimate, wcme_weights
+from .synthetic import make_model
 
 #: How the residual of a point to a line is measured.
 RESIDUALS = ("vertical", "perpendicular")
@@ -531,13 +534,6 @@ def rigid_share_3d(rng: np.random.Generator, *, n_frames: int = 10, n_iterations
         ``iteration`` (0 = all points) and ``kept`` (mean share of points
         classed rigid over the frames).
     """
-    import warnings
-
-    from scipy.spatial.transform import Rotation
-
-    from .estimator import ConvergenceWarning, estimate
-    from .synthetic import make_model
-
     mesh, _ = make_model(**model_options)
     model = np.asarray(mesh.vertices)
     rotation = Rotation.from_rotvec(rng.uniform(-1, 1, (n_frames, 3)) * np.radians(10) / np.sqrt(3))

@@ -11,12 +11,7 @@ reasons:
 * the benchmark (``benchmarks/speed.py``) times it side by side with
   :func:`wcme.estimate`.
 
-It also keeps the first, straightforward versions of the RANSAC and LTS
-baselines (:func:`fit_ransac`, :func:`fit_lts`): the fast ones in
-:mod:`wcme.baselines` make the same random draws and give the same result.
-
-Use :func:`wcme.estimate` and :mod:`wcme.baselines` for real work; they are
-many times faster.
+Use :func:`wcme.estimate` for real work; it is many times faster.
 """
 from __future__ import annotations
 
@@ -30,7 +25,6 @@ from . import motion as _motion
 from .estimator import (DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, ConvergenceWarning, _final_status,
                         _masked_as_nan, _reweight, _unmask, _warn_bad_frames, check_min_rigid,
                         check_options)
-from .baselines import MAD_FACTOR, _frame_chunks, _random_subsets, _result
 from .motion import (FrameScreen, MotionEstimate, as_frames, as_generator, check_reference,
                      nan_where_missing, prepare_inputs, reference_size, resolve_count,
                      usable_points)
@@ -230,111 +224,3 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
         status=status,
     )
 
-
-# ---------------------------------------------------------------------------
-# The RANSAC and LTS baselines as first written (vectorised by tiling frames).
-# ---------------------------------------------------------------------------
-
-
-def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: float | None = None,
-               threshold_factor: float = 2.5) -> MotionEstimate:
-    """The first version of :func:`wcme.baselines.fit_ransac` (same parameters, same draws)."""
-    rng = as_generator(rng)
-    if int(n_trials) < 1:
-        raise ValueError(f"n_trials={n_trials!r} must be at least 1")
-    inputs = prepare_inputs(reference, frames)
-    reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
-    n_frames, n_points = usable.shape
-    n_trials = int(n_trials)
-    weights = np.zeros((n_frames, n_points))
-    for chunk in _frame_chunks(n_frames, n_trials * n_points):
-        f_count = chunk.stop - chunk.start
-        subsets = _random_subsets(rng, usable[chunk], n_trials, 3)  # (f, T, 3)
-        sample_weights = np.zeros((f_count, n_trials, n_points))
-        np.put_along_axis(sample_weights, subsets, 1.0, axis=2)
-        flat_weights = sample_weights.reshape(f_count * n_trials, n_points)
-        tiled = np.repeat(frames[chunk], n_trials, axis=0)
-        rotation, translation = _rigid.kabsch(reference, tiled, flat_weights)
-        residuals = _rigid.residual_norms(reference, tiled, rotation, translation)
-        residuals = residuals.reshape(f_count, n_trials, n_points)
-        residuals = np.where(usable[chunk][:, None, :], residuals, np.inf)
-        if threshold is None:
-            n_usable = usable[chunk].sum(axis=1)
-            medians = np.nanmedian(np.where(np.isinf(residuals), np.nan, residuals), axis=2)
-            medians = medians.min(axis=1)
-            scale = MAD_FACTOR * (1 + 5 / np.maximum(n_usable - 3, 1)) * medians
-            limit = threshold_factor * np.maximum(scale, 64 * np.finfo(float).eps * inputs.scale)
-        else:
-            limit = np.full(f_count, float(threshold))
-        inliers = residuals <= limit[:, None, None]
-        count = inliers.sum(axis=2)
-        spread = np.where(inliers, residuals, 0.0).sum(axis=2)
-        # Most inliers first; among equal counts, the smallest inlier residual sum
-        # (that sum is below n_points * limit, so the tie-break stays under 0.5).
-        tie_break = 0.5 * spread / (n_points * limit[:, None] + 1e-300)
-        best = np.argmax(count - tie_break, axis=1)
-        best_inliers = inliers[np.arange(f_count), best]
-        # Fall back to all points where the best set has too few inliers to fit.
-        too_few = best_inliers.sum(axis=1) < 3
-        best_inliers[too_few] = usable[chunk][too_few]
-        refit_rotation, refit_translation = _rigid.kabsch(reference, frames[chunk], best_inliers.astype(float))
-        refit_residuals = _rigid.residual_norms(reference, frames[chunk], refit_rotation, refit_translation)
-        final = usable[chunk] & (refit_residuals <= limit[:, None])
-        keep_best = final.sum(axis=1) < 3
-        final[keep_best] = best_inliers[keep_best]
-        weights[chunk] = final.astype(float)
-    bad = _rigid.spread_ratio(reference, weights) < _rigid.DEGENERACY_RATIO
-    weights[bad] = usable[bad].astype(float)
-    rotation, translation = _rigid.kabsch(reference, frames, weights)
-    return _result("ransac", reference, frames, usable, rotation, translation, weights,
-                   options=dict(n_trials=n_trials, threshold=threshold,
-                                threshold_factor=threshold_factor))
-
-
-def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 10,
-            max_steps: int = 50) -> MotionEstimate:
-    """The first version of :func:`wcme.baselines.fit_lts` (same parameters, same draws)."""
-    rng = as_generator(rng)
-    if not 0 < keep <= 1:
-        raise ValueError(f"keep={keep!r} must be a fraction in (0, 1]")
-    inputs = prepare_inputs(reference, frames)
-    reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
-    n_frames, n_points = usable.shape
-    n_sets = int(n_starts) + 1
-    h = np.maximum(np.ceil(keep * usable.sum(axis=1) - 1e-9).astype(int), 3)
-    weights = np.zeros((n_frames, n_points))
-    steps_used = np.zeros(n_frames, int)
-    for chunk in _frame_chunks(n_frames, n_sets * n_points * 4):
-        f_count = chunk.stop - chunk.start
-        start_weights = np.zeros((f_count, n_sets, n_points))
-        start_weights[:, 0, :] = usable[chunk]
-        if n_sets > 1:
-            subsets = _random_subsets(rng, usable[chunk], n_sets - 1, 3)
-            random_weights = np.zeros((f_count, n_sets - 1, n_points))
-            np.put_along_axis(random_weights, subsets, 1.0, axis=2)
-            start_weights[:, 1:, :] = random_weights
-        flat = start_weights.reshape(f_count * n_sets, n_points)
-        tiled = np.repeat(frames[chunk], n_sets, axis=0)
-        tiled_usable = np.repeat(usable[chunk], n_sets, axis=0)
-        tiled_h = np.repeat(h[chunk], n_sets)
-        rank = np.arange(n_points)
-        for step in range(int(max_steps)):
-            rotation, translation = _rigid.kabsch(reference, tiled, flat)
-            residuals = np.where(tiled_usable,
-                                 _rigid.residual_norms(reference, tiled, rotation, translation), np.inf)
-            order = np.argsort(residuals, axis=1, kind="stable")
-            chosen = np.zeros_like(flat)
-            np.put_along_axis(chosen, order, (rank[None, :] < tiled_h[:, None]).astype(float), axis=1)
-            if np.array_equal(chosen, flat):
-                break
-            flat = chosen
-        steps_used[chunk] = step + 1
-        rotation, translation = _rigid.kabsch(reference, tiled, flat)
-        residuals = _rigid.residual_norms(reference, tiled, rotation, translation)
-        trimmed = np.where(flat > 0, residuals ** 2, 0.0).sum(axis=1).reshape(f_count, n_sets)
-        best = np.argmin(trimmed, axis=1)
-        weights[chunk] = flat.reshape(f_count, n_sets, n_points)[np.arange(f_count), best]
-    rotation, translation = _rigid.kabsch(reference, frames, weights)
-    return _result("lts", reference, frames, usable, rotation, translation, weights,
-                   iterations=steps_used,
-                   options=dict(keep=keep, n_starts=n_starts, max_steps=max_steps))
