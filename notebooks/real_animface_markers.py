@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from wcme import datasets, deformation, headpose, measurements, plotting, workbook
-from wcme.capture import marker_layout_triangles
+from wcme.plotting import marker_layout_triangles
 from wcme.paths import relative
 
 RANDOM_SEED = 5

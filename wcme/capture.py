@@ -1275,39 +1275,6 @@ def read_capture(path, *, units: str | None = None, frame_rate: float | None = N
     )
 
 
-def marker_layout_triangles(positions, *, axes=(0, 1), max_edge: float | None = None) -> np.ndarray:
-    """Triangulate a marker layout for drawing: Delaunay on a 2-D projection.
-
-    Parameters
-    ----------
-    positions : (N, 3) array, metres
-        One frame of marker positions (e.g. the reference), no NaN.
-    axes : pair of int
-        The coordinates of the projection (default x, y: a frontal view of a
-        y-up scene).
-    max_edge : float, metres, optional
-        Drop triangles with a projected edge longer than this (long slivers
-        along the hull); by default every Delaunay triangle is kept.
-
-    Returns
-    -------
-    (M, 3) int array of marker indices.
-    """
-    from scipy.spatial import Delaunay
-
-    positions = np.asarray(positions, float)
-    if positions.ndim != 2 or positions.shape[1] != 3 or not np.isfinite(positions).all():
-        raise ValueError(f"positions has shape {positions.shape} or holds NaN; pass one finite "
-                         "(N, 3) frame")
-    flat = positions[:, list(axes)]
-    triangles = Delaunay(flat).simplices
-    if max_edge is not None:
-        corners = flat[triangles]
-        edges = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)
-        triangles = triangles[edges <= max_edge]
-    return np.asarray(triangles, int)
-
-
 # ---------------------------------------------------------------------------------------------
 # NumPy arrays (.npy, .npz): landmark tracks such as MediaPipe FaceMesh output
 

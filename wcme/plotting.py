@@ -10,6 +10,8 @@ import matplotlib.colors as mcolors
 import matplotlib.pyplot as plt
 import matplotlib.tri as mtri
 import numpy as np
+from numpy.typing import ArrayLike
+from scipy.spatial import Delaunay
 
 from .methods import colors as method_colors
 from .paths import figure_path, relative
@@ -207,3 +209,35 @@ def deformation_axis(ax, x, amplitude, *, ylabel: str = "deformation amplitude [
     twin.set_ylabel(ylabel, color=color)
     twin.grid(False)
     return twin
+
+
+def marker_layout_triangles(positions: ArrayLike, *, axes: tuple[int, int] = (0, 1),
+                            max_edge: float | None = None) -> np.ndarray:
+    """Triangulate a marker layout for drawing: Delaunay on a 2-D projection.
+
+    Parameters
+    ----------
+    positions : (N, 3) array, metres
+        One frame of marker positions (e.g. the reference), no NaN.
+    axes : pair of int
+        The coordinates of the projection (default x, y: a frontal view of a
+        y-up scene).
+    max_edge : float, metres, optional
+        Drop triangles with a projected edge longer than this (long slivers
+        along the hull); by default every Delaunay triangle is kept.
+
+    Returns
+    -------
+    (M, 3) int array of marker indices.
+    """
+    positions = np.asarray(positions, float)
+    if positions.ndim != 2 or positions.shape[1] != 3 or not np.isfinite(positions).all():
+        raise ValueError(f"positions has shape {positions.shape} or holds NaN; pass one finite "
+                         "(N, 3) frame")
+    flat = positions[:, list(axes)]
+    triangles = Delaunay(flat).simplices
+    if max_edge is not None:
+        corners = flat[triangles]
+        edges = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)
+        triangles = triangles[edges <= max_edge]
+    return np.asarray(triangles, int)
