@@ -86,7 +86,7 @@ def test_loop_starts_from_all_points_and_never_grows_the_rigid_set():
 
 
 def test_one_dimensional_residuals_collapse_even_without_outliers():
-    """The trap of METHOD.md: the rule e >= 2 mean keeps cutting 1-D residuals."""
+    """The trap of docs/method.md: the rule e >= 2 mean keeps cutting 1-D residuals."""
     samples = linefit.make_samples(np.random.default_rng(4), n_trials=30, n_outliers=0)
     history = linefit.weight_loop(samples, power=2, n_iterations=100)
     assert np.median(history.n_rigid[-1]) <= 3

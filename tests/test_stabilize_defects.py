@@ -1,6 +1,6 @@
 """Defects found by running ``wcme stabilize`` and ``read_capture`` on ordinary and damaged files.
 
-Each test reproduced its defect before the fix (see the test names).
+Each test names a defect and feeds the input that shows it; it fails if the defect is there.
 """
 from __future__ import annotations
 

@@ -264,11 +264,11 @@ def test_offset_direction_runs_from_out_of_plane_to_in_plane():
     np.testing.assert_allclose(inside[:, 2], 0, atol=1e-15)
     np.testing.assert_allclose(inside, [[-0.6, -0.8, 0], [0.6, -0.8, 0]], atol=1e-15)
     default = synthetic.handle_offset_directions()
-    legacy = np.array([[-0.3, -0.4, 0.87], [0.3, -0.4, 0.87]])
-    np.testing.assert_allclose(default, legacy / np.linalg.norm(legacy, axis=1, keepdims=True), atol=1e-15)
+    explicit = np.array([[-0.3, -0.4, 0.87], [0.3, -0.4, 0.87]])
+    np.testing.assert_allclose(default, explicit / np.linalg.norm(explicit, axis=1, keepdims=True), atol=1e-15)
     mesh, flexible = synthetic.make_model()
     with pytest.raises(ValueError, match="not both"):
-        synthetic.deformation_field(mesh, flexible, handle_offsets=legacy, offset_direction_deg=10.0)
+        synthetic.deformation_field(mesh, flexible, handle_offsets=explicit, offset_direction_deg=10.0)
     sequence = synthetic.make_sequence(np.random.default_rng(0), n_frames=100, offset_direction_deg=90.0)
     assert sequence.params["offset_direction_deg"] == 90.0
     assert np.abs(sequence.deformation[..., :2]).max() > 0.01
