@@ -75,8 +75,8 @@ def kabsch(reference, frames, weights):
     source_centre = (weights[:, None, :] @ source)[:, 0, :] / total[:, None]
     target_centre = (weights[:, None, :] @ target)[..., 0, :] / total[:, None]
     # Cross-covariance H = Σ w (x - cx)(y - cy)ᵀ; the fit is R = V diag(1, 1, d) Uᵀ.
-    # Centred, then weighted: the same order of operations as wcme.reference.kabsch_frame, so the
-    # two agree to the last bit.
+    # Centre, then weight, then multiply: another order changes the last bits of every fit, and
+    # with them the recorded measurements.
     weighted_source = (source - source_centre[:, None, :]) * weights[..., None]
     cross = weighted_source.transpose(0, 2, 1) @ (target - target_centre[:, None, :])
     u, _, vt = np.linalg.svd(cross)
