@@ -4,7 +4,7 @@ import math
 import pytest
 from hypothesis import given, strategies as st
 
-from wcme import claims
+from wcme import claims, synthetic
 from wcme.claims import Threshold, WithinFactor
 
 
@@ -272,7 +272,9 @@ def test_real_speech_claims_compute_their_verdicts():
                   used_widest_lips_mean=280.0, first_k_below_0p3mm_median=None)
     table = claims.ledger(values).set_index("label")
     speech_rows = table[table["notebook"] == "real_grid_speech"]
-    assert len(speech_rows) == 8
+    # One row per real-speech claim, none dropped or repeated.
+    declared = [c.label for c in claims.default_claims() if c.notebook == "real_grid_speech"]
+    assert sorted(speech_rows.index) == sorted(declared)
     assert speech_rows["claim"].str.contains("7 GRID talkers").all()
     verdict = speech_rows["verdict"]
     assert verdict["Real speech, Fig. 6 with frame 0 as reference"] == "partly"        # ratio 1.25
@@ -318,7 +320,11 @@ def test_every_generated_claim_gets_both_columns_and_real_ones_say_so():
     assert table.loc[~real, "stable_over_seeds"].isin(["yes", "no", "n/a (one seed measured)"]).all()
     table1 = table[table["source"] == "Table 1"]
     assert table1["stable_over_seeds"].isin(["yes", "no"]).all()
-    assert table1["verdict_range"].head(24).str.contains("at 0.7 m, φ 90°, 10 mm").all()
+    # Every per-entry claim (mean and max of each column, ours and the paper-consistent reading)
+    # names the readings it was measured at.
+    per_entry = table1[table1["label"].str.contains(r"\b(?:mean|max) (?:rot|tran)")]
+    assert len(per_entry) == 2 * 2 * len(synthetic.TABLE1_COLUMNS)
+    assert per_entry["verdict_range"].str.contains("at 0.7 m, φ 90°, 10 mm").all()
 
 
 def test_the_saved_ledger_follows_from_the_recorded_numbers():

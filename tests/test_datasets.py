@@ -2,6 +2,12 @@
 from __future__ import annotations
 
 import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import pooch
 import pytest
@@ -47,8 +53,36 @@ def test_names_and_urls():
         datasets.file_name("mouth")
 
 
-def test_shared_folder_is_beside_the_repository():
-    assert datasets.SHARED_FOLDER == REPO_ROOT.parent / "shared" / "data" / "animface"
+def _find_in_a_copy(root: Path, content: bytes) -> dict:
+    """Copy the package to ``root/repo`` and, with WCME_DATA_DIR unset, look a registered file up there."""
+    shutil.copytree(REPO_ROOT / "wcme", root / "repo" / "wcme", ignore=shutil.ignore_patterns("__pycache__"))
+    code = (
+        "import json, sys; sys.path.insert(0, sys.argv[1]); import wcme; from wcme import datasets; "
+        f"datasets.ANIMFACE_FILES['Fake.ma'] = {hashlib.sha256(content).hexdigest()!r}; "
+        "found = datasets.find_local('Fake.ma'); "
+        "print(json.dumps(dict(package=wcme.__file__, found=found and str(found))))"
+    )
+    env = {key: value for key, value in os.environ.items() if key != datasets.ENV_VAR}
+    result = subprocess.run([sys.executable, "-c", code, str(root / "repo")], env=env, check=True,
+                            capture_output=True, text=True)
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def test_without_the_variable_files_are_found_in_the_shared_folder_beside_the_repository(tmp_path):
+    content = b"//Maya ASCII test\n"
+    (tmp_path / "shared" / "data" / "animface").mkdir(parents=True)
+    (tmp_path / "shared" / "data" / "animface" / "Fake.ma").write_bytes(content)
+    (tmp_path / "repo").mkdir()
+    seen = _find_in_a_copy(tmp_path, content)
+    assert Path(seen["package"]).is_relative_to(tmp_path / "repo")  # the copy, not this checkout
+    assert seen["found"] == str(tmp_path / "shared" / "data" / "animface" / "Fake.ma")
+
+
+def test_without_the_variable_or_a_shared_folder_nothing_is_found(tmp_path):
+    (tmp_path / "repo").mkdir()
+    (tmp_path / "elsewhere" / "animface").mkdir(parents=True)
+    (tmp_path / "elsewhere" / "animface" / "Fake.ma").write_bytes(b"x")
+    assert _find_in_a_copy(tmp_path, b"x")["found"] is None
 
 
 def test_empty_folder_and_no_network_names_url_and_variable(monkeypatch, tmp_path, no_network):

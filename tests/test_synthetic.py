@@ -1,4 +1,5 @@
 """The synthetic test of section 2.2: model, motion, deformation, noise, ground truth, Table 1 runs."""
+import dataclasses
 import warnings
 
 import numpy as np
@@ -208,10 +209,23 @@ def test_two_gauss_newton_passes_match_the_closed_form(sequence):
     assert gaps[2] < 1e-4 < gaps[1]
 
 
-def test_offset_profile_shares_sum_to_one(sequence):
-    profile = table1.offset_profile(sequence)
-    assert profile.sum() == pytest.approx(1.0)
-    assert isinstance(profile, pd.Series)
+def test_offset_profile_counts_the_flexible_offsets_of_deformed_frames_by_band(sequence):
+    # Three frames: one at rest, two deformed. The flexible vertices of the deformed frames are
+    # offset by 0.5, 2 and 7 noise sigma (a quarter, a half, a quarter of them); the rest frame and
+    # the rigid vertices get large offsets, which the profile must leave out.
+    part = sequence.select_frames([0, 1, 2])
+    flexible = np.flatnonzero(part.flexible)
+    quarter = len(flexible) // 4
+    offsets_in_noise = np.full(len(flexible), 2.0)
+    offsets_in_noise[:quarter], offsets_in_noise[-quarter:] = 0.5, 7.0
+    deformation = np.zeros_like(part.deformation)
+    deformation[:, :, 0] = 50 * part.noise  # rigid vertices and the rest frame: far out
+    deformation[1:, flexible, 0] = offsets_in_noise * part.noise
+    built = dataclasses.replace(part, amplitude=np.array([0.0, 0.01, 0.02]), deformation=deformation)
+    profile = table1.offset_profile(built)
+    expected = np.array([quarter, len(flexible) - 2 * quarter, quarter]) / len(flexible)
+    assert list(profile.index) == ["0-1σ", "1-5σ", "≥5σ"]
+    np.testing.assert_allclose(profile.to_numpy(), expected, rtol=1e-12)
 
 
 #: Every deformation model the notebooks use (the pinned thin-plate spline default at several
