@@ -10,19 +10,6 @@
 #     name: python3
 # ---
 
-# %%
-import math
-
-import matplotlib.pyplot as plt
-import numpy as np
-import pandas as pd
-
-from wcme import measurements, plotting, robustness, workbook
-
-RANDOM_SEED = 6
-rng = np.random.default_rng(RANDOM_SEED)
-plotting.use_style()
-
 # %% [markdown]
 # # Beyond the paper: how robust is WCME, and against what?
 #
@@ -69,6 +56,19 @@ plotting.use_style()
 # thin-plate-spline deformation pulled by two "mouth corner" handles and
 # pinned to the rigid part, so it fades out towards it. Within a replicate
 # every setting gets the same noise draw (common random numbers).
+
+# %%
+import math
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from wcme import measurements, plotting, robustness, workbook
+
+RANDOM_SEED = 6
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
 
 # %% [markdown]
 # ## Parameters

@@ -10,24 +10,6 @@
 #     name: python3
 # ---
 
-# %%
-import inspect
-import itertools
-import warnings
-
-import matplotlib.pyplot as plt
-import numpy as np
-import pandas as pd
-
-import wcme
-from wcme import baselines, measurements, plotting, robustness, synthetic, table1, talking_face
-from wcme.motion import resolve_count
-from wcme.paths import figure_path, relative
-
-RANDOM_SEED = 13
-rng = np.random.default_rng(RANDOM_SEED)
-plotting.use_style()
-
 # %% [markdown]
 # # Beyond the paper: choosing the rigid points from the whole sequence
 #
@@ -59,6 +41,24 @@ plotting.use_style()
 #
 # The real AnimFace clips (jitter and agreement with the skull-marker fit)
 # are in the companion notebook `beyond_sequence_real`, which needs the data.
+
+# %%
+import inspect
+import itertools
+import warnings
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+import wcme
+from wcme import baselines, measurements, plotting, robustness, synthetic, table1, talking_face
+from wcme.motion import resolve_count
+from wcme.paths import figure_path, relative
+
+RANDOM_SEED = 13
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
 
 # %% [markdown]
 # ## Parameters

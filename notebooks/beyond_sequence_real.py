@@ -13,22 +13,6 @@
 #     - animface
 # ---
 
-# %%
-import inspect
-
-import matplotlib.pyplot as plt
-import numpy as np
-import pandas as pd
-
-import wcme
-from wcme import baselines, datasets, headpose, measurements, plotting
-from wcme.motion import resolve_count
-from wcme.paths import figure_path, relative
-
-RANDOM_SEED = 14
-rng = np.random.default_rng(RANDOM_SEED)  # nothing here is random; kept for the skeleton
-plotting.use_style()
-
 # %% [markdown]
 # # Beyond the paper: rigid points from the whole sequence, on real markers
 #
@@ -55,6 +39,22 @@ plotting.use_style()
 # **Data credit.** Motion capture from *AnimFace* by Miguel Ramos Carretero,
 # github.com/bigoMay/AnimFace, folder `MoCapData/`, licensed **CC BY-SA
 # 4.0**; the figures here are derived from it and carry the same licence.
+
+# %%
+import inspect
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+import wcme
+from wcme import baselines, datasets, headpose, measurements, plotting
+from wcme.motion import resolve_count
+from wcme.paths import figure_path, relative
+
+RANDOM_SEED = 14
+rng = np.random.default_rng(RANDOM_SEED)  # nothing here is random; kept for the skeleton
+plotting.use_style()
 
 # %%
 print(datasets.ANIMFACE_CREDIT)

@@ -10,19 +10,6 @@
 #     name: python3
 # ---
 
-# %%
-import matplotlib.pyplot as plt
-import numpy as np
-import pandas as pd
-
-import wcme
-from wcme import claims, measurements, plotting, workbook
-from wcme.paths import figure_path, relative
-
-RANDOM_SEED = 0  # nothing here is random; kept for the common skeleton
-rng = np.random.default_rng(RANDOM_SEED)
-plotting.use_style()
-
 # %% [markdown]
 # # The claims ledger: what the paper claims, what we measured
 #
@@ -47,6 +34,19 @@ plotting.use_style()
 # verdicts under every plausible reading measured, and `stable_over_seeds`,
 # whether every noise draw measured gets the same verdict (claims on real
 # data have neither).
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+import wcme
+from wcme import claims, measurements, plotting, workbook
+from wcme.paths import figure_path, relative
+
+RANDOM_SEED = 0  # nothing here is random; kept for the common skeleton
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
 
 # %% [markdown]
 # ## The measurements on record

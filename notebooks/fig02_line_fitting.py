@@ -10,16 +10,6 @@
 #     name: python3
 # ---
 
-# %%
-import matplotlib.pyplot as plt
-import numpy as np
-
-from wcme import linefit, measurements, plotting, workbook
-
-RANDOM_SEED = 2
-rng = np.random.default_rng(RANDOM_SEED)
-plotting.use_style()
-
 # %% [markdown]
 # # Fig. 2: line fitting with cos, cos², cos⁴ and cos⁸ weights
 #
@@ -50,6 +40,16 @@ plotting.use_style()
 #   closed-form re-weighting at fixed offsets, is measured as well (last sections);
 #   which power is lowest is decided on paired trials, ties reported and ignored;
 # * 400 independent trials; we show medians and interquartile ranges.
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+
+from wcme import linefit, measurements, plotting, workbook
+
+RANDOM_SEED = 2
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
 
 # %%
 N_TRIALS = 400

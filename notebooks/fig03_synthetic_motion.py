@@ -10,18 +10,6 @@
 #     name: python3
 # ---
 
-# %%
-import matplotlib.colors as mcolors
-import matplotlib.pyplot as plt
-import numpy as np
-
-import wcme
-from wcme import measurements, plotting, synthetic, workbook
-
-RANDOM_SEED = 3
-rng = np.random.default_rng(RANDOM_SEED)
-plotting.use_style()
-
 # %% [markdown]
 # # Fig. 3: the synthetic test model and the rotation WCME recovers
 #
@@ -40,6 +28,18 @@ plotting.use_style()
 # deformation periods (peak 2 cm). Noise: σ = 1 mm per vertex and axis, also
 # on the reference. The Table 1 notebook shows how much the size and the
 # deformation model matter.
+
+# %%
+import matplotlib.colors as mcolors
+import matplotlib.pyplot as plt
+import numpy as np
+
+import wcme
+from wcme import measurements, plotting, synthetic, workbook
+
+RANDOM_SEED = 3
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
 
 # %%
 sequence = synthetic.make_sequence(rng)

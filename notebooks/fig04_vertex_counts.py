@@ -10,16 +10,6 @@
 #     name: python3
 # ---
 
-# %%
-import matplotlib.pyplot as plt
-import numpy as np
-
-from wcme import measurements, plotting, synthetic, table1, workbook
-
-RANDOM_SEED = 3
-rng = np.random.default_rng(RANDOM_SEED)
-plotting.use_style()
-
 # %% [markdown]
 # # Fig. 4: how many vertices WCME uses per frame
 #
@@ -31,6 +21,16 @@ plotting.use_style()
 # The sequence is the one of `fig03_synthetic_motion` (same seed and the
 # generator's defaults: 651 vertices, 315 truly rigid, thin-plate-spline
 # deformation pinned to the rigid part, peak 2 cm, σ = 1 mm).
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+
+from wcme import measurements, plotting, synthetic, table1, workbook
+
+RANDOM_SEED = 3
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
 
 # %%
 sequence = synthetic.make_sequence(rng)

@@ -10,17 +10,6 @@
 #     name: python3
 # ---
 
-# %%
-import matplotlib.pyplot as plt
-import numpy as np
-import pandas as pd
-
-from wcme import baselines, deformation, measurements, plotting, talking_face, workbook
-
-RANDOM_SEED = 5
-rng = np.random.default_rng(RANDOM_SEED)
-plotting.use_style()
-
 # %% [markdown]
 # # Fig. 5a: deformation left after compensating the head motion
 #
@@ -43,6 +32,17 @@ plotting.use_style()
 # the reference included. The truth is kept, so beyond the paper we can also
 # say how far each method's head pose is from the true one. The predefined
 # set is the forehead, whose lower part moves a little with the brows.
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from wcme import baselines, deformation, measurements, plotting, talking_face, workbook
+
+RANDOM_SEED = 5
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
 
 # %% [markdown]
 # ## Parameters

@@ -10,17 +10,6 @@
 #     name: python3
 # ---
 
-# %%
-import matplotlib.pyplot as plt
-import numpy as np
-import pandas as pd
-
-from wcme import deformation, measurements, plotting, talking_face, workbook
-
-RANDOM_SEED = 5
-rng = np.random.default_rng(RANDOM_SEED)
-plotting.use_style()
-
 # %% [markdown]
 # # Fig. 5b: how many vertices WCME uses, frame by frame, and where they are
 #
@@ -35,6 +24,17 @@ plotting.use_style()
 # `wcme.talking_face`. Because the deformation is known, "peak deformation"
 # is defined from the truth: the frames of each word whose true mean vertex
 # displacement is at least 80 % of that word's maximum.
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from wcme import deformation, measurements, plotting, talking_face, workbook
+
+RANDOM_SEED = 5
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
 
 # %%
 SEQUENCE = talking_face.WORKBOOK_SEQUENCE  # shared by the Fig. 5-7 notebooks (the paper: 200 fps)

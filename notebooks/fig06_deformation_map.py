@@ -10,17 +10,6 @@
 #     name: python3
 # ---
 
-# %%
-import matplotlib.pyplot as plt
-import numpy as np
-import pandas as pd
-
-from wcme import deformation, measurements, plotting, talking_face, workbook
-
-RANDOM_SEED = 5
-rng = np.random.default_rng(RANDOM_SEED)
-plotting.use_style()
-
 # %% [markdown]
 # # Fig. 6: the deformation map
 #
@@ -38,6 +27,17 @@ plotting.use_style()
 # and show the RMS and the maximum as well. Because the truth is known, the
 # map of the true, noise-free deformation is drawn beside it: the
 # difference is what the sensor noise and the compensation add.
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from wcme import deformation, measurements, plotting, talking_face, workbook
+
+RANDOM_SEED = 5
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
 
 # %%
 SEQUENCE = talking_face.WORKBOOK_SEQUENCE  # shared by the Fig. 5-7 notebooks (the paper: 200 fps)

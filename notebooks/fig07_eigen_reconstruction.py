@@ -10,17 +10,6 @@
 #     name: python3
 # ---
 
-# %%
-import matplotlib.pyplot as plt
-import numpy as np
-import pandas as pd
-
-from wcme import deformation, measurements, plotting, talking_face, workbook
-
-RANDOM_SEED = 5
-rng = np.random.default_rng(RANDOM_SEED)
-plotting.use_style()
-
 # %% [markdown]
 # # Fig. 7: reconstruction from the first k eigenvectors
 #
@@ -43,6 +32,17 @@ plotting.use_style()
 # reference face and a reconstruction from k eigenvectors uses exactly k
 # shapes. Centring (PCA about the mean deformation) adds the mean shape on
 # top of the k eigenvectors; its numbers are shown beside ours.
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from wcme import deformation, measurements, plotting, talking_face, workbook
+
+RANDOM_SEED = 5
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
 
 # %%
 SEQUENCE = talking_face.WORKBOOK_SEQUENCE  # shared by the Fig. 5-7 notebooks (the paper: 200 fps)

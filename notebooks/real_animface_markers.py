@@ -13,19 +13,6 @@
 #     - animface
 # ---
 
-# %%
-import matplotlib.pyplot as plt
-import numpy as np
-import pandas as pd
-
-from wcme import datasets, deformation, headpose, measurements, plotting, workbook
-from wcme.plotting import marker_layout_triangles
-from wcme.paths import relative
-
-RANDOM_SEED = 5
-rng = np.random.default_rng(RANDOM_SEED)  # nothing here is random; kept for the skeleton
-plotting.use_style()
-
 # %% [markdown]
 # # WCME on real facial markers (AnimFace)
 #
@@ -55,6 +42,19 @@ plotting.use_style()
 # derived from it and carry the same licence. The files are not in this
 # repository: `wcme.datasets` reads them from `$WCME_DATA_DIR` or
 # `../shared/data/animface`, or downloads them (hash-checked).
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from wcme import datasets, deformation, headpose, measurements, plotting, workbook
+from wcme.plotting import marker_layout_triangles
+from wcme.paths import relative
+
+RANDOM_SEED = 5
+rng = np.random.default_rng(RANDOM_SEED)  # nothing here is random; kept for the skeleton
+plotting.use_style()
 
 # %%
 print(datasets.ANIMFACE_CREDIT)

@@ -10,22 +10,6 @@
 #     name: python3
 # ---
 
-# %%
-import matplotlib.pyplot as plt
-import numpy as np
-import pandas as pd
-
-from matplotlib.colors import ListedColormap
-
-import wcme
-from wcme import claims, measurements, plotting, synthetic, table1, workbook
-from wcme.paths import figure_path, relative
-
-RANDOM_SEED = 1
-rng = np.random.default_rng(RANDOM_SEED)
-plotting.use_style()
-pd.set_option("display.width", 160)
-
 # %% [markdown]
 # # Table 1: rotation and translation errors on the synthetic test
 #
@@ -46,6 +30,22 @@ pd.set_option("display.width", 160)
 # not state: the model's size, the direction of the two handle offsets and
 # the peak amplitude (the *readings* of the paper's section 2.2), with the
 # noise floor that no estimator can beat.
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from matplotlib.colors import ListedColormap
+
+import wcme
+from wcme import claims, measurements, plotting, synthetic, table1, workbook
+from wcme.paths import figure_path, relative
+
+RANDOM_SEED = 1
+rng = np.random.default_rng(RANDOM_SEED)
+plotting.use_style()
+pd.set_option("display.width", 160)
 
 # %% [markdown]
 # ## Parameters
