@@ -52,7 +52,7 @@ import numpy as np
 import pandas as pd
 
 import wcme
-from wcme import baselines, measurements, plotting, robustness, synthetic, table1, talking_face
+from wcme import baselines, measurements, plotting, robustness, synthetic, table1, talking_face, workbook
 from wcme.motion import resolve_count
 from wcme.paths import figure_path, relative
 
@@ -286,7 +286,7 @@ for (direction, offsets), fraction, (replicate, seed) in itertools.product(
                           "mean rot x ratio": float(stats[name]["mean", "rot x [deg]"]
                                                     / stats["oracle"]["mean", "rot x [deg]"])})
 grid = pd.DataFrame(grid_rows)
-grid.to_csv(figure_path("beyond_sequence_grid", ".csv"), index=False, float_format="%.4g")
+workbook.save_table(grid, "beyond_sequence_grid", index=False, float_format="%.4g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -337,10 +337,8 @@ errors = {name: example_sequence.pose_errors(example_results[name])["rot x [deg]
 for name, series in errors.items():
     axes[0].plot(series.index, series, lw=0.9, label=LABELS[name],
                  color=plotting.COLORS.get(name, "tab:purple"))
-twin = axes[0].twinx()
-twin.fill_between(np.arange(example_sequence.n_frames), 1000 * example_sequence.amplitude,
-                  color="0.85", zorder=0)
-twin.set_ylabel("handle offset [mm]")
+twin = plotting.deformation_axis(axes[0], np.arange(example_sequence.n_frames),
+                                 1000 * example_sequence.amplitude, ylabel="handle offset [mm]")
 axes[0].set_zorder(twin.get_zorder() + 1)
 axes[0].patch.set_visible(False)
 plotting.decorate(axes[0], title="Synthetic test (out-of-plane offsets): rot x error",
@@ -503,10 +501,4 @@ measurements.findings("beyond_sequence", """
 """)
 
 # %%
-# NBVAL_IGNORE_OUTPUT
-import platform  # noqa: E402
-
-import scipy  # noqa: E402
-
-print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-      f"pandas {pd.__version__}, wcme {wcme.__version__}")
+workbook.print_versions()

@@ -48,7 +48,7 @@ import numpy as np
 import pandas as pd
 
 import wcme
-from wcme import baselines, datasets, headpose, measurements, plotting
+from wcme import baselines, datasets, headpose, measurements, plotting, workbook
 from wcme.motion import resolve_count
 from wcme.paths import figure_path, relative
 
@@ -98,7 +98,7 @@ summary = pd.concat({
     clip: headpose.compare_methods(results[clip], captures[clip].frame_rate, against="predefined",
                                    cutoff_hz=JITTER_CUTOFF_HZ, collapse_degrees=COLLAPSE_DEGREES)
     for clip in CLIPS}, names=["clip", "method"])
-summary.to_csv(figure_path("beyond_sequence_real", ".csv"), float_format="%.6g")
+workbook.save_table(summary, "beyond_sequence_real", float_format="%.6g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -215,10 +215,4 @@ measurements.findings("beyond_sequence_real", """
 """)
 
 # %%
-# NBVAL_IGNORE_OUTPUT
-import platform  # noqa: E402
-
-import scipy  # noqa: E402
-
-print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-      f"pandas {pd.__version__}, wcme {wcme.__version__}")
+workbook.print_versions()

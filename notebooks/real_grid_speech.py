@@ -56,7 +56,7 @@ import numpy as np
 import pandas as pd
 
 import wcme
-from wcme import datasets, deformation, facemesh, headpose, measurements, plotting
+from wcme import datasets, deformation, facemesh, headpose, measurements, plotting, workbook
 from wcme.paths import figure_path, relative
 
 RANDOM_SEED = 14
@@ -351,7 +351,7 @@ pose = pd.concat({
     name: headpose.compare_methods(a.results, a.clip.capture.frame_rate,
                                    against="mediapipe_procrustes", cutoff_hz=JITTER_CUTOFF_HZ)
     for name, a in analyses.items()}, names=["clip", "method"])
-pose.to_csv(figure_path("real_grid_speech_pose", ".csv"), float_format="%.6g")
+workbook.save_table(pose, "real_grid_speech_pose", float_format="%.6g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -684,10 +684,4 @@ measurements.findings("real_grid_speech", """
 
 
 # %%
-# NBVAL_IGNORE_OUTPUT
-import platform  # noqa: E402
-
-import scipy  # noqa: E402
-
-print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-      f"pandas {pd.__version__}, wcme {wcme.__version__}")
+workbook.print_versions()

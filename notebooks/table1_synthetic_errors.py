@@ -389,9 +389,8 @@ is_reading = readings.reading != "noise floor"
 distance = table1.paper_distance(readings[is_reading]).set_axis(readings.reading[is_reading])
 paper_consistent = distance.idxmin()
 readings = table1.readings_table(reading_runs, floor_runs, paper_consistent=paper_consistent)
-readings.to_csv(figure_path("table1_readings", ".csv"), index=False, float_format="%.6g")
+workbook.save_table(readings, "table1_readings", index=False, float_format="%.6g")
 by_reading = readings.set_index("reading")
-print(f"saved {relative(figure_path('table1_readings', '.csv'))}")
 
 # %% [markdown]
 # The readings closest to the paper's rotation rows (distance 0 = an exact
