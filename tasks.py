@@ -3,7 +3,7 @@
 
     python3 tasks.py figures          # execute every notebook, regenerating figures/
     python3 tasks.py figures NAME...  # only the notebooks named (then the claims ledger)
-    python3 tasks.py test             # the unit tests, then nbval over the saved notebooks
+    python3 tasks.py test             # ruff, the unit tests, then nbval over the saved notebooks
     python3 tasks.py unit             # the unit tests alone
     python3 tasks.py book             # the HTML book from the executed notebooks (build/book/)
 
@@ -14,6 +14,7 @@ claims ledger's notebook reads every other notebook's recorded numbers, so
 it runs last, and ``figures NAME`` reruns it after the notebooks named.
 Uses the standard library only.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -75,14 +76,17 @@ def _strip_timestamps(book: Path) -> None:
     notebook = json.loads(book.read_text(encoding="utf-8"))
     for cell in notebook.get("cells", []):
         cell.get("metadata", {}).pop("execution", None)
-    book.write_text(json.dumps(notebook, indent=1, sort_keys=True, ensure_ascii=False) + "\n", encoding="utf-8")
+    book.write_text(
+        json.dumps(notebook, indent=1, sort_keys=True, ensure_ascii=False) + "\n", encoding="utf-8"
+    )
 
 
 def _quiet(*args: str | os.PathLike, log: Path | None = None) -> subprocess.CompletedProcess:
     """Run a command in the venv's environment, its output captured (into ``log`` when given)."""
     env = {**THREADS, **os.environ}
-    result = subprocess.run([str(a) for a in args], cwd=ROOT, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+    result = subprocess.run(
+        [str(a) for a in args], cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
     if log is not None:
         log.parent.mkdir(parents=True, exist_ok=True)
         log.write_text(result.stdout, encoding="utf-8")
@@ -109,8 +113,10 @@ def _select(names: list[str]) -> list[Path]:
 
 def _missing_data(books: list[Path]) -> dict[str, str]:
     """``{stem: one-line reason}`` for the notebooks whose real data is not available here."""
-    code = ("import json, sys; from wcme.workbook import missing_data; "
-            "print(json.dumps({a: missing_data(a) for a in sys.argv[1:]}))")
+    code = (
+        "import json, sys; from wcme.workbook import missing_data; "
+        "print(json.dumps({a: missing_data(a) for a in sys.argv[1:]}))"
+    )
     result = _quiet(PYTHON, "-c", code, *(book.stem for book in books))
     if result.returncode != 0:
         raise SystemExit(f"could not read the notebooks' data requirements:\n{result.stdout}")
@@ -132,8 +138,9 @@ def figures(names: list[str] | None = None) -> int:
         print("no notebooks yet")
         return 0
     total = time.perf_counter()
-    scripts = [book.with_suffix(".py").relative_to(ROOT) for book in books
-               if book.with_suffix(".py").exists()]
+    scripts = [
+        book.with_suffix(".py").relative_to(ROOT) for book in books if book.with_suffix(".py").exists()
+    ]
     if scripts:  # the paired py:percent source is the one people edit
         synced = _quiet(PYTHON, "-m", "jupytext", "--quiet", "--to", "ipynb", "--update", *scripts)
         if synced.returncode != 0:
@@ -150,9 +157,20 @@ def figures(names: list[str] | None = None) -> int:
             continue
         start = time.perf_counter()
         log = LOGS / f"{book.stem}.log"
-        result = _quiet(PYTHON, "-m", "jupyter", "nbconvert", "--to", "notebook", "--execute",
-                        "--inplace", "--ExecutePreprocessor.timeout=600",
-                        "--ExecutePreprocessor.record_timing=False", book.relative_to(ROOT), log=log)
+        result = _quiet(
+            PYTHON,
+            "-m",
+            "jupyter",
+            "nbconvert",
+            "--to",
+            "notebook",
+            "--execute",
+            "--inplace",
+            "--ExecutePreprocessor.timeout=600",
+            "--ExecutePreprocessor.record_timing=False",
+            book.relative_to(ROOT),
+            log=log,
+        )
         seconds = time.perf_counter() - start
         if result.returncode == 0:
             _strip_timestamps(book)
@@ -163,14 +181,18 @@ def figures(names: list[str] | None = None) -> int:
             print(f"FAILED  {seconds:5.1f} s  (log: {log.relative_to(ROOT)}; its end follows)", flush=True)
             lines = result.stdout.rstrip().splitlines()
             # nbconvert's own call stack is noise: show from the failing cell on, when it names one
-            first = next((i for i, line in enumerate(lines) if "An error occurred while executing" in line), 0)
+            first = next(
+                (i for i, line in enumerate(lines) if "An error occurred while executing" in line), 0
+            )
             shown = lines[first:][-80:] if first else lines[-60:]
             print("\n".join("    | " + line for line in shown), flush=True)
     if set(RUN_LAST) & set(status["ran"]):
         _show_ledger_in_readme()
-    print(f"{len(books)} notebooks: {len(status['ran'])} ran, {len(status['skipped'])} skipped, "
-          f"{len(status['failed'])} failed, in {time.perf_counter() - total:.0f} s"
-          + (f"; failed: {', '.join(status['failed'])}" if status["failed"] else ""))
+    print(
+        f"{len(books)} notebooks: {len(status['ran'])} ran, {len(status['skipped'])} skipped, "
+        f"{len(status['failed'])} failed, in {time.perf_counter() - total:.0f} s"
+        + (f"; failed: {', '.join(status['failed'])}" if status["failed"] else "")
+    )
     return 1 if status["failed"] else 0
 
 
@@ -194,12 +216,23 @@ def _show_ledger_in_readme() -> None:
 NBVAL = ["--nbval-lax", "--nbval-sanitize-with", "nbval_sanitize.cfg", "--nbval-cell-timeout=600"]
 
 
-def test() -> int:
-    """Unit and property tests of the package, then nbval over the saved notebooks.
+#: The style checks ``test`` runs first (configured in ``pyproject.toml``; the executed
+#: ``.ipynb``, ``.venv/`` and ``build/`` are excluded there).
+RUFF = (("check", "."), ("format", "--check", "."))
 
+
+def test() -> int:
+    """Ruff's lint and format checks, the unit and property tests, then nbval over the saved notebooks.
+
+    A failing style check fails the job before any test runs.
     ``tests/conftest.py`` runs the ledger's notebook last and skips, with the
     reason, the cells of notebooks whose real data is missing.
     """
+    for check in RUFF:
+        code = _call(PYTHON, "-m", "ruff", *check)
+        if code != 0:
+            print(f"ruff {' '.join(check)} failed; run ruff format and ruff check --fix, then fix the rest")
+            return code
     args = [PYTHON, "-m", "pytest", "tests", "-q"]
     if notebooks():
         args += ["notebooks", *NBVAL]

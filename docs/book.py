@@ -16,6 +16,7 @@ Run inside the workbook's virtual environment (``python3 tasks.py book``)::
 
 Nothing outside ``build/`` is written.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -108,11 +109,14 @@ def measuring_section(notebook: dict, keys, source: str = "") -> str:
                 return title
     for key in keys:
         for level, title, cells in found:
-            if level > 1 and any(re.search(rf"\b{re.escape(key)}\b", cell_text(notebook["cells"][c]))
-                                 and "measurements.record(" not in "".join(notebook["cells"][c]["source"])
-                                 for c in cells if notebook["cells"][c]["cell_type"] == "code"):
+            if level > 1 and any(
+                re.search(rf"\b{re.escape(key)}\b", cell_text(notebook["cells"][c]))
+                and "measurements.record(" not in "".join(notebook["cells"][c]["source"])
+                for c in cells
+                if notebook["cells"][c]["cell_type"] == "code"
+            ):
                 return title
-    for level, title, _ in found:
+    for _level, title, _ in found:
         if title.lower().startswith("what we found"):
             return title
     return found[0][1]
@@ -141,7 +145,9 @@ def _claim_keys(rows: list[dict]) -> list[tuple]:
     defined = claims.default_claims()
     if len(defined) != len(rows):
         return [()] * len(rows)
-    return [tuple(claim.keys) if claim.notebook == row["notebook"] else () for claim, row in zip(defined, rows)]
+    return [
+        tuple(claim.keys) if claim.notebook == row["notebook"] else () for claim, row in zip(defined, rows)
+    ]
 
 
 def _missing_data(stem: str) -> str | None:
@@ -177,7 +183,8 @@ def landing_page(books: dict[str, dict]) -> str:
         figure_rows.append(
             f'<tr data-notebook="{stem}"><td>{html.escape(paper_label(title))}</td>'
             f'<td><a class="page-link" href="notebooks/{stem}.html">{html.escape(title)}</a></td>'
-            f'<td>{"<br>".join(links) or "—"}</td></tr>')
+            f"<td>{'<br>'.join(links) or '—'}</td></tr>"
+        )
 
     keys = _claim_keys(rows)
     ledger_rows = []
@@ -186,21 +193,26 @@ def landing_page(books: dict[str, dict]) -> str:
         book = books.get(stem)
         if book is not None:
             section = measuring_section(book, claim_keys, row["source"])
-            where = (f'<a class="claim-link" href="notebooks/{stem}.html#{anchor(section)}">'
-                     f'{html.escape(paper_label(notebook_title(book)) if stem not in BEYOND else stem)}'
-                     f' § {html.escape(section)}</a>')
+            where = (
+                f'<a class="claim-link" href="notebooks/{stem}.html#{anchor(section)}">'
+                f"{html.escape(paper_label(notebook_title(book)) if stem not in BEYOND else stem)}"
+                f" § {html.escape(section)}</a>"
+            )
         else:
             where = html.escape(stem)
         reason = _missing_data(stem)
         if reason:
-            where += ('<br><span class="not-rerun" title="' + html.escape(reason) + '">recorded when the '
-                      'data was present; not re-run where this book was built</span>')
+            where += (
+                '<br><span class="not-rerun" title="' + html.escape(reason) + '">recorded when the '
+                "data was present; not re-run where this book was built</span>"
+            )
         verdict = row["verdict"]
         ledger_rows.append(
             f'<tr class="claim"><td>{html.escape(row["claim"])}</td><td>{html.escape(row["source"])}</td>'
-            f'<td>{html.escape(row["paper"])}</td><td>{html.escape(row["measured"])}</td>'
+            f"<td>{html.escape(row['paper'])}</td><td>{html.escape(row['measured'])}</td>"
             f'<td><span class="verdict verdict-{verdict}">{html.escape(verdict)}</span></td>'
-            f'<td>{where}</td></tr>')
+            f"<td>{where}</td></tr>"
+        )
 
     pages = "\n".join(f"notebooks/{stem}" for stem in stems if stem not in BEYOND)
     beyond = "\n".join(f"notebooks/{stem}" for stem in BEYOND if stem in books)
@@ -281,8 +293,13 @@ def title_first(notebook: dict) -> dict:
     """The notebook with its title cell first, for the page: a leading imports cell without output
     moves below the title and the paper's claim (the saved notebook is not changed)."""
     cells = notebook["cells"]
-    if (len(cells) > 1 and cells[0]["cell_type"] == "code" and not cells[0].get("outputs")
-            and cells[1]["cell_type"] == "markdown" and "".join(cells[1]["source"]).startswith("# ")):
+    if (
+        len(cells) > 1
+        and cells[0]["cell_type"] == "code"
+        and not cells[0].get("outputs")
+        and cells[1]["cell_type"] == "markdown"
+        and "".join(cells[1]["source"]).startswith("# ")
+    ):
         notebook = {**notebook, "cells": [cells[1], cells[0], *cells[2:]]}
     return notebook
 
@@ -310,8 +327,19 @@ def build(out: Path = OUT) -> Path:
     stage()
     if out.exists():
         shutil.rmtree(out)
-    code = build_main(["-b", "html", "-q", "-W", "--keep-going", "-d", str(ROOT / "build" / "book-doctrees"),
-                       str(STAGE), str(out)])
+    code = build_main(
+        [
+            "-b",
+            "html",
+            "-q",
+            "-W",
+            "--keep-going",
+            "-d",
+            str(ROOT / "build" / "book-doctrees"),
+            str(STAGE),
+            str(out),
+        ]
+    )
     if code != 0:
         raise SystemExit(f"sphinx could not build the book (exit {code}); see its messages above")
     return out / "index.html"

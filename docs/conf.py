@@ -5,6 +5,7 @@ execution off. Every asset the pages need is bundled with the site: Sphinx's
 default theme (alabaster) ships its CSS and JavaScript, no page uses math
 (so no MathJax is loaded) and no widget JavaScript is fetched.
 """
+
 project = "WCME reproduction workbook"
 author = "the WCME workbook authors"
 copyright = "the WCME workbook authors; code MIT, see LICENSE"

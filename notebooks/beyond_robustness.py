@@ -91,8 +91,10 @@ design = robustness.full_design() if FULL_STUDY else robustness.quick_design()
 
 # %%
 # NBVAL_CHECK_OUTPUT
-print(f"{design.n_sequences} sequences: {design.n_seeds} seeds × {len(design.settings())} settings, "
-      f"{design.n_frames} frames each ({design.rest_frames} rest / {design.deform_frames} deforming)")
+print(
+    f"{design.n_sequences} sequences: {design.n_seeds} seeds × {len(design.settings())} settings, "
+    f"{design.n_frames} frames each ({design.rest_frames} rest / {design.deform_frames} deforming)"
+)
 print("flexible fractions:", design.flexible_fractions)
 print("noise σ [mm]:", [1000 * n for n in design.noises])
 print("peak deformation [mm]:", [1000 * d for d in design.max_deformations])
@@ -140,11 +142,18 @@ def draw_sweep(ax, factor, metric, *, methods=robustness.METHODS, band=True):
     lows, highs = (robustness.sweep(summary, factor, metric, stat) for stat in ("min", "max"))
     x = medians.index.to_numpy() * scale
     for method in (m for m in methods if m in medians.columns):
-        ax.plot(x, medians[method], marker="o", ms=3, label=robustness.METHOD_LABELS[method],
-                **METHOD_STYLE[method])
+        ax.plot(
+            x,
+            medians[method],
+            marker="o",
+            ms=3,
+            label=robustness.METHOD_LABELS[method],
+            **METHOD_STYLE[method],
+        )
         if band:
-            ax.fill_between(x, lows[method], highs[method], color=METHOD_STYLE[method]["color"],
-                            alpha=0.12, lw=0)
+            ax.fill_between(
+                x, lows[method], highs[method], color=METHOD_STYLE[method]["color"], alpha=0.12, lw=0
+            )
     ax.axvline(robustness.PAPER_SETTING[factor] * scale, color="0.6", lw=0.8, ls="-.")
     ax.set_xlabel(label)
 
@@ -167,30 +176,53 @@ power_high = robustness.sweep(summary, "power", "rot_ratio", "max")
 width = 0.38
 for offset, method in zip((-width / 2, width / 2), ("wcme", "wcme_linearised")):
     position = np.arange(len(power_ratio)) + offset
-    ax.bar(position, power_ratio[method], width, color=METHOD_STYLE[method]["color"],
-           alpha=1.0 if method == "wcme" else 0.5, label=robustness.METHOD_LABELS[method])
-    ax.errorbar(position, power_ratio[method],
-                yerr=[power_ratio[method] - power_low[method], power_high[method] - power_ratio[method]],
-                fmt="none", ecolor="k", lw=0.8, capsize=3)
+    ax.bar(
+        position,
+        power_ratio[method],
+        width,
+        color=METHOD_STYLE[method]["color"],
+        alpha=1.0 if method == "wcme" else 0.5,
+        label=robustness.METHOD_LABELS[method],
+    )
+    ax.errorbar(
+        position,
+        power_ratio[method],
+        yerr=[power_ratio[method] - power_low[method], power_high[method] - power_ratio[method]],
+        fmt="none",
+        ecolor="k",
+        lw=0.8,
+        capsize=3,
+    )
 ax.set_xticks(np.arange(len(power_ratio)), [f"cos$^{{{p:g}}}$" for p in power_ratio.index])
 ax.axhline(1, color="k", lw=0.8)
-plotting.decorate(ax, title="(d) WCME's weight power and solver (paper's setting)",
-                  xlabel="weight function", ylabel="rotation error / oracle's", legend=True)
+plotting.decorate(
+    ax,
+    title="(d) WCME's weight power and solver (paper's setting)",
+    xlabel="weight function",
+    ylabel="rotation error / oracle's",
+    legend=True,
+)
 handles, labels = axes[0, 0].get_legend_handles_labels()
 fig.legend(handles, labels, loc="upper center", ncol=4, bbox_to_anchor=(0.5, 1.03))
-fig.suptitle("Rotation error relative to the oracle (median and range over seeds; dash-dot: the paper's setting)",
-             y=1.06)
+fig.suptitle(
+    "Rotation error relative to the oracle (median and range over seeds; dash-dot: the paper's setting)",
+    y=1.06,
+)
 fig.tight_layout()
-plotting.savefig("beyond_robustness");
-
+plotting.savefig("beyond_robustness")
 # %% [markdown]
 # The same medians as numbers (rotation error / oracle's).
 
 # %%
 # NBVAL_CHECK_OUTPUT
 for factor in (*SWEEPS, "power"):
-    print(robustness.sweep(summary, factor, "rot_ratio").rename(columns=robustness.METHOD_LABELS)
-          .map(lambda v: float(f"{v:.3g}")).to_string(), end="\n\n")
+    print(
+        robustness.sweep(summary, factor, "rot_ratio")
+        .rename(columns=robustness.METHOD_LABELS)
+        .map(lambda v: float(f"{v:.3g}"))
+        .to_string(),
+        end="\n\n",
+    )
 
 # %% [markdown]
 # ## Absolute errors
@@ -215,8 +247,7 @@ handles, labels = axes[0, 0].get_legend_handles_labels()
 fig.legend(handles, labels, loc="upper center", ncol=4, bbox_to_anchor=(0.5, 1.06))
 fig.suptitle("Absolute errors against the truth (median and range over seeds)", y=1.09)
 fig.tight_layout()
-plotting.savefig("beyond_robustness_errors");
-
+plotting.savefig("beyond_robustness_errors")
 # %% [markdown]
 # ## Which vertices each method keeps
 #
@@ -241,8 +272,7 @@ handles, labels = axes[0, 0].get_legend_handles_labels()
 fig.legend(handles, labels, loc="upper center", ncol=4, bbox_to_anchor=(0.5, 1.06))
 fig.suptitle("Rigid set against the truth (median over seeds)", y=1.09)
 fig.tight_layout()
-plotting.savefig("beyond_robustness_rigid_set");
-
+plotting.savefig("beyond_robustness_rigid_set")
 # %% [markdown]
 # At the paper's setting: precision, recall, share of vertices used,
 # iterations per frame and share of frames that converged (medians over
@@ -250,11 +280,24 @@ plotting.savefig("beyond_robustness_rigid_set");
 
 # %%
 # NBVAL_CHECK_OUTPUT
-paper_setting = summary[(summary["factor"] == "noise") & (summary["value"] == robustness.PAPER_SETTING["noise"])]
-columns = ["rot_error_deg", "rot_ratio", "tran_error_mm", "rigid_precision", "rigid_recall",
-           "used_fraction", "iterations", "converged_fraction"]
-at_paper = (paper_setting.set_index("method")[[f"{c}_median" for c in columns]]
-            .set_axis(columns, axis=1).rename(index=robustness.METHOD_LABELS))
+paper_setting = summary[
+    (summary["factor"] == "noise") & (summary["value"] == robustness.PAPER_SETTING["noise"])
+]
+columns = [
+    "rot_error_deg",
+    "rot_ratio",
+    "tran_error_mm",
+    "rigid_precision",
+    "rigid_recall",
+    "used_fraction",
+    "iterations",
+    "converged_fraction",
+]
+at_paper = (
+    paper_setting.set_index("method")[[f"{c}_median" for c in columns]]
+    .set_axis(columns, axis=1)
+    .rename(index=robustness.METHOD_LABELS)
+)
 print(at_paper.map(lambda v: float(f"{v:.3g}")).to_string())
 
 # %% [markdown]
@@ -280,10 +323,14 @@ for metric in ("iterations", "converged_fraction", "rot_error_deg"):
 
 # %%
 # NBVAL_CHECK_OUTPUT
-breakdown = {f"≤ {n:g}× oracle": robustness.breakdown_points(summary, neighbourhood=n)
-             for n in NEIGHBOURHOODS}
-breakdown_table = (pd.DataFrame(breakdown).rename(index=robustness.METHOD_LABELS)
-                   .map(lambda v: "none" if math.isnan(v) else f"{100 * v:.0f} %"))
+breakdown = {
+    f"≤ {n:g}× oracle": robustness.breakdown_points(summary, neighbourhood=n) for n in NEIGHBOURHOODS
+}
+breakdown_table = (
+    pd.DataFrame(breakdown)
+    .rename(index=robustness.METHOD_LABELS)
+    .map(lambda v: "none" if math.isnan(v) else f"{100 * v:.0f} %")
+)
 print(breakdown_table.to_string())
 
 # %%
@@ -296,17 +343,22 @@ bars = ax.barh(range(len(order)), values, color=[METHOD_STYLE[m]["color"] for m 
 for bar, value in zip(bars, points):
     if math.isnan(value):  # no breakdown: a pale, hatched bar running off the sweep
         bar.set(alpha=0.3, hatch="//")
-for position, (method, value) in enumerate(points.items()):
+for position, value in enumerate(points):
     text = "none within the sweep" if math.isnan(value) else f"{100 * value:.0f} %"
     ax.text(values[position] + 1, position, text, va="center", fontsize=9)
 ax.set_yticks(range(len(order)), [robustness.METHOD_LABELS[m] for m in order])
 ax.invert_yaxis()
-plotting.decorate(ax, title=f"Breakdown: first share with an error above {NEIGHBOURHOOD:g}× the oracle's",
-                  xlabel="share of flexible vertices [%]", xlim=(0, 100 * largest + 25))
-plotting.savefig("beyond_robustness_breakdown");
+plotting.decorate(
+    ax,
+    title=f"Breakdown: first share with an error above {NEIGHBOURHOOD:g}× the oracle's",
+    xlabel="share of flexible vertices [%]",
+    xlim=(0, 100 * largest + 25),
+)
+plotting.savefig("beyond_robustness_breakdown")
 
 # %% [markdown]
 # ## Record the headline numbers
+
 
 # %%
 def paper_value(method, metric):
@@ -319,11 +371,14 @@ def finite_or_none(value):
 
 power_ratio_wcme = robustness.sweep(summary, "power", "rot_ratio")["wcme"]
 deformation_ratio = robustness.sweep(summary, "max_deformation", "rot_ratio")
-solver_gap = (robustness.sweep(summary, "power", "rot_error_deg")
-              .pipe(lambda t: (t["wcme_linearised"] / t["wcme"] - 1).abs().max()))
+solver_gap = robustness.sweep(summary, "power", "rot_error_deg").pipe(
+    lambda t: (t["wcme_linearised"] / t["wcme"] - 1).abs().max()
+)
 measurements.record(
     "beyond_robustness",
-    n_seeds=design.n_seeds, n_frames=design.n_frames, neighbourhood=NEIGHBOURHOOD,
+    n_seeds=design.n_seeds,
+    n_frames=design.n_frames,
+    neighbourhood=NEIGHBOURHOOD,
     rigid_tolerance_mm=1000 * design.rigid_tolerance,
     **{f"breakdown_flexible_fraction_{m}": finite_or_none(v) for m, v in points.items()},
     **{f"rot_ratio_paper_setting_{m}": paper_value(m, "rot_ratio") for m in robustness.METHODS},
@@ -331,31 +386,41 @@ measurements.record(
     wcme_rigid_recall=paper_value("wcme", "rigid_recall"),
     wcme_iterations=paper_value("wcme", "iterations"),
     wcme_rot_ratio_no_deformation=float(deformation_ratio.loc[0.0, "wcme"]),
-    wcme_over_predefined_rot_error=(paper_value("wcme", "rot_error_deg")
-                                    / paper_value("predefined", "rot_error_deg")),
+    wcme_over_predefined_rot_error=(
+        paper_value("wcme", "rot_error_deg") / paper_value("predefined", "rot_error_deg")
+    ),
     wcme_best_power=float(power_ratio_wcme.idxmin()),
     **{f"wcme_rot_ratio_power{p:g}": float(r) for p, r in power_ratio_wcme.items()},
     linearised_vs_closed_form_max_relative_gap=float(solver_gap),
     wcme_rot_error_paper_setting_deg=paper_value("wcme", "rot_error_deg"),
     oracle_rot_error_paper_setting_deg=paper_value("oracle", "rot_error_deg"),
     predefined_rot_error_paper_setting_deg=paper_value("predefined", "rot_error_deg"),
-    **{f"{end}_{factor}_{label}": float(value)
-       for factor in ("flexible_fraction", "noise", "max_deformation")
-       for end, position in (("lowest", 0), ("highest", -1))
-       for label, value in (
-           ("value", robustness.sweep(summary, factor, "rot_ratio").index[position]
-            * robustness.FACTORS[factor][1]),
-           ("wcme_rot_ratio", robustness.sweep(summary, factor, "rot_ratio")["wcme"].iloc[position]),
-           ("all_points_rot_ratio",
-            robustness.sweep(summary, factor, "rot_ratio")["all_points"].iloc[position]))},
+    **{
+        f"{end}_{factor}_{label}": float(value)
+        for factor in ("flexible_fraction", "noise", "max_deformation")
+        for end, position in (("lowest", 0), ("highest", -1))
+        for label, value in (
+            (
+                "value",
+                robustness.sweep(summary, factor, "rot_ratio").index[position]
+                * robustness.FACTORS[factor][1],
+            ),
+            ("wcme_rot_ratio", robustness.sweep(summary, factor, "rot_ratio")["wcme"].iloc[position]),
+            (
+                "all_points_rot_ratio",
+                robustness.sweep(summary, factor, "rot_ratio")["all_points"].iloc[position],
+            ),
+        )
+    },
     breakdown_limit=NEIGHBOURHOOD,
-);
-
+)
 # %% [markdown]
 # ## What we found
 
 # %%
-measurements.findings("beyond_robustness", """
+measurements.findings(
+    "beyond_robustness",
+    """
 ({n_seeds} seeds of {n_frames} frames, medians over seeds, on the generator's default reading: a
 face-sized model with the handle offsets mostly out of its plane, the hard case of
 `table1_synthetic_errors`. The spread between seeds is wide, so read the second digit with care;
@@ -391,7 +456,8 @@ face-sized model with the handle offsets mostly out of its plane, the hard case 
   {wcme_rot_ratio_power8:.2f}× with cos⁸: in 3-D the steeper weights are slightly better here, within
   the spread over seeds. The linearised solver with two Gauss-Newton passes differs from the closed
   form by at most {linearised_vs_closed_form_max_relative_gap:.1e} (relative) at every power.
-""")
+""",
+)
 
 # %%
 workbook.print_versions()

@@ -54,7 +54,7 @@ import pandas as pd
 import wcme
 from wcme import baselines, measurements, plotting, robustness, synthetic, table1, talking_face, workbook
 from wcme.motion import resolve_count
-from wcme.paths import figure_path, relative
+from wcme.paths import relative
 
 RANDOM_SEED = 13
 rng = np.random.default_rng(RANDOM_SEED)
@@ -92,14 +92,17 @@ PASSES = (1, 2)
 SMOOTH_FRAMES = (1, 5, 9, 15)
 OFFSETS = ("median", "mean")
 AXES = ("rot x [deg]", "rot y [deg]", "rot z [deg]")
-package_defaults = {name: p.default for name, p in
-                    inspect.signature(wcme.estimate_sequence).parameters.items()
-                    if p.default is not inspect.Parameter.empty}
+package_defaults = {
+    name: p.default
+    for name, p in inspect.signature(wcme.estimate_sequence).parameters.items()
+    if p.default is not inspect.Parameter.empty
+}
 print({k: package_defaults[k] for k in ("final_fit", "passes", "smooth_frames", "offset", "rank")})
 
 # %% [markdown]
 # Helpers: the mean and max absolute error of each rotation axis (Table 1's
 # columns), and the ratio of each to the oracle's on the same sequence.
+
 
 # %%
 def axis_errors(sequence, result):
@@ -130,10 +133,16 @@ METHODS = {
     "all_points": lambda s: baselines.fit_all_points(s.reference, s.frames),
     "oracle": lambda s: baselines.fit_oracle(s.reference, s.frames, s.rigid_mask),
 }
-LABELS = {"wcme": "per-frame WCME", "sequence": "estimate_sequence", "prior_90": "prior (90 %)",
-          "all_points": "all points", "oracle": "oracle", "forehead": "forehead points",
-          "sequence_least_squares": "estimate_sequence, final_fit='least_squares'",
-          "sequence_3_passes": "sequence, 3 passes, no smoothing"}
+LABELS = {
+    "wcme": "per-frame WCME",
+    "sequence": "estimate_sequence",
+    "prior_90": "prior (90 %)",
+    "all_points": "all points",
+    "oracle": "oracle",
+    "forehead": "forehead points",
+    "sequence_least_squares": "estimate_sequence, final_fit='least_squares'",
+    "sequence_3_passes": "sequence, 3 passes, no smoothing",
+}
 
 # %% [markdown]
 # ## Choosing the options (tuning seeds of the default model)
@@ -145,8 +154,10 @@ tuning_oracle = {seed: axis_errors(s, METHODS["oracle"](s)) for seed, s in tunin
 
 def worst_ratio(options):
     """Worst ratio to the oracle over the six statistics and the tuning seeds."""
-    ratios = [axis_errors(s, wcme.estimate_sequence(s.reference, s.frames, **options))
-              / tuning_oracle[seed] for seed, s in tuning.items()]
+    ratios = [
+        axis_errors(s, wcme.estimate_sequence(s.reference, s.frames, **options)) / tuning_oracle[seed]
+        for seed, s in tuning.items()
+    ]
     return float(pd.concat(ratios).max())
 
 
@@ -156,12 +167,16 @@ chosen = dict(min(scores, key=scores.get))
 # sensitivity, not part of the choice: other final fits and offsets at the chosen setting
 others = {f"final_fit={f}": {**chosen, "final_fit": f} for f in FINAL_FITS[1:]}
 others.update({f"offset={o}": {**chosen, "offset": o} for o in OFFSETS[1:]})
-sensitivity = pd.Series({name: worst_ratio(o) for name, o in others.items()},
-                        name="worst ratio to the oracle (tuning seeds)")
-selection = pd.Series({", ".join(f"{k}={v}" for k, v in key): value for key, value in scores.items()},
-                      name="worst ratio to the oracle (tuning seeds)")
-rule_matches_defaults = all(package_defaults[k] == v for k, v in
-                            {"final_fit": "trimmed", "offset": "median", **chosen}.items())
+sensitivity = pd.Series(
+    {name: worst_ratio(o) for name, o in others.items()}, name="worst ratio to the oracle (tuning seeds)"
+)
+selection = pd.Series(
+    {", ".join(f"{k}={v}" for k, v in key): value for key, value in scores.items()},
+    name="worst ratio to the oracle (tuning seeds)",
+)
+rule_matches_defaults = all(
+    package_defaults[k] == v for k, v in {"final_fit": "trimmed", "offset": "median", **chosen}.items()
+)
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -176,6 +191,7 @@ print(sensitivity.round(3).to_string())
 # Per seed: every method on the same sequence, the six statistics, and their
 # ratio to the oracle's.
 
+
 # %%
 def synthetic_table(seeds, **sequence_options):
     """Rows (seed, method), columns the six statistics, and the fits of the first seed."""
@@ -185,8 +201,9 @@ def synthetic_table(seeds, **sequence_options):
         results = fit_all(sequence, METHODS)
         first = first or (sequence, results)
         for name, result in results.items():
-            rows[(seed, name)] = pd.concat([axis_errors(sequence, result), pd.Series(
-                {("min points used", ""): result.n_rigid.min()})])
+            rows[(seed, name)] = pd.concat(
+                [axis_errors(sequence, result), pd.Series({("min points used", ""): result.n_rigid.min()})]
+            )
     table = pd.DataFrame(rows).T
     table.index.names = ["seed", "method"]
     return table, first
@@ -225,10 +242,15 @@ BANDS_MM = (0, 2, 5, 10, 20)
 band_tables = []
 for seed in TEST_SEEDS:
     sequence = synthetic.make_sequence(np.random.default_rng(seed))
-    band_results = fit_all(sequence, {
-        "wcme": METHODS["wcme"], "sequence": METHODS["sequence"], "oracle": METHODS["oracle"],
-        "sequence_no_smoothing": lambda s: wcme.estimate_sequence(s.reference, s.frames,
-                                                                  smooth_frames=1)})
+    band_results = fit_all(
+        sequence,
+        {
+            "wcme": METHODS["wcme"],
+            "sequence": METHODS["sequence"],
+            "oracle": METHODS["oracle"],
+            "sequence_no_smoothing": lambda s: wcme.estimate_sequence(s.reference, s.frames, smooth_frames=1),
+        },
+    )
     band_tables.append(table1.frame_errors(sequence, band_results))
 by_band = table1.mean_by_amplitude(pd.concat(band_tables, ignore_index=True), edges_mm=BANDS_MM)
 band_ratio = by_band.drop(columns=["frames", "oracle"]).div(by_band["oracle"], axis=0)
@@ -266,32 +288,42 @@ design = robustness.quick_design()
 grid_seeds = [int(s) for s in np.random.default_rng(GRID_SEED).integers(0, 2**32, design.n_seeds)]
 grid_methods = {k: METHODS[k] for k in ("wcme", "sequence", "oracle")}
 # sensitivity (not the defaults): no smoothing, and no smoothing with three passes
-grid_methods["sequence_no_smoothing"] = lambda s: wcme.estimate_sequence(s.reference, s.frames,
-                                                                         smooth_frames=1)
-grid_methods["sequence_3_passes"] = lambda s: wcme.estimate_sequence(s.reference, s.frames,
-                                                                     smooth_frames=1, passes=3)
+grid_methods["sequence_no_smoothing"] = lambda s: wcme.estimate_sequence(
+    s.reference, s.frames, smooth_frames=1
+)
+grid_methods["sequence_3_passes"] = lambda s: wcme.estimate_sequence(
+    s.reference, s.frames, smooth_frames=1, passes=3
+)
 grid_rows = []
 for (direction, offsets), fraction, (replicate, seed) in itertools.product(
-        (("out of plane", None), ("in plane", np.array(IN_PLANE_OFFSETS))), GRID_FRACTIONS,
-        enumerate(grid_seeds)):
+    (("out of plane", None), ("in plane", np.array(IN_PLANE_OFFSETS))), GRID_FRACTIONS, enumerate(grid_seeds)
+):
     design_here = robustness.quick_design(sequence_options={"handle_offsets": offsets})
-    sequence = robustness.make_study_sequence(seed, design_here, flexible_fraction=fraction,
-                                              noise=0.001, max_deformation=0.02)
-    stats = {name: axis_errors(sequence, result)
-             for name, result in fit_all(sequence, grid_methods).items()}
+    sequence = robustness.make_study_sequence(
+        seed, design_here, flexible_fraction=fraction, noise=0.001, max_deformation=0.02
+    )
+    stats = {name: axis_errors(sequence, result) for name, result in fit_all(sequence, grid_methods).items()}
     for name in ("wcme", "sequence", "sequence_no_smoothing", "sequence_3_passes"):
-        grid_rows.append({"offsets": direction, "flexible fraction": fraction,
-                          "replicate": replicate, "method": name,
-                          "worst ratio": float((stats[name] / stats["oracle"]).max()),
-                          "mean rot x ratio": float(stats[name]["mean", "rot x [deg]"]
-                                                    / stats["oracle"]["mean", "rot x [deg]"])})
+        grid_rows.append(
+            {
+                "offsets": direction,
+                "flexible fraction": fraction,
+                "replicate": replicate,
+                "method": name,
+                "worst ratio": float((stats[name] / stats["oracle"]).max()),
+                "mean rot x ratio": float(
+                    stats[name]["mean", "rot x [deg]"] / stats["oracle"]["mean", "rot x [deg]"]
+                ),
+            }
+        )
 grid = pd.DataFrame(grid_rows)
 workbook.save_table(grid, "beyond_sequence_grid", index=False, float_format="%.4g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
-grid_table = grid.pivot_table(index=["offsets", "flexible fraction"], columns="method",
-                              values="worst ratio", aggfunc=["median", "max"])
+grid_table = grid.pivot_table(
+    index=["offsets", "flexible fraction"], columns="method", values="worst ratio", aggfunc=["median", "max"]
+)
 grid_table.round(2)
 
 # %% [markdown]
@@ -302,25 +334,34 @@ grid_table.round(2)
 # WCME and a fit on the forehead points.
 
 # %%
-face = talking_face.make_sequence(np.random.default_rng(TALKING_FACE_SEED),
-                                  **talking_face.WORKBOOK_SEQUENCE)
-face_results = fit_all(face, {
-    "wcme": METHODS["wcme"], "sequence": METHODS["sequence"], "prior_90": with_prior,
-    "sequence_least_squares": lambda s: wcme.estimate_sequence(s.reference, s.frames,
-                                                               final_fit="least_squares"),
-    "forehead": lambda s: baselines.fit_points(s.reference, s.frames, s.face.mask("forehead")),
-})
-face_errors = pd.DataFrame({name: face.rotation_error_deg(result)
-                            for name, result in face_results.items()}, index=face.time)
+face = talking_face.make_sequence(np.random.default_rng(TALKING_FACE_SEED), **talking_face.WORKBOOK_SEQUENCE)
+face_results = fit_all(
+    face,
+    {
+        "wcme": METHODS["wcme"],
+        "sequence": METHODS["sequence"],
+        "prior_90": with_prior,
+        "sequence_least_squares": lambda s: wcme.estimate_sequence(
+            s.reference, s.frames, final_fit="least_squares"
+        ),
+        "forehead": lambda s: baselines.fit_points(s.reference, s.frames, s.face.mask("forehead")),
+    },
+)
+face_errors = pd.DataFrame(
+    {name: face.rotation_error_deg(result) for name, result in face_results.items()}, index=face.time
+)
 face_floor = resolve_count(0.1, np.array([face.frames.shape[1]]), "min_rigid")[0]
 synthetic_floor = resolve_count(0.1, np.array([example_sequence.frames.shape[1]]), "min_rigid")[0]
 
 # %%
 # NBVAL_CHECK_OUTPUT
-face_table = pd.DataFrame({
-    "mean rotation error [deg]": face_errors.mean(),
-    "max rotation error [deg]": face_errors.max(),
-    "min points used": {n: int(r.n_rigid.min()) for n, r in face_results.items()}})
+face_table = pd.DataFrame(
+    {
+        "mean rotation error [deg]": face_errors.mean(),
+        "max rotation error [deg]": face_errors.max(),
+        "min points used": {n: int(r.n_rigid.min()) for n, r in face_results.items()},
+    }
+)
 print(face_table.round(4).to_string())
 print("floor:", face_floor)
 
@@ -332,50 +373,81 @@ print("floor:", face_floor)
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(12, 4))
-errors = {name: example_sequence.pose_errors(example_results[name])["rot x [deg]"]
-          for name in ("wcme", "sequence", "oracle")}
+errors = {
+    name: example_sequence.pose_errors(example_results[name])["rot x [deg]"]
+    for name in ("wcme", "sequence", "oracle")
+}
 for name, series in errors.items():
-    axes[0].plot(series.index, series, lw=0.9, label=LABELS[name],
-                 color=plotting.COLORS.get(name, "tab:purple"))
-twin = plotting.deformation_axis(axes[0], np.arange(example_sequence.n_frames),
-                                 1000 * example_sequence.amplitude, ylabel="handle offset [mm]")
+    axes[0].plot(
+        series.index, series, lw=0.9, label=LABELS[name], color=plotting.COLORS.get(name, "tab:purple")
+    )
+twin = plotting.deformation_axis(
+    axes[0],
+    np.arange(example_sequence.n_frames),
+    1000 * example_sequence.amplitude,
+    ylabel="handle offset [mm]",
+)
 axes[0].set_zorder(twin.get_zorder() + 1)
 axes[0].patch.set_visible(False)
-plotting.decorate(axes[0], title="Synthetic test (out-of-plane offsets): rot x error",
-                  xlabel="frame", ylabel="absolute error [deg]")
-for (direction, name), style in zip(itertools.product(("out of plane", "in plane"),
-                                                      ("wcme", "sequence", "sequence_3_passes")),
-                                    ("-o", "-s", "-^", "--o", "--s", "--^")):
+plotting.decorate(
+    axes[0],
+    title="Synthetic test (out-of-plane offsets): rot x error",
+    xlabel="frame",
+    ylabel="absolute error [deg]",
+)
+for (direction, name), style in zip(
+    itertools.product(("out of plane", "in plane"), ("wcme", "sequence", "sequence_3_passes")),
+    ("-o", "-s", "-^", "--o", "--s", "--^"),
+):
     part = grid[(grid.offsets == direction) & (grid.method == name)].groupby("flexible fraction")
-    median, low, high = (part["worst ratio"].median(), part["worst ratio"].min(),
-                         part["worst ratio"].max())
-    axes[1].errorbar(100 * median.index, median, yerr=[median - low, high - median], fmt=style,
-                     capsize=3, ms=4, label=f"{LABELS[name]}, {direction}",
-                     color={"wcme": plotting.COLORS["wcme"], "sequence": "tab:purple"}.get(
-                         name, "tab:olive"))
+    median, low, high = (part["worst ratio"].median(), part["worst ratio"].min(), part["worst ratio"].max())
+    axes[1].errorbar(
+        100 * median.index,
+        median,
+        yerr=[median - low, high - median],
+        fmt=style,
+        capsize=3,
+        ms=4,
+        label=f"{LABELS[name]}, {direction}",
+        color={"wcme": plotting.COLORS["wcme"], "sequence": "tab:purple"}.get(name, "tab:olive"),
+    )
 axes[1].axhline(GOAL_RATIO, color="black", ls=":", lw=0.8, label="goal (1.1x)")
-plotting.decorate(axes[1], title="Robustness grid: worst ratio to the oracle",
-                  xlabel="flexible vertices [%]", ylabel="worst of the 6 ratios", yscale="log")
+plotting.decorate(
+    axes[1],
+    title="Robustness grid: worst ratio to the oracle",
+    xlabel="flexible vertices [%]",
+    ylabel="worst of the 6 ratios",
+    yscale="log",
+)
 fig.tight_layout()
-plotting.savefig("beyond_sequence", fig);
-
+plotting.savefig("beyond_sequence", fig)
 # %%
 fig, ax = plt.subplots(figsize=(10, 3.6))
 for name in ("wcme", "forehead", "sequence"):
-    ax.plot(face_errors.index, face_errors[name], lw=0.8, label=LABELS[name],
-            color={"wcme": plotting.COLORS["wcme"], "forehead": plotting.COLORS["predefined"],
-                   "sequence": "tab:purple"}[name])
+    ax.plot(
+        face_errors.index,
+        face_errors[name],
+        lw=0.8,
+        label=LABELS[name],
+        color={
+            "wcme": plotting.COLORS["wcme"],
+            "forehead": plotting.COLORS["predefined"],
+            "sequence": "tab:purple",
+        }[name],
+    )
 plotting.mark_onsets(ax, face.time[face.word_onsets], face.words)
-plotting.decorate(ax, title="Talking face: head rotation error against the truth",
-                  xlabel="time [s]", ylabel="angle [deg]")
+plotting.decorate(
+    ax, title="Talking face: head rotation error against the truth", xlabel="time [s]", ylabel="angle [deg]"
+)
 fig.tight_layout()
-plotting.savefig("beyond_sequence_talking_face", fig);
+plotting.savefig("beyond_sequence_talking_face", fig)
 
 # %% [markdown]
 # ## Headline numbers
 # Worst ratios are over the six statistics (mean and max of rot x, y, z);
 # per seed for the synthetic tests (for the stability of each verdict over
 # seeds), and over seeds and fractions for the grid.
+
 
 # %%
 def worst_by_seed(ratio, method):
@@ -402,8 +474,7 @@ headline = {
     "band_ratio_sequence_2_5mm": float(band_ratio.loc["2-5 mm", "sequence"]),
     "band_ratio_sequence_5_10mm": float(band_ratio.loc["5-10 mm", "sequence"]),
     "band_ratio_sequence_no_smoothing_2_5mm": float(band_ratio.loc["2-5 mm", "sequence_no_smoothing"]),
-    "band_ratio_sequence_no_smoothing_5_10mm": float(band_ratio.loc["5-10 mm",
-                                                                    "sequence_no_smoothing"]),
+    "band_ratio_sequence_no_smoothing_5_10mm": float(band_ratio.loc["5-10 mm", "sequence_no_smoothing"]),
     "band_ratio_sequence_rest": float(band_ratio.loc["rest", "sequence"]),
     "band_ratio_sequence_high": float(band_ratio.loc["10-20 mm", "sequence"]),
     "in_plane_worst_ratio_sequence": float(worst_in.loc["sequence"].max()),
@@ -418,14 +489,20 @@ headline = {
     "grid_worst_ratio_no_smoothing_in_plane": float(grid_worst["in plane", "sequence_no_smoothing"]),
     "grid_worst_ratio_3_passes_in_plane": float(grid_worst["in plane", "sequence_3_passes"]),
     "grid_worst_ratio_sequence_by_fraction_out_of_plane": {
-        f"{f:g}": float(grid[(grid.method == "sequence") & (grid.offsets == "out of plane")
-                             & (grid["flexible fraction"] == f)]["worst ratio"].max())
-        for f in GRID_FRACTIONS},
+        f"{f:g}": float(
+            grid[
+                (grid.method == "sequence")
+                & (grid.offsets == "out of plane")
+                & (grid["flexible fraction"] == f)
+            ]["worst ratio"].max()
+        )
+        for f in GRID_FRACTIONS
+    },
     "grid_median_worst_ratio_sequence": float(grid[grid.method == "sequence"]["worst ratio"].median()),
-    "grid_share_within_goal_sequence": float((grid[grid.method == "sequence"]["worst ratio"]
-                                              <= GOAL_RATIO).mean()),
-    "grid_share_within_goal_wcme": float((grid[grid.method == "wcme"]["worst ratio"]
-                                          <= GOAL_RATIO).mean()),
+    "grid_share_within_goal_sequence": float(
+        (grid[grid.method == "sequence"]["worst ratio"] <= GOAL_RATIO).mean()
+    ),
+    "grid_share_within_goal_wcme": float((grid[grid.method == "wcme"]["worst ratio"] <= GOAL_RATIO).mean()),
     "talking_face_error_sequence_deg": float(face_errors["sequence"].mean()),
     "talking_face_error_wcme_deg": float(face_errors["wcme"].mean()),
     "talking_face_error_forehead_deg": float(face_errors["forehead"].mean()),
@@ -433,11 +510,16 @@ headline = {
     "talking_face_error_sequence_least_squares_deg": float(face_errors["sequence_least_squares"].mean()),
     "talking_face_max_error_sequence_deg": float(face_errors["sequence"].max()),
     "talking_face_max_error_wcme_deg": float(face_errors["wcme"].max()),
-    "min_points_over_floor_synthetic": float(min(
-        (out_of_plane.xs("sequence", level="method")[("min points used", "")] / synthetic_floor).min(),
-        (in_plane.xs("sequence", level="method")[("min points used", "")] / synthetic_floor).min())),
+    "min_points_over_floor_synthetic": float(
+        min(
+            (out_of_plane.xs("sequence", level="method")[("min points used", "")] / synthetic_floor).min(),
+            (in_plane.xs("sequence", level="method")[("min points used", "")] / synthetic_floor).min(),
+        )
+    ),
     "min_points_over_floor_talking_face": float(face_results["sequence"].n_rigid.min() / face_floor),
 }
+
+
 def rounded(value):
     """Floats to 4 significant digits, in dicts too (what is printed is checked by nbval)."""
     if isinstance(value, dict):
@@ -456,7 +538,9 @@ print(relative(saved))
 # ## What we found
 
 # %%
-measurements.findings("beyond_sequence", """
+measurements.findings(
+    "beyond_sequence",
+    """
 * **Options, chosen by the rule on the tuning seeds**: {chosen_options} (worst ratio to the
   oracle {tuning_worst_ratio_chosen:.3g} there; the package defaults follow the rule:
   {rule_matches_defaults}).
@@ -498,7 +582,8 @@ measurements.findings("beyond_sequence", """
 * **No collapse**: the fewest points used are {min_points_over_floor_synthetic:.2g}x the floor on the
   synthetic tests and {min_points_over_floor_talking_face:.2g}x on the talking face (never below 1:
   the chosen set is a WCME rigid set, which keeps its floor).
-""")
+""",
+)
 
 # %%
 workbook.print_versions()

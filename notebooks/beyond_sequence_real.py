@@ -50,7 +50,7 @@ import pandas as pd
 import wcme
 from wcme import baselines, datasets, headpose, measurements, plotting, workbook
 from wcme.motion import resolve_count
-from wcme.paths import figure_path, relative
+from wcme.paths import relative
 
 RANDOM_SEED = 14
 rng = np.random.default_rng(RANDOM_SEED)  # nothing here is random; kept for the skeleton
@@ -79,6 +79,7 @@ captures = {clip: datasets.load_clip(clip) for clip in CLIPS}
 # method with its defaults and with other smoothing windows, the skull
 # markers, all markers.
 
+
 # %%
 def fit_clip(capture):
     reference = capture.points[REFERENCE_FRAME]
@@ -89,21 +90,38 @@ def fit_clip(capture):
     }
     for window in SMOOTH_FRAMES:
         results[f"sequence_w{window}"] = wcme.estimate_sequence(
-            reference, capture.points, max_iterations=MAX_ITERATIONS, smooth_frames=window)
+            reference, capture.points, max_iterations=MAX_ITERATIONS, smooth_frames=window
+        )
     return results
 
 
 results = {clip: fit_clip(c) for clip, c in captures.items()}
-summary = pd.concat({
-    clip: headpose.compare_methods(results[clip], captures[clip].frame_rate, against="predefined",
-                                   cutoff_hz=JITTER_CUTOFF_HZ, collapse_degrees=COLLAPSE_DEGREES)
-    for clip in CLIPS}, names=["clip", "method"])
+summary = pd.concat(
+    {
+        clip: headpose.compare_methods(
+            results[clip],
+            captures[clip].frame_rate,
+            against="predefined",
+            cutoff_hz=JITTER_CUTOFF_HZ,
+            collapse_degrees=COLLAPSE_DEGREES,
+        )
+        for clip in CLIPS
+    },
+    names=["clip", "method"],
+)
 workbook.save_table(summary, "beyond_sequence_real", float_format="%.6g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
-columns = ["median angle [deg]", "p95 angle [deg]", "max angle [deg]", "collapsed frames",
-           "min markers used", "median markers used", "jitter [deg]"]
+columns = [
+    "median angle [deg]",
+    "p95 angle [deg]",
+    "max angle [deg]",
+    "collapsed frames",
+    "min markers used",
+    "median markers used",
+    "jitter [deg]",
+]
 summary[columns].round(3)
 
 # %% [markdown]
@@ -113,20 +131,24 @@ summary[columns].round(3)
 
 # %%
 shown = ["wcme", *[f"sequence_w{w}" for w in SMOOTH_FRAMES], "predefined", "all_points"]
-labels = {"wcme": "per-frame WCME", "predefined": "skull markers", "all_points": "all markers",
-          **{f"sequence_w{w}": f"sequence, smooth {w}" for w in SMOOTH_FRAMES}}
+labels = {
+    "wcme": "per-frame WCME",
+    "predefined": "skull markers",
+    "all_points": "all markers",
+    **{f"sequence_w{w}": f"sequence, smooth {w}" for w in SMOOTH_FRAMES},
+}
 fig, axes = plt.subplots(2, 1, figsize=(10, 7))
 for ax, column, scale, title in (
-        (axes[0], "jitter [deg]", "log", f"Jitter of the head pose above {JITTER_CUTOFF_HZ:g} Hz"),
-        (axes[1], "median angle [deg]", "linear", "Median angle to the skull-marker fit")):
+    (axes[0], "jitter [deg]", "log", f"Jitter of the head pose above {JITTER_CUTOFF_HZ:g} Hz"),
+    (axes[1], "median angle [deg]", "linear", "Median angle to the skull-marker fit"),
+):
     table = summary[column].unstack("method")[shown].loc[list(CLIPS)].rename(columns=labels)
     table.plot.bar(ax=ax, rot=0, logy=scale == "log", legend=ax is axes[0])
     plotting.decorate(ax, title=title, xlabel="clip", ylabel=column, legend=False)
 axes[0].legend(ncols=3, fontsize=8)
 fig.text(0.01, 0.0, "Data: AnimFace, Miguel Ramos Carretero, CC BY-SA 4.0", fontsize=8)
 fig.tight_layout()
-plotting.savefig("beyond_sequence_real", fig);
-
+plotting.savefig("beyond_sequence_real", fig)
 # %% [markdown]
 # ## Headline numbers
 # The sequence method with its default window; the other windows are the
@@ -140,32 +162,40 @@ headline = {}
 for clip in CLIPS:
     rows = summary.loc[clip]
     floor = resolve_count(0.1, np.array([captures[clip].n_markers]), "min_rigid")[0]
-    headline.update({
-        f"{clip}_jitter_sequence_deg": rows.loc[DEFAULT, "jitter [deg]"],
-        f"{clip}_jitter_wcme_deg": rows.loc["wcme", "jitter [deg]"],
-        f"{clip}_jitter_skull_deg": rows.loc["predefined", "jitter [deg]"],
-        f"{clip}_median_angle_sequence_deg": rows.loc[DEFAULT, "median angle [deg]"],
-        f"{clip}_median_angle_wcme_deg": rows.loc["wcme", "median angle [deg]"],
-        f"{clip}_median_markers_sequence": rows.loc[DEFAULT, "median markers used"],
-        f"{clip}_median_markers_wcme": rows.loc["wcme", "median markers used"],
-        f"{clip}_collapsed_frames_sequence": int(rows.loc[DEFAULT, "collapsed frames"]),
-        f"{clip}_min_markers_over_floor_sequence": float(rows.loc[DEFAULT, "min markers used"] / floor),
-        f"{clip}_jitter_below_wcme": bool(rows.loc[DEFAULT, "jitter [deg]"]
-                                          < rows.loc["wcme", "jitter [deg]"]),
-        f"{clip}_jitter_below_skull": bool(rows.loc[DEFAULT, "jitter [deg]"]
-                                           < rows.loc["predefined", "jitter [deg]"]),
-        f"{clip}_agreement_no_worse": bool(rows.loc[DEFAULT, "median angle [deg]"]
-                                           <= rows.loc["wcme", "median angle [deg]"]),
-        f"{clip}_jitter_sequence_widest_deg": rows.loc[f"sequence_w{SMOOTH_FRAMES[-1]}",
-                                                       "jitter [deg]"],
-        f"{clip}_jitter_sequence_by_window_deg": {str(w): rows.loc[f"sequence_w{w}", "jitter [deg]"]
-                                                  for w in SMOOTH_FRAMES},
-        f"{clip}_median_angle_sequence_by_window_deg": {
-            str(w): rows.loc[f"sequence_w{w}", "median angle [deg]"] for w in SMOOTH_FRAMES},
-    })
+    headline.update(
+        {
+            f"{clip}_jitter_sequence_deg": rows.loc[DEFAULT, "jitter [deg]"],
+            f"{clip}_jitter_wcme_deg": rows.loc["wcme", "jitter [deg]"],
+            f"{clip}_jitter_skull_deg": rows.loc["predefined", "jitter [deg]"],
+            f"{clip}_median_angle_sequence_deg": rows.loc[DEFAULT, "median angle [deg]"],
+            f"{clip}_median_angle_wcme_deg": rows.loc["wcme", "median angle [deg]"],
+            f"{clip}_median_markers_sequence": rows.loc[DEFAULT, "median markers used"],
+            f"{clip}_median_markers_wcme": rows.loc["wcme", "median markers used"],
+            f"{clip}_collapsed_frames_sequence": int(rows.loc[DEFAULT, "collapsed frames"]),
+            f"{clip}_min_markers_over_floor_sequence": float(rows.loc[DEFAULT, "min markers used"] / floor),
+            f"{clip}_jitter_below_wcme": bool(
+                rows.loc[DEFAULT, "jitter [deg]"] < rows.loc["wcme", "jitter [deg]"]
+            ),
+            f"{clip}_jitter_below_skull": bool(
+                rows.loc[DEFAULT, "jitter [deg]"] < rows.loc["predefined", "jitter [deg]"]
+            ),
+            f"{clip}_agreement_no_worse": bool(
+                rows.loc[DEFAULT, "median angle [deg]"] <= rows.loc["wcme", "median angle [deg]"]
+            ),
+            f"{clip}_jitter_sequence_widest_deg": rows.loc[f"sequence_w{SMOOTH_FRAMES[-1]}", "jitter [deg]"],
+            f"{clip}_jitter_sequence_by_window_deg": {
+                str(w): rows.loc[f"sequence_w{w}", "jitter [deg]"] for w in SMOOTH_FRAMES
+            },
+            f"{clip}_median_angle_sequence_by_window_deg": {
+                str(w): rows.loc[f"sequence_w{w}", "median angle [deg]"] for w in SMOOTH_FRAMES
+            },
+        }
+    )
 headline["jitter_cutoff_hz"] = JITTER_CUTOFF_HZ
 headline["default_smooth_frames"] = int(DEFAULT_WINDOW)
 headline["widest_smooth_frames"] = int(SMOOTH_FRAMES[-1])
+
+
 def rounded(value):
     """Floats to 4 significant digits, in dicts too (what is printed is checked by nbval)."""
     if isinstance(value, dict):
@@ -184,7 +214,9 @@ print(relative(saved))
 # ## What we found
 
 # %%
-measurements.findings("beyond_sequence_real", """
+measurements.findings(
+    "beyond_sequence_real",
+    """
 * **Jitter above {jitter_cutoff_hz:g} Hz** (RMS, degrees), sequence method / per-frame WCME / skull
   markers: jaw {jaw_jitter_sequence_deg:.3g} / {jaw_jitter_wcme_deg:.3g} / {jaw_jitter_skull_deg:.3g},
   cheeks {cheeks_jitter_sequence_deg:.3g} / {cheeks_jitter_wcme_deg:.3g} / {cheeks_jitter_skull_deg:.3g},
@@ -212,7 +244,8 @@ measurements.findings("beyond_sequence_real", """
   {eyebrows_collapsed_frames_sequence} frames more than 10° from the skull fit; the fewest markers used
   are {jaw_min_markers_over_floor_sequence:.2g}x, {cheeks_min_markers_over_floor_sequence:.2g}x and
   {eyebrows_min_markers_over_floor_sequence:.2g}x the floor.
-""")
+""",
+)
 
 # %%
 workbook.print_versions()

@@ -40,9 +40,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-import wcme
 from wcme import claims, measurements, plotting, workbook
-from wcme.paths import figure_path, relative
 
 RANDOM_SEED = 0  # nothing here is random; kept for the common skeleton
 rng = np.random.default_rng(RANDOM_SEED)
@@ -90,8 +88,10 @@ not_rerun = {notebook: reason for notebook, reason in not_rerun.items() if reaso
 for notebook, reason in not_rerun.items():
     count = int((table["notebook"] == notebook).sum())
     print(f"{notebook} ({count} claims): not re-run here, its recorded numbers are shown; {reason}")
-print(f"{'every other' if not_rerun else 'every'} row's notebook can run here "
-      "(python3 tasks.py figures re-runs it)")
+print(
+    f"{'every other' if not_rerun else 'every'} row's notebook can run here "
+    "(python3 tasks.py figures re-runs it)"
+)
 
 # %% [markdown]
 # The rules, numbered as in `figures/claims.md`:
@@ -114,10 +114,20 @@ numeric = claims.numeric_comparisons(recorded)
 ratio = numeric["measured"] / numeric["paper"]
 fig, ax = plt.subplots(figsize=(8, 0.3 * len(numeric) + 1.5))
 position = np.arange(len(numeric))
-ax.axvspan(1 / claims.PAPER_NUMBER.partly, claims.PAPER_NUMBER.partly, color="tab:orange", alpha=0.1,
-           label=f"partly: within ×{claims.PAPER_NUMBER.partly:.2f}")
-ax.axvspan(1 / claims.PAPER_NUMBER.holds, claims.PAPER_NUMBER.holds, color="tab:green", alpha=0.15,
-           label=f"holds: within ×{claims.PAPER_NUMBER.holds:g}")
+ax.axvspan(
+    1 / claims.PAPER_NUMBER.partly,
+    claims.PAPER_NUMBER.partly,
+    color="tab:orange",
+    alpha=0.1,
+    label=f"partly: within ×{claims.PAPER_NUMBER.partly:.2f}",
+)
+ax.axvspan(
+    1 / claims.PAPER_NUMBER.holds,
+    claims.PAPER_NUMBER.holds,
+    color="tab:green",
+    alpha=0.15,
+    label=f"holds: within ×{claims.PAPER_NUMBER.holds:g}",
+)
 ax.axvline(1, color="k", lw=0.8)
 for verdict, color in VERDICT_COLORS.items():
     chosen = (numeric["verdict"] == verdict).to_numpy()
@@ -130,17 +140,22 @@ ax.set_xlim(low / 1.3, high * 1.3)
 ticks = [t for t in (0.01, 0.03, 0.1, 0.3, 1, 3, 10, 30, 100) if low / 1.3 <= t <= high * 1.3]
 ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
 ax.xaxis.set_minor_formatter(plt.NullFormatter())
-plotting.decorate(ax, title="Claims with a number in the paper: measured / paper's value",
-                  xlabel="measured / paper's value (log scale)")
+plotting.decorate(
+    ax,
+    title="Claims with a number in the paper: measured / paper's value",
+    xlabel="measured / paper's value (log scale)",
+)
 ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
-plotting.savefig("claims_ledger");
-
+plotting.savefig("claims_ledger")
 # %%
 # NBVAL_CHECK_OUTPUT
 counts = claims.verdict_counts(table)
 print(f"{len(table)} claims:", ", ".join(f"{n} {verdict}" for verdict, n in counts.items()))
-print(pd.crosstab(table["source"], table["verdict"]).reindex(columns=list(claims.VERDICTS), fill_value=0)
-      .to_string())
+print(
+    pd.crosstab(table["source"], table["verdict"])
+    .reindex(columns=list(claims.VERDICTS), fill_value=0)
+    .to_string()
+)
 
 # %% [markdown]
 # The claims that do not fully hold, with what was measured:
@@ -164,34 +179,44 @@ consistent_rows = by_label[by_label.index.str.startswith("Table 1 (paper-consist
 floor_rows = by_label[by_label.index.str.endswith("against the face-sized noise floor")]
 generated = table[table["stable_over_seeds"] != claims.REAL_DATA]
 table1_values = recorded["table1_synthetic_errors"]
-fig2 = by_label.loc[["Fig. 2: cos² lowest (iteration axis, paired)",
-                     "Fig. 2: cos² lowest (offset axis, paired)"], "verdict"]
+fig2 = by_label.loc[
+    ["Fig. 2: cos² lowest (iteration axis, paired)", "Fig. 2: cos² lowest (offset axis, paired)"], "verdict"
+]
 measurements.record(
     "claims_ledger",
-    n_claims=len(table), **{f"n_{verdict}": int(n) for verdict, n in counts.items()},
-    **{f"default_table1_{verdict}": int((default_rows.verdict == verdict).sum()) for verdict in claims.VERDICTS},
-    **{f"consistent_table1_{verdict}": int((consistent_rows.verdict == verdict).sum())
-       for verdict in claims.VERDICTS},
+    n_claims=len(table),
+    **{f"n_{verdict}": int(n) for verdict, n in counts.items()},
+    **{
+        f"default_table1_{verdict}": int((default_rows.verdict == verdict).sum())
+        for verdict in claims.VERDICTS
+    },
+    **{
+        f"consistent_table1_{verdict}": int((consistent_rows.verdict == verdict).sum())
+        for verdict in claims.VERDICTS
+    },
     n_table1_rows=len(default_rows),
     paper_consistent_reading=table1_values["paper_consistent_reading"],
     default_reading=table1_values["default_reading"],
-    n_below_noise_floor=int((floor_rows.verdict == "differs").sum()), n_floor_claims=len(floor_rows),
+    n_below_noise_floor=int((floor_rows.verdict == "differs").sum()),
+    n_floor_claims=len(floor_rows),
     n_generated=len(generated),
     n_stable=int((generated.stable_over_seeds == "yes").sum()),
     n_unstable=int((generated.stable_over_seeds == "no").sum()),
     n_one_seed=int(generated.stable_over_seeds.str.startswith("n/a").sum()),
     unstable_claims="; ".join(generated.loc[generated.stable_over_seeds == "no", "label"]) or "none",
-    fig2_iteration_verdict=fig2.iloc[0], fig2_offset_verdict=fig2.iloc[1],
+    fig2_iteration_verdict=fig2.iloc[0],
+    fig2_offset_verdict=fig2.iloc[1],
     oracle_ratio_verdict=by_label.loc["Synthetic: WCME / oracle rotation error", "verdict"],
     oracle_ratio_range=by_label.loc["Synthetic: WCME / oracle rotation error", "verdict_range"],
     n_real=int((table.stable_over_seeds == claims.REAL_DATA).sum()),
-);
-
+)
 # %% [markdown]
 # ## What we found
 
 # %%
-measurements.findings("claims_ledger", """
+measurements.findings(
+    "claims_ledger",
+    """
 * **{n_claims} claims: {n_holds} hold, {n_partly} partly, {n_differs} differ.**
 * **Table 1 under the default reading** ({default_reading}): of its {n_table1_rows} entries
   {default_table1_holds} hold, {default_table1_partly} partly, {default_table1_differs} differ. Under
@@ -208,7 +233,8 @@ measurements.findings("claims_ledger", """
   verdict for every seed measured, {n_unstable} do not ({unstable_claims}), and {n_one_seed} were
   measured on one seed only. The {n_real} claims on the real capture have one recording each.
 * Every number is in `figures/claims.csv` and `figures/claims.md`, with the rule behind each verdict.
-""")
+""",
+)
 
 # %%
 workbook.print_versions()

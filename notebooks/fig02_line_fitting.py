@@ -65,8 +65,14 @@ POWER_COLORS = {1: "tab:orange", 2: "tab:green", 4: "tab:blue", 8: "tab:purple"}
 # ## The paper-like setup: vertical residuals, 10 outliers in 50, iterated
 
 # %%
-samples = linefit.make_samples(rng, n_trials=N_TRIALS, n_points=N_POINTS, n_outliers=N_OUTLIERS,
-                               noise=NOISE, outlier_offset=OUTLIER_OFFSET)
+samples = linefit.make_samples(
+    rng,
+    n_trials=N_TRIALS,
+    n_points=N_POINTS,
+    n_outliers=N_OUTLIERS,
+    noise=NOISE,
+    outlier_offset=OUTLIER_OFFSET,
+)
 histories = linefit.run_powers(samples, powers=POWERS, residual="vertical", n_iterations=N_ITERATIONS)
 curves = linefit.compare_powers(histories)
 
@@ -78,8 +84,10 @@ curves = linefit.compare_powers(histories)
 # NBVAL_CHECK_OUTPUT
 for power, history in histories.items():
     converged = np.mean(history.stopped_at < N_ITERATIONS)
-    print(f"cos^{power}: {converged:.0%} converged, median iterations {np.median(history.stopped_at):.0f}, "
-          f"median rigid points at the end {np.median(history.n_rigid[-1]):.0f} of {N_POINTS}")
+    print(
+        f"cos^{power}: {converged:.0%} converged, median iterations {np.median(history.stopped_at):.0f}, "
+        f"median rigid points at the end {np.median(history.n_rigid[-1]):.0f} of {N_POINTS}"
+    )
 
 # %% [markdown]
 # The figure: (a) one trial, (b) the error over the weight loop, (c) how many
@@ -91,7 +99,9 @@ cuts = linefit.scale_rule_cutoffs((1, 2, 3), n_iterations=30)
 share_3d = linefit.rigid_share_3d(rng, n_iterations=30)
 no_outliers = linefit.weight_loop(
     linefit.make_samples(rng, n_trials=N_TRIALS, n_points=N_POINTS, n_outliers=0, noise=NOISE),
-    power=2, n_iterations=30)
+    power=2,
+    n_iterations=30,
+)
 
 # %%
 fig, axes = plt.subplots(2, 2, figsize=(11, 8))
@@ -100,18 +110,34 @@ x, y, outlier = samples.x, samples.y[trial], samples.outlier[trial]
 ax.plot(x[~outlier], y[~outlier], "o", color="0.3", ms=4, label="inliers")
 ax.plot(x[outlier], y[outlier], "x", color="tab:red", ms=6, label="outliers")
 reference_slope, reference_intercept = samples.inlier_fit()
-lines = {"fit on inliers only (reference)": (reference_slope[trial], reference_intercept[trial], "k", "-"),
-         "all points (iteration 0)": (histories[2].slope[0, trial], histories[2].intercept[0, trial],
-                                      "0.6", "--"),
-         "cos², after 1 re-weighting": (histories[2].slope[1, trial], histories[2].intercept[1, trial],
-                                        POWER_COLORS[2], "-"),
-         "cos², end of the loop": (histories[2].slope[-1, trial], histories[2].intercept[-1, trial],
-                                   POWER_COLORS[2], ":")}
+lines = {
+    "fit on inliers only (reference)": (reference_slope[trial], reference_intercept[trial], "k", "-"),
+    "all points (iteration 0)": (histories[2].slope[0, trial], histories[2].intercept[0, trial], "0.6", "--"),
+    "cos², after 1 re-weighting": (
+        histories[2].slope[1, trial],
+        histories[2].intercept[1, trial],
+        POWER_COLORS[2],
+        "-",
+    ),
+    "cos², end of the loop": (
+        histories[2].slope[-1, trial],
+        histories[2].intercept[-1, trial],
+        POWER_COLORS[2],
+        ":",
+    ),
+}
 for label, (a, b, color, style) in lines.items():
     ax.plot(x, a * x + b, color=color, ls=style, lw=1.5, label=label)
 last_rigid = histories[2].rigid[trial]
-ax.plot(x[last_rigid], y[last_rigid], "s", mfc="none", mec=POWER_COLORS[2], ms=9,
-        label="points left rigid at the end")
+ax.plot(
+    x[last_rigid],
+    y[last_rigid],
+    "s",
+    mfc="none",
+    mec=POWER_COLORS[2],
+    ms=9,
+    label="points left rigid at the end",
+)
 plotting.decorate(ax, title="(a) one trial", xlabel="x", ylabel="y")
 ax.legend(fontsize=8)
 
@@ -120,35 +146,61 @@ for power in POWERS:
     curve = curves[curves.power == power]
     ax.plot(curve.iteration, curve["median"], color=POWER_COLORS[power], label=f"cos$^{power}$")
     ax.fill_between(curve.iteration, curve.q25, curve.q75, color=POWER_COLORS[power], alpha=0.15)
-plotting.decorate(ax, title="(b) error against the inlier fit (median, IQR)",
-                       xlabel="iteration of the weight loop", ylabel="Σ distance between the lines",
-                       yscale="log", xscale="symlog", xlim=(0, N_ITERATIONS))
+plotting.decorate(
+    ax,
+    title="(b) error against the inlier fit (median, IQR)",
+    xlabel="iteration of the weight loop",
+    ylabel="Σ distance between the lines",
+    yscale="log",
+    xscale="symlog",
+    xlim=(0, N_ITERATIONS),
+)
 
 ax = axes[1, 0]
 for power in POWERS:
     curve = curves[curves.power == power]
-    ax.plot(curve.iteration, curve.n_rigid / N_POINTS, color=POWER_COLORS[power],
-            label=f"line, {N_OUTLIERS} outliers, cos$^{power}$")
-ax.plot(np.arange(no_outliers.n_rigid.shape[0]), np.median(no_outliers.n_rigid, axis=1) / N_POINTS,
-        color="k", ls="--", label="line, no outliers, cos²")
-ax.plot(share_3d.iteration, share_3d.kept, color="tab:red", lw=2,
-        label="3-D WCME, rigid model (651 vertices)")
+    ax.plot(
+        curve.iteration,
+        curve.n_rigid / N_POINTS,
+        color=POWER_COLORS[power],
+        label=f"line, {N_OUTLIERS} outliers, cos$^{power}$",
+    )
+ax.plot(
+    np.arange(no_outliers.n_rigid.shape[0]),
+    np.median(no_outliers.n_rigid, axis=1) / N_POINTS,
+    color="k",
+    ls="--",
+    label="line, no outliers, cos²",
+)
+ax.plot(
+    share_3d.iteration, share_3d.kept, color="tab:red", lw=2, label="3-D WCME, rigid model (651 vertices)"
+)
 ax.axhline(1 - N_OUTLIERS / N_POINTS, color="0.5", lw=0.8, ls=":")
-plotting.decorate(ax, title="(c) share of points classed rigid (median)",
-                       xlabel="iteration of the weight loop", ylabel="share rigid",
-                       xscale="symlog", xlim=(0, N_ITERATIONS), ylim=(0, 1.05))
+plotting.decorate(
+    ax,
+    title="(c) share of points classed rigid (median)",
+    xlabel="iteration of the weight loop",
+    ylabel="share rigid",
+    xscale="symlog",
+    xlim=(0, N_ITERATIONS),
+    ylim=(0, 1.05),
+)
 ax.legend(fontsize=8)
 
 ax = axes[1, 1]
 for k, style in zip((1, 2, 3), ("-", "--", "-.")):
     part = cuts[cuts.dimensions == k]
     ax.plot(part.iteration, part.cut, color="k", ls=style, label=f"{k}-D residuals")
-plotting.decorate(ax, title="(d) the cut 2·mean on pure noise, no refitting",
-                       xlabel="iteration", ylabel="cut e = 2ē [noise σ]", ylim=(0, 3.5))
+plotting.decorate(
+    ax,
+    title="(d) the cut 2·mean on pure noise, no refitting",
+    xlabel="iteration",
+    ylabel="cut e = 2ē [noise σ]",
+    ylim=(0, 3.5),
+)
 fig.suptitle("Fig. 2: WCME weights on a line fit, 400 trials", y=1.0)
 fig.tight_layout()
-plotting.savefig("fig02_line_fitting");
-
+plotting.savefig("fig02_line_fitting")
 # %% [markdown]
 # The median error at the stages of the loop (units of y, summed over the 50
 # sample positions): the all-points fit, one re-weighting, the lowest point of
@@ -194,13 +246,17 @@ print(linefit.win_shares(histories, iteration=1).round(2).to_string())
 # NBVAL_CHECK_OUTPUT
 for k in (1, 2, 3):
     part = cuts[cuts.dimensions == k].set_index("iteration")
-    print(f"{k}-D: cut after 1, 5, 30 iterations = "
-          + ", ".join(f"{part.cut[i]:.3f}" for i in (1, 5, 30))
-          + f" σ (keeps {part.kept[30]:.1%} of noise points); "
-          f"fixed point {linefit.fixed_point_cut(k):.3f} σ")
+    print(
+        f"{k}-D: cut after 1, 5, 30 iterations = "
+        + ", ".join(f"{part.cut[i]:.3f}" for i in (1, 5, 30))
+        + f" σ (keeps {part.kept[30]:.1%} of noise points); "
+        f"fixed point {linefit.fixed_point_cut(k):.3f} σ"
+    )
 print(f"3-D WCME on the rigid test model: {share_3d.kept.iloc[-1]:.1%} of vertices rigid after 30 iterations")
-print(f"line without outliers: median {np.median(no_outliers.n_rigid[-1]):.0f} of {N_POINTS} points rigid "
-      "after 30 iterations")
+print(
+    f"line without outliers: median {np.median(no_outliers.n_rigid[-1]):.0f} of {N_POINTS} points rigid "
+    "after 30 iterations"
+)
 
 # %% [markdown]
 # ## Does the paper's ordering hold? Other setups
@@ -211,9 +267,15 @@ print(f"line without outliers: median {np.median(no_outliers.n_rigid[-1]):.0f} o
 # and cos⁸.
 
 # %%
-setup_curves = linefit.compare_setups(rng, outlier_counts=(5, 10, 20), n_iterations=N_ITERATIONS,
-                                      n_trials=N_TRIALS, n_points=N_POINTS, noise=NOISE,
-                                      outlier_offset=OUTLIER_OFFSET)
+setup_curves = linefit.compare_setups(
+    rng,
+    outlier_counts=(5, 10, 20),
+    n_iterations=N_ITERATIONS,
+    n_trials=N_TRIALS,
+    n_points=N_POINTS,
+    noise=NOISE,
+    outlier_offset=OUTLIER_OFFSET,
+)
 setups = linefit.ordering_table(setup_curves)
 workbook.save_table(setups, "fig02_line_fitting_setups", float_format="%.5g")
 
@@ -225,18 +287,26 @@ print(setups.round(3).to_string())
 fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), sharey=True)
 for ax, (n_outliers, group) in zip(axes, setup_curves.groupby("n_outliers")):
     for (residual, power), curve in group.groupby(["residual", "power"]):
-        ax.plot(curve.iteration, curve["median"], color=POWER_COLORS[power],
-                ls="-" if residual == "vertical" else "--",
-                label=f"cos$^{power}$, {residual}" if ax is axes[0] else None)
-    plotting.decorate(ax, title=f"{n_outliers} outliers of {N_POINTS}",
-                      xlabel="iteration of the weight loop", yscale="log", xscale="symlog",
-                      xlim=(0, N_ITERATIONS))
+        ax.plot(
+            curve.iteration,
+            curve["median"],
+            color=POWER_COLORS[power],
+            ls="-" if residual == "vertical" else "--",
+            label=f"cos$^{power}$, {residual}" if ax is axes[0] else None,
+        )
+    plotting.decorate(
+        ax,
+        title=f"{n_outliers} outliers of {N_POINTS}",
+        xlabel="iteration of the weight loop",
+        yscale="log",
+        xscale="symlog",
+        xlim=(0, N_ITERATIONS),
+    )
 axes[0].set_ylabel("median Σ distance between the lines")
 axes[0].legend(fontsize=7, ncol=2)
 fig.suptitle("Fig. 2 under other setups (solid: vertical residuals, dashed: perpendicular)")
 fig.tight_layout()
-plotting.savefig("fig02_line_fitting_setups");
-
+plotting.savefig("fig02_line_fitting_setups")
 # %% [markdown]
 # ## The ordering decided on paired trials, ties reported
 #
@@ -254,15 +324,16 @@ N_BLOCKS = 4
 end_errors = {p: histories[p].error[-1] for p in POWERS}
 pairs_end = linefit.paired_comparison(end_errors)
 blocks = np.array_split(np.arange(N_TRIALS), N_BLOCKS)
-end_block_shares = [linefit.worst_win_share({p: e[b] for p, e in end_errors.items()})
-                    for b in blocks]
+end_block_shares = [linefit.worst_win_share({p: e[b] for p, e in end_errors.items()}) for b in blocks]
 
 # %%
 # NBVAL_CHECK_OUTPUT
 print(pairs_end[pairs_end.a == 2].round(3).to_string(index=False))
-print(f"order on untied trials: {linefit.paired_order(end_errors)}; cos^2's worst win share "
-      f"{linefit.worst_win_share(end_errors):.2f}; per block of 100: "
-      + ", ".join(f"{v:.2f}" for v in end_block_shares))
+print(
+    f"order on untied trials: {linefit.paired_order(end_errors)}; cos^2's worst win share "
+    f"{linefit.worst_win_share(end_errors):.2f}; per block of 100: "
+    + ", ".join(f"{v:.2f}" for v in end_block_shares)
+)
 
 # %% [markdown]
 # ## The second reading: the outliers' offset on the x axis
@@ -273,46 +344,75 @@ print(f"order on untied trials: {linefit.paired_order(end_errors)}; cos^2's wors
 
 # %%
 OFFSETS = (3.0, 5.0, 10.0, 20.0, 30.0)
-offset_table = linefit.offset_reading(rng, OFFSETS, n_trials=N_TRIALS, n_points=N_POINTS,
-                                      n_outliers=N_OUTLIERS, noise=NOISE)
+offset_table = linefit.offset_reading(
+    rng, OFFSETS, n_trials=N_TRIALS, n_points=N_POINTS, n_outliers=N_OUTLIERS, noise=NOISE
+)
 offset_summary = offset_table.groupby(["offset_sigma", "power"]).error.median().unstack("power")
-offset_shares = {k: linefit.worst_win_share(linefit.errors_by_power(offset_table, offset_sigma=k))
-                 for k in OFFSETS}
-offset_orders = {k: linefit.paired_order(linefit.errors_by_power(offset_table, offset_sigma=k))
-                 for k in OFFSETS}
-offset_ties = {k: float(linefit.paired_comparison(linefit.errors_by_power(offset_table, offset_sigma=k))
-                        .tied_share.max()) for k in OFFSETS}
+offset_shares = {
+    k: linefit.worst_win_share(linefit.errors_by_power(offset_table, offset_sigma=k)) for k in OFFSETS
+}
+offset_orders = {
+    k: linefit.paired_order(linefit.errors_by_power(offset_table, offset_sigma=k)) for k in OFFSETS
+}
+offset_ties = {
+    k: float(
+        linefit.paired_comparison(linefit.errors_by_power(offset_table, offset_sigma=k)).tied_share.max()
+    )
+    for k in OFFSETS
+}
 pooled = linefit.errors_by_power(offset_table)
-offset_block_shares = [linefit.worst_win_share({
-    p: offset_table[(offset_table.power == p) & offset_table.trial.isin(b)]
-    .sort_values(["offset_sigma", "trial"]).error.to_numpy() for p in POWERS}) for b in blocks]
+offset_block_shares = [
+    linefit.worst_win_share(
+        {
+            p: offset_table[(offset_table.power == p) & offset_table.trial.isin(b)]
+            .sort_values(["offset_sigma", "trial"])
+            .error.to_numpy()
+            for p in POWERS
+        }
+    )
+    for b in blocks
+]
 
 # %%
 # NBVAL_CHECK_OUTPUT
 print("median error after one re-weighting, by offset [sigma] and power:")
 print(offset_summary.round(3).to_string())
 for k in OFFSETS:
-    print(f"offset {k:g} sigma: {offset_orders[k]}; cos^2's worst win share {offset_shares[k]:.2f}; "
-          f"largest tied share {offset_ties[k]:.0%}")
+    print(
+        f"offset {k:g} sigma: {offset_orders[k]}; cos^2's worst win share {offset_shares[k]:.2f}; "
+        f"largest tied share {offset_ties[k]:.0%}"
+    )
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(11, 4))
 ax = axes[0]
 for power in POWERS:
-    ax.plot(offset_summary.index, offset_summary[power], "o-", color=POWER_COLORS[power],
-            label=f"cos$^{power}$")
-plotting.decorate(ax, title="(a) second reading: one re-weighting, fixed offsets",
-                  xlabel="outliers' offset [noise σ]", ylabel="median Σ distance between the lines",
-                  yscale="log")
+    ax.plot(
+        offset_summary.index, offset_summary[power], "o-", color=POWER_COLORS[power], label=f"cos$^{power}$"
+    )
+plotting.decorate(
+    ax,
+    title="(a) second reading: one re-weighting, fixed offsets",
+    xlabel="outliers' offset [noise σ]",
+    ylabel="median Σ distance between the lines",
+    yscale="log",
+)
 ax = axes[1]
-ax.bar(["loop end\n(iteration axis)", *[f"{k:g} σ" for k in OFFSETS]],
-       [linefit.worst_win_share(end_errors), *offset_shares.values()], color="tab:green")
+ax.bar(
+    ["loop end\n(iteration axis)", *[f"{k:g} σ" for k in OFFSETS]],
+    [linefit.worst_win_share(end_errors), *offset_shares.values()],
+    color="tab:green",
+)
 ax.axhline(0.5, color="k", ls="--", lw=1)
-plotting.decorate(ax, title="(b) cos²'s lowest win share against any power (untied trials)",
-                  ylabel="win share", ylim=(0, 1), legend=False)
+plotting.decorate(
+    ax,
+    title="(b) cos²'s lowest win share against any power (untied trials)",
+    ylabel="win share",
+    ylim=(0, 1),
+    legend=False,
+)
 fig.tight_layout()
-plotting.savefig("fig02_line_fitting_readings");
-
+plotting.savefig("fig02_line_fitting_readings")
 # %% [markdown]
 # The headline numbers for the claims ledger (paper-like setup: vertical
 # residuals, 10 outliers of 50, the loop run to its end).
@@ -343,16 +443,22 @@ measurements.record(
     offset_worst_win_share_by_offset={f"{k:g}": v for k, v in offset_shares.items()},
     offset_paired_order=linefit.paired_order(pooled),
     offset_orders={f"{k:g}": v for k, v in offset_orders.items()},
-    offset_min_sigma=min(OFFSETS), offset_max_sigma=max(OFFSETS),
-    n_trials=N_TRIALS, n_blocks=N_BLOCKS, trials_per_block=N_TRIALS // N_BLOCKS, n_outliers=N_OUTLIERS, n_points=N_POINTS,
+    offset_min_sigma=min(OFFSETS),
+    offset_max_sigma=max(OFFSETS),
+    n_trials=N_TRIALS,
+    n_blocks=N_BLOCKS,
+    trials_per_block=N_TRIALS // N_BLOCKS,
+    n_outliers=N_OUTLIERS,
+    n_points=N_POINTS,
     lowest_error_min=float(summary["lowest"].min()),
-);
-
+)
 # %% [markdown]
 # ## What we found
 
 # %%
-measurements.findings("fig02_line_fitting", """
+measurements.findings(
+    "fig02_line_fitting",
+    """
 * **Two readings of Fig. 2, opposite answers.** Read with the iteration of the weight loop on the
   x axis and judged at its end (the paper's stopping rule), the medians put cos² lowest (best power
   {best_power}), but many paired trials tie: cos² and cos end on the same line in
@@ -369,7 +475,8 @@ measurements.findings("fig02_line_fitting", """
   (cos⁸), while the rigid set shrinks to about {final_median_rigid_points:.0f} points. WCME's cut at
   twice the mean residual has a fixed point for 3-D residual norms ({cut_fixed_point_3d_sigma:.2f} σ)
   but none for 1-D residuals, whose absolute values have their density's mode at zero.
-""")
+""",
+)
 
 # %%
 workbook.print_versions()

@@ -47,11 +47,15 @@ mesh, flexible = sequence.mesh, sequence.flexible
 
 # %%
 # NBVAL_CHECK_OUTPUT
-print(f"{len(mesh.vertices)} vertices, {len(mesh.faces)} triangles, {flexible.sum()} flexible "
-      f"({flexible.mean():.1%}), {sequence.n_frames} frames")
-print(f"applied rotation within ±{np.abs(sequence.euler_deg).max():.2f}°, "
-      f"translation within ±{np.abs(sequence.translation).max() * 1e3:.2f} mm, "
-      f"peak deformation {sequence.amplitude.max() * 1e3:.0f} mm")
+print(
+    f"{len(mesh.vertices)} vertices, {len(mesh.faces)} triangles, {flexible.sum()} flexible "
+    f"({flexible.mean():.1%}), {sequence.n_frames} frames"
+)
+print(
+    f"applied rotation within ±{np.abs(sequence.euler_deg).max():.2f}°, "
+    f"translation within ±{np.abs(sequence.translation).max() * 1e3:.2f} mm, "
+    f"peak deformation {sequence.amplitude.max() * 1e3:.0f} mm"
+)
 
 # %% [markdown]
 # ## Fig. 3a: the test model
@@ -69,25 +73,51 @@ two_colours = mcolors.ListedColormap([plotting.COLORS["rigid"], plotting.COLORS[
 
 # %%
 fig, (front, side) = plt.subplots(1, 2, figsize=(9, 5.5), gridspec_kw=dict(width_ratios=[2, 1.2]))
-plotting.draw_mesh(front, vertices, mesh.faces, flexible.astype(float), cmap=two_colours, vmin=0,
-                   vmax=1, edgecolor="white", shading="flat")
+plotting.draw_mesh(
+    front,
+    vertices,
+    mesh.faces,
+    flexible.astype(float),
+    cmap=two_colours,
+    vmin=0,
+    vmax=1,
+    edgecolor="white",
+    shading="flat",
+)
 front.plot(*vertices[handles, :2].T, "k*", ms=12, label="the two offset vertices")
 plotting.decorate(front, title="(a) test model, front", xlabel="x [m]", ylabel="y [m]")
 front.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1))
-side.scatter(vertices[~flexible, 2], vertices[~flexible, 1], s=4, color=plotting.COLORS["rigid"],
-             label="rigid (rest shape)")
-side.scatter(vertices[flexible, 2], vertices[flexible, 1], s=4, color=plotting.COLORS["flexible"],
-             label="flexible (rest shape)")
-side.scatter(deformed_shape[flexible, 2], deformed_shape[flexible, 1], s=4, color="0.4", marker="x",
-             label="flexible at peak deformation")
+side.scatter(
+    vertices[~flexible, 2],
+    vertices[~flexible, 1],
+    s=4,
+    color=plotting.COLORS["rigid"],
+    label="rigid (rest shape)",
+)
+side.scatter(
+    vertices[flexible, 2],
+    vertices[flexible, 1],
+    s=4,
+    color=plotting.COLORS["flexible"],
+    label="flexible (rest shape)",
+)
+side.scatter(
+    deformed_shape[flexible, 2],
+    deformed_shape[flexible, 1],
+    s=4,
+    color="0.4",
+    marker="x",
+    label="flexible at peak deformation",
+)
 side.set_aspect("equal")
 plotting.decorate(side, title="side", xlabel="z [m]", ylabel="y [m]")
 side.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.1))
-fig.suptitle(f"Fig. 3a: {len(vertices)} vertices, {len(mesh.faces)} triangles; "
-             f"blue rigid ({(~flexible).sum()}), red flexible ({flexible.sum()})")
+fig.suptitle(
+    f"Fig. 3a: {len(vertices)} vertices, {len(mesh.faces)} triangles; "
+    f"blue rigid ({(~flexible).sum()}), red flexible ({flexible.sum()})"
+)
 fig.tight_layout()
-plotting.savefig("fig03_synthetic_motion_model");
-
+plotting.savefig("fig03_synthetic_motion_model")
 # %% [markdown]
 # ## Fig. 3b: applied and estimated rotation
 #
@@ -100,14 +130,18 @@ estimated = result.pose_table()
 errors = sequence.pose_errors(result)
 
 # %%
-fig, axes = plt.subplots(4, 1, figsize=(9, 8), sharex=True,
-                         gridspec_kw=dict(height_ratios=[1, 1, 1, 0.8]))
+fig, axes = plt.subplots(4, 1, figsize=(9, 8), sharex=True, gridspec_kw=dict(height_ratios=[1, 1, 1, 0.8]))
 frame = np.arange(sequence.n_frames)
 for axis, ax in enumerate(axes[:3]):
     name = "xyz"[axis]
     ax.plot(frame, sequence.euler_deg[:, axis], color=plotting.COLORS["applied"], lw=2.5, label="applied")
-    ax.plot(frame, estimated[f"rot {name} [deg]"], color=plotting.COLORS["estimated"], lw=1,
-            label="estimated (WCME)")
+    ax.plot(
+        frame,
+        estimated[f"rot {name} [deg]"],
+        color=plotting.COLORS["estimated"],
+        lw=1,
+        label="estimated (WCME)",
+    )
     plotting.decorate(ax, ylabel=f"rot {name} [deg]", legend=axis == 0)
 ax = axes[3]
 for axis, colour in zip(range(3), ("tab:blue", "tab:orange", "tab:purple")):
@@ -117,8 +151,7 @@ plotting.decorate(ax, xlabel="frame", ylabel="|error| [deg]")
 ax.legend(fontsize=8, ncol=3, loc="upper left")
 fig.suptitle("Fig. 3b: applied (blue) and WCME-estimated (red) rotation, axes phase-shifted")
 fig.tight_layout()
-plotting.savefig("fig03_synthetic_motion");
-
+plotting.savefig("fig03_synthetic_motion")
 # %% [markdown]
 # The estimate follows the applied rotation closely enough that the curves
 # overlap at this scale; the bottom panel shows the absolute error, which
@@ -131,13 +164,17 @@ at_rest = ~sequence.deformed
 print("mean |error| [deg], x y z:  all frames", errors.iloc[:, :3].mean().round(4).tolist())
 print("                            at rest   ", errors[at_rest].iloc[:, :3].mean().round(4).tolist())
 print("                            deformed  ", errors[~at_rest].iloc[:, :3].mean().round(4).tolist())
-print(f"largest |error| {errors.iloc[:, :3].to_numpy().max():.3f} deg against an applied range of "
-      f"±{np.abs(sequence.euler_deg).max():.1f} deg")
+print(
+    f"largest |error| {errors.iloc[:, :3].to_numpy().max():.3f} deg against an applied range of "
+    f"±{np.abs(sequence.euler_deg).max():.1f} deg"
+)
 
 # %%
 measurements.record(
     "fig03_synthetic_motion",
-    n_vertices=len(vertices), n_triangles=len(mesh.faces), n_flexible=int(flexible.sum()),
+    n_vertices=len(vertices),
+    n_triangles=len(mesh.faces),
+    n_flexible=int(flexible.sum()),
     max_applied_rotation_deg=float(np.abs(sequence.euler_deg).max()),
     wcme_mean_error_rot_x_deg=errors.iloc[:, 0].mean(),
     wcme_mean_error_rot_y_deg=errors.iloc[:, 1].mean(),
@@ -145,17 +182,20 @@ measurements.record(
     wcme_max_error_deg=errors.iloc[:, :3].to_numpy().max(),
     flexible_percent=100 * float(flexible.mean()),
     max_applied_translation_mm=float(np.abs(sequence.translation).max() * 1e3),
-    **{f"wcme_{phase}_error_rot_{axis}_deg": part.iloc[:, i].mean()
-       for phase, part in (("rest", errors[at_rest]), ("deformed", errors[~at_rest]))
-       for i, axis in enumerate("xyz")},
+    **{
+        f"wcme_{phase}_error_rot_{axis}_deg": part.iloc[:, i].mean()
+        for phase, part in (("rest", errors[at_rest]), ("deformed", errors[~at_rest]))
+        for i, axis in enumerate("xyz")
+    },
     peak_deformation_mm=float(sequence.amplitude.max() * 1e3),
-);
-
+)
 # %% [markdown]
 # ## What we found
 
 # %%
-measurements.findings("fig03_synthetic_motion", """
+measurements.findings(
+    "fig03_synthetic_motion",
+    """
 * The generator gives the paper's counts exactly: {n_vertices} vertices, {n_triangles} triangles,
   {n_flexible} flexible ({flexible_percent:.1f} %), rotation within ±{max_applied_rotation_deg:.0f}°
   and translation within ±{max_applied_translation_mm:.0f} mm, sine-shaped and phase-shifted
@@ -172,7 +212,8 @@ measurements.findings("fig03_synthetic_motion", """
   the deformation starts and ends, at amplitudes of a few millimetres, not at the
   {peak_deformation_mm:.0f} mm peak. Why, and how this depends on the direction of the deformation
   and the model's size, is in `table1_synthetic_errors`.
-""")
+""",
+)
 
 # %%
 workbook.print_versions()

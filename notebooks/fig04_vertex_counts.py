@@ -42,13 +42,17 @@ at_rest = ~sequence.deformed
 # %%
 # NBVAL_CHECK_OUTPUT
 print(f"{len(sequence.flexible)} vertices, {rigid_count} truly rigid")
-print(f"vertices used: at rest {used[at_rest].mean():.1f} on average, deformed {used[~at_rest].mean():.1f}, "
-      f"fewest {used.min()} (frame {int(np.argmin(used))}, amplitude "
-      f"{sequence.amplitude[np.argmin(used)] * 1e3:.1f} mm)")
+print(
+    f"vertices used: at rest {used[at_rest].mean():.1f} on average, deformed {used[~at_rest].mean():.1f}, "
+    f"fewest {used.min()} (frame {int(np.argmin(used))}, amplitude "
+    f"{sequence.amplitude[np.argmin(used)] * 1e3:.1f} mm)"
+)
 
 # %%
-print(f"frames that hit the floor on the rigid set: {int(result.floor_hit.sum())}; "
-      f"frames that reached the iteration cap: {int((~result.converged).sum())}")
+print(
+    f"frames that hit the floor on the rigid set: {int(result.floor_hit.sum())}; "
+    f"frames that reached the iteration cap: {int((~result.converged).sum())}"
+)
 
 # %% [markdown]
 # The same count for other peak amplitudes (100 frames each: a rest and a
@@ -59,41 +63,65 @@ print(f"frames that hit the floor on the rigid set: {int(result.floor_hit.sum())
 AMPLITUDES = (0.005, 0.02, 0.08)  # metres
 counts_by_amplitude = {}
 for amplitude in AMPLITUDES:
-    variant = synthetic.make_sequence(np.random.default_rng(RANDOM_SEED), n_frames=100,
-                                      max_deformation=amplitude)
+    variant = synthetic.make_sequence(
+        np.random.default_rng(RANDOM_SEED), n_frames=100, max_deformation=amplitude
+    )
     counts = table1.run_methods(variant, ("wcme",))["wcme"].n_rigid
     counts_by_amplitude[amplitude] = (variant.amplitude, counts)
 
 # %%
 fig, (by_frame, by_amplitude, by_peak) = plt.subplots(
-    1, 3, figsize=(15, 4.5), gridspec_kw=dict(width_ratios=[2.2, 1, 1.2]))
+    1, 3, figsize=(15, 4.5), gridspec_kw=dict(width_ratios=[2.2, 1, 1.2])
+)
 frame = np.arange(sequence.n_frames)
 by_frame.plot(frame, used, color=plotting.COLORS["applied"], lw=1.2, label="vertices used by WCME")
 by_frame.axhline(rigid_count, color="k", ls="--", lw=1, label=f"truly rigid vertices ({rigid_count})")
-by_frame.axhline(len(sequence.flexible), color="0.5", ls=":", lw=1,
-                 label=f"all vertices ({len(sequence.flexible)})")
+by_frame.axhline(
+    len(sequence.flexible), color="0.5", ls=":", lw=1, label=f"all vertices ({len(sequence.flexible)})"
+)
 plotting.deformation_axis(by_frame, frame, sequence.amplitude * 1e3, fill=False)
-plotting.decorate(by_frame, title="(a) vertices used per frame (blue), deformation (green)", xlabel="frame",
-                  ylabel="vertices used", ylim=(0, 680), legend=False)
+plotting.decorate(
+    by_frame,
+    title="(a) vertices used per frame (blue), deformation (green)",
+    xlabel="frame",
+    ylabel="vertices used",
+    ylim=(0, 680),
+    legend=False,
+)
 by_frame.legend(loc="lower left", fontsize=8)
 
 by_amplitude.scatter(sequence.amplitude * 1e3, used, s=8, color=plotting.COLORS["applied"])
 by_amplitude.axhline(rigid_count, color="k", ls="--", lw=1)
-plotting.decorate(by_amplitude, title="(b) against the amplitude", xlabel="deformation amplitude [mm]",
-                  ylabel="vertices used", ylim=(0, 680))
+plotting.decorate(
+    by_amplitude,
+    title="(b) against the amplitude",
+    xlabel="deformation amplitude [mm]",
+    ylabel="vertices used",
+    ylim=(0, 680),
+)
 
 peak_colours = ("tab:olive", "tab:blue", "tab:purple")
 for (amplitude, (wave, counts)), colour in zip(counts_by_amplitude.items(), peak_colours):
-    by_peak.plot(wave * 1e3 / (amplitude * 1e3), counts, ".", ms=4, color=colour,
-                      label=f"peak {amplitude * 1e3:g} mm (fewest {counts.min()})")
+    by_peak.plot(
+        wave * 1e3 / (amplitude * 1e3),
+        counts,
+        ".",
+        ms=4,
+        color=colour,
+        label=f"peak {amplitude * 1e3:g} mm (fewest {counts.min()})",
+    )
 by_peak.axhline(rigid_count, color="k", ls="--", lw=1)
-plotting.decorate(by_peak, title="(c) other peak amplitudes", xlabel="amplitude / peak amplitude",
-                  ylabel="vertices used", ylim=(0, 680))
+plotting.decorate(
+    by_peak,
+    title="(c) other peak amplitudes",
+    xlabel="amplitude / peak amplitude",
+    ylabel="vertices used",
+    ylim=(0, 680),
+)
 by_peak.legend(fontsize=8, loc="lower left")
 fig.suptitle("Fig. 4: vertices WCME uses, against the applied deformation")
 fig.tight_layout()
-plotting.savefig("fig04_vertex_counts");
-
+plotting.savefig("fig04_vertex_counts")
 # %% [markdown]
 # Mean count by band of amplitude, split into truly rigid vertices and
 # flexible ones by their offset in that frame (σ = 1 mm): the count falls off
@@ -125,17 +153,25 @@ READING_DIRECTIONS = (0.0, synthetic.DEFAULT_OFFSET_DIRECTION_DEG, 90.0)
 def count_ratios(variant):
     counts = table1.run_methods(variant, ("wcme",))["wcme"].n_rigid
     rest = ~variant.deformed
-    return (float(counts[~rest].mean() / counts[rest].mean()),
-            float(counts.min() / variant.rigid_mask.sum()))
+    return (float(counts[~rest].mean() / counts[rest].mean()), float(counts.min() / variant.rigid_mask.sum()))
 
 
-seed_ratios = [count_ratios(synthetic.make_sequence(np.random.default_rng([RANDOM_SEED, k])))
-               for k in range(READING_SEEDS)]
+seed_ratios = [
+    count_ratios(synthetic.make_sequence(np.random.default_rng([RANDOM_SEED, k])))
+    for k in range(READING_SEEDS)
+]
 reading_ratios = {
-    table1.reading_label(width, direction, 20): count_ratios(synthetic.make_sequence(
-        np.random.default_rng([RANDOM_SEED, 0]), width=width, height=1.5 * width,
-        offset_direction_deg=direction))
-    for width in READING_WIDTHS for direction in READING_DIRECTIONS}
+    table1.reading_label(width, direction, 20): count_ratios(
+        synthetic.make_sequence(
+            np.random.default_rng([RANDOM_SEED, 0]),
+            width=width,
+            height=1.5 * width,
+            offset_direction_deg=direction,
+        )
+    )
+    for width in READING_WIDTHS
+    for direction in READING_DIRECTIONS
+}
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -152,8 +188,10 @@ measurements.record(
     mean_used_at_rest=float(used[at_rest].mean()),
     mean_used_deformed=float(used[~at_rest].mean()),
     n_vertices=len(sequence.flexible),
-    **{f"min_vertices_used_peak_{amplitude * 1e3:g}mm": int(counts.min())
-       for amplitude, (_, counts) in counts_by_amplitude.items()},
+    **{
+        f"min_vertices_used_peak_{amplitude * 1e3:g}mm": int(counts.min())
+        for amplitude, (_, counts) in counts_by_amplitude.items()
+    },
     deformed_over_rest_per_seed=[fewer for fewer, _ in seed_ratios],
     fewest_over_rigid_per_seed=[floor for _, floor in seed_ratios],
     deformed_over_rest_by_reading={label: fewer for label, (fewer, _) in reading_ratios.items()},
@@ -164,13 +202,14 @@ measurements.record(
     floor_hits=int(result.floor_hit.sum()),
     n_readings=len(reading_ratios),
     n_seeds=READING_SEEDS,
-);
-
+)
 # %% [markdown]
 # ## What we found
 
 # %%
-measurements.findings("fig04_vertex_counts", """
+measurements.findings(
+    "fig04_vertex_counts",
+    """
 * **The paper's Fig. 4 holds on our sequence.** At rest WCME uses {mean_used_at_rest:.0f} of
   {n_vertices} vertices on average (the cut at twice the mean residual drops the noise's tail, so
   never quite all); while deforming it uses {mean_used_deformed:.0f} on average, and the fewest,
@@ -184,7 +223,8 @@ measurements.findings("fig04_vertex_counts", """
   (fewest {min_vertices_used_peak_80mm} at the largest peak, {min_vertices_used_peak_5mm} at the
   smallest), so "never down to the rigid count" is what a smooth deformation and the noise give, not
   a property of the method.
-""")
+""",
+)
 
 # %%
 workbook.print_versions()

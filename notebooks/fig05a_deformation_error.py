@@ -57,12 +57,13 @@ PREDEFINED_REGIONS = ("forehead",)
 BROW_RAISES = (0.0, 0.0005, 0.001, 0.002)  # m, for the sensitivity of the forehead fit
 
 # %%
-sequence = talking_face.make_sequence(rng, fps=FRAMES_PER_SECOND, noise=NOISE,
-                                      pause_residual=PAUSE_RESIDUAL)
+sequence = talking_face.make_sequence(rng, fps=FRAMES_PER_SECOND, noise=NOISE, pause_residual=PAUSE_RESIDUAL)
 face = sequence.face
 onsets_s = sequence.word_onsets / sequence.fps
-print(f"{face.n_vertices} vertices, {len(face.faces)} triangles, {sequence.n_frames} frames "
-      f"({sequence.n_frames / sequence.fps:.2f} s at {sequence.fps:g} fps)")
+print(
+    f"{face.n_vertices} vertices, {len(face.faces)} triangles, {sequence.n_frames} frames "
+    f"({sequence.n_frames / sequence.fps:.2f} s at {sequence.fps:g} fps)"
+)
 print("word onsets [s]:", ", ".join(f"{word} {onset:.2f}" for word, onset in zip(sequence.words, onsets_s)))
 
 # %% [markdown]
@@ -78,22 +79,24 @@ for name, mask in face.regions.items():
     label = f"{name} (the predefined set)" if name in PREDEFINED_REGIONS else name
     front.scatter(*vertices_cm[mask, :2].T, s=5, color=region_colours[name], label=label)
     side.scatter(vertices_cm[mask, 2], vertices_cm[mask, 1], s=3, color=region_colours[name])
-plotting.decorate(front, title=f"generated face: {face.n_vertices} vertices", xlabel="x [cm]",
-                  ylabel="y [cm]", legend=False)
+plotting.decorate(
+    front, title=f"generated face: {face.n_vertices} vertices", xlabel="x [cm]", ylabel="y [cm]", legend=False
+)
 front.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.0, 0.5), markerscale=2)
 side.set_aspect("equal")
 plotting.decorate(side, title="side", xlabel="z [cm]", ylabel="y [cm]")
 fig.tight_layout()
-plotting.savefig("fig05a_deformation_error_face");
-
+plotting.savefig("fig05a_deformation_error_face")
 # %% [markdown]
 # ## Compensation by WCME and by the forehead points
 # Both fits map every frame onto frame 0; WCME with the paper's settings.
 
 # %%
 compensated = deformation.analyse(sequence, predefined_regions=PREDEFINED_REGIONS)
-print(f"WCME: {int((~compensated.wcme.converged).sum())} frames hit the iteration cap, "
-      f"{int(compensated.wcme.floor_hit.sum())} hit the rigid-set floor")
+print(
+    f"WCME: {int((~compensated.wcme.converged).sum())} frames hit the iteration cap, "
+    f"{int(compensated.wcme.floor_hit.sum())} hit the rigid-set floor"
+)
 
 # %% [markdown]
 # Per frame, the maximum and mean vertex distance to the reference after
@@ -113,13 +116,21 @@ pose_error = {
 
 # %%
 time_s = sequence.time
-colours = {"WCME": plotting.COLORS["wcme"], "forehead points": plotting.COLORS["predefined"],
-           "truth, no noise": "black"}
-fig, (max_ax, mean_ax, pose_ax) = plt.subplots(3, 1, figsize=(10, 8), sharex=True,
-                                               gridspec_kw=dict(height_ratios=[1.3, 1.3, 1]))
+colours = {
+    "WCME": plotting.COLORS["wcme"],
+    "forehead points": plotting.COLORS["predefined"],
+    "truth, no noise": "black",
+}
+fig, (max_ax, mean_ax, pose_ax) = plt.subplots(
+    3, 1, figsize=(10, 8), sharex=True, gridspec_kw=dict(height_ratios=[1.3, 1.3, 1])
+)
 for name, summary in summaries.items():
-    style = dict(color=colours[name], lw=0.8 if name == "truth, no noise" else 1.0,
-                 ls=":" if name == "truth, no noise" else "-", label=name)
+    style = dict(
+        color=colours[name],
+        lw=0.8 if name == "truth, no noise" else 1.0,
+        ls=":" if name == "truth, no noise" else "-",
+        label=name,
+    )
     max_ax.plot(time_s, summary["max [m]"] * 1e3, **style)
     mean_ax.plot(time_s, summary["mean [m]"] * 1e3, **style)
 plotting.mark_onsets(max_ax, onsets_s, sequence.words)
@@ -130,12 +141,14 @@ for name, error in pose_error.items():
     pose_ax.plot(time_s, error, color=colours[name], lw=0.8, label=name)
 plotting.mark_onsets(pose_ax, onsets_s, label=None)
 plotting.decorate(pose_ax, xlabel="time [s]", ylabel="rotation error [deg]")
-fig.suptitle("Fig. 5a: max and mean vertex distance to frame 0 after compensation (WCME green, "
-             "forehead points blue);\nbottom: error of the estimated head rotation against the "
-             "true pose", fontsize=10)
+fig.suptitle(
+    "Fig. 5a: max and mean vertex distance to frame 0 after compensation (WCME green, "
+    "forehead points blue);\nbottom: error of the estimated head rotation against the "
+    "true pose",
+    fontsize=10,
+)
 fig.tight_layout()
-plotting.savefig("fig05a_deformation_error");
-
+plotting.savefig("fig05a_deformation_error")
 # %% [markdown]
 # ## Headline numbers
 # Means over frames; "pauses" are the settled frames between the words (and
@@ -145,19 +158,23 @@ plotting.savefig("fig05a_deformation_error");
 # %%
 pauses, speaking = sequence.pause_mask(), sequence.speaking_mask()
 before = sequence.lead_in_mask()
-table = pd.DataFrame({
-    name: {
-        "mean distance, all frames [mm]": summary["mean [m]"].mean() * 1e3,
-        "max distance, all frames [mm]": summary["max [m]"].mean() * 1e3,
-        "mean distance, pauses [mm]": summary["mean [m]"][pauses].mean() * 1e3,
-        "mean distance, before speaking [mm]": summary["mean [m]"][before].mean() * 1e3,
-        "rotation error, all frames [deg]": pose_error[name].mean() if name in pose_error else np.nan,
-        "rotation error, pauses [deg]": pose_error[name][pauses].mean() if name in pose_error else np.nan,
-        "rotation error, speaking [deg]": pose_error[name][speaking].mean() if name in pose_error else np.nan,
-        "rotation error, max [deg]": pose_error[name].max() if name in pose_error else np.nan,
+table = pd.DataFrame(
+    {
+        name: {
+            "mean distance, all frames [mm]": summary["mean [m]"].mean() * 1e3,
+            "max distance, all frames [mm]": summary["max [m]"].mean() * 1e3,
+            "mean distance, pauses [mm]": summary["mean [m]"][pauses].mean() * 1e3,
+            "mean distance, before speaking [mm]": summary["mean [m]"][before].mean() * 1e3,
+            "rotation error, all frames [deg]": pose_error[name].mean() if name in pose_error else np.nan,
+            "rotation error, pauses [deg]": pose_error[name][pauses].mean() if name in pose_error else np.nan,
+            "rotation error, speaking [deg]": pose_error[name][speaking].mean()
+            if name in pose_error
+            else np.nan,
+            "rotation error, max [deg]": pose_error[name].max() if name in pose_error else np.nan,
+        }
+        for name, summary in summaries.items()
     }
-    for name, summary in summaries.items()
-})
+)
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -176,14 +193,21 @@ print(table.map(lambda value: f"{value:.3g}").to_string())
 # %%
 sweep = {}
 for brow_raise in BROW_RAISES:
-    varied = talking_face.make_sequence(np.random.default_rng(RANDOM_SEED), fps=FRAMES_PER_SECOND,
-                                        noise=NOISE, pause_residual=PAUSE_RESIDUAL,
-                                        maxima=dict(brow_raise=brow_raise))
-    forehead_fit = baselines.fit_points(varied.reference, varied.frames,
-                                        varied.face.mask(*PREDEFINED_REGIONS))
+    varied = talking_face.make_sequence(
+        np.random.default_rng(RANDOM_SEED),
+        fps=FRAMES_PER_SECOND,
+        noise=NOISE,
+        pause_residual=PAUSE_RESIDUAL,
+        maxima=dict(brow_raise=brow_raise),
+    )
+    forehead_fit = baselines.fit_points(
+        varied.reference, varied.frames, varied.face.mask(*PREDEFINED_REGIONS)
+    )
     error = varied.rotation_error_deg(forehead_fit)
-    sweep[f"{brow_raise * 1e3:g} mm"] = {"all frames [deg]": error.mean(),
-                                         "speaking [deg]": error[varied.speaking_mask()].mean()}
+    sweep[f"{brow_raise * 1e3:g} mm"] = {
+        "all frames [deg]": error.mean(),
+        "speaking [deg]": error[varied.speaking_mask()].mean(),
+    }
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -207,26 +231,31 @@ measurements.record(
     wcme_pose_error_pauses_deg=table.loc["rotation error, pauses [deg]", "WCME"],
     predefined_pose_error_pauses_deg=table.loc["rotation error, pauses [deg]", "forehead points"],
     predefined_pose_error_no_brow_deg=sweep["0 mm"]["all frames [deg]"],
-    n_frames=sequence.n_frames, n_vertices=face.n_vertices, fps=sequence.fps,
-    noise_m=NOISE, model_pause_residual_m=PAUSE_RESIDUAL,
-
+    n_frames=sequence.n_frames,
+    n_vertices=face.n_vertices,
+    fps=sequence.fps,
+    noise_m=NOISE,
+    model_pause_residual_m=PAUSE_RESIDUAL,
     wcme_max_distance_mm=table.loc["max distance, all frames [mm]", "WCME"],
     predefined_max_distance_mm=table.loc["max distance, all frames [mm]", "forehead points"],
     true_max_distance_mm=table.loc["max distance, all frames [mm]", "truth, no noise"],
     wcme_max_pose_error_deg=table.loc["rotation error, max [deg]", "WCME"],
     predefined_max_pose_error_deg=table.loc["rotation error, max [deg]", "forehead points"],
-    noise_mm=NOISE * 1e3, model_pause_residual_mm=PAUSE_RESIDUAL * 1e3, paper_pause_residual_mm=0.5,
+    noise_mm=NOISE * 1e3,
+    model_pause_residual_mm=PAUSE_RESIDUAL * 1e3,
+    paper_pause_residual_mm=0.5,
     noise_only_over_noise=table.loc["mean distance, before speaking [mm]", "WCME"] / (NOISE * 1e3),
     brow_raise_largest_mm=max(BROW_RAISES) * 1e3,
     predefined_pose_error_largest_brow_deg=sweep[f"{max(BROW_RAISES) * 1e3:g} mm"]["all frames [deg]"],
     predefined_pose_error_speaking_largest_brow_deg=sweep[f"{max(BROW_RAISES) * 1e3:g} mm"]["speaking [deg]"],
-);
-
+)
 # %% [markdown]
 # ## What we found
 
 # %%
-measurements.findings("fig05a_deformation_error", """
+measurements.findings(
+    "fig05a_deformation_error",
+    """
 * **The distance curves of Fig. 5a look alike for both methods, as in the paper.** Mean over frames
   of the per-frame mean vertex distance: {wcme_mean_distance_mm:.3g} mm after WCME,
   {predefined_mean_distance_mm:.3g} mm after the forehead fit (the true, noise-free deformation:
@@ -253,7 +282,8 @@ measurements.findings("fig05a_deformation_error", """
   `fig05b_vertices_used`). WCME wins overall because it wins while the face moves.
 * These numbers belong to our generated model (noise level, articulators, rest posture), not to the
   paper's capture.
-""")
+""",
+)
 
 # %%
 workbook.print_versions()

@@ -39,11 +39,10 @@ plotting.use_style()
 # %%
 SEQUENCE = talking_face.WORKBOOK_SEQUENCE  # shared by the Fig. 5-7 notebooks (the paper: 200 fps)
 FRAMES_PER_SECOND, NOISE, PAUSE_RESIDUAL = SEQUENCE["fps"], SEQUENCE["noise"], SEQUENCE["pause_residual"]
-PEAK_FRACTION = 0.8             # "peak": true mean displacement >= this share of the word's maximum
+PEAK_FRACTION = 0.8  # "peak": true mean displacement >= this share of the word's maximum
 
 # %%
-sequence = talking_face.make_sequence(rng, fps=FRAMES_PER_SECOND, noise=NOISE,
-                                      pause_residual=PAUSE_RESIDUAL)
+sequence = talking_face.make_sequence(rng, fps=FRAMES_PER_SECOND, noise=NOISE, pause_residual=PAUSE_RESIDUAL)
 face = sequence.face
 compensated = deformation.analyse(sequence)
 result = compensated.wcme
@@ -68,15 +67,23 @@ count_ax = fig.add_subplot(grid[0, :])
 time_s = sequence.time
 count_ax.plot(time_s, used, color=plotting.COLORS["rigid"], lw=1, label="vertices used by WCME")
 count_ax.axhline(face.n_vertices, color="0.5", lw=0.8, ls=":", label=f"all {face.n_vertices} vertices")
-count_ax.plot(time_s[peaks], used[peaks], ".", ms=3, color=plotting.COLORS["flexible"],
-              label=f"peak frames (≥ {PEAK_FRACTION:.0%} of the word's maximum)")
+count_ax.plot(
+    time_s[peaks],
+    used[peaks],
+    ".",
+    ms=3,
+    color=plotting.COLORS["flexible"],
+    label=f"peak frames (≥ {PEAK_FRACTION:.0%} of the word's maximum)",
+)
 plotting.mark_onsets(count_ax, sequence.word_onsets / sequence.fps, sequence.words)
 plotting.decorate(count_ax, xlabel="time [s]", ylabel="vertices used")
 count_ax.set_ylim(top=face.n_vertices * 1.06)
 count_ax.legend(fontsize=8, loc="upper center", ncol=4)
 plotting.deformation_axis(count_ax, time_s, true_mean_mm, ylabel="true mean deformation [mm]")
-panels = [(most_in_pause, f"most used in a pause (t = {time_s[most_in_pause]:.2f} s)"),
-          (fewest, f"fewest used (t = {time_s[fewest]:.2f} s)")]
+panels = [
+    (most_in_pause, f"most used in a pause (t = {time_s[most_in_pause]:.2f} s)"),
+    (fewest, f"fewest used (t = {time_s[fewest]:.2f} s)"),
+]
 vertices_cm = face.vertices * 100
 for column, (frame, title) in enumerate(panels):
     ax = fig.add_subplot(grid[1, column])
@@ -84,21 +91,18 @@ for column, (frame, title) in enumerate(panels):
     plotting.draw_mesh(ax, vertices_cm, face.faces, color="0.93", edgecolor="0.8")
     ax.scatter(*vertices_cm[rigid, :2].T, s=4, color=plotting.COLORS["rigid"], label="used")
     ax.scatter(*vertices_cm[~rigid, :2].T, s=4, color=plotting.COLORS["flexible"], label="left out")
-    plotting.decorate(ax, title=f"{title}: {rigid.sum()}", xlabel="x [cm]", ylabel="y [cm]",
-                      legend=False)
+    plotting.decorate(ax, title=f"{title}: {rigid.sum()}", xlabel="x [cm]", ylabel="y [cm]", legend=False)
     ax.title.set_fontsize(9)
 ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
 ax = fig.add_subplot(grid[1, 2])
 share_speaking = result.rigid[sequence.speaking_mask()].mean(axis=0)
 artist = plotting.draw_mesh(ax, vertices_cm, face.faces, share_speaking, cmap="coolwarm_r", vmin=0, vmax=1)
 fig.colorbar(artist, ax=ax, shrink=0.8, label="share of speaking frames used")
-plotting.decorate(ax, title="how often each vertex is used while speaking", xlabel="x [cm]",
-                  ylabel="y [cm]")
+plotting.decorate(ax, title="how often each vertex is used while speaking", xlabel="x [cm]", ylabel="y [cm]")
 ax.title.set_fontsize(9)
 fig.suptitle("Fig. 5b: vertices used by WCME per frame (top) and where they lie (bottom)")
 fig.tight_layout()
-plotting.savefig("fig05b_vertices_used");
-
+plotting.savefig("fig05b_vertices_used")
 # %% [markdown]
 # ## Headline numbers
 # Counts of vertices used, and where the vertices used at the minimum lie.
@@ -106,12 +110,20 @@ plotting.savefig("fig05b_vertices_used");
 # %%
 rigid_at_fewest = result.rigid[fewest]
 upper_face_share = (rigid_at_fewest & face.upper_face).sum() / rigid_at_fewest.sum()
-by_region = pd.DataFrame({
-    "vertices": {name: int(mask.sum()) for name, mask in face.regions.items()},
-    "used at the minimum": {name: int((mask & rigid_at_fewest).sum()) for name, mask in face.regions.items()},
-    "used in pauses [share]": {name: result.rigid[pauses][:, mask].mean() for name, mask in face.regions.items()},
-    "used at peaks [share]": {name: result.rigid[peaks][:, mask].mean() for name, mask in face.regions.items()},
-})
+by_region = pd.DataFrame(
+    {
+        "vertices": {name: int(mask.sum()) for name, mask in face.regions.items()},
+        "used at the minimum": {
+            name: int((mask & rigid_at_fewest).sum()) for name, mask in face.regions.items()
+        },
+        "used in pauses [share]": {
+            name: result.rigid[pauses][:, mask].mean() for name, mask in face.regions.items()
+        },
+        "used at peaks [share]": {
+            name: result.rigid[peaks][:, mask].mean() for name, mask in face.regions.items()
+        },
+    }
+)
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -121,8 +133,10 @@ print(f"used in pauses: mean {used[pauses].mean():.1f}, max {used[pauses].max()}
 print(f"used at peaks:  mean {used[peaks].mean():.1f}")
 print(f"fewest used: {used.min()} (frame {fewest}, {sequence.word_at(fewest)!r})")
 print(f"frames after frame 0 using every vertex: {int((used[1:] == face.n_vertices).sum())}")
-print(f"share of the vertices used at the minimum on the upper face "
-      f"({', '.join(talking_face.UPPER_FACE)}): {upper_face_share:.3f}")
+print(
+    f"share of the vertices used at the minimum on the upper face "
+    f"({', '.join(talking_face.UPPER_FACE)}): {upper_face_share:.3f}"
+)
 print(by_region.map(lambda value: f"{value:.3g}").to_string())
 
 # %%
@@ -136,23 +150,26 @@ measurements.record(
     min_used_upper_face_fraction=upper_face_share,
     min_used_forehead_fraction=(rigid_at_fewest & face.mask("forehead")).sum() / rigid_at_fewest.sum(),
     frames_using_all_vertices=int((used[1:] == face.n_vertices).sum()),
-    n_frames=sequence.n_frames, fps=sequence.fps,
-
+    n_frames=sequence.n_frames,
+    fps=sequence.fps,
     used_before_speaking_share=used[lead_in].mean() / face.n_vertices,
     used_in_pauses_max=int(used[pauses].max()),
     min_used_frame=fewest,
     min_used_word=str(sequence.word_at(fewest)),
     **{f"min_used_{name}": int((mask & rigid_at_fewest).sum()) for name, mask in face.regions.items()},
     **{f"region_size_{name}": int(mask.sum()) for name, mask in face.regions.items()},
-    **{f"pause_share_used_{name}": float(result.rigid[pauses][:, mask].mean())
-       for name, mask in face.regions.items()},
-);
-
+    **{
+        f"pause_share_used_{name}": float(result.rigid[pauses][:, mask].mean())
+        for name, mask in face.regions.items()
+    },
+)
 # %% [markdown]
 # ## What we found
 
 # %%
-measurements.findings("fig05b_vertices_used", """
+measurements.findings(
+    "fig05b_vertices_used",
+    """
 * **Most vertices in the silence, fewest at the peaks, as in the paper.** On the neutral lead-in
   WCME uses {used_before_speaking_mean:.1f} of {n_vertices} vertices on average
   ({used_before_speaking_share:.1%}: the cut at twice the mean residual drops the tail of the noise).
@@ -173,7 +190,8 @@ measurements.findings("fig05b_vertices_used", """
   cheeks, because the generated articulation leaves them still.
 * WCME's set follows the articulation without being told the regions: the bottom-right panel is close
   to a map of where the model does not move (compare `fig06_deformation_map`).
-""")
+""",
+)
 
 # %%
 workbook.print_versions()

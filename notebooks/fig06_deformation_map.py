@@ -42,12 +42,11 @@ plotting.use_style()
 # %%
 SEQUENCE = talking_face.WORKBOOK_SEQUENCE  # shared by the Fig. 5-7 notebooks (the paper: 200 fps)
 FRAMES_PER_SECOND, NOISE, PAUSE_RESIDUAL = SEQUENCE["fps"], SEQUENCE["noise"], SEQUENCE["pause_residual"]
-STATISTIC = "mean"              # how a vertex's distances are summarised over the frames
-MOUTH_REGIONS = ("lips",)       # the "mouth" of the headline numbers
+STATISTIC = "mean"  # how a vertex's distances are summarised over the frames
+MOUTH_REGIONS = ("lips",)  # the "mouth" of the headline numbers
 
 # %%
-sequence = talking_face.make_sequence(rng, fps=FRAMES_PER_SECOND, noise=NOISE,
-                                      pause_residual=PAUSE_RESIDUAL)
+sequence = talking_face.make_sequence(rng, fps=FRAMES_PER_SECOND, noise=NOISE, pause_residual=PAUSE_RESIDUAL)
 face = sequence.face
 compensated = deformation.analyse(sequence)
 print(f"{face.n_vertices} vertices, {sequence.n_frames} frames at {sequence.fps:g} fps")
@@ -63,16 +62,17 @@ level_mm = deformation.deformation_map(compensated.deformation, statistic=STATIS
 # %%
 vertices_cm = face.vertices * 100
 fig, axes = plt.subplots(1, 2, figsize=(10, 5.5), sharey=True, layout="constrained")
-for ax, values, title in zip(axes, (level, true_level),
-                             ("after WCME compensation\n(what a capture gives)",
-                              "true deformation, no noise\n(known here only)")):
+for ax, values, title in zip(
+    axes,
+    (level, true_level),
+    ("after WCME compensation\n(what a capture gives)", "true deformation, no noise\n(known here only)"),
+):
     artist = plotting.draw_mesh(ax, vertices_cm, face.faces, values, cmap="coolwarm", vmin=0, vmax=1)
     plotting.decorate(ax, title=title, xlabel="x [cm]", ylabel="y [cm]" if ax is axes[0] else None)
     ax.title.set_fontsize(10)
 fig.colorbar(artist, ax=axes, shrink=0.85, label=f"normalised level of deformation ({STATISTIC} distance)")
 fig.suptitle("Fig. 6: deformation map of the counting sequence (red: more, blue: less)")
-plotting.savefig("fig06_deformation_map");
-
+plotting.savefig("fig06_deformation_map")
 # %% [markdown]
 # ## Per region
 # Mean and maximum normalised level of each region, measured (after WCME)
@@ -82,12 +82,16 @@ plotting.savefig("fig06_deformation_map");
 measured = deformation.region_summary(level, face.regions)
 truth = deformation.region_summary(true_level, face.regions)
 in_mm = deformation.region_summary(level_mm, face.regions)
-regions = pd.DataFrame({
-    "vertices": measured["vertices"],
-    "mean level": measured["mean"], "max level": measured["max"],
-    "true mean level": truth["mean"], "true max level": truth["max"],
-    "mean distance [mm]": in_mm["mean"],
-}).sort_values("mean level", ascending=False)
+regions = pd.DataFrame(
+    {
+        "vertices": measured["vertices"],
+        "mean level": measured["mean"],
+        "max level": measured["max"],
+        "true mean level": truth["mean"],
+        "true max level": truth["max"],
+        "mean distance [mm]": in_mm["mean"],
+    }
+).sort_values("mean level", ascending=False)
 workbook.save_table(regions, "fig06_deformation_map", float_format="%.4g")
 
 # %%
@@ -126,8 +130,8 @@ measurements.record(
     true_max_forehead_level=true_level[forehead].max(),
     true_mouth_level=true_level[mouth].mean(),
     statistic=STATISTIC,
-    n_frames=sequence.n_frames, fps=sequence.fps,
-
+    n_frames=sequence.n_frames,
+    fps=sequence.fps,
     lips_level=level[face.mask("lips")].mean(),
     lips_max_level=level[face.mask("lips")].max(),
     cheeks_max_level=level[face.mask("cheeks")].max(),
@@ -136,17 +140,22 @@ measurements.record(
     true_nose_level=true_level[face.mask("nose")].mean(),
     eyes_mean_distance_mm=float(regions.loc["eyes", "mean distance [mm]"]),
     noise_mm=float(sequence.noise * 1e3),
-    **{f"forehead_level_{statistic}": float(statistics.loc["forehead", statistic])
-       for statistic in statistics.columns},
-    **{f"eyes_level_{statistic}": float(statistics.loc["eyes", statistic])
-       for statistic in statistics.columns},
-);
-
+    **{
+        f"forehead_level_{statistic}": float(statistics.loc["forehead", statistic])
+        for statistic in statistics.columns
+    },
+    **{
+        f"eyes_level_{statistic}": float(statistics.loc["eyes", statistic])
+        for statistic in statistics.columns
+    },
+)
 # %% [markdown]
 # ## What we found
 
 # %%
-measurements.findings("fig06_deformation_map", """
+measurements.findings(
+    "fig06_deformation_map",
+    """
 * **The map shows where the model speaks.** The chin is red (mean normalised level
   {chin_level:.3g}) and so is the lower lip (lips: mean {lips_level:.3g}, at most
   {lips_max_level:.3g}). The cheeks are mixed (mean {cheeks_level:.3g}, up to {cheeks_max_level:.3g}
@@ -165,7 +174,8 @@ measurements.findings("fig06_deformation_map", """
 * Summing the frames by RMS or by maximum gives the same picture (forehead {forehead_level_rms:.3g}
   and {forehead_level_max:.3g}, eyes {eyes_level_rms:.3g} and {eyes_level_max:.3g}). The per-region
   table is in `figures/fig06_deformation_map.csv`.
-""")
+""",
+)
 
 # %%
 workbook.print_versions()

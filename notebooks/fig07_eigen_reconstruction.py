@@ -47,19 +47,18 @@ plotting.use_style()
 # %%
 SEQUENCE = talking_face.WORKBOOK_SEQUENCE  # shared by the Fig. 5-7 notebooks (the paper: 200 fps)
 FRAMES_PER_SECOND, NOISE, PAUSE_RESIDUAL = SEQUENCE["fps"], SEQUENCE["noise"], SEQUENCE["pause_residual"]
-CENTRE = False                  # our choice (see above); the other is shown too
-SHOWN_KS = (1, 2, 3, 8)         # the paper's panels
-K_MAX = 20                      # error curve from k = 0 to this
-THRESHOLD = 0.0003              # m, the paper's "below 0.3 mm"
-ENLARGE = 3                     # displacements drawn this many times enlarged
+CENTRE = False  # our choice (see above); the other is shown too
+SHOWN_KS = (1, 2, 3, 8)  # the paper's panels
+K_MAX = 20  # error curve from k = 0 to this
+THRESHOLD = 0.0003  # m, the paper's "below 0.3 mm"
+ENLARGE = 3  # displacements drawn this many times enlarged
 PAPER_ERRORS_MM = {3: 0.42, 8: 0.26}
 NOISE_LEVELS = (0.0001, 0.0002, 0.0003)  # m, for the sensitivity study
-SENSITIVITY_FPS = 25            # a shorter run for the sensitivity study
+SENSITIVITY_FPS = 25  # a shorter run for the sensitivity study
 SENSITIVITY_K_MAX = 10
 
 # %%
-sequence = talking_face.make_sequence(rng, fps=FRAMES_PER_SECOND, noise=NOISE,
-                                      pause_residual=PAUSE_RESIDUAL)
+sequence = talking_face.make_sequence(rng, fps=FRAMES_PER_SECOND, noise=NOISE, pause_residual=PAUSE_RESIDUAL)
 face = sequence.face
 compensated = deformation.analyse(sequence)
 measured = compensated.deformation
@@ -70,12 +69,17 @@ print(f"{face.n_vertices} vertices, {sequence.n_frames} frames at {sequence.fps:
 # the SVD computed from the smaller Gram matrix; same shapes, faster).
 
 # %%
-bases = {centre: deformation.basis_shapes(measured, centre=centre, method="gram")
-         for centre in (CENTRE, not CENTRE)}
-errors = {centre: deformation.reconstruction_error(measured, basis, ks=range(K_MAX + 1))
-          for centre, basis in bases.items()}
-first_below = {centre: deformation.first_k_below(measured, basis, THRESHOLD)
-               for centre, basis in bases.items()}
+bases = {
+    centre: deformation.basis_shapes(measured, centre=centre, method="gram")
+    for centre in (CENTRE, not CENTRE)
+}
+errors = {
+    centre: deformation.reconstruction_error(measured, basis, ks=range(K_MAX + 1))
+    for centre, basis in bases.items()
+}
+first_below = {
+    centre: deformation.first_k_below(measured, basis, THRESHOLD) for centre, basis in bases.items()
+}
 noise_floor = NOISE * np.sqrt(8 / np.pi)  # mean length of one frame's noise vector
 
 # %% [markdown]
@@ -87,13 +91,16 @@ noise_floor = NOISE * np.sqrt(8 / np.pi)  # mean length of one frame's noise vec
 # %%
 sensitivity, sensitivity_curves = {}, {}
 for level in NOISE_LEVELS:
-    varied = talking_face.make_sequence(np.random.default_rng(RANDOM_SEED), fps=SENSITIVITY_FPS,
-                                        noise=level, pause_residual=PAUSE_RESIDUAL)
-    varied_deformation = deformation.compensated_deformation(varied.reference, varied.frames,
-                                                             varied.true_motion())
+    varied = talking_face.make_sequence(
+        np.random.default_rng(RANDOM_SEED), fps=SENSITIVITY_FPS, noise=level, pause_residual=PAUSE_RESIDUAL
+    )
+    varied_deformation = deformation.compensated_deformation(
+        varied.reference, varied.frames, varied.true_motion()
+    )
     varied_basis = deformation.basis_shapes(varied_deformation, centre=CENTRE, method="gram")
-    curve_k = deformation.reconstruction_error(varied_deformation, varied_basis,
-                                               ks=range(SENSITIVITY_K_MAX + 1))
+    curve_k = deformation.reconstruction_error(
+        varied_deformation, varied_basis, ks=range(SENSITIVITY_K_MAX + 1)
+    )
     sensitivity_curves[level] = curve_k
     sensitivity[f"{level * 1e3:g} mm"] = {
         **{f"k = {k} [mm]": curve_k[k] * 1e3 for k in SHOWN_KS},
@@ -124,60 +131,96 @@ for column, k in enumerate(SHOWN_KS):
     rebuilt_cm = neutral_cm + ENLARGE * rebuilt * 100
     frame_error = np.linalg.norm(measured[shown_frame] - rebuilt, axis=1).mean() * 1e3
     plotting.draw_mesh(ax, rebuilt_cm, lower_triangles, color="0.72", edgecolor="0.72")
-    ax.triplot(original_cm[:, 0], original_cm[:, 1], lower_triangles, color=plotting.COLORS["flexible"],
-               lw=0.35)
+    ax.triplot(
+        original_cm[:, 0], original_cm[:, 1], lower_triangles, color=plotting.COLORS["flexible"], lw=0.35
+    )
     shown = original_cm[np.unique(lower_triangles)]
-    ax.set(xlim=(shown[:, 0].min() - 1, shown[:, 0].max() + 1),
-           ylim=(shown[:, 1].min() - 1, shown[:, 1].max() + 1))
-    plotting.decorate(ax, title=f"k = {k}: {frame_error:.2f} mm here,\n"
-                                f"{errors[CENTRE][k] * 1e3:.3f} mm over the sequence",
-                      xlabel="x [cm]", ylabel="y [cm]" if column == 0 else None)
+    ax.set(
+        xlim=(shown[:, 0].min() - 1, shown[:, 0].max() + 1),
+        ylim=(shown[:, 1].min() - 1, shown[:, 1].max() + 1),
+    )
+    plotting.decorate(
+        ax,
+        title=f"k = {k}: {frame_error:.2f} mm here,\n{errors[CENTRE][k] * 1e3:.3f} mm over the sequence",
+        xlabel="x [cm]",
+        ylabel="y [cm]" if column == 0 else None,
+    )
     ax.title.set_fontsize(9)
 curve = fig.add_subplot(grid[1, :2])
 for centre, series in errors.items():
-    label = ("centred (mean shape + k)" if centre else "not centred (k shapes)") \
-        + (", our choice" if centre == CENTRE else "")
-    curve.plot(series.index, series * 1e3, "o-", ms=3, lw=1,
-               color="tab:green" if centre == CENTRE else "tab:gray", label=label)
+    label = ("centred (mean shape + k)" if centre else "not centred (k shapes)") + (
+        ", our choice" if centre == CENTRE else ""
+    )
+    curve.plot(
+        series.index,
+        series * 1e3,
+        "o-",
+        ms=3,
+        lw=1,
+        color="tab:green" if centre == CENTRE else "tab:gray",
+        label=label,
+    )
 curve.plot(list(PAPER_ERRORS_MM), list(PAPER_ERRORS_MM.values()), "k*", ms=11, label="paper (its capture)")
 curve.axhline(THRESHOLD * 1e3, color="k", lw=0.8, ls="--", label="0.3 mm")
-curve.axhline(noise_floor * 1e3, color="tab:orange", lw=0.8, ls=":",
-              label=f"noise floor σ√(8/π) = {noise_floor * 1e3:.2f} mm")
-plotting.decorate(curve, title="mean reconstruction error per vertex, whole sequence",
-                  xlabel="number of eigenvectors k", ylabel="error [mm]", ylim=(0, 1.0))
+curve.axhline(
+    noise_floor * 1e3,
+    color="tab:orange",
+    lw=0.8,
+    ls=":",
+    label=f"noise floor σ√(8/π) = {noise_floor * 1e3:.2f} mm",
+)
+plotting.decorate(
+    curve,
+    title="mean reconstruction error per vertex, whole sequence",
+    xlabel="number of eigenvectors k",
+    ylabel="error [mm]",
+    ylim=(0, 1.0),
+)
 curve.legend(fontsize=8)
 curve.xaxis.set_major_locator(plt.MaxNLocator(integer=True))
 noise_ax = fig.add_subplot(grid[1, 2:])
 for level, series in sensitivity_curves.items():
-    line, = noise_ax.plot(series.index, series * 1e3, "o-", ms=3, lw=1, label=f"noise {level * 1e3:g} mm")
+    (line,) = noise_ax.plot(series.index, series * 1e3, "o-", ms=3, lw=1, label=f"noise {level * 1e3:g} mm")
     noise_ax.axhline(level * np.sqrt(8 / np.pi) * 1e3, color=line.get_color(), lw=0.7, ls=":")
 noise_ax.plot(list(PAPER_ERRORS_MM), list(PAPER_ERRORS_MM.values()), "k*", ms=11, label="paper")
 noise_ax.axhline(THRESHOLD * 1e3, color="k", lw=0.8, ls="--")
-plotting.decorate(noise_ax, title=f"sensitivity to the sensor noise (true compensation, {SENSITIVITY_FPS} fps)",
-                  xlabel="number of eigenvectors k", ylabel="error [mm]", ylim=(0, 1.0))
+plotting.decorate(
+    noise_ax,
+    title=f"sensitivity to the sensor noise (true compensation, {SENSITIVITY_FPS} fps)",
+    xlabel="number of eigenvectors k",
+    ylabel="error [mm]",
+    ylim=(0, 1.0),
+)
 noise_ax.legend(fontsize=8)
-fig.suptitle(f"Fig. 7: the face at frame {shown_frame} ({sequence.word_at(shown_frame)!r}) rebuilt from "
-             f"k eigenvectors (grey) against the original (red), displacements ×{ENLARGE}",
-             fontsize=10)
+fig.suptitle(
+    f"Fig. 7: the face at frame {shown_frame} ({sequence.word_at(shown_frame)!r}) rebuilt from "
+    f"k eigenvectors (grey) against the original (red), displacements ×{ENLARGE}",
+    fontsize=10,
+)
 fig.tight_layout()
-plotting.savefig("fig07_eigen_reconstruction");
-
+plotting.savefig("fig07_eigen_reconstruction")
 # %% [markdown]
 # ## Headline numbers
 
 # %%
 # NBVAL_CHECK_OUTPUT
-comparison = pd.DataFrame({
-    "paper [mm]": {k: PAPER_ERRORS_MM.get(k, np.nan) for k in (0,) + SHOWN_KS},
-    "ours, not centred [mm]": {k: errors[False][k] * 1e3 for k in (0,) + SHOWN_KS},
-    "ours, centred [mm]": {k: errors[True][k] * 1e3 for k in (0,) + SHOWN_KS},
-})
+comparison = pd.DataFrame(
+    {
+        "paper [mm]": {k: PAPER_ERRORS_MM.get(k, np.nan) for k in (0,) + SHOWN_KS},
+        "ours, not centred [mm]": {k: errors[False][k] * 1e3 for k in (0,) + SHOWN_KS},
+        "ours, centred [mm]": {k: errors[True][k] * 1e3 for k in (0,) + SHOWN_KS},
+    }
+)
 comparison.index.name = "k"
 print(comparison.map(lambda value: f"{value:.3g}").to_string())
-print(f"first k below 0.3 mm: not centred {first_below[False]}, centred {first_below[True]} "
-      f"(paper: 8); rank {basis.shapes.shape[0]}")
-print(f"noise floor {noise_floor * 1e3:.3f} mm; energy in the first 5 shapes "
-      f"{bases[CENTRE].explained_variance_ratio[:5].sum():.4f}")
+print(
+    f"first k below 0.3 mm: not centred {first_below[False]}, centred {first_below[True]} "
+    f"(paper: 8); rank {basis.shapes.shape[0]}"
+)
+print(
+    f"noise floor {noise_floor * 1e3:.3f} mm; energy in the first 5 shapes "
+    f"{bases[CENTRE].explained_variance_ratio[:5].sum():.4f}"
+)
 
 # %% [markdown]
 # Beyond the first few shapes, each further one mostly fits noise, and the
@@ -186,13 +229,16 @@ print(f"noise floor {noise_floor * 1e3:.3f} mm; energy in the first 5 shapes "
 
 # %%
 half = measured[::2]
-half_first_below = deformation.first_k_below(half, deformation.basis_shapes(half, centre=CENTRE,
-                                                                              method="gram"), THRESHOLD)
+half_first_below = deformation.first_k_below(
+    half, deformation.basis_shapes(half, centre=CENTRE, method="gram"), THRESHOLD
+)
 
 # %%
 # NBVAL_CHECK_OUTPUT
-print(f"first k below 0.3 mm with {len(half)} frames: {half_first_below} "
-      f"(with {len(measured)} frames: {first_below[CENTRE]})")
+print(
+    f"first k below 0.3 mm with {len(half)} frames: {half_first_below} "
+    f"(with {len(measured)} frames: {first_below[CENTRE]})"
+)
 print(f"sensitivity to the noise (true compensation, {SENSITIVITY_FPS} fps):")
 print(pd.DataFrame(sensitivity).map(lambda value: f"{value:.3g}").to_string())
 
@@ -206,29 +252,42 @@ measurements.record(
     first_k_below_0p3mm_half_frames=half_first_below,
     error_k0_mm=errors[CENTRE][0] * 1e3,
     noise_floor_mm=noise_floor * 1e3,
-    centred=CENTRE, shown_frame=shown_frame,
-    n_frames=sequence.n_frames, fps=sequence.fps, noise_m=NOISE,
-    **{f"noise_{level * 1e3:g}mm_error_k8_mm".replace(".", "p"): sensitivity_curves[level][8] * 1e3
-       for level in NOISE_LEVELS},
-
+    centred=CENTRE,
+    shown_frame=shown_frame,
+    n_frames=sequence.n_frames,
+    fps=sequence.fps,
+    noise_m=NOISE,
+    **{
+        f"noise_{level * 1e3:g}mm_error_k8_mm".replace(".", "p"): sensitivity_curves[level][8] * 1e3
+        for level in NOISE_LEVELS
+    },
     **{f"paper_error_k{k}_mm": v for k, v in PAPER_ERRORS_MM.items()},
-    paper_first_k_below=8, threshold_mm=THRESHOLD * 1e3, k_shown=list(SHOWN_KS), k_reference=0,
-    noise_levels_low_mm=min(NOISE_LEVELS) * 1e3, noise_levels_high_mm=max(NOISE_LEVELS) * 1e3,
+    paper_first_k_below=8,
+    threshold_mm=THRESHOLD * 1e3,
+    k_shown=list(SHOWN_KS),
+    k_reference=0,
+    noise_levels_low_mm=min(NOISE_LEVELS) * 1e3,
+    noise_levels_high_mm=max(NOISE_LEVELS) * 1e3,
     shown_word=str(sequence.word_at(shown_frame)),
-    **{f"shown_frame_error_k{k}_mm": float(np.linalg.norm(
-        measured[shown_frame] - bases[CENTRE].reconstruct(k)[shown_frame], axis=1).mean() * 1e3)
-       for k in SHOWN_KS},
+    **{
+        f"shown_frame_error_k{k}_mm": float(
+            np.linalg.norm(measured[shown_frame] - bases[CENTRE].reconstruct(k)[shown_frame], axis=1).mean()
+            * 1e3
+        )
+        for k in SHOWN_KS
+    },
     energy_first_5_shapes=float(bases[CENTRE].explained_variance_ratio[:5].sum()),
     k3_over_floor=errors[CENTRE][3] / noise_floor,
     floor_over_sigma=float(np.sqrt(8 / np.pi)),
     paper_k8_implied_noise_mm=PAPER_ERRORS_MM[8] / np.sqrt(8 / np.pi),
-);
-
+)
 # %% [markdown]
 # ## What we found
 
 # %%
-measurements.findings("fig07_eigen_reconstruction", """
+measurements.findings(
+    "fig07_eigen_reconstruction",
+    """
 * **Ours beside the paper's numbers** (mean reconstruction error per vertex over the whole sequence,
   not centred): k = {k_shown[0]}: {error_k1_mm:.3f} mm, k = {k_shown[1]}: {error_k2_mm:.3f} mm, **k = {k_shown[2]}: {error_k3_mm:.3f} mm
   (paper {paper_error_k3_mm:g} mm)**, **k = {k_shown[3]}: {error_k8_mm:.3f} mm (paper {paper_error_k8_mm:g} mm)**.
@@ -254,7 +313,8 @@ measurements.findings("fig07_eigen_reconstruction", """
   ({centred_error_k1_mm:.3f} mm at k = {k_shown[0]}, {centred_error_k2_mm:.3f} mm at k = {k_shown[1]}); at k = {k_shown[2]} the two are
   {centred_error_k3_mm:.3f} and {error_k3_mm:.3f} mm, and centred the curve first drops below
   {threshold_mm:g} mm at k = {centred_first_k_below_0p3mm}.
-""")
+""",
+)
 
 # %%
 workbook.print_versions()

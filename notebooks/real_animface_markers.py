@@ -48,9 +48,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+import wcme
 from wcme import datasets, deformation, headpose, measurements, plotting, workbook
-from wcme.plotting import marker_layout_triangles
 from wcme.paths import relative
+from wcme.plotting import marker_layout_triangles
 
 RANDOM_SEED = 5
 rng = np.random.default_rng(RANDOM_SEED)  # nothing here is random; kept for the skeleton
@@ -85,12 +86,20 @@ captures = {clip: datasets.load_clip(clip) for clip in CLIPS}
 
 # %%
 # NBVAL_CHECK_OUTPUT
-overview = pd.DataFrame({
-    clip: {"file": c.source, "frames": c.n_frames, "markers": c.n_markers,
-           "rate [Hz]": c.frame_rate, "seconds": round(c.n_frames / c.frame_rate, 2),
-           "missing samples": int(c.missing.sum()),
-           "face width [cm]": round(100 * float(np.ptp(c.points[0, :, 0])), 1)}
-    for clip, c in captures.items()}).T
+overview = pd.DataFrame(
+    {
+        clip: {
+            "file": c.source,
+            "frames": c.n_frames,
+            "markers": c.n_markers,
+            "rate [Hz]": c.frame_rate,
+            "seconds": round(c.n_frames / c.frame_rate, 2),
+            "missing samples": int(c.missing.sum()),
+            "face width [cm]": round(100 * float(np.ptp(c.points[0, :, 0])), 1),
+        }
+        for clip, c in captures.items()
+    }
+).T
 overview
 
 # %% [markdown]
@@ -102,8 +111,14 @@ overview
 # %%
 results = {
     clip: headpose.fit_methods(
-        c.points[REFERENCE_FRAME], c.points, c.marker_indices(SKULL), power=POWER,
-        min_rigid=MIN_RIGID, low_min_rigid=LOW_MIN_RIGID, max_iterations=MAX_ITERATIONS)
+        c.points[REFERENCE_FRAME],
+        c.points,
+        c.marker_indices(SKULL),
+        power=POWER,
+        min_rigid=MIN_RIGID,
+        low_min_rigid=LOW_MIN_RIGID,
+        max_iterations=MAX_ITERATIONS,
+    )
     for clip, c in captures.items()
 }
 
@@ -115,10 +130,19 @@ results = {
 # jitter of the head track.
 
 # %%
-summary = pd.concat({
-    clip: headpose.compare_methods(results[clip], captures[clip].frame_rate, against="predefined",
-                                   cutoff_hz=JITTER_CUTOFF_HZ, collapse_degrees=COLLAPSE_DEGREES)
-    for clip in CLIPS}, names=["clip", "method"])
+summary = pd.concat(
+    {
+        clip: headpose.compare_methods(
+            results[clip],
+            captures[clip].frame_rate,
+            against="predefined",
+            cutoff_hz=JITTER_CUTOFF_HZ,
+            collapse_degrees=COLLAPSE_DEGREES,
+        )
+        for clip in CLIPS
+    },
+    names=["clip", "method"],
+)
 workbook.save_table(summary, "real_animface_markers", float_format="%.6g")
 
 # %%
@@ -136,20 +160,35 @@ for row, clip in enumerate(CLIPS):
     time = captures[clip].times
     for method in ("wcme", "all_points"):
         angle = headpose.rotation_angle_between(results[clip][method], results[clip]["predefined"])
-        axes[row, 0].plot(time, angle, lw=0.8, color=plotting.COLORS[method],
-                          label=f"{headpose.METHOD_LABELS[method]} vs skull markers")
-    plotting.decorate(axes[row, 0], title=f"{clip}: rotation difference to the skull-marker fit",
-                      xlabel="time [s]", ylabel="angle [deg]", legend=row == 0)
+        axes[row, 0].plot(
+            time,
+            angle,
+            lw=0.8,
+            color=plotting.COLORS[method],
+            label=f"{headpose.METHOD_LABELS[method]} vs skull markers",
+        )
+    plotting.decorate(
+        axes[row, 0],
+        title=f"{clip}: rotation difference to the skull-marker fit",
+        xlabel="time [s]",
+        ylabel="angle [deg]",
+        legend=row == 0,
+    )
     used = results[clip]["wcme"].n_rigid
     axes[row, 1].plot(time, used, lw=0.8, color=plotting.COLORS["wcme"], label="WCME")
     axes[row, 1].axhline(5, color="black", ls="--", lw=0.8, label="floor (10 % = 5)")
-    plotting.decorate(axes[row, 1], title=f"{clip}: markers used per frame", xlabel="time [s]",
-                      ylabel="markers classed rigid", ylim=(0, 45), legend=False)
+    plotting.decorate(
+        axes[row, 1],
+        title=f"{clip}: markers used per frame",
+        xlabel="time [s]",
+        ylabel="markers classed rigid",
+        ylim=(0, 45),
+        legend=False,
+    )
 axes[0, 1].legend(loc="upper right", ncols=2, frameon=True, framealpha=0.9)
 fig.text(0.01, -0.01, "Data: AnimFace, Miguel Ramos Carretero, CC BY-SA 4.0", fontsize=8)
 fig.tight_layout()
-plotting.savefig("real_animface_markers", fig);
-
+plotting.savefig("real_animface_markers", fig)
 # %% [markdown]
 # ## The floor on the rigid set
 # The paper's loop has no floor. Without one, the rigid set shrinks in some
@@ -159,10 +198,10 @@ plotting.savefig("real_animface_markers", fig);
 
 # %%
 # NBVAL_CHECK_OUTPUT
-floor_table = summary.loc[[(clip, method) for clip in CLIPS
-                           for method in ("wcme_no_floor", "wcme_min3", "wcme")],
-                          ["collapsed frames", "max angle [deg]", "floor hits",
-                           "min markers used", "unsettled frames"]]
+floor_table = summary.loc[
+    [(clip, method) for clip in CLIPS for method in ("wcme_no_floor", "wcme_min3", "wcme")],
+    ["collapsed frames", "max angle [deg]", "floor hits", "min markers used", "unsettled frames"],
+]
 floor_table.round(2)
 
 # %%
@@ -171,15 +210,25 @@ for ax, clip in zip(axes, ("jaw", "cheeks")):
     time = captures[clip].times
     for method in ("wcme_no_floor", "wcme_min3", "wcme"):
         angle = headpose.rotation_angle_between(results[clip][method], results[clip]["predefined"])
-        ax.semilogy(time, np.maximum(angle, 1e-3), lw=0.8, label=headpose.METHOD_LABELS[method],
-                    color={"wcme_no_floor": "tab:red", "wcme_min3": "tab:orange",
-                           "wcme": plotting.COLORS["wcme"]}[method])
+        ax.semilogy(
+            time,
+            np.maximum(angle, 1e-3),
+            lw=0.8,
+            label=headpose.METHOD_LABELS[method],
+            color={"wcme_no_floor": "tab:red", "wcme_min3": "tab:orange", "wcme": plotting.COLORS["wcme"]}[
+                method
+            ],
+        )
     ax.axhline(COLLAPSE_DEGREES, color="black", ls=":", lw=0.8, label="collapse threshold")
-    plotting.decorate(ax, title=f"{clip}: rotation difference to the skull-marker fit",
-                      xlabel="time [s]", ylabel="angle [deg] (log)", legend=clip == "jaw")
+    plotting.decorate(
+        ax,
+        title=f"{clip}: rotation difference to the skull-marker fit",
+        xlabel="time [s]",
+        ylabel="angle [deg] (log)",
+        legend=clip == "jaw",
+    )
 fig.tight_layout()
-plotting.savefig("real_animface_markers_floor", fig);
-
+plotting.savefig("real_animface_markers_floor", fig)
 # %% [markdown]
 # ## Deformation left after compensation (Fig. 5a on real markers)
 # The mean distance of the 41 markers to the reference pose per frame, after
@@ -188,10 +237,15 @@ plotting.savefig("real_animface_markers_floor", fig);
 
 # %%
 residual_per_frame = {
-    clip: pd.DataFrame({method: np.nanmean(results[clip][method].residuals, axis=1) * 1000
-                        for method in ("wcme", "predefined", "all_points")},
-                       index=captures[clip].times)
-    for clip in CLIPS}
+    clip: pd.DataFrame(
+        {
+            method: np.nanmean(results[clip][method].residuals, axis=1) * 1000
+            for method in ("wcme", "predefined", "all_points")
+        },
+        index=captures[clip].times,
+    )
+    for clip in CLIPS
+}
 
 # %%
 fig, axes = plt.subplots(len(CLIPS), 1, figsize=(9, 7.5), sharex=True)
@@ -199,12 +253,15 @@ for ax, clip in zip(axes, CLIPS):
     for method, series in residual_per_frame[clip].items():
         label = "skull markers" if method == "predefined" else headpose.METHOD_LABELS[method]
         ax.plot(series.index, series, lw=0.8, color=plotting.COLORS[method], label=label)
-    plotting.decorate(ax, title=f"{clip}: mean marker distance to the reference after compensation",
-                      ylabel="distance [mm]", legend=clip == CLIPS[0])
+    plotting.decorate(
+        ax,
+        title=f"{clip}: mean marker distance to the reference after compensation",
+        ylabel="distance [mm]",
+        legend=clip == CLIPS[0],
+    )
 axes[-1].set_xlabel("time [s]")
 fig.tight_layout()
-plotting.savefig("real_animface_markers_residual", fig);
-
+plotting.savefig("real_animface_markers_residual", fig)
 # %% [markdown]
 # ## Deformation map over the 41 markers (Fig. 6 on real markers)
 # The compensated deformation (after WCME) of each marker, averaged over the
@@ -213,9 +270,12 @@ plotting.savefig("real_animface_markers_residual", fig);
 # of frames in which WCME used each marker. The five skull markers are ringed.
 
 # %%
-compensated = {clip: deformation.compensated_deformation(
-    captures[clip].points[REFERENCE_FRAME], captures[clip].points, results[clip]["wcme"])
-    for clip in CLIPS}
+compensated = {
+    clip: deformation.compensated_deformation(
+        captures[clip].points[REFERENCE_FRAME], captures[clip].points, results[clip]["wcme"]
+    )
+    for clip in CLIPS
+}
 levels = {clip: deformation.deformation_map(compensated[clip]) for clip in CLIPS}
 used_share = {clip: results[clip]["wcme"].rigid.mean(axis=0) for clip in CLIPS}
 layout = captures["jaw"].points[REFERENCE_FRAME]
@@ -226,37 +286,54 @@ skull_index = captures["jaw"].marker_indices(SKULL)
 fig, axes = plt.subplots(2, len(CLIPS), figsize=(12, 8.5))
 for col, clip in enumerate(CLIPS):
     reference = captures[clip].points[REFERENCE_FRAME]
-    for row, (values, label, cmap) in enumerate([
+    for row, (values, label, cmap) in enumerate(
+        [
             (levels[clip], "normalised level of deformation", "coolwarm"),
-            (used_share[clip], "share of frames used by WCME", "viridis")]):
+            (used_share[clip], "share of frames used by WCME", "viridis"),
+        ]
+    ):
         ax = axes[row, col]
-        artist = plotting.draw_mesh(ax, reference, triangles, values, cmap=cmap, vmin=0, vmax=1,
-                                    edgecolor="0.3")
+        artist = plotting.draw_mesh(
+            ax, reference, triangles, values, cmap=cmap, vmin=0, vmax=1, edgecolor="0.3"
+        )
         ax.scatter(*reference[:, :2].T, s=8, color="black")
-        ax.scatter(*reference[skull_index, :2].T, s=70, facecolors="none", edgecolors="black",
-                   label="skull markers (ringed)" if (row, col) == (0, 0) else None)
+        ax.scatter(
+            *reference[skull_index, :2].T,
+            s=70,
+            facecolors="none",
+            edgecolors="black",
+            label="skull markers (ringed)" if (row, col) == (0, 0) else None,
+        )
         ax.axis("off")
         plotting.decorate(ax, title=f"{clip}: {label}", legend=False)
         fig.colorbar(artist, ax=ax, shrink=0.7, label=label)
 fig.legend(loc="lower right")
-fig.text(0.01, 0.0, "Data: AnimFace, Miguel Ramos Carretero, CC BY-SA 4.0. Frontal view of the "
-         "reference frame (x, y); dots are markers.", fontsize=8)
+fig.text(
+    0.01,
+    0.0,
+    "Data: AnimFace, Miguel Ramos Carretero, CC BY-SA 4.0. Frontal view of the "
+    "reference frame (x, y); dots are markers.",
+    fontsize=8,
+)
 fig.tight_layout()
-plotting.savefig("real_animface_markers_map", fig);
-
+plotting.savefig("real_animface_markers_map", fig)
 # %% [markdown]
 # The markers that deform most, and how much the skull markers deform, per clip:
 
 # %%
 # NBVAL_CHECK_OUTPUT
 names = np.array(captures["jaw"].marker_names)
-map_table = pd.DataFrame({
-    clip: {"most deformed": ", ".join(names[np.argsort(levels[clip])[::-1][:3]]),
-           "skull markers' mean level": round(float(levels[clip][skull_index].mean()), 3),
-           "skull markers' share used": round(float(used_share[clip][skull_index].mean()), 3),
-           "other markers' share used": round(float(np.delete(used_share[clip], skull_index)
-                                                    .mean()), 3)}
-    for clip in CLIPS}).T
+map_table = pd.DataFrame(
+    {
+        clip: {
+            "most deformed": ", ".join(names[np.argsort(levels[clip])[::-1][:3]]),
+            "skull markers' mean level": round(float(levels[clip][skull_index].mean()), 3),
+            "skull markers' share used": round(float(used_share[clip][skull_index].mean()), 3),
+            "other markers' share used": round(float(np.delete(used_share[clip], skull_index).mean()), 3),
+        }
+        for clip in CLIPS
+    }
+).T
 map_table
 
 # %% [markdown]
@@ -267,14 +344,24 @@ map_table
 
 # %%
 bases = {clip: deformation.basis_shapes(compensated[clip]) for clip in CLIPS}
-errors_mm = pd.DataFrame({clip: deformation.reconstruction_error(compensated[clip], bases[clip],
-                                                                 ks=KS) * 1000 for clip in CLIPS})
-skull_compensated = {clip: deformation.compensated_deformation(
-    captures[clip].points[REFERENCE_FRAME], captures[clip].points, results[clip]["predefined"])
-    for clip in CLIPS}
-skull_errors_mm = pd.DataFrame({clip: deformation.reconstruction_error(
-    skull_compensated[clip], deformation.basis_shapes(skull_compensated[clip]), ks=KS) * 1000
-    for clip in CLIPS})
+errors_mm = pd.DataFrame(
+    {clip: deformation.reconstruction_error(compensated[clip], bases[clip], ks=KS) * 1000 for clip in CLIPS}
+)
+skull_compensated = {
+    clip: deformation.compensated_deformation(
+        captures[clip].points[REFERENCE_FRAME], captures[clip].points, results[clip]["predefined"]
+    )
+    for clip in CLIPS
+}
+skull_errors_mm = pd.DataFrame(
+    {
+        clip: deformation.reconstruction_error(
+            skull_compensated[clip], deformation.basis_shapes(skull_compensated[clip]), ks=KS
+        )
+        * 1000
+        for clip in CLIPS
+    }
+)
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -289,12 +376,22 @@ grid = fig.add_gridspec(2, 3, height_ratios=(1, 1.1))
 ax = fig.add_subplot(grid[0, :])
 for clip, color in zip(CLIPS, ("tab:blue", "tab:orange", "tab:green")):
     ax.plot(errors_mm.index, errors_mm[clip], "-o", ms=3, color=color, label=f"{clip}, WCME")
-    ax.plot(skull_errors_mm.index, skull_errors_mm[clip], "--", color=color, lw=0.8,
-            label=f"{clip}, skull markers")
+    ax.plot(
+        skull_errors_mm.index,
+        skull_errors_mm[clip],
+        "--",
+        color=color,
+        lw=0.8,
+        label=f"{clip}, skull markers",
+    )
 ax.axhline(0.3, color="black", ls=":", lw=0.8, label="0.3 mm")
-plotting.decorate(ax, title="Reconstruction from the first k basis shapes",
-                  xlabel="number of basis shapes k", ylabel="mean error per marker [mm]",
-                  yscale="log")
+plotting.decorate(
+    ax,
+    title="Reconstruction from the first k basis shapes",
+    xlabel="number of basis shapes k",
+    ylabel="mean error per marker [mm]",
+    yscale="log",
+)
 jaw_reference = captures["jaw"].points[REFERENCE_FRAME]
 rms_coefficient = bases["jaw"].singular_values / np.sqrt(captures["jaw"].n_frames)
 for k in range(3):
@@ -303,17 +400,28 @@ for k in range(3):
     shape_mm = bases["jaw"].shapes[k] * rms_coefficient[k] * 1000
     longest_mm = float(np.linalg.norm(shape_mm[:, :2], axis=1).max())
     key_mm = float(f"{longest_mm / 2:.0g}")
-    arrows = ax.quiver(*jaw_reference[:, :2].T, *shape_mm[:, :2].T, angles="xy",
-                       scale_units="xy", scale=longest_mm / 0.03, color="tab:red", width=0.006)
+    arrows = ax.quiver(
+        *jaw_reference[:, :2].T,
+        *shape_mm[:, :2].T,
+        angles="xy",
+        scale_units="xy",
+        scale=longest_mm / 0.03,
+        color="tab:red",
+        width=0.006,
+    )
     ax.quiverkey(arrows, 0.1, 0.03, key_mm, f"{key_mm:g} mm", labelpos="E", coordinates="axes")
     ax.axis("off")
     share = bases["jaw"].explained_variance_ratio[k]
     plotting.decorate(ax, title=f"jaw: basis shape {k + 1} ({share:.0%} of the energy)")
-fig.text(0.01, 0.0, "Arrows: frontal (x, y) part of each shape at its RMS amplitude over the clip "
-         "(own scale per panel). Data: AnimFace, M. Ramos Carretero, CC BY-SA 4.0.", fontsize=8)
+fig.text(
+    0.01,
+    0.0,
+    "Arrows: frontal (x, y) part of each shape at its RMS amplitude over the clip "
+    "(own scale per panel). Data: AnimFace, M. Ramos Carretero, CC BY-SA 4.0.",
+    fontsize=8,
+)
 fig.tight_layout()
-plotting.savefig("real_animface_markers_basis", fig);
-
+plotting.savefig("real_animface_markers_basis", fig)
 # %% [markdown]
 # ## Jitter of the head-pose tracks
 # A real head moves smoothly; what a 5 Hz high-pass filter lets through a
@@ -327,32 +435,50 @@ fig, axes = plt.subplots(2, 1, figsize=(10, 7))
 jaw_time = captures["jaw"].times
 for method in ("predefined", "all_points", "wcme"):
     label = "skull markers" if method == "predefined" else headpose.METHOD_LABELS[method]
-    axes[0].plot(jaw_time, headpose.pose_angles(results["jaw"][method])[:, 0], lw=0.8,
-                 color=plotting.COLORS[method], label=label)
-plotting.decorate(axes[0], title="jaw: head rotation about x", xlabel="time [s]",
-                  ylabel="rot x [deg]")
+    axes[0].plot(
+        jaw_time,
+        headpose.pose_angles(results["jaw"][method])[:, 0],
+        lw=0.8,
+        color=plotting.COLORS[method],
+        label=label,
+    )
+plotting.decorate(axes[0], title="jaw: head rotation about x", xlabel="time [s]", ylabel="rot x [deg]")
 shown = ["wcme", "wcme_min3", "predefined", "all_points"]
 jitter = summary["jitter [deg]"].unstack("method")[shown].loc[list(CLIPS)]
-jitter.rename(columns=lambda m: "skull markers" if m == "predefined" else headpose.METHOD_LABELS[m]
-              ).plot.bar(ax=axes[1], logy=True, rot=0,
-                         color=[plotting.COLORS.get(m, "tab:olive") for m in shown])
-plotting.decorate(axes[1], title=f"Jitter of the head pose above {JITTER_CUTOFF_HZ:g} Hz",
-                  xlabel="clip", ylabel="RMS [deg] (log)")
+jitter.rename(columns=lambda m: "skull markers" if m == "predefined" else headpose.METHOD_LABELS[m]).plot.bar(
+    ax=axes[1], logy=True, rot=0, color=[plotting.COLORS.get(m, "tab:olive") for m in shown]
+)
+plotting.decorate(
+    axes[1],
+    title=f"Jitter of the head pose above {JITTER_CUTOFF_HZ:g} Hz",
+    xlabel="clip",
+    ylabel="RMS [deg] (log)",
+)
 fig.tight_layout()
-plotting.savefig("real_animface_markers_jitter", fig);
-
+plotting.savefig("real_animface_markers_jitter", fig)
 # %% [markdown]
 # How the jitter depends on the cutoff (RMS in degrees):
 
 # %%
 # NBVAL_CHECK_OUTPUT
-sensitivity = pd.DataFrame({
-    (clip, f"{cutoff:g} Hz"): {
-        method: float(np.linalg.norm(headpose.high_frequency_rms(
-            headpose.pose_angles(results[clip][method]), captures[clip].frame_rate,
-            cutoff_hz=cutoff)))
-        for method in shown}
-    for clip in CLIPS for cutoff in JITTER_CUTOFFS_HZ})
+sensitivity = pd.DataFrame(
+    {
+        (clip, f"{cutoff:g} Hz"): {
+            method: float(
+                np.linalg.norm(
+                    headpose.high_frequency_rms(
+                        headpose.pose_angles(results[clip][method]),
+                        captures[clip].frame_rate,
+                        cutoff_hz=cutoff,
+                    )
+                )
+            )
+            for method in shown
+        }
+        for clip in CLIPS
+        for cutoff in JITTER_CUTOFFS_HZ
+    }
+)
 sensitivity.round(4)
 
 # %% [markdown]
@@ -363,27 +489,29 @@ sensitivity.round(4)
 headline = {}
 for clip in CLIPS:
     rows = summary.loc[clip]
-    headline.update({
-        f"{clip}_median_angle_to_skull_deg": rows.loc["wcme", "median angle [deg]"],
-        f"{clip}_p95_angle_to_skull_deg": rows.loc["wcme", "p95 angle [deg]"],
-        f"{clip}_median_angle_all_points_to_skull_deg": rows.loc["all_points", "median angle [deg]"],
-        f"{clip}_floor_hits": int(rows.loc["wcme", "floor hits"]),
-        f"{clip}_floor_hits_min3": int(rows.loc["wcme_min3", "floor hits"]),
-        f"{clip}_min_markers_used": int(rows.loc["wcme", "min markers used"]),
-        f"{clip}_median_markers_used": rows.loc["wcme", "median markers used"],
-        f"{clip}_collapsed_frames_wcme": int(rows.loc["wcme", "collapsed frames"]),
-        f"{clip}_collapsed_frames_min3": int(rows.loc["wcme_min3", "collapsed frames"]),
-        f"{clip}_collapsed_frames_no_floor": int(rows.loc["wcme_no_floor", "collapsed frames"]),
-        f"{clip}_mean_residual_wcme_mm": rows.loc["wcme", "mean residual [mm]"],
-        f"{clip}_mean_residual_skull_mm": rows.loc["predefined", "mean residual [mm]"],
-        f"{clip}_mean_residual_all_points_mm": rows.loc["all_points", "mean residual [mm]"],
-        f"{clip}_jitter_wcme_deg": rows.loc["wcme", "jitter [deg]"],
-        f"{clip}_jitter_skull_deg": rows.loc["predefined", "jitter [deg]"],
-        f"{clip}_jitter_all_points_deg": rows.loc["all_points", "jitter [deg]"],
-        f"{clip}_error_k3_mm": errors_mm.loc[3, clip],
-        f"{clip}_error_k8_mm": errors_mm.loc[8, clip],
-        f"{clip}_first_k_below_0p3mm": first_below[clip],
-    })
+    headline.update(
+        {
+            f"{clip}_median_angle_to_skull_deg": rows.loc["wcme", "median angle [deg]"],
+            f"{clip}_p95_angle_to_skull_deg": rows.loc["wcme", "p95 angle [deg]"],
+            f"{clip}_median_angle_all_points_to_skull_deg": rows.loc["all_points", "median angle [deg]"],
+            f"{clip}_floor_hits": int(rows.loc["wcme", "floor hits"]),
+            f"{clip}_floor_hits_min3": int(rows.loc["wcme_min3", "floor hits"]),
+            f"{clip}_min_markers_used": int(rows.loc["wcme", "min markers used"]),
+            f"{clip}_median_markers_used": rows.loc["wcme", "median markers used"],
+            f"{clip}_collapsed_frames_wcme": int(rows.loc["wcme", "collapsed frames"]),
+            f"{clip}_collapsed_frames_min3": int(rows.loc["wcme_min3", "collapsed frames"]),
+            f"{clip}_collapsed_frames_no_floor": int(rows.loc["wcme_no_floor", "collapsed frames"]),
+            f"{clip}_mean_residual_wcme_mm": rows.loc["wcme", "mean residual [mm]"],
+            f"{clip}_mean_residual_skull_mm": rows.loc["predefined", "mean residual [mm]"],
+            f"{clip}_mean_residual_all_points_mm": rows.loc["all_points", "mean residual [mm]"],
+            f"{clip}_jitter_wcme_deg": rows.loc["wcme", "jitter [deg]"],
+            f"{clip}_jitter_skull_deg": rows.loc["predefined", "jitter [deg]"],
+            f"{clip}_jitter_all_points_deg": rows.loc["all_points", "jitter [deg]"],
+            f"{clip}_error_k3_mm": errors_mm.loc[3, clip],
+            f"{clip}_error_k8_mm": errors_mm.loc[8, clip],
+            f"{clip}_first_k_below_0p3mm": first_below[clip],
+        }
+    )
 headline["jitter_cutoff_hz"] = JITTER_CUTOFF_HZ
 headline["collapse_threshold_deg"] = COLLAPSE_DEGREES
 headline["low_min_rigid"] = LOW_MIN_RIGID
@@ -401,7 +529,9 @@ print(relative(saved))
 # ## What we found
 
 # %%
-measurements.findings("real_animface_markers", """
+measurements.findings(
+    "real_animface_markers",
+    """
 * **WCME agrees with the skull-marker fit to about a degree**: the median angle between the two
   rotations is {jaw_median_angle_to_skull_deg:.2f}° (jaw), {cheeks_median_angle_to_skull_deg:.2f}°
   (cheeks) and {eyebrows_median_angle_to_skull_deg:.2f}° (eyebrows); the {percentile}th percentile
@@ -444,7 +574,8 @@ measurements.findings("real_animface_markers", """
   {eyebrows_first_k_below_0p3mm}. The paper's Fig. 7 reaches {paper_error_k3_mm:g} mm with three and
   {paper_error_k8_mm:g} mm with eight on its own data; these real exercises need more shapes (marker
   noise and pose error are in the deformation too).
-""")
+""",
+)
 
 # %%
 workbook.print_versions()

@@ -55,9 +55,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-import wcme
 from wcme import datasets, deformation, facemesh, headpose, measurements, plotting, workbook
-from wcme.paths import figure_path, relative
+from wcme.paths import relative
 
 RANDOM_SEED = 14
 rng = np.random.default_rng(RANDOM_SEED)  # nothing here is random; kept for the skeleton
@@ -83,9 +82,11 @@ KS = range(0, 31)  # numbers of basis shapes for Fig. 7
 THRESHOLD_MM = 0.3  # Fig. 7: the paper's "below 0.3 mm from 8 eigenvectors on"
 CLIPS = datasets.GRID_CLIPS
 LABEL_MM = f"mm (scale: {EYE_CORNER_DISTANCE_M * 100:g} cm between the outer eye corners, assumed)"
-FOOTNOTE = ("Data: GRID corpus, Cooke, Barker, Cunningham & Shao 2006, CC BY 4.0; face mesh: "
-            f"MediaPipe, Apache-2.0. Scale: {EYE_CORNER_DISTANCE_M * 100:g} cm between the outer "
-            "eye corners (assumed); z is network depth, not measured.")
+FOOTNOTE = (
+    "Data: GRID corpus, Cooke, Barker, Cunningham & Shao 2006, CC BY 4.0; face mesh: "
+    f"MediaPipe, Apache-2.0. Scale: {EYE_CORNER_DISTANCE_M * 100:g} cm between the outer "
+    "eye corners (assumed); z is network depth, not measured."
+)
 
 
 def credit(fig):
@@ -110,10 +111,12 @@ procrustes_weights = geometry.point_weights()
 
 # %%
 # NBVAL_CHECK_OUTPUT
-print(f"{geometry.n_vertices} vertices, {len(geometry.triangles)} triangles, "
-      f"{geometry.procrustes_ids.size} Procrustes landmarks, weights "
-      f"{geometry.procrustes_weights.min():.4f}-{geometry.procrustes_weights.max():.4f} "
-      f"(sum {geometry.procrustes_weights.sum():.3f})")
+print(
+    f"{geometry.n_vertices} vertices, {len(geometry.triangles)} triangles, "
+    f"{geometry.procrustes_ids.size} Procrustes landmarks, weights "
+    f"{geometry.procrustes_weights.min():.4f}-{geometry.procrustes_weights.max():.4f} "
+    f"(sum {geometry.procrustes_weights.sum():.3f})"
+)
 print({name: int(mask.sum()) for name, mask in regions.items()})
 
 # %% [markdown]
@@ -123,17 +126,22 @@ print({name: int(mask.sum()) for name, mask in regions.items()})
 # the image plane.
 
 # %%
-clips = {name: facemesh.load_clip(name, eye_corner_distance_m=EYE_CORNER_DISTANCE_M)
-         for name in CLIPS}
+clips = {name: facemesh.load_clip(name, eye_corner_distance_m=EYE_CORNER_DISTANCE_M) for name in CLIPS}
 
 # %%
 # NBVAL_CHECK_OUTPUT
-overview = pd.DataFrame({
-    name: {"sentence": clip.sentence, "frames": clip.capture.n_frames,
-           "missing samples": int(clip.capture.missing.sum()),
-           "mm per pixel": round(1000 * clip.metres_per_pixel, 3),
-           "lip opening max [mm]": round(1000 * facemesh.lip_opening(clip.capture.points).max(), 1)}
-    for name, clip in clips.items()}).T
+overview = pd.DataFrame(
+    {
+        name: {
+            "sentence": clip.sentence,
+            "frames": clip.capture.n_frames,
+            "missing samples": int(clip.capture.missing.sum()),
+            "mm per pixel": round(1000 * clip.metres_per_pixel, 3),
+            "lip opening max [mm]": round(1000 * facemesh.lip_opening(clip.capture.points).max(), 1),
+        }
+        for name, clip in clips.items()
+    }
+).T
 overview
 
 # %% [markdown]
@@ -144,21 +152,41 @@ overview
 # only (z set to 0), and with the paper's reference, frame 0.
 
 # %%
-analyses = {name: facemesh.analyse_clip(clip, geometry, reference_rule=REFERENCE_RULE,
-                                        max_iterations=MAX_ITERATIONS,
-                                        still_max_step_m=STILL_MAX_STEP_M,
-                                        still_min_run=STILL_MIN_RUN)
-            for name, clip in clips.items()}
-in_plane = {name: facemesh.analyse_clip(clip, geometry, reference_rule=REFERENCE_RULE,
-                                        max_iterations=MAX_ITERATIONS, axes=(0, 1),
-                                        still_max_step_m=STILL_MAX_STEP_M,
-                                        still_min_run=STILL_MIN_RUN)
-            for name, clip in clips.items()}
-first_frame = {name: facemesh.analyse_clip(clip, geometry, reference_rule="first",
-                                           max_iterations=MAX_ITERATIONS,
-                                           still_max_step_m=STILL_MAX_STEP_M,
-                                           still_min_run=STILL_MIN_RUN)
-               for name, clip in clips.items()}
+analyses = {
+    name: facemesh.analyse_clip(
+        clip,
+        geometry,
+        reference_rule=REFERENCE_RULE,
+        max_iterations=MAX_ITERATIONS,
+        still_max_step_m=STILL_MAX_STEP_M,
+        still_min_run=STILL_MIN_RUN,
+    )
+    for name, clip in clips.items()
+}
+in_plane = {
+    name: facemesh.analyse_clip(
+        clip,
+        geometry,
+        reference_rule=REFERENCE_RULE,
+        max_iterations=MAX_ITERATIONS,
+        axes=(0, 1),
+        still_max_step_m=STILL_MAX_STEP_M,
+        still_min_run=STILL_MIN_RUN,
+    )
+    for name, clip in clips.items()
+}
+first_frame = {
+    name: facemesh.analyse_clip(
+        clip,
+        geometry,
+        reference_rule="first",
+        max_iterations=MAX_ITERATIONS,
+        still_max_step_m=STILL_MAX_STEP_M,
+        still_min_run=STILL_MIN_RUN,
+    )
+    for name, clip in clips.items()
+}
+
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -167,17 +195,23 @@ def used_summary(analysis):
     lips = analysis.lip_opening
     wide = lips >= np.quantile(lips, 1 - PEAK_SHARE)
     narrow = lips <= np.quantile(lips, PEAK_SHARE)
-    distance = {name: 1000 * float(np.nanmean(deformation.vertex_distances(d)))
-                for name, d in analysis.deformation.items()}
-    return {"reference frame": analysis.reference_index, "min used": int(used.min()),
-            "median change per frame": float(np.median(np.abs(np.diff(used)))),
-            "median used": float(np.median(used)), "used, widest lips": float(used[wide].mean()),
-            "used, narrowest lips": float(used[narrow].mean()),
-            "converged": bool(analysis.results["wcme"].converged.all()),
-            "floor hits": int(analysis.results["wcme"].floor_hit.sum()),
-            "mean distance WCME [mm]": distance["wcme"],
-            "mean distance MediaPipe-33 [mm]": distance["mediapipe_procrustes"],
-            "mean distance all [mm]": distance["all_points"]}
+    distance = {
+        name: 1000 * float(np.nanmean(deformation.vertex_distances(d)))
+        for name, d in analysis.deformation.items()
+    }
+    return {
+        "reference frame": analysis.reference_index,
+        "min used": int(used.min()),
+        "median change per frame": float(np.median(np.abs(np.diff(used)))),
+        "median used": float(np.median(used)),
+        "used, widest lips": float(used[wide].mean()),
+        "used, narrowest lips": float(used[narrow].mean()),
+        "converged": bool(analysis.results["wcme"].converged.all()),
+        "floor hits": int(analysis.results["wcme"].floor_hit.sum()),
+        "mean distance WCME [mm]": distance["wcme"],
+        "mean distance MediaPipe-33 [mm]": distance["mediapipe_procrustes"],
+        "mean distance all [mm]": distance["all_points"],
+    }
 
 
 fig5 = pd.DataFrame({name: used_summary(a) for name, a in analyses.items()}).T
@@ -194,33 +228,42 @@ fig5.round(2)
 fig, axes = plt.subplots(len(CLIPS), 2, figsize=(11, 2.0 * len(CLIPS)), sharex=True)
 for row, (name, analysis) in zip(axes, analyses.items()):
     time = analysis.clip.capture.times
-    for method, colour in (("wcme", plotting.COLORS["wcme"]),
-                           ("mediapipe_procrustes", plotting.COLORS["predefined"])):
+    for method, colour in (
+        ("wcme", plotting.COLORS["wcme"]),
+        ("mediapipe_procrustes", plotting.COLORS["predefined"]),
+    ):
         table = deformation.frame_distance_summary(analysis.deformation[method]) * 1000
         row[0].plot(time, table["mean [m]"], color=colour, label=f"{facemesh.POSE_METHODS[method]}, mean")
-        row[0].plot(time, table["max [m]"], color=colour, ls=":",
-                    label=f"{facemesh.POSE_METHODS[method]}, max")
-    row[1].plot(time, analysis.results["wcme"].n_rigid, color=plotting.COLORS["wcme"],
-                label="landmarks used by WCME")
+        row[0].plot(
+            time, table["max [m]"], color=colour, ls=":", label=f"{facemesh.POSE_METHODS[method]}, max"
+        )
+    row[1].plot(
+        time, analysis.results["wcme"].n_rigid, color=plotting.COLORS["wcme"], label="landmarks used by WCME"
+    )
     for ax in row:
         lips = ax.twinx()
-        lips_line, = lips.plot(time, analysis.lip_opening * 1000, color="0.6", lw=0.8,
-                               label="lip opening (right axis)")
+        (lips_line,) = lips.plot(
+            time, analysis.lip_opening * 1000, color="0.6", lw=0.8, label="lip opening (right axis)"
+        )
         lips.set_ylabel("lips [mm]", color="0.5")
         lips.grid(False)
-    plotting.decorate(row[0], title=f"{name}: {analysis.clip.sentence}", ylabel="distance [mm]",
-                      legend=False)
+    plotting.decorate(row[0], title=f"{name}: {analysis.clip.sentence}", ylabel="distance [mm]", legend=False)
     plotting.decorate(row[1], ylabel="landmarks", legend=False)
 for ax in axes[-1]:
     ax.set_xlabel("time [s]")
 handles = [h for ax in axes[0] for h in ax.get_legend_handles_labels()[0]] + [lips_line]
 fig.suptitle(f"Fig. 5a/5b on real speech; distances in {LABEL_MM}", y=1.035)
 fig.tight_layout()
-fig.legend(handles, [h.get_label() for h in handles], loc="lower center", ncol=3, fontsize=8,
-           bbox_to_anchor=(0.5, 0.985))
+fig.legend(
+    handles,
+    [h.get_label() for h in handles],
+    loc="lower center",
+    ncol=3,
+    fontsize=8,
+    bbox_to_anchor=(0.5, 0.985),
+)
 credit(fig)
-plotting.savefig("real_grid_speech_fig5", fig);
-
+plotting.savefig("real_grid_speech_fig5", fig)
 # %% [markdown]
 # How closely the number of landmarks WCME uses follows the lip opening
 # (Spearman rank correlation per clip; the paper's Fig. 5b expects it
@@ -228,9 +271,13 @@ plotting.savefig("real_grid_speech_fig5", fig);
 
 # %%
 # NBVAL_CHECK_OUTPUT
-correlation = pd.Series({name: pd.Series(a.results["wcme"].n_rigid).corr(
-    pd.Series(a.lip_opening), method="spearman") for name, a in analyses.items()},
-    name="Spearman(used, lip opening)")
+correlation = pd.Series(
+    {
+        name: pd.Series(a.results["wcme"].n_rigid).corr(pd.Series(a.lip_opening), method="spearman")
+        for name, a in analyses.items()
+    },
+    name="Spearman(used, lip opening)",
+)
 correlation.round(2)
 
 # %% [markdown]
@@ -245,18 +292,20 @@ maps = {name: deformation.deformation_map(a.deformation["wcme"]) for name, a in 
 maps["mean of the clips"] = np.mean([maps[name] for name in CLIPS], axis=0)
 fig, axes = plt.subplots(2, 4, figsize=(12, 7))
 for ax, (name, level) in zip(axes.ravel(), maps.items()):
-    artist = plotting.draw_mesh(ax, geometry.vertices, geometry.triangles, level, vmin=0, vmax=1,
-                                shading="flat")
+    artist = plotting.draw_mesh(
+        ax, geometry.vertices, geometry.triangles, level, vmin=0, vmax=1, shading="flat"
+    )
     ax.set_title(name if name not in clips else f"{name}\n{clips[name].sentence}", fontsize=9)
     ax.axis("off")
 fig.colorbar(artist, ax=axes, shrink=0.6, label="normalised level of deformation")
 fig.suptitle("Fig. 6 on real speech: deformation left by WCME (canonical MediaPipe face)")
 credit(fig)
-plotting.savefig("real_grid_speech_fig6", fig);
+plotting.savefig("real_grid_speech_fig6", fig)
 
 # %% [markdown]
 # The mean level per region, in 3-D, in the image plane only (fitted and
 # mapped without z), and with frame 0 as the reference:
+
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -265,11 +314,14 @@ def region_levels(analysis):
     return deformation.region_summary(level, regions)["mean"]
 
 
-levels = pd.concat({
-    "3-D": pd.DataFrame({name: region_levels(a) for name, a in analyses.items()}).T,
-    "image plane": pd.DataFrame({name: region_levels(a) for name, a in in_plane.items()}).T,
-    "frame 0 reference": pd.DataFrame({name: region_levels(a) for name, a in first_frame.items()}).T,
-}, names=["analysis", "clip"])
+levels = pd.concat(
+    {
+        "3-D": pd.DataFrame({name: region_levels(a) for name, a in analyses.items()}).T,
+        "image plane": pd.DataFrame({name: region_levels(a) for name, a in in_plane.items()}).T,
+        "frame 0 reference": pd.DataFrame({name: region_levels(a) for name, a in first_frame.items()}).T,
+    },
+    names=["analysis", "clip"],
+)
 levels["mouth > forehead"] = levels["mouth"] > levels["forehead"]
 levels.round(2)
 
@@ -288,6 +340,7 @@ levels.round(2)
 # landmarks, and the first frame's mesh differs from the rest. The step from
 # frame 0 to frame 1 (after WCME's compensation, mean over a region's
 # landmarks) against the median step between later frames:
+
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -311,27 +364,33 @@ first_steps.round(2)
 # k shapes.
 
 # %%
-errors_mm = pd.DataFrame({
-    name: deformation.reconstruction_error(a.deformation["wcme"],
-                                           deformation.basis_shapes(a.deformation["wcme"]),
-                                           ks=KS) * 1000
-    for name, a in analyses.items()})
-first_below = {name: deformation.first_k_below(a.deformation["wcme"],
-                                               deformation.basis_shapes(a.deformation["wcme"]),
-                                               THRESHOLD_MM / 1000)
-               for name, a in analyses.items()}
+errors_mm = pd.DataFrame(
+    {
+        name: deformation.reconstruction_error(
+            a.deformation["wcme"], deformation.basis_shapes(a.deformation["wcme"]), ks=KS
+        )
+        * 1000
+        for name, a in analyses.items()
+    }
+)
+first_below = {
+    name: deformation.first_k_below(
+        a.deformation["wcme"], deformation.basis_shapes(a.deformation["wcme"]), THRESHOLD_MM / 1000
+    )
+    for name, a in analyses.items()
+}
 fig, ax = plt.subplots(figsize=(7, 4))
 for name in CLIPS:
     ax.plot(errors_mm.index, errors_mm[name], lw=1, label=name)
 ax.plot(errors_mm.index, errors_mm.mean(axis=1), color="black", lw=2.5, label="mean")
 ax.axhline(THRESHOLD_MM, color="0.4", ls="--", lw=0.8)
 ax.plot([3, 8], [0.42, 0.26], "kx", ms=8, label="paper, Fig. 7")
-plotting.decorate(ax, title="Fig. 7 on real speech", xlabel="basis shapes k",
-                  ylabel="mean error per landmark [mm]")
+plotting.decorate(
+    ax, title="Fig. 7 on real speech", xlabel="basis shapes k", ylabel="mean error per landmark [mm]"
+)
 ax.text(0.99, 0.98, LABEL_MM, transform=ax.transAxes, ha="right", va="top", fontsize=7)
 credit(fig)
-plotting.savefig("real_grid_speech_fig7", fig);
-
+plotting.savefig("real_grid_speech_fig7", fig)
 # %%
 # NBVAL_CHECK_OUTPUT
 fig7 = errors_mm.loc[[0, 1, 2, 3, 8]].T
@@ -347,16 +406,22 @@ fig7.round(3)
 # With no ground truth none of them is the truth.
 
 # %%
-pose = pd.concat({
-    name: headpose.compare_methods(a.results, a.clip.capture.frame_rate,
-                                   against="mediapipe_procrustes", cutoff_hz=JITTER_CUTOFF_HZ)
-    for name, a in analyses.items()}, names=["clip", "method"])
+pose = pd.concat(
+    {
+        name: headpose.compare_methods(
+            a.results, a.clip.capture.frame_rate, against="mediapipe_procrustes", cutoff_hz=JITTER_CUTOFF_HZ
+        )
+        for name, a in analyses.items()
+    },
+    names=["clip", "method"],
+)
 workbook.save_table(pose, "real_grid_speech_pose", float_format="%.6g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
-pose[["median angle [deg]", "p95 angle [deg]", "max angle [deg]", "median markers used",
-      "jitter [deg]"]].round(3)
+pose[
+    ["median angle [deg]", "p95 angle [deg]", "max angle [deg]", "median markers used", "jitter [deg]"]
+].round(3)
 
 # %% [markdown]
 # The same comparison with the fits made in the image plane only (z set to
@@ -365,12 +430,16 @@ pose[["median angle [deg]", "p95 angle [deg]", "max angle [deg]", "median marker
 
 # %%
 # NBVAL_CHECK_OUTPUT
-pose_in_plane = pd.concat({
-    name: headpose.compare_methods(a.results, a.clip.capture.frame_rate,
-                                   against="mediapipe_procrustes", cutoff_hz=JITTER_CUTOFF_HZ)
-    for name, a in in_plane.items()}, names=["clip", "method"])
-pose_in_plane[["median angle [deg]", "p95 angle [deg]", "median markers used",
-               "jitter [deg]"]].round(3)
+pose_in_plane = pd.concat(
+    {
+        name: headpose.compare_methods(
+            a.results, a.clip.capture.frame_rate, against="mediapipe_procrustes", cutoff_hz=JITTER_CUTOFF_HZ
+        )
+        for name, a in in_plane.items()
+    },
+    names=["clip", "method"],
+)
+pose_in_plane[["median angle [deg]", "p95 angle [deg]", "median markers used", "jitter [deg]"]].round(3)
 
 # %% [markdown]
 # Which landmarks each method relies on: the share of its total weight on
@@ -382,39 +451,51 @@ pose_in_plane[["median angle [deg]", "p95 angle [deg]", "median markers used",
 # NBVAL_CHECK_OUTPUT
 wcme_weights = np.sum([a.results["wcme"].weights.sum(axis=0) for a in analyses.values()], axis=0)
 kept_often = np.mean([a.results["wcme"].rigid.mean(axis=0) for a in analyses.values()], axis=0)
-reliance = pd.DataFrame({
-    "WCME": facemesh.weight_share_by_region(wcme_weights, regions),
-    "MediaPipe-33": facemesh.weight_share_by_region(procrustes_weights, regions),
-    "all landmarks": facemesh.weight_share_by_region(np.ones(geometry.n_vertices), regions),
-})
+reliance = pd.DataFrame(
+    {
+        "WCME": facemesh.weight_share_by_region(wcme_weights, regions),
+        "MediaPipe-33": facemesh.weight_share_by_region(procrustes_weights, regions),
+        "all landmarks": facemesh.weight_share_by_region(np.ones(geometry.n_vertices), regions),
+    }
+)
 mediapipe_on_kept = float(procrustes_weights[kept_often >= 0.5].sum() / procrustes_weights.sum())
 print(reliance.round(3))
-print(f"share of MediaPipe's weight on landmarks WCME keeps in >= half the frames: "
-      f"{mediapipe_on_kept:.2f}")
+print(f"share of MediaPipe's weight on landmarks WCME keeps in >= half the frames: {mediapipe_on_kept:.2f}")
 
 # %%
 fig, axes = plt.subplots(1, 3, figsize=(12, 4.6))
-clip_angles = {name: headpose.rotation_angle_between(a.results["wcme"],
-                                                     a.results["mediapipe_procrustes"])
-               for name, a in analyses.items()}
+clip_angles = {
+    name: headpose.rotation_angle_between(a.results["wcme"], a.results["mediapipe_procrustes"])
+    for name, a in analyses.items()
+}
 for name, angle in clip_angles.items():
     axes[0].plot(analyses[name].clip.capture.times, angle, lw=1, label=name)
-plotting.decorate(axes[0], title="WCME vs MediaPipe-33, per frame", xlabel="time [s]",
-                  ylabel="angle between rotations [deg]")
-artist = plotting.draw_mesh(axes[1], geometry.vertices, geometry.triangles, kept_often, vmin=0,
-                            vmax=1, cmap="viridis", shading="flat")
+plotting.decorate(
+    axes[0],
+    title="WCME vs MediaPipe-33, per frame",
+    xlabel="time [s]",
+    ylabel="angle between rotations [deg]",
+)
+artist = plotting.draw_mesh(
+    axes[1], geometry.vertices, geometry.triangles, kept_often, vmin=0, vmax=1, cmap="viridis", shading="flat"
+)
 fig.colorbar(artist, ax=axes[1], shrink=0.7, label="share of frames kept by WCME")
 axes[1].set_title("landmarks WCME relies on")
 plotting.draw_mesh(axes[2], geometry.vertices, geometry.triangles)
 ids = geometry.procrustes_ids
-axes[2].scatter(geometry.vertices[ids, 0], geometry.vertices[ids, 1],
-                s=1500 * geometry.procrustes_weights, color=plotting.COLORS["predefined"], zorder=3)
+axes[2].scatter(
+    geometry.vertices[ids, 0],
+    geometry.vertices[ids, 1],
+    s=1500 * geometry.procrustes_weights,
+    color=plotting.COLORS["predefined"],
+    zorder=3,
+)
 axes[2].set_title("MediaPipe's 33 landmarks (size = weight)")
 for ax in axes[1:]:
     ax.axis("off")
 fig.tight_layout()
 credit(fig)
-plotting.savefig("real_grid_speech_pose", fig);
+plotting.savefig("real_grid_speech_pose", fig)
 
 # %% [markdown]
 # ## The network's own noise, and what it allows a rigid split to do
@@ -425,14 +506,17 @@ plotting.savefig("real_grid_speech_pose", fig);
 # (blinks, brows). Per axis in the image plane (x, y) and in depth (z), and
 # the 3-D movement by region:
 
+
 # %%
 # NBVAL_CHECK_OUTPUT
 def noise_summary(analysis):
     noise = analysis.rest_noise * 1000
     total = np.linalg.norm(noise, axis=1)
-    row = {"still frames": int(analysis.still.sum()),
-           "x, y per axis [mm]": float(np.sqrt(np.mean(noise[:, :2] ** 2, axis=1)).mean()),
-           "depth z [mm]": float(noise[:, 2].mean())}
+    row = {
+        "still frames": int(analysis.still.sum()),
+        "x, y per axis [mm]": float(np.sqrt(np.mean(noise[:, :2] ** 2, axis=1)).mean()),
+        "depth z [mm]": float(noise[:, 2].mean()),
+    }
     row.update({f"{region} [mm]": float(total[mask].mean()) for region, mask in regions.items()})
     return row
 
@@ -450,6 +534,7 @@ noise_table.round(3)
 # (`facemesh.rotation_noise_floor_deg`, with WCME's mean weights in the
 # pause) is compared with the jitter measured above.
 
+
 # %%
 # NBVAL_CHECK_OUTPUT
 def floors(analysis):
@@ -457,16 +542,17 @@ def floors(analysis):
     wcme_rest = analysis.results["wcme"].weights[analysis.still].mean(axis=0)
     return {
         "floor WCME [deg]": facemesh.rotation_noise_floor_deg(analysis.reference, wcme_rest, noise),
-        "floor MediaPipe-33 [deg]": facemesh.rotation_noise_floor_deg(analysis.reference,
-                                                                      procrustes_weights, noise),
-        "floor all [deg]": facemesh.rotation_noise_floor_deg(analysis.reference,
-                                                             np.ones(geometry.n_vertices), noise),
+        "floor MediaPipe-33 [deg]": facemesh.rotation_noise_floor_deg(
+            analysis.reference, procrustes_weights, noise
+        ),
+        "floor all [deg]": facemesh.rotation_noise_floor_deg(
+            analysis.reference, np.ones(geometry.n_vertices), noise
+        ),
         "jitter WCME [deg]": pose.loc[(analysis.clip.name, "wcme"), "jitter [deg]"],
-        "jitter MediaPipe-33 [deg]": pose.loc[(analysis.clip.name, "mediapipe_procrustes"),
-                                              "jitter [deg]"],
+        "jitter MediaPipe-33 [deg]": pose.loc[(analysis.clip.name, "mediapipe_procrustes"), "jitter [deg]"],
         "jitter all [deg]": pose.loc[(analysis.clip.name, "all_points"), "jitter [deg]"],
-        "rest residual WCME [mm]": 1000 * float(np.nanmean(
-            analysis.results["wcme"].residuals[analysis.still])),
+        "rest residual WCME [mm]": 1000
+        * float(np.nanmean(analysis.results["wcme"].residuals[analysis.still])),
     }
 
 
@@ -479,15 +565,15 @@ rest_depth = np.mean([a.rest_noise[:, 2] for a in analyses.values()], axis=0) * 
 fig, axes = plt.subplots(1, 2, figsize=(10, 4.6))
 top = float(np.percentile(rest_total, 98))
 for ax, values, title in ((axes[0], rest_total, "3-D"), (axes[1], rest_depth, "depth (z) only")):
-    artist = plotting.draw_mesh(ax, geometry.vertices, geometry.triangles, values, vmin=0,
-                                vmax=top, cmap="magma", shading="flat")
+    artist = plotting.draw_mesh(
+        ax, geometry.vertices, geometry.triangles, values, vmin=0, vmax=top, cmap="magma", shading="flat"
+    )
     ax.set_title(f"movement at rest, {title}\n(mean of the clips)")
     ax.axis("off")
 fig.colorbar(artist, ax=axes, shrink=0.7, label="RMS movement in the pause [mm]")
 fig.suptitle(f"The tracker's own movement at rest; {LABEL_MM}", fontsize=10)
 credit(fig)
-plotting.savefig("real_grid_speech_noise", fig);
-
+plotting.savefig("real_grid_speech_noise", fig)
 # %% [markdown]
 # At rest the eyelids (blinks) and the lips move most, then the outline of
 # the face and the forehead; the nose and the middle of the face least. The
@@ -515,7 +601,8 @@ per_clip = {
         "rest_noise_forehead_mm": float(noise_table.loc[name, "forehead [mm]"]),
         "rest_noise_mouth_mm": float(noise_table.loc[name, "mouth [mm]"]),
     }
-    for name in CLIPS}
+    for name in CLIPS
+}
 finite_k = [k for k in first_below.values() if k is not None]
 headline = {
     "n_clips": len(CLIPS),
@@ -544,24 +631,28 @@ headline = {
     "mean_map_outline_level": float(mean_map_levels["outline"]),
     "clips_mouth_above_forehead": int(levels.loc["3-D", "mouth > forehead"].sum()),
     "clips_mouth_above_forehead_in_plane": int(levels.loc["image plane", "mouth > forehead"].sum()),
-    "clips_mouth_above_forehead_frame0": int(levels.loc["frame 0 reference",
-                                                         "mouth > forehead"].sum()),
+    "clips_mouth_above_forehead_frame0": int(levels.loc["frame 0 reference", "mouth > forehead"].sum()),
     "error_k0_mm_mean": float(errors_mm.loc[0].mean()),
     "error_k3_mm_mean": float(errors_mm.loc[3].mean()),
     "error_k8_mm_mean": float(errors_mm.loc[8].mean()),
     "first_k_below_0p3mm_median": float(np.median(finite_k)) if len(finite_k) == len(CLIPS) else None,
     "first_k_below_0p3mm_min": int(min(finite_k)) if finite_k else None,
     "first_k_below_0p3mm_max": int(max(finite_k)) if len(finite_k) == len(CLIPS) else None,
-    "median_angle_wcme_mediapipe_deg": float(np.median(
-        [per_clip[name]["median_angle_wcme_mediapipe_deg"] for name in CLIPS])),
-    "median_angle_all_mediapipe_deg": float(np.median(
-        [per_clip[name]["median_angle_all_mediapipe_deg"] for name in CLIPS])),
-    "in_plane_median_angle_wcme_mediapipe_deg": float(np.median(
-        [pose_in_plane.loc[(name, "wcme"), "median angle [deg]"] for name in CLIPS])),
-    "in_plane_jitter_wcme_deg_mean": float(np.mean(
-        [pose_in_plane.loc[(name, "wcme"), "jitter [deg]"] for name in CLIPS])),
-    "in_plane_jitter_mediapipe_deg_mean": float(np.mean(
-        [pose_in_plane.loc[(name, "mediapipe_procrustes"), "jitter [deg]"] for name in CLIPS])),
+    "median_angle_wcme_mediapipe_deg": float(
+        np.median([per_clip[name]["median_angle_wcme_mediapipe_deg"] for name in CLIPS])
+    ),
+    "median_angle_all_mediapipe_deg": float(
+        np.median([per_clip[name]["median_angle_all_mediapipe_deg"] for name in CLIPS])
+    ),
+    "in_plane_median_angle_wcme_mediapipe_deg": float(
+        np.median([pose_in_plane.loc[(name, "wcme"), "median angle [deg]"] for name in CLIPS])
+    ),
+    "in_plane_jitter_wcme_deg_mean": float(
+        np.mean([pose_in_plane.loc[(name, "wcme"), "jitter [deg]"] for name in CLIPS])
+    ),
+    "in_plane_jitter_mediapipe_deg_mean": float(
+        np.mean([pose_in_plane.loc[(name, "mediapipe_procrustes"), "jitter [deg]"] for name in CLIPS])
+    ),
     "jitter_wcme_deg_mean": float(bounds["jitter WCME [deg]"].mean()),
     "jitter_mediapipe_deg_mean": float(bounds["jitter MediaPipe-33 [deg]"].mean()),
     "jitter_all_deg_mean": float(bounds["jitter all [deg]"].mean()),
@@ -571,13 +662,15 @@ headline = {
     "rest_noise_xy_per_axis_mm_mean": float(noise_table["x, y per axis [mm]"].mean()),
     "rest_noise_depth_mm_mean": float(noise_table["depth z [mm]"].mean()),
     "first_step_forehead_ratio_mean": float(
-        (first_steps["forehead: 0 -> 1 [mm]"] / first_steps["forehead: median step [mm]"]).mean()),
+        (first_steps["forehead: 0 -> 1 [mm]"] / first_steps["forehead: median step [mm]"]).mean()
+    ),
     "first_step_outline_ratio_mean": float(
-        (first_steps["outline: 0 -> 1 [mm]"] / first_steps["outline: median step [mm]"]).mean()),
+        (first_steps["outline: 0 -> 1 [mm]"] / first_steps["outline: median step [mm]"]).mean()
+    ),
     "first_step_mouth_ratio_mean": float(
-        (first_steps["mouth: 0 -> 1 [mm]"] / first_steps["mouth: median step [mm]"]).mean()),
-    "frame0_mean_map_forehead_level": float(
-        levels.loc["frame 0 reference", "forehead"].mean()),
+        (first_steps["mouth: 0 -> 1 [mm]"] / first_steps["mouth: median step [mm]"]).mean()
+    ),
+    "frame0_mean_map_forehead_level": float(levels.loc["frame 0 reference", "forehead"].mean()),
     "frame0_mean_map_outline_level": float(levels.loc["frame 0 reference", "outline"].mean()),
     "frame0_mean_map_mouth_level": float(levels.loc["frame 0 reference", "mouth"].mean()),
     "lips_closed_forehead_level_mean": float(levels.loc["3-D", "forehead"].mean()),
@@ -585,13 +678,17 @@ headline = {
     "lips_closed_mouth_level_mean": float(levels.loc["3-D", "mouth"].mean()),
     "jitter_over_floor_all": float((bounds["jitter all [deg]"] / bounds["floor all [deg]"]).mean()),
     "jitter_over_floor_mediapipe": float(
-        (bounds["jitter MediaPipe-33 [deg]"] / bounds["floor MediaPipe-33 [deg]"]).mean()),
+        (bounds["jitter MediaPipe-33 [deg]"] / bounds["floor MediaPipe-33 [deg]"]).mean()
+    ),
     "floor_ratio_mediapipe_to_all": float(
-        (bounds["floor MediaPipe-33 [deg]"] / bounds["floor all [deg]"]).mean()),
+        (bounds["floor MediaPipe-33 [deg]"] / bounds["floor all [deg]"]).mean()
+    ),
     "jitter_ratio_mediapipe_to_all": float(
-        (bounds["jitter MediaPipe-33 [deg]"] / bounds["jitter all [deg]"]).mean()),
+        (bounds["jitter MediaPipe-33 [deg]"] / bounds["jitter all [deg]"]).mean()
+    ),
     "wcme_to_mediapipe_distance_ratio": float(
-        fig5["mean distance WCME [mm]"].mean() / fig5["mean distance MediaPipe-33 [mm]"].mean()),
+        fig5["mean distance WCME [mm]"].mean() / fig5["mean distance MediaPipe-33 [mm]"].mean()
+    ),
     "rest_noise_forehead_mm_mean": float(noise_table["forehead [mm]"].mean()),
     "rest_noise_mouth_mm_mean": float(noise_table["mouth [mm]"].mean()),
     "rest_noise_outline_mm_mean": float(noise_table["outline [mm]"].mean()),
@@ -617,7 +714,9 @@ print(relative(saved))
 # ## What we found
 
 # %%
-measurements.findings("real_grid_speech", """
+measurements.findings(
+    "real_grid_speech",
+    """
 * **Data.** {n_clips} talkers, {n_landmarks} mesh landmarks each, on MediaPipe's canonical mesh
   ({n_triangles} triangles; {n_procrustes} weighted landmarks for its head pose). Millimetres
   rest on an assumed {eye_corner_distance_cm:g} cm between the outer eye corners; z is network
@@ -680,7 +779,8 @@ measurements.findings("real_grid_speech", """
   shared by many landmarks at once (or the head really moves this fast): a shared error looks
   like head motion to every rigid fit, whatever points or weights it uses, and a rigid split
   cannot be more precise than that on such tracks.
-""")
+""",
+)
 
 
 # %%

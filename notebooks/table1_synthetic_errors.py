@@ -35,12 +35,9 @@
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-
 from matplotlib.colors import ListedColormap
 
-import wcme
 from wcme import claims, measurements, plotting, synthetic, table1, workbook
-from wcme.paths import figure_path, relative
 
 RANDOM_SEED = 1
 rng = np.random.default_rng(RANDOM_SEED)
@@ -79,15 +76,22 @@ OUT_OF_PLANE, IN_PLANE = 0.0, 90.0  # the two extreme offset directions, degrees
 SMALL_OFFSET_SIGMA = 5.0  # flexible vertices displaced by less than this many sigma, below
 
 # %%
-runs = table1.table1_runs(rng, n_seeds=N_SEEDS, seeds_by_method=SEEDS_BY_METHOD,
-                             frame_step_by_method=FRAME_STEP_BY_METHOD, **SEQUENCE_OPTIONS)
+runs = table1.table1_runs(
+    rng,
+    n_seeds=N_SEEDS,
+    seeds_by_method=SEEDS_BY_METHOD,
+    frame_step_by_method=FRAME_STEP_BY_METHOD,
+    **SEQUENCE_OPTIONS,
+)
 summary = table1.summarise_runs(runs)
 
 # %%
 # NBVAL_CHECK_OUTPUT
-print(f"{N_SEEDS} seeds of "
-      f"{runs.n_frames.max()} frames; RANSAC and LTS: {runs[runs.method == 'ransac'].seed.nunique()} "
-      f"seed(s) of {runs[runs.method == 'ransac'].n_frames.max()} frames")
+print(
+    f"{N_SEEDS} seeds of "
+    f"{runs.n_frames.max()} frames; RANSAC and LTS: {runs[runs.method == 'ransac'].seed.nunique()} "
+    f"seed(s) of {runs[runs.method == 'ransac'].n_frames.max()} frames"
+)
 
 # %% [markdown]
 # WCME frames that reached the iteration cap (100) before their residuals
@@ -107,8 +111,11 @@ print(int(runs[runs.method == "wcme"].not_converged.sum() / 2))
 
 # %%
 table1_paper = table1.table1_beside_paper(summary)
-workbook.save_table(table1_paper.set_axis([f"{statistic} {name}" for statistic, name in table1_paper.columns], axis=1),
-                    "table1_synthetic_errors", float_format="%.6g")
+workbook.save_table(
+    table1_paper.set_axis([f"{statistic} {name}" for statistic, name in table1_paper.columns], axis=1),
+    "table1_synthetic_errors",
+    float_format="%.6g",
+)
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -122,8 +129,10 @@ print(table1_paper.map(lambda v: f"{v:.3g}").to_string())
 ratios = table1_paper[[("mean", "ours / oracle"), ("max", "ours / oracle")]].droplevel(1, axis=1)
 within = ratios <= RATIO_LIMIT
 print(ratios.round(2).assign(**{"mean ok": within["mean"], "max ok": within["max"]}).to_string())
-print(f"rows within {RATIO_LIMIT}x of the oracle: mean {within['mean'].sum()} of 6, "
-      f"max {within['max'].sum()} of 6")
+print(
+    f"rows within {RATIO_LIMIT}x of the oracle: mean {within['mean'].sum()} of 6, "
+    f"max {within['max'].sum()} of 6"
+)
 
 # %% [markdown]
 # ## Every baseline, and the linearised solver
@@ -154,17 +163,25 @@ gap_sequence = synthetic.make_sequence(rng, **SEQUENCE_OPTIONS)
 gap_sequence = gap_sequence.select_frames(slice(None, None, GAP_FRAME_STEP))
 gaps = table1.solver_gaps_deg(gap_sequence, passes=(1, 2, 3))
 # two passes on further noise draws, for the ledger's stability column
-gaps_per_seed = [table1.solver_gaps_deg(
-    synthetic.make_sequence(np.random.default_rng([RANDOM_SEED, k]), **SEQUENCE_OPTIONS)
-    .select_frames(slice(None, None, GAP_FRAME_STEP)), passes=(2,))[2] for k in range(N_SEEDS)]
+gaps_per_seed = [
+    table1.solver_gaps_deg(
+        synthetic.make_sequence(np.random.default_rng([RANDOM_SEED, k]), **SEQUENCE_OPTIONS).select_frames(
+            slice(None, None, GAP_FRAME_STEP)
+        ),
+        passes=(2,),
+    )[2]
+    for k in range(N_SEEDS)
+]
 
 # %%
 # NBVAL_CHECK_OUTPUT
 ROUND_OFF_DEG = 1e-8  # gaps below this are floating-point noise and differ between machines
 for passes, gap in gaps.items():
     shown = f"{gap:.1e} deg" if gap >= ROUND_OFF_DEG else f"below {ROUND_OFF_DEG:.0e} deg (round-off)"
-    print(f"{passes} Gauss-Newton pass(es): max gap to the closed form {shown} over "
-          f"{gap_sequence.n_frames} frames")
+    print(
+        f"{passes} Gauss-Newton pass(es): max gap to the closed form {shown} over "
+        f"{gap_sequence.n_frames} frames"
+    )
 
 # %% [markdown]
 # ## Why WCME is not within 1.3× of the oracle here
@@ -184,8 +201,9 @@ kept = table1.kept_share_by_offset(sequence, results["wcme"])
 # A local bump: a Gaussian of width 1/60 m pinned to the rigid part (condition number
 # about 1e5; at 20/m it would be about 1e18, and the field would rest on round-off).
 localised = dict(kernel="gaussian", epsilon=60.0, degree=-1)
-bump_sequence = synthetic.make_sequence(np.random.default_rng(RANDOM_SEED),
-                                       **{**SEQUENCE_OPTIONS, **localised})
+bump_sequence = synthetic.make_sequence(
+    np.random.default_rng(RANDOM_SEED), **{**SEQUENCE_OPTIONS, **localised}
+)
 bump_errors = table1.frame_errors(bump_sequence, table1.run_methods(bump_sequence, ("wcme", "oracle")))
 offset_fits = {
     "pinned thin-plate spline (default)": table1.small_offset_fits(sequence),
@@ -205,21 +223,38 @@ fig, axes = plt.subplots(2, 3, figsize=(15, 8.5))
 names = {"wcme": "WCME", "oracle": "truly rigid vertices (oracle)", "all_points": "all points"}
 ax = axes[0, 0]
 for name in ("all_points", "oracle", "wcme"):
-    ax.plot(per_frame.index, per_frame[name], color=plotting.COLORS[name], lw=0.8 if name != "wcme" else 1.2,
-            label=names[name], zorder=3 if name == "wcme" else 2)
+    ax.plot(
+        per_frame.index,
+        per_frame[name],
+        color=plotting.COLORS[name],
+        lw=0.8 if name != "wcme" else 1.2,
+        label=names[name],
+        zorder=3 if name == "wcme" else 2,
+    )
 plotting.deformation_axis(ax, per_frame.index, per_frame.amplitude_mm)
-plotting.decorate(ax, title="(a) rotation error per frame", xlabel="frame",
-                  ylabel="rotation error [deg]", yscale="log")
+plotting.decorate(
+    ax, title="(a) rotation error per frame", xlabel="frame", ylabel="rotation error [deg]", yscale="log"
+)
 ax.legend(fontsize=8, loc="upper left")
 
 ax = axes[0, 1]
 deformed = per_frame.amplitude_mm > 0
 for name, label in names.items():
-    ax.scatter(per_frame.amplitude_mm[deformed], per_frame[name][deformed], s=8,
-               color=plotting.COLORS[name], label=label)
-plotting.decorate(ax, title="(b) error against amplitude (deformed frames)",
-                  xlabel="deformation amplitude [mm]", ylabel="rotation error [deg]", yscale="log",
-                  legend=False)
+    ax.scatter(
+        per_frame.amplitude_mm[deformed],
+        per_frame[name][deformed],
+        s=8,
+        color=plotting.COLORS[name],
+        label=label,
+    )
+plotting.decorate(
+    ax,
+    title="(b) error against amplitude (deformed frames)",
+    xlabel="deformation amplitude [mm]",
+    ylabel="rotation error [deg]",
+    yscale="log",
+    legend=False,
+)
 ax.legend(fontsize=8, loc="upper right")
 
 ax = axes[0, 2]
@@ -228,29 +263,50 @@ colours = [plotting.COLORS["rigid"], "#fdd0a2", "#fdae6b", "#f16913", "#d94801",
 ax.stackplot(composition.index, *[composition[c] for c in columns], labels=columns, colors=colours)
 ax.axhline(sequence.rigid_mask.sum(), color="k", ls="--", lw=1, label="truly rigid vertices")
 plotting.deformation_axis(ax, composition.index, composition.amplitude_mm, fill=False, lw=1)
-plotting.decorate(ax, title="(c) vertices WCME uses, by offset (σ = 1 mm)", xlabel="frame",
-                  ylabel="vertices used", legend=False)
+plotting.decorate(
+    ax,
+    title="(c) vertices WCME uses, by offset (σ = 1 mm)",
+    xlabel="frame",
+    ylabel="vertices used",
+    legend=False,
+)
 ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.12))
 
 ax = axes[1, 0]
 centres = (kept.low_mm + kept.high_mm) / 2
 ax.step(kept.high_mm, kept.kept_share, where="pre", color=plotting.COLORS["wcme"])
 ax.scatter(centres, kept.kept_share, s=10, color=plotting.COLORS["wcme"])
-plotting.decorate(ax, title="(d) flexible vertices WCME keeps, by their offset",
-                  xlabel="offset of the vertex [mm]", ylabel="share kept (deformed frames)",
-                  xscale="log", xlim=(0.4, 70))
+plotting.decorate(
+    ax,
+    title="(d) flexible vertices WCME keeps, by their offset",
+    xlabel="offset of the vertex [mm]",
+    ylabel="share kept (deformed frames)",
+    xscale="log",
+    xlim=(0.4, 70),
+)
 
 ax = axes[1, 1]
 for (label, table), colour in zip(offset_fits.items(), ("tab:red", "tab:purple")):
     ax.plot(table.threshold_sigma, table.deformed_error_deg, "o-", color=colour, label=label)
-ax.axhline(per_frame.loc[deformed, "wcme"].mean(), color="tab:red", ls="--",
-           label="WCME, thin-plate spline")
-ax.axhline(bump_errors.loc[bump_sequence.deformed, "wcme"].mean(), color="tab:purple", ls="--",
-           label="WCME, Gaussian bump")
-ax.axhline(per_frame.loc[deformed, "oracle"].mean(), color=plotting.COLORS["oracle"], ls=":",
-           label="oracle, thin-plate spline")
-plotting.decorate(ax, title="(e) least squares on rigid + flexible offset < k σ",
-                  xlabel="k [noise σ]", ylabel="mean rotation error, deformed [deg]")
+ax.axhline(per_frame.loc[deformed, "wcme"].mean(), color="tab:red", ls="--", label="WCME, thin-plate spline")
+ax.axhline(
+    bump_errors.loc[bump_sequence.deformed, "wcme"].mean(),
+    color="tab:purple",
+    ls="--",
+    label="WCME, Gaussian bump",
+)
+ax.axhline(
+    per_frame.loc[deformed, "oracle"].mean(),
+    color=plotting.COLORS["oracle"],
+    ls=":",
+    label="oracle, thin-plate spline",
+)
+plotting.decorate(
+    ax,
+    title="(e) least squares on rigid + flexible offset < k σ",
+    xlabel="k [noise σ]",
+    ylabel="mean rotation error, deformed [deg]",
+)
 ax.legend(fontsize=8)
 
 ax = axes[1, 2]
@@ -258,12 +314,16 @@ x = np.arange(len(by_amplitude))
 for i, (name, label) in enumerate(names.items()):
     ax.bar(x + (i - 1) * 0.27, by_amplitude[name], width=0.27, color=plotting.COLORS[name], label=label)
 ax.set_xticks(x, by_amplitude.index, rotation=45, ha="right")
-plotting.decorate(ax, title="(f) mean error by amplitude band", xlabel="deformation amplitude",
-                  ylabel="mean rotation error [deg]", yscale="log")
+plotting.decorate(
+    ax,
+    title="(f) mean error by amplitude band",
+    xlabel="deformation amplitude",
+    ylabel="mean rotation error [deg]",
+    yscale="log",
+)
 fig.suptitle("Why WCME is not within 1.3× of the truly-rigid fit on the default synthetic sequence")
 fig.tight_layout()
-plotting.savefig("table1_synthetic_errors");
-
+plotting.savefig("table1_synthetic_errors")
 # %% [markdown]
 # Reading the figure:
 #
@@ -290,16 +350,27 @@ plotting.savefig("table1_synthetic_errors");
 # %%
 # NBVAL_CHECK_OUTPUT
 deformed_frames = sequence.deformed
-print(f"deformed frames: WCME {per_frame.wcme[deformed_frames].mean():.3f} deg, oracle "
-      f"{per_frame.oracle[deformed_frames].mean():.3f} deg, all points "
-      f"{per_frame.all_points[deformed_frames].mean():.3f} deg")
-print(f"at rest: WCME {per_frame.wcme[~deformed_frames].mean():.3f} deg, oracle "
-      f"{per_frame.oracle[~deformed_frames].mean():.3f} deg")
-print("mean vertices WCME uses while deformed:",
-      composition[deformed_frames].drop(columns="amplitude_mm").mean().round(1).to_dict())
+print(
+    f"deformed frames: WCME {per_frame.wcme[deformed_frames].mean():.3f} deg, oracle "
+    f"{per_frame.oracle[deformed_frames].mean():.3f} deg, all points "
+    f"{per_frame.all_points[deformed_frames].mean():.3f} deg"
+)
+print(
+    f"at rest: WCME {per_frame.wcme[~deformed_frames].mean():.3f} deg, oracle "
+    f"{per_frame.oracle[~deformed_frames].mean():.3f} deg"
+)
+print(
+    "mean vertices WCME uses while deformed:",
+    composition[deformed_frames].drop(columns="amplitude_mm").mean().round(1).to_dict(),
+)
 print("least squares on rigid + flexible offset < k sigma (deformed frames, deg):")
-print(pd.DataFrame({label: table.set_index("threshold_sigma").deformed_error_deg
-                    for label, table in offset_fits.items()}).round(3).to_string())
+print(
+    pd.DataFrame(
+        {label: table.set_index("threshold_sigma").deformed_error_deg for label, table in offset_fits.items()}
+    )
+    .round(3)
+    .to_string()
+)
 
 # %% [markdown]
 # ## Sensitivity to choices the paper does not state
@@ -315,14 +386,18 @@ print(pd.DataFrame({label: table.set_index("threshold_sigma").deformed_error_deg
 # %%
 DEFAULT = "default"
 groups = {
-    "model size": {DEFAULT: {}, **{f"{w:g} × {1.5 * w:g} m": dict(width=w, height=1.5 * w)
-                                   for w in (0.5, 1.0)}},
+    "model size": {
+        DEFAULT: {},
+        **{f"{w:g} × {1.5 * w:g} m": dict(width=w, height=1.5 * w) for w in (0.5, 1.0)},
+    },
     "amplitude": {f"{a * 1e3:g} mm": dict(max_deformation=a) for a in (0.0025, 0.005, 0.01)}
     | {DEFAULT: {}, "80 mm": dict(max_deformation=0.08)},
-    "deformation model": {DEFAULT: {}, "pinned Gaussian bump": localised,
-                          "unpinned Gaussian bump": dict(pin_rigid=False, kernel="gaussian",
-                                                         epsilon=20.0, degree=-1),
-                          "clean reference": dict(noisy_reference=False)},
+    "deformation model": {
+        DEFAULT: {},
+        "pinned Gaussian bump": localised,
+        "unpinned Gaussian bump": dict(pin_rigid=False, kernel="gaussian", epsilon=20.0, degree=-1),
+        "clean reference": dict(noisy_reference=False),
+    },
 }
 variants = {label: options for group in groups.values() for label, options in group.items()}
 sensitivity_table = table1.sensitivity(rng, variants, n_frames=SENSITIVITY_FRAMES, **SEQUENCE_OPTIONS)
@@ -339,19 +414,31 @@ for ax, (group, members) in zip(axes, groups.items()):
     x = np.arange(len(labels))
     for i, name in enumerate(("wcme", "oracle", "all_points")):
         part = sensitivity_table.xs(name, level="method").reindex(labels)
-        ax.bar(x + (i - 1) * 0.27, part["deformed"], width=0.27, color=plotting.COLORS[name],
-               label=f"{names[name]}, deformed frames" if ax is axes[0] else None)
-        ax.scatter(x + (i - 1) * 0.27, part["at rest"], marker="D", s=25, facecolor="white",
-                   edgecolor="k", zorder=3,
-                   label="at rest (on each method's bar)" if ax is axes[0] and i == 0 else None)
+        ax.bar(
+            x + (i - 1) * 0.27,
+            part["deformed"],
+            width=0.27,
+            color=plotting.COLORS[name],
+            label=f"{names[name]}, deformed frames" if ax is axes[0] else None,
+        )
+        ax.scatter(
+            x + (i - 1) * 0.27,
+            part["at rest"],
+            marker="D",
+            s=25,
+            facecolor="white",
+            edgecolor="k",
+            zorder=3,
+            label="at rest (on each method's bar)" if ax is axes[0] and i == 0 else None,
+        )
     ax.set_xticks(x, labels, rotation=30, ha="right", fontsize=8)
     plotting.decorate(ax, title=group, ylabel="mean rotation error [deg]", yscale="log", legend=False)
 fig.legend(loc="lower center", ncol=4, fontsize=8, bbox_to_anchor=(0.5, -0.02))
-fig.suptitle("Sensitivity of WCME and the truly-rigid fit "
-             f"({SENSITIVITY_FRAMES} frames per variant, same noise)")
+fig.suptitle(
+    f"Sensitivity of WCME and the truly-rigid fit ({SENSITIVITY_FRAMES} frames per variant, same noise)"
+)
 fig.tight_layout(rect=(0, 0.05, 1, 1))
-plotting.savefig("table1_synthetic_errors_sensitivity");
-
+plotting.savefig("table1_synthetic_errors_sensitivity")
 # %% [markdown]
 # ## Table 1 under the plausible readings of section 2.2
 #
@@ -379,11 +466,15 @@ plotting.savefig("table1_synthetic_errors_sensitivity");
 # construction.
 
 # %%
-reading_runs = table1.readings_runs(RANDOM_SEED, widths=READING_WIDTHS,
-                                       directions_deg=READING_DIRECTIONS, peaks_mm=READING_PEAKS_MM,
-                                       n_seeds=READING_SEEDS, frame_step=READING_FRAME_STEP)
-floor_runs = table1.noise_floor_runs(RANDOM_SEED, n_seeds=READING_SEEDS,
-                                        frame_step=READING_FRAME_STEP)
+reading_runs = table1.readings_runs(
+    RANDOM_SEED,
+    widths=READING_WIDTHS,
+    directions_deg=READING_DIRECTIONS,
+    peaks_mm=READING_PEAKS_MM,
+    n_seeds=READING_SEEDS,
+    frame_step=READING_FRAME_STEP,
+)
+floor_runs = table1.noise_floor_runs(RANDOM_SEED, n_seeds=READING_SEEDS, frame_step=READING_FRAME_STEP)
 readings = table1.readings_table(reading_runs, floor_runs)
 is_reading = readings.reading != "noise floor"
 distance = table1.paper_distance(readings[is_reading]).set_axis(readings.reading[is_reading])
@@ -400,8 +491,12 @@ by_reading = readings.set_index("reading")
 # NBVAL_CHECK_OUTPUT
 ranked = by_reading.loc[distance.sort_values().index].assign(paper_distance=distance.sort_values())
 print(f"paper-consistent reading: {paper_consistent}")
-print(ranked[["paper_distance", "rot_x_mean", "rot_y_mean", "rot_z_mean", "rot_x_mean_ratio"]]
-      .head(6).map(lambda v: f"{v:.3g}").to_string())
+print(
+    ranked[["paper_distance", "rot_x_mean", "rot_y_mean", "rot_z_mean", "rot_x_mean_ratio"]]
+    .head(6)
+    .map(lambda v: f"{v:.3g}")
+    .to_string()
+)
 
 # %% [markdown]
 # ## The headline: WCME / oracle per axis, beside the paper and the noise floor
@@ -416,19 +511,23 @@ print(ranked[["paper_distance", "rot_x_mean", "rot_y_mean", "rot_z_mean", "rot_x
 components = list(table1.COMPONENTS)
 paper_row = pd.Series({c: table1.paper_value(f"{c}_mean") for c in components})
 floor_row = pd.Series({c: by_reading.loc["noise floor", f"{c}_mean"] for c in components})
-default_wcme = pd.Series({c: summary.loc[("wcme", "mean", col), "mean"]
-                         for c, col in zip(components, synthetic.TABLE1_COLUMNS)})
-default_oracle = pd.Series({c: summary.loc[("oracle", "mean", col), "mean"]
-                           for c, col in zip(components, synthetic.TABLE1_COLUMNS)})
+default_wcme = pd.Series(
+    {c: summary.loc[("wcme", "mean", col), "mean"] for c, col in zip(components, synthetic.TABLE1_COLUMNS)}
+)
+default_oracle = pd.Series(
+    {c: summary.loc[("oracle", "mean", col), "mean"] for c, col in zip(components, synthetic.TABLE1_COLUMNS)}
+)
 chosen = by_reading.loc["paper-consistent"]
-headline = pd.DataFrame({
-    "paper": paper_row,
-    "noise floor (0.2 m, undeformed)": floor_row,
-    "WCME, default": default_wcme,
-    "WCME / oracle, default": default_wcme / default_oracle,
-    "WCME, paper-consistent": pd.Series({c: chosen[f"{c}_mean"] for c in components}),
-    "WCME / oracle, paper-consistent": pd.Series({c: chosen[f"{c}_mean_ratio"] for c in components}),
-})
+headline = pd.DataFrame(
+    {
+        "paper": paper_row,
+        "noise floor (0.2 m, undeformed)": floor_row,
+        "WCME, default": default_wcme,
+        "WCME / oracle, default": default_wcme / default_oracle,
+        "WCME, paper-consistent": pd.Series({c: chosen[f"{c}_mean"] for c in components}),
+        "WCME / oracle, paper-consistent": pd.Series({c: chosen[f"{c}_mean_ratio"] for c in components}),
+    }
+)
 below_floor = [c for c in components if paper_row[c] < floor_row[c]]
 
 # %%
@@ -445,9 +544,15 @@ print("paper values below the face-sized noise floor:", ", ".join(below_floor) o
 # %%
 entries = [f"{c}_{s}" for s in ("mean", "max") for c in components]
 shown = [r for r in by_reading.index if r != "noise floor"]
-verdicts = pd.DataFrame({entry: [claims.PAPER_NUMBER.verdict(by_reading.loc[r, entry],
-                                                             table1.paper_value(entry))
-                                 for r in shown] for entry in entries}, index=shown)
+verdicts = pd.DataFrame(
+    {
+        entry: [
+            claims.PAPER_NUMBER.verdict(by_reading.loc[r, entry], table1.paper_value(entry)) for r in shown
+        ]
+        for entry in entries
+    },
+    index=shown,
+)
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -458,33 +563,52 @@ fig, axes = plt.subplots(1, 3, figsize=(16, 7), gridspec_kw=dict(width_ratios=(1
 ax = axes[0]
 code = verdicts.replace({"holds": 2, "partly": 1, "differs": 0}).astype(int).to_numpy()
 ax.imshow(code, aspect="auto", cmap=ListedColormap(["#d73027", "#fee08b", "#1a9850"]), vmin=0, vmax=2)
-ax.set_xticks(range(len(entries)), [e.replace("_", " ") for e in entries], rotation=60, ha="right",
-              fontsize=7)
+ax.set_xticks(
+    range(len(entries)), [e.replace("_", " ") for e in entries], rotation=60, ha="right", fontsize=7
+)
 ax.set_yticks(range(len(shown)), shown, fontsize=6)
 ax.grid(False)
-plotting.decorate(ax, title="(a) the paper's Table 1 entries under each reading\n"
-                  "(green holds, yellow partly, red differs)", legend=False)
+plotting.decorate(
+    ax,
+    title="(a) the paper's Table 1 entries under each reading\n(green holds, yellow partly, red differs)",
+    legend=False,
+)
 width_colours = dict(zip(READING_WIDTHS, ("tab:red", "tab:orange", "tab:green", "tab:blue")))
 ax = axes[1]
 for width, colour in width_colours.items():
     part = by_reading.loc[shown].query("width_m == @width and peak_mm == @DEFAULT_PEAK_MM")
     ax.plot(part.offset_direction_deg, part.rot_x_mean_ratio, "o-", color=colour, label=f"{width:g} m")
 ax.axhline(RATIO_LIMIT, color="k", ls="--", lw=1, label=f"{RATIO_LIMIT}× (criterion)")
-plotting.decorate(ax, title="(b) WCME / oracle, mean rot x (20 mm peak)",
-                  xlabel="offset direction φ [deg from +z]", ylabel="WCME / oracle", yscale="log")
+plotting.decorate(
+    ax,
+    title="(b) WCME / oracle, mean rot x (20 mm peak)",
+    xlabel="offset direction φ [deg from +z]",
+    ylabel="WCME / oracle",
+    yscale="log",
+)
 ax = axes[2]
 for peak, style in zip(READING_PEAKS_MM, (":", "-", "--")):
     for width, colour in width_colours.items():
         part = by_reading.loc[distance.index].query("width_m == @width and peak_mm == @peak")
-        ax.plot(part.offset_direction_deg, distance[part.index], ls=style, marker="o", ms=3,
-                color=colour, label=f"{width:g} m, {peak:g} mm")
-plotting.decorate(ax, title="(c) distance to the paper's rotation rows",
-                  xlabel="offset direction φ [deg from +z]", ylabel="RMS of log10(ours / paper)")
+        ax.plot(
+            part.offset_direction_deg,
+            distance[part.index],
+            ls=style,
+            marker="o",
+            ms=3,
+            color=colour,
+            label=f"{width:g} m, {peak:g} mm",
+        )
+plotting.decorate(
+    ax,
+    title="(c) distance to the paper's rotation rows",
+    xlabel="offset direction φ [deg from +z]",
+    ylabel="RMS of log10(ours / paper)",
+)
 ax.legend(fontsize=6, ncol=3)
 fig.suptitle(f"Table 1 under the readings of section 2.2; paper-consistent: {paper_consistent}")
 fig.tight_layout()
-plotting.savefig("table1_synthetic_errors_readings");
-
+plotting.savefig("table1_synthetic_errors_readings")
 # %% [markdown]
 # The headline numbers for the claims ledger: the default reading (mean over
 # seeds and per seed), every reading of section 2.2 (mean over its seeds),
@@ -492,25 +616,39 @@ plotting.savefig("table1_synthetic_errors_readings");
 # values quoted below.
 
 # %%
-column_keys = dict(zip(synthetic.TABLE1_COLUMNS,
-                       ["rot_x_deg", "rot_y_deg", "rot_z_deg", "tran_x_m", "tran_y_m", "tran_z_m"]))
-values = {f"{method}_{statistic}_{column_keys[column]}": row["mean"]
-          for (method, statistic, column), row in summary.iterrows()}
-per_seed = {f"{method}_{statistic}_{column_keys[column]}": part.sort_values("seed")[column].tolist()
-            for (method, statistic), part in runs.groupby(["method", "statistic"])
-            for column in synthetic.TABLE1_COLUMNS}
-oracle_by_reading = (reading_runs[reading_runs.method == "oracle"]
-                     .groupby("reading")[[f"{c}_mean" for c in components]].mean())
+column_keys = dict(
+    zip(synthetic.TABLE1_COLUMNS, ["rot_x_deg", "rot_y_deg", "rot_z_deg", "tran_x_m", "tran_y_m", "tran_z_m"])
+)
+values = {
+    f"{method}_{statistic}_{column_keys[column]}": row["mean"]
+    for (method, statistic, column), row in summary.iterrows()
+}
+per_seed = {
+    f"{method}_{statistic}_{column_keys[column]}": part.sort_values("seed")[column].tolist()
+    for (method, statistic), part in runs.groupby(["method", "statistic"])
+    for column in synthetic.TABLE1_COLUMNS
+}
+oracle_by_reading = (
+    reading_runs[reading_runs.method == "oracle"].groupby("reading")[[f"{c}_mean" for c in components]].mean()
+)
 recorded_readings = {
-    reading: {**{entry: row[entry] for entry in entries},
-              **{f"{entry}_ratio": row[f"{entry}_ratio"] for entry in entries if reading != "noise floor"},
-              **({f"oracle_{c}_mean": oracle_by_reading.loc[reading, f"{c}_mean"] for c in components}
-                 if reading in oracle_by_reading.index else {})}
-    for reading, row in by_reading.drop(index="paper-consistent").iterrows()}
+    reading: {
+        **{entry: row[entry] for entry in entries},
+        **{f"{entry}_ratio": row[f"{entry}_ratio"] for entry in entries if reading != "noise floor"},
+        **(
+            {f"oracle_{c}_mean": oracle_by_reading.loc[reading, f"{c}_mean"] for c in components}
+            if reading in oracle_by_reading.index
+            else {}
+        ),
+    }
+    for reading, row in by_reading.drop(index="paper-consistent").iterrows()
+}
 chosen_runs = reading_runs[reading_runs.reading == paper_consistent].sort_values("seed")
 paper_consistent_per_seed = {
     f"{method}_{entry}": chosen_runs[chosen_runs.method == method][entry].tolist()
-    for method in ("wcme", "oracle") for entry in entries}
+    for method in ("wcme", "oracle")
+    for entry in entries
+}
 measurements.record(
     "table1_synthetic_errors",
     **values,
@@ -520,8 +658,9 @@ measurements.record(
     paper_consistent_per_seed=paper_consistent_per_seed,
     paper_distance={reading: d for reading, d in distance.items()},
     paper_consistent_distance=distance[paper_consistent],
-    default_reading=table1.reading_label(DEFAULT_WIDTH, synthetic.DEFAULT_OFFSET_DIRECTION_DEG,
-                                            DEFAULT_PEAK_MM),
+    default_reading=table1.reading_label(
+        DEFAULT_WIDTH, synthetic.DEFAULT_OFFSET_DIRECTION_DEG, DEFAULT_PEAK_MM
+    ),
     default_offset_direction_deg=synthetic.DEFAULT_OFFSET_DIRECTION_DEG,
     n_readings=len(distance),
     n_seeds_readings=READING_SEEDS,
@@ -529,22 +668,31 @@ measurements.record(
     **{f"paper_mean_{c}": paper_row[c] for c in components},
     **{f"paper_max_{c}": table1.paper_value(f"{c}_max") for c in components},
     **{f"noise_floor_mean_{c}": floor_row[c] for c in components},
-    noise_floor_per_seed={f"{c}_mean": floor_runs.sort_values("seed")[f"{c}_mean"].tolist()
-                          for c in components},
+    noise_floor_per_seed={
+        f"{c}_mean": floor_runs.sort_values("seed")[f"{c}_mean"].tolist() for c in components
+    },
     paper_below_floor=", ".join(c.replace("_", " ") for c in below_floor) or "none",
     n_paper_below_floor=len(below_floor),
-    noise_mm=sequence.noise * 1e3, n_table_rows=len(components), n_table_entries=len(entries),
-    default_width_m=DEFAULT_WIDTH, default_peak_mm=DEFAULT_PEAK_MM, phi_out_of_plane=OUT_OF_PLANE,
-    phi_in_plane=IN_PLANE, small_offset_sigma=SMALL_OFFSET_SIGMA,
-    sensitivity_frames=SENSITIVITY_FRAMES, large_peak_mm=80.0,
+    noise_mm=sequence.noise * 1e3,
+    n_table_rows=len(components),
+    n_table_entries=len(entries),
+    default_width_m=DEFAULT_WIDTH,
+    default_peak_mm=DEFAULT_PEAK_MM,
+    phi_out_of_plane=OUT_OF_PLANE,
+    phi_in_plane=IN_PLANE,
+    small_offset_sigma=SMALL_OFFSET_SIGMA,
+    sensitivity_frames=SENSITIVITY_FRAMES,
+    large_peak_mm=80.0,
     paper_consistent_holds=int((verdicts.loc["paper-consistent"] == "holds").sum()),
     paper_consistent_partly=int((verdicts.loc["paper-consistent"] == "partly").sum()),
     paper_consistent_differs=int((verdicts.loc["paper-consistent"] == "differs").sum()),
     paper_consistent_rot_x_ratio=chosen["rot_x_mean_ratio"],
     ratio_rot_x_0p2m_phi0=by_reading.loc[
-        table1.reading_label(DEFAULT_WIDTH, OUT_OF_PLANE, DEFAULT_PEAK_MM), "rot_x_mean_ratio"],
+        table1.reading_label(DEFAULT_WIDTH, OUT_OF_PLANE, DEFAULT_PEAK_MM), "rot_x_mean_ratio"
+    ],
     ratio_rot_x_0p2m_phi90=by_reading.loc[
-        table1.reading_label(DEFAULT_WIDTH, IN_PLANE, DEFAULT_PEAK_MM), "rot_x_mean_ratio"],
+        table1.reading_label(DEFAULT_WIDTH, IN_PLANE, DEFAULT_PEAK_MM), "rot_x_mean_ratio"
+    ],
     paper_rot_x_over_rot_y=paper_row["rot_x"] / paper_row["rot_y"],
     floor_rot_x_over_rot_y=floor_row["rot_x"] / floor_row["rot_y"],
     default_rot_x_over_rot_y=default_wcme["rot_x"] / default_wcme["rot_y"],
@@ -561,33 +709,42 @@ measurements.record(
     rows_within_1p3x_oracle_mean=int(within["mean"].sum()),
     rows_within_1p3x_oracle_max=int(within["max"].sum()),
     ratio_limit=RATIO_LIMIT,
-    **{f"wcme_over_oracle_{stat}_{c}": ratios.loc[col, stat]
-       for c, col in zip(components, synthetic.TABLE1_COLUMNS) for stat in ("mean", "max")},
+    **{
+        f"wcme_over_oracle_{stat}_{c}": ratios.loc[col, stat]
+        for c, col in zip(components, synthetic.TABLE1_COLUMNS)
+        for stat in ("mean", "max")
+    },
     wcme_deformed_rotation_error_deg=per_frame.wcme[deformed_frames].mean(),
     oracle_deformed_rotation_error_deg=per_frame.oracle[deformed_frames].mean(),
     wcme_rest_rotation_error_deg=per_frame.wcme[~deformed_frames].mean(),
     oracle_rest_rotation_error_deg=per_frame.oracle[~deformed_frames].mean(),
     wcme_rest_rotation_error_1m_model_deg=sensitivity_table.loc[("1 × 1.5 m", "wcme"), "at rest"],
     wcme_over_oracle_all_frames_gaussian_bump=sensitivity_table.loc[
-        ("pinned Gaussian bump", "wcme"), "vs_oracle"],
+        ("pinned Gaussian bump", "wcme"), "vs_oracle"
+    ],
     wcme_over_oracle_all_frames_unpinned_bump=sensitivity_table.loc[
-        ("unpinned Gaussian bump", "wcme"), "vs_oracle"],
+        ("unpinned Gaussian bump", "wcme"), "vs_oracle"
+    ],
     wcme_over_oracle_all_frames_default=sensitivity_table.loc[(DEFAULT, "wcme"), "vs_oracle"],
     wcme_over_oracle_all_frames_80mm=sensitivity_table.loc[("80 mm", "wcme"), "vs_oracle"],
     wcme_over_oracle_all_frames_clean_reference=sensitivity_table.loc[
-        ("clean reference", "wcme"), "vs_oracle"],
+        ("clean reference", "wcme"), "vs_oracle"
+    ],
     least_squares_5sigma_deformed_deg=offset_fits["pinned thin-plate spline (default)"]
-    .set_index("threshold_sigma").deformed_error_deg[SMALL_OFFSET_SIGMA],
-    mean_flexible_used_deformed=float(composition[deformed_frames].drop(
-        columns=["amplitude_mm", "used", "rigid used"]).sum(axis=1).mean()),
+    .set_index("threshold_sigma")
+    .deformed_error_deg[SMALL_OFFSET_SIGMA],
+    mean_flexible_used_deformed=float(
+        composition[deformed_frames].drop(columns=["amplitude_mm", "used", "rigid used"]).sum(axis=1).mean()
+    ),
     mean_used_deformed=float(composition.used[deformed_frames].mean()),
-);
-
+)
 # %% [markdown]
 # ## What we found
 
 # %%
-measurements.findings("table1_synthetic_errors", """
+measurements.findings(
+    "table1_synthetic_errors",
+    """
 * **Below the noise floor at face size.** On the undeformed {model_width_m:g} × {model_height_m:g} m
   model with {noise_mm:g} mm noise, least squares on all points has mean rotation errors of
   {noise_floor_mean_rot_x:.3f} / {noise_floor_mean_rot_y:.3f} / {noise_floor_mean_rot_z:.3f}° against
@@ -633,7 +790,8 @@ measurements.findings("table1_synthetic_errors", """
   {default_offset_direction_deg:.1f}°): the rule is that a default is never chosen by how well it
   matches the paper's numbers. It is the hard case among the readings; the paper-consistent reading
   is reported beside it.
-""")
+""",
+)
 
 # %%
 workbook.print_versions()

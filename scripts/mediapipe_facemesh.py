@@ -37,6 +37,7 @@ temporary name and renamed, so a failed run leaves no partial file.
 
 This script imports only numpy, OpenCV and MediaPipe (not the workbook).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -53,8 +54,13 @@ N_LANDMARKS = 478
 OUTPUT_SUFFIX = "_mediapipe478.npy"
 
 #: The FaceMesh settings of the workbook's GRID tracks.
-FACE_MESH_OPTIONS = dict(static_image_mode=False, max_num_faces=1, refine_landmarks=True,
-                         min_detection_confidence=0.5, min_tracking_confidence=0.5)
+FACE_MESH_OPTIONS = dict(
+    static_image_mode=False,
+    max_num_faces=1,
+    refine_landmarks=True,
+    min_detection_confidence=0.5,
+    min_tracking_confidence=0.5,
+)
 
 
 def landmarks_to_pixels(landmarks, width: int, height: int, n_landmarks: int = N_LANDMARKS) -> np.ndarray:
@@ -72,8 +78,10 @@ def landmarks_to_pixels(landmarks, width: int, height: int, n_landmarks: int = N
     if width <= 0 or height <= 0:
         raise ValueError(f"frame size {width} x {height} must be positive")
     if len(landmarks) != n_landmarks:
-        raise ValueError(f"the face has {len(landmarks)} landmarks but {n_landmarks} are expected "
-                         "(refine_landmarks=True gives 478)")
+        raise ValueError(
+            f"the face has {len(landmarks)} landmarks but {n_landmarks} are expected "
+            "(refine_landmarks=True gives 478)"
+        )
     values = np.array([[point.x, point.y, point.z] for point in landmarks], dtype=np.float64)
     return (values * np.array([width, height, width])).astype(np.float32)
 
@@ -122,7 +130,10 @@ def video_frames(path):
 
 
 def track_video(path) -> np.ndarray:
-    """Run MediaPipe FaceMesh (:data:`FACE_MESH_OPTIONS`) over a video, front to back, with a fresh tracker."""
+    """Run MediaPipe FaceMesh (:data:`FACE_MESH_OPTIONS`) over a video, front to back.
+
+    Each call starts a fresh tracker.
+    """
     import mediapipe as mp
 
     with mp.solutions.face_mesh.FaceMesh(**FACE_MESH_OPTIONS) as face_mesh:
@@ -158,8 +169,13 @@ def save_tracks(path, tracks, *, force: bool = False) -> Path:
 def main(argv=None, *, track=track_video) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("videos", nargs="+", type=Path, help="video files (any format OpenCV reads)")
-    parser.add_argument("-o", "--output", type=Path, required=True,
-                        help="folder for the <video>_mediapipe478.npy files (must exist)")
+    parser.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        required=True,
+        help="folder for the <video>_mediapipe478.npy files (must exist)",
+    )
     parser.add_argument("--force", action="store_true", help="replace existing output files")
     args = parser.parse_args(argv)
     if not args.output.is_dir():
@@ -184,8 +200,7 @@ def main(argv=None, *, track=track_video) -> int:
             failed += 1
             continue
         missing = int(np.isnan(tracks).all(axis=(1, 2)).sum())
-        print(f"{target}: {tracks.shape[0]} frames, {tracks.shape[1]} landmarks, "
-              f"{missing} without a face")
+        print(f"{target}: {tracks.shape[0]} frames, {tracks.shape[1]} landmarks, {missing} without a face")
     return 1 if failed else 0
 
 

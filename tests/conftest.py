@@ -1,4 +1,5 @@
 """Shared fixtures: small, fast, deterministic test problems; the notebooks' order and data skips."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -80,5 +81,10 @@ def pytest_collection_modifyitems(config, items):
             reasons[path] = missing_data(path)
         if reasons[path]:
             item.add_marker(pytest.mark.skip(reason=f"{path.name}: {reasons[path]}"))
-    items.sort(key=lambda item: getattr(item, "path", None) is not None
-               and item.path.suffix == ".ipynb" and item.path.stem in RUN_LAST)
+    items.sort(
+        key=lambda item: (
+            getattr(item, "path", None) is not None
+            and item.path.suffix == ".ipynb"
+            and item.path.stem in RUN_LAST
+        )
+    )

@@ -1,9 +1,11 @@
 """The baselines: clean-data recovery, robustness where it is expected, and their errors."""
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from wcme import baselines
+
 from conftest import move, paper_like_case, random_rigid, rotation_error_degrees
 
 METHODS = {
@@ -24,8 +26,7 @@ def test_every_baseline_recovers_a_clean_rigid_motion(rng, name):
     frames = move(reference, rotation, translation)
     result = METHODS[name](reference, frames, rng)
     np.testing.assert_allclose(result.rotation, rotation.transpose(0, 2, 1), atol=1e-9)
-    np.testing.assert_allclose(result.compensate(frames), np.broadcast_to(reference, frames.shape),
-                               atol=1e-9)
+    np.testing.assert_allclose(result.compensate(frames), np.broadcast_to(reference, frames.shape), atol=1e-9)
 
 
 @pytest.mark.parametrize("name", ["irls_tukey", "ransac", "lts"])
@@ -123,8 +124,12 @@ def test_set_residuals_are_the_distances_after_each_fit(rng):
     frames = rng.normal(size=(2, 7, 3))
     rotation = Rotation.random(2 * 4, random_state=1).as_matrix().reshape(2, 4, 3, 3)
     translation = rng.normal(size=(2, 4, 3))
-    out = baselines._set_residuals(np.ascontiguousarray(reference.T),
-                                   np.ascontiguousarray(frames.transpose(0, 2, 1)), rotation, translation)
+    out = baselines._set_residuals(
+        np.ascontiguousarray(reference.T),
+        np.ascontiguousarray(frames.transpose(0, 2, 1)),
+        rotation,
+        translation,
+    )
     for f in range(2):
         for s in range(4):
             mapped = frames[f] @ rotation[f, s].T + translation[f, s]
@@ -176,8 +181,9 @@ def test_ransac_keeps_exactly_the_points_that_move_rigidly(rng):
 
 def test_ransac_with_a_threshold_is_least_squares_on_the_points_within_it(rng):
     reference, frames, _, outliers = _outlier_case(rng, noise=1e-4)
-    result = baselines.fit_ransac(reference, frames, rng=np.random.default_rng(3), n_trials=50,
-                                  threshold=2e-3)
+    result = baselines.fit_ransac(
+        reference, frames, rng=np.random.default_rng(3), n_trials=50, threshold=2e-3
+    )
     np.testing.assert_array_equal(result.rigid, np.broadcast_to(~outliers, result.rigid.shape))
     for f in range(frames.shape[0]):
         expected_r, expected_t = _align(reference, frames[f], (~outliers).astype(float))

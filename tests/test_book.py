@@ -14,6 +14,7 @@ Chromium is Debian's ``chromium`` package (``/usr/bin/chromium``); when it is
 missing and the tests run as root, it is installed with apt-get (as
 ``.ci/run`` does before the tests); otherwise the tests skip, saying why.
 """
+
 from __future__ import annotations
 
 import csv
@@ -35,8 +36,15 @@ pytestmark = pytest.mark.filterwarnings("ignore:.*deprecated:Warning")
 ROOT = Path(__file__).resolve().parents[1]
 SCREENSHOT = ROOT / "build" / "book-landing.png"
 README_SCREENSHOT = ROOT / "docs" / "book-landing.png"
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
 
 
 def _chromium() -> str:
@@ -45,14 +53,18 @@ def _chromium() -> str:
     if found:
         return found
     if not hasattr(os, "geteuid") or os.geteuid() != 0 or not shutil.which("apt-get"):
-        pytest.skip("Chromium is not installed and cannot be installed here (needs root and apt-get); "
-                    "install Debian's chromium package to run the browser tests")
+        pytest.skip(
+            "Chromium is not installed and cannot be installed here (needs root and apt-get); "
+            "install Debian's chromium package to run the browser tests"
+        )
     env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
     for command in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", "chromium"]):
         done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=900)
         if done.returncode != 0:
-            pytest.skip(f"Chromium is not installed and `{' '.join(command)}` failed "
-                        f"({done.stderr.strip().splitlines()[-1:] or 'no message'}); install chromium")
+            pytest.skip(
+                f"Chromium is not installed and `{' '.join(command)}` failed "
+                f"({done.stderr.strip().splitlines()[-1:] or 'no message'}); install chromium"
+            )
     found = shutil.which("chromium")
     if not found:
         pytest.skip("apt-get installed chromium but no chromium command appeared; install it by hand")
@@ -110,8 +122,14 @@ def visited(site, server, browser):
     context = browser.new_context(viewport={"width": 1280, "height": 900})
     page = context.new_page()
     foreign = []
-    page.on("request", lambda request: foreign.append(request.url)
-            if not request.url.startswith(server) and not request.url.startswith("data:") else None)
+    page.on(
+        "request",
+        lambda request: (
+            foreign.append(request.url)
+            if not request.url.startswith(server) and not request.url.startswith("data:")
+            else None
+        ),
+    )
     facts = {}
     for path in sorted(site.rglob("*.html")):
         relative = path.relative_to(site).as_posix()
@@ -120,20 +138,28 @@ def visited(site, server, browser):
         facts[relative] = {
             "status": response.status if response else None,
             "title": page.title(),
-            "images": page.evaluate("Array.from(document.images).map(i => [i.currentSrc || i.src, i.naturalWidth])"),
+            "images": page.evaluate(
+                "Array.from(document.images).map(i => [i.currentSrc || i.src, i.naturalWidth])"
+            ),
             "links": page.evaluate("Array.from(document.querySelectorAll('a[href]')).map(a => a.href)"),
-            "ids": set(page.evaluate("Array.from(document.querySelectorAll('[id], a[name]'))"
-                                     ".map(e => e.id || e.getAttribute('name'))")),
+            "ids": set(
+                page.evaluate(
+                    "Array.from(document.querySelectorAll('[id], a[name]'))"
+                    ".map(e => e.id || e.getAttribute('name'))"
+                )
+            ),
         }
         if relative == "index.html":
             facts[relative]["ledger_rows"] = page.locator("table.ledger tbody tr").count()
             facts[relative]["figure_map"] = page.evaluate(
                 "Array.from(document.querySelectorAll('table.figure-map tbody tr')).map(row => ["
                 "row.querySelector('a.page-link').href,"
-                "Array.from(row.querySelectorAll('a.figure-file')).map(a => a.textContent)])")
+                "Array.from(row.querySelectorAll('a.figure-file')).map(a => a.textContent)])"
+            )
             SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
-            page.screenshot(path=str(SCREENSHOT), full_page=True,
-                            clip={"x": 0, "y": 0, "width": 1280, "height": 1500})
+            page.screenshot(
+                path=str(SCREENSHOT), full_page=True, clip={"x": 0, "y": 0, "width": 1280, "height": 1500}
+            )
             if os.environ.get("WCME_UPDATE_SCREENSHOT"):
                 shutil.copyfile(SCREENSHOT, README_SCREENSHOT)
     context.close()
@@ -149,10 +175,16 @@ def test_every_page_loads(visited):
 
 
 def test_every_image_has_a_natural_width(visited):
-    broken = [(path, src) for path, facts in visited["pages"].items()
-              for src, width in facts["images"] if not width > 0]
+    broken = [
+        (path, src)
+        for path, facts in visited["pages"].items()
+        for src, width in facts["images"]
+        if not width > 0
+    ]
     assert not broken, f"images that did not load: {broken[:10]}"
-    assert sum(len(facts["images"]) for facts in visited["pages"].values()) >= 10, "the book shows almost no images"
+    assert sum(len(facts["images"]) for facts in visited["pages"].values()) >= 10, (
+        "the book shows almost no images"
+    )
 
 
 def test_every_internal_link_resolves(visited, site, server):
@@ -180,7 +212,9 @@ def test_no_page_links_a_remote_asset(site):
     import re
 
     remote = re.compile(r"<(?:script|link|img)\b[^>]*\b(?:src|href)=[\"'](?:https?:)?//", re.IGNORECASE)
-    bad = [path.relative_to(site).as_posix() for path in site.rglob("*.html") if remote.search(path.read_text())]
+    bad = [
+        path.relative_to(site).as_posix() for path in site.rglob("*.html") if remote.search(path.read_text())
+    ]
     assert not bad, f"pages referring to remote scripts, styles or images: {bad}"
 
 
@@ -205,9 +239,10 @@ def test_each_mapped_figure_appears_on_its_page(visited, server, browser):
                 "text => Array.from(document.querySelectorAll('div.cell')).some(cell =>"
                 " cell.textContent.includes(text) &&"
                 " Array.from(cell.querySelectorAll('img')).some(i => i.naturalWidth > 0))",
-                f"saved figures/{name}")
+                f"saved figures/{name}",
+            )
             if not shown:
-                missing.append(f"{name} on {page_url[len(server):]}")
+                missing.append(f"{name} on {page_url[len(server) :]}")
     page.close()
     assert not missing, f"figures of the map not shown on their pages: {missing}"
     assert SCREENSHOT.stat().st_size > 10_000, "the landing page's screenshot is empty"

@@ -1,4 +1,5 @@
 """Capture readers: the real AnimFace clips, round trips, and every kind of bad file."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -16,18 +17,32 @@ CLIPS = {"jaw": 1590, "cheeks": 1499, "eyebrows": 902}
 
 # --------------------------------------------------------------------------- helpers
 
-def maya_scene(markers, *, times, linear="centimeter", time="film", connect=True,
-               curve_names=None, chunk=3, declare_size=True):
+
+def maya_scene(
+    markers,
+    *,
+    times,
+    linear="centimeter",
+    time="film",
+    connect=True,
+    curve_names=None,
+    chunk=3,
+    declare_size=True,
+):
     """Text of a small Maya ASCII scene with one animCurveTL per marker axis.
 
     markers : dict name -> (K, 3) values in the scene's linear unit
     times : (K,) key times in the scene's time unit, or dict name -> times
     """
-    lines = ["//Maya ASCII 2017ff05 scene", "//Name: test.ma", 'requires maya "2017ff05";',
-             f"currentUnit -l {linear} -a degree -t {time};",
-             'fileInfo "application" "maya";',
-             'createNode transform -n "MoCapData";',
-             '\trename -uid "1D4F8D9C";']
+    lines = [
+        "//Maya ASCII 2017ff05 scene",
+        "//Name: test.ma",
+        'requires maya "2017ff05";',
+        f"currentUnit -l {linear} -a degree -t {time};",
+        'fileInfo "application" "maya";',
+        'createNode transform -n "MoCapData";',
+        '\trename -uid "1D4F8D9C";',
+    ]
     connections = []
     for name, values in markers.items():
         key_times = times[name] if isinstance(times, dict) else times
@@ -39,8 +54,10 @@ def maya_scene(markers, *, times, linear="centimeter", time="film", connect=True
                 lines.append(f'\tsetAttr -s {len(key_times)} ".ktv";')
             for start in range(0, len(key_times), chunk):
                 stop = min(start + chunk, len(key_times)) - 1
-                pairs = " ".join(f"{float(t)!r} {float(v)!r}" for t, v in
-                                 zip(key_times[start:stop + 1], values[start:stop + 1, axis]))
+                pairs = " ".join(
+                    f"{float(t)!r} {float(v)!r}"
+                    for t, v in zip(key_times[start : stop + 1], values[start : stop + 1, axis])
+                )
                 lines.append(f'\tsetAttr ".ktv[{start}:{stop}]"  {pairs};')
             connections.append(f'connectAttr "{curve}.o" "{name}.t{letter.lower()}";')
     lines.append('createNode script -n "uiConfigurationScriptNode";')
@@ -62,17 +79,19 @@ def small_capture(rng, n_frames=12, n_markers=4, rate=60.0, missing=True):
 
 @pytest.fixture
 def scene_values(rng):
-    return {"A": rng.normal(size=(6, 3)), "B": rng.normal(size=(6, 3)),
-            "C": rng.normal(size=(6, 3))}
+    return {"A": rng.normal(size=(6, 3)), "B": rng.normal(size=(6, 3)), "C": rng.normal(size=(6, 3))}
 
 
 # --------------------------------------------------------------------------- the real clips
 
+
 @pytest.mark.parametrize("clip", CLIPS)
 def test_real_clip_reads_as_41_markers_in_metres_at_60_hz(clip):
     if not datasets.is_available(clip):
-        pytest.skip(f"AnimFace {clip} clip not available locally (set {datasets.ENV_VAR} or "
-                    "provide ../shared/data/animface)")
+        pytest.skip(
+            f"AnimFace {clip} clip not available locally (set {datasets.ENV_VAR} or "
+            "provide ../shared/data/animface)"
+        )
     capture = wcme.read_capture(datasets.fetch(clip, download=False))
     assert capture.points.shape == (CLIPS[clip], 41, 3)
     assert capture.frame_rate == 60.0
@@ -91,10 +110,20 @@ def test_real_clip_reads_as_41_markers_in_metres_at_60_hz(clip):
 
 # --------------------------------------------------------------------------- Maya ASCII
 
-@pytest.mark.parametrize("time_unit, step, rate", [
-    ("film", 0.4, 60.0), ("ntsc", 1.0, 30.0), ("ntscf", 1.0, 60.0), ("pal", 1.0, 25.0),
-    ("game", 1.0, 15.0), ("100fps", 1.0, 100.0), ("sec", 0.01, 100.0), ("film", 1.0, 24.0),
-])
+
+@pytest.mark.parametrize(
+    "time_unit, step, rate",
+    [
+        ("film", 0.4, 60.0),
+        ("ntsc", 1.0, 30.0),
+        ("ntscf", 1.0, 60.0),
+        ("pal", 1.0, 25.0),
+        ("game", 1.0, 15.0),
+        ("100fps", 1.0, 100.0),
+        ("sec", 0.01, 100.0),
+        ("film", 1.0, 24.0),
+    ],
+)
 def test_maya_time_unit_sets_frame_rate(tmp_path, scene_values, time_unit, step, rate):
     path = tmp_path / "scene.ma"
     path.write_text(maya_scene(scene_values, times=np.arange(6) * step + 2 * step, time=time_unit))
@@ -104,8 +133,9 @@ def test_maya_time_unit_sets_frame_rate(tmp_path, scene_values, time_unit, step,
     assert capture.n_frames == 6
 
 
-@pytest.mark.parametrize("linear, metres", [("centimeter", 0.01), ("mm", 0.001), ("m", 1.0),
-                                            ("in", 0.0254), ("foot", 0.3048)])
+@pytest.mark.parametrize(
+    "linear, metres", [("centimeter", 0.01), ("mm", 0.001), ("m", 1.0), ("in", 0.0254), ("foot", 0.3048)]
+)
 def test_maya_linear_unit_is_honoured(tmp_path, scene_values, linear, metres):
     path = tmp_path / "scene.ma"
     path.write_text(maya_scene(scene_values, times=np.arange(6.0), linear=linear))
@@ -134,8 +164,11 @@ def test_maya_default_units_without_current_unit(tmp_path, scene_values):
 
 def test_maya_missing_keys_become_nan(tmp_path, scene_values):
     times = {"A": np.arange(6.0), "B": np.delete(np.arange(6.0), [2, 3]), "C": np.arange(1.0, 6.0)}
-    values = {"A": scene_values["A"], "B": np.delete(scene_values["B"], [2, 3], axis=0),
-              "C": scene_values["C"][1:]}
+    values = {
+        "A": scene_values["A"],
+        "B": np.delete(scene_values["B"], [2, 3], axis=0),
+        "C": scene_values["C"][1:],
+    }
     path = tmp_path / "gaps.ma"
     path.write_text(maya_scene(values, times=times, time="ntsc"))
     capture = wcme.read_capture(path)
@@ -164,8 +197,10 @@ def test_maya_curves_found_by_name_without_connections(tmp_path, scene_values):
 
 def test_maya_without_marker_curves_fails_naming_file(tmp_path):
     path = tmp_path / "empty_scene.ma"
-    path.write_text('//Maya ASCII\ncurrentUnit -l centimeter -t film;\n'
-                    'createNode transform -n "persp";\n\tsetAttr ".v" no;\n// End of empty_scene.ma\n')
+    path.write_text(
+        "//Maya ASCII\ncurrentUnit -l centimeter -t film;\n"
+        'createNode transform -n "persp";\n\tsetAttr ".v" no;\n// End of empty_scene.ma\n'
+    )
     with pytest.raises(ValueError, match=r"empty_scene\.ma.*no marker curves"):
         wcme.read_capture(path)
 
@@ -178,8 +213,9 @@ def test_maya_curves_of_unequal_length_fail(tmp_path, scene_values):
         if line.startswith('createNode animCurveTL -n "B_translateY"'):
             key_line = lines[i + 2]
             head, values = key_line.split('"  ')
-            lines[i + 2] = head.replace("[0:5]", "[0:4]") + '"  ' + " ".join(
-                values.rstrip(";").split()[:-2]) + ";"
+            lines[i + 2] = (
+                head.replace("[0:5]", "[0:4]") + '"  ' + " ".join(values.rstrip(";").split()[:-2]) + ";"
+            )
     path = tmp_path / "unequal.ma"
     path.write_text("\n".join(lines))
     with pytest.raises(ValueError, match=r"unequal\.ma.*unequal length.*'B'"):
@@ -222,6 +258,7 @@ def test_maya_unknown_units_fail(tmp_path, scene_values):
 
 
 # --------------------------------------------------------------------------- C3D, TRC, CSV
+
 
 @pytest.mark.parametrize("units", ["mm", "m", "cm"])
 def test_c3d_round_trip_honours_point_units(tmp_path, rng, units):
@@ -294,14 +331,17 @@ def test_csv_round_trip(tmp_path, rng, units):
 
 
 @settings(max_examples=25, deadline=None)
-@given(n_frames=st.integers(2, 8), n_markers=st.integers(1, 5), seed=st.integers(0, 2**32 - 1),
-       nan_share=st.floats(0, 0.5))
+@given(
+    n_frames=st.integers(2, 8),
+    n_markers=st.integers(1, 5),
+    seed=st.integers(0, 2**32 - 1),
+    nan_share=st.floats(0, 0.5),
+)
 def test_csv_and_trc_round_trip_any_table(tmp_path_factory, n_frames, n_markers, seed, nan_share):
     rng = np.random.default_rng(seed)
     points = rng.normal(scale=0.1, size=(n_frames, n_markers, 3))
     points[rng.random((n_frames, n_markers)) < nan_share] = np.nan
-    capture = wcme.Capture(points=points, marker_names=[f"m{i}" for i in range(n_markers)],
-                           frame_rate=50.0)
+    capture = wcme.Capture(points=points, marker_names=[f"m{i}" for i in range(n_markers)], frame_rate=50.0)
     folder = tmp_path_factory.mktemp("tables")
     for writer in (cap.write_csv, cap.write_trc):
         back = wcme.read_capture(writer(folder / f"t.{writer.__name__[6:]}", capture))
@@ -311,8 +351,9 @@ def test_csv_and_trc_round_trip_any_table(tmp_path_factory, n_frames, n_markers,
 
 def test_csv_layout_variants(tmp_path):
     path = tmp_path / "plain.csv"
-    path.write_text("time,Nose.X,Nose.Y,Nose.Z,chin x,chin y,chin z\n"
-                    "0.0,1,2,3,4,5,6\n0.04,1,2,,4,5,6\n0.08,1,2,3,4,5,6\n")
+    path.write_text(
+        "time,Nose.X,Nose.Y,Nose.Z,chin x,chin y,chin z\n0.0,1,2,3,4,5,6\n0.04,1,2,,4,5,6\n0.08,1,2,3,4,5,6\n"
+    )
     capture = wcme.read_capture(path, units="mm")
     assert capture.marker_names == ["Nose", "chin"]
     assert capture.frame_rate == pytest.approx(25.0)
@@ -339,6 +380,7 @@ def test_bad_csv_files_fail(tmp_path, rng):
 
 
 # --------------------------------------------------------------------------- meshes
+
 
 def _write_meshes(folder, rng, n_frames=3, suffix="obj"):
     base = trimesh.creation.icosphere(subdivisions=1)
@@ -376,6 +418,7 @@ def test_mesh_sequences_that_cannot_be_read_fail(tmp_path, rng):
 
 
 # --------------------------------------------------------------------------- dispatch and Capture
+
 
 def test_unknown_and_missing_files(tmp_path):
     path = tmp_path / "take.xyz"

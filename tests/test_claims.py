@@ -1,8 +1,10 @@
 """The claims ledger: its columns, the verdict rules on made-up numbers, missing measurements."""
+
 import math
 
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
 from wcme import claims, synthetic
 from wcme.claims import Threshold, WithinFactor
@@ -11,113 +13,221 @@ from wcme.claims import Threshold, WithinFactor
 def made_up_measurements():
     """A complete, invented set of recorded measurements (no notebook has to have run)."""
     columns = ("rot_x_deg", "rot_y_deg", "rot_z_deg", "tran_x_m", "tran_y_m", "tran_z_m")
-    table1 = {"model_width_m": 0.2, "model_height_m": 0.3, "n_seeds": 3,
-              "gauss_newton_gap_deg": {"1": 0.01, "2": 1e-6, "3": 1e-9},
-              "gauss_newton_gap_2_passes_per_seed_deg": [1e-6, 2e-6]}
+    table1 = {
+        "model_width_m": 0.2,
+        "model_height_m": 0.3,
+        "n_seeds": 3,
+        "gauss_newton_gap_deg": {"1": 0.01, "2": 1e-6, "3": 1e-9},
+        "gauss_newton_gap_2_passes_per_seed_deg": [1e-6, 2e-6],
+    }
     for method in ("wcme", "oracle"):
         for stat, scale in (("mean", 1.0), ("max", 4.0)):
-            for column, value in (("rot_x_deg", 0.012), ("rot_y_deg", 0.013), ("rot_z_deg", 0.009),
-                                  ("tran_x_m", 6e-5), ("tran_y_m", 6e-5), ("tran_z_m", 7e-5)):
+            for column, value in (
+                ("rot_x_deg", 0.012),
+                ("rot_y_deg", 0.013),
+                ("rot_z_deg", 0.009),
+                ("tran_x_m", 6e-5),
+                ("tran_y_m", 6e-5),
+                ("tran_z_m", 7e-5),
+            ):
                 factor = 1.0 if method == "wcme" else 0.9
                 table1[f"{method}_{stat}_{column}"] = value * scale * factor
     # the paper's maxima are not exactly 4 × the means: put them in where we want "holds"
-    table1.update({f"wcme_1m_model_mean_{column}": table1[f"wcme_mean_{column}"]
-                   for column in ("rot_x_deg", "rot_y_deg", "rot_z_deg", "tran_x_m", "tran_y_m",
-                                  "tran_z_m")})
-    table1.update(wcme_max_rot_x_deg=0.053, wcme_max_rot_y_deg=0.065, wcme_max_rot_z_deg=0.042,
-                  wcme_max_tran_x_m=0.00025, wcme_max_tran_y_m=0.00031, wcme_max_tran_z_m=0.00032)
+    table1.update(
+        {
+            f"wcme_1m_model_mean_{column}": table1[f"wcme_mean_{column}"]
+            for column in ("rot_x_deg", "rot_y_deg", "rot_z_deg", "tran_x_m", "tran_y_m", "tran_z_m")
+        }
+    )
+    table1.update(
+        wcme_max_rot_x_deg=0.053,
+        wcme_max_rot_y_deg=0.065,
+        wcme_max_rot_z_deg=0.042,
+        wcme_max_tran_x_m=0.00025,
+        wcme_max_tran_y_m=0.00031,
+        wcme_max_tran_z_m=0.00032,
+    )
     names = ("rot_x", "rot_y", "rot_z", "tran_x", "tran_y", "tran_z")
-    reading = {f"{n}_{stat}": table1[f"wcme_{stat}_{column}"] for n, column in zip(names, columns)
-               for stat in ("mean", "max")}
+    reading = {
+        f"{n}_{stat}": table1[f"wcme_{stat}_{column}"]
+        for n, column in zip(names, columns)
+        for stat in ("mean", "max")
+    }
     reading.update({f"{k}_ratio": 1.0 for k in list(reading)})
     reading.update({f"oracle_{n}_mean": reading[f"{n}_mean"] for n in names})
     table1.update(
-        default_offset_direction_deg=29.9, paper_consistent_reading="0.7 m, φ 90°, 10 mm",
-        readings={"0.7 m, φ 90°, 10 mm": reading, "0.2 m, φ 0°, 20 mm": dict(reading),
-                  "noise floor": {k: v for k, v in reading.items() if not k.endswith("_ratio")}},
-        per_seed={key: [value, value] for key, value in table1.items() if key.startswith(("wcme_", "oracle_"))},
+        default_offset_direction_deg=29.9,
+        paper_consistent_reading="0.7 m, φ 90°, 10 mm",
+        readings={
+            "0.7 m, φ 90°, 10 mm": reading,
+            "0.2 m, φ 0°, 20 mm": dict(reading),
+            "noise floor": {k: v for k, v in reading.items() if not k.endswith("_ratio")},
+        },
+        per_seed={
+            key: [value, value] for key, value in table1.items() if key.startswith(("wcme_", "oracle_"))
+        },
         paper_consistent_per_seed={f"wcme_{k}": [v, v] for k, v in reading.items()},
         **{f"paper_mean_{n}": v for n, v in zip(names[:3], (0.012, 0.013, 0.009))},
         **{f"noise_floor_mean_{n}": v for n, v in zip(names[:3], (0.01, 0.01, 0.008))},
-        noise_floor_per_seed={f"{n}_mean": [v, v] for n, v in zip(names[:3], (0.01, 0.01, 0.008))})
+        noise_floor_per_seed={f"{n}_mean": [v, v] for n, v in zip(names[:3], (0.01, 0.01, 0.008))},
+    )
     return {
         "table1_synthetic_errors": table1,
-        "fig02_line_fitting": {"final_error_cos1": 0.5, "final_error_cos2": 0.1,
-                               "final_error_cos4": 0.11, "final_error_cos8": 0.3, "best_power": 2,
-                               "lowest_error_cos1": 0.08, "lowest_error_cos2": 0.05,
-                               "lowest_error_cos4": 0.055, "lowest_error_cos8": 0.2,
-                               "lowest_error_best_power": 2, "end_worst_win_share": 0.6,
-                               "end_worst_win_share_per_block": [0.55, 0.65],
-                               "end_paired_order": "cos^2 < cos^4 < cos < cos^8",
-                               "end_tied_share_cos2_cos1": 0.5, "offset_worst_win_share": 0.7,
-                               "offset_worst_win_share_per_block": [0.7, 0.7],
-                               "offset_paired_order": "cos^2 < cos^4 < cos < cos^8",
-                               "offset_min_sigma": 3, "offset_max_sigma": 30},
-        "fig04_vertex_counts": {"min_vertices_used": 400, "rigid_vertex_count": 315,
-                                "mean_used_at_rest": 640.0, "mean_used_deformed": 520.0,
-                                "deformed_over_rest_by_reading": {"a": 0.8, "b": 0.9},
-                                "deformed_over_rest_per_seed": [0.8, 0.81],
-                                "fewest_over_rigid_by_reading": {"a": 1.2, "b": 1.1},
-                                "fewest_over_rigid_per_seed": [1.2, 1.3]},
-        "fig05a_deformation_error": {"wcme_mean_distance_mm": 1.0, "predefined_mean_distance_mm": 1.0,
-                                     "pause_residual_mm": 0.5, "wcme_pose_error_deg": 0.2,
-                                     "true_pause_residual_mm": 0.5,
-                                     "noise_only_mean_distance_mm": 0.45,
-                                     "predefined_pose_error_deg": 0.3},
-        "fig05b_vertices_used": {"used_in_pauses_mean": 40.0, "used_at_peaks_mean": 20.0,
-                                 "min_used": 12, "n_vertices": 41,
-                                 "min_used_upper_face_fraction": 0.9},
-        "fig06_deformation_map": {"forehead_level": 0.15, "mouth_level": 0.8,
-                                  "true_forehead_level": 0.1,
-                                  "max_forehead_level": 0.3},
-        "fig07_eigen_reconstruction": {"error_k1_mm": 1.0, "error_k2_mm": 0.6, "error_k3_mm": 0.42,
-                                       "error_k8_mm": 0.26, "first_k_below_0p3mm": 8,
-                                       "noise_floor_mm": 0.1},
+        "fig02_line_fitting": {
+            "final_error_cos1": 0.5,
+            "final_error_cos2": 0.1,
+            "final_error_cos4": 0.11,
+            "final_error_cos8": 0.3,
+            "best_power": 2,
+            "lowest_error_cos1": 0.08,
+            "lowest_error_cos2": 0.05,
+            "lowest_error_cos4": 0.055,
+            "lowest_error_cos8": 0.2,
+            "lowest_error_best_power": 2,
+            "end_worst_win_share": 0.6,
+            "end_worst_win_share_per_block": [0.55, 0.65],
+            "end_paired_order": "cos^2 < cos^4 < cos < cos^8",
+            "end_tied_share_cos2_cos1": 0.5,
+            "offset_worst_win_share": 0.7,
+            "offset_worst_win_share_per_block": [0.7, 0.7],
+            "offset_paired_order": "cos^2 < cos^4 < cos < cos^8",
+            "offset_min_sigma": 3,
+            "offset_max_sigma": 30,
+        },
+        "fig04_vertex_counts": {
+            "min_vertices_used": 400,
+            "rigid_vertex_count": 315,
+            "mean_used_at_rest": 640.0,
+            "mean_used_deformed": 520.0,
+            "deformed_over_rest_by_reading": {"a": 0.8, "b": 0.9},
+            "deformed_over_rest_per_seed": [0.8, 0.81],
+            "fewest_over_rigid_by_reading": {"a": 1.2, "b": 1.1},
+            "fewest_over_rigid_per_seed": [1.2, 1.3],
+        },
+        "fig05a_deformation_error": {
+            "wcme_mean_distance_mm": 1.0,
+            "predefined_mean_distance_mm": 1.0,
+            "pause_residual_mm": 0.5,
+            "wcme_pose_error_deg": 0.2,
+            "true_pause_residual_mm": 0.5,
+            "noise_only_mean_distance_mm": 0.45,
+            "predefined_pose_error_deg": 0.3,
+        },
+        "fig05b_vertices_used": {
+            "used_in_pauses_mean": 40.0,
+            "used_at_peaks_mean": 20.0,
+            "min_used": 12,
+            "n_vertices": 41,
+            "min_used_upper_face_fraction": 0.9,
+        },
+        "fig06_deformation_map": {
+            "forehead_level": 0.15,
+            "mouth_level": 0.8,
+            "true_forehead_level": 0.1,
+            "max_forehead_level": 0.3,
+        },
+        "fig07_eigen_reconstruction": {
+            "error_k1_mm": 1.0,
+            "error_k2_mm": 0.6,
+            "error_k3_mm": 0.42,
+            "error_k8_mm": 0.26,
+            "first_k_below_0p3mm": 8,
+            "noise_floor_mm": 0.1,
+        },
         "real_animface_markers": {
-            key: value for clip in claims.REAL_CLIPS for key, value in {
-                f"{clip}_median_angle_to_skull_deg": 0.8, f"{clip}_floor_hits": 0,
-                f"{clip}_min_markers_used": 10, f"{clip}_mean_residual_wcme_mm": 1.0,
-                f"{clip}_mean_residual_skull_mm": 1.1, f"{clip}_error_k3_mm": 0.4,
-                f"{clip}_error_k8_mm": 0.3, f"{clip}_first_k_below_0p3mm": 7}.items()},
+            key: value
+            for clip in claims.REAL_CLIPS
+            for key, value in {
+                f"{clip}_median_angle_to_skull_deg": 0.8,
+                f"{clip}_floor_hits": 0,
+                f"{clip}_min_markers_used": 10,
+                f"{clip}_mean_residual_wcme_mm": 1.0,
+                f"{clip}_mean_residual_skull_mm": 1.1,
+                f"{clip}_error_k3_mm": 0.4,
+                f"{clip}_error_k8_mm": 0.3,
+                f"{clip}_first_k_below_0p3mm": 7,
+            }.items()
+        },
         "real_grid_speech": made_up_speech(),
         "beyond_sequence": {
-            "out_of_plane_worst_ratio_sequence": 1.05, "out_of_plane_worst_ratio_wcme": 5.0,
+            "out_of_plane_worst_ratio_sequence": 1.05,
+            "out_of_plane_worst_ratio_wcme": 5.0,
             "out_of_plane_worst_ratio_sequence_by_seed": {"3": 1.0, "4": 1.05},
             "in_plane_worst_ratio_sequence_by_seed": {"3": 1.0, "4": 0.98},
-            "in_plane_worst_ratio_sequence": 1.0, "in_plane_worst_ratio_wcme": 1.4,
-            "grid_worst_ratio_sequence_out_of_plane": 1.08, "grid_worst_ratio_wcme_out_of_plane": 9.0,
-            "grid_worst_ratio_sequence_in_plane": 1.02, "grid_worst_ratio_wcme_in_plane": 2.3,
-            "talking_face_error_sequence_deg": 0.03, "talking_face_error_wcme_deg": 0.05,
-            "talking_face_error_forehead_deg": 0.08, "min_points_over_floor_synthetic": 4.0,
-            "min_points_over_floor_talking_face": 1.0},
-        "beyond_sequence_real": {"jitter_cutoff_hz": 5.0, **{
-            key: value for clip in claims.REAL_CLIPS for key, value in {
-                f"{clip}_jitter_sequence_deg": 0.01, f"{clip}_jitter_wcme_deg": 0.05,
-                f"{clip}_jitter_skull_deg": 0.02, f"{clip}_median_angle_sequence_deg": 0.5,
-                f"{clip}_median_angle_wcme_deg": 0.5, f"{clip}_min_markers_over_floor_sequence": 1.0,
-                f"{clip}_collapsed_frames_sequence": 0}.items()}},
+            "in_plane_worst_ratio_sequence": 1.0,
+            "in_plane_worst_ratio_wcme": 1.4,
+            "grid_worst_ratio_sequence_out_of_plane": 1.08,
+            "grid_worst_ratio_wcme_out_of_plane": 9.0,
+            "grid_worst_ratio_sequence_in_plane": 1.02,
+            "grid_worst_ratio_wcme_in_plane": 2.3,
+            "talking_face_error_sequence_deg": 0.03,
+            "talking_face_error_wcme_deg": 0.05,
+            "talking_face_error_forehead_deg": 0.08,
+            "min_points_over_floor_synthetic": 4.0,
+            "min_points_over_floor_talking_face": 1.0,
+        },
+        "beyond_sequence_real": {
+            "jitter_cutoff_hz": 5.0,
+            **{
+                key: value
+                for clip in claims.REAL_CLIPS
+                for key, value in {
+                    f"{clip}_jitter_sequence_deg": 0.01,
+                    f"{clip}_jitter_wcme_deg": 0.05,
+                    f"{clip}_jitter_skull_deg": 0.02,
+                    f"{clip}_median_angle_sequence_deg": 0.5,
+                    f"{clip}_median_angle_wcme_deg": 0.5,
+                    f"{clip}_min_markers_over_floor_sequence": 1.0,
+                    f"{clip}_collapsed_frames_sequence": 0,
+                }.items()
+            },
+        },
     }
 
 
 def made_up_speech():
     """Invented measurements of the real-speech notebook, all on the paper's side."""
-    return {"n_clips": 7, "n_procrustes": 33, "eye_corner_distance_cm": 9.0, "peak_share": 0.2,
-            "wcme_mean_distance_mm": 1.2, "mediapipe_mean_distance_mm": 1.2,
-            "used_widest_lips_mean": 200.0, "used_narrowest_lips_mean": 280.0,
-            "clips_fewer_used_at_widest": 7, "mean_map_mouth_level": 0.5,
-            "mean_map_forehead_level": 0.15, "clips_mouth_above_forehead": 7,
-            "frame0_mean_map_mouth_level": 0.5, "frame0_mean_map_forehead_level": 0.2,
-            "clips_mouth_above_forehead_frame0": 7, "error_k3_mm_mean": 0.42,
-            "error_k8_mm_mean": 0.26, "first_k_below_0p3mm_median": 8.0,
-            "first_k_below_0p3mm_min": 6, "first_k_below_0p3mm_max": 9,
-            "median_angle_wcme_mediapipe_deg": 0.3}
+    return {
+        "n_clips": 7,
+        "n_procrustes": 33,
+        "eye_corner_distance_cm": 9.0,
+        "peak_share": 0.2,
+        "wcme_mean_distance_mm": 1.2,
+        "mediapipe_mean_distance_mm": 1.2,
+        "used_widest_lips_mean": 200.0,
+        "used_narrowest_lips_mean": 280.0,
+        "clips_fewer_used_at_widest": 7,
+        "mean_map_mouth_level": 0.5,
+        "mean_map_forehead_level": 0.15,
+        "clips_mouth_above_forehead": 7,
+        "frame0_mean_map_mouth_level": 0.5,
+        "frame0_mean_map_forehead_level": 0.2,
+        "clips_mouth_above_forehead_frame0": 7,
+        "error_k3_mm_mean": 0.42,
+        "error_k8_mm_mean": 0.26,
+        "first_k_below_0p3mm_median": 8.0,
+        "first_k_below_0p3mm_min": 6,
+        "first_k_below_0p3mm_max": 9,
+        "median_angle_wcme_mediapipe_deg": 0.3,
+    }
 
 
 def test_ledger_has_the_columns_and_a_row_for_every_claim():
     table = claims.ledger(made_up_measurements())
-    assert tuple(table.columns[:8]) == claims.COLUMNS == (
-        "claim", "source", "paper", "measured", "verdict", "verdict_range", "stable_over_seeds",
-        "notebook")
+    assert (
+        tuple(table.columns[:8])
+        == claims.COLUMNS
+        == (
+            "claim",
+            "source",
+            "paper",
+            "measured",
+            "verdict",
+            "verdict_range",
+            "stable_over_seeds",
+            "notebook",
+        )
+    )
     assert len(table) == len(claims.default_claims())
     assert set(table["verdict"]) <= set(claims.VERDICTS)
     for source in ("Fig. 2", "Fig. 4", "Fig. 5a", "Fig. 5b", "Fig. 6", "Fig. 7"):
@@ -128,8 +238,9 @@ def test_ledger_has_the_columns_and_a_row_for_every_claim():
 
 def test_the_papers_own_numbers_hold():
     table = claims.ledger(made_up_measurements())
-    assert (table["verdict"] == "holds").all(), table.loc[table["verdict"] != "holds",
-                                                          ["claim", "measured", "verdict"]]
+    assert (table["verdict"] == "holds").all(), table.loc[
+        table["verdict"] != "holds", ["claim", "measured", "verdict"]
+    ]
 
 
 def test_table1_claims_name_the_model_size_they_ran_on():
@@ -158,8 +269,9 @@ def test_verdicts_follow_the_numbers():
     assert verdict[rigid_count] == "partly"
     cos2 = next(c for c in verdict.index if "judged at the loop's end" in c)
     assert verdict[cos2] == "differs"
-    assert table.loc[cos2, "verdict_range"] == ("differs at the iteration axis (loop's end); "
-                                                "holds at the offset axis (one re-weighting)")
+    assert table.loc[cos2, "verdict_range"] == (
+        "differs at the iteration axis (loop's end); holds at the offset axis (one re-weighting)"
+    )
 
 
 def test_missing_measurements_name_notebook_and_key():
@@ -169,10 +281,13 @@ def test_missing_measurements_name_notebook_and_key():
     with pytest.raises(claims.MissingMeasurementError) as error:
         claims.ledger(values)
     message = str(error.value)
-    assert ("notebooks/fig07_eigen_reconstruction.ipynb (nothing recorded: figures/measurements/"
-            "fig07_eigen_reconstruction.json does not exist): error_k3_mm, noise_floor_mm, error_k8_mm") in message
-    assert ("notebooks/fig04_vertex_counts.ipynb (recorded, but without these keys): "
-            "rigid_vertex_count") in message
+    assert (
+        "notebooks/fig07_eigen_reconstruction.ipynb (nothing recorded: figures/measurements/"
+        "fig07_eigen_reconstruction.json does not exist): error_k3_mm, noise_floor_mm, error_k8_mm"
+    ) in message
+    assert (
+        "notebooks/fig04_vertex_counts.ipynb (recorded, but without these keys): rigid_vertex_count"
+    ) in message
     assert "python3 tasks.py figures" in message
     assert ("fig04_vertex_counts", "rigid_vertex_count") in claims.missing_measurements(values)
 
@@ -187,8 +302,10 @@ def test_markdown_has_every_row_and_states_each_rule():
     table = claims.ledger(made_up_measurements())
     text = claims.to_markdown(table)
     lines = text.splitlines()
-    assert lines[0].startswith("| claim | source | paper | measured | verdict | verdict range | "
-                               "stable over seeds | rule | notebook |")
+    assert lines[0].startswith(
+        "| claim | source | paper | measured | verdict | verdict range | "
+        "stable over seeds | rule | notebook |"
+    )
     body = [line for line in lines[2:] if line.startswith("| ")]
     assert len(body) == len(table)
     n_rules = table["rule"].nunique()
@@ -206,11 +323,22 @@ def test_markdown_escapes_pipes():
     assert "a \\| b" in claims.to_markdown(table)
 
 
-@pytest.mark.parametrize("measured, verdict", [
-    (0.012, "holds"), (0.015, "holds"), (0.0096, "holds"), (0.0151, "partly"), (0.037, "partly"),
-    (0.0038, "partly"), (0.04, "differs"), (0.001, "differs"), (0.0, "differs"), (-1.0, "differs"),
-    (None, "differs"),
-])
+@pytest.mark.parametrize(
+    "measured, verdict",
+    [
+        (0.012, "holds"),
+        (0.015, "holds"),
+        (0.0096, "holds"),
+        (0.0151, "partly"),
+        (0.037, "partly"),
+        (0.0038, "partly"),
+        (0.04, "differs"),
+        (0.001, "differs"),
+        (0.0, "differs"),
+        (-1.0, "differs"),
+        (None, "differs"),
+    ],
+)
 def test_within_factor_rule(measured, verdict):
     assert WithinFactor(1.25, math.sqrt(10)).verdict(measured, 0.012) == verdict
 
@@ -224,19 +352,33 @@ def test_within_factor_is_symmetric_in_the_ratio(paper, factor):
 def test_threshold_rules():
     below = Threshold("below", 1.25, 2.0, "ratio")
     assert [below.verdict(x) for x in (0.5, 1.25, 1.5, 2.0, 2.1, None)] == [
-        "holds", "holds", "partly", "partly", "differs", "differs"]
+        "holds",
+        "holds",
+        "partly",
+        "partly",
+        "differs",
+        "differs",
+    ]
     above = Threshold("above", 1.0, 0.9, "ratio", strict=True)
     assert [above.verdict(x) for x in (1.2, 1.0, 0.95, 0.9, 0.5)] == [
-        "holds", "partly", "partly", "differs", "differs"]
+        "holds",
+        "partly",
+        "partly",
+        "differs",
+        "differs",
+    ]
     assert above.describe() == "ratio: holds if > 1, partly if > 0.9, differs otherwise"
 
 
-@pytest.mark.parametrize("make, message", [
-    (lambda: Threshold("sideways", 1, 2, "x"), "direction"),
-    (lambda: Threshold("below", 2, 1, "x"), "looser"),
-    (lambda: Threshold("above", 1, 2, "x"), "looser"),
-    (lambda: WithinFactor(2.0, 1.5), "holds <= partly"),
-])
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda: Threshold("sideways", 1, 2, "x"), "direction"),
+        (lambda: Threshold("below", 2, 1, "x"), "looser"),
+        (lambda: Threshold("above", 1, 2, "x"), "looser"),
+        (lambda: WithinFactor(2.0, 1.5), "holds <= partly"),
+    ],
+)
 def test_bad_rules_are_refused(make, message):
     with pytest.raises(ValueError, match=message):
         make()
@@ -250,7 +392,13 @@ def test_rules_describe_themselves():
 
 def test_format_number():
     assert [claims.format_number(v) for v in (0.012, 6e-05, 0.0, 1234.5, None, 3)] == [
-        "0.012", "6e-05", "0", "1.23e+03", "none", "3"]
+        "0.012",
+        "6e-05",
+        "0",
+        "1.23e+03",
+        "none",
+        "3",
+    ]
 
 
 def test_numeric_comparisons_are_the_claims_with_a_paper_number():
@@ -267,9 +415,14 @@ def test_numeric_comparisons_are_the_claims_with_a_paper_number():
 def test_real_speech_claims_compute_their_verdicts():
     values = made_up_measurements()
     speech = values["real_grid_speech"]
-    speech.update(frame0_mean_map_forehead_level=0.4, clips_mouth_above_forehead_frame0=5,
-                  error_k3_mm_mean=1.5, median_angle_wcme_mediapipe_deg=4.0,
-                  used_widest_lips_mean=280.0, first_k_below_0p3mm_median=None)
+    speech.update(
+        frame0_mean_map_forehead_level=0.4,
+        clips_mouth_above_forehead_frame0=5,
+        error_k3_mm_mean=1.5,
+        median_angle_wcme_mediapipe_deg=4.0,
+        used_widest_lips_mean=280.0,
+        first_k_below_0p3mm_median=None,
+    )
     table = claims.ledger(values).set_index("label")
     speech_rows = table[table["notebook"] == "real_grid_speech"]
     # One row per real-speech claim, none dropped or repeated.
@@ -277,12 +430,11 @@ def test_real_speech_claims_compute_their_verdicts():
     assert sorted(speech_rows.index) == sorted(declared)
     assert speech_rows["claim"].str.contains("7 GRID talkers").all()
     verdict = speech_rows["verdict"]
-    assert verdict["Real speech, Fig. 6 with frame 0 as reference"] == "partly"        # ratio 1.25
-    assert "5 of 7 clips" in speech_rows.loc["Real speech, Fig. 6 with frame 0 as reference",
-                                             "measured"]
-    assert verdict["Real speech, Fig. 7: error with 3 shapes [mm]"] == "differs"       # 3.6x
+    assert verdict["Real speech, Fig. 6 with frame 0 as reference"] == "partly"  # ratio 1.25
+    assert "5 of 7 clips" in speech_rows.loc["Real speech, Fig. 6 with frame 0 as reference", "measured"]
+    assert verdict["Real speech, Fig. 7: error with 3 shapes [mm]"] == "differs"  # 3.6x
     assert verdict["Real speech: angle WCME to MediaPipe-33 [deg]"] == "differs"
-    assert verdict["Real speech, Fig. 5b: fewer used at wide-open lips"] == "partly"   # ratio 1
+    assert verdict["Real speech, Fig. 5b: fewer used at wide-open lips"] == "partly"  # ratio 1
     assert verdict["Real speech, Fig. 7: fewest shapes below 0.3 mm"] == "differs"
     assert speech_rows.loc["Real speech, Fig. 7: fewest shapes below 0.3 mm", "measured"] == "never"
     assert verdict["Real speech, Fig. 5a: distance WCME / MediaPipe-33"] == "holds"
@@ -290,8 +442,16 @@ def test_real_speech_claims_compute_their_verdicts():
 
 
 def _claim(**options):
-    return claims.Claim(claim="made-up", source="Fig. 0", paper=1.0, notebook="nb", keys=("x",),
-                        measure=lambda v: v["x"], rule=claims.PAPER_NUMBER, **options)
+    return claims.Claim(
+        claim="made-up",
+        source="Fig. 0",
+        paper=1.0,
+        notebook="nb",
+        keys=("x",),
+        measure=lambda v: v["x"],
+        rule=claims.PAPER_NUMBER,
+        **options,
+    )
 
 
 def test_stable_over_seeds_follows_the_per_seed_verdicts():
@@ -305,8 +465,9 @@ def test_verdict_range_lists_few_readings_and_counts_many():
     few = _claim(readings=lambda v: {"a": 1.0, "b": 5.0})
     assert few.verdict_range({"x": 1}) == "holds at a; differs at b"
     many = _claim(readings=lambda v: {f"r{i}": value for i, value in enumerate((1, 1, 2, 9, 9))})
-    assert many.verdict_range({"x": 1}) == ("holds in 2, partly in 1, differs in 2 of 5 readings "
-                                            "(e.g. holds at r0; partly at r2; differs at r3)")
+    assert many.verdict_range({"x": 1}) == (
+        "holds in 2, partly in 1, differs in 2 of 5 readings (e.g. holds at r0; partly at r2; differs at r3)"
+    )
     assert _claim().verdict_range({"x": 1}) == "holds (one reading measured)"
     with pytest.raises(ValueError, match="real data"):
         _claim(data="real", per_seed=lambda v: [1.0])

@@ -1,4 +1,5 @@
 """The ``wcme stabilize`` command: output format, options, progress and bad input."""
+
 from __future__ import annotations
 
 import json
@@ -12,8 +13,9 @@ from scipy.spatial.transform import Rotation
 
 import wcme
 from wcme import capture as cap
-from conftest import move, random_rigid
 from wcme import cli, datasets
+
+from conftest import move, random_rigid
 
 
 @pytest.fixture
@@ -28,8 +30,7 @@ def moving_face(rng):
     offsets[30:, :10] = rng.normal(scale=0.01, size=(30, 10, 3))
     frames += np.einsum("fij,fnj->fni", rotation, offsets)
     frames += rng.normal(scale=1e-5, size=frames.shape)
-    capture = wcme.Capture(points=frames, marker_names=[f"m{i}" for i in range(40)],
-                           frame_rate=50.0)
+    capture = wcme.Capture(points=frames, marker_names=[f"m{i}" for i in range(40)], frame_rate=50.0)
     return capture, rotation
 
 
@@ -42,14 +43,27 @@ def run(argv, capsys):
 def test_stabilize_writes_the_documented_files(tmp_path, moving_face, capsys):
     capture, rotation = moving_face
     source = cap.write_csv(tmp_path / "take.csv", capture)
-    code, _, err = run(["stabilize", str(source), "-o", str(tmp_path / "out" / "take"), "-q"],
-                       capsys)
+    code, _, err = run(["stabilize", str(source), "-o", str(tmp_path / "out" / "take"), "-q"], capsys)
     assert code == 0, err
     archive = np.load(tmp_path / "out" / "take.npz")
     assert set(archive.files) == {
-        "marker_names", "frame_rate", "time", "reference_frame", "pose_rotation",
-        "pose_translation", "stabilised_points", "rigid_mask", "weights", "residuals",
-        "floor_hit", "converged", "status", "method", "options", "summary"}
+        "marker_names",
+        "frame_rate",
+        "time",
+        "reference_frame",
+        "pose_rotation",
+        "pose_translation",
+        "stabilised_points",
+        "rigid_mask",
+        "weights",
+        "residuals",
+        "floor_hit",
+        "converged",
+        "status",
+        "method",
+        "options",
+        "summary",
+    }
     for name in archive.files:  # every name is documented in --help
         assert name in cli.OUTPUT_FORMAT
     assert archive["marker_names"].tolist() == capture.marker_names
@@ -61,8 +75,9 @@ def test_stabilize_writes_the_documented_files(tmp_path, moving_face, capsys):
     # The head pose is the applied motion; the stabilised rigid markers sit on the reference.
     error = Rotation.from_matrix(archive["pose_rotation"] @ rotation.transpose(0, 2, 1))
     assert np.degrees(error.magnitude()).max() < 0.05
-    np.testing.assert_allclose(archive["stabilised_points"][:, 10:], capture.points[0, 10:][None]
-                               .repeat(60, 0), atol=2e-4)
+    np.testing.assert_allclose(
+        archive["stabilised_points"][:, 10:], capture.points[0, 10:][None].repeat(60, 0), atol=2e-4
+    )
     # The deforming markers leave the rigid set once they move.
     assert archive["rigid_mask"][40:, :10].mean() < 0.2
     assert archive["rigid_mask"][:, 10:].mean() > 0.9
@@ -88,8 +103,20 @@ def test_options_reach_the_estimator(tmp_path, moving_face, capsys):
     capture, _ = moving_face
     source = cap.write_c3d(tmp_path / "take.c3d", capture)
     out = tmp_path / "pre.npz"
-    code, _, err = run(["stabilize", str(source), "-o", str(out), "-q", "--reference-frame", "5",
-                        "--predefined", "m20,m21, m22,m30"], capsys)
+    code, _, err = run(
+        [
+            "stabilize",
+            str(source),
+            "-o",
+            str(out),
+            "-q",
+            "--reference-frame",
+            "5",
+            "--predefined",
+            "m20,m21, m22,m30",
+        ],
+        capsys,
+    )
     assert code == 0, err
     archive = np.load(out)
     assert str(archive["method"]) == "predefined"
@@ -98,8 +125,10 @@ def test_options_reach_the_estimator(tmp_path, moving_face, capsys):
     used[[20, 21, 22, 30]] = True
     assert (archive["rigid_mask"] == used).all()
     np.testing.assert_allclose(archive["pose_rotation"][5], np.eye(3), atol=1e-6)
-    code, _, err = run(["stabilize", str(source), "-o", str(tmp_path / "p"), "-q", "--power", "8",
-                        "--min-rigid", "30"], capsys)
+    code, _, err = run(
+        ["stabilize", str(source), "-o", str(tmp_path / "p"), "-q", "--power", "8", "--min-rigid", "30"],
+        capsys,
+    )
     assert code == 0, err
     archive = np.load(tmp_path / "p.npz")
     assert archive["rigid_mask"].sum(axis=1).min() >= 30
@@ -109,23 +138,29 @@ def test_options_reach_the_estimator(tmp_path, moving_face, capsys):
 def test_progress_is_shown_on_long_captures(tmp_path, moving_face, capsys):
     capture, _ = moving_face
     source = cap.write_trc(tmp_path / "take.trc", capture)
-    code, out, err = run(["stabilize", str(source), "-o", str(tmp_path / "t"),
-                          "--chunk-frames", "10"], capsys)
+    code, out, err = run(
+        ["stabilize", str(source), "-o", str(tmp_path / "t"), "--chunk-frames", "10"], capsys
+    )
     assert code == 0
     assert "/60 [" in err and "frame/s" in err  # the progress bar, on stderr
     assert "floor hits" in err and out == ""
 
 
-@pytest.mark.parametrize("argv, reason", [
-    (["stabilize", "{tmp}/missing.c3d", "-o", "{tmp}/o"], "missing.c3d: no such file"),
-    (["stabilize", "{tmp}/notes.txt", "-o", "{tmp}/o"], "unknown capture type '.txt'"),
-    (["stabilize", "{tmp}/cut.csv", "-o", "{tmp}/o"], "truncated"),
-    (["stabilize", "{tmp}/take.csv", "-o", "{tmp}/o", "--predefined", "m1,Nose"], "Nose"),
-    (["stabilize", "{tmp}/take.csv", "-o", "{tmp}/o", "--reference-frame", "99"],
-     "--reference-frame 99 is outside"),
-    (["stabilize", "{tmp}/take.csv", "-o", "{tmp}/o", "--power", "-1"], "--power"),
-    (["stabilize", "{tmp}/take.csv", "-o", "{tmp}/o", "--min-rigid", "1.5"], "--min-rigid"),
-])
+@pytest.mark.parametrize(
+    "argv, reason",
+    [
+        (["stabilize", "{tmp}/missing.c3d", "-o", "{tmp}/o"], "missing.c3d: no such file"),
+        (["stabilize", "{tmp}/notes.txt", "-o", "{tmp}/o"], "unknown capture type '.txt'"),
+        (["stabilize", "{tmp}/cut.csv", "-o", "{tmp}/o"], "truncated"),
+        (["stabilize", "{tmp}/take.csv", "-o", "{tmp}/o", "--predefined", "m1,Nose"], "Nose"),
+        (
+            ["stabilize", "{tmp}/take.csv", "-o", "{tmp}/o", "--reference-frame", "99"],
+            "--reference-frame 99 is outside",
+        ),
+        (["stabilize", "{tmp}/take.csv", "-o", "{tmp}/o", "--power", "-1"], "--power"),
+        (["stabilize", "{tmp}/take.csv", "-o", "{tmp}/o", "--min-rigid", "1.5"], "--min-rigid"),
+    ],
+)
 def test_bad_input_exits_with_one_line(tmp_path, moving_face, capsys, argv, reason):
     capture, _ = moving_face
     text = cap.write_csv(tmp_path / "take.csv", capture).read_text()
@@ -149,12 +184,18 @@ def test_bad_command_line_is_a_usage_error(capsys):
 def test_python_dash_m_wcme_runs(tmp_path, moving_face):
     capture, _ = moving_face
     source = cap.write_csv(tmp_path / "take.csv", capture)
-    done = subprocess.run([sys.executable, "-m", "wcme", "stabilize", str(source), "-o",
-                           str(tmp_path / "m"), "-q"], capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "wcme", "stabilize", str(source), "-o", str(tmp_path / "m"), "-q"],
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "m.npz").exists() and (tmp_path / "m_pose.csv").exists()
-    bad = subprocess.run([sys.executable, "-m", "wcme", "stabilize", str(tmp_path / "no.ma"),
-                          "-o", str(tmp_path / "n")], capture_output=True, text=True)
+    bad = subprocess.run(
+        [sys.executable, "-m", "wcme", "stabilize", str(tmp_path / "no.ma"), "-o", str(tmp_path / "n")],
+        capture_output=True,
+        text=True,
+    )
     assert bad.returncode == 1 and "Traceback" not in bad.stderr
 
 

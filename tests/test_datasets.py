@@ -1,4 +1,5 @@
 """Dataset lookup: local folders, hash checks, and fetch failures, without touching the network."""
+
 from __future__ import annotations
 
 import hashlib
@@ -46,7 +47,8 @@ def test_names_and_urls():
     assert datasets.file_name("EyebrowsMoCap.ma") == "EyebrowsMoCap.ma"
     assert datasets.url("jaw") == (
         "https://github.com/bigoMay/AnimFace/raw/6b5063b8b5e7a5a10473647081b07d03b07042e7/"
-        "MoCapData/JawMoCap.ma")
+        "MoCapData/JawMoCap.ma"
+    )
     assert set(datasets.ANIMFACE_CLIPS.values()) == set(datasets.ANIMFACE_FILES)
     assert all(len(digest) == 64 for digest in datasets.ANIMFACE_FILES.values())
     with pytest.raises(ValueError, match="not an AnimFace clip.*jaw"):
@@ -63,8 +65,9 @@ def _find_in_a_copy(root: Path, content: bytes) -> dict:
         "print(json.dumps(dict(package=wcme.__file__, found=found and str(found))))"
     )
     env = {key: value for key, value in os.environ.items() if key != datasets.ENV_VAR}
-    result = subprocess.run([sys.executable, "-c", code, str(root / "repo")], env=env, check=True,
-                            capture_output=True, text=True)
+    result = subprocess.run(
+        [sys.executable, "-c", code, str(root / "repo")], env=env, check=True, capture_output=True, text=True
+    )
     return json.loads(result.stdout.strip().splitlines()[-1])
 
 
@@ -94,8 +97,14 @@ def test_empty_folder_and_no_network_names_url_and_variable(monkeypatch, tmp_pat
     assert datasets.ENV_VAR in message
     assert "unreachable" in message
     # It tried once, into the folder the variable names, with the recorded hash.
-    assert no_network == [dict(url=datasets.url("jaw"), fname="JawMoCap.ma", path=tmp_path,
-                               known_hash="sha256:" + datasets.ANIMFACE_FILES["JawMoCap.ma"])]
+    assert no_network == [
+        dict(
+            url=datasets.url("jaw"),
+            fname="JawMoCap.ma",
+            path=tmp_path,
+            known_hash="sha256:" + datasets.ANIMFACE_FILES["JawMoCap.ma"],
+        )
+    ]
 
 
 def test_download_false_never_fetches(monkeypatch, tmp_path, no_network):
@@ -125,7 +134,9 @@ def test_local_copy_with_wrong_hash_fails(fake_file, no_network, monkeypatch):
     folder, content = fake_file
     monkeypatch.setitem(datasets.DATASETS, "animface", ("Fake.ma",))
     (folder / "Fake.ma").write_bytes(content + b"changed")
-    with pytest.raises(datasets.DatasetCorruptedError, match=r"Fake\.ma: sha256 .* differs from the recorded"):
+    with pytest.raises(
+        datasets.DatasetCorruptedError, match=r"Fake\.ma: sha256 .* differs from the recorded"
+    ):
         datasets.fetch("Fake.ma")
     # A damaged file is an error everywhere, never "not available" (a test would skip and hide it).
     with pytest.raises(datasets.DatasetCorruptedError, match="damaged or different file"):
@@ -173,13 +184,20 @@ def test_load_clip_reads_the_real_eyebrows_clip(no_network):
 
 # --------------------------------------------------------------------------- the data folder
 
+
 def test_a_missing_data_folder_is_an_error_and_never_created(monkeypatch, tmp_path, no_network):
     absent = tmp_path / "nowhere"
     monkeypatch.setenv(datasets.ENV_VAR, str(absent))
-    for call in (lambda: datasets.fetch("jaw"), lambda: datasets.is_available("jaw"),
-                 lambda: datasets.missing_reason("grid-mediapipe"), datasets.cache_folder):
-        with pytest.raises(datasets.DataFolderError, match=f"{datasets.ENV_VAR}=.*nowhere is not an "
-                                                            "existing folder; create it"):
+    for call in (
+        lambda: datasets.fetch("jaw"),
+        lambda: datasets.is_available("jaw"),
+        lambda: datasets.missing_reason("grid-mediapipe"),
+        datasets.cache_folder,
+    ):
+        with pytest.raises(
+            datasets.DataFolderError,
+            match=f"{datasets.ENV_VAR}=.*nowhere is not an existing folder; create it",
+        ):
             call()
     assert not absent.exists()
     assert no_network == []

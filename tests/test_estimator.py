@@ -1,14 +1,17 @@
 """WCME itself: accuracy on a paper-like case, exactness, invariances, guards, errors."""
+
 import warnings
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import wcme
-from wcme.motion import BadFrameWarning
 from wcme import baselines
+from wcme.motion import BadFrameWarning
+
 from conftest import move, paper_like_case, random_rigid, rotation_error_degrees
 
 
@@ -33,9 +36,11 @@ def test_moderate_deformation_is_not_separated(rng):
     deformed = (np.arange(40) // 20) % 2 == 1
     wcme_error = rotation_error_degrees(wcme.estimate(reference, frames).rotation, rotation)[deformed]
     oracle_error = rotation_error_degrees(
-        baselines.fit_oracle(reference, frames, rigid_truth).rotation, rotation)[deformed]
-    all_error = rotation_error_degrees(
-        baselines.fit_all_points(reference, frames).rotation, rotation)[deformed]
+        baselines.fit_oracle(reference, frames, rigid_truth).rotation, rotation
+    )[deformed]
+    all_error = rotation_error_degrees(baselines.fit_all_points(reference, frames).rotation, rotation)[
+        deformed
+    ]
     assert wcme_error.mean() > 3 * oracle_error.mean()
     assert wcme_error.mean() > 0.5 * all_error.mean()
 
@@ -79,8 +84,9 @@ def test_noise_free_rigid_frames_are_recovered_exactly(solver, seed):
         warnings.simplefilter("error")
         result = wcme.estimate(reference, frames, solver=solver)
     np.testing.assert_allclose(result.rotation, rotation.transpose(0, 2, 1), atol=1e-10)
-    np.testing.assert_allclose(result.compensate(frames), np.broadcast_to(reference, frames.shape),
-                               atol=1e-10)
+    np.testing.assert_allclose(
+        result.compensate(frames), np.broadcast_to(reference, frames.shape), atol=1e-10
+    )
     assert result.converged.all()
 
 
@@ -285,16 +291,16 @@ def test_bad_options_are_named(rng, options, message):
 
 
 def test_pose_is_the_inverse_of_compensation(rng):
-    reference, frames, rotation, translation, _ = paper_like_case(rng, n_frames=5, noise=0.0,
-                                                                  deformation=0.0)
+    reference, frames, rotation, translation, _ = paper_like_case(rng, n_frames=5, noise=0.0, deformation=0.0)
     result = wcme.estimate(reference, frames)
     pose_rotation, pose_translation = result.pose()
     np.testing.assert_allclose(pose_rotation, rotation, atol=1e-10)
     np.testing.assert_allclose(pose_translation, translation, atol=1e-10)
     table = result.pose_table()
     expected = Rotation.from_matrix(rotation).as_euler("xyz", degrees=True)
-    np.testing.assert_allclose(table[["rot x [deg]", "rot y [deg]", "rot z [deg]"]].to_numpy(),
-                               expected, atol=1e-8)
+    np.testing.assert_allclose(
+        table[["rot x [deg]", "rot y [deg]", "rot z [deg]"]].to_numpy(), expected, atol=1e-8
+    )
 
 
 def test_compensate_rejects_frames_of_another_length(rng):

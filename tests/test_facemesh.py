@@ -1,4 +1,5 @@
 """wcme.facemesh: the protobuf text parser, MediaPipe's geometry file, scaled tracks, weighted Procrustes."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -26,25 +27,31 @@ def test_text_format_parser_reads_nested_repeated_fields_and_comments():
     assert fields["mesh"] == [{"values": [1, 2.5, -3], "nested": [{"deep": [1.0]}]}]
 
 
-@pytest.mark.parametrize("text, message", [
-    ("entry { id: 4 ", "ends inside a message"),
-    ("entry id 4", "expected ':' or '{'"),
-    ("id: 4 }", "expected a field name"),
-    ("id: @", "line 1: cannot read"),
-    ("\n\nid:", "line 3: field 'id' has no value"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("entry { id: 4 ", "ends inside a message"),
+        ("entry id 4", "expected ':' or '{'"),
+        ("id: 4 }", "expected a field name"),
+        ("id: @", "line 1: cannot read"),
+        ("\n\nid:", "line 3: field 'id' has no value"),
+    ],
+)
 def test_text_format_errors_name_the_problem(text, message):
     with pytest.raises(GeometryFileError, match=message):
         parse_text_proto(text)
 
 
-def small_geometry_text(vertices=4, indices=(0, 1, 2, 0, 2, 3), basis=((0, 0.5), (2, 0.25)),
-                        vertex_type="VERTEX_PT"):
+def small_geometry_text(
+    vertices=4, indices=(0, 1, 2, 0, 2, 3), basis=((0, 0.5), (2, 0.25)), vertex_type="VERTEX_PT"
+):
     entries = "\n".join(f"procrustes_landmark_basis {{ landmark_id: {i} weight: {w} }}" for i, w in basis)
     buffer = "\n".join(f"  vertex_buffer: {float(v)}" for v in range(5 * vertices))
     index = "\n".join(f"  index_buffer: {i}" for i in indices)
-    return (f"input_source: FACE_LANDMARK_PIPELINE\n{entries}\ncanonical_mesh: {{\n"
-            f"  vertex_type: {vertex_type}\n  primitive_type: TRIANGLE\n{buffer}\n{index}\n}}\n")
+    return (
+        f"input_source: FACE_LANDMARK_PIPELINE\n{entries}\ncanonical_mesh: {{\n"
+        f"  vertex_type: {vertex_type}\n  primitive_type: TRIANGLE\n{buffer}\n{index}\n}}\n"
+    )
 
 
 def test_small_geometry_is_read_into_arrays():
@@ -58,14 +65,17 @@ def test_small_geometry_is_read_into_arrays():
     assert geometry.boundary_vertices().all()
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    (dict(vertices=4, indices=(0, 1, 2, 0, 2)), "index_buffer holds 5 values"),
-    (dict(indices=(0, 1, 9)), "refers to vertex 9 of a mesh with 4"),
-    (dict(basis=((0, 0.5), (0, 0.2))), "must be distinct vertices"),
-    (dict(basis=((1, -0.5),)), "must be positive"),
-    (dict(basis=()), "no procrustes_landmark_basis"),
-    (dict(vertex_type="VERTEX_PT_NORMAL"), "VERTEX_PT_NORMAL/TRIANGLE"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(vertices=4, indices=(0, 1, 2, 0, 2)), "index_buffer holds 5 values"),
+        (dict(indices=(0, 1, 9)), "refers to vertex 9 of a mesh with 4"),
+        (dict(basis=((0, 0.5), (0, 0.2))), "must be distinct vertices"),
+        (dict(basis=((1, -0.5),)), "must be positive"),
+        (dict(basis=()), "no procrustes_landmark_basis"),
+        (dict(vertex_type="VERTEX_PT_NORMAL"), "VERTEX_PT_NORMAL/TRIANGLE"),
+    ],
+)
 def test_bad_geometry_is_refused(kwargs, message):
     with pytest.raises(GeometryFileError, match=message):
         geometry_from_text(small_geometry_text(**kwargs))
@@ -86,6 +96,7 @@ def test_read_geometry_names_the_file(tmp_path):
 
 # --------------------------------------------------------------------------- the shared file
 
+
 @pytest.fixture
 def geometry():
     reason = datasets.missing_reason("grid-mediapipe")
@@ -98,7 +109,7 @@ def test_mediapipe_geometry_file(geometry):
     assert geometry.input_source == "FACE_LANDMARK_PIPELINE"
     assert geometry.vertices.shape == (468, 3) and geometry.uv.shape == (468, 2)
     assert geometry.triangles.shape == (898, 3)
-    assert np.unique(geometry.triangles).size == 468          # every vertex is used
+    assert np.unique(geometry.triangles).size == 468  # every vertex is used
     assert geometry.procrustes_ids.size == 33
     assert geometry.procrustes_weights.min() == pytest.approx(0.005197994410992)
     assert geometry.procrustes_weights.max() == pytest.approx(0.120625205338001)
@@ -114,9 +125,14 @@ def test_regions_of_the_canonical_mesh(geometry):
     regions = facemesh.mesh_regions(geometry)
     assert regions["mouth"][[13, 14, 61, 291]].all() and not regions["mouth"][[10, 33, 1]].any()
     assert regions["forehead"][[10, 151]].all() and not regions["forehead"][[1, 13, 33]].any()
-    assert regions["outline"][[10, 152, 234, 454]].all()       # top, chin, the two sides
-    assert sum(mask.astype(int) for mask in [regions["rest"], regions["forehead"] | regions["mouth"]
-                                             | regions["outline"]]).max() == 1
+    assert regions["outline"][[10, 152, 234, 454]].all()  # top, chin, the two sides
+    assert (
+        sum(
+            mask.astype(int)
+            for mask in [regions["rest"], regions["forehead"] | regions["mouth"] | regions["outline"]]
+        ).max()
+        == 1
+    )
 
 
 def test_grid_clip_gets_the_assumed_eye_corner_distance(geometry):
@@ -132,10 +148,11 @@ def test_grid_clip_gets_the_assumed_eye_corner_distance(geometry):
 
 # --------------------------------------------------------------------------- scale and Procrustes
 
+
 def test_metres_per_pixel_and_lip_opening():
     points = np.zeros((3, 478, 3))
     points[:, 263, 0] = [60.0, 70.0, 80.0]
-    points[:, 33, 2] = 1000.0                     # depth does not count
+    points[:, 33, 2] = 1000.0  # depth does not count
     points[:, 14, 1] = [0.0, 5.0, 10.0]
     assert facemesh.metres_per_pixel(points) == pytest.approx(0.09 / 70.0)
     assert facemesh.metres_per_pixel(points, eye_corner_distance_m=0.1) == pytest.approx(0.1 / 70.0)
@@ -150,7 +167,7 @@ def test_fit_procrustes_recovers_a_rigid_motion_with_fixed_weights(rng):
     reference = rng.normal(scale=0.05, size=(40, 3))
     rotation, translation = random_rigid(rng, 6)
     frames = move(reference, rotation, translation)
-    frames[:, 20:] += rng.normal(scale=0.02, size=(6, 20, 3))   # points off the basis deform
+    frames[:, 20:] += rng.normal(scale=0.02, size=(6, 20, 3))  # points off the basis deform
     weights = np.zeros(40)
     weights[:20] = rng.uniform(0.1, 1.0, 20)
     result = facemesh.fit_procrustes(reference, frames, weights)
@@ -188,6 +205,7 @@ def test_read_clip_scales_pixels(tmp_path, rng):
 
 # --------------------------------------------------------------------------- analysis helpers
 
+
 def test_reference_frame_rules():
     lips = np.array([3.0, 1.0, 0.2, 5.0])
     assert facemesh.reference_frame(lips, "first") == 0
@@ -198,8 +216,9 @@ def test_reference_frame_rules():
 
 def test_still_frames_picks_the_longest_calm_run():
     lips = np.array([0, 5, 5.1, 5.0, 9, 1, 1.05, 1.1, 1.0, 1.02, 7.0])
-    np.testing.assert_array_equal(np.flatnonzero(facemesh.still_frames(lips, max_step=0.2, min_run=3)),
-                                  [5, 6, 7, 8, 9])
+    np.testing.assert_array_equal(
+        np.flatnonzero(facemesh.still_frames(lips, max_step=0.2, min_run=3)), [5, 6, 7, 8, 9]
+    )
     assert not facemesh.still_frames(lips, max_step=0.2, min_run=6).any()
 
 
@@ -220,6 +239,7 @@ def test_rotation_noise_floor_matches_a_simulation(rng):
     frames = reference + rng.normal(size=(4000, 30, 3)) * sigma
     fitted = facemesh.fit_procrustes(reference, frames, weights)
     from scipy.spatial.transform import Rotation
+
     measured = np.sqrt(np.mean(np.degrees(Rotation.from_matrix(fitted.rotation).magnitude()) ** 2))
     assert measured == pytest.approx(predicted, rel=0.05)
 
@@ -227,14 +247,16 @@ def test_rotation_noise_floor_matches_a_simulation(rng):
 def test_weight_share_by_region():
     regions = {"a": np.array([1, 1, 0], bool), "b": np.array([0, 0, 1], bool)}
     assert facemesh.weight_share_by_region(np.array([1.0, 1.0, 2.0]), regions) == {"a": 0.5, "b": 0.5}
-    assert facemesh.weight_share_by_region(np.array([[1.0, 0, 0], [0, 0, 3.0]]), regions) == \
-        {"a": 0.25, "b": 0.75}
+    assert facemesh.weight_share_by_region(np.array([[1.0, 0, 0], [0, 0, 3.0]]), regions) == {
+        "a": 0.25,
+        "b": 0.75,
+    }
 
 
 def test_first_step_against_the_usual_step():
     frames = np.zeros((5, 3, 3))
-    frames[1:, :2, 0] = 2.0                        # frame 0 differs by 2, later frames are still
-    frames[2:, :2, 1] = [[0.1], [0.2], [0.3]]      # then steps of 0.1
+    frames[1:, :2, 0] = 2.0  # frame 0 differs by 2, later frames are still
+    frames[2:, :2, 1] = [[0.1], [0.2], [0.3]]  # then steps of 0.1
     first, usual = facemesh.first_step(frames, np.array([True, True, False]))
     assert first == pytest.approx(2.0) and usual == pytest.approx(0.1)
     with pytest.raises(ValueError, match="needs"):

@@ -1,7 +1,9 @@
 """The Fig. 2 line-fitting experiment: fits, the error measure, the weight loop, the scale rule."""
+
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from wcme import linefit
 
@@ -38,8 +40,10 @@ def test_zero_weight_points_do_not_move_the_fit():
     wild = y.copy()
     wild[0, :5] += 100
     for residual in linefit.RESIDUALS:
-        np.testing.assert_allclose(linefit.fit_lines(x, y, weights, residual=residual),
-                                   linefit.fit_lines(x, wild, weights, residual=residual))
+        np.testing.assert_allclose(
+            linefit.fit_lines(x, y, weights, residual=residual),
+            linefit.fit_lines(x, wild, weights, residual=residual),
+        )
 
 
 def test_perpendicular_fit_minimises_perpendicular_distances():
@@ -49,8 +53,9 @@ def test_perpendicular_fit_minimises_perpendicular_distances():
     slope, intercept = linefit.fit_lines(x, y, np.ones_like(y), residual="perpendicular")
 
     def cost(a, b):
-        return (linefit.line_residuals(x, y, np.array([a]), np.array([b]),
-                                       residual="perpendicular") ** 2).sum()
+        return (
+            linefit.line_residuals(x, y, np.array([a]), np.array([b]), residual="perpendicular") ** 2
+        ).sum()
 
     best = cost(slope[0], intercept[0])
     for da, db in [(1e-3, 0), (-1e-3, 0), (0, 1e-3), (0, -1e-3)]:
@@ -61,13 +66,16 @@ def test_perpendicular_fit_minimises_perpendicular_distances():
 
 def test_error_is_the_summed_distance_at_the_sample_positions():
     x = np.array([0.0, 1.0, 2.0, 3.0])
-    assert linefit.line_fit_error(x, np.array([1.0]), np.array([0.5]),
-                                  np.array([1.0]), np.array([0.5]))[0] == 0
-    np.testing.assert_allclose(linefit.line_fit_error(x, np.array([1.0]), np.array([0.7]),
-                                                      np.array([1.0]), np.array([0.5])), [0.8])
+    assert (
+        linefit.line_fit_error(x, np.array([1.0]), np.array([0.5]), np.array([1.0]), np.array([0.5]))[0] == 0
+    )
+    np.testing.assert_allclose(
+        linefit.line_fit_error(x, np.array([1.0]), np.array([0.7]), np.array([1.0]), np.array([0.5])), [0.8]
+    )
     # Lines crossing at x = 1.5: |Δa| · Σ|x - 1.5| = 0.1 · 4.
-    np.testing.assert_allclose(linefit.line_fit_error(x, np.array([1.1]), np.array([-0.15]),
-                                                      np.array([1.0]), np.array([0.0])), [0.4])
+    np.testing.assert_allclose(
+        linefit.line_fit_error(x, np.array([1.1]), np.array([-0.15]), np.array([1.0]), np.array([0.0])), [0.4]
+    )
 
 
 def test_loop_starts_from_all_points_and_never_grows_the_rigid_set():
@@ -75,8 +83,9 @@ def test_loop_starts_from_all_points_and_never_grows_the_rigid_set():
     history = linefit.weight_loop(samples, power=2, n_iterations=20)
     slope, intercept = linefit.fit_lines(samples.x, samples.y, np.ones_like(samples.y))
     np.testing.assert_allclose(history.slope[0], slope)
-    np.testing.assert_allclose(history.error[0],
-                               linefit.line_fit_error(samples.x, slope, intercept, *samples.inlier_fit()))
+    np.testing.assert_allclose(
+        history.error[0], linefit.line_fit_error(samples.x, slope, intercept, *samples.inlier_fit())
+    )
     assert (np.diff(history.n_rigid, axis=0) <= 0).all()
     assert (history.n_rigid >= 2).all()
     np.testing.assert_array_equal(history.rigid.sum(axis=1), history.n_rigid[-1])
@@ -132,17 +141,27 @@ def test_paper_ordering_reads_the_errors():
 def test_win_shares_count_round_off_as_ties():
     def history(errors):
         errors = np.asarray(errors, float)[None]
-        return linefit.LoopHistory(error=errors, n_rigid=errors, outliers_rigid=errors, slope=errors,
-                                   intercept=errors, rigid=errors, stopped_at=errors[0],
-                                   floor_hit=errors[0], power=1.0, residual="vertical")
+        return linefit.LoopHistory(
+            error=errors,
+            n_rigid=errors,
+            outliers_rigid=errors,
+            slope=errors,
+            intercept=errors,
+            rigid=errors,
+            stopped_at=errors[0],
+            floor_hit=errors[0],
+            power=1.0,
+            residual="vertical",
+        )
 
     shares = linefit.win_shares({1: history([1.0, 2.0, 3.0]), 2: history([1.0 + 1e-14, 1.0, 4.0])})
     assert shares.loc[1, 2] == pytest.approx(1 / 3) and shares.loc[2, 1] == pytest.approx(1 / 3)
 
 
 def test_ordering_table_has_every_setup():
-    curves = linefit.compare_setups(np.random.default_rng(8), outlier_counts=(5, 10), n_trials=10,
-                                    n_iterations=5)
+    curves = linefit.compare_setups(
+        np.random.default_rng(8), outlier_counts=(5, 10), n_trials=10, n_iterations=5
+    )
     assert len(curves) == 2 * 2 * 4 * 6
     table = linefit.ordering_table(curves)
     assert len(table) == 2 * 2 * 2
@@ -150,15 +169,24 @@ def test_ordering_table_has_every_setup():
     assert set(table.best_power) <= {1, 2, 4, 8}
 
 
-@pytest.mark.parametrize("call, message", [
-    (lambda: linefit.make_samples(np.random.default_rng(0), n_points=10, n_outliers=9), "n_outliers"),
-    (lambda: linefit.make_samples(np.random.default_rng(0), noise=0), "noise"),
-    (lambda: linefit.fit_lines(np.arange(3.0), np.ones((1, 3)), np.ones((1, 3)), residual="diagonal"),
-     "residual"),
-    (lambda: linefit.fit_lines(np.ones(3), np.ones((1, 3)), np.ones((1, 3))), "x position"),
-    (lambda: linefit.weight_loop(linefit.make_samples(np.random.default_rng(0), n_trials=2),
-                                 min_points=1), "min_points"),
-])
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: linefit.make_samples(np.random.default_rng(0), n_points=10, n_outliers=9), "n_outliers"),
+        (lambda: linefit.make_samples(np.random.default_rng(0), noise=0), "noise"),
+        (
+            lambda: linefit.fit_lines(np.arange(3.0), np.ones((1, 3)), np.ones((1, 3)), residual="diagonal"),
+            "residual",
+        ),
+        (lambda: linefit.fit_lines(np.ones(3), np.ones((1, 3)), np.ones((1, 3))), "x position"),
+        (
+            lambda: linefit.weight_loop(
+                linefit.make_samples(np.random.default_rng(0), n_trials=2), min_points=1
+            ),
+            "min_points",
+        ),
+    ],
+)
 def test_bad_input_is_named(call, message):
     with pytest.raises(ValueError, match=message):
         call()

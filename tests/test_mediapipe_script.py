@@ -3,6 +3,7 @@
 MediaPipe runs in an environment of its own (scripts/requirements-mediapipe.txt), so these tests
 feed the script's code fake landmarks in place of the network's output.
 """
+
 from __future__ import annotations
 
 import importlib.util
@@ -45,9 +46,13 @@ def test_landmarks_become_pixels(script, rng):
 
 def test_frames_without_a_face_are_nan(script, rng):
     faces = [fake_face(rng) for _ in range(3)]
-    answers = iter([SimpleNamespace(multi_face_landmarks=[faces[0][0]]),
-                    SimpleNamespace(multi_face_landmarks=None),
-                    SimpleNamespace(multi_face_landmarks=[faces[2][0], faces[1][0]])])
+    answers = iter(
+        [
+            SimpleNamespace(multi_face_landmarks=[faces[0][0]]),
+            SimpleNamespace(multi_face_landmarks=None),
+            SimpleNamespace(multi_face_landmarks=[faces[2][0], faces[1][0]]),
+        ]
+    )
     frames = [np.zeros((288, 360, 3), np.uint8)] * 3
     tracks = script.track_frames(frames, lambda rgb: next(answers))
     assert tracks.shape == (3, 478, 3)
@@ -58,8 +63,7 @@ def test_frames_without_a_face_are_nan(script, rng):
 
 
 def test_saved_tracks_read_back_in_the_workbook(script, tmp_path, rng):
-    tracks = np.stack([script.landmarks_to_pixels(fake_face(rng)[0].landmark, 360, 288)
-                       for _ in range(4)])
+    tracks = np.stack([script.landmarks_to_pixels(fake_face(rng)[0].landmark, 360, 288) for _ in range(4)])
     tracks[2] = np.nan
     path = script.save_tracks(tmp_path / "talk_mediapipe478.npy", tracks)
     capture = wcme.read_capture(path, frame_rate=25, units=1.0)
@@ -77,7 +81,7 @@ def test_save_never_overwrites_without_force(script, tmp_path):
     assert path.read_bytes() == b"keep me"
     script.save_tracks(path, np.zeros((2, 478, 3)), force=True)
     assert np.load(path).shape == (2, 478, 3)
-    assert [p.name for p in tmp_path.iterdir()] == ["out.npy"]     # no temporary left
+    assert [p.name for p in tmp_path.iterdir()] == ["out.npy"]  # no temporary left
     with pytest.raises(ValueError, match="shape"):
         script.save_tracks(tmp_path / "flat.npy", np.zeros((2, 478)))
 
@@ -107,8 +111,11 @@ def test_command_line_writes_one_file_per_video_and_refuses_clashes(script, tmp_
 
 
 def test_requirements_pin_mediapipe_with_numpy_below_2():
-    lines = [line.strip() for line in (REPO_ROOT / "scripts" / "requirements-mediapipe.txt")
-             .read_text().splitlines() if line.strip() and not line.startswith("#")]
+    lines = [
+        line.strip()
+        for line in (REPO_ROOT / "scripts" / "requirements-mediapipe.txt").read_text().splitlines()
+        if line.strip() and not line.startswith("#")
+    ]
     assert "mediapipe==0.10.14" in lines
     numpy_pin = next(line for line in lines if line.startswith("numpy"))
     assert numpy_pin.startswith("numpy==1.")

@@ -6,6 +6,7 @@ A machine path is a ``PosixPath(...)``/``WindowsPath(...)`` repr, a string
 that starts at the filesystem root (``/home/...``, ``C:\\...``; URLs are not
 paths), or this checkout's own location.
 """
+
 from __future__ import annotations
 
 import json
@@ -22,8 +23,8 @@ NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 _URL = re.compile(r"[a-z][a-z0-9+.-]*://[^\s\"'<>)]*", re.IGNORECASE)
 _ABSOLUTE = re.compile(
     r"(?:PosixPath|WindowsPath|PurePosixPath|PureWindowsPath)\("  # a pathlib repr
-    r"|(?:^|[\s'\"(\[=,:;])/[A-Za-z0-9_.~-]+/"                   # /dir/... at a token's start
-    r"|(?:^|[\s'\"(\[=,;])[A-Za-z]:[\\/][A-Za-z0-9_.~-]"           # C:\... or C:/...
+    r"|(?:^|[\s'\"(\[=,:;])/[A-Za-z0-9_.~-]+/"  # /dir/... at a token's start
+    r"|(?:^|[\s'\"(\[=,;])[A-Za-z]:[\\/][A-Za-z0-9_.~-]"  # C:\... or C:/...
 )
 
 
@@ -51,8 +52,13 @@ def _output_texts(output: dict):
         yield "".join(output["text"])
     for kind, value in output.get("data", {}).items():
         if kind.startswith("text/") or kind.endswith("json"):
-            yield value if isinstance(value, str) else "".join(value) if isinstance(value, list) \
+            yield (
+                value
+                if isinstance(value, str)
+                else "".join(value)
+                if isinstance(value, list)
                 else json.dumps(value)
+            )
     if "traceback" in output:
         yield "\n".join(output["traceback"])
 
@@ -76,8 +82,11 @@ def _figure_files(*suffixes):
 @pytest.mark.parametrize("path", _figure_files(".png"), ids=lambda p: p.name)
 def test_png_metadata_shows_no_machine_path(path):
     with Image.open(path) as image:
-        texts = [f"{key}={value}" for key, value in {**image.info, **getattr(image, "text", {})}.items()
-                 if isinstance(value, (str, bytes))]
+        texts = [
+            f"{key}={value}"
+            for key, value in {**image.info, **getattr(image, "text", {})}.items()
+            if isinstance(value, (str, bytes))
+        ]
     bad = [piece for text in texts for piece in machine_paths(str(text))]
     assert not bad, f"{path.name} carries machine paths in its metadata: {bad}"
 

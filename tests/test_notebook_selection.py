@@ -1,4 +1,5 @@
 """The notebooks' run order and data requirements (wcme.workbook), and how tasks.py picks notebooks."""
+
 from __future__ import annotations
 
 import importlib.util
@@ -49,7 +50,10 @@ def test_bad_metadata_is_a_clear_error(tmp_path):
 
 def test_figures_name_reruns_the_ledger_after_it():
     tasks = _tasks()
-    assert [p.stem for p in tasks._select(["fig04_vertex_counts"])] == ["fig04_vertex_counts", "claims_ledger"]
+    assert [p.stem for p in tasks._select(["fig04_vertex_counts"])] == [
+        "fig04_vertex_counts",
+        "claims_ledger",
+    ]
     assert [p.stem for p in tasks._select(["notebooks/fig04_vertex_counts.py"])][0] == "fig04_vertex_counts"
     assert [p.stem for p in tasks._select(["claims_ledger"])] == ["claims_ledger"]
     with pytest.raises(SystemExit, match="no notebook named fig99"):

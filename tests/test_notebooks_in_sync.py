@@ -1,4 +1,5 @@
 """Each notebook's saved code is its paired py:percent script's code (jupytext pairing)."""
+
 from pathlib import Path
 
 import jupytext
@@ -20,7 +21,11 @@ def test_notebook_matches_its_script(path):
     assert script.exists(), f"{path.name} has no paired script {script.name}"
     saved = nbformat.read(path, as_version=4)
     assert code_cells(saved) == code_cells(jupytext.read(script)), (
-        f"{path.name} is out of date with {script.name}; run python3 tasks.py figures")
-    unexecuted = [i for i, cell in enumerate(saved.cells)
-                  if cell.cell_type == "code" and cell.source.strip() and cell.execution_count is None]
+        f"{path.name} is out of date with {script.name}; run python3 tasks.py figures"
+    )
+    unexecuted = [
+        i
+        for i, cell in enumerate(saved.cells)
+        if cell.cell_type == "code" and cell.source.strip() and cell.execution_count is None
+    ]
     assert not unexecuted, f"{path.name} has unexecuted cells {unexecuted}; run python3 tasks.py figures"

@@ -1,4 +1,5 @@
 """wcme.capture.read_npy: (F, N, 3) arrays in .npy and .npz, with caller-given rate and units."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -46,8 +47,9 @@ def test_npz_with_several_arrays_needs_a_key(tmp_path, tracks):
     np.savez(path, first=tracks, second=tracks * 2)
     with pytest.raises(CaptureError, match=r"holds 2 arrays \(first, second\); pass key="):
         read_npy(path, frame_rate=25, units="m")
-    np.testing.assert_allclose(read_npy(path, frame_rate=25, units="m", key="second").points,
-                               tracks.astype(float) * 2)
+    np.testing.assert_allclose(
+        read_npy(path, frame_rate=25, units="m", key="second").points, tracks.astype(float) * 2
+    )
     with pytest.raises(CaptureError, match="holds no array 'third'; it has first, second"):
         read_npy(path, frame_rate=25, units="m", key="third")
 
@@ -65,13 +67,18 @@ def test_rate_and_unit_are_required(tmp_path, tracks):
         read_npy(path, frame_rate=25, units=-1.0)
 
 
-@pytest.mark.parametrize("shape, hint", [((5, 4), ""), ((4, 3), "single frame"),
-                                         ((5, 4, 2), "third coordinate"), ((2, 5, 4, 3), "")])
+@pytest.mark.parametrize(
+    "shape, hint",
+    [((5, 4), ""), ((4, 3), "single frame"), ((5, 4, 2), "third coordinate"), ((2, 5, 4, 3), "")],
+)
 def test_wrong_rank_or_width_is_refused(tmp_path, shape, hint):
     path = tmp_path / "bad.npy"
     np.save(path, np.zeros(shape))
-    with pytest.raises(CaptureError, match=rf"shape \({', '.join(map(str, shape))},?\).*"
-                                           rf"\(frames, points, 3\).*{hint}"):
+    with pytest.raises(
+        CaptureError,
+        match=rf"shape \({', '.join(map(str, shape))},?\).*"
+        rf"\(frames, points, 3\).*{hint}",
+    ):
         read_npy(path, frame_rate=25, units="m")
 
 
@@ -86,8 +93,8 @@ def test_n_mismatch_is_refused(tmp_path, tracks):
 
 def test_missing_frames_and_points_follow_the_stated_rule(tmp_path, tracks):
     data = tracks.astype(float)
-    data[2] = np.nan          # a frame with no face: a missing frame
-    data[3, 1] = np.nan       # one landmark missing in a frame
+    data[2] = np.nan  # a frame with no face: a missing frame
+    data[3, 1] = np.nan  # one landmark missing in a frame
     path = tmp_path / "gaps.npy"
     np.save(path, data)
     capture = read_npy(path, frame_rate=25, units="m")

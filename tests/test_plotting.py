@@ -1,4 +1,5 @@
 """Plot helpers that compute something: the marker layout's triangles."""
+
 import numpy as np
 
 from wcme import plotting

@@ -1,10 +1,13 @@
 """The weighted rigid solvers: exact recovery and agreement of the two solvers."""
+
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from wcme import rigid
+
 from conftest import move, random_rigid
 
 
@@ -20,8 +23,11 @@ def test_kabsch_recovers_any_rotation_from_noise_free_points(seed, n_points):
     found_rotation, found_translation = rigid.kabsch(reference, frames, weights)
     # compensation is the inverse of the applied motion
     np.testing.assert_allclose(found_rotation, rotation.transpose(0, 2, 1), atol=1e-9)
-    np.testing.assert_allclose(rigid.apply(found_rotation, found_translation, frames),
-                               np.broadcast_to(reference, frames.shape), atol=1e-9)
+    np.testing.assert_allclose(
+        rigid.apply(found_rotation, found_translation, frames),
+        np.broadcast_to(reference, frames.shape),
+        atol=1e-9,
+    )
     assert np.allclose(np.linalg.det(found_rotation), 1.0)
 
 

@@ -1,4 +1,5 @@
 """estimate_sequence: rigid points chosen from the whole sequence (beyond the paper)."""
+
 import warnings
 
 import numpy as np
@@ -6,6 +7,7 @@ import pytest
 
 import wcme
 from wcme import baselines, sequence, synthetic
+
 from conftest import move, random_rigid, rotation_error_degrees
 
 #: In-plane handle offsets (outward and down, no z), the easy case of the synthetic test.
@@ -30,8 +32,7 @@ def test_noise_free_rigid_frames_are_recovered_exactly(seed, final_fit):
 
 
 def _angle_and_shift(seq, result):
-    return (seq.rotation_error_deg(result),
-            np.linalg.norm(result.pose()[1] - seq.translation, axis=1))
+    return (seq.rotation_error_deg(result), np.linalg.norm(result.pose()[1] - seq.translation, axis=1))
 
 
 def test_never_worse_than_all_points_on_the_synthetic_test():
@@ -135,8 +136,7 @@ def test_denoising_keeps_a_low_rank_displacement_and_removes_white_noise():
     time_course = np.sin(np.linspace(0, 6, 300))
     clean = time_course[:, None, None] * shape[None] + 0.003  # plus a constant offset
     noisy = clean + rng.normal(scale=0.0005, size=clean.shape)
-    low_rank, constant, kept = sequence.denoise_displacements(
-        noisy, np.zeros((300, 50), bool), offset="mean")
+    low_rank, constant, kept = sequence.denoise_displacements(noisy, np.zeros((300, 50), bool), offset="mean")
     assert kept == 1
     truth = clean - clean.mean(axis=0)
     assert np.abs(low_rank - truth).std() < 0.2 * 0.0005
@@ -145,8 +145,9 @@ def test_denoising_keeps_a_low_rank_displacement_and_removes_white_noise():
 
 # --- the same bad-input errors as wcme.estimate ------------------------------------------------
 
-ESTIMATORS = pytest.mark.parametrize("estimator", [wcme.estimate, wcme.estimate_sequence],
-                                     ids=["estimate", "estimate_sequence"])
+ESTIMATORS = pytest.mark.parametrize(
+    "estimator", [wcme.estimate, wcme.estimate_sequence], ids=["estimate", "estimate_sequence"]
+)
 
 
 @ESTIMATORS
@@ -215,8 +216,7 @@ def test_bad_options_are_named(estimator, rng, options, message):
 def test_own_bad_options_are_named(rng, options, message):
     reference = rng.normal(size=(10, 3))
     with pytest.raises(ValueError, match=message):
-        wcme.estimate_sequence(reference, reference[None] + 0.01 * rng.normal(size=(2, 10, 3)),
-                               **options)
+        wcme.estimate_sequence(reference, reference[None] + 0.01 * rng.normal(size=(2, 10, 3)), **options)
 
 
 def test_rotation_errors_are_small_on_a_moving_rigid_sequence_with_noise(rng):

@@ -1,20 +1,24 @@
 """The fast, vectorised wcme.estimate equals the frame-by-frame reference loop, whatever the chunks."""
+
 import warnings
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_estimator import UNSCREENED, collapsing_case
 
 import wcme
 from wcme import reference
 from wcme.synthetic import make_sequence
+
 from conftest import move, paper_like_case, random_rigid
-from test_estimator import UNSCREENED, collapsing_case
 
 FIELDS = ("weights", "rigid", "iterations", "converged", "floor_hit", "missing")
 
 try:
     import numba  # noqa: F401
+
     BACKENDS = ["numba", "numpy"]
 except ImportError:  # the numpy path alone
     BACKENDS = ["numpy"]
@@ -38,11 +42,12 @@ def assert_identical(a, b):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
-@pytest.mark.parametrize("solver, backend", [("kabsch", b) for b in BACKENDS + ["auto"]]
-                         + [("linearised", "numpy"), ("linearised", "auto")])
+@pytest.mark.parametrize(
+    "solver, backend",
+    [("kabsch", b) for b in BACKENDS + ["auto"]] + [("linearised", "numpy"), ("linearised", "auto")],
+)
 def test_fast_path_equals_the_reference_loop_on_the_synthetic_sequence(solver, backend):
-    sequence = make_sequence(np.random.default_rng(1), n_frames=60, rest_frames=10,
-                             deform_frames=20)
+    sequence = make_sequence(np.random.default_rng(1), n_frames=60, rest_frames=10, deform_frames=20)
     fast = wcme.estimate(sequence.reference, sequence.frames, solver=solver, backend=backend)
     loop = reference.estimate(sequence.reference, sequence.frames, solver=solver)
     assert_same_estimate(fast, loop)
@@ -112,16 +117,16 @@ def test_near_collinear_sets_give_the_numpy_result_with_numba():
     assert loop.floor_hit.tolist() == [True, False, True]
     assert_same_estimate(pool, loop)
     for name in ("rotation", "translation", "residuals") + FIELDS:  # frames 0, 2: handed back
-        np.testing.assert_array_equal(getattr(compiled, name)[[0, 2]],
-                                      getattr(pool, name)[[0, 2]], err_msg=name)
+        np.testing.assert_array_equal(
+            getattr(compiled, name)[[0, 2]], getattr(pool, name)[[0, 2]], err_msg=name
+        )
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_fast_path_equals_the_reference_loop_at_the_iteration_cap(backend):
     ref, frame = collapsing_case()
     with pytest.warns(wcme.ConvergenceWarning):
-        fast = wcme.estimate(ref, frame, max_iterations=2, min_rigid=3, backend=backend,
-                             **UNSCREENED)
+        fast = wcme.estimate(ref, frame, max_iterations=2, min_rigid=3, backend=backend, **UNSCREENED)
     with pytest.warns(wcme.ConvergenceWarning):
         loop = reference.estimate(ref, frame, max_iterations=2, min_rigid=3, **UNSCREENED)
     assert_same_estimate(fast, loop)
@@ -132,13 +137,18 @@ def test_fast_path_equals_the_reference_loop_at_the_iteration_cap(backend):
 @pytest.mark.parametrize("power", [1.0, 4.0])
 def test_fast_path_equals_the_reference_loop_for_other_powers(rng, power, backend):
     ref, frames, _, _, _ = paper_like_case(rng, n_frames=6)
-    assert_same_estimate(wcme.estimate(ref, frames, power=power, backend=backend),
-                         reference.estimate(ref, frames, power=power))
+    assert_same_estimate(
+        wcme.estimate(ref, frames, power=power, backend=backend), reference.estimate(ref, frames, power=power)
+    )
 
 
 @settings(max_examples=15, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), noise=st.sampled_from([0.0, 1e-4, 1e-3]),
-       n_points=st.integers(8, 80), backend=st.sampled_from(BACKENDS))
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    noise=st.sampled_from([0.0, 1e-4, 1e-3]),
+    n_points=st.integers(8, 80),
+    backend=st.sampled_from(BACKENDS),
+)
 def test_fast_path_equals_the_reference_loop_on_random_problems(seed, noise, n_points, backend):
     rng = np.random.default_rng(seed)
     ref = rng.normal(scale=0.1, size=(n_points, 3))
@@ -152,30 +162,30 @@ def test_fast_path_equals_the_reference_loop_on_random_problems(seed, noise, n_p
     assert_same_estimate(fast, loop)
 
 
-@pytest.mark.parametrize("solver, backend", [("kabsch", b) for b in BACKENDS]
-                         + [("linearised", "numpy")])
+@pytest.mark.parametrize("solver, backend", [("kabsch", b) for b in BACKENDS] + [("linearised", "numpy")])
 def test_chunked_and_unchunked_results_are_identical(solver, backend):
-    sequence = make_sequence(np.random.default_rng(2), n_frames=70, rest_frames=10,
-                             deform_frames=15)
+    sequence = make_sequence(np.random.default_rng(2), n_frames=70, rest_frames=10, deform_frames=15)
     frames = sequence.frames.copy()
     frames[3, :50] = np.nan
-    whole = wcme.estimate(sequence.reference, frames, solver=solver, chunk_size=1000,
-                          backend=backend)
+    whole = wcme.estimate(sequence.reference, frames, solver=solver, chunk_size=1000, backend=backend)
     for chunk_size in (1, 7, 32, 100):
-        chunked = wcme.estimate(sequence.reference, frames, solver=solver, chunk_size=chunk_size,
-                                backend=backend)
+        chunked = wcme.estimate(
+            sequence.reference, frames, solver=solver, chunk_size=chunk_size, backend=backend
+        )
         assert_identical(chunked, whole)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_threads_give_identical_results(backend):
-    sequence = make_sequence(np.random.default_rng(4), n_frames=90, rest_frames=10,
-                             deform_frames=20)
-    one = wcme.estimate(sequence.reference, sequence.frames, chunk_size=16, workers=1,
-                        backend=backend)
+    sequence = make_sequence(np.random.default_rng(4), n_frames=90, rest_frames=10, deform_frames=20)
+    one = wcme.estimate(sequence.reference, sequence.frames, chunk_size=16, workers=1, backend=backend)
     for workers in (2, 3):
-        assert_identical(wcme.estimate(sequence.reference, sequence.frames, chunk_size=16,
-                                       workers=workers, backend=backend), one)
+        assert_identical(
+            wcme.estimate(
+                sequence.reference, sequence.frames, chunk_size=16, workers=workers, backend=backend
+            ),
+            one,
+        )
 
 
 def test_the_numba_and_numpy_backends_agree_on_a_longer_sequence():
@@ -183,10 +193,8 @@ def test_the_numba_and_numpy_backends_agree_on_a_longer_sequence():
     sequence = make_sequence(np.random.default_rng(6), n_frames=300)
     frames = sequence.frames.copy()
     frames[10:20, 100:160] = np.nan
-    compiled = wcme.estimate(sequence.reference, frames, backend="numba", workers=2,
-                             chunk_size=40)
-    assert_same_estimate(compiled, wcme.estimate(sequence.reference, frames, backend="numpy"),
-                         atol=1e-12)
+    compiled = wcme.estimate(sequence.reference, frames, backend="numba", workers=2, chunk_size=40)
+    assert_same_estimate(compiled, wcme.estimate(sequence.reference, frames, backend="numpy"), atol=1e-12)
     assert_identical(compiled, wcme.estimate(sequence.reference, frames))  # auto: numba
 
 
@@ -205,8 +213,9 @@ def test_progress_callback_counts_every_frame(rng):
     wcme.estimate(ref, frames, chunk_size=4, progress=lambda done, total: calls.append((done, total)))
     assert calls[-1] == (9, 9)
     calls = []
-    wcme.estimate(ref, frames, chunk_size=4, backend="numpy",
-                  progress=lambda done, total: calls.append((done, total)))
+    wcme.estimate(
+        ref, frames, chunk_size=4, backend="numpy", progress=lambda done, total: calls.append((done, total))
+    )
     assert calls[-1] == (9, 9)
     assert all(total == 9 for _, total in calls)
     assert [done for done, _ in calls] == sorted(done for done, _ in calls)
@@ -254,8 +263,7 @@ def test_the_weight_rule_is_cos_to_the_power_p(rng, power):
     assert (weights[~expected_rigid] == 0).all()
     # the fast path's version of the rule (cos² as 1 / (1 + tan²)) agrees
     for frame in range(5):
-        fast_weights, fast_rigid = reference.weight_rule(residuals[frame], rigid[frame], power,
-                                                          1e-15)
+        fast_weights, fast_rigid = reference.weight_rule(residuals[frame], rigid[frame], power, 1e-15)
         np.testing.assert_array_equal(fast_rigid, new_rigid[frame])
         np.testing.assert_allclose(fast_weights, weights[frame], rtol=1e-13, atol=1e-15)
 
@@ -265,8 +273,9 @@ def test_a_step_that_drops_a_point_is_never_the_last():
     sequence = make_sequence(np.random.default_rng(3), n_frames=40)
     result = wcme.estimate(sequence.reference, sequence.frames)
     # Re-weighting the final residuals keeps the final rigid set (it has settled).
-    _, again = wcme.wcme_weights(np.nan_to_num(result.residuals), result.rigid,
-                                 resolution=64 * np.finfo(float).eps * 0.2)
+    _, again = wcme.wcme_weights(
+        np.nan_to_num(result.residuals), result.rigid, resolution=64 * np.finfo(float).eps * 0.2
+    )
     settled = result.converged & ~result.floor_hit
     np.testing.assert_array_equal(again[settled], result.rigid[settled])
 

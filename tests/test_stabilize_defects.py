@@ -2,25 +2,24 @@
 
 Each test names a defect and feeds the input that shows it; it fails if the defect is there.
 """
+
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
-import warnings
 
 import numpy as np
 import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
+from test_capture import maya_scene
 
 import wcme
-from wcme import baselines, cli, datasets, headpose, motion, reference
+from wcme import baselines, cli, datasets, estimator, headpose, motion, reference
 from wcme import capture as cap
-from wcme import estimator
+
 from conftest import move, random_rigid
-from test_capture import maya_scene
 
 
 @pytest.fixture
@@ -35,8 +34,9 @@ def face(rng):
     offsets[20:, :8] = rng.normal(scale=0.01, size=(20, 8, 3))
     frames += np.einsum("fij,fnj->fni", rotation, offsets)
     frames += rng.normal(scale=1e-5, size=frames.shape)
-    capture = wcme.Capture(points=frames, marker_names=[f"m{i}" for i in range(41)],
-                           frame_rate=50.0, source="face")
+    capture = wcme.Capture(
+        points=frames, marker_names=[f"m{i}" for i in range(41)], frame_rate=50.0, source="face"
+    )
     return capture, rotation
 
 
@@ -55,6 +55,7 @@ def angle_degrees(a, b):
 
 
 # ------------------------------------------------------------------ 1. inputs and outputs
+
 
 def test_an_input_named_like_an_output_is_never_overwritten(tmp_path, face, capsys):
     capture, _ = face
@@ -134,8 +135,9 @@ def test_obj_vertices_are_read_as_listed(tmp_path):
     capture = wcme.read_capture(tmp_path, frame_rate=30.0)
     assert capture.n_markers == 6
     np.testing.assert_array_equal(capture.points[2, 5], [2, 2, 2])
-    np.testing.assert_array_equal(capture.points[0, :5], [[0, 0, 0], [1, 0, 0], [1, 1, 0],
-                                                           [0, 1, 0], [0.5, 0.5, 1]])
+    np.testing.assert_array_equal(
+        capture.points[0, :5], [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 1]]
+    )
     assert capture.faces.tolist() == [[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]]
 
 
@@ -147,6 +149,7 @@ def test_meshes_with_different_raw_vertex_counts_fail(tmp_path):
 
 
 # ------------------------------------------------------------------ 3. bad frames
+
 
 def test_bad_frames_get_a_status_and_the_run_goes_on(tmp_path, face, capsys):
     capture, _ = face
@@ -164,8 +167,9 @@ def test_bad_frames_get_a_status_and_the_run_goes_on(tmp_path, face, capsys):
     assert np.isfinite(archive["pose_rotation"][[0, 6, 10]]).all()
     table = pd.read_csv(tmp_path / "out_pose.csv")
     assert table["status"][5] == "too few points" and np.isnan(table["rot x [deg]"][5])
-    code, _, err = run(quiet("stabilize", source, "-o", tmp_path / "strict", "--on-bad-frame",
-                             "fail"), capsys)
+    code, _, err = run(
+        quiet("stabilize", source, "-o", tmp_path / "strict", "--on-bad-frame", "fail"), capsys
+    )
     assert code == 1 and "frame 5 is 'too few points'" in err
     assert not list(tmp_path.glob("strict*"))
 
@@ -176,8 +180,9 @@ def test_an_occluded_predefined_marker_is_that_frames_status(tmp_path, face, cap
     points[7, 20] = np.nan
     damaged = wcme.Capture(points=points, marker_names=capture.marker_names, frame_rate=50.0)
     source = cap.write_csv(tmp_path / "take.csv", damaged)
-    code, _, err = run(quiet("stabilize", source, "-o", tmp_path / "p", "--predefined",
-                             "m20,m21,m22"), capsys)
+    code, _, err = run(
+        quiet("stabilize", source, "-o", tmp_path / "p", "--predefined", "m20,m21,m22"), capsys
+    )
     assert code == 0, err
     archive = np.load(tmp_path / "p.npz")
     assert archive["status"][7] == "too few points"
@@ -188,22 +193,24 @@ def test_reference_frame_without_markers_names_that_frame(tmp_path, face, capsys
     capture, _ = face
     points = capture.points.copy()
     points[30] = np.nan
-    source = cap.write_csv(tmp_path / "take.csv", wcme.Capture(
-        points=points, marker_names=capture.marker_names, frame_rate=50.0))
-    code, _, err = run(quiet("stabilize", source, "-o", tmp_path / "o", "--reference-frame", 30),
-                       capsys)
+    source = cap.write_csv(
+        tmp_path / "take.csv", wcme.Capture(points=points, marker_names=capture.marker_names, frame_rate=50.0)
+    )
+    code, _, err = run(quiet("stabilize", source, "-o", tmp_path / "o", "--reference-frame", 30), capsys)
     assert code == 1 and "frame 30 has only 0 usable markers" in err and "frame 0" not in err
 
 
 # ------------------------------------------------------------------ 4, 5. CSV time and units
+
 
 def test_csv_time_column_is_kept_when_rows_are_dropped(tmp_path, face):
     capture, _ = face
     path = cap.write_csv(tmp_path / "take.csv", capture)  # writes '# frame_rate: 50.0'
     lines = path.read_text().splitlines()
     header_at = next(i for i, line in enumerate(lines) if line.startswith("frame,"))
-    kept = lines[: header_at + 1] + [line for k, line in enumerate(lines[header_at + 1:])
-                                     if not 10 <= k < 20]
+    kept = lines[: header_at + 1] + [
+        line for k, line in enumerate(lines[header_at + 1 :]) if not 10 <= k < 20
+    ]
     path.write_text("\n".join(kept) + "\n")
     read = wcme.read_capture(path)
     expected = np.r_[np.arange(10), np.arange(20, 40)] / 50.0
@@ -235,8 +242,10 @@ def test_a_reference_in_metres_against_frames_in_millimetres_is_a_scale_mismatch
 
 @pytest.mark.parametrize("delimiter, bom", [(";", False), (",", True), (";", True)])
 def test_csv_semicolons_and_a_byte_order_mark_are_read(tmp_path, delimiter, bom):
-    text = f"# frame_rate: 10\ntime{delimiter}A_x{delimiter}A_y{delimiter}A_z\n" \
-           f"0{delimiter}1{delimiter}2{delimiter}3\n0.1{delimiter}4{delimiter}5{delimiter}6\n"
+    text = (
+        f"# frame_rate: 10\ntime{delimiter}A_x{delimiter}A_y{delimiter}A_z\n"
+        f"0{delimiter}1{delimiter}2{delimiter}3\n0.1{delimiter}4{delimiter}5{delimiter}6\n"
+    )
     path = tmp_path / "semi.csv"
     path.write_bytes((b"\xef\xbb\xbf" if bom else b"") + text.encode())
     read = wcme.read_capture(path)
@@ -251,6 +260,7 @@ def test_csv_with_decimal_commas_names_the_cell(tmp_path):
 
 
 # ------------------------------------------------------------------ 6. degenerate frames, zeros
+
 
 def test_a_frame_of_zeros_is_degenerate_not_a_confident_pose(face):
     capture, _ = face
@@ -274,9 +284,11 @@ def test_zero_samples_in_trc_and_c3d_are_missing(tmp_path, face):
 
 # ------------------------------------------------------------------ 7. truncated Maya files
 
+
 def test_a_maya_file_cut_between_marker_curves_fails(tmp_path):
-    markers = {name: np.random.default_rng(k).normal(size=(5, 3)) for k, name in
-               enumerate(["A", "B", "C", "D"])}
+    markers = {
+        name: np.random.default_rng(k).normal(size=(5, 3)) for k, name in enumerate(["A", "B", "C", "D"])
+    }
     text = maya_scene(markers, times=np.arange(5.0))
     cut = text[: text.index('createNode transform -n "C"')]
     path = tmp_path / "cut.ma"
@@ -298,6 +310,7 @@ def test_a_real_maya_file_cut_between_curves_fails(tmp_path):
 
 # ------------------------------------------------------------------ 8. wild samples
 
+
 @pytest.mark.parametrize("value", [1e10, 1e15, -3e12])
 def test_one_wild_sample_does_not_hijack_its_frame(face, value):
     capture, rotation = face
@@ -315,17 +328,21 @@ def test_one_wild_sample_does_not_hijack_its_frame(face, value):
 
 # ------------------------------------------------------------------ 9. parameter validation
 
-@pytest.mark.parametrize("options, message", [
-    (dict(power=1e4), r"power=10000\.0 must be a number in \(0, 64\]"),
-    (dict(power="2"), r"power='2' must be a number"),
-    (dict(power=True), "power=True"),
-    (dict(tol=None), r"tol=None must be a finite number"),
-    (dict(tol=float("nan")), "tol=nan"),
-    (dict(max_iterations=1e20), "max_iterations=1e\\+20 must be a whole number"),
-    (dict(max_iterations=10 ** 19), "max_iterations=10000000000000000000"),
-    (dict(max_iterations=2.5), "max_iterations=2.5"),
-    (dict(min_rigid=50), "min_rigid=50 is more than the 41 points"),
-])
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        (dict(power=1e4), r"power=10000\.0 must be a number in \(0, 64\]"),
+        (dict(power="2"), r"power='2' must be a number"),
+        (dict(power=True), "power=True"),
+        (dict(tol=None), r"tol=None must be a finite number"),
+        (dict(tol=float("nan")), "tol=nan"),
+        (dict(max_iterations=1e20), "max_iterations=1e\\+20 must be a whole number"),
+        (dict(max_iterations=10**19), "max_iterations=10000000000000000000"),
+        (dict(max_iterations=2.5), "max_iterations=2.5"),
+        (dict(min_rigid=50), "min_rigid=50 is more than the 41 points"),
+    ],
+)
 def test_bad_options_get_one_clear_error(face, options, message):
     capture, _ = face
     with pytest.raises(ValueError, match=message):
@@ -334,12 +351,15 @@ def test_bad_options_get_one_clear_error(face, options, message):
         reference.estimate(capture.points[0], capture.points[:3], **options)
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--power", "1e4"], "--power 10000.0 must be a number in (0, 64]"),
-    (["--max-iterations", str(10 ** 19)], "--max-iterations 10000000000000000000 must be"),
-    (["--min-rigid", "50"], "min_rigid=50 is more than the 41 points"),
-    (["--tol", "-1"], "--tol -1.0 must be"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--power", "1e4"], "--power 10000.0 must be a number in (0, 64]"),
+        (["--max-iterations", str(10**19)], "--max-iterations 10000000000000000000 must be"),
+        (["--min-rigid", "50"], "min_rigid=50 is more than the 41 points"),
+        (["--tol", "-1"], "--tol -1.0 must be"),
+    ],
+)
 def test_bad_command_line_values_exit_with_one_line(tmp_path, face, capsys, argv, message):
     capture, _ = face
     source = cap.write_csv(tmp_path / "take.csv", capture)
@@ -354,8 +374,7 @@ def test_random_baselines_accept_seeds_and_generators(face, rng_value):
     for fit in (baselines.fit_ransac, baselines.fit_lts):
         result = fit(capture.points[0], capture.points[:4], rng=rng_value)
         assert np.isfinite(result.rotation).all()
-    same = [baselines.fit_ransac(capture.points[0], capture.points[:4], rng=7).rotation
-            for _ in range(2)]
+    same = [baselines.fit_ransac(capture.points[0], capture.points[:4], rng=7).rotation for _ in range(2)]
     np.testing.assert_array_equal(*same)
     with pytest.raises(ValueError, match="rng=1.5 must be a numpy.random.Generator"):
         baselines.fit_ransac(capture.points[0], capture.points[:4], rng=1.5)
@@ -363,10 +382,12 @@ def test_random_baselines_accept_seeds_and_generators(face, rng_value):
 
 # ------------------------------------------------------------------ 10. unit-free tolerance
 
+
 def test_the_same_capture_in_m_mm_and_um_gives_the_same_result(face):
     capture, _ = face
-    results = [wcme.estimate(capture.points[0] * scale, capture.points * scale)
-               for scale in (1.0, 1e-3, 1e-6)]
+    results = [
+        wcme.estimate(capture.points[0] * scale, capture.points * scale) for scale in (1.0, 1e-3, 1e-6)
+    ]
     for other in results[1:]:
         np.testing.assert_array_equal(other.rigid, results[0].rigid)
         np.testing.assert_array_equal(other.iterations, results[0].iterations)
@@ -385,20 +406,28 @@ def test_the_same_real_clip_in_m_mm_and_um_gives_the_same_result():
 
 # ------------------------------------------------------------------ 11. one iteration default
 
+
 def test_one_iteration_default_everywhere():
     import inspect
 
     DEFAULT_MAX_ITERATIONS = estimator.DEFAULT_MAX_ITERATIONS
     assert DEFAULT_MAX_ITERATIONS >= 988  # the eyebrows clip needs up to 988
-    for function in (wcme.estimate, reference.estimate, headpose.estimate_without_floor,
-                     headpose.fit_methods, cli.stabilise):
+    for function in (
+        wcme.estimate,
+        reference.estimate,
+        headpose.estimate_without_floor,
+        headpose.fit_methods,
+        cli.stabilise,
+    ):
         default = inspect.signature(function).parameters["max_iterations"].default
         assert default == DEFAULT_MAX_ITERATIONS, function.__qualname__
-    assert cli.build_parser().parse_args(["stabilize", "x", "-o", "y"]).max_iterations \
-        == DEFAULT_MAX_ITERATIONS
+    assert (
+        cli.build_parser().parse_args(["stabilize", "x", "-o", "y"]).max_iterations == DEFAULT_MAX_ITERATIONS
+    )
 
 
 # ------------------------------------------------------------------ 12. smaller ones
+
 
 def test_c3d_with_blank_and_repeated_labels_is_read(tmp_path, face):
     capture, _ = face
@@ -414,11 +443,15 @@ def test_c3d_with_blank_and_repeated_labels_is_read(tmp_path, face):
 
 def test_info_into_a_closed_pipe_prints_no_error(tmp_path, face):
     capture, _ = face
-    big = wcme.Capture(points=capture.points, frame_rate=50.0,
-                       marker_names=[f"a_marker_with_a_long_name_{i}" * 100 for i in range(41)])
+    big = wcme.Capture(
+        points=capture.points,
+        frame_rate=50.0,
+        marker_names=[f"a_marker_with_a_long_name_{i}" * 100 for i in range(41)],
+    )
     source = cap.write_csv(tmp_path / "take.csv", big)
-    shell = (f"{sys.executable} -m wcme info {source} | head -c 10 >/dev/null; "
-             "echo \"status ${PIPESTATUS[0]}\"")
+    shell = (
+        f'{sys.executable} -m wcme info {source} | head -c 10 >/dev/null; echo "status ${{PIPESTATUS[0]}}"'
+    )
     done = subprocess.run(["bash", "-c", shell], capture_output=True, text=True, timeout=120)
     assert "Broken pipe" not in done.stderr and "Traceback" not in done.stderr, done.stderr
     assert "status 0" in done.stdout
@@ -439,6 +472,7 @@ def test_numpy_masked_samples_are_missing(face):
 
 
 # ------------------------------------------------------------------ outputs and several captures
+
 
 def test_stabilised_c3d_and_trc_keep_labels_and_rate(tmp_path, face, capsys):
     capture, _ = face
@@ -468,8 +502,9 @@ def test_several_captures_give_one_output_set_each_and_a_table(tmp_path, face, c
     assert "frames" in header and "too few points" in header
     assert any(line.startswith("a.csv") and line.endswith("done") for line in table)
     assert any(line.startswith("c.csv") and "FAILED" in line for line in table)
-    code, _, err = run(["stabilize", folder / "a.csv", folder / "b.trc", "-o", tmp_path / "two",
-                        "-q"], capsys)
+    code, _, err = run(
+        ["stabilize", folder / "a.csv", folder / "b.trc", "-o", tmp_path / "two", "-q"], capsys
+    )
     assert code == 0, err
     assert (tmp_path / "two" / "b_stabilised.c3d").exists()
 
@@ -477,8 +512,7 @@ def test_several_captures_give_one_output_set_each_and_a_table(tmp_path, face, c
 def test_streamed_c3d_gives_the_in_memory_result(tmp_path, face, capsys):
     capture, _ = face
     source = cap.write_c3d(tmp_path / "take.c3d", capture)
-    code, _, err = run(quiet("stabilize", source, "-o", tmp_path / "stream", "--chunk-frames", 7),
-                       capsys)
+    code, _, err = run(quiet("stabilize", source, "-o", tmp_path / "stream", "--chunk-frames", 7), capsys)
     assert code == 0, err
     streamed = np.load(tmp_path / "stream.npz")
     whole = cli.stabilise(wcme.read_capture(source))

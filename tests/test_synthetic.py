@@ -1,12 +1,13 @@
 """The synthetic test of section 2.2: model, motion, deformation, noise, ground truth, Table 1 runs."""
+
 import dataclasses
 import warnings
 
 import numpy as np
-import pandas as pd
 import pytest
 import trimesh
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from wcme import baselines, synthetic, table1
@@ -48,7 +49,8 @@ def test_applied_motion_is_sine_shaped_within_the_papers_limits(sequence):
     correlation = np.corrcoef(sequence.euler_deg.T)
     assert (np.abs(correlation[np.triu_indices(3, 1)]) < 0.9).all()
     np.testing.assert_allclose(
-        Rotation.from_euler("xyz", sequence.euler_deg, degrees=True).as_matrix(), sequence.rotation)
+        Rotation.from_euler("xyz", sequence.euler_deg, degrees=True).as_matrix(), sequence.rotation
+    )
 
 
 def test_frames_are_the_moved_deformed_model_plus_the_stated_noise(sequence):
@@ -107,8 +109,9 @@ def test_unpinned_field_needs_a_decaying_kernel():
     mesh, flexible = synthetic.make_model()
     with pytest.raises(ValueError, match="gaussian"):
         synthetic.deformation_field(mesh, flexible, pin_rigid=False)
-    field = synthetic.deformation_field(mesh, flexible, pin_rigid=False, kernel="gaussian",
-                                        epsilon=20.0, degree=-1)
+    field = synthetic.deformation_field(
+        mesh, flexible, pin_rigid=False, kernel="gaussian", epsilon=20.0, degree=-1
+    )
     assert np.abs(field[~flexible]).max() == 0
     assert np.linalg.norm(field, axis=1).max() == pytest.approx(1.0)
 
@@ -141,9 +144,15 @@ def test_bad_options_are_named():
 
 
 def test_table1_runs_structure_and_slow_method_options():
-    runs = table1.table1_runs(np.random.default_rng(0), n_seeds=2, methods=("wcme", "oracle", "lts"),
-                                 seeds_by_method={"lts": 1}, frame_step_by_method={"lts": 5},
-                                 method_options={"lts": dict(n_starts=2)}, n_frames=20)
+    runs = table1.table1_runs(
+        np.random.default_rng(0),
+        n_seeds=2,
+        methods=("wcme", "oracle", "lts"),
+        seeds_by_method={"lts": 1},
+        frame_step_by_method={"lts": 5},
+        method_options={"lts": dict(n_starts=2)},
+        n_frames=20,
+    )
     counts = runs.groupby("method").seed.nunique()
     assert counts["wcme"] == 2 and counts["oracle"] == 2 and counts["lts"] == 1
     assert set(runs[runs.method == "lts"].n_frames) == {4}
@@ -167,8 +176,10 @@ def test_table1_runs_by_phase_are_the_frames_of_the_full_run():
     full = synthetic.make_sequence(np.random.default_rng(2).spawn(1)[0], n_frames=120)
     at_rest = full.select_frames(~full.deformed)
     expected = table1.error_statistics(at_rest, table1.run_method("oracle", at_rest))
-    np.testing.assert_allclose(rest.set_index("statistic").loc[["mean", "max"], synthetic.TABLE1_COLUMNS],
-                               expected.loc[["mean", "max"]])
+    np.testing.assert_allclose(
+        rest.set_index("statistic").loc[["mean", "max"], synthetic.TABLE1_COLUMNS],
+        expected.loc[["mean", "max"]],
+    )
     assert rest.n_frames.iloc[0] == (~full.deformed).sum()
     with pytest.raises(ValueError, match="phase"):
         table1.table1_runs(np.random.default_rng(0), phase="peak", **options)
@@ -193,9 +204,13 @@ def test_small_offset_fits_end_at_the_all_points_fit(sequence):
     oracle = baselines.fit_oracle(sequence.reference, sequence.frames, sequence.rigid_mask)
     every = baselines.fit_all_points(sequence.reference, sequence.frames)
     deformed = sequence.deformed
-    np.testing.assert_allclose(table.deformed_error_deg,
-                               [sequence.rotation_error_deg(oracle)[deformed].mean(),
-                                sequence.rotation_error_deg(every)[deformed].mean()])
+    np.testing.assert_allclose(
+        table.deformed_error_deg,
+        [
+            sequence.rotation_error_deg(oracle)[deformed].mean(),
+            sequence.rotation_error_deg(every)[deformed].mean(),
+        ],
+    )
 
 
 def test_sensitivity_variants_share_the_noise():
@@ -247,8 +262,11 @@ def test_deformation_fields_do_not_rest_on_round_off(name):
     field = synthetic.deformation_field(mesh, flexible, **field_options)
     rng = np.random.default_rng(5)
     for _ in range(3):
-        moved = trimesh.Trimesh(np.asarray(mesh.vertices) + rng.normal(scale=1e-12, size=mesh.vertices.shape),
-                                mesh.faces, process=False)
+        moved = trimesh.Trimesh(
+            np.asarray(mesh.vertices) + rng.normal(scale=1e-12, size=mesh.vertices.shape),
+            mesh.faces,
+            process=False,
+        )
         changed = synthetic.deformation_field(moved, flexible, **field_options)
         assert np.abs(changed - field).max() < 1e-9 * np.abs(field).max(), name
 
@@ -266,8 +284,9 @@ def test_default_handles_lie_on_one_row_mirrored():
     mesh, flexible = synthetic.make_model()
     field = synthetic.deformation_field(mesh, flexible)
     vertices = np.asarray(mesh.vertices)
-    handles = np.flatnonzero(np.isclose(np.linalg.norm(field, axis=1), 1.0)
-                             & (np.abs(np.abs(vertices[:, 0]) - 0.05) < 1e-9))
+    handles = np.flatnonzero(
+        np.isclose(np.linalg.norm(field, axis=1), 1.0) & (np.abs(np.abs(vertices[:, 0]) - 0.05) < 1e-9)
+    )
     assert len(handles) == 2
     assert vertices[handles[0], 1] == vertices[handles[1], 1]
 
@@ -279,7 +298,9 @@ def test_offset_direction_runs_from_out_of_plane_to_in_plane():
     np.testing.assert_allclose(inside, [[-0.6, -0.8, 0], [0.6, -0.8, 0]], atol=1e-15)
     default = synthetic.handle_offset_directions()
     explicit = np.array([[-0.3, -0.4, 0.87], [0.3, -0.4, 0.87]])
-    np.testing.assert_allclose(default, explicit / np.linalg.norm(explicit, axis=1, keepdims=True), atol=1e-15)
+    np.testing.assert_allclose(
+        default, explicit / np.linalg.norm(explicit, axis=1, keepdims=True), atol=1e-15
+    )
     mesh, flexible = synthetic.make_model()
     with pytest.raises(ValueError, match="not both"):
         synthetic.deformation_field(mesh, flexible, handle_offsets=explicit, offset_direction_deg=10.0)
@@ -290,14 +311,27 @@ def test_offset_direction_runs_from_out_of_plane_to_in_plane():
 
 
 def test_readings_table_has_the_stated_columns_and_rows():
-    runs = table1.readings_runs(3, widths=(0.2, 1.0), directions_deg=(0.0, 90.0), peaks_mm=(20.0,),
-                                   n_seeds=2, frame_step=20, n_frames=100)
+    runs = table1.readings_runs(
+        3,
+        widths=(0.2, 1.0),
+        directions_deg=(0.0, 90.0),
+        peaks_mm=(20.0,),
+        n_seeds=2,
+        frame_step=20,
+        n_frames=100,
+    )
     floor = table1.noise_floor_runs(3, n_seeds=2, frame_step=20, n_frames=100)
     table = table1.readings_table(runs, floor, paper_consistent="1 m, φ 90°, 20 mm")
     assert tuple(table.columns) == table1.READINGS_COLUMNS
     assert table.columns[4:8].tolist() == ["rot_x_mean", "rot_x_max", "rot_y_mean", "rot_y_max"]
-    assert list(table.reading) == ["0.2 m, φ 0°, 20 mm", "0.2 m, φ 90°, 20 mm", "1 m, φ 0°, 20 mm",
-                                   "1 m, φ 90°, 20 mm", "noise floor", "paper-consistent"]
+    assert list(table.reading) == [
+        "0.2 m, φ 0°, 20 mm",
+        "0.2 m, φ 90°, 20 mm",
+        "1 m, φ 0°, 20 mm",
+        "1 m, φ 90°, 20 mm",
+        "noise floor",
+        "paper-consistent",
+    ]
     assert table.loc[table.reading == "noise floor", "rot_x_mean_ratio"].isna().all()
     # out of plane, WCME trails the oracle about x far more than in the plane
     assert table.rot_x_mean_ratio[0] > 2 * table.rot_x_mean_ratio[1]

@@ -1,4 +1,5 @@
 """``python -m wcme``: the command line (see :mod:`wcme.cli`)."""
+
 from .cli import main
 
 __all__ = ["main"]

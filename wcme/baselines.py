@@ -15,25 +15,45 @@ All are closed-form (Kabsch) fits, vectorised over frames, and return a
 :class:`~wcme.motion.MotionEstimate` with
 ``reference ≈ frames[f] @ rotation[f].T + translation[f]``.
 """
+
 from __future__ import annotations
 
 import dataclasses
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import rigid as _rigid
-from .motion import (STATUS_DEGENERATE, STATUS_OK, STATUS_TOO_FEW, MotionEstimate, as_frames,
-                     as_generator, check_reference, nan_where_missing, prepare_inputs,
-                     usable_points)
+from .motion import (
+    STATUS_DEGENERATE,
+    STATUS_OK,
+    STATUS_TOO_FEW,
+    MotionEstimate,
+    as_frames,
+    as_generator,
+    check_reference,
+    nan_where_missing,
+    prepare_inputs,
+    usable_points,
+)
 
 #: Consistency factor of the median absolute deviation for a normal distribution.
 MAD_FACTOR = 1.4826
 
 
-def fit_result(method: str, reference: np.ndarray, frames: np.ndarray, usable: np.ndarray,
-               rotation: np.ndarray, translation: np.ndarray, weights: np.ndarray, *,
-               iterations: np.ndarray | None = None, converged: np.ndarray | None = None,
-               options: dict | None = None) -> MotionEstimate:
+def fit_result(
+    method: str,
+    reference: np.ndarray,
+    frames: np.ndarray,
+    usable: np.ndarray,
+    rotation: np.ndarray,
+    translation: np.ndarray,
+    weights: np.ndarray,
+    *,
+    iterations: np.ndarray | None = None,
+    converged: np.ndarray | None = None,
+    options: dict | None = None,
+) -> MotionEstimate:
     """The :class:`~wcme.motion.MotionEstimate` of a fixed-weight fit, its residuals computed here.
 
     Parameters
@@ -80,7 +100,7 @@ def fit_result(method: str, reference: np.ndarray, frames: np.ndarray, usable: n
     )
 
 
-def fit_all_points(reference, frames) -> MotionEstimate:
+def fit_all_points(reference: ArrayLike, frames: ArrayLike) -> MotionEstimate:
     """Least-squares rigid fit on every usable point (weight 1 each).
 
     Parameters
@@ -91,11 +111,12 @@ def fit_all_points(reference, frames) -> MotionEstimate:
     inputs = prepare_inputs(reference, frames)
     weights = inputs.usable.astype(float)
     rotation, translation = _rigid.kabsch(inputs.reference, inputs.frames, weights)
-    return fit_result("all_points", inputs.reference, inputs.frames, inputs.usable,
-                   rotation, translation, weights)
+    return fit_result(
+        "all_points", inputs.reference, inputs.frames, inputs.usable, rotation, translation, weights
+    )
 
 
-def point_mask(points, n_frames: int, n_points: int) -> np.ndarray:
+def point_mask(points: ArrayLike, n_frames: int, n_points: int) -> np.ndarray:
     """Turn indices, an (N,) mask or an (F, N) mask into an (F, N) bool mask."""
     points = np.asarray(points)
     if points.dtype == bool:
@@ -119,8 +140,14 @@ def point_mask(points, n_frames: int, n_points: int) -> np.ndarray:
     return np.broadcast_to(mask, (n_frames, n_points)).copy()
 
 
-def fit_points(reference, frames, points, *, method: str = "predefined",
-               on_bad_frame: str = "raise") -> MotionEstimate:
+def fit_points(
+    reference: ArrayLike,
+    frames: ArrayLike,
+    points: ArrayLike,
+    *,
+    method: str = "predefined",
+    on_bad_frame: str = "raise",
+) -> MotionEstimate:
     """Least-squares rigid fit on a predefined point set.
 
     Parameters
@@ -172,19 +199,20 @@ def fit_points(reference, frames, points, *, method: str = "predefined",
     if good.any():
         rotation[good], translation[good] = _rigid.kabsch(reference, frames[good], weights[good])
     status = np.where(counts < 3, STATUS_TOO_FEW, np.where(bad, STATUS_DEGENERATE, STATUS_OK))
-    result = fit_result(method, reference, frames, usable, rotation, translation, weights,
-                     converged=good.copy())
+    result = fit_result(
+        method, reference, frames, usable, rotation, translation, weights, converged=good.copy()
+    )
     if not bad.any():
         return result
     return dataclasses.replace(result, status=status)
 
 
-def fit_oracle(reference, frames, rigid_mask) -> MotionEstimate:
+def fit_oracle(reference: ArrayLike, frames: ArrayLike, rigid_mask: ArrayLike) -> MotionEstimate:
     """Least squares on the truly rigid points (synthetic data only), see :func:`fit_points`."""
     return fit_points(reference, frames, rigid_mask, method="oracle")
 
 
-def robust_scale(residuals, usable):
+def robust_scale(residuals: np.ndarray, usable: np.ndarray) -> np.ndarray:
     """Robust scale of residual distances per frame: ``1.4826 · median(e)``, ``(F,)``.
 
     The median is taken over usable points; treating each distance as an
@@ -209,8 +237,15 @@ def _tukey(u, c):
 LOSSES = {"huber": (_huber, 1.345), "tukey": (_tukey, 4.685)}
 
 
-def fit_irls(reference, frames, *, loss: str = "huber", tuning: float | None = None,
-             tol: float = 1e-9, max_iterations: int = 50) -> MotionEstimate:
+def fit_irls(
+    reference: ArrayLike,
+    frames: ArrayLike,
+    *,
+    loss: str = "huber",
+    tuning: float | None = None,
+    tol: float = 1e-9,
+    max_iterations: int = 50,
+) -> MotionEstimate:
     """Iteratively re-weighted least squares with a robust loss on residual distances.
 
     Starts from the all-points fit. Each iteration scales the residual
@@ -252,7 +287,8 @@ def fit_irls(reference, frames, *, loss: str = "huber", tuning: float | None = N
         scale = np.maximum(robust_scale(residuals[active], usable[active]), resolution)
         new_weights = np.where(usable[active], weight_function(residuals[active] / scale[:, None], c), 0.0)
         bad = ((new_weights > 0).sum(axis=1) < 3) | (
-            _rigid.spread_ratio(reference, new_weights) < _rigid.DEGENERACY_RATIO)
+            _rigid.spread_ratio(reference, new_weights) < _rigid.DEGENERACY_RATIO
+        )
         converged[active[bad]] = True
         active, new_weights = active[~bad], new_weights[~bad]
         if active.size == 0:
@@ -260,7 +296,9 @@ def fit_irls(reference, frames, *, loss: str = "huber", tuning: float | None = N
         new_rotation, new_translation = _rigid.kabsch(reference, frames[active], new_weights)
         new_residuals = np.where(
             usable[active],
-            _rigid.residual_norms(reference, frames[active], new_rotation, new_translation), 0.0)
+            _rigid.residual_norms(reference, frames[active], new_rotation, new_translation),
+            0.0,
+        )
         change = np.abs(new_residuals - residuals[active]).max(axis=1)
         rotation[active], translation[active] = new_rotation, new_translation
         residuals[active], weights[active] = new_residuals, new_weights
@@ -268,9 +306,18 @@ def fit_irls(reference, frames, *, loss: str = "huber", tuning: float | None = N
         settled = change <= tol
         converged[active[settled]] = True
         active = active[~settled]
-    return fit_result(f"irls_{loss}", reference, frames, usable, rotation, translation, weights,
-                   iterations=iterations, converged=converged,
-                   options=dict(loss=loss, tuning=c, tol=tol, max_iterations=max_iterations))
+    return fit_result(
+        f"irls_{loss}",
+        reference,
+        frames,
+        usable,
+        rotation,
+        translation,
+        weights,
+        iterations=iterations,
+        converged=converged,
+        options=dict(loss=loss, tuning=c, tol=tol, max_iterations=max_iterations),
+    )
 
 
 def _random_subsets(rng, usable, n_sets, size):
@@ -365,8 +412,15 @@ def _row_medians(values, counts):
     return out
 
 
-def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: float | None = None,
-               threshold_factor: float = 2.5) -> MotionEstimate:
+def fit_ransac(
+    reference: ArrayLike,
+    frames: ArrayLike,
+    *,
+    rng: np.random.Generator | int | None = None,
+    n_trials: int = 200,
+    threshold: float | None = None,
+    threshold_factor: float = 2.5,
+) -> MotionEstimate:
     """RANSAC over minimal 3-point sets, then least squares on the best set's inliers.
 
     Parameters
@@ -424,7 +478,9 @@ def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: f
         # Fall back to all points where the best set has too few inliers to fit.
         too_few = best_inliers.sum(axis=1) < 3
         best_inliers[too_few] = chunk_usable[too_few]
-        refit_rotation, refit_translation = _rigid.kabsch(reference, frames[chunk], best_inliers.astype(float))
+        refit_rotation, refit_translation = _rigid.kabsch(
+            reference, frames[chunk], best_inliers.astype(float)
+        )
         refit_residuals = _rigid.residual_norms(reference, frames[chunk], refit_rotation, refit_translation)
         final = chunk_usable & (refit_residuals <= limit[:, None])
         keep_best = final.sum(axis=1) < 3
@@ -433,9 +489,16 @@ def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: f
     bad = _rigid.spread_ratio(reference, weights) < _rigid.DEGENERACY_RATIO
     weights[bad] = usable[bad].astype(float)
     rotation, translation = _rigid.kabsch(reference, frames, weights)
-    return fit_result("ransac", reference, frames, usable, rotation, translation, weights,
-                   options=dict(n_trials=n_trials, threshold=threshold,
-                                threshold_factor=threshold_factor))
+    return fit_result(
+        "ransac",
+        reference,
+        frames,
+        usable,
+        rotation,
+        translation,
+        weights,
+        options=dict(n_trials=n_trials, threshold=threshold, threshold_factor=threshold_factor),
+    )
 
 
 def _smallest(residuals, h):
@@ -453,8 +516,15 @@ def _smallest(residuals, h):
     return below | (tied & (np.cumsum(tied, axis=2) <= room[..., None]))
 
 
-def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 10,
-            max_steps: int = 50) -> MotionEstimate:
+def fit_lts(
+    reference: ArrayLike,
+    frames: ArrayLike,
+    *,
+    rng: np.random.Generator | int | None = None,
+    keep: float = 0.5,
+    n_starts: int = 10,
+    max_steps: int = 50,
+) -> MotionEstimate:
     """Least trimmed squares: the fit whose ``h`` smallest squared residuals sum least.
 
     Runs concentration steps (fit on the ``h`` points with the smallest
@@ -502,7 +572,7 @@ def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 1
         frame_rows = np.ascontiguousarray(safe_frames.transpose(0, 2, 1))
         sets = start_weights  # (f, S, N), 0/1
         moving = np.ones((f_count, n_sets), dtype=bool)  # sets whose h-subset still changes
-        for step in range(int(max_steps)):
+        for step in range(int(max_steps)):  # noqa: B007 (the count is read after the loop)
             # A set that stopped changing would refit to itself: only frames with a
             # set still changing are refitted.
             rows = np.flatnonzero(moving.any(axis=1))
@@ -519,11 +589,18 @@ def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 1
         steps_used[chunk] = step + 1
         rotation, translation = _kabsch_sets(safe_reference, safe_frames, sets)
         residuals = _set_residuals(reference_rows, frame_rows, rotation, translation)
-        trimmed = np.where(sets > 0, residuals ** 2, 0.0).sum(axis=2)
+        trimmed = np.where(sets > 0, residuals**2, 0.0).sum(axis=2)
         best = np.argmin(trimmed, axis=1)
         weights[chunk] = sets[np.arange(f_count), best]
     rotation, translation = _rigid.kabsch(reference, frames, weights)
-    return fit_result("lts", reference, frames, usable, rotation, translation, weights,
-                   iterations=steps_used,
-                   options=dict(keep=keep, n_starts=n_starts, max_steps=max_steps))
-
+    return fit_result(
+        "lts",
+        reference,
+        frames,
+        usable,
+        rotation,
+        translation,
+        weights,
+        iterations=steps_used,
+        options=dict(keep=keep, n_starts=n_starts, max_steps=max_steps),
+    )

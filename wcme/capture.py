@@ -27,6 +27,7 @@ Missing samples become NaN (the estimators treat them as missing). A file
 that cannot be read raises :class:`CaptureError` (a ``ValueError``) naming
 the file and the problem. Writers for C3D, TRC and CSV are here too.
 """
+
 from __future__ import annotations
 
 import csv
@@ -42,29 +43,89 @@ import numpy as np
 
 #: Metres per length unit, under every spelling the readers accept (lower case).
 LENGTH_UNITS = {
-    "mm": 1e-3, "millimeter": 1e-3, "millimeters": 1e-3, "millimetre": 1e-3, "millimetres": 1e-3,
-    "cm": 1e-2, "centimeter": 1e-2, "centimeters": 1e-2, "centimetre": 1e-2, "centimetres": 1e-2,
-    "m": 1.0, "meter": 1.0, "meters": 1.0, "metre": 1.0, "metres": 1.0,
-    "km": 1e3, "kilometer": 1e3, "kilometre": 1e3,
-    "in": 0.0254, "inch": 0.0254, "inches": 0.0254,
-    "ft": 0.3048, "foot": 0.3048, "feet": 0.3048,
-    "yd": 0.9144, "yard": 0.9144, "yards": 0.9144,
-    "mi": 1609.344, "mile": 1609.344, "miles": 1609.344,
+    "mm": 1e-3,
+    "millimeter": 1e-3,
+    "millimeters": 1e-3,
+    "millimetre": 1e-3,
+    "millimetres": 1e-3,
+    "cm": 1e-2,
+    "centimeter": 1e-2,
+    "centimeters": 1e-2,
+    "centimetre": 1e-2,
+    "centimetres": 1e-2,
+    "m": 1.0,
+    "meter": 1.0,
+    "meters": 1.0,
+    "metre": 1.0,
+    "metres": 1.0,
+    "km": 1e3,
+    "kilometer": 1e3,
+    "kilometre": 1e3,
+    "in": 0.0254,
+    "inch": 0.0254,
+    "inches": 0.0254,
+    "ft": 0.3048,
+    "foot": 0.3048,
+    "feet": 0.3048,
+    "yd": 0.9144,
+    "yard": 0.9144,
+    "yards": 0.9144,
+    "mi": 1609.344,
+    "mile": 1609.344,
+    "miles": 1609.344,
 }
 
 #: Maya's named time units, in units per second (``currentUnit -t``); ``<N>fps`` is read too.
 MAYA_TIME_UNITS = {
-    "game": 15.0, "film": 24.0, "pal": 25.0, "ntsc": 30.0, "show": 48.0, "palf": 50.0,
-    "ntscf": 60.0, "hour": 1 / 3600, "min": 1 / 60, "sec": 1.0, "millisec": 1000.0,
-    "2fps": 2.0, "3fps": 3.0, "4fps": 4.0, "5fps": 5.0, "6fps": 6.0, "8fps": 8.0,
-    "10fps": 10.0, "12fps": 12.0, "16fps": 16.0, "20fps": 20.0, "40fps": 40.0,
-    "75fps": 75.0, "80fps": 80.0, "100fps": 100.0, "120fps": 120.0, "125fps": 125.0,
-    "150fps": 150.0, "200fps": 200.0, "240fps": 240.0, "250fps": 250.0, "300fps": 300.0,
-    "375fps": 375.0, "400fps": 400.0, "500fps": 500.0, "600fps": 600.0, "750fps": 750.0,
-    "1200fps": 1200.0, "1500fps": 1500.0, "2000fps": 2000.0, "3000fps": 3000.0,
-    "6000fps": 6000.0, "23.976fps": 24000 / 1001, "29.97fps": 30000 / 1001,
-    "29.97df": 30000 / 1001, "47.952fps": 48000 / 1001, "59.94fps": 60000 / 1001,
-    "44100fps": 44100.0, "48000fps": 48000.0,
+    "game": 15.0,
+    "film": 24.0,
+    "pal": 25.0,
+    "ntsc": 30.0,
+    "show": 48.0,
+    "palf": 50.0,
+    "ntscf": 60.0,
+    "hour": 1 / 3600,
+    "min": 1 / 60,
+    "sec": 1.0,
+    "millisec": 1000.0,
+    "2fps": 2.0,
+    "3fps": 3.0,
+    "4fps": 4.0,
+    "5fps": 5.0,
+    "6fps": 6.0,
+    "8fps": 8.0,
+    "10fps": 10.0,
+    "12fps": 12.0,
+    "16fps": 16.0,
+    "20fps": 20.0,
+    "40fps": 40.0,
+    "75fps": 75.0,
+    "80fps": 80.0,
+    "100fps": 100.0,
+    "120fps": 120.0,
+    "125fps": 125.0,
+    "150fps": 150.0,
+    "200fps": 200.0,
+    "240fps": 240.0,
+    "250fps": 250.0,
+    "300fps": 300.0,
+    "375fps": 375.0,
+    "400fps": 400.0,
+    "500fps": 500.0,
+    "600fps": 600.0,
+    "750fps": 750.0,
+    "1200fps": 1200.0,
+    "1500fps": 1500.0,
+    "2000fps": 2000.0,
+    "3000fps": 3000.0,
+    "6000fps": 6000.0,
+    "23.976fps": 24000 / 1001,
+    "29.97fps": 30000 / 1001,
+    "29.97df": 30000 / 1001,
+    "47.952fps": 48000 / 1001,
+    "59.94fps": 60000 / 1001,
+    "44100fps": 44100.0,
+    "48000fps": 48000.0,
 }
 
 #: Maya's defaults when a scene declares no ``currentUnit``.
@@ -134,16 +195,20 @@ class Capture:
                 if name in seen:
                     repeated.append(name)
                 seen.add(name)
-            raise ValueError(f"marker names repeat ({', '.join(sorted(set(repeated))[:5])}); "
-                             "every marker needs its own name")
+            raise ValueError(
+                f"marker names repeat ({', '.join(sorted(set(repeated))[:5])}); "
+                "every marker needs its own name"
+            )
         if not (np.isfinite(self.frame_rate) and self.frame_rate > 0):
             raise ValueError(f"frame_rate={self.frame_rate!r} must be a positive number of Hz")
         if self.time is not None:
             time = np.asarray(self.time, dtype=float)
-            if time.shape != (points.shape[0],) or not np.isfinite(time).all() or (
-                    time.size > 1 and not np.all(np.diff(time) > 0)):
-                raise ValueError(f"time must be {points.shape[0]} finite, increasing seconds "
-                                 "(one per frame)")
+            if (
+                time.shape != (points.shape[0],)
+                or not np.isfinite(time).all()
+                or (time.size > 1 and not np.all(np.diff(time) > 0))
+            ):
+                raise ValueError(f"time must be {points.shape[0]} finite, increasing seconds (one per frame)")
             object.__setattr__(self, "time", time)
         object.__setattr__(self, "points", points)
         object.__setattr__(self, "marker_names", [str(name) for name in self.marker_names])
@@ -183,8 +248,9 @@ class Capture:
         unknown = [name for name in names if name not in lookup]
         if unknown:
             shown = ", ".join(self.marker_names[:12]) + (" ..." if self.n_markers > 12 else "")
-            raise ValueError(f"marker(s) {', '.join(unknown)} not in {self.source or 'the capture'}; "
-                             f"it has {shown}")
+            raise ValueError(
+                f"marker(s) {', '.join(unknown)} not in {self.source or 'the capture'}; it has {shown}"
+            )
         return np.array([lookup[name] for name in names], dtype=int)
 
 
@@ -198,8 +264,10 @@ def length_unit_scale(unit: str, where: str = "") -> float:
     """
     key = str(unit).strip().strip('"').lower()
     if key not in LENGTH_UNITS:
-        raise ValueError(f"{where + ': ' if where else ''}length unit {unit!r} is not known; use one "
-                         "of mm, cm, m, in, ft (or pass units=...)")
+        raise ValueError(
+            f"{where + ': ' if where else ''}length unit {unit!r} is not known; use one "
+            "of mm, cm, m, in, ft (or pass units=...)"
+        )
     return LENGTH_UNITS[key]
 
 
@@ -211,8 +279,10 @@ def maya_time_unit_rate(unit: str, where: str = "") -> float:
     match = re.fullmatch(r"(\d+(?:\.\d+)?)fps", key)
     if match and float(match.group(1)) > 0:
         return float(match.group(1))
-    raise CaptureError(f"{where + ': ' if where else ''}Maya time unit {unit!r} is not known; "
-                       "expected game, film, pal, ntsc, show, palf, ntscf, sec, millisec or <N>fps")
+    raise CaptureError(
+        f"{where + ': ' if where else ''}Maya time unit {unit!r} is not known; "
+        "expected game, film, pal, ntsc, show, palf, ntscf, sec, millisec or <N>fps"
+    )
 
 
 def unique_labels(labels, n_markers: int) -> list[str]:
@@ -279,7 +349,7 @@ def _scale_or_fail(unit, path) -> float:
 _MAYA_AXES = {"tx": 0, "ty": 1, "tz": 2, "translatex": 0, "translatey": 1, "translatez": 2}
 _CURVE_NAME = re.compile(r"^(?P<marker>.+?)_(?:translate|t)(?P<axis>[XYZxyz])$")
 _KTV = re.compile(
-    r'^setAttr\s+(?:-(?:s|size)\s+(?P<size>\d+)\s+)?(?:-\w+\s+(?:on|off|yes|no|true|false)\s+)*'
+    r"^setAttr\s+(?:-(?:s|size)\s+(?P<size>\d+)\s+)?(?:-\w+\s+(?:on|off|yes|no|true|false)\s+)*"
     r'"\.(?:ktv|keyTimeValue)(?:\[(?P<start>\d+)(?::(?P<stop>\d+))?\])?"\s*(?P<values>.*)$',
     re.S,
 )
@@ -328,13 +398,18 @@ def _parse_key_values(match, node, path):
     except ValueError:
         raise _fail(path, f"curve {node!r} has a key list that is not numbers") from None
     if values.size % 2:
-        raise _fail(path, f"curve {node!r} has an odd number of values in a key list "
-                          "(time-value pairs expected; truncated file?)")
+        raise _fail(
+            path,
+            f"curve {node!r} has an odd number of values in a key list "
+            "(time-value pairs expected; truncated file?)",
+        )
     start = int(match.group("start") or 0)
     stop = int(match.group("stop") or (start + values.size // 2 - 1))
     if stop - start + 1 != values.size // 2:
-        raise _fail(path, f"curve {node!r} declares keys [{start}:{stop}] but lists "
-                          f"{values.size // 2} (truncated file?)")
+        raise _fail(
+            path,
+            f"curve {node!r} declares keys [{start}:{stop}] but lists {values.size // 2} (truncated file?)",
+        )
     return np.arange(start, stop + 1), values[0::2], values[1::2]
 
 
@@ -375,8 +450,11 @@ def read_maya_ascii(path, *, units: str | None = None) -> Capture:
     path = _check_file(path)
     text = path.read_text(encoding="utf-8", errors="replace")
     if text.startswith("//Maya ASCII") and _MAYA_END.search(text) is None:
-        raise _fail(path, "has no closing '// End of <name>.ma' line, which Maya writes last; "
-                          "the file looks truncated (copy it again)")
+        raise _fail(
+            path,
+            "has no closing '// End of <name>.ma' line, which Maya writes last; "
+            "the file looks truncated (copy it again)",
+        )
     statements, trailing = _maya_statements(text)
     if trailing:
         raise _fail(path, f"ends inside a statement ({trailing[:40]!r}...); the file looks truncated")
@@ -430,12 +508,16 @@ def read_maya_ascii(path, *, units: str | None = None) -> Capture:
             continue  # an animCurveTL that drives something other than a translation
         axes = coordinates.setdefault(marker, {})
         if axis in axes:
-            raise _fail(path, f"marker {marker!r} has two curves for axis {'xyz'[axis]} "
-                              f"({axes[axis]!r} and {node!r})")
+            raise _fail(
+                path, f"marker {marker!r} has two curves for axis {'xyz'[axis]} ({axes[axis]!r} and {node!r})"
+            )
         axes[axis] = node
     if not coordinates:
-        raise _fail(path, "holds no marker curves (animCurveTL nodes driving translateX|Y|Z); "
-                          "is it a motion-capture scene?")
+        raise _fail(
+            path,
+            "holds no marker curves (animCurveTL nodes driving translateX|Y|Z); "
+            "is it a motion-capture scene?",
+        )
 
     time_rate = maya_time_unit_rate(time_unit, str(path))
     scale = length_unit_scale(units, str(path)) if units else _scale_or_fail(linear_unit, path)
@@ -445,8 +527,9 @@ def read_maya_ascii(path, *, units: str | None = None) -> Capture:
     for marker, axes in coordinates.items():
         missing_axes = [("X", "Y", "Z")[a] for a in range(3) if a not in axes]
         if missing_axes:
-            raise _fail(path, f"marker {marker!r} has no translate{'/'.join(missing_axes)} curve "
-                              "(truncated file?)")
+            raise _fail(
+                path, f"marker {marker!r} has no translate{'/'.join(missing_axes)} curve (truncated file?)"
+            )
         for axis in range(3):
             node = axes[axis]
             parsed = [_parse_key_values(match, node, path) for match in curves[node]["keys"]]
@@ -456,18 +539,25 @@ def read_maya_ascii(path, *, units: str | None = None) -> Capture:
             times = np.concatenate([p[1] for p in parsed])
             values = np.concatenate([p[2] for p in parsed])
             size = curves[node]["size"]
-            if size is not None and (indices.size != size
-                                     or not np.array_equal(np.sort(indices), np.arange(size))):
-                raise _fail(path, f"curve {node!r} declares {size} keys but holds {indices.size} "
-                                  "(truncated file?)")
+            if size is not None and (
+                indices.size != size or not np.array_equal(np.sort(indices), np.arange(size))
+            ):
+                raise _fail(
+                    path, f"curve {node!r} declares {size} keys but holds {indices.size} (truncated file?)"
+                )
             order = np.argsort(times, kind="stable")
             samples[node] = times[order], values[order]
         lengths = [samples[axes[a]][0].size for a in range(3)]
         if len(set(lengths)) > 1:
-            raise _fail(path, f"curves of unequal length for marker {marker!r}: "
-                              + ", ".join(f"{axes[a]} has {n} keys" for a, n in enumerate(lengths)))
-        if not (np.array_equal(samples[axes[0]][0], samples[axes[1]][0])
-                and np.array_equal(samples[axes[0]][0], samples[axes[2]][0])):
+            raise _fail(
+                path,
+                f"curves of unequal length for marker {marker!r}: "
+                + ", ".join(f"{axes[a]} has {n} keys" for a, n in enumerate(lengths)),
+            )
+        if not (
+            np.array_equal(samples[axes[0]][0], samples[axes[1]][0])
+            and np.array_equal(samples[axes[0]][0], samples[axes[2]][0])
+        ):
             raise _fail(path, f"the X, Y and Z curves of marker {marker!r} have different key times")
 
     # One frame grid for all curves.
@@ -483,8 +573,10 @@ def read_maya_ascii(path, *, units: str | None = None) -> Capture:
     off_grid = [np.abs(p - np.round(p)).max() for p in positions]
     if max(off_grid) > GRID_TOLERANCE:
         marker = list(coordinates)[int(np.argmax(off_grid))]
-        raise _fail(path, f"key times of marker {marker!r} are not on an even grid of frames "
-                          f"{step:g} {time_unit} apart")
+        raise _fail(
+            path,
+            f"key times of marker {marker!r} are not on an even grid of frames {step:g} {time_unit} apart",
+        )
     frame_indices = [np.round(p).astype(int) for p in positions]
     n_frames = max(int(index[-1]) for index in frame_indices) + 1
     points = np.full((n_frames, len(coordinates), 3), np.nan)
@@ -492,19 +584,26 @@ def read_maya_ascii(path, *, units: str | None = None) -> Capture:
         for axis in range(3):
             points[index, m, axis] = samples[axes[axis]][1] * scale
     frame_rate = float(np.round(time_rate / step, 6))
-    return Capture(points=points, marker_names=list(coordinates), frame_rate=frame_rate,
-                   source=path.name, start_time=start / time_rate)
+    return Capture(
+        points=points,
+        marker_names=list(coordinates),
+        frame_rate=frame_rate,
+        source=path.name,
+        start_time=start / time_rate,
+    )
 
 
 # ---------------------------------------------------------------------------------------------
 # C3D
 
+
 def _ezc3d():
     try:
         import ezc3d
     except ImportError:  # pragma: no cover - ezc3d is pinned in environment.txt
-        raise ImportError("reading C3D files needs ezc3d: pip install ezc3d "
-                          "(or pip install wcme[capture])") from None
+        raise ImportError(
+            "reading C3D files needs ezc3d: pip install ezc3d (or pip install wcme[capture])"
+        ) from None
     return ezc3d
 
 
@@ -530,8 +629,7 @@ def _c3d_package():
     try:
         import c3d
     except ImportError:  # pragma: no cover - c3d is pinned in environment.txt
-        raise ImportError("reading C3D files frame by frame needs the c3d package: "
-                          "pip install c3d") from None
+        raise ImportError("reading C3D files frame by frame needs the c3d package: pip install c3d") from None
     return c3d
 
 
@@ -585,8 +683,9 @@ class C3DStream:
             raise _fail(path, "holds no 3-D points")
         if not (np.isfinite(self.frame_rate) and self.frame_rate > 0):
             self.close()
-            raise _fail(path, f"declares a POINT:RATE of {self.frame_rate!r} Hz; pass a file "
-                              "with a positive rate")
+            raise _fail(
+                path, f"declares a POINT:RATE of {self.frame_rate!r} Hz; pass a file with a positive rate"
+            )
         self.marker_names = unique_labels(labels, self.n_markers)
         self.scale = _scale_or_fail(units or declared or "mm", path)
         self.start_time = max(first_frame - 1, 0) / self.frame_rate
@@ -604,7 +703,7 @@ class C3DStream:
     def _float_layout(self):
         """(bytes per frame, float32 dtype) when the frames can be read in bulk, else None."""
         reader = self._reader
-        if reader.point_scale >= 0 or not (reader.proc_type in (84, 85)):
+        if reader.point_scale >= 0 or reader.proc_type not in (84, 85):
             return None
         dtype = np.dtype("<f4") if reader.proc_type == 84 else None
         if dtype is None:
@@ -653,8 +752,9 @@ class C3DStream:
                 yield self._points(np.stack(buffer), np.stack(invalid))
                 done += len(buffer)
         if done < self.n_frames:
-            raise _fail(self.path, f"holds {done} frames but its header declares {self.n_frames} "
-                                   "(truncated file?)")
+            raise _fail(
+                self.path, f"holds {done} frames but its header declares {self.n_frames} (truncated file?)"
+            )
 
     def _points(self, xyz, invalid):
         points = np.asarray(xyz, dtype=float) * self.scale
@@ -688,11 +788,14 @@ def read_c3d(path, *, units: str | None = None) -> Capture:
     """
     with C3DStream(path, units=units) as stream:
         chunks = list(stream.chunks(max(1, stream.n_frames)))
-        points = (np.concatenate(chunks) if chunks
-                  else np.zeros((0, stream.n_markers, 3)))
-        return Capture(points=points, marker_names=stream.marker_names,
-                       frame_rate=stream.frame_rate, source=stream.source,
-                       start_time=stream.start_time)
+        points = np.concatenate(chunks) if chunks else np.zeros((0, stream.n_markers, 3))
+        return Capture(
+            points=points,
+            marker_names=stream.marker_names,
+            frame_rate=stream.frame_rate,
+            source=stream.source,
+            start_time=stream.start_time,
+        )
 
 
 class C3DWriter:
@@ -713,8 +816,16 @@ class C3DWriter:
     first_frame : int, the file's first frame number (1-based)
     """
 
-    def __init__(self, handle, marker_names, frame_rate: float, n_frames: int, *,
-                 units: str = "mm", first_frame: int = 1):
+    def __init__(
+        self,
+        handle,
+        marker_names,
+        frame_rate: float,
+        n_frames: int,
+        *,
+        units: str = "mm",
+        first_frame: int = 1,
+    ):
         c3d = _c3d_package()
         self.handle = handle
         self.n_markers = len(marker_names)
@@ -733,8 +844,7 @@ class C3DWriter:
         group.set("SCALE", "Point data scaling factor", 4, "<f", np.float32(-1.0))
         group.set("RATE", "Point data sample rate", 4, "<f", np.float32(frame_rate))
         group.add_str("UNITS", "Units used for point data measurements.", units, len(units))
-        group.add_str("DESCRIPTIONS", "Channel descriptions.", " " * self.n_markers, 1,
-                      self.n_markers)
+        group.add_str("DESCRIPTIONS", "Channel descriptions.", " " * self.n_markers, 1, self.n_markers)
         analog = writer.analog_group
         analog.set("USED", "Analog channel count", 2, "<H", 0)
         analog.set("RATE", "Analog samples per second", 4, "<f", np.float32(0.0))
@@ -766,8 +876,7 @@ class C3DWriter:
     def close(self) -> None:
         """Pad the last block; the frame count written must match the declared one."""
         if self.written != self.n_frames:
-            raise ValueError(f"C3DWriter: {self.written} frames written but {self.n_frames} "
-                             "declared")
+            raise ValueError(f"C3DWriter: {self.written} frames written but {self.n_frames} declared")
         extra = self.handle.tell() % 512
         if extra:
             self.handle.write(b"\x00" * (512 - extra))
@@ -799,6 +908,7 @@ def write_c3d(path, capture: Capture, *, units: str = "mm") -> Path:
 
 # ---------------------------------------------------------------------------------------------
 # TRC
+
 
 def read_trc(path, *, units: str | None = None) -> Capture:
     """Read a TRC (Track Row Column) marker table.
@@ -835,16 +945,14 @@ def read_trc(path, *, units: str | None = None) -> Capture:
     scale = _scale_or_fail(units or header.get("Units", "mm"), path)
     rows = [line for line in lines[5:] if line.strip()]
     if len(rows) < n_frames:
-        raise _fail(path, f"holds {len(rows)} frames but its header declares {n_frames} "
-                          "(truncated file?)")
+        raise _fail(path, f"holds {len(rows)} frames but its header declares {n_frames} (truncated file?)")
     table = np.full((n_frames, 2 + 3 * n_markers), np.nan)
     for r, row in enumerate(rows[:n_frames]):
         cells = row.split("\t")
         # Short rows inside the table are padded (some writers drop trailing empty cells);
         # a short last row is a file cut off mid-row.
         if len(cells) < 2 + 3 * n_markers and r == len(rows) - 1:
-            raise _fail(path, f"the last row has {len(cells)} of {2 + 3 * n_markers} cells "
-                              "(truncated file?)")
+            raise _fail(path, f"the last row has {len(cells)} of {2 + 3 * n_markers} cells (truncated file?)")
         try:
             numbers = [float(c) if c.strip() else np.nan for c in cells[: 2 + 3 * n_markers]]
         except ValueError:
@@ -852,8 +960,9 @@ def read_trc(path, *, units: str | None = None) -> Capture:
         table[r, : len(numbers)] = numbers
     points = zeros_as_missing(table[:, 2:].reshape(n_frames, n_markers, 3) * scale)
     start_time = float(table[0, 1]) if n_frames and np.isfinite(table[0, 1]) else 0.0
-    return Capture(points=points, marker_names=names, frame_rate=rate, source=path.name,
-                   start_time=start_time)
+    return Capture(
+        points=points, marker_names=names, frame_rate=rate, source=path.name, start_time=start_time
+    )
 
 
 class TRCWriter:
@@ -869,30 +978,35 @@ class TRCWriter:
     units : str, the length unit of the table (values are converted to it)
     """
 
-    def __init__(self, handle, name, marker_names, frame_rate: float, n_frames: int, *,
-                 units: str = "mm"):
+    def __init__(self, handle, name, marker_names, frame_rate: float, n_frames: int, *, units: str = "mm"):
         self.handle = handle
         self.scale = length_unit_scale(units)
         self.n_markers = len(marker_names)
         self.written = 0
         rate = f"{frame_rate:g}"
-        handle.write("\n".join([
-            f"PathFileType\t4\t(X/Y/Z)\t{name}",
-            "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate"
-            "\tOrigDataStartFrame\tOrigNumFrames",
-            f"{rate}\t{rate}\t{n_frames}\t{self.n_markers}\t{units}\t{rate}\t1\t{n_frames}",
-            "Frame#\tTime\t" + "\t".join(f"{n}\t\t" for n in marker_names).rstrip("\t"),
-            "\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, self.n_markers + 1)),
-        ]) + "\n")
+        handle.write(
+            "\n".join(
+                [
+                    f"PathFileType\t4\t(X/Y/Z)\t{name}",
+                    "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate"
+                    "\tOrigDataStartFrame\tOrigNumFrames",
+                    f"{rate}\t{rate}\t{n_frames}\t{self.n_markers}\t{units}\t{rate}\t1\t{n_frames}",
+                    "Frame#\tTime\t" + "\t".join(f"{n}\t\t" for n in marker_names).rstrip("\t"),
+                    "\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, self.n_markers + 1)),
+                ]
+            )
+            + "\n"
+        )
 
     def write(self, points, times) -> None:
         """Append frames: ``(k, N, 3)`` points in metres (NaN = empty cell), ``(k,)`` times in s."""
         values = (np.asarray(points, dtype=float) / self.scale).reshape(len(points), -1)
         row = "%d\t%.9g\t" + "\t".join(["%.9g"] * values.shape[1])
         numbers = np.arange(self.written + 1, self.written + 1 + len(values))
-        text = "\n".join(row % (n, t, *v) for n, t, v in zip(numbers.tolist(),
-                                                           np.asarray(times, float).tolist(),
-                                                           values.tolist()))
+        text = "\n".join(
+            row % (n, t, *v)
+            for n, t, v in zip(numbers.tolist(), np.asarray(times, float).tolist(), values.tolist())
+        )
         if not np.isfinite(values).all():  # NaN as empty cells
             text = re.sub(r"(?<![\w.])nan(?![\w.])", "", text)
         self.handle.write(text + "\n")
@@ -907,8 +1021,7 @@ def write_trc(path, capture: Capture, *, units: str = "mm") -> Path:
     rate = f"{capture.frame_rate:g}"
     lines = [
         f"PathFileType\t4\t(X/Y/Z)\t{path.name}",
-        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame"
-        "\tOrigNumFrames",
+        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
         f"{rate}\t{rate}\t{n_frames}\t{n_markers}\t{units}\t{rate}\t1\t{n_frames}",
         "Frame#\tTime\t" + "\t".join(f"{name}\t\t" for name in capture.marker_names).rstrip("\t"),
         "\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, n_markers + 1)),
@@ -968,41 +1081,49 @@ def read_csv(path, *, units: str | None = None, frame_rate: float | None = None)
     metadata, header, rows, delimiter = {}, None, [], ","
     with path.open(newline="", encoding="utf-8-sig", errors="replace") as handle:
         lines = iter(handle)
-        for line_number, line in enumerate(lines, 1):
+        for header_line, line in enumerate(lines, 1):  # noqa: B007 (read after the loop)
             stripped = line.strip()
             if not stripped:
                 continue
             if stripped.startswith("#"):
                 match = _METADATA.match(stripped)
                 if match:
-                    metadata[match.group("key").strip().lower()] = match.group("value").strip('"\' ')
+                    metadata[match.group("key").strip().lower()] = match.group("value").strip("\"' ")
                 continue
             delimiter = ";" if stripped.count(";") > stripped.count(",") else ","
             header = [cell.strip() for cell in next(csv.reader([stripped], delimiter=delimiter))]
             break
         if header is not None:
-            for line_number, row in enumerate(csv.reader(lines, delimiter=delimiter),
-                                              line_number + 1):
+            for line_number, row in enumerate(csv.reader(lines, delimiter=delimiter), header_line + 1):
                 if not row or not "".join(row).strip():
                     continue
                 if len(row) != len(header):
-                    raise _fail(path, f"line {line_number} has {len(row)} cells but the header "
-                                      f"has {len(header)} (truncated file, or a delimiter other "
-                                      f"than {delimiter!r}?)")
+                    raise _fail(
+                        path,
+                        f"line {line_number} has {len(row)} cells but the header "
+                        f"has {len(header)} (truncated file, or a delimiter other "
+                        f"than {delimiter!r}?)",
+                    )
                 rows.append(row)
     if header is None:
         raise _fail(path, "has no header row")
     if len(header) < 3:
-        raise _fail(path, f"its header has {len(header)} column(s) ({','.join(header)[:60]!r}); "
-                          "columns must be separated by ',' or ';'")
+        raise _fail(
+            path,
+            f"its header has {len(header)} column(s) ({','.join(header)[:60]!r}); "
+            "columns must be separated by ',' or ';'",
+        )
     if not rows:
         raise _fail(path, "has a header but no frames")
     try:
         table = np.array([[float(c) if c.strip() else np.nan for c in row] for row in rows])
     except ValueError:
         bad = next(c for row in rows for c in row if c.strip() and not _is_float(c))
-        raise _fail(path, f"holds a cell that is not a number ({bad[:30]!r}); use '.' as the "
-                          "decimal mark and ',' or ';' between cells") from None
+        raise _fail(
+            path,
+            f"holds a cell that is not a number ({bad[:30]!r}); use '.' as the "
+            "decimal mark and ',' or ';' between cells",
+        ) from None
 
     time_column = None
     markers: dict[str, dict[int, int]] = {}
@@ -1025,8 +1146,11 @@ def read_csv(path, *, units: str | None = None, frame_rate: float | None = None)
         raise _fail(path, "has no marker columns (<marker>_x, <marker>_y, <marker>_z)")
     for marker, axes in markers.items():
         if len(axes) != 3:
-            raise _fail(path, f"marker {marker!r} lacks a column for "
-                              + "/".join("xyz"[a] for a in range(3) if a not in axes))
+            raise _fail(
+                path,
+                f"marker {marker!r} lacks a column for "
+                + "/".join("xyz"[a] for a in range(3) if a not in axes),
+            )
     columns = np.array([[axes[a] for a in range(3)] for axes in markers.values()])
     declared_unit = next((metadata[key] for key in _UNIT_KEYS if key in metadata), None)
     scale = _scale_or_fail(units or declared_unit or "m", path)
@@ -1042,24 +1166,28 @@ def read_csv(path, *, units: str | None = None, frame_rate: float | None = None)
     if time_column is not None:
         times = table[:, time_column]
         if not np.isfinite(times).all():
-            raise _fail(path, "its time column has empty or non-numeric cells; fill them or "
-                              "drop the column")
+            raise _fail(path, "its time column has empty or non-numeric cells; fill them or drop the column")
         spacing = np.diff(times)
         if not np.all(spacing > 0):
             row = int(np.flatnonzero(spacing <= 0)[0]) + 1
-            raise _fail(path, f"its time column does not increase at frame {row}; sort the rows "
-                              "or drop the column")
+            raise _fail(
+                path, f"its time column does not increase at frame {row}; sort the rows or drop the column"
+            )
         start_time = float(times[0])
         if frame_rate is None:
             if spacing.size == 0:
-                raise _fail(path, "has a single frame and no '# frame_rate:' line; pass "
-                                  "frame_rate=")
+                raise _fail(path, "has a single frame and no '# frame_rate:' line; pass frame_rate=")
             frame_rate = float(np.round(1.0 / float(np.median(spacing)), 6))
     if frame_rate is None:
-        raise _fail(path, "gives no frame rate (no time column or '# frame_rate:' line); "
-                          "pass frame_rate=")
-    return Capture(points=points, marker_names=list(markers), frame_rate=frame_rate,
-                   source=path.name, start_time=start_time, time=times)
+        raise _fail(path, "gives no frame rate (no time column or '# frame_rate:' line); pass frame_rate=")
+    return Capture(
+        points=points,
+        marker_names=list(markers),
+        frame_rate=frame_rate,
+        source=path.name,
+        start_time=start_time,
+        time=times,
+    )
 
 
 def _is_float(text) -> bool:
@@ -1078,16 +1206,19 @@ def write_csv(path, capture: Capture, *, units: str = "m") -> Path:
     with path.open("w", newline="", encoding="utf-8") as handle:
         handle.write(f"# units: {units}\n# frame_rate: {capture.frame_rate!r}\n")
         writer = csv.writer(handle)
-        writer.writerow(["frame", "time"] + [f"{name}_{axis}" for name in capture.marker_names
-                                             for axis in "xyz"])
+        writer.writerow(
+            ["frame", "time"] + [f"{name}_{axis}" for name in capture.marker_names for axis in "xyz"]
+        )
         for f, time in enumerate(capture.times):
-            writer.writerow([f, repr(float(time))]
-                            + ["" if not math.isfinite(v) else repr(float(v)) for v in values[f]])
+            writer.writerow(
+                [f, repr(float(time))] + ["" if not math.isfinite(v) else repr(float(v)) for v in values[f]]
+            )
     return path
 
 
 # ---------------------------------------------------------------------------------------------
 # Mesh sequences
+
 
 def _natural_key(path: Path):
     return [int(part) if part.isdigit() else part.lower() for part in re.split(r"(\d+)", path.name)]
@@ -1103,8 +1234,9 @@ def mesh_files(source) -> list[Path]:
     if isinstance(source, (list, tuple)):
         files = [Path(p) for p in source]
     elif Path(source).is_dir():
-        files = sorted((p for p in Path(source).iterdir() if p.suffix.lower() in MESH_SUFFIXES),
-                       key=_natural_key)
+        files = sorted(
+            (p for p in Path(source).iterdir() if p.suffix.lower() in MESH_SUFFIXES), key=_natural_key
+        )
     elif any(char in str(source) for char in "*?["):
         files = sorted((Path(p) for p in glob.glob(str(source))), key=_natural_key)
     else:
@@ -1136,14 +1268,16 @@ def read_obj_vertices(path) -> tuple[np.ndarray, np.ndarray]:
                 try:
                     vertices.append([float(parts[1]), float(parts[2]), float(parts[3])])
                 except (IndexError, ValueError):
-                    raise _fail(path, f"line {number} is a vertex ('v') line without three "
-                                      "numbers (truncated file?)") from None
+                    raise _fail(
+                        path, f"line {number} is a vertex ('v') line without three numbers (truncated file?)"
+                    ) from None
             elif line.startswith("f "):
                 try:
                     corners = [int(part.split("/")[0]) for part in line.split()[1:]]
                 except ValueError:
-                    raise _fail(path, f"line {number} is a face ('f') line whose vertex indices "
-                                      "are not whole numbers") from None
+                    raise _fail(
+                        path, f"line {number} is a face ('f') line whose vertex indices are not whole numbers"
+                    ) from None
                 corners = [c - 1 if c > 0 else len(vertices) + c for c in corners]
                 for k in range(1, len(corners) - 1):
                     faces.append([corners[0], corners[k], corners[k + 1]])
@@ -1204,21 +1338,30 @@ def read_mesh_sequence(source, *, frame_rate: float | None = None, units: str = 
         if faces is None:
             faces = mesh_faces
         elif len(mesh_vertices) != vertices[0].shape[0]:
-            raise _fail(file, f"has {len(mesh_vertices)} vertices but {files[0].name} has "
-                              f"{vertices[0].shape[0]}; every mesh needs the same topology")
+            raise _fail(
+                file,
+                f"has {len(mesh_vertices)} vertices but {files[0].name} has "
+                f"{vertices[0].shape[0]}; every mesh needs the same topology",
+            )
         elif not np.array_equal(mesh_faces, faces):
-            raise _fail(file, f"its faces differ from those of {files[0].name}; every mesh needs "
-                              "the same topology")
+            raise _fail(
+                file, f"its faces differ from those of {files[0].name}; every mesh needs the same topology"
+            )
         vertices.append(mesh_vertices)
     points = np.stack(vertices) * scale
     names = [f"v{i}" for i in range(points.shape[1])]
-    return Capture(points=points, marker_names=names, frame_rate=frame_rate,
-                   source=files[0].name if len(files) == 1 else f"{files[0].name}..{files[-1].name}",
-                   faces=faces)
+    return Capture(
+        points=points,
+        marker_names=names,
+        frame_rate=frame_rate,
+        source=files[0].name if len(files) == 1 else f"{files[0].name}..{files[-1].name}",
+        faces=faces,
+    )
 
 
 # ---------------------------------------------------------------------------------------------
 # Dispatch
+
 
 def read_capture(path, *, units: str | None = None, frame_rate: float | None = None) -> Capture:
     """Read any supported capture (see the module docs), points in metres.
@@ -1282,9 +1425,16 @@ def read_capture(path, *, units: str | None = None, frame_rate: float | None = N
 MISSING_FRAME_POLICIES = ("keep", "error")
 
 
-def read_npy(path, *, frame_rate: float | None = None, units=None, key: str | None = None,
-             marker_names=None, n_points: int | None = None,
-             missing_frames: str = "keep") -> Capture:
+def read_npy(
+    path,
+    *,
+    frame_rate: float | None = None,
+    units=None,
+    key: str | None = None,
+    marker_names=None,
+    n_points: int | None = None,
+    missing_frames: str = "keep",
+) -> Capture:
     """Read an ``(F, N, 3)`` array of point tracks from ``.npy`` (or one array inside ``.npz``).
 
     The array is frame, point, (x, y, z), as written by
@@ -1345,24 +1495,30 @@ def read_npy(path, *, frame_rate: float | None = None, units=None, key: str | No
     if frame_rate is None:
         raise _fail(path, "an array file carries no timing; pass frame_rate= (Hz)")
     if units is None:
-        raise _fail(path, "an array file carries no unit; pass units= (a length unit such as 'mm' "
-                          "or 'm', or metres per stored unit as a number)")
+        raise _fail(
+            path,
+            "an array file carries no unit; pass units= (a length unit such as 'mm' "
+            "or 'm', or metres per stored unit as a number)",
+        )
     if isinstance(units, str):
         scale = _scale_or_fail(units, path)
     else:
         if isinstance(units, bool) or not isinstance(units, (int, float, np.integer, np.floating)):
-            raise _fail(path, f"units={units!r} must be a length unit name or a number of metres "
-                              "per stored unit")
+            raise _fail(
+                path, f"units={units!r} must be a length unit name or a number of metres per stored unit"
+            )
         scale = float(units)
         if not (math.isfinite(scale) and scale > 0):
-            raise _fail(path, f"units={units!r} must be a positive, finite number of metres per "
-                              "stored unit")
+            raise _fail(path, f"units={units!r} must be a positive, finite number of metres per stored unit")
     try:
         loaded = np.load(path, allow_pickle=False)
     except ValueError as error:
         if "pickle" in str(error):
-            raise _fail(path, "holds Python objects that numpy reads only by unpickling (never "
-                              "done here); save a plain numeric array") from None
+            raise _fail(
+                path,
+                "holds Python objects that numpy reads only by unpickling (never "
+                "done here); save a plain numeric array",
+            ) from None
         raise _fail(path, f"is not a readable .npy/.npz file ({error}; truncated?)") from None
     except Exception as error:  # truncated or not an array file at all
         raise _fail(path, f"is not a readable .npy/.npz file ({type(error).__name__}: {error})") from None
@@ -1371,8 +1527,11 @@ def read_npy(path, *, frame_rate: float | None = None, units=None, key: str | No
             names = list(loaded.files)
             if key is None:
                 if len(names) != 1:
-                    raise _fail(path, f"holds {len(names)} arrays ({', '.join(names) or 'none'}); "
-                                      "pass key= to wcme.capture.read_npy to choose one")
+                    raise _fail(
+                        path,
+                        f"holds {len(names)} arrays ({', '.join(names) or 'none'}); "
+                        "pass key= to wcme.capture.read_npy to choose one",
+                    )
                 key = names[0]
             elif key not in names:
                 raise _fail(path, f"holds no array {key!r}; it has {', '.join(names) or 'none'}")
@@ -1384,40 +1543,53 @@ def read_npy(path, *, frame_rate: float | None = None, units=None, key: str | No
     if array.dtype.kind not in "fiu":
         raise _fail(path, f"holds an array of dtype {array.dtype}; real numbers are needed")
     if array.ndim != 3 or array.shape[2] != 3:
-        hint = (" (a single frame? add a frame axis)" if array.ndim == 2 and array.shape[-1] == 3
-                else " (2-D tracks need a third coordinate)" if array.ndim == 3 and array.shape[2] == 2
-                else "")
-        raise _fail(path, f"holds an array of shape {array.shape}; (frames, points, 3) is "
-                          f"needed{hint}")
+        hint = (
+            " (a single frame? add a frame axis)"
+            if array.ndim == 2 and array.shape[-1] == 3
+            else " (2-D tracks need a third coordinate)"
+            if array.ndim == 3 and array.shape[2] == 2
+            else ""
+        )
+        raise _fail(path, f"holds an array of shape {array.shape}; (frames, points, 3) is needed{hint}")
     n_frames, count, _ = array.shape
     if n_frames == 0 or count == 0:
         raise _fail(path, f"holds an empty array of shape {array.shape}")
     if n_points is not None and count != int(n_points):
-        raise _fail(path, f"has {count} points per frame but {int(n_points)} are expected; check "
-                          "that the file comes from the expected tracker (or pass n_points=None)")
+        raise _fail(
+            path,
+            f"has {count} points per frame but {int(n_points)} are expected; check "
+            "that the file comes from the expected tracker (or pass n_points=None)",
+        )
     if marker_names is not None and len(marker_names) != count:
-        raise _fail(path, f"has {count} points per frame but {len(marker_names)} marker names were "
-                          "given; give one name per point")
+        raise _fail(
+            path,
+            f"has {count} points per frame but {len(marker_names)} marker names were "
+            "given; give one name per point",
+        )
     points = np.asarray(array, dtype=float)
     nan = np.isnan(points)
     if np.isinf(points).any():
         f, n = np.argwhere(np.isinf(points).any(axis=2))[0]
-        raise _fail(path, f"frame {f}, point {n} holds an infinite value; mark missing samples "
-                          "with NaN")
+        raise _fail(path, f"frame {f}, point {n} holds an infinite value; mark missing samples with NaN")
     partial = nan.any(axis=2) & ~nan.all(axis=2)
     if partial.any():
         f, n = np.argwhere(partial)[0]
-        raise _fail(path, f"frame {f}, point {n} is NaN in some coordinates but not all "
-                          f"({int(partial.sum())} such samples); a missing point must be NaN in "
-                          "x, y and z")
+        raise _fail(
+            path,
+            f"frame {f}, point {n} is NaN in some coordinates but not all "
+            f"({int(partial.sum())} such samples); a missing point must be NaN in "
+            "x, y and z",
+        )
     point_missing = nan.all(axis=2)
     frame_missing = point_missing.all(axis=1)
     if frame_missing.all():
         raise _fail(path, "holds no finite point in any frame (every frame is missing)")
     if missing_frames == "error" and frame_missing.any():
         shown = ", ".join(str(f) for f in np.flatnonzero(frame_missing)[:5])
-        raise _fail(path, f"{int(frame_missing.sum())} frame(s) have no point at all (first: "
-                          f"{shown}); drop them, or pass missing_frames='keep' to keep them as NaN")
+        raise _fail(
+            path,
+            f"{int(frame_missing.sum())} frame(s) have no point at all (first: "
+            f"{shown}); drop them, or pass missing_frames='keep' to keep them as NaN",
+        )
     names = list(marker_names) if marker_names is not None else [f"p{i}" for i in range(count)]
-    return Capture(points=points * scale, marker_names=names, frame_rate=frame_rate,
-                   source=path.name)
+    return Capture(points=points * scale, marker_names=names, frame_rate=frame_rate, source=path.name)

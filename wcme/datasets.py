@@ -32,6 +32,7 @@ Every local copy must match its recorded sha256. A copy that does not is
 an error (:class:`DatasetCorruptedError`), also for :func:`is_available` and
 :func:`missing_reason`: a damaged file is reported, never treated as absent.
 """
+
 from __future__ import annotations
 
 import os
@@ -69,9 +70,9 @@ SKULL_MARKERS = ("ForeHead_L", "ForeHead_M", "ForeHead_R", "NoseTop", "NoseHead"
 
 #: Credit line to show wherever the data or figures made from it appear.
 ANIMFACE_CREDIT = (
-    "Facial motion capture: AnimFace by Miguel Ramos Carretero (thesis \"Efficient Facial "
+    'Facial motion capture: AnimFace by Miguel Ramos Carretero (thesis "Efficient Facial '
     "Animation Integrating Euclidean and Geodesic Distance-Based Algorithms into Radial Basis "
-    "Function Interpolation\", Bournemouth University, 2019), github.com/bigoMay/AnimFace "
+    'Function Interpolation", Bournemouth University, 2019), github.com/bigoMay/AnimFace '
     f"(MoCapData/, commit {ANIMFACE_COMMIT[:7]}), licensed CC BY-SA 4.0."
 )
 
@@ -94,21 +95,22 @@ GRID_FILES = {
 GRID_TRACK_SUFFIX = "_mediapipe478.npy"
 
 #: The GRID clips, by their GRID name (which spells the sentence, see :func:`grid_sentence`).
-GRID_CLIPS = tuple(name[: -len(GRID_TRACK_SUFFIX)] for name in GRID_FILES
-                   if name.endswith(GRID_TRACK_SUFFIX))
+GRID_CLIPS = tuple(name[: -len(GRID_TRACK_SUFFIX)] for name in GRID_FILES if name.endswith(GRID_TRACK_SUFFIX))
 
 #: Frame rate of the GRID videos, Hz.
 GRID_FRAME_RATE = 25.0
 
 #: Where the GRID videos the tracks were made from are taken (LipNet's copy of GRID samples).
-GRID_VIDEO_SOURCE = ("github.com/rizkiarm/LipNet, commit bec592aa1e66378bc7ab33f6110f1c8a431b3b9a, "
-                     "folder evaluation/samples/GRID/ (<clip>.mpg)")
+GRID_VIDEO_SOURCE = (
+    "github.com/rizkiarm/LipNet, commit bec592aa1e66378bc7ab33f6110f1c8a431b3b9a, "
+    "folder evaluation/samples/GRID/ (<clip>.mpg)"
+)
 
 #: Credit lines to show wherever the GRID tracks or figures made from them appear.
 GRID_CREDIT = (
     "Speech video: the GRID audiovisual sentence corpus by Martin Cooke, Jon Barker, Stuart "
-    "Cunningham and Xu Shao (\"An audio-visual corpus for speech perception and automatic speech "
-    "recognition\", J. Acoust. Soc. Am. 120(5), 2421-2424, 2006), licensed CC BY 4.0; the seven "
+    'Cunningham and Xu Shao ("An audio-visual corpus for speech perception and automatic speech '
+    'recognition", J. Acoust. Soc. Am. 120(5), 2421-2424, 2006), licensed CC BY 4.0; the seven '
     "clips as redistributed in github.com/rizkiarm/LipNet (evaluation/samples/GRID/), tracked "
     "with MediaPipe FaceMesh 0.10.14."
 )
@@ -144,8 +146,10 @@ def file_name(name: str) -> str:
     key = str(name).lower()
     if key in ANIMFACE_CLIPS:
         return ANIMFACE_CLIPS[key]
-    raise ValueError(f"{name!r} is not an AnimFace clip; use one of "
-                     f"{', '.join(ANIMFACE_CLIPS)} or {', '.join(ANIMFACE_FILES)}")
+    raise ValueError(
+        f"{name!r} is not an AnimFace clip; use one of "
+        f"{', '.join(ANIMFACE_CLIPS)} or {', '.join(ANIMFACE_FILES)}"
+    )
 
 
 def grid_file_name(name: str) -> str:
@@ -166,9 +170,11 @@ def _resolve(name: str) -> tuple[str, str]:
         return "animface", file_name(name)
     if name in GRID_CLIPS:
         return "grid-mediapipe", grid_file_name(name)
-    raise ValueError(f"{name!r} is not a file of any dataset; use an AnimFace clip "
-                     f"({', '.join(ANIMFACE_CLIPS)}), a GRID clip ({', '.join(GRID_CLIPS)}) or one "
-                     "of their file names")
+    raise ValueError(
+        f"{name!r} is not a file of any dataset; use an AnimFace clip "
+        f"({', '.join(ANIMFACE_CLIPS)}), a GRID clip ({', '.join(GRID_CLIPS)}) or one "
+        "of their file names"
+    )
 
 
 def url(name: str) -> str:
@@ -203,7 +209,7 @@ def _candidate_folders(dataset: str) -> list[Path]:
     if root is None:
         return []
     if os.environ.get(ENV_VAR):
-        return [root / dataset, root]      # the sub-folder, then the older flat layout
+        return [root / dataset, root]  # the sub-folder, then the older flat layout
     return [root / dataset]
 
 
@@ -253,8 +259,10 @@ def _sha256(path: Path) -> str:
 def _how_to_get(dataset: str, name: str) -> str:
     if dataset == "animface":
         return f"download it from {url(name)}"
-    return (f"make it with scripts/mediapipe_facemesh.py from the GRID video ({GRID_VIDEO_SOURCE}; "
-            "see the README's GRID section)")
+    return (
+        f"make it with scripts/mediapipe_facemesh.py from the GRID video ({GRID_VIDEO_SOURCE}; "
+        "see the README's GRID section)"
+    )
 
 
 def find_local(name: str) -> Path | None:
@@ -332,15 +340,22 @@ def fetch(name: str, *, download: bool = True) -> Path:
             f"../shared/data/{dataset} beside the repository"
         )
     source = url(name)
-    hint = (f"download it from {source} into a folder and set {ENV_VAR} to that folder "
-            "(or make ../shared/data/animface beside the repository)")
+    hint = (
+        f"download it from {source} into a folder and set {ENV_VAR} to that folder "
+        "(or make ../shared/data/animface beside the repository)"
+    )
     if not download:
         raise DatasetUnavailableError(f"{name} has no local copy and download=False; {hint}")
     import pooch
 
     try:
-        path = pooch.retrieve(source, known_hash=f"sha256:{ANIMFACE_FILES[name]}", fname=name,
-                              path=cache_folder(), progressbar=False)
+        path = pooch.retrieve(
+            source,
+            known_hash=f"sha256:{ANIMFACE_FILES[name]}",
+            fname=name,
+            path=cache_folder(),
+            progressbar=False,
+        )
     except Exception as error:  # network, HTTP, hash or file-system failures
         raise DatasetUnavailableError(
             f"{name} is not available locally and fetching {source} failed "
@@ -364,14 +379,26 @@ _GRID_WORDS = (
     {"b": "blue", "g": "green", "r": "red", "w": "white"},
     {"a": "at", "b": "by", "i": "in", "w": "with"},
     {letter: letter for letter in "abcdefghijklmnopqrstuvxyz"},
-    {"z": "zero", "1": "one", "2": "two", "3": "three", "4": "four", "5": "five", "6": "six",
-     "7": "seven", "8": "eight", "9": "nine"},
+    {
+        "z": "zero",
+        "1": "one",
+        "2": "two",
+        "3": "three",
+        "4": "four",
+        "5": "five",
+        "6": "six",
+        "7": "seven",
+        "8": "eight",
+        "9": "nine",
+    },
     {"a": "again", "n": "now", "p": "please", "s": "soon"},
 )
 
 
 def grid_sentence(clip: str) -> str:
-    """The sentence a GRID file name spells, one character per word (``"bbaf2n"`` -> ``"bin blue at f two now"``).
+    """The sentence a GRID file name spells, one character per word.
+
+    E.g. ``"bbaf2n"`` -> ``"bin blue at f two now"``.
 
     GRID sentences are command, colour, preposition, letter (not w), digit, adverb.
     """
@@ -380,8 +407,9 @@ def grid_sentence(clip: str) -> str:
     try:
         return " ".join(words[character] for words, character in zip(_GRID_WORDS, clip))
     except KeyError as error:
-        raise ValueError(f"{clip!r} is not a GRID clip name: {error.args[0]!r} is not a word code "
-                         "at its place") from None
+        raise ValueError(
+            f"{clip!r} is not a GRID clip name: {error.args[0]!r} is not a word code at its place"
+        ) from None
 
 
 def missing_reason(dataset: str) -> str | None:
@@ -407,11 +435,15 @@ def missing_reason(dataset: str) -> str | None:
     missing = [name for name in DATASETS[dataset] if find_local(name) is None]
     if not missing:
         return None
-    where = (f"put the files in a folder {dataset}/ and set {ENV_VAR} to the folder holding it, or "
-             f"place them in ../shared/data/{dataset} beside the repository")
+    where = (
+        f"put the files in a folder {dataset}/ and set {ENV_VAR} to the folder holding it, or "
+        f"place them in ../shared/data/{dataset} beside the repository"
+    )
     if dataset == "animface":
         source = f"sources and hashes: wcme.datasets; e.g. {url(missing[0])}"
     else:
-        source = ("hashes: wcme.datasets; the tracks are made with scripts/mediapipe_facemesh.py "
-                  "from the GRID videos, see the README")
+        source = (
+            "hashes: wcme.datasets; the tracks are made with scripts/mediapipe_facemesh.py "
+            "from the GRID videos, see the README"
+        )
     return f"{dataset} data not found ({', '.join(missing)}): {where} ({source})"

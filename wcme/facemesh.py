@@ -22,6 +22,7 @@ depth put on x's scale. z is **not measured** and has no physical unit, so
 any metric scale given to the tracks is approximate, and is exact in no
 axis: it rests on an assumed face size (:data:`ASSUMED_EYE_CORNER_DISTANCE_M`).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -70,13 +71,16 @@ class GeometryFileError(ValueError):
 # ---------------------------------------------------------------------------------------------
 # Protobuf text format
 
-_TOKEN = re.compile(r"""
+_TOKEN = re.compile(
+    r"""
     (?P<space>\s+|\#[^\n]*)
   | (?P<string>"(?:[^"\\\n]|\\.)*"|'(?:[^'\\\n]|\\.)*')
   | (?P<number>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?[fF]?)
   | (?P<name>[A-Za-z_][\w.]*|\[[\w./]+\])
   | (?P<punct>[:{}<>\[\],;])
-""", re.VERBOSE)
+""",
+    re.VERBOSE,
+)
 
 
 def _tokens(text):
@@ -85,7 +89,7 @@ def _tokens(text):
     while position < len(text):
         match = _TOKEN.match(text, position)
         if match is None:
-            raise GeometryFileError(f"line {line}: cannot read {text[position:position + 20]!r}")
+            raise GeometryFileError(f"line {line}: cannot read {text[position : position + 20]!r}")
         kind = match.lastgroup
         value = match.group()
         if kind != "space":
@@ -170,8 +174,7 @@ def parse_text_proto(text: str) -> dict:
                         break
                     if kind == "punct" and value in "{<":
                         position += 1
-                        fields.setdefault(name, []).append(
-                            parse_message("}" if value == "{" else ">"))
+                        fields.setdefault(name, []).append(parse_message("}" if value == "{" else ">"))
                     else:
                         fields.setdefault(name, []).append(_scalar(kind, value, line))
                         position += 1
@@ -188,6 +191,7 @@ def parse_text_proto(text: str) -> dict:
 
 # ---------------------------------------------------------------------------------------------
 # The face-geometry file
+
 
 @dataclass(frozen=True)
 class FaceGeometry:
@@ -224,16 +228,20 @@ class FaceGeometry:
     def point_weights(self, n_points: int = N_MESH_VERTICES) -> np.ndarray:
         """MediaPipe's Procrustes weight of every landmark, ``(n_points,)`` (0 off the basis)."""
         if self.procrustes_ids.max() >= n_points:
-            raise ValueError(f"n_points={n_points} is too few for landmark {self.procrustes_ids.max()} "
-                             "of the Procrustes basis")
+            raise ValueError(
+                f"n_points={n_points} is too few for landmark {self.procrustes_ids.max()} "
+                "of the Procrustes basis"
+            )
         weights = np.zeros(int(n_points))
         weights[self.procrustes_ids] = self.procrustes_weights
         return weights
 
     def boundary_vertices(self) -> np.ndarray:
         """Vertices on the mesh's open edges (edges of one triangle only), ``(N,)`` bool."""
-        edges = np.sort(np.concatenate([self.triangles[:, [0, 1]], self.triangles[:, [1, 2]],
-                                        self.triangles[:, [2, 0]]]), axis=1)
+        edges = np.sort(
+            np.concatenate([self.triangles[:, [0, 1]], self.triangles[:, [1, 2]], self.triangles[:, [2, 0]]]),
+            axis=1,
+        )
         unique, counts = np.unique(edges, axis=0, return_counts=True)
         mask = np.zeros(self.n_vertices, bool)
         mask[unique[counts == 1].ravel()] = True
@@ -264,34 +272,47 @@ def geometry_from_text(text: str, where: str = "the geometry file") -> FaceGeome
     vertex_type = _single(mesh, "vertex_type", where, str)
     primitive = _single(mesh, "primitive_type", where, str)
     if vertex_type != "VERTEX_PT" or primitive != "TRIANGLE":
-        raise GeometryFileError(f"{where}: the mesh is {vertex_type}/{primitive}; VERTEX_PT/TRIANGLE "
-                                "(x, y, z, u, v per vertex; triangles) is what this reader handles")
+        raise GeometryFileError(
+            f"{where}: the mesh is {vertex_type}/{primitive}; VERTEX_PT/TRIANGLE "
+            "(x, y, z, u, v per vertex; triangles) is what this reader handles"
+        )
     buffer = np.asarray(mesh.get("vertex_buffer", []), float)
     index = np.asarray(mesh.get("index_buffer", []))
     if buffer.size == 0 or buffer.size % 5:
-        raise GeometryFileError(f"{where}: vertex_buffer holds {buffer.size} numbers; a VERTEX_PT "
-                                "mesh needs 5 per vertex (truncated file?)")
+        raise GeometryFileError(
+            f"{where}: vertex_buffer holds {buffer.size} numbers; a VERTEX_PT "
+            "mesh needs 5 per vertex (truncated file?)"
+        )
     if index.size == 0 or index.size % 3 or index.dtype.kind not in "iu":
-        raise GeometryFileError(f"{where}: index_buffer holds {index.size} values; triangles need "
-                                "whole vertex numbers, 3 per triangle (truncated file?)")
+        raise GeometryFileError(
+            f"{where}: index_buffer holds {index.size} values; triangles need "
+            "whole vertex numbers, 3 per triangle (truncated file?)"
+        )
     vertices = buffer.reshape(-1, 5)
     triangles = index.reshape(-1, 3).astype(int)
     n_vertices = vertices.shape[0]
     if triangles.min() < 0 or triangles.max() >= n_vertices:
-        raise GeometryFileError(f"{where}: index_buffer refers to vertex {triangles.max()} of a mesh "
-                                f"with {n_vertices}")
+        raise GeometryFileError(
+            f"{where}: index_buffer refers to vertex {triangles.max()} of a mesh with {n_vertices}"
+        )
     ids = np.asarray(ids, int)
     weights = np.asarray(weights, float)
     if ids.min() < 0 or ids.max() >= n_vertices or len(set(ids.tolist())) != ids.size:
-        raise GeometryFileError(f"{where}: the Procrustes landmark ids must be distinct vertices of "
-                                f"the mesh (0-{n_vertices - 1})")
+        raise GeometryFileError(
+            f"{where}: the Procrustes landmark ids must be distinct vertices of the mesh (0-{n_vertices - 1})"
+        )
     if not (np.isfinite(weights).all() and (weights > 0).all()):
         raise GeometryFileError(f"{where}: the Procrustes weights must be positive numbers")
     if not np.isfinite(vertices).all():
         raise GeometryFileError(f"{where}: vertex_buffer holds a value that is not finite")
-    return FaceGeometry(vertices=vertices[:, :3].copy(), uv=vertices[:, 3:].copy(),
-                        triangles=triangles, procrustes_ids=ids, procrustes_weights=weights,
-                        input_source=source)
+    return FaceGeometry(
+        vertices=vertices[:, :3].copy(),
+        uv=vertices[:, 3:].copy(),
+        triangles=triangles,
+        procrustes_ids=ids,
+        procrustes_weights=weights,
+        input_source=source,
+    )
 
 
 def read_geometry(path) -> FaceGeometry:
@@ -312,16 +333,25 @@ def read_geometry(path) -> FaceGeometry:
         return geometry_from_text(path.read_text(encoding="utf-8"), where=path.name)
     except GeometryFileError as error:
         message = str(error)
-        raise GeometryFileError(message if message.startswith(path.name) else f"{path.name}: {message}") from None
+        raise GeometryFileError(
+            message if message.startswith(path.name) else f"{path.name}: {message}"
+        ) from None
 
 
 def load_geometry() -> FaceGeometry:
-    """MediaPipe's face geometry from the ``grid-mediapipe`` dataset (found and hash-checked by :mod:`wcme.datasets`)."""
+    """MediaPipe's face geometry from the ``grid-mediapipe`` dataset.
+
+    The file is found and hash-checked by :mod:`wcme.datasets`.
+    """
     return read_geometry(datasets.fetch(datasets.GRID_GEOMETRY_FILE))
 
 
-def mesh_regions(geometry: FaceGeometry, *, forehead_above_cm: float = FOREHEAD_ABOVE_CM,
-                 mouth_radius_cm: float = MOUTH_RADIUS_CM) -> dict[str, np.ndarray]:
+def mesh_regions(
+    geometry: FaceGeometry,
+    *,
+    forehead_above_cm: float = FOREHEAD_ABOVE_CM,
+    mouth_radius_cm: float = MOUTH_RADIUS_CM,
+) -> dict[str, np.ndarray]:
     """Regions of the canonical mesh, as ``(468,)`` bool masks, chosen by position on the canonical face.
 
     * ``"forehead"``: vertices with canonical y >= ``forehead_above_cm``;
@@ -344,8 +374,14 @@ def mesh_regions(geometry: FaceGeometry, *, forehead_above_cm: float = FOREHEAD_
 # ---------------------------------------------------------------------------------------------
 # Landmark tracks
 
-def metres_per_pixel(points, *, eye_corner_distance_m: float = ASSUMED_EYE_CORNER_DISTANCE_M,
-                     eye_corners=OUTER_EYE_CORNERS, axes=(0, 1)) -> float:
+
+def metres_per_pixel(
+    points,
+    *,
+    eye_corner_distance_m: float = ASSUMED_EYE_CORNER_DISTANCE_M,
+    eye_corners=OUTER_EYE_CORNERS,
+    axes=(0, 1),
+) -> float:
     """Approximate metric scale of pixel landmark tracks from an assumed eye-corner distance.
 
     The median over frames of the distance between the outer eye corners,
@@ -367,8 +403,9 @@ def metres_per_pixel(points, *, eye_corner_distance_m: float = ASSUMED_EYE_CORNE
     float, metres per pixel (approximate: it is only as right as the assumption).
     """
     if not (np.isfinite(eye_corner_distance_m) and eye_corner_distance_m > 0):
-        raise ValueError(f"eye_corner_distance_m={eye_corner_distance_m!r} must be a positive length "
-                         "in metres")
+        raise ValueError(
+            f"eye_corner_distance_m={eye_corner_distance_m!r} must be a positive length in metres"
+        )
     points = np.asarray(points, float)
     first, second = eye_corners
     if points.ndim != 3 or points.shape[1] <= max(first, second):
@@ -377,8 +414,10 @@ def metres_per_pixel(points, *, eye_corner_distance_m: float = ASSUMED_EYE_CORNE
     distance = np.linalg.norm(gap, axis=1)
     distance = distance[np.isfinite(distance)]
     if distance.size == 0 or not np.median(distance) > 0:
-        raise ValueError(f"landmarks {first} and {second} are missing or coincide in every frame; the "
-                         "scale cannot be set from them")
+        raise ValueError(
+            f"landmarks {first} and {second} are missing or coincide in every frame; the "
+            "scale cannot be set from them"
+        )
     return float(eye_corner_distance_m / np.median(distance))
 
 
@@ -421,29 +460,50 @@ class LandmarkClip:
         return self.capture.points[:, :N_MESH_VERTICES]
 
 
-def read_clip(path, *, frame_rate: float, name: str | None = None, sentence: str = "",
-              eye_corner_distance_m: float = ASSUMED_EYE_CORNER_DISTANCE_M) -> LandmarkClip:
+def read_clip(
+    path,
+    *,
+    frame_rate: float,
+    name: str | None = None,
+    sentence: str = "",
+    eye_corner_distance_m: float = ASSUMED_EYE_CORNER_DISTANCE_M,
+) -> LandmarkClip:
     """Read a FaceMesh ``.npy`` track (``(F, 478, 3)``, pixels) and scale it to approximate metres.
 
     The scale comes from :func:`metres_per_pixel` with ``eye_corner_distance_m``.
     """
-    pixels = read_npy(path, frame_rate=frame_rate, units=1.0, n_points=N_LANDMARKS,
-                      marker_names=[f"lm{i}" for i in range(N_LANDMARKS)])
+    pixels = read_npy(
+        path,
+        frame_rate=frame_rate,
+        units=1.0,
+        n_points=N_LANDMARKS,
+        marker_names=[f"lm{i}" for i in range(N_LANDMARKS)],
+    )
     scale = metres_per_pixel(pixels.points, eye_corner_distance_m=eye_corner_distance_m)
     capture = dataclasses.replace(pixels, points=pixels.points * scale)
-    return LandmarkClip(name=name or Path(path).stem, sentence=sentence, capture=capture,
-                        metres_per_pixel=scale, eye_corner_distance_m=float(eye_corner_distance_m))
+    return LandmarkClip(
+        name=name or Path(path).stem,
+        sentence=sentence,
+        capture=capture,
+        metres_per_pixel=scale,
+        eye_corner_distance_m=float(eye_corner_distance_m),
+    )
 
 
 def load_clip(clip: str, *, eye_corner_distance_m: float = ASSUMED_EYE_CORNER_DISTANCE_M) -> LandmarkClip:
     """A GRID clip of the ``grid-mediapipe`` dataset (``"bbaf2n"`` ...), at 25 fps, approximate metres."""
-    return read_clip(datasets.fetch(datasets.grid_file_name(clip)), frame_rate=datasets.GRID_FRAME_RATE,
-                     name=clip, sentence=datasets.grid_sentence(clip),
-                     eye_corner_distance_m=eye_corner_distance_m)
+    return read_clip(
+        datasets.fetch(datasets.grid_file_name(clip)),
+        frame_rate=datasets.GRID_FRAME_RATE,
+        name=clip,
+        sentence=datasets.grid_sentence(clip),
+        eye_corner_distance_m=eye_corner_distance_m,
+    )
 
 
 # ---------------------------------------------------------------------------------------------
 # MediaPipe-style head pose
+
 
 def fit_procrustes(reference, frames, weights, *, method: str = "mediapipe_procrustes") -> MotionEstimate:
     """Weighted least-squares rigid fit with fixed per-landmark weights (MediaPipe's head-pose rule).
@@ -479,17 +539,20 @@ def fit_procrustes(reference, frames, weights, *, method: str = "mediapipe_procr
     n_frames, n_points = inputs.usable.shape
     weights = np.asarray(weights, float)
     if weights.shape != (n_points,) or not np.isfinite(weights).all() or (weights < 0).any():
-        raise ValueError(f"weights of shape {weights.shape} must be ({n_points},), finite and "
-                         "non-negative, one per point")
+        raise ValueError(
+            f"weights of shape {weights.shape} must be ({n_points},), finite and non-negative, one per point"
+        )
     per_frame = np.where(inputs.usable, weights[None, :], 0.0)
     counts = (per_frame > 0).sum(axis=1)
     if (counts < 3).any():
         f = int(np.flatnonzero(counts < 3)[0])
-        raise ValueError(f"frame {f} has {int(counts[f])} usable points of positive weight; a rigid "
-                         "fit needs at least 3")
+        raise ValueError(
+            f"frame {f} has {int(counts[f])} usable points of positive weight; a rigid fit needs at least 3"
+        )
     rotation, translation = _rigid.kabsch(inputs.reference, inputs.frames, per_frame)
-    return fit_result(method, inputs.reference, inputs.frames, inputs.usable, rotation, translation,
-                   per_frame)
+    return fit_result(
+        method, inputs.reference, inputs.frames, inputs.usable, rotation, translation, per_frame
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -536,19 +599,19 @@ def still_frames(lip_opening, *, max_step: float, min_run: int) -> np.ndarray:
         Fewest frames of a still stretch.
     """
     lip_opening = np.asarray(lip_opening, float)
-    calm = np.abs(np.diff(lip_opening)) <= max_step        # step f -> f + 1
+    calm = np.abs(np.diff(lip_opening)) <= max_step  # step f -> f + 1
     best_start, best_length, start = 0, 0, None
     for index, value in enumerate(np.append(calm, False)):
         if value and start is None:
             start = index
         elif not value and start is not None:
-            length = index - start + 1                      # steps start..index-1 join frames start..index
+            length = index - start + 1  # steps start..index-1 join frames start..index
             if length > best_length:
                 best_start, best_length = start, length
             start = None
     mask = np.zeros(lip_opening.size, bool)
     if best_length >= int(min_run):
-        mask[best_start:best_start + best_length] = True
+        mask[best_start : best_start + best_length] = True
     return mask
 
 
@@ -568,8 +631,7 @@ def rest_noise(compensated, frames_mask) -> np.ndarray:
     compensated = np.asarray(compensated, float)
     frames_mask = np.asarray(frames_mask, bool)
     if frames_mask.shape != compensated.shape[:1] or frames_mask.sum() < 2:
-        raise ValueError(f"frames_mask must be ({compensated.shape[0]},) bool with at least 2 frames "
-                         "chosen")
+        raise ValueError(f"frames_mask must be ({compensated.shape[0]},) bool with at least 2 frames chosen")
     chosen = compensated[frames_mask]
     return np.sqrt(np.nanmean((chosen - np.nanmean(chosen, axis=0)) ** 2, axis=0))
 
@@ -602,8 +664,8 @@ def rotation_noise_floor_deg(reference, weights, noise) -> float:
     cross = np.zeros((points.shape[0], 3, 3))
     cross[:, 0, 1], cross[:, 0, 2], cross[:, 1, 2] = -points[:, 2], points[:, 1], -points[:, 0]
     cross -= cross.transpose(0, 2, 1)
-    normal = np.einsum("n,nji,njk->ik", w, cross, cross)          # Σ w [p]×ᵀ [p]×
-    spread = np.einsum("n,nij,nj,nkj->ik", w ** 2, cross, sigma ** 2, cross)
+    normal = np.einsum("n,nji,njk->ik", w, cross, cross)  # Σ w [p]×ᵀ [p]×
+    spread = np.einsum("n,nij,nj,nkj->ik", w**2, cross, sigma**2, cross)
     inverse = np.linalg.inv(normal)
     covariance = inverse @ spread @ inverse
     return float(np.degrees(np.sqrt(np.trace(covariance))))
@@ -665,9 +727,17 @@ class ClipAnalysis:
     rest_noise: np.ndarray
 
 
-def analyse_clip(clip: LandmarkClip, geometry: FaceGeometry, *, reference_rule: str = "lips_closed",
-                 max_iterations: int = 2000, still_max_step_m: float = 0.0005,
-                 still_min_run: int = 6, axes=(0, 1, 2), **wcme_options) -> ClipAnalysis:
+def analyse_clip(
+    clip: LandmarkClip,
+    geometry: FaceGeometry,
+    *,
+    reference_rule: str = "lips_closed",
+    max_iterations: int = 2000,
+    still_max_step_m: float = 0.0005,
+    still_min_run: int = 6,
+    axes=(0, 1, 2),
+    **wcme_options,
+) -> ClipAnalysis:
     """Fit the head pose of a clip's 468 mesh landmarks three ways and keep what each leaves.
 
     The methods (:data:`POSE_METHODS`): :func:`wcme.estimate`; the fixed
@@ -702,13 +772,25 @@ def analyse_clip(clip: LandmarkClip, geometry: FaceGeometry, *, reference_rule: 
         "mediapipe_procrustes": fit_procrustes(reference, points, geometry.point_weights()),
         "all_points": fit_all_points(reference, points),
     }
-    deformation = {name: compensated_deformation(reference, points, result)
-                   for name, result in results.items()}
+    deformation = {
+        name: compensated_deformation(reference, points, result) for name, result in results.items()
+    }
     still = still_frames(lips, max_step=still_max_step_m, min_run=still_min_run)
-    noise = (rest_noise(results["wcme"].compensate(points), still) if still.sum() >= 2
-             else np.full(points.shape[1:], np.nan))
-    return ClipAnalysis(clip=clip, reference_index=index, lip_opening=lips, reference=reference,
-                        results=results, deformation=deformation, still=still, rest_noise=noise)
+    noise = (
+        rest_noise(results["wcme"].compensate(points), still)
+        if still.sum() >= 2
+        else np.full(points.shape[1:], np.nan)
+    )
+    return ClipAnalysis(
+        clip=clip,
+        reference_index=index,
+        lip_opening=lips,
+        reference=reference,
+        results=results,
+        deformation=deformation,
+        still=still,
+        rest_noise=noise,
+    )
 
 
 def first_step(compensated, mask) -> tuple[float, float]:
@@ -735,7 +817,6 @@ def first_step(compensated, mask) -> tuple[float, float]:
     compensated = np.asarray(compensated, float)
     mask = np.asarray(mask, bool)
     if compensated.ndim != 3 or compensated.shape[0] < 3 or mask.shape != compensated.shape[1:2]:
-        raise ValueError(f"compensated of shape {compensated.shape} needs (F >= 3, N, 3) and mask "
-                         "(N,)")
+        raise ValueError(f"compensated of shape {compensated.shape} needs (F >= 3, N, 3) and mask (N,)")
     steps = np.linalg.norm(np.diff(compensated[:, mask], axis=0), axis=2).mean(axis=1)
     return float(steps[0]), float(np.median(steps[1:]))

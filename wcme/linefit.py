@@ -30,6 +30,7 @@ passes through two points. For 3-D residual norms (density ``∝ e²`` near
 zero) the same rule has a stable fixed point. :func:`scale_rule_cutoffs`
 computes this without any fitting.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -87,10 +88,19 @@ class LineSamples:
         return fit_lines(self.x, self.y, (~self.outlier).astype(float), residual=residual)
 
 
-def make_samples(rng: np.random.Generator, *, n_trials: int = 200, n_points: int = 50,
-                 n_outliers: int = 10, slope: float = 0.5, intercept: float = 1.0,
-                 x_max: float = 10.0, noise: float = 0.1, outlier_offset=(5.0, 30.0),
-                 one_sided: bool = True) -> LineSamples:
+def make_samples(
+    rng: np.random.Generator,
+    *,
+    n_trials: int = 200,
+    n_points: int = 50,
+    n_outliers: int = 10,
+    slope: float = 0.5,
+    intercept: float = 1.0,
+    x_max: float = 10.0,
+    noise: float = 0.1,
+    outlier_offset=(5.0, 30.0),
+    one_sided: bool = True,
+) -> LineSamples:
     """Draw ``n_trials`` noisy line samples with outliers (the Fig. 2 data).
 
     Parameters
@@ -119,8 +129,10 @@ def make_samples(rng: np.random.Generator, *, n_trials: int = 200, n_points: int
     if int(n_points) < 3:
         raise ValueError(f"n_points={n_points!r} must be at least 3 to tell a line from outliers")
     if not 0 <= int(n_outliers) <= int(n_points) - 2:
-        raise ValueError(f"n_outliers={n_outliers!r} must lie in [0, n_points - 2] so that "
-                         "two inliers remain to fit the reference line")
+        raise ValueError(
+            f"n_outliers={n_outliers!r} must lie in [0, n_points - 2] so that "
+            "two inliers remain to fit the reference line"
+        )
     if not noise > 0:
         raise ValueError(f"noise={noise!r} must be a positive standard deviation")
     low, high = (float(v) for v in outlier_offset)
@@ -136,8 +148,9 @@ def make_samples(rng: np.random.Generator, *, n_trials: int = 200, n_points: int
     if not one_sided:
         offset = offset * rng.choice([-1.0, 1.0], size=offset.shape)
     y = y + np.where(outlier, offset, 0.0)
-    return LineSamples(x=x, y=y, outlier=outlier, slope=float(slope), intercept=float(intercept),
-                       noise=float(noise))
+    return LineSamples(
+        x=x, y=y, outlier=outlier, slope=float(slope), intercept=float(intercept), noise=float(noise)
+    )
 
 
 def fit_lines(x, y, weights, *, residual: str = "vertical"):
@@ -185,8 +198,10 @@ def fit_lines(x, y, weights, *, residual: str = "vertical"):
         with np.errstate(divide="ignore", invalid="ignore"):
             slope = np.where(spread <= 0, coupling / (root - spread), (spread + root) / coupling)
         if not np.all(np.isfinite(slope)):
-            raise ValueError("a trial's weighted points have no finite principal slope (they lie on a "
-                             "vertical line or spread alike in every direction)")
+            raise ValueError(
+                "a trial's weighted points have no finite principal slope (they lie on a "
+                "vertical line or spread alike in every direction)"
+            )
     return slope, mean_y - slope * mean_x
 
 
@@ -199,9 +214,10 @@ def line_residuals(x, y, slope, intercept, *, residual: str = "vertical") -> np.
     if residual not in RESIDUALS:
         raise ValueError(f"residual={residual!r} is not known; use one of {RESIDUALS}")
     slope = np.asarray(slope, float)[:, None]
-    vertical = np.abs(np.atleast_2d(y) - (slope * np.asarray(x, float)[None, :]
-                                          + np.asarray(intercept, float)[:, None]))
-    return vertical if residual == "vertical" else vertical / np.sqrt(1 + slope ** 2)
+    vertical = np.abs(
+        np.atleast_2d(y) - (slope * np.asarray(x, float)[None, :] + np.asarray(intercept, float)[:, None])
+    )
+    return vertical if residual == "vertical" else vertical / np.sqrt(1 + slope**2)
 
 
 def line_fit_error(x, slope, intercept, reference_slope, reference_intercept) -> np.ndarray:
@@ -213,7 +229,8 @@ def line_fit_error(x, slope, intercept, reference_slope, reference_intercept) ->
     """
     x = np.asarray(x, float)[None, :]
     gap = (np.asarray(slope) - np.asarray(reference_slope))[:, None] * x + (
-        np.asarray(intercept) - np.asarray(reference_intercept))[:, None]
+        np.asarray(intercept) - np.asarray(reference_intercept)
+    )[:, None]
     return np.abs(gap).sum(axis=1)
 
 
@@ -261,8 +278,15 @@ class LoopHistory:
         return self.error[-1]
 
 
-def weight_loop(samples: LineSamples, *, power: float = 2.0, residual: str = "vertical",
-                n_iterations: int = 30, tol: float = 1e-12, min_points: int = 2) -> LoopHistory:
+def weight_loop(
+    samples: LineSamples,
+    *,
+    power: float = 2.0,
+    residual: str = "vertical",
+    n_iterations: int = 30,
+    tol: float = 1e-12,
+    min_points: int = 2,
+) -> LoopHistory:
     """Run WCME's weight loop on every trial's line fit.
 
     Parameters
@@ -299,8 +323,12 @@ def weight_loop(samples: LineSamples, *, power: float = 2.0, residual: str = "ve
     rigid = np.ones((n_trials, n_points), bool)
     slope, intercept = fit_lines(x, y, rigid.astype(float), residual=residual)
     residuals = line_residuals(x, y, slope, intercept, residual=residual)
-    rows = dict(slope=[slope.copy()], intercept=[intercept.copy()], n_rigid=[rigid.sum(axis=1)],
-                outliers_rigid=[(rigid & samples.outlier).sum(axis=1)])
+    rows = dict(
+        slope=[slope.copy()],
+        intercept=[intercept.copy()],
+        n_rigid=[rigid.sum(axis=1)],
+        outliers_rigid=[(rigid & samples.outlier).sum(axis=1)],
+    )
     stopped_at = np.zeros(n_trials, int)
     floor_hit = np.zeros(n_trials, bool)
     active = np.ones(n_trials, bool)
@@ -323,11 +351,18 @@ def weight_loop(samples: LineSamples, *, power: float = 2.0, residual: str = "ve
         rows["n_rigid"].append(rigid.sum(axis=1))
         rows["outliers_rigid"].append((rigid & samples.outlier).sum(axis=1))
     history = {key: np.array(value) for key, value in rows.items()}
-    error = np.array([line_fit_error(x, a, b, *reference)
-                      for a, b in zip(history["slope"], history["intercept"])])
-    return LoopHistory(error=error, rigid=rigid, stopped_at=stopped_at, floor_hit=floor_hit,
-                       power=float(power),
-                       residual=residual, **history)
+    error = np.array(
+        [line_fit_error(x, a, b, *reference) for a, b in zip(history["slope"], history["intercept"])]
+    )
+    return LoopHistory(
+        error=error,
+        rigid=rigid,
+        stopped_at=stopped_at,
+        floor_hit=floor_hit,
+        power=float(power),
+        residual=residual,
+        **history,
+    )
 
 
 def run_powers(samples: LineSamples, *, powers=POWERS, **loop_options) -> dict:
@@ -358,21 +393,32 @@ def compare_powers(samples_or_histories, *, powers=POWERS, **loop_options) -> pd
         histories = run_powers(histories, powers=powers, **loop_options)
     parts = []
     for power, history in histories.items():
-        parts.append(pd.DataFrame({
-            "power": power,
-            "iteration": np.arange(history.error.shape[0]),
-            "median": np.median(history.error, axis=1),
-            "q25": np.quantile(history.error, 0.25, axis=1),
-            "q75": np.quantile(history.error, 0.75, axis=1),
-            "mean_error": history.error.mean(axis=1),
-            "n_rigid": np.median(history.n_rigid, axis=1),
-            "outliers_rigid": np.median(history.outliers_rigid, axis=1),
-        }))
+        parts.append(
+            pd.DataFrame(
+                {
+                    "power": power,
+                    "iteration": np.arange(history.error.shape[0]),
+                    "median": np.median(history.error, axis=1),
+                    "q25": np.quantile(history.error, 0.25, axis=1),
+                    "q75": np.quantile(history.error, 0.75, axis=1),
+                    "mean_error": history.error.mean(axis=1),
+                    "n_rigid": np.median(history.n_rigid, axis=1),
+                    "outliers_rigid": np.median(history.outliers_rigid, axis=1),
+                }
+            )
+        )
     return pd.concat(parts, ignore_index=True)
 
 
-def compare_setups(rng: np.random.Generator, *, outlier_counts=(5, 10, 20), residuals=RESIDUALS,
-                   powers=POWERS, n_iterations: int = 30, **sample_options) -> pd.DataFrame:
+def compare_setups(
+    rng: np.random.Generator,
+    *,
+    outlier_counts=(5, 10, 20),
+    residuals=RESIDUALS,
+    powers=POWERS,
+    n_iterations: int = 30,
+    **sample_options,
+) -> pd.DataFrame:
     """:func:`compare_powers` for several outlier counts and both residuals.
 
     Parameters
@@ -469,7 +515,7 @@ def truncated_mean(cut, dimensions: int) -> np.ndarray:
     k = float(int(dimensions))
     cut = np.asarray(cut, float)
     mean = np.sqrt(2) * gamma((k + 1) / 2) / gamma(k / 2)
-    half_square = np.where(np.isinf(cut), np.inf, cut ** 2 / 2)
+    half_square = np.where(np.isinf(cut), np.inf, cut**2 / 2)
     with np.errstate(invalid="ignore", divide="ignore"):
         return mean * gammainc((k + 1) / 2, half_square) / gammainc(k / 2, half_square)
 
@@ -497,8 +543,9 @@ def scale_rule_cutoffs(dimensions=(1, 2, 3), *, n_iterations: int = 30) -> pd.Da
         cut = np.inf
         for iteration in range(1, int(n_iterations) + 1):
             cut = float(2 * truncated_mean(cut, k))
-            rows.append(dict(dimensions=int(k), iteration=iteration, cut=cut,
-                             kept=float(gammainc(k / 2, cut ** 2 / 2))))
+            rows.append(
+                dict(dimensions=int(k), iteration=iteration, cut=cut, kept=float(gammainc(k / 2, cut**2 / 2)))
+            )
     return pd.DataFrame(rows)
 
 
@@ -517,8 +564,14 @@ def fixed_point_cut(dimensions: int) -> float:
     return float(brentq(gap, 1e-6, 20.0))
 
 
-def rigid_share_3d(rng: np.random.Generator, *, n_frames: int = 10, n_iterations: int = 30,
-                   noise: float = 0.001, **model_options) -> pd.DataFrame:
+def rigid_share_3d(
+    rng: np.random.Generator,
+    *,
+    n_frames: int = 10,
+    n_iterations: int = 30,
+    noise: float = 0.001,
+    **model_options,
+) -> pd.DataFrame:
     """Share of points WCME keeps rigid per iteration on rigid, noisy 3-D frames.
 
     The contrast to the line: the same scale rule on 3-D residual norms. The
@@ -566,9 +619,14 @@ def summarise_curves(curves: pd.DataFrame) -> pd.DataFrame:
     for power, curve in curves.groupby("power"):
         curve = curve.sort_values("iteration")
         lowest = curve["median"].idxmin()
-        rows[power] = dict(all_points=curve["median"].iloc[0], single_reweighting=curve["median"].iloc[1],
-                           lowest=curve.loc[lowest, "median"], lowest_at=int(curve.loc[lowest, "iteration"]),
-                           final=curve["median"].iloc[-1], final_rigid_points=curve["n_rigid"].iloc[-1])
+        rows[power] = dict(
+            all_points=curve["median"].iloc[0],
+            single_reweighting=curve["median"].iloc[1],
+            lowest=curve.loc[lowest, "median"],
+            lowest_at=int(curve.loc[lowest, "iteration"]),
+            final=curve["median"].iloc[-1],
+            final_rigid_points=curve["n_rigid"].iloc[-1],
+        )
     table = pd.DataFrame.from_dict(rows, orient="index")
     table.index.name = "power"
     return table
@@ -591,6 +649,7 @@ def win_shares(histories: dict, *, iteration: int = -1, rtol: float = 1e-9) -> p
     """
     powers = list(histories)
     errors = {p: histories[p].error[iteration] for p in powers}
+
     def beats(a, b):
         margin = rtol * np.maximum(np.abs(errors[a]), np.abs(errors[b]))
         return float(np.mean(errors[a] < errors[b] - margin))
@@ -634,10 +693,18 @@ def paired_comparison(errors: dict, *, rtol: float = 1e-9) -> pd.DataFrame:
             lower, higher = _untied(np.asarray(errors[a]), np.asarray(errors[b]), rtol)
             wins, losses = int(lower.sum()), int(higher.sum())
             ties = len(errors[a]) - wins - losses
-            rows.append(dict(a=a, b=b, wins=wins, losses=losses, ties=ties,
-                             tied_share=ties / len(errors[a]),
-                             win_share=wins / (wins + losses) if wins + losses else np.nan,
-                             p_value=binomtest(wins, wins + losses).pvalue if wins + losses else 1.0))
+            rows.append(
+                dict(
+                    a=a,
+                    b=b,
+                    wins=wins,
+                    losses=losses,
+                    ties=ties,
+                    tied_share=ties / len(errors[a]),
+                    win_share=wins / (wins + losses) if wins + losses else np.nan,
+                    p_value=binomtest(wins, wins + losses).pvalue if wins + losses else 1.0,
+                )
+            )
     return pd.DataFrame(rows)
 
 
@@ -663,8 +730,15 @@ def paired_order(errors: dict, *, rtol: float = 1e-9) -> str:
     return " < ".join("cos" if p == 1 else f"cos^{p:g}" for p in order)
 
 
-def offset_reading(rng: np.random.Generator, offsets_in_noise=(3, 5, 10, 20, 30), *, powers=POWERS,
-                   n_trials: int = 400, residual: str = "vertical", **sample_options) -> pd.DataFrame:
+def offset_reading(
+    rng: np.random.Generator,
+    offsets_in_noise=(3, 5, 10, 20, 30),
+    *,
+    powers=POWERS,
+    n_trials: int = 400,
+    residual: str = "vertical",
+    **sample_options,
+) -> pd.DataFrame:
     """Fig. 2 read with the outliers' offset on the x axis: one closed-form re-weighting.
 
     For each offset ``k`` every outlier is displaced by exactly ``k`` noise
@@ -690,12 +764,16 @@ def offset_reading(rng: np.random.Generator, offsets_in_noise=(3, 5, 10, 20, 30)
     """
     rows = []
     for k in offsets_in_noise:
-        samples = make_samples(rng, n_trials=n_trials, outlier_offset=(float(k), float(k)),
-                               **sample_options)
+        samples = make_samples(rng, n_trials=n_trials, outlier_offset=(float(k), float(k)), **sample_options)
         for power in powers:
             history = weight_loop(samples, power=power, residual=residual, n_iterations=1)
-            rows.append(pd.DataFrame(dict(offset_sigma=float(k), power=power,
-                                          trial=np.arange(n_trials), error=history.error[1])))
+            rows.append(
+                pd.DataFrame(
+                    dict(
+                        offset_sigma=float(k), power=power, trial=np.arange(n_trials), error=history.error[1]
+                    )
+                )
+            )
     return pd.concat(rows, ignore_index=True)
 
 
@@ -703,5 +781,6 @@ def errors_by_power(table: pd.DataFrame, **where) -> dict:
     """``{power: (T,) errors}`` from :func:`offset_reading`'s table, filtered by column values."""
     for column, value in where.items():
         table = table[table[column] == value]
-    return {p: part.sort_values(["offset_sigma", "trial"]).error.to_numpy()
-            for p, part in table.groupby("power")}
+    return {
+        p: part.sort_values(["offset_sigma", "trial"]).error.to_numpy() for p, part in table.groupby("power")
+    }

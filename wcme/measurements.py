@@ -5,6 +5,7 @@ A notebook calls :func:`record` with the numbers it measured; they are kept in
 and the claims ledger reads them all back with :func:`load`. Nothing here is
 typed by hand: every value is what a notebook computed.
 """
+
 from __future__ import annotations
 
 import json
@@ -86,8 +87,9 @@ def findings(notebook: str, template: str, folder: Path | None = None):
     try:
         text = template.format(**values)
     except KeyError as error:
-        raise KeyError(f"{notebook} has not recorded {error.args[0]!r}; recorded: "
-                       f"{', '.join(sorted(values))}") from None
+        raise KeyError(
+            f"{notebook} has not recorded {error.args[0]!r}; recorded: {', '.join(sorted(values))}"
+        ) from None
     return Markdown(text.strip())
 
 

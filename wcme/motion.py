@@ -1,4 +1,5 @@
 """The result type shared by WCME and every baseline, and the input checks they share."""
+
 from __future__ import annotations
 
 import warnings
@@ -31,8 +32,15 @@ STATUS_DEGENERATE = "degenerate"
 STATUS_SCALE = "scale mismatch"
 
 #: Every status, best first.
-STATUSES = (STATUS_OK, STATUS_FLOOR_HIT, STATUS_WILD, STATUS_NOT_CONVERGED, STATUS_TOO_FEW,
-            STATUS_DEGENERATE, STATUS_SCALE)
+STATUSES = (
+    STATUS_OK,
+    STATUS_FLOOR_HIT,
+    STATUS_WILD,
+    STATUS_NOT_CONVERGED,
+    STATUS_TOO_FEW,
+    STATUS_DEGENERATE,
+    STATUS_SCALE,
+)
 #: Statuses of frames that got no pose (NaN rotation and translation).
 FAILED_STATUSES = (STATUS_TOO_FEW, STATUS_DEGENERATE, STATUS_SCALE)
 #: Statuses that need attention (``wcme stabilize --on-bad-frame fail`` stops on them).
@@ -115,8 +123,9 @@ class MotionEstimate:
 
     def __post_init__(self):
         if self.status is None:
-            status = np.where(self.floor_hit, STATUS_FLOOR_HIT,
-                              np.where(self.converged, STATUS_OK, STATUS_NOT_CONVERGED))
+            status = np.where(
+                self.floor_hit, STATUS_FLOOR_HIT, np.where(self.converged, STATUS_OK, STATUS_NOT_CONVERGED)
+            )
         else:
             status = np.asarray(self.status)
         object.__setattr__(self, "status", np.asarray(status, dtype=f"<U{_STATUS_WIDTH}"))
@@ -231,8 +240,7 @@ def check_reference(reference):
     reference = np.array(reference, dtype=float, copy=True)
     if reference.ndim != 2 or reference.shape[1] != 3:
         raise ValueError(
-            f"reference has shape {reference.shape}; it must be (N, 3): one row of x, y, z "
-            "per point"
+            f"reference has shape {reference.shape}; it must be (N, 3): one row of x, y, z per point"
         )
     finite = np.isfinite(reference).all(axis=1)
     reference[~finite] = np.nan
@@ -253,9 +261,7 @@ def as_frames(frames, n_points: int) -> np.ndarray:
     if view.ndim == 2:
         view = view[None]
     if view.ndim != 3 or view.shape[2] != 3:
-        raise ValueError(
-            f"frames has shape {view.shape}; it must be (F, N, 3) or a single (N, 3) frame"
-        )
+        raise ValueError(f"frames has shape {view.shape}; it must be (F, N, 3) or a single (N, 3) frame")
     if view.shape[0] == 0:
         raise ValueError("frames is empty (F = 0); pass at least one frame")
     if view.shape[1] != n_points:
@@ -298,7 +304,8 @@ class UsableCheck:
         if partial.size < usable.shape[0]:
             if self._full_ratio is None:
                 self._full_ratio = _rigid.spread_ratio(
-                    self.points, self.finite_reference[None].astype(float))[0]
+                    self.points, self.finite_reference[None].astype(float)
+                )[0]
             ratio[:] = self._full_ratio
         if partial.size:
             ratio[partial] = _rigid.spread_ratio(self.points, usable[partial].astype(float))
@@ -434,8 +441,15 @@ class FrameScreen:
     Frames that pass get status ``""`` (or ``"wild samples dropped"``).
     """
 
-    def __init__(self, reference, finite_reference, *, wild_factor: float = WILD_FACTOR,
-                 scale_tolerance: float = SCALE_TOLERANCE, minimum_points: int = 3):
+    def __init__(
+        self,
+        reference,
+        finite_reference,
+        *,
+        wild_factor: float = WILD_FACTOR,
+        scale_tolerance: float = SCALE_TOLERANCE,
+        minimum_points: int = 3,
+    ):
         self.reference = np.where(finite_reference[:, None], reference, 0.0)
         self.finite_reference = finite_reference
         self.size = reference_size(reference, finite_reference)
@@ -444,12 +458,18 @@ class FrameScreen:
         self.minimum_points = int(minimum_points)
         n_points = self.reference.shape[0]
         finite = np.flatnonzero(finite_reference)
-        pick = np.unique(np.linspace(0, max(finite.size - 1, 0), min(finite.size, SCREEN_ANCHORS))
-                         .round().astype(int)) if finite.size else np.zeros(0, int)
+        pick = (
+            np.unique(
+                np.linspace(0, max(finite.size - 1, 0), min(finite.size, SCREEN_ANCHORS)).round().astype(int)
+            )
+            if finite.size
+            else np.zeros(0, int)
+        )
         self.anchors = finite[pick]
         # reference distance of every point to every anchor, (N, A)
         self.reference_distance = np.linalg.norm(
-            self.reference[:, None, :] - self.reference[self.anchors][None], axis=2)
+            self.reference[:, None, :] - self.reference[self.anchors][None], axis=2
+        )
         self.self_anchor = np.arange(n_points)[:, None] == self.anchors[None, :]
 
     def screen(self, frames, usable) -> ScreenResult:
@@ -487,8 +507,7 @@ class FrameScreen:
             difference = points[:, :, None, :] - points[:, anchors][:, None]
             distance = np.sqrt(np.einsum("fnai,fnai->fna", difference, difference))
             positive = self.reference_distance > 0
-            ratio = np.where(pair, distance / np.where(positive, self.reference_distance,
-                                                       1.0)[None], np.nan)
+            ratio = np.where(pair, distance / np.where(positive, self.reference_distance, 1.0)[None], np.nan)
             ratio[:, ~positive & self.self_anchor] = 1.0
             ratio[:, ~positive & ~self.self_anchor] = np.nan  # coinciding reference points
             ratio[~pair] = np.nan
@@ -497,8 +516,9 @@ class FrameScreen:
         typical = _row_nanmedian(change.reshape(-1, change.shape[2])).reshape(change.shape[:2])
         pending = status == ""
         degenerate = pending & (scale < _rigid.DEGENERACY_RATIO)
-        mismatch = pending & ~degenerate & ((scale > self.scale_tolerance)
-                                            | (scale < 1.0 / self.scale_tolerance))
+        mismatch = (
+            pending & ~degenerate & ((scale > self.scale_tolerance) | (scale < 1.0 / self.scale_tolerance))
+        )
         status[degenerate] = STATUS_DEGENERATE
         status[mismatch] = STATUS_SCALE
         limit = self.wild_factor * self.size
@@ -524,5 +544,7 @@ def as_generator(rng, default_seed: int = 0) -> np.random.Generator:
         return rng
     if isinstance(rng, (int, np.integer)) and not isinstance(rng, (bool, np.bool_)) and rng >= 0:
         return np.random.default_rng(int(rng))
-    raise ValueError(f"rng={rng!r} must be a numpy.random.Generator or a non-negative int seed "
-                     "(e.g. rng=42 or rng=numpy.random.default_rng(42))")
+    raise ValueError(
+        f"rng={rng!r} must be a numpy.random.Generator or a non-negative int seed "
+        "(e.g. rng=42 or rng=numpy.random.default_rng(42))"
+    )

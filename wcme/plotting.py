@@ -3,13 +3,19 @@
 Nothing here changes matplotlib's state on import: call :func:`use_style` once
 at the top of a notebook.
 """
+
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import matplotlib as mpl
 import matplotlib.colors as mcolors
 import matplotlib.pyplot as plt
 import matplotlib.tri as mtri
 import numpy as np
+from matplotlib.artist import Artist
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 from scipy.spatial import Delaunay
 
@@ -52,7 +58,15 @@ def use_style() -> None:
     mpl.rcParams.update(_STYLE)
 
 
-def decorate(ax=None, *, title=None, xlabel=None, ylabel=None, legend=None, **kwargs):
+def decorate(
+    ax: Axes | None = None,
+    *,
+    title: str | None = None,
+    xlabel: str | None = None,
+    ylabel: str | None = None,
+    legend: bool | None = None,
+    **kwargs,
+) -> Axes:
     """Set the labels, title and legend of ``ax`` in one call.
 
     Parameters
@@ -89,7 +103,7 @@ FORMATS = (".png", ".svg")
 SVG_HASH_SALT = "wcme"
 
 
-def savefig(name: str, fig=None) -> None:
+def savefig(name: str, fig: Figure | None = None) -> None:
     """Save ``fig`` (default: the current figure) as ``figures/<name>.png`` and ``figures/<name>.svg``.
 
     Neither file carries a timestamp or a machine path (the SVG's element ids
@@ -116,8 +130,20 @@ def savefig(name: str, fig=None) -> None:
     print(f"saved {written[0]} (vector: {', '.join(written[1:])})")
 
 
-def draw_mesh(ax, vertices, faces, values=None, *, axes=(0, 1), cmap="coolwarm", vmin=None,
-              vmax=None, edgecolor=None, color="0.8", shading="gouraud"):
+def draw_mesh(
+    ax: Axes,
+    vertices: ArrayLike,
+    faces: ArrayLike,
+    values: ArrayLike | None = None,
+    *,
+    axes: tuple[int, int] = (0, 1),
+    cmap: str = "coolwarm",
+    vmin: float | None = None,
+    vmax: float | None = None,
+    edgecolor: str | None = None,
+    color: str = "0.8",
+    shading: str = "gouraud",
+) -> Artist:
     """Draw a triangle mesh in a 2-D projection, optionally coloured per vertex.
 
     Parameters
@@ -143,19 +169,28 @@ def draw_mesh(ax, vertices, faces, values=None, *, axes=(0, 1), cmap="coolwarm",
     first, second = axes
     triangulation = mtri.Triangulation(vertices[:, first], vertices[:, second], faces)
     if values is None:
-        ax.tripcolor(triangulation, np.zeros(len(vertices)), cmap=mcolors.ListedColormap([color]),
-                     shading="flat")
+        ax.tripcolor(
+            triangulation, np.zeros(len(vertices)), cmap=mcolors.ListedColormap([color]), shading="flat"
+        )
         artist = ax.triplot(triangulation, color=edgecolor or "0.5", lw=0.4)
     else:
-        artist = ax.tripcolor(triangulation, np.asarray(values, float), cmap=cmap, vmin=vmin,
-                              vmax=vmax, shading=shading)
+        artist = ax.tripcolor(
+            triangulation, np.asarray(values, float), cmap=cmap, vmin=vmin, vmax=vmax, shading=shading
+        )
         if edgecolor is not None:
             ax.triplot(triangulation, color=edgecolor, lw=0.3)
     ax.set_aspect("equal")
     return artist
 
 
-def mark_onsets(ax, times, labels=None, *, color="0.35", label="word onset"):
+def mark_onsets(
+    ax: Axes,
+    times: Sequence[float],
+    labels: Sequence[str] | None = None,
+    *,
+    color: str = "0.35",
+    label: str = "word onset",
+) -> Axes:
     """Dashed vertical lines at ``times`` (e.g. word onsets), optionally labelled at the top.
 
     Parameters
@@ -171,13 +206,29 @@ def mark_onsets(ax, times, labels=None, *, color="0.35", label="word onset"):
     for index, time in enumerate(times):
         ax.axvline(time, color=color, ls="--", lw=0.8, label=label if index == 0 else None)
         if labels is not None:
-            ax.text(time, 1.01, f" {labels[index]}", transform=ax.get_xaxis_transform(),
-                    fontsize=8, color=color, ha="left", va="bottom")
+            ax.text(
+                time,
+                1.01,
+                f" {labels[index]}",
+                transform=ax.get_xaxis_transform(),
+                fontsize=8,
+                color=color,
+                ha="left",
+                va="bottom",
+            )
     return ax
 
 
-def deformation_axis(ax, x, amplitude, *, ylabel: str = "deformation amplitude [mm]",
-                     fill: bool = True, alpha: float = 0.2, lw: float = 1.5):
+def deformation_axis(
+    ax: Axes,
+    x: ArrayLike,
+    amplitude: ArrayLike,
+    *,
+    ylabel: str = "deformation amplitude [mm]",
+    fill: bool = True,
+    alpha: float = 0.2,
+    lw: float = 1.5,
+) -> Axes:
     """Show a deformation amplitude on a second y axis of ``ax``, in the deformation colour.
 
     Parameters
@@ -211,8 +262,9 @@ def deformation_axis(ax, x, amplitude, *, ylabel: str = "deformation amplitude [
     return twin
 
 
-def marker_layout_triangles(positions: ArrayLike, *, axes: tuple[int, int] = (0, 1),
-                            max_edge: float | None = None) -> np.ndarray:
+def marker_layout_triangles(
+    positions: ArrayLike, *, axes: tuple[int, int] = (0, 1), max_edge: float | None = None
+) -> np.ndarray:
     """Triangulate a marker layout for drawing: Delaunay on a 2-D projection.
 
     Parameters
@@ -232,8 +284,7 @@ def marker_layout_triangles(positions: ArrayLike, *, axes: tuple[int, int] = (0,
     """
     positions = np.asarray(positions, float)
     if positions.ndim != 2 or positions.shape[1] != 3 or not np.isfinite(positions).all():
-        raise ValueError(f"positions has shape {positions.shape} or holds NaN; pass one finite "
-                         "(N, 3) frame")
+        raise ValueError(f"positions has shape {positions.shape} or holds NaN; pass one finite (N, 3) frame")
     flat = positions[:, list(axes)]
     triangles = Delaunay(flat).simplices
     if max_edge is not None:

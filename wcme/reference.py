@@ -13,24 +13,44 @@ reasons:
 
 Use :func:`wcme.estimate` for real work; it is many times faster.
 """
+
 from __future__ import annotations
 
 import warnings
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
-from . import rigid as _rigid
 from . import motion as _motion
-from .estimator import (DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, ConvergenceWarning, _final_status,
-                        _masked_as_nan, _reweight, _unmask, _warn_bad_frames, check_min_rigid,
-                        check_options)
-from .motion import (FrameScreen, MotionEstimate, as_frames, as_generator, check_reference,
-                     nan_where_missing, prepare_inputs, reference_size, resolve_count,
-                     usable_points)
+from . import rigid as _rigid
+from .estimator import (
+    DEFAULT_MAX_ITERATIONS,
+    DEFAULT_TOL,
+    ConvergenceWarning,
+    _final_status,
+    _masked_as_nan,
+    _reweight,
+    _unmask,
+    _warn_bad_frames,
+    check_min_rigid,
+    check_options,
+)
+from .motion import (
+    FrameScreen,
+    MotionEstimate,
+    as_frames,
+    check_reference,
+    nan_where_missing,
+    reference_size,
+    resolve_count,
+    usable_points,
+)
 
 
-def kabsch_frame(reference, frame, weights):
+def kabsch_frame(
+    reference: np.ndarray, frame: np.ndarray, weights: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Closed-form weighted rigid fit of one frame: ``reference ≈ frame @ R.T + t``.
 
     Parameters
@@ -53,17 +73,26 @@ def kabsch_frame(reference, frame, weights):
     return rotation, target_centre - rotation @ source_centre
 
 
-def align_vectors_frame(reference, frame, weights):
+def align_vectors_frame(
+    reference: np.ndarray, frame: np.ndarray, weights: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """The same fit as :func:`kabsch_frame` through :meth:`scipy.spatial.transform.Rotation.align_vectors`."""
     total = weights.sum()
     source_centre = weights @ frame / total
     target_centre = weights @ reference / total
-    rotation = Rotation.align_vectors(reference - target_centre, frame - source_centre,
-                                      weights)[0].as_matrix()
+    rotation = Rotation.align_vectors(reference - target_centre, frame - source_centre, weights)[
+        0
+    ].as_matrix()
     return rotation, target_centre - rotation @ source_centre
 
 
-def linearised_frame(reference, frame, weights, initial_rotation, gauss_newton_iterations):
+def linearised_frame(
+    reference: np.ndarray,
+    frame: np.ndarray,
+    weights: np.ndarray,
+    initial_rotation: np.ndarray,
+    gauss_newton_iterations: int,
+) -> tuple[np.ndarray, np.ndarray]:
     """The paper's linearised fit of one frame, refined by Gauss-Newton passes.
 
     Parameters as :func:`kabsch_frame`, plus the rotation the linearisation
@@ -77,28 +106,47 @@ def linearised_frame(reference, frame, weights, initial_rotation, gauss_newton_i
     rotation = np.array(initial_rotation, dtype=float)
     for _ in range(int(gauss_newton_iterations)):
         rotated = source @ rotation.T
-        normal = (weights @ (rotated ** 2).sum(axis=1)) * np.eye(3) - (rotated * weights[:, None]).T @ rotated
+        normal = (weights @ (rotated**2).sum(axis=1)) * np.eye(3) - (rotated * weights[:, None]).T @ rotated
         rhs = weights @ np.cross(rotated, target)
         delta = np.linalg.solve(normal, rhs)
         rotation = Rotation.from_rotvec(delta).as_matrix() @ rotation
     return rotation, target_centre - rotation @ source_centre
 
 
-def weight_rule(residuals, rigid, power, resolution):
+def weight_rule(
+    residuals: np.ndarray, rigid: np.ndarray, power: float, resolution: float
+) -> tuple[np.ndarray, np.ndarray]:
     """:func:`wcme.wcme_weights` for one frame, ``(N,)`` arrays, computed as :func:`wcme.estimate` does."""
     residuals = np.where(rigid, residuals, 0.0)[None]
     rigid = rigid[None]
     shape = residuals.shape
-    weights, new_rigid = _reweight(residuals, rigid, rigid.sum(axis=1), float(power), resolution,
-                                   np.empty(shape), np.empty(shape), np.empty(shape, dtype=bool))
+    weights, new_rigid = _reweight(
+        residuals,
+        rigid,
+        rigid.sum(axis=1),
+        float(power),
+        resolution,
+        np.empty(shape),
+        np.empty(shape),
+        np.empty(shape, dtype=bool),
+    )
     return weights[0], new_rigid[0]
 
 
-def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
-             gauss_newton_iterations: int = 2, tol: float = DEFAULT_TOL,
-             max_iterations: int = DEFAULT_MAX_ITERATIONS, min_rigid: int | float = 0.1,
-             rotation_fit: str = "svd", wild_factor: float = _motion.WILD_FACTOR,
-             scale_tolerance: float = _motion.SCALE_TOLERANCE) -> MotionEstimate:
+def estimate(
+    reference: ArrayLike,
+    frames: ArrayLike,
+    *,
+    power: float = 2.0,
+    solver: str = "kabsch",
+    gauss_newton_iterations: int = 2,
+    tol: float = DEFAULT_TOL,
+    max_iterations: int = DEFAULT_MAX_ITERATIONS,
+    min_rigid: int | float = 0.1,
+    rotation_fit: str = "svd",
+    wild_factor: float = _motion.WILD_FACTOR,
+    scale_tolerance: float = _motion.SCALE_TOLERANCE,
+) -> MotionEstimate:
     """WCME, frame by frame; same parameters, rules and result as :func:`wcme.estimate`.
 
     ``rotation_fit`` chooses the closed-form solve of the ``"kabsch"`` solver:
@@ -124,11 +172,9 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
         raise ValueError(f"solver={solver!r} is not known; use one of {_rigid.SOLVERS}")
     if solver == "linearised" and int(gauss_newton_iterations) < 1:
         raise ValueError(
-            f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; "
-            "the paper uses 2"
+            f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; the paper uses 2"
         )
-    power, tol, max_iterations = check_options(power=power, tol=tol,
-                                               max_iterations=max_iterations)
+    power, tol, max_iterations = check_options(power=power, tol=tol, max_iterations=max_iterations)
     closed_form = {"svd": kabsch_frame, "align_vectors": align_vectors_frame}.get(rotation_fit)
     if closed_form is None:
         raise ValueError(f"rotation_fit={rotation_fit!r} is not known; use 'svd' or 'align_vectors'")
@@ -139,8 +185,9 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
     usable = usable_points(frames, finite_reference)
     if masked is not None:
         usable &= ~np.broadcast_to(masked, frames.shape).any(axis=2)
-    screened = FrameScreen(reference, finite_reference, wild_factor=wild_factor,
-                           scale_tolerance=scale_tolerance).screen(frames, usable)
+    screened = FrameScreen(
+        reference, finite_reference, wild_factor=wild_factor, scale_tolerance=scale_tolerance
+    ).screen(frames, usable)
     usable = screened.usable
     frames[~usable] = np.nan
     failed = np.isin(screened.status, _motion.FAILED_STATUSES)
@@ -162,8 +209,9 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
         used = frame_weights > 0
         if solver == "kabsch":
             return closed_form(reference[used], frames[f, used], frame_weights[used])
-        return linearised_frame(reference[used], frames[f, used], frame_weights[used], start,
-                                gauss_newton_iterations)
+        return linearised_frame(
+            reference[used], frames[f, used], frame_weights[used], start, gauss_newton_iterations
+        )
 
     def residuals_of(f, frame_rotation, frame_translation):
         mapped = frames[f] @ frame_rotation.T + frame_translation
@@ -181,8 +229,7 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
             # An unchanged set was checked for collinearity before (or by the screen).
             if new_rigid.sum() < floor[f] or (
                 set_changed
-                and _rigid.spread_ratio(reference, new_rigid[None].astype(float))[0]
-                < _rigid.DEGENERACY_RATIO
+                and _rigid.spread_ratio(reference, new_rigid[None].astype(float))[0] < _rigid.DEGENERACY_RATIO
             ):
                 floor_hit[f] = converged[f] = True
                 break
@@ -215,12 +262,25 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
     residuals = nan_where_missing(residuals, missing)
     residuals[failed] = np.nan
     return MotionEstimate(
-        rotation=rotation, translation=translation, weights=weights, rigid=rigid_set,
-        residuals=residuals, iterations=iterations,
-        converged=converged, floor_hit=floor_hit, missing=missing, method="wcme",
-        options=dict(power=power, solver=solver, gauss_newton_iterations=gauss_newton_iterations,
-                     tol=tol, max_iterations=max_iterations, min_rigid=min_rigid,
-                     wild_factor=wild_factor, scale_tolerance=scale_tolerance),
+        rotation=rotation,
+        translation=translation,
+        weights=weights,
+        rigid=rigid_set,
+        residuals=residuals,
+        iterations=iterations,
+        converged=converged,
+        floor_hit=floor_hit,
+        missing=missing,
+        method="wcme",
+        options=dict(
+            power=power,
+            solver=solver,
+            gauss_newton_iterations=gauss_newton_iterations,
+            tol=tol,
+            max_iterations=max_iterations,
+            min_rigid=min_rigid,
+            wild_factor=wild_factor,
+            scale_tolerance=scale_tolerance,
+        ),
         status=status,
     )
-

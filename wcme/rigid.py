@@ -16,6 +16,7 @@ Two solvers fit one weighted least-squares problem:
     ``R ≈ (I + [δ]×) R_k``, the linear system for ``δ`` is solved, and the
     estimate is refined by Gauss-Newton passes (the paper found two enough).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -128,8 +129,7 @@ def linearised(reference, frames, weights, *, initial_rotation=None, gauss_newto
     """
     if int(gauss_newton_iterations) < 1:
         raise ValueError(
-            f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; "
-            "the paper uses 2"
+            f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; the paper uses 2"
         )
     n_frames = frames.shape[0]
     target = _broadcast_reference(reference, n_frames)
@@ -158,14 +158,15 @@ def linearised(reference, frames, weights, *, initial_rotation=None, gauss_newto
     return rotation, translation
 
 
-def fit(reference, frames, weights, *, solver="kabsch", initial_rotation=None,
-        gauss_newton_iterations=2):
+def fit(reference, frames, weights, *, solver="kabsch", initial_rotation=None, gauss_newton_iterations=2):
     """Dispatch one weighted rigid fit to the chosen solver (see module docs)."""
     if solver == "kabsch":
         return kabsch(reference, frames, weights)
     if solver == "linearised":
         return linearised(
-            reference, frames, weights,
+            reference,
+            frames,
+            weights,
             initial_rotation=initial_rotation,
             gauss_newton_iterations=gauss_newton_iterations,
         )

@@ -22,16 +22,21 @@ numbers. Deformation fields whose interpolation system is ill-conditioned
 (:func:`interpolation_condition` above :data:`MAX_CONDITION`) are refused,
 since their values would rest on round-off.
 """
+
 from __future__ import annotations
 
 import inspect
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 import trimesh
+from numpy.typing import ArrayLike
 from scipy.interpolate import RBFInterpolator
 from scipy.spatial.transform import Rotation
+
+from .motion import MotionEstimate
 
 #: Column names of Table 1, in the paper's order.
 TABLE1_COLUMNS = ["rot x [deg]", "rot y [deg]", "rot z [deg]", "tran x [m]", "tran y [m]", "tran z [m]"]
@@ -45,8 +50,15 @@ def grid_faces(n_cols: int, n_rows: int) -> np.ndarray:
     return np.concatenate([np.column_stack([a, c, b]), np.column_stack([b, c, d])])
 
 
-def make_model(*, n_cols: int = 21, n_rows: int = 31, width: float = 0.2, height: float = 0.3,
-               depth: float = 0.06, flexible_fraction: float = 0.5):
+def make_model(
+    *,
+    n_cols: int = 21,
+    n_rows: int = 31,
+    width: float = 0.2,
+    height: float = 0.3,
+    depth: float = 0.06,
+    flexible_fraction: float = 0.5,
+) -> tuple[trimesh.Trimesh, np.ndarray]:
     """The test model: a face-like cap on an ``n_rows × n_cols`` grid (Fig. 3a).
 
     Parameters
@@ -85,8 +97,14 @@ def make_model(*, n_cols: int = 21, n_rows: int = 31, width: float = 0.2, height
     return mesh, flexible
 
 
-def amplitude_wave(n_frames: int, *, rest_frames: int = 50, deform_frames: int = 50,
-                   max_deformation: float = 0.02, start_with_rest: bool = True) -> np.ndarray:
+def amplitude_wave(
+    n_frames: int,
+    *,
+    rest_frames: int = 50,
+    deform_frames: int = 50,
+    max_deformation: float = 0.02,
+    start_with_rest: bool = True,
+) -> np.ndarray:
     """Deformation amplitude per frame (Fig. 4, green): rests and sin²-shaped bursts.
 
     Parameters
@@ -120,21 +138,29 @@ MAX_CONDITION = 1e10
 #: scipy's RBF kernels as functions of the scaled distance r (its documented definitions),
 #: with the polynomial degree scipy adds by default.
 _KERNELS = {
-    "linear": (lambda r: -r, 0), "thin_plate_spline": (lambda r: _xlogx(r), 1),
-    "cubic": (lambda r: r ** 3, 1), "quintic": (lambda r: -r ** 5, 2),
-    "multiquadric": (lambda r: -np.sqrt(r ** 2 + 1), 0),
-    "inverse_multiquadric": (lambda r: 1 / np.sqrt(r ** 2 + 1), -1),
-    "inverse_quadratic": (lambda r: 1 / (r ** 2 + 1), -1), "gaussian": (lambda r: np.exp(-r ** 2), -1),
+    "linear": (lambda r: -r, 0),
+    "thin_plate_spline": (lambda r: _xlogx(r), 1),
+    "cubic": (lambda r: r**3, 1),
+    "quintic": (lambda r: -(r**5), 2),
+    "multiquadric": (lambda r: -np.sqrt(r**2 + 1), 0),
+    "inverse_multiquadric": (lambda r: 1 / np.sqrt(r**2 + 1), -1),
+    "inverse_quadratic": (lambda r: 1 / (r**2 + 1), -1),
+    "gaussian": (lambda r: np.exp(-(r**2)), -1),
 }
 
 
 def _xlogx(r):
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(r > 0, r ** 2 * np.log(np.where(r > 0, r, 1.0)), 0.0)
+        return np.where(r > 0, r**2 * np.log(np.where(r > 0, r, 1.0)), 0.0)
 
 
-def interpolation_condition(sites, *, kernel: str = "thin_plate_spline", epsilon: float | None = None,
-                            degree: int | None = None) -> float:
+def interpolation_condition(
+    sites: ArrayLike,
+    *,
+    kernel: str = "thin_plate_spline",
+    epsilon: float | None = None,
+    degree: int | None = None,
+) -> float:
     """Condition number of the RBF interpolation system on ``sites`` (N, 3), metres.
 
     The system scipy's :class:`~scipy.interpolate.RBFInterpolator` solves:
@@ -183,15 +209,27 @@ def handle_offset_directions(offset_direction_deg: float = DEFAULT_OFFSET_DIRECT
     phi = np.radians(float(offset_direction_deg))
     if not np.isfinite(phi):
         raise ValueError(f"offset_direction_deg={offset_direction_deg!r} must be a finite angle in degrees")
-    return np.array([[-0.6 * np.sin(phi), -0.8 * np.sin(phi), np.cos(phi)],
-                     [0.6 * np.sin(phi), -0.8 * np.sin(phi), np.cos(phi)]])
+    return np.array(
+        [
+            [-0.6 * np.sin(phi), -0.8 * np.sin(phi), np.cos(phi)],
+            [0.6 * np.sin(phi), -0.8 * np.sin(phi), np.cos(phi)],
+        ]
+    )
 
 
-def deformation_field(mesh, flexible, *, handles=None, handle_offsets=None,
-                      offset_direction_deg: float | None = None,
-                      kernel: str = "thin_plate_spline", pin_rigid: bool = True,
-                      epsilon: float | None = None, degree: int | None = None,
-                      max_condition: float = MAX_CONDITION) -> np.ndarray:
+def deformation_field(
+    mesh: trimesh.Trimesh,
+    flexible: ArrayLike,
+    *,
+    handles: Sequence[int] | None = None,
+    handle_offsets: ArrayLike | None = None,
+    offset_direction_deg: float | None = None,
+    kernel: str = "thin_plate_spline",
+    pin_rigid: bool = True,
+    epsilon: float | None = None,
+    degree: int | None = None,
+    max_condition: float = MAX_CONDITION,
+) -> np.ndarray:
     """Per-vertex offset for a unit handle offset, ``(N, 3)``, metres per metre of amplitude.
 
     Two handle vertices of the flexible part get the given offsets; every
@@ -249,8 +287,7 @@ def deformation_field(mesh, flexible, *, handles=None, handle_offsets=None,
         span = vertices.max(axis=0) - vertices.min(axis=0)
         middle_y = np.median(vertices[flexible, 1])
         candidates = np.flatnonzero(flexible)
-        handles = [_nearest(vertices, (sign * 0.25 * span[0], middle_y), candidates)
-                   for sign in (-1, 1)]
+        handles = [_nearest(vertices, (sign * 0.25 * span[0], middle_y), candidates) for sign in (-1, 1)]
     handles = [int(h) for h in handles]
     if len(handles) != 2 or len(set(handles)) != 2 or not all(flexible[h] for h in handles):
         raise ValueError(f"handles={handles!r} must be two different flexible vertices")
@@ -258,7 +295,8 @@ def deformation_field(mesh, flexible, *, handles=None, handle_offsets=None,
         raise ValueError("give either handle_offsets or offset_direction_deg, not both")
     if handle_offsets is None:
         handle_offsets = handle_offset_directions(
-            DEFAULT_OFFSET_DIRECTION_DEG if offset_direction_deg is None else offset_direction_deg)
+            DEFAULT_OFFSET_DIRECTION_DEG if offset_direction_deg is None else offset_direction_deg
+        )
     handle_offsets = np.asarray(handle_offsets, float)
     if handle_offsets.shape != (2, 3):
         raise ValueError(f"handle_offsets must have shape (2, 3); got {handle_offsets.shape}")
@@ -279,24 +317,32 @@ def deformation_field(mesh, flexible, *, handles=None, handle_offsets=None,
             f"the RBF deformation with kernel={kernel!r}, epsilon={epsilon!r}, degree={degree!r} "
             f"on {len(sites)} sites (pin_rigid={pin_rigid}) cannot be built: {error}. Without "
             "pinning only the two handles are sites; use e.g. kernel='gaussian', epsilon=20.0, "
-            "degree=-1") from None
+            "degree=-1"
+        ) from None
     condition = interpolation_condition(sites, kernel=kernel, epsilon=epsilon, degree=degree)
     if not condition <= max_condition:
         raise ValueError(
             f"the RBF deformation with kernel={kernel!r}, epsilon={epsilon!r} on {len(sites)} sites "
             f"(pin_rigid={pin_rigid}) is ill-conditioned (condition number {condition:.1e} > "
             f"{max_condition:.0e}), so its values would rest on round-off; use a larger epsilon "
-            "(a narrower kernel), fewer sites (pin_rigid=False) or the thin-plate spline")
+            "(a narrower kernel), fewer sites (pin_rigid=False) or the thin-plate spline"
+        )
     field = interpolator(vertices)
     field[~flexible] = 0.0
     field[handles] = handle_offsets
     return field
 
 
-def sine_motion(n_frames: int, *, max_rotation_deg: float = 10.0, max_translation: float = 0.01,
-                rotation_period: float = 200.0, translation_period: float = 150.0,
-                rotation_phases=(0.0, 2 * np.pi / 3, 4 * np.pi / 3),
-                translation_phases=(np.pi / 3, np.pi, 5 * np.pi / 3)):
+def sine_motion(
+    n_frames: int,
+    *,
+    max_rotation_deg: float = 10.0,
+    max_translation: float = 0.01,
+    rotation_period: float = 200.0,
+    translation_period: float = 150.0,
+    rotation_phases: Sequence[float] = (0.0, 2 * np.pi / 3, 4 * np.pi / 3),
+    translation_phases: Sequence[float] = (np.pi / 3, np.pi, 5 * np.pi / 3),
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Sine-shaped rigid motion on all three axes, phase-shifted (Fig. 3b, blue).
 
     Returns
@@ -308,8 +354,9 @@ def sine_motion(n_frames: int, *, max_rotation_deg: float = 10.0, max_translatio
     """
     frame = np.arange(n_frames)[:, None]
     euler = max_rotation_deg * np.sin(2 * np.pi * frame / rotation_period + np.asarray(rotation_phases))
-    translation = max_translation * np.sin(2 * np.pi * frame / translation_period
-                                           + np.asarray(translation_phases))
+    translation = max_translation * np.sin(
+        2 * np.pi * frame / translation_period + np.asarray(translation_phases)
+    )
     rotation = Rotation.from_euler("xyz", euler, degrees=True).as_matrix()
     return rotation, translation, euler
 
@@ -381,7 +428,7 @@ class SyntheticSequence:
         """Frames with a non-zero deformation amplitude, ``(F,)`` bool."""
         return self.amplitude > 0
 
-    def select_frames(self, index) -> "SyntheticSequence":
+    def select_frames(self, index: slice | ArrayLike) -> SyntheticSequence:
         """The same sequence restricted to some frames (a slice, indices or an (F,) mask).
 
         The reference, model and ground truth of the kept frames are unchanged,
@@ -391,13 +438,20 @@ class SyntheticSequence:
         if keep.size == 0:
             raise ValueError(f"frame selection {index!r} keeps no frame of {self.n_frames}")
         return SyntheticSequence(
-            mesh=self.mesh, flexible=self.flexible, reference=self.reference,
-            frames=self.frames[keep], rotation=self.rotation[keep],
-            translation=self.translation[keep], euler_deg=self.euler_deg[keep],
-            amplitude=self.amplitude[keep], deformation=self.deformation[keep], noise=self.noise,
-            params=dict(self.params, frames_selected=keep.tolist()))
+            mesh=self.mesh,
+            flexible=self.flexible,
+            reference=self.reference,
+            frames=self.frames[keep],
+            rotation=self.rotation[keep],
+            translation=self.translation[keep],
+            euler_deg=self.euler_deg[keep],
+            amplitude=self.amplitude[keep],
+            deformation=self.deformation[keep],
+            noise=self.noise,
+            params=dict(self.params, frames_selected=keep.tolist()),
+        )
 
-    def pose_errors(self, result) -> pd.DataFrame:
+    def pose_errors(self, result: MotionEstimate) -> pd.DataFrame:
         """Absolute error of the estimated head pose per frame, Table 1's six columns.
 
         Rotation errors compare extrinsic x-y-z Euler angles in degrees;
@@ -410,21 +464,34 @@ class SyntheticSequence:
         table.index.name = "frame"
         return table
 
-    def rotation_error_deg(self, result) -> np.ndarray:
+    def rotation_error_deg(self, result: MotionEstimate) -> np.ndarray:
         """Angle of the residual rotation between estimate and truth per frame, ``(F,)`` degrees."""
         residual = np.einsum("fij,fjk->fik", result.rotation, self.rotation)
         return np.degrees(Rotation.from_matrix(residual).magnitude())
 
 
-def make_sequence(rng: np.random.Generator, *, n_frames: int = 400, noise: float = 0.001,
-                  noisy_reference: bool = True, max_deformation: float = 0.02,
-                  rest_frames: int = 50, deform_frames: int = 50, kernel: str = "thin_plate_spline",
-                  pin_rigid: bool = True, epsilon: float | None = None, degree: int | None = None,
-                  handles=None, handle_offsets=None, offset_direction_deg: float | None = None,
-                  max_rotation_deg: float = 10.0,
-                  max_translation: float = 0.01,
-                  rotation_period: float = 200.0, translation_period: float = 150.0,
-                  **model_options) -> SyntheticSequence:
+def make_sequence(
+    rng: np.random.Generator,
+    *,
+    n_frames: int = 400,
+    noise: float = 0.001,
+    noisy_reference: bool = True,
+    max_deformation: float = 0.02,
+    rest_frames: int = 50,
+    deform_frames: int = 50,
+    kernel: str = "thin_plate_spline",
+    pin_rigid: bool = True,
+    epsilon: float | None = None,
+    degree: int | None = None,
+    handles: Sequence[int] | None = None,
+    handle_offsets: ArrayLike | None = None,
+    offset_direction_deg: float | None = None,
+    max_rotation_deg: float = 10.0,
+    max_translation: float = 0.01,
+    rotation_period: float = 200.0,
+    translation_period: float = 150.0,
+    **model_options,
+) -> SyntheticSequence:
     """Make the paper's synthetic test sequence (section 2.2).
 
     Parameters
@@ -464,32 +531,67 @@ def make_sequence(rng: np.random.Generator, *, n_frames: int = 400, noise: float
         raise ValueError(f"n_frames={n_frames!r} must be at least 1")
     mesh, flexible = make_model(**model_options)
     model = np.asarray(mesh.vertices)
-    field = deformation_field(mesh, flexible, handles=handles, handle_offsets=handle_offsets,
-                              offset_direction_deg=offset_direction_deg, kernel=kernel,
-                              pin_rigid=pin_rigid, epsilon=epsilon, degree=degree)
-    amplitude = amplitude_wave(n_frames, rest_frames=rest_frames, deform_frames=deform_frames,
-                               max_deformation=max_deformation)
+    field = deformation_field(
+        mesh,
+        flexible,
+        handles=handles,
+        handle_offsets=handle_offsets,
+        offset_direction_deg=offset_direction_deg,
+        kernel=kernel,
+        pin_rigid=pin_rigid,
+        epsilon=epsilon,
+        degree=degree,
+    )
+    amplitude = amplitude_wave(
+        n_frames, rest_frames=rest_frames, deform_frames=deform_frames, max_deformation=max_deformation
+    )
     rotation, translation, euler = sine_motion(
-        n_frames, max_rotation_deg=max_rotation_deg, max_translation=max_translation,
-        rotation_period=rotation_period, translation_period=translation_period)
+        n_frames,
+        max_rotation_deg=max_rotation_deg,
+        max_translation=max_translation,
+        rotation_period=rotation_period,
+        translation_period=translation_period,
+    )
     deformation = amplitude[:, None, None] * field[None]
     shapes = model[None] + deformation
     frames = np.einsum("fij,fnj->fni", rotation, shapes) + translation[:, None, :]
     frames = frames + rng.normal(scale=noise, size=frames.shape)
     reference = model + (rng.normal(scale=noise, size=model.shape) if noisy_reference else 0.0)
-    params = dict(n_frames=n_frames, noise=noise, noisy_reference=noisy_reference,
-                  max_deformation=max_deformation, rest_frames=rest_frames,
-                  deform_frames=deform_frames, kernel=kernel, pin_rigid=pin_rigid,
-                  epsilon=epsilon, degree=degree,
-                  offset_direction_deg=(DEFAULT_OFFSET_DIRECTION_DEG if offset_direction_deg is None
-                                        and handle_offsets is None else offset_direction_deg),
-                  max_rotation_deg=max_rotation_deg,
-                  max_translation=max_translation,
-                  rotation_period=rotation_period, translation_period=translation_period)
-    model_defaults = {name: parameter.default
-                      for name, parameter in inspect.signature(make_model).parameters.items()}
+    params = dict(
+        n_frames=n_frames,
+        noise=noise,
+        noisy_reference=noisy_reference,
+        max_deformation=max_deformation,
+        rest_frames=rest_frames,
+        deform_frames=deform_frames,
+        kernel=kernel,
+        pin_rigid=pin_rigid,
+        epsilon=epsilon,
+        degree=degree,
+        offset_direction_deg=(
+            DEFAULT_OFFSET_DIRECTION_DEG
+            if offset_direction_deg is None and handle_offsets is None
+            else offset_direction_deg
+        ),
+        max_rotation_deg=max_rotation_deg,
+        max_translation=max_translation,
+        rotation_period=rotation_period,
+        translation_period=translation_period,
+    )
+    model_defaults = {
+        name: parameter.default for name, parameter in inspect.signature(make_model).parameters.items()
+    }
     params.update({**model_defaults, **model_options})
-    return SyntheticSequence(mesh=mesh, flexible=flexible, reference=reference, frames=frames,
-                             rotation=rotation, translation=translation, euler_deg=euler,
-                             amplitude=amplitude, deformation=deformation, noise=noise,
-                             params=params)
+    return SyntheticSequence(
+        mesh=mesh,
+        flexible=flexible,
+        reference=reference,
+        frames=frames,
+        rotation=rotation,
+        translation=translation,
+        euler_deg=euler,
+        amplitude=amplitude,
+        deformation=deformation,
+        noise=noise,
+        params=params,
+    )

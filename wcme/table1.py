@@ -9,9 +9,11 @@ move with the choices the paper leaves open (:func:`sensitivity`,
 :func:`readings_runs`, :func:`readings_table`, :func:`paper_distance`).
 Methods are fitted through the registry, :func:`wcme.methods.fit`.
 """
+
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
@@ -20,20 +22,25 @@ from scipy.spatial.transform import Rotation
 from . import baselines
 from . import methods as registry
 from .estimator import ConvergenceWarning, estimate
+from .motion import MotionEstimate
 from .synthetic import DEFAULT_OFFSET_DIRECTION_DEG, TABLE1_COLUMNS, SyntheticSequence, make_sequence
 
 #: The estimators compared on the synthetic test, by the names :func:`run_method` knows.
-METHODS = ("wcme", "wcme_linearised", "oracle", "all_points", "irls_huber", "irls_tukey",
-           "ransac", "lts")
+METHODS = ("wcme", "wcme_linearised", "oracle", "all_points", "irls_huber", "irls_tukey", "ransac", "lts")
 
 #: The paper's Table 1: WCME's mean and max absolute error on its synthetic sequence.
 PAPER_TABLE1 = pd.DataFrame(
-    {"mean": [0.012, 0.013, 0.009, 0.00006, 0.00006, 0.00007],
-     "max": [0.053, 0.065, 0.042, 0.00025, 0.00031, 0.00032]},
-    index=pd.Index(TABLE1_COLUMNS, name="column"))
+    {
+        "mean": [0.012, 0.013, 0.009, 0.00006, 0.00006, 0.00007],
+        "max": [0.053, 0.065, 0.042, 0.00025, 0.00031, 0.00032],
+    },
+    index=pd.Index(TABLE1_COLUMNS, name="column"),
+)
 
 
-def run_method(method: str, sequence: SyntheticSequence, *, rng=None, **options):
+def run_method(
+    method: str, sequence: SyntheticSequence, *, rng: np.random.Generator | None = None, **options
+) -> MotionEstimate:
     """Estimate the sequence's rigid motion with one named estimator.
 
     Parameters
@@ -55,11 +62,14 @@ def run_method(method: str, sequence: SyntheticSequence, *, rng=None, **options)
     """
     if method not in METHODS:
         raise ValueError(f"method={method!r} is not known; use one of {METHODS}")
-    return registry.fit(method, sequence.reference, sequence.frames, rigid_mask=sequence.rigid_mask,
-                        rng=rng, **options)
+    return registry.fit(
+        method, sequence.reference, sequence.frames, rigid_mask=sequence.rigid_mask, rng=rng, **options
+    )
 
 
-def run_methods(sequence: SyntheticSequence, methods=METHODS, *, rng=None) -> dict:
+def run_methods(
+    sequence: SyntheticSequence, methods: Sequence[str] = METHODS, *, rng: np.random.Generator | None = None
+) -> dict:
     """:func:`run_method` for several methods: ``{method: MotionEstimate}``.
 
     WCME's :class:`~wcme.ConvergenceWarning` is not shown (a frame or two of
@@ -70,7 +80,7 @@ def run_methods(sequence: SyntheticSequence, methods=METHODS, *, rng=None) -> di
         return {method: run_method(method, sequence, rng=rng) for method in methods}
 
 
-def error_statistics(sequence: SyntheticSequence, result) -> pd.DataFrame:
+def error_statistics(sequence: SyntheticSequence, result: MotionEstimate) -> pd.DataFrame:
     """Table 1 for one estimate: mean and max absolute error per column.
 
     Returns
@@ -85,10 +95,17 @@ def error_statistics(sequence: SyntheticSequence, result) -> pd.DataFrame:
     return table
 
 
-def table1_runs(rng: np.random.Generator, *, n_seeds: int = 3, methods=METHODS,
-                seeds_by_method: dict | None = None, frame_step_by_method: dict | None = None,
-                method_options: dict | None = None, phase: str = "all",
-                **sequence_options) -> pd.DataFrame:
+def table1_runs(
+    rng: np.random.Generator,
+    *,
+    n_seeds: int = 3,
+    methods: Sequence[str] = METHODS,
+    seeds_by_method: dict | None = None,
+    frame_step_by_method: dict | None = None,
+    method_options: dict | None = None,
+    phase: str = "all",
+    **sequence_options,
+) -> pd.DataFrame:
     """Run every method on ``n_seeds`` noise draws of the synthetic sequence.
 
     Parameters
@@ -163,16 +180,27 @@ def summarise_runs(runs: pd.DataFrame) -> pd.DataFrame:
         Index (``method``, ``statistic``, ``column``); columns ``mean``, ``sd``
         (over seeds; NaN for one seed), ``n_seeds`` and ``n_frames``.
     """
-    long = runs.melt(id_vars=["method", "seed", "statistic", "n_frames"], value_vars=TABLE1_COLUMNS,
-                     var_name="column", value_name="error")
+    long = runs.melt(
+        id_vars=["method", "seed", "statistic", "n_frames"],
+        value_vars=TABLE1_COLUMNS,
+        var_name="column",
+        value_name="error",
+    )
     grouped = long.groupby(["method", "statistic", "column"], sort=False)
-    summary = pd.DataFrame({"mean": grouped.error.mean(), "sd": grouped.error.std(ddof=1),
-                            "n_seeds": grouped.seed.nunique(), "n_frames": grouped.n_frames.first()})
+    summary = pd.DataFrame(
+        {
+            "mean": grouped.error.mean(),
+            "sd": grouped.error.std(ddof=1),
+            "n_seeds": grouped.seed.nunique(),
+            "n_frames": grouped.n_frames.first(),
+        }
+    )
     return summary.sort_index()
 
 
-def table1_beside_paper(summary: pd.DataFrame, *, method: str = "wcme",
-                        oracle: str = "oracle") -> pd.DataFrame:
+def table1_beside_paper(
+    summary: pd.DataFrame, *, method: str = "wcme", oracle: str = "oracle"
+) -> pd.DataFrame:
     """Table 1: one method's errors beside the paper's, and against the oracle.
 
     Returns
@@ -228,11 +256,18 @@ def error_by_phase(table: pd.DataFrame) -> pd.DataFrame:
     """Mean of :func:`frame_errors` columns at rest, while deformed, and over all frames."""
     values = table.drop(columns="amplitude_mm")
     deformed = table["amplitude_mm"] > 0
-    return pd.DataFrame({"at rest": values[~deformed].mean(), "deformed": values[deformed].mean(),
-                         "all frames": values.mean()}).T
+    return pd.DataFrame(
+        {
+            "at rest": values[~deformed].mean(),
+            "deformed": values[deformed].mean(),
+            "all frames": values.mean(),
+        }
+    ).T
 
 
-def mean_by_amplitude(table: pd.DataFrame, *, edges_mm=(0, 1, 2, 3, 5, 8, 12, 16, 20)) -> pd.DataFrame:
+def mean_by_amplitude(
+    table: pd.DataFrame, *, edges_mm: Sequence[float] = (0, 1, 2, 3, 5, 8, 12, 16, 20)
+) -> pd.DataFrame:
     """Mean of a per-frame table's columns per band of deformation amplitude.
 
     ``table`` is indexed by frame and has an ``amplitude_mm`` column, like
@@ -264,8 +299,9 @@ def mean_by_amplitude(table: pd.DataFrame, *, edges_mm=(0, 1, 2, 3, 5, 8, 12, 16
     return pd.DataFrame(rows, index=pd.Index(labels, name="amplitude"))
 
 
-def rigid_set_composition(sequence: SyntheticSequence, result, *,
-                          edges_in_noise=(1.0, 3.0, 10.0)) -> pd.DataFrame:
+def rigid_set_composition(
+    sequence: SyntheticSequence, result: MotionEstimate, *, edges_in_noise: Sequence[float] = (1.0, 3.0, 10.0)
+) -> pd.DataFrame:
     """Which vertices an estimate used, per frame: truly rigid ones, and flexible ones by offset.
 
     Parameters
@@ -285,13 +321,20 @@ def rigid_set_composition(sequence: SyntheticSequence, result, *,
     """
     used = np.asarray(result.rigid, bool)
     if used.shape != (sequence.n_frames, len(sequence.flexible)):
-        raise ValueError(f"result covers {used.shape} frames × vertices but the sequence has "
-                         f"{(sequence.n_frames, len(sequence.flexible))}; pass the estimate of this sequence")
+        raise ValueError(
+            f"result covers {used.shape} frames × vertices but the sequence has "
+            f"{(sequence.n_frames, len(sequence.flexible))}; pass the estimate of this sequence"
+        )
     scale = sequence.noise if sequence.noise > 0 else 1.0
     offset = sequence.displacement / scale
     edges = [0.0, *[float(e) for e in edges_in_noise], np.inf]
-    table = pd.DataFrame({"amplitude_mm": sequence.amplitude * 1e3, "used": used.sum(axis=1),
-                          "rigid used": (used & sequence.rigid_mask).sum(axis=1)})
+    table = pd.DataFrame(
+        {
+            "amplitude_mm": sequence.amplitude * 1e3,
+            "used": used.sum(axis=1),
+            "rigid used": (used & sequence.rigid_mask).sum(axis=1),
+        }
+    )
     for low, high in zip(edges[:-1], edges[1:]):
         label = f"flexible {low:g}-{high:g}σ used" if np.isfinite(high) else f"flexible ≥{low:g}σ used"
         in_bin = sequence.flexible & (offset >= low) & (offset < high)
@@ -300,7 +343,9 @@ def rigid_set_composition(sequence: SyntheticSequence, result, *,
     return table
 
 
-def kept_share_by_offset(sequence: SyntheticSequence, result, *, edges_mm=None) -> pd.DataFrame:
+def kept_share_by_offset(
+    sequence: SyntheticSequence, result: MotionEstimate, *, edges_mm: Sequence[float] | None = None
+) -> pd.DataFrame:
     """Share of flexible vertices an estimate kept, by their offset, over the deformed frames.
 
     Parameters
@@ -316,21 +361,35 @@ def kept_share_by_offset(sequence: SyntheticSequence, result, *, edges_mm=None) 
         One row per bin: ``low_mm``, ``high_mm``, ``vertex_frames`` (flexible
         vertex-frames in the bin) and ``kept_share``.
     """
-    edges = np.array([0, 0.5, 1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 64.0]) if edges_mm is None else \
-        np.asarray(edges_mm, float)
+    edges = (
+        np.array([0, 0.5, 1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 64.0])
+        if edges_mm is None
+        else np.asarray(edges_mm, float)
+    )
     deformed = sequence.deformed
     offset = sequence.displacement[deformed][:, sequence.flexible] * 1e3
     kept = np.asarray(result.rigid, bool)[deformed][:, sequence.flexible]
     rows = []
     for low, high in zip(edges[:-1], edges[1:]):
         in_bin = (offset >= low) & (offset < high)
-        rows.append(dict(low_mm=low, high_mm=high, vertex_frames=int(in_bin.sum()),
-                         kept_share=float(kept[in_bin].mean()) if in_bin.any() else np.nan))
+        rows.append(
+            dict(
+                low_mm=low,
+                high_mm=high,
+                vertex_frames=int(in_bin.sum()),
+                kept_share=float(kept[in_bin].mean()) if in_bin.any() else np.nan,
+            )
+        )
     return pd.DataFrame(rows)
 
 
-def sensitivity(rng: np.random.Generator, variants: dict, *, methods=("wcme", "oracle", "all_points"),
-                **common_options) -> pd.DataFrame:
+def sensitivity(
+    rng: np.random.Generator,
+    variants: dict,
+    *,
+    methods: Sequence[str] = ("wcme", "oracle", "all_points"),
+    **common_options,
+) -> pd.DataFrame:
     """Mean rotation error of some methods over variants of the synthetic sequence.
 
     Every variant is made from the same seed (a copy of ``rng``'s state), so
@@ -376,7 +435,7 @@ def sensitivity(rng: np.random.Generator, variants: dict, *, methods=("wcme", "o
     return table
 
 
-def solver_gaps_deg(sequence: SyntheticSequence, *, passes=(1, 2, 3), **options) -> dict:
+def solver_gaps_deg(sequence: SyntheticSequence, *, passes: Sequence[int] = (1, 2, 3), **options) -> dict:
     """Largest rotation gap between WCME's linearised and closed-form solvers.
 
     For each number of Gauss-Newton passes, WCME is run with the paper's
@@ -390,14 +449,21 @@ def solver_gaps_deg(sequence: SyntheticSequence, *, passes=(1, 2, 3), **options)
     closed = estimate(sequence.reference, sequence.frames, **options).rotation
     gaps = {}
     for count in passes:
-        linear = estimate(sequence.reference, sequence.frames, solver="linearised",
-                          gauss_newton_iterations=int(count), **options).rotation
+        linear = estimate(
+            sequence.reference,
+            sequence.frames,
+            solver="linearised",
+            gauss_newton_iterations=int(count),
+            **options,
+        ).rotation
         between = np.einsum("fji,fjk->fik", linear, closed)
         gaps[int(count)] = float(np.degrees(Rotation.from_matrix(between).magnitude()).max())
     return gaps
 
 
-def small_offset_fits(sequence: SyntheticSequence, *, thresholds_in_noise=(1, 2, 3, 5, 8)) -> pd.DataFrame:
+def small_offset_fits(
+    sequence: SyntheticSequence, *, thresholds_in_noise: Sequence[float] = (1, 2, 3, 5, 8)
+) -> pd.DataFrame:
     """What keeping the slightly displaced flexible vertices costs a least-squares fit.
 
     For each threshold ``k``, a least-squares fit per frame on the truly rigid
@@ -419,15 +485,20 @@ def small_offset_fits(sequence: SyntheticSequence, *, thresholds_in_noise=(1, 2,
     rows = []
     for k in thresholds_in_noise:
         mask = sequence.rigid_mask[None, :] | (sequence.flexible[None, :] & (offset < float(k)))
-        result = baselines.fit_points(sequence.reference, sequence.frames, mask,
-                                      method=f"rigid + offset < {k:g} sigma")
-        rows.append(dict(threshold_sigma=float(k),
-                         deformed_error_deg=float(sequence.rotation_error_deg(result)[deformed].mean()),
-                         used=float(mask[deformed].sum(axis=1).mean())))
+        result = baselines.fit_points(
+            sequence.reference, sequence.frames, mask, method=f"rigid + offset < {k:g} sigma"
+        )
+        rows.append(
+            dict(
+                threshold_sigma=float(k),
+                deformed_error_deg=float(sequence.rotation_error_deg(result)[deformed].mean()),
+                used=float(mask[deformed].sum(axis=1).mean()),
+            )
+        )
     return pd.DataFrame(rows)
 
 
-def offset_profile(sequence: SyntheticSequence, *, edges_in_noise=(1.0, 5.0)) -> pd.Series:
+def offset_profile(sequence: SyntheticSequence, *, edges_in_noise: Sequence[float] = (1.0, 5.0)) -> pd.Series:
     """Share of flexible vertex-frames (deformed frames) per band of offset, in noise σ."""
     scale = sequence.noise if sequence.noise > 0 else 1.0
     offset = sequence.displacement[sequence.deformed][:, sequence.flexible] / scale
@@ -446,7 +517,10 @@ COMPONENTS = ("rot_x", "rot_y", "rot_z", "tran_x", "tran_y", "tran_z")
 
 #: Columns of figures/table1_readings.csv, in order.
 READINGS_COLUMNS = (
-    "reading", "width_m", "offset_direction_deg", "peak_mm",
+    "reading",
+    "width_m",
+    "offset_direction_deg",
+    "peak_mm",
     *[f"{c}_{s}" for c in COMPONENTS for s in ("mean", "max")],
     *[f"{c}_{s}_ratio" for c in COMPONENTS for s in ("mean", "max")],
 )
@@ -457,11 +531,18 @@ def reading_label(width: float, offset_direction_deg: float, peak_mm: float) -> 
     return f"{width:g} m, φ {offset_direction_deg:.0f}°, {peak_mm:g} mm"
 
 
-def readings_runs(seed: int, *, widths=(0.2, 0.5, 0.7, 1.0),
-                  directions_deg=(0.0, DEFAULT_OFFSET_DIRECTION_DEG, 60.0, 90.0),
-                  peaks_mm=(10.0, 20.0, 40.0), n_seeds: int = 3, frame_step: int = 2,
-                  height_ratio: float = 1.5, methods=("wcme", "oracle"),
-                  **sequence_options) -> pd.DataFrame:
+def readings_runs(
+    seed: int,
+    *,
+    widths: Sequence[float] = (0.2, 0.5, 0.7, 1.0),
+    directions_deg: Sequence[float] = (0.0, DEFAULT_OFFSET_DIRECTION_DEG, 60.0, 90.0),
+    peaks_mm: Sequence[float] = (10.0, 20.0, 40.0),
+    n_seeds: int = 3,
+    frame_step: int = 2,
+    height_ratio: float = 1.5,
+    methods: Sequence[str] = ("wcme", "oracle"),
+    **sequence_options,
+) -> pd.DataFrame:
     """Table 1's errors for every combination of model width, offset direction and peak.
 
     Parameters
@@ -501,16 +582,25 @@ def readings_runs(seed: int, *, widths=(0.2, 0.5, 0.7, 1.0),
             for direction in directions_deg:
                 for peak in peaks_mm:
                     sequence = make_sequence(
-                        np.random.default_rng([int(seed), k]), width=float(width),
-                        height=height_ratio * float(width), offset_direction_deg=float(direction),
-                        max_deformation=float(peak) * 1e-3, **sequence_options)
+                        np.random.default_rng([int(seed), k]),
+                        width=float(width),
+                        height=height_ratio * float(width),
+                        offset_direction_deg=float(direction),
+                        max_deformation=float(peak) * 1e-3,
+                        **sequence_options,
+                    )
                     part = sequence.select_frames(slice(None, None, int(frame_step)))
                     results = run_methods(part, methods)
                     for method, result in results.items():
                         stats = error_statistics(part, result)
-                        row = dict(reading=reading_label(width, direction, peak), width_m=float(width),
-                                   offset_direction_deg=float(direction), peak_mm=float(peak), seed=k,
-                                   method=method)
+                        row = dict(
+                            reading=reading_label(width, direction, peak),
+                            width_m=float(width),
+                            offset_direction_deg=float(direction),
+                            peak_mm=float(peak),
+                            seed=k,
+                            method=method,
+                        )
                         for name, column in zip(COMPONENTS, TABLE1_COLUMNS):
                             row[f"{name}_mean"] = stats.loc["mean", column]
                             row[f"{name}_max"] = stats.loc["max", column]
@@ -518,8 +608,15 @@ def readings_runs(seed: int, *, widths=(0.2, 0.5, 0.7, 1.0),
     return pd.DataFrame(rows)
 
 
-def noise_floor_runs(seed: int, *, n_seeds: int = 3, frame_step: int = 2, width: float = 0.2,
-                     height: float = 0.3, **sequence_options) -> pd.DataFrame:
+def noise_floor_runs(
+    seed: int,
+    *,
+    n_seeds: int = 3,
+    frame_step: int = 2,
+    width: float = 0.2,
+    height: float = 0.3,
+    **sequence_options,
+) -> pd.DataFrame:
     """Least squares on all points of the undeformed sequence: what any estimator faces.
 
     With no deformation every vertex is rigid, so the all-points fit is the
@@ -527,13 +624,22 @@ def noise_floor_runs(seed: int, *, n_seeds: int = 3, frame_step: int = 2, width:
     of the pose at this model size and noise. Same seeds and layout as
     :func:`readings_runs` (``method`` is ``"all_points"``, ``peak_mm`` 0).
     """
-    return readings_runs(seed, widths=(width,), directions_deg=(DEFAULT_OFFSET_DIRECTION_DEG,),
-                         peaks_mm=(0.0,), n_seeds=n_seeds, frame_step=frame_step,
-                         height_ratio=height / width, methods=("all_points",), **sequence_options)
+    return readings_runs(
+        seed,
+        widths=(width,),
+        directions_deg=(DEFAULT_OFFSET_DIRECTION_DEG,),
+        peaks_mm=(0.0,),
+        n_seeds=n_seeds,
+        frame_step=frame_step,
+        height_ratio=height / width,
+        methods=("all_points",),
+        **sequence_options,
+    )
 
 
-def readings_table(runs: pd.DataFrame, noise_floor: pd.DataFrame | None = None,
-                   paper_consistent: str | None = None) -> pd.DataFrame:
+def readings_table(
+    runs: pd.DataFrame, noise_floor: pd.DataFrame | None = None, paper_consistent: str | None = None
+) -> pd.DataFrame:
     """``figures/table1_readings.csv``: mean over seeds per reading, WCME / oracle per component.
 
     Parameters
@@ -575,8 +681,18 @@ def readings_table(runs: pd.DataFrame, noise_floor: pd.DataFrame | None = None,
     return table.reindex(columns=list(READINGS_COLUMNS))
 
 
-def paper_distance(table: pd.DataFrame, *, columns=("rot_x_mean", "rot_y_mean", "rot_z_mean",
-                                                    "rot_x_max", "rot_y_max", "rot_z_max")) -> pd.Series:
+def paper_distance(
+    table: pd.DataFrame,
+    *,
+    columns: Sequence[str] = (
+        "rot_x_mean",
+        "rot_y_mean",
+        "rot_z_mean",
+        "rot_x_max",
+        "rot_y_max",
+        "rot_z_max",
+    ),
+) -> pd.Series:
     """How far each reading's errors are from the paper's Table 1: RMS of log10(ours / paper).
 
     The default compares the six rotation entries (mean and max per axis):
@@ -588,10 +704,13 @@ def paper_distance(table: pd.DataFrame, *, columns=("rot_x_mean", "rot_y_mean", 
     -------
     pandas.Series indexed like ``table``.
     """
-    paper = {f"{c}_{s}": PAPER_TABLE1.loc[column, s]
-             for c, column in zip(COMPONENTS, TABLE1_COLUMNS) for s in ("mean", "max")}
+    paper = {
+        f"{c}_{s}": PAPER_TABLE1.loc[column, s]
+        for c, column in zip(COMPONENTS, TABLE1_COLUMNS)
+        for s in ("mean", "max")
+    }
     logs = np.log10(table[list(columns)].astype(float) / pd.Series({c: paper[c] for c in columns}))
-    return np.sqrt((logs ** 2).mean(axis=1)).rename("paper_distance")
+    return np.sqrt((logs**2).mean(axis=1)).rename("paper_distance")
 
 
 def paper_value(component_statistic: str) -> float:

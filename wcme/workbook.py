@@ -67,8 +67,10 @@ def required_data(notebook: str | Path) -> tuple[str, ...]:
     metadata = json.loads(path.read_text(encoding="utf-8")).get("metadata", {})
     required = (metadata.get("wcme") or {}).get("requires_data") or []
     if isinstance(required, str) or not all(isinstance(name, str) for name in required):
-        raise ValueError(f"{path.name}: metadata wcme.requires_data must be a list of dataset names, "
-                         f"e.g. [animface], not {required!r}")
+        raise ValueError(
+            f"{path.name}: metadata wcme.requires_data must be a list of dataset names, "
+            f"e.g. [animface], not {required!r}"
+        )
     return tuple(required)
 
 
