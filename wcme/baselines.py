@@ -100,6 +100,23 @@ def fit_result(
     )
 
 
+def weighted_fit(
+    method: str,
+    reference: np.ndarray,
+    frames: np.ndarray,
+    usable: np.ndarray,
+    weights: np.ndarray,
+    **result_options,
+) -> MotionEstimate:
+    """The closed-form (Kabsch) fit with fixed ``weights`` (F, N), as a :func:`fit_result`.
+
+    ``result_options`` (``iterations``, ``converged``, ``options``) are passed
+    to :func:`fit_result`; the other parameters are as there.
+    """
+    rotation, translation = _rigid.kabsch(reference, frames, weights)
+    return fit_result(method, reference, frames, usable, rotation, translation, weights, **result_options)
+
+
 def fit_all_points(reference: ArrayLike, frames: ArrayLike) -> MotionEstimate:
     """Least-squares rigid fit on every usable point (weight 1 each).
 
@@ -110,10 +127,7 @@ def fit_all_points(reference: ArrayLike, frames: ArrayLike) -> MotionEstimate:
     """
     inputs = prepare_inputs(reference, frames)
     weights = inputs.usable.astype(float)
-    rotation, translation = _rigid.kabsch(inputs.reference, inputs.frames, weights)
-    return fit_result(
-        "all_points", inputs.reference, inputs.frames, inputs.usable, rotation, translation, weights
-    )
+    return weighted_fit("all_points", inputs.reference, inputs.frames, inputs.usable, weights)
 
 
 def point_mask(points: ArrayLike, n_frames: int, n_points: int) -> np.ndarray:
@@ -488,14 +502,11 @@ def fit_ransac(
         weights[chunk] = final.astype(float)
     bad = _rigid.spread_ratio(reference, weights) < _rigid.DEGENERACY_RATIO
     weights[bad] = usable[bad].astype(float)
-    rotation, translation = _rigid.kabsch(reference, frames, weights)
-    return fit_result(
+    return weighted_fit(
         "ransac",
         reference,
         frames,
         usable,
-        rotation,
-        translation,
         weights,
         options=dict(n_trials=n_trials, threshold=threshold, threshold_factor=threshold_factor),
     )
@@ -592,14 +603,11 @@ def fit_lts(
         trimmed = np.where(sets > 0, residuals**2, 0.0).sum(axis=2)
         best = np.argmin(trimmed, axis=1)
         weights[chunk] = sets[np.arange(f_count), best]
-    rotation, translation = _rigid.kabsch(reference, frames, weights)
-    return fit_result(
+    return weighted_fit(
         "lts",
         reference,
         frames,
         usable,
-        rotation,
-        translation,
         weights,
         iterations=steps_used,
         options=dict(keep=keep, n_starts=n_starts, max_steps=max_steps),

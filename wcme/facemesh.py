@@ -33,8 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from . import datasets
-from . import rigid as _rigid
-from .baselines import fit_all_points, fit_result
+from .baselines import fit_all_points, weighted_fit
 from .capture import Capture, read_npy
 from .deformation import compensated_deformation
 from .estimator import estimate
@@ -549,10 +548,7 @@ def fit_procrustes(reference, frames, weights, *, method: str = "mediapipe_procr
         raise ValueError(
             f"frame {f} has {int(counts[f])} usable points of positive weight; a rigid fit needs at least 3"
         )
-    rotation, translation = _rigid.kabsch(inputs.reference, inputs.frames, per_frame)
-    return fit_result(
-        method, inputs.reference, inputs.frames, inputs.usable, rotation, translation, per_frame
-    )
+    return weighted_fit(method, inputs.reference, inputs.frames, inputs.usable, per_frame)
 
 
 # ---------------------------------------------------------------------------------------------
