@@ -27,10 +27,12 @@ from __future__ import annotations
 
 import dataclasses
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import datasets
 from .baselines import fit_all_points, weighted_fit
@@ -314,7 +316,7 @@ def geometry_from_text(text: str, where: str = "the geometry file") -> FaceGeome
     )
 
 
-def read_geometry(path) -> FaceGeometry:
+def read_geometry(path: str | Path) -> FaceGeometry:
     """Read MediaPipe's ``geometry_pipeline_metadata_landmarks.pbtxt``.
 
     Raises
@@ -375,11 +377,11 @@ def mesh_regions(
 
 
 def metres_per_pixel(
-    points,
+    points: ArrayLike,
     *,
     eye_corner_distance_m: float = ASSUMED_EYE_CORNER_DISTANCE_M,
-    eye_corners=OUTER_EYE_CORNERS,
-    axes=(0, 1),
+    eye_corners: tuple[int, int] = OUTER_EYE_CORNERS,
+    axes: tuple[int, ...] = (0, 1),
 ) -> float:
     """Approximate metric scale of pixel landmark tracks from an assumed eye-corner distance.
 
@@ -420,7 +422,7 @@ def metres_per_pixel(
     return float(eye_corner_distance_m / np.median(distance))
 
 
-def lip_opening(points, *, axes=(0, 1)) -> np.ndarray:
+def lip_opening(points: ArrayLike, *, axes: tuple[int, ...] = (0, 1)) -> np.ndarray:
     """Distance between the middle of the upper and lower inner lip (landmarks 13, 14) per frame, ``(F,)``.
 
     In the unit of ``points``; measured in the image plane by default (``axes``).
@@ -460,7 +462,7 @@ class LandmarkClip:
 
 
 def read_clip(
-    path,
+    path: str | Path,
     *,
     frame_rate: float,
     name: str | None = None,
@@ -504,7 +506,9 @@ def load_clip(clip: str, *, eye_corner_distance_m: float = ASSUMED_EYE_CORNER_DI
 # MediaPipe-style head pose
 
 
-def fit_procrustes(reference, frames, weights, *, method: str = "mediapipe_procrustes") -> MotionEstimate:
+def fit_procrustes(
+    reference: ArrayLike, frames: ArrayLike, weights: ArrayLike, *, method: str = "mediapipe_procrustes"
+) -> MotionEstimate:
     """Weighted least-squares rigid fit with fixed per-landmark weights (MediaPipe's head-pose rule).
 
     Every frame is fitted onto the reference by the closed-form weighted
@@ -557,7 +561,7 @@ def fit_procrustes(reference, frames, weights, *, method: str = "mediapipe_procr
 REFERENCE_RULES = ("first", "lips_closed")
 
 
-def reference_frame(lip_opening, rule: str = "lips_closed") -> int:
+def reference_frame(lip_opening: ArrayLike, rule: str = "lips_closed") -> int:
     """The frame used as the reference shape, by a stated rule.
 
     Parameters
@@ -577,7 +581,7 @@ def reference_frame(lip_opening, rule: str = "lips_closed") -> int:
     return int(np.nanargmin(lip_opening))
 
 
-def still_frames(lip_opening, *, max_step: float, min_run: int) -> np.ndarray:
+def still_frames(lip_opening: ArrayLike, *, max_step: float, min_run: int) -> np.ndarray:
     """The longest run of frames in which the lip opening barely changes, ``(F,)`` bool.
 
     A frame belongs to a still stretch when the lip opening changes by at most
@@ -611,7 +615,7 @@ def still_frames(lip_opening, *, max_step: float, min_run: int) -> np.ndarray:
     return mask
 
 
-def rest_noise(compensated, frames_mask) -> np.ndarray:
+def rest_noise(compensated: ArrayLike, frames_mask: ArrayLike) -> np.ndarray:
     """How much each point moves over a set of frames after compensation, per axis, ``(N, 3)``.
 
     The RMS over the chosen frames of each coordinate's deviation from its
@@ -632,7 +636,7 @@ def rest_noise(compensated, frames_mask) -> np.ndarray:
     return np.sqrt(np.nanmean((chosen - np.nanmean(chosen, axis=0)) ** 2, axis=0))
 
 
-def rotation_noise_floor_deg(reference, weights, noise) -> float:
+def rotation_noise_floor_deg(reference: ArrayLike, weights: ArrayLike, noise: ArrayLike) -> float:
     """RMS rotation error a weighted rigid fit gets from point noise alone, degrees (first order).
 
     For small rotations the weighted least-squares rotation vector is
@@ -667,7 +671,7 @@ def rotation_noise_floor_deg(reference, weights, noise) -> float:
     return float(np.degrees(np.sqrt(np.trace(covariance))))
 
 
-def weight_share_by_region(weights, regions) -> dict[str, float]:
+def weight_share_by_region(weights: ArrayLike, regions: Mapping[str, ArrayLike]) -> dict[str, float]:
     """Share of the total weight a head-pose fit gives each region.
 
     Parameters
@@ -731,7 +735,7 @@ def analyse_clip(
     max_iterations: int = 2000,
     still_max_step_m: float = 0.0005,
     still_min_run: int = 6,
-    axes=(0, 1, 2),
+    axes: tuple[int, ...] = (0, 1, 2),
     **wcme_options,
 ) -> ClipAnalysis:
     """Fit the head pose of a clip's 468 mesh landmarks three ways and keep what each leaves.
@@ -789,7 +793,7 @@ def analyse_clip(
     )
 
 
-def first_step(compensated, mask) -> tuple[float, float]:
+def first_step(compensated: ArrayLike, mask: ArrayLike) -> tuple[float, float]:
     """How far a group of points moves from frame 0 to frame 1, against the usual frame step.
 
     A tracker that finds the face afresh in the first frame and tracks it

@@ -34,10 +34,12 @@ computes this without any fitting.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 from scipy.special import gamma, gammainc
 
@@ -80,7 +82,7 @@ class LineSamples:
     def n_trials(self) -> int:
         return self.y.shape[0]
 
-    def inlier_fit(self, residual: str = "vertical"):
+    def inlier_fit(self, residual: str = "vertical") -> tuple[np.ndarray, np.ndarray]:
         """The reference of the error: the least-squares line on the inliers only.
 
         Returns ``slope, intercept``, each ``(T,)``.
@@ -98,7 +100,7 @@ def make_samples(
     intercept: float = 1.0,
     x_max: float = 10.0,
     noise: float = 0.1,
-    outlier_offset=(5.0, 30.0),
+    outlier_offset: tuple[float, float] = (5.0, 30.0),
     one_sided: bool = True,
 ) -> LineSamples:
     """Draw ``n_trials`` noisy line samples with outliers (the Fig. 2 data).
@@ -153,7 +155,9 @@ def make_samples(
     )
 
 
-def fit_lines(x, y, weights, *, residual: str = "vertical"):
+def fit_lines(
+    x: ArrayLike, y: ArrayLike, weights: ArrayLike, *, residual: str = "vertical"
+) -> tuple[np.ndarray, np.ndarray]:
     """Weighted least-squares line of every trial, in closed form.
 
     Parameters
@@ -205,7 +209,9 @@ def fit_lines(x, y, weights, *, residual: str = "vertical"):
     return slope, mean_y - slope * mean_x
 
 
-def line_residuals(x, y, slope, intercept, *, residual: str = "vertical") -> np.ndarray:
+def line_residuals(
+    x: ArrayLike, y: ArrayLike, slope: ArrayLike, intercept: ArrayLike, *, residual: str = "vertical"
+) -> np.ndarray:
     """Absolute residual of every sample to its trial's line, ``(T, N)``.
 
     ``"vertical"``: ``|y - (a x + b)|``; ``"perpendicular"``: that divided by
@@ -220,7 +226,13 @@ def line_residuals(x, y, slope, intercept, *, residual: str = "vertical") -> np.
     return vertical if residual == "vertical" else vertical / np.sqrt(1 + slope**2)
 
 
-def line_fit_error(x, slope, intercept, reference_slope, reference_intercept) -> np.ndarray:
+def line_fit_error(
+    x: ArrayLike,
+    slope: ArrayLike,
+    intercept: ArrayLike,
+    reference_slope: ArrayLike,
+    reference_intercept: ArrayLike,
+) -> np.ndarray:
     """Fig. 2's error: distance between two lines summed over the sample positions, ``(T,)``.
 
     ``Σ_i |(a - a_ref) x_i + (b - b_ref)|``: at every sample x, the Euclidean
@@ -365,12 +377,14 @@ def weight_loop(
     )
 
 
-def run_powers(samples: LineSamples, *, powers=POWERS, **loop_options) -> dict:
+def run_powers(samples: LineSamples, *, powers: Sequence[float] = POWERS, **loop_options) -> dict:
     """:func:`weight_loop` for every weight power on the same samples: ``{power: LoopHistory}``."""
     return {power: weight_loop(samples, power=power, **loop_options) for power in powers}
 
 
-def compare_powers(samples_or_histories, *, powers=POWERS, **loop_options) -> pd.DataFrame:
+def compare_powers(
+    samples_or_histories: LineSamples | dict, *, powers: Sequence[float] = POWERS, **loop_options
+) -> pd.DataFrame:
     """The error over the weight loop for every weight power (Fig. 2).
 
     Parameters
@@ -413,9 +427,9 @@ def compare_powers(samples_or_histories, *, powers=POWERS, **loop_options) -> pd
 def compare_setups(
     rng: np.random.Generator,
     *,
-    outlier_counts=(5, 10, 20),
-    residuals=RESIDUALS,
-    powers=POWERS,
+    outlier_counts: Sequence[int] = (5, 10, 20),
+    residuals: Sequence[str] = RESIDUALS,
+    powers: Sequence[float] = POWERS,
     n_iterations: int = 30,
     **sample_options,
 ) -> pd.DataFrame:
@@ -447,7 +461,7 @@ def compare_setups(
     return pd.concat(parts, ignore_index=True)
 
 
-def ordering_table(setup_curves: pd.DataFrame, *, stages=None) -> pd.DataFrame:
+def ordering_table(setup_curves: pd.DataFrame, *, stages: dict[str, int] | None = None) -> pd.DataFrame:
     """Median error of every weight power per setup and stage, and which power wins.
 
     Parameters
@@ -498,7 +512,7 @@ def paper_ordering(errors: dict) -> bool:
     return bool(best_middle < errors[1] and best_middle < errors[8])
 
 
-def truncated_mean(cut, dimensions: int) -> np.ndarray:
+def truncated_mean(cut: ArrayLike, dimensions: int) -> np.ndarray:
     """Mean of the norm of ``dimensions``-D standard Gaussian noise, given it is below ``cut``.
 
     The norm follows a chi distribution with ``dimensions`` degrees of
@@ -520,7 +534,7 @@ def truncated_mean(cut, dimensions: int) -> np.ndarray:
         return mean * gammainc((k + 1) / 2, half_square) / gammainc(k / 2, half_square)
 
 
-def scale_rule_cutoffs(dimensions=(1, 2, 3), *, n_iterations: int = 30) -> pd.DataFrame:
+def scale_rule_cutoffs(dimensions: Sequence[int] = (1, 2, 3), *, n_iterations: int = 30) -> pd.DataFrame:
     """Where WCME's cut ``e ≥ 2ē`` lands, iterated on pure Gaussian noise (no fitting).
 
     Start with every point rigid; the cut is twice the mean residual of the
@@ -708,7 +722,7 @@ def paired_comparison(errors: dict, *, rtol: float = 1e-9) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def worst_win_share(errors: dict, power=2, *, rtol: float = 1e-9) -> float:
+def worst_win_share(errors: dict, power: float = 2, *, rtol: float = 1e-9) -> float:
     """``power``'s lowest win share (untied trials) against any other power.
 
     Above 0.5 ``power`` beats every other power in most trials where they
@@ -732,9 +746,9 @@ def paired_order(errors: dict, *, rtol: float = 1e-9) -> str:
 
 def offset_reading(
     rng: np.random.Generator,
-    offsets_in_noise=(3, 5, 10, 20, 30),
+    offsets_in_noise: Sequence[float] = (3, 5, 10, 20, 30),
     *,
-    powers=POWERS,
+    powers: Sequence[float] = POWERS,
     n_trials: int = 400,
     residual: str = "vertical",
     **sample_options,

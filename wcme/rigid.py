@@ -20,6 +20,7 @@ Two solvers fit one weighted least-squares problem:
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 SOLVERS = ("kabsch", "linearised")
@@ -33,7 +34,7 @@ SOLVERS = ("kabsch", "linearised")
 DEGENERACY_RATIO = 1e-6
 
 
-def weighted_centroids(points, weights):
+def weighted_centroids(points: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Weighted mean of each frame's points.
 
     Parameters
@@ -55,7 +56,7 @@ def _broadcast_reference(reference, n_frames):
     return reference
 
 
-def kabsch(reference, frames, weights):
+def kabsch(reference: np.ndarray, frames: np.ndarray, weights: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Closed-form weighted rigid fit of every frame onto the reference.
 
     Parameters
@@ -102,7 +103,14 @@ def _zero_where_unused(points, weights):
     return np.where((weights > 0)[..., None], points, 0.0)
 
 
-def linearised(reference, frames, weights, *, initial_rotation=None, gauss_newton_iterations=2):
+def linearised(
+    reference: np.ndarray,
+    frames: np.ndarray,
+    weights: ArrayLike,
+    *,
+    initial_rotation: np.ndarray | None = None,
+    gauss_newton_iterations: int = 2,
+) -> tuple[np.ndarray, np.ndarray]:
     """Weighted rigid fit with a linearised rotation refined by Gauss-Newton.
 
     Each pass linearises the rotation about the current estimate ``R_k``,
@@ -158,7 +166,15 @@ def linearised(reference, frames, weights, *, initial_rotation=None, gauss_newto
     return rotation, translation
 
 
-def fit(reference, frames, weights, *, solver="kabsch", initial_rotation=None, gauss_newton_iterations=2):
+def fit(
+    reference: np.ndarray,
+    frames: np.ndarray,
+    weights: ArrayLike,
+    *,
+    solver: str = "kabsch",
+    initial_rotation: np.ndarray | None = None,
+    gauss_newton_iterations: int = 2,
+) -> tuple[np.ndarray, np.ndarray]:
     """Dispatch one weighted rigid fit to the chosen solver (see module docs)."""
     if solver == "kabsch":
         return kabsch(reference, frames, weights)
@@ -173,7 +189,7 @@ def fit(reference, frames, weights, *, solver="kabsch", initial_rotation=None, g
     raise ValueError(f"solver={solver!r} is not known; use one of {SOLVERS}")
 
 
-def apply(rotation, translation, frames):
+def apply(rotation: np.ndarray, translation: np.ndarray, frames: np.ndarray) -> np.ndarray:
     """Map frames into the reference pose: ``frames[f] @ rotation[f].T + translation[f]``.
 
     Parameters
@@ -189,13 +205,15 @@ def apply(rotation, translation, frames):
     return frames @ rotation.transpose(0, 2, 1) + translation[:, None, :]
 
 
-def residual_norms(reference, frames, rotation, translation):
+def residual_norms(
+    reference: np.ndarray, frames: np.ndarray, rotation: np.ndarray, translation: np.ndarray
+) -> np.ndarray:
     """Euclidean distance of each point to the reference after the fit, ``(F, N)``."""
     mapped = apply(rotation, translation, frames)
     return np.linalg.norm(mapped - reference, axis=-1)
 
 
-def spread_ratio(points, weights):
+def spread_ratio(points: np.ndarray, weights: ArrayLike) -> np.ndarray:
     """Second over first singular value of each frame's weighted, centred point set.
 
     Close to zero when the points with positive weight are collinear or a
