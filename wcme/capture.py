@@ -36,10 +36,12 @@ import math
 import re
 import struct
 import warnings
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 #: Metres per length unit, under every spelling the readers accept (lower case).
 LENGTH_UNITS = {
@@ -234,7 +236,7 @@ class Capture:
         """Samples that are not finite, ``(F, N)`` bool."""
         return ~np.isfinite(self.points).all(axis=2)
 
-    def marker_indices(self, names) -> np.ndarray:
+    def marker_indices(self, names: Sequence[str]) -> np.ndarray:
         """Positions of the named markers in ``marker_names``, ``(K,)`` int.
 
         Raises
@@ -285,7 +287,7 @@ def maya_time_unit_rate(unit: str, where: str = "") -> float:
     )
 
 
-def unique_labels(labels, n_markers: int) -> list[str]:
+def unique_labels(labels: Sequence[str], n_markers: int) -> list[str]:
     """One distinct, non-empty name per marker from a file's labels.
 
     Empty (or absent) labels become ``point<i>`` (``i`` counting from 1);
@@ -313,7 +315,7 @@ def unique_labels(labels, n_markers: int) -> list[str]:
     return out
 
 
-def zeros_as_missing(points) -> np.ndarray:
+def zeros_as_missing(points: ArrayLike) -> np.ndarray:
     """Set samples at exactly (0, 0, 0) to NaN, in place; returns ``points``.
 
     Many capture tools (C3D and TRC exporters) write occluded markers as the
@@ -413,7 +415,7 @@ def _parse_key_values(match, node, path):
     return np.arange(start, stop + 1), values[0::2], values[1::2]
 
 
-def read_maya_ascii(path, *, units: str | None = None) -> Capture:
+def read_maya_ascii(path: str | Path, *, units: str | None = None) -> Capture:
     """Read marker curves from a Maya ASCII scene.
 
     Every ``animCurveTL`` node that drives a ``translateX|Y|Z`` attribute
@@ -691,7 +693,7 @@ class C3DStream:
         self.start_time = max(first_frame - 1, 0) / self.frame_rate
         self.source = path.name
 
-    def close(self):
+    def close(self) -> None:
         self._handle.close()
 
     def __enter__(self):
@@ -711,7 +713,7 @@ class C3DStream:
         analog_words = int(reader.analog_used) * int(reader.analog_per_frame)
         return 4 * (4 * self.n_markers + analog_words), dtype
 
-    def chunks(self, chunk_frames: int = 10_000):
+    def chunks(self, chunk_frames: int = 10_000) -> Iterator[np.ndarray]:
         """Yield the frames in order as ``(k, N, 3)`` float arrays in metres, ``k <= chunk_frames``.
 
         Raises
@@ -763,7 +765,7 @@ class C3DStream:
         return zeros_as_missing(points)
 
 
-def read_c3d(path, *, units: str | None = None) -> Capture:
+def read_c3d(path: str | Path, *, units: str | None = None) -> Capture:
     """Read the 3-D points of a C3D file (with :class:`C3DStream`).
 
     The ``POINT:UNITS`` parameter gives the unit (C3D's usual ``mm`` when it
@@ -863,7 +865,7 @@ class C3DWriter:
             writer._write_metadata(handle)
         self._writer = writer
 
-    def write(self, points) -> None:
+    def write(self, points: ArrayLike) -> None:
         """Append frames, ``(k, N, 3)`` float array in metres (NaN = missing)."""
         points = np.asarray(points, dtype=float)
         raw = np.zeros(points.shape[:2] + (4,), dtype="<f4")
@@ -882,7 +884,7 @@ class C3DWriter:
             self.handle.write(b"\x00" * (512 - extra))
 
 
-def write_c3d(path, capture: Capture, *, units: str = "mm") -> Path:
+def write_c3d(path: str | Path, capture: Capture, *, units: str = "mm") -> Path:
     """Write a capture's points to a C3D file with ezc3d (floating point, NaN = invalid).
 
     Parameters
@@ -910,7 +912,7 @@ def write_c3d(path, capture: Capture, *, units: str = "mm") -> Path:
 # TRC
 
 
-def read_trc(path, *, units: str | None = None) -> Capture:
+def read_trc(path: str | Path, *, units: str | None = None) -> Capture:
     """Read a TRC (Track Row Column) marker table.
 
     Layout (tab separated): a ``PathFileType`` line; a line of header names
@@ -998,7 +1000,7 @@ class TRCWriter:
             + "\n"
         )
 
-    def write(self, points, times) -> None:
+    def write(self, points: ArrayLike, times: ArrayLike) -> None:
         """Append frames: ``(k, N, 3)`` points in metres (NaN = empty cell), ``(k,)`` times in s."""
         values = (np.asarray(points, dtype=float) / self.scale).reshape(len(points), -1)
         row = "%d\t%.9g\t" + "\t".join(["%.9g"] * values.shape[1])
@@ -1013,7 +1015,7 @@ class TRCWriter:
         self.written += len(values)
 
 
-def write_trc(path, capture: Capture, *, units: str = "mm") -> Path:
+def write_trc(path: str | Path, capture: Capture, *, units: str = "mm") -> Path:
     """Write a capture as a TRC table (tab separated, NaN as empty cells); see :func:`read_trc`."""
     scale = length_unit_scale(units)
     path = Path(path)
@@ -1047,7 +1049,7 @@ _RATE_KEYS = ("frame_rate", "frame rate", "framerate", "rate", "fps")
 _METADATA = re.compile(r"^#\s*(?P<key>[^:=]+?)\s*[:=]\s*(?P<value>.*?)\s*$")
 
 
-def read_csv(path, *, units: str | None = None, frame_rate: float | None = None) -> Capture:
+def read_csv(path: str | Path, *, units: str | None = None, frame_rate: float | None = None) -> Capture:
     """Read a wide CSV marker table.
 
     Accepted layout (one row per frame, comma or semicolon separated, UTF-8
@@ -1198,7 +1200,7 @@ def _is_float(text) -> bool:
         return False
 
 
-def write_csv(path, capture: Capture, *, units: str = "m") -> Path:
+def write_csv(path: str | Path, capture: Capture, *, units: str = "m") -> Path:
     """Write a capture as a wide CSV table in the layout :func:`read_csv` reads."""
     scale = length_unit_scale(units)
     path = Path(path)
@@ -1224,7 +1226,7 @@ def _natural_key(path: Path):
     return [int(part) if part.isdigit() else part.lower() for part in re.split(r"(\d+)", path.name)]
 
 
-def mesh_files(source) -> list[Path]:
+def mesh_files(source: str | Path) -> list[Path]:
     """The mesh files of a sequence, in natural order (``frame2`` before ``frame10``).
 
     Parameters
@@ -1246,7 +1248,7 @@ def mesh_files(source) -> list[Path]:
     return files
 
 
-def read_obj_vertices(path) -> tuple[np.ndarray, np.ndarray]:
+def read_obj_vertices(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and faces of an OBJ file exactly as listed in it.
 
     Only ``v`` lines (the first three numbers of each) and ``f`` lines (the
@@ -1297,7 +1299,7 @@ def _read_mesh(file) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(mesh.vertices, float), np.asarray(mesh.faces, int).reshape(-1, 3)
 
 
-def read_mesh_sequence(source, *, frame_rate: float | None = None, units: str = "m") -> Capture:
+def read_mesh_sequence(source: str | Path, *, frame_rate: float | None = None, units: str = "m") -> Capture:
     """Read one mesh per frame (OBJ/PLY, one topology); vertices become markers.
 
     The vertices are those listed in each file, in its order and number (OBJ
@@ -1363,7 +1365,7 @@ def read_mesh_sequence(source, *, frame_rate: float | None = None, units: str = 
 # Dispatch
 
 
-def read_capture(path, *, units: str | None = None, frame_rate: float | None = None) -> Capture:
+def read_capture(path: str | Path, *, units: str | None = None, frame_rate: float | None = None) -> Capture:
     """Read any supported capture (see the module docs), points in metres.
 
     Parameters
@@ -1426,12 +1428,12 @@ MISSING_FRAME_POLICIES = ("keep", "error")
 
 
 def read_npy(
-    path,
+    path: str | Path,
     *,
     frame_rate: float | None = None,
-    units=None,
+    units: str | float | None = None,
     key: str | None = None,
-    marker_names=None,
+    marker_names: Sequence[str] | None = None,
     n_points: int | None = None,
     missing_frames: str = "keep",
 ) -> Capture:
