@@ -58,3 +58,39 @@ def test_figures_name_reruns_the_ledger_after_it():
     assert [p.stem for p in tasks._select(["claims_ledger"])] == ["claims_ledger"]
     with pytest.raises(SystemExit, match="no notebook named fig99"):
         tasks._select(["fig99"])
+
+
+def _record_calls(monkeypatch, tasks, failing=()):
+    calls = []
+
+    def call(*args):
+        command = [str(a) for a in args[1:]]
+        calls.append(command)
+        return 1 if any(command[:3] == ["-m", "ruff", name] for name in failing) else 0
+
+    monkeypatch.setattr(tasks, "_call", call)
+    return calls
+
+
+def test_test_job_runs_ruff_lint_and_format_before_pytest(monkeypatch):
+    tasks = _tasks()
+    calls = _record_calls(monkeypatch, tasks)
+    assert tasks.test() == 0
+    assert calls[0] == ["-m", "ruff", "check", "."]
+    assert calls[1] == ["-m", "ruff", "format", "--check", "."]
+    assert calls[2][:3] == ["-m", "pytest", "tests"]
+
+
+@pytest.mark.parametrize("failing", ["check", "format"])
+def test_a_failing_style_check_fails_the_test_job_before_pytest(monkeypatch, failing):
+    tasks = _tasks()
+    calls = _record_calls(monkeypatch, tasks, failing=(failing,))
+    assert tasks.test() == 1
+    assert not any("pytest" in command for command in calls)
+
+
+def test_unit_job_is_pytest_alone(monkeypatch):
+    tasks = _tasks()
+    calls = _record_calls(monkeypatch, tasks)
+    assert tasks.unit() == 0
+    assert calls == [["-m", "pytest", "tests", "-q"]]
