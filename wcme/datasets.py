@@ -35,6 +35,7 @@ an error (:class:`DatasetCorruptedError`), also for :func:`is_available` and
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 from pathlib import Path
@@ -243,8 +244,6 @@ _VERIFIED: dict[tuple, str] = {}
 
 def _sha256(path: Path) -> str:
     """sha256 of a file, remembered while its size and modification time stay the same."""
-    import hashlib
-
     status = path.stat()
     key = (str(path.resolve()), status.st_size, status.st_mtime_ns)
     if key not in _VERIFIED:

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import json
 import math
+import re
+import string
 from pathlib import Path
 
 from .paths import FIGURES
@@ -116,9 +118,6 @@ def hand_typed_numbers(template: str) -> list[str]:
     is a hand-typed number. Returns those runs (e.g. ``["0.23", "51"]``),
     empty when the text is clean.
     """
-    import re
-    import string
-
     text = "".join(literal for literal, _, _, _ in string.Formatter().parse(template))
     text = re.sub(r"`[^`]*`", " ", text)
     for pattern in ALLOWED_NUMBER_PATTERNS:
