@@ -1,14 +1,16 @@
 """The synthetic test of section 2.2: model, motion, deformation, noise, ground truth, Table 1 runs."""
+
+import dataclasses
 import warnings
 
 import numpy as np
-import pandas as pd
 import pytest
 import trimesh
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from wcme import baselines, synthetic
+from wcme import baselines, synthetic, table1
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +49,8 @@ def test_applied_motion_is_sine_shaped_within_the_papers_limits(sequence):
     correlation = np.corrcoef(sequence.euler_deg.T)
     assert (np.abs(correlation[np.triu_indices(3, 1)]) < 0.9).all()
     np.testing.assert_allclose(
-        Rotation.from_euler("xyz", sequence.euler_deg, degrees=True).as_matrix(), sequence.rotation)
+        Rotation.from_euler("xyz", sequence.euler_deg, degrees=True).as_matrix(), sequence.rotation
+    )
 
 
 def test_frames_are_the_moved_deformed_model_plus_the_stated_noise(sequence):
@@ -106,8 +109,9 @@ def test_unpinned_field_needs_a_decaying_kernel():
     mesh, flexible = synthetic.make_model()
     with pytest.raises(ValueError, match="gaussian"):
         synthetic.deformation_field(mesh, flexible, pin_rigid=False)
-    field = synthetic.deformation_field(mesh, flexible, pin_rigid=False, kernel="gaussian",
-                                        epsilon=20.0, degree=-1)
+    field = synthetic.deformation_field(
+        mesh, flexible, pin_rigid=False, kernel="gaussian", epsilon=20.0, degree=-1
+    )
     assert np.abs(field[~flexible]).max() == 0
     assert np.linalg.norm(field, axis=1).max() == pytest.approx(1.0)
 
@@ -136,13 +140,19 @@ def test_bad_options_are_named():
     with pytest.raises(ValueError, match="flexible_fraction"):
         synthetic.make_model(flexible_fraction=1.0)
     with pytest.raises(ValueError, match="method"):
-        synthetic.run_method("icp", synthetic.make_sequence(np.random.default_rng(0), n_frames=2))
+        table1.run_method("icp", synthetic.make_sequence(np.random.default_rng(0), n_frames=2))
 
 
 def test_table1_runs_structure_and_slow_method_options():
-    runs = synthetic.table1_runs(np.random.default_rng(0), n_seeds=2, methods=("wcme", "oracle", "lts"),
-                                 seeds_by_method={"lts": 1}, frame_step_by_method={"lts": 5},
-                                 method_options={"lts": dict(n_starts=2)}, n_frames=20)
+    runs = table1.table1_runs(
+        np.random.default_rng(0),
+        n_seeds=2,
+        methods=("wcme", "oracle", "lts"),
+        seeds_by_method={"lts": 1},
+        frame_step_by_method={"lts": 5},
+        method_options={"lts": dict(n_starts=2)},
+        n_frames=20,
+    )
     counts = runs.groupby("method").seed.nunique()
     assert counts["wcme"] == 2 and counts["oracle"] == 2 and counts["lts"] == 1
     assert set(runs[runs.method == "lts"].n_frames) == {4}
@@ -150,68 +160,87 @@ def test_table1_runs_structure_and_slow_method_options():
     means = runs[runs.statistic == "mean"].set_index(["method", "seed"])[synthetic.TABLE1_COLUMNS]
     maxima = runs[runs.statistic == "max"].set_index(["method", "seed"])[synthetic.TABLE1_COLUMNS]
     assert (means <= maxima).all().all()
-    summary = synthetic.summarise_runs(runs)
+    summary = table1.summarise_runs(runs)
     assert summary.loc[("lts", "mean", "rot x [deg]"), "n_seeds"] == 1
-    table = synthetic.table1_beside_paper(summary)
+    table = table1.table1_beside_paper(summary)
     assert list(table.index) == synthetic.TABLE1_COLUMNS
-    np.testing.assert_allclose(table[("mean", "paper")], synthetic.PAPER_TABLE1["mean"])
-    assert list(synthetic.methods_table(summary).index) == ["wcme", "oracle", "lts"]
+    np.testing.assert_allclose(table[("mean", "paper")], table1.PAPER_TABLE1["mean"])
+    assert list(table1.methods_table(summary).index) == ["wcme", "oracle", "lts"]
     with pytest.raises(ValueError, match="ransac"):
-        synthetic.table1_runs(np.random.default_rng(0), methods=("wcme",), seeds_by_method={"ransac": 1})
+        table1.table1_runs(np.random.default_rng(0), methods=("wcme",), seeds_by_method={"ransac": 1})
 
 
 def test_table1_runs_by_phase_are_the_frames_of_the_full_run():
     options = dict(n_seeds=1, methods=("oracle",), n_frames=120)
-    rest = synthetic.table1_runs(np.random.default_rng(2), phase="rest", **options)
+    rest = table1.table1_runs(np.random.default_rng(2), phase="rest", **options)
     full = synthetic.make_sequence(np.random.default_rng(2).spawn(1)[0], n_frames=120)
     at_rest = full.select_frames(~full.deformed)
-    expected = synthetic.error_statistics(at_rest, synthetic.run_method("oracle", at_rest))
-    np.testing.assert_allclose(rest.set_index("statistic").loc[["mean", "max"], synthetic.TABLE1_COLUMNS],
-                               expected.loc[["mean", "max"]])
+    expected = table1.error_statistics(at_rest, table1.run_method("oracle", at_rest))
+    np.testing.assert_allclose(
+        rest.set_index("statistic").loc[["mean", "max"], synthetic.TABLE1_COLUMNS],
+        expected.loc[["mean", "max"]],
+    )
     assert rest.n_frames.iloc[0] == (~full.deformed).sum()
     with pytest.raises(ValueError, match="phase"):
-        synthetic.table1_runs(np.random.default_rng(0), phase="peak", **options)
+        table1.table1_runs(np.random.default_rng(0), phase="peak", **options)
 
 
 def test_rigid_set_composition_adds_up(sequence):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        result = synthetic.run_method("wcme", sequence)
-    table = synthetic.rigid_set_composition(sequence, result)
+        result = table1.run_method("wcme", sequence)
+    table = table1.rigid_set_composition(sequence, result)
     parts = table.drop(columns=["amplitude_mm", "used"]).sum(axis=1)
     np.testing.assert_array_equal(parts, table["used"])
     np.testing.assert_array_equal(table["used"], result.n_rigid)
-    shares = synthetic.kept_share_by_offset(sequence, result, edges_mm=(0, 1, 10, 100))
+    shares = table1.kept_share_by_offset(sequence, result, edges_mm=(0, 1, 10, 100))
     # Offsets below the noise are kept, offsets beyond ten noise levels almost never.
     assert shares.kept_share.iloc[0] > 0.9 and shares.kept_share.iloc[-1] < 0.01
     assert shares.vertex_frames.sum() == sequence.deformed.sum() * sequence.flexible.sum()
 
 
 def test_small_offset_fits_end_at_the_all_points_fit(sequence):
-    table = synthetic.small_offset_fits(sequence, thresholds_in_noise=(0, 1e9))
+    table = table1.small_offset_fits(sequence, thresholds_in_noise=(0, 1e9))
     oracle = baselines.fit_oracle(sequence.reference, sequence.frames, sequence.rigid_mask)
     every = baselines.fit_all_points(sequence.reference, sequence.frames)
     deformed = sequence.deformed
-    np.testing.assert_allclose(table.deformed_error_deg,
-                               [sequence.rotation_error_deg(oracle)[deformed].mean(),
-                                sequence.rotation_error_deg(every)[deformed].mean()])
+    np.testing.assert_allclose(
+        table.deformed_error_deg,
+        [
+            sequence.rotation_error_deg(oracle)[deformed].mean(),
+            sequence.rotation_error_deg(every)[deformed].mean(),
+        ],
+    )
 
 
 def test_sensitivity_variants_share_the_noise():
-    table = synthetic.sensitivity(np.random.default_rng(0), {"a": {}, "b": {}}, n_frames=20)
+    table = table1.sensitivity(np.random.default_rng(0), {"a": {}, "b": {}}, n_frames=20)
     np.testing.assert_allclose(table.xs("a").to_numpy(float), table.xs("b").to_numpy(float))
     assert (table.xs("oracle", level="method")["vs_oracle"] == 1).all()
 
 
 def test_two_gauss_newton_passes_match_the_closed_form(sequence):
-    gaps = synthetic.solver_gaps_deg(sequence.select_frames(slice(None, None, 10)), passes=(1, 2))
+    gaps = table1.solver_gaps_deg(sequence.select_frames(slice(None, None, 10)), passes=(1, 2))
     assert gaps[2] < 1e-4 < gaps[1]
 
 
-def test_offset_profile_shares_sum_to_one(sequence):
-    profile = synthetic.offset_profile(sequence)
-    assert profile.sum() == pytest.approx(1.0)
-    assert isinstance(profile, pd.Series)
+def test_offset_profile_counts_the_flexible_offsets_of_deformed_frames_by_band(sequence):
+    # Three frames: one at rest, two deformed. The flexible vertices of the deformed frames are
+    # offset by 0.5, 2 and 7 noise sigma (a quarter, a half, a quarter of them); the rest frame and
+    # the rigid vertices get large offsets, which the profile must leave out.
+    part = sequence.select_frames([0, 1, 2])
+    flexible = np.flatnonzero(part.flexible)
+    quarter = len(flexible) // 4
+    offsets_in_noise = np.full(len(flexible), 2.0)
+    offsets_in_noise[:quarter], offsets_in_noise[-quarter:] = 0.5, 7.0
+    deformation = np.zeros_like(part.deformation)
+    deformation[:, :, 0] = 50 * part.noise  # rigid vertices and the rest frame: far out
+    deformation[1:, flexible, 0] = offsets_in_noise * part.noise
+    built = dataclasses.replace(part, amplitude=np.array([0.0, 0.01, 0.02]), deformation=deformation)
+    profile = table1.offset_profile(built)
+    expected = np.array([quarter, len(flexible) - 2 * quarter, quarter]) / len(flexible)
+    assert list(profile.index) == ["0-1σ", "1-5σ", "≥5σ"]
+    np.testing.assert_allclose(profile.to_numpy(), expected, rtol=1e-12)
 
 
 #: Every deformation model the notebooks use (the pinned thin-plate spline default at several
@@ -233,8 +262,11 @@ def test_deformation_fields_do_not_rest_on_round_off(name):
     field = synthetic.deformation_field(mesh, flexible, **field_options)
     rng = np.random.default_rng(5)
     for _ in range(3):
-        moved = trimesh.Trimesh(np.asarray(mesh.vertices) + rng.normal(scale=1e-12, size=mesh.vertices.shape),
-                                mesh.faces, process=False)
+        moved = trimesh.Trimesh(
+            np.asarray(mesh.vertices) + rng.normal(scale=1e-12, size=mesh.vertices.shape),
+            mesh.faces,
+            process=False,
+        )
         changed = synthetic.deformation_field(moved, flexible, **field_options)
         assert np.abs(changed - field).max() < 1e-9 * np.abs(field).max(), name
 
@@ -252,8 +284,9 @@ def test_default_handles_lie_on_one_row_mirrored():
     mesh, flexible = synthetic.make_model()
     field = synthetic.deformation_field(mesh, flexible)
     vertices = np.asarray(mesh.vertices)
-    handles = np.flatnonzero(np.isclose(np.linalg.norm(field, axis=1), 1.0)
-                             & (np.abs(np.abs(vertices[:, 0]) - 0.05) < 1e-9))
+    handles = np.flatnonzero(
+        np.isclose(np.linalg.norm(field, axis=1), 1.0) & (np.abs(np.abs(vertices[:, 0]) - 0.05) < 1e-9)
+    )
     assert len(handles) == 2
     assert vertices[handles[0], 1] == vertices[handles[1], 1]
 
@@ -264,11 +297,13 @@ def test_offset_direction_runs_from_out_of_plane_to_in_plane():
     np.testing.assert_allclose(inside[:, 2], 0, atol=1e-15)
     np.testing.assert_allclose(inside, [[-0.6, -0.8, 0], [0.6, -0.8, 0]], atol=1e-15)
     default = synthetic.handle_offset_directions()
-    legacy = np.array([[-0.3, -0.4, 0.87], [0.3, -0.4, 0.87]])
-    np.testing.assert_allclose(default, legacy / np.linalg.norm(legacy, axis=1, keepdims=True), atol=1e-15)
+    explicit = np.array([[-0.3, -0.4, 0.87], [0.3, -0.4, 0.87]])
+    np.testing.assert_allclose(
+        default, explicit / np.linalg.norm(explicit, axis=1, keepdims=True), atol=1e-15
+    )
     mesh, flexible = synthetic.make_model()
     with pytest.raises(ValueError, match="not both"):
-        synthetic.deformation_field(mesh, flexible, handle_offsets=legacy, offset_direction_deg=10.0)
+        synthetic.deformation_field(mesh, flexible, handle_offsets=explicit, offset_direction_deg=10.0)
     sequence = synthetic.make_sequence(np.random.default_rng(0), n_frames=100, offset_direction_deg=90.0)
     assert sequence.params["offset_direction_deg"] == 90.0
     assert np.abs(sequence.deformation[..., :2]).max() > 0.01
@@ -276,24 +311,37 @@ def test_offset_direction_runs_from_out_of_plane_to_in_plane():
 
 
 def test_readings_table_has_the_stated_columns_and_rows():
-    runs = synthetic.readings_runs(3, widths=(0.2, 1.0), directions_deg=(0.0, 90.0), peaks_mm=(20.0,),
-                                   n_seeds=2, frame_step=20, n_frames=100)
-    floor = synthetic.noise_floor_runs(3, n_seeds=2, frame_step=20, n_frames=100)
-    table = synthetic.readings_table(runs, floor, paper_consistent="1 m, φ 90°, 20 mm")
-    assert tuple(table.columns) == synthetic.READINGS_COLUMNS
+    runs = table1.readings_runs(
+        3,
+        widths=(0.2, 1.0),
+        directions_deg=(0.0, 90.0),
+        peaks_mm=(20.0,),
+        n_seeds=2,
+        frame_step=20,
+        n_frames=100,
+    )
+    floor = table1.noise_floor_runs(3, n_seeds=2, frame_step=20, n_frames=100)
+    table = table1.readings_table(runs, floor, paper_consistent="1 m, φ 90°, 20 mm")
+    assert tuple(table.columns) == table1.READINGS_COLUMNS
     assert table.columns[4:8].tolist() == ["rot_x_mean", "rot_x_max", "rot_y_mean", "rot_y_max"]
-    assert list(table.reading) == ["0.2 m, φ 0°, 20 mm", "0.2 m, φ 90°, 20 mm", "1 m, φ 0°, 20 mm",
-                                   "1 m, φ 90°, 20 mm", "noise floor", "paper-consistent"]
+    assert list(table.reading) == [
+        "0.2 m, φ 0°, 20 mm",
+        "0.2 m, φ 90°, 20 mm",
+        "1 m, φ 0°, 20 mm",
+        "1 m, φ 90°, 20 mm",
+        "noise floor",
+        "paper-consistent",
+    ]
     assert table.loc[table.reading == "noise floor", "rot_x_mean_ratio"].isna().all()
     # out of plane, WCME trails the oracle about x far more than in the plane
     assert table.rot_x_mean_ratio[0] > 2 * table.rot_x_mean_ratio[1]
     # rotation errors shrink with the model's size
     assert table.rot_y_mean[2] < table.rot_y_mean[0] / 2
-    distance = synthetic.paper_distance(table)
+    distance = table1.paper_distance(table)
     exact = table.iloc[[0]].copy()
     for entry in ("rot_x_mean", "rot_y_mean", "rot_z_mean", "rot_x_max", "rot_y_max", "rot_z_max"):
-        exact[entry] = synthetic.paper_value(entry)
-    assert synthetic.paper_distance(exact).iloc[0] == pytest.approx(0.0, abs=1e-12)
+        exact[entry] = table1.paper_value(entry)
+    assert table1.paper_distance(exact).iloc[0] == pytest.approx(0.0, abs=1e-12)
     assert (distance > 0).all()
     with pytest.raises(ValueError, match="not a reading"):
-        synthetic.readings_table(runs, floor, paper_consistent="2 m, φ 0°, 20 mm")
+        table1.readings_table(runs, floor, paper_consistent="2 m, φ 0°, 20 mm")

@@ -30,15 +30,21 @@ passes through two points. For 3-D residual norms (density ``∝ e²`` near
 zero) the same rule has a stable fixed point. :func:`scale_rule_cutoffs`
 computes this without any fitting.
 """
+
 from __future__ import annotations
 
+import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
+from scipy.spatial.transform import Rotation
 from scipy.special import gamma, gammainc
 
-from .estimator import wcme_weights
+from .estimator import ConvergenceWarning, estimate, wcme_weights
+from .synthetic import make_model
 
 #: How the residual of a point to a line is measured.
 RESIDUALS = ("vertical", "perpendicular")
@@ -76,7 +82,7 @@ class LineSamples:
     def n_trials(self) -> int:
         return self.y.shape[0]
 
-    def inlier_fit(self, residual: str = "vertical"):
+    def inlier_fit(self, residual: str = "vertical") -> tuple[np.ndarray, np.ndarray]:
         """The reference of the error: the least-squares line on the inliers only.
 
         Returns ``slope, intercept``, each ``(T,)``.
@@ -84,10 +90,19 @@ class LineSamples:
         return fit_lines(self.x, self.y, (~self.outlier).astype(float), residual=residual)
 
 
-def make_samples(rng: np.random.Generator, *, n_trials: int = 200, n_points: int = 50,
-                 n_outliers: int = 10, slope: float = 0.5, intercept: float = 1.0,
-                 x_max: float = 10.0, noise: float = 0.1, outlier_offset=(5.0, 30.0),
-                 one_sided: bool = True) -> LineSamples:
+def make_samples(
+    rng: np.random.Generator,
+    *,
+    n_trials: int = 200,
+    n_points: int = 50,
+    n_outliers: int = 10,
+    slope: float = 0.5,
+    intercept: float = 1.0,
+    x_max: float = 10.0,
+    noise: float = 0.1,
+    outlier_offset: tuple[float, float] = (5.0, 30.0),
+    one_sided: bool = True,
+) -> LineSamples:
     """Draw ``n_trials`` noisy line samples with outliers (the Fig. 2 data).
 
     Parameters
@@ -116,8 +131,10 @@ def make_samples(rng: np.random.Generator, *, n_trials: int = 200, n_points: int
     if int(n_points) < 3:
         raise ValueError(f"n_points={n_points!r} must be at least 3 to tell a line from outliers")
     if not 0 <= int(n_outliers) <= int(n_points) - 2:
-        raise ValueError(f"n_outliers={n_outliers!r} must lie in [0, n_points - 2] so that "
-                         "two inliers remain to fit the reference line")
+        raise ValueError(
+            f"n_outliers={n_outliers!r} must lie in [0, n_points - 2] so that "
+            "two inliers remain to fit the reference line"
+        )
     if not noise > 0:
         raise ValueError(f"noise={noise!r} must be a positive standard deviation")
     low, high = (float(v) for v in outlier_offset)
@@ -133,11 +150,14 @@ def make_samples(rng: np.random.Generator, *, n_trials: int = 200, n_points: int
     if not one_sided:
         offset = offset * rng.choice([-1.0, 1.0], size=offset.shape)
     y = y + np.where(outlier, offset, 0.0)
-    return LineSamples(x=x, y=y, outlier=outlier, slope=float(slope), intercept=float(intercept),
-                       noise=float(noise))
+    return LineSamples(
+        x=x, y=y, outlier=outlier, slope=float(slope), intercept=float(intercept), noise=float(noise)
+    )
 
 
-def fit_lines(x, y, weights, *, residual: str = "vertical"):
+def fit_lines(
+    x: ArrayLike, y: ArrayLike, weights: ArrayLike, *, residual: str = "vertical"
+) -> tuple[np.ndarray, np.ndarray]:
     """Weighted least-squares line of every trial, in closed form.
 
     Parameters
@@ -182,12 +202,16 @@ def fit_lines(x, y, weights, *, residual: str = "vertical"):
         with np.errstate(divide="ignore", invalid="ignore"):
             slope = np.where(spread <= 0, coupling / (root - spread), (spread + root) / coupling)
         if not np.all(np.isfinite(slope)):
-            raise ValueError("a trial's weighted points have no finite principal slope (they lie on a "
-                             "vertical line or spread alike in every direction)")
+            raise ValueError(
+                "a trial's weighted points have no finite principal slope (they lie on a "
+                "vertical line or spread alike in every direction)"
+            )
     return slope, mean_y - slope * mean_x
 
 
-def line_residuals(x, y, slope, intercept, *, residual: str = "vertical") -> np.ndarray:
+def line_residuals(
+    x: ArrayLike, y: ArrayLike, slope: ArrayLike, intercept: ArrayLike, *, residual: str = "vertical"
+) -> np.ndarray:
     """Absolute residual of every sample to its trial's line, ``(T, N)``.
 
     ``"vertical"``: ``|y - (a x + b)|``; ``"perpendicular"``: that divided by
@@ -196,12 +220,19 @@ def line_residuals(x, y, slope, intercept, *, residual: str = "vertical") -> np.
     if residual not in RESIDUALS:
         raise ValueError(f"residual={residual!r} is not known; use one of {RESIDUALS}")
     slope = np.asarray(slope, float)[:, None]
-    vertical = np.abs(np.atleast_2d(y) - (slope * np.asarray(x, float)[None, :]
-                                          + np.asarray(intercept, float)[:, None]))
-    return vertical if residual == "vertical" else vertical / np.sqrt(1 + slope ** 2)
+    vertical = np.abs(
+        np.atleast_2d(y) - (slope * np.asarray(x, float)[None, :] + np.asarray(intercept, float)[:, None])
+    )
+    return vertical if residual == "vertical" else vertical / np.sqrt(1 + slope**2)
 
 
-def line_fit_error(x, slope, intercept, reference_slope, reference_intercept) -> np.ndarray:
+def line_fit_error(
+    x: ArrayLike,
+    slope: ArrayLike,
+    intercept: ArrayLike,
+    reference_slope: ArrayLike,
+    reference_intercept: ArrayLike,
+) -> np.ndarray:
     """Fig. 2's error: distance between two lines summed over the sample positions, ``(T,)``.
 
     ``Σ_i |(a - a_ref) x_i + (b - b_ref)|``: at every sample x, the Euclidean
@@ -210,7 +241,8 @@ def line_fit_error(x, slope, intercept, reference_slope, reference_intercept) ->
     """
     x = np.asarray(x, float)[None, :]
     gap = (np.asarray(slope) - np.asarray(reference_slope))[:, None] * x + (
-        np.asarray(intercept) - np.asarray(reference_intercept))[:, None]
+        np.asarray(intercept) - np.asarray(reference_intercept)
+    )[:, None]
     return np.abs(gap).sum(axis=1)
 
 
@@ -258,8 +290,15 @@ class LoopHistory:
         return self.error[-1]
 
 
-def weight_loop(samples: LineSamples, *, power: float = 2.0, residual: str = "vertical",
-                n_iterations: int = 30, tol: float = 1e-12, min_points: int = 2) -> LoopHistory:
+def weight_loop(
+    samples: LineSamples,
+    *,
+    power: float = 2.0,
+    residual: str = "vertical",
+    n_iterations: int = 30,
+    tol: float = 1e-12,
+    min_points: int = 2,
+) -> LoopHistory:
     """Run WCME's weight loop on every trial's line fit.
 
     Parameters
@@ -296,8 +335,12 @@ def weight_loop(samples: LineSamples, *, power: float = 2.0, residual: str = "ve
     rigid = np.ones((n_trials, n_points), bool)
     slope, intercept = fit_lines(x, y, rigid.astype(float), residual=residual)
     residuals = line_residuals(x, y, slope, intercept, residual=residual)
-    rows = dict(slope=[slope.copy()], intercept=[intercept.copy()], n_rigid=[rigid.sum(axis=1)],
-                outliers_rigid=[(rigid & samples.outlier).sum(axis=1)])
+    rows = dict(
+        slope=[slope.copy()],
+        intercept=[intercept.copy()],
+        n_rigid=[rigid.sum(axis=1)],
+        outliers_rigid=[(rigid & samples.outlier).sum(axis=1)],
+    )
     stopped_at = np.zeros(n_trials, int)
     floor_hit = np.zeros(n_trials, bool)
     active = np.ones(n_trials, bool)
@@ -320,19 +363,28 @@ def weight_loop(samples: LineSamples, *, power: float = 2.0, residual: str = "ve
         rows["n_rigid"].append(rigid.sum(axis=1))
         rows["outliers_rigid"].append((rigid & samples.outlier).sum(axis=1))
     history = {key: np.array(value) for key, value in rows.items()}
-    error = np.array([line_fit_error(x, a, b, *reference)
-                      for a, b in zip(history["slope"], history["intercept"])])
-    return LoopHistory(error=error, rigid=rigid, stopped_at=stopped_at, floor_hit=floor_hit,
-                       power=float(power),
-                       residual=residual, **history)
+    error = np.array(
+        [line_fit_error(x, a, b, *reference) for a, b in zip(history["slope"], history["intercept"])]
+    )
+    return LoopHistory(
+        error=error,
+        rigid=rigid,
+        stopped_at=stopped_at,
+        floor_hit=floor_hit,
+        power=float(power),
+        residual=residual,
+        **history,
+    )
 
 
-def run_powers(samples: LineSamples, *, powers=POWERS, **loop_options) -> dict:
+def run_powers(samples: LineSamples, *, powers: Sequence[float] = POWERS, **loop_options) -> dict:
     """:func:`weight_loop` for every weight power on the same samples: ``{power: LoopHistory}``."""
     return {power: weight_loop(samples, power=power, **loop_options) for power in powers}
 
 
-def compare_powers(samples_or_histories, *, powers=POWERS, **loop_options) -> pd.DataFrame:
+def compare_powers(
+    samples_or_histories: LineSamples | dict, *, powers: Sequence[float] = POWERS, **loop_options
+) -> pd.DataFrame:
     """The error over the weight loop for every weight power (Fig. 2).
 
     Parameters
@@ -355,21 +407,32 @@ def compare_powers(samples_or_histories, *, powers=POWERS, **loop_options) -> pd
         histories = run_powers(histories, powers=powers, **loop_options)
     parts = []
     for power, history in histories.items():
-        parts.append(pd.DataFrame({
-            "power": power,
-            "iteration": np.arange(history.error.shape[0]),
-            "median": np.median(history.error, axis=1),
-            "q25": np.quantile(history.error, 0.25, axis=1),
-            "q75": np.quantile(history.error, 0.75, axis=1),
-            "mean_error": history.error.mean(axis=1),
-            "n_rigid": np.median(history.n_rigid, axis=1),
-            "outliers_rigid": np.median(history.outliers_rigid, axis=1),
-        }))
+        parts.append(
+            pd.DataFrame(
+                {
+                    "power": power,
+                    "iteration": np.arange(history.error.shape[0]),
+                    "median": np.median(history.error, axis=1),
+                    "q25": np.quantile(history.error, 0.25, axis=1),
+                    "q75": np.quantile(history.error, 0.75, axis=1),
+                    "mean_error": history.error.mean(axis=1),
+                    "n_rigid": np.median(history.n_rigid, axis=1),
+                    "outliers_rigid": np.median(history.outliers_rigid, axis=1),
+                }
+            )
+        )
     return pd.concat(parts, ignore_index=True)
 
 
-def compare_setups(rng: np.random.Generator, *, outlier_counts=(5, 10, 20), residuals=RESIDUALS,
-                   powers=POWERS, n_iterations: int = 30, **sample_options) -> pd.DataFrame:
+def compare_setups(
+    rng: np.random.Generator,
+    *,
+    outlier_counts: Sequence[int] = (5, 10, 20),
+    residuals: Sequence[str] = RESIDUALS,
+    powers: Sequence[float] = POWERS,
+    n_iterations: int = 30,
+    **sample_options,
+) -> pd.DataFrame:
     """:func:`compare_powers` for several outlier counts and both residuals.
 
     Parameters
@@ -398,7 +461,7 @@ def compare_setups(rng: np.random.Generator, *, outlier_counts=(5, 10, 20), resi
     return pd.concat(parts, ignore_index=True)
 
 
-def ordering_table(setup_curves: pd.DataFrame, *, stages=None) -> pd.DataFrame:
+def ordering_table(setup_curves: pd.DataFrame, *, stages: dict[str, int] | None = None) -> pd.DataFrame:
     """Median error of every weight power per setup and stage, and which power wins.
 
     Parameters
@@ -449,7 +512,7 @@ def paper_ordering(errors: dict) -> bool:
     return bool(best_middle < errors[1] and best_middle < errors[8])
 
 
-def truncated_mean(cut, dimensions: int) -> np.ndarray:
+def truncated_mean(cut: ArrayLike, dimensions: int) -> np.ndarray:
     """Mean of the norm of ``dimensions``-D standard Gaussian noise, given it is below ``cut``.
 
     The norm follows a chi distribution with ``dimensions`` degrees of
@@ -466,12 +529,12 @@ def truncated_mean(cut, dimensions: int) -> np.ndarray:
     k = float(int(dimensions))
     cut = np.asarray(cut, float)
     mean = np.sqrt(2) * gamma((k + 1) / 2) / gamma(k / 2)
-    half_square = np.where(np.isinf(cut), np.inf, cut ** 2 / 2)
+    half_square = np.where(np.isinf(cut), np.inf, cut**2 / 2)
     with np.errstate(invalid="ignore", divide="ignore"):
         return mean * gammainc((k + 1) / 2, half_square) / gammainc(k / 2, half_square)
 
 
-def scale_rule_cutoffs(dimensions=(1, 2, 3), *, n_iterations: int = 30) -> pd.DataFrame:
+def scale_rule_cutoffs(dimensions: Sequence[int] = (1, 2, 3), *, n_iterations: int = 30) -> pd.DataFrame:
     """Where WCME's cut ``e ≥ 2ē`` lands, iterated on pure Gaussian noise (no fitting).
 
     Start with every point rigid; the cut is twice the mean residual of the
@@ -494,8 +557,9 @@ def scale_rule_cutoffs(dimensions=(1, 2, 3), *, n_iterations: int = 30) -> pd.Da
         cut = np.inf
         for iteration in range(1, int(n_iterations) + 1):
             cut = float(2 * truncated_mean(cut, k))
-            rows.append(dict(dimensions=int(k), iteration=iteration, cut=cut,
-                             kept=float(gammainc(k / 2, cut ** 2 / 2))))
+            rows.append(
+                dict(dimensions=int(k), iteration=iteration, cut=cut, kept=float(gammainc(k / 2, cut**2 / 2)))
+            )
     return pd.DataFrame(rows)
 
 
@@ -514,8 +578,14 @@ def fixed_point_cut(dimensions: int) -> float:
     return float(brentq(gap, 1e-6, 20.0))
 
 
-def rigid_share_3d(rng: np.random.Generator, *, n_frames: int = 10, n_iterations: int = 30,
-                   noise: float = 0.001, **model_options) -> pd.DataFrame:
+def rigid_share_3d(
+    rng: np.random.Generator,
+    *,
+    n_frames: int = 10,
+    n_iterations: int = 30,
+    noise: float = 0.001,
+    **model_options,
+) -> pd.DataFrame:
     """Share of points WCME keeps rigid per iteration on rigid, noisy 3-D frames.
 
     The contrast to the line: the same scale rule on 3-D residual norms. The
@@ -531,13 +601,6 @@ def rigid_share_3d(rng: np.random.Generator, *, n_frames: int = 10, n_iterations
         ``iteration`` (0 = all points) and ``kept`` (mean share of points
         classed rigid over the frames).
     """
-    import warnings
-
-    from scipy.spatial.transform import Rotation
-
-    from .estimator import ConvergenceWarning, estimate
-    from .synthetic import make_model
-
     mesh, _ = make_model(**model_options)
     model = np.asarray(mesh.vertices)
     rotation = Rotation.from_rotvec(rng.uniform(-1, 1, (n_frames, 3)) * np.radians(10) / np.sqrt(3))
@@ -570,9 +633,14 @@ def summarise_curves(curves: pd.DataFrame) -> pd.DataFrame:
     for power, curve in curves.groupby("power"):
         curve = curve.sort_values("iteration")
         lowest = curve["median"].idxmin()
-        rows[power] = dict(all_points=curve["median"].iloc[0], single_reweighting=curve["median"].iloc[1],
-                           lowest=curve.loc[lowest, "median"], lowest_at=int(curve.loc[lowest, "iteration"]),
-                           final=curve["median"].iloc[-1], final_rigid_points=curve["n_rigid"].iloc[-1])
+        rows[power] = dict(
+            all_points=curve["median"].iloc[0],
+            single_reweighting=curve["median"].iloc[1],
+            lowest=curve.loc[lowest, "median"],
+            lowest_at=int(curve.loc[lowest, "iteration"]),
+            final=curve["median"].iloc[-1],
+            final_rigid_points=curve["n_rigid"].iloc[-1],
+        )
     table = pd.DataFrame.from_dict(rows, orient="index")
     table.index.name = "power"
     return table
@@ -595,6 +663,7 @@ def win_shares(histories: dict, *, iteration: int = -1, rtol: float = 1e-9) -> p
     """
     powers = list(histories)
     errors = {p: histories[p].error[iteration] for p in powers}
+
     def beats(a, b):
         margin = rtol * np.maximum(np.abs(errors[a]), np.abs(errors[b]))
         return float(np.mean(errors[a] < errors[b] - margin))
@@ -638,14 +707,22 @@ def paired_comparison(errors: dict, *, rtol: float = 1e-9) -> pd.DataFrame:
             lower, higher = _untied(np.asarray(errors[a]), np.asarray(errors[b]), rtol)
             wins, losses = int(lower.sum()), int(higher.sum())
             ties = len(errors[a]) - wins - losses
-            rows.append(dict(a=a, b=b, wins=wins, losses=losses, ties=ties,
-                             tied_share=ties / len(errors[a]),
-                             win_share=wins / (wins + losses) if wins + losses else np.nan,
-                             p_value=binomtest(wins, wins + losses).pvalue if wins + losses else 1.0))
+            rows.append(
+                dict(
+                    a=a,
+                    b=b,
+                    wins=wins,
+                    losses=losses,
+                    ties=ties,
+                    tied_share=ties / len(errors[a]),
+                    win_share=wins / (wins + losses) if wins + losses else np.nan,
+                    p_value=binomtest(wins, wins + losses).pvalue if wins + losses else 1.0,
+                )
+            )
     return pd.DataFrame(rows)
 
 
-def worst_win_share(errors: dict, power=2, *, rtol: float = 1e-9) -> float:
+def worst_win_share(errors: dict, power: float = 2, *, rtol: float = 1e-9) -> float:
     """``power``'s lowest win share (untied trials) against any other power.
 
     Above 0.5 ``power`` beats every other power in most trials where they
@@ -667,8 +744,15 @@ def paired_order(errors: dict, *, rtol: float = 1e-9) -> str:
     return " < ".join("cos" if p == 1 else f"cos^{p:g}" for p in order)
 
 
-def offset_reading(rng: np.random.Generator, offsets_in_noise=(3, 5, 10, 20, 30), *, powers=POWERS,
-                   n_trials: int = 400, residual: str = "vertical", **sample_options) -> pd.DataFrame:
+def offset_reading(
+    rng: np.random.Generator,
+    offsets_in_noise: Sequence[float] = (3, 5, 10, 20, 30),
+    *,
+    powers: Sequence[float] = POWERS,
+    n_trials: int = 400,
+    residual: str = "vertical",
+    **sample_options,
+) -> pd.DataFrame:
     """Fig. 2 read with the outliers' offset on the x axis: one closed-form re-weighting.
 
     For each offset ``k`` every outlier is displaced by exactly ``k`` noise
@@ -694,12 +778,16 @@ def offset_reading(rng: np.random.Generator, offsets_in_noise=(3, 5, 10, 20, 30)
     """
     rows = []
     for k in offsets_in_noise:
-        samples = make_samples(rng, n_trials=n_trials, outlier_offset=(float(k), float(k)),
-                               **sample_options)
+        samples = make_samples(rng, n_trials=n_trials, outlier_offset=(float(k), float(k)), **sample_options)
         for power in powers:
             history = weight_loop(samples, power=power, residual=residual, n_iterations=1)
-            rows.append(pd.DataFrame(dict(offset_sigma=float(k), power=power,
-                                          trial=np.arange(n_trials), error=history.error[1])))
+            rows.append(
+                pd.DataFrame(
+                    dict(
+                        offset_sigma=float(k), power=power, trial=np.arange(n_trials), error=history.error[1]
+                    )
+                )
+            )
     return pd.concat(rows, ignore_index=True)
 
 
@@ -707,5 +795,6 @@ def errors_by_power(table: pd.DataFrame, **where) -> dict:
     """``{power: (T,) errors}`` from :func:`offset_reading`'s table, filtered by column values."""
     for column, value in where.items():
         table = table[table[column] == value]
-    return {p: part.sort_values(["offset_sigma", "trial"]).error.to_numpy()
-            for p, part in table.groupby("power")}
+    return {
+        p: part.sort_values(["offset_sigma", "trial"]).error.to_numpy() for p, part in table.groupby("power")
+    }

@@ -5,10 +5,13 @@ A notebook calls :func:`record` with the numbers it measured; they are kept in
 and the claims ledger reads them all back with :func:`load`. Nothing here is
 typed by hand: every value is what a notebook computed.
 """
+
 from __future__ import annotations
 
 import json
 import math
+import re
+import string
 from pathlib import Path
 
 from .paths import FIGURES
@@ -86,8 +89,9 @@ def findings(notebook: str, template: str, folder: Path | None = None):
     try:
         text = template.format(**values)
     except KeyError as error:
-        raise KeyError(f"{notebook} has not recorded {error.args[0]!r}; recorded: "
-                       f"{', '.join(sorted(values))}") from None
+        raise KeyError(
+            f"{notebook} has not recorded {error.args[0]!r}; recorded: {', '.join(sorted(values))}"
+        ) from None
     return Markdown(text.strip())
 
 
@@ -114,9 +118,6 @@ def hand_typed_numbers(template: str) -> list[str]:
     is a hand-typed number. Returns those runs (e.g. ``["0.23", "51"]``),
     empty when the text is clean.
     """
-    import re
-    import string
-
     text = "".join(literal for literal, _, _, _ in string.Formatter().parse(template))
     text = re.sub(r"`[^`]*`", " ", text)
     for pattern in ALLOWED_NUMBER_PATTERNS:

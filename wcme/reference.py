@@ -11,32 +11,46 @@ reasons:
 * the benchmark (``benchmarks/speed.py``) times it side by side with
   :func:`wcme.estimate`.
 
-It also keeps the first, straightforward versions of the RANSAC and LTS
-baselines (:func:`fit_ransac`, :func:`fit_lts`): the fast ones in
-:mod:`wcme.baselines` make the same random draws and give the same result.
-
-Use :func:`wcme.estimate` and :mod:`wcme.baselines` for real work; they are
-many times faster.
+Use :func:`wcme.estimate` for real work; it is many times faster.
 """
+
 from __future__ import annotations
 
 import warnings
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
-from . import rigid as _rigid
 from . import motion as _motion
-from .estimator import (DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, ConvergenceWarning, _final_status,
-                        _masked_as_nan, _reweight, _unmask, _warn_bad_frames, check_min_rigid,
-                        check_options)
-from .baselines import MAD_FACTOR, _frame_chunks, _random_subsets, _result
-from .motion import (FrameScreen, MotionEstimate, as_frames, as_generator, check_reference,
-                     nan_where_missing, prepare_inputs, reference_size, resolve_count,
-                     usable_points)
+from . import rigid as _rigid
+from .estimator import (
+    DEFAULT_MAX_ITERATIONS,
+    DEFAULT_TOL,
+    ConvergenceWarning,
+    _final_status,
+    _masked_as_nan,
+    _reweight,
+    _unmask,
+    _warn_bad_frames,
+    check_min_rigid,
+    check_options,
+)
+from .motion import (
+    FrameScreen,
+    MotionEstimate,
+    as_frames,
+    check_reference,
+    nan_where_missing,
+    reference_size,
+    resolve_count,
+    usable_points,
+)
 
 
-def kabsch_frame(reference, frame, weights):
+def kabsch_frame(
+    reference: np.ndarray, frame: np.ndarray, weights: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Closed-form weighted rigid fit of one frame: ``reference ≈ frame @ R.T + t``.
 
     Parameters
@@ -59,17 +73,26 @@ def kabsch_frame(reference, frame, weights):
     return rotation, target_centre - rotation @ source_centre
 
 
-def align_vectors_frame(reference, frame, weights):
+def align_vectors_frame(
+    reference: np.ndarray, frame: np.ndarray, weights: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """The same fit as :func:`kabsch_frame` through :meth:`scipy.spatial.transform.Rotation.align_vectors`."""
     total = weights.sum()
     source_centre = weights @ frame / total
     target_centre = weights @ reference / total
-    rotation = Rotation.align_vectors(reference - target_centre, frame - source_centre,
-                                      weights)[0].as_matrix()
+    rotation = Rotation.align_vectors(reference - target_centre, frame - source_centre, weights)[
+        0
+    ].as_matrix()
     return rotation, target_centre - rotation @ source_centre
 
 
-def linearised_frame(reference, frame, weights, initial_rotation, gauss_newton_iterations):
+def linearised_frame(
+    reference: np.ndarray,
+    frame: np.ndarray,
+    weights: np.ndarray,
+    initial_rotation: np.ndarray,
+    gauss_newton_iterations: int,
+) -> tuple[np.ndarray, np.ndarray]:
     """The paper's linearised fit of one frame, refined by Gauss-Newton passes.
 
     Parameters as :func:`kabsch_frame`, plus the rotation the linearisation
@@ -83,28 +106,47 @@ def linearised_frame(reference, frame, weights, initial_rotation, gauss_newton_i
     rotation = np.array(initial_rotation, dtype=float)
     for _ in range(int(gauss_newton_iterations)):
         rotated = source @ rotation.T
-        normal = (weights @ (rotated ** 2).sum(axis=1)) * np.eye(3) - (rotated * weights[:, None]).T @ rotated
+        normal = (weights @ (rotated**2).sum(axis=1)) * np.eye(3) - (rotated * weights[:, None]).T @ rotated
         rhs = weights @ np.cross(rotated, target)
         delta = np.linalg.solve(normal, rhs)
         rotation = Rotation.from_rotvec(delta).as_matrix() @ rotation
     return rotation, target_centre - rotation @ source_centre
 
 
-def weight_rule(residuals, rigid, power, resolution):
+def weight_rule(
+    residuals: np.ndarray, rigid: np.ndarray, power: float, resolution: float
+) -> tuple[np.ndarray, np.ndarray]:
     """:func:`wcme.wcme_weights` for one frame, ``(N,)`` arrays, computed as :func:`wcme.estimate` does."""
     residuals = np.where(rigid, residuals, 0.0)[None]
     rigid = rigid[None]
     shape = residuals.shape
-    weights, new_rigid = _reweight(residuals, rigid, rigid.sum(axis=1), float(power), resolution,
-                                   np.empty(shape), np.empty(shape), np.empty(shape, dtype=bool))
+    weights, new_rigid = _reweight(
+        residuals,
+        rigid,
+        rigid.sum(axis=1),
+        float(power),
+        resolution,
+        np.empty(shape),
+        np.empty(shape),
+        np.empty(shape, dtype=bool),
+    )
     return weights[0], new_rigid[0]
 
 
-def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
-             gauss_newton_iterations: int = 2, tol: float = DEFAULT_TOL,
-             max_iterations: int = DEFAULT_MAX_ITERATIONS, min_rigid: int | float = 0.1,
-             rotation_fit: str = "svd", wild_factor: float = _motion.WILD_FACTOR,
-             scale_tolerance: float = _motion.SCALE_TOLERANCE) -> MotionEstimate:
+def estimate(
+    reference: ArrayLike,
+    frames: ArrayLike,
+    *,
+    power: float = 2.0,
+    solver: str = "kabsch",
+    gauss_newton_iterations: int = 2,
+    tol: float = DEFAULT_TOL,
+    max_iterations: int = DEFAULT_MAX_ITERATIONS,
+    min_rigid: int | float = 0.1,
+    rotation_fit: str = "svd",
+    wild_factor: float = _motion.WILD_FACTOR,
+    scale_tolerance: float = _motion.SCALE_TOLERANCE,
+) -> MotionEstimate:
     """WCME, frame by frame; same parameters, rules and result as :func:`wcme.estimate`.
 
     ``rotation_fit`` chooses the closed-form solve of the ``"kabsch"`` solver:
@@ -130,11 +172,9 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
         raise ValueError(f"solver={solver!r} is not known; use one of {_rigid.SOLVERS}")
     if solver == "linearised" and int(gauss_newton_iterations) < 1:
         raise ValueError(
-            f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; "
-            "the paper uses 2"
+            f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; the paper uses 2"
         )
-    power, tol, max_iterations = check_options(power=power, tol=tol,
-                                               max_iterations=max_iterations)
+    power, tol, max_iterations = check_options(power=power, tol=tol, max_iterations=max_iterations)
     closed_form = {"svd": kabsch_frame, "align_vectors": align_vectors_frame}.get(rotation_fit)
     if closed_form is None:
         raise ValueError(f"rotation_fit={rotation_fit!r} is not known; use 'svd' or 'align_vectors'")
@@ -145,8 +185,9 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
     usable = usable_points(frames, finite_reference)
     if masked is not None:
         usable &= ~np.broadcast_to(masked, frames.shape).any(axis=2)
-    screened = FrameScreen(reference, finite_reference, wild_factor=wild_factor,
-                           scale_tolerance=scale_tolerance).screen(frames, usable)
+    screened = FrameScreen(
+        reference, finite_reference, wild_factor=wild_factor, scale_tolerance=scale_tolerance
+    ).screen(frames, usable)
     usable = screened.usable
     frames[~usable] = np.nan
     failed = np.isin(screened.status, _motion.FAILED_STATUSES)
@@ -168,8 +209,9 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
         used = frame_weights > 0
         if solver == "kabsch":
             return closed_form(reference[used], frames[f, used], frame_weights[used])
-        return linearised_frame(reference[used], frames[f, used], frame_weights[used], start,
-                                gauss_newton_iterations)
+        return linearised_frame(
+            reference[used], frames[f, used], frame_weights[used], start, gauss_newton_iterations
+        )
 
     def residuals_of(f, frame_rotation, frame_translation):
         mapped = frames[f] @ frame_rotation.T + frame_translation
@@ -187,8 +229,7 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
             # An unchanged set was checked for collinearity before (or by the screen).
             if new_rigid.sum() < floor[f] or (
                 set_changed
-                and _rigid.spread_ratio(reference, new_rigid[None].astype(float))[0]
-                < _rigid.DEGENERACY_RATIO
+                and _rigid.spread_ratio(reference, new_rigid[None].astype(float))[0] < _rigid.DEGENERACY_RATIO
             ):
                 floor_hit[f] = converged[f] = True
                 break
@@ -221,120 +262,25 @@ def estimate(reference, frames, *, power: float = 2.0, solver: str = "kabsch",
     residuals = nan_where_missing(residuals, missing)
     residuals[failed] = np.nan
     return MotionEstimate(
-        rotation=rotation, translation=translation, weights=weights, rigid=rigid_set,
-        residuals=residuals, iterations=iterations,
-        converged=converged, floor_hit=floor_hit, missing=missing, method="wcme",
-        options=dict(power=power, solver=solver, gauss_newton_iterations=gauss_newton_iterations,
-                     tol=tol, max_iterations=max_iterations, min_rigid=min_rigid,
-                     wild_factor=wild_factor, scale_tolerance=scale_tolerance),
+        rotation=rotation,
+        translation=translation,
+        weights=weights,
+        rigid=rigid_set,
+        residuals=residuals,
+        iterations=iterations,
+        converged=converged,
+        floor_hit=floor_hit,
+        missing=missing,
+        method="wcme",
+        options=dict(
+            power=power,
+            solver=solver,
+            gauss_newton_iterations=gauss_newton_iterations,
+            tol=tol,
+            max_iterations=max_iterations,
+            min_rigid=min_rigid,
+            wild_factor=wild_factor,
+            scale_tolerance=scale_tolerance,
+        ),
         status=status,
     )
-
-
-# ---------------------------------------------------------------------------
-# The RANSAC and LTS baselines as first written (vectorised by tiling frames).
-# ---------------------------------------------------------------------------
-
-
-def fit_ransac(reference, frames, *, rng=None, n_trials: int = 200, threshold: float | None = None,
-               threshold_factor: float = 2.5) -> MotionEstimate:
-    """The first version of :func:`wcme.baselines.fit_ransac` (same parameters, same draws)."""
-    rng = as_generator(rng)
-    if int(n_trials) < 1:
-        raise ValueError(f"n_trials={n_trials!r} must be at least 1")
-    inputs = prepare_inputs(reference, frames)
-    reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
-    n_frames, n_points = usable.shape
-    n_trials = int(n_trials)
-    weights = np.zeros((n_frames, n_points))
-    for chunk in _frame_chunks(n_frames, n_trials * n_points):
-        f_count = chunk.stop - chunk.start
-        subsets = _random_subsets(rng, usable[chunk], n_trials, 3)  # (f, T, 3)
-        sample_weights = np.zeros((f_count, n_trials, n_points))
-        np.put_along_axis(sample_weights, subsets, 1.0, axis=2)
-        flat_weights = sample_weights.reshape(f_count * n_trials, n_points)
-        tiled = np.repeat(frames[chunk], n_trials, axis=0)
-        rotation, translation = _rigid.kabsch(reference, tiled, flat_weights)
-        residuals = _rigid.residual_norms(reference, tiled, rotation, translation)
-        residuals = residuals.reshape(f_count, n_trials, n_points)
-        residuals = np.where(usable[chunk][:, None, :], residuals, np.inf)
-        if threshold is None:
-            n_usable = usable[chunk].sum(axis=1)
-            medians = np.nanmedian(np.where(np.isinf(residuals), np.nan, residuals), axis=2)
-            medians = medians.min(axis=1)
-            scale = MAD_FACTOR * (1 + 5 / np.maximum(n_usable - 3, 1)) * medians
-            limit = threshold_factor * np.maximum(scale, 64 * np.finfo(float).eps * inputs.scale)
-        else:
-            limit = np.full(f_count, float(threshold))
-        inliers = residuals <= limit[:, None, None]
-        count = inliers.sum(axis=2)
-        spread = np.where(inliers, residuals, 0.0).sum(axis=2)
-        # Most inliers first; among equal counts, the smallest inlier residual sum
-        # (that sum is below n_points * limit, so the tie-break stays under 0.5).
-        tie_break = 0.5 * spread / (n_points * limit[:, None] + 1e-300)
-        best = np.argmax(count - tie_break, axis=1)
-        best_inliers = inliers[np.arange(f_count), best]
-        # Fall back to all points where the best set has too few inliers to fit.
-        too_few = best_inliers.sum(axis=1) < 3
-        best_inliers[too_few] = usable[chunk][too_few]
-        refit_rotation, refit_translation = _rigid.kabsch(reference, frames[chunk], best_inliers.astype(float))
-        refit_residuals = _rigid.residual_norms(reference, frames[chunk], refit_rotation, refit_translation)
-        final = usable[chunk] & (refit_residuals <= limit[:, None])
-        keep_best = final.sum(axis=1) < 3
-        final[keep_best] = best_inliers[keep_best]
-        weights[chunk] = final.astype(float)
-    bad = _rigid.spread_ratio(reference, weights) < _rigid.DEGENERACY_RATIO
-    weights[bad] = usable[bad].astype(float)
-    rotation, translation = _rigid.kabsch(reference, frames, weights)
-    return _result("ransac", reference, frames, usable, rotation, translation, weights,
-                   options=dict(n_trials=n_trials, threshold=threshold,
-                                threshold_factor=threshold_factor))
-
-
-def fit_lts(reference, frames, *, rng=None, keep: float = 0.5, n_starts: int = 10,
-            max_steps: int = 50) -> MotionEstimate:
-    """The first version of :func:`wcme.baselines.fit_lts` (same parameters, same draws)."""
-    rng = as_generator(rng)
-    if not 0 < keep <= 1:
-        raise ValueError(f"keep={keep!r} must be a fraction in (0, 1]")
-    inputs = prepare_inputs(reference, frames)
-    reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
-    n_frames, n_points = usable.shape
-    n_sets = int(n_starts) + 1
-    h = np.maximum(np.ceil(keep * usable.sum(axis=1) - 1e-9).astype(int), 3)
-    weights = np.zeros((n_frames, n_points))
-    steps_used = np.zeros(n_frames, int)
-    for chunk in _frame_chunks(n_frames, n_sets * n_points * 4):
-        f_count = chunk.stop - chunk.start
-        start_weights = np.zeros((f_count, n_sets, n_points))
-        start_weights[:, 0, :] = usable[chunk]
-        if n_sets > 1:
-            subsets = _random_subsets(rng, usable[chunk], n_sets - 1, 3)
-            random_weights = np.zeros((f_count, n_sets - 1, n_points))
-            np.put_along_axis(random_weights, subsets, 1.0, axis=2)
-            start_weights[:, 1:, :] = random_weights
-        flat = start_weights.reshape(f_count * n_sets, n_points)
-        tiled = np.repeat(frames[chunk], n_sets, axis=0)
-        tiled_usable = np.repeat(usable[chunk], n_sets, axis=0)
-        tiled_h = np.repeat(h[chunk], n_sets)
-        rank = np.arange(n_points)
-        for step in range(int(max_steps)):
-            rotation, translation = _rigid.kabsch(reference, tiled, flat)
-            residuals = np.where(tiled_usable,
-                                 _rigid.residual_norms(reference, tiled, rotation, translation), np.inf)
-            order = np.argsort(residuals, axis=1, kind="stable")
-            chosen = np.zeros_like(flat)
-            np.put_along_axis(chosen, order, (rank[None, :] < tiled_h[:, None]).astype(float), axis=1)
-            if np.array_equal(chosen, flat):
-                break
-            flat = chosen
-        steps_used[chunk] = step + 1
-        rotation, translation = _rigid.kabsch(reference, tiled, flat)
-        residuals = _rigid.residual_norms(reference, tiled, rotation, translation)
-        trimmed = np.where(flat > 0, residuals ** 2, 0.0).sum(axis=1).reshape(f_count, n_sets)
-        best = np.argmin(trimmed, axis=1)
-        weights[chunk] = flat.reshape(f_count, n_sets, n_points)[np.arange(f_count), best]
-    rotation, translation = _rigid.kabsch(reference, frames, weights)
-    return _result("lts", reference, frames, usable, rotation, translation, weights,
-                   iterations=steps_used,
-                   options=dict(keep=keep, n_starts=n_starts, max_steps=max_steps))

@@ -16,9 +16,11 @@ Two solvers fit one weighted least-squares problem:
     ``R ≈ (I + [δ]×) R_k``, the linear system for ``δ`` is solved, and the
     estimate is refined by Gauss-Newton passes (the paper found two enough).
 """
+
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 SOLVERS = ("kabsch", "linearised")
@@ -32,7 +34,7 @@ SOLVERS = ("kabsch", "linearised")
 DEGENERACY_RATIO = 1e-6
 
 
-def weighted_centroids(points, weights):
+def weighted_centroids(points: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Weighted mean of each frame's points.
 
     Parameters
@@ -54,7 +56,7 @@ def _broadcast_reference(reference, n_frames):
     return reference
 
 
-def kabsch(reference, frames, weights):
+def kabsch(reference: np.ndarray, frames: np.ndarray, weights: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Closed-form weighted rigid fit of every frame onto the reference.
 
     Parameters
@@ -75,7 +77,8 @@ def kabsch(reference, frames, weights):
     source_centre = (weights[:, None, :] @ source)[:, 0, :] / total[:, None]
     target_centre = (weights[:, None, :] @ target)[..., 0, :] / total[:, None]
     # Cross-covariance H = Σ w (x - cx)(y - cy)ᵀ; the fit is R = V diag(1, 1, d) Uᵀ.
-    # (The arithmetic is the first version's, so results are the same to the last bit.)
+    # Centre, then weight, then multiply: another order changes the last bits of every fit, and
+    # with them the recorded measurements.
     weighted_source = (source - source_centre[:, None, :]) * weights[..., None]
     cross = weighted_source.transpose(0, 2, 1) @ (target - target_centre[:, None, :])
     u, _, vt = np.linalg.svd(cross)
@@ -100,7 +103,14 @@ def _zero_where_unused(points, weights):
     return np.where((weights > 0)[..., None], points, 0.0)
 
 
-def linearised(reference, frames, weights, *, initial_rotation=None, gauss_newton_iterations=2):
+def linearised(
+    reference: np.ndarray,
+    frames: np.ndarray,
+    weights: ArrayLike,
+    *,
+    initial_rotation: np.ndarray | None = None,
+    gauss_newton_iterations: int = 2,
+) -> tuple[np.ndarray, np.ndarray]:
     """Weighted rigid fit with a linearised rotation refined by Gauss-Newton.
 
     Each pass linearises the rotation about the current estimate ``R_k``,
@@ -127,8 +137,7 @@ def linearised(reference, frames, weights, *, initial_rotation=None, gauss_newto
     """
     if int(gauss_newton_iterations) < 1:
         raise ValueError(
-            f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; "
-            "the paper uses 2"
+            f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; the paper uses 2"
         )
     n_frames = frames.shape[0]
     target = _broadcast_reference(reference, n_frames)
@@ -157,21 +166,30 @@ def linearised(reference, frames, weights, *, initial_rotation=None, gauss_newto
     return rotation, translation
 
 
-def fit(reference, frames, weights, *, solver="kabsch", initial_rotation=None,
-        gauss_newton_iterations=2):
+def fit(
+    reference: np.ndarray,
+    frames: np.ndarray,
+    weights: ArrayLike,
+    *,
+    solver: str = "kabsch",
+    initial_rotation: np.ndarray | None = None,
+    gauss_newton_iterations: int = 2,
+) -> tuple[np.ndarray, np.ndarray]:
     """Dispatch one weighted rigid fit to the chosen solver (see module docs)."""
     if solver == "kabsch":
         return kabsch(reference, frames, weights)
     if solver == "linearised":
         return linearised(
-            reference, frames, weights,
+            reference,
+            frames,
+            weights,
             initial_rotation=initial_rotation,
             gauss_newton_iterations=gauss_newton_iterations,
         )
     raise ValueError(f"solver={solver!r} is not known; use one of {SOLVERS}")
 
 
-def apply(rotation, translation, frames):
+def apply(rotation: np.ndarray, translation: np.ndarray, frames: np.ndarray) -> np.ndarray:
     """Map frames into the reference pose: ``frames[f] @ rotation[f].T + translation[f]``.
 
     Parameters
@@ -187,13 +205,15 @@ def apply(rotation, translation, frames):
     return frames @ rotation.transpose(0, 2, 1) + translation[:, None, :]
 
 
-def residual_norms(reference, frames, rotation, translation):
+def residual_norms(
+    reference: np.ndarray, frames: np.ndarray, rotation: np.ndarray, translation: np.ndarray
+) -> np.ndarray:
     """Euclidean distance of each point to the reference after the fit, ``(F, N)``."""
     mapped = apply(rotation, translation, frames)
     return np.linalg.norm(mapped - reference, axis=-1)
 
 
-def spread_ratio(points, weights):
+def spread_ratio(points: np.ndarray, weights: ArrayLike) -> np.ndarray:
     """Second over first singular value of each frame's weighted, centred point set.
 
     Close to zero when the points with positive weight are collinear or a
