@@ -23,6 +23,7 @@ What it does, in one run:
 Benchmarks are not tests: the unit tests check that streamed and in-memory
 runs agree (tests/test_stabilize_defects.py).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -52,9 +53,16 @@ WRITE_CHUNK = 20_000
 def synthetic_chunk(rng, start, n_frames, layout):
     """Frames ``start ... start + n_frames`` of the synthetic session, (k, 41, 3) metres."""
     t = (start + np.arange(n_frames)) / FRAME_RATE
-    angles = np.radians(np.stack([8 * np.sin(2 * np.pi * t / 7.0),
-                                  12 * np.sin(2 * np.pi * t / 11.0 + 1.0),
-                                  5 * np.sin(2 * np.pi * t / 5.0 + 2.0)], axis=1))
+    angles = np.radians(
+        np.stack(
+            [
+                8 * np.sin(2 * np.pi * t / 7.0),
+                12 * np.sin(2 * np.pi * t / 11.0 + 1.0),
+                5 * np.sin(2 * np.pi * t / 5.0 + 2.0),
+            ],
+            axis=1,
+        )
+    )
     from scipy.spatial.transform import Rotation
 
     rotation = Rotation.from_euler("xyz", angles).as_matrix()
@@ -91,15 +99,18 @@ def run_stabilize(source: Path, out: Path) -> dict:
     child.stderr.close()
     child.returncode = os.waitstatus_to_exitcode(status)
     # the command's summary line, without the output paths (temporary folders)
-    summary = [line.split("; wrote ")[0] for line in stderr.splitlines()
-               if line.startswith(source.name)]
-    return dict(seconds=round(wall, 1), peak_rss_mb=round(usage.ru_maxrss / 1024, 1),
-                exit_status=child.returncode, summary=summary[-1] if summary else stderr[-400:])
+    summary = [line.split("; wrote ")[0] for line in stderr.splitlines() if line.startswith(source.name)]
+    return dict(
+        seconds=round(wall, 1),
+        peak_rss_mb=round(usage.ru_maxrss / 1024, 1),
+        exit_status=child.returncode,
+        summary=summary[-1] if summary else stderr[-400:],
+    )
 
 
 def _label(name: str, n_frames: int) -> str:
     """``out_72000_pose.csv`` -> ``pose.csv``."""
-    return name[len(f"out_{n_frames}"):].lstrip("_.")
+    return name[len(f"out_{n_frames}") :].lstrip("_.")
 
 
 def main(argv=None) -> int:
@@ -118,13 +129,19 @@ def main(argv=None) -> int:
             write_session(source, n_frames)
             written = time.perf_counter() - begin
             result = run_stabilize(source, folder / f"out_{n_frames}")
-            outputs = {p.name: round(p.stat().st_size / 1e6, 1)
-                       for p in sorted(folder.glob(f"out_{n_frames}*"))}
-            row = dict(frames=n_frames, minutes=round(n_frames / FRAME_RATE / 60, 1),
-                       markers=N_MARKERS, input_mb=round(source.stat().st_size / 1e6, 1),
-                       seconds_to_write_input=round(written, 1), **result,
-                       frames_per_second=round(n_frames / result["seconds"]),
-                       output_mb=outputs)
+            outputs = {
+                p.name: round(p.stat().st_size / 1e6, 1) for p in sorted(folder.glob(f"out_{n_frames}*"))
+            }
+            row = dict(
+                frames=n_frames,
+                minutes=round(n_frames / FRAME_RATE / 60, 1),
+                markers=N_MARKERS,
+                input_mb=round(source.stat().st_size / 1e6, 1),
+                seconds_to_write_input=round(written, 1),
+                **result,
+                frames_per_second=round(n_frames / result["seconds"]),
+                output_mb=outputs,
+            )
             rows.append(row)
             print(json.dumps(row), flush=True)
             for path in folder.iterdir():
@@ -150,18 +167,29 @@ def main(argv=None) -> int:
         "| ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for row in rows:
-        lines.append(f"| {row['frames']:,} | {row['minutes']:g} min | {row['input_mb']:g} | "
-                     f"{row['seconds']:g} | {row['frames_per_second']:,} | "
-                     f"{row['peak_rss_mb']:g} |")
+        lines.append(
+            f"| {row['frames']:,} | {row['minutes']:g} min | {row['input_mb']:g} | "
+            f"{row['seconds']:g} | {row['frames_per_second']:,} | "
+            f"{row['peak_rss_mb']:g} |"
+        )
     if len(rows) >= 2:
         a, b = rows[0], rows[-1]
-        lines += ["", f"From {a['frames']:,} to {b['frames']:,} frames ({b['frames'] / a['frames']:g}×): "
-                  f"wall time × {b['seconds'] / a['seconds']:.2f}, peak memory × "
-                  f"{b['peak_rss_mb'] / a['peak_rss_mb']:.2f}."]
-    lines += ["", "Outputs (MB): " + "; ".join(
-        f"{row['frames']:,} frames: " + ", ".join(
-            f"{_label(name, row['frames'])} {size:g}" for name, size in row["output_mb"].items())
-        for row in rows), ""]
+        lines += [
+            "",
+            f"From {a['frames']:,} to {b['frames']:,} frames ({b['frames'] / a['frames']:g}×): "
+            f"wall time × {b['seconds'] / a['seconds']:.2f}, peak memory × "
+            f"{b['peak_rss_mb'] / a['peak_rss_mb']:.2f}.",
+        ]
+    lines += [
+        "",
+        "Outputs (MB): "
+        + "; ".join(
+            f"{row['frames']:,} frames: "
+            + ", ".join(f"{_label(name, row['frames'])} {size:g}" for name, size in row["output_mb"].items())
+            for row in rows
+        ),
+        "",
+    ]
     (HERE / "streaming_results.md").write_text("\n".join(lines))
     return 0
 

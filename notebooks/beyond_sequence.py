@@ -532,13 +532,18 @@ for key, value in headline.items():
     print(f"{key:46s} {rounded(value)}")
 
 # %%
-design_constants = dict(prior_percent=round(100 * PRIOR_SHARE), bands_mm=list(BANDS_MM),
-                        grid_frames=int(design.n_frames), grid_burst_frames=int(design.deform_frames),
-                        grid_percent_low=round(100 * min(GRID_FRACTIONS)),
-                        grid_percent_high=round(100 * max(GRID_FRACTIONS)),
-                        grid_percent_hard=round(100 * GRID_FRACTIONS[-2]),
-                        default_smooth_frames=int(package_defaults["smooth_frames"]),
-                        n_grid_passes=VARIANT_PASSES, goal_excess_percent=round(100 * (GOAL_RATIO - 1)))
+design_constants = dict(
+    prior_percent=round(100 * PRIOR_SHARE),
+    bands_mm=list(BANDS_MM),
+    grid_frames=int(design.n_frames),
+    grid_burst_frames=int(design.deform_frames),
+    grid_percent_low=round(100 * min(GRID_FRACTIONS)),
+    grid_percent_high=round(100 * max(GRID_FRACTIONS)),
+    grid_percent_hard=round(100 * GRID_FRACTIONS[-2]),
+    default_smooth_frames=int(package_defaults["smooth_frames"]),
+    n_grid_passes=VARIANT_PASSES,
+    goal_excess_percent=round(100 * (GOAL_RATIO - 1)),
+)
 saved = measurements.record("beyond_sequence", **headline, **design_constants)
 print(relative(saved))
 

@@ -708,8 +708,9 @@ for key, value in headline.items():
         print(f"{key:40s} {value:.4g}" if isinstance(value, float) else f"{key:40s} {value}")
 
 # %%
-saved = measurements.record("real_grid_speech", **headline, k_small=PAPER_KS[0], k_large=PAPER_KS[1],
-                             threshold_mm=THRESHOLD_MM)
+saved = measurements.record(
+    "real_grid_speech", **headline, k_small=PAPER_KS[0], k_large=PAPER_KS[1], threshold_mm=THRESHOLD_MM
+)
 print(relative(saved))
 
 # %% [markdown]
