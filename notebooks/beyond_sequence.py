@@ -521,15 +521,7 @@ headline = {
 }
 
 
-def rounded(value):
-    """Floats to 4 significant digits, in dicts too (what is printed is checked by nbval)."""
-    if isinstance(value, dict):
-        return {k: rounded(v) for k, v in value.items()}
-    return float(f"{value:.4g}") if isinstance(value, float) else value
-
-
-for key, value in headline.items():
-    print(f"{key:46s} {rounded(value)}")
+workbook.print_headline(headline)
 
 # %%
 design_constants = dict(

@@ -196,15 +196,7 @@ headline["default_smooth_frames"] = int(DEFAULT_WINDOW)
 headline["widest_smooth_frames"] = int(SMOOTH_FRAMES[-1])
 
 
-def rounded(value):
-    """Floats to 4 significant digits, in dicts too (what is printed is checked by nbval)."""
-    if isinstance(value, dict):
-        return {k: rounded(v) for k, v in value.items()}
-    return float(f"{value:.4g}") if isinstance(value, float) else value
-
-
-for key, value in headline.items():
-    print(f"{key:44s} {rounded(value)}")
+workbook.print_headline(headline)
 
 # %%
 saved = measurements.record("beyond_sequence_real", **headline, collapse_degrees=COLLAPSE_DEGREES)

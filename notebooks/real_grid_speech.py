@@ -231,7 +231,7 @@ for row, (name, analysis) in zip(axes, analyses.items()):
     time = analysis.clip.capture.times
     for method, colour in (
         ("wcme", plotting.COLORS["wcme"]),
-        ("mediapipe_procrustes", plotting.COLORS["predefined"]),
+        ("mediapipe_procrustes", plotting.COLORS["mediapipe_procrustes"]),
     ):
         table = deformation.frame_distance_summary(analysis.deformation[method]) * 1000
         row[0].plot(time, table["mean [m]"], color=colour, label=f"{facemesh.POSE_METHODS[method]}, mean")

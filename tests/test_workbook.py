@@ -68,3 +68,20 @@ def test_deformation_axis_draws_on_a_second_axis_in_the_deformation_colour(fill)
         assert not any(gridline.get_visible() for gridline in twin.get_ygridlines())
     finally:
         plt.close(fig)
+
+
+def test_rounded_keeps_significant_digits_inside_containers():
+    assert workbook.rounded({"a": 1.234567, "b": [0.000123456, 2], "c": "x"}) == {
+        "a": 1.235,
+        "b": [0.0001235, 2],
+        "c": "x",
+    }
+    assert workbook.rounded((3.14159,), digits=2) == (3.1,)
+
+
+def test_print_headline_aligns_names_and_rounds(capsys):
+    workbook.print_headline({"short": 1.23456, "a_longer_name": {"k": 9.87654}})
+    assert capsys.readouterr().out.splitlines() == [
+        "short          1.235",
+        "a_longer_name  {'k': 9.877}",
+    ]

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import datasets
+from . import datasets, methods
 from .baselines import fit_all_points, weighted_fit
 from .capture import Capture, read_npy
 from .deformation import compensated_deformation
@@ -688,12 +688,9 @@ def weight_share_by_region(weights: ArrayLike, regions: Mapping[str, ArrayLike])
     return {name: float(totals[np.asarray(mask, bool)].sum() / total) for name, mask in regions.items()}
 
 
-#: Head-pose estimators compared on landmark tracks, in table order, with plot labels.
-POSE_METHODS = {
-    "wcme": "WCME",
-    "mediapipe_procrustes": "MediaPipe's 33 weighted landmarks",
-    "all_points": "all 468 landmarks",
-}
+#: Head-pose estimators compared on landmark tracks, in table order, with their labels there
+#: (names and labels from the registry :mod:`wcme.methods`).
+POSE_METHODS = methods.labels(("wcme", "mediapipe_procrustes", "all_points"), context="landmarks")
 
 
 @dataclass(frozen=True)

@@ -145,7 +145,13 @@ def _registry(*methods: Method) -> Mapping[str, Method]:
 
 #: Every method the workbook compares, by name (read-only).
 METHODS: Mapping[str, Method] = _registry(
-    Method("wcme", "WCME", "tab:green", estimate, context_labels={"capture": "WCME (floor 10 %)"}),
+    Method(
+        "wcme",
+        "WCME",
+        "tab:green",
+        estimate,
+        context_labels={"capture": "WCME (floor 10 %)", "landmarks": "WCME"},
+    ),
     Method("wcme_linearised", "WCME (linearised)", "tab:green", estimate, options={"solver": "linearised"}),
     Method("wcme_min3", "WCME (floor 3)", "tab:olive", estimate, options={"min_rigid": 3}),
     Method(
@@ -160,7 +166,21 @@ METHODS: Mapping[str, Method] = _registry(
         needs=("predefined",),
         context_labels={"capture": "predefined markers"},
     ),
-    Method("all_points", "all points", "tab:gray", fit_all_points, context_labels={"capture": "all markers"}),
+    Method(
+        "all_points",
+        "all points",
+        "tab:gray",
+        fit_all_points,
+        context_labels={"capture": "all markers", "landmarks": "all 468 landmarks"},
+    ),
+    # A predefined set with fixed weights: its ``predefined`` input is the (N,) weights per point.
+    Method(
+        "mediapipe_procrustes",
+        "MediaPipe's 33 weighted landmarks",
+        "tab:blue",
+        "wcme.facemesh:fit_procrustes",
+        needs=("predefined",),
+    ),
     Method("irls_huber", "IRLS Huber", "tab:orange", fit_irls, options={"loss": "huber"}),
     Method("irls_tukey", "IRLS Tukey", "tab:purple", fit_irls, options={"loss": "tukey"}),
     Method("ransac", "RANSAC", "tab:brown", fit_ransac, needs=("rng",)),

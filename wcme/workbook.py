@@ -86,6 +86,28 @@ def missing_data(notebook: str | Path) -> str | None:
     return None
 
 
+def rounded(value: object, digits: int = 4) -> object:
+    """``value`` with every float rounded to ``digits`` significant digits, inside dicts and lists too.
+
+    What a notebook prints in a ``# NBVAL_CHECK_OUTPUT`` cell is compared by
+    nbval; rounding keeps that comparison to the digits that mean something.
+    """
+    if isinstance(value, dict):
+        return {key: rounded(item, digits) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(rounded(item, digits) for item in value)
+    if isinstance(value, float):
+        return float(f"{value:.{digits}g}")
+    return value
+
+
+def print_headline(values: dict, digits: int = 4) -> None:
+    """Print a notebook's headline numbers, one ``name value`` line each, rounded by :func:`rounded`."""
+    width = max((len(str(key)) for key in values), default=0) + 2
+    for key, value in values.items():
+        print(f"{key:{width}s}{rounded(value, digits)}")
+
+
 #: The packages whose versions the closing cell of a notebook prints, in that order.
 VERSIONED_PACKAGES = ("numpy", "scipy", "pandas", "matplotlib")
 
