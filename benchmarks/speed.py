@@ -134,7 +134,7 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
     start = time.perf_counter()
     wcme.estimate(reference, frames[:50])  # warm up imports and caches (and load the kernel)
     first_call_s = time.perf_counter() - start
-    workers = wcme.estimator._worker_count(None, n_frames, wcme.estimator.DEFAULT_CHUNK_SIZE)
+    workers = wcme.estimator.worker_count(None, n_frames, wcme.estimator.DEFAULT_CHUNK_SIZE)
     backends = ["numba", "numpy"] if numba_version() else ["numpy"]
     runs = {}
     for backend in backends:

@@ -288,7 +288,7 @@ def test_fast_ransac_and_lts_equal_their_first_versions(rng, name):
 
 def test_witness_triangles_prove_sets_are_not_collinear(rng):
     from wcme import rigid
-    from wcme.estimator import _witness_triangles
+    from wcme._numpy_backend import witness_triangles as _witness_triangles
 
     points = rng.normal(size=(200, 3)) * np.array([0.1, 0.15, 0.02])
     triangles = _witness_triangles(points, np.ones(200, bool))

@@ -4,7 +4,7 @@
 :mod:`wcme.reference` (closed-form weighted Kabsch solve, ``solver="kabsch"``)
 with every per-iteration pass over the points in three tight loops:
 
-1. the weight rule (as :func:`wcme.estimator._reweight`; ``cos(π x)`` as a
+1. the weight rule (as :func:`wcme._numpy_backend.reweight`; ``cos(π x)`` as a
    polynomial exact to round-off, so the loop vectorises);
 2. the weighted moments (Σ w, Σ w x, Σ w y, Σ w x yᵀ), from which the 3 × 3
    cross-covariance about the weighted centroids follows, then a 3 × 3 SVD
@@ -26,7 +26,9 @@ translation is shifted back at the end.
 The kernel releases the GIL (``nogil=True``), so :func:`wcme.estimate` calls
 it from its worker threads, a batch of frames per call; it is compiled on
 first use and cached on disk (``cache=True``), so later processes load it.
-Importing this module needs numba; :mod:`wcme.estimator` imports it lazily.
+:func:`run_kernel` drives it for :func:`wcme.estimate`. Importing this module needs numba
+(an optional dependency), so :mod:`wcme.estimator` imports it only when the numba
+backend is chosen.
 """
 from __future__ import annotations
 
@@ -35,8 +37,7 @@ import math
 import numba
 import numpy as np
 
-#: acos(√0.5) = π/4, as in :mod:`wcme.estimator`.
-_ACOS_SQRT_HALF = float(np.arccos(np.sqrt(0.5)))
+from ._numpy_backend import ACOS_SQRT_HALF, FrameList, Result, run_pool
 
 
 @numba.njit(cache=True, nogil=True)
@@ -45,7 +46,7 @@ def _collinear(target, rigid, witnesses):
 
     A set holding one of the ``witnesses`` (T, 3), triangles of reference
     points that prove a set is not collinear (see
-    :func:`wcme.estimator._witness_triangles`), is not; the others are not
+    :func:`wcme._numpy_backend.witness_triangles`), is not; the others are not
     when their spread ratio (as :func:`wcme.rigid.spread_ratio`) is far above
     :data:`wcme.rigid.DEGENERACY_RATIO`. Near it the ratio is at the level of
     round-off (the square root of an eigenvalue ratio near ``eps``) and would
@@ -142,7 +143,7 @@ _COS_COEFFICIENTS = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(12)
 def _reweight(residuals, rigid, resolution, factor, half_power, weights, new_rigid):
     """The weight rule into ``weights`` and ``new_rigid``; returns the size of the new rigid set.
 
-    As :func:`wcme.estimator._reweight`: ``x = max(e, resolution) / norm`` with
+    As :func:`wcme._numpy_backend.reweight`: ``x = max(e, resolution) / norm`` with
     ``norm = ē / acos(√0.5) · π`` (``factor = 1 / norm``), rigid where
     ``x < 0.5`` among the rigid points, ``w = cos^p(π x)`` there, else 0.
     ``cos(π x)`` is its Taylor polynomial on ``[0, π/2]`` (exact to round-off;
@@ -241,7 +242,7 @@ def wcme_frames(frames, missing, target, witnesses, floor, power, resolution, to
     target : (3, N) float array, the reference shifted by the centroid of its
         finite points, 0 where not finite, metres
     witnesses : (T, 3) int array, triangles of points proving a set holding
-        one is not collinear (:func:`wcme.estimator._witness_triangles`)
+        one is not collinear (:func:`wcme._numpy_backend.witness_triangles`)
     floor : (K,) int array, the smallest rigid set per frame
     power, resolution, tol : float (resolution and tol in metres)
     max_iterations : int
@@ -254,7 +255,7 @@ def wcme_frames(frames, missing, target, witnesses, floor, power, resolution, to
         are 0 at missing points.
     """
     n_frames, n_points = frames.shape[0], frames.shape[1]
-    scale = _ACOS_SQRT_HALF / math.pi  # x = e / norm = e · scale / ē
+    scale = ACOS_SQRT_HALF / math.pi  # x = e / norm = e · scale / ē
     half_power = power / 2.0
     source = np.empty((3, n_points))
     usable = np.empty(n_points, dtype=np.bool_)
@@ -297,7 +298,7 @@ def wcme_frames(frames, missing, target, witnesses, floor, power, resolution, to
         floor_hit = False
         deferred = False
         for _ in range(max_iterations):
-            # 1. the weight rule (as wcme.estimator._reweight)
+            # 1. the weight rule (as wcme._numpy_backend.reweight)
             mean = floored_sum / max(count, 1)
             new_count = _reweight(residuals, rigid, resolution, scale / mean, half_power,
                                   new_weights, new_rigid)
@@ -341,3 +342,45 @@ def wcme_frames(frames, missing, target, witnesses, floor, power, resolution, to
         converged_out[f] = converged
         floor_hit_out[f] = floor_hit
         deferred_out[f] = deferred
+
+
+#: Frames per call of the compiled kernel (its memory does not depend on it;
+#: small batches keep the worker threads evenly loaded and the progress fine).
+KERNEL_BATCH = 64
+
+
+def run_kernel(problem, result, capacity, report, source):
+    """Fit frames from ``source`` with the compiled kernel, a batch per call (it releases the GIL).
+
+    Frames the kernel hands back (a changed rigid set whose collinearity it
+    cannot decide exactly, see :func:`wcme._kernel._collinear`) are fitted
+    again from the start by the numpy pool, which decides it with
+    :func:`wcme.rigid.spread_ratio`.
+    """
+    batch = max(1, min(capacity, KERNEL_BATCH))
+    deferred = np.zeros(batch, dtype=bool)
+    while True:
+        frames = source.take(batch)
+        if not frames.size:
+            return
+        if int(frames[-1]) - int(frames[0]) + 1 == frames.size:  # consecutive: write in place
+            part = slice(int(frames[0]), int(frames[-1]) + 1)
+            out = result
+        else:  # frames around a failed one: fit a gathered copy, then scatter
+            part = slice(0, frames.size)
+            out = Result(frames.size, problem.frames.shape[1])
+        # (a copy of the batch only when the frames are not contiguous: one compiled version)
+        wcme_frames(np.ascontiguousarray(problem.frames[frames if out is not result else part]),
+                    np.ascontiguousarray(problem.missing[frames]), problem.target_points,
+                    problem.witnesses, np.ascontiguousarray(problem.floor[frames]), problem.power,
+                    problem.resolution, problem.tol, problem.max_iterations, out.rotation[part],
+                    out.translation[part], out.weights[part], out.rigid[part],
+                    out.residuals[part], out.iterations[part], out.converged[part],
+                    out.floor_hit[part], deferred[: frames.size])
+        out.translation[part] += problem.reference_shift
+        if out is not result:
+            out.scatter(result, frames)
+        again = frames[deferred[: frames.size]]
+        report(frames.size - again.size)
+        if again.size:
+            run_pool(problem, result, min(capacity, again.size), report, FrameList(again))

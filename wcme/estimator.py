@@ -35,8 +35,8 @@ Two guards that the paper does not need on its data but real data does
 
 :func:`estimate` is written for speed, with two backends: a compiled numba
 kernel that runs each frame's whole loop (:mod:`wcme._kernel`, the default
-when numba imports) and a vectorised numpy pool of frames (see the notes
-above ``_Pool``), both chunk by chunk on worker threads;
+when numba imports) and a vectorised numpy pool of frames
+(:mod:`wcme._numpy_backend`), both chunk by chunk on worker threads;
 :mod:`wcme.reference` is the same loop one frame at a time, and the tests
 check that all three agree.
 """
@@ -46,18 +46,14 @@ import os
 import threading
 import warnings
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from . import rigid as _rigid
 from . import motion as _motion
+from ._numpy_backend import ACOS_SQRT_HALF, FrameSource, Problem, Result, reweight, run_pool
 from .motion import (BadFrameWarning, FrameScreen, MotionEstimate, as_frames, check_reference,
                      reference_size, resolve_count, usable_points)
-
-#: acos(√0.5) = π/4: the norm rule puts weight 0.5 at the mean residual for cos².
-_ACOS_SQRT_HALF = float(np.arccos(np.sqrt(0.5)))
 
 
 class ConvergenceWarning(UserWarning):
@@ -87,37 +83,10 @@ def wcme_weights(residuals, rigid, *, power=2.0, resolution=0.0):
     residuals = np.maximum(np.where(rigid, residuals, 0.0), resolution)
     count = rigid.sum(axis=1)
     mean = np.where(rigid, residuals, 0.0).sum(axis=1) / np.maximum(count, 1)
-    norm = mean / _ACOS_SQRT_HALF * np.pi
+    norm = mean / ACOS_SQRT_HALF * np.pi
     x = residuals / norm[:, None]
     new_rigid = rigid & (x < 0.5)
     weights = np.where(new_rigid, np.cos(np.pi * np.where(new_rigid, x, 0.0)) ** power, 0.0)
-    return weights, new_rigid
-
-
-def _reweight(residuals, rigid, count, power, resolution, floored, weights, new_rigid):
-    """The WCME weight rule into the given (F, N) buffers, as :func:`wcme.estimate` uses it.
-
-    The rule of :func:`wcme_weights`, written for speed: ``residuals`` must be
-    finite, and ``cos²(π x)`` is computed as ``1 / (1 + tan²(π x))`` (numpy's
-    tan is vectorised, its cos is not), ``cos^p`` as its ``p/2``-th power.
-    The weights agree with :func:`wcme_weights` to a few units in the last
-    place and the rigid sets exactly (up to ties at that level).
-    :mod:`wcme.reference` uses this function too.
-    """
-    np.maximum(residuals, resolution, out=floored)
-    # mean residual over the rigid points, ē; norm = ē / acos(√0.5) · π
-    mean = np.einsum("fn,fn->f", floored, rigid) / np.maximum(count, 1)
-    norm = mean / _ACOS_SQRT_HALF * np.pi
-    x = np.divide(floored, norm[:, None], out=floored)
-    np.less(x, 0.5, out=new_rigid)
-    new_rigid &= rigid
-    np.multiply(x, np.pi, out=x)
-    np.tan(x, out=x)  # any value where not rigid: the weight there is set to 0 below
-    np.multiply(x, x, out=x)
-    x += 1.0
-    np.divide(new_rigid, x, out=weights)  # cos² = 1 / (1 + tan²), 0 where not rigid
-    if power != 2.0:
-        np.power(weights, power / 2.0, out=weights)
     return weights, new_rigid
 
 
@@ -341,9 +310,9 @@ def estimate(
                                 or workers < 1):
         raise ValueError(f"workers={workers!r} must be a positive whole number of threads or None")
     kernel = _numba_kernel(backend, solver)
-    reference, finite_reference, scale = check_reference(_masked_as_nan(reference))
+    reference, finite_reference, scale = check_reference(masked_as_nan(reference))
     check_min_rigid(min_rigid, int(finite_reference.sum()))
-    frames, masked = _unmask(frames)
+    frames, masked = unmask(frames)
     frames = as_frames(frames, reference.shape[0])
     n_frames, n_points = frames.shape[:2]
     if masked is not None:
@@ -366,8 +335,8 @@ def estimate(
     failed = np.isin(status, _motion.FAILED_STATUSES)
     floor = resolve_count(min_rigid, (~missing).sum(axis=1), "min_rigid")
 
-    result = _Result(n_frames, n_points)
-    problem = _Problem(
+    result = Result(n_frames, n_points)
+    problem = Problem(
         reference=reference, finite_reference=finite_reference, frames=frames, missing=missing,
         floor=np.ascontiguousarray(floor, dtype=np.int64), power=power, solver=solver,
         gauss_newton_iterations=int(gauss_newton_iterations),
@@ -378,10 +347,10 @@ def estimate(
     report = _progress_reporter(progress, n_frames)
     if failed.any():
         report(int(failed.sum()))
-    source = _FrameSource(fitted)
+    source = FrameSource(fitted)
     capacity = min(chunk_size, n_frames)
-    n_workers = _worker_count(workers, n_frames, chunk_size)
-    run = _run_pool if kernel is None else _run_kernel
+    n_workers = worker_count(workers, n_frames, chunk_size)
+    run = run_pool if kernel is None else kernel
     if n_workers == 1:
         run(problem, result, capacity, report, source)
     else:
@@ -408,8 +377,8 @@ def estimate(
             ConvergenceWarning,
             stacklevel=2,
         )
-    status = _final_status(status, result.converged, result.floor_hit)
-    _warn_bad_frames(status, stacklevel=3)
+    status = final_status(status, result.converged, result.floor_hit)
+    warn_bad_frames(status, stacklevel=3)
     mark_failed(result, failed)
     result.residuals[missing] = np.nan
     return MotionEstimate(
@@ -432,7 +401,7 @@ def estimate(
     )
 
 
-def _unmask(frames):
+def unmask(frames):
     """A ``numpy.ma`` array as (its data, its mask); anything else as (itself, None)."""
     if isinstance(frames, np.ma.MaskedArray):
         mask = np.ma.getmaskarray(frames)
@@ -440,9 +409,9 @@ def _unmask(frames):
     return frames, None
 
 
-def _masked_as_nan(values):
+def masked_as_nan(values):
     """A ``numpy.ma`` array with NaN at its masked entries (whole rows); anything else as is."""
-    data, mask = _unmask(values)
+    data, mask = unmask(values)
     if mask is None:
         return data
     data = np.array(data, dtype=float, copy=True)
@@ -450,7 +419,7 @@ def _masked_as_nan(values):
     return data
 
 
-def _final_status(screened, converged, floor_hit):
+def final_status(screened, converged, floor_hit):
     """Status of every frame from the screen's and the loop's outcome (see :data:`wcme.motion.STATUSES`)."""
     status = np.array(screened, copy=True)
     fitted = ~np.isin(status, _motion.FAILED_STATUSES)
@@ -460,7 +429,7 @@ def _final_status(screened, converged, floor_hit):
     return status
 
 
-def _warn_bad_frames(status, stacklevel=2):
+def warn_bad_frames(status, stacklevel=2):
     """One :class:`wcme.motion.BadFrameWarning` counting the frames without pose or with wild samples."""
     counts = {name: int((status == name).sum())
               for name in _motion.FAILED_STATUSES + (_motion.STATUS_WILD,)}
@@ -493,7 +462,11 @@ BACKENDS = ("auto", "numba", "numpy")
 
 
 def _numba_kernel(backend, solver):
-    """The compiled kernel :func:`wcme._kernel.wcme_frames`, or None for the numpy path."""
+    """The driver of the compiled kernel, :func:`wcme._kernel.run_kernel`, or None for the numpy path.
+
+    numba is an optional dependency, so :mod:`wcme._kernel` is imported here,
+    only when the numba backend is chosen.
+    """
     if backend not in BACKENDS:
         raise ValueError(f"backend={backend!r} is not known; use one of {BACKENDS}")
     if backend == "numpy" or (backend == "auto" and solver != "kabsch"):
@@ -502,206 +475,16 @@ def _numba_kernel(backend, solver):
         raise ValueError(f"backend='numba' runs solver='kabsch' only, not solver={solver!r}; "
                          "use backend='numpy' or 'auto' for it")
     try:
-        from ._kernel import wcme_frames
+        from ._kernel import run_kernel
     except ImportError as error:
         if backend == "auto":
             return None
         raise ValueError(f"backend='numba' needs numba ({error}); install it or use "
                          "backend='numpy'") from error
-    return wcme_frames
+    return run_kernel
 
 
-#: Frames per call of the compiled kernel (its memory does not depend on it;
-#: small batches keep the worker threads evenly loaded and the progress fine).
-_KERNEL_BATCH = 64
-
-
-def _run_kernel(problem, result, capacity, report, source):
-    """Fit frames from ``source`` with the compiled kernel, a batch per call (it releases the GIL).
-
-    Frames the kernel hands back (a changed rigid set whose collinearity it
-    cannot decide exactly, see :func:`wcme._kernel._collinear`) are fitted
-    again from the start by the numpy pool, which decides it with
-    :func:`wcme.rigid.spread_ratio`.
-    """
-    from ._kernel import wcme_frames
-
-    batch = max(1, min(capacity, _KERNEL_BATCH))
-    deferred = np.zeros(batch, dtype=bool)
-    while True:
-        frames = source.take(batch)
-        if not frames.size:
-            return
-        if int(frames[-1]) - int(frames[0]) + 1 == frames.size:  # consecutive: write in place
-            part = slice(int(frames[0]), int(frames[-1]) + 1)
-            out = result
-        else:  # frames around a failed one: fit a gathered copy, then scatter
-            part = slice(0, frames.size)
-            out = _Result(frames.size, problem.frames.shape[1])
-        # (a copy of the batch only when the frames are not contiguous: one compiled version)
-        wcme_frames(np.ascontiguousarray(problem.frames[frames if out is not result else part]),
-                    np.ascontiguousarray(problem.missing[frames]), problem.target_points,
-                    problem.witnesses, np.ascontiguousarray(problem.floor[frames]), problem.power,
-                    problem.resolution, problem.tol, problem.max_iterations, out.rotation[part],
-                    out.translation[part], out.weights[part], out.rigid[part],
-                    out.residuals[part], out.iterations[part], out.converged[part],
-                    out.floor_hit[part], deferred[: frames.size])
-        out.translation[part] += problem.reference_shift
-        if out is not result:
-            out.scatter(result, frames)
-        again = frames[deferred[: frames.size]]
-        report(frames.size - again.size)
-        if again.size:
-            _run_pool(problem, result, min(capacity, again.size), report, _FrameList(again))
-
-
-# ---------------------------------------------------------------------------
-# The fast path. Frames are fitted in a pool of up to ``chunk_size`` slots; a
-# slot whose frame has stopped is parked (its result written out, its weights
-# frozen) and refilled with the next frame. Every quantity of a frame is
-# computed from that frame's row alone (row-wise reductions, one small matrix
-# product per frame), so the result does not depend on which slot or chunk a
-# frame is in.
-#
-# Coordinates are shifted for accuracy: the reference by the centroid of its
-# points, each frame by the centroid of its usable points. A fit in shifted
-# coordinates has the same rotation, and the translation is shifted back.
-# The weighted moments of a frame come from one product of (4, N) by (N, 4):
-#   [x; 1] · diag(w) · [y, 1]  =  [[Σ w x yᵀ, Σ w x], [Σ w yᵀ, Σ w]],
-# and the residuals from one product [R | t] · [x; 1].
-# ---------------------------------------------------------------------------
-
-
-@dataclass
-class _Problem:
-    reference: np.ndarray  # (N, 3), NaN rows where not finite
-    finite_reference: np.ndarray  # (N,) bool
-    frames: np.ndarray  # (F, N, 3), not copied
-    missing: np.ndarray  # (F, N) bool
-    floor: np.ndarray  # (F,) int
-    power: float
-    solver: str
-    gauss_newton_iterations: int
-    tol: float
-    max_iterations: int
-    resolution: float
-
-    def __post_init__(self):
-        finite = self.finite_reference
-        self.reference_shift = self.reference[finite].mean(axis=0)
-        shifted = np.where(finite[:, None], self.reference - self.reference_shift, 0.0)
-        self.target_rows = np.ascontiguousarray(shifted.T)  # (3, N)
-        self.target_points = self.target_rows  # (3, N), for the compiled kernel
-        self.target_ext = np.column_stack([shifted, np.ones(len(shifted))])  # (N, 4)
-        # [1, y, y yᵀ (upper)] per point: the moments of any subset, for a quick spread test
-        upper = np.triu_indices(3)
-        self.target_powers = np.column_stack(
-            [finite.astype(float), shifted, (shifted[:, :, None] * shifted[:, None, :])[:, upper[0], upper[1]]])
-        # a few points per frame whose residual change is a lower bound of the largest one
-        n_points = len(shifted)
-        self.sample_points = np.unique(np.linspace(0, n_points - 1, min(n_points, 32)).astype(int))
-        self.witnesses = np.ascontiguousarray(_witness_triangles(shifted, finite), dtype=np.int64)
-
-    def collinear(self, rigid):
-        """Whether each (k, N) rigid set is collinear, exactly as :func:`wcme.rigid.spread_ratio` decides.
-
-        A set holding a witness triangle is not (see :func:`_witness_triangles`);
-        the others get a quick estimate from the moments of the shifted
-        reference, and only sets it cannot clear by a wide margin go to the
-        exact test.
-        """
-        result = np.zeros(len(rigid), dtype=bool)
-        if len(self.witnesses):
-            held = rigid[:, self.witnesses].all(axis=2).any(axis=1)
-            rest = np.flatnonzero(~held)
-            if rest.size:
-                result[rest] = self._collinear_screened(rigid[rest])
-            return result
-        return self._collinear_screened(rigid)
-
-    def _collinear_screened(self, rigid):
-
-        moments = (rigid[:, None, :].astype(float) @ self.target_powers)[:, 0]  # (k, 10)
-        count = moments[:, 0]
-        centre = moments[:, 1:4] / count[:, None]
-        second = np.empty((len(count), 3, 3))
-        upper = np.triu_indices(3)
-        second[:, upper[0], upper[1]] = moments[:, 4:]
-        second[:, upper[1], upper[0]] = moments[:, 4:]
-        scatter = second - count[:, None, None] * centre[:, :, None] * centre[:, None, :]
-        eigen = np.linalg.eigvalsh(scatter)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            clear = eigen[:, 1] > 1e-8 * eigen[:, 2]  # spread ratio above 1e-4, far from 1e-9
-        result = np.zeros(len(count), dtype=bool)
-        doubtful = np.flatnonzero(~clear)
-        if doubtful.size:
-            result[doubtful] = (_rigid.spread_ratio(self.reference, rigid[doubtful])
-                                < _rigid.DEGENERACY_RATIO)
-        return result
-
-
-def _witness_triangles(points, finite, n_cells: int = 4):
-    """Triangles of reference points whose presence proves a set is not collinear, (T, 3) indices.
-
-    For a set holding a triangle T, the second eigenvalue of the set's centred
-    scatter is at least T's own (the centroid minimises the scatter), and the
-    first at most the trace of the scatter of all points; so the set's spread
-    ratio is at least sqrt(λ₂(T) / trace(all)). Only triangles that keep this
-    bound above 1e-4 (far above the 1e-9 degeneracy threshold) are kept. One
-    triangle is built, from points far apart, in each cell of an
-    ``n_cells × n_cells`` grid over the two main axes of the points, so that
-    some survive when parts of the face drop out of the rigid set.
-    """
-    index = np.flatnonzero(finite)
-    if index.size < 3:
-        return np.zeros((0, 3), dtype=int)
-    centred = points[index] - points[index].mean(axis=0)
-    total = (centred ** 2).sum()
-    axes = np.linalg.svd(centred, full_matrices=False)[2][:2]
-    coordinates = centred @ axes.T  # (n, 2): position along the two main axes
-    edges = [np.quantile(coordinates[:, k], np.linspace(0, 1, n_cells + 1)[1:-1]) for k in (0, 1)]
-    cell = np.searchsorted(edges[0], coordinates[:, 0]) * n_cells + np.searchsorted(edges[1], coordinates[:, 1])
-    triangles = []
-    for number in range(n_cells * n_cells):
-        members = index[cell == number]
-        if members.size < 3:
-            continue
-        p = points[members]
-        a = np.argmax(((p - p.mean(axis=0)) ** 2).sum(axis=1))
-        b = np.argmax(((p - p[a]) ** 2).sum(axis=1))
-        line = (p[b] - p[a]) / max(np.linalg.norm(p[b] - p[a]), 1e-300)
-        offset = (p - p[a]) - ((p - p[a]) @ line)[:, None] * line
-        c = np.argmax((offset ** 2).sum(axis=1))
-        triangle = p[[a, b, c]]
-        centred = triangle - triangle.mean(axis=0)
-        second = np.linalg.eigvalsh(centred.T @ centred)[1]
-        if len({a, b, c}) == 3 and second > 1e-8 * total:
-            triangles.append(members[[a, b, c]])
-    return np.array(triangles, dtype=int).reshape(-1, 3)
-
-
-class _Result:
-    def __init__(self, n_frames, n_points):
-        self.rotation = np.zeros((n_frames, 3, 3))
-        self.translation = np.zeros((n_frames, 3))
-        self.weights = np.zeros((n_frames, n_points))
-        self.rigid = np.zeros((n_frames, n_points), dtype=bool)
-        self.residuals = np.zeros((n_frames, n_points))
-        self.iterations = np.zeros(n_frames, dtype=int)
-        self.converged = np.zeros(n_frames, dtype=bool)
-        self.floor_hit = np.zeros(n_frames, dtype=bool)
-
-    FIELDS = ("rotation", "translation", "weights", "rigid", "residuals", "iterations",
-              "converged", "floor_hit")
-
-    def scatter(self, result, frames):
-        """Copy this result's rows into ``result`` at the given frame indices."""
-        for name in self.FIELDS:
-            getattr(result, name)[frames] = getattr(self, name)
-
-
-
-def _worker_count(workers, n_frames, chunk_size):
+def worker_count(workers, n_frames: int, chunk_size: int) -> int:
     """Threads to use: ``workers``, or by default one per core (at most 4) with a full chunk each."""
     if workers is None:
         return max(1, min(os.cpu_count() or 1, 4, n_frames // chunk_size))
@@ -734,273 +517,9 @@ def _progress_reporter(progress, n_frames):
     return report
 
 
-def _fit_moments(problem, points, weighted, initial_rotation):
-    """Weighted fit of each slot in shifted coordinates: rotation (S, 3, 3), translation (S, 3).
-
-    ``points`` is (S, 7, N): shifted frame coordinates, a row of ones and the
-    shifted reference. ``weighted`` is an (S, 4, N) buffer whose last row holds
-    the weights; its first three rows are overwritten with ``w · x``.
-    """
-    np.multiply(points[:, :3], weighted[:, 3:4], out=weighted[:, :3])
-    moments = weighted @ problem.target_ext  # (S, 4, 4)
-    total = moments[:, 3, 3]
-    source_centre = moments[:, :3, 3] / total[:, None]
-    target_centre = moments[:, 3, :3] / total[:, None]
-    # H = Σ w (x - cx)(y - cy)ᵀ
-    cross = moments[:, :3, :3] - moments[:, :3, 3, None] * target_centre[:, None, :]
-    if problem.solver == "kabsch":
-        rotation = _kabsch_rotation(cross)
-    else:
-        # Gauss-Newton on the moments: with p = R x̃, Σ w p pᵀ = R S Rᵀ and
-        # Σ w p × ỹ is the axial vector of R H - (R H)ᵀ.
-        second = weighted[:, :3, :] @ points[:, :3, :].transpose(0, 2, 1)  # Σ w x xᵀ
-        scatter = second - moments[:, :3, 3, None] * source_centre[:, None, :]
-        trace = np.trace(scatter, axis1=1, axis2=2)
-        rotation = np.array(initial_rotation, dtype=float, copy=True)
-        eye = np.eye(3)
-        for _ in range(problem.gauss_newton_iterations):
-            turned = rotation @ cross
-            rhs = np.stack([turned[:, 1, 2] - turned[:, 2, 1], turned[:, 2, 0] - turned[:, 0, 2],
-                            turned[:, 0, 1] - turned[:, 1, 0]], axis=1)
-            normal = trace[:, None, None] * eye - rotation @ scatter @ rotation.transpose(0, 2, 1)
-            delta = np.linalg.solve(normal, rhs[..., None])[..., 0]
-            rotation = Rotation.from_rotvec(delta).as_matrix() @ rotation
-    translation = target_centre - (rotation @ source_centre[..., None])[..., 0]
-    return rotation, translation
-
-
-def _kabsch_rotation(cross):
-    """The proper rotation R maximising tr(R H) for each cross-covariance H, (S, 3, 3).
-
-    With H = U Σ Vᵀ (batched SVD) the answer is R = V D Uᵀ, D = diag(1, 1, d),
-    d = sign det(V Uᵀ) on the smallest singular value (no reflections).
-    """
-    u, _, vt = np.linalg.svd(cross)
-    v = vt.transpose(0, 2, 1)
-    ut = u.transpose(0, 2, 1)
-    v[:, :, 2] *= np.where(np.linalg.det(v @ ut) < 0, -1.0, 1.0)[:, None]
-    return v @ ut
-
-
-def _residuals(points, usable, rotation, translation, mapped, out):
-    """Distance of every point to the reference after the fit, (S, N); 0 where not usable.
-
-    ``[R | t | -I] @ [x; 1; y]`` gives ``R x + t - y`` in one product per slot.
-    ``mapped`` is an (S, 3, N) buffer, ``out`` an (S, N) one.
-    """
-    n_slots = len(rotation)
-    transform = np.empty((n_slots, 3, 7))
-    transform[:, :, :3] = rotation
-    transform[:, :, 3] = translation
-    transform[:, :, 4:] = -np.eye(3)
-    np.matmul(transform, points, out=mapped)
-    np.einsum("sin,sin->sn", mapped, mapped, out=out)
-    np.sqrt(out, out=out)
-    if not usable.all():
-        out *= usable
-    return out
-
-
-class _Pool:
-    """The frames being fitted, one per slot; every array has the slots as first axis."""
-
-    #: Per-slot state: arrays moved together when the pool shrinks.
-    STATE = ("frame", "live", "points", "source_shift", "usable", "rigid", "count", "weighted",
-             "residuals", "rotation", "translation", "iterations", "floor")
-
-    def __init__(self, problem, capacity):
-        n_points = problem.frames.shape[1]
-        self.problem = problem
-        self.capacity = capacity
-        self.frame = np.full(capacity, -1)  # frame index per slot
-        self.live = np.zeros(capacity, dtype=bool)  # still iterating (else parked)
-        # shifted frame coordinates, a row of ones, the shifted reference
-        self.points = np.zeros((capacity, 7, n_points))
-        self.points[:, 3] = 1.0
-        self.points[:, 4:] = problem.target_rows
-        self.source_shift = np.zeros((capacity, 3))
-        self.usable = np.zeros((capacity, n_points), dtype=bool)
-        self.rigid = np.zeros((capacity, n_points), dtype=bool)
-        self.count = np.zeros(capacity, dtype=int)  # size of the rigid set
-        self.weighted = np.zeros((capacity, 4, n_points))  # w x of the last fit; row 3: w
-        self.residuals = np.zeros((capacity, n_points))
-        self.rotation = np.broadcast_to(np.eye(3), (capacity, 3, 3)).copy()
-        self.translation = np.zeros((capacity, 3))
-        self.iterations = np.zeros(capacity, dtype=int)
-        self.floor = np.full(capacity, 3)
-        self._buffers()
-
-    def _buffers(self):
-        shape = self.residuals.shape
-        self.spare_weighted = np.zeros(self.weighted.shape)
-        self.mapped = np.empty((shape[0], 3, shape[1]))
-        self.floored = np.empty(shape)
-        self.new_residuals = np.empty(shape)
-        self.new_rigid = np.empty(shape, dtype=bool)
-
-    def load(self, slots, frame_indices):
-        """Put frames into parked slots and make their first, all-points fit."""
-        problem = self.problem
-        usable = ~problem.missing[frame_indices]
-        complete = usable.all()
-        counts = usable.sum(axis=1)
-        points = np.empty((len(slots), 7, usable.shape[1]))
-        coordinates = points[:, :3]
-        coordinates[...] = problem.frames[frame_indices].transpose(0, 2, 1)
-        if not complete:
-            coordinates[np.broadcast_to(~usable[:, None, :], coordinates.shape)] = 0.0
-        shift = coordinates.sum(axis=2) / counts[:, None]
-        coordinates -= shift[:, :, None]
-        if not complete:
-            coordinates *= usable[:, None, :]
-        points[:, 3] = 1.0
-        points[:, 4:] = problem.target_rows
-        weighted = np.empty((len(slots), 4, usable.shape[1]))
-        weighted[:, 3] = usable
-        initial = np.broadcast_to(np.eye(3), (len(slots), 3, 3))
-        rotation, translation = _fit_moments(problem, points, weighted, initial)
-        residuals = _residuals(points, usable, rotation, translation,
-                               np.empty((len(slots), 3, usable.shape[1])), np.empty(usable.shape))
-        self.frame[slots] = frame_indices
-        self.live[slots] = True
-        self.points[slots] = points
-        self.source_shift[slots] = shift
-        self.usable[slots] = usable
-        self.rigid[slots] = usable
-        self.count[slots] = counts
-        self.weighted[slots] = weighted
-        self.residuals[slots] = residuals
-        self.rotation[slots] = rotation
-        self.translation[slots] = translation
-        self.iterations[slots] = 0
-        self.floor[slots] = problem.floor[frame_indices]
-
-    def finish(self, slots, result, *, converged, floor_hit):
-        """Write the current fit of these slots out and park them."""
-        problem = self.problem
-        frames = self.frame[slots]
-        rotation = self.rotation[slots]
-        result.rotation[frames] = rotation
-        # back from shifted coordinates: t = t' + a - R b
-        result.translation[frames] = (self.translation[slots] + problem.reference_shift
-                                      - (rotation @ self.source_shift[slots][..., None])[..., 0])
-        result.weights[frames] = self.weighted[slots, 3]
-        result.rigid[frames] = self.rigid[slots]
-        result.residuals[frames] = self.residuals[slots]
-        result.iterations[frames] = self.iterations[slots]
-        result.converged[frames] = converged
-        result.floor_hit[frames] = floor_hit
-        self.live[slots] = False
-
-    def shrink(self):
-        """Drop the parked slots (when no frames are left to load)."""
-        keep = np.flatnonzero(self.live)
-        for name in self.STATE:
-            setattr(self, name, getattr(self, name)[keep])
-        self.capacity = keep.size
-        self._buffers()
-
-    def step(self, result):
-        """One re-weighting pass over every slot; returns how many frames finished."""
-        problem = self.problem
-        weighted = self.spare_weighted
-        weights, rigid = _reweight(self.residuals, self.rigid, self.count, problem.power,
-                                   problem.resolution, self.floored, weighted[:, 3],
-                                   self.new_rigid)
-        count = rigid.sum(axis=1)
-        changed = count < self.count
-        too_few = count < self.floor
-        stop = too_few
-        check = np.flatnonzero(changed & ~too_few & self.live)
-        if check.size:
-            stop = too_few.copy()
-            stop[check] = problem.collinear(rigid[check])
-        at_floor = np.flatnonzero(stop & self.live)
-        if at_floor.size:
-            self.finish(at_floor, result, converged=True, floor_hit=True)
-        frozen = np.flatnonzero(~self.live)
-        if frozen.size:  # parked slots repeat their last fit (valid, and never read)
-            weights[frozen] = self.weighted[frozen, 3]
-            rigid[frozen] = self.rigid[frozen]
-            count[frozen] = self.count[frozen]
-        rotation, translation = _fit_moments(problem, self.points, weighted, self.rotation)
-        residuals = _residuals(self.points, self.usable, rotation, translation, self.mapped,
-                               self.new_residuals)
-        # Stopping rule: unchanged rigid set and no residual moved by more than tol.
-        # The change at a few sample points is a lower bound of the largest change;
-        # only where it is within tol is the largest change computed.
-        candidates = self.live & ~changed
-        cols = problem.sample_points
-        sampled = np.abs(residuals[:, cols] - self.residuals[:, cols]).max(axis=1)
-        rows = np.flatnonzero(candidates & (sampled <= problem.tol))
-        settled = rows[np.abs(residuals[rows] - self.residuals[rows]).max(axis=1) <= problem.tol]
-        # the new state becomes the current one; the old arrays are the next buffers
-        self.new_residuals, self.residuals = self.residuals, residuals
-        self.spare_weighted, self.weighted = self.weighted, weighted
-        self.new_rigid, self.rigid = self.rigid, rigid
-        self.count = count
-        self.rotation, self.translation = rotation, translation
-        self.iterations += self.live
-        if settled.size:
-            self.finish(settled, result, converged=True, floor_hit=False)
-        capped = np.flatnonzero(self.live & (self.iterations >= problem.max_iterations))
-        if capped.size:
-            self.finish(capped, result, converged=False, floor_hit=False)
-        return at_floor.size + settled.size + capped.size
-
-
-class _FrameSource:
-    """Hands out the next of the given frame indices to the pools (thread-safe)."""
-
-    def __init__(self, frames):
-        self.frames = np.asarray(frames, dtype=np.int64)
-        self.next = 0
-        self.lock = threading.Lock()
-
-    def take(self, count):
-        with self.lock:
-            start = self.next
-            self.next = min(start + count, self.frames.size)
-            return self.frames[start:self.next]
-
-    @property
-    def exhausted(self):
-        return self.next >= self.frames.size
-
-
-class _FrameList:
-    """Hands out the given frame indices (one worker only), as :class:`_FrameSource` does."""
-
-    def __init__(self, frames):
-        self.frames = np.asarray(frames)
-        self.next = 0
-
-    def take(self, count):
-        start = self.next
-        self.next = min(start + count, self.frames.size)
-        return self.frames[start: self.next]
-
-    @property
-    def exhausted(self):
-        return self.next >= self.frames.size
-
-
-def _run_pool(problem, result, capacity, report, source):
-    """Fit frames from ``source``: keep the pool full while frames are left, then let it drain."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        pool = _Pool(problem, capacity)
-        while True:
-            parked = np.flatnonzero(~pool.live)
-            if parked.size >= max(1, pool.capacity // 16):
-                # in batches of at most a quarter of the pool, which bounds the temporaries
-                for start in range(0, parked.size, max(16, pool.capacity // 4)):
-                    batch = parked[start: start + max(16, pool.capacity // 4)]
-                    frames = source.take(batch.size)
-                    if frames.size:
-                        pool.load(batch[: frames.size], frames)
-                parked = np.flatnonzero(~pool.live)
-            if parked.size == pool.capacity:
-                return
-            if source.exhausted and parked.size > pool.capacity // 4:
-                pool.shrink()
-            report(pool.step(result))
+# Private names that wcme.reference imports; they go once it imports the public ones.
+_reweight = reweight
+_final_status = final_status
+_masked_as_nan = masked_as_nan
+_unmask = unmask
+_warn_bad_frames = warn_bad_frames
