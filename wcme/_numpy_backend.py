@@ -74,6 +74,7 @@ class Problem:
     tol: float
     max_iterations: int
     resolution: float
+    anderson_depth: int = 0  # 0: the plain loop; k > 0: Anderson extrapolation over k steps
 
     def __post_init__(self):
         finite = self.finite_reference

@@ -108,6 +108,17 @@ MAX_ITERATIONS_LIMIT = 10_000_000
 #: workbook used in metres before it was made unit-free.
 DEFAULT_TOL = 1e-8
 
+#: Ways of running the weight loop (see ``acceleration`` of :func:`estimate`).
+ACCELERATIONS = ("anderson", "none")
+
+#: Steps of history of the Anderson extrapolation (see ``anderson_depth`` of :func:`estimate`):
+#: on the synthetic test (400 frames) depths 1, 2, 3 and 5 gave 13.9, 13.0, 12.4 and 12.5
+#: weighted fits per frame (the plain loop 22.4); 3 is the smallest near the best.
+DEFAULT_ANDERSON_DEPTH = 3
+
+#: Largest ``anderson_depth`` accepted (the pose has 6 degrees of freedom).
+MAX_ANDERSON_DEPTH = 8
+
 #: Largest weight exponent accepted: ``cos^p`` of points near twice the mean
 #: residual underflows to 0 for much larger ``p``, leaving no weight to fit on.
 MAX_POWER = 64.0
@@ -167,6 +178,8 @@ def estimate(
     backend: str = "auto",
     wild_factor: float = _motion.WILD_FACTOR,
     scale_tolerance: float = _motion.SCALE_TOLERANCE,
+    acceleration: str = "none",
+    anderson_depth: int = DEFAULT_ANDERSON_DEPTH,
 ) -> MotionEstimate:
     """Estimate the rigid motion of every frame onto the reference with WCME.
 
@@ -272,6 +285,26 @@ def estimate(
         other points exceeds ``wild_factor`` reference sizes is dropped before
         the first fit (default :data:`wcme.motion.WILD_FACTOR`, a change as
         large as the whole shape; ``numpy.inf`` turns this check off).
+    acceleration : {"none", "anderson"}
+        ``"none"`` (default): the plain loop above, the paper's. ``"anderson"``:
+        the same map and the same stopping rule, its fixed point approached by
+        safeguarded Anderson extrapolation over the pose (numba backend only;
+        :func:`wcme._kernel._anderson_loop`): an extrapolated pose is kept
+        only when the step from it leaves the rigid set unchanged and moves
+        the residuals less than the step before, and the history starts anew
+        whenever the rigid set changes, so the rigid set only changes in
+        plain steps. On the synthetic test it ends on the same rigid sets with
+        about 1.8 times fewer weighted fits (``iterations`` counts every fit,
+        rejected trials included); its poses differ from the plain loop's by
+        what the stopping tolerance leaves open (about 1e-6 degrees at the
+        default ``tol``: both stop within that of the exact fixed point, and
+        agree to 1e-7 degrees at ``tol=1e-12``). The plain loop is the default
+        because the workbook's recorded numbers (iteration counts included)
+        are the paper's loop; the command line uses ``"anderson"``.
+    anderson_depth : int
+        Steps of history of the extrapolation (default
+        :data:`DEFAULT_ANDERSON_DEPTH`, at most :data:`MAX_ANDERSON_DEPTH`);
+        used only with ``acceleration="anderson"``.
     scale_tolerance : float
         A frame whose median ratio of point distances to the reference's lies
         outside ``[1/scale_tolerance, scale_tolerance]`` gets status
@@ -309,7 +342,16 @@ def estimate(
     if workers is not None and (isinstance(workers, (bool, np.bool_)) or int(workers) != workers
                                 or workers < 1):
         raise ValueError(f"workers={workers!r} must be a positive whole number of threads or None")
+    if acceleration not in ACCELERATIONS:
+        raise ValueError(f"acceleration={acceleration!r} is not known; use one of {ACCELERATIONS}")
+    if (isinstance(anderson_depth, (bool, np.bool_)) or not isinstance(anderson_depth, (int, np.integer))
+            or not 1 <= anderson_depth <= MAX_ANDERSON_DEPTH):
+        raise ValueError(f"anderson_depth={anderson_depth!r} must be a whole number from 1 to "
+                         f"{MAX_ANDERSON_DEPTH} (steps of history; default {DEFAULT_ANDERSON_DEPTH})")
     kernel = _numba_kernel(backend, solver)
+    if acceleration == "anderson" and kernel is None:
+        raise ValueError("acceleration='anderson' runs in the numba backend only (solver='kabsch' "
+                         "with numba installed); use acceleration='none' for the numpy backend")
     reference, finite_reference, scale = check_reference(masked_as_nan(reference))
     check_min_rigid(min_rigid, int(finite_reference.sum()))
     frames, masked = unmask(frames)
@@ -342,6 +384,7 @@ def estimate(
         gauss_newton_iterations=int(gauss_newton_iterations),
         tol=tol * reference_size(reference, finite_reference),
         max_iterations=max_iterations, resolution=64 * np.finfo(float).eps * scale,
+        anderson_depth=int(anderson_depth) if acceleration == "anderson" else 0,
     )
     fitted = np.flatnonzero(~failed)
     report = _progress_reporter(progress, n_frames)
@@ -395,7 +438,8 @@ def estimate(
         options=dict(
             power=power, solver=solver, gauss_newton_iterations=gauss_newton_iterations,
             tol=tol, max_iterations=max_iterations, min_rigid=min_rigid, wild_factor=wild_factor,
-            scale_tolerance=scale_tolerance,
+            scale_tolerance=scale_tolerance, acceleration=acceleration,
+            **(dict(anderson_depth=int(anderson_depth)) if acceleration == "anderson" else {}),
         ),
         status=status,
     )
