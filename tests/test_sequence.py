@@ -164,23 +164,66 @@ def test_shape_errors_name_the_problem(estimator, reference, frames, message):
         estimator(reference, frames)
 
 
+def _bad_frame_result(estimator, reference, frames, expected_warning):
+    """The estimate with its one BadFrameWarning checked (the message counts and names frames)."""
+    with pytest.warns(wcme.BadFrameWarning, match=expected_warning) as caught:
+        result = estimator(reference, frames)
+    assert len([w for w in caught if issubclass(w.category, wcme.BadFrameWarning)]) == 1
+    return result
+
+
+def _assert_only_frame_failed(result, bad_frame, status, reference, frames):
+    """The bad frame has its status, a NaN pose and no rigid points; the others are fitted."""
+    assert result.status[bad_frame] == status
+    assert np.isnan(result.rotation[bad_frame]).all()
+    assert np.isnan(result.translation[bad_frame]).all()
+    assert not result.rigid[bad_frame].any()
+    assert not result.converged[bad_frame]
+    others = np.setdiff1d(np.arange(len(frames)), [bad_frame])
+    assert (result.status[others] == "ok").all()
+    # the other frames are the reference itself, so their pose is the identity
+    np.testing.assert_allclose(result.rotation[others], np.broadcast_to(np.eye(3), (others.size, 3, 3)),
+                               atol=1e-12)
+    np.testing.assert_allclose(result.translation[others], 0.0, atol=1e-12)
+
+
 @ESTIMATORS
-def test_too_few_usable_points_names_the_frame(estimator, rng):
+def test_too_few_usable_points_give_the_frame_its_status(estimator, rng):
     reference = rng.normal(size=(5, 3))
-    frames = np.stack([reference, reference])
+    frames = np.stack([reference, reference, reference])
     frames[1, :3] = np.nan
-    with pytest.raises(ValueError, match="frame 1 has only 2 usable points"):
-        estimator(reference, frames)
+    result = _bad_frame_result(estimator, reference, frames,
+                               r"1 of 3 frames: 1 too few points \(first: frame 1\)")
+    _assert_only_frame_failed(result, 1, "too few points", reference, frames)
+    assert result.missing[1, :3].all()
 
 
 @ESTIMATORS
-def test_collinear_points_name_the_frame(estimator):
+def test_collinear_points_give_the_frame_its_status(estimator):
     reference = np.column_stack([np.arange(6.0), np.zeros(6), np.zeros(6)])
     reference[5] = [0.0, 1.0, 0.0]
     frames = np.stack([reference, reference, reference])
     frames[2, 5] = np.nan
-    with pytest.raises(ValueError, match="frame 2: its 5 usable points are collinear"):
-        estimator(reference, frames)
+    result = _bad_frame_result(estimator, reference, frames,
+                               r"1 of 3 frames: 1 degenerate \(first: frame 2\)")
+    _assert_only_frame_failed(result, 2, "degenerate", reference, frames)
+
+
+def test_sequence_statuses_follow_the_first_pass_on_a_longer_sequence(rng):
+    """A bad frame in the middle of a sequence: it keeps its status and NaN pose, the others get
+    the sequence method (the same result as on the sequence without it)."""
+    seq = synthetic.make_sequence(rng, n_frames=40)
+    frames = seq.frames.copy()
+    frames[17, 5:] = np.nan  # 5 usable points are fine for the screen; make it too few
+    frames[17, 2:] = np.nan
+    with pytest.warns(wcme.BadFrameWarning, match="1 too few points"):
+        result = wcme.estimate_sequence(seq.reference, frames)
+    assert result.status[17] == "too few points" and np.isnan(result.rotation[17]).all()
+    good = np.setdiff1d(np.arange(40), [17])
+    without = wcme.estimate_sequence(seq.reference, seq.frames[good])
+    np.testing.assert_array_equal(result.status[good], without.status)
+    np.testing.assert_allclose(result.rotation[good], without.rotation, atol=1e-12)
+    np.testing.assert_array_equal(result.rigid[good], without.rigid)
 
 
 @ESTIMATORS

@@ -71,9 +71,13 @@ import warnings
 
 import numpy as np
 
+from scipy.ndimage import uniform_filter1d
+
+from . import motion as _motion
 from . import rigid as _rigid
-from .estimator import ConvergenceWarning, estimate
-from .motion import MotionEstimate, as_frames, check_reference, resolve_count
+from .estimator import (DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, ConvergenceWarning, estimate,
+                        final_status, mark_failed, warn_bad_frames)
+from .motion import BadFrameWarning, MotionEstimate, as_frames, check_reference, resolve_count
 
 #: How the constant part of each point's displacement is taken out (see :func:`estimate_sequence`).
 OFFSETS = ("median", "mean", "none")
@@ -193,10 +197,11 @@ def estimate_sequence(
     passes: int = 1,
     smooth_frames: int = 5,
     power: float = 2.0,
-    tol: float = 1e-9,
-    max_iterations: int = 100,
+    tol: float = DEFAULT_TOL,
+    max_iterations: int = DEFAULT_MAX_ITERATIONS,
     min_rigid: int | float = 0.1,
     workers: int | None = None,
+    acceleration: str = "none",
 ) -> MotionEstimate:
     """Rigid motion of every frame, with the rigid points chosen from the whole sequence.
 
@@ -252,9 +257,10 @@ def estimate_sequence(
         off. Default 5, chosen with ``passes`` by the rule of the notebook
         ``beyond_sequence`` (lowest worst ratio to the oracle on the tuning
         seeds of the default synthetic test).
-    power, tol, max_iterations, min_rigid, workers
-        Passed to every :func:`wcme.estimate` call (see there); ``min_rigid``
-        is also the floor of the chosen set in every frame.
+    power, tol, max_iterations, min_rigid, workers, acceleration
+        Passed to every :func:`wcme.estimate` call (see there, same
+        defaults); ``min_rigid`` is also the floor of the chosen set in every
+        frame.
 
     Returns
     -------
@@ -264,14 +270,21 @@ def estimate_sequence(
         weights; ``iterations`` counts the WCME iterations of all passes per
         frame, ``converged`` is False where any of them reached the cap,
         ``floor_hit`` marks frames where the choice of points stopped at the
-        floor.
+        floor. ``status`` follows :func:`wcme.estimate`: frames the first
+        pass's screen cannot fit (too few points, degenerate, scale
+        mismatch) keep that status and a NaN pose and take no part in the
+        rest (the denoising works on the other frames); the others are
+        ``"ok"``, ``"floor hit"``, ``"not converged"`` (in any pass) or
+        ``"wild samples dropped"`` (by the first pass's screen). Frames
+        without a pose or with wild samples are announced by one
+        :class:`wcme.motion.BadFrameWarning`.
 
     Raises
     ------
     ValueError
-        The errors of :func:`wcme.estimate` for the same bad input (checked
-        by the first pass, before anything else is done), or a bad option
-        of this function.
+        The errors of :func:`wcme.estimate` for the same bad input or option
+        (checked by the first pass, before anything else is done), or a bad
+        option of this function. Bad frames are not an error.
     """
     _check_options(rank, offset, final_fit, passes)
     if not (np.isfinite(trim_factor) and trim_factor > 1):
@@ -284,13 +297,52 @@ def estimate_sequence(
             or trim_iterations < 1):
         raise ValueError(f"trim_iterations={trim_iterations!r} must be a whole number >= 1")
     estimate_options = dict(power=power, tol=tol, max_iterations=max_iterations,
-                            min_rigid=min_rigid, workers=workers)
+                            min_rigid=min_rigid, workers=workers, acceleration=acceleration)
     with warnings.catch_warnings():
-        # frames that reach the cap are counted in ``converged`` and warned about once, below
+        # frames that reach the cap, or have no pose, are counted and warned about once, below
         warnings.simplefilter("ignore", ConvergenceWarning)
+        warnings.simplefilter("ignore", BadFrameWarning)
         first = estimate(reference, frames, **estimate_options)
     reference, finite_reference, _ = check_reference(reference)
     frames = as_frames(frames, reference.shape[0])  # a read-only view: never written to
+    failed = first.failed
+    first_status, first_missing = first.status, first.missing
+    good = np.flatnonzero(~failed)
+    if failed.any():  # the sequence method runs on the frames that got a pose
+        frames = frames[good]
+        first = _frames_of(first, good)
+    if good.size:
+        result = _from_first_pass(reference, finite_reference, frames, first, rank, offset,
+                                  final_fit, trim_factor, trim_iterations, passes, smooth_frames,
+                                  estimate_options, min_rigid)
+    else:  # no frame got a pose: nothing to learn from the sequence
+        result = first
+    if failed.any() and good.size:
+        result = _scattered(result, good, failed.size)
+    # the screen's verdicts stay (no pose; wild samples dropped), the rest follows from the passes
+    screened = np.where(failed | (first_status == _motion.STATUS_WILD), first_status, "")
+    status = final_status(screened, result.converged, result.floor_hit)
+    if not result.converged[~failed].all():
+        unsettled = np.flatnonzero(~result.converged & ~failed)
+        warnings.warn(
+            f"{unsettled.size} of {failed.size} frames reached max_iterations={max_iterations} in "
+            f"at least one WCME pass (first: frame {int(unsettled[0])}); raise max_iterations or "
+            "tol", ConvergenceWarning, stacklevel=2)
+    warn_bad_frames(status, stacklevel=2)
+    mark_failed(result, failed)
+    return MotionEstimate(
+        rotation=result.rotation, translation=result.translation, weights=result.weights,
+        rigid=result.rigid, residuals=result.residuals, iterations=result.iterations,
+        converged=result.converged, floor_hit=result.floor_hit, missing=first_missing,
+        method="wcme_sequence", options=result.options, status=status)
+
+
+def _from_first_pass(reference, finite_reference, frames, first, rank, offset, final_fit,
+                     trim_factor, trim_iterations, passes, smooth_frames, estimate_options,
+                     min_rigid):
+    """Steps 2-3 (and the smoothing) on frames that all got a pose in the first pass ``first``."""
+    power, tol, max_iterations = (estimate_options[name]
+                                  for name in ("power", "tol", "max_iterations"))
     missing = first.missing
     n_frames = frames.shape[0]
     iterations = first.iterations.copy()
@@ -311,6 +363,7 @@ def estimate_sequence(
             denoised[missing] = np.nan
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConvergenceWarning)
+                warnings.simplefilter("ignore", BadFrameWarning)
                 selection = estimate(denoised_reference, denoised, **estimate_options)
             chosen, floor_hit = selection.rigid, selection.floor_hit
             iterations += selection.iterations
@@ -323,12 +376,6 @@ def estimate_sequence(
                 converged &= motion.converged
         if int(smooth_frames) > 1:
             motion = _smoothed_fit(reference, frames, motion, missing, int(smooth_frames))
-    if not converged.all():
-        unsettled = np.flatnonzero(~converged)
-        warnings.warn(
-            f"{unsettled.size} of {n_frames} frames reached max_iterations={max_iterations} in at "
-            f"least one WCME pass (first: frame {int(unsettled[0])}); raise max_iterations or tol",
-            ConvergenceWarning, stacklevel=2)
     residuals = _rigid.residual_norms(reference, frames, motion.rotation, motion.translation)
     residuals[missing] = np.nan
     return MotionEstimate(
@@ -339,13 +386,33 @@ def estimate_sequence(
                      trim_iterations=trim_iterations, passes=passes,
                      smooth_frames=smooth_frames, power=power,
                      tol=tol, max_iterations=max_iterations, min_rigid=min_rigid,
-                     components_kept=kept))
+                     acceleration=estimate_options["acceleration"], components_kept=kept))
+
+
+#: The per-frame fields of a MotionEstimate that the sequence method subsets and scatters.
+_FRAME_FIELDS = ("rotation", "translation", "weights", "rigid", "residuals", "iterations",
+                 "converged", "floor_hit", "missing", "status")
+
+
+def _frames_of(result: MotionEstimate, frames) -> MotionEstimate:
+    """The estimate of the given frame indices only."""
+    fields = {name: getattr(result, name)[frames] for name in _FRAME_FIELDS}
+    return MotionEstimate(method=result.method, options=result.options, **fields)
+
+
+def _scattered(result: MotionEstimate, frames, n_frames: int) -> MotionEstimate:
+    """``result`` of the given frame indices placed into ``n_frames`` frames (the rest empty)."""
+    fields = {}
+    for name in _FRAME_FIELDS:
+        value = getattr(result, name)
+        full = np.zeros((n_frames,) + value.shape[1:], dtype=value.dtype)
+        full[frames] = value
+        fields[name] = full
+    return MotionEstimate(method=result.method, options=result.options, **fields)
 
 
 def _smoothed_fit(reference, frames, motion, missing, window):
     """Least squares with each point's final weights averaged over ``window`` frames."""
-    from scipy.ndimage import uniform_filter1d
-
     weights = uniform_filter1d(motion.weights, size=window, axis=0, mode="nearest")
     weights[missing] = 0.0
     weights[weights < 1e-12] = 0.0
