@@ -74,7 +74,7 @@ def test_loop_without_floor_matches_wcme_when_the_floor_is_not_reached(rng):
     assert not guarded.floor_hit.any()
     np.testing.assert_allclose(unguarded.rotation, guarded.rotation, atol=1e-12)
     np.testing.assert_array_equal(unguarded.rigid, guarded.rigid)
-    assert unguarded.method == "wcme_no_floor"
+    assert unguarded.options["min_rigid"] == 0
 
 
 def test_loop_without_floor_can_shrink_below_three_points():
@@ -88,3 +88,16 @@ def test_loop_without_floor_can_shrink_below_three_points():
     guarded = wcme.estimate(reference, frames, min_rigid=3, max_iterations=1000)
     assert unguarded.n_rigid.min() < 3
     assert guarded.n_rigid[~guarded.failed].min() >= 3
+    # both backends run the same unguarded loop (on sets of one or two points the rotation is
+    # not determined and may wander at round-off level without settling: compared elsewhere)
+    with pytest.warns(wcme.ConvergenceWarning):
+        numpy_backend = wcme.estimate(reference, frames, backend="numpy", **wcme.estimator.NO_FLOOR)
+    np.testing.assert_array_equal(numpy_backend.rigid, unguarded.rigid)
+    np.testing.assert_array_equal(numpy_backend.floor_hit, unguarded.floor_hit)
+    determined = unguarded.n_rigid >= 3
+    np.testing.assert_array_equal(numpy_backend.iterations[determined],
+                                  unguarded.iterations[determined])
+    # a frame stops at the floor only when no point would stay rigid: it keeps at least one
+    assert unguarded.n_rigid.min() >= 1
+    settled = unguarded.converged & ~unguarded.floor_hit
+    assert settled.any()

@@ -415,7 +415,7 @@ def _anderson_scratch(n_points, depth):
 
 
 @numba.njit(cache=True, nogil=True)
-def _anderson_loop(source, target, witnesses, usable, floor, count, floored_sum, resolution,
+def _anderson_loop(source, target, witnesses, guarded, usable, floor, count, floored_sum, resolution,
                    scale, half_power, tol, max_iterations, depth, length, rotation, translation,
                    weights, rigid, residuals, scratch):
     """The WCME loop of one frame, accelerated by safeguarded Anderson extrapolation.
@@ -487,7 +487,7 @@ def _anderson_loop(source, target, witnesses, usable, floor, count, floored_sum,
         if new_count < floor:
             floor_hit = converged = True
             break
-        if changed and _collinear(target, new_rigid, witnesses) < 0:
+        if changed and guarded and _collinear(target, new_rigid, witnesses) < 0:
             deferred = True
             break
         # 3. the weighted fit; while the set is unchanged, a trial pose from the history
@@ -576,7 +576,7 @@ def _accept(rotation, translation, weights, rigid, residuals_fit, rotation_new, 
 
 
 @numba.njit(cache=True, nogil=True)
-def wcme_frames(frames, missing, target, witnesses, floor, power, resolution, tol,
+def wcme_frames(frames, missing, target, witnesses, floor, guarded, power, resolution, tol,
                 max_iterations, depth, rotation_out, translation_out, weights_out, rigid_out,
                 residuals_out, iterations_out, converged_out, floor_hit_out, deferred_out):
     """Fit every frame of a chunk with WCME (``solver="kabsch"``) into the ``*_out`` arrays.
@@ -590,6 +590,9 @@ def wcme_frames(frames, missing, target, witnesses, floor, power, resolution, to
     witnesses : (T, 3) int array, triangles of points proving a set holding
         one is not collinear (:func:`wcme._numpy_backend.witness_triangles`)
     floor : (K,) int array, the smallest rigid set per frame
+    guarded : bool
+        Whether a changed rigid set is checked for collinearity (False: the
+        paper's unguarded loop, ``min_rigid=0`` of :func:`wcme.estimate`).
     power, resolution, tol : float (resolution and tol in metres)
     max_iterations : int
     depth : int
@@ -653,7 +656,7 @@ def wcme_frames(frames, missing, target, witnesses, floor, power, resolution, to
         deferred = False
         if depth > 0:
             iterations, converged, floor_hit, deferred = _anderson_loop(
-                source, target, witnesses, usable, floor[f], count, floored_sum, resolution,
+                source, target, witnesses, guarded, usable, floor[f], count, floored_sum, resolution,
                 scale, half_power, tol, max_iterations, depth, length, rotation, translation,
                 weights, rigid, residuals, scratch)
         else:
@@ -667,7 +670,7 @@ def wcme_frames(frames, missing, target, witnesses, floor, power, resolution, to
                 if new_count < floor[f]:
                     floor_hit = converged = True
                     break
-                if changed and _collinear(target, new_rigid, witnesses) < 0:
+                if changed and guarded and _collinear(target, new_rigid, witnesses) < 0:
                     deferred = True
                     break
                 # 3. the weighted fit and the residuals
@@ -732,7 +735,8 @@ def run_kernel(problem, result, capacity, report, source):
         # (a copy of the batch only when the frames are not contiguous: one compiled version)
         wcme_frames(np.ascontiguousarray(problem.frames[frames if out is not result else part]),
                     np.ascontiguousarray(problem.missing[frames]), problem.target_points,
-                    problem.witnesses, np.ascontiguousarray(problem.floor[frames]), problem.power,
+                    problem.witnesses, np.ascontiguousarray(problem.floor[frames]), problem.guarded,
+                    problem.power,
                     problem.resolution, problem.tol, problem.max_iterations,
                     problem.anderson_depth, out.rotation[part],
                     out.translation[part], out.weights[part], out.rigid[part],

@@ -75,6 +75,7 @@ class Problem:
     max_iterations: int
     resolution: float
     anderson_depth: int = 0  # 0: the plain loop; k > 0: Anderson extrapolation over k steps
+    guarded: bool = True  # False: a changed rigid set is not checked for collinearity
 
     def __post_init__(self):
         finite = self.finite_reference
@@ -367,7 +368,7 @@ class Pool:
         changed = count < self.count
         too_few = count < self.floor
         stop = too_few
-        check = np.flatnonzero(changed & ~too_few & self.live)
+        check = np.flatnonzero(changed & ~too_few & self.live & problem.guarded)
         if check.size:
             stop = too_few.copy()
             stop[check] = problem.collinear(rigid[check])

@@ -108,6 +108,10 @@ MAX_ITERATIONS_LIMIT = 10_000_000
 #: workbook used in metres before it was made unit-free.
 DEFAULT_TOL = 1e-8
 
+#: Options of :func:`estimate` that make it the paper's loop as printed: no floor on the rigid
+#: set (``min_rigid=0``) and no screen of wild samples or scale (the paper has neither).
+NO_FLOOR = {"min_rigid": 0, "wild_factor": np.inf, "scale_tolerance": np.inf}
+
 #: Ways of running the weight loop (see ``acceleration`` of :func:`estimate`).
 ACCELERATIONS = ("anderson", "none")
 
@@ -151,6 +155,12 @@ def check_options(*, power, tol, max_iterations) -> tuple[float, float, int]:
         raise ValueError(f"max_iterations={max_iterations!r} must be a whole number from 1 to "
                          f"{MAX_ITERATIONS_LIMIT:,} (default {DEFAULT_MAX_ITERATIONS})")
     return float(power), float(tol), int(max_iterations)
+
+
+def _is_unguarded(min_rigid) -> bool:
+    """Whether ``min_rigid`` asks for the paper's loop without a floor (the count 0)."""
+    return (isinstance(min_rigid, (int, np.integer)) and not isinstance(min_rigid, (bool, np.bool_))
+            and min_rigid == 0)
 
 
 def check_min_rigid(min_rigid, n_points: int) -> None:
@@ -253,7 +263,12 @@ def estimate(
         markers this is 5, and on the 651-vertex test model 66. When fewer
         points would stay rigid, the last valid set is kept. A count above
         the number of points is an error (it would make WCME a plain
-        least-squares fit).
+        least-squares fit). ``0``: no floor at all, the paper's loop as
+        printed (for comparison only): the rigid set may shrink to one
+        point and is never checked for collinearity, and a frame stops
+        (``floor_hit``, keeping the last set) only when no point would stay
+        rigid; with two or fewer rigid points the rotation is not
+        determined, which is what the floor prevents.
     chunk_size : int
         Frames worked on at once by each worker (default 256). With the numpy
         backend the working memory is about ``workers · chunk_size · N · 200``
@@ -375,7 +390,9 @@ def estimate(
         missing[start:stop] = ~screened.usable
         status[start:stop] = screened.status
     failed = np.isin(status, _motion.FAILED_STATUSES)
-    floor = resolve_count(min_rigid, (~missing).sum(axis=1), "min_rigid")
+    guarded = not _is_unguarded(min_rigid)
+    floor = (resolve_count(min_rigid, (~missing).sum(axis=1), "min_rigid") if guarded
+             else np.ones(n_frames, dtype=int))
 
     result = Result(n_frames, n_points)
     problem = Problem(
@@ -385,6 +402,7 @@ def estimate(
         tol=tol * reference_size(reference, finite_reference),
         max_iterations=max_iterations, resolution=64 * np.finfo(float).eps * scale,
         anderson_depth=int(anderson_depth) if acceleration == "anderson" else 0,
+        guarded=guarded,
     )
     fitted = np.flatnonzero(~failed)
     report = _progress_reporter(progress, n_frames)

@@ -8,9 +8,9 @@ compared with each other and by how plausible their tracks are:
 * :func:`high_frequency_rms` - the jitter of a track: the RMS of what a
   high-pass filter lets through (a real head moves smoothly, so energy at
   high frequencies is mostly estimation noise);
-* :func:`estimate_without_floor` - the paper's WCME loop as printed, with no
-  floor on the rigid set, to show what the floor in :func:`wcme.estimate`
-  prevents.
+* :func:`estimate_without_floor` - the paper's WCME loop as printed,
+  :func:`wcme.estimate` with no floor on the rigid set, to show what the
+  floor prevents.
 """
 from __future__ import annotations
 
@@ -22,9 +22,8 @@ from scipy.spatial.transform import Rotation
 
 from . import methods
 from . import rigid as _rigid
-from .estimator import wcme_weights
-from .estimator import DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, check_options
-from .motion import MotionEstimate, nan_where_missing, prepare_inputs, reference_size
+from .estimator import DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, NO_FLOOR, estimate
+from .motion import MotionEstimate
 
 
 def _rotations(value) -> np.ndarray:
@@ -116,72 +115,23 @@ def high_frequency_rms(tracks: ArrayLike, frame_rate: float, *, cutoff_hz: float
 
 def estimate_without_floor(reference, frames, *, power: float = 2.0, tol: float = DEFAULT_TOL,
                            max_iterations: int = DEFAULT_MAX_ITERATIONS) -> MotionEstimate:
-    """The paper's WCME loop as printed: no floor on the rigid set (for comparison only).
+    """The paper's WCME loop as printed: :func:`wcme.estimate` with :data:`wcme.estimator.NO_FLOOR`.
 
-    The loop of :func:`wcme.estimate` with the closed-form solver (same
-    weights, same stopping rule: rigid set unchanged and no residual moved by
-    more than ``tol`` times the reference's size), except that the rigid set may shrink to a single
-    point and is never checked for collinearity; a frame also stops when no
-    point would stay rigid (the last set is then kept). With two or fewer rigid points the rotation is not determined,
-    which is what the floor in :func:`wcme.estimate` prevents. Use
-    :func:`wcme.estimate` for real work.
+    No floor on the rigid set (``min_rigid=0``: it may shrink to a single
+    point and is never checked for collinearity; a frame stops, with
+    ``floor_hit``, only when no point would stay rigid) and no screen of
+    wild samples; the same weights and stopping rule otherwise. With two or
+    fewer rigid points the rotation is not determined, which is what the
+    floor of :func:`wcme.estimate` prevents: for comparison only.
 
     Parameters
     ----------
     reference : (N, 3) array, metres
     frames : (F, N, 3) array, metres; NaN marks a missing point
     power, tol, max_iterations : as in :func:`wcme.estimate`
-
-    Returns
-    -------
-    MotionEstimate with ``method="wcme_no_floor"``; ``floor_hit`` marks frames
-    that stopped because the rigid set would have become empty.
     """
-    power, tol, max_iterations = check_options(power=power, tol=tol,
-                                               max_iterations=max_iterations)
-    inputs = prepare_inputs(reference, frames)
-    reference, frames, usable = inputs.reference, inputs.frames, inputs.usable
-    n_frames = frames.shape[0]
-    resolution = 64 * np.finfo(float).eps * inputs.scale
-    distance_tol = tol * reference_size(reference, np.isfinite(reference).all(axis=1))
-    weights = usable.astype(float)
-    rigid_set = usable.copy()
-    rotation, translation = _rigid.kabsch(reference, frames, weights)
-    residuals = np.where(usable, _rigid.residual_norms(reference, frames, rotation, translation),
-                         0.0)
-    iterations = np.zeros(n_frames, int)
-    converged = np.zeros(n_frames, bool)
-    emptied = np.zeros(n_frames, bool)
-    active = np.arange(n_frames)
-    for _ in range(int(max_iterations)):
-        if active.size == 0:
-            break
-        new_weights, new_rigid = wcme_weights(residuals[active], rigid_set[active], power=power,
-                                              resolution=resolution)
-        set_changed = new_rigid.sum(axis=1) < rigid_set[active].sum(axis=1)
-        empty = new_rigid.sum(axis=1) == 0
-        emptied[active[empty]] = True
-        converged[active[empty]] = True
-        active, new_weights, new_rigid = active[~empty], new_weights[~empty], new_rigid[~empty]
-        set_changed = set_changed[~empty]
-        if active.size == 0:
-            break
-        new_rotation, new_translation = _rigid.kabsch(reference, frames[active], new_weights)
-        new_residuals = np.where(usable[active], _rigid.residual_norms(
-            reference, frames[active], new_rotation, new_translation), 0.0)
-        change = np.abs(new_residuals - residuals[active]).max(axis=1)
-        rotation[active], translation[active] = new_rotation, new_translation
-        residuals[active], weights[active], rigid_set[active] = new_residuals, new_weights, new_rigid
-        iterations[active] += 1
-        settled = (change <= distance_tol) & ~set_changed
-        converged[active[settled]] = True
-        active = active[~settled]
-    return MotionEstimate(
-        rotation=rotation, translation=translation, weights=weights, rigid=rigid_set,
-        residuals=nan_where_missing(residuals, ~usable), iterations=iterations,
-        converged=converged, floor_hit=emptied, missing=~usable, method="wcme_no_floor",
-        options=dict(power=power, tol=tol, max_iterations=max_iterations),
-    )
+    return estimate(reference, frames, power=power, tol=tol, max_iterations=max_iterations,
+                    **NO_FLOOR)
 
 
 #: Estimators compared on real captures, in table order (names of :data:`wcme.methods.METHODS`).

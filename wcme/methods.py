@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .baselines import fit_all_points, fit_irls, fit_lts, fit_oracle, fit_points, fit_ransac
-from .estimator import estimate
+from .estimator import NO_FLOOR, estimate
 from .motion import MotionEstimate
 
 #: The inputs beyond reference and frames that a method may need (see the module docs).
@@ -148,9 +148,7 @@ METHODS: Mapping[str, Method] = _registry(
     Method("wcme", "WCME", "tab:green", estimate, context_labels={"capture": "WCME (floor 10 %)"}),
     Method("wcme_linearised", "WCME (linearised)", "tab:green", estimate, options={"solver": "linearised"}),
     Method("wcme_min3", "WCME (floor 3)", "tab:olive", estimate, options={"min_rigid": 3}),
-    Method(
-        "wcme_no_floor", "WCME, no floor (paper's loop)", "tab:red", "wcme.headpose:estimate_without_floor"
-    ),
+    Method("wcme_no_floor", "WCME, no floor (paper's loop)", "tab:red", estimate, options=NO_FLOOR),
     Method("oracle", "oracle (truly rigid)", "black", fit_oracle, needs=("rigid_mask",)),
     Method(
         "predefined",
