@@ -406,6 +406,10 @@ def _push_pair(inputs, outputs, pairs, x, g):
     return pairs + 1
 
 
+#: Rejected trials after which :func:`_anderson_loop` finishes a frame with plain steps.
+MAX_REJECTED = 10
+
+
 @numba.njit(cache=True, nogil=True)
 def _anderson_scratch(n_points, depth):
     """Working arrays of :func:`_anderson_loop` (allocated once per kernel call)."""
@@ -469,6 +473,7 @@ def _anderson_loop(source, target, witnesses, guarded, usable, floor, count, flo
     pairs = 0
     previous_change = 0.0
     iterations = 0
+    rejected = 0  # trials rejected; after MAX_REJECTED the frame finishes with plain steps
     converged = floor_hit = deferred = False
     while iterations < max_iterations:
         # 1. the weight rule, from the state's residuals
@@ -482,6 +487,7 @@ def _anderson_loop(source, target, witnesses, guarded, usable, floor, count, flo
             state_sum = fit_sum
             trial = False
             pairs = 0
+            rejected += 1
             continue
         # 2. the floor on the rigid set (size, collinearity of a changed set)
         if new_count < floor:
@@ -501,7 +507,8 @@ def _anderson_loop(source, target, witnesses, guarded, usable, floor, count, flo
             for i in range(4):
                 quaternion[i] = g[i]
             pairs = _push_pair(inputs, outputs, pairs, x, g)
-            have_trial = _anderson_step(inputs, outputs, pairs, extrapolated)
+            have_trial = rejected < MAX_REJECTED and _anderson_step(inputs, outputs, pairs,
+                                                                    extrapolated)
             if have_trial:
                 _pose_from_parameters(extrapolated, length, rotation_next, translation_next)
         if have_trial:
@@ -523,6 +530,7 @@ def _anderson_loop(source, target, witnesses, guarded, usable, floor, count, flo
             state_sum = fit_sum
             trial = False
             pairs = 0
+            rejected += 1
             continue
         _accept(rotation, translation, weights, rigid, residuals_fit, rotation_new,
                 translation_new, new_weights, new_rigid, residuals_new)

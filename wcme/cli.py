@@ -41,15 +41,27 @@ from . import motion as _motion
 from .baselines import fit_points
 from .capture import (FILE_SUFFIXES, MESH_SUFFIXES, C3DStream, C3DWriter, Capture, TRCWriter,
                       read_capture)
-from .estimator import (DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, ConvergenceWarning, check_min_rigid,
-                        check_options, estimate)
+from .estimator import (ACCELERATIONS, DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, ConvergenceWarning,
+                        check_min_rigid, check_options, estimate)
 from .motion import BadFrameWarning, MotionEstimate, resolve_count
+from .sequence import estimate_sequence
 
 PROGRAM = "wcme"
 
 #: Frames read and estimated per step; the memory of a run is bounded by this
 #: (about 2 kB per frame for 41 markers), and progress is reported after each step.
 DEFAULT_CHUNK_FRAMES = 2000
+
+#: Largest capture ``--sequence`` accepts, in markers × frames: :func:`wcme.estimate_sequence`
+#: holds the whole sequence in memory, about 270 bytes per marker per frame with its working
+#: arrays (measured: 240 bytes over the input's 24 on 2,000 frames of 651 points), so this
+#: is about 2.7 GB; for 41 markers, 243,902 frames (20 minutes at 200 fps).
+SEQUENCE_MAX_SAMPLES = 10_000_000
+
+#: How the weight loop runs unless ``--acceleration`` says otherwise: the plain loop, because
+#: on the AnimFace clips the accelerated loop ends on other rigid sets in some frames (see
+#: ``acceleration`` of :func:`wcme.estimate`).
+DEFAULT_ACCELERATION = "none"
 
 #: Output files of one capture, by key of ``--formats``: the suffix added to OUT.
 OUTPUT_SUFFIXES = {"npz": ".npz", "csv": "_pose.csv", "c3d": "_stabilised.c3d",
@@ -177,37 +189,59 @@ def expand_inputs(specs) -> list:
 # Estimation
 
 def _estimate_chunk(reference, points, *, predefined_indices, power, min_rigid, max_iterations,
-                    tol) -> MotionEstimate:
+                    tol, acceleration="none", sequence=False, chunk_frames=None,
+                    progress=None) -> MotionEstimate:
+    """The motion of ``points`` (F, N, 3): WCME, the sequence method or the predefined fit.
+
+    Bad frames get their status (the warnings are the caller's summary).
+    """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         warnings.simplefilter("ignore", BadFrameWarning)
-        if predefined_indices is None:
-            return estimate(reference, points, power=power, min_rigid=min_rigid,
-                            max_iterations=max_iterations, tol=tol)
-        return fit_points(reference, points, predefined_indices, on_bad_frame="status")
+        if predefined_indices is not None:
+            return fit_points(reference, points, predefined_indices, on_bad_frame="status")
+        options = dict(power=power, min_rigid=min_rigid, max_iterations=max_iterations, tol=tol,
+                       acceleration=acceleration)
+        if sequence:
+            return estimate_sequence(reference, points, **options)
+        if chunk_frames is not None:
+            options["chunk_size"] = chunk_frames
+        return estimate(reference, points, progress=progress or False, **options)
+
+
+def check_sequence_size(n_frames: int, n_markers: int, name: str) -> None:
+    """Refuse ``--sequence`` on a capture beyond :data:`SEQUENCE_MAX_SAMPLES` markers × frames."""
+    if n_frames * n_markers > SEQUENCE_MAX_SAMPLES:
+        raise ValueError(
+            f"{name}: --sequence holds the whole capture in memory and {n_frames} frames x "
+            f"{n_markers} markers is more than the {SEQUENCE_MAX_SAMPLES:,} it accepts (about "
+            f"{SEQUENCE_MAX_SAMPLES * 270 / 1e9:.1f} GB); split the capture, or stabilise it "
+            "frame by frame without --sequence")
 
 
 def stabilise(capture: Capture, *, reference_frame: int = 0, power: float = 2.0,
               min_rigid: int | float = 0.1, predefined=None,
               max_iterations: int = DEFAULT_MAX_ITERATIONS, tol: float = DEFAULT_TOL,
-              chunk_frames: int = DEFAULT_CHUNK_FRAMES, progress=None) -> MotionEstimate:
+              chunk_frames: int = DEFAULT_CHUNK_FRAMES, progress=None, sequence: bool = False,
+              acceleration: str = "none") -> MotionEstimate:
     """Estimate the head motion of every frame of a capture onto one of its frames.
-
-    Frames are estimated independently, so processing them in chunks gives
-    the same result as one call; ``progress(n)`` is called after each chunk
-    with the number of frames it held.
 
     Parameters
     ----------
     capture : Capture
     reference_frame : int
         Index of the frame the motion is measured against (the paper: 0).
-    power, min_rigid, max_iterations, tol : see :func:`wcme.estimate`
+    power, min_rigid, max_iterations, tol, acceleration : see :func:`wcme.estimate`
     predefined : list of str, optional
         Fit by least squares on these markers instead of WCME.
     chunk_frames : int
-        Frames per estimation call.
+        Frames :func:`wcme.estimate` works on at once (its ``chunk_size``).
     progress : callable, optional
+        Called as ``progress(n)`` with the number of frames just finished.
+    sequence : bool
+        Use :func:`wcme.estimate_sequence` (the rigid points chosen from the
+        whole sequence; it holds the whole capture in memory, and captures
+        beyond :data:`SEQUENCE_MAX_SAMPLES` markers × frames are refused).
 
     Returns
     -------
@@ -219,17 +253,26 @@ def stabilise(capture: Capture, *, reference_frame: int = 0, power: float = 2.0,
                                              "reference frame")
     if int(chunk_frames) < 1:
         raise ValueError(f"chunk_frames={chunk_frames} must be at least 1")
+    if acceleration not in ACCELERATIONS:
+        raise ValueError(f"acceleration={acceleration!r} is not known; use one of {ACCELERATIONS}")
+    if sequence:
+        check_sequence_size(n_frames, capture.n_markers, capture.source or "the capture")
     reference = capture.points[reference_frame]
     indices = None if predefined is None else capture.marker_indices(list(predefined))
-    chunks = []
-    for start in range(0, n_frames, int(chunk_frames)):
-        frames = capture.points[start:start + int(chunk_frames)]
-        chunks.append(_estimate_chunk(reference, frames, predefined_indices=indices, power=power,
-                                      min_rigid=min_rigid, max_iterations=max_iterations,
-                                      tol=tol))
+    done = [0]
+
+    def finished(count, total):
         if progress is not None:
-            progress(frames.shape[0])
-    return concatenate(chunks)
+            progress(count - done[0])
+        done[0] = count
+
+    result = _estimate_chunk(reference, capture.points, predefined_indices=indices, power=power,
+                             min_rigid=min_rigid, max_iterations=max_iterations, tol=tol,
+                             acceleration=acceleration, sequence=sequence,
+                             chunk_frames=int(chunk_frames), progress=finished)
+    if done[0] < n_frames:  # the sequence method and the predefined fit report at the end
+        finished(n_frames, n_frames)
+    return result
 
 
 def _check_reference_frame(reference_frame, points_of, n_frames, label) -> int:
@@ -250,6 +293,15 @@ def _check_reference_frame(reference_frame, points_of, n_frames, label) -> int:
                          "markers (at least 3 are needed); choose a frame where the markers are "
                          "visible")
     return index
+
+
+def frame_range(result: MotionEstimate, start: int, stop: int) -> MotionEstimate:
+    """The estimate of frames ``start:stop`` only (every per-frame array sliced)."""
+    sliced = {}
+    for item in fields(MotionEstimate):
+        value = getattr(result, item.name)
+        sliced[item.name] = value[start:stop] if isinstance(value, np.ndarray) else value
+    return MotionEstimate(**sliced)
 
 
 def concatenate(results) -> MotionEstimate:
@@ -579,6 +631,18 @@ def build_parser() -> argparse.ArgumentParser:
     stabilize.add_argument("--predefined", type=_marker_list, metavar="MARKER[,MARKER...]",
                            help="fit by least squares on these markers instead of WCME, e.g. "
                                 "ForeHead_L,ForeHead_M,ForeHead_R,NoseTop,NoseHead")
+    stabilize.add_argument("--sequence", action="store_true",
+                           help="choose the rigid markers from the whole sequence "
+                                "(wcme.estimate_sequence, beyond the paper) instead of frame by "
+                                "frame; it holds the whole capture in memory (about 270 bytes "
+                                "per marker per frame) and refuses captures of more than "
+                                f"{SEQUENCE_MAX_SAMPLES:,} markers x frames")
+    stabilize.add_argument("--acceleration", choices=ACCELERATIONS, default=DEFAULT_ACCELERATION,
+                           help="none: the paper's plain weight loop (default); anderson: "
+                                "its fixed point reached by Anderson extrapolation (needs "
+                                "numba), about 1.8 times fewer fits on the synthetic test with "
+                                "the same rigid sets, but other rigid sets in 1-4 %% of the "
+                                "frames of real marker clips")
     stabilize.add_argument("--max-iterations", type=int, default=DEFAULT_MAX_ITERATIONS,
                            metavar="N", help="cap on WCME iterations per frame (default "
                                              f"{DEFAULT_MAX_ITERATIONS})")
@@ -668,9 +732,15 @@ def stabilize_one(spec, out, arguments, *, progress_position=0) -> Outcome:
         power=arguments.power, min_rigid=arguments.min_rigid, predefined=arguments.predefined,
         max_iterations=arguments.max_iterations, tol=arguments.tol, units=arguments.units,
         frame_rate=source.frame_rate, on_bad_frame=arguments.on_bad_frame,
+        sequence=arguments.sequence, acceleration=arguments.acceleration,
     )
-    outputs = OutputSet(paths, source, reference_frame=reference_frame,
-                        method="wcme" if indices is None else "predefined", options=options)
+    estimation_options = dict(power=arguments.power, min_rigid=arguments.min_rigid,
+                              max_iterations=arguments.max_iterations, tol=arguments.tol,
+                              acceleration=arguments.acceleration)
+    method = "predefined" if indices is not None else (
+        "wcme_sequence" if arguments.sequence else "wcme")
+    outputs = OutputSet(paths, source, reference_frame=reference_frame, method=method,
+                        options=options)
     bar = None
     if not arguments.quiet and source.n_frames > arguments.chunk_frames:
         from tqdm import tqdm
@@ -679,10 +749,20 @@ def stabilize_one(spec, out, arguments, *, progress_position=0) -> Outcome:
                    leave=False, mininterval=0.5, position=progress_position)
     used_min, used_max, used_counts = None, None, np.zeros(len(source.marker_names) + 1, int)
     try:
-        for start, points, times in source.chunks(arguments.chunk_frames):
-            result = _estimate_chunk(reference, points, predefined_indices=indices,
-                                     power=arguments.power, min_rigid=arguments.min_rigid,
-                                     max_iterations=arguments.max_iterations, tol=arguments.tol)
+        if arguments.sequence:
+            check_sequence_size(source.n_frames, len(source.marker_names), source.name)
+            chunks = list(source.chunks(arguments.chunk_frames))
+            whole = _estimate_chunk(reference, np.concatenate([points for _, points, _ in chunks]),
+                                    predefined_indices=indices, sequence=True,
+                                    **estimation_options)
+            steps = ((start, points, times, frame_range(whole, start, start + len(points)))
+                     for start, points, times in chunks)
+        else:
+            steps = ((start, points, times,
+                      _estimate_chunk(reference, points, predefined_indices=indices,
+                                      **estimation_options))
+                     for start, points, times in source.chunks(arguments.chunk_frames))
+        for start, points, times, result in steps:
             if arguments.on_bad_frame == "fail" and result.bad.any():
                 first = int(np.flatnonzero(result.bad)[0])
                 raise BadFrameError(

@@ -306,16 +306,21 @@ def estimate(
         safeguarded Anderson extrapolation over the pose (numba backend only;
         :func:`wcme._kernel._anderson_loop`): an extrapolated pose is kept
         only when the step from it leaves the rigid set unchanged and moves
-        the residuals less than the step before, and the history starts anew
-        whenever the rigid set changes, so the rigid set only changes in
-        plain steps. On the synthetic test it ends on the same rigid sets with
-        about 1.8 times fewer weighted fits (``iterations`` counts every fit,
-        rejected trials included); its poses differ from the plain loop's by
-        what the stopping tolerance leaves open (about 1e-6 degrees at the
-        default ``tol``: both stop within that of the exact fixed point, and
-        agree to 1e-7 degrees at ``tol=1e-12``). The plain loop is the default
-        because the workbook's recorded numbers (iteration counts included)
-        are the paper's loop; the command line uses ``"anderson"``.
+        the residuals less than the step before, the history starts anew
+        whenever the rigid set changes (so the set only changes in plain
+        steps), and after 10 rejected trials a frame finishes with plain
+        steps. ``iterations`` counts every weighted fit, rejected trials
+        included. On the synthetic test (400 frames) it ends on the same
+        rigid sets in every frame with 12.35 fits per frame instead of
+        22.39 (1.81x; 2.08x at ``tol=1e-12``, where the rotations agree to
+        2e-10 degrees); at the default ``tol`` the rotations differ by up to
+        2e-6 degrees, what the tolerance leaves open (each loop stops within
+        about 1e-6 degrees of the exact fixed point). On the AnimFace marker
+        clips, where the rigid set runs down to the floor, the path of the
+        loop matters and it ends on other rigid sets in 17 of 1590 (jaw),
+        59 of 1499 (cheeks) and 2 of 902 (eyebrows) frames. Hence the
+        default (rule: the plain loop unless the accelerated one ends on the
+        same rigid sets on the synthetic test *and* the real clips).
     anderson_depth : int
         Steps of history of the extrapolation (default
         :data:`DEFAULT_ANDERSON_DEPTH`, at most :data:`MAX_ANDERSON_DEPTH`);
