@@ -47,9 +47,11 @@ from pathlib import Path
 
 import numpy as np
 import scipy
+from scipy.spatial.transform import Rotation
 
 import wcme
 from wcme import reference as loop
+from wcme.motion import FrameScreen, usable_points
 from wcme.synthetic import make_sequence
 
 HERE = Path(__file__).resolve().parent
@@ -122,7 +124,9 @@ def result_bytes(result) -> int:
 
 
 def largest_difference(a, b) -> dict:
+    angle = Rotation.from_matrix(a.rotation @ b.rotation.transpose(0, 2, 1)).magnitude()
     return dict(rotation=float(np.abs(a.rotation - b.rotation).max()),
+                rotation_deg=float(np.degrees(angle).max()),
                 translation_m=float(np.abs(a.translation - b.translation).max()),
                 rigid_sets_differ_in_frames=int((a.rigid != b.rigid).any(axis=1).sum()),
                 iterations_differ_in_frames=int((a.iterations != b.iterations).sum()))
@@ -142,12 +146,26 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
             lambda backend=backend: wcme.estimate(reference, frames, backend=backend))
         runs[f"wcme.estimate, {backend} (workers=1)"] = (
             lambda backend=backend: wcme.estimate(reference, frames, backend=backend, workers=1))
+    anderson = "anderson" if numba_version() else None
+    if anderson:
+        runs[f"wcme.estimate, numba + anderson (default: {workers} worker threads)"] = (
+            lambda: wcme.estimate(reference, frames, acceleration="anderson"))
+        runs["wcme.estimate, numba + anderson (workers=1)"] = (
+            lambda: wcme.estimate(reference, frames, acceleration="anderson", workers=1))
     runs.update({
         "per-frame loop (numpy SVD)": lambda: loop.estimate(reference, frames),
         "per-frame loop (scipy align_vectors)":
             lambda: loop.estimate(reference, frames, rotation_fit="align_vectors"),
     })
     rows, results = {}, {}
+    # the frame screen (wcme.motion.FrameScreen) that every estimator runs before any fit
+    finite = np.isfinite(reference).all(axis=1)
+    screen = FrameScreen(reference, finite)
+    screen_seconds, _ = timed(lambda: [screen.screen(frames[start:start + 256],
+                                                     usable_points(frames[start:start + 256],
+                                                                   finite))
+                                       for start in range(0, n_frames, 256)], repeats)
+    print(f"  frame screen alone: {n_frames / screen_seconds:.0f} frames/s", flush=True)
     for name, function in runs.items():
         seconds, results[name] = timed(function, repeats if name.startswith("wcme") else
                                        max(1, repeats - 1))
@@ -169,6 +187,23 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
         rows[name]["output_mb"] = result_bytes(result) / 1e6
     fast = results[next(iter(runs))]
     numpy_fast = results[f"wcme.estimate, numpy (default: {workers} worker threads)"]
+    accelerated = {}
+    if anderson:
+        quick = results[f"wcme.estimate, numba + anderson (default: {workers} worker threads)"]
+        # at a tight tolerance both loops end near the exact fixed point: the equality check
+        tight_frames = frames[: min(n_frames, 500)]
+        tight_plain = loop.estimate(reference, tight_frames, tol=1e-12)
+        tight_fast = wcme.estimate(reference, tight_frames, tol=1e-12, acceleration="anderson")
+        accelerated = dict(
+            difference_to_loop=largest_difference(quick, results[loop_name]),
+            iterations=dict(mean=float(quick.iterations.mean()),
+                            median=float(np.median(quick.iterations)),
+                            max=int(quick.iterations.max())),
+            fewer_iterations=float(results[loop_name].iterations.sum() / quick.iterations.sum()),
+            tight=dict(tol=1e-12, frames=int(tight_frames.shape[0]),
+                       difference_to_loop=largest_difference(tight_fast, tight_plain),
+                       fewer_iterations=float(tight_plain.iterations.sum()
+                                              / tight_fast.iterations.sum())))
     return dict(
         n_frames=n_frames, n_points=reference.shape[0], workers=workers,
         default_backend=backends[0], first_call_s=first_call_s,
@@ -176,6 +211,8 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
                                median=float(np.median(fast.iterations)),
                                max=int(fast.iterations.max())),
         methods=rows,
+        screen=dict(seconds=screen_seconds, frames_per_s=n_frames / screen_seconds),
+        anderson=accelerated,
         difference_to_loop=largest_difference(fast, results[loop_name]),
         numpy_backend_difference_to_loop=largest_difference(numpy_fast, results[loop_name]),
         difference_to_scipy_loop=largest_difference(
@@ -274,7 +311,7 @@ def markdown(results: dict) -> str:
         f"Data: the synthetic test sequence, {s['n_frames']} frames × {s['n_points']} vertices, "
         f"every method on the same frames. Weight iterations per frame: mean "
         f"{s['weight_iterations']['mean']:.1f}, median {s['weight_iterations']['median']:.0f}, "
-        f"max {s['weight_iterations']['max']} (the same in every method).",
+        f"max {s['weight_iterations']['max']} (the same in every method with the plain loop).",
         "",
         "| method | frames/s | × per-frame loop | peak memory (MB) |",
         "| --- | ---: | ---: | ---: |",
@@ -294,6 +331,37 @@ def markdown(results: dict) -> str:
             f"translation {d['translation_m']:.1e} m; rigid sets differ in "
             f"{d['rigid_sets_differ_in_frames']} frames, iteration counts in "
             f"{d['iterations_differ_in_frames']}.")
+    if "screen" in s:
+        fast_name = next(iter(s["methods"]))
+        fast_s = s["methods"][fast_name]["seconds"]
+        loop_s = s["methods"]["per-frame loop (numpy SVD)"]["seconds"]
+        screen_s = s["screen"]["seconds"]
+        lines += [
+            "",
+            f"The frame screen that every estimator runs before any fit (wild samples, scale, "
+            f"degenerate frames; `wcme.motion.FrameScreen`) alone ran at "
+            f"{s['screen']['frames_per_s']:.0f} frames/s in this run (one thread): "
+            f"{screen_s:.2f} s of the {fast_s:.2f} s of {fast_name} and of the {loop_s:.2f} s "
+            f"of the per-frame loop. Without it, the weight loops would compare as "
+            f"{(loop_s - screen_s) / max(fast_s - screen_s, 1e-9):.0f}× (a difference of "
+            "times measured separately, so only a rough figure).",
+        ]
+    a = s.get("anderson")
+    if a:
+        d, t = a["difference_to_loop"], a["tight"]
+        lines += [
+            "",
+            f"With `acceleration=\"anderson\"` (numba backend): weighted fits per frame mean "
+            f"{a['iterations']['mean']:.2f}, median {a['iterations']['median']:.0f}, max "
+            f"{a['iterations']['max']} ({a['fewer_iterations']:.2f} times fewer than the plain "
+            f"loop). Against the per-frame loop at the default tolerance: rigid sets differ in "
+            f"{d['rigid_sets_differ_in_frames']} frames, rotations by up to "
+            f"{d['rotation_deg']:.1e} degrees (what the tolerance leaves open; translation "
+            f"{d['translation_m']:.1e} m). At tol={t['tol']:g} on {t['frames']} frames: rigid sets "
+            f"differ in {t['difference_to_loop']['rigid_sets_differ_in_frames']} frames, "
+            f"rotations by up to {t['difference_to_loop']['rotation_deg']:.1e} degrees, "
+            f"{t['fewer_iterations']:.2f} times fewer fits.",
+        ]
     lines += [
         "",
         f"The first call in this process (50 frames) took {s['first_call_s']:.2f} s: it loads the "
