@@ -726,7 +726,9 @@ def run_kernel(problem, result, capacity, report, source):
     Frames the kernel hands back (a changed rigid set whose collinearity it
     cannot decide exactly, see :func:`wcme._kernel._collinear`) are fitted
     again from the start by the numpy pool, which decides it with
-    :func:`wcme.rigid.spread_ratio`.
+    :func:`wcme.rigid.spread_ratio` (with the plain loop: the pool has no
+    extrapolation, so such a frame's fits are the plain loop's even with
+    ``anderson_depth > 0``).
     """
     batch = max(1, min(capacity, KERNEL_BATCH))
     deferred = np.zeros(batch, dtype=bool)

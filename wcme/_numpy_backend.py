@@ -37,7 +37,7 @@ ACOS_SQRT_HALF = float(np.arccos(np.sqrt(0.5)))
 def reweight(residuals, rigid, count, power, resolution, floored, weights, new_rigid):
     """The WCME weight rule into the given (F, N) buffers, as :func:`wcme.estimate` uses it.
 
-    The rule of :func:`wcme_weights`, written for speed: ``residuals`` must be
+    The rule of :func:`wcme.wcme_weights`, written for speed: ``residuals`` must be
     finite, and ``cos²(π x)`` is computed as ``1 / (1 + tan²(π x))`` (numpy's
     tan is vectorised, its cos is not), ``cos^p`` as its ``p/2``-th power.
     The weights agree with :func:`wcme_weights` to a few units in the last

@@ -104,8 +104,7 @@ MAX_ITERATIONS_LIMIT = 10_000_000
 
 #: Default stopping tolerance, relative to the size of the reference
 #: (:func:`wcme.motion.reference_size`, the RMS distance of its points to their
-#: centroid): on a face of about 0.1 m this is 1e-9 m, the tolerance the
-#: workbook used in metres before it was made unit-free.
+#: centroid): on a face of about 0.1 m a residual change of 1e-9 m.
 DEFAULT_TOL = 1e-8
 
 #: Options of :func:`estimate` that make it the paper's loop as printed: no floor on the rigid
