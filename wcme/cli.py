@@ -747,7 +747,7 @@ def stabilize_one(spec, out, arguments, *, progress_position=0) -> Outcome:
 
         bar = tqdm(total=source.n_frames, unit="frame", file=sys.stderr, desc=source.name,
                    leave=False, mininterval=0.5, position=progress_position)
-    used_min, used_max, used_counts = None, None, np.zeros(len(source.marker_names) + 1, int)
+    used_counts = np.zeros(len(source.marker_names) + 1, int)
     try:
         if arguments.sequence:
             check_sequence_size(source.n_frames, len(source.marker_names), source.name)

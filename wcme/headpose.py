@@ -21,7 +21,6 @@ from scipy.signal import butter, detrend, sosfiltfilt
 from scipy.spatial.transform import Rotation
 
 from . import methods
-from . import rigid as _rigid
 from .estimator import DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, NO_FLOOR, estimate
 from .motion import MotionEstimate
 
