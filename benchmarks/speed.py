@@ -33,6 +33,7 @@ machine may be shared).
 Benchmarks are not tests: the unit tests only check that the fast path equals
 the loop and that chunking changes nothing (tests/test_speed_equivalence.py).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -84,14 +85,21 @@ def machine() -> dict:
     try:
         for line in Path("/proc/meminfo").read_text().splitlines():
             if line.startswith("MemTotal"):
-                memory_gb = round(int(line.split()[1]) / 1024 ** 2, 1)
+                memory_gb = round(int(line.split()[1]) / 1024**2, 1)
     except OSError:
         pass
-    return dict(cpu=cpu, cores=os.cpu_count(), memory_gb=memory_gb,
-                system=f"{platform.system()} {platform.release()}",
-                python=platform.python_version(), numpy=np.__version__, scipy=scipy.__version__,
-                numba=numba_version(),
-                load_average_at_start=load, date=date.today().isoformat())
+    return dict(
+        cpu=cpu,
+        cores=os.cpu_count(),
+        memory_gb=memory_gb,
+        system=f"{platform.system()} {platform.release()}",
+        python=platform.python_version(),
+        numpy=np.__version__,
+        scipy=scipy.__version__,
+        numba=numba_version(),
+        load_average_at_start=load,
+        date=date.today().isoformat(),
+    )
 
 
 def timed(function, repeats: int):
@@ -118,18 +126,31 @@ def peak_memory(function):
 
 def result_bytes(result) -> int:
     """Size of the arrays a MotionEstimate returns (they are output, not working memory)."""
-    return sum(getattr(result, name).nbytes for name in
-               ("rotation", "translation", "weights", "rigid", "residuals", "iterations",
-                "converged", "floor_hit", "missing"))
+    return sum(
+        getattr(result, name).nbytes
+        for name in (
+            "rotation",
+            "translation",
+            "weights",
+            "rigid",
+            "residuals",
+            "iterations",
+            "converged",
+            "floor_hit",
+            "missing",
+        )
+    )
 
 
 def largest_difference(a, b) -> dict:
     angle = Rotation.from_matrix(a.rotation @ b.rotation.transpose(0, 2, 1)).magnitude()
-    return dict(rotation=float(np.abs(a.rotation - b.rotation).max()),
-                rotation_deg=float(np.degrees(angle).max()),
-                translation_m=float(np.abs(a.translation - b.translation).max()),
-                rigid_sets_differ_in_frames=int((a.rigid != b.rigid).any(axis=1).sum()),
-                iterations_differ_in_frames=int((a.iterations != b.iterations).sum()))
+    return dict(
+        rotation=float(np.abs(a.rotation - b.rotation).max()),
+        rotation_deg=float(np.degrees(angle).max()),
+        translation_m=float(np.abs(a.translation - b.translation).max()),
+        rigid_sets_differ_in_frames=int((a.rigid != b.rigid).any(axis=1).sum()),
+        iterations_differ_in_frames=int((a.iterations != b.iterations).sum()),
+    )
 
 
 def speed(n_frames: int, repeats: int, seed: int) -> dict:
@@ -142,33 +163,42 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
     backends = ["numba", "numpy"] if numba_version() else ["numpy"]
     runs = {}
     for backend in backends:
-        runs[f"wcme.estimate, {backend} (default: {workers} worker threads)"] = (
-            lambda backend=backend: wcme.estimate(reference, frames, backend=backend))
-        runs[f"wcme.estimate, {backend} (workers=1)"] = (
-            lambda backend=backend: wcme.estimate(reference, frames, backend=backend, workers=1))
+        runs[f"wcme.estimate, {backend} (default: {workers} worker threads)"] = lambda backend=backend: (
+            wcme.estimate(reference, frames, backend=backend)
+        )
+        runs[f"wcme.estimate, {backend} (workers=1)"] = lambda backend=backend: wcme.estimate(
+            reference, frames, backend=backend, workers=1
+        )
     anderson = "anderson" if numba_version() else None
     if anderson:
-        runs[f"wcme.estimate, numba + anderson (default: {workers} worker threads)"] = (
-            lambda: wcme.estimate(reference, frames, acceleration="anderson"))
-        runs["wcme.estimate, numba + anderson (workers=1)"] = (
-            lambda: wcme.estimate(reference, frames, acceleration="anderson", workers=1))
-    runs.update({
-        "per-frame loop (numpy SVD)": lambda: loop.estimate(reference, frames),
-        "per-frame loop (scipy align_vectors)":
-            lambda: loop.estimate(reference, frames, rotation_fit="align_vectors"),
-    })
+        runs[f"wcme.estimate, numba + anderson (default: {workers} worker threads)"] = lambda: wcme.estimate(
+            reference, frames, acceleration="anderson"
+        )
+        runs["wcme.estimate, numba + anderson (workers=1)"] = lambda: wcme.estimate(
+            reference, frames, acceleration="anderson", workers=1
+        )
+    runs.update(
+        {
+            "per-frame loop (numpy SVD)": lambda: loop.estimate(reference, frames),
+            "per-frame loop (scipy align_vectors)": lambda: loop.estimate(
+                reference, frames, rotation_fit="align_vectors"
+            ),
+        }
+    )
     rows, results = {}, {}
     # the frame screen (wcme.motion.FrameScreen) that every estimator runs before any fit
     finite = np.isfinite(reference).all(axis=1)
     screen = FrameScreen(reference, finite)
-    screen_seconds, _ = timed(lambda: [screen.screen(frames[start:start + 256],
-                                                     usable_points(frames[start:start + 256],
-                                                                   finite))
-                                       for start in range(0, n_frames, 256)], repeats)
+    screen_seconds, _ = timed(
+        lambda: [
+            screen.screen(frames[start : start + 256], usable_points(frames[start : start + 256], finite))
+            for start in range(0, n_frames, 256)
+        ],
+        repeats,
+    )
     print(f"  frame screen alone: {n_frames / screen_seconds:.0f} frames/s", flush=True)
     for name, function in runs.items():
-        seconds, results[name] = timed(function, repeats if name.startswith("wcme") else
-                                       max(1, repeats - 1))
+        seconds, results[name] = timed(function, repeats if name.startswith("wcme") else max(1, repeats - 1))
         rows[name] = dict(frames=n_frames, seconds=seconds, frames_per_s=n_frames / seconds)
         print(f"  {name}: {n_frames / seconds:.0f} frames/s", flush=True)
     loop_name = "per-frame loop (numpy SVD)"
@@ -176,9 +206,15 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
         row["speed_up_over_per_frame_loop"] = row["frames_per_s"] / rows[loop_name]["frames_per_s"]
     memory_frames = min(n_frames, 500)
     for name, function in [
-        *[(f"wcme.estimate, {backend} (workers=1)",
-           lambda backend=backend: wcme.estimate(reference, frames[:memory_frames], workers=1,
-                                                 backend=backend)) for backend in backends],
+        *[
+            (
+                f"wcme.estimate, {backend} (workers=1)",
+                lambda backend=backend: wcme.estimate(
+                    reference, frames[:memory_frames], workers=1, backend=backend
+                ),
+            )
+            for backend in backends
+        ],
         (loop_name, lambda: loop.estimate(reference, frames[:memory_frames])),
     ]:
         peak, result = peak_memory(function)
@@ -196,27 +232,36 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
         tight_fast = wcme.estimate(reference, tight_frames, tol=1e-12, acceleration="anderson")
         accelerated = dict(
             difference_to_loop=largest_difference(quick, results[loop_name]),
-            iterations=dict(mean=float(quick.iterations.mean()),
-                            median=float(np.median(quick.iterations)),
-                            max=int(quick.iterations.max())),
+            iterations=dict(
+                mean=float(quick.iterations.mean()),
+                median=float(np.median(quick.iterations)),
+                max=int(quick.iterations.max()),
+            ),
             fewer_iterations=float(results[loop_name].iterations.sum() / quick.iterations.sum()),
-            tight=dict(tol=1e-12, frames=int(tight_frames.shape[0]),
-                       difference_to_loop=largest_difference(tight_fast, tight_plain),
-                       fewer_iterations=float(tight_plain.iterations.sum()
-                                              / tight_fast.iterations.sum())))
+            tight=dict(
+                tol=1e-12,
+                frames=int(tight_frames.shape[0]),
+                difference_to_loop=largest_difference(tight_fast, tight_plain),
+                fewer_iterations=float(tight_plain.iterations.sum() / tight_fast.iterations.sum()),
+            ),
+        )
     return dict(
-        n_frames=n_frames, n_points=reference.shape[0], workers=workers,
-        default_backend=backends[0], first_call_s=first_call_s,
-        weight_iterations=dict(mean=float(fast.iterations.mean()),
-                               median=float(np.median(fast.iterations)),
-                               max=int(fast.iterations.max())),
+        n_frames=n_frames,
+        n_points=reference.shape[0],
+        workers=workers,
+        default_backend=backends[0],
+        first_call_s=first_call_s,
+        weight_iterations=dict(
+            mean=float(fast.iterations.mean()),
+            median=float(np.median(fast.iterations)),
+            max=int(fast.iterations.max()),
+        ),
         methods=rows,
         screen=dict(seconds=screen_seconds, frames_per_s=n_frames / screen_seconds),
         anderson=accelerated,
         difference_to_loop=largest_difference(fast, results[loop_name]),
         numpy_backend_difference_to_loop=largest_difference(numpy_fast, results[loop_name]),
-        difference_to_scipy_loop=largest_difference(
-            fast, results["per-frame loop (scipy align_vectors)"]),
+        difference_to_scipy_loop=largest_difference(fast, results["per-frame loop (scipy align_vectors)"]),
         sequence=dict(seed=seed, maker="wcme.synthetic.make_sequence", noise_m=sequence.noise),
     )
 
@@ -236,18 +281,30 @@ def memory(long_frames: int, short_frames: int, chunk_sizes, seed: int) -> dict:
     def run(frames, chunk_size, backend):
         start = time.perf_counter()
         peak, result = peak_memory(
-            lambda: wcme.estimate(reference, frames, chunk_size=chunk_size, workers=1,
-                                  backend=backend))
+            lambda: wcme.estimate(reference, frames, chunk_size=chunk_size, workers=1, backend=backend)
+        )
         seconds = time.perf_counter() - start
         output = result_bytes(result)
-        rows.append(dict(backend=backend, chunk_size=chunk_size, frames=frames.shape[0],
-                         seconds=seconds, input_mb=frames.nbytes / 1e6, peak_mb=peak / 1e6,
-                         output_mb=output / 1e6, peak_extra_mb=(peak - output) / 1e6))
-        print(f"  {backend}, {frames.shape[0]} frames, chunk_size {chunk_size}: peak extra memory "
-              f"{(peak - output) / 1e6:.1f} MB (returned arrays {output / 1e6:.0f} MB, input "
-              f"{frames.nbytes / 1e6:.0f} MB not copied), {seconds:.1f} s", flush=True)
+        rows.append(
+            dict(
+                backend=backend,
+                chunk_size=chunk_size,
+                frames=frames.shape[0],
+                seconds=seconds,
+                input_mb=frames.nbytes / 1e6,
+                peak_mb=peak / 1e6,
+                output_mb=output / 1e6,
+                peak_extra_mb=(peak - output) / 1e6,
+            )
+        )
+        print(
+            f"  {backend}, {frames.shape[0]} frames, chunk_size {chunk_size}: peak extra memory "
+            f"{(peak - output) / 1e6:.1f} MB (returned arrays {output / 1e6:.0f} MB, input "
+            f"{frames.nbytes / 1e6:.0f} MB not copied), {seconds:.1f} s",
+            flush=True,
+        )
 
-    for backend in (["numba", "numpy"] if numba_version() else ["numpy"]):
+    for backend in ["numba", "numpy"] if numba_version() else ["numpy"]:
         for chunk_size in chunk_sizes:  # the bound follows chunk_size ...
             run(capture[:short_frames], chunk_size, backend)
         run(capture, chunk_sizes[0], backend)  # ... and not the length of the capture
@@ -262,7 +319,8 @@ def chunking_identical(seed: int) -> dict:
         part = wcme.estimate(sequence.reference, sequence.frames, chunk_size=chunk_size)
         same[str(chunk_size)] = all(
             np.array_equal(getattr(part, name), getattr(whole, name))
-            for name in ("rotation", "translation", "weights", "rigid", "iterations"))
+            for name in ("rotation", "translation", "weights", "rigid", "iterations")
+        )
     return same
 
 
@@ -272,29 +330,40 @@ def sequence_timing(n_frames: int, repeats: int, seed: int) -> dict:
     reference, frames = sequence.reference, sequence.frames
     wcme.estimate_sequence(reference, frames[:50])  # warm up (kernel, imports)
     rows = {}
-    for name, function in (("wcme.estimate", lambda: wcme.estimate(reference, frames)),
-                           ("wcme.estimate_sequence", lambda: wcme.estimate_sequence(reference,
-                                                                                     frames))):
+    for name, function in (
+        ("wcme.estimate", lambda: wcme.estimate(reference, frames)),
+        ("wcme.estimate_sequence", lambda: wcme.estimate_sequence(reference, frames)),
+    ):
         seconds, _ = timed(function, repeats)
         rows[name] = dict(frames=n_frames, seconds=seconds, frames_per_s=n_frames / seconds)
         print(f"  {name}: {n_frames / seconds:.0f} frames/s", flush=True)
     ratio = rows["wcme.estimate_sequence"]["seconds"] / rows["wcme.estimate"]["seconds"]
-    return dict(n_frames=n_frames, n_points=reference.shape[0], methods=rows,
-                sequence_over_per_frame_time=ratio)
+    return dict(
+        n_frames=n_frames, n_points=reference.shape[0], methods=rows, sequence_over_per_frame_time=ratio
+    )
 
 
 def sequence_markdown(timing: dict) -> str:
     """The estimate_sequence section of the report."""
-    lines = ["## wcme.estimate_sequence (beyond the paper)", "",
-             f"The same synthetic sequence, {timing['n_frames']} frames × {timing['n_points']} "
-             "vertices, default options of both.", "",
-             "| method | frames/s | seconds |", "| --- | ---: | ---: |"]
+    lines = [
+        "## wcme.estimate_sequence (beyond the paper)",
+        "",
+        f"The same synthetic sequence, {timing['n_frames']} frames × {timing['n_points']} "
+        "vertices, default options of both.",
+        "",
+        "| method | frames/s | seconds |",
+        "| --- | ---: | ---: |",
+    ]
     for name, row in timing["methods"].items():
         lines.append(f"| {name} | {row['frames_per_s']:.0f} | {row['seconds']:.2f} |")
-    lines += ["", f"estimate_sequence takes {timing['sequence_over_per_frame_time']:.1f} times as "
-              "long as per-frame WCME: it runs WCME twice (on the raw and on the denoised "
-              "frames), one SVD of the whole compensated sequence and a few least-squares "
-              "refits.", ""]
+    lines += [
+        "",
+        f"estimate_sequence takes {timing['sequence_over_per_frame_time']:.1f} times as "
+        "long as per-frame WCME: it runs WCME twice (on the raw and on the denoised "
+        "frames), one SVD of the whole compensated sequence and a few least-squares "
+        "refits.",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -305,7 +374,8 @@ def markdown(results: dict) -> str:
         "",
         f"Written by `python benchmarks/speed.py` on {m['date']}: {m['cpu']}, {m['cores']} cores, "
         f"{m['memory_gb']} GB, {m['system']}, Python {m['python']}, numpy {m['numpy']}, "
-        f"scipy {m['scipy']}, numba {m.get('numba')}; load average at start {m['load_average_at_start']} (the machine "
+        f"scipy {m['scipy']}, numba {m.get('numba')}; "
+        f"load average at start {m['load_average_at_start']} (the machine "
         "was shared with other work; timings are the best of several runs).",
         "",
         f"Data: the synthetic test sequence, {s['n_frames']} frames × {s['n_points']} vertices, "
@@ -317,20 +387,27 @@ def markdown(results: dict) -> str:
         "| --- | ---: | ---: | ---: |",
     ]
     for name, row in s["methods"].items():
-        memory_text = (f"{row['peak_memory_mb']:.0f} ({row['peak_memory_frames']} frames)"
-                       if "peak_memory_mb" in row else "")
-        lines.append(f"| {name} | {row['frames_per_s']:.0f} | "
-                     f"{row['speed_up_over_per_frame_loop']:.1f} | {memory_text} |")
+        memory_text = (
+            f"{row['peak_memory_mb']:.0f} ({row['peak_memory_frames']} frames)"
+            if "peak_memory_mb" in row
+            else ""
+        )
+        lines.append(
+            f"| {name} | {row['frames_per_s']:.0f} | "
+            f"{row['speed_up_over_per_frame_loop']:.1f} | {memory_text} |"
+        )
     lines += [""]
-    for label, key in [(f"wcme.estimate ({s['default_backend']} backend, the default)",
-                        "difference_to_loop"),
-                       ("the numpy backend", "numpy_backend_difference_to_loop")]:
+    for label, key in [
+        (f"wcme.estimate ({s['default_backend']} backend, the default)", "difference_to_loop"),
+        ("the numpy backend", "numpy_backend_difference_to_loop"),
+    ]:
         d = s[key]
         lines.append(
             f"Largest difference of {label} to the per-frame loop: rotation {d['rotation']:.1e}, "
             f"translation {d['translation_m']:.1e} m; rigid sets differ in "
             f"{d['rigid_sets_differ_in_frames']} frames, iteration counts in "
-            f"{d['iterations_differ_in_frames']}.")
+            f"{d['iterations_differ_in_frames']}."
+        )
     if "screen" in s:
         fast_name = next(iter(s["methods"]))
         fast_s = s["methods"][fast_name]["seconds"]
@@ -351,7 +428,7 @@ def markdown(results: dict) -> str:
         d, t = a["difference_to_loop"], a["tight"]
         lines += [
             "",
-            f"With `acceleration=\"anderson\"` (numba backend): weighted fits per frame mean "
+            f'With `acceleration="anderson"` (numba backend): weighted fits per frame mean '
             f"{a['iterations']['mean']:.2f}, median {a['iterations']['median']:.0f}, max "
             f"{a['iterations']['max']} ({a['fewer_iterations']:.2f} times fewer than the plain "
             f"loop). Against the per-frame loop at the default tolerance: rigid sets differ in "
@@ -379,11 +456,17 @@ def markdown(results: dict) -> str:
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for row in results["memory"]["runs"]:
-        lines.append(f"| {row.get('backend', 'numpy')} | {row['frames']} | {row['chunk_size']} | "
-                     f"{row['peak_extra_mb']:.1f} | "
-                     f"{row['output_mb']:.0f} | {row['input_mb']:.0f} | {row['seconds']:.0f} |")
-    lines += ["", "Chunked results identical to unchunked (chunk sizes 1, 37, 256 against 1000 "
-              f"frames at once): {results['chunking_identical']}.", ""]
+        lines.append(
+            f"| {row.get('backend', 'numpy')} | {row['frames']} | {row['chunk_size']} | "
+            f"{row['peak_extra_mb']:.1f} | "
+            f"{row['output_mb']:.0f} | {row['input_mb']:.0f} | {row['seconds']:.0f} |"
+        )
+    lines += [
+        "",
+        "Chunked results identical to unchunked (chunk sizes 1, 37, 256 against 1000 "
+        f"frames at once): {results['chunking_identical']}.",
+        "",
+    ]
     if "sequence" in results:
         lines += [sequence_markdown(results["sequence"])]
     return "\n".join(lines)
@@ -397,10 +480,14 @@ def main(argv=None) -> int:
     parser.add_argument("--chunk-sizes", type=int, nargs="+", default=[256, 32, 1024])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--quick", action="store_true",
-                        help="300 frames, captures of 2,000 and 10,000 frames; writes nothing")
-    parser.add_argument("--sequence-only", action="store_true",
-                        help="only time wcme.estimate_sequence against wcme.estimate; writes nothing")
+    parser.add_argument(
+        "--quick", action="store_true", help="300 frames, captures of 2,000 and 10,000 frames; writes nothing"
+    )
+    parser.add_argument(
+        "--sequence-only",
+        action="store_true",
+        help="only time wcme.estimate_sequence against wcme.estimate; writes nothing",
+    )
     args = parser.parse_args(argv)
     if args.sequence_only:
         timing = sequence_timing(args.frames, args.repeats, args.seed)
@@ -413,8 +500,11 @@ def main(argv=None) -> int:
     print("speed:", flush=True)
     results["speed"] = speed(args.frames, args.repeats, args.seed)
     for name, row in results["speed"]["methods"].items():
-        print(f"{name:45s} {row['frames_per_s']:8.0f} frames/s  "
-              f"{row['speed_up_over_per_frame_loop']:5.1f} x the per-frame loop", flush=True)
+        print(
+            f"{name:45s} {row['frames_per_s']:8.0f} frames/s  "
+            f"{row['speed_up_over_per_frame_loop']:5.1f} x the per-frame loop",
+            flush=True,
+        )
     print("difference to the loop:", results["speed"]["difference_to_loop"], flush=True)
     print("memory:", flush=True)
     results["memory"] = memory(args.long_frames, args.short_frames, args.chunk_sizes, args.seed)

@@ -2,19 +2,22 @@
 
 Counts of weighted fits, not timings (the speed is measured in benchmarks/speed.py).
 """
+
 import warnings
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
+from test_estimator import UNSCREENED, collapsing_case
 
 import wcme
 from wcme import reference as plain_loop
 from wcme import synthetic
-from test_estimator import UNSCREENED, collapsing_case
 
-pytest.importorskip("numba", reason="acceleration='anderson' runs in the numba backend; "
-                    "install numba (environment.txt) to test it")
+pytest.importorskip(
+    "numba",
+    reason="acceleration='anderson' runs in the numba backend; install numba (environment.txt) to test it",
+)
 
 
 @pytest.fixture(scope="module")
@@ -24,8 +27,7 @@ def default_sequence():
 
 
 def _angle_degrees(first, second):
-    return np.degrees(Rotation.from_matrix(first.rotation @ second.rotation.transpose(0, 2, 1))
-                      .magnitude())
+    return np.degrees(Rotation.from_matrix(first.rotation @ second.rotation.transpose(0, 2, 1)).magnitude())
 
 
 def test_tight_tolerance_same_rigid_sets_and_rotations_with_half_the_fits(default_sequence):
@@ -84,20 +86,23 @@ def test_floor_and_statuses_as_the_plain_loop():
 
 def test_noise_free_frames_exact(rng):
     from conftest import move, random_rigid
+
     reference = rng.normal(scale=0.1, size=(50, 3))
     rotation, translation = random_rigid(rng, 10)
-    result = wcme.estimate(reference, move(reference, rotation, translation),
-                           acceleration="anderson")
+    result = wcme.estimate(reference, move(reference, rotation, translation), acceleration="anderson")
     np.testing.assert_allclose(result.rotation, rotation.transpose(0, 2, 1), atol=1e-12)
 
 
-@pytest.mark.parametrize("options, message", [
-    (dict(acceleration="fast"), "acceleration='fast' is not known"),
-    (dict(acceleration="anderson", anderson_depth=0), "anderson_depth=0 must be"),
-    (dict(acceleration="anderson", anderson_depth=2.5), "anderson_depth=2.5 must be"),
-    (dict(acceleration="anderson", backend="numpy"), "numba backend only"),
-    (dict(acceleration="anderson", solver="linearised"), "numba backend only"),
-])
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        (dict(acceleration="fast"), "acceleration='fast' is not known"),
+        (dict(acceleration="anderson", anderson_depth=0), "anderson_depth=0 must be"),
+        (dict(acceleration="anderson", anderson_depth=2.5), "anderson_depth=2.5 must be"),
+        (dict(acceleration="anderson", backend="numpy"), "numba backend only"),
+        (dict(acceleration="anderson", solver="linearised"), "numba backend only"),
+    ],
+)
 def test_bad_options_are_named(rng, options, message):
     reference = rng.normal(size=(10, 3))
     with pytest.raises(ValueError, match=message):

@@ -105,8 +105,21 @@ def test_stabilize_sequence_uses_estimate_sequence(tmp_path, moving_face, capsys
     capture, _ = moving_face
     source = cap.write_csv(tmp_path / "take.csv", capture)
     out = tmp_path / "seq"
-    code, _, err = run(["stabilize", str(source), "-o", str(out), "-q", "--sequence",
-                        "--chunk-frames", "16", "--acceleration", "none"], capsys)
+    code, _, err = run(
+        [
+            "stabilize",
+            str(source),
+            "-o",
+            str(out),
+            "-q",
+            "--sequence",
+            "--chunk-frames",
+            "16",
+            "--acceleration",
+            "none",
+        ],
+        capsys,
+    )
     assert code == 0, err
     archive = np.load(tmp_path / "seq.npz")
     read = cap.read_capture(source)
@@ -121,13 +134,13 @@ def test_stabilize_sequence_uses_estimate_sequence(tmp_path, moving_face, capsys
     assert cli.stabilise(capture, sequence=True).method == "wcme_sequence"
 
 
-def test_stabilize_sequence_refuses_captures_beyond_the_stated_size(tmp_path, moving_face,
-                                                                    capsys, monkeypatch):
+def test_stabilize_sequence_refuses_captures_beyond_the_stated_size(
+    tmp_path, moving_face, capsys, monkeypatch
+):
     capture, _ = moving_face
     source = cap.write_csv(tmp_path / "take.csv", capture)
     monkeypatch.setattr(cli, "SEQUENCE_MAX_SAMPLES", 60 * 40 - 1)
-    code, _, err = run(["stabilize", str(source), "-o", str(tmp_path / "seq"), "-q",
-                        "--sequence"], capsys)
+    code, _, err = run(["stabilize", str(source), "-o", str(tmp_path / "seq"), "-q", "--sequence"], capsys)
     assert code == 1
     assert "--sequence holds the whole capture in memory" in err
     assert not (tmp_path / "seq.npz").exists()
@@ -143,8 +156,9 @@ def test_acceleration_option_reaches_the_estimator(tmp_path, moving_face, capsys
     capture, _ = moving_face
     source = cap.write_csv(tmp_path / "take.csv", capture)
     for name in ("anderson", "none"):
-        code, _, err = run(["stabilize", str(source), "-o", str(tmp_path / name), "-q",
-                            "--acceleration", name], capsys)
+        code, _, err = run(
+            ["stabilize", str(source), "-o", str(tmp_path / name), "-q", "--acceleration", name], capsys
+        )
         assert code == 0, err
         assert json.loads(str(np.load(tmp_path / f"{name}.npz")["options"]))["acceleration"] == name
     fast, plain = np.load(tmp_path / "anderson.npz"), np.load(tmp_path / "none.npz")

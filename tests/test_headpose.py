@@ -95,8 +95,7 @@ def test_loop_without_floor_can_shrink_below_three_points():
     np.testing.assert_array_equal(numpy_backend.rigid, unguarded.rigid)
     np.testing.assert_array_equal(numpy_backend.floor_hit, unguarded.floor_hit)
     determined = unguarded.n_rigid >= 3
-    np.testing.assert_array_equal(numpy_backend.iterations[determined],
-                                  unguarded.iterations[determined])
+    np.testing.assert_array_equal(numpy_backend.iterations[determined], unguarded.iterations[determined])
     # a frame stops at the floor only when no point would stay rigid: it keeps at least one
     assert unguarded.n_rigid.min() >= 1
     settled = unguarded.converged & ~unguarded.floor_hit

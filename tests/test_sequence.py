@@ -183,8 +183,9 @@ def _assert_only_frame_failed(result, bad_frame, status, reference, frames):
     others = np.setdiff1d(np.arange(len(frames)), [bad_frame])
     assert (result.status[others] == "ok").all()
     # the other frames are the reference itself, so their pose is the identity
-    np.testing.assert_allclose(result.rotation[others], np.broadcast_to(np.eye(3), (others.size, 3, 3)),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        result.rotation[others], np.broadcast_to(np.eye(3), (others.size, 3, 3)), atol=1e-12
+    )
     np.testing.assert_allclose(result.translation[others], 0.0, atol=1e-12)
 
 
@@ -193,8 +194,9 @@ def test_too_few_usable_points_give_the_frame_its_status(estimator, rng):
     reference = rng.normal(size=(5, 3))
     frames = np.stack([reference, reference, reference])
     frames[1, :3] = np.nan
-    result = _bad_frame_result(estimator, reference, frames,
-                               r"1 of 3 frames: 1 too few points \(first: frame 1\)")
+    result = _bad_frame_result(
+        estimator, reference, frames, r"1 of 3 frames: 1 too few points \(first: frame 1\)"
+    )
     _assert_only_frame_failed(result, 1, "too few points", reference, frames)
     assert result.missing[1, :3].all()
 
@@ -205,8 +207,9 @@ def test_collinear_points_give_the_frame_its_status(estimator):
     reference[5] = [0.0, 1.0, 0.0]
     frames = np.stack([reference, reference, reference])
     frames[2, 5] = np.nan
-    result = _bad_frame_result(estimator, reference, frames,
-                               r"1 of 3 frames: 1 degenerate \(first: frame 2\)")
+    result = _bad_frame_result(
+        estimator, reference, frames, r"1 of 3 frames: 1 degenerate \(first: frame 2\)"
+    )
     _assert_only_frame_failed(result, 2, "degenerate", reference, frames)
 
 

@@ -30,6 +30,7 @@ first use and cached on disk (``cache=True``), so later processes load it.
 (an optional dependency), so :mod:`wcme.estimator` imports it only when the numba
 backend is chosen.
 """
+
 from __future__ import annotations
 
 import math
@@ -117,17 +118,21 @@ def _solve(moments, rotation, translation):
     for i in range(3):
         for j in range(3):
             rotation[i, j] = vt[0, i] * u[j, 0] + vt[1, i] * u[j, 1] + vt[2, i] * u[j, 2]
-    det = (rotation[0, 0] * (rotation[1, 1] * rotation[2, 2] - rotation[1, 2] * rotation[2, 1])
-           - rotation[0, 1] * (rotation[1, 0] * rotation[2, 2] - rotation[1, 2] * rotation[2, 0])
-           + rotation[0, 2] * (rotation[1, 0] * rotation[2, 1] - rotation[1, 1] * rotation[2, 0]))
+    det = (
+        rotation[0, 0] * (rotation[1, 1] * rotation[2, 2] - rotation[1, 2] * rotation[2, 1])
+        - rotation[0, 1] * (rotation[1, 0] * rotation[2, 2] - rotation[1, 2] * rotation[2, 0])
+        + rotation[0, 2] * (rotation[1, 0] * rotation[2, 1] - rotation[1, 1] * rotation[2, 0])
+    )
     if det < 0.0:
         for i in range(3):
             for j in range(3):
                 rotation[i, j] -= 2.0 * vt[2, i] * u[j, 2]
     for i in range(3):
-        translation[i] = target_centre[i] - (rotation[i, 0] * source_centre[0]
-                                             + rotation[i, 1] * source_centre[1]
-                                             + rotation[i, 2] * source_centre[2])
+        translation[i] = target_centre[i] - (
+            rotation[i, 0] * source_centre[0]
+            + rotation[i, 1] * source_centre[1]
+            + rotation[i, 2] * source_centre[2]
+        )
 
 
 #: Spread ratio below which the kernel does not decide collinearity itself.
@@ -156,8 +161,15 @@ def _reweight(residuals, rigid, resolution, factor, half_power, weights, new_rig
         keep = rigid[n] & (x < 0.5)
         y = math.pi * min(x, 0.5)
         z = y * y
-        c = c0 + z * (c1 + z * (c2 + z * (c3 + z * (c4 + z * (c5 + z * (
-            c6 + z * (c7 + z * (c8 + z * (c9 + z * (c10 + z * c11))))))))))
+        c = c0 + z * (
+            c1
+            + z
+            * (
+                c2
+                + z
+                * (c3 + z * (c4 + z * (c5 + z * (c6 + z * (c7 + z * (c8 + z * (c9 + z * (c10 + z * c11))))))))
+            )
+        )
         weights[n] = c * c if keep else 0.0
         new_rigid[n] = keep
         count += np.int64(keep)
@@ -230,8 +242,20 @@ def _residuals(source, target, usable, rigid, rotation, translation, resolution,
 
 
 @numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
-def _residuals_and_trial(source, target, usable, rigid, rotation, translation, trial_rotation,
-                         trial_translation, resolution, old, out, trial_out):
+def _residuals_and_trial(
+    source,
+    target,
+    usable,
+    rigid,
+    rotation,
+    translation,
+    trial_rotation,
+    trial_translation,
+    resolution,
+    old,
+    out,
+    trial_out,
+):
     """:func:`_residuals` of a fit and, in the same pass, of a trial pose into ``trial_out``.
 
     Returns the largest change of the fit's residuals from ``old``, and
@@ -339,8 +363,7 @@ def _anderson_step(inputs, outputs, pairs, out):
     last = np.empty(n)
     for j in range(k):
         for i in range(n):
-            delta_f[j, i] = ((outputs[j + 1, i] - inputs[j + 1, i])
-                             - (outputs[j, i] - inputs[j, i]))
+            delta_f[j, i] = (outputs[j + 1, i] - inputs[j + 1, i]) - (outputs[j, i] - inputs[j, i])
             delta_g[j, i] = outputs[j + 1, i] - outputs[j, i]
     for i in range(n):
         last[i] = outputs[k, i] - inputs[k, i]
@@ -413,15 +436,42 @@ MAX_REJECTED = 10
 @numba.njit(cache=True, nogil=True)
 def _anderson_scratch(n_points, depth):
     """Working arrays of :func:`_anderson_loop` (allocated once per kernel call)."""
-    return (np.empty(n_points), np.empty(n_points), np.empty(n_points), np.empty(n_points),
-            np.empty(n_points), np.empty(n_points, dtype=np.bool_),
-            np.empty((max(depth, 0) + 1, 7)), np.empty((max(depth, 0) + 1, 7)))
+    return (
+        np.empty(n_points),
+        np.empty(n_points),
+        np.empty(n_points),
+        np.empty(n_points),
+        np.empty(n_points),
+        np.empty(n_points, dtype=np.bool_),
+        np.empty((max(depth, 0) + 1, 7)),
+        np.empty((max(depth, 0) + 1, 7)),
+    )
 
 
 @numba.njit(cache=True, nogil=True)
-def _anderson_loop(source, target, witnesses, guarded, usable, floor, count, floored_sum, resolution,
-                   scale, half_power, tol, max_iterations, depth, length, rotation, translation,
-                   weights, rigid, residuals, scratch):
+def _anderson_loop(
+    source,
+    target,
+    witnesses,
+    guarded,
+    usable,
+    floor,
+    count,
+    floored_sum,
+    resolution,
+    scale,
+    half_power,
+    tol,
+    max_iterations,
+    depth,
+    length,
+    rotation,
+    translation,
+    weights,
+    rigid,
+    residuals,
+    scratch,
+):
     """The WCME loop of one frame, accelerated by safeguarded Anderson extrapolation.
 
     On entry ``rotation``, ``translation``, ``weights``, ``rigid``, ``residuals``
@@ -447,8 +497,7 @@ def _anderson_loop(source, target, witnesses, guarded, usable, floor, count, flo
     from the current state: unchanged rigid set and no residual moved by more
     than ``tol``; the pose returned is then that step's weighted fit.
     """
-    residuals_fit, residuals_new, residuals_trial, new_weights, spare, new_rigid, inputs, \
-        outputs = scratch
+    residuals_fit, residuals_new, residuals_trial, new_weights, spare, new_rigid, inputs, outputs = scratch
     rotation_new = np.empty((3, 3))
     translation_new = np.empty(3)
     rotation_state = np.empty((3, 3))  # the pose the state's residuals come from
@@ -478,12 +527,10 @@ def _anderson_loop(source, target, witnesses, guarded, usable, floor, count, flo
     while iterations < max_iterations:
         # 1. the weight rule, from the state's residuals
         mean = state_sum / max(count, 1)
-        new_count = _reweight(residuals, rigid, resolution, scale / mean, half_power,
-                              new_weights, new_rigid)
+        new_count = _reweight(residuals, rigid, resolution, scale / mean, half_power, new_weights, new_rigid)
         changed = new_count < count
         if trial and changed:  # a trial must not change the rigid set: back to the last fit
-            _restore(residuals, residuals_fit, rotation_state, translation_state, rotation,
-                     translation)
+            _restore(residuals, residuals_fit, rotation_state, translation_state, rotation, translation)
             state_sum = fit_sum
             trial = False
             pairs = 0
@@ -507,33 +554,71 @@ def _anderson_loop(source, target, witnesses, guarded, usable, floor, count, flo
             for i in range(4):
                 quaternion[i] = g[i]
             pairs = _push_pair(inputs, outputs, pairs, x, g)
-            have_trial = rejected < MAX_REJECTED and _anderson_step(inputs, outputs, pairs,
-                                                                    extrapolated)
+            have_trial = rejected < MAX_REJECTED and _anderson_step(inputs, outputs, pairs, extrapolated)
             if have_trial:
                 _pose_from_parameters(extrapolated, length, rotation_next, translation_next)
         if have_trial:
             change, new_sum, trial_sum = _residuals_and_trial(
-                source, target, usable, new_rigid, rotation_new, translation_new, rotation_next,
-                translation_next, resolution, residuals, residuals_new, residuals_trial)
+                source,
+                target,
+                usable,
+                new_rigid,
+                rotation_new,
+                translation_new,
+                rotation_next,
+                translation_next,
+                resolution,
+                residuals,
+                residuals_new,
+                residuals_trial,
+            )
         else:
-            change, new_sum = _residuals(source, target, usable, new_rigid, rotation_new,
-                                         translation_new, resolution, residuals, residuals_new)
+            change, new_sum = _residuals(
+                source,
+                target,
+                usable,
+                new_rigid,
+                rotation_new,
+                translation_new,
+                resolution,
+                residuals,
+                residuals_new,
+            )
         # 4. the stopping rule (the plain loop's, on the step from the state)
         if change <= tol and not changed:
-            _accept(rotation, translation, weights, rigid, residuals_fit, rotation_new,
-                    translation_new, new_weights, new_rigid, residuals_new)
+            _accept(
+                rotation,
+                translation,
+                weights,
+                rigid,
+                residuals_fit,
+                rotation_new,
+                translation_new,
+                new_weights,
+                new_rigid,
+                residuals_new,
+            )
             converged = True
             break
         if trial and change >= previous_change:  # the trial did not help: back to the last fit
-            _restore(residuals, residuals_fit, rotation_state, translation_state, rotation,
-                     translation)
+            _restore(residuals, residuals_fit, rotation_state, translation_state, rotation, translation)
             state_sum = fit_sum
             trial = False
             pairs = 0
             rejected += 1
             continue
-        _accept(rotation, translation, weights, rigid, residuals_fit, rotation_new,
-                translation_new, new_weights, new_rigid, residuals_new)
+        _accept(
+            rotation,
+            translation,
+            weights,
+            rigid,
+            residuals_fit,
+            rotation_new,
+            translation_new,
+            new_weights,
+            new_rigid,
+            residuals_new,
+        )
         count = new_count
         fit_sum = new_sum
         if changed:
@@ -549,8 +634,7 @@ def _anderson_loop(source, target, witnesses, guarded, usable, floor, count, flo
             trial = True
             previous_change = change
         else:
-            _restore(residuals, residuals_fit, rotation_state, translation_state, rotation,
-                     translation)
+            _restore(residuals, residuals_fit, rotation_state, translation_state, rotation, translation)
             state_sum = fit_sum
             trial = False
     for n in range(residuals.shape[0]):
@@ -570,8 +654,18 @@ def _restore(residuals, residuals_fit, rotation_state, translation_state, rotati
 
 
 @numba.njit(cache=True, nogil=True)
-def _accept(rotation, translation, weights, rigid, residuals_fit, rotation_new, translation_new,
-            new_weights, new_rigid, residuals_new):
+def _accept(
+    rotation,
+    translation,
+    weights,
+    rigid,
+    residuals_fit,
+    rotation_new,
+    translation_new,
+    new_weights,
+    new_rigid,
+    residuals_new,
+):
     """Make the new weighted fit the last fit (copies into the first five arrays)."""
     for i in range(3):
         translation[i] = translation_new[i]
@@ -584,9 +678,28 @@ def _accept(rotation, translation, weights, rigid, residuals_fit, rotation_new, 
 
 
 @numba.njit(cache=True, nogil=True)
-def wcme_frames(frames, missing, target, witnesses, floor, guarded, power, resolution, tol,
-                max_iterations, depth, rotation_out, translation_out, weights_out, rigid_out,
-                residuals_out, iterations_out, converged_out, floor_hit_out, deferred_out):
+def wcme_frames(
+    frames,
+    missing,
+    target,
+    witnesses,
+    floor,
+    guarded,
+    power,
+    resolution,
+    tol,
+    max_iterations,
+    depth,
+    rotation_out,
+    translation_out,
+    weights_out,
+    rigid_out,
+    residuals_out,
+    iterations_out,
+    converged_out,
+    floor_hit_out,
+    deferred_out,
+):
     """Fit every frame of a chunk with WCME (``solver="kabsch"``) into the ``*_out`` arrays.
 
     Parameters
@@ -656,23 +769,44 @@ def wcme_frames(frames, missing, target, witnesses, floor, guarded, power, resol
         # iteration 0: every usable point is rigid with weight 1
         _moments(weights, source, target, moments)
         _solve(moments, rotation, translation)
-        _, floored_sum = _residuals(source, target, usable, rigid, rotation, translation,
-                                    resolution, residuals, residuals)
+        _, floored_sum = _residuals(
+            source, target, usable, rigid, rotation, translation, resolution, residuals, residuals
+        )
         iterations = 0
         converged = False
         floor_hit = False
         deferred = False
         if depth > 0:
             iterations, converged, floor_hit, deferred = _anderson_loop(
-                source, target, witnesses, guarded, usable, floor[f], count, floored_sum, resolution,
-                scale, half_power, tol, max_iterations, depth, length, rotation, translation,
-                weights, rigid, residuals, scratch)
+                source,
+                target,
+                witnesses,
+                guarded,
+                usable,
+                floor[f],
+                count,
+                floored_sum,
+                resolution,
+                scale,
+                half_power,
+                tol,
+                max_iterations,
+                depth,
+                length,
+                rotation,
+                translation,
+                weights,
+                rigid,
+                residuals,
+                scratch,
+            )
         else:
             for _ in range(max_iterations):
                 # 1. the weight rule (as wcme._numpy_backend.reweight)
                 mean = floored_sum / max(count, 1)
-                new_count = _reweight(residuals, rigid, resolution, scale / mean, half_power,
-                                      new_weights, new_rigid)
+                new_count = _reweight(
+                    residuals, rigid, resolution, scale / mean, half_power, new_weights, new_rigid
+                )
                 changed = new_count < count
                 # 2. the floor on the rigid set (size, collinearity of a changed set)
                 if new_count < floor[f]:
@@ -684,9 +818,17 @@ def wcme_frames(frames, missing, target, witnesses, floor, guarded, power, resol
                 # 3. the weighted fit and the residuals
                 _moments(new_weights, source, target, moments)
                 _solve(moments, new_rotation, new_translation)
-                change, floored_sum = _residuals(source, target, usable, new_rigid, new_rotation,
-                                                 new_translation, resolution, residuals,
-                                                 new_residuals)
+                change, floored_sum = _residuals(
+                    source,
+                    target,
+                    usable,
+                    new_rigid,
+                    new_rotation,
+                    new_translation,
+                    resolution,
+                    residuals,
+                    new_residuals,
+                )
                 rotation, new_rotation = new_rotation, rotation
                 translation, new_translation = new_translation, translation
                 residuals, new_residuals = new_residuals, residuals
@@ -702,9 +844,9 @@ def wcme_frames(frames, missing, target, witnesses, floor, guarded, power, resol
         for i in range(3):
             for j in range(3):
                 rotation_out[f, i, j] = rotation[i, j]
-            translation_out[f, i] = translation[i] - (rotation[i, 0] * shift[0]
-                                                      + rotation[i, 1] * shift[1]
-                                                      + rotation[i, 2] * shift[2])
+            translation_out[f, i] = translation[i] - (
+                rotation[i, 0] * shift[0] + rotation[i, 1] * shift[1] + rotation[i, 2] * shift[2]
+            )
         for n in range(n_points):
             weights_out[f, n] = weights[n]
             rigid_out[f, n] = rigid[n]
@@ -743,15 +885,28 @@ def run_kernel(problem, result, capacity, report, source):
             part = slice(0, frames.size)
             out = Result(frames.size, problem.frames.shape[1])
         # (a copy of the batch only when the frames are not contiguous: one compiled version)
-        wcme_frames(np.ascontiguousarray(problem.frames[frames if out is not result else part]),
-                    np.ascontiguousarray(problem.missing[frames]), problem.target_points,
-                    problem.witnesses, np.ascontiguousarray(problem.floor[frames]), problem.guarded,
-                    problem.power,
-                    problem.resolution, problem.tol, problem.max_iterations,
-                    problem.anderson_depth, out.rotation[part],
-                    out.translation[part], out.weights[part], out.rigid[part],
-                    out.residuals[part], out.iterations[part], out.converged[part],
-                    out.floor_hit[part], deferred[: frames.size])
+        wcme_frames(
+            np.ascontiguousarray(problem.frames[frames if out is not result else part]),
+            np.ascontiguousarray(problem.missing[frames]),
+            problem.target_points,
+            problem.witnesses,
+            np.ascontiguousarray(problem.floor[frames]),
+            problem.guarded,
+            problem.power,
+            problem.resolution,
+            problem.tol,
+            problem.max_iterations,
+            problem.anderson_depth,
+            out.rotation[part],
+            out.translation[part],
+            out.weights[part],
+            out.rigid[part],
+            out.residuals[part],
+            out.iterations[part],
+            out.converged[part],
+            out.floor_hit[part],
+            deferred[: frames.size],
+        )
         out.translation[part] += problem.reference_shift
         if out is not result:
             out.scatter(result, frames)

@@ -20,6 +20,7 @@ frame shares (the shifted reference, the options, the witness triangles of
 :func:`witness_triangles`). :func:`reweight` is the weight rule as both this
 backend and :mod:`wcme.reference` compute it.
 """
+
 from __future__ import annotations
 
 import threading
@@ -87,7 +88,12 @@ class Problem:
         # [1, y, y yᵀ (upper)] per point: the moments of any subset, for a quick spread test
         upper = np.triu_indices(3)
         self.target_powers = np.column_stack(
-            [finite.astype(float), shifted, (shifted[:, :, None] * shifted[:, None, :])[:, upper[0], upper[1]]])
+            [
+                finite.astype(float),
+                shifted,
+                (shifted[:, :, None] * shifted[:, None, :])[:, upper[0], upper[1]],
+            ]
+        )
         # a few points per frame whose residual change is a lower bound of the largest one
         n_points = len(shifted)
         self.sample_points = np.unique(np.linspace(0, n_points - 1, min(n_points, 32)).astype(int))
@@ -126,8 +132,7 @@ class Problem:
         result = np.zeros(len(count), dtype=bool)
         doubtful = np.flatnonzero(~clear)
         if doubtful.size:
-            result[doubtful] = (_rigid.spread_ratio(self.reference, rigid[doubtful])
-                                < _rigid.DEGENERACY_RATIO)
+            result[doubtful] = _rigid.spread_ratio(self.reference, rigid[doubtful]) < _rigid.DEGENERACY_RATIO
         return result
 
 
@@ -147,11 +152,13 @@ def witness_triangles(points, finite, n_cells: int = 4):
     if index.size < 3:
         return np.zeros((0, 3), dtype=int)
     centred = points[index] - points[index].mean(axis=0)
-    total = (centred ** 2).sum()
+    total = (centred**2).sum()
     axes = np.linalg.svd(centred, full_matrices=False)[2][:2]
     coordinates = centred @ axes.T  # (n, 2): position along the two main axes
     edges = [np.quantile(coordinates[:, k], np.linspace(0, 1, n_cells + 1)[1:-1]) for k in (0, 1)]
-    cell = np.searchsorted(edges[0], coordinates[:, 0]) * n_cells + np.searchsorted(edges[1], coordinates[:, 1])
+    cell = np.searchsorted(edges[0], coordinates[:, 0]) * n_cells + np.searchsorted(
+        edges[1], coordinates[:, 1]
+    )
     triangles = []
     for number in range(n_cells * n_cells):
         members = index[cell == number]
@@ -162,7 +169,7 @@ def witness_triangles(points, finite, n_cells: int = 4):
         b = np.argmax(((p - p[a]) ** 2).sum(axis=1))
         line = (p[b] - p[a]) / max(np.linalg.norm(p[b] - p[a]), 1e-300)
         offset = (p - p[a]) - ((p - p[a]) @ line)[:, None] * line
-        c = np.argmax((offset ** 2).sum(axis=1))
+        c = np.argmax((offset**2).sum(axis=1))
         triangle = p[[a, b, c]]
         centred = triangle - triangle.mean(axis=0)
         second = np.linalg.eigvalsh(centred.T @ centred)[1]
@@ -182,8 +189,16 @@ class Result:
         self.converged = np.zeros(n_frames, dtype=bool)
         self.floor_hit = np.zeros(n_frames, dtype=bool)
 
-    FIELDS = ("rotation", "translation", "weights", "rigid", "residuals", "iterations",
-              "converged", "floor_hit")
+    FIELDS = (
+        "rotation",
+        "translation",
+        "weights",
+        "rigid",
+        "residuals",
+        "iterations",
+        "converged",
+        "floor_hit",
+    )
 
     def scatter(self, result, frames):
         """Copy this result's rows into ``result`` at the given frame indices."""
@@ -217,8 +232,14 @@ def fit_moments(problem, points, weighted, initial_rotation):
         eye = np.eye(3)
         for _ in range(problem.gauss_newton_iterations):
             turned = rotation @ cross
-            rhs = np.stack([turned[:, 1, 2] - turned[:, 2, 1], turned[:, 2, 0] - turned[:, 0, 2],
-                            turned[:, 0, 1] - turned[:, 1, 0]], axis=1)
+            rhs = np.stack(
+                [
+                    turned[:, 1, 2] - turned[:, 2, 1],
+                    turned[:, 2, 0] - turned[:, 0, 2],
+                    turned[:, 0, 1] - turned[:, 1, 0],
+                ],
+                axis=1,
+            )
             normal = trace[:, None, None] * eye - rotation @ scatter @ rotation.transpose(0, 2, 1)
             delta = np.linalg.solve(normal, rhs[..., None])[..., 0]
             rotation = Rotation.from_rotvec(delta).as_matrix() @ rotation
@@ -262,8 +283,21 @@ class Pool:
     """The frames being fitted, one per slot; every array has the slots as first axis."""
 
     #: Per-slot state: arrays moved together when the pool shrinks.
-    STATE = ("frame", "live", "points", "source_shift", "usable", "rigid", "count", "weighted",
-             "residuals", "rotation", "translation", "iterations", "floor")
+    STATE = (
+        "frame",
+        "live",
+        "points",
+        "source_shift",
+        "usable",
+        "rigid",
+        "count",
+        "weighted",
+        "residuals",
+        "rotation",
+        "translation",
+        "iterations",
+        "floor",
+    )
 
     def __init__(self, problem, capacity):
         n_points = problem.frames.shape[1]
@@ -316,8 +350,14 @@ class Pool:
         weighted[:, 3] = usable
         initial = np.broadcast_to(np.eye(3), (len(slots), 3, 3))
         rotation, translation = fit_moments(problem, points, weighted, initial)
-        residuals = fit_residuals(points, usable, rotation, translation,
-                               np.empty((len(slots), 3, usable.shape[1])), np.empty(usable.shape))
+        residuals = fit_residuals(
+            points,
+            usable,
+            rotation,
+            translation,
+            np.empty((len(slots), 3, usable.shape[1])),
+            np.empty(usable.shape),
+        )
         self.frame[slots] = frame_indices
         self.live[slots] = True
         self.points[slots] = points
@@ -339,8 +379,11 @@ class Pool:
         rotation = self.rotation[slots]
         result.rotation[frames] = rotation
         # back from shifted coordinates: t = t' + a - R b
-        result.translation[frames] = (self.translation[slots] + problem.reference_shift
-                                      - (rotation @ self.source_shift[slots][..., None])[..., 0])
+        result.translation[frames] = (
+            self.translation[slots]
+            + problem.reference_shift
+            - (rotation @ self.source_shift[slots][..., None])[..., 0]
+        )
         result.weights[frames] = self.weighted[slots, 3]
         result.rigid[frames] = self.rigid[slots]
         result.residuals[frames] = self.residuals[slots]
@@ -361,9 +404,16 @@ class Pool:
         """One re-weighting pass over every slot; returns how many frames finished."""
         problem = self.problem
         weighted = self.spare_weighted
-        weights, rigid = reweight(self.residuals, self.rigid, self.count, problem.power,
-                                   problem.resolution, self.floored, weighted[:, 3],
-                                   self.new_rigid)
+        weights, rigid = reweight(
+            self.residuals,
+            self.rigid,
+            self.count,
+            problem.power,
+            problem.resolution,
+            self.floored,
+            weighted[:, 3],
+            self.new_rigid,
+        )
         count = rigid.sum(axis=1)
         changed = count < self.count
         too_few = count < self.floor
@@ -381,8 +431,9 @@ class Pool:
             rigid[frozen] = self.rigid[frozen]
             count[frozen] = self.count[frozen]
         rotation, translation = fit_moments(problem, self.points, weighted, self.rotation)
-        residuals = fit_residuals(self.points, self.usable, rotation, translation, self.mapped,
-                               self.new_residuals)
+        residuals = fit_residuals(
+            self.points, self.usable, rotation, translation, self.mapped, self.new_residuals
+        )
         # Stopping rule: unchanged rigid set and no residual moved by more than tol.
         # The change at a few sample points is a lower bound of the largest change;
         # only where it is within tol is the largest change computed.
@@ -418,7 +469,7 @@ class FrameSource:
         with self.lock:
             start = self.next
             self.next = min(start + count, self.frames.size)
-            return self.frames[start:self.next]
+            return self.frames[start : self.next]
 
     @property
     def exhausted(self):
@@ -435,7 +486,7 @@ class FrameList:
     def take(self, count):
         start = self.next
         self.next = min(start + count, self.frames.size)
-        return self.frames[start: self.next]
+        return self.frames[start : self.next]
 
     @property
     def exhausted(self):
@@ -451,7 +502,7 @@ def run_pool(problem, result, capacity, report, source):
             if parked.size >= max(1, pool.capacity // 16):
                 # in batches of at most a quarter of the pool, which bounds the temporaries
                 for start in range(0, parked.size, max(16, pool.capacity // 4)):
-                    batch = parked[start: start + max(16, pool.capacity // 4)]
+                    batch = parked[start : start + max(16, pool.capacity // 4)]
                     frames = source.take(batch.size)
                     if frames.size:
                         pool.load(batch[: frames.size], frames)

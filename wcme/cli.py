@@ -20,6 +20,7 @@ run leaves the previous outputs (or none) and no partial files.
 
 Bad input ends the command with exit status 1 and a one-line reason on stderr.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,10 +40,16 @@ import pandas as pd
 from . import __version__
 from . import motion as _motion
 from .baselines import fit_points
-from .capture import (FILE_SUFFIXES, MESH_SUFFIXES, C3DStream, C3DWriter, Capture, TRCWriter,
-                      read_capture)
-from .estimator import (ACCELERATIONS, DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, ConvergenceWarning,
-                        check_min_rigid, check_options, estimate)
+from .capture import FILE_SUFFIXES, MESH_SUFFIXES, C3DStream, C3DWriter, Capture, TRCWriter, read_capture
+from .estimator import (
+    ACCELERATIONS,
+    DEFAULT_MAX_ITERATIONS,
+    DEFAULT_TOL,
+    ConvergenceWarning,
+    check_min_rigid,
+    check_options,
+    estimate,
+)
 from .motion import BadFrameWarning, MotionEstimate, resolve_count
 from .sequence import estimate_sequence
 
@@ -64,8 +71,7 @@ SEQUENCE_MAX_SAMPLES = 10_000_000
 DEFAULT_ACCELERATION = "none"
 
 #: Output files of one capture, by key of ``--formats``: the suffix added to OUT.
-OUTPUT_SUFFIXES = {"npz": ".npz", "csv": "_pose.csv", "c3d": "_stabilised.c3d",
-                   "trc": "_stabilised.trc"}
+OUTPUT_SUFFIXES = {"npz": ".npz", "csv": "_pose.csv", "c3d": "_stabilised.c3d", "trc": "_stabilised.trc"}
 
 #: Length unit of the stabilised C3D and TRC files.
 MARKER_FILE_UNITS = "mm"
@@ -108,6 +114,7 @@ OUT is FOLDER/<capture name without suffix>):
 
 # ---------------------------------------------------------------------------------------------
 # Captures as a sequence of chunks
+
 
 @dataclass
 class Source:
@@ -152,9 +159,15 @@ def open_source(spec, *, units=None, frame_rate=None) -> Source:
     path = Path(spec)
     if path.suffix.lower() == ".c3d" and path.is_file():
         with C3DStream(path, units=units) as stream:
-            return Source(name=stream.source, marker_names=stream.marker_names,
-                          frame_rate=stream.frame_rate, n_frames=stream.n_frames,
-                          inputs=[path], stream_path=path, units=units)
+            return Source(
+                name=stream.source,
+                marker_names=stream.marker_names,
+                frame_rate=stream.frame_rate,
+                n_frames=stream.n_frames,
+                inputs=[path],
+                stream_path=path,
+                units=units,
+            )
     capture = read_capture(spec, units=units, frame_rate=frame_rate)
     if path.is_dir():
         inputs = [p for p in path.iterdir() if p.suffix.lower() in MESH_SUFFIXES]
@@ -164,9 +177,14 @@ def open_source(spec, *, units=None, frame_rate=None) -> Source:
         inputs = [Path(p) for p in glob.glob(str(spec))]
     else:
         inputs = [path]
-    return Source(name=capture.source, marker_names=capture.marker_names,
-                  frame_rate=capture.frame_rate, n_frames=capture.n_frames, inputs=inputs,
-                  capture=capture)
+    return Source(
+        name=capture.source,
+        marker_names=capture.marker_names,
+        frame_rate=capture.frame_rate,
+        n_frames=capture.n_frames,
+        inputs=inputs,
+        capture=capture,
+    )
 
 
 def expand_inputs(specs) -> list:
@@ -176,8 +194,7 @@ def expand_inputs(specs) -> list:
     for spec in specs:
         path = Path(spec)
         if path.is_dir():
-            files = sorted(p for p in path.iterdir()
-                           if p.is_file() and p.suffix.lower() in FILE_SUFFIXES)
+            files = sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() in FILE_SUFFIXES)
             if files:
                 captures.extend(str(p) for p in files)
                 continue
@@ -188,9 +205,21 @@ def expand_inputs(specs) -> list:
 # ---------------------------------------------------------------------------------------------
 # Estimation
 
-def _estimate_chunk(reference, points, *, predefined_indices, power, min_rigid, max_iterations,
-                    tol, acceleration="none", sequence=False, chunk_frames=None,
-                    progress=None) -> MotionEstimate:
+
+def _estimate_chunk(
+    reference,
+    points,
+    *,
+    predefined_indices,
+    power,
+    min_rigid,
+    max_iterations,
+    tol,
+    acceleration="none",
+    sequence=False,
+    chunk_frames=None,
+    progress=None,
+) -> MotionEstimate:
     """The motion of ``points`` (F, N, 3): WCME, the sequence method or the predefined fit.
 
     Bad frames get their status (the warnings are the caller's summary).
@@ -200,8 +229,13 @@ def _estimate_chunk(reference, points, *, predefined_indices, power, min_rigid, 
         warnings.simplefilter("ignore", BadFrameWarning)
         if predefined_indices is not None:
             return fit_points(reference, points, predefined_indices, on_bad_frame="status")
-        options = dict(power=power, min_rigid=min_rigid, max_iterations=max_iterations, tol=tol,
-                       acceleration=acceleration)
+        options = dict(
+            power=power,
+            min_rigid=min_rigid,
+            max_iterations=max_iterations,
+            tol=tol,
+            acceleration=acceleration,
+        )
         if sequence:
             return estimate_sequence(reference, points, **options)
         if chunk_frames is not None:
@@ -216,14 +250,24 @@ def check_sequence_size(n_frames: int, n_markers: int, name: str) -> None:
             f"{name}: --sequence holds the whole capture in memory and {n_frames} frames x "
             f"{n_markers} markers is more than the {SEQUENCE_MAX_SAMPLES:,} it accepts (about "
             f"{SEQUENCE_MAX_SAMPLES * 270 / 1e9:.1f} GB); split the capture, or stabilise it "
-            "frame by frame without --sequence")
+            "frame by frame without --sequence"
+        )
 
 
-def stabilise(capture: Capture, *, reference_frame: int = 0, power: float = 2.0,
-              min_rigid: int | float = 0.1, predefined=None,
-              max_iterations: int = DEFAULT_MAX_ITERATIONS, tol: float = DEFAULT_TOL,
-              chunk_frames: int = DEFAULT_CHUNK_FRAMES, progress=None, sequence: bool = False,
-              acceleration: str = "none") -> MotionEstimate:
+def stabilise(
+    capture: Capture,
+    *,
+    reference_frame: int = 0,
+    power: float = 2.0,
+    min_rigid: int | float = 0.1,
+    predefined=None,
+    max_iterations: int = DEFAULT_MAX_ITERATIONS,
+    tol: float = DEFAULT_TOL,
+    chunk_frames: int = DEFAULT_CHUNK_FRAMES,
+    progress=None,
+    sequence: bool = False,
+    acceleration: str = "none",
+) -> MotionEstimate:
     """Estimate the head motion of every frame of a capture onto one of its frames.
 
     Parameters
@@ -249,8 +293,7 @@ def stabilise(capture: Capture, *, reference_frame: int = 0, power: float = 2.0,
     with each frame's ``status``.
     """
     n_frames = capture.n_frames
-    reference_frame = _check_reference_frame(reference_frame, capture.points, n_frames,
-                                             "reference frame")
+    reference_frame = _check_reference_frame(reference_frame, capture.points, n_frames, "reference frame")
     if int(chunk_frames) < 1:
         raise ValueError(f"chunk_frames={chunk_frames} must be at least 1")
     if acceleration not in ACCELERATIONS:
@@ -266,10 +309,19 @@ def stabilise(capture: Capture, *, reference_frame: int = 0, power: float = 2.0,
             progress(count - done[0])
         done[0] = count
 
-    result = _estimate_chunk(reference, capture.points, predefined_indices=indices, power=power,
-                             min_rigid=min_rigid, max_iterations=max_iterations, tol=tol,
-                             acceleration=acceleration, sequence=sequence,
-                             chunk_frames=int(chunk_frames), progress=finished)
+    result = _estimate_chunk(
+        reference,
+        capture.points,
+        predefined_indices=indices,
+        power=power,
+        min_rigid=min_rigid,
+        max_iterations=max_iterations,
+        tol=tol,
+        acceleration=acceleration,
+        sequence=sequence,
+        chunk_frames=int(chunk_frames),
+        progress=finished,
+    )
     if done[0] < n_frames:  # the sequence method and the predefined fit report at the end
         finished(n_frames, n_frames)
     return result
@@ -283,15 +335,18 @@ def _check_reference_frame(reference_frame, points_of, n_frames, label) -> int:
     if isinstance(reference_frame, (bool, np.bool_)) or int(reference_frame) != reference_frame:
         raise ValueError(f"{label} {reference_frame!r} must be a whole frame number")
     if not -n_frames <= int(reference_frame) < n_frames:
-        raise ValueError(f"{label} {reference_frame} is outside the capture's "
-                         f"{n_frames} frames (0..{n_frames - 1})")
+        raise ValueError(
+            f"{label} {reference_frame} is outside the capture's {n_frames} frames (0..{n_frames - 1})"
+        )
     index = int(reference_frame) % n_frames
     frame = points_of(index) if callable(points_of) else points_of[index]
     usable = int(np.isfinite(frame).all(axis=1).sum())
     if usable < 3:
-        raise ValueError(f"{label} {reference_frame}: frame {index} has only {usable} usable "
-                         "markers (at least 3 are needed); choose a frame where the markers are "
-                         "visible")
+        raise ValueError(
+            f"{label} {reference_frame}: frame {index} has only {usable} usable "
+            "markers (at least 3 are needed); choose a frame where the markers are "
+            "visible"
+        )
     return index
 
 
@@ -319,6 +374,7 @@ def concatenate(results) -> MotionEstimate:
 # ---------------------------------------------------------------------------------------------
 # Outputs
 
+
 def output_paths(out, formats=tuple(OUTPUT_SUFFIXES)) -> dict:
     """The output paths for ``-o OUT`` by format key: ``OUT.npz``, ``OUT_pose.csv``, ..."""
     out = Path(out)
@@ -341,12 +397,16 @@ def check_outputs(paths, inputs, *, force: bool) -> None:
     for path in paths:
         path = Path(path)
         if path.is_symlink():
-            raise ValueError(f"{path} is a symbolic link; outputs are never written through "
-                             "links, so remove it or choose another -o")
+            raise ValueError(
+                f"{path} is a symbolic link; outputs are never written through "
+                "links, so remove it or choose another -o"
+            )
         if path.resolve() in resolved_inputs or any(
-                path.exists() and _same_file(path, item) for item in inputs):
-            raise ValueError(f"{path} is an input of this run; choose another -o so the "
-                             "capture is not overwritten")
+            path.exists() and _same_file(path, item) for item in inputs
+        ):
+            raise ValueError(
+                f"{path} is an input of this run; choose another -o so the capture is not overwritten"
+            )
         if path.exists() and not force:
             raise ValueError(f"{path} exists; pass --force to replace it, or choose another -o")
         if path.exists() and not path.is_file():
@@ -371,8 +431,9 @@ class _NpyColumn:
         self.path = Path(path)
         self.handle = os.fdopen(handle, "wb")
         np.lib.format.write_array_header_2_0(
-            self.handle, {"descr": np.lib.format.dtype_to_descr(self.dtype),
-                          "fortran_order": False, "shape": self.shape})
+            self.handle,
+            {"descr": np.lib.format.dtype_to_descr(self.dtype), "fortran_order": False, "shape": self.shape},
+        )
         self.written = 0
 
     def write(self, values):
@@ -410,30 +471,44 @@ class OutputSet:
                 if key == "npz":
                     f, n = self.n_frames, n_markers
                     status_dtype = f"<U{max(len(s) for s in _motion.STATUSES)}"
-                    spec = dict(time=("f8", (f,)), pose_rotation=("f8", (f, 3, 3)),
-                                pose_translation=("f8", (f, 3)),
-                                stabilised_points=("f8", (f, n, 3)), rigid_mask=("?", (f, n)),
-                                weights=("f8", (f, n)), residuals=("f8", (f, n)),
-                                floor_hit=("?", (f,)), converged=("?", (f,)),
-                                status=(status_dtype, (f,)))
+                    spec = dict(
+                        time=("f8", (f,)),
+                        pose_rotation=("f8", (f, 3, 3)),
+                        pose_translation=("f8", (f, 3)),
+                        stabilised_points=("f8", (f, n, 3)),
+                        rigid_mask=("?", (f, n)),
+                        weights=("f8", (f, n)),
+                        residuals=("f8", (f, n)),
+                        floor_hit=("?", (f,)),
+                        converged=("?", (f,)),
+                        status=(status_dtype, (f,)),
+                    )
                     for name, (dtype, shape) in spec.items():
                         self.columns[name] = _NpyColumn(path.parent, name, dtype, shape)
                     continue
-                handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part",
-                                                     dir=path.parent)
+                handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
                 self.temporary[key] = Path(temporary)
                 if key == "csv":
                     self.handles[key] = os.fdopen(handle, "w", newline="", encoding="utf-8")
                 elif key == "trc":
                     self.handles[key] = os.fdopen(handle, "w", encoding="utf-8")
-                    self.trc = TRCWriter(self.handles[key], path.name, source.marker_names,
-                                         source.frame_rate, self.n_frames,
-                                         units=MARKER_FILE_UNITS)
+                    self.trc = TRCWriter(
+                        self.handles[key],
+                        path.name,
+                        source.marker_names,
+                        source.frame_rate,
+                        self.n_frames,
+                        units=MARKER_FILE_UNITS,
+                    )
                 elif key == "c3d":
                     self.handles[key] = os.fdopen(handle, "wb")
-                    self.c3d = C3DWriter(self.handles[key], source.marker_names,
-                                         source.frame_rate, self.n_frames,
-                                         units=MARKER_FILE_UNITS)
+                    self.c3d = C3DWriter(
+                        self.handles[key],
+                        source.marker_names,
+                        source.frame_rate,
+                        self.n_frames,
+                        units=MARKER_FILE_UNITS,
+                    )
         except BaseException:
             self.abort()
             raise
@@ -444,11 +519,18 @@ class OutputSet:
         stabilised = result.compensate(points)
         rotation, translation = result.pose()
         if self.columns:
-            values = dict(time=times, pose_rotation=rotation, pose_translation=translation,
-                          stabilised_points=stabilised, rigid_mask=result.rigid,
-                          weights=result.weights, residuals=result.residuals,
-                          floor_hit=result.floor_hit, converged=result.converged,
-                          status=result.status)
+            values = dict(
+                time=times,
+                pose_rotation=rotation,
+                pose_translation=translation,
+                stabilised_points=stabilised,
+                rigid_mask=result.rigid,
+                weights=result.weights,
+                residuals=result.residuals,
+                floor_hit=result.floor_hit,
+                converged=result.converged,
+                status=result.status,
+            )
             for name, column in self.columns.items():
                 column.write(values[name])
         if "csv" in self.handles:
@@ -488,14 +570,14 @@ class OutputSet:
 
     def _write_archive(self) -> Path:
         path = self.paths["npz"]
-        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part",
-                                             dir=path.parent)
+        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
         os.close(handle)
         for column in self.columns.values():
             column.handle.close()
             if column.written != column.shape[0]:
-                raise ValueError(f"internal: {column.written} of {column.shape[0]} frames written "
-                                 f"to {column.name}")
+                raise ValueError(
+                    f"internal: {column.written} of {column.shape[0]} frames written to {column.name}"
+                )
         scalars = dict(
             marker_names=np.array(self.source.marker_names, dtype=str),
             frame_rate=np.float64(self.source.frame_rate),
@@ -504,8 +586,9 @@ class OutputSet:
             options=np.array(json.dumps(self.meta["options"], sort_keys=True)),
             summary=np.array(json.dumps(self.summary)),
         )
-        with zipfile.ZipFile(temporary, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1,
-                             allowZip64=True) as archive:
+        with zipfile.ZipFile(
+            temporary, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1, allowZip64=True
+        ) as archive:
             for name, value in scalars.items():
                 with archive.open(name + ".npy", "w", force_zip64=True) as member:
                     np.lib.format.write_array(member, value, allow_pickle=False)
@@ -531,17 +614,34 @@ class OutputSet:
         self._remove_columns()
 
 
-def write_stabilised(out, capture: Capture, result: MotionEstimate, *, reference_frame: int,
-                     options: dict, formats=tuple(OUTPUT_SUFFIXES), force: bool = False) -> list:
+def write_stabilised(
+    out,
+    capture: Capture,
+    result: MotionEstimate,
+    *,
+    reference_frame: int,
+    options: dict,
+    formats=tuple(OUTPUT_SUFFIXES),
+    force: bool = False,
+) -> list:
     """Write a :func:`stabilise` result in the format of :data:`OUTPUT_FORMAT`; returns the paths."""
-    source = Source(name=capture.source, marker_names=capture.marker_names,
-                    frame_rate=capture.frame_rate, n_frames=capture.n_frames, inputs=[],
-                    capture=capture)
+    source = Source(
+        name=capture.source,
+        marker_names=capture.marker_names,
+        frame_rate=capture.frame_rate,
+        n_frames=capture.n_frames,
+        inputs=[],
+        capture=capture,
+    )
     paths = output_paths(out, formats)
     check_outputs(paths.values(), [], force=force)
-    outputs = OutputSet(paths, source, reference_frame=reference_frame % capture.n_frames,
-                        method="wcme" if result.method == "wcme" else "predefined",
-                        options=options)
+    outputs = OutputSet(
+        paths,
+        source,
+        reference_frame=reference_frame % capture.n_frames,
+        method="wcme" if result.method == "wcme" else "predefined",
+        options=options,
+    )
     try:
         outputs.write(0, capture.points, capture.times, result)
     except BaseException:
@@ -553,6 +653,7 @@ def write_stabilised(out, capture: Capture, result: MotionEstimate, *, reference
 # ---------------------------------------------------------------------------------------------
 # Command line
 
+
 def _min_rigid(text: str):
     try:
         return int(text)
@@ -562,7 +663,8 @@ def _min_rigid(text: str):
         return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"{text!r} is neither a count (e.g. 5) nor a fraction (e.g. 0.1)") from None
+            f"{text!r} is neither a count (e.g. 5) nor a fraction (e.g. 0.1)"
+        ) from None
 
 
 def _marker_list(text: str) -> list[str]:
@@ -590,78 +692,139 @@ def build_parser() -> argparse.ArgumentParser:
 
     statuses = ", ".join(_motion.STATUSES)
     stabilize = commands.add_parser(
-        "stabilize", aliases=["stabilise"],
+        "stabilize",
+        aliases=["stabilise"],
         help="remove the rigid head motion from captures",
         description="Read captures, estimate the head pose of every frame with WCME (or a "
-                    "predefined marker set), and write the pose, the stabilised points and the "
-                    "rigid mask. Captures: Maya ASCII (.ma, animCurveTL marker curves), C3D "
-                    "(streamed a chunk at a time), TRC, CSV (columns <marker>_x,_y,_z; optional "
-                    "time in s; '# units: mm' and '# frame_rate: 60' lines), or a folder / glob "
-                    "of OBJ/PLY meshes with one topology. A folder of capture files, or several "
-                    "captures, give one output set each in the folder -o.",
+        "predefined marker set), and write the pose, the stabilised points and the "
+        "rigid mask. Captures: Maya ASCII (.ma, animCurveTL marker curves), C3D "
+        "(streamed a chunk at a time), TRC, CSV (columns <marker>_x,_y,_z; optional "
+        "time in s; '# units: mm' and '# frame_rate: 60' lines), or a folder / glob "
+        "of OBJ/PLY meshes with one topology. A folder of capture files, or several "
+        "captures, give one output set each in the folder -o.",
         epilog=OUTPUT_FORMAT + f"\n\nframe status: {statuses}. Frames that are too few points, "
-               "degenerate or a scale mismatch get no pose (NaN).\n\nexit status: 0 done, 1 bad "
-               "input or a capture failed (one-line reason on stderr), 2 bad command line.",
+        "degenerate or a scale mismatch get no pose (NaN).\n\nexit status: 0 done, 1 bad "
+        "input or a capture failed (one-line reason on stderr), 2 bad command line.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    stabilize.add_argument("capture", metavar="CAPTURE", nargs="+",
-                           help="capture file, a folder of capture files, or a folder / glob "
-                                "pattern of mesh files")
-    stabilize.add_argument("-o", "--output", metavar="OUT", required=True,
-                           help="output path: writes OUT.npz, OUT_pose.csv, "
-                                "OUT_stabilised.c3d and OUT_stabilised.trc (a folder for "
-                                "several captures)")
-    stabilize.add_argument("--force", action="store_true",
-                           help="replace existing output files (never an input)")
-    stabilize.add_argument("--formats", type=_formats, default=list(OUTPUT_SUFFIXES),
-                           metavar="F[,F...]",
-                           help=f"output files to write (default {','.join(OUTPUT_SUFFIXES)})")
-    stabilize.add_argument("--on-bad-frame", choices=ON_BAD_FRAME, default="skip",
-                           help="skip: frames that cannot be fitted get a NaN pose and are "
-                                "counted (default); fail: stop at the first frame whose status "
-                                "is not ok or floor hit, writing nothing")
-    stabilize.add_argument("--reference-frame", type=int, default=0, metavar="F",
-                           help="frame the head motion is measured against (default 0; "
-                                "negative counts from the end)")
-    stabilize.add_argument("--power", type=float, default=2.0, metavar="P",
-                           help="exponent of the cos^P weight function (default 2, the paper's)")
-    stabilize.add_argument("--min-rigid", type=_min_rigid, default=0.1, metavar="M",
-                           help="floor on the rigid set: a count (>= 3) or a fraction of the "
-                                "markers (default 0.1)")
-    stabilize.add_argument("--predefined", type=_marker_list, metavar="MARKER[,MARKER...]",
-                           help="fit by least squares on these markers instead of WCME, e.g. "
-                                "ForeHead_L,ForeHead_M,ForeHead_R,NoseTop,NoseHead")
-    stabilize.add_argument("--sequence", action="store_true",
-                           help="choose the rigid markers from the whole sequence "
-                                "(wcme.estimate_sequence, beyond the paper) instead of frame by "
-                                "frame; it holds the whole capture in memory (about 270 bytes "
-                                "per marker per frame) and refuses captures of more than "
-                                f"{SEQUENCE_MAX_SAMPLES:,} markers x frames")
-    stabilize.add_argument("--acceleration", choices=ACCELERATIONS, default=DEFAULT_ACCELERATION,
-                           help="none: the paper's plain weight loop (default); anderson: "
-                                "its fixed point reached by Anderson extrapolation (needs "
-                                "numba), about 1.8 times fewer fits on the synthetic test with "
-                                "the same rigid sets, but other rigid sets in 1-4 %% of the "
-                                "frames of real marker clips")
-    stabilize.add_argument("--max-iterations", type=int, default=DEFAULT_MAX_ITERATIONS,
-                           metavar="N", help="cap on WCME iterations per frame (default "
-                                             f"{DEFAULT_MAX_ITERATIONS})")
-    stabilize.add_argument("--tol", type=float, default=DEFAULT_TOL, metavar="T",
-                           help="stopping tolerance, relative to the size of the reference "
-                                f"(default {DEFAULT_TOL:g})")
-    stabilize.add_argument("--units", metavar="UNIT",
-                           help="length unit of the capture, overriding the file's (mm, cm, m...)")
-    stabilize.add_argument("--frame-rate", type=float, metavar="HZ",
-                           help="frame rate for captures that do not declare one (meshes, CSV)")
-    stabilize.add_argument("--chunk-frames", type=int, default=DEFAULT_CHUNK_FRAMES, metavar="N",
-                           help=f"frames read and estimated per step (default "
-                                f"{DEFAULT_CHUNK_FRAMES}); bounds the memory")
-    stabilize.add_argument("-q", "--quiet", action="store_true",
-                           help="no progress bar or summary")
+    stabilize.add_argument(
+        "capture",
+        metavar="CAPTURE",
+        nargs="+",
+        help="capture file, a folder of capture files, or a folder / glob pattern of mesh files",
+    )
+    stabilize.add_argument(
+        "-o",
+        "--output",
+        metavar="OUT",
+        required=True,
+        help="output path: writes OUT.npz, OUT_pose.csv, "
+        "OUT_stabilised.c3d and OUT_stabilised.trc (a folder for "
+        "several captures)",
+    )
+    stabilize.add_argument(
+        "--force", action="store_true", help="replace existing output files (never an input)"
+    )
+    stabilize.add_argument(
+        "--formats",
+        type=_formats,
+        default=list(OUTPUT_SUFFIXES),
+        metavar="F[,F...]",
+        help=f"output files to write (default {','.join(OUTPUT_SUFFIXES)})",
+    )
+    stabilize.add_argument(
+        "--on-bad-frame",
+        choices=ON_BAD_FRAME,
+        default="skip",
+        help="skip: frames that cannot be fitted get a NaN pose and are "
+        "counted (default); fail: stop at the first frame whose status "
+        "is not ok or floor hit, writing nothing",
+    )
+    stabilize.add_argument(
+        "--reference-frame",
+        type=int,
+        default=0,
+        metavar="F",
+        help="frame the head motion is measured against (default 0; negative counts from the end)",
+    )
+    stabilize.add_argument(
+        "--power",
+        type=float,
+        default=2.0,
+        metavar="P",
+        help="exponent of the cos^P weight function (default 2, the paper's)",
+    )
+    stabilize.add_argument(
+        "--min-rigid",
+        type=_min_rigid,
+        default=0.1,
+        metavar="M",
+        help="floor on the rigid set: a count (>= 3) or a fraction of the markers (default 0.1)",
+    )
+    stabilize.add_argument(
+        "--predefined",
+        type=_marker_list,
+        metavar="MARKER[,MARKER...]",
+        help="fit by least squares on these markers instead of WCME, e.g. "
+        "ForeHead_L,ForeHead_M,ForeHead_R,NoseTop,NoseHead",
+    )
+    stabilize.add_argument(
+        "--sequence",
+        action="store_true",
+        help="choose the rigid markers from the whole sequence "
+        "(wcme.estimate_sequence, beyond the paper) instead of frame by "
+        "frame; it holds the whole capture in memory (about 270 bytes "
+        "per marker per frame) and refuses captures of more than "
+        f"{SEQUENCE_MAX_SAMPLES:,} markers x frames",
+    )
+    stabilize.add_argument(
+        "--acceleration",
+        choices=ACCELERATIONS,
+        default=DEFAULT_ACCELERATION,
+        help="none: the paper's plain weight loop (default); anderson: "
+        "its fixed point reached by Anderson extrapolation (needs "
+        "numba), about 1.8 times fewer fits on the synthetic test with "
+        "the same rigid sets, but other rigid sets in 1-4 %% of the "
+        "frames of real marker clips",
+    )
+    stabilize.add_argument(
+        "--max-iterations",
+        type=int,
+        default=DEFAULT_MAX_ITERATIONS,
+        metavar="N",
+        help=f"cap on WCME iterations per frame (default {DEFAULT_MAX_ITERATIONS})",
+    )
+    stabilize.add_argument(
+        "--tol",
+        type=float,
+        default=DEFAULT_TOL,
+        metavar="T",
+        help=f"stopping tolerance, relative to the size of the reference (default {DEFAULT_TOL:g})",
+    )
+    stabilize.add_argument(
+        "--units", metavar="UNIT", help="length unit of the capture, overriding the file's (mm, cm, m...)"
+    )
+    stabilize.add_argument(
+        "--frame-rate",
+        type=float,
+        metavar="HZ",
+        help="frame rate for captures that do not declare one (meshes, CSV)",
+    )
+    stabilize.add_argument(
+        "--chunk-frames",
+        type=int,
+        default=DEFAULT_CHUNK_FRAMES,
+        metavar="N",
+        help=f"frames read and estimated per step (default {DEFAULT_CHUNK_FRAMES}); bounds the memory",
+    )
+    stabilize.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     stabilize.set_defaults(run=_run_stabilize)
 
-    info = commands.add_parser("info", help="describe a capture (frames, markers, frame rate)",
-                               description="Read a capture and print what it holds.")
+    info = commands.add_parser(
+        "info",
+        help="describe a capture (frames, markers, frame rate)",
+        description="Read a capture and print what it holds.",
+    )
     info.add_argument("capture", metavar="CAPTURE")
     info.add_argument("--units", metavar="UNIT")
     info.add_argument("--frame-rate", type=float, metavar="HZ")
@@ -670,13 +833,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _run_info(arguments) -> int:
-    source = open_source(arguments.capture, units=arguments.units,
-                         frame_rate=arguments.frame_rate)
-    missing = sum(int((~np.isfinite(points).all(axis=2)).sum())
-                  for _, points, _ in source.chunks(DEFAULT_CHUNK_FRAMES * 10))
-    print(f"{source.name}: {source.n_frames} frames x {len(source.marker_names)} markers at "
-          f"{source.frame_rate:g} Hz ({source.n_frames / source.frame_rate:.2f} s), "
-          f"{missing} missing samples")
+    source = open_source(arguments.capture, units=arguments.units, frame_rate=arguments.frame_rate)
+    missing = sum(
+        int((~np.isfinite(points).all(axis=2)).sum())
+        for _, points, _ in source.chunks(DEFAULT_CHUNK_FRAMES * 10)
+    )
+    print(
+        f"{source.name}: {source.n_frames} frames x {len(source.marker_names)} markers at "
+        f"{source.frame_rate:g} Hz ({source.n_frames / source.frame_rate:.2f} s), "
+        f"{missing} missing samples"
+    )
     print("markers: " + ", ".join(source.marker_names))
     return 0
 
@@ -684,8 +850,7 @@ def _run_info(arguments) -> int:
 def _check_options(arguments) -> None:
     """Reject bad options before any input is read (ValueError with a one-line reason)."""
     try:
-        check_options(power=arguments.power, tol=arguments.tol,
-                      max_iterations=arguments.max_iterations)
+        check_options(power=arguments.power, tol=arguments.tol, max_iterations=arguments.max_iterations)
     except ValueError as error:
         raise ValueError("--" + str(error).replace("_", "-", 1).replace("=", " ", 1)) from None
     resolve_count(arguments.min_rigid, np.array([100]), "--min-rigid")
@@ -724,51 +889,80 @@ def stabilize_one(spec, out, arguments, *, progress_position=0) -> Outcome:
             shown = ", ".join(source.marker_names[:12]) + (" ..." if len(lookup) > 12 else "")
             raise ValueError(f"marker(s) {', '.join(unknown)} not in {source.name}; it has {shown}")
         indices = np.array([lookup[name] for name in arguments.predefined])
-    reference_frame = _check_reference_frame(arguments.reference_frame, source.frame,
-                                             source.n_frames, "--reference-frame")
+    reference_frame = _check_reference_frame(
+        arguments.reference_frame, source.frame, source.n_frames, "--reference-frame"
+    )
     reference = np.array(source.frame(reference_frame), dtype=float)
     options = dict(
-        capture=source.name, reference_frame=arguments.reference_frame,
-        power=arguments.power, min_rigid=arguments.min_rigid, predefined=arguments.predefined,
-        max_iterations=arguments.max_iterations, tol=arguments.tol, units=arguments.units,
-        frame_rate=source.frame_rate, on_bad_frame=arguments.on_bad_frame,
-        sequence=arguments.sequence, acceleration=arguments.acceleration,
+        capture=source.name,
+        reference_frame=arguments.reference_frame,
+        power=arguments.power,
+        min_rigid=arguments.min_rigid,
+        predefined=arguments.predefined,
+        max_iterations=arguments.max_iterations,
+        tol=arguments.tol,
+        units=arguments.units,
+        frame_rate=source.frame_rate,
+        on_bad_frame=arguments.on_bad_frame,
+        sequence=arguments.sequence,
+        acceleration=arguments.acceleration,
     )
-    estimation_options = dict(power=arguments.power, min_rigid=arguments.min_rigid,
-                              max_iterations=arguments.max_iterations, tol=arguments.tol,
-                              acceleration=arguments.acceleration)
-    method = "predefined" if indices is not None else (
-        "wcme_sequence" if arguments.sequence else "wcme")
-    outputs = OutputSet(paths, source, reference_frame=reference_frame, method=method,
-                        options=options)
+    estimation_options = dict(
+        power=arguments.power,
+        min_rigid=arguments.min_rigid,
+        max_iterations=arguments.max_iterations,
+        tol=arguments.tol,
+        acceleration=arguments.acceleration,
+    )
+    method = "predefined" if indices is not None else ("wcme_sequence" if arguments.sequence else "wcme")
+    outputs = OutputSet(paths, source, reference_frame=reference_frame, method=method, options=options)
     bar = None
     if not arguments.quiet and source.n_frames > arguments.chunk_frames:
         from tqdm import tqdm
 
-        bar = tqdm(total=source.n_frames, unit="frame", file=sys.stderr, desc=source.name,
-                   leave=False, mininterval=0.5, position=progress_position)
+        bar = tqdm(
+            total=source.n_frames,
+            unit="frame",
+            file=sys.stderr,
+            desc=source.name,
+            leave=False,
+            mininterval=0.5,
+            position=progress_position,
+        )
     used_counts = np.zeros(len(source.marker_names) + 1, int)
     try:
         if arguments.sequence:
             check_sequence_size(source.n_frames, len(source.marker_names), source.name)
             chunks = list(source.chunks(arguments.chunk_frames))
-            whole = _estimate_chunk(reference, np.concatenate([points for _, points, _ in chunks]),
-                                    predefined_indices=indices, sequence=True,
-                                    **estimation_options)
-            steps = ((start, points, times, frame_range(whole, start, start + len(points)))
-                     for start, points, times in chunks)
+            whole = _estimate_chunk(
+                reference,
+                np.concatenate([points for _, points, _ in chunks]),
+                predefined_indices=indices,
+                sequence=True,
+                **estimation_options,
+            )
+            steps = (
+                (start, points, times, frame_range(whole, start, start + len(points)))
+                for start, points, times in chunks
+            )
         else:
-            steps = ((start, points, times,
-                      _estimate_chunk(reference, points, predefined_indices=indices,
-                                      **estimation_options))
-                     for start, points, times in source.chunks(arguments.chunk_frames))
+            steps = (
+                (
+                    start,
+                    points,
+                    times,
+                    _estimate_chunk(reference, points, predefined_indices=indices, **estimation_options),
+                )
+                for start, points, times in source.chunks(arguments.chunk_frames)
+            )
         for start, points, times, result in steps:
             if arguments.on_bad_frame == "fail" and result.bad.any():
                 first = int(np.flatnonzero(result.bad)[0])
                 raise BadFrameError(
                     f"{source.name}: frame {start + first} is '{result.status[first]}' and "
                     "--on-bad-frame fail stops there; nothing was written (use --on-bad-frame "
-                    "skip to give such frames a NaN pose)")
+                    "skip to give such frames a NaN pose)"
+                )
             outputs.write(start, points, times, result)
             fitted = result.n_rigid[~result.failed]
             if fitted.size:
@@ -797,11 +991,12 @@ def _describe(outcome: Outcome) -> str:
     counts = ", ".join(f"{name} {count}" for name, count in summary.items())
     used = ""
     if outcome.used:
-        used = (f"; markers used per frame {outcome.used[0]}-{outcome.used[2]} "
-                f"(median {outcome.used[1]})")
+        used = f"; markers used per frame {outcome.used[0]}-{outcome.used[2]} (median {outcome.used[1]})"
     floor = summary.get(_motion.STATUS_FLOOR_HIT, 0)
-    return (f"{outcome.name}: {outcome.n_frames} frames ({counts}){used}, floor hits {floor}; "
-            f"wrote {', '.join(str(p) for p in outcome.written)}")
+    return (
+        f"{outcome.name}: {outcome.n_frames} frames ({counts}){used}, floor hits {floor}; "
+        f"wrote {', '.join(str(p) for p in outcome.written)}"
+    )
 
 
 def _summary_table(outcomes) -> str:
@@ -809,10 +1004,11 @@ def _summary_table(outcomes) -> str:
     rows = []
     for outcome in outcomes:
         summary = outcome.summary or {}
-        rows.append([outcome.name, str(outcome.n_frames) if outcome.error is None else "-"]
-                    + [str(summary.get(name, 0)) if outcome.error is None else "-"
-                       for name in _motion.STATUSES]
-                    + ["done" if outcome.error is None else f"FAILED: {outcome.error}"])
+        rows.append(
+            [outcome.name, str(outcome.n_frames) if outcome.error is None else "-"]
+            + [str(summary.get(name, 0)) if outcome.error is None else "-" for name in _motion.STATUSES]
+            + ["done" if outcome.error is None else f"FAILED: {outcome.error}"]
+        )
     widths = [max(len(columns[k]), *(len(row[k]) for row in rows)) for k in range(len(columns) - 1)]
     lines = ["  ".join(c.ljust(w) for c, w in zip(columns[:-1], widths)) + "  " + columns[-1]]
     for row in rows:
@@ -827,13 +1023,14 @@ def _run_stabilize(arguments) -> int:
     if several:
         folder = Path(arguments.output)
         if folder.exists() and not folder.is_dir():
-            raise ValueError(f"-o {folder} must be a folder when stabilising {len(captures)} "
-                             "captures")
+            raise ValueError(f"-o {folder} must be a folder when stabilising {len(captures)} captures")
         stems = [Path(c).stem if Path(c).suffix else Path(c).name for c in captures]
         repeated = sorted({s for s in stems if stems.count(s) > 1})
         if repeated:
-            raise ValueError(f"captures {', '.join(repeated)} would share output names in "
-                             f"{folder}; stabilise them into different folders")
+            raise ValueError(
+                f"captures {', '.join(repeated)} would share output names in "
+                f"{folder}; stabilise them into different folders"
+            )
         targets = [folder / stem for stem in stems]
     else:
         out = Path(arguments.output)
@@ -864,10 +1061,12 @@ def _report_bad_frames(outcome: Outcome) -> None:
     summary = outcome.summary or {}
     bad = {name: count for name, count in summary.items() if name in _motion.BAD_STATUSES}
     if bad:
-        print(f"{PROGRAM} stabilize: warning: {outcome.name}: "
-              + ", ".join(f"{count} of {outcome.n_frames} frames {name}"
-                          for name, count in bad.items())
-              + " (see the status column; frames without a pose have NaN)", file=sys.stderr)
+        print(
+            f"{PROGRAM} stabilize: warning: {outcome.name}: "
+            + ", ".join(f"{count} of {outcome.n_frames} frames {name}" for name, count in bad.items())
+            + " (see the status column; frames without a pose have NaN)",
+            file=sys.stderr,
+        )
 
 
 def _one_line(error: BaseException) -> str:

@@ -40,6 +40,7 @@ when numba imports) and a vectorised numpy pool of frames
 :mod:`wcme.reference` is the same loop one frame at a time, and the tests
 check that all three agree.
 """
+
 from __future__ import annotations
 
 import os
@@ -49,11 +50,19 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from . import rigid as _rigid
 from . import motion as _motion
+from . import rigid as _rigid
 from ._numpy_backend import ACOS_SQRT_HALF, FrameSource, Problem, Result, reweight, run_pool
-from .motion import (BadFrameWarning, FrameScreen, MotionEstimate, as_frames, check_reference,
-                     reference_size, resolve_count, usable_points)
+from .motion import (
+    BadFrameWarning,
+    FrameScreen,
+    MotionEstimate,
+    as_frames,
+    check_reference,
+    reference_size,
+    resolve_count,
+    usable_points,
+)
 
 
 class ConvergenceWarning(UserWarning):
@@ -129,7 +138,8 @@ MAX_POWER = 64.0
 
 def _is_number(value) -> bool:
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
-        value, (bool, np.bool_))
+        value, (bool, np.bool_)
+    )
 
 
 def check_options(*, power, tol, max_iterations) -> tuple[float, float, int]:
@@ -143,32 +153,49 @@ def check_options(*, power, tol, max_iterations) -> tuple[float, float, int]:
         in [1, :data:`MAX_ITERATIONS_LIMIT`].
     """
     if not _is_number(power) or not (0.0 < float(power) <= MAX_POWER):
-        raise ValueError(f"power={power!r} must be a number in (0, {MAX_POWER:g}] (the exponent "
-                         "of the cos^p weights; the paper uses 2)")
+        raise ValueError(
+            f"power={power!r} must be a number in (0, {MAX_POWER:g}] (the exponent "
+            "of the cos^p weights; the paper uses 2)"
+        )
     if not _is_number(tol) or not (np.isfinite(float(tol)) and float(tol) >= 0.0):
-        raise ValueError(f"tol={tol!r} must be a finite number >= 0 (relative to the size of the "
-                         f"reference; default {DEFAULT_TOL:g})")
-    if (not _is_number(max_iterations) or not np.isfinite(float(max_iterations))
-            or float(max_iterations) != int(max_iterations)
-            or not 1 <= int(max_iterations) <= MAX_ITERATIONS_LIMIT):
-        raise ValueError(f"max_iterations={max_iterations!r} must be a whole number from 1 to "
-                         f"{MAX_ITERATIONS_LIMIT:,} (default {DEFAULT_MAX_ITERATIONS})")
+        raise ValueError(
+            f"tol={tol!r} must be a finite number >= 0 (relative to the size of the "
+            f"reference; default {DEFAULT_TOL:g})"
+        )
+    if (
+        not _is_number(max_iterations)
+        or not np.isfinite(float(max_iterations))
+        or float(max_iterations) != int(max_iterations)
+        or not 1 <= int(max_iterations) <= MAX_ITERATIONS_LIMIT
+    ):
+        raise ValueError(
+            f"max_iterations={max_iterations!r} must be a whole number from 1 to "
+            f"{MAX_ITERATIONS_LIMIT:,} (default {DEFAULT_MAX_ITERATIONS})"
+        )
     return float(power), float(tol), int(max_iterations)
 
 
 def _is_unguarded(min_rigid) -> bool:
     """Whether ``min_rigid`` asks for the paper's loop without a floor (the count 0)."""
-    return (isinstance(min_rigid, (int, np.integer)) and not isinstance(min_rigid, (bool, np.bool_))
-            and min_rigid == 0)
+    return (
+        isinstance(min_rigid, (int, np.integer))
+        and not isinstance(min_rigid, (bool, np.bool_))
+        and min_rigid == 0
+    )
 
 
 def check_min_rigid(min_rigid, n_points: int) -> None:
     """Reject a ``min_rigid`` count above the number of points (WCME would reduce to least squares)."""
-    if (isinstance(min_rigid, (int, np.integer)) and not isinstance(min_rigid, (bool, np.bool_))
-            and min_rigid > n_points):
-        raise ValueError(f"min_rigid={min_rigid} is more than the {n_points} points of the "
-                         f"reference, so no point could ever be dropped; give a count up to "
-                         f"{n_points} or a fraction such as 0.1")
+    if (
+        isinstance(min_rigid, (int, np.integer))
+        and not isinstance(min_rigid, (bool, np.bool_))
+        and min_rigid > n_points
+    ):
+        raise ValueError(
+            f"min_rigid={min_rigid} is more than the {n_points} points of the "
+            f"reference, so no point could ever be dropped; give a count up to "
+            f"{n_points} or a fraction such as 0.1"
+        )
 
 
 def estimate(
@@ -343,34 +370,39 @@ def estimate(
     """
     if solver not in _rigid.SOLVERS:
         raise ValueError(f"solver={solver!r} is not known; use one of {_rigid.SOLVERS}")
-    power, tol, max_iterations = check_options(power=power, tol=tol,
-                                               max_iterations=max_iterations)
+    power, tol, max_iterations = check_options(power=power, tol=tol, max_iterations=max_iterations)
     if not _is_number(wild_factor) or not float(wild_factor) > 0:
         raise ValueError(f"wild_factor={wild_factor!r} must be a positive number (or numpy.inf)")
     if not _is_number(scale_tolerance) or not float(scale_tolerance) > 1:
-        raise ValueError(f"scale_tolerance={scale_tolerance!r} must be a number above 1 "
-                         "(or numpy.inf)")
+        raise ValueError(f"scale_tolerance={scale_tolerance!r} must be a number above 1 (or numpy.inf)")
     if solver == "linearised" and int(gauss_newton_iterations) < 1:
         raise ValueError(
-            f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; "
-            "the paper uses 2"
+            f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; the paper uses 2"
         )
     if isinstance(chunk_size, (bool, np.bool_)) or int(chunk_size) != chunk_size or chunk_size < 1:
         raise ValueError(f"chunk_size={chunk_size!r} must be a positive whole number of frames")
     chunk_size = int(chunk_size)
-    if workers is not None and (isinstance(workers, (bool, np.bool_)) or int(workers) != workers
-                                or workers < 1):
+    if workers is not None and (
+        isinstance(workers, (bool, np.bool_)) or int(workers) != workers or workers < 1
+    ):
         raise ValueError(f"workers={workers!r} must be a positive whole number of threads or None")
     if acceleration not in ACCELERATIONS:
         raise ValueError(f"acceleration={acceleration!r} is not known; use one of {ACCELERATIONS}")
-    if (isinstance(anderson_depth, (bool, np.bool_)) or not isinstance(anderson_depth, (int, np.integer))
-            or not 1 <= anderson_depth <= MAX_ANDERSON_DEPTH):
-        raise ValueError(f"anderson_depth={anderson_depth!r} must be a whole number from 1 to "
-                         f"{MAX_ANDERSON_DEPTH} (steps of history; default {DEFAULT_ANDERSON_DEPTH})")
+    if (
+        isinstance(anderson_depth, (bool, np.bool_))
+        or not isinstance(anderson_depth, (int, np.integer))
+        or not 1 <= anderson_depth <= MAX_ANDERSON_DEPTH
+    ):
+        raise ValueError(
+            f"anderson_depth={anderson_depth!r} must be a whole number from 1 to "
+            f"{MAX_ANDERSON_DEPTH} (steps of history; default {DEFAULT_ANDERSON_DEPTH})"
+        )
     kernel = _numba_kernel(backend, solver)
     if acceleration == "anderson" and kernel is None:
-        raise ValueError("acceleration='anderson' runs in the numba backend only (solver='kabsch' "
-                         "with numba installed); use acceleration='none' for the numpy backend")
+        raise ValueError(
+            "acceleration='anderson' runs in the numba backend only (solver='kabsch' "
+            "with numba installed); use acceleration='none' for the numpy backend"
+        )
     reference, finite_reference, scale = check_reference(masked_as_nan(reference))
     check_min_rigid(min_rigid, int(finite_reference.sum()))
     frames, masked = unmask(frames)
@@ -383,8 +415,9 @@ def estimate(
     # wild samples dropped (the robust start).
     missing = np.empty((n_frames, n_points), dtype=bool)
     status = np.empty(n_frames, dtype=f"<U{max(len(name) for name in _motion.STATUSES)}")
-    screen = FrameScreen(reference, finite_reference, wild_factor=wild_factor,
-                         scale_tolerance=scale_tolerance)
+    screen = FrameScreen(
+        reference, finite_reference, wild_factor=wild_factor, scale_tolerance=scale_tolerance
+    )
     for start in range(0, n_frames, chunk_size):
         stop = min(start + chunk_size, n_frames)
         usable = usable_points(frames[start:stop], finite_reference)
@@ -395,16 +428,25 @@ def estimate(
         status[start:stop] = screened.status
     failed = np.isin(status, _motion.FAILED_STATUSES)
     guarded = not _is_unguarded(min_rigid)
-    floor = (resolve_count(min_rigid, (~missing).sum(axis=1), "min_rigid") if guarded
-             else np.ones(n_frames, dtype=int))
+    floor = (
+        resolve_count(min_rigid, (~missing).sum(axis=1), "min_rigid")
+        if guarded
+        else np.ones(n_frames, dtype=int)
+    )
 
     result = Result(n_frames, n_points)
     problem = Problem(
-        reference=reference, finite_reference=finite_reference, frames=frames, missing=missing,
-        floor=np.ascontiguousarray(floor, dtype=np.int64), power=power, solver=solver,
+        reference=reference,
+        finite_reference=finite_reference,
+        frames=frames,
+        missing=missing,
+        floor=np.ascontiguousarray(floor, dtype=np.int64),
+        power=power,
+        solver=solver,
         gauss_newton_iterations=int(gauss_newton_iterations),
         tol=tol * reference_size(reference, finite_reference),
-        max_iterations=max_iterations, resolution=64 * np.finfo(float).eps * scale,
+        max_iterations=max_iterations,
+        resolution=64 * np.finfo(float).eps * scale,
         anderson_depth=int(anderson_depth) if acceleration == "anderson" else 0,
         guarded=guarded,
     )
@@ -426,8 +468,10 @@ def estimate(
                 report(count)
 
         with ThreadPoolExecutor(n_workers) as executor:
-            jobs = [executor.submit(run, problem, result, capacity, locked_report, source)
-                    for _ in range(n_workers)]
+            jobs = [
+                executor.submit(run, problem, result, capacity, locked_report, source)
+                for _ in range(n_workers)
+            ]
             for job in jobs:
                 job.result()
     report(None)
@@ -458,9 +502,15 @@ def estimate(
         missing=missing,
         method="wcme",
         options=dict(
-            power=power, solver=solver, gauss_newton_iterations=gauss_newton_iterations,
-            tol=tol, max_iterations=max_iterations, min_rigid=min_rigid, wild_factor=wild_factor,
-            scale_tolerance=scale_tolerance, acceleration=acceleration,
+            power=power,
+            solver=solver,
+            gauss_newton_iterations=gauss_newton_iterations,
+            tol=tol,
+            max_iterations=max_iterations,
+            min_rigid=min_rigid,
+            wild_factor=wild_factor,
+            scale_tolerance=scale_tolerance,
+            acceleration=acceleration,
             **(dict(anderson_depth=int(anderson_depth)) if acceleration == "anderson" else {}),
         ),
         status=status,
@@ -497,8 +547,7 @@ def final_status(screened, converged, floor_hit):
 
 def warn_bad_frames(status, stacklevel=2):
     """One :class:`wcme.motion.BadFrameWarning` counting the frames without pose or with wild samples."""
-    counts = {name: int((status == name).sum())
-              for name in _motion.FAILED_STATUSES + (_motion.STATUS_WILD,)}
+    counts = {name: int((status == name).sum()) for name in _motion.FAILED_STATUSES + (_motion.STATUS_WILD,)}
     counts = {name: count for name, count in counts.items() if count}
     if counts:
         first = int(np.flatnonzero(np.isin(status, list(counts)))[0])
@@ -507,7 +556,9 @@ def warn_bad_frames(status, stacklevel=2):
             + ", ".join(f"{count} {name}" for name, count in counts.items())
             + f" (first: frame {first}); frames without a pose have NaN rotation and "
             "translation, see the result's status",
-            BadFrameWarning, stacklevel=stacklevel + 1)
+            BadFrameWarning,
+            stacklevel=stacklevel + 1,
+        )
 
 
 def mark_failed(result, failed) -> None:
@@ -538,15 +589,18 @@ def _numba_kernel(backend, solver):
     if backend == "numpy" or (backend == "auto" and solver != "kabsch"):
         return None
     if solver != "kabsch":
-        raise ValueError(f"backend='numba' runs solver='kabsch' only, not solver={solver!r}; "
-                         "use backend='numpy' or 'auto' for it")
+        raise ValueError(
+            f"backend='numba' runs solver='kabsch' only, not solver={solver!r}; "
+            "use backend='numpy' or 'auto' for it"
+        )
     try:
         from ._kernel import run_kernel
     except ImportError as error:
         if backend == "auto":
             return None
-        raise ValueError(f"backend='numba' needs numba ({error}); install it or use "
-                         "backend='numpy'") from error
+        raise ValueError(
+            f"backend='numba' needs numba ({error}); install it or use backend='numpy'"
+        ) from error
     return run_kernel
 
 
@@ -571,6 +625,7 @@ def _progress_reporter(progress, n_frames):
                 bar.close()
             else:
                 bar.update(k)
+
         return report
     if not callable(progress):
         raise ValueError(f"progress={progress!r} must be True, False or a callable(done, total)")
@@ -580,6 +635,7 @@ def _progress_reporter(progress, n_frames):
         if k is not None:
             done[0] += k
             progress(done[0], n_frames)
+
     return report
 
 

@@ -12,6 +12,7 @@ compared with each other and by how plausible their tracks are:
   :func:`wcme.estimate` with no floor on the rigid set, to show what the
   floor prevents.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -30,13 +31,15 @@ def _rotations(value) -> np.ndarray:
         return value.rotation
     rotation = np.asarray(value, float)
     if rotation.ndim != 3 or rotation.shape[1:] != (3, 3):
-        raise ValueError(f"rotations have shape {rotation.shape}; pass (F, 3, 3) matrices or a "
-                         "MotionEstimate")
+        raise ValueError(
+            f"rotations have shape {rotation.shape}; pass (F, 3, 3) matrices or a MotionEstimate"
+        )
     return rotation
 
 
-def rotation_angle_between(first: MotionEstimate | ArrayLike,
-                           second: MotionEstimate | ArrayLike) -> np.ndarray:
+def rotation_angle_between(
+    first: MotionEstimate | ArrayLike, second: MotionEstimate | ArrayLike
+) -> np.ndarray:
     """Angle of the rotation that takes one estimate to the other, per frame, degrees.
 
     Parameters
@@ -51,8 +54,9 @@ def rotation_angle_between(first: MotionEstimate | ArrayLike,
     """
     a, b = _rotations(first), _rotations(second)
     if a.shape != b.shape:
-        raise ValueError(f"the estimates cover {a.shape[0]} and {b.shape[0]} frames; compare "
-                         "estimates of the same frames")
+        raise ValueError(
+            f"the estimates cover {a.shape[0]} and {b.shape[0]} frames; compare estimates of the same frames"
+        )
     return np.degrees(Rotation.from_matrix(a @ b.transpose(0, 2, 1)).magnitude())
 
 
@@ -69,8 +73,9 @@ def pose_angles(result: MotionEstimate, *, seq: str = "xyz") -> np.ndarray:
     return Rotation.from_matrix(rotation).as_euler(seq, degrees=True)
 
 
-def high_frequency_rms(tracks: ArrayLike, frame_rate: float, *, cutoff_hz: float = 5.0,
-                       order: int = 4) -> np.ndarray | float:
+def high_frequency_rms(
+    tracks: ArrayLike, frame_rate: float, *, cutoff_hz: float = 5.0, order: int = 4
+) -> np.ndarray | float:
     """RMS of the part of each track above ``cutoff_hz`` (the track's jitter).
 
     Each track's straight-line trend is removed, then it is high-pass
@@ -99,21 +104,30 @@ def high_frequency_rms(tracks: ArrayLike, frame_rate: float, *, cutoff_hz: float
     single = tracks.ndim == 1
     tracks = tracks[:, None] if single else tracks
     if tracks.ndim != 2 or tracks.shape[0] < 16 * int(order):
-        raise ValueError(f"tracks have shape {tracks.shape}; pass (F,) or (F, K) with at least "
-                         f"{16 * int(order)} frames")
+        raise ValueError(
+            f"tracks have shape {tracks.shape}; pass (F,) or (F, K) with at least {16 * int(order)} frames"
+        )
     if not np.isfinite(tracks).all():
         raise ValueError("tracks hold NaN or infinite values; fill or drop them first")
     if not (frame_rate > 0 and 0 < cutoff_hz < frame_rate / 2):
-        raise ValueError(f"cutoff_hz={cutoff_hz} must lie in (0, {frame_rate / 2}) (the Nyquist "
-                         f"frequency of frame_rate={frame_rate} Hz)")
+        raise ValueError(
+            f"cutoff_hz={cutoff_hz} must lie in (0, {frame_rate / 2}) (the Nyquist "
+            f"frequency of frame_rate={frame_rate} Hz)"
+        )
     sections = butter(int(order), cutoff_hz, btype="highpass", fs=frame_rate, output="sos")
     high = sosfiltfilt(sections, detrend(tracks, axis=0, type="linear"), axis=0)
-    rms = np.sqrt(np.mean(high ** 2, axis=0))
+    rms = np.sqrt(np.mean(high**2, axis=0))
     return float(rms[0]) if single else rms
 
 
-def estimate_without_floor(reference, frames, *, power: float = 2.0, tol: float = DEFAULT_TOL,
-                           max_iterations: int = DEFAULT_MAX_ITERATIONS) -> MotionEstimate:
+def estimate_without_floor(
+    reference,
+    frames,
+    *,
+    power: float = 2.0,
+    tol: float = DEFAULT_TOL,
+    max_iterations: int = DEFAULT_MAX_ITERATIONS,
+) -> MotionEstimate:
     """The paper's WCME loop as printed: :func:`wcme.estimate` with :data:`wcme.estimator.NO_FLOOR`.
 
     No floor on the rigid set (``min_rigid=0``: it may shrink to a single
@@ -129,8 +143,7 @@ def estimate_without_floor(reference, frames, *, power: float = 2.0, tol: float 
     frames : (F, N, 3) array, metres; NaN marks a missing point
     power, tol, max_iterations : as in :func:`wcme.estimate`
     """
-    return estimate(reference, frames, power=power, tol=tol, max_iterations=max_iterations,
-                    **NO_FLOOR)
+    return estimate(reference, frames, power=power, tol=tol, max_iterations=max_iterations, **NO_FLOOR)
 
 
 #: Estimators compared on real captures, in table order (names of :data:`wcme.methods.METHODS`).
@@ -139,9 +152,16 @@ CAPTURE_METHODS = ("wcme", "wcme_min3", "wcme_no_floor", "predefined", "all_poin
 METHOD_LABELS = methods.labels(CAPTURE_METHODS, context="capture")
 
 
-def fit_methods(reference: ArrayLike, frames: ArrayLike, predefined: ArrayLike, *, power: float = 2.0,
-                min_rigid: int | float = 0.1, low_min_rigid: int = 3,
-                max_iterations: int = DEFAULT_MAX_ITERATIONS) -> dict[str, MotionEstimate]:
+def fit_methods(
+    reference: ArrayLike,
+    frames: ArrayLike,
+    predefined: ArrayLike,
+    *,
+    power: float = 2.0,
+    min_rigid: int | float = 0.1,
+    low_min_rigid: int = 3,
+    max_iterations: int = DEFAULT_MAX_ITERATIONS,
+) -> dict[str, MotionEstimate]:
     """Head motion of every frame by each estimator of :data:`CAPTURE_METHODS`.
 
     Parameters
@@ -170,14 +190,20 @@ def fit_methods(reference: ArrayLike, frames: ArrayLike, predefined: ArrayLike, 
         "wcme_min3": {**wcme_options, "min_rigid": int(low_min_rigid)},
         "wcme_no_floor": wcme_options,
     }
-    return {name: methods.fit(name, reference, frames, predefined=predefined,
-                              **options.get(name, {}))
-            for name in CAPTURE_METHODS}
+    return {
+        name: methods.fit(name, reference, frames, predefined=predefined, **options.get(name, {}))
+        for name in CAPTURE_METHODS
+    }
 
 
-def compare_methods(results: dict[str, MotionEstimate], frame_rate: float, *,
-                    against: str = "predefined", cutoff_hz: float = 5.0,
-                    collapse_degrees: float = 10.0) -> pd.DataFrame:
+def compare_methods(
+    results: dict[str, MotionEstimate],
+    frame_rate: float,
+    *,
+    against: str = "predefined",
+    cutoff_hz: float = 5.0,
+    collapse_degrees: float = 10.0,
+) -> pd.DataFrame:
     """One row per method: agreement with one of them, rigid sets, residuals and jitter.
 
     Parameters
@@ -217,7 +243,7 @@ def compare_methods(results: dict[str, MotionEstimate], frame_rate: float, *,
             "min markers used": int(result.n_rigid.min()),
             "median markers used": float(np.median(result.n_rigid)),
             "mean residual [mm]": float(np.nanmean(result.residuals) * 1000),
-            "jitter [deg]": float(np.sqrt(np.sum(jitter ** 2))),
+            "jitter [deg]": float(np.sqrt(np.sum(jitter**2))),
             "unsettled frames": int((~result.converged).sum()),
         }
     table = pd.DataFrame.from_dict(rows, orient="index")

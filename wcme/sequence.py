@@ -65,18 +65,25 @@ window is counted in frames, and on sequences whose deformation bursts
 last only a few frames it blurs them; with short sequences the low-rank
 denoising has few frames to work with.
 """
+
 from __future__ import annotations
 
 import warnings
 
 import numpy as np
-
 from scipy.ndimage import uniform_filter1d
 
 from . import motion as _motion
 from . import rigid as _rigid
-from .estimator import (DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, ConvergenceWarning, estimate,
-                        final_status, mark_failed, warn_bad_frames)
+from .estimator import (
+    DEFAULT_MAX_ITERATIONS,
+    DEFAULT_TOL,
+    ConvergenceWarning,
+    estimate,
+    final_status,
+    mark_failed,
+    warn_bad_frames,
+)
 from .motion import BadFrameWarning, MotionEstimate, as_frames, check_reference, resolve_count
 
 #: How the constant part of each point's displacement is taken out (see :func:`estimate_sequence`).
@@ -111,7 +118,7 @@ def gavish_donoho_rank(singular_values, shape) -> int:
     """
     values = np.asarray(singular_values, dtype=float)
     beta = min(shape) / max(shape)
-    omega = 0.56 * beta ** 3 - 0.95 * beta ** 2 + 1.82 * beta + 1.43
+    omega = 0.56 * beta**3 - 0.95 * beta**2 + 1.82 * beta + 1.43
     return int(np.count_nonzero(values > omega * np.median(values)))
 
 
@@ -173,10 +180,12 @@ def denoise_displacements(displacement, missing, *, rank="auto", offset: str = "
 
 
 def _check_options(rank, offset, final_fit, passes):
-    if not (rank == "auto" or (isinstance(rank, (int, np.integer)) and not isinstance(rank, bool)
-                               and rank >= 1)):
-        raise ValueError(f"rank={rank!r} must be 'auto' (Gavish-Donoho threshold) or a whole "
-                         "number of components >= 1")
+    if not (
+        rank == "auto" or (isinstance(rank, (int, np.integer)) and not isinstance(rank, bool) and rank >= 1)
+    ):
+        raise ValueError(
+            f"rank={rank!r} must be 'auto' (Gavish-Donoho threshold) or a whole number of components >= 1"
+        )
     if offset not in OFFSETS:
         raise ValueError(f"offset={offset!r} is not known; use one of {OFFSETS}")
     if final_fit not in FINAL_FITS:
@@ -288,16 +297,24 @@ def estimate_sequence(
     """
     _check_options(rank, offset, final_fit, passes)
     if not (np.isfinite(trim_factor) and trim_factor > 1):
-        raise ValueError(f"trim_factor={trim_factor!r} must be a finite ratio > 1 (residual limit "
-                         "over the median residual of the chosen points)")
+        raise ValueError(
+            f"trim_factor={trim_factor!r} must be a finite ratio > 1 (residual limit "
+            "over the median residual of the chosen points)"
+        )
     if isinstance(smooth_frames, bool) or int(smooth_frames) != smooth_frames or smooth_frames < 1:
-        raise ValueError(f"smooth_frames={smooth_frames!r} must be a whole number of frames >= 1 "
-                         "(1: no smoothing)")
-    if (isinstance(trim_iterations, bool) or int(trim_iterations) != trim_iterations
-            or trim_iterations < 1):
+        raise ValueError(
+            f"smooth_frames={smooth_frames!r} must be a whole number of frames >= 1 (1: no smoothing)"
+        )
+    if isinstance(trim_iterations, bool) or int(trim_iterations) != trim_iterations or trim_iterations < 1:
         raise ValueError(f"trim_iterations={trim_iterations!r} must be a whole number >= 1")
-    estimate_options = dict(power=power, tol=tol, max_iterations=max_iterations,
-                            min_rigid=min_rigid, workers=workers, acceleration=acceleration)
+    estimate_options = dict(
+        power=power,
+        tol=tol,
+        max_iterations=max_iterations,
+        min_rigid=min_rigid,
+        workers=workers,
+        acceleration=acceleration,
+    )
     with warnings.catch_warnings():
         # frames that reach the cap, or have no pose, are counted and warned about once, below
         warnings.simplefilter("ignore", ConvergenceWarning)
@@ -312,9 +329,21 @@ def estimate_sequence(
         frames = frames[good]
         first = _frames_of(first, good)
     if good.size:
-        result = _from_first_pass(reference, finite_reference, frames, first, rank, offset,
-                                  final_fit, trim_factor, trim_iterations, passes, smooth_frames,
-                                  estimate_options, min_rigid)
+        result = _from_first_pass(
+            reference,
+            finite_reference,
+            frames,
+            first,
+            rank,
+            offset,
+            final_fit,
+            trim_factor,
+            trim_iterations,
+            passes,
+            smooth_frames,
+            estimate_options,
+            min_rigid,
+        )
     else:  # no frame got a pose: nothing to learn from the sequence
         result = first
     if failed.any() and good.size:
@@ -327,22 +356,45 @@ def estimate_sequence(
         warnings.warn(
             f"{unsettled.size} of {failed.size} frames reached max_iterations={max_iterations} in "
             f"at least one WCME pass (first: frame {int(unsettled[0])}); raise max_iterations or "
-            "tol", ConvergenceWarning, stacklevel=2)
+            "tol",
+            ConvergenceWarning,
+            stacklevel=2,
+        )
     warn_bad_frames(status, stacklevel=2)
     mark_failed(result, failed)
     return MotionEstimate(
-        rotation=result.rotation, translation=result.translation, weights=result.weights,
-        rigid=result.rigid, residuals=result.residuals, iterations=result.iterations,
-        converged=result.converged, floor_hit=result.floor_hit, missing=first_missing,
-        method="wcme_sequence", options=result.options, status=status)
+        rotation=result.rotation,
+        translation=result.translation,
+        weights=result.weights,
+        rigid=result.rigid,
+        residuals=result.residuals,
+        iterations=result.iterations,
+        converged=result.converged,
+        floor_hit=result.floor_hit,
+        missing=first_missing,
+        method="wcme_sequence",
+        options=result.options,
+        status=status,
+    )
 
 
-def _from_first_pass(reference, finite_reference, frames, first, rank, offset, final_fit,
-                     trim_factor, trim_iterations, passes, smooth_frames, estimate_options,
-                     min_rigid):
+def _from_first_pass(
+    reference,
+    finite_reference,
+    frames,
+    first,
+    rank,
+    offset,
+    final_fit,
+    trim_factor,
+    trim_iterations,
+    passes,
+    smooth_frames,
+    estimate_options,
+    min_rigid,
+):
     """Steps 2-3 (and the smoothing) on frames that all got a pose in the first pass ``first``."""
-    power, tol, max_iterations = (estimate_options[name]
-                                  for name in ("power", "tol", "max_iterations"))
+    power, tol, max_iterations = (estimate_options[name] for name in ("power", "tol", "max_iterations"))
     missing = first.missing
     n_frames = frames.shape[0]
     iterations = first.iterations.copy()
@@ -356,7 +408,8 @@ def _from_first_pass(reference, finite_reference, frames, first, rank, offset, f
         for _ in range(int(passes)):
             compensated = _rigid.apply(motion.rotation, motion.translation, frames)
             low_rank, constant, components = denoise_displacements(
-                compensated - reference_filled, missing, rank=rank, offset=offset)
+                compensated - reference_filled, missing, rank=rank, offset=offset
+            )
             kept.append(components)
             denoised_reference = np.where(finite_reference[:, None], reference + constant, np.nan)
             denoised = denoised_reference[None] + low_rank
@@ -369,8 +422,17 @@ def _from_first_pass(reference, finite_reference, frames, first, rank, offset, f
             iterations += selection.iterations
             converged &= selection.converged
             floor = resolve_count(min_rigid, (~missing).sum(axis=1), "min_rigid")
-            motion = _final_fit(reference, frames, chosen, missing, final_fit, estimate_options,
-                                floor, trim_factor, trim_iterations)
+            motion = _final_fit(
+                reference,
+                frames,
+                chosen,
+                missing,
+                final_fit,
+                estimate_options,
+                floor,
+                trim_factor,
+                trim_iterations,
+            )
             if final_fit == "wcme":
                 iterations += motion.iterations
                 converged &= motion.converged
@@ -379,19 +441,47 @@ def _from_first_pass(reference, finite_reference, frames, first, rank, offset, f
     residuals = _rigid.residual_norms(reference, frames, motion.rotation, motion.translation)
     residuals[missing] = np.nan
     return MotionEstimate(
-        rotation=motion.rotation, translation=motion.translation, weights=motion.weights,
-        rigid=motion.rigid, residuals=residuals, iterations=iterations, converged=converged,
-        floor_hit=floor_hit, missing=missing, method="wcme_sequence",
-        options=dict(rank=rank, offset=offset, final_fit=final_fit, trim_factor=trim_factor,
-                     trim_iterations=trim_iterations, passes=passes,
-                     smooth_frames=smooth_frames, power=power,
-                     tol=tol, max_iterations=max_iterations, min_rigid=min_rigid,
-                     acceleration=estimate_options["acceleration"], components_kept=kept))
+        rotation=motion.rotation,
+        translation=motion.translation,
+        weights=motion.weights,
+        rigid=motion.rigid,
+        residuals=residuals,
+        iterations=iterations,
+        converged=converged,
+        floor_hit=floor_hit,
+        missing=missing,
+        method="wcme_sequence",
+        options=dict(
+            rank=rank,
+            offset=offset,
+            final_fit=final_fit,
+            trim_factor=trim_factor,
+            trim_iterations=trim_iterations,
+            passes=passes,
+            smooth_frames=smooth_frames,
+            power=power,
+            tol=tol,
+            max_iterations=max_iterations,
+            min_rigid=min_rigid,
+            acceleration=estimate_options["acceleration"],
+            components_kept=kept,
+        ),
+    )
 
 
 #: The per-frame fields of a MotionEstimate that the sequence method subsets and scatters.
-_FRAME_FIELDS = ("rotation", "translation", "weights", "rigid", "residuals", "iterations",
-                 "converged", "floor_hit", "missing", "status")
+_FRAME_FIELDS = (
+    "rotation",
+    "translation",
+    "weights",
+    "rigid",
+    "residuals",
+    "iterations",
+    "converged",
+    "floor_hit",
+    "missing",
+    "status",
+)
 
 
 def _frames_of(result: MotionEstimate, frames) -> MotionEstimate:
@@ -418,27 +508,37 @@ def _smoothed_fit(reference, frames, motion, missing, window):
     weights[weights < 1e-12] = 0.0
     rotation, translation = _rigid.kabsch(reference, frames, weights)
     return MotionEstimate(
-        rotation=rotation, translation=translation, weights=weights, rigid=motion.rigid,
-        residuals=motion.residuals, iterations=motion.iterations, converged=motion.converged,
-        floor_hit=motion.floor_hit, missing=missing, method=motion.method)
+        rotation=rotation,
+        translation=translation,
+        weights=weights,
+        rigid=motion.rigid,
+        residuals=motion.residuals,
+        iterations=motion.iterations,
+        converged=motion.converged,
+        floor_hit=motion.floor_hit,
+        missing=missing,
+        method=motion.method,
+    )
 
 
-def _final_fit(reference, frames, chosen, missing, final_fit, estimate_options, floor,
-               trim_factor, trim_iterations):
+def _final_fit(
+    reference, frames, chosen, missing, final_fit, estimate_options, floor, trim_factor, trim_iterations
+):
     """The motion fitted to the raw frames on the chosen points only."""
     chosen = chosen & ~missing
     if final_fit in ("least_squares", "trimmed"):
         weights = chosen.astype(float)
         rotation, translation = _rigid.kabsch(reference, frames, weights)
         for _ in range(int(trim_iterations) if final_fit == "trimmed" else 0):
-            residuals = np.where(chosen, _rigid.residual_norms(reference, frames, rotation,
-                                                               translation), np.nan)
+            residuals = np.where(
+                chosen, _rigid.residual_norms(reference, frames, rotation, translation), np.nan
+            )
             limit = trim_factor * np.nanmedian(residuals, axis=1)
             keep = chosen & (residuals <= limit[:, None])
             # the floor: never fewer than the floor (or collinear points); else keep the last set
             ok = (keep.sum(axis=1) >= np.minimum(floor, chosen.sum(axis=1))) & (
-                _rigid.spread_ratio(np.nan_to_num(reference), keep.astype(float))
-                >= _rigid.DEGENERACY_RATIO)
+                _rigid.spread_ratio(np.nan_to_num(reference), keep.astype(float)) >= _rigid.DEGENERACY_RATIO
+            )
             keep[~ok] = chosen[~ok]
             if (keep == chosen).all():
                 break
@@ -446,10 +546,17 @@ def _final_fit(reference, frames, chosen, missing, final_fit, estimate_options, 
             weights = chosen.astype(float)
             rotation, translation = _rigid.kabsch(reference, frames, weights)
         return MotionEstimate(
-            rotation=rotation, translation=translation, weights=weights, rigid=chosen,
-            residuals=np.empty(0), iterations=np.zeros(len(chosen), int),
-            converged=np.ones(len(chosen), bool), floor_hit=np.zeros(len(chosen), bool),
-            missing=missing, method="least_squares")
+            rotation=rotation,
+            translation=translation,
+            weights=weights,
+            rigid=chosen,
+            residuals=np.empty(0),
+            iterations=np.zeros(len(chosen), int),
+            converged=np.ones(len(chosen), bool),
+            floor_hit=np.zeros(len(chosen), bool),
+            missing=missing,
+            method="least_squares",
+        )
     restricted = np.where(chosen[..., None], frames, np.nan)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
