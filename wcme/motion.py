@@ -416,6 +416,12 @@ class ScreenResult:
     status: np.ndarray  # (F,) str: a failed status, STATUS_WILD, or "" (to be fitted)
 
 
+#: The quick pass of :class:`FrameScreen` counts residuals this much larger, for round-off.
+QUICK_PASS_MARGIN = 0.9
+#: Frames with a coordinate this large skip the quick pass (its fit would overflow).
+QUICK_PASS_BOUND = 1e100
+
+
 class FrameScreen:
     """Checks frames before any fit and gives each one that cannot be fitted its status.
 
@@ -471,6 +477,11 @@ class FrameScreen:
             self.reference[:, None, :] - self.reference[self.anchors][None], axis=2
         )
         self.self_anchor = np.arange(n_points)[:, None] == self.anchors[None, :]
+        # for the quick pass: the reference distances of the pairs the median of step 2 runs over
+        # in a frame with every point usable (self pairs count as ratio 1; coinciding points not at all)
+        used = self.reference_distance[finite_reference]
+        self._self_pairs = int(self.self_anchor[finite_reference].sum())
+        self._pair_distances = np.sort(used[used > 0])
 
     def screen(self, frames, usable) -> ScreenResult:
         """Screen a chunk of frames, ``(F, N, 3)`` with their ``(F, N)`` usable mask."""
@@ -480,10 +491,14 @@ class FrameScreen:
         status = np.full(n_frames, "", dtype=f"<U{_STATUS_WIDTH}")
         status[usable.sum(axis=1) < self.minimum_points] = STATUS_TOO_FEW
         n_anchors = self.anchors.size
+        # the pairwise screen only where the quick pass cannot show that it would change nothing
+        rest = np.flatnonzero(~self._quick_pass(frames, usable) & (status == ""))
         step = max(1, 2_000_000 // max(1, n_points * n_anchors))
-        for start in range(0, n_frames, step):
-            part = slice(start, min(start + step, n_frames))
-            self._screen_part(frames[part], usable[part], wild[part], status[part])
+        for start in range(0, rest.size, step):
+            part = rest[start : start + step]
+            part_usable, part_wild, part_status = usable[part], wild[part], status[part]
+            self._screen_part(frames[part], part_usable, part_wild, part_status)
+            usable[part], wild[part], status[part] = part_usable, part_wild, part_status
         counts = usable.sum(axis=1)
         status[(status == "") & (counts < self.minimum_points)] = STATUS_TOO_FEW
         open_ = np.flatnonzero(status == "")
@@ -495,6 +510,43 @@ class FrameScreen:
             status[open_[flat]] = STATUS_DEGENERATE
         status[(status == "") & wild.any(axis=1)] = STATUS_WILD
         return ScreenResult(usable=usable, wild=wild, status=status)
+
+    def _quick_pass(self, frames, usable) -> np.ndarray:
+        """Frames that steps 2 and 3 provably pass unchanged, ``(F,)`` bool, from one all-points fit.
+
+        For a frame with every reference point usable, fit all points (closed
+        form) and take the largest residual ``r``. Any pair distance then
+        differs from the reference's by at most ``2 r`` (triangle inequality),
+        so no point's median change can exceed ``wild_factor`` times the size
+        when ``2 r`` is below it, and the ratio of a pair whose reference
+        distance is at least ``2 r / (1 - 1 / scale_tolerance)`` lies inside
+        ``[1 / scale_tolerance, scale_tolerance]``; when more than half of the
+        pairs are such, so is their median. A wild sample inflates ``r``, so
+        its frame goes to the full pairwise screen. A margin of
+        :data:`QUICK_PASS_MARGIN` covers round-off.
+        """
+        full = (usable == self.finite_reference[None]).all(axis=1) & (usable.sum(axis=1) >= 3)
+        passed = np.zeros(len(frames), bool)
+        with np.errstate(all="ignore"):
+            bounded = full & (
+                np.abs(np.where(usable[..., None], frames, 0.0)).max(axis=(1, 2)) < QUICK_PASS_BOUND
+            )
+        candidates = np.flatnonzero(bounded)
+        if candidates.size == 0 or self._pair_distances.size == 0:
+            return passed
+        finite = self.finite_reference
+        reference = self.reference[finite]
+        points = frames[candidates][:, finite]
+        rotation, translation = _rigid.kabsch(reference, points, np.ones(points.shape[:2]))
+        largest = _rigid.residual_norms(reference, points, rotation, translation).max(axis=1)
+        largest = largest / QUICK_PASS_MARGIN
+        no_wild = 2.0 * largest <= self.wild_factor * self.size
+        with np.errstate(divide="ignore"):
+            threshold = 2.0 * largest / (1.0 - 1.0 / self.scale_tolerance)
+        n_pairs = self._self_pairs + self._pair_distances.size
+        safe = self._self_pairs + self._pair_distances.size - np.searchsorted(self._pair_distances, threshold)
+        passed[candidates] = no_wild & (safe >= n_pairs // 2 + 1) & np.isfinite(largest)
+        return passed
 
     def _screen_part(self, frames, usable, wild, status):
         anchors = self.anchors
