@@ -1,4 +1,4 @@
-"""The frame screen's quick pass changes nothing: the same statuses and usable points as the pairwise screen."""
+"""The frame screen's quick pass changes nothing: statuses and usable points as the pairwise screen gives."""
 
 import numpy as np
 import pytest
