@@ -193,8 +193,11 @@ plotting.savefig("real_animface_markers", fig)
 # ## The floor on the rigid set
 # The paper's loop has no floor. Without one, the rigid set shrinks in some
 # frames to two markers, which leave the rotation about the line through them
-# undetermined: the estimate turns up to 180° away. A floor of 3 already
-# stops this, and the default floor of 5 too.
+# undetermined: any angle about that line fits them equally well, and which
+# one the solver returns depends on round-off (it can be far from the head's
+# pose, or by chance close to it). Such frames count as collapsed whatever
+# angle they land on. A floor of 3 already stops this, and the default floor
+# of 5 too.
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -428,7 +431,7 @@ plotting.savefig("real_animface_markers_basis", fig)
 # head-pose track is mostly estimation noise. Top: the head's rotation about
 # the x axis (nodding) in the jaw clip. Bottom: the jitter (RMS length of the
 # high-passed Euler-angle vector) per method and clip; the loop without a
-# floor is left out (its collapses give 27-29° in the jaw and cheeks clips).
+# floor is left out (on its collapsed frames the rotation is not determined).
 
 # %%
 fig, axes = plt.subplots(2, 1, figsize=(10, 7))
@@ -546,7 +549,8 @@ measurements.findings(
   and Fig. 5b describe; the fewest are {jaw_min_markers_used}, {cheeks_min_markers_used} and
   {eyebrows_min_markers_used}, and the floor on the rigid set stops the loop in {jaw_floor_hits},
   {cheeks_floor_hits} and {eyebrows_floor_hits} frames.
-* **The floor is needed.** The paper's loop with no floor collapses (more than
+* **The floor is needed.** The paper's loop with no floor collapses (ends on fewer
+  than three markers, so its rotation is not determined, or lands more than
   {collapse_threshold_deg:g}° from the skull fit) in {jaw_collapsed_frames_no_floor} (jaw),
   {cheeks_collapsed_frames_no_floor} (cheeks) and {eyebrows_collapsed_frames_no_floor} (eyebrows)
   frames. With the lowest floor `wcme.estimate` allows ({low_min_rigid} markers) it collapses in

@@ -217,12 +217,16 @@ def compare_methods(
         Corner frequency of the jitter measure (:func:`high_frequency_rms`).
     collapse_degrees : float, degrees
         A frame whose rotation differs from ``against`` by more than this
-        counts as a collapse (the head turns only a few degrees in these clips).
+        counts as a collapse (the head turns only a few degrees in these clips);
+        so does a frame whose rigid set holds fewer than 3 points, because its
+        rotation is not determined (about the line through two points any angle
+        fits; which one the solver returns depends on round-off).
 
     Returns
     -------
     pandas.DataFrame indexed by method with columns: median / 95th percentile
-    / max angle to ``against`` [deg], collapsed frames, floor hits, min /
+    / max angle to ``against`` [deg], collapsed frames, undetermined frames
+    (fewer than 3 rigid points), floor hits, min /
     median markers used, mean residual [mm] (mean over frames and markers of
     the distance to the reference after compensation), jitter [deg] (RMS
     length of the high-passed Euler-angle vector of the head pose), unsettled
@@ -238,7 +242,8 @@ def compare_methods(
             "median angle [deg]": float(np.median(angle)),
             "p95 angle [deg]": float(np.percentile(angle, 95)),
             "max angle [deg]": float(angle.max()),
-            "collapsed frames": int((angle > collapse_degrees).sum()),
+            "collapsed frames": int(((angle > collapse_degrees) | (result.n_rigid < 3)).sum()),
+            "undetermined frames": int((result.n_rigid < 3).sum()),
             "floor hits": int(result.floor_hit.sum()),
             "min markers used": int(result.n_rigid.min()),
             "median markers used": float(np.median(result.n_rigid)),
