@@ -52,7 +52,7 @@ import numpy as np
 
 from . import motion as _motion
 from . import rigid as _rigid
-from ._numpy_backend import ACOS_SQRT_HALF, FrameSource, Problem, Result, reweight, run_pool
+from ._numpy_backend import ACOS_SQRT_HALF, FrameSource, Problem, Result, run_pool
 from .motion import (
     BadFrameWarning,
     FrameScreen,
@@ -637,11 +637,3 @@ def _progress_reporter(progress, n_frames):
             progress(done[0], n_frames)
 
     return report
-
-
-# Private names that wcme.reference imports; they go once it imports the public ones.
-_reweight = reweight
-_final_status = final_status
-_masked_as_nan = masked_as_nan
-_unmask = unmask
-_warn_bad_frames = warn_bad_frames

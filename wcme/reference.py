@@ -24,17 +24,17 @@ from scipy.spatial.transform import Rotation
 
 from . import motion as _motion
 from . import rigid as _rigid
+from ._numpy_backend import reweight
 from .estimator import (
     DEFAULT_MAX_ITERATIONS,
     DEFAULT_TOL,
     ConvergenceWarning,
-    _final_status,
-    _masked_as_nan,
-    _reweight,
-    _unmask,
-    _warn_bad_frames,
     check_min_rigid,
     check_options,
+    final_status,
+    masked_as_nan,
+    unmask,
+    warn_bad_frames,
 )
 from .motion import (
     FrameScreen,
@@ -120,7 +120,7 @@ def weight_rule(
     residuals = np.where(rigid, residuals, 0.0)[None]
     rigid = rigid[None]
     shape = residuals.shape
-    weights, new_rigid = _reweight(
+    weights, new_rigid = reweight(
         residuals,
         rigid,
         rigid.sum(axis=1),
@@ -178,9 +178,9 @@ def estimate(
     closed_form = {"svd": kabsch_frame, "align_vectors": align_vectors_frame}.get(rotation_fit)
     if closed_form is None:
         raise ValueError(f"rotation_fit={rotation_fit!r} is not known; use 'svd' or 'align_vectors'")
-    reference, finite_reference, scale = check_reference(_masked_as_nan(reference))
+    reference, finite_reference, scale = check_reference(masked_as_nan(reference))
     check_min_rigid(min_rigid, int(finite_reference.sum()))
-    frames, masked = _unmask(frames)
+    frames, masked = unmask(frames)
     frames = np.array(as_frames(frames, reference.shape[0]), dtype=float, copy=True)
     usable = usable_points(frames, finite_reference)
     if masked is not None:
@@ -254,8 +254,8 @@ def estimate(
             ConvergenceWarning,
             stacklevel=2,
         )
-    status = _final_status(screened.status, converged, floor_hit)
-    _warn_bad_frames(status, stacklevel=2)
+    status = final_status(screened.status, converged, floor_hit)
+    warn_bad_frames(status, stacklevel=2)
     rotation[failed] = np.nan
     translation[failed] = np.nan
     missing = ~usable
