@@ -35,8 +35,19 @@ FIGURES = ROOT / "figures"
 STAGE = ROOT / "build" / "book-src"
 OUT = ROOT / "build" / "book"
 
-#: Sections of the book: notebooks reproducing the paper first, then the studies beyond it.
-BEYOND = ("real_animface_markers", "beyond_robustness", "claims_ledger")
+#: Notebooks that reproduce a figure or table of the paper are named after it (``fig…``,
+#: ``table…``); the book shows them first, then the studies beyond the paper: real data,
+#: then the other studies, and the claims ledger last.
+PAPER_PREFIXES = ("fig", "table")
+BEYOND_ORDER = ("real_", "beyond_", "claims_ledger")
+
+
+def beyond(stems) -> list[str]:
+    """The stems of the studies beyond the paper, in the book's order (see :data:`BEYOND_ORDER`)."""
+    rest = [stem for stem in stems if not stem.startswith(PAPER_PREFIXES)]
+    rank = [next((i for i, p in enumerate(BEYOND_ORDER) if s.startswith(p)), len(BEYOND_ORDER)) for s in rest]
+    return [stem for _, stem in sorted(zip(rank, rest, strict=True))]
+
 
 _SAVED = re.compile(r"\bfigures/[\w./-]*\w")
 
@@ -163,7 +174,8 @@ VERDICT_TEXT = {"holds": "holds", "partly": "partly", "differs": "differs"}
 
 def landing_page(books: dict[str, dict]) -> str:
     """The book's index page (MyST Markdown with raw HTML tables)."""
-    stems = [stem for stem in books if stem not in BEYOND] + [stem for stem in BEYOND if stem in books]
+    later = beyond(books)
+    stems = [stem for stem in books if stem not in later] + later
     with (FIGURES / "claims.csv").open(encoding="utf-8", newline="") as handle:
         rows = list(csv.DictReader(handle))
     counts = {verdict: sum(row["verdict"] == verdict for row in rows) for verdict in VERDICT_TEXT}
@@ -195,7 +207,7 @@ def landing_page(books: dict[str, dict]) -> str:
             section = measuring_section(book, claim_keys, row["source"])
             where = (
                 f'<a class="claim-link" href="notebooks/{stem}.html#{anchor(section)}">'
-                f"{html.escape(paper_label(notebook_title(book)) if stem not in BEYOND else stem)}"
+                f"{html.escape(paper_label(notebook_title(book)) if stem not in later else stem)}"
                 f" § {html.escape(section)}</a>"
             )
         else:
@@ -214,8 +226,8 @@ def landing_page(books: dict[str, dict]) -> str:
             f"<td>{where}</td></tr>"
         )
 
-    pages = "\n".join(f"notebooks/{stem}" for stem in stems if stem not in BEYOND)
-    beyond = "\n".join(f"notebooks/{stem}" for stem in BEYOND if stem in books)
+    pages = "\n".join(f"notebooks/{stem}" for stem in stems if stem not in later)
+    beyond_pages = "\n".join(f"notebooks/{stem}" for stem in later)
     summary = ", ".join(f'<span class="verdict verdict-{v}">{n} {v}</span>' for v, n in counts.items())
     return f"""# WCME: a reproduction workbook
 
@@ -284,7 +296,7 @@ data
 :hidden:
 :caption: Beyond the paper
 
-{beyond}
+{beyond_pages}
 ```
 """
 
