@@ -54,7 +54,6 @@ import pandas as pd
 import wcme
 from wcme import baselines, measurements, plotting, robustness, synthetic, table1, talking_face, workbook
 from wcme.motion import resolve_count
-from wcme.paths import relative
 
 RANDOM_SEED = 13
 rng = np.random.default_rng(RANDOM_SEED)
@@ -536,8 +535,7 @@ design_constants = dict(
     n_grid_passes=VARIANT_PASSES,
     goal_excess_percent=round(100 * (GOAL_RATIO - 1)),
 )
-saved = measurements.record("beyond_sequence", **headline, **design_constants)
-print(relative(saved))
+measurements.record("beyond_sequence", **headline, **design_constants)
 
 # %% [markdown]
 # ## What we found

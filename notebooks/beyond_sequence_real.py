@@ -50,7 +50,6 @@ import pandas as pd
 import wcme
 from wcme import baselines, datasets, headpose, measurements, plotting, workbook
 from wcme.motion import resolve_count
-from wcme.paths import relative
 
 RANDOM_SEED = 14
 rng = np.random.default_rng(RANDOM_SEED)  # nothing here is random; kept for the skeleton
@@ -199,8 +198,7 @@ headline["widest_smooth_frames"] = int(SMOOTH_FRAMES[-1])
 workbook.print_headline(headline)
 
 # %%
-saved = measurements.record("beyond_sequence_real", **headline, collapse_degrees=COLLAPSE_DEGREES)
-print(relative(saved))
+measurements.record("beyond_sequence_real", **headline, collapse_degrees=COLLAPSE_DEGREES)
 
 # %% [markdown]
 # ## What we found

@@ -50,7 +50,6 @@ import pandas as pd
 
 import wcme
 from wcme import datasets, deformation, headpose, measurements, plotting, workbook
-from wcme.paths import relative
 from wcme.plotting import marker_layout_triangles
 
 RANDOM_SEED = 5
@@ -525,8 +524,7 @@ for key, value in headline.items():
     print(f"{key:48s} {value:.4g}" if isinstance(value, float) else f"{key:48s} {value}")
 
 # %%
-saved = measurements.record("real_animface_markers", **headline)
-print(relative(saved))
+measurements.record("real_animface_markers", **headline)
 
 # %% [markdown]
 # ## What we found

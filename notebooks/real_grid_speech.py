@@ -56,7 +56,6 @@ import numpy as np
 import pandas as pd
 
 from wcme import datasets, deformation, facemesh, headpose, measurements, plotting, workbook
-from wcme.paths import relative
 
 RANDOM_SEED = 14
 rng = np.random.default_rng(RANDOM_SEED)  # nothing here is random; kept for the skeleton
@@ -708,10 +707,9 @@ for key, value in headline.items():
         print(f"{key:40s} {value:.4g}" if isinstance(value, float) else f"{key:40s} {value}")
 
 # %%
-saved = measurements.record(
+measurements.record(
     "real_grid_speech", **headline, k_small=PAPER_KS[0], k_large=PAPER_KS[1], threshold_mm=THRESHOLD_MM
 )
-print(relative(saved))
 
 # %% [markdown]
 # ## What we found

@@ -14,7 +14,7 @@ import re
 import string
 from pathlib import Path
 
-from .paths import FIGURES
+from .paths import FIGURES, relative
 
 FOLDER = FIGURES / "measurements"
 
@@ -35,11 +35,12 @@ def _plain(value):
     raise TypeError(f"cannot record a value of type {type(value).__name__}; use numbers or strings")
 
 
-def record(notebook: str, **values) -> Path:
-    """Save measured numbers under the notebook's stem; returns the file written.
+def record(notebook: str, **values) -> None:
+    """Save measured numbers under the notebook's stem and print where, relative to the repository.
 
     Values are rounded to 6 significant digits so that re-running an
-    unchanged notebook leaves the file unchanged.
+    unchanged notebook leaves the file unchanged. Nothing is returned, so a
+    notebook cell ending in this call shows one line, never a machine path.
     """
     if not notebook or "/" in notebook:
         raise ValueError(f"notebook={notebook!r} must be a notebook's file stem")
@@ -48,7 +49,7 @@ def record(notebook: str, **values) -> Path:
     stored = json.loads(path.read_text()) if path.exists() else {}
     stored.update({key: _plain(value) for key, value in values.items()})
     path.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n")
-    return path
+    print(f"recorded {relative(path)}")
 
 
 def load(folder: Path | None = None) -> dict[str, dict]:
