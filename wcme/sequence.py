@@ -68,6 +68,7 @@ denoising has few frames to work with.
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -362,20 +363,7 @@ def estimate_sequence(
         )
     warn_bad_frames(status, stacklevel=2)
     mark_failed(result, failed)
-    return MotionEstimate(
-        rotation=result.rotation,
-        translation=result.translation,
-        weights=result.weights,
-        rigid=result.rigid,
-        residuals=result.residuals,
-        iterations=result.iterations,
-        converged=result.converged,
-        floor_hit=result.floor_hit,
-        missing=first_missing,
-        method="wcme_sequence",
-        options=result.options,
-        status=status,
-    )
+    return dataclasses.replace(result, missing=first_missing, method="wcme_sequence", status=status)
 
 
 def _from_first_pass(
