@@ -45,7 +45,6 @@ import inspect
 
 import matplotlib.pyplot as plt
 import numpy as np
-import pandas as pd
 
 import wcme
 from wcme import baselines, datasets, headpose, measurements, plotting, workbook
@@ -95,18 +94,12 @@ def fit_clip(capture):
 
 
 results = {clip: fit_clip(c) for clip, c in captures.items()}
-summary = pd.concat(
-    {
-        clip: headpose.compare_methods(
-            results[clip],
-            captures[clip].frame_rate,
-            against="predefined",
-            cutoff_hz=JITTER_CUTOFF_HZ,
-            collapse_degrees=COLLAPSE_DEGREES,
-        )
-        for clip in CLIPS
-    },
-    names=["clip", "method"],
+summary = headpose.compare_clips(
+    {clip: results[clip] for clip in CLIPS},
+    {clip: captures[clip].frame_rate for clip in CLIPS},
+    against="predefined",
+    cutoff_hz=JITTER_CUTOFF_HZ,
+    collapse_degrees=COLLAPSE_DEGREES,
 )
 workbook.save_table(summary, "beyond_sequence_real", float_format="%.6g")
 

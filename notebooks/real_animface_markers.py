@@ -129,18 +129,12 @@ results = {
 # jitter of the head track.
 
 # %%
-summary = pd.concat(
-    {
-        clip: headpose.compare_methods(
-            results[clip],
-            captures[clip].frame_rate,
-            against="predefined",
-            cutoff_hz=JITTER_CUTOFF_HZ,
-            collapse_degrees=COLLAPSE_DEGREES,
-        )
-        for clip in CLIPS
-    },
-    names=["clip", "method"],
+summary = headpose.compare_clips(
+    {clip: results[clip] for clip in CLIPS},
+    {clip: captures[clip].frame_rate for clip in CLIPS},
+    against="predefined",
+    cutoff_hz=JITTER_CUTOFF_HZ,
+    collapse_degrees=COLLAPSE_DEGREES,
 )
 workbook.save_table(summary, "real_animface_markers", float_format="%.6g")
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -10,7 +11,7 @@ from scipy.spatial.transform import Rotation
 
 import wcme
 from wcme import headpose
-from wcme.baselines import fit_all_points
+from wcme.baselines import fit_all_points, fit_points
 
 from conftest import move, random_rigid
 
@@ -100,3 +101,19 @@ def test_loop_without_floor_can_shrink_below_three_points():
     assert unguarded.n_rigid.min() >= 1
     settled = unguarded.converged & ~unguarded.floor_hit
     assert settled.any()
+
+
+def test_compare_clips_stacks_compare_methods_per_clip():
+    rng = np.random.default_rng(3)
+    reference = rng.normal(scale=0.05, size=(12, 3))
+    frames = reference + rng.normal(scale=1e-4, size=(80, 12, 3))
+    fits = {
+        "all_points": fit_all_points(reference, frames),
+        "predefined": fit_points(reference, frames, np.arange(6)),
+    }
+    table = headpose.compare_clips({"a": fits, "b": fits}, {"a": 60.0, "b": 30.0}, against="predefined")
+    assert list(table.index.get_level_values("clip").unique()) == ["a", "b"]
+    single = headpose.compare_methods(fits, 30.0, against="predefined")
+    pd.testing.assert_frame_equal(table.loc["b"], single)
+    with pytest.raises(ValueError, match="frame rate"):
+        headpose.compare_clips({"a": fits}, {}, against="predefined")

@@ -254,3 +254,24 @@ def compare_methods(
     table = pd.DataFrame.from_dict(rows, orient="index")
     table.index.name = "method"
     return table
+
+
+def compare_clips(
+    results: dict[str, dict[str, MotionEstimate]],
+    frame_rates: dict[str, float],
+    **options,
+) -> pd.DataFrame:
+    """:func:`compare_methods` for several clips, one table indexed by ``(clip, method)``.
+
+    Parameters
+    ----------
+    results : dict of clip -> dict of method -> MotionEstimate
+    frame_rates : dict of clip -> float, Hz
+    **options
+        Passed to :func:`compare_methods` (``against``, ``cutoff_hz``, ``collapse_degrees``).
+    """
+    missing = sorted(set(results) - set(frame_rates))
+    if missing:
+        raise ValueError(f"no frame rate for the clips {missing}; give frame_rates for every clip")
+    tables = {clip: compare_methods(results[clip], frame_rates[clip], **options) for clip in results}
+    return pd.concat(tables, names=["clip", "method"])
