@@ -52,7 +52,7 @@ from scipy.spatial.transform import Rotation
 
 import wcme
 from wcme import reference as loop
-from wcme.motion import FrameScreen, usable_points
+from wcme.motion import PER_FRAME_FIELDS, FrameScreen, usable_points
 from wcme.synthetic import make_sequence
 
 HERE = Path(__file__).resolve().parent
@@ -128,17 +128,7 @@ def result_bytes(result) -> int:
     """Size of the arrays a MotionEstimate returns (they are output, not working memory)."""
     return sum(
         getattr(result, name).nbytes
-        for name in (
-            "rotation",
-            "translation",
-            "weights",
-            "rigid",
-            "residuals",
-            "iterations",
-            "converged",
-            "floor_hit",
-            "missing",
-        )
+        for name in PER_FRAME_FIELDS[:-1]  # status is a string array, not counted
     )
 
 

@@ -30,6 +30,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from . import rigid as _rigid
+from .motion import FIT_FIELDS
 
 #: acos(√0.5) = π/4: the norm rule puts weight 0.5 at the mean residual for cos².
 ACOS_SQRT_HALF = float(np.arccos(np.sqrt(0.5)))
@@ -189,16 +190,7 @@ class Result:
         self.converged = np.zeros(n_frames, dtype=bool)
         self.floor_hit = np.zeros(n_frames, dtype=bool)
 
-    FIELDS = (
-        "rotation",
-        "translation",
-        "weights",
-        "rigid",
-        "residuals",
-        "iterations",
-        "converged",
-        "floor_hit",
-    )
+    FIELDS = FIT_FIELDS
 
     def scatter(self, result, frames):
         """Copy this result's rows into ``result`` at the given frame indices."""

@@ -64,6 +64,21 @@ class BadFrameWarning(UserWarning):
     """Some frames got no pose (too few points, degenerate, scale mismatch) or had wild samples."""
 
 
+#: The per-frame arrays every estimator fills (first axis: frames).
+FIT_FIELDS = (
+    "rotation",
+    "translation",
+    "weights",
+    "rigid",
+    "residuals",
+    "iterations",
+    "converged",
+    "floor_hit",
+)
+#: Every per-frame array of a :class:`MotionEstimate`.
+PER_FRAME_FIELDS = (*FIT_FIELDS, "missing", "status")
+
+
 @dataclass(frozen=True)
 class MotionEstimate:
     """Rigid motion of every frame onto the reference, and how it was found.

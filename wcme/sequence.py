@@ -85,7 +85,14 @@ from .estimator import (
     mark_failed,
     warn_bad_frames,
 )
-from .motion import BadFrameWarning, MotionEstimate, as_frames, check_reference, resolve_count
+from .motion import (
+    PER_FRAME_FIELDS,
+    BadFrameWarning,
+    MotionEstimate,
+    as_frames,
+    check_reference,
+    resolve_count,
+)
 
 #: How the constant part of each point's displacement is taken out (see :func:`estimate_sequence`).
 OFFSETS = ("median", "mean", "none")
@@ -457,31 +464,16 @@ def _from_first_pass(
     )
 
 
-#: The per-frame fields of a MotionEstimate that the sequence method subsets and scatters.
-_FRAME_FIELDS = (
-    "rotation",
-    "translation",
-    "weights",
-    "rigid",
-    "residuals",
-    "iterations",
-    "converged",
-    "floor_hit",
-    "missing",
-    "status",
-)
-
-
 def _frames_of(result: MotionEstimate, frames) -> MotionEstimate:
     """The estimate of the given frame indices only."""
-    fields = {name: getattr(result, name)[frames] for name in _FRAME_FIELDS}
+    fields = {name: getattr(result, name)[frames] for name in PER_FRAME_FIELDS}
     return MotionEstimate(method=result.method, options=result.options, **fields)
 
 
 def _scattered(result: MotionEstimate, frames, n_frames: int) -> MotionEstimate:
     """``result`` of the given frame indices placed into ``n_frames`` frames (the rest empty)."""
     fields = {}
-    for name in _FRAME_FIELDS:
+    for name in PER_FRAME_FIELDS:
         value = getattr(result, name)
         full = np.zeros((n_frames,) + value.shape[1:], dtype=value.dtype)
         full[frames] = value
