@@ -79,7 +79,7 @@ class MissingMeasurementError(LookupError):
     """A claim needs a measurement that no notebook has recorded (yet)."""
 
 
-def format_number(value, digits: int = 3) -> str:
+def format_number(value: object, digits: int = 3) -> str:
     """A number to ``digits`` significant digits, without trailing noise (``0.012``, ``1.5e-05``)."""
     if value is None:
         return "none"
@@ -1269,7 +1269,7 @@ def default_claims() -> list[Claim]:
 # --- evaluation and output ----------------------------------------------------------------
 
 
-def missing_measurements(measurements: dict, claims=None) -> list[tuple[str, str]]:
+def missing_measurements(measurements: dict, claims: list[Claim] | None = None) -> list[tuple[str, str]]:
     """The (notebook, key) pairs the claims need and ``measurements`` lacks, in claim order."""
     claims = default_claims() if claims is None else claims
     missing = []
@@ -1281,7 +1281,7 @@ def missing_measurements(measurements: dict, claims=None) -> list[tuple[str, str
     return missing
 
 
-def ledger(measurements: dict, claims=None) -> pd.DataFrame:
+def ledger(measurements: dict, claims: list[Claim] | None = None) -> pd.DataFrame:
     """Evaluate every claim against the recorded measurements.
 
     Parameters
@@ -1331,7 +1331,7 @@ def ledger(measurements: dict, claims=None) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=[*COLUMNS, "rule", "label"])
 
 
-def numeric_comparisons(measurements: dict, claims=None) -> pd.DataFrame:
+def numeric_comparisons(measurements: dict, claims: list[Claim] | None = None) -> pd.DataFrame:
     """The claims with a number in the paper: label, paper, measured (numbers) and verdict.
 
     For a plot of measured over paper; raises like :func:`ledger` when a

@@ -49,6 +49,7 @@ import warnings
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import motion as _motion
 from . import rigid as _rigid
@@ -69,7 +70,9 @@ class ConvergenceWarning(UserWarning):
     """Some frames reached the iteration cap before their residuals settled."""
 
 
-def wcme_weights(residuals, rigid, *, power=2.0, resolution=0.0):
+def wcme_weights(
+    residuals: ArrayLike, rigid: ArrayLike, *, power: float = 2.0, resolution: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """One WCME re-weighting step: weights and rigid set from residuals.
 
     Parameters
@@ -142,7 +145,7 @@ def _is_number(value) -> bool:
     )
 
 
-def check_options(*, power, tol, max_iterations) -> tuple[float, float, int]:
+def check_options(*, power: object, tol: object, max_iterations: object) -> tuple[float, float, int]:
     """Validate the options shared by the WCME estimators; returns them as float, float, int.
 
     Raises
@@ -184,7 +187,7 @@ def _is_unguarded(min_rigid) -> bool:
     )
 
 
-def check_min_rigid(min_rigid, n_points: int) -> None:
+def check_min_rigid(min_rigid: int | float, n_points: int) -> None:
     """Reject a ``min_rigid`` count above the number of points (WCME would reduce to least squares)."""
     if (
         isinstance(min_rigid, (int, np.integer))
@@ -517,7 +520,7 @@ def estimate(
     )
 
 
-def unmask(frames):
+def unmask(frames: ArrayLike) -> np.ndarray:
     """A ``numpy.ma`` array as (its data, its mask); anything else as (itself, None)."""
     if isinstance(frames, np.ma.MaskedArray):
         mask = np.ma.getmaskarray(frames)
@@ -525,7 +528,7 @@ def unmask(frames):
     return frames, None
 
 
-def masked_as_nan(values):
+def masked_as_nan(values: ArrayLike) -> np.ndarray:
     """A ``numpy.ma`` array with NaN at its masked entries (whole rows); anything else as is."""
     data, mask = unmask(values)
     if mask is None:
@@ -535,7 +538,7 @@ def masked_as_nan(values):
     return data
 
 
-def final_status(screened, converged, floor_hit):
+def final_status(screened: np.ndarray, converged: np.ndarray, floor_hit: np.ndarray) -> np.ndarray:
     """Status of every frame from the screen's and the loop's outcome (see :data:`wcme.motion.STATUSES`)."""
     status = np.array(screened, copy=True)
     fitted = ~np.isin(status, _motion.FAILED_STATUSES)
@@ -545,7 +548,7 @@ def final_status(screened, converged, floor_hit):
     return status
 
 
-def warn_bad_frames(status, stacklevel=2):
+def warn_bad_frames(status: np.ndarray, stacklevel: int = 2) -> None:
     """One :class:`wcme.motion.BadFrameWarning` counting the frames without pose or with wild samples."""
     counts = {name: int((status == name).sum()) for name in _motion.FAILED_STATUSES + (_motion.STATUS_WILD,)}
     counts = {name: count for name, count in counts.items() if count}
@@ -561,7 +564,7 @@ def warn_bad_frames(status, stacklevel=2):
         )
 
 
-def mark_failed(result, failed) -> None:
+def mark_failed(result: Result, failed: np.ndarray) -> None:
     """Give the ``failed`` frames (F,) bool a NaN pose, no weights and no rigid points, in place."""
     if not np.any(failed):
         return
@@ -604,7 +607,7 @@ def _numba_kernel(backend, solver):
     return run_kernel
 
 
-def worker_count(workers, n_frames: int, chunk_size: int) -> int:
+def worker_count(workers: int | None, n_frames: int, chunk_size: int) -> int:
     """Threads to use: ``workers``, or by default one per core (at most 4) with a full chunk each."""
     if workers is None:
         return max(1, min(os.cpu_count() or 1, 4, n_frames // chunk_size))

@@ -13,8 +13,12 @@ import math
 import re
 import string
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .paths import FIGURES, relative
+
+if TYPE_CHECKING:  # IPython is imported when findings are rendered, not on import
+    from IPython.display import Markdown
 
 FOLDER = FIGURES / "measurements"
 
@@ -58,7 +62,7 @@ def load(folder: Path | None = None) -> dict[str, dict]:
     return {path.stem: json.loads(path.read_text()) for path in sorted(folder.glob("*.json"))}
 
 
-def findings(notebook: str, template: str, folder: Path | None = None):
+def findings(notebook: str, template: str, folder: Path | None = None) -> Markdown:
     """A notebook's closing "what we found", with every number filled in from its recordings.
 
     ``template`` is Markdown with :meth:`str.format` fields naming recorded

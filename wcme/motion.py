@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from . import rigid as _rigid
@@ -243,7 +244,7 @@ class PreparedInputs:
     scale: float  # size of the data, metres
 
 
-def check_reference(reference):
+def check_reference(reference: ArrayLike) -> tuple[np.ndarray, np.ndarray, float]:
     """Check and copy a reference shape.
 
     Returns
@@ -264,7 +265,7 @@ def check_reference(reference):
     return reference, finite, max(scale, 1e-300)
 
 
-def as_frames(frames, n_points: int) -> np.ndarray:
+def as_frames(frames: ArrayLike, n_points: int) -> np.ndarray:
     """``frames`` as an (F, N, 3) array, without copying a float64 array (never modify it).
 
     A single (N, 3) frame becomes a sequence of one frame.
@@ -287,7 +288,7 @@ def as_frames(frames, n_points: int) -> np.ndarray:
     return view
 
 
-def usable_points(frames, finite_reference) -> np.ndarray:
+def usable_points(frames: np.ndarray, finite_reference: np.ndarray) -> np.ndarray:
     """Points finite in the frame and in the reference, ``(F, N)`` bool."""
     return np.isfinite(frames).all(axis=2) & finite_reference[None, :]
 
@@ -347,7 +348,7 @@ class UsableCheck:
             )
 
 
-def prepare_inputs(reference, frames, *, minimum_points: int = 3) -> PreparedInputs:
+def prepare_inputs(reference: ArrayLike, frames: ArrayLike, *, minimum_points: int = 3) -> PreparedInputs:
     """Check and copy the inputs of an estimator.
 
     Parameters
@@ -373,7 +374,7 @@ def prepare_inputs(reference, frames, *, minimum_points: int = 3) -> PreparedInp
     return PreparedInputs(reference, frames, usable, scale)
 
 
-def resolve_count(value, usable_counts, name: str) -> np.ndarray:
+def resolve_count(value: int | float, usable_counts: np.ndarray, name: str) -> np.ndarray:
     """Turn a count-or-fraction option into a per-frame count of at least 3.
 
     ``value`` is an int (a number of points) or a float in (0, 1) (a fraction
@@ -392,7 +393,7 @@ def resolve_count(value, usable_counts, name: str) -> np.ndarray:
     return np.maximum(counts, 3)
 
 
-def nan_where_missing(values, missing):
+def nan_where_missing(values: np.ndarray, missing: np.ndarray) -> np.ndarray:
     """Copy of ``values`` (F, N) with NaN where ``missing``."""
     out = np.array(values, dtype=float, copy=True)
     out[missing] = np.nan
@@ -412,7 +413,7 @@ def _row_nanmedian(values) -> np.ndarray:
     return out
 
 
-def reference_size(reference, finite_reference) -> float:
+def reference_size(reference: ArrayLike, finite_reference: np.ndarray) -> float:
     """Size of a reference shape: RMS distance of its finite points to their centroid, metres.
 
     The unit-free stopping rule of :func:`wcme.estimate` and the wild-sample
@@ -594,7 +595,7 @@ class FrameScreen:
         usable &= ~dropped
 
 
-def as_generator(rng, default_seed: int = 0) -> np.random.Generator:
+def as_generator(rng: np.random.Generator | int | None, default_seed: int = 0) -> np.random.Generator:
     """``rng`` as a :class:`numpy.random.Generator`.
 
     Accepts a Generator (used as is), an int seed (``default_rng(seed)``) or

@@ -72,6 +72,7 @@ import dataclasses
 import warnings
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.ndimage import uniform_filter1d
 
 from . import motion as _motion
@@ -106,7 +107,7 @@ FINAL_FITS = ("trimmed", "least_squares", "wcme")
 MAXWELL_Q999_OVER_MEDIAN = 4.0331 / 1.5382
 
 
-def gavish_donoho_rank(singular_values, shape) -> int:
+def gavish_donoho_rank(singular_values: ArrayLike, shape: tuple[int, int]) -> int:
     """Number of singular values above the Gavish-Donoho hard threshold for unknown noise.
 
     The threshold is ``ω(β) · median(singular_values)`` with ``β`` the aspect
@@ -130,7 +131,9 @@ def gavish_donoho_rank(singular_values, shape) -> int:
     return int(np.count_nonzero(values > omega * np.median(values)))
 
 
-def denoise_displacements(displacement, missing, *, rank="auto", offset: str = "median"):
+def denoise_displacements(
+    displacement: np.ndarray, missing: np.ndarray, *, rank: int | str = "auto", offset: str = "median"
+) -> tuple[np.ndarray, np.ndarray, int]:
     """Low-rank part of each point's displacement from the reference over a sequence.
 
     Parameters
