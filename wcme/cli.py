@@ -31,6 +31,7 @@ import sys
 import tempfile
 import warnings
 import zipfile
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -154,7 +155,7 @@ class Source:
         raise ValueError(f"frame {index} is outside the capture")
 
 
-def open_source(spec, *, units=None, frame_rate=None) -> Source:
+def open_source(spec: str | Path, *, units: str | None = None, frame_rate: float | None = None) -> Source:
     """A :class:`Source` for a capture path (C3D files are streamed, others read whole)."""
     path = Path(spec)
     if path.suffix.lower() == ".c3d" and path.is_file():
@@ -187,7 +188,7 @@ def open_source(spec, *, units=None, frame_rate=None) -> Source:
     )
 
 
-def expand_inputs(specs) -> list:
+def expand_inputs(specs: list[str]) -> list:
     """The captures named on the command line: a folder of capture files gives each of them;
     a folder of meshes (or a glob pattern) is one mesh sequence."""
     captures = []
@@ -260,11 +261,11 @@ def stabilise(
     reference_frame: int = 0,
     power: float = 2.0,
     min_rigid: int | float = 0.1,
-    predefined=None,
+    predefined: list[str] | None = None,
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
     tol: float = DEFAULT_TOL,
     chunk_frames: int = DEFAULT_CHUNK_FRAMES,
-    progress=None,
+    progress: Callable[[int], None] | None = None,
     sequence: bool = False,
     acceleration: str = "none",
 ) -> MotionEstimate:
@@ -359,30 +360,18 @@ def frame_range(result: MotionEstimate, start: int, stop: int) -> MotionEstimate
     return MotionEstimate(**sliced)
 
 
-def concatenate(results) -> MotionEstimate:
-    """Join estimates of consecutive frame ranges into one (the first one's method and options)."""
-    results = list(results)
-    if len(results) == 1:
-        return results[0]
-    joined = {}
-    for item in fields(MotionEstimate):
-        values = [getattr(result, item.name) for result in results]
-        joined[item.name] = np.concatenate(values) if isinstance(values[0], np.ndarray) else values[0]
-    return MotionEstimate(**joined)
-
-
 # ---------------------------------------------------------------------------------------------
 # Outputs
 
 
-def output_paths(out, formats=tuple(OUTPUT_SUFFIXES)) -> dict:
+def output_paths(out: str | Path, formats: tuple[str, ...] = tuple(OUTPUT_SUFFIXES)) -> dict:
     """The output paths for ``-o OUT`` by format key: ``OUT.npz``, ``OUT_pose.csv``, ..."""
     out = Path(out)
     stem = out.with_suffix("") if out.suffix == ".npz" else out
     return {key: stem.with_name(stem.name + OUTPUT_SUFFIXES[key]) for key in formats}
 
 
-def check_outputs(paths, inputs, *, force: bool) -> None:
+def check_outputs(paths: dict, inputs: list, *, force: bool) -> None:
     """Refuse outputs that are inputs, symbolic links, or existing files (without ``force``).
 
     Raises
@@ -615,13 +604,13 @@ class OutputSet:
 
 
 def write_stabilised(
-    out,
+    out: str | Path,
     capture: Capture,
     result: MotionEstimate,
     *,
     reference_frame: int,
     options: dict,
-    formats=tuple(OUTPUT_SUFFIXES),
+    formats: tuple[str, ...] = tuple(OUTPUT_SUFFIXES),
     force: bool = False,
 ) -> list:
     """Write a :func:`stabilise` result in the format of :data:`OUTPUT_FORMAT`; returns the paths."""
@@ -872,7 +861,9 @@ class Outcome:
     used: tuple | None = None  # (min, median, max) markers used per frame
 
 
-def stabilize_one(spec, out, arguments, *, progress_position=0) -> Outcome:
+def stabilize_one(
+    spec: str | Path, out: str | Path, arguments: argparse.Namespace, *, progress_position: int = 0
+) -> Outcome:
     """Stabilise one capture into the outputs for ``out``; exceptions are bad input."""
     source = open_source(spec, units=arguments.units, frame_rate=arguments.frame_rate)
     outcome = Outcome(name=source.name, n_frames=source.n_frames)
@@ -1073,7 +1064,7 @@ def _one_line(error: BaseException) -> str:
     return " ".join(str(error).split()) or type(error).__name__
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 done, 1 bad input, 2 bad usage)."""
     parser = build_parser()
     try:
