@@ -299,7 +299,7 @@ def test_a_maya_file_cut_between_marker_curves_fails(tmp_path):
 
 def test_a_real_maya_file_cut_between_curves_fails(tmp_path):
     if not datasets.is_available("jaw"):
-        pytest.skip(datasets.missing_reason("jaw"))
+        pytest.skip(datasets.missing_reason("animface"))
     text = datasets.fetch("jaw", download=False).read_text(errors="replace")
     curves = [i for i in range(len(text)) if text.startswith("createNode animCurveTL", i)][:30]
     path = tmp_path / "jaw_cut.ma"
@@ -396,7 +396,7 @@ def test_the_same_capture_in_m_mm_and_um_gives_the_same_result(face):
 
 def test_the_same_real_clip_in_m_mm_and_um_gives_the_same_result():
     if not datasets.is_available("eyebrows"):
-        pytest.skip(datasets.missing_reason("eyebrows"))
+        pytest.skip(datasets.missing_reason("animface"))
     points = wcme.read_capture(datasets.fetch("eyebrows", download=False)).points[:300]
     results = [wcme.estimate(points[0] * scale, points * scale) for scale in (1.0, 1e3, 1e-3)]
     for other in results[1:]:
