@@ -216,10 +216,6 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
     accelerated = {}
     if anderson:
         quick = results[f"wcme.estimate, numba + anderson (default: {workers} worker threads)"]
-        # at a tight tolerance both loops end near the exact fixed point: the equality check
-        tight_frames = frames[: min(n_frames, 500)]
-        tight_plain = loop.estimate(reference, tight_frames, tol=1e-12)
-        tight_fast = wcme.estimate(reference, tight_frames, tol=1e-12, acceleration="anderson")
         accelerated = dict(
             difference_to_loop=largest_difference(quick, results[loop_name]),
             iterations=dict(
@@ -228,12 +224,7 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
                 max=int(quick.iterations.max()),
             ),
             fewer_iterations=float(results[loop_name].iterations.sum() / quick.iterations.sum()),
-            tight=dict(
-                tol=1e-12,
-                frames=int(tight_frames.shape[0]),
-                difference_to_loop=largest_difference(tight_fast, tight_plain),
-                fewer_iterations=float(tight_plain.iterations.sum() / tight_fast.iterations.sum()),
-            ),
+            tolerances=tolerance_sweep(reference, frames[: min(n_frames, 500)]),
         )
     return dict(
         n_frames=n_frames,
@@ -254,6 +245,46 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
         difference_to_scipy_loop=largest_difference(fast, results["per-frame loop (scipy align_vectors)"]),
         sequence=dict(seed=seed, maker="wcme.synthetic.make_sequence", noise_m=sequence.noise),
     )
+
+
+#: Tolerances of the acceleration check: the default, then finer ones, down to where both loops
+#: stop within 1e-7 degrees of the exact fixed point (the default tolerance leaves about 1e-6).
+SWEEP_TOLERANCES = (1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
+
+#: History depths of the sweep: the default and one more.
+SWEEP_DEPTHS = (wcme.estimator.DEFAULT_ANDERSON_DEPTH, wcme.estimator.DEFAULT_ANDERSON_DEPTH + 1)
+
+
+def tolerance_sweep(reference, frames) -> list:
+    """Anderson against the per-frame loop at each tolerance of :data:`SWEEP_TOLERANCES`.
+
+    Per tolerance: how many times fewer weighted fits (each depth of :data:`SWEEP_DEPTHS`), the
+    frames whose rigid sets differ, the largest rotation difference to the per-frame loop at
+    the same tolerance, and each loop's largest distance to the exact fixed point (the plain
+    loop at ``tol=1e-14``).
+    """
+    exact = wcme.estimate(reference, frames, tol=1e-14, max_iterations=100_000)
+    rows = []
+    for tol in SWEEP_TOLERANCES:
+        plain = loop.estimate(reference, frames, tol=tol)
+        row = dict(
+            tol=tol,
+            frames=int(frames.shape[0]),
+            plain_fits_per_frame=float(plain.iterations.mean()),
+            plain_to_exact_deg=largest_difference(plain, exact)["rotation_deg"],
+        )
+        for depth in SWEEP_DEPTHS:
+            fast = wcme.estimate(reference, frames, tol=tol, acceleration="anderson", anderson_depth=depth)
+            difference = largest_difference(fast, plain)
+            row[f"depth_{depth}"] = dict(
+                fewer_fits=float(plain.iterations.sum() / fast.iterations.sum()),
+                rigid_sets_differ_in_frames=difference["rigid_sets_differ_in_frames"],
+                rotation_to_plain_deg=difference["rotation_deg"],
+                to_exact_deg=largest_difference(fast, exact)["rotation_deg"],
+            )
+        rows.append(row)
+        print(f"  tolerance {tol:g}: {row}", flush=True)
+    return rows
 
 
 def memory(long_frames: int, short_frames: int, chunk_sizes, seed: int) -> dict:
@@ -415,20 +446,53 @@ def markdown(results: dict) -> str:
         ]
     a = s.get("anderson")
     if a:
-        d, t = a["difference_to_loop"], a["tight"]
+        d = a["difference_to_loop"]
         lines += [
             "",
-            f'With `acceleration="anderson"` (numba backend): weighted fits per frame mean '
-            f"{a['iterations']['mean']:.2f}, median {a['iterations']['median']:.0f}, max "
+            f'With `acceleration="anderson"` (numba backend, default depth): weighted fits per frame '
+            f"mean {a['iterations']['mean']:.2f}, median {a['iterations']['median']:.0f}, max "
             f"{a['iterations']['max']} ({a['fewer_iterations']:.2f} times fewer than the plain "
             f"loop). Against the per-frame loop at the default tolerance: rigid sets differ in "
             f"{d['rigid_sets_differ_in_frames']} frames, rotations by up to "
-            f"{d['rotation_deg']:.1e} degrees (what the tolerance leaves open; translation "
-            f"{d['translation_m']:.1e} m). At tol={t['tol']:g} on {t['frames']} frames: rigid sets "
-            f"differ in {t['difference_to_loop']['rigid_sets_differ_in_frames']} frames, "
-            f"rotations by up to {t['difference_to_loop']['rotation_deg']:.1e} degrees, "
-            f"{t['fewer_iterations']:.2f} times fewer fits.",
+            f"{d['rotation_deg']:.1e} degrees (translation {d['translation_m']:.1e} m), which is "
+            "what the tolerance leaves open: each loop stops about that far from the exact fixed point.",
+            "",
+            "At finer tolerances (first "
+            f"{a['tolerances'][0]['frames']} frames; 'exact' is the plain loop at tol=1e-14):",
+            "",
+            "| tol | plain fits / frame | plain to exact (°) | "
+            + " | ".join(
+                f"depth {k}: × fewer fits | depth {k}: sets differ | depth {k}: to plain (°) "
+                f"| depth {k}: to exact (°)"
+                for k in SWEEP_DEPTHS
+            )
+            + " |",
+            "| ---: " * (3 + 4 * len(SWEEP_DEPTHS)) + "|",
         ]
+        for row in a["tolerances"]:
+            cells = [
+                f"{row['tol']:g}",
+                f"{row['plain_fits_per_frame']:.2f}",
+                f"{row['plain_to_exact_deg']:.1e}",
+            ]
+            for k in SWEEP_DEPTHS:
+                r = row[f"depth_{k}"]
+                cells += [
+                    f"{r['fewer_fits']:.2f}",
+                    str(r["rigid_sets_differ_in_frames"]),
+                    f"{r['rotation_to_plain_deg']:.1e}",
+                    f"{r['to_exact_deg']:.1e}",
+                ]
+            lines.append("| " + " | ".join(cells) + " |")
+        resolved = [row for row in a["tolerances"] if row["plain_to_exact_deg"] < 1e-7]
+        if resolved:
+            first, default_depth = resolved[0], f"depth_{SWEEP_DEPTHS[0]}"
+            lines += [
+                "",
+                f"Agreement to 1e-7 degrees can only be checked where both loops stop closer than that "
+                f"to the fixed point: from tol={first['tol']:g} on. There, with the default depth, "
+                f"the accelerated loop needs {first[default_depth]['fewer_fits']:.2f} times fewer fits.",
+            ]
     lines += [
         "",
         f"The first call in this process (50 frames) took {s['first_call_s']:.2f} s: it loads the "

@@ -318,12 +318,15 @@ def _residuals(source, target, usable, rigid, rotation, translation, resolution,
     r10, r11, r12 = rotation[1, 0], rotation[1, 1], rotation[1, 2]
     r20, r21, r22 = rotation[2, 0], rotation[2, 1], rotation[2, 2]
     t0, t1, t2 = translation[0], translation[1], translation[2]
+    # two loops: the first (distances) vectorises, which a loop with the reductions does not
     for n in range(n_points):
         x0, x1, x2 = source[0, n], source[1, n], source[2, n]
         d0 = r00 * x0 + r01 * x1 + r02 * x2 + t0 - target[0, n]
         d1 = r10 * x0 + r11 * x1 + r12 * x2 + t1 - target[1, n]
         d2 = r20 * x0 + r21 * x1 + r22 * x2 + t2 - target[2, n]
-        value = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) if usable[n] else 0.0
+        out[n] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    for n in range(n_points):
+        value = out[n] if usable[n] else 0.0
         out[n] = value
         change = max(change, abs(value - old[n]))
         floored_sum += max(value, resolution) if rigid[n] else 0.0
