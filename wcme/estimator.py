@@ -306,8 +306,9 @@ def estimate(
         and calls its kernel on at most 64 of the ``chunk_size`` frames at a
         time. The result is the same for every value.
     workers : int, optional
-        Threads that fit frames at the same time, each with its own chunk
-        (numpy releases the GIL in its loops, the numba kernel throughout).
+        Threads that screen, then fit, frames at the same time, each with its
+        own chunk (numpy releases the GIL in its loops, the numba kernels
+        throughout).
         Default: one per CPU core, at most 4 and at most one per
         ``chunk_size`` frames. The result is the
         same for every value.
@@ -414,14 +415,15 @@ def estimate(
     if masked is not None:
         masked = np.broadcast_to(masked, frames.shape).any(axis=2)
 
-    # Screen every frame first (chunk by chunk): statuses of frames that cannot be fitted,
-    # wild samples dropped (the robust start).
+    # Screen every frame first (chunk by chunk, on the worker threads): statuses of frames that
+    # cannot be fitted, wild samples dropped (the robust start).
     missing = np.empty((n_frames, n_points), dtype=bool)
     status = np.empty(n_frames, dtype=f"<U{max(len(name) for name in _motion.STATUSES)}")
     screen = FrameScreen(
         reference, finite_reference, wild_factor=wild_factor, scale_tolerance=scale_tolerance
     )
-    for start in range(0, n_frames, chunk_size):
+
+    def screen_chunk(start):
         stop = min(start + chunk_size, n_frames)
         usable = usable_points(frames[start:stop], finite_reference)
         if masked is not None:
@@ -429,6 +431,15 @@ def estimate(
         screened = screen.screen(frames[start:stop], usable)
         missing[start:stop] = ~screened.usable
         status[start:stop] = screened.status
+
+    n_workers = worker_count(workers, n_frames, chunk_size)
+    if n_workers == 1:
+        for start in range(0, n_frames, chunk_size):
+            screen_chunk(start)
+    else:  # each chunk writes its own rows, so the result does not depend on the order
+        with ThreadPoolExecutor(n_workers) as executor:
+            for _ in executor.map(screen_chunk, range(0, n_frames, chunk_size)):
+                pass
     failed = np.isin(status, _motion.FAILED_STATUSES)
     guarded = not _is_unguarded(min_rigid)
     floor = (
@@ -459,7 +470,6 @@ def estimate(
         report(int(failed.sum()))
     source = FrameSource(fitted)
     capacity = min(chunk_size, n_frames)
-    n_workers = worker_count(workers, n_frames, chunk_size)
     run = run_pool if kernel is None else kernel
     if n_workers == 1:
         run(problem, result, capacity, report, source)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass, field
 
@@ -289,8 +290,41 @@ def as_frames(frames: ArrayLike, n_points: int) -> np.ndarray:
 
 
 def usable_points(frames: np.ndarray, finite_reference: np.ndarray) -> np.ndarray:
-    """Points finite in the frame and in the reference, ``(F, N)`` bool."""
-    return np.isfinite(frames).all(axis=2) & finite_reference[None, :]
+    """Points finite in the frame and in the reference, ``(F, N)`` bool.
+
+    One compiled pass over ``frames`` (:func:`wcme._screen_kernel.usable_points`)
+    when numba imports and ``frames`` is a C-contiguous float64 (F, N, 3)
+    array, else numpy (the same result).
+    """
+    kernel = _compiled_screen()
+    if (
+        kernel is not None
+        and isinstance(frames, np.ndarray)
+        and frames.dtype == np.float64
+        and frames.ndim == 3
+        and frames.shape[2] == 3
+        and frames.flags.c_contiguous
+        and np.shape(finite_reference) == frames.shape[1:2]
+    ):
+        usable = np.empty(frames.shape[:2], dtype=bool)
+        kernel.usable_points(frames, np.ascontiguousarray(finite_reference, dtype=bool), usable)
+        return usable
+    finite = np.isfinite(frames)
+    return finite[..., 0] & finite[..., 1] & finite[..., 2] & finite_reference[None, :]
+
+
+@functools.cache
+def _compiled_screen():
+    """:mod:`wcme._screen_kernel`, or None when numba does not import (the numpy path is used).
+
+    numba is an optional dependency, so the module is imported here, on first
+    use. Both paths give the same usable points and screen statuses.
+    """
+    try:
+        from . import _screen_kernel
+    except ImportError:
+        return None
+    return _screen_kernel
 
 
 class UsableCheck:
@@ -436,6 +470,22 @@ class ScreenResult:
 QUICK_PASS_MARGIN = 0.9
 #: Frames with a coordinate this large skip the quick pass (its fit would overflow).
 QUICK_PASS_BOUND = 1e100
+#: The compiled screen shows a point set not collinear when its spread ratio is
+#: at least this many times :data:`~wcme.rigid.DEGENERACY_RATIO` (far enough that
+#: round-off cannot put :func:`wcme.rigid.spread_ratio` below the threshold); the
+#: ratios of other sets are computed by :func:`wcme.rigid.spread_ratio`.
+CLEARLY_SPREAD = 100.0
+
+
+@dataclass
+class ScreenMeasures:
+    """What :class:`FrameScreen` measures of each frame of a chunk before screening it, ``(F,)`` arrays."""
+
+    counts: np.ndarray  # usable points
+    full: np.ndarray  # bool: the usable points are the finite reference points, and at least 3
+    largest: np.ndarray  # largest residual of the all-points fit of a full frame; inf: no fit
+    frame_spread: np.ndarray  # bool: the usable points are certainly not collinear (False: not known)
+    reference_spread: np.ndarray  # bool: the same of the reference at the usable points (not full frames)
 
 
 class FrameScreen:
@@ -498,6 +548,13 @@ class FrameScreen:
         used = self.reference_distance[finite_reference]
         self._self_pairs = int(self.self_anchor[finite_reference].sum())
         self._pair_distances = np.sort(used[used > 0])
+        # the reference's spread ratio at the points of a full frame (the same for every full frame)
+        self._full_ratio = _rigid.spread_ratio(self.reference, finite_reference[None].astype(float))[0]
+        # for the compiled screen: the reference minus the centroid of its finite points, (3, N)
+        centre = self.reference[finite_reference].mean(axis=0) if finite.size else np.zeros(3)
+        self._centred_reference = np.ascontiguousarray(
+            np.where(finite_reference[:, None], self.reference - centre, 0.0).T
+        )
 
     def screen(self, frames, usable) -> ScreenResult:
         """Screen a chunk of frames, ``(F, N, 3)`` with their ``(F, N)`` usable mask."""
@@ -505,33 +562,87 @@ class FrameScreen:
         usable = usable.copy()
         wild = np.zeros_like(usable)
         status = np.full(n_frames, "", dtype=f"<U{_STATUS_WIDTH}")
-        status[usable.sum(axis=1) < self.minimum_points] = STATUS_TOO_FEW
+        measures = self._measure(frames, usable)
+        counts = measures.counts.copy()
+        status[counts < self.minimum_points] = STATUS_TOO_FEW
         n_anchors = self.anchors.size
         # the pairwise screen only where the quick pass cannot show that it would change nothing
-        rest = np.flatnonzero(~self._quick_pass(frames, usable) & (status == ""))
+        rest = np.flatnonzero(~self._quick_pass(frames, usable, measures) & (status == ""))
         step = max(1, 2_000_000 // max(1, n_points * n_anchors))
         for start in range(0, rest.size, step):
             part = rest[start : start + step]
             part_usable, part_wild, part_status = usable[part], wild[part], status[part]
             self._screen_part(frames[part], part_usable, part_wild, part_status)
             usable[part], wild[part], status[part] = part_usable, part_wild, part_status
-        counts = usable.sum(axis=1)
+        # only the pairwise screen drops points (wild samples)
+        changed = np.zeros(n_frames, dtype=bool)
+        changed[rest] = wild[rest].any(axis=1)
+        counts[changed] = usable[changed].sum(axis=1)
         status[(status == "") & (counts < self.minimum_points)] = STATUS_TOO_FEW
         open_ = np.flatnonzero(status == "")
         if open_.size:
-            mask = usable[open_].astype(float)
-            flat = _rigid.spread_ratio(self.reference, mask) < _rigid.DEGENERACY_RATIO
-            points = np.where(usable[open_][..., None], frames[open_], 0.0)
-            flat |= _rigid.spread_ratio(points, mask) < _rigid.DEGENERACY_RATIO
-            status[open_[flat]] = STATUS_DEGENERATE
-        status[(status == "") & wild.any(axis=1)] = STATUS_WILD
+            status[open_[self._collinear(frames, usable, open_, measures, changed)]] = STATUS_DEGENERATE
+        status[(status == "") & changed] = STATUS_WILD
         return ScreenResult(usable=usable, wild=wild, status=status)
 
-    def _quick_pass(self, frames, usable) -> np.ndarray:
+    def _measure(self, frames, usable) -> ScreenMeasures:
+        """The :class:`ScreenMeasures` of a chunk of frames, in one compiled pass when numba imports.
+
+        With numba, :func:`wcme._screen_kernel.measure_frames` gives every
+        field; without it, numpy gives the counts, ``full`` and the fits of
+        the full frames (:func:`wcme.rigid.kabsch`), and no point set is shown
+        not collinear (``frame_spread`` and ``reference_spread`` False), so
+        :meth:`_collinear` computes every spread ratio it needs.
+        """
+        n_frames = len(frames)
+        kernel = _compiled_screen()
+        if kernel is not None:
+            measures = ScreenMeasures(
+                counts=np.empty(n_frames, dtype=np.int64),
+                full=np.empty(n_frames, dtype=bool),
+                largest=np.empty(n_frames),
+                frame_spread=np.empty(n_frames, dtype=bool),
+                reference_spread=np.empty(n_frames, dtype=bool),
+            )
+            # (a copy only of frames that are not contiguous float64: one compiled version)
+            kernel.measure_frames(
+                np.ascontiguousarray(frames, dtype=float),
+                np.ascontiguousarray(usable, dtype=bool),
+                np.ascontiguousarray(self.finite_reference, dtype=bool),
+                self.reference,
+                self._centred_reference,
+                QUICK_PASS_BOUND,
+                CLEARLY_SPREAD * _rigid.DEGENERACY_RATIO,
+                measures.counts,
+                measures.full,
+                measures.largest,
+                measures.frame_spread,
+                measures.reference_spread,
+            )
+            return measures
+        counts = usable.sum(axis=1)
+        full = (usable == self.finite_reference[None]).all(axis=1) & (counts >= 3)
+        largest = np.full(n_frames, np.inf)
+        with np.errstate(all="ignore"):
+            bounded = full & (
+                np.abs(np.where(usable[..., None], frames, 0.0)).max(axis=(1, 2)) < QUICK_PASS_BOUND
+            )
+        candidates = np.flatnonzero(bounded)
+        if candidates.size:
+            finite = self.finite_reference
+            reference = self.reference[finite]
+            points = frames[candidates][:, finite]
+            rotation, translation = _rigid.kabsch(reference, points, np.ones(points.shape[:2]))
+            largest[candidates] = _rigid.residual_norms(reference, points, rotation, translation).max(axis=1)
+        unknown = np.zeros(n_frames, dtype=bool)
+        return ScreenMeasures(counts, full, largest, unknown, unknown.copy())
+
+    def _quick_pass(self, frames, usable, measures: ScreenMeasures | None = None) -> np.ndarray:
         """Frames that steps 2 and 3 provably pass unchanged, ``(F,)`` bool, from one all-points fit.
 
-        For a frame with every reference point usable, fit all points (closed
-        form) and take the largest residual ``r``. Any pair distance then
+        For a frame with every reference point usable, fit all points (the
+        Kabsch fit of :func:`wcme.rigid.kabsch`) and take the largest residual
+        ``r``. Any pair distance then
         differs from the reference's by at most ``2 r`` (triangle inequality),
         so no point's median change can exceed ``wild_factor`` times the size
         when ``2 r`` is below it, and the ratio of a pair whose reference
@@ -539,23 +650,20 @@ class FrameScreen:
         ``[1 / scale_tolerance, scale_tolerance]``; when more than half of the
         pairs are such, so is their median. A wild sample inflates ``r``, so
         its frame goes to the full pairwise screen. A margin of
-        :data:`QUICK_PASS_MARGIN` covers round-off.
+        :data:`QUICK_PASS_MARGIN` covers round-off, including that between
+        the two places ``r`` is computed: :meth:`_measure` (given as
+        ``measures``, or computed here) fits the frames in
+        :func:`wcme._screen_kernel.measure_frames` when numba imports, else
+        with :func:`wcme.rigid.kabsch` and :func:`wcme.rigid.residual_norms`.
+        The rule itself is applied here, in numpy, either way.
         """
-        full = (usable == self.finite_reference[None]).all(axis=1) & (usable.sum(axis=1) >= 3)
+        if measures is None:
+            measures = self._measure(frames, usable)
         passed = np.zeros(len(frames), bool)
-        with np.errstate(all="ignore"):
-            bounded = full & (
-                np.abs(np.where(usable[..., None], frames, 0.0)).max(axis=(1, 2)) < QUICK_PASS_BOUND
-            )
-        candidates = np.flatnonzero(bounded)
+        candidates = np.flatnonzero(np.isfinite(measures.largest))
         if candidates.size == 0 or self._pair_distances.size == 0:
             return passed
-        finite = self.finite_reference
-        reference = self.reference[finite]
-        points = frames[candidates][:, finite]
-        rotation, translation = _rigid.kabsch(reference, points, np.ones(points.shape[:2]))
-        largest = _rigid.residual_norms(reference, points, rotation, translation).max(axis=1)
-        largest = largest / QUICK_PASS_MARGIN
+        largest = measures.largest[candidates] / QUICK_PASS_MARGIN
         no_wild = 2.0 * largest <= self.wild_factor * self.size
         with np.errstate(divide="ignore"):
             threshold = 2.0 * largest / (1.0 - 1.0 / self.scale_tolerance)
@@ -563,6 +671,34 @@ class FrameScreen:
         safe = self._self_pairs + self._pair_distances.size - np.searchsorted(self._pair_distances, threshold)
         passed[candidates] = no_wild & (safe >= n_pairs // 2 + 1) & np.isfinite(largest)
         return passed
+
+    def _collinear(self, frames, usable, open_, measures: ScreenMeasures, changed) -> np.ndarray:
+        """Which frames ``open_`` have usable points collinear in the reference or the frame, bool.
+
+        Collinear: a spread ratio (:func:`wcme.rigid.spread_ratio`) below
+        :data:`~wcme.rigid.DEGENERACY_RATIO`. The reference's ratio at the
+        points of a full frame is the one computed in ``__init__``; a point
+        set that :meth:`_measure` showed not collinear (``frame_spread``,
+        ``reference_spread``; only where the frame's usable points were not
+        ``changed`` since) needs no ratio; every other ratio is computed here
+        with :func:`wcme.rigid.spread_ratio`.
+        """
+        limit = _rigid.DEGENERACY_RATIO
+        kept = ~changed[open_]
+        full = measures.full[open_] & kept
+        flat = np.zeros(open_.size, dtype=bool)
+        # in the reference
+        flat[full] = self._full_ratio < limit
+        again = ~full & ~(kept & measures.reference_spread[open_])
+        if again.any():
+            flat[again] = _rigid.spread_ratio(self.reference, usable[open_[again]].astype(float)) < limit
+        # in the frame
+        again = ~(kept & measures.frame_spread[open_])
+        if again.any():
+            mask = usable[open_[again]]
+            points = np.where(mask[..., None], frames[open_[again]], 0.0)
+            flat[again] |= _rigid.spread_ratio(points, mask.astype(float)) < limit
+        return flat
 
     def _screen_part(self, frames, usable, wild, status):
         anchors = self.anchors
