@@ -219,6 +219,33 @@ def test_progress_callback_counts_every_frame(rng):
     assert calls[-1] == (9, 9)
     assert all(total == 9 for _, total in calls)
     assert [done for done, _ in calls] == sorted(done for done, _ in calls)
+    # called only when frames finished: every call reports progress
+    done = [d for d, _ in calls]
+    assert all(later > earlier for earlier, later in zip([0] + done, done))
+
+
+def test_numpy_pool_never_solves_a_nan_matrix(rng, monkeypatch):
+    """Slots of the numpy pool that no frame reaches (fewer frames to fit than slots, e.g. when
+    the screen fails some) must not form 0/0 centroids: LAPACK may refuse a NaN matrix
+    ("SVD did not converge") or return NaN, depending on the build."""
+    from wcme import _numpy_backend
+
+    solve = _numpy_backend.kabsch_rotation
+
+    def checked(cross):
+        assert np.isfinite(cross).all(), "a NaN cross-covariance reached the SVD"
+        return solve(cross)
+
+    monkeypatch.setattr(_numpy_backend, "kabsch_rotation", checked)
+    ref, frames, _, _, _ = paper_like_case(rng, n_frames=12)
+    frames = frames.copy()
+    # two degenerate frames: 10 frames for 12 slots, too few left empty for the pool to shrink
+    frames[[1, 4]] = 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = wcme.estimate(ref, frames, backend="numpy", workers=1)
+    assert (result.status[[1, 4]] == "degenerate").all()
+    assert np.isfinite(result.rotation[result.status == "ok"]).all()
 
 
 @pytest.mark.parametrize("option", ["chunk_size", "workers"])

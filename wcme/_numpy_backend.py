@@ -306,6 +306,9 @@ class Pool:
         self.rigid = np.zeros((capacity, n_points), dtype=bool)
         self.count = np.zeros(capacity, dtype=int)  # size of the rigid set
         self.weighted = np.zeros((capacity, 4, n_points))  # w x of the last fit; row 3: w
+        # A slot never loaded repeats a harmless fit (weights 1 on zero points: H = 0, no NaN);
+        # with weights 0 its centroids would be 0 / 0, and LAPACK may refuse a NaN matrix.
+        self.weighted[:, 3] = 1.0
         self.residuals = np.zeros((capacity, n_points))
         self.rotation = np.broadcast_to(np.eye(3), (capacity, 3, 3)).copy()
         self.translation = np.zeros((capacity, 3))

@@ -35,6 +35,8 @@ import math
 import numba
 import numpy as np
 
+from ._kernel import _polar_rotation, _svd_rotation
+
 
 @numba.njit(cache=True, nogil=True)
 def usable_points(frames, finite_reference, out):
@@ -191,99 +193,16 @@ def _squared_residuals(columns, weight, c0, c1, c2, target, rotation, out):
         out[n] = e0 * e0 + e1 * e1 + e2 * e2
 
 
-#: Newton steps of :func:`_polar_rotation` before it gives up (it needs about 6 to 10).
-_NEWTON_STEPS = 40
-#: Largest departure from orthogonality (``|Rᵀ R - I|``, elementwise) of an accepted
-#: rotation from :func:`_polar_rotation`; LAPACK's SVD leaves about 2e-15.
-_ORTHOGONALITY = 1e-14
-
-
-@numba.njit(cache=True, nogil=True)
-def _polar_rotation(cross, rotation):
-    """The Kabsch rotation of the cross-covariance ``H`` (3, 3) into ``rotation``, if ``det H > 0``.
-
-    With ``H = U S Vᵀ`` and ``det H > 0`` the Kabsch rotation ``V Uᵀ`` is the
-    orthogonal polar factor of ``Hᵀ = (V Uᵀ)(U S Uᵀ)``, found here by the
-    scaled Newton iteration ``X ← (γ X + X⁻ᵀ / γ) / 2`` (Higham; ``γ`` from the
-    Frobenius norms of ``X`` and ``X⁻¹``), which converges quadratically.
-    Returns False (and ``rotation`` is not to be used) when ``det H`` is not
-    positive, the iteration does not settle, or the result is not orthogonal
-    to :data:`_ORTHOGONALITY`.
-    """
-    x00, x01, x02 = cross[0, 0], cross[1, 0], cross[2, 0]
-    x10, x11, x12 = cross[0, 1], cross[1, 1], cross[2, 1]
-    x20, x21, x22 = cross[0, 2], cross[1, 2], cross[2, 2]
-    settled = False
-    for _ in range(_NEWTON_STEPS):
-        # cofactors: X⁻ᵀ = cofactor(X) / det X
-        k00 = x11 * x22 - x12 * x21
-        k01 = x12 * x20 - x10 * x22
-        k02 = x10 * x21 - x11 * x20
-        k10 = x02 * x21 - x01 * x22
-        k11 = x00 * x22 - x02 * x20
-        k12 = x01 * x20 - x00 * x21
-        k20 = x01 * x12 - x02 * x11
-        k21 = x02 * x10 - x00 * x12
-        k22 = x00 * x11 - x01 * x10
-        det = x00 * k00 + x01 * k01 + x02 * k02
-        if not (det > 0.0 and np.isfinite(det)):
-            return False
-        norm = x00 * x00 + x01 * x01 + x02 * x02 + x10 * x10 + x11 * x11 + x12 * x12
-        norm += x20 * x20 + x21 * x21 + x22 * x22
-        inverse_norm = k00 * k00 + k01 * k01 + k02 * k02 + k10 * k10 + k11 * k11 + k12 * k12
-        inverse_norm = (inverse_norm + k20 * k20 + k21 * k21 + k22 * k22) / (det * det)
-        gamma = math.sqrt(math.sqrt(inverse_norm / norm))
-        if not np.isfinite(gamma) or gamma == 0.0:
-            return False
-        a = 0.5 * gamma
-        b = 0.5 / (gamma * det)
-        y00, y01, y02 = a * x00 + b * k00, a * x01 + b * k01, a * x02 + b * k02
-        y10, y11, y12 = a * x10 + b * k10, a * x11 + b * k11, a * x12 + b * k12
-        y20, y21, y22 = a * x20 + b * k20, a * x21 + b * k21, a * x22 + b * k22
-        change = (y00 - x00) ** 2 + (y01 - x01) ** 2 + (y02 - x02) ** 2
-        change += (y10 - x10) ** 2 + (y11 - x11) ** 2 + (y12 - x12) ** 2
-        change += (y20 - x20) ** 2 + (y21 - x21) ** 2 + (y22 - x22) ** 2
-        x00, x01, x02, x10, x11, x12, x20, x21, x22 = y00, y01, y02, y10, y11, y12, y20, y21, y22
-        if change < 1e-20:  # a step of 1e-10: the next would be at round-off
-            settled = True
-            break
-    rotation[0, 0], rotation[0, 1], rotation[0, 2] = x00, x01, x02
-    rotation[1, 0], rotation[1, 1], rotation[1, 2] = x10, x11, x12
-    rotation[2, 0], rotation[2, 1], rotation[2, 2] = x20, x21, x22
-    if not settled:
-        return False
-    for i in range(3):
-        for j in range(3):
-            dot = rotation[0, i] * rotation[0, j] + rotation[1, i] * rotation[1, j]
-            dot += rotation[2, i] * rotation[2, j]
-            if not (abs(dot - (1.0 if i == j else 0.0)) <= _ORTHOGONALITY):
-                return False
-    return True
-
-
 @numba.njit(cache=True, nogil=True)
 def _kabsch_rotation(cross, rotation):
     """The Kabsch rotation ``R = V diag(1, 1, d) Uᵀ`` of ``H = U S Vᵀ`` (3, 3) into ``rotation``.
 
-    As :func:`wcme.rigid.kabsch`: ``d = sign det(V Uᵀ)`` excludes reflections.
-    :func:`_polar_rotation` when it succeeds (``det H > 0``, so ``d = 1``),
-    else LAPACK's SVD.
+    As :func:`wcme.rigid.kabsch` (``d = sign det(V Uᵀ)`` excludes reflections),
+    by the weight loop's own solve: :func:`wcme._kernel._polar_rotation` where
+    it applies, else :func:`wcme._kernel._svd_rotation`.
     """
-    if _polar_rotation(cross, rotation):
-        return
-    u, _, vt = np.linalg.svd(cross)
-    for i in range(3):
-        for j in range(3):
-            rotation[i, j] = vt[0, i] * u[j, 0] + vt[1, i] * u[j, 1] + vt[2, i] * u[j, 2]
-    det = (
-        rotation[0, 0] * (rotation[1, 1] * rotation[2, 2] - rotation[1, 2] * rotation[2, 1])
-        - rotation[0, 1] * (rotation[1, 0] * rotation[2, 2] - rotation[1, 2] * rotation[2, 0])
-        + rotation[0, 2] * (rotation[1, 0] * rotation[2, 1] - rotation[1, 1] * rotation[2, 0])
-    )
-    if det < 0.0:
-        for i in range(3):
-            for j in range(3):
-                rotation[i, j] -= 2.0 * vt[2, i] * u[j, 2]
+    if not _polar_rotation(cross, rotation):
+        _svd_rotation(cross, rotation)
 
 
 @numba.njit(cache=True, nogil=True)

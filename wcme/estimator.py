@@ -645,7 +645,7 @@ def _progress_reporter(progress, n_frames):
     done = [0]
 
     def report(k):
-        if k is not None:
+        if k:  # only when frames finished (a step of the numpy pool may finish none)
             done[0] += k
             progress(done[0], n_frames)
 
