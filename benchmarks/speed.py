@@ -188,7 +188,9 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
     )
     print(f"  frame screen alone: {n_frames / screen_seconds:.0f} frames/s", flush=True)
     for name, function in runs.items():
-        seconds, results[name] = timed(function, repeats if name.startswith("wcme") else max(1, repeats - 1))
+        seconds, results[name] = timed(
+            function, max(repeats, FAST_REPEATS) if name.startswith("wcme") else max(1, repeats - 1)
+        )
         rows[name] = dict(frames=n_frames, seconds=seconds, frames_per_s=n_frames / seconds)
         print(f"  {name}: {n_frames / seconds:.0f} frames/s", flush=True)
     loop_name = "per-frame loop (numpy SVD)"
@@ -285,6 +287,69 @@ def tolerance_sweep(reference, frames) -> list:
         rows.append(row)
         print(f"  tolerance {tol:g}: {row}", flush=True)
     return rows
+
+
+#: The acceleration goal: the same rigid sets as the plain loop, rotations within this many
+#: degrees of it, and at least :data:`GOAL_FEWER_FITS` times fewer weighted fits.
+GOAL_ROTATION_DEG = 1e-7
+GOAL_FEWER_FITS = 2.0
+
+
+def acceleration_verdict(rows, default_fewer, default_rotation_deg) -> str:
+    """One paragraph: from which tolerance on each depth meets the acceleration goal, if any."""
+    parts = []
+    for depth in SWEEP_DEPTHS:
+        met = [
+            row
+            for row in rows
+            if row[f"depth_{depth}"]["rigid_sets_differ_in_frames"] == 0
+            and row[f"depth_{depth}"]["rotation_to_plain_deg"] < GOAL_ROTATION_DEG
+            and row[f"depth_{depth}"]["fewer_fits"] >= GOAL_FEWER_FITS
+        ]
+        label = "the default depth" if depth == SWEEP_DEPTHS[0] else f"depth {depth}"
+        if met:
+            first = met[0]
+            parts.append(
+                f"with {label} from tol={first['tol']:g} on ({first[f'depth_{depth}']['fewer_fits']:.2f} "
+                "times fewer fits there)"
+            )
+        else:
+            parts.append(f"with {label} at none of these tolerances")
+    return (
+        f"The goal (the same rigid sets, rotations within {GOAL_ROTATION_DEG:g} degrees of the plain "
+        f"loop, at least {GOAL_FEWER_FITS:g} times fewer fits) is met " + " and ".join(parts) + ". "
+        f"At the default tolerance it is not: {default_fewer:.2f} times fewer fits, and rotations "
+        f"{default_rotation_deg:.1e} degrees apart, since each loop stops about 1e-6 degrees from "
+        "the fixed point; each finer decade of tolerance costs the plain loop about 3.6 more fits "
+        "and the accelerated one fewer, so the ratio grows as the tolerance shrinks."
+    )
+
+
+#: The speed goal: wcme.estimate at least this many times as fast as the per-frame loop.
+GOAL_SPEED_UP = 60.0
+
+
+def speed_verdict(methods) -> str:
+    """Which configurations of wcme.estimate on every core reach :data:`GOAL_SPEED_UP`."""
+    rows = {name: row for name, row in methods.items() if name.startswith("wcme") and "workers=1" not in name}
+    reached = [name for name, row in rows.items() if row["speed_up_over_per_frame_loop"] >= GOAL_SPEED_UP]
+    missed = [name for name in rows if name not in reached]
+
+    def listed(names):
+        return "; ".join(f"{name} ({rows[name]['speed_up_over_per_frame_loop']:.1f}×)" for name in names)
+
+    return (
+        f"Goal: at least {GOAL_SPEED_UP:g}× the per-frame loop on every core. Reached by: "
+        + (listed(reached) or "none")
+        + ". Not reached by: "
+        + (listed(missed) or "none")
+        + "."
+    )
+
+
+#: Best of at least this many calls for the fast methods (a tenth of a second each: the
+#: minimum over more calls is steadier on a shared machine); the slow loops get --repeats - 1.
+FAST_REPEATS = 10
 
 
 def memory(long_frames: int, short_frames: int, chunk_sizes, seed: int) -> dict:
@@ -417,7 +482,7 @@ def markdown(results: dict) -> str:
             f"| {name} | {row['frames_per_s']:.0f} | "
             f"{row['speed_up_over_per_frame_loop']:.1f} | {memory_text} |"
         )
-    lines += [""]
+    lines += ["", speed_verdict(s["methods"]), ""]
     for label, key in [
         (f"wcme.estimate ({s['default_backend']} backend, the default)", "difference_to_loop"),
         ("the numpy backend", "numpy_backend_difference_to_loop"),
@@ -484,15 +549,7 @@ def markdown(results: dict) -> str:
                     f"{r['to_exact_deg']:.1e}",
                 ]
             lines.append("| " + " | ".join(cells) + " |")
-        resolved = [row for row in a["tolerances"] if row["plain_to_exact_deg"] < 1e-7]
-        if resolved:
-            first, default_depth = resolved[0], f"depth_{SWEEP_DEPTHS[0]}"
-            lines += [
-                "",
-                f"Agreement to 1e-7 degrees can only be checked where both loops stop closer than that "
-                f"to the fixed point: from tol={first['tol']:g} on. There, with the default depth, "
-                f"the accelerated loop needs {first[default_depth]['fewer_fits']:.2f} times fewer fits.",
-            ]
+        lines += ["", acceleration_verdict(a["tolerances"], a["fewer_iterations"], d["rotation_deg"])]
     lines += [
         "",
         f"The first call in this process (50 frames) took {s['first_call_s']:.2f} s: it loads the "

@@ -127,8 +127,9 @@ NO_FLOOR = {"min_rigid": 0, "wild_factor": np.inf, "scale_tolerance": np.inf}
 ACCELERATIONS = ("anderson", "none")
 
 #: Steps of history of the Anderson extrapolation (see ``anderson_depth`` of :func:`estimate`):
-#: on the synthetic test (400 frames) depths 1, 2, 3 and 5 gave 13.9, 13.0, 12.4 and 12.5
-#: weighted fits per frame (the plain loop 22.4); 3 is the smallest near the best.
+#: on the synthetic test (400 frames, default ``tol``) depths 1, 2, 3 and 5 gave 13.9, 13.0,
+#: 12.4 and 12.5 weighted fits per frame (the plain loop 22.4); 3 is the smallest near the best
+#: (at ``tol=1e-10`` depth 4 needs 4 % fewer fits than 3; at the default 1 % more).
 DEFAULT_ANDERSON_DEPTH = 3
 
 #: Largest ``anderson_depth`` accepted (the pose has 6 degrees of freedom).
@@ -342,15 +343,23 @@ def estimate(
         steps. ``iterations`` counts every weighted fit, rejected trials
         included. On the synthetic test (400 frames) it ends on the same
         rigid sets in every frame with 12.35 fits per frame instead of
-        22.39 (1.81x; 2.08x at ``tol=1e-12``, where the rotations agree to
-        2e-10 degrees); at the default ``tol`` the rotations differ by up to
-        2e-6 degrees, what the tolerance leaves open (each loop stops within
-        about 1e-6 degrees of the exact fixed point). On the AnimFace marker
-        clips, where the rigid set runs down to the floor, the path of the
-        loop matters and it ends on other rigid sets in 17 of 1590 (jaw),
-        59 of 1499 (cheeks) and 2 of 902 (eyebrows) frames. Hence the
-        default (rule: the plain loop unless the accelerated one ends on the
-        same rigid sets on the synthetic test *and* the real clips).
+        22.39 (1.81x). At the default ``tol`` the rotations differ by up to
+        2e-6 degrees, what the tolerance leaves open: each loop stops about
+        1e-6 degrees from the exact fixed point, so agreement to 1e-7
+        degrees can only be asked for at finer tolerances. There the
+        accelerated loop gains more, since each further decade costs the
+        plain loop 3.6 fits and it about 1.3: 1.99x at ``tol=1e-10``, 2.04x
+        at 1e-11 and 2.08x at 1e-12, with the same rigid sets and rotations
+        within 2e-8, 2e-9 and 2e-10 degrees of the plain loop
+        (``benchmarks/speed.py`` reports this sweep). What it cannot shorten is
+        the path of the rigid set (6.5 of the plain loop's 22.4 fits on
+        average come before the set's last change), since the set only
+        changes in plain steps. On the AnimFace marker clips, where the rigid
+        set runs down to the floor, the path of the loop matters and it ends
+        on other rigid sets in 17 of 1590 (jaw), 59 of 1499 (cheeks) and 2 of
+        902 (eyebrows) frames. Hence the default (rule: the plain loop unless
+        the accelerated one ends on the same rigid sets on the synthetic test
+        *and* the real clips).
     anderson_depth : int
         Steps of history of the extrapolation (default
         :data:`DEFAULT_ANDERSON_DEPTH`, at most :data:`MAX_ANDERSON_DEPTH`);
