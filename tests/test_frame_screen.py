@@ -263,3 +263,14 @@ def test_the_screen_on_worker_threads_gives_the_serial_result(backend):
     assert set(serial.status) >= {motion.STATUS_DEGENERATE, motion.STATUS_SCALE, motion.STATUS_WILD}
     for name in motion.PER_FRAME_FIELDS:
         np.testing.assert_array_equal(getattr(serial, name), getattr(threaded, name), err_msg=name)
+
+
+def test_row_median_of_all_nan_rows_is_nan_without_a_warning():
+    """The screen runs on worker threads, where warnings.catch_warnings cannot silence numpy's
+    all-NaN warning reliably: the median must not raise it at all."""
+    values = np.array([[1.0, 2.0, 3.0], [np.nan, 4.0, 6.0], [np.nan, np.nan, np.nan]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        median = motion._row_nanmedian(values)
+    np.testing.assert_array_equal(median[:2], [2.0, 5.0])
+    assert np.isnan(median[2])

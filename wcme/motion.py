@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import functools
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -440,10 +439,11 @@ def _row_nanmedian(values) -> np.ndarray:
     holes = np.isnan(values).any(axis=1)
     if (~holes).any():
         out[~holes] = np.median(values[~holes], axis=1)
-    if holes.any():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: too few points
-            out[holes] = np.nanmedian(values[holes], axis=1)
+    # rows with a value but holes; all-NaN rows (too few points) stay NaN without numpy's warning
+    # (not silenced by warnings.catch_warnings, which is not thread-safe: the screen runs on threads)
+    partial = holes & ~np.isnan(values).all(axis=1)
+    if partial.any():
+        out[partial] = np.nanmedian(values[partial], axis=1)
     return out
 
 
