@@ -102,13 +102,16 @@ def machine() -> dict:
     )
 
 
-def timed(function, repeats: int):
-    """Best wall time over ``repeats`` calls, and the last result."""
+def timed(function, repeats: int, spread: list | None = None):
+    """Best wall time over ``repeats`` calls, and the last result (every time appended to ``spread``)."""
     best = np.inf
     for _ in range(repeats):
         start = time.perf_counter()
         result = function()
-        best = min(best, time.perf_counter() - start)
+        seconds = time.perf_counter() - start
+        best = min(best, seconds)
+        if spread is not None:
+            spread.append(seconds)
     return best, result
 
 
@@ -188,14 +191,23 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
     )
     print(f"  frame screen alone: {n_frames / screen_seconds:.0f} frames/s", flush=True)
     for name, function in runs.items():
+        spread = []
         seconds, results[name] = timed(
-            function, max(repeats, FAST_REPEATS) if name.startswith("wcme") else max(1, repeats - 1)
+            function, max(repeats, FAST_REPEATS) if name.startswith("wcme") else max(1, repeats - 1), spread
         )
-        rows[name] = dict(frames=n_frames, seconds=seconds, frames_per_s=n_frames / seconds)
+        rows[name] = dict(
+            frames=n_frames,
+            seconds=seconds,
+            frames_per_s=n_frames / seconds,
+            median_seconds=float(np.median(spread)),
+            runs=len(spread),
+        )
         print(f"  {name}: {n_frames / seconds:.0f} frames/s", flush=True)
     loop_name = "per-frame loop (numpy SVD)"
     for row in rows.values():
         row["speed_up_over_per_frame_loop"] = row["frames_per_s"] / rows[loop_name]["frames_per_s"]
+        # the typical run against the typical run of the loop (the best is the headline)
+        row["median_speed_up"] = rows[loop_name]["median_seconds"] / row["median_seconds"]
     memory_frames = min(n_frames, 500)
     for name, function in [
         *[
@@ -469,8 +481,13 @@ def markdown(results: dict) -> str:
         f"{s['weight_iterations']['mean']:.1f}, median {s['weight_iterations']['median']:.0f}, "
         f"max {s['weight_iterations']['max']} (the same in every method with the plain loop).",
         "",
-        "| method | frames/s | × per-frame loop | peak memory (MB) |",
-        "| --- | ---: | ---: | ---: |",
+        "Frames/s and the ratio are of each method's best run; the median column compares the "
+        f"median runs ({next(iter(s['methods'].values())).get('runs', '?')} calls of each fast method, "
+        f"{s['methods']['per-frame loop (numpy SVD)'].get('runs', '?')} of the loops) and shows how much "
+        "the shared machine moved the figures.",
+        "",
+        "| method | frames/s | × per-frame loop | × per-frame loop, median runs | peak memory (MB) |",
+        "| --- | ---: | ---: | ---: | ---: |",
     ]
     for name, row in s["methods"].items():
         memory_text = (
@@ -480,7 +497,8 @@ def markdown(results: dict) -> str:
         )
         lines.append(
             f"| {name} | {row['frames_per_s']:.0f} | "
-            f"{row['speed_up_over_per_frame_loop']:.1f} | {memory_text} |"
+            f"{row['speed_up_over_per_frame_loop']:.1f} | {row.get('median_speed_up', float('nan')):.1f} "
+            f"| {memory_text} |"
         )
     lines += ["", speed_verdict(s["methods"]), ""]
     for label, key in [
