@@ -348,10 +348,14 @@ def speed_verdict(methods) -> str:
     missed = [name for name in rows if name not in reached]
 
     def listed(names):
-        return "; ".join(f"{name} ({rows[name]['speed_up_over_per_frame_loop']:.1f}×)" for name in names)
+        return "; ".join(
+            f"{name} (best runs {rows[name]['speed_up_over_per_frame_loop']:.1f}×, median runs "
+            f"{rows[name].get('median_speed_up', float('nan')):.1f}×)"
+            for name in names
+        )
 
     return (
-        f"Goal: at least {GOAL_SPEED_UP:g}× the per-frame loop on every core. Reached by: "
+        f"Goal: at least {GOAL_SPEED_UP:g}× the per-frame loop on every core. Reached (best runs) by: "
         + (listed(reached) or "none")
         + ". Not reached by: "
         + (listed(missed) or "none")
