@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
+from wcme._numpy_backend import kabsch_rotation
+
 kernel = pytest.importorskip("wcme._kernel", reason="the compiled kernel needs numba (pip install numba)")
 
 
 def svd_kabsch(cross):
-    """The Kabsch rotation of a cross-covariance H (R = V diag(1, 1, d) Uᵀ), in numpy."""
-    u, _, vt = np.linalg.svd(cross)
-    d = np.sign(np.linalg.det(vt.T @ u.T))
-    return vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    """The numpy backend's Kabsch rotation of one cross-covariance (batched SVD with the reflection fix)."""
+    return kabsch_rotation(np.asarray(cross)[None])[0]
 
 
 def cross_covariance(rng, singular, proper=True, scale=1.0):

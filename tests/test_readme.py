@@ -1,5 +1,6 @@
 """README shows the current claims ledger and names every notebook."""
 
+import json
 from pathlib import Path
 
 import pytest
@@ -28,8 +29,6 @@ def _speed_results():
     path = ROOT / "benchmarks" / "results.json"
     if not path.exists():
         pytest.skip("benchmarks/results.json has not been written yet (run python benchmarks/speed.py)")
-    import json
-
     return json.loads(path.read_text(encoding="utf-8"))
 
 

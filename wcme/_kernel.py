@@ -182,8 +182,9 @@ def _solve(moments, rotation, translation):
 
     ``moments`` (16,): Σ w, Σ w x (3), Σ w y (3), Σ w x yᵀ (9, row-major),
     with x the shifted frame points and y the shifted reference. The rotation
-    is :func:`_polar_rotation`'s where it applies, else from the SVD of the
-    cross-covariance with the reflection fix (as :func:`wcme.rigid.kabsch`).
+    is :func:`_kabsch_rotation`'s: Newton's polar iteration where it applies,
+    else the SVD of the cross-covariance with the reflection fix (as
+    :func:`wcme.rigid.kabsch`).
     """
     total = moments[0]
     source_centre = np.empty(3)
@@ -195,14 +196,25 @@ def _solve(moments, rotation, translation):
     for i in range(3):
         for j in range(3):
             cross[i, j] = moments[7 + 3 * i + j] - moments[1 + i] * target_centre[j]
-    if not _polar_rotation(cross, rotation):
-        _svd_rotation(cross, rotation)
+    _kabsch_rotation(cross, rotation)
     for i in range(3):
         translation[i] = target_centre[i] - (
             rotation[i, 0] * source_centre[0]
             + rotation[i, 1] * source_centre[1]
             + rotation[i, 2] * source_centre[2]
         )
+
+
+@numba.njit(cache=True, nogil=True)
+def _kabsch_rotation(cross, rotation):
+    """The Kabsch rotation of the cross-covariance ``cross`` (3, 3) into ``rotation``.
+
+    :func:`_polar_rotation` where it applies, else :func:`_svd_rotation`; the
+    weight loop's solve and the frame screen's all-points fit
+    (:mod:`wcme._screen_kernel`) both use it.
+    """
+    if not _polar_rotation(cross, rotation):
+        _svd_rotation(cross, rotation)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -35,7 +35,7 @@ import math
 import numba
 import numpy as np
 
-from ._kernel import _polar_rotation, _svd_rotation
+from ._kernel import _kabsch_rotation
 
 
 @numba.njit(cache=True, nogil=True)
@@ -194,25 +194,13 @@ def _squared_residuals(columns, weight, c0, c1, c2, target, rotation, out):
 
 
 @numba.njit(cache=True, nogil=True)
-def _kabsch_rotation(cross, rotation):
-    """The Kabsch rotation ``R = V diag(1, 1, d) Uᵀ`` of ``H = U S Vᵀ`` (3, 3) into ``rotation``.
-
-    As :func:`wcme.rigid.kabsch` (``d = sign det(V Uᵀ)`` excludes reflections),
-    by the weight loop's own solve: :func:`wcme._kernel._polar_rotation` where
-    it applies, else :func:`wcme._kernel._svd_rotation`.
-    """
-    if not _polar_rotation(cross, rotation):
-        _svd_rotation(cross, rotation)
-
-
-@numba.njit(cache=True, nogil=True)
 def _largest_residual(moments, columns, weight, c0, c1, c2, target, cross, rotation, scratch):
     """Largest residual of the all-points fit of the points onto ``target``; inf when not finite.
 
     The fit (as :func:`wcme.rigid.kabsch`): the rotation of
-    :func:`_kabsch_rotation` from the cross-covariance ``moments[6:15]`` of
-    the points centred on ``c`` with the centred reference ``target``; the
-    residuals are those of the rigid motion ``y ≈ R (x - c) + cy``.
+    :func:`wcme._kernel._kabsch_rotation` (the weight loop's solve) from the
+    cross-covariance ``moments[6:15]`` of the points centred on ``c`` with
+    the centred reference ``target``; the residuals are those of the rigid motion ``y ≈ R (x - c) + cy``.
     """
     for i in range(3):
         for j in range(3):
