@@ -273,3 +273,31 @@ def test_rotation_errors_are_small_on_a_moving_rigid_sequence_with_noise(rng):
     oracle = baselines.fit_all_points(reference, frames)
     error = rotation_error_degrees(result.rotation, rotation)
     assert error.mean() <= 1.2 * rotation_error_degrees(oracle.rotation, rotation).mean()
+
+
+def test_a_frame_equal_to_the_reference_keeps_its_points_whatever_the_round_off():
+    """The reference frame is fitted exactly; its trim must not pick points by round-off.
+
+    Real clips take the reference from frame 0, so frame 0's residuals after
+    the final fit are a few units of round-off whose pattern depends on the
+    CPU, the BLAS kernel and the thread count. Those residuals are raised to
+    the data's resolution before the trim, so perturbing frame 0 by a few ulps
+    in any pattern leaves its rigid set (and so every pose the smoothing
+    touches) unchanged.
+    """
+    rng = np.random.default_rng(5)
+    seq = synthetic.make_sequence(rng, n_frames=40)
+    frames = seq.frames.copy()
+    frames[0] = seq.reference
+    sets, rotations = [], []
+    for seed in range(4):
+        jittered = frames.copy()
+        ulps = np.random.default_rng(seed).integers(-4, 5, size=seq.reference.shape)
+        jittered[0] = seq.reference + ulps * np.spacing(np.abs(seq.reference))
+        result = wcme.estimate_sequence(seq.reference, jittered)
+        sets.append(result.rigid[0])
+        rotations.append(result.rotation[:3])
+    assert sets[0].sum() > 0.5 * sets[0].size
+    for rigid, rotation in zip(sets[1:], rotations[1:]):
+        np.testing.assert_array_equal(rigid, sets[0])
+        np.testing.assert_allclose(rotation, rotations[0], atol=1e-13)

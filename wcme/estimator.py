@@ -61,6 +61,7 @@ from .motion import (
     as_frames,
     check_reference,
     reference_size,
+    residual_resolution,
     resolve_count,
     usable_points,
 )
@@ -469,7 +470,7 @@ def estimate(
         gauss_newton_iterations=int(gauss_newton_iterations),
         tol=tol * reference_size(reference, finite_reference),
         max_iterations=max_iterations,
-        resolution=64 * np.finfo(float).eps * scale,
+        resolution=residual_resolution(scale),
         anderson_depth=int(anderson_depth) if acceleration == "anderson" else 0,
         guarded=guarded,
     )

@@ -265,6 +265,25 @@ def check_reference(reference: ArrayLike) -> tuple[np.ndarray, np.ndarray, float
     return reference, finite, max(scale, 1e-300)
 
 
+#: Residuals below this many units of round-off of the data's size count as equal (see
+#: :func:`residual_resolution`).
+RESOLUTION_ULPS = 64
+
+
+def residual_resolution(scale: float) -> float:
+    """The smallest residual that is not round-off, metres: ``64 · eps · scale``.
+
+    ``scale`` is the data's size (:func:`check_reference`'s largest absolute
+    coordinate). A rigid fit of a frame that equals the reference leaves
+    residuals of a few units of round-off of its coordinates, whose pattern
+    depends on the CPU, its BLAS kernel and the thread count; every decision
+    that compares residuals (the weight rule, the stopping rule, trimming)
+    raises them to this floor first, so such a frame keeps every point and
+    gets the same answer on every machine.
+    """
+    return RESOLUTION_ULPS * float(np.finfo(float).eps) * float(scale)
+
+
 def as_frames(frames: ArrayLike, n_points: int) -> np.ndarray:
     """``frames`` as an (F, N, 3) array, without copying a float64 array (never modify it).
 

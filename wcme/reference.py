@@ -43,6 +43,7 @@ from .motion import (
     check_reference,
     nan_where_missing,
     reference_size,
+    residual_resolution,
     resolve_count,
     usable_points,
 )
@@ -193,7 +194,7 @@ def estimate(
     failed = np.isin(screened.status, _motion.FAILED_STATUSES)
     n_frames, n_points = usable.shape
     floor = resolve_count(min_rigid, usable.sum(axis=1), "min_rigid")
-    resolution = 64 * np.finfo(float).eps * scale
+    resolution = residual_resolution(scale)
     distance_tol = tol * reference_size(reference, finite_reference)
 
     rotation = np.zeros((n_frames, 3, 3))

@@ -92,6 +92,7 @@ from .motion import (
     MotionEstimate,
     as_frames,
     check_reference,
+    residual_resolution,
     resolve_count,
 )
 
@@ -331,7 +332,7 @@ def estimate_sequence(
         warnings.simplefilter("ignore", ConvergenceWarning)
         warnings.simplefilter("ignore", BadFrameWarning)
         first = estimate(reference, frames, **estimate_options)
-    reference, finite_reference, _ = check_reference(reference)
+    reference, finite_reference, scale = check_reference(reference)
     frames = as_frames(frames, reference.shape[0])  # a read-only view: never written to
     failed = first.failed
     first_status, first_missing = first.status, first.missing
@@ -354,6 +355,7 @@ def estimate_sequence(
             smooth_frames,
             estimate_options,
             min_rigid,
+            residual_resolution(scale),
         )
     else:  # no frame got a pose: nothing to learn from the sequence
         result = first
@@ -390,6 +392,7 @@ def _from_first_pass(
     smooth_frames,
     estimate_options,
     min_rigid,
+    resolution,
 ):
     """Steps 2-3 (and the smoothing) on frames that all got a pose in the first pass ``first``."""
     power, tol, max_iterations = (estimate_options[name] for name in ("power", "tol", "max_iterations"))
@@ -430,6 +433,7 @@ def _from_first_pass(
                 floor,
                 trim_factor,
                 trim_iterations,
+                resolution,
             )
             if final_fit == "wcme":
                 iterations += motion.iterations
@@ -505,17 +509,32 @@ def _smoothed_fit(reference, frames, motion, missing, window):
 
 
 def _final_fit(
-    reference, frames, chosen, missing, final_fit, estimate_options, floor, trim_factor, trim_iterations
+    reference,
+    frames,
+    chosen,
+    missing,
+    final_fit,
+    estimate_options,
+    floor,
+    trim_factor,
+    trim_iterations,
+    resolution=0.0,
 ):
-    """The motion fitted to the raw frames on the chosen points only."""
+    """The motion fitted to the raw frames on the chosen points only.
+
+    The trim compares residuals raised to ``resolution``
+    (:func:`wcme.motion.residual_resolution`): a frame that the chosen points
+    fit exactly (the reference frame itself) keeps them all, instead of a
+    subset picked by round-off.
+    """
     chosen = chosen & ~missing
     if final_fit in ("least_squares", "trimmed"):
         weights = chosen.astype(float)
         rotation, translation = _rigid.kabsch(reference, frames, weights)
         for _ in range(int(trim_iterations) if final_fit == "trimmed" else 0):
-            residuals = np.where(
-                chosen, _rigid.residual_norms(reference, frames, rotation, translation), np.nan
-            )
+            distances = _rigid.residual_norms(reference, frames, rotation, translation)
+            distances = np.maximum(distances, resolution)
+            residuals = np.where(chosen, distances, np.nan)
             limit = trim_factor * np.nanmedian(residuals, axis=1)
             keep = chosen & (residuals <= limit[:, None])
             # the floor: never fewer than the floor (or collinear points); else keep the last set
