@@ -17,9 +17,12 @@ Uses the standard library only.
 
 from __future__ import annotations
 
+import csv
 import hashlib
 import json
 import os
+import platform
+import shutil
 import subprocess
 import sys
 import time
@@ -213,6 +216,9 @@ def _show_ledger_in_readme() -> None:
     print("README.md shows the current claims ledger")
 
 
+#: The environment variable through which ``wcme.measurements.record`` also writes unrounded values.
+FULL_PRECISION_ENV = "WCME_MEASUREMENTS_FULL_PRECISION"
+
 NBVAL = ["--nbval-lax", "--nbval-sanitize-with", "nbval_sanitize.cfg", "--nbval-cell-timeout=600"]
 
 
@@ -221,10 +227,132 @@ NBVAL = ["--nbval-lax", "--nbval-sanitize-with", "nbval_sanitize.cfg", "--nbval-
 RUFF = (("check", "."), ("format", "--check", "."))
 
 
-def test() -> int:
-    """Ruff's lint and format checks, the unit and property tests, then nbval over the saved notebooks.
+def perturbed_environment() -> dict[str, str]:
+    """What the perturbed pass of ``test`` changes: the BLAS kernel, the CPU target, the threads.
 
-    A failing style check fails the job before any test runs.
+    Another OpenBLAS kernel (``Prescott`` runs on any x86-64 CPU; elsewhere OpenBLAS's
+    generic ``ARMV8``), numba compiled for a generic CPU (other vector widths, no fused
+    multiply-add) on one thread, and numpy's baseline SIMD paths instead of the ones it
+    dispatches to on this CPU. Together they stand in for another machine.
+    """
+    env = {"NUMBA_NUM_THREADS": "1", "NUMBA_CPU_NAME": "generic"}
+    machine = platform.machine().lower()
+    if machine in ("x86_64", "amd64"):
+        env |= {"OPENBLAS_CORETYPE": "Prescott", "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4"}
+    elif machine in ("aarch64", "arm64"):
+        env |= {"OPENBLAS_CORETYPE": "ARMV8"}
+    return env
+
+
+#: Where the perturbed pass runs: a copy of the working tree, so both passes can run at once.
+PERTURBED_TREE = ROOT / "build" / "perturbed"
+#: What the copy leaves out: the environment, caches, builds and version control.
+COPY_IGNORE = (".venv", ".venv-*", ".git", "build", "__pycache__", ".pytest_cache", ".ruff_cache", "*.nbi")
+
+
+def _recorded(tree: Path) -> dict[str, object]:
+    """What a tree's notebooks recorded, and the ledger's verdicts: the numbers both passes must keep."""
+    recorded: dict[str, object] = {}
+    for path in sorted((tree / "figures" / "measurements").glob("*.json")):
+        recorded[f"figures/measurements/{path.name}"] = json.loads(path.read_text(encoding="utf-8"))
+    for name in ("claims.csv", "goals.csv"):
+        path = tree / "figures" / name
+        if path.exists():
+            with path.open(encoding="utf-8", newline="") as handle:
+                rows = list(csv.DictReader(handle))
+            recorded[f"figures/{name} verdicts"] = {row.get("claim"): row.get("verdict") for row in rows}
+    return recorded
+
+
+def _differences(expected: dict[str, object], found: dict[str, object], prefix: str = "") -> list[str]:
+    """One line per recorded value that is not the same in ``found`` (nested dicts by key)."""
+    lines = []
+    for key in sorted(set(expected) | set(found)):
+        name = f"{prefix}{key}"
+        if key not in found:
+            lines.append(f"{name}: recorded {expected[key]!r}, not recorded again")
+        elif key not in expected:
+            lines.append(f"{name}: new, {found[key]!r}")
+        elif isinstance(expected[key], dict) and isinstance(found[key], dict):
+            lines += _differences(expected[key], found[key], f"{name} > ")
+        elif expected[key] != found[key]:
+            lines.append(f"{name}: recorded {expected[key]!r}, recomputed {found[key]!r}")
+    return lines
+
+
+#: Where each pass keeps its unrounded measurements (``wcme.measurements.FULL_PRECISION_ENV``).
+FULL_PRECISION = ROOT / "build" / "full-precision"
+#: The largest relative change of an unrounded measurement between the two passes that is
+#: round-off: a thousand times the largest seen when the rule was set (about 1e-10), and a
+#: thousand times below the unit of a recorded number's 4th significant digit. More means a
+#: decision (a rigid set, a trimmed point) flipped on a near-tie: a defect, even where the
+#: rounded numbers happen to agree.
+MOVEMENT_LIMIT = 1e-7
+
+
+def _flatten(values: object, prefix: str, out: dict[str, object]) -> dict[str, object]:
+    if isinstance(values, dict):
+        for key, value in values.items():
+            _flatten(value, f"{prefix} > {key}" if prefix else str(key), out)
+    elif isinstance(values, list):
+        for index, value in enumerate(values):
+            _flatten(value, f"{prefix}[{index}]", out)
+    else:
+        out[prefix] = values
+    return out
+
+
+def _movements(first: Path, second: Path) -> list[tuple[float, str, object, object]]:
+    """``(relative change, name, first, second)`` of every unrounded measurement, largest first."""
+    found = []
+    for path in sorted(first.glob("*.json")):
+        other = second / path.name
+        if not other.exists():  # a notebook that one pass skipped is reported by the rounded check
+            continue
+        a = _flatten(json.loads(path.read_text(encoding="utf-8")), path.stem, {})
+        b = _flatten(json.loads(other.read_text(encoding="utf-8")), path.stem, {})
+        for name, x in a.items():
+            y = b.get(name)
+            if isinstance(x, bool) or isinstance(y, bool) or not isinstance(x, (int, float)):
+                change = 0.0 if x == y else float("inf")
+            elif not isinstance(y, (int, float)):
+                change = float("inf")
+            else:
+                size = max(abs(x), abs(y))
+                change = abs(x - y) / size if size else 0.0
+            found.append((change, name, x, y))
+    return sorted(found, key=lambda row: row[0], reverse=True)
+
+
+def _copy_tree() -> Path:
+    """A fresh copy of the working tree for the perturbed pass (its own figures and numba cache)."""
+    if PERTURBED_TREE.exists():
+        shutil.rmtree(PERTURBED_TREE)
+    shutil.copytree(ROOT, PERTURBED_TREE, ignore=shutil.ignore_patterns(*COPY_IGNORE), symlinks=True)
+    return PERTURBED_TREE
+
+
+def _data_folder() -> str | None:
+    """The data folder the working tree reads (for the copy, which has no ``../shared`` beside it)."""
+    if os.environ.get("WCME_DATA_DIR"):
+        return os.environ["WCME_DATA_DIR"]
+    shared = ROOT.parent / "shared" / "data"
+    return str(shared) if shared.is_dir() else None
+
+
+def test() -> int:
+    """Ruff's checks, then the unit tests and nbval, beside nbval again on a perturbed machine.
+
+    A failing style check fails the job before any test runs. Then two passes
+    run at once: the unit and property tests followed by nbval over the saved
+    notebooks, here; and nbval over the same notebooks in a copy of the tree
+    (``build/perturbed/``) under :func:`perturbed_environment`. Each pass must
+    reproduce every checked output, every recorded measurement in
+    ``figures/measurements/`` and every verdict of the ledger exactly as they
+    were saved; any difference fails the job and is listed. Both passes also
+    write their measurements unrounded (``build/full-precision/``): a number
+    that moves between them by more than :data:`MOVEMENT_LIMIT` of its value
+    fails the job too, since only a flipped decision moves a number that far.
     ``tests/conftest.py`` runs the ledger's notebook last and skips, with the
     reason, the cells of notebooks whose real data is missing.
     """
@@ -233,10 +361,73 @@ def test() -> int:
         if code != 0:
             print(f"ruff {' '.join(check)} failed; run ruff format and ruff check --fix, then fix the rest")
             return code
-    args = [PYTHON, "-m", "pytest", "tests", "-q"]
-    if notebooks():
-        args += ["notebooks", *NBVAL]
-    return _call(*args)
+    if not notebooks():
+        return _call(PYTHON, "-m", "pytest", "tests", "-q")
+    saved = _recorded(ROOT)
+    tree = _copy_tree()
+    if FULL_PRECISION.exists():
+        shutil.rmtree(FULL_PRECISION)
+    here, there = FULL_PRECISION / "this-machine", FULL_PRECISION / "perturbed"
+    env = {**THREADS, **os.environ, **perturbed_environment(), "PYTHONPATH": str(tree)}
+    env[FULL_PRECISION_ENV] = str(there)
+    data = _data_folder()
+    if data:
+        env["WCME_DATA_DIR"] = data
+    log = LOGS / "perturbed.log"
+    log.parent.mkdir(parents=True, exist_ok=True)
+    shown = " ".join(f"{key}={value}" for key, value in perturbed_environment().items())
+    print(f"perturbed pass (nbval in build/perturbed/, {shown}) runs alongside; log: {log.relative_to(ROOT)}")
+    with log.open("w", encoding="utf-8") as handle:
+        perturbed = subprocess.Popen(
+            [str(PYTHON), "-m", "pytest", "-p", "tests.conftest", "notebooks", "-q", *NBVAL],
+            cwd=tree,
+            env=env,
+            stdout=handle,
+            stderr=subprocess.STDOUT,
+        )
+        try:
+            code = _call(
+                PYTHON,
+                "-m",
+                "pytest",
+                "tests",
+                "-q",
+                "notebooks",
+                *NBVAL,
+                env={FULL_PRECISION_ENV: str(here)},
+            )
+        finally:
+            perturbed_code = perturbed.wait()
+    failures = 0
+    for name, tree_code, where in (("this machine", code, ROOT), ("perturbed", perturbed_code, tree)):
+        differences = _differences(saved, _recorded(where))
+        if differences:
+            failures += 1
+            print(f"{name}: {len(differences)} recorded numbers or verdicts differ from the saved ones:")
+            print("\n".join("    " + line for line in differences[:60]))
+        if tree_code != 0:
+            failures += 1
+    movements = _movements(here, there) if here.is_dir() else []
+    if movements:
+        largest = movements[0]
+        print(
+            f"largest change of an unrounded measurement between the passes: {largest[0]:.1e} "
+            f"of its value ({largest[1]}); limit {MOVEMENT_LIMIT:.0e}"
+        )
+        moved = [row for row in movements if row[0] > MOVEMENT_LIMIT]
+        if moved:
+            failures += 1
+            print(f"{len(moved)} measurements moved by more than {MOVEMENT_LIMIT:.0e} of their value:")
+            print(
+                "\n".join(f"    {name}: {x!r} -> {y!r} ({change:.1e})" for change, name, x, y in moved[:40])
+            )
+    lines = log.read_text(encoding="utf-8").rstrip().splitlines()
+    if perturbed_code != 0:
+        print("perturbed pass failed; the end of its log:")
+        print("\n".join("    | " + line for line in lines[-60:]))
+    else:
+        print(f"perturbed pass: {lines[-1] if lines else 'no output'}")
+    return 1 if failures else 0
 
 
 def unit() -> int:
@@ -252,9 +443,10 @@ def book() -> int:
     return _call(PYTHON, ROOT / "docs" / "book.py")
 
 
-def _call(*args: str | os.PathLike) -> int:
-    env = {**THREADS, **os.environ}
-    return subprocess.run([str(a) for a in args], cwd=ROOT, env=env).returncode
+def _call(*args: str | os.PathLike, env: dict[str, str] | None = None) -> int:
+    return subprocess.run(
+        [str(a) for a in args], cwd=ROOT, env={**THREADS, **os.environ, **(env or {})}
+    ).returncode
 
 
 JOBS = {"setup": setup, "figures": figures, "test": test, "unit": unit, "book": book}

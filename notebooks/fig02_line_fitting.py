@@ -209,7 +209,7 @@ plotting.savefig("fig02_line_fitting")
 # %%
 # NBVAL_CHECK_OUTPUT
 summary = linefit.summarise_curves(curves)
-print(summary.round(3).to_string())
+print(workbook.rounded(summary, 3).to_string())
 
 # %% [markdown]
 # At the end of the loop the differences between cos, cos² and cos⁴ are small
@@ -281,7 +281,7 @@ workbook.save_table(setups, "fig02_line_fitting_setups", float_format="%.5g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
-print(setups.round(3).to_string())
+print(workbook.rounded(setups, 3).to_string())
 
 # %%
 fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), sharey=True)
@@ -376,7 +376,7 @@ offset_block_shares = [
 # %%
 # NBVAL_CHECK_OUTPUT
 print("median error after one re-weighting, by offset [sigma] and power:")
-print(offset_summary.round(3).to_string())
+print(workbook.rounded(offset_summary, 3).to_string())
 for k in OFFSETS:
     print(
         f"offset {k:g} sigma: {offset_orders[k]}; cos^2's worst win share {offset_shares[k]:.2f}; "

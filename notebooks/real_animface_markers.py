@@ -140,7 +140,7 @@ workbook.save_table(summary, "real_animface_markers", float_format="%.6g")
 
 # %%
 # NBVAL_CHECK_OUTPUT
-summary.round(3)
+workbook.rounded(summary, 3)
 
 # %% [markdown]
 # ## Agreement with the skull markers, and markers used per frame

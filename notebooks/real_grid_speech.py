@@ -215,7 +215,7 @@ def used_summary(analysis):
 
 
 fig5 = pd.DataFrame({name: used_summary(a) for name, a in analyses.items()}).T
-fig5.round(2)
+workbook.rounded(fig5, 3)
 
 # %% [markdown]
 # ## Fig. 5a and 5b on every clip

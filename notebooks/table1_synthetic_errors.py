@@ -405,7 +405,7 @@ workbook.save_table(sensitivity_table, "table1_synthetic_errors_sensitivity", fl
 
 # %%
 # NBVAL_CHECK_OUTPUT
-print(sensitivity_table.round(4).to_string())
+print(workbook.rounded(sensitivity_table, 3).to_string())
 
 # %%
 fig, axes = plt.subplots(1, 3, figsize=(15, 5.2))

@@ -68,6 +68,7 @@ def test_the_rule_catches_typed_numbers_and_allows_references():
 
 def test_findings_fill_fields_from_the_recordings(tmp_path, monkeypatch):
     monkeypatch.setattr(measurements, "FOLDER", tmp_path)
+    monkeypatch.delenv(measurements.FULL_PRECISION_ENV, raising=False)
     measurements.record("nb", error=0.1234, parts={"a": 2})
     assert measurements.findings("nb", "{error:.2f} and {parts[a]}", folder=tmp_path).data == "0.12 and 2"
     with pytest.raises(KeyError, match="has not recorded 'other'"):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import string
 from pathlib import Path
@@ -22,28 +23,41 @@ if TYPE_CHECKING:  # IPython is imported when findings are rendered, not on impo
 
 FOLDER = FIGURES / "measurements"
 
+#: Significant digits of a recorded number, and of a number a checked notebook cell prints.
+#: A rerun on another CPU, BLAS kernel or thread count moves the workbook's numbers by at most
+#: about 1e-10 of their value (README, "Checked outputs"); the unit of the 4th significant digit
+#: is at least 1e-4 of the value, a million times more, so a rerun elsewhere prints the same
+#: digits. More digits would show round-off; the perturbed pass of ``tasks.py test`` checks it.
+SIGNIFICANT_DIGITS = 4
 
-def _plain(value):
+#: When this environment variable names a folder, :func:`record` also writes every value there
+#: unrounded (``<folder>/<notebook>.json``): ``tasks.py test`` uses it to measure how far a rerun
+#: under another BLAS kernel and thread count moves each number.
+FULL_PRECISION_ENV = "WCME_MEASUREMENTS_FULL_PRECISION"
+
+
+def _plain(value, digits: int | None = SIGNIFICANT_DIGITS):
     if hasattr(value, "item"):
         value = value.item()
     if isinstance(value, float):
         if not math.isfinite(value):
             raise ValueError(f"measured value {value!r} is not finite; record only real numbers")
-        return float(f"{value:.6g}")
+        return value if digits is None else float(f"{value:.{digits}g}")
     if isinstance(value, (int, bool, str)) or value is None:
         return value
     if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
+        return [_plain(v, digits) for v in value]
     if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
+        return {str(k): _plain(v, digits) for k, v in value.items()}
     raise TypeError(f"cannot record a value of type {type(value).__name__}; use numbers or strings")
 
 
 def record(notebook: str, **values) -> None:
     """Save measured numbers under the notebook's stem and print where, relative to the repository.
 
-    Values are rounded to 6 significant digits so that re-running an
-    unchanged notebook leaves the file unchanged. Nothing is returned, so a
+    Floats are rounded to :data:`SIGNIFICANT_DIGITS` significant digits, the
+    digits that survive a rerun on another CPU, BLAS kernel or thread count, so
+    re-running an unchanged notebook anywhere leaves the file unchanged. Nothing is returned, so a
     notebook cell ending in this call shows one line, never a machine path.
     """
     if not notebook or "/" in notebook:
@@ -53,6 +67,13 @@ def record(notebook: str, **values) -> None:
     stored = json.loads(path.read_text()) if path.exists() else {}
     stored.update({key: _plain(value) for key, value in values.items()})
     path.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n")
+    full_folder = os.environ.get(FULL_PRECISION_ENV)
+    if full_folder:
+        full_path = Path(full_folder) / f"{notebook}.json"
+        full_path.parent.mkdir(parents=True, exist_ok=True)
+        full = json.loads(full_path.read_text()) if full_path.exists() else {}
+        full.update({key: _plain(value, None) for key, value in values.items()})
+        full_path.write_text(json.dumps(full, indent=1, sort_keys=True) + "\n")
     print(f"recorded {relative(path)}")
 
 

@@ -23,10 +23,12 @@ import platform
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from . import __version__
 from .datasets import missing_reason
+from .measurements import SIGNIFICANT_DIGITS
 from .paths import NOTEBOOKS, figure_path, relative
 
 #: Notebooks that read what the others recorded, so every job runs them last.
@@ -86,22 +88,35 @@ def missing_data(notebook: str | Path) -> str | None:
     return None
 
 
-def rounded(value: object, digits: int = 4) -> object:
-    """``value`` with every float rounded to ``digits`` significant digits, inside dicts and lists too.
+def rounded(value: object, digits: int = SIGNIFICANT_DIGITS) -> object:
+    """``value`` with every float rounded to ``digits`` significant digits.
 
+    Dicts, lists and tuples are rounded item by item, and a pandas DataFrame
+    or Series in every float column (a new object; the input is unchanged).
     What a notebook prints in a ``# NBVAL_CHECK_OUTPUT`` cell is compared by
-    nbval; rounding keeps that comparison to the digits that mean something.
+    nbval; rounding to :data:`wcme.measurements.SIGNIFICANT_DIGITS` keeps that
+    comparison to the digits that survive another CPU, BLAS kernel or thread
+    count (unlike ``DataFrame.round(decimals)``, which keeps every digit of a
+    large number).
     """
+    if isinstance(value, pd.DataFrame):
+        return value.apply(lambda column: rounded(column, digits))
+    if isinstance(value, pd.Series):
+        if pd.api.types.is_float_dtype(value.dtype):
+            return value.map(lambda item: rounded(float(item), digits))
+        if value.dtype == object:
+            return value.map(lambda item: rounded(item, digits))
+        return value.copy()
     if isinstance(value, dict):
         return {key: rounded(item, digits) for key, item in value.items()}
     if isinstance(value, (list, tuple)):
         return type(value)(rounded(item, digits) for item in value)
-    if isinstance(value, float):
-        return float(f"{value:.{digits}g}")
+    if isinstance(value, (float, np.floating)):
+        return float(f"{float(value):.{digits}g}")
     return value
 
 
-def print_headline(values: dict, digits: int = 4) -> None:
+def print_headline(values: dict, digits: int = SIGNIFICANT_DIGITS) -> None:
     """Print a notebook's headline numbers, one ``name value`` line each, rounded by :func:`rounded`."""
     width = max((len(str(key)) for key in values), default=0) + 2
     for key, value in values.items():
