@@ -101,3 +101,13 @@ def test_recorded_differences_name_every_changed_value_and_verdict(tmp_path):
     assert "x: recorded 0.1235, recomputed 0.1234" in text and "k: recorded 2, recomputed 3" in text
     assert "new: new, 1" in text
     assert "figures/claims.csv verdicts > B: recorded 'differs', recomputed 'partly'" in text
+
+
+def test_readme_states_the_rule_the_code_applies():
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text.split("## Checked outputs", 1)[1].split("\n## ", 1)[0]
+    assert f"**{measurements.SIGNIFICANT_DIGITS} significant digits**" in section
+    limit = section.split("by more than **", 1)[1].split("**", 1)[0]
+    assert float(limit) == _tasks().MOVEMENT_LIMIT
+    for name, value in _tasks().perturbed_environment().items():
+        assert f"{name}={value}" in section or f'{name}="{value}"' in section, name
