@@ -218,6 +218,8 @@ def _show_ledger_in_readme() -> None:
 
 #: The environment variable through which ``wcme.measurements.record`` also writes unrounded values.
 FULL_PRECISION_ENV = "WCME_MEASUREMENTS_FULL_PRECISION"
+#: Where an unrounded measurement file lists the values recorded with fewer digits.
+SIGNIFICANT_KEY = "__significant_digits__"
 
 NBVAL = ["--nbval-lax", "--nbval-sanitize-with", "nbval_sanitize.cfg", "--nbval-cell-timeout=600"]
 
@@ -302,26 +304,37 @@ def _flatten(values: object, prefix: str, out: dict[str, object]) -> dict[str, o
     return out
 
 
-def _movements(first: Path, second: Path) -> list[tuple[float, str, object, object]]:
-    """``(relative change, name, first, second)`` of every unrounded measurement, largest first."""
+def _movements(first: Path, second: Path) -> list[tuple[float, float, str, object, object]]:
+    """``(relative change, its limit, name, first, second)`` of every unrounded measurement.
+
+    Sorted by change over limit, largest first. A value recorded with ``d``
+    significant digits may move by ``MOVEMENT_LIMIT · 10^(4 - d)`` of itself:
+    a thousandth of the unit of its last recorded digit.
+    """
     found = []
     for path in sorted(first.glob("*.json")):
         other = second / path.name
         if not other.exists():  # a notebook that one pass skipped is reported by the rounded check
             continue
-        a = _flatten(json.loads(path.read_text(encoding="utf-8")), path.stem, {})
-        b = _flatten(json.loads(other.read_text(encoding="utf-8")), path.stem, {})
-        for name, x in a.items():
-            y = b.get(name)
-            if isinstance(x, bool) or isinstance(y, bool) or not isinstance(x, (int, float)):
-                change = 0.0 if x == y else float("inf")
-            elif not isinstance(y, (int, float)):
-                change = float("inf")
-            else:
-                size = max(abs(x), abs(y))
-                change = abs(x - y) / size if size else 0.0
-            found.append((change, name, x, y))
-    return sorted(found, key=lambda row: row[0], reverse=True)
+        a_values = json.loads(path.read_text(encoding="utf-8"))
+        b_values = json.loads(other.read_text(encoding="utf-8"))
+        digits = a_values.pop(SIGNIFICANT_KEY, {})
+        b_values.pop(SIGNIFICANT_KEY, None)
+        for key in sorted(set(a_values) | set(b_values)):
+            limit = MOVEMENT_LIMIT * 10.0 ** (4 - digits.get(key, 4))
+            a = _flatten(a_values.get(key), f"{path.stem} > {key}", {})
+            b = _flatten(b_values.get(key), f"{path.stem} > {key}", {})
+            for name in sorted(set(a) | set(b)):
+                x, y = a.get(name), b.get(name)
+                if isinstance(x, bool) or isinstance(y, bool) or not isinstance(x, (int, float)):
+                    change = 0.0 if x == y else float("inf")
+                elif not isinstance(y, (int, float)):
+                    change = float("inf")
+                else:
+                    size = max(abs(x), abs(y))
+                    change = abs(x - y) / size if size else 0.0
+                found.append((change, limit, name, x, y))
+    return sorted(found, key=lambda row: row[0] / row[1], reverse=True)
 
 
 def _copy_tree() -> Path:
@@ -409,17 +422,20 @@ def test() -> int:
             failures += 1
     movements = _movements(here, there) if here.is_dir() else []
     if movements:
-        largest = movements[0]
+        change, limit, name, _, _ = movements[0]
         print(
-            f"largest change of an unrounded measurement between the passes: {largest[0]:.1e} "
-            f"of its value ({largest[1]}); limit {MOVEMENT_LIMIT:.0e}"
+            f"largest change of an unrounded measurement between the passes, against its limit: "
+            f"{change:.1e} of its value, limit {limit:.0e} ({name})"
         )
-        moved = [row for row in movements if row[0] > MOVEMENT_LIMIT]
+        moved = [row for row in movements if row[0] > row[1]]
         if moved:
             failures += 1
-            print(f"{len(moved)} measurements moved by more than {MOVEMENT_LIMIT:.0e} of their value:")
+            print(f"{len(moved)} measurements moved by more than their limit (a flipped decision?):")
             print(
-                "\n".join(f"    {name}: {x!r} -> {y!r} ({change:.1e})" for change, name, x, y in moved[:40])
+                "\n".join(
+                    f"    {name}: {x!r} -> {y!r} ({change:.1e} > {limit:.0e})"
+                    for change, limit, name, x, y in moved[:40]
+                )
             )
     lines = log.read_text(encoding="utf-8").rstrip().splitlines()
     if perturbed_code != 0:

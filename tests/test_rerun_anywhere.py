@@ -75,15 +75,44 @@ def test_movements_are_relative_largest_first_and_flag_changed_decisions(tmp_pat
     _write(tmp_path / "b", "nb", moved)
     _write(tmp_path / "a", "only_here", {"x": 1.0})
     rows = tasks._movements(tmp_path / "a", tmp_path / "b")
-    by_name = {name: change for change, name, _, _ in rows}
+    by_name = {name: change for change, _, name, _, _ in rows}
     assert by_name["nb > flag"] == float("inf")
     assert by_name["nb > y > w"] == pytest.approx(1.8e-4, rel=0.01)
     assert by_name["nb > x"] == pytest.approx(1e-14, rel=0.01)
     assert by_name["nb > same"] == 0.0 and by_name["nb > zero"] == 0.0
-    assert [name for _, name, _, _ in rows[:2]] == ["nb > flag", "nb > y > w"]
+    assert [name for _, _, name, _, _ in rows[:2]] == ["nb > flag", "nb > y > w"]
     assert not any(name.startswith("only_here") for name in by_name)
-    over = [name for change, name, _, _ in rows if change > tasks.MOVEMENT_LIMIT]
+    over = [name for change, limit, name, _, _ in rows if change > limit]
     assert over == ["nb > flag", "nb > y > w"]
+    assert all(limit == tasks.MOVEMENT_LIMIT for _, limit, _, _, _ in rows)
+
+
+def test_a_value_recorded_with_fewer_digits_may_move_further(tmp_path, monkeypatch):
+    """A solver gap near round-off, recorded with 1 digit, may move by 1e-4 of itself, not 1e-7."""
+    tasks = _tasks()
+    monkeypatch.setattr(measurements, "FOLDER", tmp_path / "rounded")
+    for side, gap in (("a", 9.28893e-10), ("b", 9.28909e-10)):
+        monkeypatch.setenv(measurements.FULL_PRECISION_ENV, str(tmp_path / side))
+        measurements.record("nb", significant={"gap": 1}, gap=gap, ratio=2.0)
+    assert json.loads((tmp_path / "rounded" / "nb.json").read_text())["gap"] == 9e-10
+    rows = {
+        name: (change, limit)
+        for change, limit, name, _, _ in tasks._movements(tmp_path / "a", tmp_path / "b")
+    }
+    change, limit = rows["nb > gap"]
+    assert limit == pytest.approx(tasks.MOVEMENT_LIMIT * 1000) and 1e-5 < change < limit
+    assert rows["nb > ratio"] == (0.0, tasks.MOVEMENT_LIMIT)
+    assert tasks.SIGNIFICANT_KEY == measurements.SIGNIFICANT_KEY
+
+
+@pytest.mark.parametrize(
+    ("significant", "message"),
+    [({"other": 2}, "not among the values"), ({"gap": 0}, "from 1 to 4"), ({"gap": 5}, "from 1 to 4")],
+)
+def test_bad_digit_overrides_are_named(tmp_path, monkeypatch, significant, message):
+    monkeypatch.setattr(measurements, "FOLDER", tmp_path)
+    with pytest.raises(ValueError, match=message):
+        measurements.record("nb", significant=significant, gap=1e-9)
 
 
 def test_recorded_differences_name_every_changed_value_and_verdict(tmp_path):

@@ -52,20 +52,39 @@ def _plain(value, digits: int | None = SIGNIFICANT_DIGITS):
     raise TypeError(f"cannot record a value of type {type(value).__name__}; use numbers or strings")
 
 
-def record(notebook: str, **values) -> None:
+#: The key under which an unrounded measurement file lists the values recorded with fewer digits.
+SIGNIFICANT_KEY = "__significant_digits__"
+
+
+def record(notebook: str, /, *, significant: dict[str, int] | None = None, **values) -> None:
     """Save measured numbers under the notebook's stem and print where, relative to the repository.
 
     Floats are rounded to :data:`SIGNIFICANT_DIGITS` significant digits, the
     digits that survive a rerun on another CPU, BLAS kernel or thread count, so
-    re-running an unchanged notebook anywhere leaves the file unchanged. Nothing is returned, so a
-    notebook cell ending in this call shows one line, never a machine path.
+    re-running an unchanged notebook anywhere leaves the file unchanged.
+    ``significant`` gives fewer digits to the values named (``{name: digits}``,
+    1 to :data:`SIGNIFICANT_DIGITS`): those that are themselves differences
+    near round-off, such as the gap between two solvers of one problem, whose
+    relative round-off is larger. Nothing is returned, so a notebook cell
+    ending in this call shows one line, never a machine path.
     """
     if not notebook or "/" in notebook:
         raise ValueError(f"notebook={notebook!r} must be a notebook's file stem")
+    significant = dict(significant or {})
+    for key, digits in significant.items():
+        if key not in values:
+            raise ValueError(f"significant names {key!r}, which is not among the values recorded")
+        if isinstance(digits, bool) or not isinstance(digits, int) or not 1 <= digits <= SIGNIFICANT_DIGITS:
+            raise ValueError(
+                f"significant[{key!r}]={digits!r} must be a whole number of digits "
+                f"from 1 to {SIGNIFICANT_DIGITS}"
+            )
     FOLDER.mkdir(parents=True, exist_ok=True)
     path = FOLDER / f"{notebook}.json"
     stored = json.loads(path.read_text()) if path.exists() else {}
-    stored.update({key: _plain(value) for key, value in values.items()})
+    stored.update(
+        {key: _plain(value, significant.get(key, SIGNIFICANT_DIGITS)) for key, value in values.items()}
+    )
     path.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n")
     full_folder = os.environ.get(FULL_PRECISION_ENV)
     if full_folder:
@@ -73,6 +92,13 @@ def record(notebook: str, **values) -> None:
         full_path.parent.mkdir(parents=True, exist_ok=True)
         full = json.loads(full_path.read_text()) if full_path.exists() else {}
         full.update({key: _plain(value, None) for key, value in values.items()})
+        digits = full.pop(SIGNIFICANT_KEY, {})
+        digits.update(significant)
+        for key in values:
+            if key not in significant:
+                digits.pop(key, None)
+        if digits:
+            full[SIGNIFICANT_KEY] = digits
         full_path.write_text(json.dumps(full, indent=1, sort_keys=True) + "\n")
     print(f"recorded {relative(path)}")
 
