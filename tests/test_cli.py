@@ -219,7 +219,7 @@ def test_progress_is_shown_on_long_captures(tmp_path, moving_face, capsys):
         (["stabilize", "{tmp}/missing.c3d", "-o", "{tmp}/o"], "missing.c3d: no such file"),
         (["stabilize", "{tmp}/notes.txt", "-o", "{tmp}/o"], "unknown capture type '.txt'"),
         (["stabilize", "{tmp}/cut.csv", "-o", "{tmp}/o"], "truncated"),
-        (["stabilize", "{tmp}/take.csv", "-o", "{tmp}/o", "--predefined", "m1,Nose"], "Nose"),
+        (["stabilize", "{tmp}/take.csv", "-o", "{tmp}/o", "--predefined", "m1,m2,Nose"], "Nose"),
         (
             ["stabilize", "{tmp}/take.csv", "-o", "{tmp}/o", "--reference-frame", "99"],
             "--reference-frame 99 is outside",

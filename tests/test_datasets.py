@@ -221,7 +221,7 @@ def test_data_folder_with_one_sub_folder_per_dataset(monkeypatch, tmp_path, no_n
 
 def test_grid_files_are_registered_with_hashes():
     assert len(datasets.GRID_CLIPS) == 7
-    assert set(datasets.DATASETS) == {"animface", "grid-mediapipe"}
+    assert set(datasets.DATASETS) == {"animface", "grid-mediapipe", "c3d-samples"}
     assert len(datasets.DATASETS["grid-mediapipe"]) == 8
     assert all(len(digest) == 64 for digest in datasets.GRID_FILES.values())
     assert datasets.grid_file_name("bbaf2n") == "bbaf2n_mediapipe478.npy"

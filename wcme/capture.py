@@ -45,6 +45,15 @@ from numpy.typing import ArrayLike
 
 #: Metres per length unit, under every spelling the readers accept (lower case).
 LENGTH_UNITS = {
+    "um": 1e-6,
+    "µm": 1e-6,
+    "μm": 1e-6,
+    "micrometer": 1e-6,
+    "micrometers": 1e-6,
+    "micrometre": 1e-6,
+    "micrometres": 1e-6,
+    "micron": 1e-6,
+    "microns": 1e-6,
     "mm": 1e-3,
     "millimeter": 1e-3,
     "millimeters": 1e-3,
@@ -137,15 +146,29 @@ MAYA_DEFAULT_TIME_UNIT = "film"
 #: Mesh file endings read by :func:`read_mesh_sequence`.
 MESH_SUFFIXES = (".obj", ".ply")
 
-#: Capture file endings :func:`read_capture` dispatches on (besides mesh sequences).
-FILE_SUFFIXES = (".ma", ".c3d", ".trc", ".csv")
+#: Capture file endings :func:`read_capture` dispatches on (besides mesh sequences); the
+#: ``wcme stabilize`` command reads every file of a folder that ends in one of them.
+FILE_SUFFIXES = (".ma", ".c3d", ".trc", ".csv", ".npy", ".npz")
+
+#: Relative difference between a declared frame rate and a time column's beyond which
+#: :func:`read_csv` warns (the time column wins).
+RATE_TOLERANCE = 1e-3
 
 #: How far a key time may sit off the frame grid, as a fraction of the frame interval.
 GRID_TOLERANCE = 1e-3
 
+#: A Maya scene whose key times span more than this many times as many frames as have
+#: a key is refused before its frames are allocated (a key far from the others, such as
+#: one at t = 1e12, would otherwise ask for terabytes of empty frames).
+MAYA_MAX_SPAN_RATIO = 10
+
 
 class CaptureError(ValueError):
     """A capture file could not be read; the message names the file and the problem."""
+
+
+class CaptureWarning(UserWarning):
+    """A capture file was read, but something in it disagrees with itself (the message says what won)."""
 
 
 @dataclass(frozen=True)
@@ -268,7 +291,7 @@ def length_unit_scale(unit: str, where: str = "") -> float:
     if key not in LENGTH_UNITS:
         raise ValueError(
             f"{where + ': ' if where else ''}length unit {unit!r} is not known; use one "
-            "of mm, cm, m, in, ft (or pass units=...)"
+            f"of {', '.join(LENGTH_UNITS)}"
         )
     return LENGTH_UNITS[key]
 
@@ -579,8 +602,17 @@ def read_maya_ascii(path: str | Path, *, units: str | None = None) -> Capture:
             path,
             f"key times of marker {marker!r} are not on an even grid of frames {step:g} {time_unit} apart",
         )
-    frame_indices = [np.round(p).astype(int) for p in positions]
+    frame_indices = [np.round(p).astype(np.int64) for p in positions]
     n_frames = max(int(index[-1]) for index in frame_indices) + 1
+    keyed = int(np.unique(np.concatenate(frame_indices)).size)
+    if n_frames > MAYA_MAX_SPAN_RATIO * keyed:
+        last = max(float(times[-1]) for times in all_times)
+        raise _fail(
+            path,
+            f"its key times span {n_frames:,} frames of {step:g} {time_unit} but only {keyed:,} "
+            f"of them have keys (a key far from the others, at {last:g} {time_unit}?); "
+            "remove the stray key",
+        )
     points = np.full((n_frames, len(coordinates), 3), np.nan)
     for m, (axes, index) in enumerate(zip(coordinates.values(), frame_indices)):
         for axis in range(3):
@@ -627,6 +659,47 @@ def _c3d_declared_frames(path: Path) -> int | None:
     return last - first + 1 if last >= first else None
 
 
+def _c3d_strings(reader, name: str) -> list[str]:
+    """Entries of a C3D string parameter and its continuations (``LABELS``, ``LABELS2``, ...).
+
+    The c3d package decodes each entry as UTF-8 (else Latin-1); a file with
+    more than 255 entries continues the list in ``<NAME>2``, ``<NAME>3``...
+    """
+    entries: list[str] = []
+    for k in range(1, 1000):
+        param = reader.get(name if k == 1 else f"{name}{k}")
+        if param is None:
+            break
+        if not param.dimensions or 0 in param.dimensions:
+            continue
+        entries.extend(str(entry).rstrip() for entry in np.ravel(param.string_array))
+    return entries
+
+
+_READER_CLASSES: dict = {}
+
+
+def _c3d_reader_class(c3d):
+    """``c3d.Reader`` with the first and last frame as Python integers.
+
+    The package returns them as 16-bit integers, so ``last_frame + 1`` (its
+    frame loop) and its ``frame_count`` wrap around to 0 at 65,535 frames.
+    """
+    if c3d not in _READER_CLASSES:
+
+        class Reader(c3d.Reader):
+            @property
+            def first_frame(self):
+                return int(super().first_frame)
+
+            @property
+            def last_frame(self):
+                return int(super().last_frame)
+
+        _READER_CLASSES[c3d] = Reader
+    return _READER_CLASSES[c3d]
+
+
 def _c3d_package():
     try:
         import c3d
@@ -652,7 +725,9 @@ class C3DStream:
     frame_rate : float, Hz
     n_frames, n_markers : int
     start_time : float, seconds
-    scale : float, metres per file unit (``POINT:UNITS``, default mm)
+    scale : float, metres per file unit (``POINT:UNITS``, default mm); an ``(N, 1)``
+        array when ``POINT:UNITS`` holds a different unit for some markers (one entry
+        per marker, as Optotrak software writes it; entries all alike are one unit)
     source : str, the file name
 
     Samples flagged invalid (negative residual), not finite, or at exactly
@@ -666,14 +741,13 @@ class C3DStream:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                self._reader = reader = c3d.Reader(self._handle)
+                self._reader = reader = _c3d_reader_class(c3d)(self._handle)
             self.n_markers = int(reader.point_used)
             self.frame_rate = float(reader.point_rate)
-            self.n_frames = int(reader.frame_count)
-            first_frame = int(reader.first_frame)
-            labels = list(reader.point_labels) if self.n_markers else []
-            unit_param = reader.get("POINT:UNITS")
-            declared = unit_param.string_value.strip() if unit_param is not None else ""
+            # Python integers: the package's frame_count wraps around in 16 bits at 65,535 frames
+            first_frame, last_frame = int(reader.first_frame), int(reader.last_frame)
+            labels = _c3d_strings(reader, "POINT:LABELS") if self.n_markers else []
+            declared_units = _c3d_strings(reader, "POINT:UNITS")
         except CaptureError:
             self.close()
             raise
@@ -683,15 +757,43 @@ class C3DStream:
         if self.n_markers == 0:
             self.close()
             raise _fail(path, "holds no 3-D points")
+        if last_frame < first_frame:
+            self.close()
+            raise _fail(
+                path,
+                f"declares first frame {first_frame} after last frame {last_frame} (header or "
+                "POINT:FRAMES damaged); it cannot be read",
+            )
+        self.n_frames = last_frame - first_frame + 1
         if not (np.isfinite(self.frame_rate) and self.frame_rate > 0):
             self.close()
             raise _fail(
                 path, f"declares a POINT:RATE of {self.frame_rate!r} Hz; pass a file with a positive rate"
             )
         self.marker_names = unique_labels(labels, self.n_markers)
-        self.scale = _scale_or_fail(units or declared or "mm", path)
+        try:
+            self.scale = self._point_scale(units, declared_units)
+        except CaptureError:
+            self.close()
+            raise
         self.start_time = max(first_frame - 1, 0) / self.frame_rate
         self.source = path.name
+
+    def _point_scale(self, units, declared):
+        """Metres per file unit: one number, or ``(N, 1)`` when POINT:UNITS differs per marker."""
+        if units:
+            return _scale_or_fail(units, self.path)
+        named = [unit.strip() for unit in declared if unit.strip()]
+        if len(set(named)) <= 1:  # one unit, possibly repeated once per marker (Optotrak)
+            return _scale_or_fail(named[0] if named else "mm", self.path)
+        if len(declared) < self.n_markers:
+            raise _fail(
+                self.path,
+                f"POINT:UNITS lists {len(declared)} different units ({', '.join(sorted(set(named)))}) "
+                f"for {self.n_markers} markers; pass units= to say which one applies",
+            )
+        scales = [_scale_or_fail(unit.strip() or "mm", self.path) for unit in declared[: self.n_markers]]
+        return np.array(scales)[:, None]
 
     def close(self) -> None:
         self._handle.close()
@@ -800,13 +902,40 @@ def read_c3d(path: str | Path, *, units: str | None = None) -> Capture:
         )
 
 
+#: Entries of one C3D string parameter (its dimensions are bytes); longer lists continue
+#: in ``<NAME>2``, ``<NAME>3``... (as ``POINT:LABELS2`` in files of many markers).
+C3D_ENTRIES_PER_PARAMETER = 255
+
+
+def _add_c3d_strings(group, name: str, description: str, entries: list[str]) -> None:
+    """Add a C3D string-array parameter, packed by bytes (UTF-8), continued past 255 entries."""
+    encoded = [str(entry).encode("utf-8") for entry in entries]
+    width = max([1] + [len(entry) for entry in encoded])
+    if width > 255:
+        long = next(entry for entry in entries if len(str(entry).encode("utf-8")) == width)
+        raise ValueError(f"{name} entry {long[:40]!r}... is {width} bytes long; C3D holds at most 255")
+    step = C3D_ENTRIES_PER_PARAMETER
+    for k, start in enumerate(range(0, max(len(encoded), 1), step), 1):
+        part = encoded[start : start + step]
+        group.add_param(
+            name if k == 1 else f"{name}{k}",
+            desc=description,
+            bytes_per_element=-1,
+            bytes=b"".join(entry.ljust(width) for entry in part),
+            dimensions=[width, len(part)],
+        )
+
+
 class C3DWriter:
     """Write a C3D file (floating point, Intel) a chunk of frames at a time.
 
     The header and parameters (labels, rate, units, frame count) are written
     on opening through the ``c3d`` package's :class:`c3d.Writer`; then
     :meth:`write` appends frames. NaN samples are written as invalid
-    (residual -1, coordinates 0).
+    (residual -1, coordinates 0). Labels are written as UTF-8 bytes, each
+    padded to the longest in bytes (C3D's standard asks for ASCII; readers
+    that decode UTF-8, as ezc3d and the ``c3d`` package do, read any name
+    back), and more than 255 of them continue in ``POINT:LABELS2``...
 
     Parameters
     ----------
@@ -835,8 +964,8 @@ class C3DWriter:
         self.scale = length_unit_scale(units)
         self.written = 0
         writer = c3d.Writer(point_rate=float(frame_rate), point_units=units)
-        writer.set_point_labels(list(marker_names))
         group = writer.point_group
+        _add_c3d_strings(group, "LABELS", "Point labels.", list(marker_names))
         nframes = self.n_frames
         group.set("USED", "Number of point samples", 2, "<H", self.n_markers)
         group.set("FRAMES", "Total frame count", 2, "<H", min(65535, nframes))
@@ -846,7 +975,7 @@ class C3DWriter:
         group.set("SCALE", "Point data scaling factor", 4, "<f", np.float32(-1.0))
         group.set("RATE", "Point data sample rate", 4, "<f", np.float32(frame_rate))
         group.add_str("UNITS", "Units used for point data measurements.", units, len(units))
-        group.add_str("DESCRIPTIONS", "Channel descriptions.", " " * self.n_markers, 1, self.n_markers)
+        _add_c3d_strings(group, "DESCRIPTIONS", "Channel descriptions.", [""] * self.n_markers)
         analog = writer.analog_group
         analog.set("USED", "Analog channel count", 2, "<H", 0)
         analog.set("RATE", "Analog samples per second", 4, "<f", np.float32(0.0))
@@ -887,6 +1016,9 @@ class C3DWriter:
 def write_c3d(path: str | Path, capture: Capture, *, units: str = "mm") -> Path:
     """Write a capture's points to a C3D file with ezc3d (floating point, NaN = invalid).
 
+    The first frame's number is ``round(start_time * frame_rate) + 1`` (when it
+    is 1..65535; else 1); frames are evenly spaced (``capture.time`` is not written).
+
     Parameters
     ----------
     path : str or Path
@@ -900,6 +1032,9 @@ def write_c3d(path: str | Path, capture: Capture, *, units: str = "mm") -> Path:
     c3d["parameters"]["POINT"]["RATE"]["value"] = [capture.frame_rate]
     c3d["parameters"]["POINT"]["LABELS"]["value"] = tuple(capture.marker_names)
     c3d.add_parameter("POINT", "UNITS", [units])
+    first_frame = int(round(capture.start_time * capture.frame_rate))  # 0-based in ezc3d
+    if 0 <= first_frame < 65535:
+        c3d["header"]["points"]["first_frame"] = first_frame
     data = np.ones((4, capture.n_markers, capture.n_frames))
     data[:3] = (capture.points / scale).transpose(2, 1, 0)
     c3d["data"]["points"] = data
@@ -921,14 +1056,22 @@ def read_trc(path: str | Path, *, units: str | None = None) -> Capture:
     a line ``<blank> <blank> X1 Y1 Z1 X2 ...``; then one row per frame. Empty
     cells are missing samples (NaN).
 
+    The ``Time`` column gives every frame's time, so a table with frames left
+    out keeps their times (gaps in ``Frame#``/``Time`` are not re-timed). Every
+    row is read: when there are more rows than ``NumFrames`` says, a
+    :class:`CaptureWarning` says so. The text is UTF-8, or Latin-1 (what
+    older Windows tools write) when it is not valid UTF-8.
+
     Raises
     ------
     CaptureError
-        A header that is not TRC, marker count or frame count not matching the
-        header, or a row with too few cells (truncated file).
+        A header that is not TRC, a frame rate that is not positive, a negative
+        frame count, marker count not matching the header, fewer rows than the
+        header declares or a row with too few cells (truncated file), a cell
+        that is not a number or is infinite.
     """
     path = _check_file(path)
-    lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    lines = _read_text(path).splitlines()
     if len(lines) < 5 or not lines[0].startswith("PathFileType"):
         raise _fail(path, "is not a TRC file (its first line should start with PathFileType)")
     keys = [k.strip() for k in lines[1].split("\t")]
@@ -940,6 +1083,16 @@ def read_trc(path: str | Path, *, units: str | None = None) -> Capture:
         n_markers = int(header["NumMarkers"])
     except (KeyError, ValueError):
         raise _fail(path, "its header lacks DataRate, NumFrames or NumMarkers") from None
+    if not (math.isfinite(rate) and rate > 0):
+        raise _fail(
+            path, f"its header gives DataRate {header.get('DataRate')!r}; a positive rate in Hz is needed"
+        )
+    if n_frames < 0 or n_markers < 1:
+        raise _fail(
+            path,
+            f"its header gives NumFrames {n_frames} and NumMarkers {n_markers}; "
+            "they must count the rows and markers of the table",
+        )
     names = [n.strip() for n in lines[3].split("\t")[2:] if n.strip()]
     if len(names) != n_markers:
         raise _fail(path, f"header declares {n_markers} markers but names {len(names)}")
@@ -948,6 +1101,14 @@ def read_trc(path: str | Path, *, units: str | None = None) -> Capture:
     rows = [line for line in lines[5:] if line.strip()]
     if len(rows) < n_frames:
         raise _fail(path, f"holds {len(rows)} frames but its header declares {n_frames} (truncated file?)")
+    if len(rows) > n_frames:
+        warnings.warn(
+            f"{path.name}: its header says NumFrames {n_frames} but the table has {len(rows)} rows; "
+            "every row is read",
+            CaptureWarning,
+            stacklevel=2,
+        )
+        n_frames = len(rows)
     table = np.full((n_frames, 2 + 3 * n_markers), np.nan)
     for r, row in enumerate(rows[:n_frames]):
         cells = row.split("\t")
@@ -960,11 +1121,41 @@ def read_trc(path: str | Path, *, units: str | None = None) -> Capture:
         except ValueError:
             raise _fail(path, f"row {r + 6} holds a cell that is not a number") from None
         table[r, : len(numbers)] = numbers
+    _refuse_infinite(path, table, lambda r, c: f"row {r + 6}, column {c + 1}")
     points = zeros_as_missing(table[:, 2:].reshape(n_frames, n_markers, 3) * scale)
     start_time = float(table[0, 1]) if n_frames and np.isfinite(table[0, 1]) else 0.0
+    times = table[:, 1]
+    if not (np.isfinite(times).all() and np.all(np.diff(times) > 0)):
+        times = None  # no usable Time column: evenly spaced from the first time
     return Capture(
-        points=points, marker_names=names, frame_rate=rate, source=path.name, start_time=start_time
+        points=points,
+        marker_names=names,
+        frame_rate=rate,
+        source=path.name,
+        start_time=start_time,
+        time=times,
     )
+
+
+def _read_text(path: Path) -> str:
+    """A text file's contents: UTF-8 (with or without a byte-order mark), else Latin-1."""
+    data = path.read_bytes()
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
+def _refuse_infinite(path, table, where) -> None:
+    """Raise naming the first infinite cell of a table (missing samples are empty or NaN)."""
+    infinite = np.isinf(table)
+    if infinite.any():
+        r, c = np.argwhere(infinite)[0]
+        raise _fail(
+            path,
+            f"{where(int(r), int(c))} holds an infinite value ({table[r, c]:g}); mark missing "
+            "samples with an empty cell or NaN",
+        )
 
 
 class TRCWriter:
@@ -985,7 +1176,7 @@ class TRCWriter:
         self.scale = length_unit_scale(units)
         self.n_markers = len(marker_names)
         self.written = 0
-        rate = f"{frame_rate:g}"
+        rate = repr(float(frame_rate))
         handle.write(
             "\n".join(
                 [
@@ -1000,11 +1191,17 @@ class TRCWriter:
             + "\n"
         )
 
-    def write(self, points: ArrayLike, times: ArrayLike) -> None:
-        """Append frames: ``(k, N, 3)`` points in metres (NaN = empty cell), ``(k,)`` times in s."""
+    def write(self, points: ArrayLike, times: ArrayLike, frames: ArrayLike | None = None) -> None:
+        """Append frames: ``(k, N, 3)`` points in metres (NaN = empty cell), ``(k,)`` times in s
+        (written in full precision), and optionally their ``(k,)`` frame numbers (default
+        counting on from 1)."""
         values = (np.asarray(points, dtype=float) / self.scale).reshape(len(points), -1)
-        row = "%d\t%.9g\t" + "\t".join(["%.9g"] * values.shape[1])
-        numbers = np.arange(self.written + 1, self.written + 1 + len(values))
+        row = "%d\t%r\t" + "\t".join(["%.9g"] * values.shape[1])
+        numbers = (
+            np.arange(self.written + 1, self.written + 1 + len(values))
+            if frames is None
+            else np.asarray(frames, dtype=np.int64)
+        )
         text = "\n".join(
             row % (n, t, *v)
             for n, t, v in zip(numbers.tolist(), np.asarray(times, float).tolist(), values.tolist())
@@ -1020,7 +1217,7 @@ def write_trc(path: str | Path, capture: Capture, *, units: str = "mm") -> Path:
     scale = length_unit_scale(units)
     path = Path(path)
     n_frames, n_markers = capture.n_frames, capture.n_markers
-    rate = f"{capture.frame_rate:g}"
+    rate = repr(float(capture.frame_rate))
     lines = [
         f"PathFileType\t4\t(X/Y/Z)\t{path.name}",
         "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
@@ -1068,8 +1265,12 @@ def read_csv(path: str | Path, *, units: str | None = None, frame_rate: float | 
       (either case); each marker needs all three, in any column order;
     * the length unit comes from the ``units`` argument, else a ``# units:``
       (or ``# unit:``) line, else metres; an unknown unit is an error;
-    * the frame rate comes from the ``frame_rate`` argument, else the
-      metadata, else the median spacing of the ``time`` column.
+    * with a ``time`` column, the frame rate is its median spacing: a
+      ``frame_rate`` argument or ``# frame_rate:`` line that differs from it
+      by more than :data:`RATE_TOLERANCE` gets a :class:`CaptureWarning`, and
+      the time column wins; without one, the rate comes from the
+      ``frame_rate`` argument, else the metadata;
+    * an infinite cell (``inf``) is an error: missing samples are empty or NaN.
 
     Raises
     ------
@@ -1126,6 +1327,7 @@ def read_csv(path: str | Path, *, units: str | None = None, frame_rate: float | 
             f"holds a cell that is not a number ({bad[:30]!r}); use '.' as the "
             "decimal mark and ',' or ';' between cells",
         ) from None
+    _refuse_infinite(path, table, lambda r, c: f"the row of frame {r} (column {header[c]!r})")
 
     time_column = None
     markers: dict[str, dict[int, int]] = {}
@@ -1176,10 +1378,20 @@ def read_csv(path: str | Path, *, units: str | None = None, frame_rate: float | 
                 path, f"its time column does not increase at frame {row}; sort the rows or drop the column"
             )
         start_time = float(times[0])
-        if frame_rate is None:
-            if spacing.size == 0:
-                raise _fail(path, "has a single frame and no '# frame_rate:' line; pass frame_rate=")
-            frame_rate = float(np.round(1.0 / float(np.median(spacing)), 6))
+        if spacing.size:
+            column_rate = float(np.round(1.0 / float(np.median(spacing)), 6))
+            if frame_rate is not None and abs(frame_rate - column_rate) > RATE_TOLERANCE * column_rate:
+                given = "frame_rate=" if declared_rate is None or frame_rate != float(declared_rate) else ""
+                warnings.warn(
+                    f"{path.name}: {given or 'its frame_rate line says '}{frame_rate:g} Hz but its time "
+                    f"column is spaced at {column_rate:g} Hz; the time column wins (each frame keeps "
+                    "its time, and the rate written to outputs is the time column's)",
+                    CaptureWarning,
+                    stacklevel=2,
+                )
+            frame_rate = column_rate
+        elif frame_rate is None:
+            raise _fail(path, "has a single frame and no '# frame_rate:' line; pass frame_rate=")
     if frame_rate is None:
         raise _fail(path, "gives no frame rate (no time column or '# frame_rate:' line); pass frame_rate=")
     return Capture(
@@ -1244,7 +1456,10 @@ def mesh_files(source: str | Path) -> list[Path]:
     else:
         files = [Path(source)]
     if not files:
-        raise CaptureError(f"{source}: no .obj or .ply files found")
+        raise CaptureError(
+            f"{source}: no {' or '.join(MESH_SUFFIXES)} files found (a mesh sequence); captures "
+            f"of other types ({', '.join(FILE_SUFFIXES)}) are read one file at a time"
+        )
     return files
 
 
@@ -1416,7 +1631,8 @@ def read_capture(path: str | Path, *, units: str | None = None, frame_rate: floa
         return read_npy(target, units=units, frame_rate=frame_rate)
     raise CaptureError(
         f"{path}: unknown capture type {suffix or '(no extension)'!r}; supported are "
-        f"{', '.join(FILE_SUFFIXES + MESH_SUFFIXES)} files or a folder of meshes"
+        f"{', '.join(FILE_SUFFIXES + MESH_SUFFIXES)} files, or a folder or glob pattern of "
+        f"{'/'.join(MESH_SUFFIXES)} meshes"
     )
 
 
@@ -1512,6 +1728,14 @@ def read_npy(
         scale = float(units)
         if not (math.isfinite(scale) and scale > 0):
             raise _fail(path, f"units={units!r} must be a positive, finite number of metres per stored unit")
+    with path.open("rb") as handle:
+        magic = handle.read(6)
+    if not (magic.startswith(b"\x93NUMPY") or magic.startswith(b"PK")):
+        raise _fail(
+            path,
+            "is not a .npy or .npz file (it does not start as numpy's array files or zip "
+            "archives do); save the array with numpy.save or numpy.savez",
+        )
     try:
         loaded = np.load(path, allow_pickle=False)
     except ValueError as error:
@@ -1537,7 +1761,23 @@ def read_npy(
                 key = names[0]
             elif key not in names:
                 raise _fail(path, f"holds no array {key!r}; it has {', '.join(names) or 'none'}")
-            array = loaded[key]
+            if f"{key}.npy" not in loaded.zip.namelist():
+                raise _fail(path, f"its member {key!r} is not a .npy array; save it with numpy.savez")
+            try:
+                array = loaded[key]
+            except ValueError as error:
+                if "pickle" in str(error) or "Object arrays" in str(error):
+                    raise _fail(
+                        path,
+                        f"its array {key!r} holds Python objects that numpy reads only by "
+                        "unpickling (never done here); save a plain numeric array",
+                    ) from None
+                raise _fail(path, f"its array {key!r} cannot be read ({error}; truncated?)") from None
+            except Exception as error:  # zipfile.BadZipFile (CRC mismatch), zlib.error, EOFError...
+                raise _fail(
+                    path,
+                    f"its array {key!r} is damaged ({type(error).__name__}: {error}); copy the file again",
+                ) from None
     else:
         if key is not None:
             raise _fail(path, f"key={key!r} applies to .npz archives only; this is a single array")

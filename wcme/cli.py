@@ -27,8 +27,11 @@ import argparse
 import contextlib
 import json
 import os
+import re
+import signal
 import sys
 import tempfile
+import threading
 import warnings
 import zipfile
 from collections.abc import Callable
@@ -41,7 +44,18 @@ import pandas as pd
 from . import __version__
 from . import motion as _motion
 from .baselines import fit_points
-from .capture import FILE_SUFFIXES, MESH_SUFFIXES, C3DStream, C3DWriter, Capture, TRCWriter, read_capture
+from .capture import (
+    FILE_SUFFIXES,
+    GRID_TOLERANCE,
+    LENGTH_UNITS,
+    MESH_SUFFIXES,
+    C3DStream,
+    C3DWriter,
+    Capture,
+    TRCWriter,
+    length_unit_scale,
+    read_capture,
+)
 from .estimator import (
     ACCELERATIONS,
     DEFAULT_MAX_ITERATIONS,
@@ -76,6 +90,10 @@ OUTPUT_SUFFIXES = {"npz": ".npz", "csv": "_pose.csv", "c3d": "_stabilised.c3d", 
 
 #: Length unit of the stabilised C3D and TRC files.
 MARKER_FILE_UNITS = "mm"
+
+#: Largest first frame number written to a C3D output (the header's 16-bit field; beyond it,
+#: readers disagree on the parameter that continues it).
+C3D_MAX_FIRST_FRAME = 65535
 
 #: ``--on-bad-frame`` choices.
 ON_BAD_FRAME = ("skip", "fail")
@@ -129,6 +147,7 @@ class Source:
     capture: Capture | None = None  # in memory, or None for a streamed C3D file
     stream_path: Path | None = None
     units: str | None = None
+    start_time: float = 0.0  # seconds, of the first frame (a streamed C3D file's)
 
     def chunks(self, chunk_frames: int):
         """Yield ``(start, points (k, N, 3) metres, times (k,) s)`` in frame order."""
@@ -168,16 +187,10 @@ def open_source(spec: str | Path, *, units: str | None = None, frame_rate: float
                 inputs=[path],
                 stream_path=path,
                 units=units,
+                start_time=stream.start_time,
             )
     capture = read_capture(spec, units=units, frame_rate=frame_rate)
-    if path.is_dir():
-        inputs = [p for p in path.iterdir() if p.suffix.lower() in MESH_SUFFIXES]
-    elif any(char in str(spec) for char in "*?[") and not path.exists():
-        import glob
-
-        inputs = [Path(p) for p in glob.glob(str(spec))]
-    else:
-        inputs = [path]
+    inputs = input_files(spec)
     return Source(
         name=capture.source,
         marker_names=capture.marker_names,
@@ -186,6 +199,31 @@ def open_source(spec: str | Path, *, units: str | None = None, frame_rate: float
         inputs=inputs,
         capture=capture,
     )
+
+
+def input_files(spec: str | Path) -> list[Path]:
+    """The files a capture path reads: the file, or a folder's / glob pattern's mesh files."""
+    path = Path(spec)
+    if path.is_dir():
+        return [p for p in path.iterdir() if p.suffix.lower() in MESH_SUFFIXES]
+    if any(char in str(spec) for char in "*?[") and not path.exists():
+        import glob
+
+        return [Path(p) for p in glob.glob(str(spec))]
+    return [path]
+
+
+def output_stem(spec: str | Path) -> str:
+    """The name a capture's outputs start with in a folder: the file's stem, a folder's name,
+    or a glob pattern's stem without its wildcards (``frame*.obj`` -> ``frame``)."""
+    path = Path(spec)
+    if path.is_dir() or not path.suffix:
+        name = path.name
+    else:
+        name = path.stem
+    if any(char in str(spec) for char in "*?[") and not path.exists():
+        name = re.sub(r"\[[^\]]*\]|[*?\[\]]", "", name).strip("_-. ") or path.parent.name or "meshes"
+    return name
 
 
 def expand_inputs(specs: list[str]) -> list:
@@ -301,7 +339,9 @@ def stabilise(
         raise ValueError(f"acceleration={acceleration!r} is not known; use one of {ACCELERATIONS}")
     if sequence:
         check_sequence_size(n_frames, capture.n_markers, capture.source or "the capture")
-    reference = capture.points[reference_frame]
+    reference = drop_wild_reference_samples(
+        capture.points[reference_frame], capture.marker_names, capture.source
+    )
     indices = None if predefined is None else capture.marker_indices(list(predefined))
     done = [0]
 
@@ -326,6 +366,48 @@ def stabilise(
     if done[0] < n_frames:  # the sequence method and the predefined fit report at the end
         finished(n_frames, n_frames)
     return result
+
+
+#: A reference-frame sample farther from the median point of the reference than this many
+#: times the median distance of the reference's points from it is a wild sample (such as a
+#: 1e10 glitch) and is left out of the reference; markers of a face or a body lie within a
+#: few median distances.
+REFERENCE_WILD_FACTOR = 10.0
+
+
+def drop_wild_reference_samples(
+    reference, marker_names, name: str = "", *, factor: float = REFERENCE_WILD_FACTOR
+) -> np.ndarray:
+    """The reference frame, ``(N, 3)``, with its wild samples set to NaN (missing), with a warning.
+
+    A wild sample in the reference frame would otherwise be the reference
+    itself: every other frame would disagree with it there, and the reference
+    frame, fitted to itself, could come out degenerate. Left out, it is a
+    marker missing from the reference; the reference frame's pose is then the
+    identity, as it is by definition. A sample is wild when its distance from
+    the coordinate-wise median of the finite points exceeds ``factor`` times
+    their median distance from it (:data:`REFERENCE_WILD_FACTOR`).
+    """
+    reference = np.array(reference, dtype=float)
+    finite = np.isfinite(reference).all(axis=1)
+    if finite.sum() < 4:
+        return reference
+    with np.errstate(all="ignore"):
+        centre = np.median(reference[finite], axis=0)
+        distance = np.linalg.norm(reference - centre, axis=1)
+        typical = float(np.median(distance[finite]))
+        wild = finite & ~(distance <= factor * typical)
+    if typical > 0 and wild.any() and finite.sum() - wild.sum() >= 3:
+        shown = ", ".join(str(marker_names[n]) for n in np.flatnonzero(wild)[:5])
+        warnings.warn(
+            f"{name + ': ' if name else ''}marker(s) {shown} of the reference frame lie more than "
+            f"{factor:g} times the median distance from the other markers (wild samples); they are "
+            "left out of the reference, so no frame's fit uses them",
+            UserWarning,
+            stacklevel=2,
+        )
+        reference[wild] = np.nan
+    return reference
 
 
 def _check_reference_frame(reference_frame, points_of, n_frames, label) -> int:
@@ -362,6 +444,53 @@ def frame_range(result: MotionEstimate, start: int, stop: int) -> MotionEstimate
 
 # ---------------------------------------------------------------------------------------------
 # Outputs
+
+
+def frame_timeline(source: Source) -> tuple[int, np.ndarray | None]:
+    """Frame numbers of a capture on an evenly spaced timeline, for the C3D and TRC outputs.
+
+    Returns ``(first_frame, positions)``: the frame number of the first frame
+    (``round(time * rate) + 1``, so a capture starting at 2 s at 50 Hz starts
+    at frame 101, as in C3D files), and each frame's place on the grid of
+    ``1 / frame_rate`` steps from the first one, ``(F,)`` int, or None when
+    the frames are consecutive (no gaps). A C3D file holds evenly spaced
+    frames only: frames left out of a capture (a CSV or TRC with gaps in its
+    time column) are written to it as frames of invalid samples, so its
+    timeline agrees with the other outputs; times off that grid cannot be
+    written to C3D and its frames are then consecutive (a warning says so).
+    A first frame outside 1..65535 (negative or Unix times) becomes 1,
+    with a warning; the times themselves are in the npz, CSV and TRC outputs.
+    """
+    rate = source.frame_rate
+    times = source.capture.times if source.capture is not None else None
+    start = float(times[0]) if times is not None and len(times) else source.start_time
+    first_frame = int(round(start * rate)) + 1
+    if not 1 <= first_frame <= C3D_MAX_FIRST_FRAME:
+        warnings.warn(
+            f"{source.name}: the first frame is at {start:g} s, which is frame {first_frame} at "
+            f"{rate:g} Hz, outside the C3D output's first frame numbers (1 to "
+            f"{C3D_MAX_FIRST_FRAME}); it starts at "
+            "frame 1 (the times are in the npz, CSV and TRC outputs)",
+            UserWarning,
+            stacklevel=2,
+        )
+        first_frame = 1
+    if times is None or len(times) < 2:
+        return first_frame, None
+    steps = (times - times[0]) * rate
+    positions = np.round(steps).astype(np.int64)
+    if np.abs(steps - positions).max() > GRID_TOLERANCE or np.any(np.diff(positions) < 1):
+        warnings.warn(
+            f"{source.name}: its frame times are not on an even grid of 1/{rate:g} s, which "
+            "is all C3D holds; the C3D output has its frames one after another (the times "
+            "are in the npz, CSV and TRC outputs)",
+            UserWarning,
+            stacklevel=2,
+        )
+        return first_frame, None
+    if positions[-1] + 1 == len(times):
+        return first_frame, None
+    return first_frame, positions
 
 
 def output_paths(out: str | Path, formats: tuple[str, ...] = tuple(OUTPUT_SUFFIXES)) -> dict:
@@ -409,6 +538,24 @@ def _same_file(a, b) -> bool:
         return False
 
 
+def _umask() -> int:
+    """The process's umask (read by setting it and putting it back)."""
+    mask = os.umask(0o077)
+    os.umask(mask)
+    return mask
+
+
+def _temporary(folder, prefix, suffix) -> tuple[int, Path]:
+    """A new temporary file (``mkstemp``) with the permissions the umask gives a new file.
+
+    ``mkstemp`` creates files readable by their owner only (0600); outputs moved
+    into place from it would keep that.
+    """
+    handle, path = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=folder)
+    os.fchmod(handle, 0o666 & ~_umask())
+    return handle, Path(path)
+
+
 class _NpyColumn:
     """One array of the archive, written a chunk of frames at a time to a temporary .npy file."""
 
@@ -416,8 +563,7 @@ class _NpyColumn:
         self.name = name
         self.dtype = np.dtype(dtype)
         self.shape = tuple(shape)
-        handle, path = tempfile.mkstemp(prefix=f".{name}.", suffix=".npy.part", dir=folder)
-        self.path = Path(path)
+        handle, self.path = _temporary(folder, f".{name}.", ".npy.part")
         self.handle = os.fdopen(handle, "wb")
         np.lib.format.write_array_header_2_0(
             self.handle,
@@ -453,6 +599,17 @@ class OutputSet:
         self.columns = {}
         self.meta = dict(reference_frame=reference_frame, method=method, options=options)
         self.summary: dict = {}
+        self.first_frame, self.positions = (1, None)
+        if "c3d" in self.paths or "trc" in self.paths:
+            self.first_frame, self.positions = frame_timeline(source)
+        c3d_frames = self.n_frames if self.positions is None else int(self.positions[-1]) + 1
+        if "c3d" in self.paths and c3d_frames > self.n_frames:
+            warnings.warn(
+                f"{source.name}: {c3d_frames - self.n_frames} frames are absent from its timeline; "
+                "the C3D output (evenly spaced frames) holds them as frames of invalid samples",
+                UserWarning,
+                stacklevel=2,
+            )
         for path in self.paths.values():
             path.parent.mkdir(parents=True, exist_ok=True)
         try:
@@ -475,8 +632,7 @@ class OutputSet:
                     for name, (dtype, shape) in spec.items():
                         self.columns[name] = _NpyColumn(path.parent, name, dtype, shape)
                     continue
-                handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-                self.temporary[key] = Path(temporary)
+                handle, self.temporary[key] = _temporary(path.parent, f".{path.name}.", ".part")
                 if key == "csv":
                     self.handles[key] = os.fdopen(handle, "w", newline="", encoding="utf-8")
                 elif key == "trc":
@@ -495,8 +651,9 @@ class OutputSet:
                         self.handles[key],
                         source.marker_names,
                         source.frame_rate,
-                        self.n_frames,
+                        c3d_frames,
                         units=MARKER_FILE_UNITS,
+                        first_frame=self.first_frame,
                     )
         except BaseException:
             self.abort()
@@ -525,18 +682,31 @@ class OutputSet:
         if "csv" in self.handles:
             table = result.pose_table()
             table.index = pd.RangeIndex(start, start + len(table), name="frame")
-            table.insert(0, "time [s]", times)
+            table.insert(0, "time [s]", [repr(t) for t in np.asarray(times, float).tolist()])  # in full
             table["floor hit"] = result.floor_hit
             table["converged"] = result.converged
             table["status"] = result.status
             table.to_csv(self.handles["csv"], float_format="%.9g", header=self._csv_header)
             self._csv_header = False
+        stop = start + len(points)
+        positions = np.arange(start, stop) if self.positions is None else self.positions[start:stop]
         if "trc" in self.handles:
-            self.trc.write(stabilised, times)
+            self.trc.write(stabilised, times, frames=self.first_frame + positions)
         if "c3d" in self.handles:
-            self.c3d.write(stabilised)
+            self._write_c3d(stabilised, positions)
         for name, count in result.summary().items():
             self.summary[name] = self.summary.get(name, 0) + count
+
+    def _write_c3d(self, stabilised, positions) -> None:
+        """Append frames to the C3D output at their ``positions``; frames between are invalid."""
+        breaks = np.flatnonzero(np.diff(positions) != 1) + 1
+        for run_start, run_stop in zip(np.r_[0, breaks], np.r_[breaks, len(positions)]):
+            gap = int(positions[run_start]) - self.c3d.written
+            while gap > 0:  # frames absent from the capture, a chunk at a time
+                count = min(gap, DEFAULT_CHUNK_FRAMES)
+                self.c3d.write(np.full((count, stabilised.shape[1], 3), np.nan))
+                gap -= count
+            self.c3d.write(stabilised[run_start:run_stop])
 
     def commit(self) -> list:
         """Finish every file and move them all into place; returns the final paths."""
@@ -559,7 +729,7 @@ class OutputSet:
 
     def _write_archive(self) -> Path:
         path = self.paths["npz"]
-        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+        handle, temporary = _temporary(path.parent, f".{path.name}.", ".part")
         os.close(handle)
         for column in self.columns.values():
             column.handle.close()
@@ -658,8 +828,15 @@ def _min_rigid(text: str):
 
 def _marker_list(text: str) -> list[str]:
     names = [name.strip() for name in text.split(",") if name.strip()]
-    if not names:
-        raise argparse.ArgumentTypeError("give at least one marker name, comma separated")
+    repeated = sorted({name for name in names if names.count(name) > 1})
+    if repeated:
+        raise argparse.ArgumentTypeError(
+            f"{', '.join(repeated)} given more than once; name each marker of the rigid set once"
+        )
+    if len(names) < 3:
+        raise argparse.ArgumentTypeError(
+            f"{len(names)} marker(s) given; a rigid fit needs at least 3, comma separated"
+        )
     return names
 
 
@@ -791,7 +968,10 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"stopping tolerance, relative to the size of the reference (default {DEFAULT_TOL:g})",
     )
     stabilize.add_argument(
-        "--units", metavar="UNIT", help="length unit of the capture, overriding the file's (mm, cm, m...)"
+        "--units",
+        metavar="UNIT",
+        help="length unit of the capture, overriding the file's: "
+        + ", ".join(sorted(set(LENGTH_UNITS), key=lambda unit: (LENGTH_UNITS[unit], unit))),
     )
     stabilize.add_argument(
         "--frame-rate",
@@ -843,6 +1023,11 @@ def _check_options(arguments) -> None:
     except ValueError as error:
         raise ValueError("--" + str(error).replace("_", "-", 1).replace("=", " ", 1)) from None
     resolve_count(arguments.min_rigid, np.array([100]), "--min-rigid")
+    if arguments.units is not None:
+        try:
+            length_unit_scale(arguments.units)
+        except ValueError as error:
+            raise ValueError(f"--units: {error}") from None
     if arguments.chunk_frames < 1:
         raise ValueError(f"--chunk-frames {arguments.chunk_frames} must be at least 1")
 
@@ -859,6 +1044,7 @@ class Outcome:
     error: str | None = None
     written: list | None = None
     used: tuple | None = None  # (min, median, max) markers used per frame
+    posed: int = 0  # frames other than the reference frame that got a pose
 
 
 def stabilize_one(
@@ -871,7 +1057,9 @@ def stabilize_one(
         raise ValueError(f"{source.name} holds no frames")
     check_min_rigid(arguments.min_rigid, len(source.marker_names))
     paths = output_paths(out, arguments.formats)
-    check_outputs(paths.values(), source.inputs, force=arguments.force)
+    # an input of any capture of the run is never an output (a folder may hold a's outputs)
+    run_inputs = list(source.inputs) + list(getattr(arguments, "run_inputs", ()))
+    check_outputs(paths.values(), run_inputs, force=arguments.force)
     indices = None
     if arguments.predefined is not None:
         lookup = {name: i for i, name in enumerate(source.marker_names)}
@@ -883,7 +1071,7 @@ def stabilize_one(
     reference_frame = _check_reference_frame(
         arguments.reference_frame, source.frame, source.n_frames, "--reference-frame"
     )
-    reference = np.array(source.frame(reference_frame), dtype=float)
+    reference = drop_wild_reference_samples(source.frame(reference_frame), source.marker_names, source.name)
     options = dict(
         capture=source.name,
         reference_frame=arguments.reference_frame,
@@ -954,13 +1142,19 @@ def stabilize_one(
                     "--on-bad-frame fail stops there; nothing was written (use --on-bad-frame "
                     "skip to give such frames a NaN pose)"
                 )
-            outputs.write(start, points, times, result)
+            with _naming_outputs(paths):
+                outputs.write(start, points, times, result)
+            posed = ~result.failed
+            if start <= reference_frame < start + len(points):
+                posed[reference_frame - start] = False
+            outcome.posed += int(posed.sum())
             fitted = result.n_rigid[~result.failed]
             if fitted.size:
                 used_counts += np.bincount(fitted, minlength=used_counts.size)
             if bar is not None:
                 bar.update(len(points))
-        written = outputs.commit()
+        with _naming_outputs(paths):
+            written = outputs.commit()
     except BaseException:
         outputs.abort()
         raise
@@ -975,6 +1169,29 @@ def stabilize_one(
         median = int(np.searchsorted(cumulative, cumulative[-1] / 2))
         outcome.used = (int(present[0]), median, int(present[-1]))
     return outcome
+
+
+@contextlib.contextmanager
+def _naming_outputs(paths: dict):
+    """Name the outputs in an OSError that names no file (``[Errno 28] No space left``...)."""
+    try:
+        yield
+    except OSError as error:
+        if error.filename is not None or error.errno is None:
+            raise
+        names = ", ".join(str(path) for path in paths.values())
+        raise OSError(error.errno, f"{error.strerror or error} while writing {names}") from None
+
+
+def check_posed(outcome: Outcome) -> None:
+    """Refuse a capture in which no frame besides the reference frame got a pose."""
+    if outcome.n_frames > 1 and outcome.posed == 0:
+        counts = ", ".join(f"{name} {count}" for name, count in (outcome.summary or {}).items())
+        raise ValueError(
+            f"{outcome.name}: no frame besides the reference got a pose ({counts}); the outputs "
+            f"were written ({', '.join(str(p) for p in outcome.written or [])}), but check "
+            "--predefined, --min-rigid and the markers' visibility"
+        )
 
 
 def _describe(outcome: Outcome) -> str:
@@ -1010,12 +1227,13 @@ def _summary_table(outcomes) -> str:
 def _run_stabilize(arguments) -> int:
     _check_options(arguments)
     captures = expand_inputs(arguments.capture)
+    arguments.run_inputs = [file for spec in captures for file in input_files(spec)]
     several = len(captures) > 1
     if several:
         folder = Path(arguments.output)
         if folder.exists() and not folder.is_dir():
             raise ValueError(f"-o {folder} must be a folder when stabilising {len(captures)} captures")
-        stems = [Path(c).stem if Path(c).suffix else Path(c).name for c in captures]
+        stems = [output_stem(c) for c in captures]
         repeated = sorted({s for s in stems if stems.count(s) > 1})
         if repeated:
             raise ValueError(
@@ -1025,13 +1243,13 @@ def _run_stabilize(arguments) -> int:
         targets = [folder / stem for stem in stems]
     else:
         out = Path(arguments.output)
-        if out.is_dir():
-            spec = Path(captures[0])
-            out = out / (spec.stem if spec.suffix else spec.name)
+        if out.is_dir() or str(arguments.output).endswith(("/", os.sep)):  # -o FOLDER/ : into it
+            out = out / output_stem(captures[0])
         targets = [out]
     if not several:
         outcome = stabilize_one(captures[0], targets[0], arguments)
         _report_bad_frames(outcome)
+        check_posed(outcome)
         if not arguments.quiet:
             print(_describe(outcome), file=sys.stderr)
         return 0
@@ -1064,15 +1282,58 @@ def _one_line(error: BaseException) -> str:
     return " ".join(str(error).split()) or type(error).__name__
 
 
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP arrived: unwinds like Ctrl-C, so temporary outputs are removed."""
+
+    def __init__(self, signal_number: int):
+        super().__init__(signal_number)
+        self.signal_number = signal_number
+
+
+#: Signals that end a run cleanly (temporary files removed, one line on stderr, exit 128 + N).
+TERMINATING_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
+
+
+def _terminate(signal_number, frame):
+    raise Terminated(signal_number)
+
+
+@contextlib.contextmanager
+def _clean_exits(command: str):
+    """While running a command: SIGTERM/SIGHUP raise :class:`Terminated`, warnings print as one
+    line ``wcme COMMAND: warning: ...``; both restored afterwards."""
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for number in TERMINATING_SIGNALS:
+            previous[number] = signal.signal(number, _terminate)
+    format_warning = warnings.formatwarning
+    warnings.formatwarning = lambda message, *args, **kwargs: f"{PROGRAM} {command}: warning: {message}\n"
+    try:
+        yield
+    finally:
+        warnings.formatwarning = format_warning
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0 done, 1 bad input, 2 bad usage)."""
+    """Run the command line; returns the exit status (0 done, 1 bad input, 2 bad usage,
+    130 interrupted by Ctrl-C, 128 + N ended by signal N: SIGTERM, SIGHUP)."""
     parser = build_parser()
     try:
         arguments = parser.parse_args(argv)
     except SystemExit as exit_:  # --help, --version and usage errors
         return int(exit_.code or 0)
     try:
-        return arguments.run(arguments)
+        with _clean_exits(arguments.command):
+            return arguments.run(arguments)
+    except KeyboardInterrupt:
+        print(f"{PROGRAM} {arguments.command}: interrupted; no partial outputs left", file=sys.stderr)
+        return 130
+    except Terminated as stop:
+        name = signal.Signals(stop.signal_number).name
+        print(f"{PROGRAM} {arguments.command}: ended by {name}; no partial outputs left", file=sys.stderr)
+        return 128 + stop.signal_number
     except BrokenPipeError:  # e.g. `wcme info ... | head -1`: the reader left, not an error
         with contextlib.suppress(OSError, ValueError):
             devnull = os.open(os.devnull, os.O_WRONLY)

@@ -1,6 +1,6 @@
 """The real captures the workbook uses, by name, with their source and hash.
 
-Two datasets (keys of :data:`DATASETS`):
+Three datasets (keys of :data:`DATASETS`):
 
 ``"animface"``
     Three optical facial motion-capture takes (41 markers, 60 Hz, Maya
@@ -12,8 +12,14 @@ Two datasets (keys of :data:`DATASETS`):
     pixels) and MediaPipe's face-geometry file (Apache-2.0). There is no
     download for these tracks: they are made from the GRID videos with
     ``scripts/mediapipe_facemesh.py`` (see the README).
+``"c3d-samples"``
+    Two C3D files written by capture vendors' own software (Qualisys, Vicon;
+    whole-body captures with analog channels), from the test files of the
+    ezc3d library (MIT licence): they check that the readers read what real
+    tools write. No download: copy them from the source in
+    :data:`C3D_SAMPLE_SOURCE`.
 
-Neither is part of the repository. Where the files are looked for:
+None is part of the repository. Where the files are looked for:
 
 1. when the environment variable ``WCME_DATA_DIR`` is set, it names a data
    folder that holds one sub-folder per dataset (``animface/``,
@@ -121,8 +127,20 @@ MEDIAPIPE_GEOMETRY_CREDIT = (
     "licensed Apache-2.0 (github.com/google-ai-edge/mediapipe, commit fde35cd)."
 )
 
+#: Vendor-written C3D files and their sha256 (Qualisys: 340 frames x 55 markers at 200 Hz;
+#: Vicon: 580 x 51 at 100 Hz, with missing samples; both with analog channels, in mm).
+C3D_SAMPLE_FILES = {
+    "Qualisys.c3d": "f0b18ab990203b57a43ee0db44dd3424890be6424dea06e55d8618e09a87979c",
+    "Vicon.c3d": "bda1adf05508194dcc543b6eec2bc73991f9208d60bec5e7c6fdb03b7bfd6c15",
+}
+
+#: Where the vendor C3D samples are taken.
+C3D_SAMPLE_SOURCE = (
+    "github.com/pyomeca/ezc3d, commit da1b93ae304415260cadcfb4cc2f9637fb7b83fe, folder test/c3dFiles/"
+)
+
 #: Every dataset's files and their sha256.
-FILES = {"animface": ANIMFACE_FILES, "grid-mediapipe": GRID_FILES}
+FILES = {"animface": ANIMFACE_FILES, "grid-mediapipe": GRID_FILES, "c3d-samples": C3D_SAMPLE_FILES}
 
 #: The real datasets a notebook can require, by name, and the files each needs.
 DATASETS = {name: tuple(files) for name, files in FILES.items()}
@@ -258,6 +276,8 @@ def _sha256(path: Path) -> str:
 def _how_to_get(dataset: str, name: str) -> str:
     if dataset == "animface":
         return f"download it from {url(name)}"
+    if dataset == "c3d-samples":
+        return f"copy it from {C3D_SAMPLE_SOURCE}"
     return (
         f"make it with scripts/mediapipe_facemesh.py from the GRID video ({GRID_VIDEO_SOURCE}; "
         "see the README's GRID section)"
@@ -420,7 +440,7 @@ def missing_reason(dataset: str) -> str | None:
     Parameters
     ----------
     dataset : str
-        A key of :data:`DATASETS` (``"animface"``, ``"grid-mediapipe"``).
+        A key of :data:`DATASETS` (``"animface"``, ``"grid-mediapipe"``, ``"c3d-samples"``).
 
     Raises
     ------
@@ -440,6 +460,8 @@ def missing_reason(dataset: str) -> str | None:
     )
     if dataset == "animface":
         source = f"sources and hashes: wcme.datasets; e.g. {url(missing[0])}"
+    elif dataset == "c3d-samples":
+        source = f"hashes: wcme.datasets; copy them from {C3D_SAMPLE_SOURCE}"
     else:
         source = (
             "hashes: wcme.datasets; the tracks are made with scripts/mediapipe_facemesh.py "
