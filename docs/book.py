@@ -283,6 +283,7 @@ measures it. The verdicts are computed by the stated rules of
 
 method
 data
+stabilize
 ```
 
 ```{{toctree}}

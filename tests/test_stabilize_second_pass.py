@@ -108,12 +108,15 @@ def test_non_ascii_labels_survive_a_c3d_round_trip(tmp_path, face):
     assert cap.read_c3d(cap.write_c3d(tmp_path / "ez.c3d", labelled)).marker_names == names
 
 
-def test_latin1_trc_labels_are_decoded(tmp_path, face):
-    """2. A TRC written in Latin-1 keeps its labels (no replacement characters)."""
+def test_latin1_labels_are_decoded(tmp_path, face):
+    """2. A TRC or CSV written in Latin-1 keeps its labels (no replacement characters)."""
     names = ["Stirn_ä"] + face.marker_names[1:]
     path = tmp_path / "latin.trc"
     path.write_bytes(trc_text(face, names=names).encode("latin-1"))
     assert cap.read_trc(path).marker_names[0] == "Stirn_ä"
+    table = cap.write_csv(tmp_path / "latin.csv", wcme.Capture(face.points, names, 50.0))
+    table.write_bytes(table.read_text(encoding="utf-8").encode("latin-1"))
+    assert cap.read_csv(table).marker_names[0] == "Stirn_ä"
 
 
 def test_a_trc_with_more_rows_than_its_header_declares_keeps_every_row(tmp_path, face):
@@ -405,9 +408,10 @@ def test_outputs_follow_the_umask(tmp_path, face, capsys):
         assert stat.S_IMODE(path.stat().st_mode) == 0o644, path
 
 
-@pytest.mark.parametrize("signal_number", [signal.SIGTERM, signal.SIGHUP])
+@pytest.mark.parametrize("signal_number", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
 def test_termination_removes_partial_files(tmp_path, rng, signal_number):
-    """15. SIGTERM / SIGHUP in the middle of a long run leave no hidden .part files."""
+    """15. SIGTERM / SIGHUP (and 11. SIGINT) in the middle of a long run: no hidden .part files
+    are left, one line and no traceback on stderr, exit 128 + N (130 for SIGINT)."""
     n_frames = 60_000
     reference = rng.uniform(-0.08, 0.08, (41, 3))
     points = np.broadcast_to(reference, (n_frames, 41, 3)) + rng.normal(scale=1e-4, size=(n_frames, 41, 3))
@@ -423,6 +427,8 @@ def test_termination_removes_partial_files(tmp_path, rng, signal_number):
         stderr=subprocess.PIPE,
         text=True,
         env=environment,
+        # a background shell may start the tests with SIGINT ignored; the command gets it as a user would
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.monotonic() + 120
     while not any(p.name.endswith(".part") for p in out.iterdir()):
@@ -432,7 +438,7 @@ def test_termination_removes_partial_files(tmp_path, rng, signal_number):
     process.send_signal(signal_number)
     _, err = process.communicate(timeout=120)
     assert process.returncode == 128 + signal_number, err
-    assert "Traceback" not in err
+    assert "Traceback" not in err and err.count("\n") == 1, err
     assert list(out.iterdir()) == []
 
 

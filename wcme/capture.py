@@ -12,26 +12,34 @@ on the file type:
 ``.c3d``
     C3D marker files, read with the ``c3d`` package (frame by frame for long
     captures, :class:`C3DStream`); the ``POINT:UNITS`` parameter is
-    honoured. See :func:`read_c3d`.
+    honoured (also as one entry per marker), ``POINT:LABELS2``... continue
+    the labels past 255. See :func:`read_c3d`.
 ``.trc``
     Track Row Column marker tables (the OpenSim / Motion Analysis layout).
     See :func:`read_trc`.
 ``.csv``
     Wide marker tables, one row per frame (layout in :func:`read_csv`).
+``.npy``, ``.npz``
+    ``(F, N, 3)`` arrays of point tracks (no timing or unit: both are
+    given). See :func:`read_npy`.
 a folder, a glob pattern or a list of ``.obj`` / ``.ply`` files
     One mesh per frame with one topology, vertices exactly as listed in the
     files (OBJ parsed directly, PLY with ``trimesh`` unprocessed). See
     :func:`read_mesh_sequence`.
 
-Missing samples become NaN (the estimators treat them as missing). A file
-that cannot be read raises :class:`CaptureError` (a ``ValueError``) naming
-the file and the problem. Writers for C3D, TRC and CSV are here too.
+Missing samples become NaN (the estimators treat them as missing); an
+infinite value in a table is an error. A file that cannot be read raises
+:class:`CaptureError` (a ``ValueError``) naming the file and the problem; a
+file that is read but disagrees with itself (a declared rate against its time
+column, more TRC rows than ``NumFrames``) gets a :class:`CaptureWarning`
+saying what won. Writers for C3D, TRC and CSV are here too.
 """
 
 from __future__ import annotations
 
 import csv
 import glob
+import io
 import math
 import re
 import struct
@@ -469,8 +477,10 @@ def read_maya_ascii(path: str | Path, *, units: str | None = None) -> Capture:
     CaptureError
         No marker curves; a marker without all three curves; curves of one
         marker of unequal length (or with different key times); key times off
-        an even grid; a key list that does not match its declared size or
-        range, or a statement cut off at the end (truncated file).
+        an even grid; key times spanning more than :data:`MAYA_MAX_SPAN_RATIO`
+        times as many frames as hold keys (a stray key, refused before the
+        frames are allocated); a key list that does not match its declared
+        size or range, or a statement cut off at the end (truncated file).
     """
     path = _check_file(path)
     text = path.read_text(encoding="utf-8", errors="replace")
@@ -871,8 +881,10 @@ def read_c3d(path: str | Path, *, units: str | None = None) -> Capture:
     """Read the 3-D points of a C3D file (with :class:`C3DStream`).
 
     The ``POINT:UNITS`` parameter gives the unit (C3D's usual ``mm`` when it
-    is empty), ``POINT:RATE`` the frame rate and ``POINT:LABELS`` (with
-    ``LABELS2``... for long lists) the names; empty labels become
+    is empty; one entry per marker, as Optotrak software writes it, is read
+    too, and entries that differ scale each marker by its own),
+    ``POINT:RATE`` the frame rate, the first frame number the start time,
+    and ``POINT:LABELS`` (with ``LABELS2``... for long lists) the names; empty labels become
     ``point<i>`` and repeated ones get ``_2``, ``_3``... (:func:`unique_labels`).
     Samples that are not finite, have a negative residual (C3D's "invalid"
     flag) or sit at exactly (0, 0, 0) (many tools' way of writing an occluded
@@ -887,8 +899,9 @@ def read_c3d(path: str | Path, *, units: str | None = None) -> Capture:
     Raises
     ------
     CaptureError
-        When the file is not a readable C3D file, holds no points, or has
-        fewer frames than its header declares (truncated file).
+        When the file is not a readable C3D file, holds no points, declares
+        its first frame after its last, or has fewer frames than its header
+        declares (truncated file).
     """
     with C3DStream(path, units=units) as stream:
         chunks = list(stream.chunks(max(1, stream.n_frames)))
@@ -1169,9 +1182,20 @@ class TRCWriter:
     frame_rate : float, Hz
     n_frames : int, the number of frames that will be written
     units : str, the length unit of the table (values are converted to it)
+    first_frame : int, the number of the first frame (``OrigDataStartFrame``)
     """
 
-    def __init__(self, handle, name, marker_names, frame_rate: float, n_frames: int, *, units: str = "mm"):
+    def __init__(
+        self,
+        handle,
+        name,
+        marker_names,
+        frame_rate: float,
+        n_frames: int,
+        *,
+        units: str = "mm",
+        first_frame: int = 1,
+    ):
         self.handle = handle
         self.scale = length_unit_scale(units)
         self.n_markers = len(marker_names)
@@ -1183,7 +1207,8 @@ class TRCWriter:
                     f"PathFileType\t4\t(X/Y/Z)\t{name}",
                     "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate"
                     "\tOrigDataStartFrame\tOrigNumFrames",
-                    f"{rate}\t{rate}\t{n_frames}\t{self.n_markers}\t{units}\t{rate}\t1\t{n_frames}",
+                    f"{rate}\t{rate}\t{n_frames}\t{self.n_markers}\t{units}\t{rate}\t{int(first_frame)}"
+                    f"\t{n_frames}",
                     "Frame#\tTime\t" + "\t".join(f"{n}\t\t" for n in marker_names).rstrip("\t"),
                     "\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, self.n_markers + 1)),
                 ]
@@ -1250,7 +1275,7 @@ def read_csv(path: str | Path, *, units: str | None = None, frame_rate: float | 
     """Read a wide CSV marker table.
 
     Accepted layout (one row per frame, comma or semicolon separated, UTF-8
-    with or without a byte-order mark)::
+    with or without a byte-order mark, or Latin-1)::
 
         # units: mm            <- optional metadata lines starting with '#',
         # frame_rate: 60       <-   "key: value" or "key = value"
@@ -1282,7 +1307,7 @@ def read_csv(path: str | Path, *, units: str | None = None, frame_rate: float | 
     """
     path = _check_file(path)
     metadata, header, rows, delimiter = {}, None, [], ","
-    with path.open(newline="", encoding="utf-8-sig", errors="replace") as handle:
+    with io.StringIO(_read_text(path), newline="") as handle:
         lines = iter(handle)
         for header_line, line in enumerate(lines, 1):  # noqa: B007 (read after the loop)
             stripped = line.strip()
@@ -1586,15 +1611,17 @@ def read_capture(path: str | Path, *, units: str | None = None, frame_rate: floa
     Parameters
     ----------
     path : str or Path, or a list of mesh paths
-        A ``.ma``, ``.c3d``, ``.trc`` or ``.csv`` file; or a mesh sequence: a
+        A ``.ma``, ``.c3d``, ``.trc``, ``.csv``, ``.npy`` or ``.npz`` file
+        (:data:`FILE_SUFFIXES`); or a mesh sequence: a
         folder of ``.obj``/``.ply`` files, a glob pattern, a list of paths or
         a single mesh file.
     units : str, optional
         Length unit overriding what the file declares (``"mm"``, ``"cm"``,
         ``"m"``...); for mesh sequences and undeclared CSV it defaults to metres.
     frame_rate : float, optional, Hz
-        Needed for mesh sequences and CSV tables without timing; ignored
-        for formats that declare their rate.
+        Needed for mesh sequences, arrays and CSV tables without timing;
+        ignored for formats that declare their rate (a CSV time column wins
+        over it, with a warning when they differ).
 
     Returns
     -------
@@ -1703,7 +1730,9 @@ def read_npy(
         ``(F, N, 3)`` numeric array, N differing from ``n_points`` or
         ``marker_names``, partly-NaN points, infinite values, no finite
         point, a missing frame with ``missing_frames="error"``, an ``.npz``
-        archive with several arrays and no ``key``.
+        archive with several arrays and no ``key``, a file that is not a
+        NumPy file at all, an archive member that is not a ``.npy`` array,
+        holds Python objects (never unpickled) or is damaged (bad checksum).
     FileNotFoundError
         When the file does not exist.
     """

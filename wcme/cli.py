@@ -12,13 +12,25 @@ gets a status (:data:`wcme.motion.STATUSES`); frames that cannot be fitted get
 a NaN pose and are counted in the summary, or stop the run with
 ``--on-bad-frame fail``.
 
-Files are never overwritten without ``--force``, an input never (even with
-it), and a symbolic link in place of an output is refused. Every output of
-one capture is written to a temporary file beside its final name and moved
-into place (``os.replace``) only when all of them are complete, so a failed
-run leaves the previous outputs (or none) and no partial files.
+Files are never overwritten without ``--force``, an input of the run (any
+capture's file, also in a batch) never, even with it, and a symbolic link in
+place of an output is refused. Every output of one capture is written to a
+temporary file beside its final name (with the permissions the umask gives)
+and moved into place (``os.replace``) only when all of them are complete, so
+a failed, interrupted (Ctrl-C) or terminated (SIGTERM, SIGHUP) run leaves the
+previous outputs (or none) and no partial files.
 
-Bad input ends the command with exit status 1 and a one-line reason on stderr.
+Times are written in full precision, and the stabilised C3D and TRC keep the
+capture's timeline (:func:`frame_timeline`): frame numbers from
+``round(time * rate) + 1``, frames absent from the timeline written to the
+C3D as frames of invalid samples. A wild sample in the reference frame is
+left out of the reference (:func:`drop_wild_reference_samples`). Warnings
+print as one line ``wcme stabilize: warning: ...``.
+
+Bad input ends the command with exit status 1 and a one-line reason on
+stderr; so does a capture in which no frame besides the reference got a
+pose (its outputs are written). ``docs/stabilize.md`` lists how odd and
+damaged files are treated.
 """
 
 from __future__ import annotations
@@ -127,7 +139,10 @@ OUT is FOLDER/<capture name without suffix>):
     frames without a pose)
   OUT_stabilised.c3d, OUT_stabilised.trc
     the stabilised markers with the input's marker names and frame rate, in
-    {MARKER_FILE_UNITS} (C3D: 32-bit float, missing = invalid; TRC: missing = empty cells)
+    {MARKER_FILE_UNITS} (C3D: 32-bit float, missing = invalid; TRC: missing = empty cells);
+    frame numbers round(time x rate) + 1, as the input's; frames absent from the
+    capture's timeline (gaps in a CSV or TRC time column) are frames of invalid
+    samples in the C3D, which holds only evenly spaced frames
   (OUT may end in .npz; the other files are written beside it. --formats picks a subset.)"""
 
 
@@ -644,6 +659,7 @@ class OutputSet:
                         source.frame_rate,
                         self.n_frames,
                         units=MARKER_FILE_UNITS,
+                        first_frame=self.first_frame,
                     )
                 elif key == "c3d":
                     self.handles[key] = os.fdopen(handle, "wb")
@@ -866,11 +882,18 @@ def build_parser() -> argparse.ArgumentParser:
         "rigid mask. Captures: Maya ASCII (.ma, animCurveTL marker curves), C3D "
         "(streamed a chunk at a time), TRC, CSV (columns <marker>_x,_y,_z; optional "
         "time in s; '# units: mm' and '# frame_rate: 60' lines), or a folder / glob "
-        "of OBJ/PLY meshes with one topology. A folder of capture files, or several "
-        "captures, give one output set each in the folder -o.",
+        "of OBJ/PLY meshes with one topology, or NumPy .npy/.npz arrays (F, N, 3) with "
+        "--units and --frame-rate. A folder of capture files "
+        f"({', '.join(FILE_SUFFIXES)}), or several captures, give one output set each in "
+        "the folder -o.",
         epilog=OUTPUT_FORMAT + f"\n\nframe status: {statuses}. Frames that are too few points, "
-        "degenerate or a scale mismatch get no pose (NaN).\n\nexit status: 0 done, 1 bad "
-        "input or a capture failed (one-line reason on stderr), 2 bad command line.",
+        "degenerate or a scale mismatch get no pose (NaN).\n\nAn input of the run is never "
+        "an output, even with --force. Times are kept from the capture (a CSV time or TRC Time "
+        "column) and written in full precision; a declared frame rate that disagrees with a "
+        "time column is warned about, and the time column wins.\n\nexit status: 0 done, 1 "
+        "bad input, a capture failed, or no frame besides the reference got a pose (one-line "
+        "reason on stderr), 2 bad command line, 130 interrupted (Ctrl-C), 128+N ended by "
+        "signal N (SIGTERM, SIGHUP); no partial outputs are left in any case.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     stabilize.add_argument(
@@ -886,7 +909,7 @@ def build_parser() -> argparse.ArgumentParser:
         required=True,
         help="output path: writes OUT.npz, OUT_pose.csv, "
         "OUT_stabilised.c3d and OUT_stabilised.trc (a folder for "
-        "several captures)",
+        "several captures; OUT ending in / is a folder, created if needed)",
     )
     stabilize.add_argument(
         "--force", action="store_true", help="replace existing output files (never an input)"
@@ -931,8 +954,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--predefined",
         type=_marker_list,
         metavar="MARKER[,MARKER...]",
-        help="fit by least squares on these markers instead of WCME, e.g. "
-        "ForeHead_L,ForeHead_M,ForeHead_R,NoseTop,NoseHead",
+        help="fit by least squares on these markers (at least 3, each once) instead of "
+        "WCME, e.g. ForeHead_L,ForeHead_M,ForeHead_R,NoseTop,NoseHead",
     )
     stabilize.add_argument(
         "--sequence",
