@@ -209,6 +209,16 @@ def test_output_c3d_keeps_the_timeline(tmp_path, face, capsys):
     trc = cap.read_trc(tmp_path / "dropped_stabilised.trc")
     np.testing.assert_allclose(trc.times, archive["time"], atol=1e-12)
 
+    stray = dropped.time.copy()
+    stray[-1] = 1e4  # far from the others: not padded with half a million invalid frames
+    source = cap.write_csv(
+        tmp_path / "stray.csv", wcme.Capture(dropped.points, face.marker_names, 50.0, time=stray)
+    )
+    with pytest.warns(UserWarning, match="too sparse to pad"):
+        code, _, err = run(quiet("stabilize", source, "-o", tmp_path / "stray"), capsys)
+    assert code == 0, err
+    assert cap.read_c3d(tmp_path / "stray_stabilised.c3d").n_frames == dropped.n_frames
+
 
 def test_a_wild_sample_in_the_reference_frame_leaves_it_the_identity(tmp_path, face, capsys):
     """8. 1e10 in the reference frame: that sample is dropped from the reference, frame 0 is the

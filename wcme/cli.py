@@ -107,6 +107,10 @@ MARKER_FILE_UNITS = "mm"
 #: readers disagree on the parameter that continues it).
 C3D_MAX_FIRST_FRAME = 65535
 
+#: Frames absent from a capture's timeline are padded into its C3D output as invalid frames
+#: unless the padded file would hold more than this many times the capture's frames.
+C3D_MAX_GAP_RATIO = 10
+
 #: ``--on-bad-frame`` choices.
 ON_BAD_FRAME = ("skip", "fail")
 
@@ -461,7 +465,7 @@ def frame_range(result: MotionEstimate, start: int, stop: int) -> MotionEstimate
 # Outputs
 
 
-def frame_timeline(source: Source) -> tuple[int, np.ndarray | None]:
+def frame_timeline(source: Source, *, warn: bool = True) -> tuple[int, np.ndarray | None]:
     """Frame numbers of a capture on an evenly spaced timeline, for the C3D and TRC outputs.
 
     Returns ``(first_frame, positions)``: the frame number of the first frame
@@ -475,33 +479,46 @@ def frame_timeline(source: Source) -> tuple[int, np.ndarray | None]:
     written to C3D and its frames are then consecutive (a warning says so).
     A first frame outside 1..65535 (negative or Unix times) becomes 1,
     with a warning; the times themselves are in the npz, CSV and TRC outputs.
+    A timeline more than :data:`C3D_MAX_GAP_RATIO` times as long as the
+    capture's frame count (a stray time far from the others) is not padded:
+    the frames are then consecutive, with a warning. ``warn=False``: no
+    warnings (when no C3D output is written).
     """
     rate = source.frame_rate
     times = source.capture.times if source.capture is not None else None
     start = float(times[0]) if times is not None and len(times) else source.start_time
     first_frame = int(round(start * rate)) + 1
     if not 1 <= first_frame <= C3D_MAX_FIRST_FRAME:
-        warnings.warn(
-            f"{source.name}: the first frame is at {start:g} s, which is frame {first_frame} at "
-            f"{rate:g} Hz, outside the C3D output's first frame numbers (1 to "
-            f"{C3D_MAX_FIRST_FRAME}); it starts at "
-            "frame 1 (the times are in the npz, CSV and TRC outputs)",
-            UserWarning,
-            stacklevel=2,
-        )
+        if warn:
+            warnings.warn(
+                f"{source.name}: the first frame is at {start:g} s, which is frame {first_frame} at "
+                f"{rate:g} Hz, outside the C3D output's first frame numbers (1 to "
+                f"{C3D_MAX_FIRST_FRAME}); it starts at "
+                "frame 1 (the times are in the npz, CSV and TRC outputs)",
+                UserWarning,
+                stacklevel=2,
+            )
         first_frame = 1
     if times is None or len(times) < 2:
         return first_frame, None
     steps = (times - times[0]) * rate
     positions = np.round(steps).astype(np.int64)
-    if np.abs(steps - positions).max() > GRID_TOLERANCE or np.any(np.diff(positions) < 1):
-        warnings.warn(
-            f"{source.name}: its frame times are not on an even grid of 1/{rate:g} s, which "
-            "is all C3D holds; the C3D output has its frames one after another (the times "
-            "are in the npz, CSV and TRC outputs)",
-            UserWarning,
-            stacklevel=2,
-        )
+    off_grid = np.abs(steps - positions).max() > GRID_TOLERANCE or np.any(np.diff(positions) < 1)
+    sparse = not off_grid and positions[-1] + 1 > C3D_MAX_GAP_RATIO * len(times)
+    if off_grid or sparse:
+        if warn:
+            why = (
+                f"its frame times are not on an even grid of 1/{rate:g} s, which is all C3D holds"
+                if off_grid
+                else f"its frames span {positions[-1] + 1:,} frame intervals, more than "
+                f"{C3D_MAX_GAP_RATIO} times its {len(times):,} frames, too sparse to pad"
+            )
+            warnings.warn(
+                f"{source.name}: {why}; the C3D output has its frames one after another (the "
+                "times are in the npz, CSV and TRC outputs)",
+                UserWarning,
+                stacklevel=2,
+            )
         return first_frame, None
     if positions[-1] + 1 == len(times):
         return first_frame, None
@@ -616,7 +633,7 @@ class OutputSet:
         self.summary: dict = {}
         self.first_frame, self.positions = (1, None)
         if "c3d" in self.paths or "trc" in self.paths:
-            self.first_frame, self.positions = frame_timeline(source)
+            self.first_frame, self.positions = frame_timeline(source, warn="c3d" in self.paths)
         c3d_frames = self.n_frames if self.positions is None else int(self.positions[-1]) + 1
         if "c3d" in self.paths and c3d_frames > self.n_frames:
             warnings.warn(
