@@ -197,20 +197,20 @@ def figures(names: list[str] | None = None) -> int:
 
 
 def _show_ledger_in_readme() -> None:
-    """Copy figures/claims.md (written by the ledger notebook) between README's ledger markers."""
-    ledger, readme = ROOT / "figures" / "claims.md", ROOT / "README.md"
-    if not ledger.exists():
+    """Copy figures/in_brief.md (rendered by the ledger notebook) between README's in-brief markers."""
+    brief, readme = ROOT / "figures" / "in_brief.md", ROOT / "README.md"
+    if not brief.exists():
         return
-    start, end = "<!-- ledger:start -->\n", "<!-- ledger:end -->"
+    start, end = "<!-- in-brief:start -->\n", "<!-- in-brief:end -->"
     text = readme.read_text(encoding="utf-8")
     if start not in text or end not in text:
-        print("README.md has no ledger markers; the ledger is left out of it")
+        print("README.md has no in-brief markers; its summary is left as it is")
         return
     before, rest = text.split(start, 1)
     after = rest.split(end, 1)[1]
-    body = ledger.read_text(encoding="utf-8").strip()
+    body = brief.read_text(encoding="utf-8").strip()
     readme.write_text(f"{before}{start}{body}\n{end}{after}", encoding="utf-8")
-    print("README.md shows the current claims ledger")
+    print("README.md shows the current summary of the claims ledger")
 
 
 NBVAL = ["--nbval-lax", "--nbval-sanitize-with", "nbval_sanitize.cfg", "--nbval-cell-timeout=600"]

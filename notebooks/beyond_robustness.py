@@ -370,6 +370,14 @@ def finite_or_none(value):
 
 
 power_ratio_wcme = robustness.sweep(summary, "power", "rot_ratio")["wcme"]
+
+
+def per_replicate(factor, value, method, metric="rot_error_deg"):
+    """One metric per replicate (seed), in replicate order: the paired values of a comparison."""
+    chosen = runs[(runs.factor == factor) & (runs.value == value) & (runs.method == method)]
+    return chosen.sort_values("replicate")[metric].astype(float).tolist()
+
+
 deformation_ratio = robustness.sweep(summary, "max_deformation", "rot_ratio")
 solver_gap = robustness.sweep(summary, "power", "rot_error_deg").pipe(
     lambda t: (t["wcme_linearised"] / t["wcme"] - 1).abs().max()
@@ -390,6 +398,16 @@ measurements.record(
         paper_value("wcme", "rot_error_deg") / paper_value("predefined", "rot_error_deg")
     ),
     wcme_best_power=float(power_ratio_wcme.idxmin()),
+    **{
+        f"wcme_rot_error_power{p:g}_per_seed_deg": per_replicate("power", p, "wcme")
+        for p in power_ratio_wcme.index
+    },
+    wcme_rot_error_paper_setting_per_seed_deg=per_replicate(
+        "noise", robustness.PAPER_SETTING["noise"], "wcme"
+    ),
+    predefined_rot_error_paper_setting_per_seed_deg=per_replicate(
+        "noise", robustness.PAPER_SETTING["noise"], "predefined"
+    ),
     **{f"wcme_rot_ratio_power{p:g}": float(r) for p, r in power_ratio_wcme.items()},
     linearised_vs_closed_form_max_relative_gap=float(solver_gap),
     wcme_rot_error_paper_setting_deg=paper_value("wcme", "rot_error_deg"),

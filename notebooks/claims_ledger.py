@@ -16,24 +16,38 @@
 # One row for every checkable claim of the paper: the numbers of Table 1,
 # the ordering of the weight functions (Fig. 2), the two Gauss-Newton passes
 # (section 2.1), the vertex counts (Fig. 4, Fig. 5b), WCME against a
-# predefined rigid set (Fig. 5a, and on the real capture), the deformation
+# predefined rigid set (Fig. 5a, and on the real captures), the deformation
 # map (Fig. 6) and the eigenvector reconstruction (Fig. 7).
 #
 # Nothing measured is typed here: each notebook recorded its headline numbers
 # in `figures/measurements/<notebook>.json` (`wcme.measurements.record`), and
 # each claim of `wcme.claims` reads the keys it needs, computes the measured
-# value and applies a verdict rule stated in words (holds / partly /
-# differs). This notebook runs last (`python3 tasks.py figures`); if a
-# measurement is missing it stops and names the notebook and key.
+# value and applies a verdict rule stated in words. This notebook runs last
+# (`python3 tasks.py figures`); if a measurement is missing it stops and
+# names the notebook and key.
 #
-# Table 1's numbers depend on choices the paper does not state: the size of
-# the test model (rotation errors scale with 1/size), the direction and the
-# size of the deformation. The ledger gives Table 1 under the generator's
-# default reading and under the reading closest to the paper's rotation rows,
-# and two columns say what each verdict rests on: `verdict_range`, the
-# verdicts under every plausible reading measured, and `stable_over_seeds`,
-# whether every noise draw measured gets the same verdict (claims on real
-# data have neither).
+# **The columns** of `figures/claims.csv` (and of `figures/goals.csv`):
+# `claim`, `kind`, `source` (figure, table or section of the paper),
+# `paper` (its value or statement), `measured`, `verdict`, `verdict_range`
+# (the verdicts under every plausible reading of what the paper leaves
+# open), `stable_over_seeds` (whether every noise draw measured gets the same
+# verdict; claims on real data have neither) and `notebook`.
+#
+# **Kinds.** `paper`: the paper's claim on the kind of data it used (the
+# synthetic model, or the generated talking face standing in for its
+# capture, whose truth is known). `stand-in`: the same claim measured on
+# other, real data (AnimFace markers, GRID speech). The workbook's own goals
+# beyond the paper are not counted with them: they are `goal` rows in
+# `figures/goals.csv`, declared the same way (`wcme.claims.default_goals`).
+#
+# **Verdicts** (`wcme.claims.VERDICTS`, colours `wcme.claims.VERDICT_COLORS`):
+# holds (green), partly (orange), differs (red) and **not resolved** (grey):
+# the measurement cannot tell the claim from its alternative. A comparison
+# of methods over paired trials or seeds holds only with a sign test
+# p < `wcme.claims.SIGNIFICANCE` (0.05) against every other; a level "is
+# there" only when it lies above the levels the generator gives with noise
+# alone. Every rule is tried on the alternative its claim excludes
+# (`tests/test_ledger_rules.py`).
 
 # %%
 import matplotlib.pyplot as plt
@@ -60,13 +74,23 @@ for notebook, values in recorded.items():
 
 # %%
 table = claims.ledger(recorded)
+goals = claims.goals(recorded)
 workbook.save_table(table[list(claims.COLUMNS)], "claims", index=False)
 workbook.save_text(claims.to_markdown(table), "claims", ".md")
+workbook.save_table(goals[list(claims.COLUMNS)], "goals", index=False)
+workbook.save_text(claims.to_markdown(goals), "goals", ".md")
+
+# %% [markdown]
+# The tally per kind, the paper's own first:
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print(claims.tally(pd.concat([table, goals])).to_string())
 
 # %%
 # NBVAL_CHECK_OUTPUT
 with pd.option_context("display.max_colwidth", 90, "display.width", 250):
-    print(table.set_index("label")[["paper", "measured", "verdict", "stable_over_seeds"]].to_string())
+    print(table.set_index("label")[["kind", "paper", "measured", "verdict", "stable_over_seeds"]].to_string())
 
 # %% [markdown]
 # What the verdicts of the claims on generated data rest on: the verdicts
@@ -104,35 +128,51 @@ for number, rule in enumerate(dict.fromkeys(table["rule"]), 1):
 # %% [markdown]
 # ## At a glance
 #
-# Where the paper gives a number, measured over paper on a log scale (the
-# shaded bands are the holds and partly ranges of the rule); elsewhere the
-# verdict alone.
+# Left, the verdicts per kind. Right, where the paper gives a number:
+# measured over paper on a log scale (the shaded bands are the holds and
+# partly ranges of the rule), coloured by verdict.
 
 # %%
-VERDICT_COLORS = {"holds": "tab:green", "partly": "tab:orange", "differs": "tab:red"}
+VERDICT_COLORS = claims.VERDICT_COLORS
+tallies = claims.tally(pd.concat([table, goals]))
 numeric = claims.numeric_comparisons(recorded)
 ratio = numeric["measured"] / numeric["paper"]
-fig, ax = plt.subplots(figsize=(8, 0.3 * len(numeric) + 1.5))
+fig, (ax_kind, ax) = plt.subplots(
+    1,
+    2,
+    figsize=(12, 0.3 * len(numeric) + 1.5),
+    gridspec_kw=dict(width_ratios=(1, 2.2)),
+    layout="constrained",
+)
+left = np.zeros(len(tallies))
+for verdict in claims.VERDICTS:
+    ax_kind.barh(tallies.index, tallies[verdict], left=left, color=VERDICT_COLORS[verdict], label=verdict)
+    left += tallies[verdict].to_numpy()
+ax_kind.invert_yaxis()
+plotting.decorate(ax_kind, title="Verdicts per kind", xlabel="rows")
+ax_kind.legend(loc="lower right", fontsize=8)
 position = np.arange(len(numeric))
 ax.axvspan(
     1 / claims.PAPER_NUMBER.partly,
     claims.PAPER_NUMBER.partly,
-    color="tab:orange",
+    color=VERDICT_COLORS["partly"],
     alpha=0.1,
     label=f"partly: within ×{claims.PAPER_NUMBER.partly:.2f}",
 )
 ax.axvspan(
     1 / claims.PAPER_NUMBER.holds,
     claims.PAPER_NUMBER.holds,
-    color="tab:green",
+    color=VERDICT_COLORS["holds"],
     alpha=0.15,
     label=f"holds: within ×{claims.PAPER_NUMBER.holds:g}",
 )
 ax.axvline(1, color="k", lw=0.8)
 for verdict, color in VERDICT_COLORS.items():
     chosen = (numeric["verdict"] == verdict).to_numpy()
-    ax.scatter(ratio[chosen], position[chosen], color=color, zorder=3, label=verdict)
+    if chosen.any():
+        ax.scatter(ratio[chosen], position[chosen], color=color, zorder=3, label=verdict)
 ax.set_yticks(position, numeric["label"])
+ax.yaxis.tick_right()
 ax.invert_yaxis()
 ax.set_xscale("log")
 low, high = min(ratio.min(), 0.25), max(ratio.max(), 4.0)
@@ -145,24 +185,33 @@ plotting.decorate(
     title="Claims with a number in the paper: measured / paper's value",
     xlabel="measured / paper's value (log scale)",
 )
-ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
+ax.legend(loc="upper left", fontsize=8)
 plotting.savefig("claims_ledger")
+
 # %%
 # NBVAL_CHECK_OUTPUT
-counts = claims.verdict_counts(table)
-print(f"{len(table)} claims:", ", ".join(f"{n} {verdict}" for verdict, n in counts.items()))
+print(claims.tally_text(table))
 print(
-    pd.crosstab(table["source"], table["verdict"])
+    pd.crosstab([table["kind"], table["source"]], table["verdict"])
     .reindex(columns=list(claims.VERDICTS), fill_value=0)
     .to_string()
 )
+
+# %% [markdown]
+# The workbook's own goals (`figures/goals.csv`):
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print(claims.tally_text(goals))
+with pd.option_context("display.max_colwidth", 90, "display.width", 250):
+    print(goals.set_index("label")[["paper", "measured", "verdict"]].to_string())
 
 # %% [markdown]
 # The claims that do not fully hold, with what was measured:
 
 # %%
 # NBVAL_CHECK_OUTPUT
-for verdict in ("differs", "partly"):
+for verdict in ("differs", "not resolved", "partly"):
     rows = table[table["verdict"] == verdict]
     print(f"{verdict} ({len(rows)}):")
     for _, row in rows.iterrows():
@@ -175,40 +224,70 @@ for verdict in ("differs", "partly"):
 # %%
 by_label = table.set_index("label")
 default_rows = by_label[by_label.index.str.match(r"Table 1, (mean|max) ")]
-consistent_rows = by_label[by_label.index.str.startswith("Table 1 (paper-consistent)")]
+consistent_rows = by_label[by_label.index.str.startswith("Table 1 (paper-consistent, held out)")]
+chose_rows = consistent_rows[consistent_rows.claim.str.contains("this entry chose the reading")]
+judged_rows = consistent_rows.drop(index=chose_rows.index)
 floor_rows = by_label[by_label.index.str.endswith("against the face-sized noise floor")]
 generated = table[table["stable_over_seeds"] != claims.REAL_DATA]
 table1_values = recorded["table1_synthetic_errors"]
-fig2 = by_label.loc[
-    ["Fig. 2: cos² lowest (iteration axis, paired)", "Fig. 2: cos² lowest (offset axis, paired)"], "verdict"
-]
+kind_tally = claims.tally(pd.concat([table, goals]))
+
+
+defined = {claim.label: claim for claim in claims.default_claims()}
+
+
+def verdict_of(label):
+    return by_label.loc[label, "verdict"]
+
+
+def side_of_floor(component):
+    row = floor_rows.loc[f"Table 1, {component} against the face-sized noise floor"]
+    return {"holds": "above", "differs": "below", "not resolved": "within"}[row.verdict]
+
+
 measurements.record(
     "claims_ledger",
-    n_claims=len(table),
-    **{f"n_{verdict}": int(n) for verdict, n in counts.items()},
     **{
-        f"default_table1_{verdict}": int((default_rows.verdict == verdict).sum())
+        f"n_{kind.replace('-', '')}{'' if verdict == 'total' else '_' + verdict.replace(' ', '_')}": int(n)
+        for kind, row in kind_tally.iterrows()
+        for verdict, n in row.items()
+    },
+    **{
+        f"default_table1_{verdict.replace(' ', '_')}": int((default_rows.verdict == verdict).sum())
         for verdict in claims.VERDICTS
     },
     **{
-        f"consistent_table1_{verdict}": int((consistent_rows.verdict == verdict).sum())
+        f"consistent_judged_{verdict.replace(' ', '_')}": int((judged_rows.verdict == verdict).sum())
         for verdict in claims.VERDICTS
     },
+    consistent_chose_holds=int((chose_rows.verdict == "holds").sum()),
+    n_consistent_judged=len(judged_rows),
+    n_consistent_chose=len(chose_rows),
+    consistent_unstable=int((consistent_rows.stable_over_seeds == "no").sum()),
     n_table1_rows=len(default_rows),
     paper_consistent_reading=table1_values["paper_consistent_reading"],
     default_reading=table1_values["default_reading"],
-    n_below_noise_floor=int((floor_rows.verdict == "differs").sum()),
-    n_floor_claims=len(floor_rows),
+    **{f"floor_side_{c}": side_of_floor(c.replace("_", " ")) for c in claims.COMPONENT_NAMES},
     n_generated=len(generated),
     n_stable=int((generated.stable_over_seeds == "yes").sum()),
     n_unstable=int((generated.stable_over_seeds == "no").sum()),
     n_one_seed=int(generated.stable_over_seeds.str.startswith("n/a").sum()),
     unstable_claims="; ".join(generated.loc[generated.stable_over_seeds == "no", "label"]) or "none",
-    fig2_iteration_verdict=fig2.iloc[0],
-    fig2_offset_verdict=fig2.iloc[1],
-    oracle_ratio_verdict=by_label.loc["Synthetic: WCME / oracle rotation error", "verdict"],
+    fig2_iteration_verdict=verdict_of("Fig. 2: cos² lowest (iteration axis, paired)"),
+    fig2_offset_verdict=verdict_of("Fig. 2: cos² lowest (offset axis, paired)"),
+    fig2_iteration_tests=by_label.loc["Fig. 2: cos² lowest (iteration axis, paired)", "measured"],
+    fig2_extremes_verdict=verdict_of("Fig. 2: cos and cos⁸ worse than cos²"),
+    cos2_3d_verdict=verdict_of("3-D: cos² the best weight power"),
+    cos2_3d_tests=claims.sign_tests_text(
+        defined["3-D: cos² the best weight power"].measure(recorded["beyond_robustness"])
+    ),
+    gauss_newton_verdict=verdict_of("Two Gauss-Newton passes suffice"),
+    forehead_verdict=verdict_of("Fig. 6: forehead deforms too"),
+    fig7_first_k_verdict=verdict_of("Fig. 7: below 0.3 mm from k = 8"),
+    forehead_measured=by_label.loc["Fig. 6: forehead deforms too", "measured"],
+    oracle_ratio_verdict=verdict_of("Synthetic: WCME / oracle rotation error"),
     oracle_ratio_range=by_label.loc["Synthetic: WCME / oracle rotation error", "verdict_range"],
-    n_real=int((table.stable_over_seeds == claims.REAL_DATA).sum()),
+    significance=claims.SIGNIFICANCE,
 )
 # %% [markdown]
 # ## What we found
@@ -217,24 +296,138 @@ measurements.record(
 measurements.findings(
     "claims_ledger",
     """
-* **{n_claims} claims: {n_holds} hold, {n_partly} partly, {n_differs} differ.**
+* **The paper's claims on its kind of data ({n_paper} rows): {n_paper_holds} hold, {n_paper_partly}
+  partly, {n_paper_differs} differ, {n_paper_not_resolved} not resolved.** On stand-in real data
+  ({n_standin} rows): {n_standin_holds} hold, {n_standin_partly} partly, {n_standin_differs} differ,
+  {n_standin_not_resolved} not resolved. The workbook's own {n_goal} goals are counted apart
+  (`figures/goals.csv`): {n_goal_holds} hold, {n_goal_partly} partly, {n_goal_differs} differ.
 * **Table 1 under the default reading** ({default_reading}): of its {n_table1_rows} entries
-  {default_table1_holds} hold, {default_table1_partly} partly, {default_table1_differs} differ. Under
-  the paper-consistent reading ({paper_consistent_reading}, the reading closest to the paper's
-  rotation rows) {consistent_table1_holds} hold, {consistent_table1_partly} partly,
-  {consistent_table1_differs} differ. The paper's mean rotation errors are below the face-sized noise
-  floor on {n_below_noise_floor} of {n_floor_claims} axes: no estimator reaches them on a face-sized
-  model with the paper's noise, so the paper's model was larger or its noise lower.
+  {default_table1_holds} hold, {default_table1_partly} partly, {default_table1_differs} differ.
+  **The paper-consistent reading** ({paper_consistent_reading}) was chosen on the mean rotation
+  errors of one noise draw; judged on the other draws and on the {n_consistent_judged} entries that did
+  not choose it, {consistent_judged_holds} hold, {consistent_judged_partly} partly,
+  {consistent_judged_differs} differ ({consistent_chose_holds} of the {n_consistent_chose} entries that
+  chose it hold there too); {consistent_unstable} of its rows change verdict between draws.
+* **The face-sized noise floor**: the paper's mean rotation errors are {floor_side_rot_x} /
+  {floor_side_rot_y} / {floor_side_rot_z} the floor (x / y / z) of every noise draw, its mean
+  translation errors {floor_side_tran_x} / {floor_side_tran_y} / {floor_side_tran_z} it ("within":
+  between the draws' floors). So the rotation rows cannot be reached on a face-sized model with the
+  paper's noise; the translation rows are not ruled out that way.
+* **Decided on paired trials** (sign tests, p < {significance:g}): Fig. 2's "cos² lowest" is
+  {fig2_iteration_verdict} at the loop's end ({fig2_iteration_tests}) and {fig2_offset_verdict}
+  with the outliers' offset on the x axis; "cos and cos⁸ worse than cos²" {fig2_extremes_verdict};
+  in 3-D the robustness study's seeds leave "cos² best" {cos2_3d_verdict}.
+* **Two Gauss-Newton passes**: {gauss_newton_verdict} (one pass leaves a gap that is not
+  negligible). **Fig. 6's forehead**: {forehead_verdict}, {forehead_measured}.
 * **WCME against the truly rigid vertices** on the synthetic test: {oracle_ratio_verdict} by
   default; across the readings: {oracle_ratio_range}.
-* **Fig. 2, decided on paired trials with ties ignored:** {fig2_iteration_verdict} with the loop's
-  iteration on the x axis, {fig2_offset_verdict} with the outliers' offset on it.
 * **Stability over seeds:** of the {n_generated} claims on generated data, {n_stable} get the same
-  verdict for every seed measured, {n_unstable} do not ({unstable_claims}), and {n_one_seed} were
-  measured on one seed only. The {n_real} claims on the real capture have one recording each.
+  verdict for every seed measured, {n_unstable} do not, and {n_one_seed} were measured on one seed only.
 * Every number is in `figures/claims.csv` and `figures/claims.md`, with the rule behind each verdict.
 """,
 )
+
+# %% [markdown]
+# ## The README's summary
+#
+# README's "in brief" is rendered here from the recorded measurements
+# (`figures/in_brief.md`; `python3 tasks.py figures` copies it into README,
+# and a test fails when README's copy is stale). No number in it is typed.
+
+# %%
+m = measurements.load()
+speech = m["real_grid_speech"]
+regions = {"mouth": "mouth", "outline": "outline", "forehead": "forehead", "rest": "elsewhere"}
+rest_noise = sorted(regions, key=lambda r: -speech[f"rest_noise_{r}_mm_mean"])
+rest_noise_text = ", ".join(f"{regions[r]} {speech[f'rest_noise_{r}_mm_mean']:.2f}" for r in rest_noise)
+sequence = m["beyond_sequence"]
+offset_orders = m["fig02_line_fitting"]["offset_orders"]
+offset_orders_text = (
+    f"the same at every offset, {min(offset_orders, key=float)}-{max(offset_orders, key=float)} σ"
+    if len(set(offset_orders.values())) == 1
+    else "at each offset: "
+    + "; ".join(f"{k} σ: {offset_orders[k]}" for k in sorted(offset_orders, key=float))
+)
+IN_BRIEF = """\
+**The tally.** {l[n_paper]} claims of the paper on its own kind of data: {l[n_paper_holds]} hold,
+{l[n_paper_partly]} partly, {l[n_paper_differs]} differ, {l[n_paper_not_resolved]} not resolved.
+{l[n_standin]} of its claims measured on stand-in real data: {l[n_standin_holds]} hold,
+{l[n_standin_partly]} partly, {l[n_standin_differs]} differ, {l[n_standin_not_resolved]} not
+resolved. {l[n_goal]} goals of the workbook beyond the paper: {l[n_goal_holds]} hold,
+{l[n_goal_partly]} partly, {l[n_goal_differs]} differ. "Not resolved": a paired comparison not
+significant at p < {l[significance]:g} (sign test), or a level not distinguishable from what noise
+alone gives.
+
+- **Synthetic test (Table 1).** The paper leaves the model's size and the direction and size of
+  its deformation open; the Table 1 notebook measures {t[n_readings]} readings. At face size
+  ({t[model_width_m]:g} × {t[model_height_m]:g} m, {t[noise_mm]:g} mm noise) least squares on all
+  points of the *undeformed* model already errs by {t[noise_floor_mean_rot_x]:.3f} /
+  {t[noise_floor_mean_rot_y]:.3f} / {t[noise_floor_mean_rot_z]:.3f}° (x / y / z): the paper's
+  {t[paper_mean_rot_x]:g} / {t[paper_mean_rot_y]:g} / {t[paper_mean_rot_z]:g}° are
+  {l[floor_side_rot_x]} / {l[floor_side_rot_y]} / {l[floor_side_rot_z]} that floor on every noise draw
+  ("within": between the draws' floors); its translation means ({t[paper_mean_tran_x]:.0e} / {t[paper_mean_tran_y]:.0e} /
+  {t[paper_mean_tran_z]:.0e} m) are {l[floor_side_tran_x]} / {l[floor_side_tran_y]} /
+  {l[floor_side_tran_z]} the floor ({t[noise_floor_mean_tran_x]:.1e} / {t[noise_floor_mean_tran_y]:.1e}
+  / {t[noise_floor_mean_tran_z]:.1e} m). On the default reading WCME is
+  {t[wcme_over_oracle_mean_rot_x]:.1f}× a fit on the truly rigid vertices about x. The reading
+  closest to the paper's mean rotation errors ({l[paper_consistent_reading]}, chosen on one noise
+  draw) matches {l[consistent_judged_holds]} of the {l[n_consistent_judged]} other entries on the
+  held-out draws.
+- **Fig. 2 (line fitting), on paired trials.** At the loop's end cos² is {l[fig2_iteration_verdict]}
+  as the lowest ({l[fig2_iteration_tests]}). With the outliers' offset on the x axis the paired
+  order pooled over the offsets is {f[offset_paired_order]} ({l[fig2_offset_verdict]};
+  {offset_orders}).
+- **Two Gauss-Newton passes**: {l[gauss_newton_verdict]}; the gap to the closed-form solve is
+  {gap_1:.1e}° after one pass and {gap_2:.1e}° after two.
+- **Talking face (Fig. 5-7, a generated stand-in for the paper's capture).** WCME's head pose
+  error is {a[wcme_pose_error_deg]:.3f}° against {a[predefined_pose_error_deg]:.3f}° for the
+  forehead points. At the fewest vertices used, {b[min_used_forehead_fraction]:.0%} of them are on
+  the forehead ({b[min_used_upper_face_fraction]:.0%} on the upper face), and
+  {b[frames_using_all_vertices]} of {b[n_frames]} frames use all {b[n_vertices]} vertices (in a pause
+  at most {b[used_in_pauses_max]}). The forehead's deformation level is
+  {g[forehead_level]:.4f} against {g[noise_only_forehead_level]:.4f} from noise alone (at most
+  {g[noise_only_forehead_level_max]:.4f} over {g[noise_only_draws]} draws): {l[forehead_verdict]}. The
+  eigen reconstruction flattens at the noise floor ({e[noise_floor_mm]:.2f} mm): {e[error_k8_mm]:.3f} mm
+  at k = 8, so "below 0.3 mm from 8 eigenvectors on" {l[fig7_first_k_verdict]}.
+- **Real markers (AnimFace, stand-in).** WCME agrees with a fit on the five skull markers to
+  {r[jaw_median_angle_to_skull_deg]:.2f} / {r[cheeks_median_angle_to_skull_deg]:.2f} /
+  {r[eyebrows_median_angle_to_skull_deg]:.2f}° (median; jaw / cheeks / eyebrows). Without a floor on
+  the rigid set the loop collapses in {r[jaw_collapsed_frames_no_floor]} frames of the jaw clip and
+  {r[cheeks_collapsed_frames_no_floor]} of the cheeks clip, with the default floor in
+  {r[jaw_collapsed_frames_wcme]} and {r[cheeks_collapsed_frames_wcme]}.
+- **Real speech (GRID, {s[n_clips]} talkers, MediaPipe meshes, stand-in).** WCME's rotation is a
+  median {s[median_angle_wcme_mediapipe_deg]:.2f}° from MediaPipe's own {s[n_procrustes]}-landmark
+  fit. The tracker's movement at rest (RMS, mm) is {rest_noise_text}. The jitter of a fit on all
+  landmarks is {s[jitter_over_floor_all]:.0f}× the floor independent noise would set, that of
+  MediaPipe's {s[n_procrustes]} weighted landmarks {s[jitter_over_floor_mediapipe]:.1f}× its own.
+- **Robustness (synthetic, paper's setting).** WCME is {o[rot_ratio_paper_setting_wcme]:.2f}× the
+  oracle and {o[wcme_over_predefined_rot_error]:.2f}× a predefined rigid set. "cos² is the best
+  weight" is {l[cos2_3d_verdict]} on its {o[n_seeds]} seeds (cos² against the others:
+  {l[cos2_3d_tests]}).
+- **Rigid points from the whole sequence (beyond the paper, goals).** `wcme.estimate_sequence`
+  brings the worst of the six rotation statistics to {q[out_of_plane_worst_ratio_sequence]:.2f}×
+  the oracle (per-frame WCME {q[out_of_plane_worst_ratio_wcme]:.2f}×; goal
+  {q[goal_ratio]:g}×) and the talking face's head-rotation error to
+  {q[talking_face_error_sequence_deg]:.3f}° (per-frame WCME {q[talking_face_error_wcme_deg]:.3f}°).
+"""
+in_brief = IN_BRIEF.format(
+    l=m["claims_ledger"],
+    t=table1_values,
+    f=m["fig02_line_fitting"],
+    a=m["fig05a_deformation_error"],
+    b=m["fig05b_vertices_used"],
+    g=m["fig06_deformation_map"],
+    e=m["fig07_eigen_reconstruction"],
+    r=m["real_animface_markers"],
+    s=speech,
+    o=m["beyond_robustness"],
+    q=sequence,
+    rest_noise_text=rest_noise_text,
+    offset_orders=offset_orders_text,
+    gap_1=table1_values["gauss_newton_gap_deg"]["1"],
+    gap_2=table1_values["gauss_newton_gap_deg"]["2"],
+)
+workbook.save_text(in_brief, "in_brief", ".md")
 
 # %%
 workbook.print_versions()

@@ -361,17 +361,16 @@ offset_ties = {
     for k in OFFSETS
 }
 pooled = linefit.errors_by_power(offset_table)
-offset_block_shares = [
-    linefit.worst_win_share(
-        {
-            p: offset_table[(offset_table.power == p) & offset_table.trial.isin(b)]
-            .sort_values(["offset_sigma", "trial"])
-            .error.to_numpy()
-            for p in POWERS
-        }
-    )
+offset_block_errors = [
+    {
+        p: offset_table[(offset_table.power == p) & offset_table.trial.isin(b)]
+        .sort_values(["offset_sigma", "trial"])
+        .error.to_numpy()
+        for p in POWERS
+    }
     for b in blocks
 ]
+offset_block_shares = [linefit.worst_win_share(errors) for errors in offset_block_errors]
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -417,6 +416,18 @@ plotting.savefig("fig02_line_fitting_readings")
 # The headline numbers for the claims ledger (paper-like setup: vertical
 # residuals, 10 outliers of 50, the loop run to its end).
 
+# %% [markdown]
+# For the claims ledger: cos²'s wins and losses (untied trials) against each
+# other power, from which its sign test is computed.
+
+
+# %%
+def wins_losses(errors):
+    """``{power: [wins, losses]}`` of cos² against every other power on the untied trials."""
+    pairs = linefit.paired_comparison(errors)
+    return {f"{int(b)}": [int(w), int(v)] for b, w, v in pairs[pairs.a == 2][["b", "wins", "losses"]].values}
+
+
 # %%
 final = summary["final"]
 best_power = int(final.idxmin())
@@ -438,6 +449,13 @@ measurements.record(
     end_tied_share_cos2_cos1=float(pairs_end.query("a == 2 and b == 1").tied_share.iloc[0]),
     end_tied_share_cos2_cos8=float(pairs_end.query("a == 2 and b == 8").tied_share.iloc[0]),
     end_win_share_cos2_cos1=float(pairs_end.query("a == 2 and b == 1").win_share.iloc[0]),
+    end_wins_losses_cos2=wins_losses(end_errors),
+    end_wins_losses_cos2_per_block=[wins_losses({p: e[b] for p, e in end_errors.items()}) for b in blocks],
+    lowest_wins_losses_cos2=wins_losses(
+        {p: histories[p].error[int(summary.loc[p, "lowest_at"])] for p in POWERS}
+    ),
+    offset_wins_losses_cos2=wins_losses(pooled),
+    offset_wins_losses_cos2_per_block=[wins_losses(errors) for errors in offset_block_errors],
     offset_worst_win_share=linefit.worst_win_share(pooled),
     offset_worst_win_share_per_block=offset_block_shares,
     offset_worst_win_share_by_offset={f"{k:g}": v for k, v in offset_shares.items()},

@@ -115,9 +115,52 @@ statistics = pd.DataFrame(statistics)
 print("mean normalised level per region, by statistic")
 print(statistics.loc[regions.index].map(lambda value: f"{value:.3g}").to_string())
 
+# %% [markdown]
+# ## The level noise alone gives
+#
+# Is the forehead's level distinguishable from noise? The generator can say:
+# the same face, head motion and noise with every articulator (and the pause
+# residual) set to zero is a sequence with no deformation at all. Its
+# forehead level after WCME, on the same scale as the map above (divided by
+# the same most deformed vertex's mean distance), is what noise and the
+# motion estimate give alone. `NOISE_ONLY_DRAWS` independent draws give its
+# spread; the measured level is distinguishable from it when it lies above
+# nearly all of them (a Monte-Carlo test, p = (1 + draws at or above it) /
+# (1 + draws)).
+
+# %%
+NOISE_ONLY_DRAWS = 39  # the smallest p this test can give is 1 / (1 + 39) = 0.025
+no_deformation = {name: 0.0 for name in talking_face.default_maxima()}
+scale_mm = float(level_mm.max())
+forehead = face.mask("forehead")
+noise_only_levels = []
+for draw in range(NOISE_ONLY_DRAWS):
+    quiet = talking_face.make_sequence(
+        np.random.default_rng([RANDOM_SEED, draw]),
+        fps=FRAMES_PER_SECOND,
+        noise=NOISE,
+        pause_residual=0.0,
+        maxima=no_deformation,
+    )
+    quiet_mm = (
+        deformation.deformation_map(
+            deformation.analyse(quiet).deformation, statistic=STATISTIC, normalise=False
+        )
+        * 1e3
+    )
+    noise_only_levels.append(float(quiet_mm[quiet.face.mask("forehead")].mean() / scale_mm))
+noise_only_levels = np.array(noise_only_levels)
+forehead_p = (1 + int((noise_only_levels >= level[forehead].mean()).sum())) / (1 + NOISE_ONLY_DRAWS)
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print(
+    f"forehead level {level[forehead].mean():.3f}; noise alone: {noise_only_levels.mean():.3f} "
+    f"(range {noise_only_levels.min():.3f}-{noise_only_levels.max():.3f} over {NOISE_ONLY_DRAWS} draws)"
+)
+
 # %%
 mouth = face.mask(*MOUTH_REGIONS)
-forehead = face.mask("forehead")
 measurements.record(
     "fig06_deformation_map",
     forehead_level=level[forehead].mean(),
@@ -139,6 +182,12 @@ measurements.record(
     true_eyes_level=true_level[face.mask("eyes")].mean(),
     true_nose_level=true_level[face.mask("nose")].mean(),
     eyes_mean_distance_mm=float(regions.loc["eyes", "mean distance [mm]"]),
+    noise_only_forehead_levels=noise_only_levels.tolist(),
+    noise_only_forehead_level=float(noise_only_levels.mean()),
+    noise_only_forehead_level_max=float(noise_only_levels.max()),
+    noise_only_draws=NOISE_ONLY_DRAWS,
+    forehead_above_noise_p=forehead_p,
+    scale_mm=scale_mm,
     noise_mm=float(sequence.noise * 1e3),
     **{
         f"forehead_level_{statistic}": float(statistics.loc["forehead", statistic])
@@ -167,9 +216,11 @@ measurements.findings(
   ({nose_level:.3g}) come out the same, yet the model barely moves them (true levels
   {true_eyes_level:.2g} and {true_nose_level:.2g}): their level is the floor set by the
   {noise_mm:g} mm noise (a mean distance of {eyes_mean_distance_mm:.2g} mm). The true forehead level
-  is {true_forehead_level:.2g} (at most {true_max_forehead_level:.2g}). So a map of the mean distance
-  cannot tell slight forehead motion from noise; the paper's remark needs a noise estimate before it
-  proves forehead motion. That the forehead does move a little, and that this matters, is shown by
+  is {true_forehead_level:.2g} (at most {true_max_forehead_level:.2g}). The same face without any
+  deformation gives a forehead level of {noise_only_forehead_level:.3g} (at most
+  {noise_only_forehead_level_max:.3g} over {noise_only_draws} draws; Monte-Carlo p =
+  {forehead_above_noise_p:.2g}). So a map of the mean distance cannot tell slight forehead motion
+  from noise; the paper's remark needs a noise estimate before it proves forehead motion. That the forehead does move a little, and that this matters, is shown by
   the pose error in `fig05a_deformation_error`.
 * Summing the frames by RMS or by maximum gives the same picture (forehead {forehead_level_rms:.3g}
   and {forehead_level_max:.3g}, eyes {eyes_level_rms:.3g} and {eyes_level_max:.3g}). The per-region

@@ -575,9 +575,9 @@ fig.suptitle(f"The tracker's own movement at rest; {LABEL_MM}", fontsize=10)
 credit(fig)
 plotting.savefig("real_grid_speech_noise", fig)
 # %% [markdown]
-# At rest the eyelids (blinks) and the lips move most, then the outline of
-# the face and the forehead; the nose and the middle of the face least. The
-# depth moves less than the image-plane coordinates.
+# Where the tracker moves most at rest is read off these maps and the
+# per-region table above (the closing text gives the mean of each region
+# over the clips); the depth moves less than the image-plane coordinates.
 
 # %% [markdown]
 # ## The numbers on record
@@ -775,11 +775,12 @@ measurements.findings(
 * **The bound.** Were the noise seen in the pauses independent from landmark to landmark, a fit
   on all landmarks would have a rotation error of {floor_all_deg_mean:.3f}° and MediaPipe's
   {n_procrustes} landmarks {floor_ratio_mediapipe_to_all:.1f} times more. Measured, the jitter of
-  all landmarks is {jitter_over_floor_all:.0f} times that floor, and MediaPipe's only
-  {jitter_ratio_mediapipe_to_all:.2f} times the all-landmark jitter. So the network's errors are
+  all landmarks is {jitter_over_floor_all:.0f} times their floor, MediaPipe's {n_procrustes}-landmark
+  fit {jitter_over_floor_mediapipe:.1f} times its own, and MediaPipe's jitter is
+  {jitter_ratio_mediapipe_to_all:.2f} times the all-landmark jitter. So much of the network's error is
   shared by many landmarks at once (or the head really moves this fast): a shared error looks
-  like head motion to every rigid fit, whatever points or weights it uses, and a rigid split
-  cannot be more precise than that on such tracks.
+  like head motion to a rigid fit, and a rigid split cannot be more precise than that on such
+  tracks.
 """,
 )
 

@@ -458,12 +458,14 @@ plotting.savefig("table1_synthetic_errors_sensitivity")
 # fit uses them all: no estimator does better on average at that size and
 # noise.
 #
-# The **paper-consistent** reading is chosen by one computed rule: the
-# smallest RMS of log10(ours / paper) over the six rotation entries of
-# Table 1 (mean and max per axis; `table1.paper_distance`). Translation
-# is not used to choose it, so whether the paper's translation rows hold
-# there is a test, not a fit; its rotation rows agree partly by
-# construction.
+# The **paper-consistent** reading is chosen by one computed rule on one
+# part of the results and judged on the rest: the smallest RMS of
+# log10(ours / paper) over Table 1's three mean rotation errors
+# (`table1.paper_distance(columns=CHOICE_ENTRIES)`), on the first
+# `CHOICE_SEEDS` noise draws only. The maxima and the translations are not
+# used to choose it, and the other draws are held out: how the reading fares
+# there is a test, not a fit. The claims ledger judges it on the held-out
+# draws; its mean rotation rows agree partly by construction.
 
 # %%
 reading_runs = table1.readings_runs(
@@ -476,16 +478,21 @@ reading_runs = table1.readings_runs(
 )
 floor_runs = table1.noise_floor_runs(RANDOM_SEED, n_seeds=READING_SEEDS, frame_step=READING_FRAME_STEP)
 readings = table1.readings_table(reading_runs, floor_runs)
-is_reading = readings.reading != "noise floor"
-distance = table1.paper_distance(readings[is_reading]).set_axis(readings.reading[is_reading])
+CHOICE_ENTRIES = ("rot_x_mean", "rot_y_mean", "rot_z_mean")  # what the reading is chosen on
+CHOICE_SEEDS = 1  # the noise draws it is chosen on; the others are held out
+choice_readings = table1.readings_table(reading_runs[reading_runs.seed < CHOICE_SEEDS])
+held_out_runs = reading_runs[reading_runs.seed >= CHOICE_SEEDS]
+distance = table1.paper_distance(choice_readings, columns=CHOICE_ENTRIES).set_axis(choice_readings.reading)
 paper_consistent = distance.idxmin()
+held_out = table1.readings_table(held_out_runs).set_index("reading").loc[paper_consistent]
 readings = table1.readings_table(reading_runs, floor_runs, paper_consistent=paper_consistent)
 workbook.save_table(readings, "table1_readings", index=False, float_format="%.6g")
 by_reading = readings.set_index("reading")
 
 # %% [markdown]
-# The readings closest to the paper's rotation rows (distance 0 = an exact
-# match, 0.1 about 26 % off on average), with WCME / oracle on rot x:
+# The readings closest to the paper's mean rotation errors on the choice
+# draws (distance 0 = an exact match, 0.1 about 26 % off on average), with
+# the errors and WCME / oracle on rot x over all draws:
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -601,7 +608,7 @@ for peak, style in zip(READING_PEAKS_MM, (":", "-", "--")):
         )
 plotting.decorate(
     ax,
-    title="(c) distance to the paper's rotation rows",
+    title="(c) distance to the paper's mean rotation errors",
     xlabel="offset direction φ [deg from +z]",
     ylabel="RMS of log10(ours / paper)",
 )
@@ -658,6 +665,18 @@ measurements.record(
     paper_consistent_per_seed=paper_consistent_per_seed,
     paper_distance={reading: d for reading, d in distance.items()},
     paper_consistent_distance=distance[paper_consistent],
+    paper_consistent_choice_entries=", ".join(e.replace("_", " ") for e in CHOICE_ENTRIES),
+    paper_consistent_choice_seeds=CHOICE_SEEDS,
+    paper_consistent_held_out_seeds=READING_SEEDS - CHOICE_SEEDS,
+    paper_consistent_held_out={f"wcme_{entry}": float(held_out[entry]) for entry in entries},
+    paper_consistent_held_out_per_seed={
+        f"wcme_{entry}": held_out_runs[
+            (held_out_runs.reading == paper_consistent) & (held_out_runs.method == "wcme")
+        ]
+        .sort_values("seed")[entry]
+        .tolist()
+        for entry in entries
+    },
     default_reading=table1.reading_label(
         DEFAULT_WIDTH, synthetic.DEFAULT_OFFSET_DIRECTION_DEG, DEFAULT_PEAK_MM
     ),
@@ -764,11 +783,12 @@ measurements.findings(
   error is {paper_rot_x_over_rot_y:.2f} in the paper, {floor_rot_x_over_rot_y:.2f} on undeformed
   data, {default_rot_x_over_rot_y:.2f} in our default: the paper's own pattern argues against an
   out-of-plane deformation.
-* **Paper-consistent reading** (smallest RMS of log10(ours / paper) over the six rotation entries,
+* **Paper-consistent reading** (smallest RMS of log10(ours / paper) over the
+  {paper_consistent_choice_entries} entries on the first {paper_consistent_choice_seeds} noise draw(s),
   {n_readings} readings): **{paper_consistent_reading}**, distance {paper_consistent_distance:.3f}.
-  There {paper_consistent_holds} of the paper's {n_table_entries} entries hold, {paper_consistent_partly} partly,
-  {paper_consistent_differs} differ (see the verdicts printed above: translation is not used in the
-  choice); WCME / oracle on rot x is {paper_consistent_rot_x_ratio:.2f}× and rot x / rot y
+  Over all draws {paper_consistent_holds} of the paper's {n_table_entries} entries hold there,
+  {paper_consistent_partly} partly, {paper_consistent_differs} differ (the verdicts printed above; the
+  claims ledger judges it on the {paper_consistent_held_out_seeds} held-out draws); WCME / oracle on rot x is {paper_consistent_rot_x_ratio:.2f}× and rot x / rot y
   {paper_consistent_rot_x_over_rot_y:.2f}.
 * **Why WCME trails the oracle in the default reading:** while the deformation is a few noise levels
   it is absorbed by the first, all-points fit; once it separates, WCME still keeps flexible vertices

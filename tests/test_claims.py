@@ -67,9 +67,16 @@ def made_up_measurements():
             key: [value, value] for key, value in table1.items() if key.startswith(("wcme_", "oracle_"))
         },
         paper_consistent_per_seed={f"wcme_{k}": [v, v] for k, v in reading.items()},
-        **{f"paper_mean_{n}": v for n, v in zip(names[:3], (0.012, 0.013, 0.009))},
-        **{f"noise_floor_mean_{n}": v for n, v in zip(names[:3], (0.01, 0.01, 0.008))},
-        noise_floor_per_seed={f"{n}_mean": [v, v] for n, v in zip(names[:3], (0.01, 0.01, 0.008))},
+        paper_consistent_choice_entries="rot x mean, rot y mean, rot z mean",
+        paper_consistent_choice_seeds=1,
+        paper_consistent_held_out_seeds=2,
+        paper_consistent_held_out={f"wcme_{k}": v for k, v in reading.items()},
+        paper_consistent_held_out_per_seed={f"wcme_{k}": [v, v] for k, v in reading.items()},
+        **{f"paper_mean_{n}": v for n, v in zip(names, (0.012, 0.013, 0.009, 6e-5, 6e-5, 7e-5))},
+        **{f"noise_floor_mean_{n}": v for n, v in zip(names, (0.01, 0.01, 0.008, 5e-5, 5e-5, 6e-5))},
+        noise_floor_per_seed={
+            f"{n}_mean": [v, 0.9 * v] for n, v in zip(names, (0.01, 0.01, 0.008, 5e-5, 5e-5, 6e-5))
+        },
     )
     return {
         "table1_synthetic_errors": table1,
@@ -84,13 +91,12 @@ def made_up_measurements():
             "lowest_error_cos4": 0.055,
             "lowest_error_cos8": 0.2,
             "lowest_error_best_power": 2,
-            "end_worst_win_share": 0.6,
-            "end_worst_win_share_per_block": [0.55, 0.65],
-            "end_paired_order": "cos^2 < cos^4 < cos < cos^8",
             "end_tied_share_cos2_cos1": 0.5,
-            "offset_worst_win_share": 0.7,
-            "offset_worst_win_share_per_block": [0.7, 0.7],
-            "offset_paired_order": "cos^2 < cos^4 < cos < cos^8",
+            "end_wins_losses_cos2": {"1": [60, 20], "4": [55, 25], "8": [70, 10]},
+            "end_wins_losses_cos2_per_block": [{"1": [30, 10], "4": [28, 12], "8": [35, 5]}] * 2,
+            "lowest_wins_losses_cos2": {"1": [60, 20], "4": [55, 25], "8": [70, 10]},
+            "offset_wins_losses_cos2": {"1": [300, 100], "4": [250, 150], "8": [390, 10]},
+            "offset_wins_losses_cos2_per_block": [{"1": [150, 50], "4": [125, 75], "8": [195, 5]}] * 2,
             "offset_min_sigma": 3,
             "offset_max_sigma": 30,
         },
@@ -118,13 +124,34 @@ def made_up_measurements():
             "used_at_peaks_mean": 20.0,
             "min_used": 12,
             "n_vertices": 41,
-            "min_used_upper_face_fraction": 0.9,
+            "min_used_upper_face_fraction": 0.95,
+            "min_used_forehead_fraction": 0.9,
+            "min_used_forehead": 11,
+            "frames_using_all_vertices": 12,
+            "n_frames": 950,
+            "used_in_pauses_max": 41,
         },
         "fig06_deformation_map": {
             "forehead_level": 0.15,
             "mouth_level": 0.8,
             "true_forehead_level": 0.1,
             "max_forehead_level": 0.3,
+            "noise_only_forehead_levels": [0.05 + 0.001 * k for k in range(39)],
+            "noise_only_forehead_level": 0.069,
+            "noise_only_forehead_level_max": 0.088,
+            "noise_only_draws": 39,
+        },
+        "beyond_robustness": {
+            "n_seeds": 8,
+            "n_frames": 24,
+            "wcme_over_predefined_rot_error": 1.0,
+            "wcme_rot_error_paper_setting_deg": 0.2,
+            "predefined_rot_error_paper_setting_deg": 0.2,
+            "wcme_rot_error_paper_setting_per_seed_deg": [0.2] * 8,
+            "predefined_rot_error_paper_setting_per_seed_deg": [0.21] * 8,
+            "rot_ratio_paper_setting_wcme": 1.1,
+            **{f"wcme_rot_error_power{p}_per_seed_deg": [0.1 * (1 + (p != 2))] * 8 for p in (1, 2, 4, 8)},
+            **{f"wcme_rot_ratio_power{p}": 1 + (p != 2) for p in (1, 2, 4, 8)},
         },
         "fig07_eigen_reconstruction": {
             "error_k1_mm": 1.0,
@@ -163,8 +190,6 @@ def made_up_measurements():
             "talking_face_error_sequence_deg": 0.03,
             "talking_face_error_wcme_deg": 0.05,
             "talking_face_error_forehead_deg": 0.08,
-            "min_points_over_floor_synthetic": 4.0,
-            "min_points_over_floor_talking_face": 1.0,
         },
         "beyond_sequence_real": {
             "jitter_cutoff_hz": 5.0,
@@ -177,8 +202,6 @@ def made_up_measurements():
                     f"{clip}_jitter_skull_deg": 0.02,
                     f"{clip}_median_angle_sequence_deg": 0.5,
                     f"{clip}_median_angle_wcme_deg": 0.5,
-                    f"{clip}_min_markers_over_floor_sequence": 1.0,
-                    f"{clip}_collapsed_frames_sequence": 0,
                 }.items()
             },
         },
@@ -215,10 +238,11 @@ def made_up_speech():
 def test_ledger_has_the_columns_and_a_row_for_every_claim():
     table = claims.ledger(made_up_measurements())
     assert (
-        tuple(table.columns[:8])
+        tuple(table.columns[:9])
         == claims.COLUMNS
         == (
             "claim",
+            "kind",
             "source",
             "paper",
             "measured",
@@ -234,6 +258,9 @@ def test_ledger_has_the_columns_and_a_row_for_every_claim():
         assert (table["source"] == source).any(), source
     assert table["claim"].is_unique
     assert table["label"].is_unique and all(c.label for c in claims.default_claims())
+    assert set(table["kind"]) == set(claims.KINDS)
+    real = table["notebook"].isin(["real_animface_markers", "real_grid_speech"])
+    assert (table.loc[real, "kind"] == "stand-in").all() and (table.loc[~real, "kind"] == "paper").all()
 
 
 def test_the_papers_own_numbers_hold():
@@ -257,7 +284,7 @@ def test_verdicts_follow_the_numbers():
     values["table1_synthetic_errors"]["wcme_mean_rot_y_deg"] = 0.026  # 2x
     values["fig07_eigen_reconstruction"]["first_k_below_0p3mm"] = None  # never below
     values["fig04_vertex_counts"]["min_vertices_used"] = 315  # reaches the rigid count
-    values["fig02_line_fitting"].update(end_worst_win_share=0.3)  # cos2 loses most untied trials
+    values["fig02_line_fitting"]["end_wins_losses_cos2"]["4"] = [20, 60]  # cos4 beats cos2
     table = claims.ledger(values).set_index("claim")
     verdict = table["verdict"]
     rot_x = next(c for c in verdict.index if "mean absolute error of rot x" in c)
@@ -303,7 +330,7 @@ def test_markdown_has_every_row_and_states_each_rule():
     text = claims.to_markdown(table)
     lines = text.splitlines()
     assert lines[0].startswith(
-        "| claim | source | paper | measured | verdict | verdict range | "
+        "| claim | kind | source | paper | measured | verdict | verdict range | "
         "stable over seeds | rule | notebook |"
     )
     body = [line for line in lines[2:] if line.startswith("| ")]
@@ -312,7 +339,12 @@ def test_markdown_has_every_row_and_states_each_rule():
     for number in range(1, n_rules + 1):
         assert f"- **R{number}**: " in text
     assert f"- **R{n_rules + 1}**" not in text
-    assert f"{len(table)} claims: {len(table)} holds, 0 partly, 0 differs." in text
+    kinds = table["kind"].value_counts()
+    assert (
+        f"{kinds['paper']} claims of the paper on its kind of data: {kinds['paper']} holds, 0 partly, "
+        f"0 differs, 0 not resolved. {kinds['stand-in']} claims of the paper on stand-in real data:"
+    ) in text
+    assert "| claim | kind | source |" in text
     with pytest.raises(ValueError, match="no 'rule' column"):
         claims.to_markdown(table.drop(columns="rule"))
 
@@ -475,7 +507,7 @@ def test_verdict_range_lists_few_readings_and_counts_many():
 
 def test_every_generated_claim_gets_both_columns_and_real_ones_say_so():
     table = claims.ledger(made_up_measurements())
-    real = table["notebook"].isin(["real_animface_markers", "real_grid_speech", "beyond_sequence_real"])
+    real = table["notebook"].isin(["real_animface_markers", "real_grid_speech"])
     assert (table.loc[real, ["verdict_range", "stable_over_seeds"]] == claims.REAL_DATA).all().all()
     assert table.loc[~real, "verdict_range"].str.len().gt(0).all()
     assert table.loc[~real, "stable_over_seeds"].isin(["yes", "no", "n/a (one seed measured)"]).all()
@@ -495,13 +527,14 @@ def test_the_saved_ledger_follows_from_the_recorded_numbers():
 
     from wcme import measurements
 
-    saved = Path(__file__).resolve().parents[1] / "figures" / "claims.csv"
-    if not saved.exists():
-        pytest.skip("figures/claims.csv has not been written yet (run python3 tasks.py figures)")
-    recomputed = claims.ledger(measurements.load())[list(claims.COLUMNS)]
-    on_file = pd.read_csv(saved, dtype=str, keep_default_na=False)
-    assert list(on_file.columns) == list(claims.COLUMNS)
-    pd.testing.assert_frame_equal(on_file, recomputed.astype(str), check_dtype=False)
+    for name, rows in (("claims", claims.default_claims()), ("goals", claims.default_goals())):
+        saved = Path(__file__).resolve().parents[1] / "figures" / f"{name}.csv"
+        if not saved.exists():
+            pytest.skip(f"figures/{name}.csv has not been written yet (run python3 tasks.py figures)")
+        recomputed = claims.ledger(measurements.load(), rows)[list(claims.COLUMNS)]
+        on_file = pd.read_csv(saved, dtype=str, keep_default_na=False)
+        assert list(on_file.columns) == list(claims.COLUMNS)
+        pd.testing.assert_frame_equal(on_file, recomputed.astype(str), check_dtype=False)
 
 
 def test_sequence_goals_follow_the_numbers():
@@ -509,10 +542,8 @@ def test_sequence_goals_follow_the_numbers():
     values["beyond_sequence"]["out_of_plane_worst_ratio_sequence"] = 1.3  # within 1.5x: partly
     values["beyond_sequence"]["talking_face_error_sequence_deg"] = 0.05  # equal to WCME: not below
     values["beyond_sequence_real"]["jaw_median_angle_sequence_deg"] = 0.7  # 1.4x WCME's: differs
-    values["beyond_sequence_real"]["cheeks_min_markers_over_floor_sequence"] = 0.8  # below floor
-    table = claims.ledger(values).set_index("label")["verdict"]
+    table = claims.goals(values).set_index("label")["verdict"]
     assert table["Sequence WCME: synthetic test (out-of-plane) / oracle"] == "partly"
     assert table["Sequence WCME: talking-face pose error / best other"] == "partly"
     assert table["Sequence WCME: real jaw agreement / WCME's"] == "differs"
-    assert table["Sequence WCME: real cheeks no collapse"] == "differs"
     assert table["Sequence WCME: real eyebrows jitter / best other"] == "holds"

@@ -1,4 +1,4 @@
-"""README shows the current claims ledger and names every notebook."""
+"""README shows the current summary of the ledger, stays short and names every notebook."""
 
 import json
 from pathlib import Path
@@ -9,15 +9,22 @@ ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 
 
-def test_readme_ledger_is_the_current_one():
-    ledger = ROOT / "figures" / "claims.md"
-    if not ledger.exists():
-        pytest.skip("figures/claims.md has not been written yet (run python3 tasks.py figures)")
-    start, end = "<!-- ledger:start -->\n", "<!-- ledger:end -->"
+def test_readme_summary_is_the_current_one():
+    brief = ROOT / "figures" / "in_brief.md"
+    if not brief.exists():
+        pytest.skip("figures/in_brief.md has not been written yet (run python3 tasks.py figures)")
+    start, end = "<!-- in-brief:start -->\n", "<!-- in-brief:end -->"
     shown = README[README.index(start) + len(start) : README.index(end)]
-    assert shown.strip() == ledger.read_text(encoding="utf-8").strip(), (
-        "README's ledger is stale: copy figures/claims.md between the ledger markers"
+    assert shown.strip() == brief.read_text(encoding="utf-8").strip(), (
+        "README's summary is stale: python3 tasks.py figures copies figures/in_brief.md between "
+        "the in-brief markers"
     )
+
+
+def test_readme_is_short_and_links_the_ledger():
+    assert README.count("\n") < 250, "README should read in two minutes: keep it under 250 lines"
+    for link in ("figures/claims.md", "figures/goals.md", "docs/method.md", "docs/speed.md", "docs/data.md"):
+        assert f"({link}" in README, f"README does not link {link}"
 
 
 @pytest.mark.parametrize("notebook", sorted(p.stem for p in (ROOT / "notebooks").glob("*.ipynb")))
@@ -33,10 +40,10 @@ def _speed_results():
 
 
 def test_readme_quotes_the_last_speed_benchmark():
-    """README's Speed section quotes benchmarks/results.json: rerun the benchmark, then update both."""
+    """The speed page quotes benchmarks/results.json: rerun the benchmark, then update both."""
     results = _speed_results()
     speed = results["speed"]
-    section = README[README.index("## Speed") :]
+    section = (ROOT / "docs" / "speed.md").read_text(encoding="utf-8")
     methods = speed["methods"]
     default = next(iter(methods))  # the default backend with its default workers
     loop = methods["per-frame loop (numpy SVD)"]
@@ -55,4 +62,4 @@ def test_readme_quotes_the_last_speed_benchmark():
     if sequence:
         quoted.append(f"{sequence['methods']['wcme.estimate_sequence']['frames_per_s']:,.0f}")
     missing = [text for text in quoted if text not in section]
-    assert not missing, f"README's Speed section does not quote the last benchmark: {missing}"
+    assert not missing, f"docs/speed.md does not quote the last benchmark: {missing}"

@@ -8,6 +8,30 @@ paper into a verdict, one of :data:`VERDICTS`. Nothing in the ledger is typed
 by hand except the paper's side: the measured values come from
 ``figures/measurements/<notebook>.json`` and the verdicts from the rules.
 
+Kinds (the ``kind`` column, :data:`KINDS`)
+------------------------------------------
+* ``paper`` - the paper's claim measured on the kind of data it used:
+  the synthetic test model, or the generated talking face standing in for
+  its capture (the generator knows the truth);
+* ``stand-in`` - the same claim measured on other, real data (AnimFace
+  markers, GRID speech): evidence about the method, not about the paper's
+  own numbers.
+
+The workbook's own goals beyond the paper are not claims of the paper; they
+are declared the same way (a :class:`Claim` with ``kind="goal"``) in
+:func:`default_goals` and written to ``figures/goals.csv`` with the same
+columns. To add a goal, add a ``Claim(kind="goal", ...)`` to the list that
+:func:`default_goals` returns (or to a function it calls); ``source`` says
+what the goal extends (e.g. ``"Beyond the paper (Sec. 2.1)"``) and ``paper``
+states the goal (``"goal: ≤ 1.1x the oracle"``).
+
+Verdicts (:data:`VERDICTS`, drawn in :data:`VERDICT_COLORS`)
+------------------------------------------------------------
+``holds``, ``partly``, ``differs``, and ``not resolved``: the measurement
+cannot tell the claim from its alternative (a paired comparison that is not
+significant at :data:`SIGNIFICANCE`, a level not distinguishable from the
+level noise alone gives).
+
 Rules (each prints itself in words, see :meth:`Rule.describe`):
 
 * :class:`WithinFactor` - for a number the paper states: holds when the
@@ -15,10 +39,24 @@ Rules (each prints itself in words, see :meth:`Rule.describe`):
   within a wider factor ``partly``, differs beyond;
 * :class:`Threshold` - for a stated comparison ("fewer", "never down to",
   "below 0.3 mm"): holds when the measured value is on the right side of
-  one limit, partly of a looser one, differs otherwise.
+  one limit, partly of a looser one, differs otherwise;
+* :class:`SignTest` - "A is lower than B, C ..." over paired trials or
+  seeds: holds only when A wins against every other significantly (two-sided
+  sign test, p < :data:`SIGNIFICANCE` for each: an intersection-union test,
+  which needs no correction for the number of comparisons), differs when
+  one of them beats A significantly, not resolved otherwise;
+* :class:`AboveNoise` - a level "is there": holds only when it lies above
+  nearly all the levels the generator gives with noise alone (Monte-Carlo
+  p < :data:`SIGNIFICANCE`), not resolved otherwise;
+* :class:`PassesNeeded` - "n iterations are needed and suffice": holds when
+  n leave a negligible gap and n - 1 do not, partly when fewer would do.
 
 :func:`ledger` evaluates every claim (and names every missing notebook or
 key at once), :func:`to_markdown` renders the table and its rules.
+:data:`NOT_CLAIMS` names the recorded comparisons with the paper that are
+deliberately not ledger rows, each with its reason; a test checks that every
+recorded key that compares with the paper is either read by a row or named
+there.
 
 What a verdict rests on (two columns of the ledger)
 ---------------------------------------------------
@@ -54,11 +92,27 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-VERDICTS = ("holds", "partly", "differs")
+VERDICTS = ("holds", "partly", "differs", "not resolved")
 
-#: Columns of figures/claims.csv.
+#: The colour of each verdict in the ledger's figure (and for anyone drawing one).
+VERDICT_COLORS = {
+    "holds": "tab:green",
+    "partly": "tab:orange",
+    "differs": "tab:red",
+    "not resolved": "tab:gray",
+}
+
+#: The kinds of ledger rows, in the order the tallies give them; goals are kept apart.
+KINDS = ("paper", "stand-in")
+GOAL = "goal"
+
+#: The level of every significance test behind a verdict: "holds" needs p < SIGNIFICANCE.
+SIGNIFICANCE = 0.05
+
+#: Columns of figures/claims.csv (and figures/goals.csv).
 COLUMNS = (
     "claim",
+    "kind",
     "source",
     "paper",
     "measured",
@@ -200,6 +254,160 @@ class Threshold(Rule):
         return f"{self.meaning}: holds if {sign} {format_number(self.holds)}{partly}, differs otherwise"
 
 
+def sign_test_p(wins: int, losses: int) -> float:
+    """Two-sided sign test of ``wins`` against ``losses`` (ties left out): 1 when both are 0."""
+    from scipy.stats import binomtest
+
+    wins, losses = int(wins), int(losses)
+    if wins < 0 or losses < 0:
+        raise ValueError(f"wins={wins} and losses={losses} must be counts (0 or more)")
+    return float(binomtest(wins, wins + losses).pvalue) if wins + losses else 1.0
+
+
+def wins_losses(first, second, *, rtol: float = 1e-9) -> tuple[int, int]:
+    """How often ``first`` is lower than ``second`` and how often higher, pairs within ``rtol`` tied.
+
+    ``first`` and ``second`` are paired values (the same trials or seeds, in
+    the same order), e.g. the errors of two methods.
+    """
+    first, second = list(first), list(second)
+    if len(first) != len(second):
+        raise ValueError(f"paired values need the same length; got {len(first)} and {len(second)}")
+    wins = losses = 0
+    for a, b in zip(first, second):
+        if math.isclose(a, b, rel_tol=rtol, abs_tol=0.0):
+            continue
+        wins += a < b
+        losses += a > b
+    return wins, losses
+
+
+@dataclass(frozen=True)
+class SignTest(Rule):
+    """ "A is lower than every other" over paired trials or seeds, decided by sign tests.
+
+    The measured value is ``{other: (wins, losses)}``: A's wins and losses
+    against each other on the untied pairs (see :func:`wins_losses`). Holds
+    when A wins more often than it loses against every other, each with a
+    two-sided sign test p < ``alpha`` (an intersection-union test: the
+    claim needs all of them, so no correction for their number is needed);
+    differs when some other beats A with p < ``alpha``; not resolved
+    otherwise (including when no pair is untied).
+    """
+
+    meaning: str
+    alpha: float = SIGNIFICANCE
+
+    def __post_init__(self):
+        if not 0 < self.alpha < 1:
+            raise ValueError(f"alpha={self.alpha} must be between 0 and 1")
+
+    def verdict(self, measured, paper=None) -> str:
+        if not measured:
+            return "not resolved"
+        tests = {other: (int(w), int(v), sign_test_p(w, v)) for other, (w, v) in dict(measured).items()}
+        if all(w > v and p < self.alpha for w, v, p in tests.values()):
+            return "holds"
+        if any(v > w and p < self.alpha for w, v, p in tests.values()):
+            return "differs"
+        return "not resolved"
+
+    def describe(self) -> str:
+        return (
+            f"{self.meaning}: holds if it wins against every other with a two-sided sign test "
+            f"p < {format_number(self.alpha)} each, differs if another beats it with p < "
+            f"{format_number(self.alpha)}, not resolved otherwise"
+        )
+
+
+def sign_tests_text(measured: dict) -> str:
+    """A :class:`SignTest`'s comparisons in words: ``136-110 vs cos⁴ (p = 0.11); ...``."""
+    return "; ".join(
+        f"{int(w)}-{int(v)} vs {other} ({_p_text(sign_test_p(w, v))})" for other, (w, v) in measured.items()
+    )
+
+
+def _p_text(p: float) -> str:
+    return "p < 0.0001" if p < 1e-4 else f"p = {format_number(p, 2)}"
+
+
+@dataclass(frozen=True)
+class AboveNoise(Rule):
+    """A level that "is there": distinguishable from the levels noise alone gives.
+
+    The measured value is ``(level, noise_levels)``: the level measured and
+    the same level measured on independent draws of the generator with
+    noise alone (no deformation). Monte-Carlo p = (1 + draws at or above
+    the level) / (1 + draws). Holds when p < ``alpha`` and the level is at
+    least ``minimum``; differs when p < ``alpha`` but the level is below
+    ``minimum``; not resolved when p >= ``alpha`` (the level could be noise).
+    """
+
+    meaning: str
+    alpha: float = SIGNIFICANCE
+    minimum: float = 0.0
+
+    def __post_init__(self):
+        if not 0 < self.alpha < 1:
+            raise ValueError(f"alpha={self.alpha} must be between 0 and 1")
+
+    @staticmethod
+    def p_value(level, noise_levels) -> float:
+        noise_levels = [float(x) for x in noise_levels]
+        if not noise_levels:
+            raise ValueError("AboveNoise needs at least one noise-only level to compare with")
+        return (1 + sum(x >= float(level) for x in noise_levels)) / (1 + len(noise_levels))
+
+    def verdict(self, measured, paper=None) -> str:
+        if measured is None:
+            return "not resolved"
+        level, noise_levels = measured
+        if self.p_value(level, noise_levels) >= self.alpha:
+            return "not resolved"
+        return "holds" if float(level) >= self.minimum else "differs"
+
+    def describe(self) -> str:
+        minimum = f" and at least {format_number(self.minimum)}" if self.minimum else ""
+        return (
+            f"{self.meaning}: holds if above the noise-only levels of the generator (Monte-Carlo "
+            f"p < {format_number(self.alpha)}){minimum}, not resolved if not distinguishable from them"
+        )
+
+
+@dataclass(frozen=True)
+class PassesNeeded(Rule):
+    """ "``passes`` iterations are needed and suffice", from the gap each number of passes leaves.
+
+    The measured value is ``{passes: gap}`` (the gap to the converged answer,
+    relative to the error it would change). Holds when ``gap[passes] <=
+    negligible`` and ``gap[passes - 1] > negligible``; partly when fewer
+    passes are already negligible (they suffice, but are not needed);
+    differs when ``gap[passes]`` is not negligible.
+    """
+
+    passes: int
+    negligible: float
+    meaning: str
+
+    def verdict(self, measured, paper=None) -> str:
+        gaps = {int(k): float(v) for k, v in dict(measured).items()}
+        if self.passes not in gaps or self.passes - 1 not in gaps:
+            raise ValueError(
+                f"PassesNeeded needs the gaps at {self.passes - 1} and {self.passes} passes; "
+                f"got {sorted(gaps)}"
+            )
+        if gaps[self.passes] > self.negligible:
+            return "differs"
+        return "holds" if gaps[self.passes - 1] > self.negligible else "partly"
+
+    def describe(self) -> str:
+        n = self.passes
+        return (
+            f"{self.meaning}: holds if {n} passes leave at most {format_number(self.negligible)} and "
+            f"{n - 1} more, partly if {n - 1} already leave at most that, differs if {n} leave more"
+        )
+
+
 def _fields(template: str) -> list[str]:
     return [name for _, name, _, _ in string.Formatter().parse(template) if name]
 
@@ -236,6 +444,10 @@ class Claim:
         ``per_seed(values) -> [measured, ...]``, one value per seed measured.
     data : {"generated", "real"}
         What the claim was measured on.
+    kind : {"paper", "stand-in", "goal"}, optional
+        Default: ``paper`` on generated data, ``stand-in`` on real data (see
+        the module's docstring); ``goal`` for the workbook's own goals
+        (:func:`default_goals`).
     """
 
     claim: str
@@ -250,10 +462,17 @@ class Claim:
     readings: Callable | None = None
     per_seed: Callable | None = None
     data: str = "generated"
+    kind: str | None = None
 
     def __post_init__(self):
         if self.data not in ("generated", "real"):
             raise ValueError(f"data={self.data!r} must be 'generated' or 'real'")
+        if self.kind is None:
+            object.__setattr__(self, "kind", "stand-in" if self.data == "real" else "paper")
+        if self.kind not in (*KINDS, GOAL):
+            raise ValueError(f"kind={self.kind!r} must be one of {', '.join((*KINDS, GOAL))}")
+        if self.kind == "paper" and self.data == "real":
+            raise ValueError("a claim measured on real data is a 'stand-in' (or a 'goal'), not 'paper'")
         if self.data == "real" and (self.readings or self.per_seed):
             raise ValueError("a claim on real data has no readings or seeds to vary; leave them out")
 
@@ -300,6 +519,7 @@ class Claim:
         measured = self.measure(values)
         return {
             "claim": self.claim.format_map(values),
+            "kind": self.kind,
             "source": self.source,
             "paper": self.paper if isinstance(self.paper, str) else format_number(self.paper),
             "measured": self.show(values) if self.show else format_number(measured),
@@ -323,6 +543,39 @@ FEWER = Threshold("below", 0.99, 1.0, "ratio of vertex counts (deformed or peak 
 
 #: "Below 0.3 mm from 8 eigenvectors on": by 8 holds, by twice as many partly.
 FIRST_K_BELOW = Threshold("below", 8, 16, "fewest eigenvectors below 0.3 mm")
+
+
+@dataclass(frozen=True)
+class AgainstFloor(Rule):
+    """A value against a floor measured on several noise draws: which side of it the value is on.
+
+    The measured value is ``(value, floors)``. Holds when the value is above
+    the floor of every draw, differs when below every one, not resolved when
+    the draws disagree (the value is within the floor's spread).
+    """
+
+    meaning: str
+
+    def verdict(self, measured, paper=None) -> str:
+        value, floors = measured
+        floors = [float(f) for f in floors]
+        if not floors:
+            raise ValueError("AgainstFloor needs the floor of at least one noise draw")
+        if all(float(value) > f for f in floors):
+            return "holds"
+        if all(float(value) < f for f in floors):
+            return "differs"
+        return "not resolved"
+
+    def describe(self) -> str:
+        return (
+            f"{self.meaning}: holds if above the floor of every noise draw, differs if below every "
+            "one, not resolved if between them"
+        )
+
+
+#: The paper's value against a noise floor measured per noise draw.
+AGAINST_FLOOR = AgainstFloor("the paper's value against the noise floor")
 
 TABLE1_NOTEBOOK = "table1_synthetic_errors"
 #: Table 1 of the paper: (column key, label, mean, max).
@@ -385,46 +638,64 @@ def _table1_claims():
     for stat, position, word in (("mean", 2, "mean"), ("max", 3, "maximum")):
         for entry, name in zip(TABLE1, COMPONENT_NAMES):
             label, field = entry[1], f"{name}_{stat}"
+            chose = stat == "mean" and name.startswith("rot")
             claims.append(
                 Claim(
                     claim=(
-                        f"Synthetic test, paper-consistent reading ({{paper_consistent_reading}}, "
-                        f"chosen as the reading closest to the paper's rotation rows), WCME's {word} "
-                        f"absolute error of {label}"
+                        "Synthetic test, paper-consistent reading ({paper_consistent_reading}, chosen "
+                        "as the closest to the paper's {paper_consistent_choice_entries} on the first "
+                        "{paper_consistent_choice_seeds} noise draw(s)), judged on the "
+                        f"{{paper_consistent_held_out_seeds}} held-out draws: WCME's {word} absolute "
+                        f"error of {label}"
+                        + (
+                            " (this entry chose the reading: it agrees partly by construction)"
+                            if chose
+                            else ""
+                        )
                     ),
                     source="Table 1",
                     paper=entry[position],
                     notebook=TABLE1_NOTEBOOK,
-                    keys=("readings", "paper_consistent_reading", "paper_consistent_per_seed"),
-                    measure=lambda v, f=field: v["readings"][v["paper_consistent_reading"]][f],
+                    keys=(
+                        "readings",
+                        "paper_consistent_reading",
+                        "paper_consistent_held_out",
+                        "paper_consistent_held_out_per_seed",
+                    ),
+                    measure=lambda v, f=field: v["paper_consistent_held_out"][f"wcme_{f}"],
                     rule=PAPER_NUMBER,
-                    label=f"Table 1 (paper-consistent), {stat} {label}",
+                    label=f"Table 1 (paper-consistent, held out), {stat} {label}",
                     readings=_table1_readings(field),
-                    per_seed=lambda v, f=field: v["paper_consistent_per_seed"][f"wcme_{f}"],
+                    per_seed=lambda v, f=field: v["paper_consistent_held_out_per_seed"][f"wcme_{f}"],
                 )
             )
-    for name, label in zip(COMPONENT_NAMES[:3], ("rot x", "rot y", "rot z")):
+    for name, entry in zip(COMPONENT_NAMES, TABLE1):
+        label, unit = entry[1].split(" [")[0], entry[1].split("[")[1].rstrip("]")
+        unit_text = "°" if unit == "deg" else " m"
         claims.append(
             Claim(
                 claim=(
                     f"Table 1's mean {label} error can be reached on a face-sized model "
-                    "({model_width_m:g} m): the paper's value over the noise floor (least squares "
-                    "on all points of the undeformed sequence, which no estimator beats on average)"
+                    "({model_width_m:g} m): the paper's value against the noise floor of each noise "
+                    "draw (least squares on all points of the undeformed sequence, which no "
+                    "estimator beats on average)"
                 ),
                 source="Table 1",
-                paper="≥ 1 (implied by a face model)",
+                paper="above the floor (implied by a face model)",
                 notebook=TABLE1_NOTEBOOK,
                 keys=(f"paper_mean_{name}", f"noise_floor_mean_{name}", "noise_floor_per_seed"),
-                measure=lambda v, n=name: v[f"paper_mean_{n}"] / v[f"noise_floor_mean_{n}"],
-                rule=Threshold("above", 1.0, 0.8, "paper's value / noise floor"),
-                label=f"Table 1, {label} against the face-sized noise floor",
+                measure=lambda v, n=name: (v[f"paper_mean_{n}"], v["noise_floor_per_seed"][f"{n}_mean"]),
+                rule=AGAINST_FLOOR,
                 per_seed=lambda v, n=name: [
-                    v[f"paper_mean_{n}"] / f for f in v["noise_floor_per_seed"][f"{n}_mean"]
+                    (v[f"paper_mean_{n}"], [floor]) for floor in v["noise_floor_per_seed"][f"{n}_mean"]
                 ],
-                show=lambda v, n=name: (
+                label=f"Table 1, {label} against the face-sized noise floor",
+                show=lambda v, n=name, u=unit_text: (
                     f"{format_number(v[f'paper_mean_{n}'] / v[f'noise_floor_mean_{n}'])} "
-                    f"({format_number(v[f'paper_mean_{n}'])}° / "
-                    f"{format_number(v[f'noise_floor_mean_{n}'])}°)"
+                    f"({format_number(v[f'paper_mean_{n}'])}{u} / mean floor "
+                    f"{format_number(v[f'noise_floor_mean_{n}'])}{u}; per draw "
+                    + ", ".join(format_number(f) for f in v["noise_floor_per_seed"][f"{n}_mean"])
+                    + ")"
                 ),
             )
         )
@@ -436,7 +707,12 @@ def _mean_wcme_rotation_error(values):
 
 
 def _gauss_newton_measure(values):
-    return values["gauss_newton_gap_deg"]["2"] / _mean_wcme_rotation_error(values)
+    error = _mean_wcme_rotation_error(values)
+    return {int(k): gap / error for k, gap in values["gauss_newton_gap_deg"].items()}
+
+
+#: "Two passes are sufficient": a gap is negligible at 1 % of the error it would change.
+TWO_PASSES = PassesNeeded(2, 0.01, "the solver's rotation gap / WCME's mean rotation error")
 
 
 def _gauss_newton_show(values):
@@ -444,8 +720,11 @@ def _gauss_newton_show(values):
     passes = ", ".join(
         f"{k} pass{'es' if k != '1' else ''}: {format_number(gaps[k])}°" for k in sorted(gaps, key=int)
     )
+    ratios = sorted(_gauss_newton_measure(values).items())
     return (
-        f"{format_number(_gauss_newton_measure(values))} (max gap to closed form {passes}; "
+        "gap / error "
+        + ", ".join(f"{format_number(r, 2)} after {k}" for k, r in ratios)
+        + f" pass(es) (max gap to closed form {passes}; "
         f"WCME's mean error {format_number(_mean_wcme_rotation_error(values))}°)"
     )
 
@@ -455,42 +734,35 @@ def _oracle_ratio(values):
     return wcme / sum(values[f"oracle_mean_{axis}"] for axis in ROTATION_AXES)
 
 
-def _line_errors(values, stage="final"):
-    return {p: values[f"{stage}_error_cos{p}"] for p in POWERS}
+#: "cos² lowest", decided on paired trials: a sign test against every other power.
+COS2_LOWEST = SignTest("cos² against every other power on paired trials")
+
+_POWER_NAMES = {1: "cos", 2: "cos²", 4: "cos⁴", 8: "cos⁸"}
 
 
-def _cos2_to_best(values, stage="final"):
-    errors = _line_errors(values, stage)
-    return errors[2] / min(errors.values())
+def _powers(pairs, powers=(1, 4, 8)):
+    """``{"1": [wins, losses], ...}`` as recorded, keyed by the powers' names."""
+    return {_POWER_NAMES[p]: tuple(pairs[str(p)]) for p in powers}
 
 
-def _ordering(values, stage="final"):
-    errors = _line_errors(values, stage)
-    order = sorted(errors, key=errors.get)
-    return " < ".join(f"cos^{p}" if p != 1 else "cos" for p in order)
-
-
-def _cos2_to_best_show(values, stage="final"):
-    best = values["best_power" if stage == "final" else f"{stage}_error_best_power"]
-    return f"{format_number(_cos2_to_best(values, stage))} (best p = {best}; {_ordering(values, stage)})"
-
-
-#: "cos² lowest", decided on paired trials: cos² wins most untied trials against every power.
-PAIRED_WINS = Threshold(
-    "above", 0.5, 0.4, "cos²'s lowest share of untied wins against any power", strict=True
-)
+def _power_pairs_3d(values):
+    errors = {p: values[f"wcme_rot_error_power{p}_per_seed_deg"] for p in POWERS}
+    return {_POWER_NAMES[p]: wins_losses(errors[2], errors[p]) for p in POWERS if p != 2}
 
 
 def _fig2_readings(values):
     return {
-        "the iteration axis (loop's end)": values["end_worst_win_share"],
-        "the offset axis (one re-weighting)": values["offset_worst_win_share"],
+        "the iteration axis (loop's end)": _powers(values["end_wins_losses_cos2"]),
+        "the offset axis (one re-weighting)": _powers(values["offset_wins_losses_cos2"]),
     }
 
 
-def _extremes_over_cos2(values):
-    errors = _line_errors(values)
-    return min(errors[1], errors[8]) / errors[2]
+def _forehead_show(values):
+    p = AboveNoise.p_value(values["forehead_level"], values["noise_only_forehead_levels"])
+    return (
+        f"{values['forehead_level']:.4f} (noise alone: mean {values['noise_only_forehead_level']:.4f}, "
+        f"at most {values['noise_only_forehead_level_max']:.4f}; {_p_text(p)})"
+    )
 
 
 def _first_k_show(values):
@@ -511,7 +783,7 @@ def _real_capture_claims():
                     "markers (a predefined rigid set), median angle between them in degrees"
                 ),
                 source="Fig. 5a, Sec. 3",
-                paper="similar to a predefined set (≈ 1° expected)",
+                paper="similar to a predefined set (no angle given)",
                 notebook=notebook,
                 keys=(angle,),
                 measure=_key(angle),
@@ -731,7 +1003,7 @@ def _real_speech_claims():
                 "angle between them, degrees)"
             ),
             source="Fig. 5a, Sec. 3",
-            paper="similar to a predefined set (≈ 1° expected)",
+            paper="similar to a predefined set (no angle given)",
             notebook=notebook,
             data="real",
             keys=("median_angle_wcme_mediapipe_deg",),
@@ -753,9 +1025,6 @@ BELOW_OTHERS = Threshold("below", 1.0, 1.25, "ratio to the better of the methods
 #: "No worse than": a ratio up to 1 holds, up to 1.25 partly.
 NO_WORSE = Threshold("below", 1.0, 1.25, "ratio to per-frame WCME's")
 
-#: Never below the floor: the fewest points used over the floor, at least 1.
-AT_FLOOR_OR_ABOVE = Threshold("above", 1.0, 1.0, "fewest points used / floor")
-
 
 def _lower_ratio(key, *others):
     return lambda values: values[key] / min(values[other] for other in others)
@@ -772,8 +1041,13 @@ _GRID_READINGS = {
 }
 
 
-def _sequence_claims():
-    """Goals of estimate_sequence (beyond the paper), measured in beyond_sequence(_real)."""
+def _sequence_goals():
+    """Goals of estimate_sequence (beyond the paper), measured in beyond_sequence(_real).
+
+    "Never fewer points than the floor" is not a goal here: estimate_sequence's
+    chosen set is a WCME rigid set, which keeps its floor by construction; the
+    unit tests check it (tests/test_sequence.py).
+    """
     notebook = SEQUENCE_NOTEBOOK
     source = "Beyond the paper (Sec. 2.1)"
     claims = []
@@ -784,6 +1058,7 @@ def _sequence_claims():
         key = f"{reading}_worst_ratio_sequence"
         claims.append(
             Claim(
+                kind=GOAL,
                 label=f"Sequence WCME: synthetic test ({reading.replace('_', '-')}) / oracle",
                 claim=(
                     f"Synthetic test ({label}): estimate_sequence is within 1.1x of the oracle on "
@@ -804,6 +1079,7 @@ def _sequence_claims():
         key = f"grid_worst_ratio_sequence_{reading}"
         claims.append(
             Claim(
+                kind=GOAL,
                 label=f"Sequence WCME: robustness grid ({reading.replace('_', '-')}) / oracle",
                 claim=(
                     f"Robustness grid up to 65 % flexible points ({reading.replace('_', '-')} "
@@ -828,6 +1104,7 @@ def _sequence_claims():
     )
     claims.append(
         Claim(
+            kind=GOAL,
             label="Sequence WCME: talking-face pose error / best other",
             claim=(
                 "Talking face: estimate_sequence's mean head-rotation error is below per-frame "
@@ -845,28 +1122,12 @@ def _sequence_claims():
             ),
         )
     )
-    for where in ("synthetic", "talking_face"):
-        key = f"min_points_over_floor_{where}"
-        claims.append(
-            Claim(
-                label=f"Sequence WCME: no collapse ({where.replace('_', ' ')})",
-                claim=(
-                    f"No collapse on the {where.replace('_', ' ')} test: estimate_sequence never "
-                    "uses fewer points than the rigid floor (fewest used / floor)"
-                ),
-                source=source,
-                paper="goal: never below the floor",
-                notebook=notebook,
-                keys=(key,),
-                measure=_key(key),
-                rule=AT_FLOOR_OR_ABOVE,
-            )
-        )
     real = SEQUENCE_REAL_NOTEBOOK
     for clip in REAL_CLIPS:
         jitter = (f"{clip}_jitter_sequence_deg", f"{clip}_jitter_wcme_deg", f"{clip}_jitter_skull_deg")
         claims.append(
             Claim(
+                kind=GOAL,
                 label=f"Sequence WCME: real {clip} jitter / best other",
                 claim=(
                     f"Real capture, {clip} clip: estimate_sequence's head-pose jitter above "
@@ -889,6 +1150,7 @@ def _sequence_claims():
         angle = (f"{clip}_median_angle_sequence_deg", f"{clip}_median_angle_wcme_deg")
         claims.append(
             Claim(
+                kind=GOAL,
                 label=f"Sequence WCME: real {clip} agreement / WCME's",
                 claim=(
                     f"Real capture, {clip} clip: estimate_sequence agrees with the skull-marker fit "
@@ -907,30 +1169,11 @@ def _sequence_claims():
                 ),
             )
         )
-        key = f"{clip}_min_markers_over_floor_sequence"
-        claims.append(
-            Claim(
-                label=f"Sequence WCME: real {clip} no collapse",
-                claim=(
-                    f"Real capture, {clip} clip: estimate_sequence never uses fewer markers than "
-                    "the floor (fewest used / floor; frames more than 10° from the skull fit: {"
-                    + f"{clip}_collapsed_frames_sequence"
-                    + "})"
-                ),
-                source=source,
-                paper="goal: never below the floor",
-                notebook=real,
-                data="real",
-                keys=(key,),
-                measure=_key(key),
-                rule=AT_FLOOR_OR_ABOVE,
-            )
-        )
     return claims
 
 
 def default_claims() -> list[Claim]:
-    """Every claim of the ledger, in the paper's order."""
+    """Every claim of the paper in the ledger, in the paper's order (goals: :func:`default_goals`)."""
     claims = _table1_claims()
     claims += [
         Claim(
@@ -959,26 +1202,32 @@ def default_claims() -> list[Claim]:
             ],
         ),
         Claim(
+            label="Robustness: WCME / oracle rotation error",
+            claim=(
+                "WCME picks the rigid vertices by itself, on the synthetic robustness study at the "
+                "paper's setting ({n_seeds} seeds of {n_frames} frames): its median rotation error "
+                "over that of a fit on the truly rigid vertices"
+            ),
+            source="Sec. 2.1-2.2",
+            paper="implied (ratio ≈ 1)",
+            notebook="beyond_robustness",
+            keys=("rot_ratio_paper_setting_wcme",),
+            measure=_key("rot_ratio_paper_setting_wcme"),
+            rule=AS_GOOD_AS,
+        ),
+        Claim(
             label="Two Gauss-Newton passes suffice",
             claim=(
-                "Two Gauss-Newton passes of the linearised solver suffice: the largest rotation "
-                "gap to the closed-form solve, relative to WCME's mean rotation error"
+                "Two Gauss-Newton passes of the linearised solver are sufficient (and one is not): "
+                "the largest rotation gap to the closed-form solve after each number of passes, "
+                "relative to WCME's mean rotation error"
             ),
             source="Sec. 2.1",
             paper="2 passes suffice",
             notebook=TABLE1_NOTEBOOK,
-            keys=(
-                "gauss_newton_gap_deg",
-                "gauss_newton_gap_2_passes_per_seed_deg",
-                "per_seed",
-                *(f"wcme_mean_{a}" for a in ROTATION_AXES),
-            ),
+            keys=("gauss_newton_gap_deg", *(f"wcme_mean_{a}" for a in ROTATION_AXES)),
             measure=_gauss_newton_measure,
-            per_seed=lambda v: [
-                gap / (sum(v["per_seed"][f"wcme_mean_{a}"][k] for a in ROTATION_AXES) / len(ROTATION_AXES))
-                for k, gap in enumerate(v["gauss_newton_gap_2_passes_per_seed_deg"])
-            ],
-            rule=Threshold("below", 0.1, 1.0, "gap at 2 passes / WCME's mean error"),
+            rule=TWO_PASSES,
             show=_gauss_newton_show,
         ),
         Claim(
@@ -986,78 +1235,95 @@ def default_claims() -> list[Claim]:
             claim=(
                 "Line fitting, Fig. 2 read with the weight loop's iteration on the x axis and "
                 "judged at the loop's end: cos² reaches a lower error than cos, cos⁴ and cos⁸ "
-                "on the same trials (cos²'s lowest share of wins against any other power, tied "
-                "trials ignored)"
+                "on the same trials (cos²'s wins-losses against each, tied trials ignored; "
+                "{end_tied_share_cos2_cos1:.0%} of the cos²/cos trials tie)"
             ),
             source="Fig. 2",
             paper="cos² lowest (cos⁴ similar)",
             notebook="fig02_line_fitting",
             keys=(
-                "end_worst_win_share",
-                "end_worst_win_share_per_block",
-                "end_paired_order",
+                "end_wins_losses_cos2",
+                "end_wins_losses_cos2_per_block",
                 "end_tied_share_cos2_cos1",
-                "offset_worst_win_share",
+                "offset_wins_losses_cos2",
             ),
-            measure=_key("end_worst_win_share"),
-            rule=PAIRED_WINS,
-            show=lambda v: (
-                f"{format_number(v['end_worst_win_share'])} ({v['end_paired_order']}; "
-                f"{v['end_tied_share_cos2_cos1']:.0%} of cos²/cos trials tie)"
-            ),
+            measure=lambda v: _powers(v["end_wins_losses_cos2"]),
+            rule=COS2_LOWEST,
+            show=lambda v: sign_tests_text(_powers(v["end_wins_losses_cos2"])),
             readings=_fig2_readings,
-            per_seed=_key("end_worst_win_share_per_block"),
+            per_seed=lambda v: [_powers(b) for b in v["end_wins_losses_cos2_per_block"]],
         ),
         Claim(
             label="Fig. 2: cos² lowest (offset axis, paired)",
             claim=(
                 "Line fitting, Fig. 2 read with the outliers' offset on the x axis ({offset_min_sigma:g}"
                 "-{offset_max_sigma:g} σ, one closed-form re-weighting, fixed offsets): cos² "
-                "reaches a lower error than cos, cos⁴ and cos⁸ on the same trials (cos²'s lowest "
-                "share of wins against any other power, tied trials ignored)"
+                "reaches a lower error than cos, cos⁴ and cos⁸ on the same trials (cos²'s "
+                "wins-losses against each, tied trials ignored)"
             ),
             source="Fig. 2",
             paper="cos² lowest (cos⁴ similar)",
             notebook="fig02_line_fitting",
-            keys=(
-                "offset_worst_win_share",
-                "offset_worst_win_share_per_block",
-                "offset_paired_order",
-                "end_worst_win_share",
-            ),
-            measure=_key("offset_worst_win_share"),
-            rule=PAIRED_WINS,
-            show=lambda v: f"{format_number(v['offset_worst_win_share'])} ({v['offset_paired_order']})",
+            keys=("offset_wins_losses_cos2", "offset_wins_losses_cos2_per_block", "end_wins_losses_cos2"),
+            measure=lambda v: _powers(v["offset_wins_losses_cos2"]),
+            rule=COS2_LOWEST,
+            show=lambda v: sign_tests_text(_powers(v["offset_wins_losses_cos2"])),
             readings=_fig2_readings,
-            per_seed=_key("offset_worst_win_share_per_block"),
+            per_seed=lambda v: [_powers(b) for b in v["offset_wins_losses_cos2_per_block"]],
         ),
         Claim(
             label="Fig. 2: cos² lowest at the loop's best iteration",
             claim=(
                 "Line fitting, judged where the iterated weight loop comes closest to the "
-                "inlier fit (its lowest median error, iterations 3-8) instead of where it "
-                "stops: ratio of cos²'s error to the lowest"
+                "inlier fit (each power at the iteration of its lowest median error) instead of "
+                "where it stops: cos²'s wins-losses against each other power on the same trials"
             ),
             source="Fig. 2",
             paper="cos² lowest (cos⁴ similar)",
             notebook="fig02_line_fitting",
-            keys=(*(f"lowest_error_cos{p}" for p in POWERS), "lowest_error_best_power"),
-            measure=lambda v: _cos2_to_best(v, "lowest"),
-            rule=Threshold("below", 1.0, 1.25, "cos² error / lowest error"),
-            show=lambda v: _cos2_to_best_show(v, "lowest"),
+            keys=("lowest_wins_losses_cos2",),
+            measure=lambda v: _powers(v["lowest_wins_losses_cos2"]),
+            rule=COS2_LOWEST,
+            show=lambda v: sign_tests_text(_powers(v["lowest_wins_losses_cos2"])),
         ),
         Claim(
             label="Fig. 2: cos and cos⁸ worse than cos²",
             claim=(
                 "Line fitting: the flattest (cos) and the steepest (cos⁸) weighting both end "
-                "above cos²; the lower of their final errors over cos²'s"
+                "above cos² (cos²'s wins-losses against each at the loop's end, tied trials ignored)"
             ),
             source="Fig. 2",
             paper="cos and cos⁸ worse",
             notebook="fig02_line_fitting",
-            keys=tuple(f"final_error_cos{p}" for p in POWERS),
-            measure=_extremes_over_cos2,
-            rule=Threshold("above", 1.0, 0.8, "min(cos, cos⁸ error) / cos² error", strict=True),
+            keys=("end_wins_losses_cos2", "end_wins_losses_cos2_per_block"),
+            measure=lambda v: _powers(v["end_wins_losses_cos2"], (1, 8)),
+            rule=SignTest("cos² against cos and cos⁸ on paired trials"),
+            show=lambda v: sign_tests_text(_powers(v["end_wins_losses_cos2"], (1, 8))),
+            per_seed=lambda v: [_powers(b, (1, 8)) for b in v["end_wins_losses_cos2_per_block"]],
+        ),
+        Claim(
+            label="3-D: cos² the best weight power",
+            claim=(
+                "WCME in 3-D (robustness study at the paper's setting, {n_seeds} seeds): cos² gives "
+                "a lower mean rotation error than cos, cos⁴ and cos⁸ on the same sequences (cos²'s "
+                "wins-losses against each over the seeds)"
+            ),
+            source="Fig. 2, Sec. 2.1",
+            paper="cos² chosen",
+            notebook="beyond_robustness",
+            keys=(
+                *(f"wcme_rot_error_power{p}_per_seed_deg" for p in POWERS),
+                *(f"wcme_rot_ratio_power{p}" for p in POWERS),
+            ),
+            measure=_power_pairs_3d,
+            rule=COS2_LOWEST,
+            show=lambda v: (
+                sign_tests_text(_power_pairs_3d(v))
+                + f" (the smallest p {v['n_seeds']} seeds can give: "
+                + f"{format_number(sign_test_p(v['n_seeds'], 0), 2)})"
+                + "; median error / oracle's: "
+                + ", ".join(f"{_POWER_NAMES[p]} {v[f'wcme_rot_ratio_power{p}']:.3g}" for p in POWERS)
+            ),
         ),
         Claim(
             label="Fig. 4: fewer vertices when deformed",
@@ -1145,6 +1411,38 @@ def default_claims() -> list[Claim]:
             ),
         ),
         Claim(
+            label="Robustness: rotation error WCME / predefined",
+            claim=(
+                "WCME is about as good as a predefined set of rigid points on the synthetic "
+                "robustness study at the paper's setting ({n_seeds} seeds): mean rotation error, "
+                "ratio WCME / predefined set (a fixed set of rigid vertices)"
+            ),
+            source="Fig. 5a",
+            paper="almost similar (ratio ≈ 1)",
+            notebook="beyond_robustness",
+            keys=(
+                "wcme_over_predefined_rot_error",
+                "wcme_rot_error_paper_setting_per_seed_deg",
+                "predefined_rot_error_paper_setting_per_seed_deg",
+                "wcme_rot_error_paper_setting_deg",
+                "predefined_rot_error_paper_setting_deg",
+            ),
+            measure=_key("wcme_over_predefined_rot_error"),
+            rule=AS_GOOD_AS,
+            per_seed=lambda v: [
+                w / p
+                for w, p in zip(
+                    v["wcme_rot_error_paper_setting_per_seed_deg"],
+                    v["predefined_rot_error_paper_setting_per_seed_deg"],
+                )
+            ],
+            show=lambda v: (
+                f"{format_number(v['wcme_over_predefined_rot_error'])} (medians "
+                f"{format_number(v['wcme_rot_error_paper_setting_deg'])}° / "
+                f"{format_number(v['predefined_rot_error_paper_setting_deg'])}°)"
+            ),
+        ),
+        Claim(
             label="Fig. 5a: residual in pauses [mm]",
             claim=(
                 "Between the words about 0.5 mm of deformation remains, mean vertex distance in "
@@ -1180,30 +1478,60 @@ def default_claims() -> list[Claim]:
         Claim(
             label="Fig. 5b: the last used are on the forehead",
             claim=(
-                "The vertices still used at the fewest lie on the forehead "
-                "(share of them on the forehead / upper face)"
+                "The vertices still used at the fewest lie on the forehead (share of them on the "
+                "forehead itself; with the brows, eyes and nose, the upper face, it is "
+                "{min_used_upper_face_fraction:.2f})"
             ),
             source="Fig. 5b",
             paper="on the forehead",
             notebook="fig05b_vertices_used",
-            keys=("min_used_upper_face_fraction",),
-            measure=_key("min_used_upper_face_fraction"),
-            rule=Threshold("above", 0.8, 0.5, "share on the upper face"),
+            keys=(
+                "min_used_forehead_fraction",
+                "min_used_upper_face_fraction",
+                "min_used_forehead",
+                "min_used",
+            ),
+            measure=_key("min_used_forehead_fraction"),
+            rule=Threshold("above", 0.8, 0.5, "share on the forehead"),
+            show=lambda v: (
+                f"{format_number(v['min_used_forehead_fraction'])} ({v['min_used_forehead']} of "
+                f"{v['min_used']} used)"
+            ),
+        ),
+        Claim(
+            label="Fig. 5b: all vertices sometimes used",
+            claim=(
+                "In silent periods all vertices are sometimes used (frames, of {n_frames}, in which "
+                "every one of the {n_vertices} vertices is used; most used in a pause: "
+                "{used_in_pauses_max})"
+            ),
+            source="Fig. 5b",
+            paper="sometimes all vertices",
+            notebook="fig05b_vertices_used",
+            keys=("frames_using_all_vertices",),
+            measure=_key("frames_using_all_vertices"),
+            rule=Threshold("above", 1, 1, "frames using every vertex"),
         ),
         Claim(
             label="Fig. 6: forehead deforms too",
             claim=(
                 "Even the forehead vertices deform (mean normalised deformation level of the "
-                "forehead vertices, 1 = the most deformed vertex; it includes the noise and "
-                "the error of the motion estimate: the synthetic face's true forehead level is "
-                "{true_forehead_level:.2g})"
+                "forehead vertices, 1 = the most deformed vertex, against the same level on "
+                "{noise_only_draws} draws of the face with no deformation, noise alone; the "
+                "generated face's true forehead level is {true_forehead_level:.2g})"
             ),
             source="Fig. 6",
             paper="some deformation",
             notebook="fig06_deformation_map",
-            keys=("forehead_level",),
-            measure=_key("forehead_level"),
-            rule=Threshold("above", 0.1, 0.03, "forehead level"),
+            keys=(
+                "forehead_level",
+                "noise_only_forehead_levels",
+                "noise_only_forehead_level",
+                "noise_only_forehead_level_max",
+            ),
+            measure=lambda v: (v["forehead_level"], v["noise_only_forehead_levels"]),
+            rule=AboveNoise("forehead level"),
+            show=_forehead_show,
         ),
         Claim(
             label="Fig. 6: mouth more than forehead",
@@ -1262,8 +1590,197 @@ def default_claims() -> list[Claim]:
     ]
     claims += _real_capture_claims()
     claims += _real_speech_claims()
-    claims += _sequence_claims()
     return claims
+
+
+def default_goals() -> list[Claim]:
+    """The workbook's own goals beyond the paper (``figures/goals.csv``), declared like claims.
+
+    Each is a :class:`Claim` with ``kind="goal"``; add a goal by adding it to
+    this list (or to a function whose list is added here).
+    """
+    return [*_sequence_goals()]
+
+
+# --- what is deliberately not a claim ------------------------------------------------------
+
+#: A recorded key looks like a comparison (with the paper, between methods, or against a
+#: limit) when its name matches this; each such key is read by a claim or goal, or named in
+#: NOT_CLAIMS with the reason.
+COMPARISON_KEY = (
+    r"paper|_over_|ratio|best_power|using_all|fraction|share|beats|below|above|_vs_|no_worse|better|worse"
+)
+
+_PAPER_VALUE = "the paper's own value, recorded beside the measurement (a test checks it equals the ledger's)"
+
+#: ``(notebook pattern, key pattern, reason)``: recorded comparisons that are not ledger rows.
+NOT_CLAIMS = (
+    (
+        "beyond_sequence.*",
+        r"min_(points|markers)_over_floor.*",
+        (
+            "holds by construction: estimate_sequence's set is a WCME rigid set, which keeps its floor "
+            "(tests/test_sequence.py checks it)"
+        ),
+    ),
+    (
+        "beyond_sequence.*",
+        r".*",
+        (
+            "detail of the workbook's own sequence method, beyond the paper; "
+            "its goals are in figures/goals.csv"
+        ),
+    ),
+    (
+        "beyond_robustness",
+        r"breakdown_flexible_fraction_.*|(highest|lowest)_.*|wcme_rot_ratio_no_deformation",
+        ("the robustness sweeps away from the paper's setting: the paper states nothing about them"),
+    ),
+    (
+        "beyond_robustness",
+        r"rot_ratio_paper_setting_(all_points|irls_huber|irls_tukey|lts|ransac|predefined|oracle)",
+        ("methods the paper does not compare with (the WCME / predefined row reads the rotation errors)"),
+    ),
+    (
+        "beyond_robustness",
+        r"linearised_vs_closed_form_max_relative_gap",
+        ("the same comparison as the Gauss-Newton row (Table 1's test), on the robustness study"),
+    ),
+    (
+        "beyond_robustness",
+        r"wcme_best_power",
+        "the median order; the 3-D cos² row decides it on paired seeds",
+    ),
+    (
+        "beyond_robustness",
+        r"wcme_iterations|.*_paper_setting_deg",
+        "not a comparison (a count or one side of a row's ratio)",
+    ),
+    (
+        "fig02_line_fitting",
+        r"(lowest_error_|single_reweighting_)?best_power",
+        ("the order of the medians; the Fig. 2 rows decide the same claims with paired sign tests"),
+    ),
+    (
+        "fig02_line_fitting",
+        r".*win_share.*|.*tied_share.*|final_cos2_beats_.*",
+        ("summaries of the paired trials; the Fig. 2 rows test the wins and losses they come from"),
+    ),
+    (
+        "fig04_vertex_counts",
+        r"deformed_over_rest_highest_reading|fewest_over_rigid_lowest_reading",
+        ("the extremes over the readings; the rows' verdict range gives every reading"),
+    ),
+    (
+        "fig05a_deformation_error",
+        r"noise_only_over_noise",
+        "a property of the generator's noise, not a claim",
+    ),
+    (
+        "fig05b_vertices_used",
+        r"pause_share_used_.*|used_before_speaking_share",
+        (
+            "which regions are used in pauses: the paper states nothing per region; the 'all vertices "
+            "sometimes used' row judges what it does state"
+        ),
+    ),
+    (
+        "fig06_deformation_map",
+        r"forehead_above_noise_p",
+        "the p value the forehead row recomputes from the noise-only levels",
+    ),
+    (
+        "fig07_eigen_reconstruction",
+        r"centred_first_k_below_0p3mm|first_k_below_0p3mm_half_frames",
+        ("other readings of Fig. 7 (a centred basis, half the frames), shown in the notebook"),
+    ),
+    (
+        "fig07_eigen_reconstruction",
+        r"floor_over_sigma|k3_over_floor|paper_k8_implied_noise_mm",
+        ("the generator's noise floor and what the paper's value implies about its noise: no claim"),
+    ),
+    (
+        ".*",
+        r"paper_(error_k3_mm|error_k8_mm|first_k_below|pause_residual_mm|(mean|max)_(rot|tran)_[xyz])",
+        _PAPER_VALUE,
+    ),
+    (
+        "real_grid_speech",
+        r"clips_mouth_above_forehead_in_plane|first_step_.*|(max_)?min_used_over_clips",
+        ("per-clip and per-step detail of the real-speech rows"),
+    ),
+    (
+        "real_grid_speech",
+        r"floor_ratio_.*|jitter_.*|.*_weight_share_.*",
+        ("head-pose jitter and where the weights fall: the paper makes no claim on them"),
+    ),
+    (
+        "real_grid_speech",
+        r"wcme_to_mediapipe_distance_ratio",
+        "the real-speech Fig. 5a row's ratio, recomputed from its two distances",
+    ),
+    (
+        "table1_synthetic_errors",
+        r"wcme_over_oracle_(mean|max)_.*",
+        ("per-component detail of the WCME / oracle row (which sums the rotation axes)"),
+    ),
+    (
+        "table1_synthetic_errors",
+        r"wcme_over_oracle_all_frames_.*",
+        (
+            "variants of the synthetic model (sensitivity), shown in the notebook; "
+            "the paper's setting is the row"
+        ),
+    ),
+    (
+        "table1_synthetic_errors",
+        r"paper_consistent_(holds|partly|differs|distance|per_seed|rot_x_ratio|rot_x_over_rot_y)|paper_distance",
+        (
+            "how the paper-consistent reading was chosen and how it fares on the draws that chose it; the "
+            "ledger judges it on the held-out draws"
+        ),
+    ),
+    (
+        "table1_synthetic_errors",
+        r".*rot_x_over_rot_y|ratio_rot_x_0p2m_phi.*|ratio_limit",
+        ("diagnostics of the offsets' direction and a parameter, not claims"),
+    ),
+    (
+        "table1_synthetic_errors",
+        r"n_paper_below_floor|paper_below_floor",
+        "the noise-floor rows recompute it per draw",
+    ),
+)
+
+
+def _not_claim_reason(notebook: str, key: str) -> str | None:
+    import re
+
+    for notebook_pattern, key_pattern, reason in NOT_CLAIMS:
+        if re.fullmatch(notebook_pattern, notebook) and re.fullmatch(key_pattern, key):
+            return reason
+    return None
+
+
+def unaccounted_comparisons(measurements: dict, claims: list[Claim] | None = None) -> list[tuple[str, str]]:
+    """Recorded keys that look like comparisons but are neither read by a row nor in NOT_CLAIMS.
+
+    ``claims`` defaults to every claim and goal. The ledger's own record
+    (``claims_ledger``) is left out.
+    """
+    import re
+
+    claims = [*default_claims(), *default_goals()] if claims is None else claims
+    read = {(claim.notebook, key) for claim in claims for key in claim.required_keys()}
+    return [
+        (notebook, key)
+        for notebook, values in measurements.items()
+        if notebook != "claims_ledger"
+        for key in values
+        if re.search(COMPARISON_KEY, key)
+        and (notebook, key) not in read
+        and _not_claim_reason(notebook, key) is None
+    ]
 
 
 # --- evaluation and output ----------------------------------------------------------------
@@ -1351,8 +1868,40 @@ def numeric_comparisons(measurements: dict, claims: list[Claim] | None = None) -
 
 
 def verdict_counts(table: pd.DataFrame) -> pd.Series:
-    """How many claims hold, partly hold and differ."""
+    """How many rows get each verdict, in the order of :data:`VERDICTS`."""
     return table["verdict"].value_counts().reindex(list(VERDICTS), fill_value=0)
+
+
+def tally(table: pd.DataFrame) -> pd.DataFrame:
+    """Verdict counts per kind: one row per kind present (``paper`` first), one column per verdict."""
+    order = [k for k in (*KINDS, GOAL) if (table["kind"] == k).any()]
+    counts = pd.crosstab(table["kind"], table["verdict"]).reindex(
+        index=order, columns=list(VERDICTS), fill_value=0
+    )
+    counts.columns.name = None
+    return counts.assign(total=counts.sum(axis=1))
+
+
+#: How a kind is named in the tallies.
+KIND_TEXT = {
+    "paper": "claims of the paper on its kind of data",
+    "stand-in": "claims of the paper on stand-in real data",
+    GOAL: "goals of the workbook beyond the paper",
+}
+
+
+def tally_text(table: pd.DataFrame) -> str:
+    """The per-kind tally in words, one sentence per kind, the paper's first."""
+    sentences = []
+    for kind, row in tally(table).iterrows():
+        counts = ", ".join(f"{int(row[v])} {v}" for v in VERDICTS)
+        sentences.append(f"{int(row['total'])} {KIND_TEXT[kind]}: {counts}.")
+    return " ".join(sentences)
+
+
+def goals(measurements: dict) -> pd.DataFrame:
+    """:func:`ledger` of :func:`default_goals` (``figures/goals.csv``)."""
+    return ledger(measurements, default_goals())
 
 
 def _cell(text) -> str:
@@ -1372,6 +1921,7 @@ def to_markdown(table: pd.DataFrame) -> str:
         numbers.setdefault(text, f"R{len(numbers) + 1}")
     header = [
         "claim",
+        "kind",
         "source",
         "paper",
         "measured",
@@ -1385,6 +1935,7 @@ def to_markdown(table: pd.DataFrame) -> str:
     for _, row in table.iterrows():
         cells = [
             row["claim"],
+            row["kind"],
             row["source"],
             row["paper"],
             row["measured"],
@@ -1395,10 +1946,9 @@ def to_markdown(table: pd.DataFrame) -> str:
             f"`{row['notebook']}`",
         ]
         lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
-    counts = verdict_counts(table)
     lines += [
         "",
-        f"{len(table)} claims: " + ", ".join(f"{n} {v}" for v, n in counts.items()) + ".",
+        tally_text(table),
         "",
         "Verdict rules (computed from the measured numbers, never typed):",
         "",
@@ -1410,6 +1960,10 @@ def to_markdown(table: pd.DataFrame) -> str:
         "the paper leaves open (model size, direction and size of the deformation; for Fig. 2 "
         "what its x axis is); *stable over seeds*: yes when every noise draw measured gets the "
         "same verdict; n/a (one seed measured) where the notebook measured one noise draw. "
-        "Claims on real data have neither (n/a).",
+        "Claims on real data have neither (n/a). *kind*: paper (the paper's claim on its kind of "
+        "data: the synthetic model, or the generated talking face standing in for its capture), "
+        "stand-in (the same claim on other, real data), goal (the workbook's own goals beyond the "
+        f"paper). *not resolved*: the measurement cannot tell the claim from its alternative at "
+        f"p < {format_number(SIGNIFICANCE)}.",
     ]
     return "\n".join(lines) + "\n"
