@@ -203,9 +203,10 @@ def test_recorded_paper_values_are_the_ledgers():
     k8 = by_label["Fig. 7, error with 8 eigenvectors [mm]"].paper
     for notebook in ("fig07_eigen_reconstruction", "real_animface_markers", "real_grid_speech"):
         assert recorded[notebook]["paper_error_k3_mm"] == k3 and recorded[notebook]["paper_error_k8_mm"] == k8
-    assert by_label["Fig. 5a: residual in pauses [mm]"].paper == recorded["fig05a_deformation_error"][
-        "paper_pause_residual_mm"
-    ]
+    assert (
+        by_label["Fig. 5a: residual in pauses [mm]"].paper
+        == recorded["fig05a_deformation_error"]["paper_pause_residual_mm"]
+    )
     assert claims.FIRST_K_BELOW.holds == recorded["fig07_eigen_reconstruction"]["paper_first_k_below"]
 
 
