@@ -169,7 +169,7 @@ def _missing_data(stem: str) -> str | None:
     return missing_data(stem)
 
 
-VERDICT_TEXT = {"holds": "holds", "partly": "partly", "differs": "differs"}
+VERDICT_TEXT = {"holds": "holds", "partly": "partly", "differs": "differs", "not resolved": "not resolved"}
 
 
 def landing_page(books: dict[str, dict]) -> str:

@@ -23,6 +23,11 @@ def test_readme_summary_is_the_current_one():
 
 def test_readme_is_short_and_links_the_ledger():
     assert README.count("\n") < 250, "README should read in two minutes: keep it under 250 lines"
+    from wcme import claims
+
+    assert f"p < {claims.SIGNIFICANCE:g}" in README, (
+        "README's ledger section names another significance level"
+    )
     for link in ("figures/claims.md", "figures/goals.md", "docs/method.md", "docs/speed.md", "docs/data.md"):
         assert f"({link}" in README, f"README does not link {link}"
 
