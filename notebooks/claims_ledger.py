@@ -282,6 +282,7 @@ measurements.record(
         defined["3-D: cos² the best weight power"].measure(recorded["beyond_robustness"])
     ),
     gauss_newton_verdict=verdict_of("Two Gauss-Newton passes suffice"),
+    gauss_newton_measured=by_label.loc["Two Gauss-Newton passes suffice", "measured"],
     forehead_verdict=verdict_of("Fig. 6: forehead deforms too"),
     fig7_first_k_verdict=verdict_of("Fig. 7: below 0.3 mm from k = 8"),
     forehead_measured=by_label.loc["Fig. 6: forehead deforms too", "measured"],
@@ -311,14 +312,13 @@ measurements.findings(
 * **The face-sized noise floor**: the paper's mean rotation errors are {floor_side_rot_x} /
   {floor_side_rot_y} / {floor_side_rot_z} the floor (x / y / z) of every noise draw, its mean
   translation errors {floor_side_tran_x} / {floor_side_tran_y} / {floor_side_tran_z} it ("within":
-  between the draws' floors). So the rotation rows cannot be reached on a face-sized model with the
-  paper's noise; the translation rows are not ruled out that way.
+  between the draws' floors). A value below the floor of every draw cannot be reached on a
+  face-sized model with the paper's noise, whatever the estimator.
 * **Decided on paired trials** (sign tests, p < {significance:g}): Fig. 2's "cos² lowest" is
   {fig2_iteration_verdict} at the loop's end ({fig2_iteration_tests}) and {fig2_offset_verdict}
   with the outliers' offset on the x axis; "cos and cos⁸ worse than cos²" {fig2_extremes_verdict};
   in 3-D the robustness study's seeds leave "cos² best" {cos2_3d_verdict}.
-* **Two Gauss-Newton passes**: {gauss_newton_verdict} (one pass leaves a gap that is not
-  negligible). **Fig. 6's forehead**: {forehead_verdict}, {forehead_measured}.
+* **Two Gauss-Newton passes**: {gauss_newton_verdict} ({gauss_newton_measured}). **Fig. 6's forehead**: {forehead_verdict}, {forehead_measured}.
 * **WCME against the truly rigid vertices** on the synthetic test: {oracle_ratio_verdict} by
   default; across the readings: {oracle_ratio_range}.
 * **Stability over seeds:** of the {n_generated} claims on generated data, {n_stable} get the same

@@ -404,7 +404,7 @@ class PassesNeeded(Rule):
         n = self.passes
         return (
             f"{self.meaning}: holds if {n} passes leave at most {format_number(self.negligible)} and "
-            f"{n - 1} more, partly if {n - 1} already leave at most that, differs if {n} leave more"
+            f"{n - 1} leave more, partly if {n - 1} already leave at most that, differs if {n} leave more"
         )
 
 
