@@ -12,7 +12,9 @@ copyright = "the WCME workbook authors; code MIT, see LICENSE"
 
 extensions = ["myst_nb"]
 source_suffix = {".md": "myst-nb", ".ipynb": "myst-nb"}
-exclude_patterns = ["_build", "_extra", "**.ipynb_checkpoints"]
+# speed.md and stabilize.md are README's pages for the benchmark and the command line (they link
+# into the repository, outside the book), so the book leaves them out.
+exclude_patterns = ["_build", "_extra", "**.ipynb_checkpoints", "speed.md", "stabilize.md"]
 
 # Show the saved outputs; never run a notebook here.
 nb_execution_mode = "off"
