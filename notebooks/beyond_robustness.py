@@ -357,6 +357,48 @@ plotting.decorate(
 plotting.savefig("beyond_robustness_breakdown")
 
 # %% [markdown]
+# ## A paired check at the paper's setting
+#
+# With five seeds a two-sided sign test cannot reach p < 0.05, whatever
+# the seeds show. The weight powers and WCME against the predefined set are
+# therefore compared once more on `PAIRED_SEEDS` sequences at the paper's
+# setting alone, every method on the same sequences; the claims ledger
+# decides them with sign tests on these pairs.
+
+# %%
+PAIRED_SEEDS = 20
+paired_design = robustness.quick_design(
+    n_seeds=PAIRED_SEEDS,
+    flexible_fractions=(robustness.PAPER_SETTING["flexible_fraction"],),
+    noises=(robustness.PAPER_SETTING["noise"],),
+    max_deformations=(robustness.PAPER_SETTING["max_deformation"],),
+    methods=("wcme", "predefined", "oracle"),
+)
+paired_runs = robustness.run_study(rng, paired_design)
+
+
+def per_replicate(factor, value, method, metric="rot_error_deg", runs=paired_runs):
+    """One metric per replicate (seed), in replicate order: the paired values of a comparison."""
+    chosen = runs[(runs.factor == factor) & (runs.value == value) & (runs.method == method)]
+    return chosen.sort_values("replicate")[metric].astype(float).tolist()
+
+
+# %%
+# NBVAL_CHECK_OUTPUT
+cos2 = per_replicate("power", 2.0, "wcme")
+for power in design.powers:
+    if power != 2:
+        other = per_replicate("power", float(power), "wcme")
+        print(
+            f"seeds where cos² has the lower error than power {power}: {sum(a < b for a, b in zip(cos2, other))} of {len(cos2)}"
+        )
+setting = ("noise", robustness.PAPER_SETTING["noise"])
+wcme_errors, predefined_errors = per_replicate(*setting, "wcme"), per_replicate(*setting, "predefined")
+print(
+    f"seeds where WCME beats the predefined set: {sum(a < b for a, b in zip(wcme_errors, predefined_errors))} of {PAIRED_SEEDS}"
+)
+
+# %% [markdown]
 # ## Record the headline numbers
 
 
@@ -370,13 +412,6 @@ def finite_or_none(value):
 
 
 power_ratio_wcme = robustness.sweep(summary, "power", "rot_ratio")["wcme"]
-
-
-def per_replicate(factor, value, method, metric="rot_error_deg"):
-    """One metric per replicate (seed), in replicate order: the paired values of a comparison."""
-    chosen = runs[(runs.factor == factor) & (runs.value == value) & (runs.method == method)]
-    return chosen.sort_values("replicate")[metric].astype(float).tolist()
-
 
 deformation_ratio = robustness.sweep(summary, "max_deformation", "rot_ratio")
 solver_gap = robustness.sweep(summary, "power", "rot_error_deg").pipe(
@@ -398,6 +433,7 @@ measurements.record(
         paper_value("wcme", "rot_error_deg") / paper_value("predefined", "rot_error_deg")
     ),
     wcme_best_power=float(power_ratio_wcme.idxmin()),
+    n_paired_seeds=PAIRED_SEEDS,
     **{
         f"wcme_rot_error_power{p:g}_per_seed_deg": per_replicate("power", p, "wcme")
         for p in power_ratio_wcme.index

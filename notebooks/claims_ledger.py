@@ -373,8 +373,8 @@ alone gives.
   closest to the paper's mean rotation errors ({l[paper_consistent_reading]}, chosen on one noise
   draw) matches {l[consistent_judged_holds]} of the {l[n_consistent_judged]} other entries on the
   held-out draws.
-- **Fig. 2 (line fitting), on paired trials.** At the loop's end cos² is {l[fig2_iteration_verdict]}
-  as the lowest ({l[fig2_iteration_tests]}). With the outliers' offset on the x axis the paired
+- **Fig. 2 (line fitting), on paired trials.** "cos² lowest" at the loop's end:
+  {l[fig2_iteration_verdict]} ({l[fig2_iteration_tests]}). With the outliers' offset on the x axis the paired
   order pooled over the offsets is {f[offset_paired_order]} ({l[fig2_offset_verdict]};
   {offset_orders}).
 - **Two Gauss-Newton passes**: {l[gauss_newton_verdict]}; the gap to the closed-form solve is
@@ -402,7 +402,7 @@ alone gives.
   MediaPipe's {s[n_procrustes]} weighted landmarks {s[jitter_over_floor_mediapipe]:.1f}× its own.
 - **Robustness (synthetic, paper's setting).** WCME is {o[rot_ratio_paper_setting_wcme]:.2f}× the
   oracle and {o[wcme_over_predefined_rot_error]:.2f}× a predefined rigid set. "cos² is the best
-  weight" is {l[cos2_3d_verdict]} on its {o[n_seeds]} seeds (cos² against the others:
+  weight", on {o[n_paired_seeds]} paired seeds: {l[cos2_3d_verdict]} (cos² against the others:
   {l[cos2_3d_tests]}).
 - **Rigid points from the whole sequence (beyond the paper, goals).** `wcme.estimate_sequence`
   brings the worst of the six rotation statistics to {q[out_of_plane_worst_ratio_sequence]:.2f}×

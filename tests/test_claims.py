@@ -143,6 +143,7 @@ def made_up_measurements():
         },
         "beyond_robustness": {
             "n_seeds": 8,
+            "n_paired_seeds": 8,
             "n_frames": 24,
             "wcme_over_predefined_rot_error": 1.0,
             "wcme_rot_error_paper_setting_deg": 0.2,

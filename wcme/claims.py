@@ -1304,9 +1304,9 @@ def default_claims() -> list[Claim]:
         Claim(
             label="3-D: cos² the best weight power",
             claim=(
-                "WCME in 3-D (robustness study at the paper's setting, {n_seeds} seeds): cos² gives "
-                "a lower mean rotation error than cos, cos⁴ and cos⁸ on the same sequences (cos²'s "
-                "wins-losses against each over the seeds)"
+                "WCME in 3-D (robustness study's paired check at the paper's setting, "
+                "{n_paired_seeds} seeds): cos² gives a lower mean rotation error than cos, cos⁴ and "
+                "cos⁸ on the same sequences (cos²'s wins-losses against each over the seeds)"
             ),
             source="Fig. 2, Sec. 2.1",
             paper="cos² chosen",
@@ -1319,9 +1319,7 @@ def default_claims() -> list[Claim]:
             rule=COS2_LOWEST,
             show=lambda v: (
                 sign_tests_text(_power_pairs_3d(v))
-                + f" (the smallest p {v['n_seeds']} seeds can give: "
-                + f"{format_number(sign_test_p(v['n_seeds'], 0), 2)})"
-                + "; median error / oracle's: "
+                + "; median error / oracle's over the main study's seeds: "
                 + ", ".join(f"{_POWER_NAMES[p]} {v[f'wcme_rot_ratio_power{p}']:.3g}" for p in POWERS)
             ),
         ),
@@ -1415,7 +1413,8 @@ def default_claims() -> list[Claim]:
             claim=(
                 "WCME is about as good as a predefined set of rigid points on the synthetic "
                 "robustness study at the paper's setting ({n_seeds} seeds): mean rotation error, "
-                "ratio WCME / predefined set (a fixed set of rigid vertices)"
+                "ratio WCME / predefined set (a fixed set of rigid vertices; its stability over "
+                "seeds from the {n_paired_seeds} seeds of the paired check)"
             ),
             source="Fig. 5a",
             paper="almost similar (ratio ≈ 1)",
