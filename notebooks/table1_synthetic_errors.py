@@ -656,8 +656,16 @@ paper_consistent_per_seed = {
     for method in ("wcme", "oracle")
     for entry in entries
 }
+# The solver gaps are differences of two fits of one problem, and the 3-pass gap is round-off
+# itself: they are recorded with the digits that survive another BLAS kernel (1 and 2).
+GAP_DIGITS = {
+    "gauss_newton_gap_deg": 1,
+    "gauss_newton_gap_2_passes_deg": 2,
+    "gauss_newton_gap_2_passes_per_seed_deg": 2,
+}
 measurements.record(
     "table1_synthetic_errors",
+    significant=GAP_DIGITS,
     **values,
     per_seed=per_seed,
     readings=recorded_readings,
