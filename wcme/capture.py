@@ -635,6 +635,11 @@ def _c3d_package():
     return c3d
 
 
+#: Float32 layout of the frames of a floating-point C3D file, by its processor type (read in bulk
+#: by :class:`C3DStream`; DEC files, whose floats are not IEEE, are read frame by frame).
+_C3D_FLOAT_DTYPES = {"INTEL": "<f4", "MIPS": ">f4"}
+
+
 class C3DStream:
     """A C3D file's 3-D points, read a chunk of frames at a time (the ``c3d`` package).
 
@@ -703,15 +708,17 @@ class C3DStream:
         self.close()
 
     def _float_layout(self):
-        """(bytes per frame, float32 dtype) when the frames can be read in bulk, else None."""
+        """(bytes per frame, float32 dtype) when the frames can be read in bulk, else None.
+
+        IEEE floating-point files (Intel: little-endian, MIPS: big-endian) are read in bulk;
+        integer and DEC files frame by frame (``c3d.Reader.proc_type`` is the processor's name).
+        """
         reader = self._reader
-        if reader.point_scale >= 0 or reader.proc_type not in (84, 85):
-            return None
-        dtype = np.dtype("<f4") if reader.proc_type == 84 else None
-        if dtype is None:
+        dtype = _C3D_FLOAT_DTYPES.get(str(reader.proc_type).upper())
+        if reader.point_scale >= 0 or dtype is None:
             return None
         analog_words = int(reader.analog_used) * int(reader.analog_per_frame)
-        return 4 * (4 * self.n_markers + analog_words), dtype
+        return 4 * (4 * self.n_markers + analog_words), np.dtype(dtype)
 
     def chunks(self, chunk_frames: int = 10_000) -> Iterator[np.ndarray]:
         """Yield the frames in order as ``(k, N, 3)`` float arrays in metres, ``k <= chunk_frames``.
@@ -734,7 +741,10 @@ class C3DStream:
                 if got:
                     words = np.frombuffer(raw[: got * frame_bytes], dtype=dtype).reshape(got, -1)
                     block = words[:, : 4 * n_markers].reshape(got, n_markers, 4)
-                    yield self._points(block[..., :3], block[..., 3] < 0)
+                    # invalid as c3d.Reader.read_frames has it: the fourth word, cast to a
+                    # 32-bit integer, is negative (<= -1), or it is not finite
+                    residual = block[..., 3]
+                    yield self._points(block[..., :3], ~(np.isfinite(residual) & (residual > -1)))
                     done += got
                 if got < k:
                     break
@@ -1009,8 +1019,8 @@ class TRCWriter:
             row % (n, t, *v)
             for n, t, v in zip(numbers.tolist(), np.asarray(times, float).tolist(), values.tolist())
         )
-        if not np.isfinite(values).all():  # NaN as empty cells
-            text = re.sub(r"(?<![\w.])nan(?![\w.])", "", text)
+        if not np.isfinite(values).all():  # NaN as empty cells ("%g" writes every NaN as "nan")
+            text = text.replace("\tnan", "\t")
         self.handle.write(text + "\n")
         self.written += len(values)
 

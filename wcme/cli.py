@@ -27,11 +27,13 @@ import argparse
 import contextlib
 import json
 import os
+import shutil
 import sys
 import tempfile
 import warnings
 import zipfile
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -74,8 +76,20 @@ DEFAULT_ACCELERATION = "none"
 #: Output files of one capture, by key of ``--formats``: the suffix added to OUT.
 OUTPUT_SUFFIXES = {"npz": ".npz", "csv": "_pose.csv", "c3d": "_stabilised.c3d", "trc": "_stabilised.trc"}
 
+#: How the members of OUT.npz are stored: uncompressed, as ``numpy.savez`` writes them. Deflate
+#: (even at level 1) saved 15 % of the size of the 41-marker archives of the streaming benchmark
+#: and cost as much time as the estimation itself; ``numpy.load`` reads either.
+NPZ_COMPRESSION = zipfile.ZIP_STORED
+
+#: Date of every member of OUT.npz (the earliest a zip file can hold), instead of the time of
+#: writing, so that an archive depends only on the inputs and options.
+NPZ_MEMBER_DATE = (1980, 1, 1, 0, 0, 0)
+
 #: Length unit of the stabilised C3D and TRC files.
 MARKER_FILE_UNITS = "mm"
+
+#: Seconds ``--scheduler`` waits for the Dask scheduler to answer before giving up.
+CLUSTER_CONNECT_SECONDS = 30
 
 #: ``--on-bad-frame`` choices.
 ON_BAD_FRAME = ("skip", "fail")
@@ -431,6 +445,14 @@ class _NpyColumn:
         self.written += values.shape[0]
 
 
+def _archive_member(name: str) -> zipfile.ZipInfo:
+    """The entry of array ``name`` in OUT.npz, dated :data:`NPZ_MEMBER_DATE` so that the same
+    inputs and options give the same bytes (in any process, on any machine, at any time)."""
+    member = zipfile.ZipInfo(name + ".npy", date_time=NPZ_MEMBER_DATE)
+    member.compress_type = NPZ_COMPRESSION
+    return member
+
+
 class OutputSet:
     """The output files of one capture, written to temporary files and moved into place together.
 
@@ -575,14 +597,16 @@ class OutputSet:
             options=np.array(json.dumps(self.meta["options"], sort_keys=True)),
             summary=np.array(json.dumps(self.summary)),
         )
-        with zipfile.ZipFile(
-            temporary, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1, allowZip64=True
-        ) as archive:
+        with zipfile.ZipFile(temporary, "w", compression=NPZ_COMPRESSION, allowZip64=True) as archive:
             for name, value in scalars.items():
-                with archive.open(name + ".npy", "w", force_zip64=True) as member:
+                with archive.open(_archive_member(name), "w", force_zip64=True) as member:
                     np.lib.format.write_array(member, value, allow_pickle=False)
             for name, column in self.columns.items():
-                archive.write(column.path, arcname=name + ".npy")
+                with (
+                    column.path.open("rb") as data,
+                    archive.open(_archive_member(name), "w", force_zip64=True) as member,
+                ):
+                    shutil.copyfileobj(data, member, 1 << 20)
         return Path(temporary)
 
     def _remove_columns(self):
@@ -806,6 +830,22 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help=f"frames read and estimated per step (default {DEFAULT_CHUNK_FRAMES}); bounds the memory",
     )
+    batch = stabilize.add_mutually_exclusive_group()
+    batch.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        metavar="N",
+        help="with several captures, stabilise N at a time in local processes (default 1: one "
+        "after the other); outputs, messages and the table are those of the serial run",
+    )
+    batch.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="with several captures, run each as a task on the Dask distributed scheduler at "
+        "ADDRESS (e.g. tcp://10.0.0.5:8786; pip install wcme[cluster]); its workers must see "
+        "the captures and -o at the same paths",
+    )
     stabilize.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     stabilize.set_defaults(run=_run_stabilize)
 
@@ -845,6 +885,8 @@ def _check_options(arguments) -> None:
     resolve_count(arguments.min_rigid, np.array([100]), "--min-rigid")
     if arguments.chunk_frames < 1:
         raise ValueError(f"--chunk-frames {arguments.chunk_frames} must be at least 1")
+    if arguments.jobs < 1:
+        raise ValueError(f"--jobs {arguments.jobs} must be at least 1 (the number of processes)")
 
 
 class BadFrameError(ValueError):
@@ -862,9 +904,17 @@ class Outcome:
 
 
 def stabilize_one(
-    spec: str | Path, out: str | Path, arguments: argparse.Namespace, *, progress_position: int = 0
+    spec: str | Path,
+    out: str | Path,
+    arguments: argparse.Namespace,
+    *,
+    progress_position: int = 0,
+    progress: bool = True,
 ) -> Outcome:
-    """Stabilise one capture into the outputs for ``out``; exceptions are bad input."""
+    """Stabilise one capture into the outputs for ``out``; exceptions are bad input.
+
+    ``progress``: show a progress bar on stderr for long captures (unless ``--quiet``).
+    """
     source = open_source(spec, units=arguments.units, frame_rate=arguments.frame_rate)
     outcome = Outcome(name=source.name, n_frames=source.n_frames)
     if source.n_frames == 0:
@@ -908,7 +958,7 @@ def stabilize_one(
     method = "predefined" if indices is not None else ("wcme_sequence" if arguments.sequence else "wcme")
     outputs = OutputSet(paths, source, reference_frame=reference_frame, method=method, options=options)
     bar = None
-    if not arguments.quiet and source.n_frames > arguments.chunk_frames:
+    if progress and not arguments.quiet and source.n_frames > arguments.chunk_frames:
         from tqdm import tqdm
 
         bar = tqdm(
@@ -946,20 +996,29 @@ def stabilize_one(
                 )
                 for start, points, times in source.chunks(arguments.chunk_frames)
             )
-        for start, points, times, result in steps:
-            if arguments.on_bad_frame == "fail" and result.bad.any():
-                first = int(np.flatnonzero(result.bad)[0])
-                raise BadFrameError(
-                    f"{source.name}: frame {start + first} is '{result.status[first]}' and "
-                    "--on-bad-frame fail stops there; nothing was written (use --on-bad-frame "
-                    "skip to give such frames a NaN pose)"
-                )
-            outputs.write(start, points, times, result)
-            fitted = result.n_rigid[~result.failed]
-            if fitted.size:
-                used_counts += np.bincount(fitted, minlength=used_counts.size)
-            if bar is not None:
-                bar.update(len(points))
+        # A chunk's outputs are written on a thread while the next chunk is read and estimated
+        # (the estimate's kernel and most of the writing release the GIL); one chunk at a time
+        # is in writing, so the files are written in frame order and the memory stays bounded.
+        with ThreadPoolExecutor(1, thread_name_prefix="wcme-writer") as writer:
+            pending = None
+            for start, points, times, result in steps:
+                if arguments.on_bad_frame == "fail" and result.bad.any():
+                    first = int(np.flatnonzero(result.bad)[0])
+                    raise BadFrameError(
+                        f"{source.name}: frame {start + first} is '{result.status[first]}' and "
+                        "--on-bad-frame fail stops there; nothing was written (use --on-bad-frame "
+                        "skip to give such frames a NaN pose)"
+                    )
+                if pending is not None:
+                    pending.result()
+                pending = writer.submit(outputs.write, start, points, times, result)
+                fitted = result.n_rigid[~result.failed]
+                if fitted.size:
+                    used_counts += np.bincount(fitted, minlength=used_counts.size)
+                if bar is not None:
+                    bar.update(len(points))
+            if pending is not None:
+                pending.result()
         written = outputs.commit()
     except BaseException:
         outputs.abort()
@@ -1035,29 +1094,138 @@ def _run_stabilize(arguments) -> int:
         if not arguments.quiet:
             print(_describe(outcome), file=sys.stderr)
         return 0
-    outcomes = []
-    for spec, target in zip(captures, targets):
+    if arguments.scheduler:
+        outcomes = _run_on_cluster(captures, targets, arguments)
+    elif arguments.jobs > 1:
+        outcomes = _run_in_processes(captures, targets, arguments)
+    else:
+        outcomes = (_stabilize_task(spec, target, arguments) for spec, target in zip(captures, targets))
+    results = []
+    for outcome, messages in outcomes:  # in the order of the captures, whatever ran them
+        for message in messages:
+            print(message, file=sys.stderr)
+        results.append(outcome)
+    print(_summary_table(results), file=sys.stderr)
+    return 1 if any(outcome.error for outcome in results) else 0
+
+
+def _stabilize_task(spec, target, arguments, *, progress=True) -> tuple[Outcome, list]:
+    """One capture of a batch: its :class:`Outcome` and the lines it has for stderr.
+
+    Never raises for a failed capture (any exception, bad input or not, is its outcome's
+    ``error``), so one capture cannot stop the others; only an interrupt (Ctrl-C) stops
+    the batch. A module-level function, so that worker processes and Dask can run it.
+    """
+    try:
+        outcome = stabilize_one(spec, target, arguments, progress=progress)
+    except Exception as error:
+        if isinstance(error, (ValueError, OSError, ImportError)):  # bad input, said in one line
+            reason = _one_line(error)
+        else:  # a defect of the program met on this capture
+            reason = f"{spec}: unexpected {type(error).__name__}: {_one_line(error)}"
+        return Outcome(name=Path(spec).name, error=reason), [f"{PROGRAM} stabilize: error: {reason}"]
+    return outcome, _bad_frame_messages(outcome)
+
+
+def _run_in_processes(captures, targets, arguments):
+    """Yield ``(outcome, messages)`` of each capture in order, from ``--jobs`` local processes."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    # spawn: workers start clean (no copied threads or locks) and behave the same on every OS
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(min(arguments.jobs, len(captures)), mp_context=context) as pool:
+        futures = [
+            pool.submit(_stabilize_task, spec, target, arguments, progress=False)
+            for spec, target in zip(captures, targets)
+        ]
         try:
-            outcome = stabilize_one(spec, target, arguments)
-            _report_bad_frames(outcome)
-        except (ValueError, OSError, ImportError) as error:
-            outcome = Outcome(name=Path(spec).name, error=_one_line(error))
-            print(f"{PROGRAM} stabilize: error: {_one_line(error)}", file=sys.stderr)
-        outcomes.append(outcome)
-    print(_summary_table(outcomes), file=sys.stderr)
-    return 1 if any(outcome.error for outcome in outcomes) else 0
+            for spec, future in zip(captures, futures):
+                yield _task_result(spec, future.result)
+        finally:
+            for future in futures:
+                future.cancel()
+
+
+def _run_on_cluster(captures, targets, arguments):
+    """Yield ``(outcome, messages)`` of each capture in order, run as one task each on the
+    Dask distributed scheduler ``--scheduler``.
+
+    The workers must import the same ``wcme`` and see the captures and the output folder at the
+    same paths (a shared file system): each task gets absolute paths, since a worker does not
+    share this process's working directory, and its messages name the paths as given here.
+    """
+    try:
+        import distributed
+    except ImportError:
+        raise ImportError(
+            "--scheduler needs Dask distributed: pip install 'dask[distributed]' (or pip install "
+            "wcme[cluster])"
+        ) from None
+    try:
+        client = distributed.Client(arguments.scheduler, timeout=CLUSTER_CONNECT_SECONDS)
+    except (OSError, TimeoutError) as error:
+        raise OSError(
+            f"--scheduler {arguments.scheduler}: no Dask scheduler answered ({_one_line(error)}); "
+            "check the address (e.g. tcp://host:8786) and that the scheduler is running"
+        ) from None
+    with client:
+        futures = [
+            client.submit(
+                _cluster_task,
+                spec,
+                target,
+                arguments,
+                key=f"wcme-stabilize-{index}-{Path(spec).name}",
+                pure=False,
+            )
+            for index, (spec, target) in enumerate(zip(captures, targets))
+        ]
+        try:
+            for spec, future in zip(captures, futures):
+                yield _task_result(spec, future.result)
+        finally:
+            client.cancel(futures)
+
+
+def _cluster_task(spec, target, arguments) -> tuple[Outcome, list]:
+    """:func:`_stabilize_task` with absolute paths, reporting the paths as they were given."""
+    paths = {str(Path(spec).absolute()): str(spec), str(Path(target).absolute()): str(target)}
+    outcome, messages = _stabilize_task(*paths, arguments, progress=False)
+    for absolute, given in paths.items():
+        messages = [line.replace(absolute, given) for line in messages]
+        if outcome.error:
+            outcome.error = outcome.error.replace(absolute, given)
+        if outcome.written:
+            outcome.written = [Path(str(path).replace(absolute, given)) for path in outcome.written]
+    return outcome, messages
+
+
+def _task_result(spec, result) -> tuple[Outcome, list]:
+    """``result()`` of a capture's task; a task that died (its worker process killed, say)
+    is that capture's failure, not the batch's."""
+    try:
+        return result()
+    except Exception as error:
+        reason = f"{spec}: its worker stopped ({type(error).__name__}: {_one_line(error)})"
+        return Outcome(name=Path(spec).name, error=reason), [f"{PROGRAM} stabilize: error: {reason}"]
 
 
 def _report_bad_frames(outcome: Outcome) -> None:
+    for message in _bad_frame_messages(outcome):
+        print(message, file=sys.stderr)
+
+
+def _bad_frame_messages(outcome: Outcome) -> list:
     summary = outcome.summary or {}
     bad = {name: count for name, count in summary.items() if name in _motion.BAD_STATUSES}
-    if bad:
-        print(
-            f"{PROGRAM} stabilize: warning: {outcome.name}: "
-            + ", ".join(f"{count} of {outcome.n_frames} frames {name}" for name, count in bad.items())
-            + " (see the status column; frames without a pose have NaN)",
-            file=sys.stderr,
-        )
+    if not bad:
+        return []
+    return [
+        f"{PROGRAM} stabilize: warning: {outcome.name}: "
+        + ", ".join(f"{count} of {outcome.n_frames} frames {name}" for name, count in bad.items())
+        + " (see the status column; frames without a pose have NaN)"
+    ]
 
 
 def _one_line(error: BaseException) -> str:
