@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Can ``wcme stabilize`` handle an hour of capture? Peak memory and frames/s of a streamed C3D run.
+"""Can ``wcme stabilize`` handle an hour of capture? Frames/s streamed against in memory, and peak memory.
 
-Run from the repository root (about 10 minutes here for the default sizes):
+Run from the repository root (about 15 minutes here for the default sizes):
 
     .venv/bin/python benchmarks/streaming.py             # writes benchmarks/streaming_results.{json,md}
     .venv/bin/python benchmarks/streaming.py --quick     # 7,200 and 72,000 frames, writes nothing
@@ -13,13 +13,18 @@ What it does, in one run:
    samples) at 200 fps as a C3D file in a temporary folder (never in the
    repository), a chunk of frames at a time, for each size (default 72,000
    frames = 6 minutes and 720,000 frames = 1 hour);
-2. runs ``python -m wcme stabilize FILE -o OUT`` on it as a child process
-   with every output format (npz, pose CSV, stabilised C3D and TRC) and the
-   default chunk, and measures the child's wall time and peak resident memory
-   (``os.wait4``'s ``ru_maxrss``);
-3. reports frames/s, peak memory, and how the two sizes compare (memory should
-   not grow with the length, time should grow in proportion).
+2. runs, ``--repeat`` times each and alternating so both see the same load:
+   the streamed command ``python -m wcme stabilize FILE -o OUT`` as a child
+   process with every output format (npz, pose CSV, stabilised C3D and TRC)
+   and the default chunk, measuring its wall time, CPU time and peak resident
+   memory (``os.wait4``); and, in another child, ``wcme.estimate`` on the same
+   frames held in memory (read first, not timed), with the command's options;
+3. reports frames/s of both, their ratio (the goal: streamed at least
+   :data:`GOAL_RATIO` of in memory), peak memory (goal: under
+   :data:`GOAL_PEAK_MB` MB), and the load average before each run.
 
+The machine may be shared: the ratio of two runs made back to back is what
+counts, and the medians over the repeats are reported beside the best runs.
 Benchmarks are not tests: the unit tests check that streamed and in-memory
 runs agree (tests/test_stabilize_defects.py).
 """
@@ -87,24 +92,80 @@ def write_session(path: Path, n_frames: int, seed: int = 0) -> None:
         writer.close()
 
 
-def run_stabilize(source: Path, out: Path) -> dict:
-    """Run the command as a child; its wall time, peak RSS and exit status."""
-    command = [sys.executable, "-m", "wcme", "stabilize", str(source), "-o", str(out)]
-    env = dict(os.environ)
-    begin = time.perf_counter()
-    child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
-    _, status, usage = os.wait4(child.pid, 0)
-    wall = time.perf_counter() - begin
-    stderr = child.stderr.read().decode(errors="replace")
-    child.stderr.close()
-    child.returncode = os.waitstatus_to_exitcode(status)
-    # the command's summary line, without the output paths (temporary folders)
-    summary = [line.split("; wrote ")[0] for line in stderr.splitlines() if line.startswith(source.name)]
-    return dict(
-        seconds=round(wall, 1),
+#: The goals: streamed throughput at least this fraction of the in-memory one, peak memory of the
+#: streamed run under this many MB, and an hour of capture (720,000 frames) in under this many s.
+GOAL_RATIO = 0.5
+GOAL_PEAK_MB = 1000
+GOAL_HOUR_SECONDS = 30
+
+
+def _child(command: list) -> tuple:
+    """Run a child process; its wall time, CPU time (user + system), peak RSS (MB), exit status,
+    stdout and stderr."""
+    load = [round(x, 2) for x in os.getloadavg()]
+    # files, not pipes: a long run's progress bar would fill a pipe that nobody reads until it ends
+    with tempfile.TemporaryFile() as out_file, tempfile.TemporaryFile() as err_file:
+        begin = time.perf_counter()
+        child = subprocess.Popen(command, stdout=out_file, stderr=err_file)
+        _, status, usage = os.wait4(child.pid, 0)
+        wall = time.perf_counter() - begin
+        child.returncode = os.waitstatus_to_exitcode(status)
+        out_file.seek(0)
+        err_file.seek(0)
+        out = out_file.read().decode(errors="replace")
+        err = err_file.read().decode(errors="replace")
+    measured = dict(
+        seconds=round(wall, 2),
+        cpu_seconds=round(usage.ru_utime + usage.ru_stime, 2),
         peak_rss_mb=round(usage.ru_maxrss / 1024, 1),
         exit_status=child.returncode,
-        summary=summary[-1] if summary else stderr[-400:],
+        load_average_before=load,
+    )
+    return measured, out, err
+
+
+def run_stabilize(source: Path, out: Path) -> dict:
+    """Run the command as a child; its wall time, CPU time, peak RSS and exit status."""
+    command = [sys.executable, "-m", "wcme", "stabilize", str(source), "-o", str(out), "--force"]
+    measured, _, stderr = _child(command)
+    # the command's summary line, without the output paths (temporary folders)
+    summary = [line.split("; wrote ")[0] for line in stderr.splitlines() if line.startswith(source.name)]
+    measured["summary"] = summary[-1] if summary else stderr[-400:]
+    return measured
+
+
+def run_in_memory(source: Path) -> dict:
+    """``wcme.estimate`` on every frame of ``source`` held in memory, in a child process."""
+    command = [sys.executable, str(Path(__file__).resolve()), "--in-memory", str(source)]
+    measured, stdout, stderr = _child(command)
+    if measured["exit_status"] != 0:
+        raise RuntimeError(f"the in-memory run failed: {stderr[-400:]}")
+    measured.update(json.loads(stdout.strip().splitlines()[-1]))
+    return measured
+
+
+def estimate_in_memory(source: Path) -> dict:
+    """Read the capture whole, then time ``wcme.estimate`` with the command's default options
+    (reference frame 0); prints the estimate's wall and CPU seconds as JSON."""
+    import warnings
+
+    import wcme
+    from wcme import cli
+
+    begin = time.perf_counter()
+    capture = wcme.read_capture(source)
+    read = time.perf_counter() - begin
+    options = dict(min_rigid=0.1, acceleration=cli.DEFAULT_ACCELERATION)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        begin, cpu = time.perf_counter(), time.process_time()
+        result = wcme.estimate(capture.points[0], capture.points, **options)
+        wall, cpu = time.perf_counter() - begin, time.process_time() - cpu
+    return dict(
+        estimate_seconds=round(wall, 2),
+        estimate_cpu_seconds=round(cpu, 2),
+        read_seconds=round(read, 2),
+        frames_estimated=int(result.rotation.shape[0]),
     )
 
 
@@ -113,11 +174,20 @@ def _label(name: str, n_frames: int) -> str:
     return name[len(f"out_{n_frames}") :].lstrip("_.")
 
 
+def _median(values):
+    return float(np.median(values))
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="smaller sizes, writes nothing")
     parser.add_argument("--sizes", type=int, nargs="+", help="frame counts to run")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of each kind per size (default 3)")
+    parser.add_argument("--in-memory", metavar="C3D", help=argparse.SUPPRESS)  # the in-memory child
     arguments = parser.parse_args(argv)
+    if arguments.in_memory:
+        print(json.dumps(estimate_in_memory(Path(arguments.in_memory))))
+        return 0
     sizes = arguments.sizes or (QUICK_SIZES if arguments.quick else SIZES)
     info = machine()
     rows = []
@@ -128,59 +198,128 @@ def main(argv=None) -> int:
             begin = time.perf_counter()
             write_session(source, n_frames)
             written = time.perf_counter() - begin
-            result = run_stabilize(source, folder / f"out_{n_frames}")
+            streamed, in_memory = [], []
+            for _ in range(arguments.repeat):
+                in_memory.append(run_in_memory(source))
+                streamed.append(run_stabilize(source, folder / f"out_{n_frames}"))
+                for run in streamed[-1:]:
+                    run["frames_per_second"] = round(n_frames / run["seconds"])
+                in_memory[-1]["frames_per_second"] = round(n_frames / in_memory[-1]["estimate_seconds"])
+                print(
+                    json.dumps(dict(frames=n_frames, in_memory=in_memory[-1], streamed=streamed[-1])),
+                    flush=True,
+                )
             outputs = {
                 p.name: round(p.stat().st_size / 1e6, 1) for p in sorted(folder.glob(f"out_{n_frames}*"))
             }
+            pairs = [s["frames_per_second"] / m["frames_per_second"] for s, m in zip(streamed, in_memory)]
             row = dict(
                 frames=n_frames,
                 minutes=round(n_frames / FRAME_RATE / 60, 1),
                 markers=N_MARKERS,
                 input_mb=round(source.stat().st_size / 1e6, 1),
                 seconds_to_write_input=round(written, 1),
-                **result,
-                frames_per_second=round(n_frames / result["seconds"]),
+                streamed_frames_per_second_median=round(_median([r["frames_per_second"] for r in streamed])),
+                streamed_frames_per_second_best=max(r["frames_per_second"] for r in streamed),
+                streamed_seconds_median=round(_median([r["seconds"] for r in streamed]), 1),
+                in_memory_frames_per_second_median=round(
+                    _median([r["frames_per_second"] for r in in_memory])
+                ),
+                in_memory_frames_per_second_best=max(r["frames_per_second"] for r in in_memory),
+                ratio_median=round(_median(pairs), 3),
+                ratio_of_best=round(
+                    max(r["frames_per_second"] for r in streamed)
+                    / max(r["frames_per_second"] for r in in_memory),
+                    3,
+                ),
+                ratio_cpu_median=round(
+                    _median(
+                        [m["estimate_cpu_seconds"] / s["cpu_seconds"] for s, m in zip(streamed, in_memory)]
+                    ),
+                    3,
+                ),
+                peak_rss_mb=max(r["peak_rss_mb"] for r in streamed),
+                exit_status=max(r["exit_status"] for r in streamed),
+                summary=streamed[-1]["summary"],
+                load_averages=[r["load_average_before"][0] for r in in_memory + streamed],
                 output_mb=outputs,
+                streamed_runs=streamed,
+                in_memory_runs=in_memory,
             )
             rows.append(row)
-            print(json.dumps(row), flush=True)
             for path in folder.iterdir():
                 path.unlink()
-    report = dict(machine=info, frame_rate=FRAME_RATE, rows=rows)
+    report = dict(machine=info, frame_rate=FRAME_RATE, repeat=arguments.repeat, rows=rows)
+    verdicts = _verdicts(rows)
+    report["goals"] = verdicts
+    print(json.dumps(verdicts, indent=1))
     if arguments.quick:
         return 0
     (HERE / "streaming_results.json").write_text(json.dumps(report, indent=1) + "\n")
+    (HERE / "streaming_results.md").write_text(_markdown(info, rows, verdicts, arguments.repeat))
+    return 0
+
+
+def _verdicts(rows) -> dict:
+    """The goals, decided on the largest size run (medians over the repeats)."""
+    row = rows[-1]
+    return dict(
+        frames=row["frames"],
+        ratio_goal=GOAL_RATIO,
+        ratio_median=row["ratio_median"],
+        ratio_met=row["ratio_median"] >= GOAL_RATIO,
+        peak_goal_mb=GOAL_PEAK_MB,
+        peak_rss_mb=row["peak_rss_mb"],
+        peak_met=row["peak_rss_mb"] < GOAL_PEAK_MB,
+        hour_goal_seconds=GOAL_HOUR_SECONDS,
+        hour_seconds_median=round(720_000 / row["streamed_frames_per_second_median"], 1),
+        hour_met=720_000 / row["streamed_frames_per_second_median"] < GOAL_HOUR_SECONDS,
+    )
+
+
+def _markdown(info, rows, verdicts, repeat) -> str:
+    said = {True: "met", False: "NOT met"}
     lines = [
-        "# Streaming benchmark: `wcme stabilize` on long C3D captures",
+        "# Streaming benchmark: `wcme stabilize` on long C3D captures, against `wcme.estimate` in memory",
         "",
         f"Written by `python benchmarks/streaming.py` on {info['date']}: {info['cpu']}, "
         f"{info['cores']} cores, {info['memory_gb']} GB, {info['system']}, Python "
-        f"{info['python']}, numpy {info['numpy']}, numba {info['numba']}; load average at start "
-        f"{info['load_average_at_start']} (the machine was shared with other work).",
+        f"{info['python']}, numpy {info['numpy']}, numba {info['numba']}. The machine was shared "
+        "with other work: the 1-minute load average before each run is in the last column "
+        f"(over {info['cores']} cores), so the ratio of runs made back to back is what counts.",
         "",
         f"Data: synthetic sessions of {N_MARKERS} markers at {FRAME_RATE:g} fps (rigid head "
-        "motion, 10 deforming markers, 0.05 mm noise, 0.2 % occluded samples), as C3D. One "
-        "child process `python -m wcme stabilize FILE -o OUT` per size, writing every output "
-        "format; peak memory is the child's peak resident set size.",
+        "motion, 10 deforming markers, 0.05 mm noise, 0.2 % occluded samples), as C3D. "
+        "Streamed: one child process `python -m wcme stabilize FILE -o OUT` writing every "
+        "output format (npz, pose CSV, stabilised C3D and TRC), timed from start to exit; peak "
+        "memory is its peak resident set size. In memory: `wcme.estimate` on the same frames, "
+        f"already read, with the command's options, in another child. {repeat} runs of each, "
+        "alternating; medians (best in brackets).",
         "",
-        "| frames | duration | input C3D (MB) | wall time (s) | frames/s | peak memory (MB) |",
-        "| ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| frames | duration | streamed frames/s | in memory frames/s | ratio | streamed wall (s) "
+        "| peak memory (MB) | load averages |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | :--- |",
     ]
     for row in rows:
         lines.append(
-            f"| {row['frames']:,} | {row['minutes']:g} min | {row['input_mb']:g} | "
-            f"{row['seconds']:g} | {row['frames_per_second']:,} | "
-            f"{row['peak_rss_mb']:g} |"
+            f"| {row['frames']:,} | {row['minutes']:g} min | {row['streamed_frames_per_second_median']:,} "
+            f"({row['streamed_frames_per_second_best']:,}) | {row['in_memory_frames_per_second_median']:,} "
+            f"({row['in_memory_frames_per_second_best']:,}) | {row['ratio_median']:.2f} "
+            f"({row['ratio_of_best']:.2f}) | {row['streamed_seconds_median']:g} | {row['peak_rss_mb']:g} | "
+            + ", ".join(f"{x:g}" for x in row["load_averages"])
+            + " |"
         )
-    if len(rows) >= 2:
-        a, b = rows[0], rows[-1]
-        lines += [
-            "",
-            f"From {a['frames']:,} to {b['frames']:,} frames ({b['frames'] / a['frames']:g}×): "
-            f"wall time × {b['seconds'] / a['seconds']:.2f}, peak memory × "
-            f"{b['peak_rss_mb'] / a['peak_rss_mb']:.2f}.",
-        ]
     lines += [
+        "",
+        f"Goals on {verdicts['frames']:,} frames: streamed at least {GOAL_RATIO:.0%} of in memory: "
+        f"{verdicts['ratio_median']:.0%}, {said[verdicts['ratio_met']]}; peak memory under "
+        f"{GOAL_PEAK_MB} MB: {verdicts['peak_rss_mb']:g} MB, {said[verdicts['peak_met']]}; an hour "
+        f"(720,000 frames) in under {GOAL_HOUR_SECONDS} s: {verdicts['hour_seconds_median']:g} s at "
+        f"the median streamed rate, {said[verdicts['hour_met']]}. CPU seconds (user + system) of "
+        "the estimate in memory over those of the whole streamed run, a measure less sensitive to "
+        "the load: "
+        + ", ".join(f"{row['frames']:,} frames {row['ratio_cpu_median']:.2f}" for row in rows)
+        + ".",
         "",
         "Outputs (MB): "
         + "; ".join(
@@ -190,8 +329,7 @@ def main(argv=None) -> int:
         ),
         "",
     ]
-    (HERE / "streaming_results.md").write_text("\n".join(lines))
-    return 0
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -248,7 +248,8 @@ rigid points (Fig. 5), a deformation map concentrated around the mouth
 paper's claim, reproduces it and ends with what we found, in numbers the
 notebook recorded. The [method](method.md) page restates the method, the
 choices the paper leaves open with the package's defaults, and the traps;
-the [data](data.md) page credits every real dataset.
+the [data](data.md) page credits every real dataset; the
+[stabilize](stabilize.md) page runs the command on many captures at once.
 
 ## Figures and tables → pages
 
@@ -283,6 +284,7 @@ measures it. The verdicts are computed by the stated rules of
 
 method
 data
+stabilize
 ```
 
 ```{{toctree}}

@@ -1013,16 +1013,146 @@ class TRCWriter:
     def write(self, points: ArrayLike, times: ArrayLike) -> None:
         """Append frames: ``(k, N, 3)`` points in metres (NaN = empty cell), ``(k,)`` times in s."""
         values = (np.asarray(points, dtype=float) / self.scale).reshape(len(points), -1)
-        row = "%d\t%.9g\t" + "\t".join(["%.9g"] * values.shape[1])
+        row = "%d\t%.9g\t"
         numbers = np.arange(self.written + 1, self.written + 1 + len(values))
+        formatted = _g9_cells(values)
+        if formatted is None:
+            formatted = [""] * len(values), np.zeros(len(values), bool)
+        bodies, exact = formatted
+        for i in np.flatnonzero(~exact):  # rows left to Python (all of them without numba)
+            bodies[i] = "\t".join("" if v != v else f"{v:.9g}" for v in values[i].tolist())
         text = "\n".join(
-            row % (n, t, *v)
-            for n, t, v in zip(numbers.tolist(), np.asarray(times, float).tolist(), values.tolist())
+            row % (n, t) + body
+            for n, t, body in zip(numbers.tolist(), np.asarray(times, float).tolist(), bodies)
         )
-        if not np.isfinite(values).all():  # NaN as empty cells ("%g" writes every NaN as "nan")
-            text = text.replace("\tnan", "\t")
         self.handle.write(text + "\n")
         self.written += len(values)
+
+
+#: 10**0 .. 10**22, the powers of ten that float64 holds exactly.
+_POWERS_OF_TEN = 10.0 ** np.arange(23)
+
+
+def _g9_rows_kernel(values, powers, out, exact):
+    """Write the rows of ``values`` (k, c) into ``out`` (uint8) as Python's ``"%.9g"`` cells,
+    tab separated, each row ended by a newline, NaN as an empty cell; returns the bytes written.
+
+    ``exact[r]`` is set False for a row holding a cell this does not format (an infinity, a
+    magnitude outside 1e-14 .. 1e31, or a 9th digit within 1e-6 of a rounding tie, about one
+    cell in a million: one rounding error of the scaling, <= 1.2e-7, could not move a value
+    across a tie farther away); such rows are to be formatted by Python. Compiled with numba.
+    """
+    k, c = values.shape
+    digits = np.zeros(9, np.int64)
+    at = 0
+    for r in range(k):
+        for j in range(c):
+            if j:
+                out[at] = 9  # tab
+                at += 1
+            v = values[r, j]
+            if v != v:  # NaN: an empty cell
+                continue
+            if np.copysign(1.0, v) < 0:
+                out[at] = 45  # -
+                at += 1
+            a = abs(v)
+            if a == 0.0:
+                out[at] = 48
+                at += 1
+                continue
+            if not (1e-14 <= a < 1e31):
+                exact[r] = False
+                continue
+            e = int(np.floor(np.log10(a)))
+            scaled, m, ok = 0.0, 0.0, False
+            for _ in range(3):  # the decimal exponent of the value rounded to 9 digits
+                shift = 8 - e
+                scaled = a * powers[shift] if shift >= 0 else a / powers[-shift]
+                m = np.rint(scaled)
+                if m >= 1e9:
+                    e += 1
+                elif m < 1e8:
+                    e -= 1
+                else:
+                    ok = True
+                    break
+            if not ok or abs(scaled - np.floor(scaled) - 0.5) < 1e-6:
+                exact[r] = False
+                continue
+            mantissa = np.int64(m)
+            kept = 9
+            for i in range(8, -1, -1):
+                digits[i] = mantissa % 10
+                mantissa //= 10
+            while kept > 1 and digits[kept - 1] == 0:
+                kept -= 1
+            if -4 <= e < 9:
+                if e >= 0:
+                    for i in range(e + 1):
+                        out[at] = 48 + digits[i]
+                        at += 1
+                    if kept > e + 1:
+                        out[at] = 46  # .
+                        at += 1
+                        for i in range(e + 1, kept):
+                            out[at] = 48 + digits[i]
+                            at += 1
+                else:
+                    out[at] = 48
+                    out[at + 1] = 46
+                    at += 2
+                    for _ in range(-e - 1):
+                        out[at] = 48
+                        at += 1
+                    for i in range(kept):
+                        out[at] = 48 + digits[i]
+                        at += 1
+            else:
+                out[at] = 48 + digits[0]
+                at += 1
+                if kept > 1:
+                    out[at] = 46
+                    at += 1
+                    for i in range(1, kept):
+                        out[at] = 48 + digits[i]
+                        at += 1
+                out[at] = 101  # e
+                out[at + 1] = 45 if e < 0 else 43
+                size = abs(e)
+                out[at + 2] = 48 + size // 10
+                out[at + 3] = 48 + size % 10
+                at += 4
+        out[at] = 10  # newline
+        at += 1
+    return at
+
+
+_G9_COMPILED = None
+
+
+def _g9_cells(values: np.ndarray) -> tuple[list, np.ndarray] | None:
+    """Rows of a ``(k, c)`` array as tab-separated ``"%.9g"`` cells (NaN: an empty cell), the
+    text Python's ``%`` gives, by a numba kernel (:func:`_g9_rows_kernel`; several times faster
+    than Python's formatting). Returns ``(rows, exact)``, where rows not ``exact`` are to be
+    formatted by Python; None without numba.
+    """
+    global _G9_COMPILED
+    if _G9_COMPILED is None:
+        try:
+            import numba
+        except ImportError:  # numba is optional (pip install wcme[fast])
+            _G9_COMPILED = False
+        else:
+            _G9_COMPILED = numba.njit(cache=True, nogil=True)(_g9_rows_kernel)
+    if _G9_COMPILED is False:
+        return None
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    k, c = values.shape
+    out = np.empty(k * (17 * c + 1) + 1, np.uint8)
+    exact = np.ones(k, bool)
+    length = _G9_COMPILED(values, _POWERS_OF_TEN, out, exact)
+    return out[:length].tobytes().decode("ascii").split("\n")[:k], exact
 
 
 def write_trc(path: str | Path, capture: Capture, *, units: str = "mm") -> Path:

@@ -30,6 +30,7 @@ import os
 import shutil
 import sys
 import tempfile
+import uuid
 import warnings
 import zipfile
 from collections.abc import Callable
@@ -1169,6 +1170,7 @@ def _run_on_cluster(captures, targets, arguments):
             f"--scheduler {arguments.scheduler}: no Dask scheduler answered ({_one_line(error)}); "
             "check the address (e.g. tcp://host:8786) and that the scheduler is running"
         ) from None
+    run = uuid.uuid4().hex  # task names unique to this run, on a scheduler that may serve others
     with client:
         futures = [
             client.submit(
@@ -1176,7 +1178,7 @@ def _run_on_cluster(captures, targets, arguments):
                 spec,
                 target,
                 arguments,
-                key=f"wcme-stabilize-{index}-{Path(spec).name}",
+                key=f"wcme-stabilize-{index}-{Path(spec).name}-{run}",
                 pure=False,
             )
             for index, (spec, target) in enumerate(zip(captures, targets))
