@@ -3,6 +3,7 @@ local processes (``--jobs``) or on a Dask cluster (``--scheduler``), with the sa
 
 from __future__ import annotations
 
+import logging
 import zipfile
 
 import numpy as np
@@ -158,7 +159,7 @@ def test_a_dask_cluster_gives_the_serial_outputs_and_reports_the_broken_capture(
         processes=True,
         host="127.0.0.1",
         dashboard_address=None,
-        silence_logs=True,
+        silence_logs=logging.ERROR,
     )
     try:
         address = cluster.scheduler_address

@@ -78,8 +78,8 @@ DEFAULT_ACCELERATION = "none"
 OUTPUT_SUFFIXES = {"npz": ".npz", "csv": "_pose.csv", "c3d": "_stabilised.c3d", "trc": "_stabilised.trc"}
 
 #: How the members of OUT.npz are stored: uncompressed, as ``numpy.savez`` writes them. Deflate
-#: (even at level 1) saved 15 % of the size of the 41-marker archives of the streaming benchmark
-#: and cost as much time as the estimation itself; ``numpy.load`` reads either.
+#: (even at level 1) made the 41-marker archives of the streaming benchmark only 16 % smaller
+#: and took nearly as long as the estimate itself; ``numpy.load`` reads either.
 NPZ_COMPRESSION = zipfile.ZIP_STORED
 
 #: Date of every member of OUT.npz (the earliest a zip file can hold), instead of the time of
