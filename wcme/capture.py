@@ -718,6 +718,11 @@ def _c3d_package():
     return c3d
 
 
+#: Float32 layout of the frames of a floating-point C3D file, by its processor type (read in bulk
+#: by :class:`C3DStream`; DEC files, whose floats are not IEEE, are read frame by frame).
+_C3D_FLOAT_DTYPES = {"INTEL": "<f4", "MIPS": ">f4"}
+
+
 class C3DStream:
     """A C3D file's 3-D points, read a chunk of frames at a time (the ``c3d`` package).
 
@@ -815,15 +820,17 @@ class C3DStream:
         self.close()
 
     def _float_layout(self):
-        """(bytes per frame, float32 dtype) when the frames can be read in bulk, else None."""
+        """(bytes per frame, float32 dtype) when the frames can be read in bulk, else None.
+
+        IEEE floating-point files (Intel: little-endian, MIPS: big-endian) are read in bulk;
+        integer and DEC files frame by frame (``c3d.Reader.proc_type`` is the processor's name).
+        """
         reader = self._reader
-        if reader.point_scale >= 0 or reader.proc_type not in (84, 85):
-            return None
-        dtype = np.dtype("<f4") if reader.proc_type == 84 else None
-        if dtype is None:
+        dtype = _C3D_FLOAT_DTYPES.get(str(reader.proc_type).upper())
+        if reader.point_scale >= 0 or dtype is None:
             return None
         analog_words = int(reader.analog_used) * int(reader.analog_per_frame)
-        return 4 * (4 * self.n_markers + analog_words), dtype
+        return 4 * (4 * self.n_markers + analog_words), np.dtype(dtype)
 
     def chunks(self, chunk_frames: int = 10_000) -> Iterator[np.ndarray]:
         """Yield the frames in order as ``(k, N, 3)`` float arrays in metres, ``k <= chunk_frames``.
@@ -846,7 +853,10 @@ class C3DStream:
                 if got:
                     words = np.frombuffer(raw[: got * frame_bytes], dtype=dtype).reshape(got, -1)
                     block = words[:, : 4 * n_markers].reshape(got, n_markers, 4)
-                    yield self._points(block[..., :3], block[..., 3] < 0)
+                    # invalid as c3d.Reader.read_frames has it: the fourth word, cast to a
+                    # 32-bit integer, is negative (<= -1), or it is not finite
+                    residual = block[..., 3]
+                    yield self._points(block[..., :3], ~(np.isfinite(residual) & (residual > -1)))
                     done += got
                 if got < k:
                     break
@@ -1221,20 +1231,150 @@ class TRCWriter:
         (written in full precision), and optionally their ``(k,)`` frame numbers (default
         counting on from 1)."""
         values = (np.asarray(points, dtype=float) / self.scale).reshape(len(points), -1)
-        row = "%d\t%r\t" + "\t".join(["%.9g"] * values.shape[1])
+        row = "%d\t%r\t"
         numbers = (
             np.arange(self.written + 1, self.written + 1 + len(values))
             if frames is None
             else np.asarray(frames, dtype=np.int64)
         )
+        formatted = _g9_cells(values)
+        if formatted is None:
+            formatted = [""] * len(values), np.zeros(len(values), bool)
+        bodies, exact = formatted
+        for i in np.flatnonzero(~exact):  # rows left to Python (all of them without numba)
+            bodies[i] = "\t".join("" if v != v else f"{v:.9g}" for v in values[i].tolist())
         text = "\n".join(
-            row % (n, t, *v)
-            for n, t, v in zip(numbers.tolist(), np.asarray(times, float).tolist(), values.tolist())
+            row % (n, t) + body
+            for n, t, body in zip(numbers.tolist(), np.asarray(times, float).tolist(), bodies)
         )
-        if not np.isfinite(values).all():  # NaN as empty cells
-            text = re.sub(r"(?<![\w.])nan(?![\w.])", "", text)
         self.handle.write(text + "\n")
         self.written += len(values)
+
+
+#: 10**0 .. 10**22, the powers of ten that float64 holds exactly.
+_POWERS_OF_TEN = 10.0 ** np.arange(23)
+
+
+def _g9_rows_kernel(values, powers, out, exact):
+    """Write the rows of ``values`` (k, c) into ``out`` (uint8) as Python's ``"%.9g"`` cells,
+    tab separated, each row ended by a newline, NaN as an empty cell; returns the bytes written.
+
+    ``exact[r]`` is set False for a row holding a cell this does not format (an infinity, a
+    magnitude outside 1e-14 .. 1e31, or a 9th digit within 1e-6 of a rounding tie, about one
+    cell in a million: one rounding error of the scaling, <= 1.2e-7, could not move a value
+    across a tie farther away); such rows are to be formatted by Python. Compiled with numba.
+    """
+    k, c = values.shape
+    digits = np.zeros(9, np.int64)
+    at = 0
+    for r in range(k):
+        for j in range(c):
+            if j:
+                out[at] = 9  # tab
+                at += 1
+            v = values[r, j]
+            if v != v:  # NaN: an empty cell
+                continue
+            if np.copysign(1.0, v) < 0:
+                out[at] = 45  # -
+                at += 1
+            a = abs(v)
+            if a == 0.0:
+                out[at] = 48
+                at += 1
+                continue
+            if not (1e-14 <= a < 1e31):
+                exact[r] = False
+                continue
+            e = int(np.floor(np.log10(a)))
+            scaled, m, ok = 0.0, 0.0, False
+            for _ in range(3):  # the decimal exponent of the value rounded to 9 digits
+                shift = 8 - e
+                scaled = a * powers[shift] if shift >= 0 else a / powers[-shift]
+                m = np.rint(scaled)
+                if m >= 1e9:
+                    e += 1
+                elif m < 1e8:
+                    e -= 1
+                else:
+                    ok = True
+                    break
+            if not ok or abs(scaled - np.floor(scaled) - 0.5) < 1e-6:
+                exact[r] = False
+                continue
+            mantissa = np.int64(m)
+            kept = 9
+            for i in range(8, -1, -1):
+                digits[i] = mantissa % 10
+                mantissa //= 10
+            while kept > 1 and digits[kept - 1] == 0:
+                kept -= 1
+            if -4 <= e < 9:
+                if e >= 0:
+                    for i in range(e + 1):
+                        out[at] = 48 + digits[i]
+                        at += 1
+                    if kept > e + 1:
+                        out[at] = 46  # .
+                        at += 1
+                        for i in range(e + 1, kept):
+                            out[at] = 48 + digits[i]
+                            at += 1
+                else:
+                    out[at] = 48
+                    out[at + 1] = 46
+                    at += 2
+                    for _ in range(-e - 1):
+                        out[at] = 48
+                        at += 1
+                    for i in range(kept):
+                        out[at] = 48 + digits[i]
+                        at += 1
+            else:
+                out[at] = 48 + digits[0]
+                at += 1
+                if kept > 1:
+                    out[at] = 46
+                    at += 1
+                    for i in range(1, kept):
+                        out[at] = 48 + digits[i]
+                        at += 1
+                out[at] = 101  # e
+                out[at + 1] = 45 if e < 0 else 43
+                size = abs(e)
+                out[at + 2] = 48 + size // 10
+                out[at + 3] = 48 + size % 10
+                at += 4
+        out[at] = 10  # newline
+        at += 1
+    return at
+
+
+_G9_COMPILED = None
+
+
+def _g9_cells(values: np.ndarray) -> tuple[list, np.ndarray] | None:
+    """Rows of a ``(k, c)`` array as tab-separated ``"%.9g"`` cells (NaN: an empty cell), the
+    text Python's ``%`` gives, by a numba kernel (:func:`_g9_rows_kernel`; several times faster
+    than Python's formatting). Returns ``(rows, exact)``, where rows not ``exact`` are to be
+    formatted by Python; None without numba.
+    """
+    global _G9_COMPILED
+    if _G9_COMPILED is None:
+        try:
+            import numba
+        except ImportError:  # numba is optional (pip install wcme[fast])
+            _G9_COMPILED = False
+        else:
+            _G9_COMPILED = numba.njit(cache=True, nogil=True)(_g9_rows_kernel)
+    if _G9_COMPILED is False:
+        return None
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    k, c = values.shape
+    out = np.empty(k * (17 * c + 1) + 1, np.uint8)
+    exact = np.ones(k, bool)
+    length = _G9_COMPILED(values, _POWERS_OF_TEN, out, exact)
+    return out[:length].tobytes().decode("ascii").split("\n")[:k], exact
 
 
 def write_trc(path: str | Path, capture: Capture, *, units: str = "mm") -> Path:
