@@ -28,6 +28,7 @@ import sys
 import time
 import venv
 from pathlib import Path
+from typing import NamedTuple
 
 ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
@@ -377,12 +378,35 @@ def test() -> int:
     if not notebooks():
         return _call(PYTHON, "-m", "pytest", "tests", "-q")
     saved = _recorded(ROOT)
-    tree = _copy_tree()
     if FULL_PRECISION.exists():
         shutil.rmtree(FULL_PRECISION)
-    here, there = FULL_PRECISION / "this-machine", FULL_PRECISION / "perturbed"
+    here = FULL_PRECISION / "this-machine"
+    perturbed = _start_perturbed_pass(FULL_PRECISION / "perturbed")
+    try:
+        code = _call(
+            PYTHON, "-m", "pytest", "tests", "-q", "notebooks", *NBVAL, env={FULL_PRECISION_ENV: str(here)}
+        )
+    finally:
+        perturbed_code = perturbed.process.wait()
+        perturbed.log_handle.close()
+    return _compare_passes(saved, code, perturbed_code, perturbed, here)
+
+
+class PerturbedPass(NamedTuple):
+    """The perturbed pass of ``test``, running: its process, tree, log and unrounded measurements."""
+
+    process: subprocess.Popen
+    tree: Path
+    log: Path
+    log_handle: object
+    full_precision: Path
+
+
+def _start_perturbed_pass(full_precision: Path) -> PerturbedPass:
+    """Copy the tree and start nbval there under :func:`perturbed_environment`, in the background."""
+    tree = _copy_tree()
     env = {**THREADS, **os.environ, **perturbed_environment(), "PYTHONPATH": str(tree)}
-    env[FULL_PRECISION_ENV] = str(there)
+    env[FULL_PRECISION_ENV] = str(full_precision)
     data = _data_folder()
     if data:
         env["WCME_DATA_DIR"] = data
@@ -390,37 +414,32 @@ def test() -> int:
     log.parent.mkdir(parents=True, exist_ok=True)
     shown = " ".join(f"{key}={value}" for key, value in perturbed_environment().items())
     print(f"perturbed pass (nbval in build/perturbed/, {shown}) runs alongside; log: {log.relative_to(ROOT)}")
-    with log.open("w", encoding="utf-8") as handle:
-        perturbed = subprocess.Popen(
-            [str(PYTHON), "-m", "pytest", "-p", "tests.conftest", "notebooks", "-q", *NBVAL],
-            cwd=tree,
-            env=env,
-            stdout=handle,
-            stderr=subprocess.STDOUT,
-        )
-        try:
-            code = _call(
-                PYTHON,
-                "-m",
-                "pytest",
-                "tests",
-                "-q",
-                "notebooks",
-                *NBVAL,
-                env={FULL_PRECISION_ENV: str(here)},
-            )
-        finally:
-            perturbed_code = perturbed.wait()
+    handle = log.open("w", encoding="utf-8")
+    process = subprocess.Popen(
+        [str(PYTHON), "-m", "pytest", "-p", "tests.conftest", "notebooks", "-q", *NBVAL],
+        cwd=tree,
+        env=env,
+        stdout=handle,
+        stderr=subprocess.STDOUT,
+    )
+    return PerturbedPass(process, tree, log, handle, full_precision)
+
+
+def _compare_passes(saved: dict, code: int, perturbed_code: int, perturbed: PerturbedPass, here: Path) -> int:
+    """The verdict of ``test``: both passes green, nothing recorded changed, nothing moved too far."""
     failures = 0
-    for name, tree_code, where in (("this machine", code, ROOT), ("perturbed", perturbed_code, tree)):
+    for name, pass_code, where in (
+        ("this machine", code, ROOT),
+        ("perturbed", perturbed_code, perturbed.tree),
+    ):
         differences = _differences(saved, _recorded(where))
         if differences:
             failures += 1
             print(f"{name}: {len(differences)} recorded numbers or verdicts differ from the saved ones:")
             print("\n".join("    " + line for line in differences[:60]))
-        if tree_code != 0:
+        if pass_code != 0:
             failures += 1
-    movements = _movements(here, there) if here.is_dir() else []
+    movements = _movements(here, perturbed.full_precision) if here.is_dir() else []
     if movements:
         change, limit, name, _, _ = movements[0]
         print(
@@ -437,7 +456,7 @@ def test() -> int:
                     for change, limit, name, x, y in moved[:40]
                 )
             )
-    lines = log.read_text(encoding="utf-8").rstrip().splitlines()
+    lines = perturbed.log.read_text(encoding="utf-8").rstrip().splitlines()
     if perturbed_code != 0:
         print("perturbed pass failed; the end of its log:")
         print("\n".join("    | " + line for line in lines[-60:]))

@@ -63,7 +63,7 @@ def test_figures_name_reruns_the_ledger_after_it():
 def _record_calls(monkeypatch, tasks, failing=()):
     calls = []
 
-    def call(*args):
+    def call(*args, env=None):
         command = [str(a) for a in args[1:]]
         calls.append(command)
         return 1 if any(command[:3] == ["-m", "ruff", name] for name in failing) else 0
@@ -72,21 +72,51 @@ def _record_calls(monkeypatch, tasks, failing=()):
     return calls
 
 
-def test_test_job_runs_ruff_lint_and_format_before_pytest(monkeypatch):
+def _no_perturbed_pass(monkeypatch, tasks, tmp_path, code=0):
+    """Stand in for the perturbed pass: a finished process of exit ``code`` over this tree."""
+    started = []
+
+    class Finished:
+        def wait(self):
+            return code
+
+    def start(full_precision):
+        started.append(full_precision)
+        log = tmp_path / "perturbed.log"
+        log.write_text("1 passed\n")
+        return tasks.PerturbedPass(Finished(), tasks.ROOT, log, log.open(), full_precision)
+
+    monkeypatch.setattr(tasks, "_start_perturbed_pass", start)
+    monkeypatch.setattr(tasks, "FULL_PRECISION", tmp_path / "full-precision")
+    return started
+
+
+def test_test_job_runs_ruff_lint_and_format_before_pytest(monkeypatch, tmp_path):
     tasks = _tasks()
     calls = _record_calls(monkeypatch, tasks)
+    started = _no_perturbed_pass(monkeypatch, tasks, tmp_path)
     assert tasks.test() == 0
     assert calls[0] == ["-m", "ruff", "check", "."]
     assert calls[1] == ["-m", "ruff", "format", "--check", "."]
-    assert calls[2][:3] == ["-m", "pytest", "tests"]
+    assert calls[2][:3] == ["-m", "pytest", "tests"] and "notebooks" in calls[2]
+    assert len(started) == 1
+
+
+def test_a_failing_perturbed_pass_fails_the_test_job(monkeypatch, tmp_path):
+    tasks = _tasks()
+    _record_calls(monkeypatch, tasks)
+    _no_perturbed_pass(monkeypatch, tasks, tmp_path, code=1)
+    assert tasks.test() == 1
 
 
 @pytest.mark.parametrize("failing", ["check", "format"])
-def test_a_failing_style_check_fails_the_test_job_before_pytest(monkeypatch, failing):
+def test_a_failing_style_check_fails_the_test_job_before_pytest(monkeypatch, tmp_path, failing):
     tasks = _tasks()
     calls = _record_calls(monkeypatch, tasks, failing=(failing,))
+    started = _no_perturbed_pass(monkeypatch, tasks, tmp_path)
     assert tasks.test() == 1
     assert not any("pytest" in command for command in calls)
+    assert not started
 
 
 def test_unit_job_is_pytest_alone(monkeypatch):
