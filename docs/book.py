@@ -41,10 +41,33 @@ OUT = ROOT / "build" / "book"
 PAPER_PREFIXES = ("fig", "table")
 BEYOND_ORDER = ("real_", "beyond_", "claims_ledger")
 
+#: Pages that teach the method, shown before everything else (they reproduce no figure).
+INTRO = ("wcme_step_by_step",)
+
+#: Verdicts in the order the landing page lists them; a verdict not named here is listed after them.
+VERDICT_ORDER = ("holds", "partly", "not resolved", "differs")
+
+
+def verdict_class(verdict: str) -> str:
+    """The CSS class of a verdict badge: ``verdict-holds``, ``verdict-not-resolved`` ..."""
+    return "verdict-" + re.sub(r"[^a-z0-9]+", "-", verdict.lower()).strip("-")
+
+
+def claim_kind(row: dict) -> str:
+    """What a ledger row is about: its ``kind`` column when the ledger has one, else its source's first part."""
+    kind = (row.get("kind") or "").strip()
+    return kind or row["source"].split(",")[0].strip()
+
+
+def ordered_verdicts(verdicts) -> list[str]:
+    """The distinct verdicts, in :data:`VERDICT_ORDER` first, any others after them in their order of appearance."""
+    seen = list(dict.fromkeys(verdicts))
+    return [v for v in VERDICT_ORDER if v in seen] + [v for v in seen if v not in VERDICT_ORDER]
+
 
 def beyond(stems) -> list[str]:
     """The stems of the studies beyond the paper, in the book's order (see :data:`BEYOND_ORDER`)."""
-    rest = [stem for stem in stems if not stem.startswith(PAPER_PREFIXES)]
+    rest = [stem for stem in stems if not stem.startswith(PAPER_PREFIXES) and stem not in INTRO]
     rank = [next((i for i, p in enumerate(BEYOND_ORDER) if s.startswith(p)), len(BEYOND_ORDER)) for s in rest]
     return [stem for _, stem in sorted(zip(rank, rest, strict=True))]
 
@@ -169,16 +192,53 @@ def _missing_data(stem: str) -> str | None:
     return missing_data(stem)
 
 
-VERDICT_TEXT = {"holds": "holds", "partly": "partly", "differs": "differs"}
+def result_table(rows: list[dict]) -> str:
+    """The claims' verdicts counted per kind of claim, as an HTML table (one row per kind)."""
+    verdicts = ordered_verdicts(row["verdict"] for row in rows)
+    kinds = list(dict.fromkeys(claim_kind(row) for row in rows))
+    head = "".join(
+        f'<th><span class="verdict {verdict_class(v)}">{html.escape(v)}</span></th>' for v in verdicts
+    )
+    body = []
+    for kind in kinds:
+        of_kind = [row for row in rows if claim_kind(row) == kind]
+        cells = "".join(f"<td>{sum(row['verdict'] == v for row in of_kind) or ''}</td>" for v in verdicts)
+        body.append(f"<tr><td>{html.escape(kind)}</td>{cells}<td>{len(of_kind)}</td></tr>")
+    totals = "".join(f"<td>{sum(row['verdict'] == v for row in rows)}</td>" for v in verdicts)
+    return (
+        '<table class="result">'
+        f"<thead><tr><th>claims about</th>{head}<th>claims</th></tr></thead>"
+        f"<tbody>{''.join(body)}</tbody>"
+        f"<tfoot><tr><td>all</td>{totals}<td>{len(rows)}</td></tr></tfoot></table>"
+    )
+
+
+def figure_grid(books: dict[str, dict], stems: list[str]) -> str:
+    """Thumbnails of the first figure each page saved, each linking to its page (HTML)."""
+    tiles = []
+    for stem in stems:
+        pictures = [path for path in saved_figures(books[stem]) if path.endswith(".png")]
+        if not pictures:
+            continue
+        title = notebook_title(books[stem])
+        tiles.append(
+            f'<a class="figure-tile" href="notebooks/{stem}.html">'
+            f'<img src="{html.escape(pictures[0])}" alt="{html.escape(title)}" loading="lazy">'
+            f"<span>{html.escape(title)}</span></a>"
+        )
+    return f'<div class="figure-grid">{"".join(tiles)}</div>'
 
 
 def landing_page(books: dict[str, dict]) -> str:
     """The book's index page (MyST Markdown with raw HTML tables)."""
     later = beyond(books)
-    stems = [stem for stem in books if stem not in later] + later
+    intro = [stem for stem in INTRO if stem in books]
+    paper = [stem for stem in books if stem not in later and stem not in intro]
+    stems = intro + paper + later
     with (FIGURES / "claims.csv").open(encoding="utf-8", newline="") as handle:
         rows = list(csv.DictReader(handle))
-    counts = {verdict: sum(row["verdict"] == verdict for row in rows) for verdict in VERDICT_TEXT}
+    verdicts = ordered_verdicts(row["verdict"] for row in rows)
+    counts = {verdict: sum(row["verdict"] == verdict for row in rows) for verdict in verdicts}
 
     figure_rows = []
     for stem in stems:
@@ -192,8 +252,9 @@ def landing_page(books: dict[str, dict]) -> str:
             if Path(path).suffix == ".png" and (ROOT / vector).exists():
                 link += f' (<a href="{html.escape(vector.as_posix())}">SVG</a>)'
             links.append(link)
+        label = "how WCME works" if stem in intro else paper_label(title)
         figure_rows.append(
-            f'<tr data-notebook="{stem}"><td>{html.escape(paper_label(title))}</td>'
+            f'<tr data-notebook="{stem}"><td>{html.escape(label)}</td>'
             f'<td><a class="page-link" href="notebooks/{stem}.html">{html.escape(title)}</a></td>'
             f"<td>{'<br>'.join(links) or '—'}</td></tr>"
         )
@@ -222,13 +283,22 @@ def landing_page(books: dict[str, dict]) -> str:
         ledger_rows.append(
             f'<tr class="claim"><td>{html.escape(row["claim"])}</td><td>{html.escape(row["source"])}</td>'
             f"<td>{html.escape(row['paper'])}</td><td>{html.escape(row['measured'])}</td>"
-            f'<td><span class="verdict verdict-{verdict}">{html.escape(verdict)}</span></td>'
+            f'<td><span class="verdict {verdict_class(verdict)}">{html.escape(verdict)}</span></td>'
             f"<td>{where}</td></tr>"
         )
 
-    pages = "\n".join(f"notebooks/{stem}" for stem in stems if stem not in later)
+    intro_pages = "\n".join(f"notebooks/{stem}" for stem in intro)
+    pages = "\n".join(f"notebooks/{stem}" for stem in paper)
     beyond_pages = "\n".join(f"notebooks/{stem}" for stem in later)
-    summary = ", ".join(f'<span class="verdict verdict-{v}">{n} {v}</span>' for v, n in counts.items())
+    summary = ", ".join(
+        f'<span class="verdict {verdict_class(v)}">{n} {html.escape(v)}</span>' for v, n in counts.items()
+    )
+    start = (
+        f"New to the method? [{html.escape(notebook_title(books[intro[0]]))}](notebooks/{intro[0]}.ipynb) "
+        "plays the weight loop on one frame, iteration by iteration."
+        if intro
+        else ""
+    )
     return f"""# WCME: a reproduction workbook
 
 **The paper.** J. Rurainsky, *Weight Compensated Motion Estimation for Facial
@@ -242,6 +312,21 @@ model the paper reports rotation errors near a hundredth of a degree
 captured talking face, results almost as good as a hand-picked set of
 rigid points (Fig. 5), a deformation map concentrated around the mouth
 (Fig. 6) and a compact eigen basis of the deformation (Fig. 7).
+{start}
+
+## The result
+
+{len(rows)} claims of the paper were checked: {summary}. Per kind of claim:
+
+{result_table(rows)}
+
+Every verdict is computed by a stated rule of `wcme.claims` from the numbers
+the notebooks recorded; the [full ledger](#the-claims-ledger) below lists
+each claim, its numbers and the section that measures it.
+
+## The figures, reproduced
+
+{figure_grid(books, intro + paper)}
 
 **This book** shows every notebook of the workbook as it was last executed
 (`python3 tasks.py figures`), without running anything: each page states the
@@ -276,6 +361,13 @@ measures it. The verdicts are computed by the stated rules of
 {chr(10).join(ledger_rows)}
 </tbody>
 </table>
+
+```{{toctree}}
+:hidden:
+:caption: Start here
+
+{intro_pages}
+```
 
 ```{{toctree}}
 :hidden:

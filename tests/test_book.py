@@ -22,6 +22,7 @@ import functools
 import http.server
 import importlib.util
 import os
+import re
 import shutil
 import subprocess
 import threading
@@ -246,3 +247,72 @@ def test_each_mapped_figure_appears_on_its_page(visited, server, browser):
     page.close()
     assert not missing, f"figures of the map not shown on their pages: {missing}"
     assert SCREENSHOT.stat().st_size > 10_000, "the landing page's screenshot is empty"
+
+
+_SHOWN_IMAGE = """slider => {
+    let node = slider;
+    while (node && !node.querySelector('img')) node = node.parentElement;
+    return node ? node.querySelector('img').src : null;
+}"""
+
+
+def test_sliders_and_play_buttons_change_the_frame(site, server, browser):
+    """Every slider of the book (animations and pickers over precomputed runs) changes the picture shown.
+
+    For each ``input[type=range]``: note the picture of the output it belongs to
+    (the nearest enclosing element holding an image), move the slider to its
+    other end as a reader would (value set, ``input`` event dispatched), and
+    check that the picture is another one. Each animation's Play button must
+    also move it on from its first frame.
+    """
+    playable = [p for p in sorted(site.rglob("*.html")) if 'type="range"' in p.read_text(encoding="utf-8")]
+    assert any(p.stem == "wcme_step_by_step" for p in playable), "the step-by-step page has no slider"
+    page = browser.new_page()
+    frozen, sliders_seen, plays_seen = [], 0, 0
+    for path in playable:
+        relative = path.relative_to(site).as_posix()
+        page.goto(server + relative, wait_until="load")
+        sliders = page.locator("input[type=range]")
+        for number in range(sliders.count()):
+            slider = sliders.nth(number)
+            slider.scroll_into_view_if_needed()
+            before = slider.evaluate(_SHOWN_IMAGE)
+            end = "min" if slider.evaluate("s => s.value === s.max") else "max"
+            slider.evaluate(
+                f"s => {{ s.value = s.{end}; s.dispatchEvent(new Event('input', {{bubbles: true}})); }}"
+            )
+            after = slider.evaluate(_SHOWN_IMAGE)
+            sliders_seen += 1
+            if not before or before == after:
+                frozen.append(f"{relative}: slider {number} did not change the picture")
+        for number in range(page.locator("button[title='Play']").count()):
+            play = page.locator("button[title='Play']").nth(number)
+            slider = play.locator("xpath=ancestor::div[.//input[@type='range']][1]//input[@type='range']")
+            page.locator("button[title='First frame']").nth(number).click()
+            first = slider.evaluate(_SHOWN_IMAGE)
+            play.click()
+            page.wait_for_timeout(2500)
+            page.locator("button[title='Pause']").nth(number).click()
+            plays_seen += 1
+            if slider.evaluate(_SHOWN_IMAGE) == first:
+                frozen.append(f"{relative}: Play of animation {number} did not move it on")
+    page.close()
+    assert sliders_seen >= 3 and plays_seen >= 1, (sliders_seen, plays_seen)
+    assert not frozen, frozen
+
+
+def test_landing_page_starts_with_the_result(visited, site):
+    text = (site / "index.html").read_text(encoding="utf-8")
+    order = [text.find(marker) for marker in ('class="result"', 'class="figure-grid"', 'class="figure-map"')]
+    assert -1 not in order and order == sorted(order), (
+        "the result and the figure grid come before the file lists"
+    )
+    tiles = re.findall(r'<a class="figure-tile" href="([^"]+)"><img src="([^"]+)"', text)
+    pages = {
+        stem
+        for stem in (p.stem for p in (ROOT / "notebooks").glob("*.ipynb"))
+        if stem.startswith(("fig", "table"))
+    }
+    linked = {Path(href).stem for href, _ in tiles}
+    assert pages <= linked, f"reproduced figures without a thumbnail: {sorted(pages - linked)}"
+    assert "wcme_step_by_step" in linked

@@ -143,6 +143,7 @@ def draw_mesh(
     edgecolor: str | None = None,
     color: str = "0.8",
     shading: str = "gouraud",
+    rasterized: bool = True,
 ) -> Artist:
     """Draw a triangle mesh in a 2-D projection, optionally coloured per vertex.
 
@@ -159,6 +160,10 @@ def draw_mesh(
     cmap, vmin, vmax : colour mapping of ``values``
     edgecolor : colour of triangle edges, optional
     shading : "gouraud" (smooth) or "flat"
+    rasterized : bool
+        Draw the triangles (and their edges) as an image inside vector output
+        (default True): an SVG of a shaded mesh of thousands of triangles is
+        otherwise several megabytes; axes, labels and text stay vector.
 
     Returns
     -------
@@ -168,17 +173,24 @@ def draw_mesh(
     faces = np.asarray(faces, int)
     first, second = axes
     triangulation = mtri.Triangulation(vertices[:, first], vertices[:, second], faces)
+    drawn = []
     if values is None:
-        ax.tripcolor(
-            triangulation, np.zeros(len(vertices)), cmap=mcolors.ListedColormap([color]), shading="flat"
+        drawn.append(
+            ax.tripcolor(
+                triangulation, np.zeros(len(vertices)), cmap=mcolors.ListedColormap([color]), shading="flat"
+            )
         )
         artist = ax.triplot(triangulation, color=edgecolor or "0.5", lw=0.4)
+        drawn.extend(artist)
     else:
         artist = ax.tripcolor(
             triangulation, np.asarray(values, float), cmap=cmap, vmin=vmin, vmax=vmax, shading=shading
         )
+        drawn.append(artist)
         if edgecolor is not None:
-            ax.triplot(triangulation, color=edgecolor, lw=0.3)
+            drawn.extend(ax.triplot(triangulation, color=edgecolor, lw=0.3))
+    for item in drawn:
+        item.set_rasterized(rasterized)
     ax.set_aspect("equal")
     return artist
 
@@ -292,3 +304,129 @@ def marker_layout_triangles(
         edges = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)
         triangles = triangles[edges <= max_edge]
     return np.asarray(triangles, int)
+
+
+#: The controls of matplotlib's JavaScript animation drawn with text instead of its
+#: Font Awesome icons (which it fetches from a CDN): a page showing an animation
+#: then loads nothing from the network.
+_ANIMATION_ICONS = {
+    "fa fa-minus": "−",
+    "fa fa-fast-backward": "⏮",
+    "fa fa-step-backward": "◀|",
+    "fa fa-play fa-flip-horizontal": "◀",
+    "fa fa-pause": "⏸",
+    "fa fa-play": "▶",
+    "fa fa-step-forward": "|▶",
+    "fa fa-fast-forward": "⏭",
+    "fa fa-plus": "+",
+}
+
+
+def _stable_id(text: str) -> str:
+    import hashlib
+
+    return "wcme" + hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def animation_html(animation, *, dpi: float = 72, embed_limit_mb: float = 20.0) -> str:
+    """A matplotlib animation as self-contained HTML: a slider, play buttons and the frames as PNG.
+
+    The page needs no kernel and no network: it is ``animation.to_jshtml()``
+    with the stylesheet it would fetch from a CDN removed (the buttons show
+    text symbols instead of icons) and its random element ids replaced by ids
+    derived from the frames, so an unchanged animation gives unchanged HTML.
+    The figure is closed afterwards.
+
+    Parameters
+    ----------
+    animation : matplotlib.animation.Animation
+    dpi : float
+        Resolution of the frames (dots per inch; 72 keeps a 9-inch figure at 650 pixels).
+    embed_limit_mb : float
+        Largest size of the embedded frames, megabytes (matplotlib's default is 20).
+    """
+    import re
+
+    with mpl.rc_context({"animation.embed_limit": embed_limit_mb, "savefig.dpi": dpi}):
+        text = animation.to_jshtml(default_mode="once")
+    plt.close(animation._fig)
+    text = text.replace("\\\n", "")  # one line per frame: join the string's line continuations
+    text = re.sub(r"<link[^>]*font-awesome[^>]*>", "", text)
+    for icon, symbol in _ANIMATION_ICONS.items():
+        text = text.replace(f'<i class="{icon}"></i>', symbol)
+    for random_id in set(re.findall(r"_anim_img([0-9a-f]{32})", text)):
+        text = text.replace(random_id, _stable_id(text.replace(random_id, "")))
+    return text
+
+
+def png_bytes(fig: Figure, *, dpi: float = 80) -> bytes:
+    """``fig`` rendered as PNG (no metadata), and closed."""
+    import io
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi, metadata={"Software": None})
+    plt.close(fig)
+    return buffer.getvalue()
+
+
+def image_slider(images: dict, controls: Sequence[tuple[str, Sequence]], *, title: str = "") -> str:
+    """Self-contained HTML: one slider per control, showing the precomputed image of the chosen values.
+
+    Parameters
+    ----------
+    images : dict
+        ``{(value of control 1, value of control 2, ...): PNG bytes}``, one image
+        for every combination of the controls' values.
+    controls : sequence of (label, values)
+        The sliders, in the order of the keys' entries, each with its values.
+    title : str
+        Shown above the sliders.
+
+    Returns
+    -------
+    str
+        HTML with the images as data URIs and a few lines of JavaScript; it
+        needs no kernel and no network.
+    """
+    import base64
+    import html
+    import itertools
+    import json
+
+    controls = [(str(label), list(values)) for label, values in controls]
+    expected = set(itertools.product(*(values for _, values in controls)))
+    if set(images) != expected:
+        raise ValueError(
+            f"image_slider needs one image per combination of the controls' values "
+            f"({len(expected)}); got {len(images)} with other keys"
+        )
+    sources = {
+        ",".join(str(values.index(v)) for v, (_, values) in zip(key, controls)): "data:image/png;base64,"
+        + base64.b64encode(data).decode()
+        for key, data in images.items()
+    }
+    first = ",".join("0" for _ in controls)
+    root = _stable_id(json.dumps(sources, sort_keys=True))
+    sliders = "".join(
+        f'<label style="margin-right:2em">{html.escape(label)} '
+        f'<input type="range" class="wcme-slider-input" min="0" max="{len(values) - 1}" step="1" value="0"> '
+        f'<output class="wcme-slider-value">{html.escape(str(values[0]))}</output></label>'
+        for label, values in controls
+    )
+    labels = json.dumps([[str(v) for v in values] for _, values in controls])
+    return (
+        f'<div class="wcme-slider" id="{root}">'
+        + (f"<p><strong>{html.escape(title)}</strong></p>" if title else "")
+        + f"<div>{sliders}</div>"
+        + f'<img class="wcme-slider-image" style="max-width:100%" alt="{html.escape(title)}" '
+        + f'src="{sources[first]}">'
+        + "<script>(function(){"
+        + f"var root=document.getElementById('{root}');var sources={json.dumps(sources)};"
+        + f"var labels={labels};"
+        + "var inputs=root.querySelectorAll('input.wcme-slider-input');"
+        + "var outputs=root.querySelectorAll('output.wcme-slider-value');"
+        + "var image=root.querySelector('img.wcme-slider-image');"
+        + "function show(){var key=[];inputs.forEach(function(input,i){key.push(input.value);"
+        + "outputs[i].textContent=labels[i][input.value];});image.src=sources[key.join(',')];}"
+        + "inputs.forEach(function(input){input.addEventListener('input',show);});})();</script></div>"
+    )
