@@ -719,3 +719,132 @@ def paper_value(component_statistic: str) -> float:
     if component not in COMPONENTS or statistic not in ("mean", "max"):
         raise ValueError(f"{component_statistic!r} is not a Table 1 entry like 'rot_x_mean'")
     return float(PAPER_TABLE1.loc[TABLE1_COLUMNS[COMPONENTS.index(component)], statistic])
+
+
+#: Background colour of a value in :func:`table1_html` by its verdict; any other verdict gets
+#: :data:`OTHER_VERDICT_COLOUR` and is named in the cell.
+VERDICT_COLOURS = {"holds": "#d7eed8", "partly": "#fbe7bf", "not resolved": "#e1e4f5", "differs": "#f6d3d3"}
+OTHER_VERDICT_COLOUR = "#e6e6e6"
+
+_LEDGER_LABEL = r"Table 1(?P<consistent> \(paper-consistent\))?, (?P<stat>mean|max) (?P<kind>rot|tran) (?P<axis>[xyz])(?: \[[^\]]*\])?$"
+
+
+def table1_verdicts(values: dict) -> dict:
+    """The claims ledger's verdict on each of our Table 1 numbers, from the notebook's measurements.
+
+    Evaluates the Table 1 claims of :func:`wcme.claims.default_claims` (the rows of
+    ``figures/claims.csv``) on ``values``, the measurements the Table 1 notebook
+    recorded, so the verdicts are the ledger's, under its current rules.
+
+    Returns
+    -------
+    dict
+        ``{(reading, entry): verdict}``, ``reading`` ``"default"`` or
+        ``"paper-consistent"``, ``entry`` like ``"rot_x_mean"``.
+    """
+    import re
+
+    from . import claims as ledger
+
+    found = {}
+    for claim in ledger.default_claims():
+        match = re.match(_LEDGER_LABEL, claim.label or "")
+        if claim.notebook != ledger.TABLE1_NOTEBOOK or match is None:
+            continue
+        reading = "paper-consistent" if match["consistent"] else "default"
+        entry = f"{match['kind']}_{match['axis']}_{match['stat']}"
+        found[reading, entry] = claim.evaluate(values)["verdict"]
+    return found
+
+
+def table1_html(values: dict) -> str:
+    """Table 1 laid out as in the paper, ours beside the paper's, as an HTML table.
+
+    Rows: rotation (degrees) and translation (metres); columns: the mean and
+    the maximum absolute error, each for x, y and z. Each cell lists the
+    paper's value, ours on the default reading, ours on the paper-consistent
+    reading and the noise floor (least squares on all points of the undeformed
+    face-sized sequence); our two values are coloured by the claims ledger's
+    verdict on them (:func:`table1_verdicts`, colours :data:`VERDICT_COLOURS`).
+
+    Parameters
+    ----------
+    values : dict
+        The measurements the Table 1 notebook recorded
+        (``wcme.measurements.load()["table1_synthetic_errors"]``).
+
+    Returns
+    -------
+    str
+        A self-contained HTML table (inline styles) with a colour key.
+    """
+    import html
+
+    missing = [
+        key for key in ("readings", "paper_consistent_reading", "default_reading") if key not in values
+    ]
+    if missing:
+        raise KeyError(f"the Table 1 measurements lack {', '.join(missing)}; re-run table1_synthetic_errors")
+    verdicts = table1_verdicts(values)
+    readings = values["readings"]
+    chosen = readings[values["paper_consistent_reading"]]
+    floor = readings.get("noise floor", {})
+    units = {"rot": ("deg", "rotation [deg]"), "tran": ("m", "translation [m]")}
+
+    def number(value) -> str:
+        return "—" if value is None or not np.isfinite(value) else f"{value:.3g}"
+
+    def line(name, value, verdict=None) -> str:
+        style = "display:flex;justify-content:space-between;gap:0.6em;padding:0 0.2em"
+        if verdict is not None:
+            style += f";background:{VERDICT_COLOURS.get(verdict, OTHER_VERDICT_COLOUR)}"
+            name += f" ({verdict})" if verdict not in ("holds", "partly", "differs") else ""
+        shown = f'<span style="color:#555">{html.escape(name)}</span><span>{number(value)}</span>'
+        title = f' title="{html.escape(verdict)}"' if verdict is not None else ""
+        return f'<div class="table1-{name.split()[0]}" style="{style}"{title}>{shown}</div>'
+
+    cell = "border:1px solid #bbb;padding:0.2em 0.3em;vertical-align:top;font-size:0.85em;min-width:9em"
+    head = "border:1px solid #bbb;padding:0.2em 0.4em;background:#f3f3f3"
+    rows = []
+    for kind, (unit, title) in units.items():
+        cells = []
+        for stat in ("mean", "max"):
+            for axis in "xyz":
+                entry = f"{kind}_{axis}_{stat}"
+                cells.append(
+                    f'<td style="{cell}" data-entry="{entry}">'
+                    + line("paper", paper_value(entry))
+                    + line(
+                        "default",
+                        values.get(f"wcme_{stat}_{kind}_{axis}_{unit}"),
+                        verdicts.get(("default", entry), "no verdict"),
+                    )
+                    + line(
+                        "paper-consistent",
+                        chosen.get(entry),
+                        verdicts.get(("paper-consistent", entry), "no verdict"),
+                    )
+                    + line("noise floor", floor.get(entry))
+                    + "</td>"
+                )
+        rows.append(f'<tr><th style="{head}">{title}</th>{"".join(cells)}</tr>')
+    key = " ".join(
+        f'<span style="background:{colour};padding:0 0.4em">{html.escape(verdict)}</span>'
+        for verdict, colour in VERDICT_COLOURS.items()
+    )
+    caption = (
+        "Table 1: WCME's absolute error on the synthetic sequence. Per cell: the paper's value; ours on "
+        f"the default reading ({html.escape(str(values['default_reading']))}); ours on the "
+        f"paper-consistent reading ({html.escape(str(values['paper_consistent_reading']))}); the noise "
+        "floor (least squares on all points of the undeformed face-sized sequence)."
+    )
+    return (
+        '<table class="table1" style="border-collapse:collapse">'
+        f'<caption style="caption-side:top;text-align:left;padding-bottom:0.4em">{caption}<br>'
+        f"Our values are coloured by the ledger's verdict: {key}</caption>"
+        f'<thead><tr><th style="{head}"></th><th style="{head}" colspan="3">mean absolute error</th>'
+        f'<th style="{head}" colspan="3">maximum absolute error</th></tr>'
+        f'<tr><th style="{head}"></th>'
+        + "".join(f'<th style="{head}">{axis}</th>' for _ in range(2) for axis in "xyz")
+        + f"</tr></thead><tbody>{''.join(rows)}</tbody></table>"
+    )
