@@ -147,7 +147,7 @@ steps.head(12).round(3)
 # large on the chin, so ē is large and the chin's points fall beyond 2ē and
 # out of the rigid set. Each later fit is closer to the true motion, the
 # residuals of the rigid part shrink, ē shrinks with them, and more flexible
-# points fall beyond 2ē. After about ten iterations the rigid set stops
+# points fall beyond 2ē. After a few iterations the rigid set stops
 # changing and only the pose settles. The animation below plays the same
 # iterations: (a) each vertex coloured by its weight on the model (crosses:
 # out of the rigid set; the dashed line separates the truly rigid upper half),
@@ -235,8 +235,8 @@ outcome.round(3)
 #
 # <details><summary>Answer</summary>
 #
-# More iterations: with cos⁸ a point at the mean residual already has weight
-# 0.06, so the fit rests on the few best points, moves in smaller steps and
+# More iterations: with cos⁸ a point at the mean residual already has a
+# small weight (cos⁸(π/4), printed under the weight function), so the fit rests on the few best points, moves in smaller steps and
 # settles later (the table above lists the iterations per p). The cut at
 # 2ē is the same for every p, so the rigid set ends at about the same size.
 # Whether the final error is lower depends on the noise: compare the rows of
