@@ -347,6 +347,12 @@ slides (files in `figures/` of the repository).
 </tbody>
 </table>
 
+The paper's Fig. 1 is not reproduced: it is one frame of the paper's own
+capture (a face with markers seen by a high-speed camera through a double
+mirror, two virtual views turned ±31° about the z axis), a picture of the
+recording setup rather than a result, and the capture is not public. The
+real-data pages run the analysis on public captures instead.
+
 ## The claims ledger
 
 {len(rows)} claims: {summary}. Each row links to the page and section that

@@ -138,7 +138,7 @@ ax.plot(
     ms=9,
     label="points left rigid at the end",
 )
-plotting.decorate(ax, title="(a) one trial", xlabel="x", ylabel="y")
+plotting.decorate(ax, title="(a) one trial", xlabel="x (arbitrary units)", ylabel="y (arbitrary units)")
 ax.legend(fontsize=8)
 
 ax = axes[0, 1]
@@ -150,7 +150,7 @@ plotting.decorate(
     ax,
     title="(b) error against the inlier fit (median, IQR)",
     xlabel="iteration of the weight loop",
-    ylabel="Σ distance between the lines",
+    ylabel="Σ distance between the lines (arbitrary units)",
     yscale="log",
     xscale="symlog",
     xlim=(0, N_ITERATIONS),
@@ -180,7 +180,7 @@ plotting.decorate(
     ax,
     title="(c) share of points classed rigid (median)",
     xlabel="iteration of the weight loop",
-    ylabel="share rigid",
+    ylabel="share rigid (fraction of the points)",
     xscale="symlog",
     xlim=(0, N_ITERATIONS),
     ylim=(0, 1.05),
@@ -302,7 +302,7 @@ for ax, (n_outliers, group) in zip(axes, setup_curves.groupby("n_outliers")):
         xscale="symlog",
         xlim=(0, N_ITERATIONS),
     )
-axes[0].set_ylabel("median Σ distance between the lines")
+axes[0].set_ylabel("median Σ distance between the lines (arbitrary units)")
 axes[0].legend(fontsize=7, ncol=2)
 fig.suptitle("Fig. 2 under other setups (solid: vertical residuals, dashed: perpendicular)")
 fig.tight_layout()
@@ -394,7 +394,7 @@ plotting.decorate(
     ax,
     title="(a) second reading: one re-weighting, fixed offsets",
     xlabel="outliers' offset [noise σ]",
-    ylabel="median Σ distance between the lines",
+    ylabel="median Σ distance between the lines (arbitrary units)",
     yscale="log",
 )
 ax = axes[1]
@@ -407,7 +407,7 @@ ax.axhline(0.5, color="k", ls="--", lw=1)
 plotting.decorate(
     ax,
     title="(b) cos²'s lowest win share against any power (untied trials)",
-    ylabel="win share",
+    ylabel="win share (fraction of the trials)",
     ylim=(0, 1),
     legend=False,
 )

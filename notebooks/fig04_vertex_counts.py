@@ -56,13 +56,17 @@ print(
 
 # %% [markdown]
 # The same count for other peak amplitudes (100 frames each: a rest and a
-# deformation period, same noise), to see how close it can come to the rigid
-# count.
+# deformation period, same noise; the default peak is the 400-frame sequence
+# above, so its fewest count is the one printed there), to see how close it
+# can come to the rigid count.
 
 # %%
 AMPLITUDES = (0.005, 0.02, 0.08)  # metres
 counts_by_amplitude = {}
 for amplitude in AMPLITUDES:
+    if np.isclose(amplitude, sequence.params["max_deformation"]):  # the sequence above, its counts
+        counts_by_amplitude[amplitude] = (sequence.amplitude, used)
+        continue
     variant = synthetic.make_sequence(
         np.random.default_rng(RANDOM_SEED), n_frames=100, max_deformation=amplitude
     )

@@ -111,15 +111,17 @@ for level in NOISE_LEVELS:
 # ## The face rebuilt at a frame of high deformation
 # The frame with the largest mean vertex distance after compensation (the
 # paper shows its frame 1975). Grey: rebuilt from k eigenvectors; red
-# wireframe: the compensated original; the lower face, displacements drawn
-# enlarged.
+# wireframe: the compensated original. The panels show only the lower face
+# (below `LOWER_FACE_BELOW_M`, the mouth and chin, where the deformation is;
+# the upper face barely moves), displacements drawn enlarged.
 
 # %%
 shown_frame = int(np.argmax(deformation.frame_distance_summary(measured)["mean [m]"]))
 basis = bases[CENTRE]
 neutral_cm = sequence.reference * 100
 original_cm = neutral_cm + ENLARGE * measured[shown_frame] * 100
-lower_face = face.vertices[:, 1] < 0.0
+LOWER_FACE_BELOW_M = 0.0  # metres: the top panels show the vertices with y below this
+lower_face = face.vertices[:, 1] < LOWER_FACE_BELOW_M
 lower_triangles = face.faces[lower_face[face.faces].all(axis=1)]
 
 # %%
@@ -143,7 +145,7 @@ for column, k in enumerate(SHOWN_KS):
         ax,
         title=f"k = {k}: {frame_error:.2f} mm here,\n{errors[CENTRE][k] * 1e3:.3f} mm over the sequence",
         xlabel="x [cm]",
-        ylabel="y [cm]" if column == 0 else None,
+        ylabel="y [cm]",
     )
     ax.title.set_fontsize(9)
 curve = fig.add_subplot(grid[1, :2])
@@ -194,7 +196,8 @@ plotting.decorate(
 noise_ax.legend(fontsize=8)
 fig.suptitle(
     f"Fig. 7: the face at frame {shown_frame} ({sequence.word_at(shown_frame)!r}) rebuilt from "
-    f"k eigenvectors (grey) against the original (red), displacements ×{ENLARGE}",
+    f"k eigenvectors (grey) against the original (red), displacements ×{ENLARGE}; "
+    f"top: the lower face only (y < {LOWER_FACE_BELOW_M * 100:g} cm)",
     fontsize=10,
 )
 fig.tight_layout()

@@ -201,6 +201,7 @@ floor_table = summary.loc[
 floor_table.round(2)
 
 # %%
+ANGLE_SHOWN_FROM = 1e-3  # degrees: smaller angles (frame 0 is the reference: 0) are drawn at this
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.6), sharey=True)
 for ax, clip in zip(axes, ("jaw", "cheeks")):
     time = captures[clip].times
@@ -208,19 +209,29 @@ for ax, clip in zip(axes, ("jaw", "cheeks")):
         angle = headpose.rotation_angle_between(results[clip][method], results[clip]["predefined"])
         ax.semilogy(
             time,
-            np.maximum(angle, 1e-3),
+            np.maximum(angle, ANGLE_SHOWN_FROM),
             lw=0.8,
             label=headpose.METHOD_LABELS[method],
             color={"wcme_no_floor": "tab:red", "wcme_min3": "tab:orange", "wcme": plotting.COLORS["wcme"]}[
                 method
             ],
         )
-    ax.axhline(COLLAPSE_DEGREES, color="black", ls=":", lw=0.8, label="collapse threshold")
+    unfloored = results[clip]["wcme_no_floor"]
+    angle = headpose.rotation_angle_between(unfloored, results[clip]["predefined"])
+    collapsed = (angle > COLLAPSE_DEGREES) | (unfloored.n_rigid < 3)
+    ax.plot(
+        time[collapsed],
+        np.maximum(angle, ANGLE_SHOWN_FROM)[collapsed],
+        "x",
+        color="tab:red",
+        ms=5,
+        label=f"collapsed, no floor (< 3 rigid markers or > {COLLAPSE_DEGREES:g}° off)",
+    )
     plotting.decorate(
         ax,
         title=f"{clip}: rotation difference to the skull-marker fit",
         xlabel="time [s]",
-        ylabel="angle [deg] (log)",
+        ylabel=f"angle [deg] (log; below {ANGLE_SHOWN_FROM:g} drawn at it)",
         legend=clip == "jaw",
     )
 fig.tight_layout()

@@ -35,6 +35,7 @@
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from IPython.display import HTML
 from matplotlib.colors import ListedColormap
 
 from wcme import claims, measurements, plotting, synthetic, table1, workbook
@@ -559,34 +560,43 @@ verdicts = pd.DataFrame(
 print(verdicts.loc[["paper-consistent"]].T.to_string())
 
 # %%
-fig, axes = plt.subplots(1, 3, figsize=(16, 7), gridspec_kw=dict(width_ratios=(1.4, 1, 1)))
-ax = axes[0]
-code = verdicts.replace({"holds": 2, "partly": 1, "differs": 0}).astype(int).to_numpy()
-ax.imshow(code, aspect="auto", cmap=ListedColormap(["#d73027", "#fee08b", "#1a9850"]), vmin=0, vmax=2)
-ax.set_xticks(
-    range(len(entries)), [e.replace("_", " ") for e in entries], rotation=60, ha="right", fontsize=7
-)
-ax.set_yticks(range(len(shown)), shown, fontsize=6)
+VERDICT_CODES = {"differs": 0, "partly": 1, "holds": 2}
+code = verdicts.apply(lambda column: column.map(VERDICT_CODES)).fillna(-1).astype(int).to_numpy()
+fig, ax = plt.subplots(figsize=(9, 0.26 * len(shown) + 2.2))
+colours = ListedColormap(["#bdbdbd", "#d73027", "#fee08b", "#1a9850"])
+ax.imshow(code, aspect="auto", cmap=colours, vmin=-1, vmax=2, interpolation="nearest")
+ax.set_xticks(range(len(entries)), [e.replace("_", " ") for e in entries], rotation=90)
+ax.set_yticks(range(len(shown)), shown)
+ax.tick_params(labelsize=9, top=True, labeltop=True, bottom=True, labelbottom=True)
 ax.grid(False)
 plotting.decorate(
     ax,
-    title="(a) the paper's Table 1 entries under each reading\n(green holds, yellow partly, red differs)",
+    title="The paper's Table 1 entries under each reading\n(green holds, yellow partly, red differs, grey another verdict)",
     legend=False,
 )
+fig.tight_layout()
+plotting.savefig("table1_synthetic_errors_readings")
+
+# %% [markdown]
+# How WCME / oracle on rot x and the distance to the paper depend on the
+# direction, the size and the peak.
+
+# %%
 width_colours = dict(zip(READING_WIDTHS, ("tab:red", "tab:orange", "tab:green", "tab:blue")))
-ax = axes[1]
+fig, axes = plt.subplots(1, 2, figsize=(13, 5.5))
+ax = axes[0]
 for width, colour in width_colours.items():
     part = by_reading.loc[shown].query("width_m == @width and peak_mm == @DEFAULT_PEAK_MM")
     ax.plot(part.offset_direction_deg, part.rot_x_mean_ratio, "o-", color=colour, label=f"{width:g} m")
 ax.axhline(RATIO_LIMIT, color="k", ls="--", lw=1, label=f"{RATIO_LIMIT}× (criterion)")
 plotting.decorate(
     ax,
-    title="(b) WCME / oracle, mean rot x (20 mm peak)",
+    title="(a) WCME / oracle, mean rot x (20 mm peak)",
     xlabel="offset direction φ [deg from +z]",
     ylabel="WCME / oracle",
     yscale="log",
 )
-ax = axes[2]
+ax = axes[1]
 for peak, style in zip(READING_PEAKS_MM, (":", "-", "--")):
     for width, colour in width_colours.items():
         part = by_reading.loc[distance.index].query("width_m == @width and peak_mm == @peak")
@@ -595,20 +605,20 @@ for peak, style in zip(READING_PEAKS_MM, (":", "-", "--")):
             distance[part.index],
             ls=style,
             marker="o",
-            ms=3,
+            ms=4,
             color=colour,
             label=f"{width:g} m, {peak:g} mm",
         )
 plotting.decorate(
     ax,
-    title="(c) distance to the paper's rotation rows",
+    title="(b) distance to the paper's rotation rows",
     xlabel="offset direction φ [deg from +z]",
     ylabel="RMS of log10(ours / paper)",
 )
-ax.legend(fontsize=6, ncol=3)
+ax.legend(fontsize=9, ncol=1, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="width, peak")
 fig.suptitle(f"Table 1 under the readings of section 2.2; paper-consistent: {paper_consistent}")
 fig.tight_layout()
-plotting.savefig("table1_synthetic_errors_readings")
+plotting.savefig("table1_synthetic_errors_readings_trends")
 # %% [markdown]
 # The headline numbers for the claims ledger: the default reading (mean over
 # seeds and per seed), every reading of section 2.2 (mean over its seeds),
@@ -738,6 +748,18 @@ measurements.record(
     ),
     mean_used_deformed=float(composition.used[deformed_frames].mean()),
 )
+# %% [markdown]
+# ## Table 1 as a table
+#
+# The paper's layout (rotation and translation; mean and maximum absolute
+# error per axis), every cell with the paper's value, ours on the default
+# reading, ours on the paper-consistent reading and the noise floor; ours
+# are coloured by the claims ledger's verdict on them (rule R1, computed from
+# the numbers just recorded).
+
+# %%
+HTML(table1.table1_html(measurements.load()["table1_synthetic_errors"]))
+
 # %% [markdown]
 # ## What we found
 

@@ -14,3 +14,28 @@ def test_marker_layout_triangles_cover_the_layout(rng):
     # 4 x 3 grid: 2 triangles per cell, 6 cells (an exact Delaunay of a square grid).
     assert len(triangles) == 12
     assert len(plotting.marker_layout_triangles(positions, max_edge=0.5)) == 0
+
+
+def test_draw_mesh_rasterises_dense_meshes_only():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from wcme import synthetic
+
+    fig, ax = plt.subplots()
+    for n_cols, n_rows in ((4, 3), (21, 31)):
+        vertices = np.column_stack(
+            [
+                np.tile(np.arange(n_cols), n_rows),
+                np.repeat(np.arange(n_rows), n_cols),
+                0 * np.arange(n_rows * n_cols),
+            ]
+        )
+        faces = synthetic.grid_faces(n_cols, n_rows)
+        artist = plotting.draw_mesh(ax, vertices, faces, np.arange(len(vertices)), edgecolor="k")
+        assert artist.get_rasterized() == (len(faces) > plotting.RASTERIZE_ABOVE)
+        assert ax.lines[-1].get_rasterized() == artist.get_rasterized()
+    assert not plotting.draw_mesh(ax, vertices, faces, vertices[:, 0], rasterized=False).get_rasterized()
+    plt.close(fig)

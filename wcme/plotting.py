@@ -130,6 +130,10 @@ def savefig(name: str, fig: Figure | None = None) -> None:
     print(f"saved {written[0]} (vector: {', '.join(written[1:])})")
 
 
+#: Meshes with more triangles than this are rasterised inside vector files by :func:`draw_mesh`.
+RASTERIZE_ABOVE = 500
+
+
 def draw_mesh(
     ax: Axes,
     vertices: ArrayLike,
@@ -143,7 +147,7 @@ def draw_mesh(
     edgecolor: str | None = None,
     color: str = "0.8",
     shading: str = "gouraud",
-    rasterized: bool = True,
+    rasterized: bool | None = None,
 ) -> Artist:
     """Draw a triangle mesh in a 2-D projection, optionally coloured per vertex.
 
@@ -160,10 +164,11 @@ def draw_mesh(
     cmap, vmin, vmax : colour mapping of ``values``
     edgecolor : colour of triangle edges, optional
     shading : "gouraud" (smooth) or "flat"
-    rasterized : bool
-        Draw the triangles (and their edges) as an image inside vector output
-        (default True): an SVG of a shaded mesh of thousands of triangles is
-        otherwise several megabytes; axes, labels and text stay vector.
+    rasterized : bool, optional
+        Draw the triangles (and their edges) as an image inside vector output;
+        axes, labels and text stay vector. Default: when the mesh has more than
+        :data:`RASTERIZE_ABOVE` triangles (an SVG of a shaded mesh of thousands
+        of triangles is otherwise megabytes; a small one is smaller as vectors).
 
     Returns
     -------
@@ -189,6 +194,8 @@ def draw_mesh(
         drawn.append(artist)
         if edgecolor is not None:
             drawn.extend(ax.triplot(triangulation, color=edgecolor, lw=0.3))
+    if rasterized is None:
+        rasterized = len(faces) > RASTERIZE_ABOVE
     for item in drawn:
         item.set_rasterized(rasterized)
     ax.set_aspect("equal")
