@@ -284,7 +284,8 @@ def draw_iteration(
         rule_ax.scatter(ratio[mask], point_weights[mask], s=6, color=colour, alpha=0.6, label=name)
     rule_ax.axvline(1.0, color="0.4", lw=0.8, ls=":")
     rule_ax.axvline(CUT_RATIO, color="0.4", lw=0.8, ls="--")
-    rule_ax.text(1.0, 0.6, " e = ē: w = 0.5 for cos²", transform=rule_ax.get_xaxis_transform(), fontsize=8)
+    at_mean = float(weight_of_ratio(1.0, power))
+    rule_ax.text(1.0, 0.6, f" e = ē: w = {at_mean:.2g}", transform=rule_ax.get_xaxis_transform(), fontsize=8)
     rule_ax.text(CUT_RATIO, 0.3, " cut at 2ē", transform=rule_ax.get_xaxis_transform(), fontsize=8)
     decorate(
         rule_ax,
