@@ -316,7 +316,7 @@ rigid points (Fig. 5), a deformation map concentrated around the mouth
 
 ## The result
 
-{len(rows)} claims of the paper were checked: {summary}. Per kind of claim:
+{len(rows)} claims were checked: {summary}. Per kind of claim:
 
 {result_table(rows)}
 
