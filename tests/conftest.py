@@ -28,6 +28,19 @@ def rotation_error_degrees(estimated_compensation, applied_rotation):
     return np.degrees(Rotation.from_matrix(product).magnitude())
 
 
+def load_tasks():
+    """``tasks.py`` (the workbook's jobs) as a fresh module, for the tests of its jobs."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "wcme_tasks", Path(__file__).resolve().parents[1] / "tasks.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(20260101)

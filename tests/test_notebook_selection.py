@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -10,14 +9,13 @@ import pytest
 
 from wcme import workbook
 
+from conftest import load_tasks
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _tasks():
-    spec = importlib.util.spec_from_file_location("wcme_tasks", ROOT / "tasks.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_tasks()
 
 
 def test_ledger_runs_last():
