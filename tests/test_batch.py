@@ -103,8 +103,10 @@ def test_an_unexpected_exception_is_that_captures_failure(session, tmp_path, cap
         raise KeyboardInterrupt
 
     monkeypatch.setattr(cli, "open_source", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        cli.main([str(a) for a in batch(session, tmp_path / "again")])
+    code, err = run(batch(session, tmp_path / "again"), capsys)
+    assert code == 130 and "interrupted" in err  # the batch stops: no table, no later capture
+    assert "capture  " not in err
+    assert not (tmp_path / "again").exists() or not any((tmp_path / "again").iterdir())
 
 
 def test_a_batch_of_good_captures_exits_0(session, tmp_path, capsys):
