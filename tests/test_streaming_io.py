@@ -117,4 +117,5 @@ def test_trc_writer_writes_python_s_g9_in_every_row(rng, tmp_path, monkeypatch, 
     assert len(rows) == len(values)
     cells = python_trc_rows(values.reshape(len(values), -1))
     times = np.arange(len(values)) / 100.0
-    assert rows == [f"{i + 1}\t{t:.9g}\t{c}" for i, (t, c) in enumerate(zip(times, cells))]
+    # times are written in full (repr), the marker cells as Python's %.9g
+    assert rows == [f"{i + 1}\t{t!r}\t{c}" for i, (t, c) in enumerate(zip(times.tolist(), cells))]

@@ -1615,6 +1615,14 @@ _PAPER_VALUE = "the paper's own value, recorded beside the measurement (a test c
 #: ``(notebook pattern, key pattern, reason)``: recorded comparisons that are not ledger rows.
 NOT_CLAIMS = (
     (
+        "wcme_step_by_step",
+        r".*",
+        (
+            "the teaching page follows one frame through the loop to show how WCME works; "
+            "the claims it illustrates are measured over whole sequences in the other notebooks"
+        ),
+    ),
+    (
         "beyond_sequence.*",
         r"min_(points|markers)_over_floor.*",
         (
