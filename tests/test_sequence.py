@@ -15,15 +15,19 @@ IN_PLANE = np.array([[-0.6, -0.8, 0.0], [0.6, -0.8, 0.0]])
 
 
 @pytest.mark.parametrize("seed", range(5))
-@pytest.mark.parametrize("final_fit", sequence.FINAL_FITS)
-def test_noise_free_rigid_frames_are_recovered_exactly(seed, final_fit):
+@pytest.mark.parametrize(
+    "options",
+    [dict(method="energy")] + [dict(method="denoised", final_fit=fit) for fit in sequence.FINAL_FITS],
+    ids=lambda options: "-".join(options.values()),
+)
+def test_noise_free_rigid_frames_are_recovered_exactly(seed, options):
     rng = np.random.default_rng(seed)
     reference = rng.normal(scale=0.1, size=(40, 3))
     rotation, translation = random_rigid(rng, 12)
     frames = move(reference, rotation, translation)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        result = wcme.estimate_sequence(reference, frames, final_fit=final_fit)
+        result = wcme.estimate_sequence(reference, frames, **options)
     np.testing.assert_allclose(result.rotation, rotation.transpose(0, 2, 1), atol=1e-10)
     rotation_pose, translation_pose = result.pose()
     np.testing.assert_allclose(translation_pose, translation, atol=1e-12)
@@ -57,15 +61,16 @@ def test_in_plane_offsets_about_as_good_as_all_points():
     assert angle.max() <= 1.1 * angle_all.max()
 
 
-def test_beats_per_frame_wcme_where_it_is_biased():
-    """Out-of-plane offsets: per-frame WCME is several times the oracle on rot x; the sequence
-    method removes most of that bias, though not all on this seed (about 1.7x the oracle with
-    200 frames; the notebook beyond_sequence measures the goal of 1.1x)."""
+@pytest.mark.parametrize("method", sequence.METHODS)
+def test_beats_per_frame_wcme_where_it_is_biased(method):
+    """Out-of-plane offsets: per-frame WCME is several times the oracle on rot x; both sequence
+    methods remove most of that bias, though not all on this seed with "denoised" (about 1.7x
+    the oracle with 200 frames; the notebook beyond_sequence measures the goals)."""
     seq = synthetic.make_sequence(np.random.default_rng(5), n_frames=200)
     mean_rot_x = {
         name: seq.pose_errors(result)["rot x [deg]"].mean()
         for name, result in {
-            "sequence": wcme.estimate_sequence(seq.reference, seq.frames),
+            "sequence": wcme.estimate_sequence(seq.reference, seq.frames, method=method),
             "wcme": wcme.estimate(seq.reference, seq.frames),
             "oracle": baselines.fit_oracle(seq.reference, seq.frames, seq.rigid_mask),
         }.items()
@@ -75,13 +80,14 @@ def test_beats_per_frame_wcme_where_it_is_biased():
     assert mean_rot_x["sequence"] < 2 * mean_rot_x["oracle"]
 
 
-def test_inputs_are_not_modified(rng):
+@pytest.mark.parametrize("method", sequence.METHODS)
+def test_inputs_are_not_modified(rng, method):
     seq = synthetic.make_sequence(rng, n_frames=20)
     reference, frames = seq.reference.copy(), seq.frames.copy()
     frames[3, 5] = np.nan
     reference[7] = np.nan
     before_reference, before_frames = reference.copy(), frames.copy()
-    result = wcme.estimate_sequence(reference, frames)
+    result = wcme.estimate_sequence(reference, frames, method=method)
     np.testing.assert_array_equal(reference, before_reference)
     np.testing.assert_array_equal(frames, before_frames)
     assert result.missing[3, 5] and result.missing[:, 7].all()
@@ -89,25 +95,28 @@ def test_inputs_are_not_modified(rng):
     assert np.isnan(result.residuals[3, 5])
 
 
-def test_reproducible(rng):
+@pytest.mark.parametrize("method", sequence.METHODS)
+def test_reproducible(rng, method):
     seq = synthetic.make_sequence(rng, n_frames=30)
-    first = wcme.estimate_sequence(seq.reference, seq.frames)
-    second = wcme.estimate_sequence(seq.reference, seq.frames)
+    first = wcme.estimate_sequence(seq.reference, seq.frames, method=method)
+    second = wcme.estimate_sequence(seq.reference, seq.frames, method=method)
     np.testing.assert_array_equal(first.rotation, second.rotation)
     np.testing.assert_array_equal(first.translation, second.translation)
     np.testing.assert_array_equal(first.rigid, second.rigid)
 
 
-def test_never_below_the_floor_and_the_floor_is_respected(rng):
+@pytest.mark.parametrize("method", sequence.METHODS)
+def test_never_below_the_floor_and_the_floor_is_respected(rng, method):
     seq = synthetic.make_sequence(rng, n_frames=30, flexible_fraction=0.8)
     for min_rigid, floor in ((0.1, 66), (0.3, 196), (100, 100)):
-        result = wcme.estimate_sequence(seq.reference, seq.frames, min_rigid=min_rigid)
+        result = wcme.estimate_sequence(seq.reference, seq.frames, min_rigid=min_rigid, method=method)
         assert result.n_rigid.min() >= floor
 
 
-def test_single_frame_is_the_per_frame_estimate(rng):
+@pytest.mark.parametrize("method", sequence.METHODS)
+def test_single_frame_is_the_per_frame_estimate(rng, method):
     seq = synthetic.make_sequence(rng, n_frames=3)
-    one = wcme.estimate_sequence(seq.reference, seq.frames[1])
+    one = wcme.estimate_sequence(seq.reference, seq.frames[1], method=method)
     per_frame = wcme.estimate(seq.reference, seq.frames[1])
     np.testing.assert_array_equal(one.rotation, per_frame.rotation)
     np.testing.assert_array_equal(one.rigid, per_frame.rigid)
@@ -213,7 +222,8 @@ def test_collinear_points_give_the_frame_its_status(estimator):
     _assert_only_frame_failed(result, 2, "degenerate", reference, frames)
 
 
-def test_sequence_statuses_follow_the_first_pass_on_a_longer_sequence(rng):
+@pytest.mark.parametrize("method", sequence.METHODS)
+def test_sequence_statuses_follow_the_first_pass_on_a_longer_sequence(rng, method):
     """A bad frame in the middle of a sequence: it keeps its status and NaN pose, the others get
     the sequence method (the same result as on the sequence without it)."""
     seq = synthetic.make_sequence(rng, n_frames=40)
@@ -221,10 +231,10 @@ def test_sequence_statuses_follow_the_first_pass_on_a_longer_sequence(rng):
     frames[17, 5:] = np.nan  # 5 usable points are fine for the screen; make it too few
     frames[17, 2:] = np.nan
     with pytest.warns(wcme.BadFrameWarning, match="1 too few points"):
-        result = wcme.estimate_sequence(seq.reference, frames)
+        result = wcme.estimate_sequence(seq.reference, frames, method=method)
     assert result.status[17] == "too few points" and np.isnan(result.rotation[17]).all()
     good = np.setdiff1d(np.arange(40), [17])
-    without = wcme.estimate_sequence(seq.reference, seq.frames[good])
+    without = wcme.estimate_sequence(seq.reference, seq.frames[good], method=method)
     np.testing.assert_array_equal(result.status[good], without.status)
     np.testing.assert_allclose(result.rotation[good], without.rotation, atol=1e-12)
     np.testing.assert_array_equal(result.rigid[good], without.rigid)
@@ -257,6 +267,11 @@ def test_bad_options_are_named(estimator, rng, options, message):
         (dict(passes=0), "passes=0"),
         (dict(trim_factor=1.0), "trim_factor=1.0"),
         (dict(trim_iterations=0), "trim_iterations=0"),
+        (dict(method="pca"), "method='pca'"),
+        (dict(rounds=0), "rounds=0"),
+        (dict(max_components=0), "max_components=0"),
+        (dict(false_rejections=0.0), "false_rejections=0.0"),
+        (dict(noise_order=-1), "noise_order=-1"),
     ],
 )
 def test_own_bad_options_are_named(rng, options, message):

@@ -9,8 +9,59 @@ differ: a point that deforms has a residual that follows the deformation in
 time and across neighbouring points, while noise is independent from frame
 to frame and from point to point.
 
-:func:`estimate_sequence` uses this in three steps, built on the public
-estimators and without changing them:
+:func:`estimate_sequence` offers two methods built on this.
+
+``method="energy"`` (the default): one choice of rigid points for the whole
+sequence, by a test of each point's residual against its own noise.
+
+1. **First pass**: per-frame WCME on the raw frames (:func:`wcme.estimate`).
+2. **Residuals**: every frame mapped into the reference pose with the current
+   motion, minus the reference, minus each point's mean over the frames (the
+   reference's own noise and any constant offset): a ``(F, 3N)`` matrix.
+3. **Leading temporal components**: the left singular vectors of that
+   matrix after each frame's best infinitesimal rigid motion (the six fields
+   ``t + ω × v`` over all points) is projected out, so that a pose error of
+   the current fit, which every rigid point shares, is not taken for
+   deformation. They are found by a randomized range finder
+   (:func:`leading_components`), and kept when their singular value exceeds
+   the hard threshold of Gavish and Donoho for *known* noise ("The optimal
+   hard threshold for singular values is 4/√3", IEEE Trans. Inf. Theory 60,
+   2014), ``λ*(β) · √n · σ``, with the noise level ``σ`` estimated from the
+   energy outside the ``max_components`` strongest components.
+4. **Statistic and cut** (:func:`energy_statistic`): for each point, the
+   energy of its residual in the ``k`` kept components, over ``3k``,
+   divided by its energy outside them, over ``3 (F_n - 1 - k)`` (``F_n`` the
+   frames where it is present): its own noise level estimated from its own
+   data. For a rigid point with white noise of any level, isotropic or not
+   between points, this is an F ratio with ``(3k, 3 (F_n - 1 - k))``
+   degrees of freedom. **The cut is where that noise-only distribution
+   ends** for ``N`` points: its upper ``false_rejections / N`` quantile
+   (by default ``0.1 / N``: of ``N`` rigid points, 0.1 are expected beyond
+   it). Points beyond the cut are deforming, the rest rigid.
+5. **Refit and iterate**: least squares on the raw frames on the rigid
+   points (the oracle's estimator on the chosen set), then steps 2-5 again
+   from that motion, ``rounds`` times at most (default 3) or until the set no
+   longer changes. The first pass's pose error is coherent with the
+   deformation and marks some rigid points far from the rotation axis as
+   deforming in the first round; the refit on points that are all rigid
+   removes it, and the next round takes them back.
+
+No number in this chain is set by hand: the component threshold follows
+from the estimated noise level, the cut from the F distribution that
+the noise model gives, at the stated error rate. The floor: never fewer
+than ``min_rigid`` points (the lowest statistics are kept if the cut would
+leave fewer), and a frame with fewer than three usable chosen points, or
+collinear ones, keeps its first-pass motion (``floor_hit``).
+
+What it assumes, and where that fails: the noise is independent from frame
+to frame (a tracker that smooths its tracks puts noise into the slow
+components, so the F ratio of a rigid point is too large and the cut
+rejects rigid points: measured on real markers in ``beyond_sequence_real``);
+and a point is rigid or deforming for the whole sequence (a point rigid in
+the pauses and moving in the words is dropped from all frames).
+
+``method="denoised"``: the points chosen frame by frame on denoised frames,
+in three steps:
 
 1. **First pass**: per-frame WCME on the raw frames (:func:`wcme.estimate`).
 2. **Denoise the compensated sequence**: each frame is mapped into the
@@ -21,8 +72,7 @@ estimators and without changing them:
    Fig. 7) and so is the first pass's pose error (six rigid-motion patterns);
    white noise is spread over all singular values. A truncated SVD keeps the
    ``rank`` strongest components, by default those above the hard threshold
-   of Gavish and Donoho ("The optimal hard threshold for singular values is
-   4/√3", IEEE Trans. Inf. Theory 60, 2014) for noise of unknown level,
+   of Gavish and Donoho (cited above) for noise of unknown level,
    ``ω(β) · median singular value``. What remains is the deformation plus the
    first pass's pose error, with the noise reduced by about
    ``√(k/F + k/3N)``.
@@ -43,7 +93,7 @@ estimators and without changing them:
    real markers, switching points are what makes per-frame WCME's head
    track jitter).
 
-Why this and not the alternatives tried while building it (the notebook
+Why this design of ``method="denoised"`` and not the alternatives tried while building it (the notebook
 ``beyond_sequence`` shows the prior and the other final fits): a per-point
 prior (keep points classed rigid in most frames of the first pass)
 removes the worst points but keeps the weakly deforming band, since the
@@ -73,6 +123,7 @@ import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy import linalg, stats
 from scipy.ndimage import uniform_filter1d
 
 from . import motion as _motion
@@ -94,6 +145,9 @@ from .motion import (
     check_reference,
     resolve_count,
 )
+
+#: The ways :func:`estimate_sequence` chooses the rigid points (see the module notes).
+METHODS = ("energy", "denoised")
 
 #: How the constant part of each point's displacement is taken out (see :func:`estimate_sequence`).
 OFFSETS = ("median", "mean", "none")
@@ -190,6 +244,208 @@ def denoise_displacements(
     return low_rank, constant, kept
 
 
+def rigid_motion_fields(reference: ArrayLike) -> np.ndarray:
+    """Orthonormal basis of the infinitesimal rigid motions of a point set.
+
+    The six fields ``t + ω × (v - centroid)`` (three translations, three
+    rotations) evaluated at every point, flattened to ``3N`` coordinates and
+    orthonormalised. A residual that is one of these fields in a frame is a
+    pose error of that frame's fit, not deformation.
+
+    Parameters
+    ----------
+    reference : (N, 3) array, metres; NaN rows count as zero (no field there)
+
+    Returns
+    -------
+    (3N, 6) array with orthonormal columns.
+    """
+    points = np.asarray(reference, dtype=float)
+    present = np.isfinite(points).all(axis=1)
+    centred = np.where(present[:, None], points - np.nanmean(points[present], axis=0), 0.0)
+    fields = np.zeros((points.shape[0], 3, 6))
+    fields[present, :, :3] = np.eye(3)
+    x, y, z = centred.T
+    # ω × c for ω = e_x, e_y, e_z: (0, -z, y), (z, 0, -x), (-y, x, 0)
+    fields[:, 1, 3], fields[:, 2, 3] = -z, y
+    fields[:, 0, 4], fields[:, 2, 4] = z, -x
+    fields[:, 0, 5], fields[:, 1, 5] = -y, x
+    basis, _ = np.linalg.qr(fields.reshape(-1, 6))
+    return basis
+
+
+def gavish_donoho_known_noise_factor(beta: float) -> float:
+    """``λ*(β)`` of the Gavish-Donoho hard threshold ``λ*(β) √n σ`` for noise of known level σ.
+
+    ``β = m / n ≤ 1`` is the aspect ratio of the ``m × n`` matrix;
+    ``λ*(β) = √(2(β + 1) + 8β / (β + 1 + √(β² + 14β + 1)))`` (4/√3 for a square matrix).
+    """
+    return float(np.sqrt(2 * (beta + 1) + 8 * beta / (beta + 1 + np.sqrt(beta**2 + 14 * beta + 1))))
+
+
+def leading_components(
+    matrix: np.ndarray, max_components: int, *, seed: int = 0, power_iterations: int = 1
+) -> tuple[np.ndarray, np.ndarray]:
+    """The strongest left singular vectors and singular values, by a randomized range finder.
+
+    Halko, Martinsson and Tropp ("Finding structure with randomness", SIAM Review 53, 2011):
+    the range of ``matrix @ Ω`` for a Gaussian ``Ω`` with ``max_components + 8`` columns,
+    sharpened by ``power_iterations`` products with ``matrix @ matrix.T``, then an exact SVD
+    of the small projected matrix. ``Ω`` comes from ``numpy.random.default_rng(seed)``, so
+    the result is reproducible.
+
+    Parameters
+    ----------
+    matrix : (F, D) array
+    max_components : int, at least 1
+
+    Returns
+    -------
+    vectors : (F, K) array, orthonormal columns, ``K = min(max_components, F, D)``
+    values : (K,) array, descending
+    """
+    n_rows, n_columns = matrix.shape
+    wanted = int(min(max_components, n_rows, n_columns))
+    sketch = min(wanted + 8, n_rows, n_columns)
+    omega = np.random.default_rng(seed).standard_normal((n_columns, sketch))
+    basis, _ = np.linalg.qr(matrix @ omega)
+    for _ in range(int(power_iterations)):
+        basis, _ = np.linalg.qr(matrix @ (matrix.T @ basis))
+    small_u, values, _ = np.linalg.svd(basis.T @ matrix, full_matrices=False)
+    return basis @ small_u[:, :wanted], values[:wanted]
+
+
+@dataclasses.dataclass(frozen=True)
+class EnergyTest:
+    """The per-point test of :func:`energy_statistic` on one sequence.
+
+    Attributes
+    ----------
+    statistic : (N,) array
+        Each point's F ratio (NaN for a point with too few frames to be judged).
+    cut : (N,) array
+        Where the noise-only distribution of each point's statistic ends (its
+        degrees of freedom depend on the frames where it is present); NaN
+        where it cannot be judged, infinite if ``components`` is 0.
+    components : int
+        Temporal components above the noise threshold.
+    noise_level : float, metres
+        The noise level (per coordinate) that threshold was computed from.
+    degrees_of_freedom : (N, 2) array
+        Numerator and denominator degrees of freedom of each point's F ratio.
+    """
+
+    statistic: np.ndarray
+    cut: np.ndarray
+    components: int
+    noise_level: float
+    degrees_of_freedom: np.ndarray
+
+    @property
+    def deforming(self) -> np.ndarray:
+        """(N,) bool: points whose statistic is beyond the cut."""
+        return np.nan_to_num(self.statistic, nan=np.inf) > np.nan_to_num(self.cut, nan=-np.inf)
+
+
+def energy_statistic(
+    residuals: np.ndarray,
+    missing: np.ndarray,
+    fields: np.ndarray,
+    *,
+    max_components: int = 16,
+    false_rejections: float = 1.0,
+    noise_order: int = 0,
+    seed: int = 0,
+) -> EnergyTest:
+    """Per-point energy in the leading temporal components over its noise level, and the cut.
+
+    See the module notes (``method="energy"``, steps 2-4) for the rule.
+
+    Parameters
+    ----------
+    residuals : (F, N, 3) array, metres
+        Compensated frames minus the reference (any value where ``missing``).
+    missing : (F, N) bool array
+    fields : (3N, 6) array
+        :func:`rigid_motion_fields` of the reference, projected out of every
+        frame before the temporal components are found.
+    max_components : int
+        Most temporal components looked for; the noise level is taken from
+        the energy outside them.
+    false_rejections : float
+        Expected number of rigid points beyond the cut under the noise model
+        (the cut is the F distribution's upper ``false_rejections / N`` quantile).
+    noise_order : int
+        0 (default): the noise is white in time. ``p > 0``: one
+        autoregressive process of order ``p`` for the noise of every point,
+        fitted (Yule-Walker, pooled over all points) to what the leading
+        components leave, and every point's residual passed through its
+        inverse filter before the test (the first ``p`` frames are lost).
+    seed : int
+        Seed of the range finder's random matrix (:func:`leading_components`).
+
+    Returns
+    -------
+    EnergyTest
+    """
+    n_frames, n_points = missing.shape
+    present = ~missing
+    counts = present.sum(axis=0)
+    if present.all():
+        values = residuals - residuals.mean(axis=0)
+    else:
+        values = np.where(present[..., None], residuals, 0.0)
+        mean = values.sum(axis=0) / np.maximum(counts, 1)[:, None]
+        values = np.where(present[..., None], values - mean, 0.0)
+    matrix = values.reshape(n_frames, 3 * n_points)
+    projected = matrix - (matrix @ fields) @ fields.T
+    looked_for = int(max(1, min(max_components, n_frames - 2, 3 * n_points - 7)))
+    vectors, singular = leading_components(projected, looked_for, seed=seed)
+    if noise_order > 0:
+        # the noise model: one autoregressive process of order p for every point's noise, fitted
+        # (Yule-Walker) to what the leading components leave; its inverse filter whitens all
+        noise = projected - vectors @ (vectors.T @ projected)
+        autocovariance = np.array(
+            [np.einsum("ij,ij->", noise[lag:], noise[: n_frames - lag]) for lag in range(noise_order + 1)]
+        )
+        coefficients = linalg.solve_toeplitz(autocovariance[:-1], autocovariance[1:])
+        whitened = matrix[noise_order:].copy()
+        for lag, coefficient in enumerate(coefficients, start=1):
+            whitened -= coefficient * matrix[noise_order - lag : n_frames - lag]
+        matrix = whitened
+        values = matrix.reshape(-1, n_points, 3)
+        keep = present[noise_order:]
+        for lag in range(1, noise_order + 1):
+            keep = keep & present[noise_order - lag : n_frames - lag]
+        counts = keep.sum(axis=0)
+        n_frames = matrix.shape[0]
+        projected = matrix - (matrix @ fields) @ fields.T
+        looked_for = int(max(1, min(max_components, n_frames - 2, 3 * n_points - 7)))
+        vectors, singular = leading_components(projected, looked_for, seed=seed)
+    total = float(np.einsum("ij,ij->", projected, projected))
+    small, large = sorted((n_frames, 3 * n_points - 6))
+    outside = max(total - float(np.sum(singular**2)), 0.0)
+    noise_level = float(np.sqrt(outside / max((n_frames - looked_for) * (3 * n_points - 6 - looked_for), 1)))
+    threshold = gavish_donoho_known_noise_factor(small / large) * np.sqrt(large) * noise_level
+    components = int(np.count_nonzero(singular > threshold))
+    numerator = np.full(n_points, 3.0 * components)
+    denominator = 3.0 * (counts - 1 - components)
+    degrees = np.stack([numerator, denominator], axis=1)
+    if components == 0:
+        return EnergyTest(np.zeros(n_points), np.full(n_points, np.inf), 0, noise_level, degrees)
+    inside = (vectors[:, :components].T @ matrix).reshape(components, n_points, 3)
+    inside_energy = np.einsum("knc,knc->n", inside, inside)
+    outside_energy = np.einsum("fnc,fnc->n", values, values) - inside_energy
+    judged = (denominator > 0) & (outside_energy > 0)
+    statistic = np.full(n_points, np.nan)
+    statistic[judged] = (inside_energy[judged] / numerator[judged]) / (
+        outside_energy[judged] / denominator[judged]
+    )
+    cut = np.full(n_points, np.nan)
+    cut[judged] = stats.f.isf(false_rejections / n_points, numerator[judged], denominator[judged])
+    return EnergyTest(statistic, cut, components, noise_level, degrees)
+
+
 def _check_options(rank, offset, final_fit, passes):
     if not (
         rank == "auto" or (isinstance(rank, (int, np.integer)) and not isinstance(rank, bool) and rank >= 1)
@@ -209,6 +465,11 @@ def estimate_sequence(
     reference,
     frames,
     *,
+    method: str = "energy",
+    rounds: int = 3,
+    max_components: int = 16,
+    false_rejections: float = 0.1,
+    noise_order: int = 0,
     rank="auto",
     offset: str = "median",
     final_fit: str = "trimmed",
@@ -225,10 +486,13 @@ def estimate_sequence(
 ) -> MotionEstimate:
     """Rigid motion of every frame, with the rigid points chosen from the whole sequence.
 
-    See the module notes for the method and why it was chosen: first-pass
-    WCME, low-rank denoising of the compensated displacements, WCME on the
-    denoised sequence to choose the rigid points, and a final fit on the raw
-    frames on those points.
+    See the module notes for the two methods: ``"energy"`` (default), one
+    set of rigid points for the whole sequence from a per-point test of its
+    residual's energy in the leading temporal components against its noise,
+    cut where the noise-only F distribution ends, refitted and iterated; and
+    ``"denoised"``: first-pass WCME, low-rank denoising of the compensated
+    displacements, WCME on the denoised sequence to choose the rigid points
+    frame by frame, and a final fit on the raw frames on those points.
 
     Parameters
     ----------
@@ -237,11 +501,38 @@ def estimate_sequence(
     frames : (F, N, 3) array or a single (N, 3) frame, metres
         Points in the same order as ``reference``; NaN marks a missing point.
         Never modified.
+    method : {"energy", "denoised"}
+        How the rigid points are chosen (module notes). The options
+        ``rounds``, ``max_components`` and ``false_rejections`` are those of
+        ``"energy"``; ``rank`` to ``smooth_frames`` those of ``"denoised"``.
+        With a single frame nothing can be learnt from time, and either
+        gives the first pass's result.
+    rounds : int
+        ``"energy"``: most rounds of test and refit (default 3; fewer when
+        the chosen set stops changing). Chosen in the notebook
+        ``beyond_sequence`` on its tuning seeds (the lowest worst ratio to
+        the oracle among 1-5 rounds).
+    max_components : int
+        ``"energy"``: most temporal components looked for (default 16,
+        far more than the handful above the noise threshold in any data of
+        the workbook); the noise level of the component threshold is the
+        energy outside them.
+    false_rejections : float
+        ``"energy"``: expected number of rigid points beyond the cut under
+        the noise model: the cut is the upper ``false_rejections / N``
+        quantile of the noise-only F distribution (at 1, where the largest
+        of ``N`` noise statistics is expected to fall). Default 0.1, chosen
+        with ``rounds`` in the notebook ``beyond_sequence`` on its tuning
+        seeds (the lowest worst ratio to the oracle among 0.1, 1 and 10).
+    noise_order : int
+        ``"energy"``: order of the autoregressive noise model that whitens
+        the residuals before the test (:func:`energy_statistic`); default 0,
+        white noise (the synthetic data's; a sensitivity on real markers in
+        ``beyond_sequence_real``).
     rank : "auto" or int
         Components of the denoising SVD (:func:`denoise_displacements`).
         ``"auto"`` (default): the Gavish-Donoho hard threshold, which needs
-        no noise level and no tuning. With a single frame nothing can be
-        learnt from time, and the result is the first pass's.
+        no noise level and no tuning.
     offset : {"median", "mean", "none"}
         The constant part of each point's displacement removed before
         denoising (mostly the reference's own noise, which is the same in
@@ -287,7 +578,10 @@ def estimate_sequence(
     MotionEstimate
         ``method="wcme_sequence"``: ``rigid`` holds the chosen points (the
         final fit's, for ``final_fit="wcme"``), ``weights`` the final fit's
-        weights; ``iterations`` counts the WCME iterations of all passes per
+        weights (``"energy"``: 1 on the chosen points, 0 elsewhere;
+        ``options["test"]`` holds the last round's :class:`EnergyTest` and
+        ``options["chosen_by_round"]`` the number of points chosen in each
+        round); ``iterations`` counts the WCME iterations of all passes per
         frame, ``converged`` is False where any of them reached the cap,
         ``floor_hit`` marks frames where the choice of points stopped at the
         floor. ``status`` follows :func:`wcme.estimate`: frames the first
@@ -306,6 +600,18 @@ def estimate_sequence(
         (checked by the first pass, before anything else is done), or a bad
         option of this function. Bad frames are not an error.
     """
+    if method not in METHODS:
+        raise ValueError(f"method={method!r} is not known; use one of {METHODS}")
+    for name, value in (("rounds", rounds), ("max_components", max_components)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name}={value!r} must be a whole number >= 1")
+    if isinstance(noise_order, bool) or not isinstance(noise_order, (int, np.integer)) or noise_order < 0:
+        raise ValueError(f"noise_order={noise_order!r} must be a whole number >= 0 (0: white noise)")
+    if not (np.isfinite(false_rejections) and false_rejections > 0):
+        raise ValueError(
+            f"false_rejections={false_rejections!r} must be a positive, finite expected count of "
+            "rigid points beyond the cut (default 1)"
+        )
     _check_options(rank, offset, final_fit, passes)
     if not (np.isfinite(trim_factor) and trim_factor > 1):
         raise ValueError(
@@ -339,7 +645,19 @@ def estimate_sequence(
     if failed.any():  # the sequence method runs on the frames that got a pose
         frames = frames[good]
         first = _frames_of(first, good)
-    if good.size:
+    if good.size and method == "energy":
+        result = _energy_from_first_pass(
+            reference,
+            finite_reference,
+            frames,
+            first,
+            rounds,
+            max_components,
+            false_rejections,
+            noise_order,
+            estimate_options,
+        )
+    elif good.size:
         result = _from_first_pass(
             reference,
             finite_reference,
@@ -374,6 +692,115 @@ def estimate_sequence(
     warn_bad_frames(status, stacklevel=2)
     mark_failed(result, failed)
     return dataclasses.replace(result, missing=first_missing, method="wcme_sequence", status=status)
+
+
+def _energy_from_first_pass(
+    reference,
+    finite_reference,
+    frames,
+    first,
+    rounds,
+    max_components,
+    false_rejections,
+    noise_order,
+    estimate_options,
+):
+    """``method="energy"``, steps 2-5, on frames that all got a pose in the first pass ``first``."""
+    missing = first.missing
+    n_frames, n_points = missing.shape
+    motion_rotation, motion_translation = first.rotation, first.translation
+    weights, rigid, floor_hit = first.weights, first.rigid, first.floor_hit.copy()
+    chosen_by_round, test, chosen = [], None, None
+    if n_frames > 2:
+        reference_filled = np.where(finite_reference[:, None], reference, 0.0)
+        fields = rigid_motion_fields(np.where(finite_reference[:, None], reference, np.nan))
+        floor = int(
+            resolve_count(estimate_options["min_rigid"], np.array([finite_reference.sum()]), "min_rigid")[0]
+        )
+        usable = ~missing
+        complete = bool(usable.all())
+        filled = frames if complete else np.where(usable[..., None], frames, 0.0)
+        for _ in range(int(rounds)):
+            residuals = _rigid.apply(motion_rotation, motion_translation, filled)
+            residuals -= reference_filled
+            test = energy_statistic(
+                residuals,
+                missing,
+                fields,
+                max_components=max_components,
+                false_rejections=false_rejections,
+                noise_order=noise_order,
+            )
+            new = ~test.deforming & finite_reference
+            if new.sum() < floor:  # the floor: the points with the lowest statistics
+                order = np.argsort(
+                    np.where(finite_reference, np.nan_to_num(test.statistic, nan=np.inf), np.inf)
+                )
+                new = np.zeros(n_points, bool)
+                new[order[:floor]] = True
+            chosen_by_round.append(int(new.sum()))
+            if chosen is not None and (new == chosen).all():
+                break
+            chosen = new
+            rigid = usable & chosen[None, :]
+            weights = rigid.astype(float)
+            # a frame that cannot be fitted on the chosen points keeps its first-pass motion
+            if complete:  # the same points in every frame: one check for all
+                spread = _rigid.spread_ratio(reference_filled, weights[:1])
+                fittable = np.full(n_frames, chosen.sum() >= 3 and spread[0] >= _rigid.DEGENERACY_RATIO)
+            else:
+                fittable = (rigid.sum(axis=1) >= 3) & (
+                    _rigid.spread_ratio(reference_filled, weights) >= _rigid.DEGENERACY_RATIO
+                )
+            columns = np.flatnonzero(chosen)
+            rotation, translation = (
+                _rigid.kabsch(reference_filled[columns], frames[:, columns], weights[:, columns])
+                if fittable.all()
+                else _fit_where(reference_filled, frames, weights, fittable, first)
+            )
+            motion_rotation, motion_translation = rotation, translation
+            floor_hit = ~fittable
+        if chosen is not None:
+            rigid = np.where(floor_hit[:, None], first.rigid, usable & chosen[None, :])
+            weights = np.where(floor_hit[:, None], first.weights, rigid.astype(float))
+    residual_norms = _rigid.residual_norms(reference, frames, motion_rotation, motion_translation)
+    residual_norms[missing] = np.nan
+    return MotionEstimate(
+        rotation=motion_rotation,
+        translation=motion_translation,
+        weights=weights,
+        rigid=rigid,
+        residuals=residual_norms,
+        iterations=first.iterations.copy(),
+        converged=first.converged.copy(),
+        floor_hit=floor_hit | (first.floor_hit if chosen is None else False),
+        missing=missing,
+        method="wcme_sequence",
+        options=dict(
+            method="energy",
+            rounds=rounds,
+            max_components=max_components,
+            false_rejections=false_rejections,
+            noise_order=noise_order,
+            power=estimate_options["power"],
+            tol=estimate_options["tol"],
+            max_iterations=estimate_options["max_iterations"],
+            min_rigid=estimate_options["min_rigid"],
+            acceleration=estimate_options["acceleration"],
+            chosen_by_round=chosen_by_round,
+            test=test,
+        ),
+    )
+
+
+def _fit_where(reference, frames, weights, fittable, first):
+    """Least squares with ``weights`` in the ``fittable`` frames, the first pass's motion elsewhere."""
+    rotation, translation = first.rotation.copy(), first.translation.copy()
+    if fittable.any():
+        rotation[fittable], translation[fittable] = _rigid.kabsch(
+            reference, frames[fittable], weights[fittable]
+        )
+    return rotation, translation
 
 
 def _from_first_pass(
@@ -450,6 +877,7 @@ def _from_first_pass(
         missing=missing,
         method="wcme_sequence",
         options=dict(
+            method="denoised",
             rank=rank,
             offset=offset,
             final_fit=final_fit,
