@@ -118,3 +118,19 @@ def test_missing_points_are_left_out_of_their_frames(rng):
         np.arccos(np.clip((np.einsum("fij,fij->f", result.rotation, complete.rotation) - 1) / 2, -1, 1))
     )
     assert angle.max() < 0.5
+
+
+def test_offsets_straight_out_of_the_plane_need_the_pose_removed():
+    """Offsets along +z read to a rigid fit as a tilt, and per-frame WCME is tens of times the
+    oracle: removing the pose error from the components (the default) still reaches the oracle,
+    measuring the raw energy (remove_pose=False) does not."""
+    seq = synthetic.make_sequence(np.random.default_rng(3), offset_direction_deg=0.0)
+    axes = ["rot x [deg]", "rot y [deg]", "rot z [deg]"]
+    oracle = seq.pose_errors(baselines.fit_oracle(seq.reference, seq.frames, seq.rigid_mask))[axes]
+
+    def worst(result):
+        errors = seq.pose_errors(result)[axes]
+        return float(max((errors.mean() / oracle.mean()).max(), (errors.max() / oracle.max()).max()))
+
+    assert worst(wcme.estimate_sequence(seq.reference, seq.frames)) < 1.3
+    assert worst(wcme.estimate_sequence(seq.reference, seq.frames, remove_pose=False)) > 5

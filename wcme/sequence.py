@@ -32,19 +32,25 @@ sequence, by a test of each point's residual against its own noise.
    energy of its residual in the ``k`` kept components, over ``3k``,
    divided by its energy outside them, over ``3 (F_n - 1 - k)`` (``F_n`` the
    frames where it is present): its own noise level estimated from its own
-   data. For a rigid point with white noise of any level, isotropic or not
-   between points, this is an F ratio with ``(3k, 3 (F_n - 1 - k))``
-   degrees of freedom. **The cut is where that noise-only distribution
-   ends** for ``N`` points: its upper ``false_rejections / N`` quantile
-   (by default ``0.1 / N``: of ``N`` rigid points, 0.1 are expected beyond
-   it). Points beyond the cut are deforming, the rest rigid.
+   data. Before the energy is measured, the part of each component that is
+   a pose error of the current fit (a rigid field ``t + ω × v``, fitted to
+   the points taken as rigid) is removed from every point; the points taken
+   as rigid start as the half of the points with the lowest statistics,
+   refined until that half no longer changes (the concentration steps of
+   least trimmed squares), then as the points below the cut, until those no
+   longer change. For a rigid point with white noise of any level,
+   isotropic or not between points, the statistic is an F ratio with
+   ``(3k, 3 (F_n - 1 - k))`` degrees of freedom. **The cut is where that
+   noise-only distribution ends** for ``N`` points: its upper
+   ``false_rejections / N`` quantile (by default ``0.1 / N``: of ``N``
+   rigid points, 0.1 are expected beyond it). Points beyond the cut are
+   deforming, the rest rigid.
 5. **Refit and iterate**: least squares on the raw frames on the rigid
    points (the oracle's estimator on the chosen set), then steps 2-5 again
    from that motion, ``rounds`` times at most (default 3) or until the set no
-   longer changes. The first pass's pose error is coherent with the
-   deformation and marks some rigid points far from the rotation axis as
-   deforming in the first round; the refit on points that are all rigid
-   removes it, and the next round takes them back.
+   longer changes. A first pass far off (handle offsets straight out of the
+   plane make per-frame WCME tens of times the oracle) can leave the first
+   round with few points; the refit on them brings the next round closer.
 
 No number in this chain is set by hand: the component threshold follows
 from the estimated noise level, the cut from the F distribution that
@@ -54,11 +60,15 @@ leave fewer), and a frame with fewer than three usable chosen points, or
 collinear ones, keeps its first-pass motion (``floor_hit``).
 
 What it assumes, and where that fails: the noise is independent from frame
-to frame (a tracker that smooths its tracks puts noise into the slow
-components, so the F ratio of a rigid point is too large and the cut
-rejects rigid points: measured on real markers in ``beyond_sequence_real``);
-and a point is rigid or deforming for the whole sequence (a point rigid in
-the pauses and moving in the words is dropped from all frames).
+to frame and from point to point, and some points move with the head alone
+(a tracker that smooths its tracks puts noise into the slow components, and
+skin that slides over the skull moves every marker a little; either makes
+the F ratio of every point too large, the cut rejects them all and the
+choice falls to the floor: the points with the lowest statistics, measured
+on real faces in ``beyond_sequence_real``); a point is rigid or deforming
+for the whole sequence (a point rigid in the pauses and moving in the words
+is dropped from all frames); and no more than about half of the points
+deform (the start of step 4).
 
 ``method="denoised"``: the points chosen frame by frame on denoised frames,
 in three steps:
@@ -355,6 +365,9 @@ def energy_statistic(
     max_components: int = 16,
     false_rejections: float = 1.0,
     noise_order: int = 0,
+    remove_pose: bool = True,
+    pose_iterations: int = 50,
+    min_points: int = 3,
     seed: int = 0,
 ) -> EnergyTest:
     """Per-point energy in the leading temporal components over its noise level, and the cut.
@@ -381,6 +394,18 @@ def energy_statistic(
         fitted (Yule-Walker, pooled over all points) to what the leading
         components leave, and every point's residual passed through its
         inverse filter before the test (the first ``p`` frames are lost).
+    remove_pose : bool
+        True (default): the part of the leading components that is a pose
+        error of the current fit (per component, a rigid field ``t + ω × v``
+        fitted by least squares to the points taken as rigid) is removed from
+        every point before its energy is measured. The points taken as rigid
+        start as the half with the lowest statistics, updated until that
+        half no longer changes, then as those below the cut, until they no
+        longer change (in all at most ``pose_iterations`` updates, never
+        fewer than ``min_points``). False: the energy of the residual as it
+        is.
+    pose_iterations, min_points : int
+        See ``remove_pose``.
     seed : int
         Seed of the range finder's random matrix (:func:`leading_components`).
 
@@ -433,16 +458,47 @@ def energy_statistic(
     degrees = np.stack([numerator, denominator], axis=1)
     if components == 0:
         return EnergyTest(np.zeros(n_points), np.full(n_points, np.inf), 0, noise_level, degrees)
-    inside = (vectors[:, :components].T @ matrix).reshape(components, n_points, 3)
-    inside_energy = np.einsum("knc,knc->n", inside, inside)
-    outside_energy = np.einsum("fnc,fnc->n", values, values) - inside_energy
-    judged = (denominator > 0) & (outside_energy > 0)
-    statistic = np.full(n_points, np.nan)
-    statistic[judged] = (inside_energy[judged] / numerator[judged]) / (
-        outside_energy[judged] / denominator[judged]
+    inside = (vectors[:, :components].T @ matrix).reshape(components, 3 * n_points).T  # (3N, k)
+    outside_energy = np.einsum("fnc,fnc->n", values, values) - np.einsum(
+        "nck,nck->n", inside.reshape(n_points, 3, components), inside.reshape(n_points, 3, components)
     )
+    judged = (denominator > 0) & (outside_energy > 0)
     cut = np.full(n_points, np.nan)
     cut[judged] = stats.f.isf(false_rejections / n_points, numerator[judged], denominator[judged])
+    statistic = np.full(n_points, np.nan)
+    rigid = judged.copy()
+    half = int(np.ceil(judged.sum() / 2))
+    trimming = remove_pose and half >= min_points
+    for _ in range(int(pose_iterations) if remove_pose else 1):
+        deviation = inside
+        if remove_pose:
+            # the pose error of the current fit, per component: a rigid field fitted to the points
+            # now taken as rigid, and removed from every point
+            rows = np.repeat(rigid, 3)
+            pose, *_ = np.linalg.lstsq(fields[rows], inside[rows], rcond=None)
+            deviation = inside - fields @ pose
+        inside_energy = np.einsum(
+            "nck,nck->n",
+            deviation.reshape(n_points, 3, components),
+            deviation.reshape(n_points, 3, components),
+        )
+        statistic[judged] = (inside_energy[judged] / numerator[judged]) / (
+            outside_energy[judged] / denominator[judged]
+        )
+        if trimming:  # first the half with the lowest statistics (C-steps), then the cut
+            new = np.zeros(n_points, bool)
+            new[np.argsort(np.where(judged, statistic, np.inf))[:half]] = True
+            if (new == rigid).all():
+                trimming = False
+            rigid = new
+            continue
+        new = judged & (statistic <= cut)
+        if new.sum() < min_points:  # too few to fit a pose: the points with the lowest statistics
+            new = np.zeros(n_points, bool)
+            new[np.argsort(np.where(judged, statistic, np.inf))[:min_points]] = True
+        if (new == rigid).all():
+            break
+        rigid = new
     return EnergyTest(statistic, cut, components, noise_level, degrees)
 
 
@@ -470,6 +526,7 @@ def estimate_sequence(
     max_components: int = 16,
     false_rejections: float = 0.1,
     noise_order: int = 0,
+    remove_pose: bool = True,
     rank="auto",
     offset: str = "median",
     final_fit: str = "trimmed",
@@ -529,6 +586,10 @@ def estimate_sequence(
         the residuals before the test (:func:`energy_statistic`); default 0,
         white noise (the synthetic data's; a sensitivity on real markers in
         ``beyond_sequence_real``).
+    remove_pose : bool
+        ``"energy"``: remove the current fit's pose error from the leading
+        components before the test (default True; see
+        :func:`energy_statistic`).
     rank : "auto" or int
         Components of the denoising SVD (:func:`denoise_displacements`).
         ``"auto"`` (default): the Gavish-Donoho hard threshold, which needs
@@ -655,6 +716,7 @@ def estimate_sequence(
             max_components,
             false_rejections,
             noise_order,
+            remove_pose,
             estimate_options,
         )
     elif good.size:
@@ -703,6 +765,7 @@ def _energy_from_first_pass(
     max_components,
     false_rejections,
     noise_order,
+    remove_pose,
     estimate_options,
 ):
     """``method="energy"``, steps 2-5, on frames that all got a pose in the first pass ``first``."""
@@ -730,6 +793,8 @@ def _energy_from_first_pass(
                 max_components=max_components,
                 false_rejections=false_rejections,
                 noise_order=noise_order,
+                remove_pose=remove_pose,
+                min_points=floor,
             )
             new = ~test.deforming & finite_reference
             if new.sum() < floor:  # the floor: the points with the lowest statistics
@@ -782,6 +847,7 @@ def _energy_from_first_pass(
             max_components=max_components,
             false_rejections=false_rejections,
             noise_order=noise_order,
+            remove_pose=remove_pose,
             power=estimate_options["power"],
             tol=estimate_options["tol"],
             max_iterations=estimate_options["max_iterations"],
