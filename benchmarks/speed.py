@@ -25,8 +25,10 @@ What it does, all in one run on the same data (the paper's synthetic test,
    ``chunk_size``, not the capture length;
 3. that chunked and unchunked results are identical;
 4. times ``wcme.estimate_sequence`` (beyond the paper: the rigid points chosen
-   from the whole sequence) against ``wcme.estimate`` on the same frames, in
-   the same run (``--sequence-only`` runs just this part and writes nothing).
+   from the whole sequence; both its methods) against ``wcme.estimate`` on the
+   same frames, in the same run, with a verdict on the goal of at least 1/5 of
+   ``wcme.estimate``'s throughput for the default (``--sequence-only`` runs
+   just this part and writes nothing).
 
 Timings are the best of ``--repeats`` runs (one fewer for the slow loops; the
 machine may be shared).
@@ -426,8 +428,12 @@ def chunking_identical(seed: int) -> dict:
     return same
 
 
+#: The speed goal of wcme.estimate_sequence: at least this share of wcme.estimate's throughput.
+SEQUENCE_GOAL_SHARE = 1 / 5
+
+
 def sequence_timing(n_frames: int, repeats: int, seed: int) -> dict:
-    """frames/s of wcme.estimate_sequence and wcme.estimate on the same frames, and their ratio."""
+    """frames/s of wcme.estimate_sequence (both methods) and wcme.estimate on the same frames."""
     sequence = make_sequence(np.random.default_rng(seed), n_frames=n_frames)
     reference, frames = sequence.reference, sequence.frames
     wcme.estimate_sequence(reference, frames[:50])  # warm up (kernel, imports)
@@ -435,13 +441,23 @@ def sequence_timing(n_frames: int, repeats: int, seed: int) -> dict:
     for name, function in (
         ("wcme.estimate", lambda: wcme.estimate(reference, frames)),
         ("wcme.estimate_sequence", lambda: wcme.estimate_sequence(reference, frames)),
+        (
+            'wcme.estimate_sequence, method="denoised"',
+            lambda: wcme.estimate_sequence(reference, frames, method="denoised"),
+        ),
     ):
         seconds, _ = timed(function, repeats)
         rows[name] = dict(frames=n_frames, seconds=seconds, frames_per_s=n_frames / seconds)
         print(f"  {name}: {n_frames / seconds:.0f} frames/s", flush=True)
     ratio = rows["wcme.estimate_sequence"]["seconds"] / rows["wcme.estimate"]["seconds"]
     return dict(
-        n_frames=n_frames, n_points=reference.shape[0], methods=rows, sequence_over_per_frame_time=ratio
+        n_frames=n_frames,
+        n_points=reference.shape[0],
+        methods=rows,
+        sequence_over_per_frame_time=ratio,
+        throughput_share=1 / ratio,
+        goal_share=SEQUENCE_GOAL_SHARE,
+        goal_met=bool(1 / ratio >= SEQUENCE_GOAL_SHARE),
     )
 
 
@@ -451,19 +467,22 @@ def sequence_markdown(timing: dict) -> str:
         "## wcme.estimate_sequence (beyond the paper)",
         "",
         f"The same synthetic sequence, {timing['n_frames']} frames × {timing['n_points']} "
-        "vertices, default options of both.",
+        "vertices, default options of each (best of the runs).",
         "",
         "| method | frames/s | seconds |",
         "| --- | ---: | ---: |",
     ]
     for name, row in timing["methods"].items():
         lines.append(f"| {name} | {row['frames_per_s']:.0f} | {row['seconds']:.2f} |")
+    share = timing.get("throughput_share", 1 / timing["sequence_over_per_frame_time"])
+    goal = timing.get("goal_share", SEQUENCE_GOAL_SHARE)
+    verdict = "reached" if share >= goal else "not reached"
     lines += [
         "",
-        f"estimate_sequence takes {timing['sequence_over_per_frame_time']:.1f} times as "
-        "long as per-frame WCME: it runs WCME twice (on the raw and on the denoised "
-        "frames), one SVD of the whole compensated sequence and a few least-squares "
-        "refits.",
+        f'The default (`method="energy"`) runs at {share:.2f} of per-frame WCME\'s throughput '
+        f"({timing['sequence_over_per_frame_time']:.1f} times as long): one WCME pass, then at "
+        "most three rounds of a randomized SVD of the compensated sequence and one least-squares "
+        f"fit. Goal: at least {goal:.2g} of it; {verdict}.",
         "",
     ]
     return "\n".join(lines)

@@ -47,8 +47,8 @@ sequence, by a test of each point's residual against its own noise.
    deforming, the rest rigid.
 5. **Refit and iterate**: least squares on the raw frames on the rigid
    points (the oracle's estimator on the chosen set), then steps 2-5 again
-   from that motion, ``rounds`` times at most (default 3) or until the set no
-   longer changes. A first pass far off (handle offsets straight out of the
+   from that motion, until the set no longer changes (at most ``rounds``
+   times, default 5). A first pass far off (handle offsets straight out of the
    plane make per-frame WCME tens of times the oracle) can leave the first
    round with few points; the refit on them brings the next round closer.
 
@@ -465,40 +465,59 @@ def energy_statistic(
     judged = (denominator > 0) & (outside_energy > 0)
     cut = np.full(n_points, np.nan)
     cut[judged] = stats.f.isf(false_rejections / n_points, numerator[judged], denominator[judged])
-    statistic = np.full(n_points, np.nan)
-    rigid = judged.copy()
-    half = int(np.ceil(judged.sum() / 2))
-    trimming = remove_pose and half >= min_points
-    for _ in range(int(pose_iterations) if remove_pose else 1):
+    shape = (n_points, 3, components)
+
+    def statistics(rigid):
+        """Each point's F ratio, with the pose error fitted to ``rigid`` removed (if asked)."""
         deviation = inside
-        if remove_pose:
+        if remove_pose and rigid is not None:
             # the pose error of the current fit, per component: a rigid field fitted to the points
-            # now taken as rigid, and removed from every point
+            # taken as rigid, and removed from every point
             rows = np.repeat(rigid, 3)
             pose, *_ = np.linalg.lstsq(fields[rows], inside[rows], rcond=None)
             deviation = inside - fields @ pose
-        inside_energy = np.einsum(
-            "nck,nck->n",
-            deviation.reshape(n_points, 3, components),
-            deviation.reshape(n_points, 3, components),
-        )
-        statistic[judged] = (inside_energy[judged] / numerator[judged]) / (
-            outside_energy[judged] / denominator[judged]
-        )
-        if trimming:  # first the half with the lowest statistics (C-steps), then the cut
-            new = np.zeros(n_points, bool)
-            new[np.argsort(np.where(judged, statistic, np.inf))[:half]] = True
-            if (new == rigid).all():
-                trimming = False
+        energy = np.einsum("nck,nck->n", deviation.reshape(shape), deviation.reshape(shape))
+        values = np.full(n_points, np.nan)
+        values[judged] = (energy[judged] / numerator[judged]) / (outside_energy[judged] / denominator[judged])
+        return values
+
+    def lowest(values, count):
+        chosen = np.zeros(n_points, bool)
+        chosen[np.argsort(np.where(judged, values, np.inf))[:count]] = True
+        return chosen
+
+    def settle(rigid, trimming):
+        """Update the points taken as rigid until they no longer change; their statistics."""
+        half = int(np.ceil(judged.sum() / 2))
+        trimming = trimming and half >= min_points
+        values = statistics(rigid)
+        for _ in range(int(pose_iterations)):
+            if trimming:  # first the half with the lowest statistics (C-steps), then the cut
+                new = lowest(values, half)
+                trimming = not (new == rigid).all()
+            else:
+                new = judged & (values <= cut)
+                if new.sum() < min_points:  # too few for a pose: the lowest statistics
+                    new = lowest(values, min_points)
+                if (new == rigid).all():
+                    break
             rigid = new
-            continue
-        new = judged & (statistic <= cut)
-        if new.sum() < min_points:  # too few to fit a pose: the points with the lowest statistics
-            new = np.zeros(n_points, bool)
-            new[np.argsort(np.where(judged, statistic, np.inf))[:min_points]] = True
-        if (new == rigid).all():
-            break
-        rigid = new
+            values = statistics(rigid)
+        return values, int(np.count_nonzero(judged & (values <= cut)))
+
+    raw = statistics(None)
+    if not remove_pose:
+        statistic = raw
+    else:
+        # two starts, and the one that leaves more points below the cut: every point (its pose
+        # fit then trimmed to the better half), and the points below the cut as the current fit
+        # stands (for a fit already close, whose pose error is then close to zero)
+        trusting = judged & (raw <= cut)
+        starts = [(judged.copy(), True)]
+        if trusting.sum() >= min_points:
+            starts.append((trusting, False))
+        settled = [settle(rigid, trimming) for rigid, trimming in starts]
+        statistic = max(settled, key=lambda result: result[1])[0]
     return EnergyTest(statistic, cut, components, noise_level, degrees)
 
 
@@ -522,7 +541,7 @@ def estimate_sequence(
     frames,
     *,
     method: str = "energy",
-    rounds: int = 3,
+    rounds: int = 5,
     max_components: int = 16,
     false_rejections: float = 0.1,
     noise_order: int = 0,
@@ -565,10 +584,10 @@ def estimate_sequence(
         With a single frame nothing can be learnt from time, and either
         gives the first pass's result.
     rounds : int
-        ``"energy"``: most rounds of test and refit (default 3; fewer when
-        the chosen set stops changing). Chosen in the notebook
-        ``beyond_sequence`` on its tuning seeds (the lowest worst ratio to
-        the oracle among 1-5 rounds).
+        ``"energy"``: most rounds of test and refit; they stop earlier
+        when the chosen set no longer changes (two or three rounds on the
+        default synthetic test). Default 5, a cap on the cost, not tuned
+        (the notebook ``beyond_sequence`` shows 1-5 rounds).
     max_components : int
         ``"energy"``: most temporal components looked for (default 16,
         far more than the handful above the noise threshold in any data of
@@ -579,8 +598,8 @@ def estimate_sequence(
         the noise model: the cut is the upper ``false_rejections / N``
         quantile of the noise-only F distribution (at 1, where the largest
         of ``N`` noise statistics is expected to fall). Default 0.1, chosen
-        with ``rounds`` in the notebook ``beyond_sequence`` on its tuning
-        seeds (the lowest worst ratio to the oracle among 0.1, 1 and 10).
+        in the notebook ``beyond_sequence`` on its tuning seeds (the lowest
+        worst ratio to the oracle among 0.1, 1 and 10).
     noise_order : int
         ``"energy"``: order of the autoregressive noise model that whitens
         the residuals before the test (:func:`energy_statistic`); default 0,
