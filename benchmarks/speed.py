@@ -480,9 +480,10 @@ def sequence_markdown(timing: dict) -> str:
     lines += [
         "",
         f'The default (`method="energy"`) runs at {share:.2f} of per-frame WCME\'s throughput '
-        f"({timing['sequence_over_per_frame_time']:.1f} times as long): one WCME pass, then at "
-        "most three rounds of a randomized SVD of the compensated sequence and one least-squares "
-        f"fit. Goal: at least {goal:.2g} of it; {verdict}.",
+        f"({timing['sequence_over_per_frame_time']:.1f} times as long): one WCME pass, then "
+        "rounds of a randomized SVD of the compensated sequence and one least-squares fit, "
+        "until the chosen set no longer changes. "
+        f"Goal: at least {goal:.2g} of it; {verdict}.",
         "",
     ]
     return "\n".join(lines)

@@ -272,6 +272,7 @@ def test_bad_options_are_named(estimator, rng, options, message):
         (dict(max_components=0), "max_components=0"),
         (dict(false_rejections=0.0), "false_rejections=0.0"),
         (dict(noise_order=-1), "noise_order=-1"),
+        (dict(on_rejection="median"), "on_rejection='median'"),
     ],
 )
 def test_own_bad_options_are_named(rng, options, message):

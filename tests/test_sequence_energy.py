@@ -134,3 +134,18 @@ def test_offsets_straight_out_of_the_plane_need_the_pose_removed():
 
     assert worst(wcme.estimate_sequence(seq.reference, seq.frames)) < 1.3
     assert worst(wcme.estimate_sequence(seq.reference, seq.frames, remove_pose=False)) > 5
+
+
+def test_when_no_point_looks_like_noise_the_denoised_method_answers(rng):
+    """Smoothed noise on every point: the white-noise test rejects them all, and by default the
+    result is method="denoised"'s; on_rejection="floor" keeps the floor's lowest statistics."""
+    reference = rng.normal(scale=0.1, size=(60, 3))
+    smooth = signal.lfilter([1.0], [1.0, -0.9], rng.normal(scale=0.001, size=(300, 60, 3)), axis=0)
+    frames = reference + smooth
+    result = wcme.estimate_sequence(reference, frames)
+    assert result.options["fallback"] == "denoised" and result.options["noise_model_rejected"]
+    denoised = wcme.estimate_sequence(reference, frames, method="denoised")
+    np.testing.assert_array_equal(result.rotation, denoised.rotation)
+    floor = wcme.estimate_sequence(reference, frames, on_rejection="floor")
+    assert "fallback" not in floor.options and floor.options["noise_model_rejected"]
+    assert (floor.n_rigid == 6).all()  # 10 % of 60 points

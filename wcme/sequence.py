@@ -52,6 +52,10 @@ sequence, by a test of each point's residual against its own noise.
    plane make per-frame WCME tens of times the oracle) can leave the first
    round with few points; the refit on them brings the next round closer.
 
+When fewer points than the floor fall below the cut, the data reject the
+noise model (no point looks like noise), and by default the result is
+that of ``method="denoised"`` instead (``on_rejection``).
+
 No number in this chain is set by hand: the component threshold follows
 from the estimated noise level, the cut from the F distribution that
 the noise model gives, at the stated error rate. The floor: never fewer
@@ -63,9 +67,8 @@ What it assumes, and where that fails: the noise is independent from frame
 to frame and from point to point, and some points move with the head alone
 (a tracker that smooths its tracks puts noise into the slow components, and
 skin that slides over the skull moves every marker a little; either makes
-the F ratio of every point too large, the cut rejects them all and the
-choice falls to the floor: the points with the lowest statistics, measured
-on real faces in ``beyond_sequence_real``); a point is rigid or deforming
+the F ratio of every point too large and the cut rejects them all,
+measured on real faces in ``beyond_sequence_real``); a point is rigid or deforming
 for the whole sequence (a point rigid in the pauses and moving in the words
 is dropped from all frames); and no more than about half of the points
 deform (the start of step 4).
@@ -546,6 +549,7 @@ def estimate_sequence(
     false_rejections: float = 0.1,
     noise_order: int = 0,
     remove_pose: bool = True,
+    on_rejection: str = "denoised",
     rank="auto",
     offset: str = "median",
     final_fit: str = "trimmed",
@@ -609,6 +613,13 @@ def estimate_sequence(
         ``"energy"``: remove the current fit's pose error from the leading
         components before the test (default True; see
         :func:`energy_statistic`).
+    on_rejection : {"denoised", "floor"}
+        ``"energy"``: what to do when the data reject its noise model, i.e.
+        when fewer points than the floor ``min_rigid`` fall below the cut in
+        the last round (no point looks like noise; measured on real faces in
+        ``beyond_sequence_real``). ``"denoised"`` (default): the result of
+        ``method="denoised"`` with its options, and ``options["fallback"]``
+        says so; ``"floor"``: the floor's points with the lowest statistics.
     rank : "auto" or int
         Components of the denoising SVD (:func:`denoise_displacements`).
         ``"auto"`` (default): the Gavish-Donoho hard threshold, which needs
@@ -682,6 +693,8 @@ def estimate_sequence(
     """
     if method not in METHODS:
         raise ValueError(f"method={method!r} is not known; use one of {METHODS}")
+    if on_rejection not in ("denoised", "floor"):
+        raise ValueError(f"on_rejection={on_rejection!r} is not known; use 'denoised' or 'floor'")
     for name, value in (("rounds", rounds), ("max_components", max_components)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise ValueError(f"{name}={value!r} must be a whole number >= 1")
@@ -738,7 +751,13 @@ def estimate_sequence(
             remove_pose,
             estimate_options,
         )
-    elif good.size:
+    if (
+        good.size
+        and method == "energy"
+        and on_rejection == "denoised"
+        and result.options.get("noise_model_rejected")
+    ):
+        test = result.options["test"]
         result = _from_first_pass(
             reference,
             finite_reference,
@@ -754,7 +773,24 @@ def estimate_sequence(
             estimate_options,
             min_rigid,
         )
-    else:  # no frame got a pose: nothing to learn from the sequence
+        result.options.update(fallback="denoised", noise_model_rejected=True, test=test)
+    elif good.size and method == "denoised":
+        result = _from_first_pass(
+            reference,
+            finite_reference,
+            frames,
+            first,
+            rank,
+            offset,
+            final_fit,
+            trim_factor,
+            trim_iterations,
+            passes,
+            smooth_frames,
+            estimate_options,
+            min_rigid,
+        )
+    elif not good.size:  # no frame got a pose: nothing to learn from the sequence
         result = first
     if failed.any() and good.size:
         result = _scattered(result, good, failed.size)
@@ -792,7 +828,7 @@ def _energy_from_first_pass(
     n_frames, n_points = missing.shape
     motion_rotation, motion_translation = first.rotation, first.translation
     weights, rigid, floor_hit = first.weights, first.rigid, first.floor_hit.copy()
-    chosen_by_round, test, chosen = [], None, None
+    chosen_by_round, test, chosen, rejected = [], None, None, False
     if n_frames > 2:
         reference_filled = np.where(finite_reference[:, None], reference, 0.0)
         fields = rigid_motion_fields(np.where(finite_reference[:, None], reference, np.nan))
@@ -816,7 +852,8 @@ def _energy_from_first_pass(
                 min_points=floor,
             )
             new = ~test.deforming & finite_reference
-            if new.sum() < floor:  # the floor: the points with the lowest statistics
+            rejected = bool(new.sum() < floor)
+            if rejected:  # the floor: the points with the lowest statistics
                 order = np.argsort(
                     np.where(finite_reference, np.nan_to_num(test.statistic, nan=np.inf), np.inf)
                 )
@@ -874,6 +911,7 @@ def _energy_from_first_pass(
             acceleration=estimate_options["acceleration"],
             chosen_by_round=chosen_by_round,
             test=test,
+            noise_model_rejected=rejected,
         ),
     )
 
