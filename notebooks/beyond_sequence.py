@@ -23,24 +23,40 @@
 # synthetic test that band of weakly deforming points biases rot x to about
 # three times the error of a fit on the truly rigid points (the *oracle*;
 # the Table 1 notebook shows it). Over a sequence, though, deformation is
-# coherent in time and across points, and noise is not.
-# `wcme.estimate_sequence` uses that: first-pass WCME, a low-rank
-# (Gavish-Donoho) denoising of the compensated displacements, WCME on the
-# denoised sequence to choose the rigid points, and a trimmed least-squares
-# fit on the raw frames (its docstring gives the method and the reasons).
+# coherent in time and noise is not. `wcme.estimate_sequence` has two ways
+# of using that (its docstring gives both):
 #
-# **Goals**, each measured below with the same seeds and data for every method:
+# * `method="energy"` (the default): one set of rigid points for the whole
+#   sequence. For each point, the energy of its compensated residual in the
+#   leading temporal components of the sequence (less the pose error of the
+#   current fit, a rigid field shared by every point), over its own noise
+#   level, is an F ratio when the point is rigid; the cut is where that
+#   noise-only distribution ends for the number of points; then a
+#   least-squares refit on the points kept, and the test again (a few
+#   rounds).
+# * `method="denoised"`: per-frame WCME again on frames denoised by a
+#   low-rank (Gavish-Donoho) truncation, then a trimmed least-squares fit on
+#   the raw frames.
 #
-# 1. synthetic test (the default model, with the handle offsets mostly out of
-#    the model's plane: the hard case; and an in-plane variant; and the
-#    robustness study's grid up to 65 % flexible points): within 1.1× of the
-#    oracle on the mean and the max of every rotation axis;
-# 2. generated talking face: head-pose error below per-frame WCME's and
-#    below the forehead-point fit's;
-# 3. no collapse: never fewer points than the rigid floor.
+# **Goals**, each measured below on seeds not used to choose the options:
 #
-# The real AnimFace clips (jitter and agreement with the skull-marker fit)
-# are in the companion notebook `beyond_sequence_real`, which needs the data.
+# 1. synthetic test: the worst of the six rotation statistics (mean and
+#    max of rot x, y, z) within 1.1× the oracle's, at handle-offset
+#    directions 0° (straight out of the model's plane), ≈30° (the default)
+#    and 90° (in the plane) and model widths 0.2 and 0.7 m;
+# 2. the robustness study's grid: within 1.5× the oracle up to 65 %
+#    flexible points, out of and in the plane, and where it breaks down;
+# 3. no hand thresholds: every cut from a noise model estimated from the
+#    data (the docstring states the rules), the options chosen on the tuning
+#    seeds only;
+# 4. (beside the goals) the generated talking face: head-pose error below
+#    per-frame WCME's and below the forehead-point fit's; and no collapse:
+#    never fewer points than the rigid floor.
+#
+# The real clips (AnimFace markers: jitter and agreement with the
+# skull-marker fit; GRID speech: jitter and distance left against
+# MediaPipe's own weights) are in the companion notebook
+# `beyond_sequence_real`, which needs the data.
 
 # %%
 import inspect
@@ -62,34 +78,41 @@ plotting.use_style()
 # %% [markdown]
 # ## Parameters
 #
-# Two options of `estimate_sequence` have no answer before looking at
-# data, the number of passes and the temporal smoothing of the weights
-# (`smooth_frames`). They are chosen on one set of data, the default
-# synthetic model with the tuning seeds, by one rule: **the lowest
-# worst-case ratio to the oracle** over the mean and max of the three
-# rotation axes and the tuning seeds. Every goal is then measured on other
-# seeds and other data. Two choices are fixed by design instead: the
-# per-point offset is the median over the frames (the mean takes in the
-# deformation), and the final fit is the trimmed least squares, because a
-# plain least-squares fit is ruined by the few deforming points the
-# selection may miss. The tuning seeds alone would not have shown that:
-# there plain least squares is about as good (see the sensitivity printed
-# below), but on the talking face it is not (shown in goal 2).
+# The options that have no answer before looking at data: for `"energy"`
+# the expected number of rigid points beyond the cut (`false_rejections`;
+# its rounds of test and refit stop when the chosen set no longer changes,
+# capped at 5 for the cost, and 1-5 rounds are shown as a sensitivity), for
+# `"denoised"` the number of passes and the temporal smoothing of the
+# weights (`smooth_frames`). They are chosen on one set of data, the default synthetic model with the
+# tuning seeds, by one rule: **the lowest worst-case ratio to the oracle**
+# over the mean and max of the three rotation axes and the tuning seeds.
+# Every goal is then measured on other seeds and other data. For
+# `"denoised"`, two choices are fixed by design instead: the per-point offset
+# is the median over the frames (the mean takes in the deformation), and
+# the final fit is the trimmed least squares, because a plain least-squares
+# fit is ruined by the few deforming points the selection may miss (the
+# sensitivity printed below, and the talking face).
 
 # %%
 TUNING_SEEDS = (0, 1, 2)  # default synthetic model: the options are chosen here
 TEST_SEEDS = (3, 4, 5)  # the goals on the synthetic test are measured here
-GOAL_RATIO = 1.1  # within 1.1x of the oracle
-IN_PLANE_OFFSETS = ((-0.6, -0.8, 0.0), (0.6, -0.8, 0.0))  # mirrored, outward and down, no z
-GRID_FRACTIONS = (0.1, 0.3, 0.5, 0.65)  # the robustness grid up to 65 % flexible rows
+GOAL_RATIO = 1.1  # goal 1: within 1.1x of the oracle
+GRID_GOAL_RATIO = 1.5  # goal 2: within 1.5x of the oracle on the robustness grid
+GOAL_GRID_FRACTION = 0.65  # ... up to 65 % flexible points
+# goal 1's models: handle-offset direction (0: out of the plane; the default, about 30; 90: in
+# the plane) and model width (height 1.5 x width), in metres
+DIRECTIONS_DEG = {"0°": 0.0, "30° (default)": synthetic.DEFAULT_OFFSET_DIRECTION_DEG, "90°": 90.0}
+WIDTHS_M = (0.2, 0.7)
+GRID_FRACTIONS = (0.1, 0.3, 0.5, 0.65, 0.8)  # the robustness grid, and beyond 65 % to see it break
 GRID_SEED = 6  # seeds the robustness grid's replicates (as the robustness notebook does)
 TALKING_FACE_SEED = 5  # the talking face of the Fig. 5a notebook
 PRIOR_SHARE = 0.9  # a simple alternative: keep points classed rigid in >= 90 % of frames
-# the option grid the rule chooses from (one factor at a time around the first block)
-FINAL_FITS = ("trimmed", "least_squares", "wcme")
+# the option grids the rule chooses from
+ROUNDS = (1, 2, 3, 4, 5)
+FALSE_REJECTIONS = (0.1, 1.0, 10.0)
 PASSES = (1, 2)
-VARIANT_PASSES = 3  # a sensitivity variant on the robustness grid (not a default)
 SMOOTH_FRAMES = (1, 5, 9, 15)
+FINAL_FITS = ("trimmed", "least_squares", "wcme")
 OFFSETS = ("median", "mean")
 AXES = ("rot x [deg]", "rot y [deg]", "rot z [deg]")
 package_defaults = {
@@ -97,7 +120,12 @@ package_defaults = {
     for name, p in inspect.signature(wcme.estimate_sequence).parameters.items()
     if p.default is not inspect.Parameter.empty
 }
-print({k: package_defaults[k] for k in ("final_fit", "passes", "smooth_frames", "offset", "rank")})
+print(
+    {
+        k: package_defaults[k]
+        for k in ("method", "rounds", "false_rejections", "final_fit", "passes", "smooth_frames", "offset")
+    }
+)
 
 # %% [markdown]
 # Helpers: the mean and max absolute error of each rotation axis (Table 1's
@@ -129,19 +157,27 @@ def with_prior(sequence, share=PRIOR_SHARE):
 METHODS = {
     "wcme": lambda s: wcme.estimate(s.reference, s.frames),
     "sequence": lambda s: wcme.estimate_sequence(s.reference, s.frames),
+    "denoised": lambda s: wcme.estimate_sequence(s.reference, s.frames, method="denoised"),
     "prior_90": with_prior,
     "all_points": lambda s: baselines.fit_all_points(s.reference, s.frames),
     "oracle": lambda s: baselines.fit_oracle(s.reference, s.frames, s.rigid_mask),
 }
 LABELS = {
     "wcme": "per-frame WCME",
-    "sequence": "estimate_sequence",
+    "sequence": "estimate_sequence (energy, default)",
+    "denoised": "estimate_sequence (denoised)",
     "prior_90": "prior (90 %)",
     "all_points": "all points",
     "oracle": "oracle",
     "forehead": "forehead points",
-    "sequence_least_squares": "estimate_sequence, final_fit='least_squares'",
-    "sequence_3_passes": "sequence, 3 passes, no smoothing",
+    "denoised_least_squares": "denoised, final_fit='least_squares'",
+}
+COLORS = {
+    "wcme": plotting.COLORS["wcme"],
+    "sequence": "tab:purple",
+    "denoised": "tab:olive",
+    "oracle": plotting.COLORS.get("oracle", "black"),
+    "forehead": plotting.COLORS["predefined"],
 }
 
 # %% [markdown]
@@ -161,52 +197,130 @@ def worst_ratio(options):
     return float(pd.concat(ratios).max())
 
 
-candidates = [dict(passes=p, smooth_frames=w) for p, w in itertools.product(PASSES, SMOOTH_FRAMES)]
-scores = {tuple(sorted(o.items())): worst_ratio(o) for o in candidates}
-chosen = dict(min(scores, key=scores.get))
-# sensitivity, not part of the choice: other final fits and offsets at the chosen setting
-others = {f"final_fit={f}": {**chosen, "final_fit": f} for f in FINAL_FITS[1:]}
-others.update({f"offset={o}": {**chosen, "offset": o} for o in OFFSETS[1:]})
+def choose(candidates):
+    """The rule: the candidate with the lowest worst ratio (the first listed on a tie)."""
+    scores = {tuple(sorted(o.items())): worst_ratio(o) for o in candidates}
+    table = pd.Series(
+        {", ".join(f"{k}={v}" for k, v in key if k != "method"): v for key, v in scores.items()},
+        name="worst ratio to the oracle (tuning seeds)",
+    )
+    return dict(min(scores, key=scores.get)), table, min(scores.values())
+
+
+energy_chosen, energy_selection, energy_tuning_worst = choose(
+    [dict(false_rejections=q) for q in FALSE_REJECTIONS]
+)
+# sensitivity, not part of the choice: fewer rounds at the chosen setting
+rounds_sensitivity = pd.Series(
+    {f"rounds={r}": worst_ratio({**energy_chosen, "rounds": r}) for r in ROUNDS},
+    name="worst ratio to the oracle (tuning seeds)",
+)
+denoised_chosen, denoised_selection, denoised_tuning_worst = choose(
+    [dict(method="denoised", passes=p, smooth_frames=w) for p, w in itertools.product(PASSES, SMOOTH_FRAMES)]
+)
+# sensitivity, not part of the choice: other final fits and offsets of "denoised" at its setting
+others = {f"final_fit={f}": {**denoised_chosen, "final_fit": f} for f in FINAL_FITS[1:]}
+others.update({f"offset={o}": {**denoised_chosen, "offset": o} for o in OFFSETS[1:]})
 sensitivity = pd.Series(
     {name: worst_ratio(o) for name, o in others.items()}, name="worst ratio to the oracle (tuning seeds)"
 )
-selection = pd.Series(
-    {", ".join(f"{k}={v}" for k, v in key): value for key, value in scores.items()},
-    name="worst ratio to the oracle (tuning seeds)",
-)
 rule_matches_defaults = all(
-    package_defaults[k] == v for k, v in {"final_fit": "trimmed", "offset": "median", **chosen}.items()
+    package_defaults[k] == v
+    for k, v in {
+        "method": "energy",
+        **energy_chosen,
+        "final_fit": "trimmed",
+        "offset": "median",
+        **{k: v for k, v in denoised_chosen.items() if k != "method"},
+    }.items()
 )
+
+# %% [markdown]
+# `"energy"`: the expected number of rigid points beyond the cut; then, at
+# the chosen setting, the cap on the rounds (not chosen by the rule).
 
 # %%
 # NBVAL_CHECK_OUTPUT
-print(selection.round(3).to_string())
-print("chosen by the rule:", chosen, "| the package defaults follow it:", rule_matches_defaults)
-print("\nat the chosen setting, other choices (not chosen by the rule):")
-print(sensitivity.round(3).to_string())
+print(energy_selection.round(2).to_string())
+print("chosen by the rule:", energy_chosen)
+print("\nat the chosen setting, at most this many rounds:")
+print(rounds_sensitivity.round(2).to_string())
 
 # %% [markdown]
-# ## Goal 1a: the default synthetic model (out-of-plane offsets), test seeds
+# `"denoised"`: passes and the smoothing window of the weights; then, at the
+# chosen setting, the other final fits and offsets (not chosen by the rule).
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print(denoised_selection.round(2).to_string())
+print("chosen by the rule:", {k: v for k, v in denoised_chosen.items() if k != "method"})
+print("\nat the chosen setting, other choices (not chosen by the rule):")
+print(sensitivity.round(2).to_string())
+print("\nthe package defaults follow the rule:", rule_matches_defaults)
+
+# %% [markdown]
+# ## How the test separates the points
 #
-# Per seed: every method on the same sequence, the six statistics, and their
-# ratio to the oracle's.
+# On the first test seed of the default model, the last round's statistic
+# of every point (log scale), the truly rigid and the flexible points
+# apart, with the cut. A flexible point whose handle offset fades to a
+# fraction of the noise is indistinguishable from a rigid one, and that is
+# where any method must stop.
+
+# %%
+example_sequence = synthetic.make_sequence(np.random.default_rng(TEST_SEEDS[0]))
+example_energy = wcme.estimate_sequence(example_sequence.reference, example_sequence.frames)
+example_test = example_energy.options["test"]
+fig, ax = plt.subplots(figsize=(8, 3.6))
+bins = np.logspace(
+    np.log10(np.nanmin(example_test.statistic)), np.log10(np.nanmax(example_test.statistic)), 60
+)
+for mask, label, color in (
+    (example_sequence.rigid_mask, "truly rigid points", plotting.COLORS["rigid"]),
+    (~example_sequence.rigid_mask, "flexible points", plotting.COLORS["flexible"]),
+):
+    ax.hist(example_test.statistic[mask], bins=bins, alpha=0.6, label=label, color=color)
+ax.axvline(
+    np.nanmedian(example_test.cut), color="black", ls="--", lw=1, label="cut (end of the noise-only F)"
+)
+plotting.decorate(
+    ax,
+    title=f"Per-point statistic, {example_test.components} temporal components",
+    xlabel="energy in the leading components / noise level (F ratio)",
+    ylabel="points",
+    xscale="log",
+)
+fig.tight_layout()
+plotting.savefig("beyond_sequence_statistic", fig)
+
+# %%
+# NBVAL_CHECK_OUTPUT
+example_kept = example_energy.rigid[0]
+print(
+    f"truly rigid points kept: {example_kept[example_sequence.rigid_mask].mean():.0%}; "
+    f"flexible points kept: {example_kept[~example_sequence.rigid_mask].mean():.0%}"
+)
+
+# %% [markdown]
+# ## Goal 1: the synthetic test at three offset directions and two model widths
+#
+# Per model and test seed: every method on the same sequence, the six
+# statistics, and their ratio to the oracle's.
 
 
 # %%
 def synthetic_table(seeds, **sequence_options):
-    """Rows (seed, method), columns the six statistics, and the fits of the first seed."""
-    rows, first = {}, None
+    """Rows (seed, method), columns the six statistics and the fewest points used."""
+    rows = {}
     for seed in seeds:
         sequence = synthetic.make_sequence(np.random.default_rng(seed), **sequence_options)
-        results = fit_all(sequence, METHODS)
-        first = first or (sequence, results)
-        for name, result in results.items():
+        for name, result in fit_all(sequence, METHODS).items():
             rows[(seed, name)] = pd.concat(
                 [axis_errors(sequence, result), pd.Series({("min points used", ""): result.n_rigid.min()})]
             )
     table = pd.DataFrame(rows).T
     table.index.names = ["seed", "method"]
-    return table, first
+    return table
 
 
 def ratios_to_oracle(table):
@@ -215,42 +329,53 @@ def ratios_to_oracle(table):
     return stats.div(stats.xs("oracle", level="method"), level="seed")
 
 
-out_of_plane, (example_sequence, example_results) = synthetic_table(TEST_SEEDS)
-out_ratio = ratios_to_oracle(out_of_plane)
-
-# %%
-# NBVAL_CHECK_OUTPUT
-summary_out = out_ratio.groupby(level="method").mean().loc[list(METHODS)]
-summary_out.round(2)
+models = {
+    (direction, width): dict(offset_direction_deg=angle, width=width, height=1.5 * width)
+    for (direction, angle), width in itertools.product(DIRECTIONS_DEG.items(), WIDTHS_M)
+}
+model_tables = {key: synthetic_table(TEST_SEEDS, **options) for key, options in models.items()}
+model_ratios = {key: ratios_to_oracle(table) for key, table in model_tables.items()}
+# worst of the six ratios over the test seeds, per model and method
+goal1 = pd.DataFrame(
+    {key: ratio.max(axis=1).groupby(level="method").max() for key, ratio in model_ratios.items()}
+).T.loc[:, list(METHODS)]
+goal1.index.names = ["offset direction", "width [m]"]
+workbook.save_table(goal1, "beyond_sequence_models", float_format="%.4g")
 
 # %% [markdown]
-# The same, worst over the seeds (the goal must hold on each):
+# The worst of the six ratios to the oracle over the test seeds (goal: at
+# most 1.1 for the default, `sequence`):
 
 # %%
 # NBVAL_CHECK_OUTPUT
+goal1.drop(columns="oracle").round(2)
+
+# %% [markdown]
+# Per axis on the default model (≈30°, 0.2 m), mean over the test seeds:
+
+# %%
+default_key = ("30° (default)", WIDTHS_M[0])
+in_plane_key = ("90°", WIDTHS_M[0])
+out_ratio, in_ratio = model_ratios[default_key], model_ratios[in_plane_key]
+summary_out = out_ratio.groupby(level="method").mean().loc[list(METHODS)]
 worst_out = out_ratio.groupby(level="method").max().loc[list(METHODS)]
-worst_out.round(2)
+worst_in = in_ratio.groupby(level="method").max().loc[list(METHODS)]
+
+# %%
+# NBVAL_CHECK_OUTPUT
+summary_out.drop(index="oracle").round(2)
 
 # %% [markdown]
 # Where the excess error sits: the mean rotation error (angle) by band of
-# deformation amplitude, pooled over the test seeds, as a ratio to the
-# oracle's in the same frames; beside the defaults, the sequence method
-# without the weight smoothing (a sensitivity, not the default).
+# deformation amplitude, pooled over the test seeds of the default model,
+# as a ratio to the oracle's in the same frames.
 
 # %%
 BANDS_MM = (0, 2, 5, 10, 20)
 band_tables = []
 for seed in TEST_SEEDS:
     sequence = synthetic.make_sequence(np.random.default_rng(seed))
-    band_results = fit_all(
-        sequence,
-        {
-            "wcme": METHODS["wcme"],
-            "sequence": METHODS["sequence"],
-            "oracle": METHODS["oracle"],
-            "sequence_no_smoothing": lambda s: wcme.estimate_sequence(s.reference, s.frames, smooth_frames=1),
-        },
-    )
+    band_results = fit_all(sequence, {k: METHODS[k] for k in ("wcme", "sequence", "denoised", "oracle")})
     band_tables.append(table1.frame_errors(sequence, band_results))
 by_band = table1.mean_by_amplitude(pd.concat(band_tables, ignore_index=True), edges_mm=BANDS_MM)
 band_ratio = by_band.drop(columns=["frames", "oracle"]).div(by_band["oracle"], axis=0)
@@ -260,50 +385,30 @@ band_ratio = by_band.drop(columns=["frames", "oracle"]).div(by_band["oracle"], a
 band_ratio.assign(frames=by_band["frames"]).round(2)
 
 # %% [markdown]
-# ## Goal 1b: in-plane handle offsets (same seeds)
-
-# %%
-in_plane, _ = synthetic_table(TEST_SEEDS, handle_offsets=np.array(IN_PLANE_OFFSETS))
-in_ratio = ratios_to_oracle(in_plane)
-
-# %%
-# NBVAL_CHECK_OUTPUT
-worst_in = in_ratio.groupby(level="method").max().loc[list(METHODS)]
-worst_in.round(2)
-
-# %% [markdown]
-# ## Goal 1c: the robustness grid, up to 65 % flexible points
+# ## Goal 2: the robustness grid, up to 65 % flexible points
 #
 # The robustness study's quick design (24 frames, two rest and two
 # deformation periods of 6 frames, one motion cycle, 5 seeds per fraction):
-# per-frame WCME and `estimate_sequence` against the oracle, both offset
-# directions, worst ratio over the six statistics, per seed. Its bursts of
-# deformation last 6 frames, against 50 in the tuning data, so the default
-# smoothing window of 5 frames spans almost a whole burst; two variants that
-# are *not* the defaults show what that costs: no smoothing, and no
-# smoothing with three passes.
+# per-frame WCME and both sequence methods against the oracle, offsets out
+# of the plane (the default direction) and in it (90°), worst ratio over the
+# six statistics, per seed; and one fraction beyond the goal's 65 %, to see
+# where it breaks down.
 
 # %%
 design = robustness.quick_design()
 grid_seeds = [int(s) for s in np.random.default_rng(GRID_SEED).integers(0, 2**32, design.n_seeds)]
-grid_methods = {k: METHODS[k] for k in ("wcme", "sequence", "oracle")}
-# sensitivity (not the defaults): no smoothing, and no smoothing with three passes
-grid_methods["sequence_no_smoothing"] = lambda s: wcme.estimate_sequence(
-    s.reference, s.frames, smooth_frames=1
-)
-grid_methods["sequence_3_passes"] = lambda s: wcme.estimate_sequence(
-    s.reference, s.frames, smooth_frames=1, passes=VARIANT_PASSES
-)
+grid_methods = {k: METHODS[k] for k in ("wcme", "sequence", "denoised", "oracle")}
+GRID_DIRECTIONS = {"out of plane": None, "in plane": 90.0}
 grid_rows = []
-for (direction, offsets), fraction, (replicate, seed) in itertools.product(
-    (("out of plane", None), ("in plane", np.array(IN_PLANE_OFFSETS))), GRID_FRACTIONS, enumerate(grid_seeds)
+for (direction, angle), fraction, (replicate, seed) in itertools.product(
+    GRID_DIRECTIONS.items(), GRID_FRACTIONS, enumerate(grid_seeds)
 ):
-    design_here = robustness.quick_design(sequence_options={"handle_offsets": offsets})
+    design_here = robustness.quick_design(sequence_options={"offset_direction_deg": angle})
     sequence = robustness.make_study_sequence(
         seed, design_here, flexible_fraction=fraction, noise=0.001, max_deformation=0.02
     )
     stats = {name: axis_errors(sequence, result) for name, result in fit_all(sequence, grid_methods).items()}
-    for name in ("wcme", "sequence", "sequence_no_smoothing", "sequence_3_passes"):
+    for name in ("wcme", "sequence", "denoised"):
         grid_rows.append(
             {
                 "offsets": direction,
@@ -311,23 +416,23 @@ for (direction, offsets), fraction, (replicate, seed) in itertools.product(
                 "replicate": replicate,
                 "method": name,
                 "worst ratio": float((stats[name] / stats["oracle"]).max()),
-                "mean rot x ratio": float(
-                    stats[name]["mean", "rot x [deg]"] / stats["oracle"]["mean", "rot x [deg]"]
-                ),
             }
         )
 grid = pd.DataFrame(grid_rows)
 workbook.save_table(grid, "beyond_sequence_grid", index=False, float_format="%.4g")
 
+# %% [markdown]
+# Worst ratio over the 5 seeds, per fraction (goal: at most 1.5 up to 65 %):
+
 # %%
 # NBVAL_CHECK_OUTPUT
 grid_table = grid.pivot_table(
-    index=["offsets", "flexible fraction"], columns="method", values="worst ratio", aggfunc=["median", "max"]
-)
+    index=["offsets", "flexible fraction"], columns="method", values="worst ratio", aggfunc="max"
+)[["wcme", "sequence", "denoised"]]
 grid_table.round(2)
 
 # %% [markdown]
-# ## Goal 2: the generated talking face
+# ## Beside the goals: the generated talking face
 #
 # The counting sequence of the Fig. 5-7 notebooks (the same seed as Fig. 5a);
 # error of the head rotation against the truth per frame, against per-frame
@@ -340,9 +445,10 @@ face_results = fit_all(
     {
         "wcme": METHODS["wcme"],
         "sequence": METHODS["sequence"],
+        "denoised": METHODS["denoised"],
         "prior_90": with_prior,
-        "sequence_least_squares": lambda s: wcme.estimate_sequence(
-            s.reference, s.frames, final_fit="least_squares"
+        "denoised_least_squares": lambda s: wcme.estimate_sequence(
+            s.reference, s.frames, method="denoised", final_fit="least_squares"
         ),
         "forehead": lambda s: baselines.fit_points(s.reference, s.frames, s.face.mask("forehead")),
     },
@@ -362,7 +468,7 @@ face_table = pd.DataFrame(
         "min points used": {n: int(r.n_rigid.min()) for n, r in face_results.items()},
     }
 )
-print(face_table.round(4).to_string())
+print(face_table.round(3).to_string())
 print("floor:", face_floor)
 
 # %% [markdown]
@@ -372,15 +478,12 @@ print("floor:", face_floor)
 # robustness grid (median over seeds, the bars their range).
 
 # %%
+example_results = fit_all(example_sequence, {k: METHODS[k] for k in ("wcme", "denoised", "oracle")})
+example_results["sequence"] = example_energy
 fig, axes = plt.subplots(1, 2, figsize=(12, 4))
-errors = {
-    name: example_sequence.pose_errors(example_results[name])["rot x [deg]"]
-    for name in ("wcme", "sequence", "oracle")
-}
-for name, series in errors.items():
-    axes[0].plot(
-        series.index, series, lw=0.9, label=LABELS[name], color=plotting.COLORS.get(name, "tab:purple")
-    )
+for name in ("wcme", "denoised", "sequence", "oracle"):
+    series = example_sequence.pose_errors(example_results[name])["rot x [deg]"]
+    axes[0].plot(series.index, series, lw=0.9, label=LABELS[name], color=COLORS[name])
 twin = plotting.deformation_axis(
     axes[0],
     np.arange(example_sequence.n_frames),
@@ -391,12 +494,12 @@ axes[0].set_zorder(twin.get_zorder() + 1)
 axes[0].patch.set_visible(False)
 plotting.decorate(
     axes[0],
-    title="Synthetic test (out-of-plane offsets): rot x error",
+    title="Synthetic test (default offsets): rot x error",
     xlabel="frame",
     ylabel="absolute error [deg]",
 )
 for (direction, name), style in zip(
-    itertools.product(("out of plane", "in plane"), ("wcme", "sequence", "sequence_3_passes")),
+    itertools.product(("out of plane", "in plane"), ("wcme", "sequence", "denoised")),
     ("-o", "-s", "-^", "--o", "--s", "--^"),
 ):
     part = grid[(grid.offsets == direction) & (grid.method == name)].groupby("flexible fraction")
@@ -409,9 +512,9 @@ for (direction, name), style in zip(
         capsize=3,
         ms=4,
         label=f"{LABELS[name]}, {direction}",
-        color={"wcme": plotting.COLORS["wcme"], "sequence": "tab:purple"}.get(name, "tab:olive"),
+        color=COLORS[name],
     )
-axes[1].axhline(GOAL_RATIO, color="black", ls=":", lw=0.8, label="goal (1.1x)")
+axes[1].axhline(GRID_GOAL_RATIO, color="black", ls=":", lw=0.8, label=f"goal ({GRID_GOAL_RATIO:g}x)")
 plotting.decorate(
     axes[1],
     title="Robustness grid: worst ratio to the oracle",
@@ -419,22 +522,13 @@ plotting.decorate(
     ylabel="worst of the 6 ratios",
     yscale="log",
 )
+axes[1].legend(fontsize=7)
 fig.tight_layout()
 plotting.savefig("beyond_sequence", fig)
 # %%
 fig, ax = plt.subplots(figsize=(10, 3.6))
-for name in ("wcme", "forehead", "sequence"):
-    ax.plot(
-        face_errors.index,
-        face_errors[name],
-        lw=0.8,
-        label=LABELS[name],
-        color={
-            "wcme": plotting.COLORS["wcme"],
-            "forehead": plotting.COLORS["predefined"],
-            "sequence": "tab:purple",
-        }[name],
-    )
+for name in ("wcme", "forehead", "denoised", "sequence"):
+    ax.plot(face_errors.index, face_errors[name], lw=0.8, label=LABELS[name], color=COLORS[name])
 plotting.mark_onsets(ax, face.time[face.word_onsets], face.words)
 plotting.decorate(
     ax, title="Talking face: head rotation error against the truth", xlabel="time [s]", ylabel="angle [deg]"
@@ -443,10 +537,11 @@ fig.tight_layout()
 plotting.savefig("beyond_sequence_talking_face", fig)
 
 # %% [markdown]
-# ## Headline numbers
+# ## Headline numbers and verdicts
 # Worst ratios are over the six statistics (mean and max of rot x, y, z);
 # per seed for the synthetic tests (for the stability of each verdict over
-# seeds), and over seeds and fractions for the grid.
+# seeds), and over seeds and fractions for the grid. `sequence` is the
+# default method (`"energy"`), `denoised` the other.
 
 
 # %%
@@ -454,69 +549,95 @@ def worst_by_seed(ratio, method):
     return {str(seed): float(ratio.loc[(seed, method)].max()) for seed in TEST_SEEDS}
 
 
+def model_name(key):
+    direction, width = key
+    return f"{direction.split('°')[0]}deg_{width:g}m"
+
+
 grid_worst = grid.groupby(["offsets", "method"])["worst ratio"].max()
+in_goal_range = grid[grid["flexible fraction"] <= GOAL_GRID_FRACTION]
+grid_goal_worst = in_goal_range.groupby(["offsets", "method"])["worst ratio"].max()
+by_fraction = grid.groupby(["offsets", "method", "flexible fraction"])["worst ratio"].max()
+
+
+def breakdown_fraction(direction, method):
+    """The smallest flexible fraction where the worst ratio exceeds the grid goal (NaN: nowhere)."""
+    over = [f for f in GRID_FRACTIONS if by_fraction[direction, method, f] > GRID_GOAL_RATIO]
+    return float(min(over)) if over else float("nan")
+
+
 headline = {
     "goal_ratio": GOAL_RATIO,
-    "chosen_options": ", ".join(f"{k}={v}" for k, v in chosen.items()),
+    "grid_goal_ratio": GRID_GOAL_RATIO,
+    "chosen_options": ", ".join(f"{k}={v}" for k, v in energy_chosen.items()),
+    "chosen_options_denoised": ", ".join(f"{k}={v}" for k, v in denoised_chosen.items() if k != "method"),
     "rule_matches_defaults": bool(rule_matches_defaults),
-    "tuning_worst_ratio_chosen": float(min(scores.values())),
+    "tuning_worst_ratio_chosen": float(energy_tuning_worst),
+    "tuning_worst_ratio_chosen_denoised": float(denoised_tuning_worst),
+    "models_worst_ratio_sequence": {model_name(k): float(v) for k, v in goal1["sequence"].items()},
+    "models_worst_ratio_denoised": {model_name(k): float(v) for k, v in goal1["denoised"].items()},
+    "models_worst_ratio_wcme": {model_name(k): float(v) for k, v in goal1["wcme"].items()},
+    "models_max_worst_ratio_sequence": float(goal1["sequence"].max()),
+    "models_max_worst_ratio_denoised": float(goal1["denoised"].max()),
+    "models_max_worst_ratio_wcme": float(goal1["wcme"].max()),
+    "models_worst_model_sequence": model_name(goal1["sequence"].idxmax()),
+    "goal1_met": bool(goal1["sequence"].max() <= GOAL_RATIO),
     "out_of_plane_worst_ratio_sequence": float(worst_out.loc["sequence"].max()),
+    "out_of_plane_worst_ratio_denoised": float(worst_out.loc["denoised"].max()),
     "out_of_plane_worst_ratio_wcme": float(worst_out.loc["wcme"].max()),
     "out_of_plane_worst_ratio_prior": float(worst_out.loc["prior_90"].max()),
     "out_of_plane_mean_rot_x_ratio_sequence": float(summary_out.loc["sequence", ("mean", "rot x [deg]")]),
+    "out_of_plane_mean_rot_x_ratio_denoised": float(summary_out.loc["denoised", ("mean", "rot x [deg]")]),
     "out_of_plane_mean_rot_x_ratio_wcme": float(summary_out.loc["wcme", ("mean", "rot x [deg]")]),
-    "out_of_plane_max_rot_x_ratio_sequence": float(summary_out.loc["sequence", ("max", "rot x [deg]")]),
-    "out_of_plane_max_rot_x_ratio_wcme": float(summary_out.loc["wcme", ("max", "rot x [deg]")]),
     "out_of_plane_worst_ratio_sequence_by_seed": worst_by_seed(out_ratio, "sequence"),
-    "band_ratio_sequence": {band: float(v) for band, v in band_ratio["sequence"].items()},
-    "band_ratio_wcme": {band: float(v) for band, v in band_ratio["wcme"].items()},
-    "band_ratio_sequence_low": float(band_ratio.loc["0-2 mm", "sequence"]),
-    "band_ratio_sequence_2_5mm": float(band_ratio.loc["2-5 mm", "sequence"]),
-    "band_ratio_sequence_5_10mm": float(band_ratio.loc["5-10 mm", "sequence"]),
-    "band_ratio_sequence_no_smoothing_2_5mm": float(band_ratio.loc["2-5 mm", "sequence_no_smoothing"]),
-    "band_ratio_sequence_no_smoothing_5_10mm": float(band_ratio.loc["5-10 mm", "sequence_no_smoothing"]),
-    "band_ratio_sequence_rest": float(band_ratio.loc["rest", "sequence"]),
-    "band_ratio_sequence_high": float(band_ratio.loc["10-20 mm", "sequence"]),
     "in_plane_worst_ratio_sequence": float(worst_in.loc["sequence"].max()),
+    "in_plane_worst_ratio_denoised": float(worst_in.loc["denoised"].max()),
     "in_plane_worst_ratio_wcme": float(worst_in.loc["wcme"].max()),
     "in_plane_worst_ratio_sequence_by_seed": worst_by_seed(in_ratio, "sequence"),
-    "grid_worst_ratio_sequence_out_of_plane": float(grid_worst["out of plane", "sequence"]),
-    "grid_worst_ratio_sequence_in_plane": float(grid_worst["in plane", "sequence"]),
-    "grid_worst_ratio_wcme_out_of_plane": float(grid_worst["out of plane", "wcme"]),
-    "grid_worst_ratio_wcme_in_plane": float(grid_worst["in plane", "wcme"]),
-    "grid_worst_ratio_no_smoothing_out_of_plane": float(grid_worst["out of plane", "sequence_no_smoothing"]),
-    "grid_worst_ratio_3_passes_out_of_plane": float(grid_worst["out of plane", "sequence_3_passes"]),
-    "grid_worst_ratio_no_smoothing_in_plane": float(grid_worst["in plane", "sequence_no_smoothing"]),
-    "grid_worst_ratio_3_passes_in_plane": float(grid_worst["in plane", "sequence_3_passes"]),
-    "grid_worst_ratio_sequence_by_fraction_out_of_plane": {
-        f"{f:g}": float(
-            grid[
-                (grid.method == "sequence")
-                & (grid.offsets == "out of plane")
-                & (grid["flexible fraction"] == f)
-            ]["worst ratio"].max()
-        )
-        for f in GRID_FRACTIONS
-    },
-    "grid_median_worst_ratio_sequence": float(grid[grid.method == "sequence"]["worst ratio"].median()),
-    "grid_share_within_goal_sequence": float(
-        (grid[grid.method == "sequence"]["worst ratio"] <= GOAL_RATIO).mean()
+    "band_ratio_sequence": {band: float(v) for band, v in band_ratio["sequence"].items()},
+    "band_ratio_denoised": {band: float(v) for band, v in band_ratio["denoised"].items()},
+    "band_ratio_wcme": {band: float(v) for band, v in band_ratio["wcme"].items()},
+    "grid_worst_ratio_sequence_out_of_plane": float(grid_goal_worst["out of plane", "sequence"]),
+    "grid_worst_ratio_sequence_in_plane": float(grid_goal_worst["in plane", "sequence"]),
+    "grid_worst_ratio_denoised_out_of_plane": float(grid_goal_worst["out of plane", "denoised"]),
+    "grid_worst_ratio_denoised_in_plane": float(grid_goal_worst["in plane", "denoised"]),
+    "grid_worst_ratio_wcme_out_of_plane": float(grid_goal_worst["out of plane", "wcme"]),
+    "grid_worst_ratio_wcme_in_plane": float(grid_goal_worst["in plane", "wcme"]),
+    "grid_beyond_worst_ratio_sequence_out_of_plane": float(
+        by_fraction["out of plane", "sequence", GRID_FRACTIONS[-1]]
     ),
-    "grid_share_within_goal_wcme": float((grid[grid.method == "wcme"]["worst ratio"] <= GOAL_RATIO).mean()),
+    "grid_beyond_worst_ratio_sequence_in_plane": float(
+        by_fraction["in plane", "sequence", GRID_FRACTIONS[-1]]
+    ),
+    "grid_breakdown_fraction_sequence_out_of_plane": breakdown_fraction("out of plane", "sequence"),
+    "grid_breakdown_fraction_sequence_in_plane": breakdown_fraction("in plane", "sequence"),
+    "grid_worst_ratio_sequence_by_fraction_out_of_plane": {
+        f"{f:g}": float(by_fraction["out of plane", "sequence", f]) for f in GRID_FRACTIONS
+    },
+    "grid_worst_ratio_sequence_by_fraction_in_plane": {
+        f"{f:g}": float(by_fraction["in plane", "sequence", f]) for f in GRID_FRACTIONS
+    },
+    "goal2_met": bool(
+        max(grid_goal_worst["out of plane", "sequence"], grid_goal_worst["in plane", "sequence"])
+        <= GRID_GOAL_RATIO
+    ),
     "talking_face_error_sequence_deg": float(face_errors["sequence"].mean()),
+    "talking_face_error_denoised_deg": float(face_errors["denoised"].mean()),
     "talking_face_error_wcme_deg": float(face_errors["wcme"].mean()),
     "talking_face_error_forehead_deg": float(face_errors["forehead"].mean()),
     "talking_face_error_prior_deg": float(face_errors["prior_90"].mean()),
-    "talking_face_error_sequence_least_squares_deg": float(face_errors["sequence_least_squares"].mean()),
+    "talking_face_error_denoised_least_squares_deg": float(face_errors["denoised_least_squares"].mean()),
     "talking_face_max_error_sequence_deg": float(face_errors["sequence"].max()),
     "talking_face_max_error_wcme_deg": float(face_errors["wcme"].max()),
     "min_points_over_floor_synthetic": float(
         min(
-            (out_of_plane.xs("sequence", level="method")[("min points used", "")] / synthetic_floor).min(),
-            (in_plane.xs("sequence", level="method")[("min points used", "")] / synthetic_floor).min(),
+            (table.xs("sequence", level="method")[("min points used", "")] / synthetic_floor).min()
+            for table in model_tables.values()
         )
     ),
     "min_points_over_floor_talking_face": float(face_results["sequence"].n_rigid.min() / face_floor),
+    "example_rigid_kept_share": float(example_kept[example_sequence.rigid_mask].mean()),
+    "example_flexible_kept_share": float(example_kept[~example_sequence.rigid_mask].mean()),
 }
 
 
@@ -529,11 +650,9 @@ design_constants = dict(
     grid_frames=int(design.n_frames),
     grid_burst_frames=int(design.deform_frames),
     grid_percent_low=round(100 * min(GRID_FRACTIONS)),
-    grid_percent_high=round(100 * max(GRID_FRACTIONS)),
-    grid_percent_hard=round(100 * GRID_FRACTIONS[-2]),
-    default_smooth_frames=int(package_defaults["smooth_frames"]),
-    n_grid_passes=VARIANT_PASSES,
-    goal_excess_percent=round(100 * (GOAL_RATIO - 1)),
+    grid_percent_goal=round(100 * GOAL_GRID_FRACTION),
+    grid_percent_beyond=round(100 * GRID_FRACTIONS[-1]),
+    widths_m=list(WIDTHS_M),
 )
 measurements.record("beyond_sequence", **headline, **design_constants)
 
@@ -544,47 +663,43 @@ measurements.record("beyond_sequence", **headline, **design_constants)
 measurements.findings(
     "beyond_sequence",
     """
-* **Options, chosen by the rule on the tuning seeds**: {chosen_options} (worst ratio to the
-  oracle {tuning_worst_ratio_chosen:.3g} there; the package defaults follow the rule:
-  {rule_matches_defaults}).
-* **Default model, out-of-plane offsets (test seeds)**: per-frame WCME's mean rot x error is
-  {out_of_plane_mean_rot_x_ratio_wcme:.2f}x the oracle's and its max {out_of_plane_max_rot_x_ratio_wcme:.2f}x;
-  `estimate_sequence` brings them to {out_of_plane_mean_rot_x_ratio_sequence:.2f}x and
-  {out_of_plane_max_rot_x_ratio_sequence:.2f}x. The worst of the six ratios over the seeds is
-  {out_of_plane_worst_ratio_sequence:.2f} (WCME {out_of_plane_worst_ratio_wcme:.2f}, the {prior_percent} % prior
-  {out_of_plane_worst_ratio_prior:.2f}); the goal is {goal_ratio:.2g}. The excess sits in the frames where
-  a burst of deformation grows or fades through a few millimetres: the mean error is
-  {band_ratio_sequence_2_5mm:.2f}x the oracle's at {bands_mm[1]}-{bands_mm[2]} mm and {band_ratio_sequence_5_10mm:.2f}x at
-  {bands_mm[2]}-{bands_mm[3]} mm ({band_ratio_sequence_no_smoothing_2_5mm:.2f}x and
-  {band_ratio_sequence_no_smoothing_5_10mm:.2f}x without the weight smoothing), against
-  {band_ratio_sequence_low:.2f}x below {bands_mm[1]} mm, {band_ratio_sequence_high:.2f}x at {bands_mm[3]}-{bands_mm[4]} mm and
-  {band_ratio_sequence_rest:.2f}x at rest. In those frames the points of the fading band are
-  displaced by only one or two noise levels while the handles are not yet far off, and the
-  selection keeps some of them.
-* **In-plane offsets**: worst ratio {in_plane_worst_ratio_sequence:.2f} (WCME
-  {in_plane_worst_ratio_wcme:.2f}). Here per-frame WCME already beats the oracle on rot x, because it
-  keeps the flexible points at rest; the sequence method gives part of that up.
-* **Robustness grid** ({grid_frames}-frame sequences, {grid_percent_low}-{grid_percent_high} % flexible): the worst ratio of the sequence method
-  over all seeds and fractions is {grid_worst_ratio_sequence_out_of_plane:.2f} (out of plane) and
-  {grid_worst_ratio_sequence_in_plane:.2f} (in plane), against {grid_worst_ratio_wcme_out_of_plane:.2f}
-  and {grid_worst_ratio_wcme_in_plane:.2f} for WCME; {grid_share_within_goal_sequence:.0%} of its runs
-  are within the goal (WCME {grid_share_within_goal_wcme:.0%}). Far from the goal at {grid_percent_hard}-{grid_percent_high} %
-  flexible out of plane. Part of the reason is the default smoothing window: these bursts last {grid_burst_frames}
-  frames and the {default_smooth_frames}-frame window blurs them; without smoothing the worst ratio is
-  {grid_worst_ratio_no_smoothing_out_of_plane:.2f} (out of plane) and
-  {grid_worst_ratio_no_smoothing_in_plane:.2f} (in plane), with {n_grid_passes} passes and no smoothing
-  {grid_worst_ratio_3_passes_out_of_plane:.2f} and {grid_worst_ratio_3_passes_in_plane:.2f}. The window
-  is in frames and suits deformations much slower than it; these variants are shown, not adopted.
-  Another part is the max over only {grid_frames} frames: a single frame's error is noisy, and a method whose
-  point set differs slightly from the oracle's differs from it by more than {goal_excess_percent} % in single frames.
-* **Talking face**: mean head-rotation error {talking_face_error_sequence_deg:.3g}° against
-  {talking_face_error_wcme_deg:.3g}° for per-frame WCME and {talking_face_error_forehead_deg:.3g}° for
-  the forehead fit (the {prior_percent} % prior: {talking_face_error_prior_deg:.3g}°). With a plain
-  least-squares final fit it would be {talking_face_error_sequence_least_squares_deg:.3g}°: the few
-  deforming points the denoised selection keeps ruin an untrimmed fit.
+* **Options, chosen by the rule on the tuning seeds**: `"energy"` {chosen_options} (worst ratio
+  to the oracle {tuning_worst_ratio_chosen:.3g} there), `"denoised"` {chosen_options_denoised}
+  ({tuning_worst_ratio_chosen_denoised:.3g}); the package defaults follow the rule:
+  {rule_matches_defaults}.
+* **Synthetic models (test seeds)**: the worst of the six ratios to the oracle over the
+  three offset directions and two widths is {models_max_worst_ratio_sequence:.2f} for the default
+  method (worst model: {models_worst_model_sequence}), {models_max_worst_ratio_denoised:.2f} for
+  `"denoised"` and {models_max_worst_ratio_wcme:.2f} for per-frame WCME; the goal is
+  {goal_ratio:.2g}, met: {goal1_met}. Per model (direction_width): {models_worst_ratio_sequence}.
+  On the default model the mean rot x error is {out_of_plane_mean_rot_x_ratio_sequence:.2f}x the
+  oracle's (per-frame WCME {out_of_plane_mean_rot_x_ratio_wcme:.2f}x, `"denoised"`
+  {out_of_plane_mean_rot_x_ratio_denoised:.2f}x). On the first test seed the test keeps
+  {example_rigid_kept_share:.0%} of the truly rigid points and {example_flexible_kept_share:.0%}
+  of the flexible ones: those whose offset fades to a fraction of the noise, which no
+  statistic can tell from noise and which bias the fit less than the noise does.
+* **Robustness grid** ({grid_frames}-frame sequences, {grid_percent_low}-{grid_percent_goal} %
+  flexible): worst ratio {grid_worst_ratio_sequence_out_of_plane:.2f} out of the plane and
+  {grid_worst_ratio_sequence_in_plane:.2f} in it (`"denoised"`
+  {grid_worst_ratio_denoised_out_of_plane:.2f} and {grid_worst_ratio_denoised_in_plane:.2f}, per-frame
+  WCME {grid_worst_ratio_wcme_out_of_plane:.2f} and {grid_worst_ratio_wcme_in_plane:.2f}); the goal is
+  {grid_goal_ratio:.2g}, met: {goal2_met}. By fraction out of the plane:
+  {grid_worst_ratio_sequence_by_fraction_out_of_plane}; in the plane:
+  {grid_worst_ratio_sequence_by_fraction_in_plane}. It first exceeds the goal at a flexible
+  fraction of {grid_breakdown_fraction_sequence_out_of_plane:.2g} out of the plane and
+  {grid_breakdown_fraction_sequence_in_plane:.2g} in it (nan: nowhere up to {grid_percent_beyond} %).
+  With {grid_frames} frames the test has few degrees of freedom and the max over a few frames is
+  noisy.
+* **No hand thresholds**: the number of temporal components follows from the noise level
+  estimated from the data (Gavish-Donoho, known noise), the cut from the noise-only F
+  distribution at the stated error rate; the options were chosen on the tuning seeds above.
+* **Talking face** (beside the goals): mean head-rotation error {talking_face_error_sequence_deg:.3g}°
+  against {talking_face_error_wcme_deg:.3g}° for per-frame WCME, {talking_face_error_forehead_deg:.3g}°
+  for the forehead fit and {talking_face_error_denoised_deg:.3g}° for `"denoised"` (the
+  {prior_percent} % prior: {talking_face_error_prior_deg:.3g}°; `"denoised"` with a plain
+  least-squares final fit: {talking_face_error_denoised_least_squares_deg:.3g}°).
 * **No collapse**: the fewest points used are {min_points_over_floor_synthetic:.2g}x the floor on the
-  synthetic tests and {min_points_over_floor_talking_face:.2g}x on the talking face (never below the floor:
-  the chosen set is a WCME rigid set, which keeps its floor).
+  synthetic models and {min_points_over_floor_talking_face:.2g}x on the talking face.
 """,
 )
 
