@@ -791,6 +791,7 @@ def estimate_sequence(
             smooth_frames,
             estimate_options,
             min_rigid,
+            residual_resolution(scale),
         )
     elif not good.size:  # no frame got a pose: nothing to learn from the sequence
         result = first
