@@ -405,10 +405,11 @@ alone gives.
   weight", on {o[n_paired_seeds]} paired seeds: {l[cos2_3d_verdict]} (cos² against the others:
   {l[cos2_3d_tests]}).
 - **Rigid points from the whole sequence (beyond the paper, goals).** `wcme.estimate_sequence`
-  brings the worst of the six rotation statistics to {q[out_of_plane_worst_ratio_sequence]:.2f}×
-  the oracle (per-frame WCME {q[out_of_plane_worst_ratio_wcme]:.2f}×; goal
-  {q[goal_ratio]:g}×) and the talking face's head-rotation error to
-  {q[talking_face_error_sequence_deg]:.3f}° (per-frame WCME {q[talking_face_error_wcme_deg]:.3f}°).
+  (one rigid set for the whole sequence, from a per-point energy test) is within {q[goal_ratio]:g}× of
+  the oracle on {models_within} of the {models_count} synthetic models (worst
+  {q[models_max_worst_ratio_sequence]:.3g}×, per-frame WCME's worst {q[models_max_worst_ratio_wcme]:.3g}×)
+  and brings the talking face's head-rotation error to {q[talking_face_error_sequence_deg]:.3f}°
+  (per-frame WCME {q[talking_face_error_wcme_deg]:.3f}°).
 """
 in_brief = IN_BRIEF.format(
     l=m["claims_ledger"],
@@ -426,6 +427,10 @@ in_brief = IN_BRIEF.format(
     offset_orders=offset_orders_text,
     gap_1=table1_values["gauss_newton_gap_deg"]["1"],
     gap_2=table1_values["gauss_newton_gap_deg"]["2"],
+    models_within=sum(
+        ratio <= sequence["goal_ratio"] for ratio in sequence["models_worst_ratio_sequence"].values()
+    ),
+    models_count=len(sequence["models_worst_ratio_sequence"]),
 )
 workbook.save_text(in_brief, "in_brief", ".md")
 
