@@ -191,9 +191,24 @@ def made_up_measurements():
             "talking_face_error_sequence_deg": 0.03,
             "talking_face_error_wcme_deg": 0.05,
             "talking_face_error_forehead_deg": 0.08,
+            "models_worst_ratio_sequence": {
+                "0deg_0.2m": 1.05,
+                "0deg_0.7m": 1.08,
+                "30deg_0.2m": 1.02,
+                "30deg_0.7m": 1.0,
+                "90deg_0.2m": 1.01,
+                "90deg_0.7m": 1.0,
+            },
+            "models_max_worst_ratio_sequence": 1.08,
+            "models_max_worst_ratio_wcme": 36.0,
+            "models_max_worst_ratio_denoised": 22.0,
         },
         "beyond_sequence_real": {
             "jitter_cutoff_hz": 5.0,
+            "animface_worst_jitter_over_skull": 1.2,
+            "grid_n_clips": 7,
+            "grid_jitter_ratio_sequence": 0.95,
+            "grid_distance_ratio_sequence": 1.0,
             **{
                 key: value
                 for clip in claims.REAL_CLIPS
@@ -201,7 +216,7 @@ def made_up_measurements():
                     f"{clip}_jitter_sequence_deg": 0.01,
                     f"{clip}_jitter_wcme_deg": 0.05,
                     f"{clip}_jitter_skull_deg": 0.02,
-                    f"{clip}_median_angle_sequence_deg": 0.5,
+                    f"{clip}_median_angle_sequence_deg": 0.45,
                     f"{clip}_median_angle_wcme_deg": 0.5,
                 }.items()
             },
@@ -540,11 +555,22 @@ def test_the_saved_ledger_follows_from_the_recorded_numbers():
 
 def test_sequence_goals_follow_the_numbers():
     values = made_up_measurements()
-    values["beyond_sequence"]["out_of_plane_worst_ratio_sequence"] = 1.3  # within 1.5x: partly
+    assert set(claims.goals(values)["verdict"]) == {"holds"}
+    values["beyond_sequence"]["models_max_worst_ratio_sequence"] = 1.3  # within 1.5x: partly
+    values["beyond_sequence"]["grid_worst_ratio_sequence_in_plane"] = 1.6  # the grid's goal is 1.5x
     values["beyond_sequence"]["talking_face_error_sequence_deg"] = 0.05  # equal to WCME: not below
     values["beyond_sequence_real"]["jaw_median_angle_sequence_deg"] = 0.7  # 1.4x WCME's: differs
+    values["beyond_sequence_real"]["cheeks_median_angle_sequence_deg"] = 0.5  # equal: not below
+    values["beyond_sequence_real"]["grid_distance_ratio_sequence"] = 1.01  # a little worse: partly
+    values["beyond_sequence_real"]["animface_worst_jitter_over_skull"] = 2.5
     table = claims.goals(values).set_index("label")["verdict"]
-    assert table["Sequence WCME: synthetic test (out-of-plane) / oracle"] == "partly"
+    assert table["Sequence WCME: synthetic models / oracle"] == "partly"
+    assert table["Sequence WCME: robustness grid (in-plane) / oracle"] == "partly"
+    assert table["Sequence WCME: robustness grid (out-of-plane) / oracle"] == "holds"
     assert table["Sequence WCME: talking-face pose error / best other"] == "partly"
     assert table["Sequence WCME: real jaw agreement / WCME's"] == "differs"
-    assert table["Sequence WCME: real eyebrows jitter / best other"] == "holds"
+    assert table["Sequence WCME: real cheeks agreement / WCME's"] == "partly"
+    assert table["Sequence WCME: real eyebrows jitter / WCME's"] == "holds"
+    assert table["Sequence WCME: real speech distance / MediaPipe's weights"] == "partly"
+    assert table["Sequence WCME: real speech jitter / MediaPipe's weights"] == "holds"
+    assert table["Sequence WCME: real jitter / skull fit's (stretch)"] == "differs"

@@ -726,9 +726,10 @@ def paper_value(component_statistic: str) -> float:
 VERDICT_COLOURS = {"holds": "#d7eed8", "partly": "#fbe7bf", "not resolved": "#e1e4f5", "differs": "#f6d3d3"}
 OTHER_VERDICT_COLOUR = "#e6e6e6"
 
-#: How the claims ledger labels a Table 1 number ("Table 1 (paper-consistent), mean rot x [deg]").
+#: How the claims ledger labels a Table 1 number ("Table 1 (paper-consistent, held out), mean rot x
+#: [deg]").
 _LEDGER_LABEL = (
-    r"Table 1(?P<consistent> \(paper-consistent\))?, (?P<stat>mean|max) "
+    r"Table 1(?P<consistent> \(paper-consistent(?:, held out)?\))?, (?P<stat>mean|max) "
     r"(?P<kind>rot|tran) (?P<axis>[xyz])(?: \[[^\]]*\])?$"
 )
 
