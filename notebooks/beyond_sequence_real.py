@@ -258,7 +258,7 @@ grid_mean = grid_table.groupby(level="method").mean()
 
 # %%
 # NBVAL_CHECK_OUTPUT
-grid_mean.round(3)
+workbook.rounded(grid_mean, 3)
 
 # %% [markdown]
 # Per clip, the jitter of the default over MediaPipe's:

@@ -149,7 +149,7 @@ for verdict in claims.VERDICTS:
     ax_kind.barh(tallies.index, tallies[verdict], left=left, color=VERDICT_COLORS[verdict], label=verdict)
     left += tallies[verdict].to_numpy()
 ax_kind.invert_yaxis()
-plotting.decorate(ax_kind, title="Verdicts per kind", xlabel="claims (count)")
+plotting.decorate(ax_kind, title="Verdicts per kind", xlabel="number of claims")
 ax_kind.legend(loc="lower right", fontsize=8)
 position = np.arange(len(numeric))
 ax.axvspan(
