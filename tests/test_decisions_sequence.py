@@ -1,0 +1,181 @@
+"""The decisions of the sequence method and of the frame screen, each pinned by a test that
+fails when the decision is changed: the Gavish-Donoho threshold, the trim's share of noise,
+smoothing along frames, the floor under trimming, the kept wild-sample status, and both
+directions of the screen's scale check."""
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy import integrate, optimize, stats
+from scipy.ndimage import uniform_filter1d
+
+import wcme
+from wcme import motion, sequence
+
+from conftest import move, random_rigid
+
+# --- the Gavish-Donoho hard threshold for noise of unknown level ----------------------------------
+
+
+def _marchenko_pastur_median(beta):
+    """Median of the Marchenko-Pastur law of aspect ratio ``beta <= 1`` (unit noise variance)."""
+    lower, upper = (1 - np.sqrt(beta)) ** 2, (1 + np.sqrt(beta)) ** 2
+
+    def density(x):
+        return np.sqrt(max((upper - x) * (x - lower), 0.0)) / (2 * np.pi * beta * x)
+
+    def share_below(mu):
+        return integrate.quad(density, lower, mu, limit=200)[0] - 0.5
+
+    return optimize.brentq(share_below, lower + 1e-12, upper)
+
+
+def _omega_exact(beta):
+    """Gavish and Donoho's ω(β) = λ*(β) / √μ_β (their eq. for unknown noise level)."""
+    lam = np.sqrt(2 * (beta + 1) + 8 * beta / ((beta + 1) + np.sqrt(beta**2 + 14 * beta + 1)))
+    return lam / np.sqrt(_marchenko_pastur_median(beta))
+
+
+def test_marchenko_pastur_helper_gives_the_published_square_case():
+    """ω(1) = (4/√3)/√μ_1 ≈ 2.858, the value Gavish and Donoho quote for square matrices."""
+    assert _omega_exact(1.0) == pytest.approx(2.858, abs=2e-3)
+
+
+@pytest.mark.parametrize("shape", [(20, 400), (50, 200), (100, 100), (60, 90), (300, 30)])
+def test_gavish_donoho_threshold_is_the_published_one(shape):
+    """A singular value 3 % above ω(β)·median counts, one 3 % below does not (the cubic
+    approximation is within 1 % of the exact ω(β) on 0 < β <= 1)."""
+    beta = min(shape) / max(shape)
+    omega = _omega_exact(beta)
+    noise = np.ones(99)  # median 1 with the tested value added
+    assert sequence.gavish_donoho_rank(np.r_[noise, 1.03 * omega], shape) == 1
+    assert sequence.gavish_donoho_rank(np.r_[noise, 0.97 * omega], shape) == 0
+
+
+def test_gavish_donoho_rank_counts_the_strong_values_in_any_order():
+    values = np.r_[np.full(50, 2.0), [100.0, 50.0, 30.0]]
+    shuffled = np.random.default_rng(1).permutation(values)
+    assert sequence.gavish_donoho_rank(shuffled, (53, 300)) == 3
+
+
+# --- the trim of the final fit: the share of points that noise alone exceeds ----------------------
+
+
+def test_trim_factor_is_the_maxwell_999_quantile_over_the_median():
+    """The length of a 3-D Gaussian vector exceeds the default limit in 0.1 % of cases."""
+    ratio = stats.maxwell.ppf(0.999) / stats.maxwell.median()
+    assert sequence.MAXWELL_Q999_OVER_MEDIAN == pytest.approx(ratio, rel=1e-4)
+    limit = sequence.MAXWELL_Q999_OVER_MEDIAN * stats.maxwell.median()
+    assert stats.maxwell.sf(limit) == pytest.approx(0.001, rel=1e-3)
+
+
+def _noise_only(seed, n_frames=40, n_points=400, noise=1e-3):
+    rng = np.random.default_rng(seed)
+    reference = rng.normal(scale=0.1, size=(n_points, 3))
+    rotation, translation = random_rigid(rng, n_frames)
+    frames = move(reference, rotation, translation) + rng.normal(scale=noise, size=(n_frames, n_points, 3))
+    return reference, frames
+
+
+def test_noise_alone_is_trimmed_in_about_a_thousandth_of_the_points():
+    """Rigid frames with Gaussian noise only: the trim drops about 0.1 % of the chosen points
+    (the 99.9 % quantile of the noise), not 1 %."""
+    reference, frames = _noise_only(3)
+    options = dict(final_fit="trimmed", smooth_frames=1, min_rigid=0.1)
+    trimmed = wcme.estimate_sequence(reference, frames, **options)
+    untrimmed = wcme.estimate_sequence(reference, frames, **{**options, "final_fit": "least_squares"})
+    chosen = untrimmed.rigid.sum()
+    assert (trimmed.rigid <= untrimmed.rigid).all()
+    share = (chosen - trimmed.rigid.sum()) / chosen
+    assert 0.0002 < share < 0.004, share
+
+
+# --- smoothing: each point's weight averaged over neighbouring frames --------------------------
+
+
+def test_smoothing_averages_each_points_weight_over_frames():
+    rng = np.random.default_rng(7)
+    reference = rng.normal(scale=0.1, size=(30, 3))
+    rotation, translation = random_rigid(rng, 24)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(24, 30, 3))
+    # three points deform in bursts, so the chosen sets change from frame to frame
+    frames[5:9, :3] += 0.02
+    frames[14:16, 3:6] -= 0.03
+    options = dict(final_fit="trimmed", passes=1)
+    raw = wcme.estimate_sequence(reference, frames, smooth_frames=1, **options)
+    smoothed = wcme.estimate_sequence(reference, frames, smooth_frames=5, **options)
+    assert not (raw.weights == raw.weights[:1]).all(), "the test needs weights that change in time"
+    expected = uniform_filter1d(raw.weights, size=5, axis=0, mode="nearest")
+    np.testing.assert_allclose(smoothed.weights, expected, atol=1e-12)
+    # a point chosen in every frame keeps its full weight (a filter along points would mix it)
+    steady = raw.weights.min(axis=0) == 1.0
+    assert steady.any() and (smoothed.weights[:, steady] == 1.0).all()
+
+
+# --- the floor under the trim ------------------------------------------------------------------
+
+
+def test_trim_never_goes_below_min_rigid():
+    """8 of 40 points deform strongly; with ``min_rigid=36`` the trim may not drop them all."""
+    rng = np.random.default_rng(11)
+    reference = rng.normal(scale=0.1, size=(40, 3))
+    rotation, translation = random_rigid(rng, 12)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(12, 40, 3))
+    frames[:, :8] += rng.normal(scale=0.01, size=(12, 8, 3))
+    free = wcme.estimate_sequence(reference, frames, final_fit="trimmed", smooth_frames=1, min_rigid=3)
+    assert (free.rigid.sum(axis=1) < 36).any(), "the test needs a trim that would go below the floor"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wcme.motion.BadFrameWarning)
+        floored = wcme.estimate_sequence(
+            reference, frames, final_fit="trimmed", smooth_frames=1, min_rigid=36
+        )
+    assert (floored.rigid.sum(axis=1) >= 36).all()
+
+
+# --- the wild-sample status of the first pass is kept --------------------------------------------
+
+
+def test_wild_samples_keep_their_status_and_are_announced():
+    rng = np.random.default_rng(5)
+    reference = rng.normal(scale=0.1, size=(30, 3))
+    rotation, translation = random_rigid(rng, 10)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(10, 30, 3))
+    frames[4, 7] = [1e6, 0.0, 0.0]
+    with pytest.warns(motion.BadFrameWarning, match="wild"):
+        result = wcme.estimate_sequence(reference, frames)
+    assert result.status[4] == motion.STATUS_WILD
+    assert (np.delete(result.status, 4) != motion.STATUS_WILD).all()
+    assert np.isfinite(result.rotation[4]).all()
+
+
+# --- the frame screen's scale check, both directions ---------------------------------------------
+
+
+@pytest.mark.parametrize("factor", [1000.0, 1e-3, 3.0, 1 / 3.0])
+def test_frames_at_another_scale_are_a_scale_mismatch(factor):
+    """Frames in mm against a reference in m (×1000) and in m against mm (×1/1000) fail alike."""
+    rng = np.random.default_rng(2)
+    reference = rng.normal(scale=0.1, size=(20, 3))
+    rotation, translation = random_rigid(rng, 4)
+    frames = move(reference, rotation, translation)
+    frames[2] *= factor
+    with pytest.warns(motion.BadFrameWarning):
+        result = wcme.estimate(reference, frames)
+    assert result.status[2] == motion.STATUS_SCALE
+    assert np.isnan(result.rotation[2]).all()
+    assert (np.delete(result.status, 2) == motion.STATUS_OK).all()
+
+
+@pytest.mark.parametrize("factor", [1.9, 1 / 1.9])
+def test_frames_just_inside_the_scale_tolerance_are_fitted(factor):
+    rng = np.random.default_rng(2)
+    reference = rng.normal(scale=0.1, size=(20, 3))
+    rotation, translation = random_rigid(rng, 4)
+    frames = move(reference, rotation, translation)
+    frames[2] *= factor
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", motion.BadFrameWarning)  # the screen may drop wild samples
+        result = wcme.estimate(reference, frames)
+    assert result.status[2] != motion.STATUS_SCALE
+    assert np.isfinite(result.rotation[2]).all()
