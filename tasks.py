@@ -6,6 +6,7 @@
     python3 tasks.py test             # ruff, the unit tests, then nbval over the saved notebooks
     python3 tasks.py unit             # the unit tests alone
     python3 tasks.py book             # the HTML book from the executed notebooks (build/book/)
+    python3 tasks.py mutants [MODULE] # mutation testing of the decision modules (mutation.toml)
 
 Each first makes a virtual environment in ``.venv`` from ``environment.txt``
 (only when it is missing or ``environment.txt`` changed), then runs inside it.
@@ -20,9 +21,12 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
+import shutil
 import subprocess
 import sys
 import time
+import tomllib
 import venv
 from pathlib import Path
 
@@ -252,17 +256,126 @@ def book() -> int:
     return _call(PYTHON, ROOT / "docs" / "book.py")
 
 
+#: Mutation testing: the modules, their tests and the equivalent mutants (see the file).
+MUTATION = ROOT / "mutation.toml"
+
+
+def mutants(names: list[str] | None = None) -> int:
+    """Mutation testing with mutmut of the modules named (default: all in ``mutation.toml``).
+
+    One module at a time, at low priority (``nice -n 15``), in a copy of the package and
+    tests under ``build/mutants/MODULE/`` (the working tree is never mutated), with only
+    that module's tests. Prints, per module, the surviving mutants (each with its diff)
+    and the counts killed / survived / equivalent / timeout / other, and writes the same
+    to ``build/mutants/MODULE.txt``. A survivor listed under ``[[equivalent]]`` in
+    ``mutation.toml`` is counted as equivalent, with its reason. Exit code 1 when a
+    module has a survivor that is not marked equivalent.
+    """
+    config = tomllib.loads(MUTATION.read_text(encoding="utf-8"))
+    modules = config["modules"]
+    unknown = [name for name in names or [] if name not in modules]
+    if unknown:
+        raise SystemExit(
+            f"no module {', '.join(unknown)} in mutation.toml; choose from: {', '.join(modules)}"
+        )
+    code = 0
+    for name in names or list(modules):
+        code |= _mutate_module(
+            name, modules[name], [e for e in config.get("equivalent", []) if e["module"] == name]
+        )
+    return code
+
+
+def _mutate_module(name: str, module: dict, equivalent: list[dict]) -> int:
+    work = ROOT / "build" / "mutants" / name
+    shutil.rmtree(work, ignore_errors=True)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis")
+    shutil.copytree(ROOT / "wcme", work / "wcme", ignore=ignore)
+    shutil.copytree(ROOT / "tests", work / "tests", ignore=ignore)
+    target = work / "wcme" / f"{name}.py"
+    if module.get("interpreted"):  # mutmut skips decorated functions: run this module interpreted
+        text = target.read_text(encoding="utf-8")
+        target.write_text(re.sub(r"(?m)^[ \t]*@numba\.njit\b.*\n", "", text), encoding="utf-8")
+    tests = json.dumps(module["tests"])
+    settings = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    settings += (
+        "\n[tool.mutmut]\n"
+        'source_paths = ["wcme"]\n'
+        f'only_mutate = ["wcme/{name}.py"]\n'
+        f"pytest_add_cli_args_test_selection = {tests}\n"
+        'pytest_add_cli_args = ["-p", "no:cacheprovider", "-p", "no:randomly", "-x", "-q"]\n'
+        "use_git_change_detection = false\n"
+    )
+    (work / "pyproject.toml").write_text(settings, encoding="utf-8")
+    env = {**THREADS, **os.environ}
+    nice = ["nice", "-n", "15"] if os.name != "nt" else []
+    print(f"mutants of wcme/{name}.py, tests: {' '.join(module['tests'])}", flush=True)
+    start = time.perf_counter()
+    subprocess.run([*nice, str(PYTHON), "-m", "mutmut", "run", "--max-children", "1"], cwd=work, env=env)
+    listed = subprocess.run(
+        [str(PYTHON), "-m", "mutmut", "results", "--all", "true"],
+        cwd=work,
+        env=env,
+        stdout=subprocess.PIPE,
+        text=True,
+    ).stdout
+    counts = {"killed": 0, "survived": 0, "equivalent": 0, "timeout": 0, "other": 0}
+    lines = []
+    for row in listed.splitlines():
+        mutant, _, state = row.strip().rpartition(": ")
+        if not mutant:
+            continue
+        state = state.strip()
+        if state not in ("killed", "survived", "timeout"):
+            counts["other"] += 1
+            lines.append(f"{state}: {mutant}")
+            continue
+        if state != "survived":
+            counts[state] += 1
+            continue
+        diff = subprocess.run(
+            [str(PYTHON), "-m", "mutmut", "show", mutant],
+            cwd=work,
+            env=env,
+            stdout=subprocess.PIPE,
+            text=True,
+        ).stdout
+        added = [d[1:].strip() for d in diff.splitlines() if d.startswith("+") and not d.startswith("+++")]
+        function = mutant.split(".")[-1].split("__mutmut_")[0]
+        reason = next(
+            (e["reason"] for e in equivalent if e["function"] == function and e["line"].strip() in added),
+            None,
+        )
+        if reason:
+            counts["equivalent"] += 1
+            lines.append(f"equivalent: {mutant} ({reason})")
+        else:
+            counts["survived"] += 1
+            lines.append(f"SURVIVED: {mutant}\n{diff.rstrip()}\n")
+    decided = counts["killed"] + counts["survived"] + counts["timeout"]
+    score = 100.0 * (counts["killed"] + counts["timeout"]) / decided if decided else float("nan")
+    summary = (
+        f"wcme/{name}.py: score {score:.1f} % of non-equivalent mutants killed "
+        f"({', '.join(f'{count} {state}' for state, count in counts.items())}), "
+        f"{time.perf_counter() - start:.0f} s"
+    )
+    report = "\n".join(lines + [summary]) + "\n"
+    (ROOT / "build" / "mutants" / f"{name}.txt").write_text(report, encoding="utf-8")
+    print(report, flush=True)
+    return 1 if counts["survived"] else 0
+
+
 def _call(*args: str | os.PathLike) -> int:
     env = {**THREADS, **os.environ}
     return subprocess.run([str(a) for a in args], cwd=ROOT, env=env).returncode
 
 
-JOBS = {"setup": setup, "figures": figures, "test": test, "unit": unit, "book": book}
-USAGE = "python3 tasks.py {setup | figures [NAME ...] | test | unit | book}"
+JOBS = {"setup": setup, "figures": figures, "test": test, "unit": unit, "book": book, "mutants": mutants}
+USAGE = "python3 tasks.py {setup | figures [NAME ...] | test | unit | book | mutants [MODULE ...]}"
 
 
 def main(argv: list[str]) -> int:
-    if not argv or argv[0] not in JOBS or (argv[0] != "figures" and len(argv) > 1):
+    if not argv or argv[0] not in JOBS or (argv[0] not in ("figures", "mutants") and len(argv) > 1):
         print(__doc__.strip())
         print(f"\nusage: {USAGE}", file=sys.stderr)
         return 2
@@ -271,7 +384,7 @@ def main(argv: list[str]) -> int:
         setup()
         if job == "setup":
             return 0
-        code = figures(names) if job == "figures" else JOBS[job]()
+        code = JOBS[job](names) if job in ("figures", "mutants") else JOBS[job]()
     except subprocess.CalledProcessError as error:
         return error.returncode or 1
     return code or 0
