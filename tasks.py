@@ -312,6 +312,12 @@ def _mutate_module(name: str, module: dict, equivalent: list[dict]) -> int:
     print(f"mutants of wcme/{name}.py, tests: {' '.join(module['tests'])}", flush=True)
     start = time.perf_counter()
     subprocess.run([*nice, str(PYTHON), "-m", "mutmut", "run", "--max-children", "1"], cwd=work, env=env)
+    return _mutation_report(name, work, equivalent, time.perf_counter() - start)
+
+
+def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: float) -> int:
+    """Read mutmut's results in ``work``: print and write the survivors and the counts."""
+    env = {**THREADS, **os.environ}
     listed = subprocess.run(
         [str(PYTHON), "-m", "mutmut", "results", "--all", "true"],
         cwd=work,
@@ -326,12 +332,12 @@ def _mutate_module(name: str, module: dict, equivalent: list[dict]) -> int:
         if not mutant:
             continue
         state = state.strip()
-        if state not in ("killed", "survived", "timeout"):
+        if state in ("killed", "timeout"):
+            counts[state] += 1
+            continue
+        if state not in ("survived", "no tests"):  # suspicious, segfault, not checked...
             counts["other"] += 1
             lines.append(f"{state}: {mutant}")
-            continue
-        if state != "survived":
-            counts[state] += 1
             continue
         diff = subprocess.run(
             [str(PYTHON), "-m", "mutmut", "show", mutant],
@@ -351,13 +357,13 @@ def _mutate_module(name: str, module: dict, equivalent: list[dict]) -> int:
             lines.append(f"equivalent: {mutant} ({reason})")
         else:
             counts["survived"] += 1
-            lines.append(f"SURVIVED: {mutant}\n{diff.rstrip()}\n")
+            lines.append(f"SURVIVED ({state}): {mutant}\n{diff.rstrip()}\n")
     decided = counts["killed"] + counts["survived"] + counts["timeout"]
     score = 100.0 * (counts["killed"] + counts["timeout"]) / decided if decided else float("nan")
     summary = (
         f"wcme/{name}.py: score {score:.1f} % of non-equivalent mutants killed "
         f"({', '.join(f'{count} {state}' for state, count in counts.items())}), "
-        f"{time.perf_counter() - start:.0f} s"
+        f"{seconds:.0f} s"
     )
     report = "\n".join(lines + [summary]) + "\n"
     (ROOT / "build" / "mutants" / f"{name}.txt").write_text(report, encoding="utf-8")

@@ -179,3 +179,69 @@ def test_frames_just_inside_the_scale_tolerance_are_fitted(factor):
         result = wcme.estimate(reference, frames)
     assert result.status[2] != motion.STATUS_SCALE
     assert np.isfinite(result.rotation[2]).all()
+
+
+# --- the denoising step: offsets, missing entries, the kept components ------------------------
+
+
+def _low_rank_displacements(seed=0, n_frames=30, n_points=12, rank=2):
+    """Displacements (F, N, 3) of exact rank ``rank`` plus a constant offset per point."""
+    rng = np.random.default_rng(seed)
+    courses = rng.normal(size=(n_frames, rank)) * np.array([3.0, 1.0][:rank])
+    shapes = rng.normal(size=(rank, 3 * n_points))
+    offset = rng.normal(size=(n_points, 3))
+    changing = (courses @ shapes).reshape(n_frames, n_points, 3)
+    return changing, offset
+
+
+@pytest.mark.parametrize("offset", ["median", "mean", "none"])
+def test_denoising_removes_the_named_constant_part(offset):
+    changing, constant = _low_rank_displacements()
+    displacement = changing + constant
+    missing = np.zeros(changing.shape[:2], bool)
+    _, removed, _ = sequence.denoise_displacements(displacement, missing, rank=2, offset=offset)
+    expected = {
+        "median": np.median(displacement, axis=0),
+        "mean": displacement.mean(axis=0),
+        "none": np.zeros_like(constant),
+    }[offset]
+    np.testing.assert_allclose(removed, expected, atol=1e-12)
+
+
+def test_denoising_offset_defaults_to_the_median():
+    changing, constant = _low_rank_displacements()
+    missing = np.zeros(changing.shape[:2], bool)
+    _, removed, _ = sequence.denoise_displacements(changing + constant, missing, rank=2)
+    np.testing.assert_allclose(removed, np.median(changing + constant, axis=0), atol=1e-12)
+
+
+@pytest.mark.parametrize("n_frames", [30, 36, 60])  # fewer, as many and more frames than 3N values
+def test_denoising_keeps_the_strongest_components(n_frames):
+    """A noise-free rank-2 displacement is kept whole with rank=2; rank=1 keeps the stronger
+    component only (the best rank-1 approximation, from the SVD)."""
+    changing, _ = _low_rank_displacements(n_frames=n_frames)
+    missing = np.zeros(changing.shape[:2], bool)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # round-off below zero must not reach a square root
+        whole, _, kept = sequence.denoise_displacements(changing, missing, rank=2, offset="none")
+    assert kept == 2
+    np.testing.assert_allclose(whole, changing, atol=1e-9)
+    one, _, kept_one = sequence.denoise_displacements(changing, missing, rank=1, offset="none")
+    matrix = changing.reshape(n_frames, -1)
+    u, s, vt = np.linalg.svd(matrix, full_matrices=False)
+    assert kept_one == 1
+    np.testing.assert_allclose(one.reshape(n_frames, -1), s[0] * np.outer(u[:, 0], vt[0]), atol=1e-9)
+
+
+def test_denoising_ignores_what_missing_entries_hold():
+    changing, constant = _low_rank_displacements()
+    missing = np.zeros(changing.shape[:2], bool)
+    missing[[2, 5, 9], [1, 4, 7]] = True
+    first, second = changing + constant, changing + constant
+    second = second.copy()
+    second[missing] = 1e3
+    a = sequence.denoise_displacements(first, missing, rank=2)
+    b = sequence.denoise_displacements(second, missing, rank=2)
+    np.testing.assert_allclose(a[0], b[0], atol=1e-12)
+    np.testing.assert_allclose(a[1], b[1], atol=1e-12)
+    assert (a[0][missing] == 0).all()
