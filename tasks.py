@@ -315,6 +315,12 @@ def _mutate_module(name: str, module: dict, equivalent: list[dict]) -> int:
     return _mutation_report(name, work, equivalent, time.perf_counter() - start)
 
 
+def _marks(entry: dict, function: str, added: list[str]) -> bool:
+    """Whether an ``[[equivalent]]`` entry of mutation.toml names this mutant (function, mutated line)."""
+    lines = entry["lines"] if "lines" in entry else [entry["line"]]
+    return entry["function"] == function and any(line.strip() in added for line in lines)
+
+
 def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: float) -> int:
     """Read mutmut's results in ``work``: print and write the survivors and the counts."""
     env = {**THREADS, **os.environ}
@@ -348,10 +354,7 @@ def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: flo
         ).stdout
         added = [d[1:].strip() for d in diff.splitlines() if d.startswith("+") and not d.startswith("+++")]
         function = mutant.split(".")[-1].split("__mutmut_")[0]
-        reason = next(
-            (e["reason"] for e in equivalent if e["function"] == function and e["line"].strip() in added),
-            None,
-        )
+        reason = next((e["reason"] for e in equivalent if _marks(e, function, added)), None)
         if reason:
             counts["equivalent"] += 1
             lines.append(f"equivalent: {mutant} ({reason})")

@@ -245,3 +245,31 @@ def test_denoising_ignores_what_missing_entries_hold():
     np.testing.assert_allclose(a[0], b[0], atol=1e-12)
     np.testing.assert_allclose(a[1], b[1], atol=1e-12)
     assert (a[0][missing] == 0).all()
+
+
+# --- what reaches the caller: the options, and the final fit's own options --------------------
+
+
+def test_options_are_reported_when_some_frames_get_no_pose():
+    rng = np.random.default_rng(5)
+    reference = rng.normal(scale=0.1, size=(30, 3))
+    rotation, translation = random_rigid(rng, 10)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(10, 30, 3))
+    frames[3] *= 1000.0  # a scale mismatch: no pose
+    with pytest.warns(motion.BadFrameWarning):
+        result = wcme.estimate_sequence(reference, frames, final_fit="trimmed", smooth_frames=3)
+    assert result.status[3] == motion.STATUS_SCALE
+    assert result.options["final_fit"] == "trimmed" and result.options["smooth_frames"] == 3
+
+
+def test_the_wcme_final_fit_uses_the_callers_weight_power():
+    rng = np.random.default_rng(8)
+    reference = rng.normal(scale=0.1, size=(30, 3))
+    rotation, translation = random_rigid(rng, 8)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-3, size=(8, 30, 3))
+    options = dict(final_fit="wcme", smooth_frames=1)
+    square = wcme.estimate_sequence(reference, frames, power=2.0, **options)
+    eighth = wcme.estimate_sequence(reference, frames, power=8.0, **options)
+    assert not np.allclose(square.weights, eighth.weights)
+    # a rigid point at the mean residual gets weight cos^p(pi/4): 0.5 for p=2, 0.0625 for p=8
+    assert eighth.weights[eighth.rigid].mean() < square.weights[square.rigid].mean()
