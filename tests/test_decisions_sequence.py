@@ -273,3 +273,48 @@ def test_the_wcme_final_fit_uses_the_callers_weight_power():
     assert not np.allclose(square.weights, eighth.weights)
     # a rigid point at the mean residual gets weight cos^p(pi/4): 0.5 for p=2, 0.0625 for p=8
     assert eighth.weights[eighth.rigid].mean() < square.weights[square.rigid].mean()
+
+
+def _small_sequence(seed=9, n_frames=10, n_points=30):
+    rng = np.random.default_rng(seed)
+    reference = rng.normal(scale=0.1, size=(n_points, 3))
+    rotation, translation = random_rigid(rng, n_frames)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-3, size=(n_frames, n_points, 3))
+    frames[4:7, :4] += 0.01
+    return reference, frames
+
+
+def test_the_result_reports_every_option_it_ran_with():
+    reference, frames = _small_sequence()
+    options = dict(
+        rank=3,
+        offset="mean",
+        final_fit="trimmed",
+        trim_factor=3.0,
+        trim_iterations=4,
+        passes=2,
+        smooth_frames=3,
+        power=4.0,
+        tol=1e-9,
+        max_iterations=300,
+        min_rigid=5,
+        acceleration="none",
+    )
+    result = wcme.estimate_sequence(reference, frames, **options)
+    assert result.method == "wcme_sequence"
+    assert {key: result.options[key] for key in options} == options
+    assert result.options["components_kept"] == [3, 3]  # one entry per pass
+    assert set(result.options) == set(options) | {"components_kept"}
+
+
+def test_iterations_count_every_wcme_pass():
+    """``iterations`` adds the first pass, each selection pass and a WCME final fit."""
+    reference, frames = _small_sequence()
+    first = wcme.estimate(reference, frames)
+    one = wcme.estimate_sequence(reference, frames, final_fit="trimmed", passes=1)
+    two = wcme.estimate_sequence(reference, frames, final_fit="trimmed", passes=2)
+    with_wcme = wcme.estimate_sequence(reference, frames, final_fit="wcme", passes=1)
+    assert (one.iterations > first.iterations).all()
+    assert (two.iterations > one.iterations).all()
+    assert (with_wcme.iterations > one.iterations).all()
+    assert one.converged.all() and with_wcme.converged.all()
