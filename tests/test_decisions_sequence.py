@@ -318,3 +318,38 @@ def test_iterations_count_every_wcme_pass():
     assert (two.iterations > one.iterations).all()
     assert (with_wcme.iterations > one.iterations).all()
     assert one.converged.all() and with_wcme.converged.all()
+
+
+def test_documented_defaults():
+    """The defaults the docstring gives and the notebook ``beyond_sequence`` chose."""
+    import inspect
+
+    defaults = {
+        name: parameter.default
+        for name, parameter in inspect.signature(wcme.estimate_sequence).parameters.items()
+        if parameter.default is not inspect.Parameter.empty
+    }
+    assert defaults["trim_iterations"] == 10
+    assert defaults["passes"] == 1
+    assert defaults["smooth_frames"] == 5
+    assert defaults["trim_factor"] == sequence.MAXWELL_Q999_OVER_MEDIAN
+
+
+def test_smallest_allowed_options_are_accepted():
+    reference, frames = _small_sequence()
+    result = wcme.estimate_sequence(
+        reference, frames, rank=1, trim_factor=1.5, trim_iterations=1, passes=1, smooth_frames=2
+    )
+    assert result.options["components_kept"] == [1]
+    assert np.isfinite(result.rotation).all()
+
+
+@pytest.mark.parametrize(
+    "options",
+    [dict(smooth_frames=2.5), dict(trim_iterations=2.5), dict(passes=2.5), dict(trim_factor=1.0)],
+)
+def test_options_that_are_not_whole_or_too_small_are_refused(options):
+    reference, frames = _small_sequence()
+    name = next(iter(options))
+    with pytest.raises(ValueError, match=name):
+        wcme.estimate_sequence(reference, frames, **options)
