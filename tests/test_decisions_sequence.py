@@ -333,6 +333,10 @@ def test_documented_defaults():
     assert defaults["passes"] == 1
     assert defaults["smooth_frames"] == 5
     assert defaults["trim_factor"] == sequence.MAXWELL_Q999_OVER_MEDIAN
+    # and the values a call without them runs with
+    reference, frames = _small_sequence()
+    ran = wcme.estimate_sequence(reference, frames).options
+    assert (ran["trim_iterations"], ran["passes"], ran["smooth_frames"]) == (10, 1, 5)
 
 
 def test_smallest_allowed_options_are_accepted():
