@@ -317,3 +317,16 @@ def test_a_frame_equal_to_the_reference_keeps_its_points_whatever_the_round_off(
     for rigid, rotation in zip(sets[1:], rotations[1:]):
         np.testing.assert_array_equal(rigid, sets[0])
         np.testing.assert_allclose(rotation, rotations[0], atol=1e-13)
+
+
+@pytest.mark.parametrize("method", wcme.sequence.METHODS)
+def test_no_frame_with_a_pose_gives_every_frame_its_status(method):
+    """Every frame at another scale than the reference: no pose anywhere, each frame says why."""
+    rng = np.random.default_rng(3)
+    reference = rng.normal(scale=0.1, size=(20, 3))
+    frames = np.stack([reference * 1000.0] * 4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = wcme.estimate_sequence(reference, frames, method=method)
+    assert result.rotation.shape == (4, 3, 3) and np.isnan(result.rotation).all()
+    assert list(result.status) == ["scale mismatch"] * 4

@@ -736,6 +736,7 @@ def estimate_sequence(
     failed = first.failed
     first_status, first_missing = first.status, first.missing
     good = np.flatnonzero(~failed)
+    every_frame = first
     if failed.any():  # the sequence method runs on the frames that got a pose
         frames = frames[good]
         first = _frames_of(first, good)
@@ -794,7 +795,7 @@ def estimate_sequence(
             residual_resolution(scale),
         )
     elif not good.size:  # no frame got a pose: nothing to learn from the sequence
-        result = first
+        result = every_frame
     if failed.any() and good.size:
         result = _scattered(result, good, failed.size)
     # the screen's verdicts stay (no pose; wild samples dropped), the rest follows from the passes
