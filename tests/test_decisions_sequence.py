@@ -15,6 +15,12 @@ from wcme import motion, sequence
 
 from conftest import move, random_rigid
 
+
+def estimate_denoised(reference, frames, **options):
+    """``estimate_sequence(method="denoised")``: these tests pin that method's decisions."""
+    return wcme.estimate_sequence(reference, frames, **{"method": "denoised", **options})
+
+
 # --- the Gavish-Donoho hard threshold for noise of unknown level ----------------------------------
 
 
@@ -83,8 +89,8 @@ def test_noise_alone_is_trimmed_in_about_a_thousandth_of_the_points():
     (the 99.9 % quantile of the noise), not 1 %."""
     reference, frames = _noise_only(3)
     options = dict(final_fit="trimmed", smooth_frames=1, min_rigid=0.1)
-    trimmed = wcme.estimate_sequence(reference, frames, **options)
-    untrimmed = wcme.estimate_sequence(reference, frames, **{**options, "final_fit": "least_squares"})
+    trimmed = estimate_denoised(reference, frames, **options)
+    untrimmed = estimate_denoised(reference, frames, **{**options, "final_fit": "least_squares"})
     chosen = untrimmed.rigid.sum()
     assert (trimmed.rigid <= untrimmed.rigid).all()
     share = (chosen - trimmed.rigid.sum()) / chosen
@@ -103,8 +109,8 @@ def test_smoothing_averages_each_points_weight_over_frames():
     frames[5:9, :3] += 0.02
     frames[14:16, 3:6] -= 0.03
     options = dict(final_fit="trimmed", passes=1)
-    raw = wcme.estimate_sequence(reference, frames, smooth_frames=1, **options)
-    smoothed = wcme.estimate_sequence(reference, frames, smooth_frames=5, **options)
+    raw = estimate_denoised(reference, frames, smooth_frames=1, **options)
+    smoothed = estimate_denoised(reference, frames, smooth_frames=5, **options)
     assert not (raw.weights == raw.weights[:1]).all(), "the test needs weights that change in time"
     expected = uniform_filter1d(raw.weights, size=5, axis=0, mode="nearest")
     np.testing.assert_allclose(smoothed.weights, expected, atol=1e-12)
@@ -123,13 +129,11 @@ def test_trim_never_goes_below_min_rigid():
     rotation, translation = random_rigid(rng, 12)
     frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(12, 40, 3))
     frames[:, :8] += rng.normal(scale=0.01, size=(12, 8, 3))
-    free = wcme.estimate_sequence(reference, frames, final_fit="trimmed", smooth_frames=1, min_rigid=3)
+    free = estimate_denoised(reference, frames, final_fit="trimmed", smooth_frames=1, min_rigid=3)
     assert (free.rigid.sum(axis=1) < 36).any(), "the test needs a trim that would go below the floor"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", wcme.motion.BadFrameWarning)
-        floored = wcme.estimate_sequence(
-            reference, frames, final_fit="trimmed", smooth_frames=1, min_rigid=36
-        )
+        floored = estimate_denoised(reference, frames, final_fit="trimmed", smooth_frames=1, min_rigid=36)
     assert (floored.rigid.sum(axis=1) >= 36).all()
 
 
@@ -143,7 +147,7 @@ def test_wild_samples_keep_their_status_and_are_announced():
     frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(10, 30, 3))
     frames[4, 7] = [1e6, 0.0, 0.0]
     with pytest.warns(motion.BadFrameWarning, match="wild"):
-        result = wcme.estimate_sequence(reference, frames)
+        result = estimate_denoised(reference, frames)
     assert result.status[4] == motion.STATUS_WILD
     assert (np.delete(result.status, 4) != motion.STATUS_WILD).all()
     assert np.isfinite(result.rotation[4]).all()
@@ -257,7 +261,7 @@ def test_options_are_reported_when_some_frames_get_no_pose():
     frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(10, 30, 3))
     frames[3] *= 1000.0  # a scale mismatch: no pose
     with pytest.warns(motion.BadFrameWarning):
-        result = wcme.estimate_sequence(reference, frames, final_fit="trimmed", smooth_frames=3)
+        result = estimate_denoised(reference, frames, final_fit="trimmed", smooth_frames=3)
     assert result.status[3] == motion.STATUS_SCALE
     assert result.options["final_fit"] == "trimmed" and result.options["smooth_frames"] == 3
 
@@ -268,8 +272,8 @@ def test_the_wcme_final_fit_uses_the_callers_weight_power():
     rotation, translation = random_rigid(rng, 8)
     frames = move(reference, rotation, translation) + rng.normal(scale=1e-3, size=(8, 30, 3))
     options = dict(final_fit="wcme", smooth_frames=1)
-    square = wcme.estimate_sequence(reference, frames, power=2.0, **options)
-    eighth = wcme.estimate_sequence(reference, frames, power=8.0, **options)
+    square = estimate_denoised(reference, frames, power=2.0, **options)
+    eighth = estimate_denoised(reference, frames, power=8.0, **options)
     assert not np.allclose(square.weights, eighth.weights)
     # a rigid point at the mean residual gets weight cos^p(pi/4): 0.5 for p=2, 0.0625 for p=8
     assert eighth.weights[eighth.rigid].mean() < square.weights[square.rigid].mean()
@@ -300,20 +304,21 @@ def test_the_result_reports_every_option_it_ran_with():
         min_rigid=5,
         acceleration="none",
     )
-    result = wcme.estimate_sequence(reference, frames, **options)
+    result = estimate_denoised(reference, frames, **options)
     assert result.method == "wcme_sequence"
     assert {key: result.options[key] for key in options} == options
     assert result.options["components_kept"] == [3, 3]  # one entry per pass
-    assert set(result.options) == set(options) | {"components_kept"}
+    assert result.options["method"] == "denoised"
+    assert set(result.options) == set(options) | {"components_kept", "method"}
 
 
 def test_iterations_count_every_wcme_pass():
     """``iterations`` adds the first pass, each selection pass and a WCME final fit."""
     reference, frames = _small_sequence()
     first = wcme.estimate(reference, frames)
-    one = wcme.estimate_sequence(reference, frames, final_fit="trimmed", passes=1)
-    two = wcme.estimate_sequence(reference, frames, final_fit="trimmed", passes=2)
-    with_wcme = wcme.estimate_sequence(reference, frames, final_fit="wcme", passes=1)
+    one = estimate_denoised(reference, frames, final_fit="trimmed", passes=1)
+    two = estimate_denoised(reference, frames, final_fit="trimmed", passes=2)
+    with_wcme = estimate_denoised(reference, frames, final_fit="wcme", passes=1)
     assert (one.iterations > first.iterations).all()
     assert (two.iterations > one.iterations).all()
     assert (with_wcme.iterations > one.iterations).all()
@@ -335,13 +340,13 @@ def test_documented_defaults():
     assert defaults["trim_factor"] == sequence.MAXWELL_Q999_OVER_MEDIAN
     # and the values a call without them runs with
     reference, frames = _small_sequence()
-    ran = wcme.estimate_sequence(reference, frames).options
+    ran = estimate_denoised(reference, frames).options
     assert (ran["trim_iterations"], ran["passes"], ran["smooth_frames"]) == (10, 1, 5)
 
 
 def test_smallest_allowed_options_are_accepted():
     reference, frames = _small_sequence()
-    result = wcme.estimate_sequence(
+    result = estimate_denoised(
         reference, frames, rank=1, trim_factor=1.5, trim_iterations=1, passes=1, smooth_frames=2
     )
     assert result.options["components_kept"] == [1]
@@ -356,4 +361,4 @@ def test_options_that_are_not_whole_or_too_small_are_refused(options):
     reference, frames = _small_sequence()
     name = next(iter(options))
     with pytest.raises(ValueError, match=name):
-        wcme.estimate_sequence(reference, frames, **options)
+        estimate_denoised(reference, frames, **options)
