@@ -378,7 +378,7 @@ alone gives.
   order pooled over the offsets is {f[offset_paired_order]} ({l[fig2_offset_verdict]};
   {offset_orders}).
 - **Two Gauss-Newton passes**: {l[gauss_newton_verdict]}; the gap to the closed-form solve is
-  {gap_1:.1e}° after one pass and {gap_2:.1e}° after two.
+  {gap_1:.0e}° after one pass and {gap_2:.0e}° after two.
 - **Talking face (Fig. 5-7, a generated stand-in for the paper's capture).** WCME's head pose
   error is {a[wcme_pose_error_deg]:.3f}° against {a[predefined_pose_error_deg]:.3f}° for the
   forehead points. At the fewest vertices used, {b[min_used_forehead_fraction]:.0%} of them are on
