@@ -389,6 +389,9 @@ def test() -> int:
         code = _call(
             PYTHON, "-m", "pytest", "tests", "-q", "notebooks", *NBVAL, env={FULL_PRECISION_ENV: str(here)}
         )
+    except BaseException:  # an interrupt stops the perturbed pass too
+        perturbed.process.terminate()
+        raise
     finally:
         perturbed_code = perturbed.process.wait()
         perturbed.log_handle.close()

@@ -75,8 +75,13 @@ def _no_perturbed_pass(monkeypatch, tasks, tmp_path, code=0):
     started = []
 
     class Finished:
+        terminated = False
+
         def wait(self):
             return code
+
+        def terminate(self):
+            Finished.terminated = True
 
     def start(full_precision):
         started.append(full_precision)
@@ -98,6 +103,30 @@ def test_test_job_runs_ruff_lint_and_format_before_pytest(monkeypatch, tmp_path)
     assert calls[1] == ["-m", "ruff", "format", "--check", "."]
     assert calls[2][:3] == ["-m", "pytest", "tests"] and "notebooks" in calls[2]
     assert len(started) == 1
+
+
+def test_an_interrupt_stops_the_perturbed_pass_too(monkeypatch, tmp_path):
+    tasks = _tasks()
+    processes = []
+
+    def interrupted(*args, env=None):
+        if "pytest" in args:
+            raise KeyboardInterrupt
+        return 0
+
+    monkeypatch.setattr(tasks, "_call", interrupted)
+    start = _no_perturbed_pass(monkeypatch, tasks, tmp_path)
+    original = tasks._start_perturbed_pass
+
+    def recording(full_precision):
+        started = original(full_precision)
+        processes.append(started.process)
+        return started
+
+    monkeypatch.setattr(tasks, "_start_perturbed_pass", recording)
+    with pytest.raises(KeyboardInterrupt):
+        tasks.test()
+    assert len(start) == 1 and processes[0].terminated
 
 
 def test_a_failing_perturbed_pass_fails_the_test_job(monkeypatch, tmp_path):
