@@ -753,13 +753,15 @@ def estimate_sequence(
             remove_pose,
             estimate_options,
         )
-    if (
-        good.size
+    # method="denoised", or "energy" falling back to it where the data reject its noise model
+    fallback = (
+        bool(good.size)
         and method == "energy"
         and on_rejection == "denoised"
-        and result.options.get("noise_model_rejected")
-    ):
-        test = result.options["test"]
+        and bool(result.options.get("noise_model_rejected"))
+    )
+    if good.size and (method == "denoised" or fallback):
+        test = result.options["test"] if fallback else None
         result = _from_first_pass(
             reference,
             finite_reference,
@@ -776,24 +778,8 @@ def estimate_sequence(
             min_rigid,
             residual_resolution(scale),
         )
-        result.options.update(fallback="denoised", noise_model_rejected=True, test=test)
-    elif good.size and method == "denoised":
-        result = _from_first_pass(
-            reference,
-            finite_reference,
-            frames,
-            first,
-            rank,
-            offset,
-            final_fit,
-            trim_factor,
-            trim_iterations,
-            passes,
-            smooth_frames,
-            estimate_options,
-            min_rigid,
-            residual_resolution(scale),
-        )
+        if fallback:
+            result.options.update(fallback="denoised", noise_model_rejected=True, test=test)
     elif not good.size:  # no frame got a pose: nothing to learn from the sequence
         result = every_frame
     if failed.any() and good.size:
