@@ -11,6 +11,7 @@ from scipy.spatial.transform import Rotation
 
 import wcme
 from wcme import motion, rigid
+from wcme import screen as frame_screen
 
 try:
     import numba  # noqa: F401
@@ -48,7 +49,7 @@ def _damaged(rng, n_points=80):
     frames[32, :, 2] = 0.0  # flat (coplanar), not collinear
     frames[33, 2:] = np.nan  # fewer than 3 points
     frames[34] = np.nan  # no point
-    frames[35, 0] = 1e99  # large, but below motion.QUICK_PASS_BOUND
+    frames[35, 0] = 1e99  # large, but below frame_screen.QUICK_PASS_BOUND
     frames[36, 0] = 2e100  # above it
     frames[37, 5, 1] = np.inf
     frames[38] += 1e5  # far from the origin
@@ -64,14 +65,14 @@ def _damaged(rng, n_points=80):
 def _screen(reference, frames, **options):
     finite = np.isfinite(reference).all(axis=1)
     usable = motion.usable_points(frames, finite)
-    return motion.FrameScreen(reference, finite, **options).screen(frames, usable)
+    return frame_screen.FrameScreen(reference, finite, **options).screen(frames, usable)
 
 
 def _use(path, monkeypatch):
     """Make the screen take ``path``: "compiled" (the default when numba imports) or "numpy"."""
     if path == "numpy":
-        monkeypatch.setattr(motion, "_compiled_screen", lambda: None)
-    assert (motion._compiled_screen() is None) == (path == "numpy")
+        monkeypatch.setattr(frame_screen, "_compiled_screen", lambda: None)
+    assert (frame_screen._compiled_screen() is None) == (path == "numpy")
 
 
 def _assert_same(a, b):
@@ -88,7 +89,9 @@ def test_quick_pass_gives_the_pairwise_screens_result(seed, wild_factor, scale_t
     reference, frames = _frames(np.random.default_rng(seed))
     finite = np.isfinite(reference).all(axis=1)
     usable = np.isfinite(frames).all(axis=2) & finite
-    screen = motion.FrameScreen(reference, finite, wild_factor=wild_factor, scale_tolerance=scale_tolerance)
+    screen = frame_screen.FrameScreen(
+        reference, finite, wild_factor=wild_factor, scale_tolerance=scale_tolerance
+    )
     quick = screen.screen(frames, usable)
     assert screen._quick_pass(frames, usable).sum() > 0  # the quick pass is taken on this data
     monkeypatch.setattr(
@@ -104,7 +107,7 @@ def test_quick_pass_never_passes_the_damaged_frames(path, monkeypatch):
     reference, frames = _frames(np.random.default_rng(0))
     finite = np.isfinite(reference).all(axis=1)
     usable = np.isfinite(frames).all(axis=2) & finite
-    passed = motion.FrameScreen(reference, finite)._quick_pass(frames, usable)
+    passed = frame_screen.FrameScreen(reference, finite)._quick_pass(frames, usable)
     assert not passed[[3, 5, 8, 11, 13, 17]].any()
     assert passed.sum() >= 20  # the frames of small noise
 
@@ -175,7 +178,7 @@ def test_the_compiled_measures_bound_what_numpy_computes():
     reference, frames = _damaged(np.random.default_rng(3))
     finite = np.isfinite(reference).all(axis=1)
     usable = motion.usable_points(frames, finite)
-    screen = motion.FrameScreen(reference, finite)
+    screen = frame_screen.FrameScreen(reference, finite)
     measures = screen._measure(frames, usable)
     np.testing.assert_array_equal(measures.counts, usable.sum(axis=1))
     np.testing.assert_array_equal(measures.full, (usable == finite).all(axis=1) & (usable.sum(axis=1) >= 3))
@@ -189,7 +192,7 @@ def test_the_compiled_measures_bound_what_numpy_computes():
     np.testing.assert_allclose(measures.largest[fitted], largest, rtol=1e-9, atol=1e-12 * screen.size)
     # a set shown not collinear has a spread ratio far above the threshold; every near one is not shown
     shown = measures.frame_spread
-    assert (ratio[shown] >= motion.CLEARLY_SPREAD * rigid.DEGENERACY_RATIO * (1 - 1e-6)).all()
+    assert (ratio[shown] >= frame_screen.CLEARLY_SPREAD * rigid.DEGENERACY_RATIO * (1 - 1e-6)).all()
     assert shown.sum() >= 25 and shown[20] and not shown[21:31].any()  # ratios 8e-4 and 9e-5 to 0
     assert not shown[40:51].any()  # (the same far from the origin)
     # the reference at the usable points of frames that are not full: one or 20 missing, 2 or no points left
@@ -203,7 +206,7 @@ def test_the_compiled_screen_leaves_sets_far_from_the_origin_to_numpy():
     reference = rng.normal(scale=0.1, size=(50, 3))
     frames = np.stack([reference + offset for offset in ([0.0, 0, 0], [10.0, 0, 0], [1e3, 0, 0])])
     finite = np.ones(50, bool)
-    measures = motion.FrameScreen(reference, finite)._measure(frames, np.ones((3, 50), bool))
+    measures = frame_screen.FrameScreen(reference, finite)._measure(frames, np.ones((3, 50), bool))
     # about 100 RMS radii (kernel.FAR_FROM_ORIGIN) separate a shown set from one left to numpy
     np.testing.assert_array_equal(measures.frame_spread, [True, True, False])
 
@@ -213,7 +216,7 @@ def test_the_numpy_path_shows_no_set_spread_and_fits_as_before(monkeypatch):
     reference, frames = _frames(np.random.default_rng(2))
     finite = np.ones(len(reference), bool)
     usable = motion.usable_points(frames, finite)
-    measures = motion.FrameScreen(reference, finite)._measure(frames, usable)
+    measures = frame_screen.FrameScreen(reference, finite)._measure(frames, usable)
     assert not measures.frame_spread.any() and not measures.reference_spread.any()
     full = np.flatnonzero(measures.full)
     points = frames[full][:, finite]  # (the very arrays of the quick pass before the compiled screen)
@@ -246,7 +249,7 @@ def test_the_full_frames_reference_ratio_is_that_of_every_full_mask():
     finite = np.ones(len(reference), bool)
     finite[[0, 100]] = False
     reference[~finite] = np.nan
-    screen = motion.FrameScreen(reference, finite)
+    screen = frame_screen.FrameScreen(reference, finite)
     masks = np.tile(finite, (37, 1)).astype(float)
     masks[::5, 7] = 0.0  # other masks in between
     ratios = rigid.spread_ratio(screen.reference, masks)
@@ -271,6 +274,6 @@ def test_row_median_of_all_nan_rows_is_nan_without_a_warning():
     values = np.array([[1.0, 2.0, 3.0], [np.nan, 4.0, 6.0], [np.nan, np.nan, np.nan]])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        median = motion._row_nanmedian(values)
+        median = frame_screen._row_nanmedian(values)
     np.testing.assert_array_equal(median[:2], [2.0, 5.0])
     assert np.isnan(median[2])

@@ -6,6 +6,9 @@ import pytest
 from wcme._numpy_backend import kabsch_rotation
 
 kernel = pytest.importorskip("wcme._kernel", reason="the compiled kernel needs numba (pip install numba)")
+rotation_solve = pytest.importorskip(
+    "wcme._rotation", reason="the compiled kernel needs numba (pip install numba)"
+)
 
 
 def svd_kabsch(cross):
@@ -30,7 +33,7 @@ def test_polar_rotation_equals_the_svd_rotation(rng, scale):
         singular = np.sort(10.0 ** rng.uniform(-2, 0, 3))[::-1]
         cross = cross_covariance(rng, singular, scale=scale)
         rotation = np.full((3, 3), np.nan)
-        assert kernel._polar_rotation(cross, rotation)
+        assert rotation_solve.polar_rotation(cross, rotation)
         np.testing.assert_allclose(rotation, svd_kabsch(cross), rtol=0, atol=1e-13)
         np.testing.assert_allclose(rotation @ rotation.T, np.eye(3), rtol=0, atol=1e-14)
 
@@ -48,7 +51,7 @@ def test_polar_rotation_equals_the_svd_rotation(rng, scale):
 def test_polar_rotation_hands_hard_cases_to_the_svd(rng, singular, proper):
     cross = cross_covariance(rng, singular, proper=proper)
     rotation = np.full((3, 3), 7.0)
-    assert not kernel._polar_rotation(cross, rotation)
+    assert not rotation_solve.polar_rotation(cross, rotation)
     assert (rotation == 7.0).all()  # untouched
     moments = np.zeros(16)
     moments[0] = 1.0

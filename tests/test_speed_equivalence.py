@@ -309,7 +309,7 @@ def test_a_step_that_drops_a_point_is_never_the_last():
 
 def test_witness_triangles_prove_sets_are_not_collinear(rng):
     from wcme import rigid
-    from wcme._numpy_backend import witness_triangles as _witness_triangles
+    from wcme._backend import witness_triangles as _witness_triangles
 
     points = rng.normal(size=(200, 3)) * np.array([0.1, 0.15, 0.02])
     triangles = _witness_triangles(points, np.ones(200, bool))

@@ -8,7 +8,7 @@ with every per-iteration pass over the points in three tight loops:
    polynomial exact to round-off, so the loop vectorises);
 2. the weighted moments (Σ w, Σ w x, Σ w y, Σ w x yᵀ), from which the 3 × 3
    cross-covariance about the weighted centroids follows, then the rotation
-   by Newton's polar iteration (:func:`_polar_rotation`; a 3 × 3 SVD with
+   by Newton's polar iteration (:func:`wcme._rotation.polar_rotation`; a 3 × 3 SVD with
    the reflection fix where the cross-covariance is nearly rank-deficient
    or its determinant is not positive);
 3. the residuals of every usable point, the largest residual change (the
@@ -40,7 +40,9 @@ import math
 import numba
 import numpy as np
 
-from ._numpy_backend import ACOS_SQRT_HALF, FrameList, Result, run_pool
+from ._backend import ACOS_SQRT_HALF, FrameList, Result
+from ._numpy_backend import run_pool
+from ._rotation import kabsch_rotation
 
 
 @numba.njit(cache=True, nogil=True)
@@ -49,7 +51,7 @@ def _collinear(target, rigid, witnesses):
 
     A set holding one of the ``witnesses`` (T, 3), triangles of reference
     points that prove a set is not collinear (see
-    :func:`wcme._numpy_backend.witness_triangles`), is not; the others are not
+    :func:`wcme._backend.witness_triangles`), is not; the others are not
     when their spread ratio (as :func:`wcme.rigid.spread_ratio`) is far above
     :data:`wcme.rigid.DEGENERACY_RATIO`. Near it the ratio is at the level of
     round-off (the square root of an eigenvalue ratio near ``eps``) and would
@@ -98,91 +100,13 @@ def _spread_ratio(target, rigid):
     return 0.0
 
 
-#: :func:`_polar_rotation` hands a cross-covariance back to the SVD when its
-#: determinant is below this times the cube of its Frobenius norm (nearly
-#: rank-deficient: collinear or planar rigid sets, where the SVD's reflection
-#: fix may be needed and the rotation is least well determined) or not positive.
-POLAR_DETERMINANT_RATIO = 1e-6
-
-#: Newton steps after which :func:`_polar_rotation` gives up (the SVD decides).
-POLAR_MAX_STEPS = 40
-
-
-@numba.njit(cache=True, nogil=True)
-def _polar_rotation(cross, rotation):
-    """The rotation of the weighted Kabsch fit from its cross-covariance by Newton's polar iteration.
-
-    For ``H = cross = U S Vᵀ`` with ``det H > 0`` the Kabsch rotation
-    ``V Uᵀ`` is the orthogonal polar factor of ``Hᵀ``. It is reached by the
-    scaled Newton iteration ``X ← (γ X + X⁻ᵀ / γ) / 2`` from ``X = Hᵀ``
-    (Frobenius scaling ``γ = (‖X⁻¹‖ / ‖X‖)^½`` while far, unscaled once the
-    step is below 1e-2; the inverse from cofactors), which converges
-    quadratically; it stops after the first step below 1e-11, whose result is
-    then at round-off. About ten times faster than a LAPACK 3 x 3 SVD called
-    from numba, and equal to it to a few units of round-off (tested).
-
-    Returns False, leaving ``rotation`` untouched, when ``det H`` is not above
-    :data:`POLAR_DETERMINANT_RATIO` ``‖H‖³`` or the iteration does not settle
-    in :data:`POLAR_MAX_STEPS` steps: then :func:`_solve` takes the SVD.
-    """
-    x00, x01, x02 = cross[0, 0], cross[1, 0], cross[2, 0]  # X = Hᵀ
-    x10, x11, x12 = cross[0, 1], cross[1, 1], cross[2, 1]
-    x20, x21, x22 = cross[0, 2], cross[1, 2], cross[2, 2]
-    norm = math.sqrt(
-        x00 * x00
-        + x01 * x01
-        + x02 * x02
-        + x10 * x10
-        + x11 * x11
-        + x12 * x12
-        + x20 * x20
-        + x21 * x21
-        + x22 * x22
-    )
-    det = x00 * (x11 * x22 - x12 * x21) + x01 * (x12 * x20 - x10 * x22) + x02 * (x10 * x21 - x11 * x20)
-    if not (norm > 0.0 and det > POLAR_DETERMINANT_RATIO * norm * norm * norm):
-        return False
-    scaled = True
-    for _ in range(POLAR_MAX_STEPS):
-        # cofactors: X⁻ᵀ = C / det X
-        c00, c01, c02 = x11 * x22 - x12 * x21, x12 * x20 - x10 * x22, x10 * x21 - x11 * x20
-        c10, c11, c12 = x02 * x21 - x01 * x22, x00 * x22 - x02 * x20, x01 * x20 - x00 * x21
-        c20, c21, c22 = x01 * x12 - x02 * x11, x02 * x10 - x00 * x12, x00 * x11 - x01 * x10
-        det = x00 * c00 + x01 * c01 + x02 * c02
-        if not det > 0.0:
-            return False
-        gamma = 1.0
-        if scaled:
-            size = x00 * x00 + x01 * x01 + x02 * x02 + x10 * x10 + x11 * x11 + x12 * x12
-            size += x20 * x20 + x21 * x21 + x22 * x22
-            inverse = c00 * c00 + c01 * c01 + c02 * c02 + c10 * c10 + c11 * c11 + c12 * c12
-            inverse = (inverse + c20 * c20 + c21 * c21 + c22 * c22) / (det * det)
-            gamma = math.sqrt(math.sqrt(inverse / size))
-        p, q = 0.5 * gamma, 0.5 / (gamma * det)
-        y00, y01, y02 = p * x00 + q * c00, p * x01 + q * c01, p * x02 + q * c02
-        y10, y11, y12 = p * x10 + q * c10, p * x11 + q * c11, p * x12 + q * c12
-        y20, y21, y22 = p * x20 + q * c20, p * x21 + q * c21, p * x22 + q * c22
-        step = (y00 - x00) ** 2 + (y01 - x01) ** 2 + (y02 - x02) ** 2
-        step += (y10 - x10) ** 2 + (y11 - x11) ** 2 + (y12 - x12) ** 2
-        step += (y20 - x20) ** 2 + (y21 - x21) ** 2 + (y22 - x22) ** 2
-        x00, x01, x02, x10, x11, x12, x20, x21, x22 = y00, y01, y02, y10, y11, y12, y20, y21, y22
-        if step < 1e-4:
-            scaled = False
-        if step < 1e-22:
-            rotation[0, 0], rotation[0, 1], rotation[0, 2] = x00, x01, x02
-            rotation[1, 0], rotation[1, 1], rotation[1, 2] = x10, x11, x12
-            rotation[2, 0], rotation[2, 1], rotation[2, 2] = x20, x21, x22
-            return True
-    return False
-
-
 @numba.njit(cache=True, nogil=True)
 def _solve(moments, rotation, translation):
     """Kabsch fit from the weighted moments into ``rotation`` (3, 3) and ``translation`` (3,).
 
     ``moments`` (16,): Σ w, Σ w x (3), Σ w y (3), Σ w x yᵀ (9, row-major),
     with x the shifted frame points and y the shifted reference. The rotation
-    is :func:`_kabsch_rotation`'s: Newton's polar iteration where it applies,
+    is :func:`wcme._rotation.kabsch_rotation`'s: Newton's polar iteration where it applies,
     else the SVD of the cross-covariance with the reflection fix (as
     :func:`wcme.rigid.kabsch`).
     """
@@ -196,44 +120,13 @@ def _solve(moments, rotation, translation):
     for i in range(3):
         for j in range(3):
             cross[i, j] = moments[7 + 3 * i + j] - moments[1 + i] * target_centre[j]
-    _kabsch_rotation(cross, rotation)
+    kabsch_rotation(cross, rotation)
     for i in range(3):
         translation[i] = target_centre[i] - (
             rotation[i, 0] * source_centre[0]
             + rotation[i, 1] * source_centre[1]
             + rotation[i, 2] * source_centre[2]
         )
-
-
-@numba.njit(cache=True, nogil=True)
-def _kabsch_rotation(cross, rotation):
-    """The Kabsch rotation of the cross-covariance ``cross`` (3, 3) into ``rotation``.
-
-    :func:`_polar_rotation` where it applies, else :func:`_svd_rotation`; the
-    weight loop's solve and the frame screen's all-points fit
-    (:mod:`wcme._screen_kernel`) both use it.
-    """
-    if not _polar_rotation(cross, rotation):
-        _svd_rotation(cross, rotation)
-
-
-@numba.njit(cache=True, nogil=True)
-def _svd_rotation(cross, rotation):
-    """The Kabsch rotation from the SVD of the cross-covariance, with the reflection fix."""
-    u, _, vt = np.linalg.svd(cross)
-    # R = V diag(1, 1, d) Uᵀ, d = sign det(V Uᵀ) (no reflections)
-    for i in range(3):
-        for j in range(3):
-            rotation[i, j] = vt[0, i] * u[j, 0] + vt[1, i] * u[j, 1] + vt[2, i] * u[j, 2]
-    det = (
-        rotation[0, 0] * (rotation[1, 1] * rotation[2, 2] - rotation[1, 2] * rotation[2, 1])
-        - rotation[0, 1] * (rotation[1, 0] * rotation[2, 2] - rotation[1, 2] * rotation[2, 0])
-        + rotation[0, 2] * (rotation[1, 0] * rotation[2, 1] - rotation[1, 1] * rotation[2, 0])
-    )
-    if det < 0.0:
-        for i in range(3):
-            for j in range(3):
-                rotation[i, j] -= 2.0 * vt[2, i] * u[j, 2]
 
 
 #: Spread ratio below which the kernel does not decide collinearity itself.
@@ -813,7 +706,7 @@ def wcme_frames(
     target : (3, N) float array, the reference shifted by the centroid of its
         finite points, 0 where not finite, metres
     witnesses : (T, 3) int array, triangles of points proving a set holding
-        one is not collinear (:func:`wcme._numpy_backend.witness_triangles`)
+        one is not collinear (:func:`wcme._backend.witness_triangles`)
     floor : (K,) int array, the smallest rigid set per frame
     guarded : bool
         Whether a changed rigid set is checked for collinearity (False: the

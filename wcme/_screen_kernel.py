@@ -1,8 +1,8 @@
-"""Compiled parts of the frame screen (:class:`wcme.motion.FrameScreen`): one pass per frame.
+"""Compiled parts of the frame screen (:class:`wcme.screen.FrameScreen`): one pass per frame.
 
 :func:`usable_points` is :func:`wcme.motion.usable_points` in one loop, and
 :func:`measure_frames` gives, for each frame of a chunk, what the screen's
-quick pass (:meth:`wcme.motion.FrameScreen._quick_pass`) and its collinearity
+quick pass (:meth:`wcme.screen.FrameScreen._quick_pass`) and its collinearity
 check need:
 
 * the number of usable points, and whether the frame is *full* (its usable
@@ -23,7 +23,7 @@ ratios not shown far from the threshold are computed by
 :func:`wcme.rigid.spread_ratio`).
 
 Importing this module needs numba (an optional dependency), so
-:mod:`wcme.motion` imports it only when it is used, and keeps the numpy path
+:mod:`wcme.screen` imports it only when it is used, and keeps the numpy path
 for when numba does not import. The functions release the GIL
 (``nogil=True``) and are compiled on first use and cached on disk.
 """
@@ -35,7 +35,7 @@ import math
 import numba
 import numpy as np
 
-from ._kernel import _kabsch_rotation
+from ._rotation import kabsch_rotation
 
 
 @numba.njit(cache=True, nogil=True)
@@ -198,7 +198,7 @@ def _largest_residual(moments, columns, weight, c0, c1, c2, target, cross, rotat
     """Largest residual of the all-points fit of the points onto ``target``; inf when not finite.
 
     The fit (as :func:`wcme.rigid.kabsch`): the rotation of
-    :func:`wcme._kernel._kabsch_rotation` (the weight loop's solve) from the
+    :func:`wcme._rotation.kabsch_rotation` (the weight loop's solve) from the
     cross-covariance ``moments[6:15]`` of the points centred on ``c`` with
     the centred reference ``target``; the residuals are those of the rigid motion ``y ≈ R (x - c) + cy``.
     """
@@ -207,7 +207,7 @@ def _largest_residual(moments, columns, weight, c0, c1, c2, target, cross, rotat
             cross[i, j] = moments[6 + 3 * i + j]
             if not np.isfinite(cross[i, j]):
                 return np.inf
-    _kabsch_rotation(cross, rotation)
+    kabsch_rotation(cross, rotation)
     _squared_residuals(columns, weight, c0, c1, c2, target, rotation, scratch)
     largest = 0.0
     for n in range(scratch.shape[0]):

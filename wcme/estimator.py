@@ -16,7 +16,7 @@ fit, so that deforming points drop out of the rigid fit:
   *and* the rigid set did not change, so a step that drops a point, which
   changes ``ē``, is never the last).
 
-Before any fit every frame is screened (:class:`wcme.motion.FrameScreen`):
+Before any fit every frame is screened (:class:`wcme.screen.FrameScreen`):
 frames with too few or degenerate points, or at another scale than the
 reference, get a status and a NaN pose instead of an exception, and wild
 samples are dropped so that the all-points first fit starts from a sane
@@ -53,7 +53,8 @@ from numpy.typing import ArrayLike
 
 from . import motion as _motion
 from . import rigid as _rigid
-from ._numpy_backend import ACOS_SQRT_HALF, FrameSource, Problem, Result, run_pool
+from ._backend import ACOS_SQRT_HALF, FrameSource, Problem, Result
+from ._numpy_backend import run_pool
 from .motion import (
     BadFrameWarning,
     FrameScreen,
@@ -116,7 +117,7 @@ DEFAULT_MAX_ITERATIONS = 2000
 MAX_ITERATIONS_LIMIT = 10_000_000
 
 #: Default stopping tolerance, relative to the size of the reference
-#: (:func:`wcme.motion.reference_size`, the RMS distance of its points to their
+#: (:func:`wcme.screen.reference_size`, the RMS distance of its points to their
 #: centroid): on a face of about 0.1 m a residual change of 1e-9 m.
 DEFAULT_TOL = 1e-8
 
@@ -224,7 +225,7 @@ def estimate(
 ) -> MotionEstimate:
     """Estimate the rigid motion of every frame onto the reference with WCME.
 
-    Each frame is first screened (:class:`wcme.motion.FrameScreen`): frames
+    Each frame is first screened (:class:`wcme.screen.FrameScreen`): frames
     with fewer than 3 usable points, coinciding or collinear points, or point
     distances at another scale than the reference's get their status and a
     NaN pose, and wild samples (far from where the frame's other points put
@@ -240,7 +241,7 @@ def estimate(
        linearised solver, and the residuals of every usable point;
     4. the stopping rule: the frame stops when the rigid set was not changed
        by step 1 *and* no residual moved by more than ``tol`` times the size
-       of the reference (:func:`wcme.motion.reference_size`), so the result
+       of the reference (:func:`wcme.screen.reference_size`), so the result
        does not depend on the unit; it also stops after ``max_iterations``
        passes (``converged`` False, status ``"not converged"``, with a warning).
 
@@ -330,7 +331,7 @@ def estimate(
     wild_factor : float
         The robust start: a sample whose median change of distance to the
         other points exceeds ``wild_factor`` reference sizes is dropped before
-        the first fit (default :data:`wcme.motion.WILD_FACTOR`, a change as
+        the first fit (default :data:`wcme.options.WILD_FACTOR`, a change as
         large as the whole shape; ``numpy.inf`` turns this check off).
     acceleration : {"none", "anderson"}
         ``"none"`` (default): the plain loop above, the paper's. ``"anderson"``:
@@ -369,7 +370,7 @@ def estimate(
         A frame whose median ratio of point distances to the reference's lies
         outside ``[1/scale_tolerance, scale_tolerance]`` gets status
         ``"scale mismatch"`` and no pose (default
-        :data:`wcme.motion.SCALE_TOLERANCE`; ``numpy.inf`` turns it off).
+        :data:`wcme.options.SCALE_TOLERANCE`; ``numpy.inf`` turns it off).
 
     Returns
     -------

@@ -155,7 +155,7 @@ def estimate(
     :func:`kabsch_frame`) or ``"align_vectors"`` (scipy's
     :meth:`~scipy.spatial.transform.Rotation.align_vectors`).
 
-    Every frame is first screened (:class:`wcme.motion.FrameScreen`, the same
+    Every frame is first screened (:class:`wcme.screen.FrameScreen`, the same
     screen as :func:`wcme.estimate`); frames it fails get their status and a
     NaN pose. For each other frame: fit on every usable point, then repeat
 

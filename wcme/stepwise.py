@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from . import baselines
-from ._numpy_backend import ACOS_SQRT_HALF
+from ._backend import ACOS_SQRT_HALF
 from .estimator import ConvergenceWarning, check_options
 from .estimator import estimate as _estimate
 
