@@ -52,7 +52,6 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import motion as _motion
-from . import rigid as _rigid
 from ._backend import ACOS_SQRT_HALF, FrameSource, Problem, Result
 from ._numpy_backend import run_pool
 from .motion import (
@@ -66,6 +65,56 @@ from .motion import (
     resolve_count,
     usable_points,
 )
+from .options import (
+    ACCELERATIONS,
+    BACKENDS,
+    DEFAULT_ACCELERATION,
+    DEFAULT_ANDERSON_DEPTH,
+    DEFAULT_BACKEND,
+    DEFAULT_GAUSS_NEWTON_ITERATIONS,
+    DEFAULT_MAX_ITERATIONS,
+    DEFAULT_MIN_RIGID,
+    DEFAULT_POWER,
+    DEFAULT_SOLVER,
+    DEFAULT_TOL,
+    MAX_ANDERSON_DEPTH,
+    MAX_ITERATIONS_LIMIT,
+    MAX_POWER,
+    NO_FLOOR,
+    SCALE_TOLERANCE,
+    WILD_FACTOR,
+    WeightOptions,
+    check_options,
+)
+
+#: The names of this module; the defaults, limits and the options object come from
+#: :mod:`wcme.options` and are importable from here too.
+__all__ = [
+    "ACCELERATIONS",
+    "BACKENDS",
+    "DEFAULT_ANDERSON_DEPTH",
+    "DEFAULT_CHUNK_SIZE",
+    "DEFAULT_MAX_ITERATIONS",
+    "DEFAULT_POWER",
+    "DEFAULT_TOL",
+    "MAX_ANDERSON_DEPTH",
+    "MAX_ITERATIONS_LIMIT",
+    "MAX_POWER",
+    "NO_FLOOR",
+    "ConvergenceWarning",
+    "WeightOptions",
+    "check_min_rigid",
+    "check_options",
+    "estimate",
+    "estimate_with",
+    "final_status",
+    "mark_failed",
+    "masked_as_nan",
+    "unmask",
+    "wcme_weights",
+    "warn_bad_frames",
+    "worker_count",
+]
 
 
 class ConvergenceWarning(UserWarning):
@@ -73,7 +122,7 @@ class ConvergenceWarning(UserWarning):
 
 
 def wcme_weights(
-    residuals: ArrayLike, rigid: ArrayLike, *, power: float = 2.0, resolution: float = 0.0
+    residuals: ArrayLike, rigid: ArrayLike, *, power: float = DEFAULT_POWER, resolution: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
     """One WCME re-weighting step: weights and rigid set from residuals.
 
@@ -107,88 +156,6 @@ def wcme_weights(
 #: Frames processed together by default (see ``chunk_size`` of :func:`estimate`).
 DEFAULT_CHUNK_SIZE = 256
 
-#: Cap on re-weighting iterations per frame, used by :func:`estimate`, the command
-#: line and :mod:`wcme.headpose`. The AnimFace clips need up to about 1,000 (the
-#: eyebrows clip 988 at a tolerance of 1e-9 m); a cap of 100 left up to 10 % of
-#: their frames unsettled.
-DEFAULT_MAX_ITERATIONS = 2000
-
-#: Largest ``max_iterations`` accepted (a frame needing more has not converged).
-MAX_ITERATIONS_LIMIT = 10_000_000
-
-#: Default stopping tolerance, relative to the size of the reference
-#: (:func:`wcme.screen.reference_size`, the RMS distance of its points to their
-#: centroid): on a face of about 0.1 m a residual change of 1e-9 m.
-DEFAULT_TOL = 1e-8
-
-#: Options of :func:`estimate` that make it the paper's loop as printed: no floor on the rigid
-#: set (``min_rigid=0``) and no screen of wild samples or scale (the paper has neither).
-NO_FLOOR = {"min_rigid": 0, "wild_factor": np.inf, "scale_tolerance": np.inf}
-
-#: Ways of running the weight loop (see ``acceleration`` of :func:`estimate`).
-ACCELERATIONS = ("anderson", "none")
-
-#: Steps of history of the Anderson extrapolation (see ``anderson_depth`` of :func:`estimate`):
-#: on the synthetic test (400 frames, default ``tol``) depths 1, 2, 3 and 5 gave 13.9, 13.0,
-#: 12.4 and 12.5 weighted fits per frame (the plain loop 22.4); 3 is the smallest near the best
-#: (at ``tol=1e-10`` depth 4 needs 4 % fewer fits than 3; at the default 1 % more).
-DEFAULT_ANDERSON_DEPTH = 3
-
-#: Largest ``anderson_depth`` accepted (the pose has 6 degrees of freedom).
-MAX_ANDERSON_DEPTH = 8
-
-#: Largest weight exponent accepted: ``cos^p`` of points near twice the mean
-#: residual underflows to 0 for much larger ``p``, leaving no weight to fit on.
-MAX_POWER = 64.0
-
-
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
-        value, (bool, np.bool_)
-    )
-
-
-def check_options(*, power: object, tol: object, max_iterations: object) -> tuple[float, float, int]:
-    """Validate the options shared by the WCME estimators; returns them as float, float, int.
-
-    Raises
-    ------
-    ValueError
-        With a one-line reason: ``power`` not a number in (0, :data:`MAX_POWER`],
-        ``tol`` not a finite number >= 0, ``max_iterations`` not a whole number
-        in [1, :data:`MAX_ITERATIONS_LIMIT`].
-    """
-    if not _is_number(power) or not (0.0 < float(power) <= MAX_POWER):
-        raise ValueError(
-            f"power={power!r} must be a number in (0, {MAX_POWER:g}] (the exponent "
-            "of the cos^p weights; the paper uses 2)"
-        )
-    if not _is_number(tol) or not (np.isfinite(float(tol)) and float(tol) >= 0.0):
-        raise ValueError(
-            f"tol={tol!r} must be a finite number >= 0 (relative to the size of the "
-            f"reference; default {DEFAULT_TOL:g})"
-        )
-    if (
-        not _is_number(max_iterations)
-        or not np.isfinite(float(max_iterations))
-        or float(max_iterations) != int(max_iterations)
-        or not 1 <= int(max_iterations) <= MAX_ITERATIONS_LIMIT
-    ):
-        raise ValueError(
-            f"max_iterations={max_iterations!r} must be a whole number from 1 to "
-            f"{MAX_ITERATIONS_LIMIT:,} (default {DEFAULT_MAX_ITERATIONS})"
-        )
-    return float(power), float(tol), int(max_iterations)
-
-
-def _is_unguarded(min_rigid) -> bool:
-    """Whether ``min_rigid`` asks for the paper's loop without a floor (the count 0)."""
-    return (
-        isinstance(min_rigid, (int, np.integer))
-        and not isinstance(min_rigid, (bool, np.bool_))
-        and min_rigid == 0
-    )
-
 
 def check_min_rigid(min_rigid: int | float, n_points: int) -> None:
     """Reject a ``min_rigid`` count above the number of points (WCME would reduce to least squares)."""
@@ -208,19 +175,19 @@ def estimate(
     reference,
     frames,
     *,
-    power: float = 2.0,
-    solver: str = "kabsch",
-    gauss_newton_iterations: int = 2,
+    power: float = DEFAULT_POWER,
+    solver: str = DEFAULT_SOLVER,
+    gauss_newton_iterations: int = DEFAULT_GAUSS_NEWTON_ITERATIONS,
     tol: float = DEFAULT_TOL,
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
-    min_rigid: int | float = 0.1,
+    min_rigid: int | float = DEFAULT_MIN_RIGID,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
     workers: int | None = None,
     progress=False,
-    backend: str = "auto",
-    wild_factor: float = _motion.WILD_FACTOR,
-    scale_tolerance: float = _motion.SCALE_TOLERANCE,
-    acceleration: str = "none",
+    backend: str = DEFAULT_BACKEND,
+    wild_factor: float = WILD_FACTOR,
+    scale_tolerance: float = SCALE_TOLERANCE,
+    acceleration: str = DEFAULT_ACCELERATION,
     anderson_depth: int = DEFAULT_ANDERSON_DEPTH,
 ) -> MotionEstimate:
     """Estimate the rigid motion of every frame onto the reference with WCME.
@@ -383,16 +350,48 @@ def estimate(
         For mismatched shapes or an invalid option (bad frames are not an
         error: they get their status).
     """
-    if solver not in _rigid.SOLVERS:
-        raise ValueError(f"solver={solver!r} is not known; use one of {_rigid.SOLVERS}")
-    power, tol, max_iterations = check_options(power=power, tol=tol, max_iterations=max_iterations)
-    if not _is_number(wild_factor) or not float(wild_factor) > 0:
-        raise ValueError(f"wild_factor={wild_factor!r} must be a positive number (or numpy.inf)")
-    if not _is_number(scale_tolerance) or not float(scale_tolerance) > 1:
-        raise ValueError(f"scale_tolerance={scale_tolerance!r} must be a number above 1 (or numpy.inf)")
-    if solver == "linearised" and int(gauss_newton_iterations) < 1:
-        raise ValueError(
-            f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; the paper uses 2"
+    options = check_options(
+        power=power,
+        solver=solver,
+        gauss_newton_iterations=gauss_newton_iterations,
+        tol=tol,
+        max_iterations=max_iterations,
+        min_rigid=min_rigid,
+        wild_factor=wild_factor,
+        scale_tolerance=scale_tolerance,
+        acceleration=acceleration,
+        anderson_depth=anderson_depth,
+        backend=backend,
+    )
+    return estimate_with(
+        reference, frames, options, chunk_size=chunk_size, workers=workers, progress=progress, stacklevel=2
+    )
+
+
+def estimate_with(
+    reference,
+    frames,
+    options: WeightOptions,
+    *,
+    chunk_size: int = DEFAULT_CHUNK_SIZE,
+    workers: int | None = None,
+    progress=False,
+    stacklevel: int = 1,
+) -> MotionEstimate:
+    """:func:`estimate` with its weight-loop options given as one checked :class:`WeightOptions`.
+
+    For callers that check the options once and pass them on
+    (:func:`wcme.estimate_sequence` runs the loop several times with the same
+    options): ``estimate(reference, frames, power=p, ...)`` is
+    ``estimate_with(reference, frames, check_options(power=p, ...))``.
+    ``chunk_size``, ``workers`` and ``progress`` are as in :func:`estimate`
+    (they change how the work is run, never the result). ``stacklevel``: the
+    warnings name the code this many calls above this function (1: its caller).
+    """
+    if not isinstance(options, WeightOptions):
+        raise TypeError(
+            f"options={options!r} must be a WeightOptions; build it with "
+            "wcme.options.check_options(power=..., tol=...)"
         )
     if isinstance(chunk_size, (bool, np.bool_)) or int(chunk_size) != chunk_size or chunk_size < 1:
         raise ValueError(f"chunk_size={chunk_size!r} must be a positive whole number of frames")
@@ -401,25 +400,14 @@ def estimate(
         isinstance(workers, (bool, np.bool_)) or int(workers) != workers or workers < 1
     ):
         raise ValueError(f"workers={workers!r} must be a positive whole number of threads or None")
-    if acceleration not in ACCELERATIONS:
-        raise ValueError(f"acceleration={acceleration!r} is not known; use one of {ACCELERATIONS}")
-    if (
-        isinstance(anderson_depth, (bool, np.bool_))
-        or not isinstance(anderson_depth, (int, np.integer))
-        or not 1 <= anderson_depth <= MAX_ANDERSON_DEPTH
-    ):
-        raise ValueError(
-            f"anderson_depth={anderson_depth!r} must be a whole number from 1 to "
-            f"{MAX_ANDERSON_DEPTH} (steps of history; default {DEFAULT_ANDERSON_DEPTH})"
-        )
-    kernel = _numba_kernel(backend, solver)
-    if acceleration == "anderson" and kernel is None:
+    kernel = _numba_kernel(options.backend, options.solver)
+    if options.acceleration == "anderson" and kernel is None:
         raise ValueError(
             "acceleration='anderson' runs in the numba backend only (solver='kabsch' "
             "with numba installed); use acceleration='none' for the numpy backend"
         )
     reference, finite_reference, scale = check_reference(masked_as_nan(reference))
-    check_min_rigid(min_rigid, int(finite_reference.sum()))
+    check_min_rigid(options.min_rigid, int(finite_reference.sum()))
     frames, masked = unmask(frames)
     frames = as_frames(frames, reference.shape[0])
     n_frames, n_points = frames.shape[:2]
@@ -431,7 +419,7 @@ def estimate(
     missing = np.empty((n_frames, n_points), dtype=bool)
     status = np.empty(n_frames, dtype=f"<U{max(len(name) for name in _motion.STATUSES)}")
     screen = FrameScreen(
-        reference, finite_reference, wild_factor=wild_factor, scale_tolerance=scale_tolerance
+        reference, finite_reference, wild_factor=options.wild_factor, scale_tolerance=options.scale_tolerance
     )
 
     def screen_chunk(start):
@@ -452,9 +440,9 @@ def estimate(
             for _ in executor.map(screen_chunk, range(0, n_frames, chunk_size)):
                 pass
     failed = np.isin(status, _motion.FAILED_STATUSES)
-    guarded = not _is_unguarded(min_rigid)
+    guarded = options.guarded
     floor = (
-        resolve_count(min_rigid, (~missing).sum(axis=1), "min_rigid")
+        resolve_count(options.min_rigid, (~missing).sum(axis=1), "min_rigid")
         if guarded
         else np.ones(n_frames, dtype=int)
     )
@@ -466,13 +454,13 @@ def estimate(
         frames=frames,
         missing=missing,
         floor=np.ascontiguousarray(floor, dtype=np.int64),
-        power=power,
-        solver=solver,
-        gauss_newton_iterations=int(gauss_newton_iterations),
-        tol=tol * reference_size(reference, finite_reference),
-        max_iterations=max_iterations,
+        power=options.power,
+        solver=options.solver,
+        gauss_newton_iterations=int(options.gauss_newton_iterations),
+        tol=options.tol * reference_size(reference, finite_reference),
+        max_iterations=options.max_iterations,
         resolution=residual_resolution(scale),
-        anderson_depth=int(anderson_depth) if acceleration == "anderson" else 0,
+        anderson_depth=options.anderson_depth if options.acceleration == "anderson" else 0,
         guarded=guarded,
     )
     fitted = np.flatnonzero(~failed)
@@ -504,14 +492,14 @@ def estimate(
     unsettled = np.flatnonzero(~result.converged & ~failed)
     if unsettled.size:
         warnings.warn(
-            f"{unsettled.size} of {n_frames} frames reached max_iterations={max_iterations} before "
-            f"their residuals settled to tol={tol:g} of the reference's size (first: frame "
+            f"{unsettled.size} of {n_frames} frames reached max_iterations={options.max_iterations} before "
+            f"their residuals settled to tol={options.tol:g} of the reference's size (first: frame "
             f"{int(unsettled[0])}); raise max_iterations or tol",
             ConvergenceWarning,
-            stacklevel=2,
+            stacklevel=stacklevel + 1,
         )
     status = final_status(status, result.converged, result.floor_hit)
-    warn_bad_frames(status, stacklevel=3)
+    warn_bad_frames(status, stacklevel=stacklevel + 2)
     mark_failed(result, failed)
     result.residuals[missing] = np.nan
     return MotionEstimate(
@@ -525,18 +513,7 @@ def estimate(
         floor_hit=result.floor_hit,
         missing=missing,
         method="wcme",
-        options=dict(
-            power=power,
-            solver=solver,
-            gauss_newton_iterations=gauss_newton_iterations,
-            tol=tol,
-            max_iterations=max_iterations,
-            min_rigid=min_rigid,
-            wild_factor=wild_factor,
-            scale_tolerance=scale_tolerance,
-            acceleration=acceleration,
-            **(dict(anderson_depth=int(anderson_depth)) if acceleration == "anderson" else {}),
-        ),
+        options=options,
         status=status,
     )
 
@@ -597,9 +574,6 @@ def mark_failed(result: Result, failed: np.ndarray) -> None:
     result.iterations[failed] = 0
     result.converged[failed] = False
     result.floor_hit[failed] = False
-
-
-BACKENDS = ("auto", "numba", "numpy")
 
 
 def _numba_kernel(backend, solver):

@@ -22,8 +22,9 @@ from scipy.signal import butter, detrend, sosfiltfilt
 from scipy.spatial.transform import Rotation
 
 from . import methods
-from .estimator import DEFAULT_MAX_ITERATIONS, DEFAULT_TOL, NO_FLOOR, estimate
+from .estimator import estimate
 from .motion import MotionEstimate
+from .options import DEFAULT_MAX_ITERATIONS, DEFAULT_MIN_RIGID, DEFAULT_POWER, DEFAULT_TOL, NO_FLOOR
 
 
 def _rotations(value) -> np.ndarray:
@@ -124,11 +125,11 @@ def estimate_without_floor(
     reference,
     frames,
     *,
-    power: float = 2.0,
+    power: float = DEFAULT_POWER,
     tol: float = DEFAULT_TOL,
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
 ) -> MotionEstimate:
-    """The paper's WCME loop as printed: :func:`wcme.estimate` with :data:`wcme.estimator.NO_FLOOR`.
+    """The paper's WCME loop as printed: :func:`wcme.estimate` with :data:`wcme.options.NO_FLOOR`.
 
     No floor on the rigid set (``min_rigid=0``: it may shrink to a single
     point and is never checked for collinearity; a frame stops, with
@@ -157,8 +158,8 @@ def fit_methods(
     frames: ArrayLike,
     predefined: ArrayLike,
     *,
-    power: float = 2.0,
-    min_rigid: int | float = 0.1,
+    power: float = DEFAULT_POWER,
+    min_rigid: int | float = DEFAULT_MIN_RIGID,
     low_min_rigid: int = 3,
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
 ) -> dict[str, MotionEstimate]:
@@ -178,7 +179,7 @@ def fit_methods(
         Floor of ``"wcme_min3"``, the lowest :func:`wcme.estimate` allows.
     max_iterations : int
         Iteration cap of every WCME variant (default
-        :data:`wcme.estimator.DEFAULT_MAX_ITERATIONS`).
+        :data:`wcme.options.DEFAULT_MAX_ITERATIONS`).
 
     Returns
     -------

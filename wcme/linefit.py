@@ -44,6 +44,7 @@ from scipy.spatial.transform import Rotation
 from scipy.special import gamma, gammainc
 
 from .estimator import ConvergenceWarning, estimate, wcme_weights
+from .options import DEFAULT_POWER
 from .synthetic import make_model
 
 #: How the residual of a point to a line is measured.
@@ -293,7 +294,7 @@ class LoopHistory:
 def weight_loop(
     samples: LineSamples,
     *,
-    power: float = 2.0,
+    power: float = DEFAULT_POWER,
     residual: str = "vertical",
     n_iterations: int = 30,
     tol: float = 1e-12,
@@ -722,7 +723,7 @@ def paired_comparison(errors: dict, *, rtol: float = 1e-9) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def worst_win_share(errors: dict, power: float = 2, *, rtol: float = 1e-9) -> float:
+def worst_win_share(errors: dict, power: float = DEFAULT_POWER, *, rtol: float = 1e-9) -> float:
     """``power``'s lowest win share (untied trials) against any other power.
 
     Above 0.5 ``power`` beats every other power in most trials where they

@@ -7,6 +7,7 @@ names are importable from here as well.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -119,8 +120,10 @@ class MotionEstimate:
         Points that were NaN or infinite in the frame or the reference.
     method : str
         Name of the estimator that made this result.
-    options : dict
-        The options it ran with.
+    options : Mapping
+        The options it ran with, read as a mapping (``options["power"]``):
+        for WCME the checked :class:`wcme.options.WeightOptions` (frozen), for
+        the other estimators a dict of their own options.
     status : (F,) str array
         What happened to each frame, one of :data:`STATUSES` (``"ok"``,
         ``"floor hit"``, ``"wild samples dropped"``, ``"not converged"``,
@@ -139,7 +142,7 @@ class MotionEstimate:
     floor_hit: np.ndarray
     missing: np.ndarray
     method: str
-    options: dict = field(default_factory=dict)
+    options: Mapping = field(default_factory=dict)
     status: np.ndarray | None = None
 
     def __post_init__(self):

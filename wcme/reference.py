@@ -26,8 +26,6 @@ from . import motion as _motion
 from . import rigid as _rigid
 from ._numpy_backend import reweight
 from .estimator import (
-    DEFAULT_MAX_ITERATIONS,
-    DEFAULT_TOL,
     ConvergenceWarning,
     check_min_rigid,
     check_options,
@@ -37,16 +35,25 @@ from .estimator import (
     warn_bad_frames,
 )
 from .motion import (
-    FrameScreen,
     MotionEstimate,
     as_frames,
     check_reference,
     nan_where_missing,
-    reference_size,
     residual_resolution,
     resolve_count,
     usable_points,
 )
+from .options import (
+    DEFAULT_GAUSS_NEWTON_ITERATIONS,
+    DEFAULT_MAX_ITERATIONS,
+    DEFAULT_MIN_RIGID,
+    DEFAULT_POWER,
+    DEFAULT_SOLVER,
+    DEFAULT_TOL,
+    SCALE_TOLERANCE,
+    WILD_FACTOR,
+)
+from .screen import FrameScreen, reference_size
 
 
 def kabsch_frame(
@@ -138,15 +145,15 @@ def estimate(
     reference: ArrayLike,
     frames: ArrayLike,
     *,
-    power: float = 2.0,
-    solver: str = "kabsch",
-    gauss_newton_iterations: int = 2,
+    power: float = DEFAULT_POWER,
+    solver: str = DEFAULT_SOLVER,
+    gauss_newton_iterations: int = DEFAULT_GAUSS_NEWTON_ITERATIONS,
     tol: float = DEFAULT_TOL,
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
-    min_rigid: int | float = 0.1,
+    min_rigid: int | float = DEFAULT_MIN_RIGID,
     rotation_fit: str = "svd",
-    wild_factor: float = _motion.WILD_FACTOR,
-    scale_tolerance: float = _motion.SCALE_TOLERANCE,
+    wild_factor: float = WILD_FACTOR,
+    scale_tolerance: float = SCALE_TOLERANCE,
 ) -> MotionEstimate:
     """WCME, frame by frame; same parameters, rules and result as :func:`wcme.estimate`.
 
@@ -169,31 +176,35 @@ def estimate(
        by more than ``tol`` times the reference's size; or after
        ``max_iterations`` passes.
     """
-    if solver not in _rigid.SOLVERS:
-        raise ValueError(f"solver={solver!r} is not known; use one of {_rigid.SOLVERS}")
-    if solver == "linearised" and int(gauss_newton_iterations) < 1:
-        raise ValueError(
-            f"gauss_newton_iterations={gauss_newton_iterations!r} must be at least 1; the paper uses 2"
-        )
-    power, tol, max_iterations = check_options(power=power, tol=tol, max_iterations=max_iterations)
+    options = check_options(
+        power=power,
+        solver=solver,
+        gauss_newton_iterations=gauss_newton_iterations,
+        tol=tol,
+        max_iterations=max_iterations,
+        min_rigid=min_rigid,
+        wild_factor=wild_factor,
+        scale_tolerance=scale_tolerance,
+    )
+    power, solver, tol, max_iterations = options.power, options.solver, options.tol, options.max_iterations
     closed_form = {"svd": kabsch_frame, "align_vectors": align_vectors_frame}.get(rotation_fit)
     if closed_form is None:
         raise ValueError(f"rotation_fit={rotation_fit!r} is not known; use 'svd' or 'align_vectors'")
     reference, finite_reference, scale = check_reference(masked_as_nan(reference))
-    check_min_rigid(min_rigid, int(finite_reference.sum()))
+    check_min_rigid(options.min_rigid, int(finite_reference.sum()))
     frames, masked = unmask(frames)
     frames = np.array(as_frames(frames, reference.shape[0]), dtype=float, copy=True)
     usable = usable_points(frames, finite_reference)
     if masked is not None:
         usable &= ~np.broadcast_to(masked, frames.shape).any(axis=2)
     screened = FrameScreen(
-        reference, finite_reference, wild_factor=wild_factor, scale_tolerance=scale_tolerance
+        reference, finite_reference, wild_factor=options.wild_factor, scale_tolerance=options.scale_tolerance
     ).screen(frames, usable)
     usable = screened.usable
     frames[~usable] = np.nan
     failed = np.isin(screened.status, _motion.FAILED_STATUSES)
     n_frames, n_points = usable.shape
-    floor = resolve_count(min_rigid, usable.sum(axis=1), "min_rigid")
+    floor = resolve_count(options.min_rigid, usable.sum(axis=1), "min_rigid")
     resolution = residual_resolution(scale)
     distance_tol = tol * reference_size(reference, finite_reference)
 
@@ -211,7 +222,7 @@ def estimate(
         if solver == "kabsch":
             return closed_form(reference[used], frames[f, used], frame_weights[used])
         return linearised_frame(
-            reference[used], frames[f, used], frame_weights[used], start, gauss_newton_iterations
+            reference[used], frames[f, used], frame_weights[used], start, options.gauss_newton_iterations
         )
 
     def residuals_of(f, frame_rotation, frame_translation):
@@ -273,15 +284,6 @@ def estimate(
         floor_hit=floor_hit,
         missing=missing,
         method="wcme",
-        options=dict(
-            power=power,
-            solver=solver,
-            gauss_newton_iterations=gauss_newton_iterations,
-            tol=tol,
-            max_iterations=max_iterations,
-            min_rigid=min_rigid,
-            wild_factor=wild_factor,
-            scale_tolerance=scale_tolerance,
-        ),
+        options=options,
         status=status,
     )

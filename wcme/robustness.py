@@ -49,6 +49,7 @@ from tqdm import tqdm
 from . import methods
 from .estimator import ConvergenceWarning
 from .motion import MotionEstimate
+from .options import DEFAULT_POWER
 from .synthetic import SyntheticSequence, make_sequence
 
 #: The methods compared, in the order of tables and legends.
@@ -263,7 +264,7 @@ def fit_method(
     design: StudyDesign,
     *,
     seed: int = 0,
-    power: float = 2.0,
+    power: float = DEFAULT_POWER,
     solver: str = "kabsch",
 ) -> MotionEstimate:
     """Fit one method of :data:`METHODS` to a sequence.

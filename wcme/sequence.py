@@ -142,10 +142,8 @@ from scipy.ndimage import uniform_filter1d
 from . import motion as _motion
 from . import rigid as _rigid
 from .estimator import (
-    DEFAULT_MAX_ITERATIONS,
-    DEFAULT_TOL,
     ConvergenceWarning,
-    estimate,
+    estimate_with,
     final_status,
     mark_failed,
     warn_bad_frames,
@@ -158,6 +156,15 @@ from .motion import (
     check_reference,
     residual_resolution,
     resolve_count,
+)
+from .options import (
+    DEFAULT_ACCELERATION,
+    DEFAULT_MAX_ITERATIONS,
+    DEFAULT_MIN_RIGID,
+    DEFAULT_POWER,
+    DEFAULT_TOL,
+    WeightOptions,
+    check_options,
 )
 
 #: The ways :func:`estimate_sequence` chooses the rigid points (see the module notes).
@@ -558,12 +565,12 @@ def estimate_sequence(
     trim_iterations: int = 10,
     passes: int = 1,
     smooth_frames: int = 5,
-    power: float = 2.0,
+    power: float = DEFAULT_POWER,
     tol: float = DEFAULT_TOL,
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
-    min_rigid: int | float = 0.1,
+    min_rigid: int | float = DEFAULT_MIN_RIGID,
     workers: int | None = None,
-    acceleration: str = "none",
+    acceleration: str = DEFAULT_ACCELERATION,
 ) -> MotionEstimate:
     """Rigid motion of every frame, with the rigid points chosen from the whole sequence.
 
@@ -718,19 +725,14 @@ def estimate_sequence(
         )
     if isinstance(trim_iterations, bool) or int(trim_iterations) != trim_iterations or trim_iterations < 1:
         raise ValueError(f"trim_iterations={trim_iterations!r} must be a whole number >= 1")
-    estimate_options = dict(
-        power=power,
-        tol=tol,
-        max_iterations=max_iterations,
-        min_rigid=min_rigid,
-        workers=workers,
-        acceleration=acceleration,
+    weight_options = check_options(
+        power=power, tol=tol, max_iterations=max_iterations, min_rigid=min_rigid, acceleration=acceleration
     )
     with warnings.catch_warnings():
         # frames that reach the cap, or have no pose, are counted and warned about once, below
         warnings.simplefilter("ignore", ConvergenceWarning)
         warnings.simplefilter("ignore", BadFrameWarning)
-        first = estimate(reference, frames, **estimate_options)
+        first = estimate_with(reference, frames, weight_options, workers=workers)
     reference, finite_reference, scale = check_reference(reference)
     frames = as_frames(frames, reference.shape[0])  # a read-only view: never written to
     failed = first.failed
@@ -751,7 +753,8 @@ def estimate_sequence(
             false_rejections,
             noise_order,
             remove_pose,
-            estimate_options,
+            weight_options,
+            workers,
         )
     # method="denoised", or "energy" falling back to it where the data reject its noise model
     fallback = (
@@ -774,8 +777,8 @@ def estimate_sequence(
             trim_iterations,
             passes,
             smooth_frames,
-            estimate_options,
-            min_rigid,
+            weight_options,
+            workers,
             residual_resolution(scale),
         )
         if fallback:
@@ -811,7 +814,8 @@ def _energy_from_first_pass(
     false_rejections,
     noise_order,
     remove_pose,
-    estimate_options,
+    weight_options: WeightOptions,
+    workers,
 ):
     """``method="energy"``, steps 2-5, on frames that all got a pose in the first pass ``first``."""
     missing = first.missing
@@ -823,7 +827,7 @@ def _energy_from_first_pass(
         reference_filled = np.where(finite_reference[:, None], reference, 0.0)
         fields = rigid_motion_fields(np.where(finite_reference[:, None], reference, np.nan))
         floor = int(
-            resolve_count(estimate_options["min_rigid"], np.array([finite_reference.sum()]), "min_rigid")[0]
+            resolve_count(weight_options.min_rigid, np.array([finite_reference.sum()]), "min_rigid")[0]
         )
         usable = ~missing
         complete = bool(usable.all())
@@ -894,11 +898,7 @@ def _energy_from_first_pass(
             false_rejections=false_rejections,
             noise_order=noise_order,
             remove_pose=remove_pose,
-            power=estimate_options["power"],
-            tol=estimate_options["tol"],
-            max_iterations=estimate_options["max_iterations"],
-            min_rigid=estimate_options["min_rigid"],
-            acceleration=estimate_options["acceleration"],
+            **_recorded(weight_options),
             chosen_by_round=chosen_by_round,
             test=test,
             noise_model_rejected=rejected,
@@ -928,12 +928,11 @@ def _from_first_pass(
     trim_iterations,
     passes,
     smooth_frames,
-    estimate_options,
-    min_rigid,
+    weight_options: WeightOptions,
+    workers,
     resolution,
 ):
     """Steps 2-3 (and the smoothing) on frames that all got a pose in the first pass ``first``."""
-    power, tol, max_iterations = (estimate_options[name] for name in ("power", "tol", "max_iterations"))
     missing = first.missing
     n_frames = frames.shape[0]
     iterations = first.iterations.copy()
@@ -956,18 +955,19 @@ def _from_first_pass(
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConvergenceWarning)
                 warnings.simplefilter("ignore", BadFrameWarning)
-                selection = estimate(denoised_reference, denoised, **estimate_options)
+                selection = estimate_with(denoised_reference, denoised, weight_options, workers=workers)
             chosen, floor_hit = selection.rigid, selection.floor_hit
             iterations += selection.iterations
             converged &= selection.converged
-            floor = resolve_count(min_rigid, (~missing).sum(axis=1), "min_rigid")
+            floor = resolve_count(weight_options.min_rigid, (~missing).sum(axis=1), "min_rigid")
             motion = _final_fit(
                 reference,
                 frames,
                 chosen,
                 missing,
                 final_fit,
-                estimate_options,
+                weight_options,
+                workers,
                 floor,
                 trim_factor,
                 trim_iterations,
@@ -1000,14 +1000,19 @@ def _from_first_pass(
             trim_iterations=trim_iterations,
             passes=passes,
             smooth_frames=smooth_frames,
-            power=power,
-            tol=tol,
-            max_iterations=max_iterations,
-            min_rigid=min_rigid,
-            acceleration=estimate_options["acceleration"],
+            **_recorded(weight_options),
             components_kept=kept,
         ),
     )
+
+
+#: The weight-loop options a sequence estimate records beside its own (the others keep their defaults).
+RECORDED_WEIGHT_OPTIONS = ("power", "tol", "max_iterations", "min_rigid", "acceleration")
+
+
+def _recorded(weight_options: WeightOptions) -> dict:
+    """The :data:`RECORDED_WEIGHT_OPTIONS` of ``weight_options``, for the record of a sequence estimate."""
+    return {name: weight_options[name] for name in RECORDED_WEIGHT_OPTIONS}
 
 
 def _frames_of(result: MotionEstimate, frames) -> MotionEstimate:
@@ -1053,7 +1058,8 @@ def _final_fit(
     chosen,
     missing,
     final_fit,
-    estimate_options,
+    weight_options: WeightOptions,
+    workers,
     floor,
     trim_factor,
     trim_iterations,
@@ -1101,4 +1107,4 @@ def _final_fit(
     restricted = np.where(chosen[..., None], frames, np.nan)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        return estimate(reference, restricted, **estimate_options)
+        return estimate_with(reference, restricted, weight_options, workers=workers)

@@ -18,6 +18,7 @@ synthetic model (:mod:`wcme.synthetic`).
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -28,8 +29,19 @@ from scipy.spatial.transform import Rotation
 
 from . import baselines
 from ._backend import ACOS_SQRT_HALF
-from .estimator import ConvergenceWarning, check_options
-from .estimator import estimate as _estimate
+from .estimator import ConvergenceWarning, estimate_with
+from .options import (
+    DEFAULT_BACKEND,
+    DEFAULT_GAUSS_NEWTON_ITERATIONS,
+    DEFAULT_MIN_RIGID,
+    DEFAULT_POWER,
+    DEFAULT_SOLVER,
+    DEFAULT_TOL,
+    SCALE_TOLERANCE,
+    WILD_FACTOR,
+    WeightOptions,
+    check_options,
+)
 
 #: The ratio ``e / ē`` at and beyond which a point leaves the rigid set (weight 0).
 CUT_RATIO = 0.5 * np.pi / ACOS_SQRT_HALF
@@ -38,7 +50,7 @@ CUT_RATIO = 0.5 * np.pi / ACOS_SQRT_HALF
 DEFAULT_HISTORY_CAP = 200
 
 
-def weight_of_ratio(ratio: ArrayLike, power: float = 2.0) -> np.ndarray:
+def weight_of_ratio(ratio: ArrayLike, power: float = DEFAULT_POWER) -> np.ndarray:
     """The WCME weight of a point whose residual is ``ratio`` times the mean residual ``ē``.
 
     ``w = cos^p(π x)`` with ``x = e / (4 ē)`` (the paper's ``norm = ē / acos(√0.5) · π``),
@@ -56,7 +68,7 @@ def weight_of_ratio(ratio: ArrayLike, power: float = 2.0) -> np.ndarray:
     -------
     array of the shape of ``ratio``, in [0, 1]
     """
-    power = check_options(power=power, tol=0.0, max_iterations=1)[0]
+    power = check_options(power=power).power
     ratio = np.asarray(ratio, dtype=float)
     if np.any(ratio < 0) or not np.all(np.isfinite(ratio)):
         raise ValueError("ratio must hold finite residual ratios e / ē >= 0")
@@ -86,8 +98,8 @@ class FrameHistory:
         Whether the loop stopped by its rule (not by the cap of the history).
     floor_hit : bool
         Whether it stopped because the rigid set would have fallen below its floor.
-    options : dict
-        The options given to :func:`wcme.estimate`.
+    options : WeightOptions
+        The options of the weight loop (``max_iterations``: the cap of the history).
     """
 
     weights: np.ndarray
@@ -98,7 +110,7 @@ class FrameHistory:
     translation: np.ndarray
     converged: bool
     floor_hit: bool
-    options: dict
+    options: WeightOptions
 
     @property
     def n_iterations(self) -> int:
@@ -136,7 +148,19 @@ class FrameHistory:
 
 
 def frame_history(
-    reference: ArrayLike, frame: ArrayLike, *, max_iterations: int = DEFAULT_HISTORY_CAP, **options
+    reference: ArrayLike,
+    frame: ArrayLike,
+    *,
+    max_iterations: int = DEFAULT_HISTORY_CAP,
+    power: float = DEFAULT_POWER,
+    tol: float = DEFAULT_TOL,
+    min_rigid: int | float = DEFAULT_MIN_RIGID,
+    solver: str = DEFAULT_SOLVER,
+    gauss_newton_iterations: int = DEFAULT_GAUSS_NEWTON_ITERATIONS,
+    wild_factor: float = WILD_FACTOR,
+    scale_tolerance: float = SCALE_TOLERANCE,
+    backend: str = DEFAULT_BACKEND,
+    acceleration: str = "none",
 ) -> FrameHistory:
     """Run :func:`wcme.estimate` on one frame and record every pass of its weight loop.
 
@@ -148,9 +172,10 @@ def frame_history(
     max_iterations : int
         The most passes recorded (default :data:`DEFAULT_HISTORY_CAP`); a frame
         that has not stopped by then has ``converged`` False.
-    **options
-        Passed to :func:`wcme.estimate` (``power``, ``tol``, ``min_rigid`` ...),
-        except ``max_iterations`` and ``acceleration`` (the history is of the plain loop).
+    power, tol, min_rigid, solver, gauss_newton_iterations, wild_factor, scale_tolerance, backend
+        As in :func:`wcme.estimate` (see :class:`wcme.options.WeightOptions`).
+    acceleration : str
+        Only ``"none"``: the history is of the plain loop.
 
     Returns
     -------
@@ -161,12 +186,22 @@ def frame_history(
     Pass ``k`` is :func:`wcme.estimate` capped at ``k`` passes, so recording
     ``K`` passes costs ``K (K + 1) / 2`` passes; meant for one frame, not a capture.
     """
-    if "acceleration" in options:
-        raise ValueError("frame_history records the plain loop; leave out acceleration")
+    if acceleration != "none":
+        raise ValueError(f"frame_history records the plain loop; leave out acceleration={acceleration!r}")
     frame = np.asarray(frame, dtype=float)
     if frame.ndim != 2:
         raise ValueError(f"frame has shape {frame.shape}; pass one (N, 3) frame")
-    check_options(power=options.get("power", 2.0), tol=0.0, max_iterations=max_iterations)
+    options = check_options(
+        power=power,
+        tol=tol,
+        max_iterations=max_iterations,
+        min_rigid=min_rigid,
+        solver=solver,
+        gauss_newton_iterations=gauss_newton_iterations,
+        wild_factor=wild_factor,
+        scale_tolerance=scale_tolerance,
+        backend=backend,
+    )
     start = baselines.fit_all_points(reference, frame)
     rows = [
         dict(
@@ -178,10 +213,11 @@ def frame_history(
         )
     ]
     converged = floor_hit = False
-    for passes in range(1, int(max_iterations) + 1):
+    for passes in range(1, options.max_iterations + 1):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
-            result = _estimate(reference, frame, max_iterations=passes, workers=1, **options)
+            capped = dataclasses.replace(options, max_iterations=passes)
+            result = estimate_with(reference, frame, capped, workers=1)
         if result.failed[0]:
             raise ValueError(f"wcme.estimate gave this frame no pose (status {result.status[0]!r})")
         if result.iterations[0] < passes:  # stopped before this pass: nothing new
@@ -209,7 +245,7 @@ def frame_history(
         mean_residual=mean_residual,
         converged=converged,
         floor_hit=floor_hit,
-        options=dict(options, max_iterations=int(max_iterations)),
+        options=options,
         **stacked,
     )
 
@@ -250,7 +286,7 @@ def draw_iteration(
         raise ValueError(f"iteration={iteration!r} must lie in 0 ... {history.n_iterations}")
     vertices = np.asarray(vertices, float)
     truly_rigid = np.asarray(truly_rigid, bool)
-    power = float(history.options.get("power", 2.0))
+    power = history.options.power
     rigid, weights = history.rigid[k], history.weights[k]
     model_ax.scatter(
         *vertices[~rigid, :2].T, s=10, marker="x", color="0.55", lw=0.8, label="not rigid (w = 0)"
