@@ -1,11 +1,14 @@
 """The options of the WCME weight loop: their defaults, their limits and one frozen object that holds them.
 
-Every estimator built on the weight loop (:func:`wcme.estimate`,
-:func:`wcme.reference.estimate_reference`, :func:`wcme.estimate_sequence`,
-:func:`wcme.stepwise.weight_history`, the head-pose and Table 1 studies)
-takes its defaults from here, checks its options with :func:`check_options`
-and passes on the :class:`WeightOptions` it returns, so an option such as
-``power`` can be followed by name from a call down to the loop.
+Every estimator built on the weight loop (:func:`wcme.estimate`, the
+frame-by-frame :func:`wcme.reference.estimate`, :func:`wcme.estimate_sequence`,
+:func:`wcme.stepwise.frame_history`) takes its defaults from here, checks its
+options with :func:`check_options` and passes on the :class:`WeightOptions`
+it returns (:func:`wcme.estimator.estimate_with`), so an option such as
+``power`` can be followed by name from a call down to the loop: ``power`` →
+:attr:`WeightOptions.power` → ``Problem.power`` (:mod:`wcme._backend`) →
+the weight rule of the numpy pool (:func:`wcme._numpy_backend.reweight`) or
+the compiled kernel's argument (:func:`wcme._kernel.run_kernel`).
 
 The only wcme import is :data:`wcme.rigid.SOLVERS` (a module with no wcme
 imports of its own), so this module sits at the bottom of the package.
