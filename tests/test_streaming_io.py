@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from wcme import capture as cap
+from wcme.capture import trc
 
 N_MARKERS, N_FRAMES = 5, 20
 
@@ -90,13 +91,13 @@ def test_trc_cells_are_python_s_g9(rng):
     pytest.importorskip("numba", reason="the TRC kernel needs numba (environment.txt)")
     done = []
     for values in tricky_values(rng):
-        bodies, exact = cap._g9_cells(values)
+        bodies, exact = trc._g9_cells(values)
         expected = python_trc_rows(values)
         assert [b for b, ok in zip(bodies, exact) if ok] == [e for e, ok in zip(expected, exact) if ok]
         done.extend(exact)
     assert np.mean(done) > 0.5  # the kernel does the work
     edges = np.array([[0.0, -0.0, 1.0, 1e-4, 9.9999999995e-5, 1e9, 123456789.0, 0.125, np.nan, 2.5]])
-    bodies, exact = cap._g9_cells(edges)
+    bodies, exact = trc._g9_cells(edges)
     assert exact.all() and bodies == python_trc_rows(edges)
 
 
@@ -105,7 +106,7 @@ def test_trc_writer_writes_python_s_g9_in_every_row(rng, tmp_path, monkeypatch, 
     """Rows the kernel leaves to Python are written too, in their place; without numba, every
     row is written by Python."""
     if not kernel:
-        monkeypatch.setattr(cap, "_G9_COMPILED", False)
+        monkeypatch.setattr(trc, "_G9_COMPILED", False)
     values = np.concatenate([np.pad(v, ((0, 0), (0, 123 - v.shape[1]))) for v in tricky_values(rng)])
     values = values[:, :123].reshape(len(values), 41, 3)
     path = tmp_path / "t.trc"

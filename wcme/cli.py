@@ -64,6 +64,7 @@ from .capture import (
     GRID_TOLERANCE,
     LENGTH_UNITS,
     MESH_SUFFIXES,
+    READERS,
     C3DStream,
     C3DWriter,
     Capture,
@@ -267,7 +268,7 @@ def expand_inputs(specs: list[str]) -> list:
     for spec in specs:
         path = Path(spec)
         if path.is_dir():
-            files = sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() in FILE_SUFFIXES)
+            files = sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() in READERS)
             if files:
                 captures.extend(str(p) for p in files)
                 continue
