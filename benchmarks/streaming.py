@@ -15,7 +15,7 @@ What it does, in one run:
    frames = 6 minutes and 720,000 frames = 1 hour);
 2. runs, ``--repeat`` times each and alternating so both see the same load:
    the streamed command ``python -m wcme stabilize FILE -o OUT`` as a child
-   process with every output format (npz, pose CSV, stabilised C3D and TRC)
+   process with every output format (npz, pose CSV, stabilized C3D and TRC)
    and the default chunk, measuring its wall time, CPU time and peak resident
    memory (``os.wait4``); and, in another child, ``wcme.estimate`` on the same
    frames held in memory (read first, not timed), with the command's options;
@@ -291,7 +291,7 @@ def _markdown(info, rows, verdicts, repeat) -> str:
         f"Data: synthetic sessions of {N_MARKERS} markers at {FRAME_RATE:g} fps (rigid head "
         "motion, 10 deforming markers, 0.05 mm noise, 0.2 % occluded samples), as C3D. "
         "Streamed: one child process `python -m wcme stabilize FILE -o OUT` writing every "
-        "output format (npz, pose CSV, stabilised C3D and TRC), timed from start to exit; peak "
+        "output format (npz, pose CSV, stabilized C3D and TRC), timed from start to exit; peak "
         "memory is its peak resident set size. In memory: `wcme.estimate` on the same frames, "
         f"already read, with the command's options, in another child. {repeat} runs of each, "
         "alternating; medians (best in brackets).",

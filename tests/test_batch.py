@@ -11,7 +11,7 @@ import pytest
 
 import wcme
 from wcme import capture as cap
-from wcme import cli
+from wcme import cli, stabilization
 
 GOOD = ("a_good.csv", "e_good.trc", "f_good.c3d")
 BROKEN = ("b_member.npz", "c_crc.npz", "d_random.c3d")
@@ -72,7 +72,7 @@ def test_a_batch_reports_every_failed_capture_and_runs_the_rest(session, tmp_pat
     for name in GOOD:
         assert rows[name].endswith("done"), rows[name]
         stem = name.split(".")[0]
-        for suffix in cli.OUTPUT_SUFFIXES.values():
+        for suffix in stabilization.OUTPUT_SUFFIXES.values():
             assert (tmp_path / "out" / (stem + suffix)).is_file()
     for name in BROKEN:
         reason = rows[name].split("FAILED: ", 1)[1]
@@ -123,7 +123,7 @@ def test_the_same_inputs_give_the_same_archive_bytes(session, tmp_path, capsys):
     assert code == 0, err
     first = (tmp_path / "one.npz").read_bytes()
     with zipfile.ZipFile(tmp_path / "one.npz") as archive:
-        assert {member.date_time for member in archive.infolist()} == {cli.NPZ_MEMBER_DATE}
+        assert {member.date_time for member in archive.infolist()} == {stabilization.NPZ_MEMBER_DATE}
     (tmp_path / "one.npz").unlink()
     code, err = run(["stabilize", *files, "-o", tmp_path / "one", "-q", "--force"], capsys)
     assert code == 0, err

@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 
 import wcme
 from wcme import capture as cap
-from wcme import cli, datasets
+from wcme import cli, datasets, stabilization
 
 from conftest import move, random_rigid
 
@@ -53,7 +53,7 @@ def test_stabilize_writes_the_documented_files(tmp_path, moving_face, capsys):
         "reference_frame",
         "pose_rotation",
         "pose_translation",
-        "stabilised_points",
+        "stabilized_points",
         "rigid_mask",
         "weights",
         "residuals",
@@ -65,18 +65,18 @@ def test_stabilize_writes_the_documented_files(tmp_path, moving_face, capsys):
         "summary",
     }
     for name in archive.files:  # every name is documented in --help
-        assert name in cli.OUTPUT_FORMAT
+        assert name in stabilization.OUTPUT_FORMAT
     assert archive["marker_names"].tolist() == capture.marker_names
     assert float(archive["frame_rate"]) == 50.0
-    assert archive["stabilised_points"].shape == (60, 40, 3)
+    assert archive["stabilized_points"].shape == (60, 40, 3)
     assert archive["rigid_mask"].dtype == bool and archive["rigid_mask"].shape == (60, 40)
     assert str(archive["method"]) == "wcme"
     assert json.loads(str(archive["options"]))["capture"] == "take.csv"
-    # The head pose is the applied motion; the stabilised rigid markers sit on the reference.
+    # The head pose is the applied motion; the stabilized rigid markers sit on the reference.
     error = Rotation.from_matrix(archive["pose_rotation"] @ rotation.transpose(0, 2, 1))
     assert np.degrees(error.magnitude()).max() < 0.05
     np.testing.assert_allclose(
-        archive["stabilised_points"][:, 10:], capture.points[0, 10:][None].repeat(60, 0), atol=2e-4
+        archive["stabilized_points"][:, 10:], capture.points[0, 10:][None].repeat(60, 0), atol=2e-4
     )
     # The deforming markers leave the rigid set once they move.
     assert archive["rigid_mask"][40:, :10].mean() < 0.2
@@ -91,7 +91,7 @@ def test_stabilize_writes_the_documented_files(tmp_path, moving_face, capsys):
 def test_chunks_give_the_same_result_as_one_call(moving_face):
     capture, _ = moving_face
     steps = []
-    chunked = cli.stabilise(capture, chunk_frames=7, progress=steps.append)
+    chunked = stabilization.stabilize(capture, chunk_frames=7, progress=steps.append)
     whole = wcme.estimate(capture.points[0], capture.points, max_iterations=cli.DEFAULT_MAX_ITERATIONS)
     assert sum(steps) == 60 and min(steps) >= 1
     np.testing.assert_array_equal(chunked.rotation, whole.rotation)
@@ -131,7 +131,7 @@ def test_stabilize_sequence_uses_estimate_sequence(tmp_path, moving_face, capsys
     # and differs from the per-frame estimate, which is what --sequence changes
     per_frame = wcme.estimate(read.points[0], read.points)
     assert not np.array_equal(archive["rigid_mask"], per_frame.rigid)
-    assert cli.stabilise(capture, sequence=True).method == "wcme_sequence"
+    assert stabilization.stabilize(capture, sequence=True).method == "wcme_sequence"
 
 
 def test_stabilize_sequence_refuses_captures_beyond_the_stated_size(
@@ -139,13 +139,13 @@ def test_stabilize_sequence_refuses_captures_beyond_the_stated_size(
 ):
     capture, _ = moving_face
     source = cap.write_csv(tmp_path / "take.csv", capture)
-    monkeypatch.setattr(cli, "SEQUENCE_MAX_SAMPLES", 60 * 40 - 1)
+    monkeypatch.setattr(stabilization, "SEQUENCE_MAX_SAMPLES", 60 * 40 - 1)
     code, _, err = run(["stabilize", str(source), "-o", str(tmp_path / "seq"), "-q", "--sequence"], capsys)
     assert code == 1
     assert "--sequence holds the whole capture in memory" in err
     assert not (tmp_path / "seq.npz").exists()
     with pytest.raises(ValueError, match="split the capture"):
-        cli.stabilise(capture, sequence=True)
+        stabilization.stabilize(capture, sequence=True)
     # without --sequence the same capture is fine (frame by frame, streamed)
     code, _, err = run(["stabilize", str(source), "-o", str(tmp_path / "frames"), "-q"], capsys)
     assert code == 0, err
@@ -245,7 +245,7 @@ def test_bad_command_line_is_a_usage_error(capsys):
     code, _, err = run(["stabilize", "x.ma"], capsys)
     assert code == 2 and "-o" in err
     code, out, _ = run(["stabilize", "--help"], capsys)
-    assert code == 0 and "stabilised_points" in out and "--predefined" in out
+    assert code == 0 and "stabilized_points" in out and "--predefined" in out
 
 
 def test_python_dash_m_wcme_runs(tmp_path, moving_face):
@@ -282,7 +282,7 @@ def test_stabilize_each_real_clip(tmp_path, capsys, clip):
     assert code == 0, err
     archive = np.load(tmp_path / f"{clip}.npz")
     n_frames = {"jaw": 1590, "cheeks": 1499, "eyebrows": 902}[clip]
-    assert archive["stabilised_points"].shape == (n_frames, 41, 3)
+    assert archive["stabilized_points"].shape == (n_frames, 41, 3)
     # WCME never falls below its floor of 5 markers (10 % of 41).
     assert archive["rigid_mask"].sum(axis=1).min() >= 5
     assert archive["converged"].all()

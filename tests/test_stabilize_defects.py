@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 from test_capture import maya_scene
 
 import wcme
-from wcme import baselines, cli, datasets, estimator, headpose, motion, reference
+from wcme import baselines, cli, datasets, estimator, headpose, motion, reference, stabilization
 from wcme import capture as cap
 
 from conftest import move, random_rigid
@@ -78,7 +78,7 @@ def test_existing_outputs_need_force(tmp_path, face, capsys):
     assert not (tmp_path / "out_pose.csv").exists()  # nothing of the run landed
     code, _, err = run(quiet("stabilize", source, "-o", tmp_path / "out", "--force"), capsys)
     assert code == 0, err
-    assert np.load(tmp_path / "out.npz")["stabilised_points"].shape == (40, 41, 3)
+    assert np.load(tmp_path / "out.npz")["stabilized_points"].shape == (40, 41, 3)
 
 
 def test_a_symlinked_output_is_refused_even_with_force(tmp_path, face, capsys):
@@ -417,7 +417,7 @@ def test_one_iteration_default_everywhere():
         reference.estimate,
         headpose.estimate_without_floor,
         headpose.fit_methods,
-        cli.stabilise,
+        stabilization.stabilize,
     ):
         default = inspect.signature(function).parameters["max_iterations"].default
         assert default == DEFAULT_MAX_ITERATIONS, function.__qualname__
@@ -474,16 +474,16 @@ def test_numpy_masked_samples_are_missing(face):
 # ------------------------------------------------------------------ outputs and several captures
 
 
-def test_stabilised_c3d_and_trc_keep_labels_and_rate(tmp_path, face, capsys):
+def test_stabilized_c3d_and_trc_keep_labels_and_rate(tmp_path, face, capsys):
     capture, _ = face
     source = cap.write_c3d(tmp_path / "take.c3d", capture)
     code, _, err = run(quiet("stabilize", source, "-o", tmp_path / "s"), capsys)
     assert code == 0, err
     archive = np.load(tmp_path / "s.npz")
-    for path in (tmp_path / "s_stabilised.c3d", tmp_path / "s_stabilised.trc"):
+    for path in (tmp_path / "s_stabilized.c3d", tmp_path / "s_stabilized.trc"):
         read = wcme.read_capture(path)
         assert read.marker_names == capture.marker_names and read.frame_rate == 50.0
-        np.testing.assert_allclose(read.points, archive["stabilised_points"], atol=1e-6)
+        np.testing.assert_allclose(read.points, archive["stabilized_points"], atol=1e-6)
 
 
 def test_several_captures_give_one_output_set_each_and_a_table(tmp_path, face, capsys):
@@ -506,7 +506,7 @@ def test_several_captures_give_one_output_set_each_and_a_table(tmp_path, face, c
         ["stabilize", folder / "a.csv", folder / "b.trc", "-o", tmp_path / "two", "-q"], capsys
     )
     assert code == 0, err
-    assert (tmp_path / "two" / "b_stabilised.c3d").exists()
+    assert (tmp_path / "two" / "b_stabilized.c3d").exists()
 
 
 def test_streamed_c3d_gives_the_in_memory_result(tmp_path, face, capsys):
@@ -515,6 +515,6 @@ def test_streamed_c3d_gives_the_in_memory_result(tmp_path, face, capsys):
     code, _, err = run(quiet("stabilize", source, "-o", tmp_path / "stream", "--chunk-frames", 7), capsys)
     assert code == 0, err
     streamed = np.load(tmp_path / "stream.npz")
-    whole = cli.stabilise(wcme.read_capture(source))
+    whole = stabilization.stabilize(wcme.read_capture(source))
     np.testing.assert_array_equal(streamed["rigid_mask"], whole.rigid)
     np.testing.assert_allclose(streamed["pose_rotation"], whole.pose()[0], atol=1e-12)

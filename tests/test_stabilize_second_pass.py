@@ -22,7 +22,7 @@ import pytest
 
 import wcme
 from wcme import capture as cap
-from wcme import cli, datasets
+from wcme import cli, datasets, stabilization
 
 from conftest import move, random_rigid
 
@@ -73,16 +73,16 @@ def trc_text(capture, *, num_frames=None, frames=None, times=None, rate=None, na
 
 
 def test_an_input_of_the_run_is_never_an_output_in_a_folder(tmp_path, face, capsys):
-    """1. ``a``'s output a_stabilised.trc is another input of the same run."""
+    """1. ``a``'s output a_stabilized.trc is another input of the same run."""
     folder = tmp_path / "d"
     folder.mkdir()
     cap.write_trc(folder / "a.trc", face)
-    other = cap.write_trc(folder / "a_stabilised.trc", face)
+    other = cap.write_trc(folder / "a_stabilized.trc", face)
     before = other.read_bytes()
     for extra in ([], ["--force"]):
         code, _, err = run(quiet("stabilize", folder, "-o", folder, "--formats", "trc", *extra), capsys)
         assert other.read_bytes() == before
-        assert code == 1 and "a_stabilised.trc is an input of this run" in err
+        assert code == 1 and "a_stabilized.trc is an input of this run" in err
 
 
 def test_non_ascii_labels_survive_a_c3d_round_trip(tmp_path, face):
@@ -141,7 +141,7 @@ def test_unix_times_keep_full_precision(tmp_path, face, capsys):
     assert code == 0, err
     pose = pd.read_csv(tmp_path / "s_pose.csv")
     np.testing.assert_array_equal(pose["time [s]"].to_numpy(), times)
-    np.testing.assert_array_equal(cap.read_trc(tmp_path / "s_stabilised.trc").times, times)
+    np.testing.assert_array_equal(cap.read_trc(tmp_path / "s_stabilized.trc").times, times)
     np.testing.assert_array_equal(np.load(tmp_path / "s.npz")["time"], times)
 
 
@@ -189,7 +189,7 @@ def test_output_c3d_keeps_the_timeline(tmp_path, face, capsys):
     assert cap.read_c3d(source).start_time == pytest.approx(2.0)
     code, _, err = run(quiet("stabilize", source, "-o", tmp_path / "late"), capsys)
     assert code == 0, err
-    written = cap.read_c3d(tmp_path / "late_stabilised.c3d")
+    written = cap.read_c3d(tmp_path / "late_stabilized.c3d")
     np.testing.assert_allclose(written.times, np.load(tmp_path / "late.npz")["time"], atol=1e-9)
 
     kept = np.r_[0:10, 15:30]
@@ -201,12 +201,12 @@ def test_output_c3d_keeps_the_timeline(tmp_path, face, capsys):
         code, _, err = run(quiet("stabilize", source, "-o", tmp_path / "dropped"), capsys)
     assert code == 0, err
     archive = np.load(tmp_path / "dropped.npz")
-    written = cap.read_c3d(tmp_path / "dropped_stabilised.c3d")
+    written = cap.read_c3d(tmp_path / "dropped_stabilized.c3d")
     assert written.n_frames == 30
     np.testing.assert_allclose(written.times[kept], archive["time"], atol=1e-9)
-    np.testing.assert_allclose(written.points[kept], archive["stabilised_points"], atol=1e-6)
+    np.testing.assert_allclose(written.points[kept], archive["stabilized_points"], atol=1e-6)
     assert np.isnan(written.points[10:15]).all()
-    trc = cap.read_trc(tmp_path / "dropped_stabilised.trc")
+    trc = cap.read_trc(tmp_path / "dropped_stabilized.trc")
     np.testing.assert_allclose(trc.times, archive["time"], atol=1e-12)
 
     stray = dropped.time.copy()
@@ -217,7 +217,7 @@ def test_output_c3d_keeps_the_timeline(tmp_path, face, capsys):
     with pytest.warns(UserWarning, match="too sparse to pad"):
         code, _, err = run(quiet("stabilize", source, "-o", tmp_path / "stray"), capsys)
     assert code == 0, err
-    assert cap.read_c3d(tmp_path / "stray_stabilised.c3d").n_frames == dropped.n_frames
+    assert cap.read_c3d(tmp_path / "stray_stabilized.c3d").n_frames == dropped.n_frames
 
 
 def test_a_wild_sample_in_the_reference_frame_leaves_it_the_identity(tmp_path, face, capsys):
@@ -233,7 +233,7 @@ def test_a_wild_sample_in_the_reference_frame_leaves_it_the_identity(tmp_path, f
     archive = np.load(tmp_path / "s.npz")
     np.testing.assert_allclose(archive["pose_rotation"][0], np.eye(3), atol=1e-9)
     assert (archive["status"] == "ok").sum() >= face.n_frames - 1
-    result = cli.stabilise(wild)
+    result = stabilization.stabilize(wild)
     np.testing.assert_allclose(result.pose()[0][0], np.eye(3), atol=1e-9)
     assert (result.status != "wild samples dropped").all()
 
@@ -392,12 +392,12 @@ def test_vendor_c3d_samples_read_as_ezc3d_reads_them(name):
 
 
 @pytest.mark.parametrize("name", sorted(VENDOR_SAMPLES))
-def test_vendor_c3d_samples_are_stabilised(tmp_path, name, capsys):
+def test_vendor_c3d_samples_are_stabilized(tmp_path, name, capsys):
     """14. The command runs on a vendor file and its C3D output reads back with the same labels."""
     path = vendor_sample(name)
     code, _, err = run(quiet("stabilize", path, "-o", tmp_path / "s", "--formats", "npz,c3d"), capsys)
     assert code == 0, err
-    written = cap.read_c3d(tmp_path / "s_stabilised.c3d")
+    written = cap.read_c3d(tmp_path / "s_stabilized.c3d")
     assert written.marker_names == cap.read_c3d(path).marker_names
     np.testing.assert_allclose(written.times, np.load(tmp_path / "s.npz")["time"], atol=1e-9)
 
@@ -520,7 +520,7 @@ def test_an_output_ending_in_a_slash_is_a_new_folder(tmp_path, face, capsys):
 
 
 def test_a_glob_capture_in_a_batch_is_named_without_wildcards(tmp_path, face, capsys):
-    """18. A glob pattern of meshes stabilised into a folder gives ``frame.npz``, not ``frame*.npz``."""
+    """18. A glob pattern of meshes stabilized into a folder gives ``frame.npz``, not ``frame*.npz``."""
     meshes = tmp_path / "meshes"
     meshes.mkdir()
     for f in range(6):
@@ -606,5 +606,5 @@ def test_a_full_disk_names_the_file(tmp_path, face, capsys, monkeypatch):
 
     monkeypatch.setattr(cap.TRCWriter, "write", full)
     code, _, err = run(quiet("stabilize", source, "-o", tmp_path / "out" / "take"), capsys)
-    assert code == 1 and "take_stabilised.trc" in err and "No space left" in err
+    assert code == 1 and "take_stabilized.trc" in err and "No space left" in err
     assert os.listdir(tmp_path / "out") == []
