@@ -286,3 +286,27 @@ def test_stabilize_each_real_clip(tmp_path, capsys, clip):
     # WCME never falls below its floor of 5 markers (10 % of 41).
     assert archive["rigid_mask"].sum(axis=1).min() >= 5
     assert archive["converged"].all()
+
+
+def test_the_library_writes_what_the_command_writes(tmp_path, moving_face, capsys):
+    """wcme.stabilization.stabilize + write_stabilized on a capture in memory give the command's files."""
+    capture, _ = moving_face
+    source = cap.write_csv(tmp_path / "take.csv", capture)
+    code, _, err = run(["stabilize", str(source), "-o", str(tmp_path / "command"), "-q"], capsys)
+    assert code == 0, err
+    read = wcme.read_capture(source)
+    result = stabilization.stabilize(read)
+    written = stabilization.write_stabilized(
+        tmp_path / "library", read, result, reference_frame=0, options={}
+    )
+    assert [p.name for p in written] == [f"library{s}" for s in stabilization.OUTPUT_SUFFIXES.values()]
+    command, library = np.load(tmp_path / "command.npz"), np.load(tmp_path / "library.npz")
+    assert set(command.files) == set(library.files)
+    for name in command.files:
+        if name != "options":  # the command records its options and the input's name
+            np.testing.assert_array_equal(library[name], command[name], err_msg=name)
+    for suffix in ("_pose.csv", "_stabilized.trc"):
+        command_text = (tmp_path / f"command{suffix}").read_text().replace("command_", "")
+        assert (tmp_path / f"library{suffix}").read_text().replace("library_", "") == command_text
+    with pytest.raises(ValueError, match="exists; pass --force"):
+        stabilization.write_stabilized(tmp_path / "library", read, result, reference_frame=0, options={})
