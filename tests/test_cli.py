@@ -310,3 +310,10 @@ def test_the_library_writes_what_the_command_writes(tmp_path, moving_face, capsy
         assert (tmp_path / f"library{suffix}").read_text().replace("library_", "") == command_text
     with pytest.raises(ValueError, match="exists; pass --force"):
         stabilization.write_stabilized(tmp_path / "library", read, result, reference_frame=0, options={})
+
+
+def test_the_command_has_one_spelling(capsys):
+    other = "stabili" + "se"  # the command is spelt with a z only
+    code, _, err = run([other, "x.csv", "-o", "y"], capsys)
+    assert code == 2 and "invalid choice" in err
+    assert "stabilize" in err
