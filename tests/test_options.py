@@ -176,16 +176,11 @@ def _package_functions():
                 yield f"{module.__name__}.{name}", member
 
 
-#: Modules whose ``power`` parameters are wired to :data:`wcme.options.DEFAULT_POWER` separately
-#: (the command line's library part).
-PENDING = ("wcme.cli.",)
-
-
 def test_every_power_parameter_defaults_to_the_named_default():
     checked, literal = [], []
     for name, function in _package_functions():
         parameter = inspect.signature(function).parameters.get("power")
-        if parameter is None or parameter.default is inspect.Parameter.empty or name.startswith(PENDING):
+        if parameter is None or parameter.default is inspect.Parameter.empty:
             continue
         checked.append(name)
         # the very object of wcme.options, not an equal literal typed again

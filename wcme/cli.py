@@ -64,14 +64,17 @@ from .capture import (
     READERS,
     length_unit_scale,
 )
-from .estimator import (
+from .estimator import check_min_rigid
+from .motion import resolve_count
+from .options import (
     ACCELERATIONS,
+    DEFAULT_ACCELERATION,
     DEFAULT_MAX_ITERATIONS,
+    DEFAULT_MIN_RIGID,
+    DEFAULT_POWER,
     DEFAULT_TOL,
-    check_min_rigid,
     check_options,
 )
-from .motion import resolve_count
 from .stabilization import (
     DEFAULT_CHUNK_FRAMES,
     OUTPUT_FORMAT,
@@ -90,11 +93,6 @@ from .stabilization import (
 )
 
 PROGRAM = "wcme"
-
-#: How the weight loop runs unless ``--acceleration`` says otherwise: the plain loop, because
-#: on the AnimFace clips the accelerated loop ends on other rigid sets in some frames (see
-#: ``acceleration`` of :func:`wcme.estimate`).
-DEFAULT_ACCELERATION = "none"
 
 #: Seconds ``--scheduler`` waits for the Dask scheduler to answer before giving up.
 CLUSTER_CONNECT_SECONDS = 30
@@ -244,16 +242,17 @@ def build_parser() -> argparse.ArgumentParser:
     stabilize.add_argument(
         "--power",
         type=float,
-        default=2.0,
+        default=DEFAULT_POWER,
         metavar="P",
-        help="exponent of the cos^P weight function (default 2, the paper's)",
+        help=f"exponent of the cos^P weight function (default {DEFAULT_POWER:g}, the paper's)",
     )
     stabilize.add_argument(
         "--min-rigid",
         type=_min_rigid,
-        default=0.1,
+        default=DEFAULT_MIN_RIGID,
         metavar="M",
-        help="floor on the rigid set: a count (>= 3) or a fraction of the markers (default 0.1)",
+        help="floor on the rigid set: a count (>= 3) or a fraction of the markers "
+        f"(default {DEFAULT_MIN_RIGID:g})",
     )
     stabilize.add_argument(
         "--predefined",
@@ -440,7 +439,7 @@ def stabilize_one(
         sequence=arguments.sequence,
         acceleration=arguments.acceleration,
     )
-    estimation_options = dict(
+    weight_options = check_options(
         power=arguments.power,
         min_rigid=arguments.min_rigid,
         max_iterations=arguments.max_iterations,
@@ -471,8 +470,8 @@ def stabilize_one(
                 reference,
                 np.concatenate([points for _, points, _ in chunks]),
                 predefined_indices=indices,
+                options=weight_options,
                 sequence=True,
-                **estimation_options,
             )
             steps = (
                 (start, points, times, frame_range(whole, start, start + len(points)))
@@ -484,7 +483,7 @@ def stabilize_one(
                     start,
                     points,
                     times,
-                    estimate_chunk(reference, points, predefined_indices=indices, **estimation_options),
+                    estimate_chunk(reference, points, predefined_indices=indices, options=weight_options),
                 )
                 for start, points, times in source.chunks(arguments.chunk_frames)
             )

@@ -67,7 +67,9 @@ WILD_FACTOR = 1.0
 #: Ways of running the weight loop (see ``acceleration`` of :func:`wcme.estimate`).
 ACCELERATIONS = ("anderson", "none")
 
-#: Default way of running the weight loop: the plain loop, the paper's.
+#: Default way of running the weight loop: the plain loop, the paper's. Not Anderson
+#: extrapolation, although it needs fewer fits: on the AnimFace clips the accelerated loop
+#: ends on other rigid sets in some frames (see ``acceleration`` of :func:`wcme.estimate`).
 DEFAULT_ACCELERATION = "none"
 
 #: Steps of history of the Anderson extrapolation (see ``anderson_depth`` of :func:`wcme.estimate`):

@@ -38,13 +38,20 @@ from .capture import (
     read_capture,
 )
 from .estimator import (
-    ACCELERATIONS,
-    DEFAULT_MAX_ITERATIONS,
-    DEFAULT_TOL,
+    DEFAULT_CHUNK_SIZE,
     ConvergenceWarning,
-    estimate,
+    estimate_with,
 )
 from .motion import BadFrameWarning, MotionEstimate
+from .options import (
+    DEFAULT_ACCELERATION,
+    DEFAULT_MAX_ITERATIONS,
+    DEFAULT_MIN_RIGID,
+    DEFAULT_POWER,
+    DEFAULT_TOL,
+    WeightOptions,
+    check_options,
+)
 from .sequence import estimate_sequence
 
 #: Frames read and estimated per step; the memory of a run is bounded by this
@@ -207,36 +214,34 @@ def estimate_chunk(
     points,
     *,
     predefined_indices,
-    power,
-    min_rigid,
-    max_iterations,
-    tol,
-    acceleration="none",
+    options: WeightOptions,
     sequence=False,
     chunk_frames=None,
     progress=None,
 ) -> MotionEstimate:
     """The motion of ``points`` (F, N, 3): WCME, the sequence method or the predefined fit.
 
-    Bad frames get their status (the warnings are the caller's summary).
+    ``options``: the weight loop's options, checked once by the caller
+    (:func:`wcme.options.check_options`). Bad frames get their status (the
+    warnings are the caller's summary).
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         warnings.simplefilter("ignore", BadFrameWarning)
         if predefined_indices is not None:
             return fit_points(reference, points, predefined_indices, on_bad_frame="status")
-        options = dict(
-            power=power,
-            min_rigid=min_rigid,
-            max_iterations=max_iterations,
-            tol=tol,
-            acceleration=acceleration,
-        )
         if sequence:
-            return estimate_sequence(reference, points, **options)
-        if chunk_frames is not None:
-            options["chunk_size"] = chunk_frames
-        return estimate(reference, points, progress=progress or False, **options)
+            return estimate_sequence(
+                reference,
+                points,
+                power=options.power,
+                min_rigid=options.min_rigid,
+                max_iterations=options.max_iterations,
+                tol=options.tol,
+                acceleration=options.acceleration,
+            )
+        chunk_size = DEFAULT_CHUNK_SIZE if chunk_frames is None else chunk_frames
+        return estimate_with(reference, points, options, chunk_size=chunk_size, progress=progress or False)
 
 
 def check_sequence_size(n_frames: int, n_markers: int, name: str) -> None:
@@ -254,15 +259,15 @@ def stabilize(
     capture: Capture,
     *,
     reference_frame: int = 0,
-    power: float = 2.0,
-    min_rigid: int | float = 0.1,
+    power: float = DEFAULT_POWER,
+    min_rigid: int | float = DEFAULT_MIN_RIGID,
     predefined: list[str] | None = None,
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
     tol: float = DEFAULT_TOL,
     chunk_frames: int = DEFAULT_CHUNK_FRAMES,
     progress: Callable[[int], None] | None = None,
     sequence: bool = False,
-    acceleration: str = "none",
+    acceleration: str = DEFAULT_ACCELERATION,
 ) -> MotionEstimate:
     """Estimate the head motion of every frame of a capture onto one of its frames.
 
@@ -292,8 +297,9 @@ def stabilize(
     reference_frame = check_reference_frame(reference_frame, capture.points, n_frames, "reference frame")
     if int(chunk_frames) < 1:
         raise ValueError(f"chunk_frames={chunk_frames} must be at least 1")
-    if acceleration not in ACCELERATIONS:
-        raise ValueError(f"acceleration={acceleration!r} is not known; use one of {ACCELERATIONS}")
+    options = check_options(
+        power=power, min_rigid=min_rigid, max_iterations=max_iterations, tol=tol, acceleration=acceleration
+    )
     if sequence:
         check_sequence_size(n_frames, capture.n_markers, capture.source or "the capture")
     reference = drop_wild_reference_samples(
@@ -311,11 +317,7 @@ def stabilize(
         reference,
         capture.points,
         predefined_indices=indices,
-        power=power,
-        min_rigid=min_rigid,
-        max_iterations=max_iterations,
-        tol=tol,
-        acceleration=acceleration,
+        options=options,
         sequence=sequence,
         chunk_frames=int(chunk_frames),
         progress=finished,
