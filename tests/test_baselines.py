@@ -4,27 +4,29 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from wcme import baselines
+from wcme import baselines, methods
 
 from conftest import move, paper_like_case, random_rigid, rotation_error_degrees
 
-METHODS = {
-    "all_points": lambda r, f, rng: baselines.fit_all_points(r, f),
-    "predefined": lambda r, f, rng: baselines.fit_points(r, f, np.arange(0, r.shape[0], 3)),
-    "oracle": lambda r, f, rng: baselines.fit_oracle(r, f, np.ones(r.shape[0], bool)),
-    "irls_huber": lambda r, f, rng: baselines.fit_irls(r, f, loss="huber"),
-    "irls_tukey": lambda r, f, rng: baselines.fit_irls(r, f, loss="tukey"),
-    "ransac": lambda r, f, rng: baselines.fit_ransac(r, f, rng=rng, n_trials=30),
-    "lts": lambda r, f, rng: baselines.fit_lts(r, f, rng=rng, n_starts=3),
-}
+#: Smaller sizes of the randomised baselines, to keep the tests fast.
+FAST_OPTIONS = {"ransac": {"n_trials": 30}, "lts": {"n_starts": 3}}
 
 
-@pytest.mark.parametrize("name", METHODS)
-def test_every_baseline_recovers_a_clean_rigid_motion(rng, name):
+def fit_registered(name, reference, frames, rng):
+    """Fit the registered method ``name`` with the inputs it may need (all points rigid, every 3rd chosen)."""
+    n_points = reference.shape[0]
+    # MediaPipe's fit takes fixed weights per point as its predefined input; the others point indices.
+    chosen = np.ones(n_points) if name == "mediapipe_procrustes" else np.arange(0, n_points, 3)
+    inputs = dict(rigid_mask=np.ones(n_points, bool), predefined=chosen, rng=rng)
+    return methods.fit(name, reference, frames, **inputs, **FAST_OPTIONS.get(name, {}))
+
+
+@pytest.mark.parametrize("name", methods.METHODS)
+def test_every_registered_method_recovers_a_clean_rigid_motion(rng, name):
     reference = rng.normal(scale=0.1, size=(50, 3))
     rotation, translation = random_rigid(rng, 8)
     frames = move(reference, rotation, translation)
-    result = METHODS[name](reference, frames, rng)
+    result = fit_registered(name, reference, frames, rng)
     np.testing.assert_allclose(result.rotation, rotation.transpose(0, 2, 1), atol=1e-9)
     np.testing.assert_allclose(result.compensate(frames), np.broadcast_to(reference, frames.shape), atol=1e-9)
 
@@ -36,7 +38,7 @@ def test_robust_baselines_beat_all_points_under_gross_outliers(rng, name):
     frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(10, 80, 3))
     frames[:, :20] += rng.normal(scale=0.05, size=(10, 20, 3))  # 25 % gross outliers
     plain = rotation_error_degrees(baselines.fit_all_points(reference, frames).rotation, rotation)
-    robust = rotation_error_degrees(METHODS[name](reference, frames, rng).rotation, rotation)
+    robust = rotation_error_degrees(fit_registered(name, reference, frames, rng).rotation, rotation)
     assert np.median(robust) * 10 < np.median(plain)
 
 

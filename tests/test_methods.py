@@ -4,6 +4,7 @@ import matplotlib.colors as mcolors
 import numpy as np
 import pytest
 
+import wcme
 from wcme import baselines, estimate, headpose, methods, plotting, robustness, synthetic, table1
 
 
@@ -109,3 +110,90 @@ def test_the_study_dispatch_matches_the_estimators_it_names(sequence):
         robustness.fit_method("predefined", sequence, design),
         baselines.fit_points(reference, frames, top),
     )
+
+
+@pytest.fixture
+def toy_method():
+    """A throw-away method registered for one test (removed again afterwards)."""
+    toy = methods.Method(
+        "toy",
+        "toy estimator",
+        "tab:cyan",
+        baselines.fit_all_points,
+        marker="x",
+        slow=True,
+        studies={"table1": 100, "robustness": 100},
+    )
+    methods.register(toy)
+    try:
+        yield toy
+    finally:
+        methods._REGISTRY.pop("toy", None)
+
+
+def test_a_registered_method_joins_the_studies_lists_and_has_a_style(toy_method):
+    assert table1.METHODS[-1] == "toy" and robustness.METHODS[-1] == "toy"
+    assert "toy" not in methods.study("sequence")
+    assert "toy" in table1.SLOW_METHODS
+    assert robustness.METHOD_STYLES["toy"] == {"color": "tab:cyan", "marker": "x"}
+    assert robustness.METHOD_LABELS["toy"] == "toy estimator"
+    assert "toy" in robustness.quick_design().methods
+    with pytest.raises(ValueError, match="'toy' is registered already"):
+        methods.register(toy_method)
+
+
+def test_the_studies_keep_their_table_order():
+    assert table1.METHODS[:4] == ("wcme", "wcme_linearised", "oracle", "all_points")
+    assert robustness.METHODS[:4] == ("wcme", "all_points", "oracle", "predefined")
+    assert table1.SLOW_METHODS == ("ransac", "lts")
+    with pytest.raises(ValueError, match="study='fig9' is not known"):
+        methods.study("fig9")
+
+
+@pytest.mark.parametrize(
+    "fields, message",
+    [
+        (dict(label=""), "has no label"),
+        (dict(color=""), "has colour .., which matplotlib does not know"),
+        (dict(color="not-a-colour"), "which matplotlib does not know"),
+        (dict(estimator="wcme.facemesh:fit_procrustes"), "give the function itself"),
+        (dict(studies={"table2": 0}), r"unknown studies \['table2'\]"),
+    ],
+)
+def test_an_entry_without_a_label_or_style_is_refused(fields, message):
+    entry = dict(name="bad", label="bad", color="black", estimator=estimate)
+    entry.update(fields)
+    with pytest.raises(ValueError, match=message):
+        methods.Method(**entry)
+    assert "bad" not in methods.METHODS
+
+
+def test_every_whole_sequence_method_is_registered():
+    from wcme import sequence
+
+    registered = {
+        m.options.get("method") for m in methods.METHODS.values() if m.estimator is wcme.estimate_sequence
+    }
+    assert registered == set(sequence.METHODS)
+
+
+def test_fit_with_prior_drops_points_rigid_in_too_few_frames(sequence):
+    from wcme.prior import fit_with_prior
+
+    frames = sequence.frames.copy()
+    result = fit_with_prior(sequence.reference, sequence.frames, share=1.0)
+    first = estimate(sequence.reference, sequence.frames)
+    dropped = first.rigid.mean(axis=0) < 1.0
+    assert dropped.any()
+    assert not result.rigid[:, dropped].any()  # a dropped point is missing, never rigid
+    np.testing.assert_array_equal(sequence.frames, frames)  # the input is not modified
+    same_motion(fit_with_prior(sequence.reference, sequence.frames, share=0.0), first)
+    with pytest.raises(ValueError, match="share=1.5 must be a share"):
+        fit_with_prior(sequence.reference, sequence.frames, share=1.5)
+
+
+def test_fit_procrustes_is_one_function_under_both_names():
+    from wcme import facemesh, procrustes
+
+    assert facemesh.fit_procrustes is procrustes.fit_procrustes
+    assert methods.get("mediapipe_procrustes").estimator is procrustes.fit_procrustes

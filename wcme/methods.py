@@ -1,11 +1,23 @@
-"""The estimators of rigid head motion, by name: what runs, how it is labelled and coloured.
+"""The estimators of rigid head motion, by name: what runs, how it is labelled, drawn and studied.
 
 One registry, :data:`METHODS`, maps each method name to a :class:`Method`:
-the estimator it calls (with any fixed options), the label tables and plots
-use, and its colour (:data:`wcme.plotting.COLORS` takes its method colours
-from here). Table 1 (:mod:`wcme.table1`), the robustness study
-(:mod:`wcme.robustness`) and the head-pose comparison on real captures
-(:mod:`wcme.headpose`) all fit through :func:`fit`.
+the estimator it calls (with any fixed options), the label tables use, its
+plot style (colour, line style, line width, marker), whether it is slow,
+and the studies that compare it. Everything else reads it:
+
+* the studies' method lists, in table order (:func:`study`):
+  Table 1 (:data:`wcme.table1.METHODS`), the robustness study
+  (:data:`wcme.robustness.METHODS`) and the whole-sequence study
+  (:data:`wcme.sequence_study.METHODS`);
+* the slow methods a quick run thins (:func:`slow`);
+* labels (:func:`labels`), colours (:func:`colors`, and so
+  :data:`wcme.plotting.COLORS`) and line styles (:func:`styles`);
+* the baseline tests, which fit every registered method.
+
+Adding a method is one :func:`register` call (an entry below) and its
+estimator function; CONTRIBUTING.md has the recipe. Table 1, the robustness
+study, the head-pose comparison on real captures (:mod:`wcme.headpose`) and
+the whole-sequence study all fit through :func:`fit`.
 
 Every estimator is called as ``estimator(reference, frames, **options)``
 plus the inputs it needs beyond the points (:attr:`Method.needs`):
@@ -22,20 +34,28 @@ needs, so one call site can fit many methods with the same inputs.
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
+import matplotlib.colors as mcolors
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .baselines import fit_all_points, fit_irls, fit_lts, fit_oracle, fit_points, fit_ransac
 from .estimator import NO_FLOOR, estimate
 from .motion import MotionEstimate
+from .prior import fit_with_prior
+from .procrustes import fit_procrustes
+from .sequence import estimate_sequence
 
 #: The inputs beyond reference and frames that a method may need (see the module docs).
 CONTEXT_INPUTS = ("rigid_mask", "predefined", "rng")
+
+#: The studies a method can take part in (keys of :attr:`Method.studies`):
+#: Table 1 on the synthetic test (:mod:`wcme.table1`), the robustness study
+#: (:mod:`wcme.robustness`) and the whole-sequence study (:mod:`wcme.sequence_study`).
+STUDIES = ("table1", "robustness", "sequence")
 
 
 @dataclass(frozen=True)
@@ -50,12 +70,9 @@ class Method:
         Name shown in tables and legends.
     color : str
         Matplotlib colour of the method in every figure.
-    estimator : callable or str
+    estimator : callable
         ``estimator(reference, frames, [rigid_mask | predefined,] **options)``
-        returning a :class:`~wcme.MotionEstimate`; or ``"module:attribute"``
-        naming such a function in a module that itself uses this registry
-        (resolved on the first fit, so the two modules do not import each
-        other).
+        returning a :class:`~wcme.MotionEstimate`.
     options : mapping
         Fixed keyword options of the estimator (e.g. ``solver="linearised"``);
         options given to :meth:`fit` override them.
@@ -66,17 +83,51 @@ class Method:
     context_labels : mapping of str -> str
         Labels for a particular setting, e.g. ``{"capture": "all markers"}``
         on real marker captures (see :func:`labels`).
+    linestyle, linewidth, marker : optional
+        Matplotlib line style, width (points) and marker of the method's
+        lines; ``None`` leaves matplotlib's default (see :attr:`style`).
+    slow : bool
+        The method is slow (tens of milliseconds per frame): quick runs of a
+        study fit it on fewer seeds and frames (:func:`slow`).
+    studies : mapping of str -> int
+        The studies of :data:`STUDIES` that compare the method, each with the
+        method's position in that study's tables (lowest first; equal
+        positions keep the registry's order).
     """
 
     name: str
     label: str
     color: str
-    estimator: Callable[..., MotionEstimate] | str
+    estimator: Callable[..., MotionEstimate]
     options: Mapping[str, object] = field(default_factory=dict)
     needs: tuple[str, ...] = ()
     context_labels: Mapping[str, str] = field(default_factory=dict)
+    linestyle: str | None = None
+    linewidth: float | None = None
+    marker: str | None = None
+    slow: bool = False
+    studies: Mapping[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"a method needs a name (a non-empty string), not {self.name!r}")
+        if not isinstance(self.label, str) or not self.label.strip():
+            raise ValueError(
+                f"method {self.name!r} has no label; give the name tables and legends show, e.g. label='LTS'"
+            )
+        if not isinstance(self.color, str) or not mcolors.is_color_like(self.color):
+            raise ValueError(
+                f"method {self.name!r} has colour {self.color!r}, which matplotlib does not know; "
+                "give its plot colour, e.g. color='tab:pink'"
+            )
+        if not callable(self.estimator):
+            raise ValueError(
+                f"method {self.name!r} has estimator {self.estimator!r}; give the function itself "
+                "(imported normally), called as estimator(reference, frames, ...)"
+            )
+        unknown = sorted(set(self.studies) - set(STUDIES))
+        if unknown:
+            raise ValueError(f"method {self.name!r} names unknown studies {unknown}; use some of {STUDIES}")
         unknown = sorted(set(self.needs) - set(CONTEXT_INPUTS))
         if unknown:
             raise ValueError(
@@ -87,12 +138,14 @@ class Method:
                 f"method {self.name!r} needs both rigid_mask and predefined; an estimator takes one point set"
             )
 
-    def resolve(self) -> Callable[..., MotionEstimate]:
-        """The estimator function (importing it when given as ``"module:attribute"``)."""
-        if callable(self.estimator):
-            return self.estimator
-        module, _, attribute = self.estimator.partition(":")
-        return getattr(importlib.import_module(module), attribute)
+    @property
+    def style(self) -> dict[str, object]:
+        """Matplotlib keywords of the method's lines: ``color`` and any of ``ls``, ``lw``, ``marker`` set."""
+        style: dict[str, object] = {"color": self.color}
+        for key, value in (("ls", self.linestyle), ("lw", self.linewidth), ("marker", self.marker)):
+            if value is not None:
+                style[key] = value
+        return style
 
     def fit(
         self,
@@ -136,53 +189,174 @@ class Method:
         keywords = {**self.options, **options}
         if "rng" in self.needs:
             keywords["rng"] = rng
-        return self.resolve()(reference, frames, *arguments, **keywords)
+        return self.estimator(reference, frames, *arguments, **keywords)
 
 
-def _registry(*methods: Method) -> Mapping[str, Method]:
-    return MappingProxyType({method.name: method for method in methods})
+_REGISTRY: dict[str, Method] = {}
+
+#: Every method the workbook compares, by name, in registration order (a read-only view
+#: of the registry: :func:`register` adds to it).
+METHODS: Mapping[str, Method] = MappingProxyType(_REGISTRY)
 
 
-#: Every method the workbook compares, by name (read-only).
-METHODS: Mapping[str, Method] = _registry(
+def register(method: Method) -> Method:
+    """Add ``method`` to :data:`METHODS`; returns it.
+
+    The :class:`Method` has been checked when it was made (a label, a colour
+    matplotlib knows, a callable estimator, known inputs and studies); here
+    its name must be new.
+    """
+    if not isinstance(method, Method):
+        raise TypeError(f"register takes a wcme.methods.Method, not {type(method).__name__}")
+    if method.name in _REGISTRY:
+        raise ValueError(f"a method called {method.name!r} is registered already; choose another name")
+    _REGISTRY[method.name] = method
+    return method
+
+
+register(
     Method(
         "wcme",
         "WCME",
         "tab:green",
         estimate,
-        context_labels={"capture": "WCME (floor 10 %)", "landmarks": "WCME"},
-    ),
-    Method("wcme_linearised", "WCME (linearised)", "tab:green", estimate, options={"solver": "linearised"}),
-    Method("wcme_min3", "WCME (floor 3)", "tab:olive", estimate, options={"min_rigid": 3}),
-    Method("wcme_no_floor", "WCME, no floor (paper's loop)", "tab:red", estimate, options=NO_FLOOR),
-    Method("oracle", "oracle (truly rigid)", "black", fit_oracle, needs=("rigid_mask",)),
+        context_labels={"capture": "WCME (floor 10 %)", "landmarks": "WCME", "sequence": "per-frame WCME"},
+        linewidth=2.5,
+        studies={"table1": 0, "robustness": 0, "sequence": 0},
+    )
+)
+register(
+    Method(
+        "wcme_linearised",
+        "WCME (linearised)",
+        "tab:green",
+        estimate,
+        options={"solver": "linearised"},
+        linestyle="--",
+        linewidth=1.5,
+        studies={"table1": 1},
+    )
+)
+register(Method("wcme_min3", "WCME (floor 3)", "tab:olive", estimate, options={"min_rigid": 3}))
+register(Method("wcme_no_floor", "WCME, no floor (paper's loop)", "tab:red", estimate, options=NO_FLOOR))
+register(
+    Method(
+        "oracle",
+        "oracle (truly rigid)",
+        "black",
+        fit_oracle,
+        needs=("rigid_mask",),
+        context_labels={"sequence": "oracle"},
+        linewidth=1,
+        studies={"table1": 2, "robustness": 2, "sequence": 5},
+    )
+)
+register(
     Method(
         "predefined",
         "predefined set",
         "tab:blue",
         fit_points,
         needs=("predefined",),
-        context_labels={"capture": "predefined markers"},
-    ),
+        context_labels={"capture": "predefined markers", "sequence": "forehead points"},
+        studies={"robustness": 3},
+    )
+)
+register(
     Method(
         "all_points",
         "all points",
         "tab:gray",
         fit_all_points,
         context_labels={"capture": "all markers", "landmarks": "all 468 landmarks"},
-    ),
-    # A predefined set with fixed weights: its ``predefined`` input is the (N,) weights per point.
+        studies={"table1": 3, "robustness": 1, "sequence": 4},
+    )
+)
+# A predefined set with fixed weights: its ``predefined`` input is the (N,) weights per point.
+register(
     Method(
         "mediapipe_procrustes",
         "MediaPipe's 33 weighted landmarks",
         "tab:blue",
-        "wcme.facemesh:fit_procrustes",
+        fit_procrustes,
         needs=("predefined",),
-    ),
-    Method("irls_huber", "IRLS Huber", "tab:orange", fit_irls, options={"loss": "huber"}),
-    Method("irls_tukey", "IRLS Tukey", "tab:purple", fit_irls, options={"loss": "tukey"}),
-    Method("ransac", "RANSAC", "tab:brown", fit_ransac, needs=("rng",)),
-    Method("lts", "LTS", "tab:pink", fit_lts, needs=("rng",)),
+    )
+)
+register(
+    Method(
+        "irls_huber",
+        "IRLS Huber",
+        "tab:orange",
+        fit_irls,
+        options={"loss": "huber"},
+        studies={"table1": 4, "robustness": 4},
+    )
+)
+register(
+    Method(
+        "irls_tukey",
+        "IRLS Tukey",
+        "tab:purple",
+        fit_irls,
+        options={"loss": "tukey"},
+        linestyle="--",
+        studies={"table1": 5, "robustness": 5},
+    )
+)
+register(
+    Method(
+        "ransac",
+        "RANSAC",
+        "tab:brown",
+        fit_ransac,
+        needs=("rng",),
+        slow=True,
+        studies={"table1": 6, "robustness": 6},
+    )
+)
+register(
+    Method(
+        "lts",
+        "LTS",
+        "tab:pink",
+        fit_lts,
+        needs=("rng",),
+        linewidth=2,
+        slow=True,
+        studies={"table1": 7, "robustness": 7},
+    )
+)
+# The whole-sequence methods of :func:`wcme.estimate_sequence` (its ``method`` names,
+# :data:`wcme.sequence.METHODS`) and a simple per-point prior beside them.
+register(
+    Method(
+        "sequence",
+        "estimate_sequence (energy, default)",
+        "tab:purple",
+        estimate_sequence,
+        options={"method": "energy"},
+        studies={"sequence": 1},
+    )
+)
+register(
+    Method(
+        "denoised",
+        "estimate_sequence (denoised)",
+        "tab:olive",
+        estimate_sequence,
+        options={"method": "denoised"},
+        studies={"sequence": 2},
+    )
+)
+register(
+    Method(
+        "prior_90",
+        "prior (90 %)",
+        "tab:cyan",
+        fit_with_prior,
+        options={"share": 0.9},
+        studies={"sequence": 3},
+    )
 )
 
 
@@ -230,3 +404,30 @@ def colors(names: Iterable[str] | None = None) -> dict[str, str]:
     """Colours of ``names`` (default: every method), ``{name: colour}``."""
     names = tuple(METHODS) if names is None else check(names)
     return {name: METHODS[name].color for name in names}
+
+
+def styles(names: Iterable[str] | None = None) -> dict[str, dict[str, object]]:
+    """Line styles of ``names`` (default: every method): ``{name: Method.style}``."""
+    names = tuple(METHODS) if names is None else check(names)
+    return {name: METHODS[name].style for name in names}
+
+
+def study(name: str) -> tuple[str, ...]:
+    """The methods the study ``name`` (one of :data:`STUDIES`) compares, in its table order.
+
+    Read from the registry on every call, so a method registered later appears.
+    """
+    if name not in STUDIES:
+        raise ValueError(f"study={name!r} is not known; use one of {STUDIES}")
+    members = [
+        (method.studies[name], position, method.name)
+        for position, method in enumerate(METHODS.values())
+        if name in method.studies
+    ]
+    return tuple(method for _, _, method in sorted(members))
+
+
+def slow(names: Iterable[str] | None = None) -> tuple[str, ...]:
+    """The slow methods (:attr:`Method.slow`) among ``names`` (default: every method), in order."""
+    names = tuple(METHODS) if names is None else check(names)
+    return tuple(name for name in names if METHODS[name].slow)

@@ -51,11 +51,30 @@ from .estimator import ConvergenceWarning
 from .motion import MotionEstimate
 from .synthetic import SyntheticSequence, make_sequence
 
-#: The methods compared, in the order of tables and legends.
-METHODS = ("wcme", "all_points", "oracle", "predefined", "irls_huber", "irls_tukey", "ransac", "lts")
+#: The study's name in the method registry: :data:`METHODS` (the methods compared, in the order
+#: of tables and legends), :data:`METHOD_LABELS` (their names in tables and plots, with WCME's
+#: linearised solver of the power sweep) and :data:`METHOD_STYLES` (their line styles) come from
+#: :mod:`wcme.methods` on every access (:func:`__getattr__`).
+STUDY = "robustness"
 
-#: Names for tables and plots (from the registry :mod:`wcme.methods`).
-METHOD_LABELS = methods.labels((*METHODS, "wcme_linearised"))
+#: The WCME variant of the power sweep that is not a method of its own here (the other solver).
+SOLVER_VARIANTS = ("wcme_linearised",)
+
+
+def __getattr__(name: str):
+    """``METHODS``, ``METHOD_LABELS`` and ``METHOD_STYLES`` of this study, from :mod:`wcme.methods`."""
+    if name == "METHODS":
+        return methods.study(STUDY)
+    if name == "METHOD_LABELS":
+        return methods.labels((*methods.study(STUDY), *SOLVER_VARIANTS))
+    if name == "METHOD_STYLES":
+        return methods.styles((*methods.study(STUDY), *SOLVER_VARIANTS))
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _study_methods() -> tuple[str, ...]:
+    return methods.study(STUDY)
+
 
 #: The swept factors: column name in the results, label with unit, and the
 #: scale from the stored value (metres or a fraction) to the label's unit.
@@ -139,7 +158,7 @@ class StudyDesign:
     max_deformations: tuple = (0.0, 0.005, 0.01, 0.02, 0.05)
     powers: tuple = (1, 2, 4, 8)
     solvers: tuple = ("kabsch", "linearised")
-    methods: tuple = METHODS
+    methods: tuple = field(default_factory=_study_methods)
     predefined_top_rows: int = 8
     rigid_tolerance: float = 0.001
     ransac_trials: int = 50
@@ -150,9 +169,10 @@ class StudyDesign:
     def __post_init__(self):
         if int(self.n_seeds) < 1:
             raise ValueError(f"n_seeds={self.n_seeds!r} must be at least 1")
-        unknown = sorted(set(self.methods) - set(METHODS))
+        known = methods.study(STUDY)
+        unknown = sorted(set(self.methods) - set(known))
         if unknown:
-            raise ValueError(f"methods {unknown} are not known; use some of {METHODS}")
+            raise ValueError(f"methods {unknown} are not known; use some of {known}")
         unknown = sorted(set(self.solvers) - {"kabsch", "linearised"})
         if unknown:
             raise ValueError(f"solvers {unknown} are not known; use 'kabsch' and/or 'linearised'")
@@ -282,8 +302,9 @@ def fit_method(
     -------
     MotionEstimate
     """
-    if name not in METHODS:
-        raise ValueError(f"method {name!r} is not known; use one of {METHODS}")
+    known = methods.study(STUDY)
+    if name not in known:
+        raise ValueError(f"method {name!r} is not known; use one of {known}")
     options = {
         "wcme": {"power": power},
         "ransac": {"n_trials": design.ransac_trials},
@@ -487,7 +508,7 @@ def sweep(summary: pd.DataFrame, factor: str, metric: str, stat: str = "median")
         raise ValueError(f"factor {factor!r} is not in the summary; it has {sorted(set(summary['factor']))}")
     part = summary[summary["factor"] == factor]
     table = part.pivot(index="value", columns="method", values=f"{metric}_{stat}")
-    order = [m for m in (*METHODS, "wcme_linearised") if m in table.columns]
+    order = [m for m in (*methods.study(STUDY), *SOLVER_VARIANTS) if m in table.columns]
     table = table[order]
     table.index.name = factor
     return table

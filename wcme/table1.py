@@ -25,8 +25,20 @@ from .estimator import ConvergenceWarning, estimate
 from .motion import MotionEstimate
 from .synthetic import DEFAULT_OFFSET_DIRECTION_DEG, TABLE1_COLUMNS, SyntheticSequence, make_sequence
 
-#: The estimators compared on the synthetic test, by the names :func:`run_method` knows.
-METHODS = ("wcme", "wcme_linearised", "oracle", "all_points", "irls_huber", "irls_tukey", "ransac", "lts")
+#: The study's name in the method registry: :data:`METHODS` (the estimators compared on the
+#: synthetic test, in table order) and :data:`SLOW_METHODS` (those a quick run thins) are the
+#: registry's entries with ``studies`` naming it, read on every access (:func:`__getattr__`).
+STUDY = "table1"
+
+
+def __getattr__(name: str):
+    """``METHODS`` and ``SLOW_METHODS``: this study's methods and its slow ones, from :mod:`wcme.methods`."""
+    if name == "METHODS":
+        return registry.study(STUDY)
+    if name == "SLOW_METHODS":
+        return registry.slow(registry.study(STUDY))
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 #: The paper's Table 1: WCME's mean and max absolute error on its synthetic sequence.
 PAPER_TABLE1 = pd.DataFrame(
@@ -60,24 +72,29 @@ def run_method(
     -------
     wcme.MotionEstimate
     """
-    if method not in METHODS:
-        raise ValueError(f"method={method!r} is not known; use one of {METHODS}")
+    known = registry.study(STUDY)
+    if method not in known:
+        raise ValueError(f"method={method!r} is not known; use one of {known}")
     return registry.fit(
         method, sequence.reference, sequence.frames, rigid_mask=sequence.rigid_mask, rng=rng, **options
     )
 
 
 def run_methods(
-    sequence: SyntheticSequence, methods: Sequence[str] = METHODS, *, rng: np.random.Generator | None = None
+    sequence: SyntheticSequence,
+    methods: Sequence[str] | None = None,
+    *,
+    rng: np.random.Generator | None = None,
 ) -> dict:
-    """:func:`run_method` for several methods: ``{method: MotionEstimate}``.
+    """:func:`run_method` for several methods (default :data:`METHODS`): ``{method: MotionEstimate}``.
 
     WCME's :class:`~wcme.ConvergenceWarning` is not shown (a frame or two of
     400 may reach the iteration cap); each result's ``converged`` says which.
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        return {method: run_method(method, sequence, rng=rng) for method in methods}
+        names = registry.study(STUDY) if methods is None else methods
+        return {method: run_method(method, sequence, rng=rng) for method in names}
 
 
 def error_statistics(sequence: SyntheticSequence, result: MotionEstimate) -> pd.DataFrame:
@@ -99,7 +116,7 @@ def table1_runs(
     rng: np.random.Generator,
     *,
     n_seeds: int = 3,
-    methods: Sequence[str] = METHODS,
+    methods: Sequence[str] | None = None,
     seeds_by_method: dict | None = None,
     frame_step_by_method: dict | None = None,
     method_options: dict | None = None,
@@ -115,8 +132,8 @@ def table1_runs(
         sequence (its noise) and then draws for the randomised baselines.
     n_seeds : int
         Noise draws of the sequence.
-    methods : sequence of str
-        Names of :func:`run_method`.
+    methods : sequence of str, optional
+        Names of :func:`run_method` (default :data:`METHODS`).
     seeds_by_method : dict of {method: int}, optional
         Run a (slow) method on only its first so many seeds.
     frame_step_by_method : dict of {method: int}, optional
@@ -140,6 +157,7 @@ def table1_runs(
         ``not_converged`` (WCME frames that reached the iteration cap; their
         :class:`~wcme.ConvergenceWarning` is counted here instead of shown).
     """
+    methods = registry.study(STUDY) if methods is None else methods
     seeds_by_method = seeds_by_method or {}
     frame_step_by_method = frame_step_by_method or {}
     method_options = method_options or {}
@@ -227,7 +245,8 @@ def table1_beside_paper(
 def methods_table(summary: pd.DataFrame, *, statistic: str = "mean") -> pd.DataFrame:
     """Every method's errors side by side, ``method × column``, mean over seeds."""
     table = summary.xs(statistic, level="statistic")["mean"].unstack("column")
-    order = [m for m in METHODS if m in table.index] + [m for m in table.index if m not in METHODS]
+    known = registry.study(STUDY)
+    order = [m for m in known if m in table.index] + [m for m in table.index if m not in known]
     return table.reindex(index=order, columns=TABLE1_COLUMNS)
 
 
