@@ -58,11 +58,7 @@
 # every setting gets the same noise draw (common random numbers).
 
 # %%
-import math
-
-import matplotlib.pyplot as plt
 import numpy as np
-import pandas as pd
 
 from wcme import measurements, plotting, robustness, workbook
 
@@ -121,101 +117,15 @@ workbook.save_table(robustness.rounded(summary), "beyond_robustness", index=Fals
 # the neighbourhood used for the breakdown point.
 
 # %%
-METHOD_STYLE = {
-    "wcme": dict(color=plotting.COLORS["wcme"], lw=2.5),
-    "wcme_linearised": dict(color=plotting.COLORS["wcme"], ls="--", lw=1.5),
-    "all_points": dict(color=plotting.COLORS["all_points"]),
-    "oracle": dict(color=plotting.COLORS["oracle"], lw=1),
-    "predefined": dict(color=plotting.COLORS["predefined"]),
-    "irls_huber": dict(color=plotting.COLORS["huber"]),
-    "irls_tukey": dict(color=plotting.COLORS["tukey"], ls="--"),
-    "ransac": dict(color=plotting.COLORS["ransac"]),
-    "lts": dict(color=plotting.COLORS["lts"], lw=2),
-}
-SWEEPS = ("flexible_fraction", "noise", "max_deformation")
+fig = plotting.robustness_ratio_figure(summary, neighbourhood=NEIGHBOURHOOD)
+plotting.savefig("beyond_robustness", fig)
 
-
-def draw_sweep(ax, factor, metric, *, methods=robustness.METHODS, band=True):
-    """Median (line) and range over seeds (band) of one metric along one factor's sweep."""
-    label, scale = robustness.FACTORS[factor]
-    medians = robustness.sweep(summary, factor, metric)
-    lows, highs = (robustness.sweep(summary, factor, metric, stat) for stat in ("min", "max"))
-    x = medians.index.to_numpy() * scale
-    for method in (m for m in methods if m in medians.columns):
-        ax.plot(
-            x,
-            medians[method],
-            marker="o",
-            ms=3,
-            label=robustness.METHOD_LABELS[method],
-            **METHOD_STYLE[method],
-        )
-        if band:
-            ax.fill_between(
-                x, lows[method], highs[method], color=METHOD_STYLE[method]["color"], alpha=0.12, lw=0
-            )
-    ax.axvline(robustness.PAPER_SETTING[factor] * scale, color="0.6", lw=0.8, ls="-.")
-    ax.set_xlabel(label)
-
-
-# %%
-fig, axes = plt.subplots(2, 2, figsize=(12, 8.5))
-for ax, factor in zip(axes.flat, SWEEPS):
-    draw_sweep(ax, factor, "rot_ratio")
-    ax.axhline(1, color="k", lw=0.8)
-    ax.axhline(NEIGHBOURHOOD, color="k", lw=0.8, ls=":")
-    plotting.decorate(ax, ylabel="rotation error / oracle's", yscale="log", legend=False)
-axes[0, 1].set_xscale("log")
-axes[0, 0].set_title("(a) share of flexible vertices")
-axes[0, 1].set_title("(b) noise")
-axes[1, 0].set_title("(c) deformation amplitude")
-ax = axes[1, 1]
-power_ratio = robustness.sweep(summary, "power", "rot_ratio")
-power_low = robustness.sweep(summary, "power", "rot_ratio", "min")
-power_high = robustness.sweep(summary, "power", "rot_ratio", "max")
-width = 0.38
-for offset, method in zip((-width / 2, width / 2), ("wcme", "wcme_linearised")):
-    position = np.arange(len(power_ratio)) + offset
-    ax.bar(
-        position,
-        power_ratio[method],
-        width,
-        color=METHOD_STYLE[method]["color"],
-        alpha=1.0 if method == "wcme" else 0.5,
-        label=robustness.METHOD_LABELS[method],
-    )
-    ax.errorbar(
-        position,
-        power_ratio[method],
-        yerr=[power_ratio[method] - power_low[method], power_high[method] - power_ratio[method]],
-        fmt="none",
-        ecolor="k",
-        lw=0.8,
-        capsize=3,
-    )
-ax.set_xticks(np.arange(len(power_ratio)), [f"cos$^{{{p:g}}}$" for p in power_ratio.index])
-ax.axhline(1, color="k", lw=0.8)
-plotting.decorate(
-    ax,
-    title="(d) WCME's weight power and solver (paper's setting)",
-    xlabel="weight function",
-    ylabel="rotation error / oracle's",
-    legend=True,
-)
-handles, labels = axes[0, 0].get_legend_handles_labels()
-fig.legend(handles, labels, loc="upper center", ncol=4, bbox_to_anchor=(0.5, 1.03))
-fig.suptitle(
-    "Rotation error relative to the oracle (median and range over seeds; dash-dot: the paper's setting)",
-    y=1.06,
-)
-fig.tight_layout()
-plotting.savefig("beyond_robustness")
 # %% [markdown]
 # The same medians as numbers (rotation error / oracle's).
 
 # %%
 # NBVAL_CHECK_OUTPUT
-for factor in (*SWEEPS, "power"):
+for factor in (*plotting.ROBUSTNESS_SWEEPS, "power"):
     print(
         robustness.sweep(summary, factor, "rot_ratio")
         .rename(columns=robustness.METHOD_LABELS)
@@ -231,23 +141,9 @@ for factor in (*SWEEPS, "power"):
 # sequence, median over seeds.
 
 # %%
-fig, axes = plt.subplots(2, 3, figsize=(13, 7), sharey="row")
-for column, factor in enumerate(SWEEPS):
-    draw_sweep(axes[0, column], factor, "rot_error_deg")
-    draw_sweep(axes[1, column], factor, "tran_error_mm")
-    for ax in axes[:, column]:
-        ax.set_yscale("log")
-        if factor == "noise":
-            ax.set_xscale("log")
-axes[0, 0].set_ylabel("mean rotation error [deg]")
-axes[1, 0].set_ylabel("mean translation error [mm]")
-for ax in axes[0]:
-    ax.set_xlabel("")
-handles, labels = axes[0, 0].get_legend_handles_labels()
-fig.legend(handles, labels, loc="upper center", ncol=4, bbox_to_anchor=(0.5, 1.06))
-fig.suptitle("Absolute errors against the truth (median and range over seeds)", y=1.09)
-fig.tight_layout()
-plotting.savefig("beyond_robustness_errors")
+fig = plotting.robustness_errors_figure(summary)
+plotting.savefig("beyond_robustness_errors", fig)
+
 # %% [markdown]
 # ## Which vertices each method keeps
 #
@@ -259,20 +155,9 @@ plotting.savefig("beyond_robustness_errors")
 # flexible vertices, which are truly rigid at rest).
 
 # %%
-fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharey="row")
-for column, factor in enumerate(("flexible_fraction", "max_deformation")):
-    draw_sweep(axes[0, column], factor, "rigid_precision", band=False)
-    draw_sweep(axes[1, column], factor, "rigid_recall", band=False)
-    axes[0, column].set_xlabel("")
-axes[0, 0].set_ylabel("precision of the rigid set")
-axes[1, 0].set_ylabel("recall of the rigid set")
-axes[0, 0].set_title("along the share of flexible vertices")
-axes[0, 1].set_title("along the deformation amplitude")
-handles, labels = axes[0, 0].get_legend_handles_labels()
-fig.legend(handles, labels, loc="upper center", ncol=4, bbox_to_anchor=(0.5, 1.06))
-fig.suptitle("Rigid set against the truth (median over seeds)", y=1.09)
-fig.tight_layout()
-plotting.savefig("beyond_robustness_rigid_set")
+fig = plotting.robustness_rigid_set_figure(summary)
+plotting.savefig("beyond_robustness_rigid_set", fig)
+
 # %% [markdown]
 # At the paper's setting: precision, recall, share of vertices used,
 # iterations per frame and share of frames that converged (medians over
@@ -280,24 +165,7 @@ plotting.savefig("beyond_robustness_rigid_set")
 
 # %%
 # NBVAL_CHECK_OUTPUT
-paper_setting = summary[
-    (summary["factor"] == "noise") & (summary["value"] == robustness.PAPER_SETTING["noise"])
-]
-columns = [
-    "rot_error_deg",
-    "rot_ratio",
-    "tran_error_mm",
-    "rigid_precision",
-    "rigid_recall",
-    "used_fraction",
-    "iterations",
-    "converged_fraction",
-]
-at_paper = (
-    paper_setting.set_index("method")[[f"{c}_median" for c in columns]]
-    .set_axis(columns, axis=1)
-    .rename(index=robustness.METHOD_LABELS)
-)
+at_paper = robustness.at_paper_setting(summary)
 print(at_paper.map(lambda v: float(f"{v:.3g}")).to_string())
 
 # %% [markdown]
@@ -323,38 +191,15 @@ for metric in ("iterations", "converged_fraction", "rot_error_deg"):
 
 # %%
 # NBVAL_CHECK_OUTPUT
-breakdown = {
-    f"≤ {n:g}× oracle": robustness.breakdown_points(summary, neighbourhood=n) for n in NEIGHBOURHOODS
-}
-breakdown_table = (
-    pd.DataFrame(breakdown)
-    .rename(index=robustness.METHOD_LABELS)
-    .map(lambda v: "none" if math.isnan(v) else f"{100 * v:.0f} %")
-)
-print(breakdown_table.to_string())
+print(robustness.breakdown_table(summary, NEIGHBOURHOODS).to_string())
+
+# %% [markdown]
+# The breakdown points at the chosen neighbourhood, as bars.
 
 # %%
 points = robustness.breakdown_points(summary, neighbourhood=NEIGHBOURHOOD)
-largest = max(design.flexible_fractions)
-fig, ax = plt.subplots(figsize=(7, 3.6))
-order = list(points.index)
-values = [100 * (largest + 0.05 if math.isnan(v) else v) for v in points]
-bars = ax.barh(range(len(order)), values, color=[METHOD_STYLE[m]["color"] for m in order])
-for bar, value in zip(bars, points):
-    if math.isnan(value):  # no breakdown: a pale, hatched bar running off the sweep
-        bar.set(alpha=0.3, hatch="//")
-for position, value in enumerate(points):
-    text = "none within the sweep" if math.isnan(value) else f"{100 * value:.0f} %"
-    ax.text(values[position] + 1, position, text, va="center", fontsize=9)
-ax.set_yticks(range(len(order)), [robustness.METHOD_LABELS[m] for m in order])
-ax.invert_yaxis()
-plotting.decorate(
-    ax,
-    title=f"Breakdown: first share with an error above {NEIGHBOURHOOD:g}× the oracle's",
-    xlabel="share of flexible vertices [%]",
-    xlim=(0, 100 * largest + 25),
-)
-plotting.savefig("beyond_robustness_breakdown")
+fig = plotting.breakdown_figure(points, largest=max(design.flexible_fractions), neighbourhood=NEIGHBOURHOOD)
+plotting.savefig("beyond_robustness_breakdown", fig)
 
 # %% [markdown]
 # ## A paired check at the paper's setting
@@ -376,98 +221,35 @@ paired_design = robustness.quick_design(
 )
 paired_runs = robustness.run_study(rng, paired_design)
 
-
-def per_replicate(factor, value, method, metric="rot_error_deg", runs=paired_runs):
-    """One metric per replicate (seed), in replicate order: the paired values of a comparison."""
-    chosen = runs[(runs.factor == factor) & (runs.value == value) & (runs.method == method)]
-    return chosen.sort_values("replicate")[metric].astype(float).tolist()
-
+# %% [markdown]
+# The count of seeds on which one of a pair has the lower rotation error
+# (the sign test's statistic), for each other power against cos² and for
+# WCME against the predefined set.
 
 # %%
 # NBVAL_CHECK_OUTPUT
-cos2 = per_replicate("power", 2.0, "wcme")
-for power in design.powers:
-    if power != 2:
-        other = per_replicate("power", float(power), "wcme")
-        print(
-            f"seeds where cos² has the lower error than power {power}: {sum(a < b for a, b in zip(cos2, other))} of {len(cos2)}"
-        )
+cos2 = robustness.per_replicate(paired_runs, "power", 2.0, "wcme")
+for power in (p for p in design.powers if p != 2):
+    other = robustness.per_replicate(paired_runs, "power", float(power), "wcme")
+    print(
+        f"seeds where cos² has the lower error than power {power}: {robustness.count_lower(cos2, other)} of {len(cos2)}"
+    )
 setting = ("noise", robustness.PAPER_SETTING["noise"])
-wcme_errors, predefined_errors = per_replicate(*setting, "wcme"), per_replicate(*setting, "predefined")
+wcme_errors = robustness.per_replicate(paired_runs, *setting, "wcme")
+predefined_errors = robustness.per_replicate(paired_runs, *setting, "predefined")
 print(
-    f"seeds where WCME beats the predefined set: {sum(a < b for a, b in zip(wcme_errors, predefined_errors))} of {PAIRED_SEEDS}"
+    f"seeds where WCME beats the predefined set: {robustness.count_lower(wcme_errors, predefined_errors)} of {PAIRED_SEEDS}"
 )
 
 # %% [markdown]
 # ## Record the headline numbers
 
-
 # %%
-def paper_value(method, metric):
-    return float(paper_setting.set_index("method").loc[method, f"{metric}_median"])
-
-
-def finite_or_none(value):
-    return None if math.isnan(value) else float(value)
-
-
-power_ratio_wcme = robustness.sweep(summary, "power", "rot_ratio")["wcme"]
-
-deformation_ratio = robustness.sweep(summary, "max_deformation", "rot_ratio")
-solver_gap = robustness.sweep(summary, "power", "rot_error_deg").pipe(
-    lambda t: (t["wcme_linearised"] / t["wcme"] - 1).abs().max()
+headline = robustness.headline(
+    summary, design, paired_runs, neighbourhood=NEIGHBOURHOOD, n_paired_seeds=PAIRED_SEEDS
 )
-measurements.record(
-    "beyond_robustness",
-    n_seeds=design.n_seeds,
-    n_frames=design.n_frames,
-    neighbourhood=NEIGHBOURHOOD,
-    rigid_tolerance_mm=1000 * design.rigid_tolerance,
-    **{f"breakdown_flexible_fraction_{m}": finite_or_none(v) for m, v in points.items()},
-    **{f"rot_ratio_paper_setting_{m}": paper_value(m, "rot_ratio") for m in robustness.METHODS},
-    wcme_rigid_precision=paper_value("wcme", "rigid_precision"),
-    wcme_rigid_recall=paper_value("wcme", "rigid_recall"),
-    wcme_iterations=paper_value("wcme", "iterations"),
-    wcme_rot_ratio_no_deformation=float(deformation_ratio.loc[0.0, "wcme"]),
-    wcme_over_predefined_rot_error=(
-        paper_value("wcme", "rot_error_deg") / paper_value("predefined", "rot_error_deg")
-    ),
-    wcme_best_power=float(power_ratio_wcme.idxmin()),
-    n_paired_seeds=PAIRED_SEEDS,
-    **{
-        f"wcme_rot_error_power{p:g}_per_seed_deg": per_replicate("power", p, "wcme")
-        for p in power_ratio_wcme.index
-    },
-    wcme_rot_error_paper_setting_per_seed_deg=per_replicate(
-        "noise", robustness.PAPER_SETTING["noise"], "wcme"
-    ),
-    predefined_rot_error_paper_setting_per_seed_deg=per_replicate(
-        "noise", robustness.PAPER_SETTING["noise"], "predefined"
-    ),
-    **{f"wcme_rot_ratio_power{p:g}": float(r) for p, r in power_ratio_wcme.items()},
-    linearised_vs_closed_form_max_relative_gap=float(solver_gap),
-    wcme_rot_error_paper_setting_deg=paper_value("wcme", "rot_error_deg"),
-    oracle_rot_error_paper_setting_deg=paper_value("oracle", "rot_error_deg"),
-    predefined_rot_error_paper_setting_deg=paper_value("predefined", "rot_error_deg"),
-    **{
-        f"{end}_{factor}_{label}": float(value)
-        for factor in ("flexible_fraction", "noise", "max_deformation")
-        for end, position in (("lowest", 0), ("highest", -1))
-        for label, value in (
-            (
-                "value",
-                robustness.sweep(summary, factor, "rot_ratio").index[position]
-                * robustness.FACTORS[factor][1],
-            ),
-            ("wcme_rot_ratio", robustness.sweep(summary, factor, "rot_ratio")["wcme"].iloc[position]),
-            (
-                "all_points_rot_ratio",
-                robustness.sweep(summary, factor, "rot_ratio")["all_points"].iloc[position],
-            ),
-        )
-    },
-    breakdown_limit=NEIGHBOURHOOD,
-)
+measurements.record("beyond_robustness", **headline)
+
 # %% [markdown]
 # ## What we found
 

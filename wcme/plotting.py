@@ -6,6 +6,7 @@ at the top of a notebook.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import matplotlib as mpl
@@ -19,6 +20,7 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 from scipy.spatial import Delaunay
 
+from . import robustness
 from .methods import colors as method_colors
 from .paths import figure_path, relative
 
@@ -437,3 +439,536 @@ def image_slider(images: dict, controls: Sequence[tuple[str, Sequence]], *, titl
         + "outputs[i].textContent=labels[i][input.value];});image.src=sources[key.join(',')];}"
         + "inputs.forEach(function(input){input.addEventListener('input',show);});})();</script></div>"
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# Figures of the robustness study (:mod:`wcme.robustness`)
+
+#: The three sweeps of the robustness study drawn along their factor.
+ROBUSTNESS_SWEEPS = ("flexible_fraction", "noise", "max_deformation")
+
+
+def draw_sweep(
+    ax: Axes,
+    summary,
+    factor: str,
+    metric: str,
+    *,
+    methods: Sequence[str] | None = None,
+    band: bool = True,
+) -> None:
+    """Median (line) and range over seeds (band) of one metric along one factor's sweep.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    summary : pandas.DataFrame
+        :func:`wcme.robustness.summarise` of the study's runs.
+    factor, metric : str
+        The swept factor (a key of :data:`wcme.robustness.FACTORS`) and the
+        metric drawn (a column stem of the summary, e.g. ``"rot_ratio"``).
+    methods : sequence of str, optional
+        Default :data:`wcme.robustness.METHODS`; each drawn in its registry style.
+    band : bool
+        Shade the range over seeds.
+    """
+    methods = robustness.METHODS if methods is None else methods
+    styles, labels = robustness.METHOD_STYLES, robustness.METHOD_LABELS
+    label, scale = robustness.FACTORS[factor]
+    medians = robustness.sweep(summary, factor, metric)
+    lows, highs = (robustness.sweep(summary, factor, metric, stat) for stat in ("min", "max"))
+    x = medians.index.to_numpy() * scale
+    for method in (m for m in methods if m in medians.columns):
+        ax.plot(x, medians[method], marker="o", ms=3, label=labels[method], **styles[method])
+        if band:
+            ax.fill_between(x, lows[method], highs[method], color=styles[method]["color"], alpha=0.12, lw=0)
+    ax.axvline(robustness.PAPER_SETTING[factor] * scale, color="0.6", lw=0.8, ls="-.")
+    ax.set_xlabel(label)
+
+
+def _power_bars(ax: Axes, summary) -> None:
+    """Panel (d) of :func:`robustness_ratio_figure`: WCME's error ratio by weight power and solver."""
+    styles, labels = robustness.METHOD_STYLES, robustness.METHOD_LABELS
+    power_ratio = robustness.sweep(summary, "power", "rot_ratio")
+    power_low = robustness.sweep(summary, "power", "rot_ratio", "min")
+    power_high = robustness.sweep(summary, "power", "rot_ratio", "max")
+    width = 0.38
+    for offset, method in zip((-width / 2, width / 2), ("wcme", "wcme_linearised")):
+        position = np.arange(len(power_ratio)) + offset
+        ax.bar(
+            position,
+            power_ratio[method],
+            width,
+            color=styles[method]["color"],
+            alpha=1.0 if method == "wcme" else 0.5,
+            label=labels[method],
+        )
+        ax.errorbar(
+            position,
+            power_ratio[method],
+            yerr=[power_ratio[method] - power_low[method], power_high[method] - power_ratio[method]],
+            fmt="none",
+            ecolor="k",
+            lw=0.8,
+            capsize=3,
+        )
+    ax.set_xticks(np.arange(len(power_ratio)), [f"cos$^{{{p:g}}}$" for p in power_ratio.index])
+    ax.axhline(1, color="k", lw=0.8)
+    decorate(
+        ax,
+        title="(d) WCME's weight power and solver (paper's setting)",
+        xlabel="weight function",
+        ylabel="rotation error / oracle's",
+        legend=True,
+    )
+
+
+def robustness_ratio_figure(summary, *, neighbourhood: float) -> Figure:
+    """Rotation error over the oracle's along each sweep (a-c) and by WCME's weight power (d).
+
+    ``neighbourhood`` (times the oracle's error) is drawn as a dotted line.
+    """
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8.5))
+    for ax, factor in zip(axes.flat, ROBUSTNESS_SWEEPS):
+        draw_sweep(ax, summary, factor, "rot_ratio")
+        ax.axhline(1, color="k", lw=0.8)
+        ax.axhline(neighbourhood, color="k", lw=0.8, ls=":")
+        decorate(ax, ylabel="rotation error / oracle's", yscale="log", legend=False)
+    axes[0, 1].set_xscale("log")
+    axes[0, 0].set_title("(a) share of flexible vertices")
+    axes[0, 1].set_title("(b) noise")
+    axes[1, 0].set_title("(c) deformation amplitude")
+    _power_bars(axes[1, 1], summary)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=4, bbox_to_anchor=(0.5, 1.03))
+    fig.suptitle(
+        "Rotation error relative to the oracle (median and range over seeds; dash-dot: the paper's setting)",
+        y=1.06,
+    )
+    fig.tight_layout()
+    return fig
+
+
+def robustness_errors_figure(summary) -> Figure:
+    """Absolute rotation (top) and translation (bottom) errors along each sweep."""
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7), sharey="row")
+    for column, factor in enumerate(ROBUSTNESS_SWEEPS):
+        draw_sweep(axes[0, column], summary, factor, "rot_error_deg")
+        draw_sweep(axes[1, column], summary, factor, "tran_error_mm")
+        for ax in axes[:, column]:
+            ax.set_yscale("log")
+            if factor == "noise":
+                ax.set_xscale("log")
+    axes[0, 0].set_ylabel("mean rotation error [deg]")
+    axes[1, 0].set_ylabel("mean translation error [mm]")
+    for ax in axes[0]:
+        ax.set_xlabel("")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=4, bbox_to_anchor=(0.5, 1.06))
+    fig.suptitle("Absolute errors against the truth (median and range over seeds)", y=1.09)
+    fig.tight_layout()
+    return fig
+
+
+def robustness_rigid_set_figure(summary) -> Figure:
+    """Precision (top) and recall (bottom) of each method's rigid set along two sweeps."""
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharey="row")
+    for column, factor in enumerate(("flexible_fraction", "max_deformation")):
+        draw_sweep(axes[0, column], summary, factor, "rigid_precision", band=False)
+        draw_sweep(axes[1, column], summary, factor, "rigid_recall", band=False)
+        axes[0, column].set_xlabel("")
+    axes[0, 0].set_ylabel("precision of the rigid set")
+    axes[1, 0].set_ylabel("recall of the rigid set")
+    axes[0, 0].set_title("along the share of flexible vertices")
+    axes[0, 1].set_title("along the deformation amplitude")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=4, bbox_to_anchor=(0.5, 1.06))
+    fig.suptitle("Rigid set against the truth (median over seeds)", y=1.09)
+    fig.tight_layout()
+    return fig
+
+
+def breakdown_figure(points, *, largest: float, neighbourhood: float) -> Figure:
+    """Each method's breakdown point as a bar; a method without one runs off the sweep, pale and hatched.
+
+    Parameters
+    ----------
+    points : pandas.Series
+        :func:`wcme.robustness.breakdown_points` (NaN: no breakdown).
+    largest : float
+        The largest swept flexible fraction.
+    neighbourhood : float
+        The criterion, for the title.
+    """
+    styles, labels = robustness.METHOD_STYLES, robustness.METHOD_LABELS
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    order = list(points.index)
+    values = [100 * (largest + 0.05 if math.isnan(v) else v) for v in points]
+    bars = ax.barh(range(len(order)), values, color=[styles[m]["color"] for m in order])
+    for bar, value in zip(bars, points):
+        if math.isnan(value):  # no breakdown: a pale, hatched bar running off the sweep
+            bar.set(alpha=0.3, hatch="//")
+    for position, value in enumerate(points):
+        text = "none within the sweep" if math.isnan(value) else f"{100 * value:.0f} %"
+        ax.text(values[position] + 1, position, text, va="center", fontsize=9)
+    ax.set_yticks(range(len(order)), [labels[m] for m in order])
+    ax.invert_yaxis()
+    decorate(
+        ax,
+        title=f"Breakdown: first share with an error above {neighbourhood:g}× the oracle's",
+        xlabel="share of flexible vertices [%]",
+        xlim=(0, 100 * largest + 25),
+    )
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Figures of the synthetic test (Fig. 3)
+
+
+def synthetic_model_figure(sequence) -> Figure:
+    """Fig. 3a: the test model from the front (rigid blue, flexible red, the two offset vertices
+    starred) and from the side, with the flexible part at its peak deformation.
+
+    Parameters
+    ----------
+    sequence : wcme.synthetic.SyntheticSequence
+    """
+    mesh, flexible = sequence.mesh, sequence.flexible
+    peak = int(np.argmax(sequence.amplitude))
+    vertices = np.asarray(mesh.vertices)
+    deformed_shape = vertices + sequence.deformation[peak]
+    handles = np.flatnonzero(np.isclose(sequence.displacement[peak], sequence.amplitude[peak]))
+    two_colours = mcolors.ListedColormap([COLORS["rigid"], COLORS["flexible"]])
+    fig, (front, side) = plt.subplots(1, 2, figsize=(9, 5.5), gridspec_kw=dict(width_ratios=[2, 1.2]))
+    draw_mesh(
+        front,
+        vertices,
+        mesh.faces,
+        flexible.astype(float),
+        cmap=two_colours,
+        vmin=0,
+        vmax=1,
+        edgecolor="white",
+        shading="flat",
+    )
+    front.plot(*vertices[handles, :2].T, "k*", ms=12, label="the two offset vertices")
+    decorate(front, title="(a) test model, front", xlabel="x [m]", ylabel="y [m]")
+    front.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1))
+    for points, label, style in (
+        (vertices[~flexible], "rigid (rest shape)", dict(color=COLORS["rigid"])),
+        (vertices[flexible], "flexible (rest shape)", dict(color=COLORS["flexible"])),
+        (deformed_shape[flexible], "flexible at peak deformation", dict(color="0.4", marker="x")),
+    ):
+        side.scatter(points[:, 2], points[:, 1], s=4, label=label, **style)
+    side.set_aspect("equal")
+    decorate(side, title="side", xlabel="z [m]", ylabel="y [m]")
+    side.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.1))
+    fig.suptitle(
+        f"Fig. 3a: {len(vertices)} vertices, {len(mesh.faces)} triangles; "
+        f"blue rigid ({(~flexible).sum()}), red flexible ({flexible.sum()})"
+    )
+    fig.tight_layout()
+    return fig
+
+
+def applied_and_estimated_figure(sequence, result) -> Figure:
+    """Fig. 3b: applied and estimated rotation per axis, and the absolute errors over the deformation.
+
+    Parameters
+    ----------
+    sequence : wcme.synthetic.SyntheticSequence
+    result : wcme.MotionEstimate
+        An estimate of the sequence's motion.
+    """
+    estimated = result.pose_table()
+    errors = sequence.pose_errors(result)
+    fig, axes = plt.subplots(
+        4, 1, figsize=(9, 8), sharex=True, gridspec_kw=dict(height_ratios=[1, 1, 1, 0.8])
+    )
+    frame = np.arange(sequence.n_frames)
+    for axis, ax in enumerate(axes[:3]):
+        name = "xyz"[axis]
+        ax.plot(frame, sequence.euler_deg[:, axis], color=COLORS["applied"], lw=2.5, label="applied")
+        ax.plot(
+            frame, estimated[f"rot {name} [deg]"], color=COLORS["estimated"], lw=1, label="estimated (WCME)"
+        )
+        decorate(ax, ylabel=f"rot {name} [deg]", legend=axis == 0)
+    ax = axes[3]
+    for axis, colour in zip(range(3), ("tab:blue", "tab:orange", "tab:purple")):
+        ax.plot(frame, errors.iloc[:, axis], color=colour, lw=0.8, label=f"|error| rot {'xyz'[axis]}")
+    deformation_axis(ax, frame, sequence.amplitude * 1e3, ylabel="deformation [mm]")
+    decorate(ax, xlabel="frame", ylabel="|error| [deg]")
+    ax.legend(fontsize=8, ncol=3, loc="upper left")
+    fig.suptitle("Fig. 3b: applied (blue) and WCME-estimated (red) rotation, axes phase-shifted")
+    fig.tight_layout()
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Vertices WCME uses (Fig. 4)
+
+
+def vertex_counts_figure(sequence, used, counts_by_amplitude: dict) -> Figure:
+    """Fig. 4: vertices WCME uses per frame, against the amplitude, and for other peak amplitudes.
+
+    Parameters
+    ----------
+    sequence : wcme.synthetic.SyntheticSequence
+    used : (F,) int array
+        WCME's count per frame of ``sequence``.
+    counts_by_amplitude : dict
+        :func:`wcme.table1.counts_by_amplitude`, three peaks (drawn olive, blue, purple).
+    """
+    rigid_count = int(sequence.rigid_mask.sum())
+    fig, (by_frame, by_amplitude, by_peak) = plt.subplots(
+        1, 3, figsize=(15, 4.5), gridspec_kw=dict(width_ratios=[2.2, 1, 1.2])
+    )
+    frame = np.arange(sequence.n_frames)
+    by_frame.plot(frame, used, color=COLORS["applied"], lw=1.2, label="vertices used by WCME")
+    by_frame.axhline(rigid_count, color="k", ls="--", lw=1, label=f"truly rigid vertices ({rigid_count})")
+    by_frame.axhline(
+        len(sequence.flexible), color="0.5", ls=":", lw=1, label=f"all vertices ({len(sequence.flexible)})"
+    )
+    deformation_axis(by_frame, frame, sequence.amplitude * 1e3, fill=False)
+    decorate(
+        by_frame,
+        title="(a) vertices used per frame (blue), deformation (green)",
+        xlabel="frame",
+        ylabel="vertices used",
+        ylim=(0, 680),
+        legend=False,
+    )
+    by_frame.legend(loc="lower left", fontsize=8)
+    by_amplitude.scatter(sequence.amplitude * 1e3, used, s=8, color=COLORS["applied"])
+    by_amplitude.axhline(rigid_count, color="k", ls="--", lw=1)
+    decorate(
+        by_amplitude,
+        title="(b) against the amplitude",
+        xlabel="deformation amplitude [mm]",
+        ylabel="vertices used",
+        ylim=(0, 680),
+    )
+    peak_colours = ("tab:olive", "tab:blue", "tab:purple")
+    for (amplitude, (wave, counts)), colour in zip(counts_by_amplitude.items(), peak_colours):
+        by_peak.plot(
+            wave * 1e3 / (amplitude * 1e3),
+            counts,
+            ".",
+            ms=4,
+            color=colour,
+            label=f"peak {amplitude * 1e3:g} mm (fewest {counts.min()})",
+        )
+    by_peak.axhline(rigid_count, color="k", ls="--", lw=1)
+    decorate(
+        by_peak,
+        title="(c) other peak amplitudes",
+        xlabel="amplitude / peak amplitude",
+        ylabel="vertices used",
+        ylim=(0, 680),
+    )
+    by_peak.legend(fontsize=8, loc="lower left")
+    fig.suptitle("Fig. 4: vertices WCME uses, against the applied deformation")
+    fig.tight_layout()
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Line fitting with WCME's weights (Fig. 2)
+
+
+def _line_fit_trial(ax: Axes, samples, histories: dict, trial: int, power_colors: dict) -> None:
+    """Panel (a) of :func:`line_fitting_figure`: one trial's points and the lines fitted to them."""
+    x, y, outlier = samples.x, samples.y[trial], samples.outlier[trial]
+    ax.plot(x[~outlier], y[~outlier], "o", color="0.3", ms=4, label="inliers")
+    ax.plot(x[outlier], y[outlier], "x", color="tab:red", ms=6, label="outliers")
+    reference_slope, reference_intercept = samples.inlier_fit()
+    cos2 = histories[2]
+    lines = {
+        "fit on inliers only (reference)": (reference_slope[trial], reference_intercept[trial], "k", "-"),
+        "all points (iteration 0)": (cos2.slope[0, trial], cos2.intercept[0, trial], "0.6", "--"),
+        "cos², after 1 re-weighting": (cos2.slope[1, trial], cos2.intercept[1, trial], power_colors[2], "-"),
+        "cos², end of the loop": (cos2.slope[-1, trial], cos2.intercept[-1, trial], power_colors[2], ":"),
+    }
+    for label, (a, b, color, style) in lines.items():
+        ax.plot(x, a * x + b, color=color, ls=style, lw=1.5, label=label)
+    last_rigid = cos2.rigid[trial]
+    ax.plot(
+        x[last_rigid],
+        y[last_rigid],
+        "s",
+        mfc="none",
+        mec=power_colors[2],
+        ms=9,
+        label="points left rigid at the end",
+    )
+    decorate(ax, title="(a) one trial", xlabel="x (arbitrary units)", ylabel="y (arbitrary units)")
+    ax.legend(fontsize=8)
+
+
+def line_fitting_figure(
+    samples,
+    histories: dict,
+    curves,
+    *,
+    no_outliers,
+    share_3d,
+    cuts,
+    power_colors: dict,
+    trial: int = 0,
+    n_iterations: int,
+    n_outliers: int,
+) -> Figure:
+    """Fig. 2: (a) one trial, (b) the error over the weight loop, (c) the share of points kept
+    rigid, (d) the cut of the scale rule on pure noise.
+
+    Parameters
+    ----------
+    samples : wcme.linefit.LineSamples
+    histories : dict of {power: weight-loop history}
+        :func:`wcme.linefit.run_powers` on ``samples``.
+    curves : pandas.DataFrame
+        :func:`wcme.linefit.compare_powers` of ``histories``.
+    no_outliers : weight-loop history
+        cos² on samples without outliers (drawn in c).
+    share_3d : pandas.DataFrame
+        :func:`wcme.linefit.rigid_share_3d` (drawn in c).
+    cuts : pandas.DataFrame
+        :func:`wcme.linefit.scale_rule_cutoffs` (drawn in d).
+    power_colors : dict of {power: colour}
+    trial : int
+        The trial of panel (a).
+    n_iterations, n_outliers : int
+        The loop's cap (x range) and the outliers per trial (the inlier share in c).
+    """
+    n_points = samples.x.shape[0]
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8))
+    _line_fit_trial(axes[0, 0], samples, histories, trial, power_colors)
+    ax = axes[0, 1]
+    for power in histories:
+        curve = curves[curves.power == power]
+        ax.plot(curve.iteration, curve["median"], color=power_colors[power], label=f"cos$^{power}$")
+        ax.fill_between(curve.iteration, curve.q25, curve.q75, color=power_colors[power], alpha=0.15)
+    decorate(
+        ax,
+        title="(b) error against the inlier fit (median, IQR)",
+        xlabel="iteration of the weight loop",
+        ylabel="Σ distance between the lines (arbitrary units)",
+        yscale="log",
+        xscale="symlog",
+        xlim=(0, n_iterations),
+    )
+    ax = axes[1, 0]
+    for power in histories:
+        curve = curves[curves.power == power]
+        ax.plot(
+            curve.iteration,
+            curve.n_rigid / n_points,
+            color=power_colors[power],
+            label=f"line, {n_outliers} outliers, cos$^{power}$",
+        )
+    ax.plot(
+        np.arange(no_outliers.n_rigid.shape[0]),
+        np.median(no_outliers.n_rigid, axis=1) / n_points,
+        color="k",
+        ls="--",
+        label="line, no outliers, cos²",
+    )
+    ax.plot(
+        share_3d.iteration, share_3d.kept, color="tab:red", lw=2, label="3-D WCME, rigid model (651 vertices)"
+    )
+    ax.axhline(1 - n_outliers / n_points, color="0.5", lw=0.8, ls=":")
+    decorate(
+        ax,
+        title="(c) share of points classed rigid (median)",
+        xlabel="iteration of the weight loop",
+        ylabel="share rigid (fraction of the points)",
+        xscale="symlog",
+        xlim=(0, n_iterations),
+        ylim=(0, 1.05),
+    )
+    ax.legend(fontsize=8)
+    ax = axes[1, 1]
+    for k, style in zip((1, 2, 3), ("-", "--", "-.")):
+        part = cuts[cuts.dimensions == k]
+        ax.plot(part.iteration, part.cut, color="k", ls=style, label=f"{k}-D residuals")
+    decorate(
+        ax,
+        title="(d) the cut 2·mean on pure noise, no refitting",
+        xlabel="iteration",
+        ylabel="cut e = 2ē [noise σ]",
+        ylim=(0, 3.5),
+    )
+    fig.suptitle(f"Fig. 2: WCME weights on a line fit, {samples.y.shape[0]} trials", y=1.0)
+    fig.tight_layout()
+    return fig
+
+
+def line_fitting_setups_figure(
+    setup_curves, *, power_colors: dict, n_points: int, n_iterations: int
+) -> Figure:
+    """Fig. 2 under other setups: one panel per outlier count, vertical (solid) and perpendicular
+    (dashed) residuals, the median error over the weight loop per power."""
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), sharey=True)
+    for ax, (n_outliers, group) in zip(axes, setup_curves.groupby("n_outliers")):
+        for (residual, power), curve in group.groupby(["residual", "power"]):
+            ax.plot(
+                curve.iteration,
+                curve["median"],
+                color=power_colors[power],
+                ls="-" if residual == "vertical" else "--",
+                label=f"cos$^{power}$, {residual}" if ax is axes[0] else None,
+            )
+        decorate(
+            ax,
+            title=f"{n_outliers} outliers of {n_points}",
+            xlabel="iteration of the weight loop",
+            yscale="log",
+            xscale="symlog",
+            xlim=(0, n_iterations),
+        )
+    axes[0].set_ylabel("median Σ distance between the lines (arbitrary units)")
+    axes[0].legend(fontsize=7, ncol=2)
+    fig.suptitle("Fig. 2 under other setups (solid: vertical residuals, dashed: perpendicular)")
+    fig.tight_layout()
+    return fig
+
+
+def line_fitting_readings_figure(
+    offset_summary, *, end_share: float, offset_shares: dict, power_colors: dict
+) -> Figure:
+    """Fig. 2's second reading: (a) median error by the outliers' offset per power, (b) cos²'s
+    lowest win share at the loop's end and at each offset."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    ax = axes[0]
+    for power in offset_summary.columns:
+        ax.plot(
+            offset_summary.index,
+            offset_summary[power],
+            "o-",
+            color=power_colors[power],
+            label=f"cos$^{power}$",
+        )
+    decorate(
+        ax,
+        title="(a) second reading: one re-weighting, fixed offsets",
+        xlabel="outliers' offset [noise σ]",
+        ylabel="median Σ distance between the lines (arbitrary units)",
+        yscale="log",
+    )
+    ax = axes[1]
+    ax.bar(
+        ["loop end\n(iteration axis)", *[f"{k:g} σ" for k in offset_shares]],
+        [end_share, *offset_shares.values()],
+        color="tab:green",
+    )
+    ax.axhline(0.5, color="k", ls="--", lw=1)
+    decorate(
+        ax,
+        title="(b) cos²'s lowest win share against any power (untied trials)",
+        ylabel="win share (fraction of the trials)",
+        ylim=(0, 1),
+        legend=False,
+    )
+    fig.tight_layout()
+    return fig

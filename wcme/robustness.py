@@ -563,3 +563,150 @@ def rounded(table: pd.DataFrame, digits: int = 4) -> pd.DataFrame:
         return value
 
     return table.apply(lambda column: column.map(round_value) if column.dtype.kind == "f" else column)
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading the study: the paper's setting, paired replicates and the headline numbers
+
+#: The columns of the table at the paper's setting (:func:`at_paper_setting`).
+SETTING_COLUMNS = (
+    "rot_error_deg",
+    "rot_ratio",
+    "tran_error_mm",
+    "rigid_precision",
+    "rigid_recall",
+    "used_fraction",
+    "iterations",
+    "converged_fraction",
+)
+
+
+def paper_setting_rows(summary: pd.DataFrame) -> pd.DataFrame:
+    """The rows of :func:`summarise` at the paper's setting (the noise sweep at σ = 1 mm), by method."""
+    rows = summary[(summary["factor"] == "noise") & (summary["value"] == PAPER_SETTING["noise"])]
+    return rows.set_index("method")
+
+
+def paper_value(summary: pd.DataFrame, method: str, metric: str) -> float:
+    """The median over seeds of ``metric`` for ``method`` at the paper's setting."""
+    return float(paper_setting_rows(summary).loc[method, f"{metric}_median"])
+
+
+def at_paper_setting(summary: pd.DataFrame, columns: tuple[str, ...] = SETTING_COLUMNS) -> pd.DataFrame:
+    """Medians over seeds of ``columns`` at the paper's setting, one row per method (by its label)."""
+    rows = paper_setting_rows(summary)[[f"{column}_median" for column in columns]]
+    return rows.set_axis(list(columns), axis=1).rename(
+        index=methods.labels((*methods.study(STUDY), *SOLVER_VARIANTS))
+    )
+
+
+def breakdown_table(summary: pd.DataFrame, neighbourhoods: tuple[float, ...]) -> pd.DataFrame:
+    """:func:`breakdown_points` for several neighbourhoods, as text (``"none"``: no breakdown in the sweep).
+
+    Rows are the methods' labels, columns ``"≤ k× oracle"``, entries the
+    flexible fraction in whole percent.
+    """
+    points = {f"≤ {n:g}× oracle": breakdown_points(summary, neighbourhood=n) for n in neighbourhoods}
+    labels = methods.labels((*methods.study(STUDY), *SOLVER_VARIANTS))
+    table = pd.DataFrame(points).rename(index=labels)
+    return table.map(lambda v: "none" if math.isnan(v) else f"{100 * v:.0f} %")
+
+
+def per_replicate(
+    runs: pd.DataFrame, factor: str, value: float, method: str, metric: str = "rot_error_deg"
+) -> list[float]:
+    """One metric per replicate (seed), in replicate order: the paired values of a comparison.
+
+    Parameters
+    ----------
+    runs : pandas.DataFrame
+        :func:`run_study`'s rows.
+    factor, value : the setting (e.g. ``"power", 2.0``).
+    method : str
+    metric : str
+        A column of ``runs``.
+    """
+    chosen = runs[(runs.factor == factor) & (runs.value == value) & (runs.method == method)]
+    return chosen.sort_values("replicate")[metric].astype(float).tolist()
+
+
+def count_lower(first: list[float], second: list[float]) -> int:
+    """How many pairs have the first value strictly below the second (the sign test's count)."""
+    if len(first) != len(second):
+        raise ValueError(f"the two lists pair values, but have {len(first)} and {len(second)} entries")
+    return sum(a < b for a, b in zip(first, second))
+
+
+def _finite_or_none(value: float) -> float | None:
+    return None if math.isnan(value) else float(value)
+
+
+def headline(
+    summary: pd.DataFrame,
+    design: StudyDesign,
+    paired_runs: pd.DataFrame,
+    *,
+    neighbourhood: float,
+    n_paired_seeds: int,
+) -> dict:
+    """The study's recorded numbers, by key (what ``measurements.record("beyond_robustness", ...)`` keeps).
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        :func:`summarise` of the study's runs.
+    design : StudyDesign
+        The study's design (its sizes are recorded).
+    paired_runs : pandas.DataFrame
+        :func:`run_study` rows of the paired check at the paper's setting.
+    neighbourhood : float
+        The breakdown criterion (times the oracle's error).
+    n_paired_seeds : int
+        Replicates of the paired check.
+    """
+    points = breakdown_points(summary, neighbourhood=neighbourhood)
+    power_ratio_wcme = sweep(summary, "power", "rot_ratio")["wcme"]
+    deformation_ratio = sweep(summary, "max_deformation", "rot_ratio")
+    solver_gap = sweep(summary, "power", "rot_error_deg").pipe(
+        lambda t: (t["wcme_linearised"] / t["wcme"] - 1).abs().max()
+    )
+    setting = ("noise", PAPER_SETTING["noise"])
+    values = {
+        "n_seeds": design.n_seeds,
+        "n_frames": design.n_frames,
+        "neighbourhood": neighbourhood,
+        "rigid_tolerance_mm": 1000 * design.rigid_tolerance,
+        **{f"breakdown_flexible_fraction_{m}": _finite_or_none(v) for m, v in points.items()},
+        **{
+            f"rot_ratio_paper_setting_{m}": paper_value(summary, m, "rot_ratio") for m in methods.study(STUDY)
+        },
+        "wcme_rigid_precision": paper_value(summary, "wcme", "rigid_precision"),
+        "wcme_rigid_recall": paper_value(summary, "wcme", "rigid_recall"),
+        "wcme_iterations": paper_value(summary, "wcme", "iterations"),
+        "wcme_rot_ratio_no_deformation": float(deformation_ratio.loc[0.0, "wcme"]),
+        "wcme_over_predefined_rot_error": (
+            paper_value(summary, "wcme", "rot_error_deg")
+            / paper_value(summary, "predefined", "rot_error_deg")
+        ),
+        "wcme_best_power": float(power_ratio_wcme.idxmin()),
+        "n_paired_seeds": n_paired_seeds,
+        **{
+            f"wcme_rot_error_power{p:g}_per_seed_deg": per_replicate(paired_runs, "power", p, "wcme")
+            for p in power_ratio_wcme.index
+        },
+        "wcme_rot_error_paper_setting_per_seed_deg": per_replicate(paired_runs, *setting, "wcme"),
+        "predefined_rot_error_paper_setting_per_seed_deg": per_replicate(paired_runs, *setting, "predefined"),
+        **{f"wcme_rot_ratio_power{p:g}": float(r) for p, r in power_ratio_wcme.items()},
+        "linearised_vs_closed_form_max_relative_gap": float(solver_gap),
+        "wcme_rot_error_paper_setting_deg": paper_value(summary, "wcme", "rot_error_deg"),
+        "oracle_rot_error_paper_setting_deg": paper_value(summary, "oracle", "rot_error_deg"),
+        "predefined_rot_error_paper_setting_deg": paper_value(summary, "predefined", "rot_error_deg"),
+        "breakdown_limit": neighbourhood,
+    }
+    for factor in ("flexible_fraction", "noise", "max_deformation"):
+        ratio = sweep(summary, factor, "rot_ratio")
+        for end, position in (("lowest", 0), ("highest", -1)):
+            values[f"{end}_{factor}_value"] = float(ratio.index[position] * FACTORS[factor][1])
+            values[f"{end}_{factor}_wcme_rot_ratio"] = float(ratio["wcme"].iloc[position])
+            values[f"{end}_{factor}_all_points_rot_ratio"] = float(ratio["all_points"].iloc[position])
+    return values
