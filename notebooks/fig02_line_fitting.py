@@ -42,7 +42,6 @@
 # * 400 independent trials; we show medians and interquartile ranges.
 
 # %%
-import matplotlib.pyplot as plt
 import numpy as np
 
 from wcme import linefit, measurements, plotting, workbook
@@ -104,103 +103,20 @@ no_outliers = linefit.weight_loop(
 )
 
 # %%
-fig, axes = plt.subplots(2, 2, figsize=(11, 8))
-ax = axes[0, 0]
-x, y, outlier = samples.x, samples.y[trial], samples.outlier[trial]
-ax.plot(x[~outlier], y[~outlier], "o", color="0.3", ms=4, label="inliers")
-ax.plot(x[outlier], y[outlier], "x", color="tab:red", ms=6, label="outliers")
-reference_slope, reference_intercept = samples.inlier_fit()
-lines = {
-    "fit on inliers only (reference)": (reference_slope[trial], reference_intercept[trial], "k", "-"),
-    "all points (iteration 0)": (histories[2].slope[0, trial], histories[2].intercept[0, trial], "0.6", "--"),
-    "cos², after 1 re-weighting": (
-        histories[2].slope[1, trial],
-        histories[2].intercept[1, trial],
-        POWER_COLORS[2],
-        "-",
-    ),
-    "cos², end of the loop": (
-        histories[2].slope[-1, trial],
-        histories[2].intercept[-1, trial],
-        POWER_COLORS[2],
-        ":",
-    ),
-}
-for label, (a, b, color, style) in lines.items():
-    ax.plot(x, a * x + b, color=color, ls=style, lw=1.5, label=label)
-last_rigid = histories[2].rigid[trial]
-ax.plot(
-    x[last_rigid],
-    y[last_rigid],
-    "s",
-    mfc="none",
-    mec=POWER_COLORS[2],
-    ms=9,
-    label="points left rigid at the end",
+fig = plotting.line_fitting_figure(
+    samples,
+    histories,
+    curves,
+    no_outliers=no_outliers,
+    share_3d=share_3d,
+    cuts=cuts,
+    power_colors=POWER_COLORS,
+    trial=trial,
+    n_iterations=N_ITERATIONS,
+    n_outliers=N_OUTLIERS,
 )
-plotting.decorate(ax, title="(a) one trial", xlabel="x (arbitrary units)", ylabel="y (arbitrary units)")
-ax.legend(fontsize=8)
+plotting.savefig("fig02_line_fitting", fig)
 
-ax = axes[0, 1]
-for power in POWERS:
-    curve = curves[curves.power == power]
-    ax.plot(curve.iteration, curve["median"], color=POWER_COLORS[power], label=f"cos$^{power}$")
-    ax.fill_between(curve.iteration, curve.q25, curve.q75, color=POWER_COLORS[power], alpha=0.15)
-plotting.decorate(
-    ax,
-    title="(b) error against the inlier fit (median, IQR)",
-    xlabel="iteration of the weight loop",
-    ylabel="Σ distance between the lines (arbitrary units)",
-    yscale="log",
-    xscale="symlog",
-    xlim=(0, N_ITERATIONS),
-)
-
-ax = axes[1, 0]
-for power in POWERS:
-    curve = curves[curves.power == power]
-    ax.plot(
-        curve.iteration,
-        curve.n_rigid / N_POINTS,
-        color=POWER_COLORS[power],
-        label=f"line, {N_OUTLIERS} outliers, cos$^{power}$",
-    )
-ax.plot(
-    np.arange(no_outliers.n_rigid.shape[0]),
-    np.median(no_outliers.n_rigid, axis=1) / N_POINTS,
-    color="k",
-    ls="--",
-    label="line, no outliers, cos²",
-)
-ax.plot(
-    share_3d.iteration, share_3d.kept, color="tab:red", lw=2, label="3-D WCME, rigid model (651 vertices)"
-)
-ax.axhline(1 - N_OUTLIERS / N_POINTS, color="0.5", lw=0.8, ls=":")
-plotting.decorate(
-    ax,
-    title="(c) share of points classed rigid (median)",
-    xlabel="iteration of the weight loop",
-    ylabel="share rigid (fraction of the points)",
-    xscale="symlog",
-    xlim=(0, N_ITERATIONS),
-    ylim=(0, 1.05),
-)
-ax.legend(fontsize=8)
-
-ax = axes[1, 1]
-for k, style in zip((1, 2, 3), ("-", "--", "-.")):
-    part = cuts[cuts.dimensions == k]
-    ax.plot(part.iteration, part.cut, color="k", ls=style, label=f"{k}-D residuals")
-plotting.decorate(
-    ax,
-    title="(d) the cut 2·mean on pure noise, no refitting",
-    xlabel="iteration",
-    ylabel="cut e = 2ē [noise σ]",
-    ylim=(0, 3.5),
-)
-fig.suptitle("Fig. 2: WCME weights on a line fit, 400 trials", y=1.0)
-fig.tight_layout()
-plotting.savefig("fig02_line_fitting")
 # %% [markdown]
 # The median error at the stages of the loop (units of y, summed over the 50
 # sample positions): the all-points fit, one re-weighting, the lowest point of
@@ -284,29 +200,11 @@ workbook.save_table(setups, "fig02_line_fitting_setups", float_format="%.5g")
 print(workbook.rounded(setups, 3).to_string())
 
 # %%
-fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), sharey=True)
-for ax, (n_outliers, group) in zip(axes, setup_curves.groupby("n_outliers")):
-    for (residual, power), curve in group.groupby(["residual", "power"]):
-        ax.plot(
-            curve.iteration,
-            curve["median"],
-            color=POWER_COLORS[power],
-            ls="-" if residual == "vertical" else "--",
-            label=f"cos$^{power}$, {residual}" if ax is axes[0] else None,
-        )
-    plotting.decorate(
-        ax,
-        title=f"{n_outliers} outliers of {N_POINTS}",
-        xlabel="iteration of the weight loop",
-        yscale="log",
-        xscale="symlog",
-        xlim=(0, N_ITERATIONS),
-    )
-axes[0].set_ylabel("median Σ distance between the lines (arbitrary units)")
-axes[0].legend(fontsize=7, ncol=2)
-fig.suptitle("Fig. 2 under other setups (solid: vertical residuals, dashed: perpendicular)")
-fig.tight_layout()
-plotting.savefig("fig02_line_fitting_setups")
+fig = plotting.line_fitting_setups_figure(
+    setup_curves, power_colors=POWER_COLORS, n_points=N_POINTS, n_iterations=N_ITERATIONS
+)
+plotting.savefig("fig02_line_fitting_setups", fig)
+
 # %% [markdown]
 # ## The ordering decided on paired trials, ties reported
 #
@@ -383,79 +281,70 @@ for k in OFFSETS:
     )
 
 # %%
-fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-ax = axes[0]
-for power in POWERS:
-    ax.plot(
-        offset_summary.index, offset_summary[power], "o-", color=POWER_COLORS[power], label=f"cos$^{power}$"
-    )
-plotting.decorate(
-    ax,
-    title="(a) second reading: one re-weighting, fixed offsets",
-    xlabel="outliers' offset [noise σ]",
-    ylabel="median Σ distance between the lines (arbitrary units)",
-    yscale="log",
+fig = plotting.line_fitting_readings_figure(
+    offset_summary,
+    end_share=linefit.worst_win_share(end_errors),
+    offset_shares=offset_shares,
+    power_colors=POWER_COLORS,
 )
-ax = axes[1]
-ax.bar(
-    ["loop end\n(iteration axis)", *[f"{k:g} σ" for k in OFFSETS]],
-    [linefit.worst_win_share(end_errors), *offset_shares.values()],
-    color="tab:green",
-)
-ax.axhline(0.5, color="k", ls="--", lw=1)
-plotting.decorate(
-    ax,
-    title="(b) cos²'s lowest win share against any power (untied trials)",
-    ylabel="win share (fraction of the trials)",
-    ylim=(0, 1),
-    legend=False,
-)
-fig.tight_layout()
-plotting.savefig("fig02_line_fitting_readings")
+plotting.savefig("fig02_line_fitting_readings", fig)
+
 # %% [markdown]
 # The headline numbers for the claims ledger (paper-like setup: vertical
 # residuals, 10 outliers of 50, the loop run to its end).
 
-# %% [markdown]
-# For the claims ledger: cos²'s wins and losses (untied trials) against each
-# other power, from which its sign test is computed.
-
-
-# %%
-def wins_losses(errors):
-    """``{power: [wins, losses]}`` of cos² against every other power on the untied trials."""
-    pairs = linefit.paired_comparison(errors)
-    return {f"{int(b)}": [int(w), int(v)] for b, w, v in pairs[pairs.a == 2][["b", "wins", "losses"]].values}
-
-
 # %%
 final = summary["final"]
-best_power = int(final.idxmin())
 measurements.record(
     "fig02_line_fitting",
     **{f"final_error_cos{p}": final[p] for p in POWERS},
-    best_power=best_power,
+    best_power=int(final.idxmin()),
     **{f"single_reweighting_error_cos{p}": summary.loc[p, "single_reweighting"] for p in POWERS},
     single_reweighting_best_power=int(summary["single_reweighting"].idxmin()),
     **{f"lowest_error_cos{p}": summary.loc[p, "lowest"] for p in POWERS},
     lowest_error_best_power=int(summary["lowest"].idxmin()),
+    lowest_error_min=float(summary["lowest"].min()),
     final_median_rigid_points=float(summary["final_rigid_points"].min()),
     final_cos2_beats_cos1_share=float(linefit.win_shares(histories).loc[2, 1]),
     final_cos2_beats_cos8_share=float(linefit.win_shares(histories).loc[2, 8]),
     cut_fixed_point_3d_sigma=linefit.fixed_point_cut(3),
+    n_trials=N_TRIALS,
+    n_outliers=N_OUTLIERS,
+    n_points=N_POINTS,
+)
+
+# %% [markdown]
+# For the claims ledger: the paired comparisons at the end of the loop, cos²'s wins and losses
+# (untied trials) against each other power, from which its sign test is computed.
+
+# %%
+measurements.record(
+    "fig02_line_fitting",
     end_worst_win_share=linefit.worst_win_share(end_errors),
     end_worst_win_share_per_block=end_block_shares,
     end_paired_order=linefit.paired_order(end_errors),
     end_tied_share_cos2_cos1=float(pairs_end.query("a == 2 and b == 1").tied_share.iloc[0]),
     end_tied_share_cos2_cos8=float(pairs_end.query("a == 2 and b == 8").tied_share.iloc[0]),
     end_win_share_cos2_cos1=float(pairs_end.query("a == 2 and b == 1").win_share.iloc[0]),
-    end_wins_losses_cos2=wins_losses(end_errors),
-    end_wins_losses_cos2_per_block=[wins_losses({p: e[b] for p, e in end_errors.items()}) for b in blocks],
-    lowest_wins_losses_cos2=wins_losses(
+    end_wins_losses_cos2=linefit.wins_losses(end_errors),
+    end_wins_losses_cos2_per_block=[
+        linefit.wins_losses({p: e[b] for p, e in end_errors.items()}) for b in blocks
+    ],
+    lowest_wins_losses_cos2=linefit.wins_losses(
         {p: histories[p].error[int(summary.loc[p, "lowest_at"])] for p in POWERS}
     ),
-    offset_wins_losses_cos2=wins_losses(pooled),
-    offset_wins_losses_cos2_per_block=[wins_losses(errors) for errors in offset_block_errors],
+    n_blocks=N_BLOCKS,
+    trials_per_block=N_TRIALS // N_BLOCKS,
+)
+
+# %% [markdown]
+# The same for the second reading (the outliers' offset on the x axis).
+
+# %%
+measurements.record(
+    "fig02_line_fitting",
+    offset_wins_losses_cos2=linefit.wins_losses(pooled),
+    offset_wins_losses_cos2_per_block=[linefit.wins_losses(errors) for errors in offset_block_errors],
     offset_worst_win_share=linefit.worst_win_share(pooled),
     offset_worst_win_share_per_block=offset_block_shares,
     offset_worst_win_share_by_offset={f"{k:g}": v for k, v in offset_shares.items()},
@@ -463,13 +352,8 @@ measurements.record(
     offset_orders={f"{k:g}": v for k, v in offset_orders.items()},
     offset_min_sigma=min(OFFSETS),
     offset_max_sigma=max(OFFSETS),
-    n_trials=N_TRIALS,
-    n_blocks=N_BLOCKS,
-    trials_per_block=N_TRIALS // N_BLOCKS,
-    n_outliers=N_OUTLIERS,
-    n_points=N_POINTS,
-    lowest_error_min=float(summary["lowest"].min()),
 )
+
 # %% [markdown]
 # ## What we found
 

@@ -30,8 +30,6 @@
 # deformation model matter.
 
 # %%
-import matplotlib.colors as mcolors
-import matplotlib.pyplot as plt
 import numpy as np
 
 import wcme
@@ -65,59 +63,9 @@ print(
 # shows the deformation at its peak.
 
 # %%
-peak = int(np.argmax(sequence.amplitude))
-vertices = np.asarray(mesh.vertices)
-deformed_shape = vertices + sequence.deformation[peak]
-handles = np.flatnonzero(np.isclose(sequence.displacement[peak], sequence.amplitude[peak]))
-two_colours = mcolors.ListedColormap([plotting.COLORS["rigid"], plotting.COLORS["flexible"]])
+fig = plotting.synthetic_model_figure(sequence)
+plotting.savefig("fig03_synthetic_motion_model", fig)
 
-# %%
-fig, (front, side) = plt.subplots(1, 2, figsize=(9, 5.5), gridspec_kw=dict(width_ratios=[2, 1.2]))
-plotting.draw_mesh(
-    front,
-    vertices,
-    mesh.faces,
-    flexible.astype(float),
-    cmap=two_colours,
-    vmin=0,
-    vmax=1,
-    edgecolor="white",
-    shading="flat",
-)
-front.plot(*vertices[handles, :2].T, "k*", ms=12, label="the two offset vertices")
-plotting.decorate(front, title="(a) test model, front", xlabel="x [m]", ylabel="y [m]")
-front.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1))
-side.scatter(
-    vertices[~flexible, 2],
-    vertices[~flexible, 1],
-    s=4,
-    color=plotting.COLORS["rigid"],
-    label="rigid (rest shape)",
-)
-side.scatter(
-    vertices[flexible, 2],
-    vertices[flexible, 1],
-    s=4,
-    color=plotting.COLORS["flexible"],
-    label="flexible (rest shape)",
-)
-side.scatter(
-    deformed_shape[flexible, 2],
-    deformed_shape[flexible, 1],
-    s=4,
-    color="0.4",
-    marker="x",
-    label="flexible at peak deformation",
-)
-side.set_aspect("equal")
-plotting.decorate(side, title="side", xlabel="z [m]", ylabel="y [m]")
-side.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.1))
-fig.suptitle(
-    f"Fig. 3a: {len(vertices)} vertices, {len(mesh.faces)} triangles; "
-    f"blue rigid ({(~flexible).sum()}), red flexible ({flexible.sum()})"
-)
-fig.tight_layout()
-plotting.savefig("fig03_synthetic_motion_model")
 # %% [markdown]
 # ## Fig. 3b: applied and estimated rotation
 #
@@ -126,32 +74,12 @@ plotting.savefig("fig03_synthetic_motion_model")
 
 # %%
 result = wcme.estimate(sequence.reference, sequence.frames)
-estimated = result.pose_table()
 errors = sequence.pose_errors(result)
 
 # %%
-fig, axes = plt.subplots(4, 1, figsize=(9, 8), sharex=True, gridspec_kw=dict(height_ratios=[1, 1, 1, 0.8]))
-frame = np.arange(sequence.n_frames)
-for axis, ax in enumerate(axes[:3]):
-    name = "xyz"[axis]
-    ax.plot(frame, sequence.euler_deg[:, axis], color=plotting.COLORS["applied"], lw=2.5, label="applied")
-    ax.plot(
-        frame,
-        estimated[f"rot {name} [deg]"],
-        color=plotting.COLORS["estimated"],
-        lw=1,
-        label="estimated (WCME)",
-    )
-    plotting.decorate(ax, ylabel=f"rot {name} [deg]", legend=axis == 0)
-ax = axes[3]
-for axis, colour in zip(range(3), ("tab:blue", "tab:orange", "tab:purple")):
-    ax.plot(frame, errors.iloc[:, axis], color=colour, lw=0.8, label=f"|error| rot {'xyz'[axis]}")
-plotting.deformation_axis(ax, frame, sequence.amplitude * 1e3, ylabel="deformation [mm]")
-plotting.decorate(ax, xlabel="frame", ylabel="|error| [deg]")
-ax.legend(fontsize=8, ncol=3, loc="upper left")
-fig.suptitle("Fig. 3b: applied (blue) and WCME-estimated (red) rotation, axes phase-shifted")
-fig.tight_layout()
-plotting.savefig("fig03_synthetic_motion")
+fig = plotting.applied_and_estimated_figure(sequence, result)
+plotting.savefig("fig03_synthetic_motion", fig)
+
 # %% [markdown]
 # The estimate follows the applied rotation closely enough that the curves
 # overlap at this scale; the bottom panel shows the absolute error, which
@@ -172,7 +100,7 @@ print(
 # %%
 measurements.record(
     "fig03_synthetic_motion",
-    n_vertices=len(vertices),
+    n_vertices=len(mesh.vertices),
     n_triangles=len(mesh.faces),
     n_flexible=int(flexible.sum()),
     max_applied_rotation_deg=float(np.abs(sequence.euler_deg).max()),

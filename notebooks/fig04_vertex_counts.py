@@ -23,7 +23,6 @@
 # deformation pinned to the rigid part, peak 2 cm, σ = 1 mm).
 
 # %%
-import matplotlib.pyplot as plt
 import numpy as np
 
 from wcme import measurements, plotting, synthetic, table1, workbook
@@ -62,70 +61,15 @@ print(
 
 # %%
 AMPLITUDES = (0.005, 0.02, 0.08)  # metres
-counts_by_amplitude = {}
-for amplitude in AMPLITUDES:
-    if np.isclose(amplitude, sequence.params["max_deformation"]):  # the sequence above, its counts
-        counts_by_amplitude[amplitude] = (sequence.amplitude, used)
-        continue
-    variant = synthetic.make_sequence(
-        np.random.default_rng(RANDOM_SEED), n_frames=100, max_deformation=amplitude
-    )
-    counts = table1.run_methods(variant, ("wcme",))["wcme"].n_rigid
-    counts_by_amplitude[amplitude] = (variant.amplitude, counts)
+counts_by_amplitude = table1.counts_by_amplitude(sequence, used, AMPLITUDES, seed=RANDOM_SEED)
+
+# %% [markdown]
+# The counts per frame, against the amplitude, and for the other peaks.
 
 # %%
-fig, (by_frame, by_amplitude, by_peak) = plt.subplots(
-    1, 3, figsize=(15, 4.5), gridspec_kw=dict(width_ratios=[2.2, 1, 1.2])
-)
-frame = np.arange(sequence.n_frames)
-by_frame.plot(frame, used, color=plotting.COLORS["applied"], lw=1.2, label="vertices used by WCME")
-by_frame.axhline(rigid_count, color="k", ls="--", lw=1, label=f"truly rigid vertices ({rigid_count})")
-by_frame.axhline(
-    len(sequence.flexible), color="0.5", ls=":", lw=1, label=f"all vertices ({len(sequence.flexible)})"
-)
-plotting.deformation_axis(by_frame, frame, sequence.amplitude * 1e3, fill=False)
-plotting.decorate(
-    by_frame,
-    title="(a) vertices used per frame (blue), deformation (green)",
-    xlabel="frame",
-    ylabel="vertices used",
-    ylim=(0, 680),
-    legend=False,
-)
-by_frame.legend(loc="lower left", fontsize=8)
+fig = plotting.vertex_counts_figure(sequence, used, counts_by_amplitude)
+plotting.savefig("fig04_vertex_counts", fig)
 
-by_amplitude.scatter(sequence.amplitude * 1e3, used, s=8, color=plotting.COLORS["applied"])
-by_amplitude.axhline(rigid_count, color="k", ls="--", lw=1)
-plotting.decorate(
-    by_amplitude,
-    title="(b) against the amplitude",
-    xlabel="deformation amplitude [mm]",
-    ylabel="vertices used",
-    ylim=(0, 680),
-)
-
-peak_colours = ("tab:olive", "tab:blue", "tab:purple")
-for (amplitude, (wave, counts)), colour in zip(counts_by_amplitude.items(), peak_colours):
-    by_peak.plot(
-        wave * 1e3 / (amplitude * 1e3),
-        counts,
-        ".",
-        ms=4,
-        color=colour,
-        label=f"peak {amplitude * 1e3:g} mm (fewest {counts.min()})",
-    )
-by_peak.axhline(rigid_count, color="k", ls="--", lw=1)
-plotting.decorate(
-    by_peak,
-    title="(c) other peak amplitudes",
-    xlabel="amplitude / peak amplitude",
-    ylabel="vertices used",
-    ylim=(0, 680),
-)
-by_peak.legend(fontsize=8, loc="lower left")
-fig.suptitle("Fig. 4: vertices WCME uses, against the applied deformation")
-fig.tight_layout()
-plotting.savefig("fig04_vertex_counts")
 # %% [markdown]
 # Mean count by band of amplitude, split into truly rigid vertices and
 # flexible ones by their offset in that frame (σ = 1 mm): the count falls off
@@ -154,18 +98,16 @@ READING_WIDTHS = (0.2, 1.0)
 READING_DIRECTIONS = (0.0, synthetic.DEFAULT_OFFSET_DIRECTION_DEG, 90.0)
 
 
-def count_ratios(variant):
-    counts = table1.run_methods(variant, ("wcme",))["wcme"].n_rigid
-    rest = ~variant.deformed
-    return (float(counts[~rest].mean() / counts[rest].mean()), float(counts.min() / variant.rigid_mask.sum()))
+# %% [markdown]
+# The two ratios on each noise draw, then under each reading.
 
-
+# %%
 seed_ratios = [
-    count_ratios(synthetic.make_sequence(np.random.default_rng([RANDOM_SEED, k])))
+    table1.count_ratios(synthetic.make_sequence(np.random.default_rng([RANDOM_SEED, k])))
     for k in range(READING_SEEDS)
 ]
 reading_ratios = {
-    table1.reading_label(width, direction, 20): count_ratios(
+    table1.reading_label(width, direction, 20): table1.count_ratios(
         synthetic.make_sequence(
             np.random.default_rng([RANDOM_SEED, 0]),
             width=width,

@@ -798,3 +798,25 @@ def errors_by_power(table: pd.DataFrame, **where) -> dict:
     return {
         p: part.sort_values(["offset_sigma", "trial"]).error.to_numpy() for p, part in table.groupby("power")
     }
+
+
+# ---------------------------------------------------------------------------------------------
+# Sign-test counts for the claims ledger
+
+
+def wins_losses(errors: dict) -> dict:
+    """cos²'s wins and losses against every other power on the untied trials.
+
+    Parameters
+    ----------
+    errors : dict of {power: (T,) array}
+        Paired errors per power (as for :func:`paired_comparison`); must include power 2.
+
+    Returns
+    -------
+    dict of {str(power): [wins, losses]}
+        For each other power ``b``, the trials where cos² has the lower error
+        and those where it has the higher one.
+    """
+    pairs = paired_comparison(errors)
+    return {f"{int(b)}": [int(w), int(v)] for b, w, v in pairs[pairs.a == 2][["b", "wins", "losses"]].values}

@@ -6,6 +6,7 @@ at the top of a notebook.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -20,7 +21,7 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 from scipy.spatial import Delaunay
 
-from . import robustness
+from . import robustness, sequence_study
 from .methods import colors as method_colors
 from .paths import figure_path, relative
 
@@ -969,6 +970,119 @@ def line_fitting_readings_figure(
         ylabel="win share (fraction of the trials)",
         ylim=(0, 1),
         legend=False,
+    )
+    fig.tight_layout()
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Figures of the whole-sequence study (:mod:`wcme.sequence_study`)
+
+
+def sequence_statistic_figure(sequence, test) -> Figure:
+    """Histogram of the energy test's per-point statistic, rigid and flexible points apart, with the cut.
+
+    Parameters
+    ----------
+    sequence : wcme.synthetic.SyntheticSequence
+    test : the ``"test"`` entry of an ``estimate_sequence`` result's options
+        (``statistic`` and ``cut`` per point, ``components``).
+    """
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    bins = np.logspace(np.log10(np.nanmin(test.statistic)), np.log10(np.nanmax(test.statistic)), 60)
+    for mask, label, color in (
+        (sequence.rigid_mask, "truly rigid points", COLORS["rigid"]),
+        (~sequence.rigid_mask, "flexible points", COLORS["flexible"]),
+    ):
+        ax.hist(test.statistic[mask], bins=bins, alpha=0.6, label=label, color=color)
+    ax.axvline(np.nanmedian(test.cut), color="black", ls="--", lw=1, label="cut (end of the noise-only F)")
+    decorate(
+        ax,
+        title=f"Per-point statistic, {test.components} temporal components",
+        xlabel="energy in the leading components / noise level (F ratio)",
+        ylabel="points",
+        xscale="log",
+    )
+    fig.tight_layout()
+    return fig
+
+
+def sequence_study_figure(sequence, results: dict, grid, *, grid_goal_ratio: float) -> Figure:
+    """Left: rot x error per frame of each method on one sequence, with the deformation amplitude.
+    Right: worst ratio to the oracle over the robustness grid (median over seeds, bars their range).
+
+    Parameters
+    ----------
+    sequence : wcme.synthetic.SyntheticSequence
+    results : dict of {name: MotionEstimate}
+        ``"wcme"``, ``"denoised"``, ``"sequence"`` and ``"oracle"`` on ``sequence``.
+    grid : pandas.DataFrame
+        :func:`wcme.sequence_study.grid_table`.
+    grid_goal_ratio : float
+        Goal 2's ratio, drawn as a dotted line.
+    """
+    labels, colours = sequence_study.LABELS, sequence_study.COLORS
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4))
+    for name in ("wcme", "denoised", "sequence", "oracle"):
+        series = sequence.pose_errors(results[name])["rot x [deg]"]
+        axes[0].plot(series.index, series, lw=0.9, label=labels[name], color=colours[name])
+    twin = deformation_axis(
+        axes[0], np.arange(sequence.n_frames), 1000 * sequence.amplitude, ylabel="handle offset [mm]"
+    )
+    axes[0].set_zorder(twin.get_zorder() + 1)
+    axes[0].patch.set_visible(False)
+    decorate(
+        axes[0],
+        title="Synthetic test (default offsets): rot x error",
+        xlabel="frame",
+        ylabel="absolute error [deg]",
+    )
+    for (direction, name), style in zip(
+        itertools.product(("out of plane", "in plane"), ("wcme", "sequence", "denoised")),
+        ("-o", "-s", "-^", "--o", "--s", "--^"),
+    ):
+        part = grid[(grid.offsets == direction) & (grid.method == name)].groupby("flexible fraction")
+        median, low, high = (
+            part["worst ratio"].median(),
+            part["worst ratio"].min(),
+            part["worst ratio"].max(),
+        )
+        axes[1].errorbar(
+            100 * median.index,
+            median,
+            yerr=[median - low, high - median],
+            fmt=style,
+            capsize=3,
+            ms=4,
+            label=f"{labels[name]}, {direction}",
+            color=colours[name],
+        )
+    axes[1].axhline(grid_goal_ratio, color="black", ls=":", lw=0.8, label=f"goal ({grid_goal_ratio:g}x)")
+    decorate(
+        axes[1],
+        title="Robustness grid: worst ratio to the oracle",
+        xlabel="flexible vertices [%]",
+        ylabel="worst of the 6 ratios",
+        yscale="log",
+    )
+    axes[1].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def talking_face_errors_figure(face, face_errors, names: Sequence[str]) -> Figure:
+    """Head rotation error against the truth per frame of the talking face, one line per fit in ``names``,
+    with the word onsets marked."""
+    labels, colours = sequence_study.LABELS, sequence_study.COLORS
+    fig, ax = plt.subplots(figsize=(10, 3.6))
+    for name in names:
+        ax.plot(face_errors.index, face_errors[name], lw=0.8, label=labels[name], color=colours[name])
+    mark_onsets(ax, face.time[face.word_onsets], face.words)
+    decorate(
+        ax,
+        title="Talking face: head rotation error against the truth",
+        xlabel="time [s]",
+        ylabel="angle [deg]",
     )
     fig.tight_layout()
     return fig

@@ -872,3 +872,59 @@ def table1_html(values: dict) -> str:
         + "".join(f'<th style="{head}">{axis}</th>' for _ in range(2) for axis in "xyz")
         + f"</tr></thead><tbody>{''.join(rows)}</tbody></table>"
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# Vertices WCME uses per frame (Fig. 4)
+
+
+def wcme_counts(sequence: SyntheticSequence) -> np.ndarray:
+    """Vertices WCME uses in each frame of ``sequence``: ``(F,)`` int, from :func:`run_methods`."""
+    return run_methods(sequence, ("wcme",))["wcme"].n_rigid
+
+
+def counts_by_amplitude(
+    sequence: SyntheticSequence,
+    counts: np.ndarray,
+    amplitudes: Sequence[float],
+    *,
+    seed: int,
+    n_frames: int = 100,
+) -> dict:
+    """WCME's vertex counts per frame for other peak amplitudes of the deformation.
+
+    Parameters
+    ----------
+    sequence : SyntheticSequence
+        The main sequence; a peak equal to its own reuses it and ``counts``.
+    counts : (F,) int array
+        WCME's counts on ``sequence``.
+    amplitudes : sequence of float, metres
+        Peak amplitudes.
+    seed : int
+        Seeds each other peak's sequence (the same noise for every peak).
+    n_frames : int
+        Frames of each other peak's sequence.
+
+    Returns
+    -------
+    dict of {amplitude: (amplitude per frame, counts per frame)}
+    """
+    result = {}
+    for amplitude in amplitudes:
+        if np.isclose(amplitude, sequence.params["max_deformation"]):  # the main sequence, its counts
+            result[amplitude] = (sequence.amplitude, counts)
+            continue
+        variant = make_sequence(np.random.default_rng(seed), n_frames=n_frames, max_deformation=amplitude)
+        result[amplitude] = (variant.amplitude, wcme_counts(variant))
+    return result
+
+
+def count_ratios(sequence: SyntheticSequence) -> tuple[float, float]:
+    """Fig. 4's two claims as numbers: mean count deformed / at rest, and fewest count / truly rigid count."""
+    counts = wcme_counts(sequence)
+    rest = ~sequence.deformed
+    return (
+        float(counts[~rest].mean() / counts[rest].mean()),
+        float(counts.min() / sequence.rigid_mask.sum()),
+    )

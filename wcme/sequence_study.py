@@ -1,0 +1,482 @@
+"""Beyond the paper: per-frame WCME against the whole-sequence methods, on the synthetic tests.
+
+The study behind the ``beyond_sequence`` notebook. :func:`wcme.estimate_sequence`
+chooses the rigid points from the whole sequence (``method="energy"``, the
+default, or ``"denoised"``); here it is compared with per-frame WCME, a simple
+per-point prior (:func:`wcme.prior.fit_with_prior`), the fit on all points and
+the oracle (least squares on the truly rigid points), all from the method
+registry (:mod:`wcme.methods`, study ``"sequence"``):
+
+* the options of the sequence methods chosen on tuning seeds by one rule,
+  the lowest worst ratio to the oracle (:func:`worst_ratio`, :func:`choose`);
+* goal 1, the synthetic test at several offset directions and model widths
+  (:func:`synthetic_table`, :func:`ratios_to_oracle`, :func:`models_table`);
+* where the excess error sits, by band of deformation amplitude (:func:`band_ratios`);
+* goal 2, the robustness study's grid of flexible fractions (:func:`grid_table`);
+* the generated talking face (:func:`fit_all` with :data:`TALKING_FACE_METHODS`);
+* the recorded numbers (:func:`headline`).
+
+Every statistic is one of the six of Table 1's rotation rows: the mean and
+max absolute error of rot x, y and z over a sequence's frames.
+"""
+
+from __future__ import annotations
+
+import inspect
+import itertools
+import warnings
+from collections.abc import Iterable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from . import methods as registry
+from . import robustness, synthetic, table1
+from .estimator import ConvergenceWarning
+from .motion import MotionEstimate
+from .sequence import estimate_sequence
+
+#: The study's name in the method registry: :data:`METHODS` (the methods compared, in table
+#: order), :data:`LABELS` and :data:`COLORS` come from :mod:`wcme.methods` (:func:`__getattr__`).
+STUDY = "sequence"
+
+#: Table 1's rotation columns, whose mean and max are the six statistics.
+AXES = ("rot x [deg]", "rot y [deg]", "rot z [deg]")
+
+#: Fits of the talking-face comparison that are registered methods with particular inputs or
+#: options: ``{key: (method name, options)}``; ``"forehead"`` fits the face's forehead points.
+TALKING_FACE_VARIANTS = {
+    "forehead": ("predefined", {}),
+    "denoised_least_squares": ("denoised", {"final_fit": "least_squares"}),
+}
+
+#: Labels of the variants that the registry's labels do not give.
+VARIANT_LABELS = {"denoised_least_squares": "denoised, final_fit='least_squares'"}
+
+#: The fits of the talking-face comparison, in table order.
+TALKING_FACE_METHODS = ("wcme", "sequence", "denoised", "prior_90", "denoised_least_squares", "forehead")
+
+#: The methods of the robustness grid and the band table (the oracle is the reference of both).
+GRID_METHODS = ("wcme", "sequence", "denoised", "oracle")
+
+
+def __getattr__(name: str):
+    """``METHODS``, ``LABELS`` and ``COLORS`` of this study, read from :mod:`wcme.methods`."""
+    if name == "METHODS":
+        return registry.study(STUDY)
+    if name == "LABELS":
+        return {**registry.labels(registry.study(STUDY), context=STUDY), **_variant_labels()}
+    if name == "COLORS":
+        colours = registry.colors(registry.study(STUDY))
+        return {**colours, **{key: registry.get(m).color for key, (m, _) in TALKING_FACE_VARIANTS.items()}}
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _variant_labels() -> dict[str, str]:
+    return {
+        key: VARIANT_LABELS.get(key) or registry.labels([name], context=STUDY)[name]
+        for key, (name, _) in TALKING_FACE_VARIANTS.items()
+    }
+
+
+def axis_errors(sequence, result: MotionEstimate) -> pd.Series:
+    """Mean and max absolute error per rotation axis, a Series of 6 (degrees), index (statistic, axis)."""
+    errors = sequence.pose_errors(result)[list(AXES)]
+    return pd.concat({"mean": errors.mean(), "max": errors.max()})
+
+
+def fit_one(name: str, sequence, *, predefined=None) -> MotionEstimate:
+    """Fit the registered method (or talking-face variant) ``name`` to a generated sequence.
+
+    The truly rigid points (for the oracle) come from the sequence when it has
+    them; ``predefined`` is the point set of ``"forehead"`` (default: the
+    talking face's forehead region).
+    """
+    method, options = TALKING_FACE_VARIANTS.get(name, (name, {}))
+    if name == "forehead" and predefined is None:
+        predefined = sequence.face.mask("forehead")
+    return registry.fit(
+        method,
+        sequence.reference,
+        sequence.frames,
+        rigid_mask=getattr(sequence, "rigid_mask", None),
+        predefined=predefined,
+        **options,
+    )
+
+
+def fit_all(sequence, names: Iterable[str] | None = None) -> dict[str, MotionEstimate]:
+    """Every method's :class:`~wcme.MotionEstimate` on one sequence, ``{name: result}``.
+
+    ``names`` defaults to :data:`METHODS`. WCME's convergence warnings are not
+    shown (each result's ``converged`` counts them).
+    """
+    names = registry.study(STUDY) if names is None else tuple(names)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        return {name: fit_one(name, sequence) for name in names}
+
+
+# ---------------------------------------------------------------------------------------------
+# Choosing the options of the sequence methods
+
+
+def package_defaults() -> dict:
+    """The defaults of :func:`wcme.estimate_sequence`'s keyword options, ``{option: default}``."""
+    return {
+        name: p.default
+        for name, p in inspect.signature(estimate_sequence).parameters.items()
+        if p.default is not inspect.Parameter.empty
+    }
+
+
+def oracle_errors(sequences: Mapping[int, object]) -> dict[int, pd.Series]:
+    """:func:`axis_errors` of the oracle on each sequence, ``{seed: Series}``."""
+    return {seed: axis_errors(s, fit_one("oracle", s)) for seed, s in sequences.items()}
+
+
+def worst_ratio(options: dict, sequences: Mapping[int, object], oracle: Mapping[int, pd.Series]) -> float:
+    """Worst ratio to the oracle over the six statistics and the sequences, of
+    ``estimate_sequence(..., **options)``.
+
+    Parameters
+    ----------
+    options : dict
+        Options of :func:`wcme.estimate_sequence`.
+    sequences : dict of {seed: SyntheticSequence}
+    oracle : dict of {seed: Series}
+        :func:`oracle_errors` of ``sequences``.
+    """
+    ratios = [
+        axis_errors(s, estimate_sequence(s.reference, s.frames, **options)) / oracle[seed]
+        for seed, s in sequences.items()
+    ]
+    return float(pd.concat(ratios).max())
+
+
+def choose(
+    candidates: Sequence[dict], sequences: Mapping[int, object], oracle: Mapping[int, pd.Series]
+) -> tuple[dict, pd.Series, float]:
+    """The rule: the candidate with the lowest :func:`worst_ratio` (the first listed on a tie).
+
+    Returns
+    -------
+    chosen : dict
+        The chosen options.
+    table : pandas.Series
+        Every candidate's worst ratio, by its options (``method`` left out).
+    worst : float
+        The chosen candidate's worst ratio.
+    """
+    scores = {tuple(sorted(o.items())): worst_ratio(o, sequences, oracle) for o in candidates}
+    table = pd.Series(
+        {", ".join(f"{k}={v}" for k, v in key if k != "method"): v for key, v in scores.items()},
+        name="worst ratio to the oracle (tuning seeds)",
+    )
+    return dict(min(scores, key=scores.get)), table, min(scores.values())
+
+
+def sensitivity(variants: Mapping[str, dict], sequences, oracle) -> pd.Series:
+    """:func:`worst_ratio` of each named set of options, a Series by name (not part of any choice)."""
+    return pd.Series(
+        {name: worst_ratio(options, sequences, oracle) for name, options in variants.items()},
+        name="worst ratio to the oracle (tuning seeds)",
+    )
+
+
+def rule_matches_defaults(energy_chosen: dict, denoised_chosen: dict) -> bool:
+    """Whether :func:`wcme.estimate_sequence`'s defaults are the options the rule chose
+    (``"energy"`` the default method, its final fit trimmed, its offset the median)."""
+    defaults = package_defaults()
+    expected = {
+        "method": "energy",
+        **energy_chosen,
+        "final_fit": "trimmed",
+        "offset": "median",
+        **{k: v for k, v in denoised_chosen.items() if k != "method"},
+    }
+    return all(defaults[k] == v for k, v in expected.items())
+
+
+# ---------------------------------------------------------------------------------------------
+# Goal 1: the synthetic test at several models
+
+
+def synthetic_table(seeds: Iterable[int], **sequence_options) -> pd.DataFrame:
+    """Rows (seed, method), columns the six statistics and the fewest points used.
+
+    One :func:`wcme.synthetic.make_sequence` per seed (``default_rng(seed)``),
+    every method of :data:`METHODS` fitted to it.
+    """
+    rows = {}
+    for seed in seeds:
+        sequence = synthetic.make_sequence(np.random.default_rng(seed), **sequence_options)
+        for name, result in fit_all(sequence).items():
+            rows[(seed, name)] = pd.concat(
+                [axis_errors(sequence, result), pd.Series({("min points used", ""): result.n_rigid.min()})]
+            )
+    table = pd.DataFrame(rows).T
+    table.index.names = ["seed", "method"]
+    return table
+
+
+def ratios_to_oracle(table: pd.DataFrame) -> pd.DataFrame:
+    """Each method's statistics over the oracle's on the same seed (points used dropped)."""
+    stats = table.loc[:, ["mean", "max"]]
+    return stats.div(stats.xs("oracle", level="method"), level="seed")
+
+
+def models(directions_deg: Mapping[str, float], widths_m: Sequence[float]) -> dict:
+    """Goal 1's models: ``{(direction label, width): make_sequence options}`` (height 1.5 × width)."""
+    return {
+        (direction, width): dict(offset_direction_deg=angle, width=width, height=1.5 * width)
+        for (direction, angle), width in itertools.product(directions_deg.items(), widths_m)
+    }
+
+
+def models_table(model_ratios: Mapping[tuple, pd.DataFrame]) -> pd.DataFrame:
+    """The worst of the six ratios over the seeds, per model (rows) and method (columns)."""
+    goal = pd.DataFrame(
+        {key: ratio.max(axis=1).groupby(level="method").max() for key, ratio in model_ratios.items()}
+    ).T.loc[:, list(registry.study(STUDY))]
+    goal.index.names = ["offset direction", "width [m]"]
+    return goal
+
+
+def by_method(ratio: pd.DataFrame, how: str) -> pd.DataFrame:
+    """A model's ratios pooled over the seeds (``how``: ``"mean"`` or ``"max"``), one row per method."""
+    return getattr(ratio.groupby(level="method"), how)().loc[list(registry.study(STUDY))]
+
+
+def band_ratios(seeds: Iterable[int], bands_mm: Sequence[float]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Mean rotation error by band of deformation amplitude over the oracle's in the same frames.
+
+    Pooled over one default sequence per seed; methods of :data:`GRID_METHODS`.
+
+    Returns
+    -------
+    by_band : pandas.DataFrame
+        :func:`wcme.table1.mean_by_amplitude` of the pooled frames (with ``frames``).
+    ratio : pandas.DataFrame
+        Each method's mean error over the oracle's, per band.
+    """
+    tables = []
+    for seed in seeds:
+        sequence = synthetic.make_sequence(np.random.default_rng(seed))
+        tables.append(table1.frame_errors(sequence, fit_all(sequence, GRID_METHODS)))
+    by_band = table1.mean_by_amplitude(pd.concat(tables, ignore_index=True), edges_mm=bands_mm)
+    return by_band, by_band.drop(columns=["frames", "oracle"]).div(by_band["oracle"], axis=0)
+
+
+# ---------------------------------------------------------------------------------------------
+# Goal 2: the robustness grid
+
+
+def grid_table(
+    grid_seed: int,
+    fractions: Sequence[float],
+    directions: Mapping[str, float | None],
+    *,
+    noise: float = 0.001,
+    max_deformation: float = 0.02,
+) -> pd.DataFrame:
+    """Worst ratio to the oracle over the six statistics on the robustness study's grid.
+
+    Parameters
+    ----------
+    grid_seed : int
+        Seeds the replicates' seeds (as the robustness notebook does): one per
+        replicate of :func:`wcme.robustness.quick_design`.
+    fractions : sequence of float
+        Flexible fractions.
+    directions : dict of {label: offset direction in degrees, or None for the default}
+    noise, max_deformation : float, metres
+        The paper's setting.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per direction, fraction, replicate and method (per-frame WCME
+        and the two sequence methods), column ``worst ratio``.
+    """
+    design = robustness.quick_design()
+    seeds = [int(s) for s in np.random.default_rng(grid_seed).integers(0, 2**32, design.n_seeds)]
+    rows = []
+    for (direction, angle), fraction, (replicate, seed) in itertools.product(
+        directions.items(), fractions, enumerate(seeds)
+    ):
+        design_here = robustness.quick_design(sequence_options={"offset_direction_deg": angle})
+        sequence = robustness.make_study_sequence(
+            seed, design_here, flexible_fraction=fraction, noise=noise, max_deformation=max_deformation
+        )
+        stats = {
+            name: axis_errors(sequence, result) for name, result in fit_all(sequence, GRID_METHODS).items()
+        }
+        for name in GRID_METHODS[:-1]:
+            rows.append(
+                {
+                    "offsets": direction,
+                    "flexible fraction": fraction,
+                    "replicate": replicate,
+                    "method": name,
+                    "worst ratio": float((stats[name] / stats["oracle"]).max()),
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def breakdown_fraction(grid: pd.DataFrame, direction: str, method: str, goal: float) -> float:
+    """The smallest flexible fraction where the worst ratio over the replicates exceeds ``goal``
+    (NaN: nowhere in the grid)."""
+    by_fraction = grid.groupby(["offsets", "method", "flexible fraction"])["worst ratio"].max()
+    fractions = sorted(set(grid["flexible fraction"]))
+    over = [f for f in fractions if by_fraction[direction, method, f] > goal]
+    return float(min(over)) if over else float("nan")
+
+
+# ---------------------------------------------------------------------------------------------
+# The recorded numbers
+
+
+def model_name(key: tuple) -> str:
+    """A model's key in the measurements: ``(direction label, width)`` -> ``"30deg_0.2m"``."""
+    direction, width = key
+    return f"{direction.split('°')[0]}deg_{width:g}m"
+
+
+def worst_by_seed(ratio: pd.DataFrame, method: str, seeds: Iterable[int]) -> dict[str, float]:
+    """The worst of the six ratios of ``method`` on each seed, ``{str(seed): ratio}``."""
+    return {str(seed): float(ratio.loc[(seed, method)].max()) for seed in seeds}
+
+
+def headline(
+    *,
+    goals: Mapping[str, float],
+    chosen: Mapping[str, tuple[dict, float]],
+    rule_matches: bool,
+    goal1: pd.DataFrame,
+    model_tables: Mapping[tuple, pd.DataFrame],
+    default_ratio: pd.DataFrame,
+    in_plane_ratio: pd.DataFrame,
+    test_seeds: Sequence[int],
+    band_ratio: pd.DataFrame,
+    grid: pd.DataFrame,
+    goal_grid_fraction: float,
+    face_errors: pd.DataFrame,
+    face_results: Mapping[str, MotionEstimate],
+    floors: Mapping[str, int],
+    example_kept_shares: tuple[float, float],
+) -> dict:
+    """The study's recorded numbers, by key (what ``measurements.record("beyond_sequence", ...)`` keeps).
+
+    Parameters
+    ----------
+    goals : dict
+        ``{"goal_ratio": ..., "grid_goal_ratio": ...}``: goal 1's and goal 2's ratios.
+    chosen : dict
+        ``{"energy": (options, tuning worst ratio), "denoised": (...)}`` from :func:`choose`.
+    rule_matches : bool
+        :func:`rule_matches_defaults`.
+    goal1 : pandas.DataFrame
+        :func:`models_table`.
+    model_tables : dict
+        :func:`synthetic_table` per model.
+    default_ratio, in_plane_ratio : pandas.DataFrame
+        :func:`ratios_to_oracle` of the default model and the in-plane one.
+    test_seeds : sequence of int
+    band_ratio : pandas.DataFrame
+        :func:`band_ratios`' ratio table.
+    grid : pandas.DataFrame
+        :func:`grid_table`.
+    goal_grid_fraction : float
+        Goal 2 holds up to this flexible fraction.
+    face_errors : pandas.DataFrame
+        Rotation error per frame (rows) of each talking-face fit (columns).
+    face_results : dict
+        The talking-face fits.
+    floors : dict
+        ``{"synthetic": ..., "talking_face": ...}``: the rigid floor in points.
+    example_kept_shares : (float, float)
+        Shares of truly rigid and of flexible points the default method kept on the example.
+    """
+    goal_ratio, grid_goal_ratio = goals["goal_ratio"], goals["grid_goal_ratio"]
+    (energy_chosen, energy_worst), (denoised_chosen, denoised_worst) = chosen["energy"], chosen["denoised"]
+    summary_out = by_method(default_ratio, "mean")
+    worst_out, worst_in = by_method(default_ratio, "max"), by_method(in_plane_ratio, "max")
+    grid_goal_worst = (
+        grid[grid["flexible fraction"] <= goal_grid_fraction]
+        .groupby(["offsets", "method"])["worst ratio"]
+        .max()
+    )
+    by_fraction = grid.groupby(["offsets", "method", "flexible fraction"])["worst ratio"].max()
+    fractions = sorted(set(grid["flexible fraction"]))
+    values = {
+        "goal_ratio": goal_ratio,
+        "grid_goal_ratio": grid_goal_ratio,
+        "chosen_options": ", ".join(f"{k}={v}" for k, v in energy_chosen.items()),
+        "chosen_options_denoised": ", ".join(f"{k}={v}" for k, v in denoised_chosen.items() if k != "method"),
+        "rule_matches_defaults": bool(rule_matches),
+        "tuning_worst_ratio_chosen": float(energy_worst),
+        "tuning_worst_ratio_chosen_denoised": float(denoised_worst),
+        "models_worst_model_sequence": model_name(goal1["sequence"].idxmax()),
+        "goal1_met": bool(goal1["sequence"].max() <= goal_ratio),
+        "goal2_met": bool(
+            max(grid_goal_worst["out of plane", "sequence"], grid_goal_worst["in plane", "sequence"])
+            <= grid_goal_ratio
+        ),
+    }
+    for method in ("sequence", "denoised", "wcme"):
+        values[f"models_worst_ratio_{method}"] = {model_name(k): float(v) for k, v in goal1[method].items()}
+        values[f"models_max_worst_ratio_{method}"] = float(goal1[method].max())
+        values[f"band_ratio_{method}"] = {band: float(v) for band, v in band_ratio[method].items()}
+        values[f"in_plane_worst_ratio_{method}"] = float(worst_in.loc[method].max())
+        values[f"out_of_plane_mean_rot_x_ratio_{method}"] = float(
+            summary_out.loc[method, ("mean", "rot x [deg]")]
+        )
+        for direction in ("out of plane", "in plane"):
+            key = direction.replace(" ", "_")
+            values[f"grid_worst_ratio_{method}_{key}"] = float(grid_goal_worst[direction, method])
+    for method, key in (
+        ("sequence", "sequence"),
+        ("denoised", "denoised"),
+        ("wcme", "wcme"),
+        ("prior_90", "prior"),
+    ):
+        values[f"out_of_plane_worst_ratio_{key}"] = float(worst_out.loc[method].max())
+    values["out_of_plane_worst_ratio_sequence_by_seed"] = worst_by_seed(default_ratio, "sequence", test_seeds)
+    values["in_plane_worst_ratio_sequence_by_seed"] = worst_by_seed(in_plane_ratio, "sequence", test_seeds)
+    for direction in ("out of plane", "in plane"):
+        key = direction.replace(" ", "_")
+        values[f"grid_beyond_worst_ratio_sequence_{key}"] = float(
+            by_fraction[direction, "sequence", fractions[-1]]
+        )
+        values[f"grid_breakdown_fraction_sequence_{key}"] = breakdown_fraction(
+            grid, direction, "sequence", grid_goal_ratio
+        )
+        values[f"grid_worst_ratio_sequence_by_fraction_{key}"] = {
+            f"{f:g}": float(by_fraction[direction, "sequence", f]) for f in fractions
+        }
+    for name, key in (
+        ("sequence", "sequence"),
+        ("denoised", "denoised"),
+        ("wcme", "wcme"),
+        ("forehead", "forehead"),
+        ("prior_90", "prior"),
+        ("denoised_least_squares", "denoised_least_squares"),
+    ):
+        values[f"talking_face_error_{key}_deg"] = float(face_errors[name].mean())
+    values["talking_face_max_error_sequence_deg"] = float(face_errors["sequence"].max())
+    values["talking_face_max_error_wcme_deg"] = float(face_errors["wcme"].max())
+    values["min_points_over_floor_synthetic"] = float(
+        min(
+            (table.xs("sequence", level="method")[("min points used", "")] / floors["synthetic"]).min()
+            for table in model_tables.values()
+        )
+    )
+    values["min_points_over_floor_talking_face"] = float(
+        face_results["sequence"].n_rigid.min() / floors["talking_face"]
+    )
+    values["example_rigid_kept_share"], values["example_flexible_kept_share"] = map(
+        float, example_kept_shares
+    )
+    return values
