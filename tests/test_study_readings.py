@@ -1,0 +1,120 @@
+"""The functions that read the studies' results: paired replicates, the paper's setting,
+breakdown tables, headline numbers, Fig. 4's counts and cos²'s wins and losses."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from wcme import linefit, robustness, synthetic, table1
+
+
+def tiny_design():
+    return robustness.StudyDesign(
+        n_seeds=2,
+        n_frames=6,
+        rest_frames=2,
+        deform_frames=2,
+        flexible_fractions=(0.3, 0.6),
+        noises=(0.001,),
+        max_deformations=(0.0, 0.02),
+        powers=(2, 8),
+        ransac_trials=5,
+        lts_starts=1,
+    )
+
+
+@pytest.fixture(scope="module")
+def study():
+    design = tiny_design()
+    runs = robustness.run_study(np.random.default_rng(7), design)
+    return design, runs, robustness.summarise(runs)
+
+
+def test_per_replicate_pairs_values_in_replicate_order():
+    runs = pd.DataFrame(
+        {
+            "factor": ["power"] * 4,
+            "value": [2.0, 2.0, 2.0, 8.0],
+            "method": ["wcme"] * 4,
+            "replicate": [1, 0, 2, 0],
+            "rot_error_deg": [0.2, 0.1, 0.3, 9.0],
+        }
+    )
+    assert robustness.per_replicate(runs, "power", 2.0, "wcme") == [0.1, 0.2, 0.3]
+    assert robustness.count_lower([0.1, 0.5, 0.3], [0.2, 0.5, 0.1]) == 1  # a tie counts for neither
+    with pytest.raises(ValueError, match="have 2 and 1 entries"):
+        robustness.count_lower([1.0, 2.0], [1.0])
+
+
+def test_the_papers_setting_is_the_noise_sweep_at_one_millimetre(study):
+    _, _, summary = study
+    rows = summary[(summary.factor == "noise") & (summary.value == 0.001)].set_index("method")
+    assert robustness.paper_value(summary, "lts", "rot_ratio") == rows.loc["lts", "rot_ratio_median"]
+    table = robustness.at_paper_setting(summary)
+    assert list(table.columns) == list(robustness.SETTING_COLUMNS)
+    assert table.loc["oracle (truly rigid)", "rot_ratio"] == 1.0  # the oracle over itself
+    assert table.loc["LTS", "iterations"] == rows.loc["lts", "iterations_median"]
+
+
+def test_breakdown_table_writes_percent_or_none(study):
+    _, _, summary = study
+    table = robustness.breakdown_table(summary, (1.0, 1e9))
+    points = robustness.breakdown_points(summary, neighbourhood=1.0)
+    expected = "none" if math.isnan(points["all_points"]) else f"{100 * points['all_points']:.0f} %"
+    assert table.loc["all points", "≤ 1× oracle"] == expected
+    assert set(table["≤ 1e+09× oracle"]) == {"none"}  # nothing leaves so wide a neighbourhood
+
+
+def test_headline_reads_each_number_from_the_summary(study):
+    design, runs, summary = study
+    values = robustness.headline(summary, design, runs, neighbourhood=3.0, n_paired_seeds=2)
+    assert values["n_seeds"] == 2 and values["breakdown_limit"] == 3.0
+    assert values["wcme_iterations"] == robustness.paper_value(summary, "wcme", "iterations")
+    for method in robustness.METHODS:
+        assert values[f"rot_ratio_paper_setting_{method}"] == robustness.paper_value(
+            summary, method, "rot_ratio"
+        )
+    ratio = robustness.sweep(summary, "flexible_fraction", "rot_ratio")
+    assert (
+        values["lowest_flexible_fraction_value"] == 30.0 and values["highest_flexible_fraction_value"] == 60.0
+    )
+    assert values["highest_flexible_fraction_wcme_rot_ratio"] == ratio["wcme"].iloc[-1]
+    assert values["wcme_rot_error_power8_per_seed_deg"] == robustness.per_replicate(
+        runs, "power", 8.0, "wcme"
+    )
+    assert values["wcme_best_power"] in (2.0, 8.0)
+
+
+@pytest.fixture(scope="module")
+def short_sequence():
+    return synthetic.make_sequence(np.random.default_rng(4), n_frames=24, rest_frames=6, deform_frames=6)
+
+
+def test_count_ratios_compare_deformed_with_rest_and_the_fewest_with_the_rigid(short_sequence):
+    counts = table1.wcme_counts(short_sequence)
+    rest = ~short_sequence.deformed
+    fewer, floor = table1.count_ratios(short_sequence)
+    assert fewer == pytest.approx(counts[~rest].mean() / counts[rest].mean())
+    assert floor == pytest.approx(counts.min() / short_sequence.rigid_mask.sum())
+    assert fewer < 1  # a deforming frame loses vertices
+
+
+def test_counts_by_amplitude_reuses_the_main_sequence_for_its_own_peak(short_sequence):
+    counts = table1.wcme_counts(short_sequence)
+    peak = short_sequence.params["max_deformation"]
+    by_peak = table1.counts_by_amplitude(short_sequence, counts, (peak, 0.08), seed=1, n_frames=100)
+    assert by_peak[peak][1] is counts and by_peak[peak][0] is short_sequence.amplitude
+    wave, other = by_peak[0.08]
+    assert len(wave) == len(other) == 100 and wave.max() == pytest.approx(0.08, rel=0.01)
+
+
+def test_wins_losses_counts_cos2_against_each_other_power():
+    errors = {
+        1: np.array([1.0, 1.0, 2.0, 3.0]),
+        2: np.array([2.0, 1.0, 1.0, 1.0]),
+        4: np.array([3.0, 3, 3, 3]),
+    }
+    # cos² against cos: lower on trials 2 and 3, higher on trial 0, tied on 1
+    assert linefit.wins_losses(errors) == {"1": [2, 1], "4": [4, 0]}
