@@ -32,11 +32,9 @@
 # noise floor that no estimator can beat.
 
 # %%
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from IPython.display import HTML
-from matplotlib.colors import ListedColormap
 
 from wcme import claims, measurements, plotting, synthetic, table1, workbook
 
@@ -57,13 +55,18 @@ pd.set_option("display.width", 160)
 # %%
 FULL_RUN = False
 N_SEEDS = 10 if FULL_RUN else 3
-SLOW_METHODS = ("ransac", "lts")
+SLOW_METHODS = table1.SLOW_METHODS  # the registry's slow methods among Table 1's
 SEEDS_BY_METHOD = {} if FULL_RUN else {method: 1 for method in SLOW_METHODS}
 FRAME_STEP_BY_METHOD = {} if FULL_RUN else {method: 10 for method in SLOW_METHODS}
 SEQUENCE_OPTIONS = {}  # the generator's documented defaults
 RATIO_LIMIT = 1.3  # the workbook's criterion: WCME within 1.3x of the oracle
 GAP_FRAME_STEP = 1 if FULL_RUN else 4  # frames for the solver comparison
 SENSITIVITY_FRAMES = 200  # two rest and two deformation periods per variant
+
+# %% [markdown]
+# The readings of section 2.2 to run, and the named values the text below refers to.
+
+# %%
 # The readings of section 2.2: every combination of model width (height 1.5x),
 # direction phi of the handle offsets (0 = out of the plane, 90 = in it) and
 # peak; 3 noise draws each, every 2nd frame of 400 (see the readings section).
@@ -163,7 +166,11 @@ print(methods_max.map(lambda v: f"{v:.3g}").to_string())
 gap_sequence = synthetic.make_sequence(rng, **SEQUENCE_OPTIONS)
 gap_sequence = gap_sequence.select_frames(slice(None, None, GAP_FRAME_STEP))
 gaps = table1.solver_gaps_deg(gap_sequence, passes=(1, 2, 3))
-# two passes on further noise draws, for the ledger's stability column
+
+# %% [markdown]
+# Two passes on further noise draws, for the ledger's stability column.
+
+# %%
 gaps_per_seed = [
     table1.solver_gaps_deg(
         synthetic.make_sequence(np.random.default_rng([RANDOM_SEED, k]), **SEQUENCE_OPTIONS).select_frames(
@@ -199,6 +206,12 @@ per_frame = table1.frame_errors(sequence, results)
 by_amplitude = table1.mean_by_amplitude(per_frame)
 composition = table1.rigid_set_composition(sequence, results["wcme"], edges_in_noise=(1, 3, 5, 10))
 kept = table1.kept_share_by_offset(sequence, results["wcme"])
+
+# %% [markdown]
+# The same for a more local deformation, and least squares on the truly rigid vertices
+# plus the flexible ones displaced by less than k noise levels, for both.
+
+# %%
 # A local bump: a Gaussian of width 1/60 m pinned to the rigid part (condition number
 # about 1e5; at 20/m it would be about 1e18, and the field would rest on round-off).
 localised = dict(kernel="gaussian", epsilon=60.0, degree=-1)
@@ -220,111 +233,11 @@ offset_fits = {
 print(by_amplitude.round(3).to_string())
 
 # %%
-fig, axes = plt.subplots(2, 3, figsize=(15, 8.5))
-names = {"wcme": "WCME", "oracle": "truly rigid vertices (oracle)", "all_points": "all points"}
-ax = axes[0, 0]
-for name in ("all_points", "oracle", "wcme"):
-    ax.plot(
-        per_frame.index,
-        per_frame[name],
-        color=plotting.COLORS[name],
-        lw=0.8 if name != "wcme" else 1.2,
-        label=names[name],
-        zorder=3 if name == "wcme" else 2,
-    )
-plotting.deformation_axis(ax, per_frame.index, per_frame.amplitude_mm)
-plotting.decorate(
-    ax, title="(a) rotation error per frame", xlabel="frame", ylabel="rotation error [deg]", yscale="log"
+fig = plotting.table1_why_figure(
+    sequence, per_frame, composition, kept, by_amplitude, offset_fits, bump_sequence, bump_errors
 )
-ax.legend(fontsize=8, loc="upper left")
+plotting.savefig("table1_synthetic_errors", fig)
 
-ax = axes[0, 1]
-deformed = per_frame.amplitude_mm > 0
-for name, label in names.items():
-    ax.scatter(
-        per_frame.amplitude_mm[deformed],
-        per_frame[name][deformed],
-        s=8,
-        color=plotting.COLORS[name],
-        label=label,
-    )
-plotting.decorate(
-    ax,
-    title="(b) error against amplitude (deformed frames)",
-    xlabel="deformation amplitude [mm]",
-    ylabel="rotation error [deg]",
-    yscale="log",
-    legend=False,
-)
-ax.legend(fontsize=8, loc="upper right")
-
-ax = axes[0, 2]
-columns = [c for c in composition.columns if c.endswith("used") and c != "used"]
-colours = [plotting.COLORS["rigid"], "#fdd0a2", "#fdae6b", "#f16913", "#d94801", "#7f2704"]
-ax.stackplot(composition.index, *[composition[c] for c in columns], labels=columns, colors=colours)
-ax.axhline(sequence.rigid_mask.sum(), color="k", ls="--", lw=1, label="truly rigid vertices")
-plotting.deformation_axis(ax, composition.index, composition.amplitude_mm, fill=False, lw=1)
-plotting.decorate(
-    ax,
-    title="(c) vertices WCME uses, by offset (σ = 1 mm)",
-    xlabel="frame",
-    ylabel="vertices used",
-    legend=False,
-)
-ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.12))
-
-ax = axes[1, 0]
-centres = (kept.low_mm + kept.high_mm) / 2
-ax.step(kept.high_mm, kept.kept_share, where="pre", color=plotting.COLORS["wcme"])
-ax.scatter(centres, kept.kept_share, s=10, color=plotting.COLORS["wcme"])
-plotting.decorate(
-    ax,
-    title="(d) flexible vertices WCME keeps, by their offset",
-    xlabel="offset of the vertex [mm]",
-    ylabel="share kept (deformed frames)",
-    xscale="log",
-    xlim=(0.4, 70),
-)
-
-ax = axes[1, 1]
-for (label, table), colour in zip(offset_fits.items(), ("tab:red", "tab:purple")):
-    ax.plot(table.threshold_sigma, table.deformed_error_deg, "o-", color=colour, label=label)
-ax.axhline(per_frame.loc[deformed, "wcme"].mean(), color="tab:red", ls="--", label="WCME, thin-plate spline")
-ax.axhline(
-    bump_errors.loc[bump_sequence.deformed, "wcme"].mean(),
-    color="tab:purple",
-    ls="--",
-    label="WCME, Gaussian bump",
-)
-ax.axhline(
-    per_frame.loc[deformed, "oracle"].mean(),
-    color=plotting.COLORS["oracle"],
-    ls=":",
-    label="oracle, thin-plate spline",
-)
-plotting.decorate(
-    ax,
-    title="(e) least squares on rigid + flexible offset < k σ",
-    xlabel="k [noise σ]",
-    ylabel="mean rotation error, deformed [deg]",
-)
-ax.legend(fontsize=8)
-
-ax = axes[1, 2]
-x = np.arange(len(by_amplitude))
-for i, (name, label) in enumerate(names.items()):
-    ax.bar(x + (i - 1) * 0.27, by_amplitude[name], width=0.27, color=plotting.COLORS[name], label=label)
-ax.set_xticks(x, by_amplitude.index, rotation=45, ha="right")
-plotting.decorate(
-    ax,
-    title="(f) mean error by amplitude band",
-    xlabel="deformation amplitude",
-    ylabel="mean rotation error [deg]",
-    yscale="log",
-)
-fig.suptitle("Why WCME is not within 1.3× of the truly-rigid fit on the default synthetic sequence")
-fig.tight_layout()
-plotting.savefig("table1_synthetic_errors")
 # %% [markdown]
 # Reading the figure:
 #
@@ -401,6 +314,11 @@ groups = {
     },
 }
 variants = {label: options for group in groups.values() for label, options in group.items()}
+
+# %% [markdown]
+# Every variant on one sequence of `SENSITIVITY_FRAMES` frames, all with the same noise.
+
+# %%
 sensitivity_table = table1.sensitivity(rng, variants, n_frames=SENSITIVITY_FRAMES, **SEQUENCE_OPTIONS)
 workbook.save_table(sensitivity_table, "table1_synthetic_errors_sensitivity", float_format="%.6g")
 
@@ -409,37 +327,9 @@ workbook.save_table(sensitivity_table, "table1_synthetic_errors_sensitivity", fl
 print(workbook.rounded(sensitivity_table, 3).to_string())
 
 # %%
-fig, axes = plt.subplots(1, 3, figsize=(15, 5.2))
-for ax, (group, members) in zip(axes, groups.items()):
-    labels = list(members)
-    x = np.arange(len(labels))
-    for i, name in enumerate(("wcme", "oracle", "all_points")):
-        part = sensitivity_table.xs(name, level="method").reindex(labels)
-        ax.bar(
-            x + (i - 1) * 0.27,
-            part["deformed"],
-            width=0.27,
-            color=plotting.COLORS[name],
-            label=f"{names[name]}, deformed frames" if ax is axes[0] else None,
-        )
-        ax.scatter(
-            x + (i - 1) * 0.27,
-            part["at rest"],
-            marker="D",
-            s=25,
-            facecolor="white",
-            edgecolor="k",
-            zorder=3,
-            label="at rest (on each method's bar)" if ax is axes[0] and i == 0 else None,
-        )
-    ax.set_xticks(x, labels, rotation=30, ha="right", fontsize=8)
-    plotting.decorate(ax, title=group, ylabel="mean rotation error [deg]", yscale="log", legend=False)
-fig.legend(loc="lower center", ncol=4, fontsize=8, bbox_to_anchor=(0.5, -0.02))
-fig.suptitle(
-    f"Sensitivity of WCME and the truly-rigid fit ({SENSITIVITY_FRAMES} frames per variant, same noise)"
-)
-fig.tight_layout(rect=(0, 0.05, 1, 1))
-plotting.savefig("table1_synthetic_errors_sensitivity")
+fig = plotting.table1_sensitivity_figure(sensitivity_table, groups, n_frames=SENSITIVITY_FRAMES)
+plotting.savefig("table1_synthetic_errors_sensitivity", fig)
+
 # %% [markdown]
 # ## Table 1 under the plausible readings of section 2.2
 #
@@ -478,7 +368,11 @@ reading_runs = table1.readings_runs(
     frame_step=READING_FRAME_STEP,
 )
 floor_runs = table1.noise_floor_runs(RANDOM_SEED, n_seeds=READING_SEEDS, frame_step=READING_FRAME_STEP)
-readings = table1.readings_table(reading_runs, floor_runs)
+
+# %% [markdown]
+# The paper-consistent reading: chosen on the first draws, judged on the others.
+
+# %%
 CHOICE_ENTRIES = ("rot_x_mean", "rot_y_mean", "rot_z_mean")  # what the reading is chosen on
 CHOICE_SEEDS = 1  # the noise draws it is chosen on; the others are held out
 choice_readings = table1.readings_table(reading_runs[reading_runs.seed < CHOICE_SEEDS])
@@ -525,6 +419,11 @@ default_wcme = pd.Series(
 default_oracle = pd.Series(
     {c: summary.loc[("oracle", "mean", col), "mean"] for c, col in zip(components, synthetic.TABLE1_COLUMNS)}
 )
+
+# %% [markdown]
+# The headline table.
+
+# %%
 chosen = by_reading.loc["paper-consistent"]
 headline = pd.DataFrame(
     {
@@ -567,21 +466,7 @@ verdicts = pd.DataFrame(
 print(verdicts.loc[["paper-consistent"]].T.to_string())
 
 # %%
-VERDICT_CODES = {"differs": 0, "partly": 1, "holds": 2}
-code = verdicts.apply(lambda column: column.map(VERDICT_CODES)).fillna(-1).astype(int).to_numpy()
-fig, ax = plt.subplots(figsize=(9, 0.26 * len(shown) + 2.2))
-colours = ListedColormap(["#bdbdbd", "#d73027", "#fee08b", "#1a9850"])
-ax.imshow(code, aspect="auto", cmap=colours, vmin=-1, vmax=2, interpolation="nearest")
-ax.set_xticks(range(len(entries)), [e.replace("_", " ") for e in entries], rotation=90)
-ax.set_yticks(range(len(shown)), shown)
-ax.tick_params(labelsize=9, top=True, labeltop=True, bottom=True, labelbottom=True)
-ax.grid(False)
-plotting.decorate(
-    ax,
-    title="The paper's Table 1 entries under each reading\n(green holds, yellow partly, red differs, grey another verdict)",
-    legend=False,
-)
-fig.tight_layout()
+fig = plotting.table1_verdict_figure(verdicts, entries)
 plotting.savefig("table1_synthetic_errors_readings")
 
 # %% [markdown]
@@ -589,43 +474,18 @@ plotting.savefig("table1_synthetic_errors_readings")
 # direction, the size and the peak.
 
 # %%
-width_colours = dict(zip(READING_WIDTHS, ("tab:red", "tab:orange", "tab:green", "tab:blue")))
-fig, axes = plt.subplots(1, 2, figsize=(13, 5.5))
-ax = axes[0]
-for width, colour in width_colours.items():
-    part = by_reading.loc[shown].query("width_m == @width and peak_mm == @DEFAULT_PEAK_MM")
-    ax.plot(part.offset_direction_deg, part.rot_x_mean_ratio, "o-", color=colour, label=f"{width:g} m")
-ax.axhline(RATIO_LIMIT, color="k", ls="--", lw=1, label=f"{RATIO_LIMIT}× (criterion)")
-plotting.decorate(
-    ax,
-    title="(a) WCME / oracle, mean rot x (20 mm peak)",
-    xlabel="offset direction φ [deg from +z]",
-    ylabel="WCME / oracle",
-    yscale="log",
+fig = plotting.table1_readings_figure(
+    by_reading,
+    distance,
+    shown=shown,
+    widths=READING_WIDTHS,
+    peaks_mm=READING_PEAKS_MM,
+    default_peak_mm=DEFAULT_PEAK_MM,
+    ratio_limit=RATIO_LIMIT,
+    paper_consistent=paper_consistent,
 )
-ax = axes[1]
-for peak, style in zip(READING_PEAKS_MM, (":", "-", "--")):
-    for width, colour in width_colours.items():
-        part = by_reading.loc[distance.index].query("width_m == @width and peak_mm == @peak")
-        ax.plot(
-            part.offset_direction_deg,
-            distance[part.index],
-            ls=style,
-            marker="o",
-            ms=4,
-            color=colour,
-            label=f"{width:g} m, {peak:g} mm",
-        )
-plotting.decorate(
-    ax,
-    title="(b) distance to the paper's mean rotation errors",
-    xlabel="offset direction φ [deg from +z]",
-    ylabel="RMS of log10(ours / paper)",
-)
-ax.legend(fontsize=9, ncol=1, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="width, peak")
-fig.suptitle(f"Table 1 under the readings of section 2.2; paper-consistent: {paper_consistent}")
-fig.tight_layout()
-plotting.savefig("table1_synthetic_errors_readings_trends")
+plotting.savefig("table1_synthetic_errors_readings_trends", fig)
+
 # %% [markdown]
 # The headline numbers for the claims ledger: the default reading (mean over
 # seeds and per seed), every reading of section 2.2 (mean over its seeds),
@@ -633,68 +493,44 @@ plotting.savefig("table1_synthetic_errors_readings_trends")
 # values quoted below.
 
 # %%
-column_keys = dict(
-    zip(synthetic.TABLE1_COLUMNS, ["rot_x_deg", "rot_y_deg", "rot_z_deg", "tran_x_m", "tran_y_m", "tran_z_m"])
-)
-values = {
-    f"{method}_{statistic}_{column_keys[column]}": row["mean"]
-    for (method, statistic, column), row in summary.iterrows()
-}
-per_seed = {
-    f"{method}_{statistic}_{column_keys[column]}": part.sort_values("seed")[column].tolist()
-    for (method, statistic), part in runs.groupby(["method", "statistic"])
-    for column in synthetic.TABLE1_COLUMNS
-}
-oracle_by_reading = (
-    reading_runs[reading_runs.method == "oracle"].groupby("reading")[[f"{c}_mean" for c in components]].mean()
-)
-recorded_readings = {
-    reading: {
-        **{entry: row[entry] for entry in entries},
-        **{f"{entry}_ratio": row[f"{entry}_ratio"] for entry in entries if reading != "noise floor"},
-        **(
-            {f"oracle_{c}_mean": oracle_by_reading.loc[reading, f"{c}_mean"] for c in components}
-            if reading in oracle_by_reading.index
-            else {}
-        ),
-    }
-    for reading, row in by_reading.drop(index="paper-consistent").iterrows()
-}
-chosen_runs = reading_runs[reading_runs.reading == paper_consistent].sort_values("seed")
-paper_consistent_per_seed = {
-    f"{method}_{entry}": chosen_runs[chosen_runs.method == method][entry].tolist()
-    for method in ("wcme", "oracle")
-    for entry in entries
-}
-# The solver gaps are differences of two fits of one problem, and the 3-pass gap is round-off
-# itself: they are recorded with the digits that survive another BLAS kernel (1 and 2).
-GAP_DIGITS = {
-    "gauss_newton_gap_deg": 1,
-    "gauss_newton_gap_2_passes_deg": 2,
-    "gauss_newton_gap_2_passes_per_seed_deg": 2,
-}
 measurements.record(
     "table1_synthetic_errors",
-    significant=GAP_DIGITS,
-    **values,
-    per_seed=per_seed,
-    readings=recorded_readings,
+    **table1.recorded_errors(summary, runs),
+    **table1.oracle_ratio_values(ratios),
+    n_seeds=N_SEEDS,
+    n_seeds_ransac_lts=int(runs[runs.method == "ransac"].seed.nunique()),
+    n_frames=int(runs.n_frames.max()),
+    n_frames_ransac_lts=int(runs[runs.method == "ransac"].n_frames.max()),
+    model_width_m=model_params["width"],
+    model_height_m=model_params["height"],
+    rows_within_1p3x_oracle_mean=int(within["mean"].sum()),
+    rows_within_1p3x_oracle_max=int(within["max"].sum()),
+    ratio_limit=RATIO_LIMIT,
+    noise_mm=sequence.noise * 1e3,
+    n_table_rows=len(components),
+    n_table_entries=len(entries),
+)
+
+# %% [markdown]
+# The readings of section 2.2 and the paper-consistent one.
+
+# %%
+measurements.record(
+    "table1_synthetic_errors",
+    readings=table1.recorded_readings(by_reading, reading_runs, entries),
     paper_consistent_reading=paper_consistent,
-    paper_consistent_per_seed=paper_consistent_per_seed,
+    paper_consistent_per_seed=table1.per_seed_entries(
+        reading_runs, paper_consistent, ("wcme", "oracle"), entries
+    ),
     paper_distance={reading: d for reading, d in distance.items()},
     paper_consistent_distance=distance[paper_consistent],
     paper_consistent_choice_entries=", ".join(e.replace("_", " ") for e in CHOICE_ENTRIES),
     paper_consistent_choice_seeds=CHOICE_SEEDS,
     paper_consistent_held_out_seeds=READING_SEEDS - CHOICE_SEEDS,
     paper_consistent_held_out={f"wcme_{entry}": float(held_out[entry]) for entry in entries},
-    paper_consistent_held_out_per_seed={
-        f"wcme_{entry}": held_out_runs[
-            (held_out_runs.reading == paper_consistent) & (held_out_runs.method == "wcme")
-        ]
-        .sort_values("seed")[entry]
-        .tolist()
-        for entry in entries
-    },
+    paper_consistent_held_out_per_seed=table1.per_seed_entries(
+        held_out_runs, paper_consistent, ("wcme",), entries
+    ),
     default_reading=table1.reading_label(
         DEFAULT_WIDTH, synthetic.DEFAULT_OFFSET_DIRECTION_DEG, DEFAULT_PEAK_MM
     ),
@@ -702,24 +538,6 @@ measurements.record(
     n_readings=len(distance),
     n_seeds_readings=READING_SEEDS,
     n_frames_readings=int(len(range(0, 400, READING_FRAME_STEP))),
-    **{f"paper_mean_{c}": paper_row[c] for c in components},
-    **{f"paper_max_{c}": table1.paper_value(f"{c}_max") for c in components},
-    **{f"noise_floor_mean_{c}": floor_row[c] for c in components},
-    noise_floor_per_seed={
-        f"{c}_mean": floor_runs.sort_values("seed")[f"{c}_mean"].tolist() for c in components
-    },
-    paper_below_floor=", ".join(c.replace("_", " ") for c in below_floor) or "none",
-    n_paper_below_floor=len(below_floor),
-    noise_mm=sequence.noise * 1e3,
-    n_table_rows=len(components),
-    n_table_entries=len(entries),
-    default_width_m=DEFAULT_WIDTH,
-    default_peak_mm=DEFAULT_PEAK_MM,
-    phi_out_of_plane=OUT_OF_PLANE,
-    phi_in_plane=IN_PLANE,
-    small_offset_sigma=SMALL_OFFSET_SIGMA,
-    sensitivity_frames=SENSITIVITY_FRAMES,
-    large_peak_mm=80.0,
     paper_consistent_holds=int((verdicts.loc["paper-consistent"] == "holds").sum()),
     paper_consistent_partly=int((verdicts.loc["paper-consistent"] == "partly").sum()),
     paper_consistent_differs=int((verdicts.loc["paper-consistent"] == "differs").sum()),
@@ -730,27 +548,42 @@ measurements.record(
     ratio_rot_x_0p2m_phi90=by_reading.loc[
         table1.reading_label(DEFAULT_WIDTH, IN_PLANE, DEFAULT_PEAK_MM), "rot_x_mean_ratio"
     ],
+)
+
+# %% [markdown]
+# The paper's values, the noise floor, and the size-free ratio of rot x to rot y error.
+
+# %%
+measurements.record(
+    "table1_synthetic_errors",
+    **{f"paper_mean_{c}": paper_row[c] for c in components},
+    **{f"paper_max_{c}": table1.paper_value(f"{c}_max") for c in components},
+    **{f"noise_floor_mean_{c}": floor_row[c] for c in components},
+    noise_floor_per_seed={
+        f"{c}_mean": floor_runs.sort_values("seed")[f"{c}_mean"].tolist() for c in components
+    },
+    paper_below_floor=", ".join(c.replace("_", " ") for c in below_floor) or "none",
+    n_paper_below_floor=len(below_floor),
     paper_rot_x_over_rot_y=paper_row["rot_x"] / paper_row["rot_y"],
     floor_rot_x_over_rot_y=floor_row["rot_x"] / floor_row["rot_y"],
     default_rot_x_over_rot_y=default_wcme["rot_x"] / default_wcme["rot_y"],
     paper_consistent_rot_x_over_rot_y=chosen["rot_x_mean"] / chosen["rot_y_mean"],
-    gauss_newton_gap_deg={str(k): v for k, v in gaps.items()},
-    gauss_newton_gap_2_passes_deg=gaps[2],
-    gauss_newton_gap_2_passes_per_seed_deg=gaps_per_seed,
-    n_seeds=N_SEEDS,
-    n_seeds_ransac_lts=int(runs[runs.method == "ransac"].seed.nunique()),
-    n_frames=int(runs.n_frames.max()),
-    n_frames_ransac_lts=int(runs[runs.method == "ransac"].n_frames.max()),
-    model_width_m=model_params["width"],
-    model_height_m=model_params["height"],
-    rows_within_1p3x_oracle_mean=int(within["mean"].sum()),
-    rows_within_1p3x_oracle_max=int(within["max"].sum()),
-    ratio_limit=RATIO_LIMIT,
-    **{
-        f"wcme_over_oracle_{stat}_{c}": ratios.loc[col, stat]
-        for c, col in zip(components, synthetic.TABLE1_COLUMNS)
-        for stat in ("mean", "max")
-    },
+    default_width_m=DEFAULT_WIDTH,
+    default_peak_mm=DEFAULT_PEAK_MM,
+    phi_out_of_plane=OUT_OF_PLANE,
+    phi_in_plane=IN_PLANE,
+)
+
+# %% [markdown]
+# Why WCME trails the oracle, and the sensitivity to the unstated choices.
+
+# %%
+deformed_used = composition[deformed_frames]
+measurements.record(
+    "table1_synthetic_errors",
+    small_offset_sigma=SMALL_OFFSET_SIGMA,
+    sensitivity_frames=SENSITIVITY_FRAMES,
+    large_peak_mm=80.0,
     wcme_deformed_rotation_error_deg=per_frame.wcme[deformed_frames].mean(),
     oracle_deformed_rotation_error_deg=per_frame.oracle[deformed_frames].mean(),
     wcme_rest_rotation_error_deg=per_frame.wcme[~deformed_frames].mean(),
@@ -771,9 +604,27 @@ measurements.record(
     .set_index("threshold_sigma")
     .deformed_error_deg[SMALL_OFFSET_SIGMA],
     mean_flexible_used_deformed=float(
-        composition[deformed_frames].drop(columns=["amplitude_mm", "used", "rigid used"]).sum(axis=1).mean()
+        deformed_used.drop(columns=["amplitude_mm", "used", "rigid used"]).sum(axis=1).mean()
     ),
     mean_used_deformed=float(composition.used[deformed_frames].mean()),
+)
+
+# %% [markdown]
+# The solver gaps are differences of two fits of one problem, and the 3-pass gap is round-off
+# itself: they are recorded with the digits that survive another BLAS kernel (1 and 2).
+
+# %%
+GAP_DIGITS = {
+    "gauss_newton_gap_deg": 1,
+    "gauss_newton_gap_2_passes_deg": 2,
+    "gauss_newton_gap_2_passes_per_seed_deg": 2,
+}
+measurements.record(
+    "table1_synthetic_errors",
+    significant=GAP_DIGITS,
+    gauss_newton_gap_deg={str(k): v for k, v in gaps.items()},
+    gauss_newton_gap_2_passes_deg=gaps[2],
+    gauss_newton_gap_2_passes_per_seed_deg=gaps_per_seed,
 )
 # %% [markdown]
 # ## Table 1 as a table
@@ -820,6 +671,13 @@ measurements.findings(
   {paper_consistent_partly} partly, {paper_consistent_differs} differ (the verdicts printed above; the
   claims ledger judges it on the {paper_consistent_held_out_seeds} held-out draws); WCME / oracle on rot x is {paper_consistent_rot_x_ratio:.2f}× and rot x / rot y
   {paper_consistent_rot_x_over_rot_y:.2f}.
+""",
+)
+
+# %%
+measurements.findings(
+    "table1_synthetic_errors",
+    """
 * **Why WCME trails the oracle in the default reading:** while the deformation is a few noise levels
   it is absorbed by the first, all-points fit; once it separates, WCME still keeps flexible vertices
   displaced by less than about {small_offset_sigma:g} σ (on average {mean_flexible_used_deformed:.0f} flexible of

@@ -118,3 +118,50 @@ def test_wins_losses_counts_cos2_against_each_other_power():
     }
     # cos² against cos: lower on trials 2 and 3, higher on trial 0, tied on 1
     assert linefit.wins_losses(errors) == {"1": [2, 1], "4": [4, 0]}
+
+
+@pytest.fixture(scope="module")
+def table1_results():
+    runs = table1.table1_runs(
+        np.random.default_rng(3),
+        n_seeds=2,
+        methods=("wcme", "oracle"),
+        n_frames=12,
+        rest_frames=3,
+        deform_frames=3,
+    )
+    return runs, table1.summarise_runs(runs)
+
+
+def test_recorded_errors_are_the_mean_over_seeds_and_each_seed(table1_results):
+    runs, summary = table1_results
+    values = table1.recorded_errors(summary, runs)
+    assert values["wcme_mean_rot_x_deg"] == summary.loc[("wcme", "mean", "rot x [deg]"), "mean"]
+    per_seed = values["per_seed"]["oracle_max_tran_z_m"]
+    part = runs[(runs.method == "oracle") & (runs.statistic == "max")].sort_values("seed")
+    assert per_seed == part["tran z [m]"].tolist() and len(per_seed) == 2
+    assert np.mean(values["per_seed"]["wcme_mean_rot_y_deg"]) == pytest.approx(values["wcme_mean_rot_y_deg"])
+
+
+def test_oracle_ratio_values_name_each_row_and_statistic():
+    ratios = pd.DataFrame({"mean": np.arange(6.0), "max": np.arange(6.0) + 10}, index=table1.TABLE1_COLUMNS)
+    values = table1.oracle_ratio_values(ratios)
+    assert len(values) == 12
+    assert values["wcme_over_oracle_mean_rot_y"] == 1.0 and values["wcme_over_oracle_max_tran_z"] == 15.0
+
+
+def test_recorded_readings_leave_out_the_paper_consistent_row_and_the_floors_ratios():
+    entries = [f"{c}_{s}" for s in ("mean", "max") for c in table1.COMPONENTS]
+    columns = entries + [f"{e}_ratio" for e in entries]
+    by_reading = pd.DataFrame(1.0, index=["r1", "noise floor", "paper-consistent"], columns=columns)
+    reading_runs = pd.DataFrame(
+        {"reading": ["r1", "r1", "r1"], "method": ["oracle", "oracle", "wcme"], "seed": [0, 1, 0]}
+        | {f"{c}_mean": [1.0, 3.0, 7.0] for c in table1.COMPONENTS}
+    )
+    recorded = table1.recorded_readings(by_reading, reading_runs, entries)
+    assert set(recorded) == {"r1", "noise floor"}
+    assert recorded["r1"]["oracle_rot_x_mean"] == 2.0  # mean over the oracle's seeds only
+    assert "rot_x_mean_ratio" in recorded["r1"] and "rot_x_mean_ratio" not in recorded["noise floor"]
+    assert "oracle_rot_x_mean" not in recorded["noise floor"]
+    per_seed = table1.per_seed_entries(reading_runs.iloc[::-1], "r1", ("oracle",), ["rot_x_mean"])
+    assert per_seed == {"oracle_rot_x_mean": [1.0, 3.0]}  # in seed order

@@ -1086,3 +1086,281 @@ def talking_face_errors_figure(face, face_errors, names: Sequence[str]) -> Figur
     )
     fig.tight_layout()
     return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Figures of Table 1's study (:mod:`wcme.table1`)
+
+#: Names of the three estimators of the frame-by-frame figures of Table 1's study.
+TABLE1_NAMES = {"wcme": "WCME", "oracle": "truly rigid vertices (oracle)", "all_points": "all points"}
+
+
+def table1_why_figure(
+    sequence, per_frame, composition, kept, by_amplitude, offset_fits: dict, bump_sequence, bump_errors
+) -> Figure:
+    """Why WCME trails the oracle on one sequence: (a) rotation error per frame, (b) against the
+    amplitude, (c) the vertices WCME uses by offset, (d) the flexible ones it keeps, (e) least
+    squares on rigid + small-offset vertices, (f) mean error by band of amplitude.
+
+    Parameters
+    ----------
+    sequence : wcme.synthetic.SyntheticSequence
+    per_frame : pandas.DataFrame
+        :func:`wcme.table1.frame_errors` of WCME, the oracle and all points.
+    composition : pandas.DataFrame
+        :func:`wcme.table1.rigid_set_composition` of WCME's estimate.
+    kept : pandas.DataFrame
+        :func:`wcme.table1.kept_share_by_offset`.
+    by_amplitude : pandas.DataFrame
+        :func:`wcme.table1.mean_by_amplitude` of ``per_frame``.
+    offset_fits : dict of {label: DataFrame}
+        :func:`wcme.table1.small_offset_fits` for the default and the bump deformation.
+    bump_sequence, bump_errors
+        The Gaussian-bump sequence and its :func:`wcme.table1.frame_errors`.
+    """
+    names = TABLE1_NAMES
+    fig, axes = plt.subplots(2, 3, figsize=(15, 8.5))
+    ax = axes[0, 0]
+    for name in ("all_points", "oracle", "wcme"):
+        ax.plot(
+            per_frame.index,
+            per_frame[name],
+            color=COLORS[name],
+            lw=0.8 if name != "wcme" else 1.2,
+            label=names[name],
+            zorder=3 if name == "wcme" else 2,
+        )
+    deformation_axis(ax, per_frame.index, per_frame.amplitude_mm)
+    decorate(
+        ax, title="(a) rotation error per frame", xlabel="frame", ylabel="rotation error [deg]", yscale="log"
+    )
+    ax.legend(fontsize=8, loc="upper left")
+
+    ax = axes[0, 1]
+    deformed = per_frame.amplitude_mm > 0
+    for name, label in names.items():
+        ax.scatter(
+            per_frame.amplitude_mm[deformed],
+            per_frame[name][deformed],
+            s=8,
+            color=COLORS[name],
+            label=label,
+        )
+    decorate(
+        ax,
+        title="(b) error against amplitude (deformed frames)",
+        xlabel="deformation amplitude [mm]",
+        ylabel="rotation error [deg]",
+        yscale="log",
+        legend=False,
+    )
+    ax.legend(fontsize=8, loc="upper right")
+
+    ax = axes[0, 2]
+    columns = [c for c in composition.columns if c.endswith("used") and c != "used"]
+    colours = [COLORS["rigid"], "#fdd0a2", "#fdae6b", "#f16913", "#d94801", "#7f2704"]
+    ax.stackplot(composition.index, *[composition[c] for c in columns], labels=columns, colors=colours)
+    ax.axhline(sequence.rigid_mask.sum(), color="k", ls="--", lw=1, label="truly rigid vertices")
+    deformation_axis(ax, composition.index, composition.amplitude_mm, fill=False, lw=1)
+    decorate(
+        ax,
+        title="(c) vertices WCME uses, by offset (σ = 1 mm)",
+        xlabel="frame",
+        ylabel="vertices used",
+        legend=False,
+    )
+    ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.12))
+
+    ax = axes[1, 0]
+    centres = (kept.low_mm + kept.high_mm) / 2
+    ax.step(kept.high_mm, kept.kept_share, where="pre", color=COLORS["wcme"])
+    ax.scatter(centres, kept.kept_share, s=10, color=COLORS["wcme"])
+    decorate(
+        ax,
+        title="(d) flexible vertices WCME keeps, by their offset",
+        xlabel="offset of the vertex [mm]",
+        ylabel="share kept (deformed frames)",
+        xscale="log",
+        xlim=(0.4, 70),
+    )
+
+    ax = axes[1, 1]
+    for (label, table), colour in zip(offset_fits.items(), ("tab:red", "tab:purple")):
+        ax.plot(table.threshold_sigma, table.deformed_error_deg, "o-", color=colour, label=label)
+    ax.axhline(
+        per_frame.loc[deformed, "wcme"].mean(), color="tab:red", ls="--", label="WCME, thin-plate spline"
+    )
+    ax.axhline(
+        bump_errors.loc[bump_sequence.deformed, "wcme"].mean(),
+        color="tab:purple",
+        ls="--",
+        label="WCME, Gaussian bump",
+    )
+    ax.axhline(
+        per_frame.loc[deformed, "oracle"].mean(),
+        color=COLORS["oracle"],
+        ls=":",
+        label="oracle, thin-plate spline",
+    )
+    decorate(
+        ax,
+        title="(e) least squares on rigid + flexible offset < k σ",
+        xlabel="k [noise σ]",
+        ylabel="mean rotation error, deformed [deg]",
+    )
+    ax.legend(fontsize=8)
+
+    ax = axes[1, 2]
+    x = np.arange(len(by_amplitude))
+    for i, (name, label) in enumerate(names.items()):
+        ax.bar(x + (i - 1) * 0.27, by_amplitude[name], width=0.27, color=COLORS[name], label=label)
+    ax.set_xticks(x, by_amplitude.index, rotation=45, ha="right")
+    decorate(
+        ax,
+        title="(f) mean error by amplitude band",
+        xlabel="deformation amplitude",
+        ylabel="mean rotation error [deg]",
+        yscale="log",
+    )
+    fig.suptitle("Why WCME is not within 1.3× of the truly-rigid fit on the default synthetic sequence")
+    fig.tight_layout()
+    return fig
+
+
+def table1_sensitivity_figure(sensitivity_table, groups: dict, *, n_frames: int) -> Figure:
+    """Mean rotation error of WCME, the oracle and all points for each variant, one panel per group
+    (bars: deformed frames; diamonds: at rest).
+
+    Parameters
+    ----------
+    sensitivity_table : pandas.DataFrame
+        :func:`wcme.table1.sensitivity`.
+    groups : dict of {group: {variant label: options}}
+    n_frames : int
+        Frames per variant (for the title).
+    """
+    names = TABLE1_NAMES
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.2))
+    for ax, (group, members) in zip(axes, groups.items()):
+        labels = list(members)
+        x = np.arange(len(labels))
+        for i, name in enumerate(("wcme", "oracle", "all_points")):
+            part = sensitivity_table.xs(name, level="method").reindex(labels)
+            ax.bar(
+                x + (i - 1) * 0.27,
+                part["deformed"],
+                width=0.27,
+                color=COLORS[name],
+                label=f"{names[name]}, deformed frames" if ax is axes[0] else None,
+            )
+            ax.scatter(
+                x + (i - 1) * 0.27,
+                part["at rest"],
+                marker="D",
+                s=25,
+                facecolor="white",
+                edgecolor="k",
+                zorder=3,
+                label="at rest (on each method's bar)" if ax is axes[0] and i == 0 else None,
+            )
+        ax.set_xticks(x, labels, rotation=30, ha="right", fontsize=8)
+        decorate(ax, title=group, ylabel="mean rotation error [deg]", yscale="log", legend=False)
+    fig.legend(loc="lower center", ncol=4, fontsize=8, bbox_to_anchor=(0.5, -0.02))
+    fig.suptitle(f"Sensitivity of WCME and the truly-rigid fit ({n_frames} frames per variant, same noise)")
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    return fig
+
+
+#: Colour codes of the ledger's verdicts in :func:`table1_verdict_figure` (-1: another verdict).
+VERDICT_CODES = {"differs": 0, "partly": 1, "holds": 2}
+
+
+def table1_verdict_figure(verdicts, entries) -> Figure:
+    """The ledger's verdict on each of the paper's Table 1 entries (columns) under each reading (rows)."""
+    shown = list(verdicts.index)
+    code = verdicts.apply(lambda column: column.map(VERDICT_CODES)).fillna(-1).astype(int).to_numpy()
+    fig, ax = plt.subplots(figsize=(9, 0.26 * len(shown) + 2.2))
+    colours = mcolors.ListedColormap(["#bdbdbd", "#d73027", "#fee08b", "#1a9850"])
+    ax.imshow(code, aspect="auto", cmap=colours, vmin=-1, vmax=2, interpolation="nearest")
+    ax.set_xticks(range(len(entries)), [e.replace("_", " ") for e in entries], rotation=90)
+    ax.set_yticks(range(len(shown)), shown)
+    ax.tick_params(labelsize=9, top=True, labeltop=True, bottom=True, labelbottom=True)
+    ax.grid(False)
+    decorate(
+        ax,
+        title=(
+            "The paper's Table 1 entries under each reading\n"
+            "(green holds, yellow partly, red differs, grey another verdict)"
+        ),
+        legend=False,
+    )
+    fig.tight_layout()
+    return fig
+
+
+def table1_readings_figure(
+    by_reading,
+    distance,
+    *,
+    shown,
+    widths,
+    peaks_mm,
+    default_peak_mm: float,
+    ratio_limit: float,
+    paper_consistent: str,
+) -> Figure:
+    """(a) WCME / oracle on mean rot x against the offset direction per model width; (b) the distance
+    to the paper's mean rotation errors per width and peak.
+
+    Parameters
+    ----------
+    by_reading : pandas.DataFrame
+        :func:`wcme.table1.readings_table`, indexed by reading.
+    distance : pandas.Series
+        :func:`wcme.table1.paper_distance` by reading.
+    shown : list of str
+        The readings drawn in (a).
+    widths, peaks_mm : sequences of float
+        The readings' model widths (metres) and peaks (mm).
+    default_peak_mm, ratio_limit : float
+        The peak of panel (a) and the criterion drawn there.
+    paper_consistent : str
+        The paper-consistent reading (for the title).
+    """
+    width_colours = dict(zip(widths, ("tab:red", "tab:orange", "tab:green", "tab:blue")))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.5))
+    ax = axes[0]
+    for width, colour in width_colours.items():
+        part = by_reading.loc[shown].query("width_m == @width and peak_mm == @default_peak_mm")
+        ax.plot(part.offset_direction_deg, part.rot_x_mean_ratio, "o-", color=colour, label=f"{width:g} m")
+    ax.axhline(ratio_limit, color="k", ls="--", lw=1, label=f"{ratio_limit}× (criterion)")
+    decorate(
+        ax,
+        title="(a) WCME / oracle, mean rot x (20 mm peak)",
+        xlabel="offset direction φ [deg from +z]",
+        ylabel="WCME / oracle",
+        yscale="log",
+    )
+    ax = axes[1]
+    for peak, style in zip(peaks_mm, (":", "-", "--")):
+        for width, colour in width_colours.items():
+            part = by_reading.loc[distance.index].query("width_m == @width and peak_mm == @peak")
+            ax.plot(
+                part.offset_direction_deg,
+                distance[part.index],
+                ls=style,
+                marker="o",
+                ms=4,
+                color=colour,
+                label=f"{width:g} m, {peak:g} mm",
+            )
+    decorate(
+        ax,
+        title="(b) distance to the paper's mean rotation errors",
+        xlabel="offset direction φ [deg from +z]",
+        ylabel="RMS of log10(ours / paper)",
+    )
+    ax.legend(fontsize=9, ncol=1, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="width, peak")
+    fig.suptitle(f"Table 1 under the readings of section 2.2; paper-consistent: {paper_consistent}")
+    fig.tight_layout()
+    return fig

@@ -928,3 +928,84 @@ def count_ratios(sequence: SyntheticSequence) -> tuple[float, float]:
         float(counts[~rest].mean() / counts[rest].mean()),
         float(counts.min() / sequence.rigid_mask.sum()),
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# The recorded numbers of Table 1's study
+
+#: Measurement keys of Table 1's columns (``rot x [deg]`` -> ``rot_x_deg``).
+COLUMN_KEYS = dict(
+    zip(TABLE1_COLUMNS, ["rot_x_deg", "rot_y_deg", "rot_z_deg", "tran_x_m", "tran_y_m", "tran_z_m"])
+)
+
+
+def recorded_errors(summary: pd.DataFrame, runs: pd.DataFrame) -> dict:
+    """Every method's errors by key: mean over seeds (``wcme_mean_rot_x_deg`` ...) and, under
+    ``per_seed``, the value of each seed in seed order.
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        :func:`summarise_runs` of ``runs``.
+    runs : pandas.DataFrame
+        :func:`table1_runs`.
+    """
+    values = {
+        f"{method}_{statistic}_{COLUMN_KEYS[column]}": row["mean"]
+        for (method, statistic, column), row in summary.iterrows()
+    }
+    values["per_seed"] = {
+        f"{method}_{statistic}_{COLUMN_KEYS[column]}": part.sort_values("seed")[column].tolist()
+        for (method, statistic), part in runs.groupby(["method", "statistic"])
+        for column in TABLE1_COLUMNS
+    }
+    return values
+
+
+def oracle_ratio_values(ratios: pd.DataFrame) -> dict:
+    """WCME / oracle per Table 1 row and statistic, by key (``wcme_over_oracle_mean_rot_x`` ...).
+
+    ``ratios`` has Table 1's columns as index and ``mean``, ``max`` as columns.
+    """
+    return {
+        f"wcme_over_oracle_{stat}_{c}": ratios.loc[column, stat]
+        for c, column in zip(COMPONENTS, TABLE1_COLUMNS)
+        for stat in ("mean", "max")
+    }
+
+
+def recorded_readings(by_reading: pd.DataFrame, reading_runs: pd.DataFrame, entries: Sequence[str]) -> dict:
+    """Each reading's recorded numbers, ``{reading: {entry: value, ...}}``.
+
+    For every reading of :func:`readings_table` (indexed by reading) but the
+    paper-consistent row: WCME's ``entries`` (mean over seeds), their ratios
+    to the oracle (not for the noise floor) and the oracle's mean errors
+    (where the oracle ran).
+    """
+    components = [entry.rsplit("_", 1)[0] for entry in entries if entry.endswith("_mean")]
+    oracle = reading_runs[reading_runs.method == "oracle"]
+    oracle_by_reading = oracle.groupby("reading")[[f"{c}_mean" for c in components]].mean()
+    return {
+        reading: {
+            **{entry: row[entry] for entry in entries},
+            **{f"{entry}_ratio": row[f"{entry}_ratio"] for entry in entries if reading != "noise floor"},
+            **(
+                {f"oracle_{c}_mean": oracle_by_reading.loc[reading, f"{c}_mean"] for c in components}
+                if reading in oracle_by_reading.index
+                else {}
+            ),
+        }
+        for reading, row in by_reading.drop(index="paper-consistent").iterrows()
+    }
+
+
+def per_seed_entries(
+    reading_runs: pd.DataFrame, reading: str, methods: Sequence[str], entries: Sequence[str]
+) -> dict:
+    """One reading's ``entries`` per seed, in seed order, for each method, keyed ``"<method>_<entry>"``."""
+    chosen = reading_runs[reading_runs.reading == reading].sort_values("seed")
+    return {
+        f"{method}_{entry}": chosen[chosen.method == method][entry].tolist()
+        for method in methods
+        for entry in entries
+    }
