@@ -377,6 +377,12 @@ CHOICE_ENTRIES = ("rot_x_mean", "rot_y_mean", "rot_z_mean")  # what the reading 
 CHOICE_SEEDS = 1  # the noise draws it is chosen on; the others are held out
 choice_readings = table1.readings_table(reading_runs[reading_runs.seed < CHOICE_SEEDS])
 held_out_runs = reading_runs[reading_runs.seed >= CHOICE_SEEDS]
+
+# %% [markdown]
+# The distance of each reading to the paper on the choice draws, the closest reading, and
+# the readings table with it marked.
+
+# %%
 distance = table1.paper_distance(choice_readings, columns=CHOICE_ENTRIES).set_axis(choice_readings.reading)
 paper_consistent = distance.idxmin()
 held_out = table1.readings_table(held_out_runs).set_index("reading").loc[paper_consistent]
@@ -425,6 +431,12 @@ default_oracle = pd.Series(
 
 # %%
 chosen = by_reading.loc["paper-consistent"]
+below_floor = [c for c in components if paper_row[c] < floor_row[c]]
+
+# %% [markdown]
+# The headline table, one row per Table 1 row.
+
+# %%
 headline = pd.DataFrame(
     {
         "paper": paper_row,
@@ -435,7 +447,6 @@ headline = pd.DataFrame(
         "WCME / oracle, paper-consistent": pd.Series({c: chosen[f"{c}_mean_ratio"] for c in components}),
     }
 )
-below_floor = [c for c in components if paper_row[c] < floor_row[c]]
 
 # %%
 # NBVAL_CHECK_OUTPUT
