@@ -140,6 +140,8 @@ def test_a_registered_method_joins_the_studies_lists_and_has_a_style(toy_method)
     assert "toy" in robustness.quick_design().methods
     with pytest.raises(ValueError, match="'toy' is registered already"):
         methods.register(toy_method)
+    with pytest.raises(TypeError, match="register takes a wcme.methods.Method"):
+        methods.register({"name": "dict"})
 
 
 def test_the_studies_keep_their_table_order():
