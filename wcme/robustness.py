@@ -52,11 +52,30 @@ from .motion import MotionEstimate
 from .options import DEFAULT_POWER
 from .synthetic import SyntheticSequence, make_sequence
 
-#: The methods compared, in the order of tables and legends.
-METHODS = ("wcme", "all_points", "oracle", "predefined", "irls_huber", "irls_tukey", "ransac", "lts")
+#: The study's name in the method registry: :data:`METHODS` (the methods compared, in the order
+#: of tables and legends), :data:`METHOD_LABELS` (their names in tables and plots, with WCME's
+#: linearised solver of the power sweep) and :data:`METHOD_STYLES` (their line styles) come from
+#: :mod:`wcme.methods` on every access (:func:`__getattr__`).
+STUDY = "robustness"
 
-#: Names for tables and plots (from the registry :mod:`wcme.methods`).
-METHOD_LABELS = methods.labels((*METHODS, "wcme_linearised"))
+#: The WCME variant of the power sweep that is not a method of its own here (the other solver).
+SOLVER_VARIANTS = ("wcme_linearised",)
+
+
+def __getattr__(name: str):
+    """``METHODS``, ``METHOD_LABELS`` and ``METHOD_STYLES`` of this study, from :mod:`wcme.methods`."""
+    if name == "METHODS":
+        return methods.study(STUDY)
+    if name == "METHOD_LABELS":
+        return methods.labels((*methods.study(STUDY), *SOLVER_VARIANTS))
+    if name == "METHOD_STYLES":
+        return methods.styles((*methods.study(STUDY), *SOLVER_VARIANTS))
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _study_methods() -> tuple[str, ...]:
+    return methods.study(STUDY)
+
 
 #: The swept factors: column name in the results, label with unit, and the
 #: scale from the stored value (metres or a fraction) to the label's unit.
@@ -140,7 +159,7 @@ class StudyDesign:
     max_deformations: tuple = (0.0, 0.005, 0.01, 0.02, 0.05)
     powers: tuple = (1, 2, 4, 8)
     solvers: tuple = ("kabsch", "linearised")
-    methods: tuple = METHODS
+    methods: tuple = field(default_factory=_study_methods)
     predefined_top_rows: int = 8
     rigid_tolerance: float = 0.001
     ransac_trials: int = 50
@@ -151,9 +170,10 @@ class StudyDesign:
     def __post_init__(self):
         if int(self.n_seeds) < 1:
             raise ValueError(f"n_seeds={self.n_seeds!r} must be at least 1")
-        unknown = sorted(set(self.methods) - set(METHODS))
+        known = methods.study(STUDY)
+        unknown = sorted(set(self.methods) - set(known))
         if unknown:
-            raise ValueError(f"methods {unknown} are not known; use some of {METHODS}")
+            raise ValueError(f"methods {unknown} are not known; use some of {known}")
         unknown = sorted(set(self.solvers) - {"kabsch", "linearised"})
         if unknown:
             raise ValueError(f"solvers {unknown} are not known; use 'kabsch' and/or 'linearised'")
@@ -283,8 +303,9 @@ def fit_method(
     -------
     MotionEstimate
     """
-    if name not in METHODS:
-        raise ValueError(f"method {name!r} is not known; use one of {METHODS}")
+    known = methods.study(STUDY)
+    if name not in known:
+        raise ValueError(f"method {name!r} is not known; use one of {known}")
     options = {
         "wcme": {"power": power},
         "ransac": {"n_trials": design.ransac_trials},
@@ -488,7 +509,7 @@ def sweep(summary: pd.DataFrame, factor: str, metric: str, stat: str = "median")
         raise ValueError(f"factor {factor!r} is not in the summary; it has {sorted(set(summary['factor']))}")
     part = summary[summary["factor"] == factor]
     table = part.pivot(index="value", columns="method", values=f"{metric}_{stat}")
-    order = [m for m in (*METHODS, "wcme_linearised") if m in table.columns]
+    order = [m for m in (*methods.study(STUDY), *SOLVER_VARIANTS) if m in table.columns]
     table = table[order]
     table.index.name = factor
     return table
@@ -543,3 +564,150 @@ def rounded(table: pd.DataFrame, digits: int = 4) -> pd.DataFrame:
         return value
 
     return table.apply(lambda column: column.map(round_value) if column.dtype.kind == "f" else column)
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading the study: the paper's setting, paired replicates and the headline numbers
+
+#: The columns of the table at the paper's setting (:func:`at_paper_setting`).
+SETTING_COLUMNS = (
+    "rot_error_deg",
+    "rot_ratio",
+    "tran_error_mm",
+    "rigid_precision",
+    "rigid_recall",
+    "used_fraction",
+    "iterations",
+    "converged_fraction",
+)
+
+
+def paper_setting_rows(summary: pd.DataFrame) -> pd.DataFrame:
+    """The rows of :func:`summarise` at the paper's setting (the noise sweep at σ = 1 mm), by method."""
+    rows = summary[(summary["factor"] == "noise") & (summary["value"] == PAPER_SETTING["noise"])]
+    return rows.set_index("method")
+
+
+def paper_value(summary: pd.DataFrame, method: str, metric: str) -> float:
+    """The median over seeds of ``metric`` for ``method`` at the paper's setting."""
+    return float(paper_setting_rows(summary).loc[method, f"{metric}_median"])
+
+
+def at_paper_setting(summary: pd.DataFrame, columns: tuple[str, ...] = SETTING_COLUMNS) -> pd.DataFrame:
+    """Medians over seeds of ``columns`` at the paper's setting, one row per method (by its label)."""
+    rows = paper_setting_rows(summary)[[f"{column}_median" for column in columns]]
+    return rows.set_axis(list(columns), axis=1).rename(
+        index=methods.labels((*methods.study(STUDY), *SOLVER_VARIANTS))
+    )
+
+
+def breakdown_table(summary: pd.DataFrame, neighbourhoods: tuple[float, ...]) -> pd.DataFrame:
+    """:func:`breakdown_points` for several neighbourhoods, as text (``"none"``: no breakdown in the sweep).
+
+    Rows are the methods' labels, columns ``"≤ k× oracle"``, entries the
+    flexible fraction in whole percent.
+    """
+    points = {f"≤ {n:g}× oracle": breakdown_points(summary, neighbourhood=n) for n in neighbourhoods}
+    labels = methods.labels((*methods.study(STUDY), *SOLVER_VARIANTS))
+    table = pd.DataFrame(points).rename(index=labels)
+    return table.map(lambda v: "none" if math.isnan(v) else f"{100 * v:.0f} %")
+
+
+def per_replicate(
+    runs: pd.DataFrame, factor: str, value: float, method: str, metric: str = "rot_error_deg"
+) -> list[float]:
+    """One metric per replicate (seed), in replicate order: the paired values of a comparison.
+
+    Parameters
+    ----------
+    runs : pandas.DataFrame
+        :func:`run_study`'s rows.
+    factor, value : the setting (e.g. ``"power", 2.0``).
+    method : str
+    metric : str
+        A column of ``runs``.
+    """
+    chosen = runs[(runs.factor == factor) & (runs.value == value) & (runs.method == method)]
+    return chosen.sort_values("replicate")[metric].astype(float).tolist()
+
+
+def count_lower(first: list[float], second: list[float]) -> int:
+    """How many pairs have the first value strictly below the second (the sign test's count)."""
+    if len(first) != len(second):
+        raise ValueError(f"the two lists pair values, but have {len(first)} and {len(second)} entries")
+    return sum(a < b for a, b in zip(first, second))
+
+
+def _finite_or_none(value: float) -> float | None:
+    return None if math.isnan(value) else float(value)
+
+
+def headline(
+    summary: pd.DataFrame,
+    design: StudyDesign,
+    paired_runs: pd.DataFrame,
+    *,
+    neighbourhood: float,
+    n_paired_seeds: int,
+) -> dict:
+    """The study's recorded numbers, by key (what ``measurements.record("beyond_robustness", ...)`` keeps).
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        :func:`summarise` of the study's runs.
+    design : StudyDesign
+        The study's design (its sizes are recorded).
+    paired_runs : pandas.DataFrame
+        :func:`run_study` rows of the paired check at the paper's setting.
+    neighbourhood : float
+        The breakdown criterion (times the oracle's error).
+    n_paired_seeds : int
+        Replicates of the paired check.
+    """
+    points = breakdown_points(summary, neighbourhood=neighbourhood)
+    power_ratio_wcme = sweep(summary, "power", "rot_ratio")["wcme"]
+    deformation_ratio = sweep(summary, "max_deformation", "rot_ratio")
+    solver_gap = sweep(summary, "power", "rot_error_deg").pipe(
+        lambda t: (t["wcme_linearised"] / t["wcme"] - 1).abs().max()
+    )
+    setting = ("noise", PAPER_SETTING["noise"])
+    values = {
+        "n_seeds": design.n_seeds,
+        "n_frames": design.n_frames,
+        "neighbourhood": neighbourhood,
+        "rigid_tolerance_mm": 1000 * design.rigid_tolerance,
+        **{f"breakdown_flexible_fraction_{m}": _finite_or_none(v) for m, v in points.items()},
+        **{
+            f"rot_ratio_paper_setting_{m}": paper_value(summary, m, "rot_ratio") for m in methods.study(STUDY)
+        },
+        "wcme_rigid_precision": paper_value(summary, "wcme", "rigid_precision"),
+        "wcme_rigid_recall": paper_value(summary, "wcme", "rigid_recall"),
+        "wcme_iterations": paper_value(summary, "wcme", "iterations"),
+        "wcme_rot_ratio_no_deformation": float(deformation_ratio.loc[0.0, "wcme"]),
+        "wcme_over_predefined_rot_error": (
+            paper_value(summary, "wcme", "rot_error_deg")
+            / paper_value(summary, "predefined", "rot_error_deg")
+        ),
+        "wcme_best_power": float(power_ratio_wcme.idxmin()),
+        "n_paired_seeds": n_paired_seeds,
+        **{
+            f"wcme_rot_error_power{p:g}_per_seed_deg": per_replicate(paired_runs, "power", p, "wcme")
+            for p in power_ratio_wcme.index
+        },
+        "wcme_rot_error_paper_setting_per_seed_deg": per_replicate(paired_runs, *setting, "wcme"),
+        "predefined_rot_error_paper_setting_per_seed_deg": per_replicate(paired_runs, *setting, "predefined"),
+        **{f"wcme_rot_ratio_power{p:g}": float(r) for p, r in power_ratio_wcme.items()},
+        "linearised_vs_closed_form_max_relative_gap": float(solver_gap),
+        "wcme_rot_error_paper_setting_deg": paper_value(summary, "wcme", "rot_error_deg"),
+        "oracle_rot_error_paper_setting_deg": paper_value(summary, "oracle", "rot_error_deg"),
+        "predefined_rot_error_paper_setting_deg": paper_value(summary, "predefined", "rot_error_deg"),
+        "breakdown_limit": neighbourhood,
+    }
+    for factor in ("flexible_fraction", "noise", "max_deformation"):
+        ratio = sweep(summary, factor, "rot_ratio")
+        for end, position in (("lowest", 0), ("highest", -1)):
+            values[f"{end}_{factor}_value"] = float(ratio.index[position] * FACTORS[factor][1])
+            values[f"{end}_{factor}_wcme_rot_ratio"] = float(ratio["wcme"].iloc[position])
+            values[f"{end}_{factor}_all_points_rot_ratio"] = float(ratio["all_points"].iloc[position])
+    return values

@@ -25,8 +25,20 @@ from .estimator import ConvergenceWarning, estimate
 from .motion import MotionEstimate
 from .synthetic import DEFAULT_OFFSET_DIRECTION_DEG, TABLE1_COLUMNS, SyntheticSequence, make_sequence
 
-#: The estimators compared on the synthetic test, by the names :func:`run_method` knows.
-METHODS = ("wcme", "wcme_linearised", "oracle", "all_points", "irls_huber", "irls_tukey", "ransac", "lts")
+#: The study's name in the method registry: :data:`METHODS` (the estimators compared on the
+#: synthetic test, in table order) and :data:`SLOW_METHODS` (those a quick run thins) are the
+#: registry's entries with ``studies`` naming it, read on every access (:func:`__getattr__`).
+STUDY = "table1"
+
+
+def __getattr__(name: str):
+    """``METHODS`` and ``SLOW_METHODS``: this study's methods and its slow ones, from :mod:`wcme.methods`."""
+    if name == "METHODS":
+        return registry.study(STUDY)
+    if name == "SLOW_METHODS":
+        return registry.slow(registry.study(STUDY))
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 #: The paper's Table 1: WCME's mean and max absolute error on its synthetic sequence.
 PAPER_TABLE1 = pd.DataFrame(
@@ -60,24 +72,29 @@ def run_method(
     -------
     wcme.MotionEstimate
     """
-    if method not in METHODS:
-        raise ValueError(f"method={method!r} is not known; use one of {METHODS}")
+    known = registry.study(STUDY)
+    if method not in known:
+        raise ValueError(f"method={method!r} is not known; use one of {known}")
     return registry.fit(
         method, sequence.reference, sequence.frames, rigid_mask=sequence.rigid_mask, rng=rng, **options
     )
 
 
 def run_methods(
-    sequence: SyntheticSequence, methods: Sequence[str] = METHODS, *, rng: np.random.Generator | None = None
+    sequence: SyntheticSequence,
+    methods: Sequence[str] | None = None,
+    *,
+    rng: np.random.Generator | None = None,
 ) -> dict:
-    """:func:`run_method` for several methods: ``{method: MotionEstimate}``.
+    """:func:`run_method` for several methods (default :data:`METHODS`): ``{method: MotionEstimate}``.
 
     WCME's :class:`~wcme.ConvergenceWarning` is not shown (a frame or two of
     400 may reach the iteration cap); each result's ``converged`` says which.
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        return {method: run_method(method, sequence, rng=rng) for method in methods}
+        names = registry.study(STUDY) if methods is None else methods
+        return {method: run_method(method, sequence, rng=rng) for method in names}
 
 
 def error_statistics(sequence: SyntheticSequence, result: MotionEstimate) -> pd.DataFrame:
@@ -99,7 +116,7 @@ def table1_runs(
     rng: np.random.Generator,
     *,
     n_seeds: int = 3,
-    methods: Sequence[str] = METHODS,
+    methods: Sequence[str] | None = None,
     seeds_by_method: dict | None = None,
     frame_step_by_method: dict | None = None,
     method_options: dict | None = None,
@@ -115,8 +132,8 @@ def table1_runs(
         sequence (its noise) and then draws for the randomised baselines.
     n_seeds : int
         Noise draws of the sequence.
-    methods : sequence of str
-        Names of :func:`run_method`.
+    methods : sequence of str, optional
+        Names of :func:`run_method` (default :data:`METHODS`).
     seeds_by_method : dict of {method: int}, optional
         Run a (slow) method on only its first so many seeds.
     frame_step_by_method : dict of {method: int}, optional
@@ -140,6 +157,7 @@ def table1_runs(
         ``not_converged`` (WCME frames that reached the iteration cap; their
         :class:`~wcme.ConvergenceWarning` is counted here instead of shown).
     """
+    methods = registry.study(STUDY) if methods is None else methods
     seeds_by_method = seeds_by_method or {}
     frame_step_by_method = frame_step_by_method or {}
     method_options = method_options or {}
@@ -227,7 +245,8 @@ def table1_beside_paper(
 def methods_table(summary: pd.DataFrame, *, statistic: str = "mean") -> pd.DataFrame:
     """Every method's errors side by side, ``method × column``, mean over seeds."""
     table = summary.xs(statistic, level="statistic")["mean"].unstack("column")
-    order = [m for m in METHODS if m in table.index] + [m for m in table.index if m not in METHODS]
+    known = registry.study(STUDY)
+    order = [m for m in known if m in table.index] + [m for m in table.index if m not in known]
     return table.reindex(index=order, columns=TABLE1_COLUMNS)
 
 
@@ -853,3 +872,140 @@ def table1_html(values: dict) -> str:
         + "".join(f'<th style="{head}">{axis}</th>' for _ in range(2) for axis in "xyz")
         + f"</tr></thead><tbody>{''.join(rows)}</tbody></table>"
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# Vertices WCME uses per frame (Fig. 4)
+
+
+def wcme_counts(sequence: SyntheticSequence) -> np.ndarray:
+    """Vertices WCME uses in each frame of ``sequence``: ``(F,)`` int, from :func:`run_methods`."""
+    return run_methods(sequence, ("wcme",))["wcme"].n_rigid
+
+
+def counts_by_amplitude(
+    sequence: SyntheticSequence,
+    counts: np.ndarray,
+    amplitudes: Sequence[float],
+    *,
+    seed: int,
+    n_frames: int = 100,
+) -> dict:
+    """WCME's vertex counts per frame for other peak amplitudes of the deformation.
+
+    Parameters
+    ----------
+    sequence : SyntheticSequence
+        The main sequence; a peak equal to its own reuses it and ``counts``.
+    counts : (F,) int array
+        WCME's counts on ``sequence``.
+    amplitudes : sequence of float, metres
+        Peak amplitudes.
+    seed : int
+        Seeds each other peak's sequence (the same noise for every peak).
+    n_frames : int
+        Frames of each other peak's sequence.
+
+    Returns
+    -------
+    dict of {amplitude: (amplitude per frame, counts per frame)}
+    """
+    result = {}
+    for amplitude in amplitudes:
+        if np.isclose(amplitude, sequence.params["max_deformation"]):  # the main sequence, its counts
+            result[amplitude] = (sequence.amplitude, counts)
+            continue
+        variant = make_sequence(np.random.default_rng(seed), n_frames=n_frames, max_deformation=amplitude)
+        result[amplitude] = (variant.amplitude, wcme_counts(variant))
+    return result
+
+
+def count_ratios(sequence: SyntheticSequence) -> tuple[float, float]:
+    """Fig. 4's two claims as numbers: mean count deformed / at rest, and fewest count / truly rigid count."""
+    counts = wcme_counts(sequence)
+    rest = ~sequence.deformed
+    return (
+        float(counts[~rest].mean() / counts[rest].mean()),
+        float(counts.min() / sequence.rigid_mask.sum()),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# The recorded numbers of Table 1's study
+
+#: Measurement keys of Table 1's columns (``rot x [deg]`` -> ``rot_x_deg``).
+COLUMN_KEYS = dict(
+    zip(TABLE1_COLUMNS, ["rot_x_deg", "rot_y_deg", "rot_z_deg", "tran_x_m", "tran_y_m", "tran_z_m"])
+)
+
+
+def recorded_errors(summary: pd.DataFrame, runs: pd.DataFrame) -> dict:
+    """Every method's errors by key: mean over seeds (``wcme_mean_rot_x_deg`` ...) and, under
+    ``per_seed``, the value of each seed in seed order.
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        :func:`summarise_runs` of ``runs``.
+    runs : pandas.DataFrame
+        :func:`table1_runs`.
+    """
+    values = {
+        f"{method}_{statistic}_{COLUMN_KEYS[column]}": row["mean"]
+        for (method, statistic, column), row in summary.iterrows()
+    }
+    values["per_seed"] = {
+        f"{method}_{statistic}_{COLUMN_KEYS[column]}": part.sort_values("seed")[column].tolist()
+        for (method, statistic), part in runs.groupby(["method", "statistic"])
+        for column in TABLE1_COLUMNS
+    }
+    return values
+
+
+def oracle_ratio_values(ratios: pd.DataFrame) -> dict:
+    """WCME / oracle per Table 1 row and statistic, by key (``wcme_over_oracle_mean_rot_x`` ...).
+
+    ``ratios`` has Table 1's columns as index and ``mean``, ``max`` as columns.
+    """
+    return {
+        f"wcme_over_oracle_{stat}_{c}": ratios.loc[column, stat]
+        for c, column in zip(COMPONENTS, TABLE1_COLUMNS)
+        for stat in ("mean", "max")
+    }
+
+
+def recorded_readings(by_reading: pd.DataFrame, reading_runs: pd.DataFrame, entries: Sequence[str]) -> dict:
+    """Each reading's recorded numbers, ``{reading: {entry: value, ...}}``.
+
+    For every reading of :func:`readings_table` (indexed by reading) but the
+    paper-consistent row: WCME's ``entries`` (mean over seeds), their ratios
+    to the oracle (not for the noise floor) and the oracle's mean errors
+    (where the oracle ran).
+    """
+    components = [entry.rsplit("_", 1)[0] for entry in entries if entry.endswith("_mean")]
+    oracle = reading_runs[reading_runs.method == "oracle"]
+    oracle_by_reading = oracle.groupby("reading")[[f"{c}_mean" for c in components]].mean()
+    return {
+        reading: {
+            **{entry: row[entry] for entry in entries},
+            **{f"{entry}_ratio": row[f"{entry}_ratio"] for entry in entries if reading != "noise floor"},
+            **(
+                {f"oracle_{c}_mean": oracle_by_reading.loc[reading, f"{c}_mean"] for c in components}
+                if reading in oracle_by_reading.index
+                else {}
+            ),
+        }
+        for reading, row in by_reading.drop(index="paper-consistent").iterrows()
+    }
+
+
+def per_seed_entries(
+    reading_runs: pd.DataFrame, reading: str, methods: Sequence[str], entries: Sequence[str]
+) -> dict:
+    """One reading's ``entries`` per seed, in seed order, for each method, keyed ``"<method>_<entry>"``."""
+    chosen = reading_runs[reading_runs.reading == reading].sort_values("seed")
+    return {
+        f"{method}_{entry}": chosen[chosen.method == method][entry].tolist()
+        for method in methods
+        for entry in entries
+    }
