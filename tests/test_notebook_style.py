@@ -71,13 +71,8 @@ def is_skeleton(source: str) -> bool:
             isinstance(t, ast.Name) and t.id in SKELETON_NAMES for t in statement.targets
         ):
             continue
-        if (
-            isinstance(statement, ast.Expr)
-            and ast.unparse(
-                statement.value.func if isinstance(statement.value, ast.Call) else statement.value
-            )
-            in SKELETON_CALLS
-        ):
+        call = statement.value if isinstance(statement, ast.Expr) else None
+        if isinstance(call, ast.Call) and ast.unparse(call.func) in SKELETON_CALLS:
             continue
         return False
     return True
@@ -189,9 +184,17 @@ def test_a_copied_cell_is_found():
 
 
 def test_the_skeleton_cell_is_not_a_copy():
-    skeleton = "import numpy as np\n\nRANDOM_SEED = 5\nrng = np.random.default_rng(RANDOM_SEED)\nplotting.use_style()\n"
+    skeleton = "\n".join(
+        [
+            "import numpy as np",
+            "",
+            "RANDOM_SEED = 5",
+            "rng = np.random.default_rng(RANDOM_SEED)",
+            "plotting.use_style()",
+        ]
+    )
     assert is_skeleton(skeleton)
-    assert not is_skeleton(skeleton + "points = rng.normal(size=3)\n")
+    assert not is_skeleton(skeleton + "\npoints = rng.normal(size=3)")
     assert copied_cells({"one": [skeleton], "two": [skeleton]}) == []
 
 
