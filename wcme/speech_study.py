@@ -121,14 +121,12 @@ def analyse_clips(
     max_iterations: int,
     still_max_step_m: float,
     still_min_run: int,
-    axes: tuple[int, ...] | None = None,
+    axes: tuple[int, ...] = (0, 1, 2),
 ) -> dict[str, facemesh.ClipAnalysis]:
     """:func:`wcme.facemesh.analyse_clip` on every clip with the same options, ``{clip name: analysis}``.
 
-    ``axes=None`` keeps :func:`~wcme.facemesh.analyse_clip`'s default (all three
-    coordinates); ``(0, 1)`` fits in the image plane only.
+    ``axes=(0, 1)`` fits in the image plane only.
     """
-    extra = {} if axes is None else {"axes": axes}
     return {
         name: facemesh.analyse_clip(
             clip,
@@ -137,7 +135,7 @@ def analyse_clips(
             max_iterations=max_iterations,
             still_max_step_m=still_max_step_m,
             still_min_run=still_min_run,
-            **extra,
+            axes=axes,
         )
         for name, clip in clips.items()
     }
