@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 from IPython.display import HTML
 
-from wcme import measurements, plotting, stepwise, synthetic, workbook
+from wcme import measurements, plotting, step_study, stepwise, synthetic, workbook
 
 RANDOM_SEED = 3
 rng = np.random.default_rng(RANDOM_SEED)
@@ -198,30 +198,14 @@ for noise_mm in NOISES_MM:
 
 
 # %%
-def last_iteration_png(noisy, run):
-    fig, axes = stepwise.iteration_figure()
-    stepwise.draw_iteration(axes, run, run.n_iterations, vertices, truly_rigid, noisy.rotation[frame])
-    fig.suptitle(f"p = {run.options['power']:g}, noise σ = {noisy.noise * 1e3:g} mm: the last iteration")
-    return plotting.png_bytes(fig, dpi=64)
-
-
-images = {key: last_iteration_png(*value) for key, value in runs.items()}
+images = {
+    key: step_study.last_iteration_png(noisy, run, vertices, truly_rigid, frame)
+    for key, (noisy, run) in runs.items()
+}
 HTML(plotting.image_slider(images, [("power p", POWERS), ("noise σ [mm]", NOISES_MM)]))
 
 # %%
-outcome = pd.DataFrame(
-    [
-        {
-            "p": p,
-            "noise [mm]": noise_mm,
-            "iterations": run.n_iterations,
-            "rigid set": run.n_rigid[-1],
-            "truly rigid share": run.rigid_shares(truly_rigid)[0][-1],
-            "rotation error [deg]": run.rotation_error_deg(noisy.rotation[frame])[-1],
-        }
-        for (p, noise_mm), (noisy, run) in runs.items()
-    ]
-)
+outcome = step_study.outcome_table(runs, truly_rigid, frame)
 outcome.round(3)
 
 # %% [markdown]
