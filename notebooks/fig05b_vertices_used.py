@@ -30,7 +30,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from wcme import deformation, measurements, plotting, talking_face, workbook
+from wcme import deformation, face_figures, measurements, plotting, talking_face, workbook
 
 RANDOM_SEED = 5
 rng = np.random.default_rng(RANDOM_SEED)
@@ -63,43 +63,19 @@ most_in_pause = int(pause_frames[np.argmax(used[pauses])])
 # %%
 fig = plt.figure(figsize=(11, 8))
 grid = fig.add_gridspec(2, 3, height_ratios=[1, 1.35])
-count_ax = fig.add_subplot(grid[0, :])
-time_s = sequence.time
-count_ax.plot(time_s, used, color=plotting.COLORS["rigid"], lw=1, label="vertices used by WCME")
-count_ax.axhline(face.n_vertices, color="0.5", lw=0.8, ls=":", label=f"all {face.n_vertices} vertices")
-count_ax.plot(
-    time_s[peaks],
-    used[peaks],
-    ".",
-    ms=3,
-    color=plotting.COLORS["flexible"],
-    label=f"peak frames (≥ {PEAK_FRACTION:.0%} of the word's maximum)",
+face_figures.draw_used_counts(
+    fig.add_subplot(grid[0, :]), sequence, used, peaks, true_mean_mm, face.n_vertices, PEAK_FRACTION
 )
-plotting.mark_onsets(count_ax, sequence.word_onsets / sequence.fps, sequence.words)
-plotting.decorate(count_ax, xlabel="time [s]", ylabel="vertices used")
-count_ax.set_ylim(top=face.n_vertices * 1.06)
-count_ax.legend(fontsize=8, loc="upper center", ncol=4)
-plotting.deformation_axis(count_ax, time_s, true_mean_mm, ylabel="true mean deformation [mm]")
 panels = [
-    (most_in_pause, f"most used in a pause (t = {time_s[most_in_pause]:.2f} s)"),
-    (fewest, f"fewest used (t = {time_s[fewest]:.2f} s)"),
+    (most_in_pause, f"most used in a pause (t = {sequence.time[most_in_pause]:.2f} s)"),
+    (fewest, f"fewest used (t = {sequence.time[fewest]:.2f} s)"),
 ]
-vertices_cm = face.vertices * 100
 for column, (frame, title) in enumerate(panels):
     ax = fig.add_subplot(grid[1, column])
-    rigid = result.rigid[frame]
-    plotting.draw_mesh(ax, vertices_cm, face.faces, color="0.93", edgecolor="0.8")
-    ax.scatter(*vertices_cm[rigid, :2].T, s=4, color=plotting.COLORS["rigid"], label="used")
-    ax.scatter(*vertices_cm[~rigid, :2].T, s=4, color=plotting.COLORS["flexible"], label="left out")
-    plotting.decorate(ax, title=f"{title}: {rigid.sum()}", xlabel="x [cm]", ylabel="y [cm]", legend=False)
-    ax.title.set_fontsize(9)
+    face_figures.draw_used_vertices(ax, face, result.rigid[frame], title)
 ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
-ax = fig.add_subplot(grid[1, 2])
 share_speaking = result.rigid[sequence.speaking_mask()].mean(axis=0)
-artist = plotting.draw_mesh(ax, vertices_cm, face.faces, share_speaking, cmap="coolwarm_r", vmin=0, vmax=1)
-fig.colorbar(artist, ax=ax, shrink=0.8, label="share of speaking frames used")
-plotting.decorate(ax, title="how often each vertex is used while speaking", xlabel="x [cm]", ylabel="y [cm]")
-ax.title.set_fontsize(9)
+face_figures.draw_use_share(fig.add_subplot(grid[1, 2]), face, share_speaking)
 fig.suptitle("Fig. 5b: vertices used by WCME per frame (top) and where they lie (bottom)")
 fig.tight_layout()
 plotting.savefig("fig05b_vertices_used")

@@ -38,7 +38,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from wcme import deformation, measurements, plotting, talking_face, workbook
+from wcme import deformation, face_figures, measurements, plotting, talking_face, workbook
 
 RANDOM_SEED = 5
 rng = np.random.default_rng(RANDOM_SEED)
@@ -128,72 +128,23 @@ lower_triangles = face.faces[lower_face[face.faces].all(axis=1)]
 fig = plt.figure(figsize=(12, 8.5))
 grid = fig.add_gridspec(2, 4, height_ratios=[1, 1.1])
 for column, k in enumerate(SHOWN_KS):
-    ax = fig.add_subplot(grid[0, column])
-    rebuilt = basis.reconstruct(k)[shown_frame]
-    rebuilt_cm = neutral_cm + ENLARGE * rebuilt * 100
-    frame_error = np.linalg.norm(measured[shown_frame] - rebuilt, axis=1).mean() * 1e3
-    plotting.draw_mesh(ax, rebuilt_cm, lower_triangles, color="0.72", edgecolor="0.72")
-    ax.triplot(
-        original_cm[:, 0], original_cm[:, 1], lower_triangles, color=plotting.COLORS["flexible"], lw=0.35
+    face_figures.draw_rebuilt_face(
+        fig.add_subplot(grid[0, column]),
+        basis,
+        k,
+        shown_frame,
+        measured,
+        sequence.reference,
+        lower_triangles,
+        enlarge=ENLARGE,
+        sequence_error_mm=errors[CENTRE][k] * 1e3,
     )
-    shown = original_cm[np.unique(lower_triangles)]
-    ax.set(
-        xlim=(shown[:, 0].min() - 1, shown[:, 0].max() + 1),
-        ylim=(shown[:, 1].min() - 1, shown[:, 1].max() + 1),
-    )
-    plotting.decorate(
-        ax,
-        title=f"k = {k}: {frame_error:.2f} mm here,\n{errors[CENTRE][k] * 1e3:.3f} mm over the sequence",
-        xlabel="x [cm]",
-        ylabel="y [cm]",
-    )
-    ax.title.set_fontsize(9)
-curve = fig.add_subplot(grid[1, :2])
-for centre, series in errors.items():
-    label = ("centred (mean shape + k)" if centre else "not centred (k shapes)") + (
-        ", our choice" if centre == CENTRE else ""
-    )
-    curve.plot(
-        series.index,
-        series * 1e3,
-        "o-",
-        ms=3,
-        lw=1,
-        color="tab:green" if centre == CENTRE else "tab:gray",
-        label=label,
-    )
-curve.plot(list(PAPER_ERRORS_MM), list(PAPER_ERRORS_MM.values()), "k*", ms=11, label="paper (its capture)")
-curve.axhline(THRESHOLD * 1e3, color="k", lw=0.8, ls="--", label="0.3 mm")
-curve.axhline(
-    noise_floor * 1e3,
-    color="tab:orange",
-    lw=0.8,
-    ls=":",
-    label=f"noise floor σ√(8/π) = {noise_floor * 1e3:.2f} mm",
+face_figures.draw_error_curves(
+    fig.add_subplot(grid[1, :2]), errors, CENTRE, PAPER_ERRORS_MM, THRESHOLD, noise_floor
 )
-plotting.decorate(
-    curve,
-    title="mean reconstruction error per vertex, whole sequence",
-    xlabel="number of eigenvectors k",
-    ylabel="error [mm]",
-    ylim=(0, 1.0),
+face_figures.draw_noise_sensitivity(
+    fig.add_subplot(grid[1, 2:]), sensitivity_curves, PAPER_ERRORS_MM, THRESHOLD, SENSITIVITY_FPS
 )
-curve.legend(fontsize=8)
-curve.xaxis.set_major_locator(plt.MaxNLocator(integer=True))
-noise_ax = fig.add_subplot(grid[1, 2:])
-for level, series in sensitivity_curves.items():
-    (line,) = noise_ax.plot(series.index, series * 1e3, "o-", ms=3, lw=1, label=f"noise {level * 1e3:g} mm")
-    noise_ax.axhline(level * np.sqrt(8 / np.pi) * 1e3, color=line.get_color(), lw=0.7, ls=":")
-noise_ax.plot(list(PAPER_ERRORS_MM), list(PAPER_ERRORS_MM.values()), "k*", ms=11, label="paper")
-noise_ax.axhline(THRESHOLD * 1e3, color="k", lw=0.8, ls="--")
-plotting.decorate(
-    noise_ax,
-    title=f"sensitivity to the sensor noise (true compensation, {SENSITIVITY_FPS} fps)",
-    xlabel="number of eigenvectors k",
-    ylabel="error [mm]",
-    ylim=(0, 1.0),
-)
-noise_ax.legend(fontsize=8)
 fig.suptitle(
     f"Fig. 7: the face at frame {shown_frame} ({sequence.word_at(shown_frame)!r}) rebuilt from "
     f"k eigenvectors (grey) against the original (red), displacements ×{ENLARGE}; "
@@ -273,11 +224,10 @@ measurements.record(
     noise_levels_high_mm=max(NOISE_LEVELS) * 1e3,
     shown_word=str(sequence.word_at(shown_frame)),
     **{
-        f"shown_frame_error_k{k}_mm": float(
-            np.linalg.norm(measured[shown_frame] - bases[CENTRE].reconstruct(k)[shown_frame], axis=1).mean()
-            * 1e3
-        )
-        for k in SHOWN_KS
+        f"shown_frame_error_k{k}_mm": error
+        for k, error in face_figures.shown_frame_errors_mm(
+            bases[CENTRE], measured, shown_frame, SHOWN_KS
+        ).items()
     },
     energy_first_5_shapes=float(bases[CENTRE].explained_variance_ratio[:5].sum()),
     k3_over_floor=errors[CENTRE][3] / noise_floor,
