@@ -1,6 +1,7 @@
 """Every notebook's closing "What we found" is rendered from recorded numbers, none typed by hand."""
 
 import ast
+import importlib
 from pathlib import Path
 
 import jupytext
@@ -37,6 +38,8 @@ def closing_template(script: Path) -> str:
         ):
             stem, template = node.args[:2]
             assert stem.value == script.stem, f"{script.name} renders the findings of {stem.value!r}"
+            if isinstance(template, ast.Attribute):  # kept in a study module: wcme.<module>.<NAME>
+                return getattr(importlib.import_module(f"wcme.{template.value.id}"), template.attr)
             return template.value
     raise AssertionError(f"{script.name}: the closing cell does not call measurements.findings")
 
