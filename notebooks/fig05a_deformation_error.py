@@ -38,7 +38,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from wcme import baselines, deformation, measurements, plotting, talking_face, workbook
+from wcme import deformation, measurements, plotting, talking_face, talking_face_study, workbook
 
 RANDOM_SEED = 5
 rng = np.random.default_rng(RANDOM_SEED)
@@ -158,23 +158,7 @@ plotting.savefig("fig05a_deformation_error")
 # %%
 pauses, speaking = sequence.pause_mask(), sequence.speaking_mask()
 before = sequence.lead_in_mask()
-table = pd.DataFrame(
-    {
-        name: {
-            "mean distance, all frames [mm]": summary["mean [m]"].mean() * 1e3,
-            "max distance, all frames [mm]": summary["max [m]"].mean() * 1e3,
-            "mean distance, pauses [mm]": summary["mean [m]"][pauses].mean() * 1e3,
-            "mean distance, before speaking [mm]": summary["mean [m]"][before].mean() * 1e3,
-            "rotation error, all frames [deg]": pose_error[name].mean() if name in pose_error else np.nan,
-            "rotation error, pauses [deg]": pose_error[name][pauses].mean() if name in pose_error else np.nan,
-            "rotation error, speaking [deg]": pose_error[name][speaking].mean()
-            if name in pose_error
-            else np.nan,
-            "rotation error, max [deg]": pose_error[name].max() if name in pose_error else np.nan,
-        }
-        for name, summary in summaries.items()
-    }
-)
+table = talking_face_study.distance_table(summaries, pose_error, pauses, speaking, before)
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -191,23 +175,14 @@ print(table.map(lambda value: f"{value:.3g}").to_string())
 # unchanged: same seed):
 
 # %%
-sweep = {}
-for brow_raise in BROW_RAISES:
-    varied = talking_face.make_sequence(
-        np.random.default_rng(RANDOM_SEED),
-        fps=FRAMES_PER_SECOND,
-        noise=NOISE,
-        pause_residual=PAUSE_RESIDUAL,
-        maxima=dict(brow_raise=brow_raise),
-    )
-    forehead_fit = baselines.fit_points(
-        varied.reference, varied.frames, varied.face.mask(*PREDEFINED_REGIONS)
-    )
-    error = varied.rotation_error_deg(forehead_fit)
-    sweep[f"{brow_raise * 1e3:g} mm"] = {
-        "all frames [deg]": error.mean(),
-        "speaking [deg]": error[varied.speaking_mask()].mean(),
-    }
+sweep = talking_face_study.brow_raise_sweep(
+    RANDOM_SEED,
+    BROW_RAISES,
+    PREDEFINED_REGIONS,
+    fps=FRAMES_PER_SECOND,
+    noise=NOISE,
+    pause_residual=PAUSE_RESIDUAL,
+)
 
 # %%
 # NBVAL_CHECK_OUTPUT

@@ -31,9 +31,8 @@
 # %%
 import matplotlib.pyplot as plt
 import numpy as np
-import pandas as pd
 
-from wcme import deformation, measurements, plotting, talking_face, workbook
+from wcme import deformation, measurements, plotting, talking_face, talking_face_study, workbook
 
 RANDOM_SEED = 5
 rng = np.random.default_rng(RANDOM_SEED)
@@ -79,19 +78,7 @@ plotting.savefig("fig06_deformation_map")
 # and true; the mean distance in millimetres for scale.
 
 # %%
-measured = deformation.region_summary(level, face.regions)
-truth = deformation.region_summary(true_level, face.regions)
-in_mm = deformation.region_summary(level_mm, face.regions)
-regions = pd.DataFrame(
-    {
-        "vertices": measured["vertices"],
-        "mean level": measured["mean"],
-        "max level": measured["max"],
-        "true mean level": truth["mean"],
-        "true max level": truth["max"],
-        "mean distance [mm]": in_mm["mean"],
-    }
-).sort_values("mean level", ascending=False)
+regions = talking_face_study.region_table(level, true_level, level_mm, face.regions)
 workbook.save_table(regions, "fig06_deformation_map", float_format="%.4g")
 
 # %%
@@ -104,11 +91,7 @@ print(regions.map(lambda value: f"{value:.3g}").to_string())
 # The same regions with the other two ways of summing over frames:
 
 # %%
-statistics = {}
-for statistic in deformation.STATISTICS:
-    other = deformation.deformation_map(compensated.deformation, statistic=statistic)
-    statistics[statistic] = deformation.region_summary(other, face.regions)["mean"]
-statistics = pd.DataFrame(statistics)
+statistics = talking_face_study.levels_by_statistic(compensated.deformation, face.regions)
 
 # %%
 # NBVAL_CHECK_OUTPUT
@@ -130,27 +113,12 @@ print(statistics.loc[regions.index].map(lambda value: f"{value:.3g}").to_string(
 
 # %%
 NOISE_ONLY_DRAWS = 39  # the smallest p this test can give is 1 / (1 + 39) = 0.025
-no_deformation = {name: 0.0 for name in talking_face.default_maxima()}
 scale_mm = float(level_mm.max())
 forehead = face.mask("forehead")
-noise_only_levels = []
-for draw in range(NOISE_ONLY_DRAWS):
-    quiet = talking_face.make_sequence(
-        np.random.default_rng([RANDOM_SEED, draw]),
-        fps=FRAMES_PER_SECOND,
-        noise=NOISE,
-        pause_residual=0.0,
-        maxima=no_deformation,
-    )
-    quiet_mm = (
-        deformation.deformation_map(
-            deformation.analyse(quiet).deformation, statistic=STATISTIC, normalise=False
-        )
-        * 1e3
-    )
-    noise_only_levels.append(float(quiet_mm[quiet.face.mask("forehead")].mean() / scale_mm))
-noise_only_levels = np.array(noise_only_levels)
-forehead_p = (1 + int((noise_only_levels >= level[forehead].mean()).sum())) / (1 + NOISE_ONLY_DRAWS)
+noise_only_levels = talking_face_study.noise_only_levels(
+    RANDOM_SEED, NOISE_ONLY_DRAWS, fps=FRAMES_PER_SECOND, noise=NOISE, statistic=STATISTIC, scale_mm=scale_mm
+)
+forehead_p = talking_face_study.monte_carlo_p(level[forehead].mean(), noise_only_levels)
 
 # %%
 # NBVAL_CHECK_OUTPUT
