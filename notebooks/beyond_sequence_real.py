@@ -55,7 +55,7 @@
 import numpy as np
 import pandas as pd
 
-from wcme import datasets, facemesh, headpose, measurements, plotting, real_sequence_study, workbook
+from wcme import datasets, facemesh, marker_study, measurements, plotting, real_sequence_study, workbook
 
 RANDOM_SEED = 14
 rng = np.random.default_rng(RANDOM_SEED)  # nothing here is random; kept for the skeleton
@@ -126,12 +126,8 @@ results = {
 # collapses, the markers used and the jitter above `JITTER_CUTOFF_HZ`:
 
 # %%
-summary = headpose.compare_clips(
-    {clip: results[clip] for clip in CLIPS},
-    {clip: captures[clip].frame_rate for clip in CLIPS},
-    against="predefined",
-    cutoff_hz=JITTER_CUTOFF_HZ,
-    collapse_degrees=COLLAPSE_DEGREES,
+summary = marker_study.compare_with_skull(
+    results, captures, CLIPS, cutoff_hz=JITTER_CUTOFF_HZ, collapse_degrees=COLLAPSE_DEGREES
 )
 workbook.save_table(summary, "beyond_sequence_real", float_format="%.6g")
 

@@ -114,12 +114,8 @@ results = {
 # jitter of the head track.
 
 # %%
-summary = headpose.compare_clips(
-    {clip: results[clip] for clip in CLIPS},
-    {clip: captures[clip].frame_rate for clip in CLIPS},
-    against="predefined",
-    cutoff_hz=JITTER_CUTOFF_HZ,
-    collapse_degrees=COLLAPSE_DEGREES,
+summary = marker_study.compare_with_skull(
+    results, captures, CLIPS, cutoff_hz=JITTER_CUTOFF_HZ, collapse_degrees=COLLAPSE_DEGREES
 )
 workbook.save_table(summary, "real_animface_markers", float_format="%.6g")
 

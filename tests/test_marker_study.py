@@ -9,7 +9,9 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
-from wcme import marker_study
+from wcme import baselines, marker_study
+
+from conftest import move, random_rigid
 
 CLIPS = ("jaw", "cheeks")
 
@@ -114,3 +116,21 @@ def test_headline_reads_each_method_of_each_clip():
     assert headline["jaw_collapsed_frames_no_floor"] == 7 and headline["jaw_collapsed_frames_wcme"] == 0
     assert headline["jaw_error_k3_mm"] == errors.loc[3, "jaw"] and headline["jaw_first_k_below_0p3mm"] == 6
     assert headline["threshold_mm"] == 0.3 and headline["paper_error_k8_mm"] == 0.26
+
+
+def test_compare_with_skull_measures_every_method_against_the_skull_fit(rng):
+
+    reference = rng.normal(scale=0.05, size=(10, 3))
+    rotation, translation = random_rigid(rng, 80, max_degrees=3.0)
+    frames = move(reference, rotation, translation)
+    results = {
+        "jaw": {
+            "predefined": baselines.fit_points(reference, frames, np.arange(5)),
+            "all_points": baselines.fit_all_points(reference, frames),
+        }
+    }
+    captures = {"jaw": SimpleNamespace(frame_rate=100.0), "unused": SimpleNamespace(frame_rate=1.0)}
+    table = marker_study.compare_with_skull(results, captures, ("jaw",), cutoff_hz=5.0, collapse_degrees=10.0)
+    assert list(table.index.names) == ["clip", "method"]
+    assert table.loc[("jaw", "all_points"), "median angle [deg]"] < 1e-6
+    assert table.loc[("jaw", "all_points"), "collapsed frames"] == 0

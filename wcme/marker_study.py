@@ -480,3 +480,26 @@ def marker_headline(
     headline["threshold_mm"] = threshold_mm
     headline.update(paper_error_k3_mm=0.42, paper_error_k8_mm=0.26, paper_first_k_below=8)
     return headline
+
+
+def compare_with_skull(
+    results: Mapping[str, Mapping],
+    captures: Mapping,
+    clips: Sequence[str],
+    *,
+    cutoff_hz: float,
+    collapse_degrees: float,
+) -> pd.DataFrame:
+    """Every method of every marker clip against the skull-marker fit, indexed by (clip, method).
+
+    :func:`wcme.headpose.compare_clips` with ``against="predefined"`` (the skull markers'
+    fit): the angle between the rotations, collapses (frames over ``collapse_degrees``),
+    the markers used, and the jitter above ``cutoff_hz``.
+    """
+    return headpose.compare_clips(
+        {clip: results[clip] for clip in clips},
+        {clip: captures[clip].frame_rate for clip in clips},
+        against="predefined",
+        cutoff_hz=cutoff_hz,
+        collapse_degrees=collapse_degrees,
+    )
