@@ -66,8 +66,8 @@ import pandas as pd
 
 import wcme
 from wcme import measurements, methods, plotting, robustness, synthetic, talking_face, workbook
-from wcme import sequence_study as study
 from wcme.motion import resolve_count
+from wcme.studies import sequence_study as study
 
 RANDOM_SEED = 13
 rng = np.random.default_rng(RANDOM_SEED)

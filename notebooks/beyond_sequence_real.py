@@ -55,7 +55,8 @@
 import numpy as np
 import pandas as pd
 
-from wcme import datasets, facemesh, marker_study, measurements, plotting, real_sequence_study, workbook
+from wcme import datasets, facemesh, measurements, plotting, workbook
+from wcme.studies import marker_study, real_sequence_study
 
 RANDOM_SEED = 14
 rng = np.random.default_rng(RANDOM_SEED)  # nothing here is random; kept for the skeleton

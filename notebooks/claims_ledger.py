@@ -53,7 +53,8 @@
 import numpy as np
 import pandas as pd
 
-from wcme import claims, ledger_summary, measurements, plotting, workbook
+from wcme import claims, measurements, plotting, workbook
+from wcme.studies import ledger_summary
 
 RANDOM_SEED = 0  # nothing here is random; kept for the common skeleton
 rng = np.random.default_rng(RANDOM_SEED)

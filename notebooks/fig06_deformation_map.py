@@ -32,7 +32,8 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from wcme import deformation, measurements, plotting, talking_face, talking_face_study, workbook
+from wcme import deformation, measurements, plotting, talking_face, workbook
+from wcme.studies import talking_face_study
 
 RANDOM_SEED = 5
 rng = np.random.default_rng(RANDOM_SEED)

@@ -38,7 +38,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from wcme import deformation, face_figures, measurements, plotting, talking_face, workbook
+from wcme import deformation, measurements, plotting, talking_face, workbook
+from wcme.studies import face_figures
 
 RANDOM_SEED = 5
 rng = np.random.default_rng(RANDOM_SEED)

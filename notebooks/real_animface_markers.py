@@ -47,8 +47,9 @@
 import numpy as np
 
 import wcme
-from wcme import datasets, deformation, headpose, marker_study, measurements, plotting, workbook
+from wcme import datasets, deformation, headpose, measurements, plotting, workbook
 from wcme.plotting import marker_layout_triangles
+from wcme.studies import marker_study
 
 RANDOM_SEED = 5
 rng = np.random.default_rng(RANDOM_SEED)  # nothing here is random; kept for the skeleton

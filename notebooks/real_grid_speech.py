@@ -54,7 +54,8 @@
 import numpy as np
 import pandas as pd
 
-from wcme import datasets, deformation, facemesh, measurements, plotting, speech_study, workbook
+from wcme import datasets, deformation, facemesh, measurements, plotting, workbook
+from wcme.studies import speech_study
 
 RANDOM_SEED = 14
 rng = np.random.default_rng(RANDOM_SEED)  # nothing here is random; kept for the skeleton

@@ -30,7 +30,8 @@ import numpy as np
 import pandas as pd
 from IPython.display import HTML
 
-from wcme import measurements, plotting, step_study, stepwise, synthetic, workbook
+from wcme import measurements, plotting, stepwise, synthetic, workbook
+from wcme.studies import step_study
 
 RANDOM_SEED = 3
 rng = np.random.default_rng(RANDOM_SEED)

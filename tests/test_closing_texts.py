@@ -38,8 +38,8 @@ def closing_template(script: Path) -> str:
         ):
             stem, template = node.args[:2]
             assert stem.value == script.stem, f"{script.name} renders the findings of {stem.value!r}"
-            if isinstance(template, ast.Attribute):  # kept in a study module: wcme.<module>.<NAME>
-                return getattr(importlib.import_module(f"wcme.{template.value.id}"), template.attr)
+            if isinstance(template, ast.Attribute):  # kept in a study module: <module>.<NAME>
+                return getattr(importlib.import_module(f"wcme.studies.{template.value.id}"), template.attr)
             return template.value
     raise AssertionError(f"{script.name}: the closing cell does not call measurements.findings")
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wcme import deformation, face_figures
+from wcme import deformation
+from wcme.studies import face_figures
 
 
 def test_shown_frame_errors_fall_to_zero_with_every_shape(rng):

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from wcme import claims, ledger_summary, measurements, paths, workbook
+from wcme import claims, measurements, paths, workbook
+from wcme.studies import ledger_summary
 
 
 @pytest.fixture(scope="module")

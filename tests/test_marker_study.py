@@ -9,7 +9,8 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
-from wcme import baselines, marker_study
+from wcme import baselines
+from wcme.studies import marker_study
 
 from conftest import move, random_rigid
 

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from wcme import real_sequence_study
+from wcme.studies import real_sequence_study
 
 from conftest import move, random_rigid, rotation_error_degrees
 

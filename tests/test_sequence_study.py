@@ -8,7 +8,7 @@ import pytest
 
 import wcme
 from wcme import baselines, methods, synthetic
-from wcme import sequence_study as study
+from wcme.studies import sequence_study as study
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from wcme import datasets, facemesh, measurements, speech_study, workbook
+from wcme import datasets, facemesh, measurements, workbook
+from wcme.studies import speech_study
 
 
 def fake_analysis(rng, n_frames=10, n_points=6):

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from wcme import step_study, stepwise, synthetic
+from wcme import stepwise, synthetic
+from wcme.studies import step_study
 
 
 def test_outcome_table_has_a_row_per_run(rng):

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from wcme import talking_face_study
+from wcme.studies import talking_face_study
 
 
 def test_distance_table_splits_frames_and_leaves_pose_free_methods_empty():

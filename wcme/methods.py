@@ -8,7 +8,7 @@ and the studies that compare it. Everything else reads it:
 * the studies' method lists, in table order (:func:`study`):
   Table 1 (:data:`wcme.table1.METHODS`), the robustness study
   (:data:`wcme.robustness.METHODS`) and the whole-sequence study
-  (:data:`wcme.sequence_study.METHODS`);
+  (:data:`wcme.studies.sequence_study.METHODS`);
 * the slow methods a quick run thins (:func:`slow`);
 * labels (:func:`labels`), colours (:func:`colors`, and so
   :data:`wcme.plotting.COLORS`) and line styles (:func:`styles`);
@@ -54,7 +54,7 @@ CONTEXT_INPUTS = ("rigid_mask", "predefined", "rng")
 
 #: The studies a method can take part in (keys of :attr:`Method.studies`):
 #: Table 1 on the synthetic test (:mod:`wcme.table1`), the robustness study
-#: (:mod:`wcme.robustness`) and the whole-sequence study (:mod:`wcme.sequence_study`).
+#: (:mod:`wcme.robustness`) and the whole-sequence study (:mod:`wcme.studies.sequence_study`).
 STUDIES = ("table1", "robustness", "sequence")
 
 

@@ -21,9 +21,10 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 from scipy.spatial import Delaunay
 
-from . import robustness, sequence_study
+from . import robustness
 from .methods import colors as method_colors
 from .paths import figure_path, relative
+from .studies import sequence_study
 
 #: Colours used consistently across the workbook (the paper's Fig. 3/4 colours
 #: where it has them: blue for applied/rigid, red for estimated/flexible,
@@ -976,7 +977,7 @@ def line_fitting_readings_figure(
 
 
 # ---------------------------------------------------------------------------------------------
-# Figures of the whole-sequence study (:mod:`wcme.sequence_study`)
+# Figures of the whole-sequence study (:mod:`wcme.studies.sequence_study`)
 
 
 def sequence_statistic_figure(sequence, test) -> Figure:
@@ -1017,7 +1018,7 @@ def sequence_study_figure(sequence, results: dict, grid, *, grid_goal_ratio: flo
     results : dict of {name: MotionEstimate}
         ``"wcme"``, ``"denoised"``, ``"sequence"`` and ``"oracle"`` on ``sequence``.
     grid : pandas.DataFrame
-        :func:`wcme.sequence_study.grid_table`.
+        :func:`wcme.studies.sequence_study.grid_table`.
     grid_goal_ratio : float
         Goal 2's ratio, drawn as a dotted line.
     """

@@ -30,11 +30,11 @@ from collections.abc import Iterable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from . import methods as registry
-from . import robustness, synthetic, table1
-from .estimator import ConvergenceWarning
-from .motion import MotionEstimate
-from .sequence import estimate_sequence
+from .. import methods as registry
+from .. import robustness, synthetic, table1
+from ..estimator import ConvergenceWarning
+from ..motion import MotionEstimate
+from ..sequence import estimate_sequence
 
 #: The study's name in the method registry: :data:`METHODS` (the methods compared, in table
 #: order), :data:`LABELS` and :data:`COLORS` come from :mod:`wcme.methods` (:func:`__getattr__`).
