@@ -61,6 +61,7 @@
 import numpy as np
 
 from wcme import measurements, plotting, robustness, workbook
+from wcme.studies import robustness_figures
 
 RANDOM_SEED = 6
 rng = np.random.default_rng(RANDOM_SEED)
@@ -117,7 +118,7 @@ workbook.save_table(robustness.rounded(summary), "beyond_robustness", index=Fals
 # the neighbourhood used for the breakdown point.
 
 # %%
-fig = plotting.robustness_ratio_figure(summary, neighbourhood=NEIGHBOURHOOD)
+fig = robustness_figures.robustness_ratio_figure(summary, neighbourhood=NEIGHBOURHOOD)
 plotting.savefig("beyond_robustness", fig)
 
 # %% [markdown]
@@ -125,7 +126,7 @@ plotting.savefig("beyond_robustness", fig)
 
 # %%
 # NBVAL_CHECK_OUTPUT
-for factor in (*plotting.ROBUSTNESS_SWEEPS, "power"):
+for factor in (*robustness_figures.ROBUSTNESS_SWEEPS, "power"):
     print(
         robustness.sweep(summary, factor, "rot_ratio")
         .rename(columns=robustness.METHOD_LABELS)
@@ -141,7 +142,7 @@ for factor in (*plotting.ROBUSTNESS_SWEEPS, "power"):
 # sequence, median over seeds.
 
 # %%
-fig = plotting.robustness_errors_figure(summary)
+fig = robustness_figures.robustness_errors_figure(summary)
 plotting.savefig("beyond_robustness_errors", fig)
 
 # %% [markdown]
@@ -155,7 +156,7 @@ plotting.savefig("beyond_robustness_errors", fig)
 # flexible vertices, which are truly rigid at rest).
 
 # %%
-fig = plotting.robustness_rigid_set_figure(summary)
+fig = robustness_figures.robustness_rigid_set_figure(summary)
 plotting.savefig("beyond_robustness_rigid_set", fig)
 
 # %% [markdown]
@@ -198,7 +199,9 @@ print(robustness.breakdown_table(summary, NEIGHBOURHOODS).to_string())
 
 # %%
 points = robustness.breakdown_points(summary, neighbourhood=NEIGHBOURHOOD)
-fig = plotting.breakdown_figure(points, largest=max(design.flexible_fractions), neighbourhood=NEIGHBOURHOOD)
+fig = robustness_figures.breakdown_figure(
+    points, largest=max(design.flexible_fractions), neighbourhood=NEIGHBOURHOOD
+)
 plotting.savefig("beyond_robustness_breakdown", fig)
 
 # %% [markdown]

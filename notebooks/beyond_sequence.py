@@ -326,14 +326,14 @@ print("floor:", face_floor)
 # %%
 example_results = study.fit_all(example_sequence, ("wcme", "denoised", "oracle"))
 example_results["sequence"] = example_energy
-fig = plotting.sequence_study_figure(example_sequence, example_results, grid, grid_goal_ratio=GRID_GOAL_RATIO)
+fig = study.sequence_study_figure(example_sequence, example_results, grid, grid_goal_ratio=GRID_GOAL_RATIO)
 plotting.savefig("beyond_sequence", fig)
 
 # %% [markdown]
 # The talking face: rotation error per frame of four of the fits.
 
 # %%
-fig = plotting.talking_face_errors_figure(face, face_errors, ("wcme", "forehead", "denoised", "sequence"))
+fig = study.talking_face_errors_figure(face, face_errors, ("wcme", "forehead", "denoised", "sequence"))
 plotting.savefig("beyond_sequence_talking_face", fig)
 
 # %% [markdown]

@@ -27,13 +27,16 @@ import itertools
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.figure import Figure
 
 from .. import methods as registry
 from .. import robustness, synthetic, table1
 from ..estimator import ConvergenceWarning
 from ..motion import MotionEstimate
+from ..plotting import decorate, deformation_axis, mark_onsets
 from ..sequence import estimate_sequence
 
 #: The study's name in the method registry: :data:`METHODS` (the methods compared, in table
@@ -480,3 +483,88 @@ def headline(
         float, example_kept_shares
     )
     return values
+
+
+# ---------------------------------------------------------------------------------------------
+# Figures
+
+
+def sequence_study_figure(sequence, results: dict, grid, *, grid_goal_ratio: float) -> Figure:
+    """Left: rot x error per frame of each method on one sequence, with the deformation amplitude.
+    Right: worst ratio to the oracle over the robustness grid (median over seeds, bars their range).
+
+    Parameters
+    ----------
+    sequence : wcme.synthetic.SyntheticSequence
+    results : dict of {name: MotionEstimate}
+        ``"wcme"``, ``"denoised"``, ``"sequence"`` and ``"oracle"`` on ``sequence``.
+    grid : pandas.DataFrame
+        :func:`wcme.studies.sequence_study.grid_table`.
+    grid_goal_ratio : float
+        Goal 2's ratio, drawn as a dotted line.
+    """
+    labels, colours = __getattr__("LABELS"), __getattr__("COLORS")  # this study's, from the registry
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4))
+    for name in ("wcme", "denoised", "sequence", "oracle"):
+        series = sequence.pose_errors(results[name])["rot x [deg]"]
+        axes[0].plot(series.index, series, lw=0.9, label=labels[name], color=colours[name])
+    twin = deformation_axis(
+        axes[0], np.arange(sequence.n_frames), 1000 * sequence.amplitude, ylabel="handle offset [mm]"
+    )
+    axes[0].set_zorder(twin.get_zorder() + 1)
+    axes[0].patch.set_visible(False)
+    decorate(
+        axes[0],
+        title="Synthetic test (default offsets): rot x error",
+        xlabel="frame",
+        ylabel="absolute error [deg]",
+    )
+    for (direction, name), style in zip(
+        itertools.product(("out of plane", "in plane"), ("wcme", "sequence", "denoised")),
+        ("-o", "-s", "-^", "--o", "--s", "--^"),
+    ):
+        part = grid[(grid.offsets == direction) & (grid.method == name)].groupby("flexible fraction")
+        median, low, high = (
+            part["worst ratio"].median(),
+            part["worst ratio"].min(),
+            part["worst ratio"].max(),
+        )
+        axes[1].errorbar(
+            100 * median.index,
+            median,
+            yerr=[median - low, high - median],
+            fmt=style,
+            capsize=3,
+            ms=4,
+            label=f"{labels[name]}, {direction}",
+            color=colours[name],
+        )
+    axes[1].axhline(grid_goal_ratio, color="black", ls=":", lw=0.8, label=f"goal ({grid_goal_ratio:g}x)")
+    decorate(
+        axes[1],
+        title="Robustness grid: worst ratio to the oracle",
+        xlabel="flexible vertices [%]",
+        ylabel="worst of the 6 ratios",
+        yscale="log",
+    )
+    axes[1].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def talking_face_errors_figure(face, face_errors, names: Sequence[str]) -> Figure:
+    """Head rotation error against the truth per frame of the talking face, one line per fit in ``names``,
+    with the word onsets marked."""
+    labels, colours = __getattr__("LABELS"), __getattr__("COLORS")  # this study's, from the registry
+    fig, ax = plt.subplots(figsize=(10, 3.6))
+    for name in names:
+        ax.plot(face_errors.index, face_errors[name], lw=0.8, label=labels[name], color=colours[name])
+    mark_onsets(ax, face.time[face.word_onsets], face.words)
+    decorate(
+        ax,
+        title="Talking face: head rotation error against the truth",
+        xlabel="time [s]",
+        ylabel="angle [deg]",
+    )
+    fig.tight_layout()
+    return fig
