@@ -7,22 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from tests.test_robustness import tiny_design
 from wcme import linefit, robustness, synthetic, table1
-
-
-def tiny_design():
-    return robustness.StudyDesign(
-        n_seeds=2,
-        n_frames=6,
-        rest_frames=2,
-        deform_frames=2,
-        flexible_fractions=(0.3, 0.6),
-        noises=(0.001,),
-        max_deformations=(0.0, 0.02),
-        powers=(2, 8),
-        ransac_trials=5,
-        lts_starts=1,
-    )
 
 
 @pytest.fixture(scope="module")
