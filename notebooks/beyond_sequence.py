@@ -199,7 +199,7 @@ print("\nthe package defaults follow the rule:", rule_matches_defaults)
 # %%
 example_sequence = synthetic.make_sequence(np.random.default_rng(TEST_SEEDS[0]))
 example_energy = wcme.estimate_sequence(example_sequence.reference, example_sequence.frames)
-fig = plotting.sequence_statistic_figure(example_sequence, example_energy.options["test"])
+fig = plotting.sequence_statistic_figure(example_sequence, example_energy.outcome.test)
 plotting.savefig("beyond_sequence_statistic", fig)
 
 # %%

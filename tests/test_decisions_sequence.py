@@ -307,9 +307,9 @@ def test_the_result_reports_every_option_it_ran_with():
     result = estimate_denoised(reference, frames, **options)
     assert result.method == "wcme_sequence"
     assert {key: result.options[key] for key in options} == options
-    assert result.options["components_kept"] == [3, 3]  # one entry per pass
+    assert result.outcome.components_kept == (3, 3)  # one entry per pass
     assert result.options["method"] == "denoised"
-    assert set(result.options) == set(options) | {"components_kept", "method"}
+    assert set(result.options) == set(options) | {"method"}
 
 
 def test_iterations_count_every_wcme_pass():
@@ -349,7 +349,7 @@ def test_smallest_allowed_options_are_accepted():
     result = estimate_denoised(
         reference, frames, rank=1, trim_factor=1.5, trim_iterations=1, passes=1, smooth_frames=2
     )
-    assert result.options["components_kept"] == [1]
+    assert result.outcome.components_kept == (1,)
     assert np.isfinite(result.rotation).all()
 
 

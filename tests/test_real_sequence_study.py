@@ -37,7 +37,7 @@ def test_energy_test_summary_reads_the_test():
         cut=np.array([2.0, 2.0, 2.0, 2.0]),
     )
     summary = real_sequence_study.energy_test_summary(
-        SimpleNamespace(options={"test": test, "fallback": "denoised"})
+        SimpleNamespace(outcome=SimpleNamespace(test=test, fallback="denoised"))
     )
     assert summary == {
         "components": 3,
@@ -45,9 +45,9 @@ def test_energy_test_summary_reads_the_test():
         "lowest statistic / cut": 2.0,
         "answered by denoised": True,
     }
-    assert not real_sequence_study.energy_test_summary(SimpleNamespace(options={"test": test}))[
-        "answered by denoised"
-    ]
+    assert not real_sequence_study.energy_test_summary(
+        SimpleNamespace(outcome=SimpleNamespace(test=test, fallback=None))
+    )["answered by denoised"]
 
 
 def fake_tables(sequence_jitter):

@@ -96,9 +96,10 @@ def test_one_set_for_the_sequence_and_the_report_of_the_rounds():
     result = wcme.estimate_sequence(seq.reference, seq.frames)
     assert (result.rigid == result.rigid[0]).all()  # no point missing: the same set in every frame
     assert result.options["method"] == "energy"
-    assert 1 <= len(result.options["chosen_by_round"]) <= result.options["rounds"]
-    assert result.options["chosen_by_round"][-1] == result.rigid[0].sum()
-    test = result.options["test"]
+    assert 1 <= len(result.outcome.chosen_by_round) <= result.options["rounds"]
+    assert result.outcome.chosen_by_round[-1] == result.rigid[0].sum()
+    assert result.outcome.fallback is None and not result.outcome.noise_model_rejected
+    test = result.outcome.test
     assert test.statistic.shape == (seq.reference.shape[0],) and test.components >= 1
     # few truly rigid points are dropped, and most flexible points that move by more than noise are
     kept = result.rigid[0]
@@ -143,9 +144,13 @@ def test_when_no_point_looks_like_noise_the_denoised_method_answers(rng):
     smooth = signal.lfilter([1.0], [1.0, -0.9], rng.normal(scale=0.001, size=(300, 60, 3)), axis=0)
     frames = reference + smooth
     result = wcme.estimate_sequence(reference, frames)
-    assert result.options["fallback"] == "denoised" and result.options["noise_model_rejected"]
+    assert result.outcome.fallback == "denoised" and result.outcome.noise_model_rejected
+    # the denoised answer's options and what the energy test found before it
+    assert result.options["method"] == "denoised" and result.outcome.test is not None
+    assert len(result.outcome.components_kept) == 1 and result.outcome.chosen_by_round
     denoised = wcme.estimate_sequence(reference, frames, method="denoised")
     np.testing.assert_array_equal(result.rotation, denoised.rotation)
     floor = wcme.estimate_sequence(reference, frames, on_rejection="floor")
-    assert "fallback" not in floor.options and floor.options["noise_model_rejected"]
+    assert floor.outcome.fallback is None and floor.outcome.noise_model_rejected
+    assert floor.options["method"] == "energy"
     assert (floor.n_rigid == 6).all()  # 10 % of 60 points

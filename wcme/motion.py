@@ -130,6 +130,11 @@ class MotionEstimate:
         ``"too few points"``, ``"degenerate"``, ``"scale mismatch"``). Frames
         with a status in :data:`FAILED_STATUSES` have a NaN pose. When not
         given it is derived from ``converged`` and ``floor_hit``.
+    outcome : object or None
+        What the estimator found beside the motion, apart from its options:
+        for :func:`wcme.estimate_sequence` a :class:`wcme.sequence.SequenceOutcome`
+        (the energy test, the points chosen per round, the fallback ...);
+        None for the other estimators.
     """
 
     rotation: np.ndarray
@@ -144,6 +149,7 @@ class MotionEstimate:
     method: str
     options: Mapping = field(default_factory=dict)
     status: np.ndarray | None = None
+    outcome: object | None = None
 
     def __post_init__(self):
         if self.status is None:

@@ -133,6 +133,7 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
+from collections.abc import Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -532,39 +533,224 @@ def energy_statistic(
     return EnergyTest(statistic, cut, components, noise_level, degrees)
 
 
-def _check_options(rank, offset, final_fit, passes):
-    if not (
-        rank == "auto" or (isinstance(rank, (int, np.integer)) and not isinstance(rank, bool) and rank >= 1)
-    ):
-        raise ValueError(
-            f"rank={rank!r} must be 'auto' (Gavish-Donoho threshold) or a whole number of components >= 1"
-        )
-    if offset not in OFFSETS:
-        raise ValueError(f"offset={offset!r} is not known; use one of {OFFSETS}")
-    if final_fit not in FINAL_FITS:
-        raise ValueError(f"final_fit={final_fit!r} is not known; use one of {FINAL_FITS}")
-    if isinstance(passes, bool) or not isinstance(passes, (int, np.integer)) or passes < 1:
-        raise ValueError(f"passes={passes!r} must be a whole number >= 1")
+#: Default of ``method``: one choice of rigid points for the whole sequence by the energy test.
+DEFAULT_METHOD = "energy"
+
+#: Default of ``rounds`` (``"energy"``): a cap on the cost, not tuned.
+DEFAULT_ROUNDS = 5
+
+#: Default of ``max_components`` (``"energy"``): far more than the components above the noise
+#: threshold in any data of the workbook.
+DEFAULT_MAX_COMPONENTS = 16
+
+#: Default of ``false_rejections`` (``"energy"``), chosen in the notebook ``beyond_sequence``.
+DEFAULT_FALSE_REJECTIONS = 0.1
+
+#: Default of ``noise_order`` (``"energy"``): white noise.
+DEFAULT_NOISE_ORDER = 0
+
+#: Default of ``remove_pose`` (``"energy"``).
+DEFAULT_REMOVE_POSE = True
+
+#: What ``"energy"`` can do when the data reject its noise model (``on_rejection``).
+ON_REJECTIONS = ("denoised", "floor")
+
+#: Default of ``on_rejection``: answer with ``method="denoised"``.
+DEFAULT_ON_REJECTION = "denoised"
+
+#: Default of ``rank`` (``"denoised"``): the Gavish-Donoho threshold.
+DEFAULT_RANK = "auto"
+
+#: Default of ``offset`` (``"denoised"``).
+DEFAULT_OFFSET = "median"
+
+#: Default of ``final_fit`` (``"denoised"``).
+DEFAULT_FINAL_FIT = "trimmed"
+
+#: Default of ``trim_factor`` (``"denoised"``): :data:`MAXWELL_Q999_OVER_MEDIAN`.
+DEFAULT_TRIM_FACTOR = MAXWELL_Q999_OVER_MEDIAN
+
+#: Default of ``trim_iterations`` (``"denoised"``).
+DEFAULT_TRIM_ITERATIONS = 10
+
+#: Default of ``passes`` (``"denoised"``), chosen in the notebook ``beyond_sequence``.
+DEFAULT_PASSES = 1
+
+#: Default of ``smooth_frames`` (``"denoised"``), chosen with ``passes``.
+DEFAULT_SMOOTH_FRAMES = 5
+
+#: The options of ``method="energy"`` a sequence estimate records, in order.
+ENERGY_OPTIONS = ("method", "rounds", "max_components", "false_rejections", "noise_order", "remove_pose")
+
+#: The options of ``method="denoised"`` a sequence estimate records, in order.
+DENOISED_OPTIONS = (
+    "method",
+    "rank",
+    "offset",
+    "final_fit",
+    "trim_factor",
+    "trim_iterations",
+    "passes",
+    "smooth_frames",
+)
+
+#: The weight-loop options a sequence estimate records beside its own (the others keep their defaults).
+RECORDED_WEIGHT_OPTIONS = ("power", "tol", "max_iterations", "min_rigid", "acceleration")
+
+
+@dataclasses.dataclass(frozen=True)
+class SequenceOptions(Mapping):
+    """The options of one run of :func:`estimate_sequence`, checked.
+
+    Frozen, and a read-only mapping over what the run records: the options
+    of its method (:data:`ENERGY_OPTIONS` or :data:`DENOISED_OPTIONS`) and
+    the weight loop's :data:`RECORDED_WEIGHT_OPTIONS` (``options["power"]``,
+    ``options["final_fit"]``). The attributes, their defaults (the
+    ``DEFAULT_*`` constants of this module) and meanings are the parameters
+    of :func:`estimate_sequence`; ``weight_options`` is the
+    :class:`wcme.options.WeightOptions` of every WCME pass.
+
+    Raises
+    ------
+    ValueError
+        A one-line reason naming the bad option.
+    """
+
+    method: str = DEFAULT_METHOD
+    rounds: int = DEFAULT_ROUNDS
+    max_components: int = DEFAULT_MAX_COMPONENTS
+    false_rejections: float = DEFAULT_FALSE_REJECTIONS
+    noise_order: int = DEFAULT_NOISE_ORDER
+    remove_pose: bool = DEFAULT_REMOVE_POSE
+    on_rejection: str = DEFAULT_ON_REJECTION
+    rank: int | str = DEFAULT_RANK
+    offset: str = DEFAULT_OFFSET
+    final_fit: str = DEFAULT_FINAL_FIT
+    trim_factor: float = DEFAULT_TRIM_FACTOR
+    trim_iterations: int = DEFAULT_TRIM_ITERATIONS
+    passes: int = DEFAULT_PASSES
+    smooth_frames: int = DEFAULT_SMOOTH_FRAMES
+    weight_options: WeightOptions = dataclasses.field(default_factory=WeightOptions)
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ValueError(f"method={self.method!r} is not known; use one of {METHODS}")
+        if self.on_rejection not in ON_REJECTIONS:
+            raise ValueError(f"on_rejection={self.on_rejection!r} is not known; use 'denoised' or 'floor'")
+        for name, value in (("rounds", self.rounds), ("max_components", self.max_components)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise ValueError(f"{name}={value!r} must be a whole number >= 1")
+        noise_order = self.noise_order
+        if isinstance(noise_order, bool) or not isinstance(noise_order, (int, np.integer)) or noise_order < 0:
+            raise ValueError(f"noise_order={noise_order!r} must be a whole number >= 0 (0: white noise)")
+        if not (np.isfinite(self.false_rejections) and self.false_rejections > 0):
+            raise ValueError(
+                f"false_rejections={self.false_rejections!r} must be a positive, finite expected count of "
+                "rigid points beyond the cut (default 1)"
+            )
+        rank = self.rank
+        if not (
+            rank == "auto"
+            or (isinstance(rank, (int, np.integer)) and not isinstance(rank, bool) and rank >= 1)
+        ):
+            raise ValueError(
+                f"rank={rank!r} must be 'auto' (Gavish-Donoho threshold) or a whole number of components >= 1"
+            )
+        if self.offset not in OFFSETS:
+            raise ValueError(f"offset={self.offset!r} is not known; use one of {OFFSETS}")
+        if self.final_fit not in FINAL_FITS:
+            raise ValueError(f"final_fit={self.final_fit!r} is not known; use one of {FINAL_FITS}")
+        passes = self.passes
+        if isinstance(passes, bool) or not isinstance(passes, (int, np.integer)) or passes < 1:
+            raise ValueError(f"passes={passes!r} must be a whole number >= 1")
+        if not (np.isfinite(self.trim_factor) and self.trim_factor > 1):
+            raise ValueError(
+                f"trim_factor={self.trim_factor!r} must be a finite ratio > 1 (residual limit "
+                "over the median residual of the chosen points)"
+            )
+        smooth_frames = self.smooth_frames
+        if isinstance(smooth_frames, bool) or int(smooth_frames) != smooth_frames or smooth_frames < 1:
+            raise ValueError(
+                f"smooth_frames={smooth_frames!r} must be a whole number of frames >= 1 (1: no smoothing)"
+            )
+        trim_iterations = self.trim_iterations
+        if (
+            isinstance(trim_iterations, bool)
+            or int(trim_iterations) != trim_iterations
+            or trim_iterations < 1
+        ):
+            raise ValueError(f"trim_iterations={trim_iterations!r} must be a whole number >= 1")
+        if not isinstance(self.weight_options, WeightOptions):
+            raise TypeError(
+                f"weight_options={self.weight_options!r} must be a wcme.options.WeightOptions; "
+                "build it with wcme.options.check_options"
+            )
+
+    def _recorded(self) -> tuple[str, ...]:
+        own = ENERGY_OPTIONS if self.method == "energy" else DENOISED_OPTIONS
+        return own + RECORDED_WEIGHT_OPTIONS
+
+    def __getitem__(self, name):
+        if name not in self._recorded():
+            raise KeyError(name)
+        if name in RECORDED_WEIGHT_OPTIONS:
+            return self.weight_options[name]
+        return getattr(self, name)
+
+    def __iter__(self):
+        return iter(self._recorded())
+
+    def __len__(self):
+        return len(self._recorded())
+
+
+@dataclasses.dataclass(frozen=True)
+class SequenceOutcome:
+    """What one run of :func:`estimate_sequence` found, apart from its options (``result.outcome``).
+
+    Attributes
+    ----------
+    test : EnergyTest or None
+        ``"energy"``: the last round's test (None for ``"denoised"``, or with
+        two frames or fewer).
+    chosen_by_round : tuple of int
+        ``"energy"``: the number of points chosen in each round.
+    noise_model_rejected : bool
+        ``"energy"``: fewer points than the floor fell below the cut in the
+        last round (no point looks like noise).
+    fallback : str or None
+        ``"denoised"`` when ``method="energy"`` answered with the denoised
+        method because the data rejected its noise model (``on_rejection``),
+        else None.
+    components_kept : tuple of int
+        ``"denoised"``: the components the denoising kept, one per pass.
+    """
+
+    test: EnergyTest | None = None
+    chosen_by_round: tuple[int, ...] = ()
+    noise_model_rejected: bool = False
+    fallback: str | None = None
+    components_kept: tuple[int, ...] = ()
 
 
 def estimate_sequence(
     reference,
     frames,
     *,
-    method: str = "energy",
-    rounds: int = 5,
-    max_components: int = 16,
-    false_rejections: float = 0.1,
-    noise_order: int = 0,
-    remove_pose: bool = True,
-    on_rejection: str = "denoised",
-    rank="auto",
-    offset: str = "median",
-    final_fit: str = "trimmed",
-    trim_factor: float = MAXWELL_Q999_OVER_MEDIAN,
-    trim_iterations: int = 10,
-    passes: int = 1,
-    smooth_frames: int = 5,
+    method: str = DEFAULT_METHOD,
+    rounds: int = DEFAULT_ROUNDS,
+    max_components: int = DEFAULT_MAX_COMPONENTS,
+    false_rejections: float = DEFAULT_FALSE_REJECTIONS,
+    noise_order: int = DEFAULT_NOISE_ORDER,
+    remove_pose: bool = DEFAULT_REMOVE_POSE,
+    on_rejection: str = DEFAULT_ON_REJECTION,
+    rank=DEFAULT_RANK,
+    offset: str = DEFAULT_OFFSET,
+    final_fit: str = DEFAULT_FINAL_FIT,
+    trim_factor: float = DEFAULT_TRIM_FACTOR,
+    trim_iterations: int = DEFAULT_TRIM_ITERATIONS,
+    passes: int = DEFAULT_PASSES,
+    smooth_frames: int = DEFAULT_SMOOTH_FRAMES,
     power: float = DEFAULT_POWER,
     tol: float = DEFAULT_TOL,
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
@@ -626,7 +812,7 @@ def estimate_sequence(
         when fewer points than the floor ``min_rigid`` fall below the cut in
         the last round (no point looks like noise; measured on real faces in
         ``beyond_sequence_real``). ``"denoised"`` (default): the result of
-        ``method="denoised"`` with its options, and ``options["fallback"]``
+        ``method="denoised"`` with its options, and ``outcome.fallback``
         says so; ``"floor"``: the floor's points with the lowest statistics.
     rank : "auto" or int
         Components of the denoising SVD (:func:`denoise_displacements`).
@@ -678,9 +864,10 @@ def estimate_sequence(
         ``method="wcme_sequence"``: ``rigid`` holds the chosen points (the
         final fit's, for ``final_fit="wcme"``), ``weights`` the final fit's
         weights (``"energy"``: 1 on the chosen points, 0 elsewhere;
-        ``options["test"]`` holds the last round's :class:`EnergyTest` and
-        ``options["chosen_by_round"]`` the number of points chosen in each
-        round); ``iterations`` counts the WCME iterations of all passes per
+        ``outcome.test`` holds the last round's :class:`EnergyTest` and
+        ``outcome.chosen_by_round`` the number of points chosen in each
+        round); ``options`` is the run's :class:`SequenceOptions` and
+        ``outcome`` its :class:`SequenceOutcome`; ``iterations`` counts the WCME iterations of all passes per
         frame, ``converged`` is False where any of them reached the cap,
         ``floor_hit`` marks frames where the choice of points stopped at the
         floor. ``status`` follows :func:`wcme.estimate`: frames the first
@@ -699,34 +886,25 @@ def estimate_sequence(
         (checked by the first pass, before anything else is done), or a bad
         option of this function. Bad frames are not an error.
     """
-    if method not in METHODS:
-        raise ValueError(f"method={method!r} is not known; use one of {METHODS}")
-    if on_rejection not in ("denoised", "floor"):
-        raise ValueError(f"on_rejection={on_rejection!r} is not known; use 'denoised' or 'floor'")
-    for name, value in (("rounds", rounds), ("max_components", max_components)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ValueError(f"{name}={value!r} must be a whole number >= 1")
-    if isinstance(noise_order, bool) or not isinstance(noise_order, (int, np.integer)) or noise_order < 0:
-        raise ValueError(f"noise_order={noise_order!r} must be a whole number >= 0 (0: white noise)")
-    if not (np.isfinite(false_rejections) and false_rejections > 0):
-        raise ValueError(
-            f"false_rejections={false_rejections!r} must be a positive, finite expected count of "
-            "rigid points beyond the cut (default 1)"
-        )
-    _check_options(rank, offset, final_fit, passes)
-    if not (np.isfinite(trim_factor) and trim_factor > 1):
-        raise ValueError(
-            f"trim_factor={trim_factor!r} must be a finite ratio > 1 (residual limit "
-            "over the median residual of the chosen points)"
-        )
-    if isinstance(smooth_frames, bool) or int(smooth_frames) != smooth_frames or smooth_frames < 1:
-        raise ValueError(
-            f"smooth_frames={smooth_frames!r} must be a whole number of frames >= 1 (1: no smoothing)"
-        )
-    if isinstance(trim_iterations, bool) or int(trim_iterations) != trim_iterations or trim_iterations < 1:
-        raise ValueError(f"trim_iterations={trim_iterations!r} must be a whole number >= 1")
     weight_options = check_options(
         power=power, tol=tol, max_iterations=max_iterations, min_rigid=min_rigid, acceleration=acceleration
+    )
+    options = SequenceOptions(
+        method=method,
+        rounds=rounds,
+        max_components=max_components,
+        false_rejections=false_rejections,
+        noise_order=noise_order,
+        remove_pose=remove_pose,
+        on_rejection=on_rejection,
+        rank=rank,
+        offset=offset,
+        final_fit=final_fit,
+        trim_factor=trim_factor,
+        trim_iterations=trim_iterations,
+        passes=passes,
+        smooth_frames=smooth_frames,
+        weight_options=weight_options,
     )
     with warnings.catch_warnings():
         # frames that reach the cap, or have no pose, are counted and warned about once, below
@@ -743,46 +921,30 @@ def estimate_sequence(
         frames = frames[good]
         first = _frames_of(first, good)
     if good.size and method == "energy":
-        result = _energy_from_first_pass(
-            reference,
-            finite_reference,
-            frames,
-            first,
-            rounds,
-            max_components,
-            false_rejections,
-            noise_order,
-            remove_pose,
-            weight_options,
-            workers,
-        )
+        result = _energy_from_first_pass(reference, finite_reference, frames, first, options, workers)
     # method="denoised", or "energy" falling back to it where the data reject its noise model
     fallback = (
         bool(good.size)
         and method == "energy"
         and on_rejection == "denoised"
-        and bool(result.options.get("noise_model_rejected"))
+        and result.outcome.noise_model_rejected
     )
     if good.size and (method == "denoised" or fallback):
-        test = result.options["test"] if fallback else None
+        energy = result.outcome if fallback else None
         result = _from_first_pass(
             reference,
             finite_reference,
             frames,
             first,
-            rank,
-            offset,
-            final_fit,
-            trim_factor,
-            trim_iterations,
-            passes,
-            smooth_frames,
-            weight_options,
+            dataclasses.replace(options, method="denoised"),
             workers,
             residual_resolution(scale),
         )
-        if fallback:
-            result.options.update(fallback="denoised", noise_model_rejected=True, test=test)
+        if fallback:  # the denoised answer, with what the energy test found
+            outcome = dataclasses.replace(
+                energy, fallback="denoised", components_kept=result.outcome.components_kept
+            )
+            result = dataclasses.replace(result, outcome=outcome)
     elif not good.size:  # no frame got a pose: nothing to learn from the sequence
         result = every_frame
     if failed.any() and good.size:
@@ -804,20 +966,9 @@ def estimate_sequence(
     return dataclasses.replace(result, missing=first_missing, method="wcme_sequence", status=status)
 
 
-def _energy_from_first_pass(
-    reference,
-    finite_reference,
-    frames,
-    first,
-    rounds,
-    max_components,
-    false_rejections,
-    noise_order,
-    remove_pose,
-    weight_options: WeightOptions,
-    workers,
-):
+def _energy_from_first_pass(reference, finite_reference, frames, first, options: SequenceOptions, workers):
     """``method="energy"``, steps 2-5, on frames that all got a pose in the first pass ``first``."""
+    weight_options = options.weight_options
     missing = first.missing
     n_frames, n_points = missing.shape
     motion_rotation, motion_translation = first.rotation, first.translation
@@ -832,17 +983,17 @@ def _energy_from_first_pass(
         usable = ~missing
         complete = bool(usable.all())
         filled = frames if complete else np.where(usable[..., None], frames, 0.0)
-        for _ in range(int(rounds)):
+        for _ in range(int(options.rounds)):
             residuals = _rigid.apply(motion_rotation, motion_translation, filled)
             residuals -= reference_filled
             test = energy_statistic(
                 residuals,
                 missing,
                 fields,
-                max_components=max_components,
-                false_rejections=false_rejections,
-                noise_order=noise_order,
-                remove_pose=remove_pose,
+                max_components=options.max_components,
+                false_rejections=options.false_rejections,
+                noise_order=options.noise_order,
+                remove_pose=options.remove_pose,
                 min_points=floor,
             )
             new = ~test.deforming & finite_reference
@@ -891,17 +1042,9 @@ def _energy_from_first_pass(
         floor_hit=floor_hit | (first.floor_hit if chosen is None else False),
         missing=missing,
         method="wcme_sequence",
-        options=dict(
-            method="energy",
-            rounds=rounds,
-            max_components=max_components,
-            false_rejections=false_rejections,
-            noise_order=noise_order,
-            remove_pose=remove_pose,
-            **_recorded(weight_options),
-            chosen_by_round=chosen_by_round,
-            test=test,
-            noise_model_rejected=rejected,
+        options=options,
+        outcome=SequenceOutcome(
+            test=test, chosen_by_round=tuple(chosen_by_round), noise_model_rejected=rejected
         ),
     )
 
@@ -917,22 +1060,10 @@ def _fit_where(reference, frames, weights, fittable, first):
 
 
 def _from_first_pass(
-    reference,
-    finite_reference,
-    frames,
-    first,
-    rank,
-    offset,
-    final_fit,
-    trim_factor,
-    trim_iterations,
-    passes,
-    smooth_frames,
-    weight_options: WeightOptions,
-    workers,
-    resolution,
+    reference, finite_reference, frames, first, options: SequenceOptions, workers, resolution
 ):
     """Steps 2-3 (and the smoothing) on frames that all got a pose in the first pass ``first``."""
+    weight_options = options.weight_options
     missing = first.missing
     n_frames = frames.shape[0]
     iterations = first.iterations.copy()
@@ -943,10 +1074,10 @@ def _from_first_pass(
     kept = []
     if n_frames > 1:
         reference_filled = np.where(finite_reference[:, None], reference, 0.0)
-        for _ in range(int(passes)):
+        for _ in range(int(options.passes)):
             compensated = _rigid.apply(motion.rotation, motion.translation, frames)
             low_rank, constant, components = denoise_displacements(
-                compensated - reference_filled, missing, rank=rank, offset=offset
+                compensated - reference_filled, missing, rank=options.rank, offset=options.offset
             )
             kept.append(components)
             denoised_reference = np.where(finite_reference[:, None], reference + constant, np.nan)
@@ -965,19 +1096,19 @@ def _from_first_pass(
                 frames,
                 chosen,
                 missing,
-                final_fit,
+                options.final_fit,
                 weight_options,
                 workers,
                 floor,
-                trim_factor,
-                trim_iterations,
+                options.trim_factor,
+                options.trim_iterations,
                 resolution,
             )
-            if final_fit == "wcme":
+            if options.final_fit == "wcme":
                 iterations += motion.iterations
                 converged &= motion.converged
-        if int(smooth_frames) > 1:
-            motion = _smoothed_fit(reference, frames, motion, missing, int(smooth_frames))
+        if int(options.smooth_frames) > 1:
+            motion = _smoothed_fit(reference, frames, motion, missing, int(options.smooth_frames))
     residuals = _rigid.residual_norms(reference, frames, motion.rotation, motion.translation)
     residuals[missing] = np.nan
     return MotionEstimate(
@@ -991,34 +1122,15 @@ def _from_first_pass(
         floor_hit=floor_hit,
         missing=missing,
         method="wcme_sequence",
-        options=dict(
-            method="denoised",
-            rank=rank,
-            offset=offset,
-            final_fit=final_fit,
-            trim_factor=trim_factor,
-            trim_iterations=trim_iterations,
-            passes=passes,
-            smooth_frames=smooth_frames,
-            **_recorded(weight_options),
-            components_kept=kept,
-        ),
+        options=options,
+        outcome=SequenceOutcome(components_kept=tuple(kept)),
     )
-
-
-#: The weight-loop options a sequence estimate records beside its own (the others keep their defaults).
-RECORDED_WEIGHT_OPTIONS = ("power", "tol", "max_iterations", "min_rigid", "acceleration")
-
-
-def _recorded(weight_options: WeightOptions) -> dict:
-    """The :data:`RECORDED_WEIGHT_OPTIONS` of ``weight_options``, for the record of a sequence estimate."""
-    return {name: weight_options[name] for name in RECORDED_WEIGHT_OPTIONS}
 
 
 def _frames_of(result: MotionEstimate, frames) -> MotionEstimate:
     """The estimate of the given frame indices only."""
     fields = {name: getattr(result, name)[frames] for name in PER_FRAME_FIELDS}
-    return MotionEstimate(method=result.method, options=result.options, **fields)
+    return MotionEstimate(method=result.method, options=result.options, outcome=result.outcome, **fields)
 
 
 def _scattered(result: MotionEstimate, frames, n_frames: int) -> MotionEstimate:
@@ -1029,7 +1141,7 @@ def _scattered(result: MotionEstimate, frames, n_frames: int) -> MotionEstimate:
         full = np.zeros((n_frames,) + value.shape[1:], dtype=value.dtype)
         full[frames] = value
         fields[name] = full
-    return MotionEstimate(method=result.method, options=result.options, **fields)
+    return MotionEstimate(method=result.method, options=result.options, outcome=result.outcome, **fields)
 
 
 def _smoothed_fit(reference, frames, motion, missing, window):

@@ -114,12 +114,12 @@ def energy_test_summary(result) -> dict:
     the lowest statistic over the median cut, and whether the default answered
     with ``method="denoised"``.
     """
-    test = result.options["test"]
+    test = result.outcome.test
     return {
         "components": test.components,
         "markers below the cut": int((~test.deforming).sum()),
         "lowest statistic / cut": float(np.nanmin(test.statistic) / np.nanmedian(test.cut)),
-        "answered by denoised": result.options.get("fallback") == "denoised",
+        "answered by denoised": result.outcome.fallback == "denoised",
     }
 
 
@@ -181,7 +181,7 @@ def grid_comparison(
             grid_results[method_name] = wcme.estimate_sequence(
                 analysis.reference, points, max_iterations=max_iterations, **options
             )
-        grid_fallback[name] = grid_results["sequence"].options.get("fallback") == "denoised"
+        grid_fallback[name] = grid_results["sequence"].outcome.fallback == "denoised"
         pose = headpose.compare_methods(
             grid_results, clip.capture.frame_rate, against="mediapipe_procrustes", cutoff_hz=jitter_cutoff_hz
         )
