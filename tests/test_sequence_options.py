@@ -165,3 +165,11 @@ def test_stabilize_sequence_writes_its_archive_with_the_options(tmp_path, capsys
     assert options["sequence"] is True and options["power"] == wcme.options.DEFAULT_POWER
     expected = wcme.estimate_sequence(capture.points[0], cap.read_capture(source).points)
     np.testing.assert_array_equal(archive["rigid_mask"], expected.rigid)
+
+
+def test_the_weight_loop_options_are_checked_before_the_methods_own():
+    reference, frames = _sequence()
+    with pytest.raises(ValueError, match="^power=0"):
+        wcme.estimate_sequence(reference, frames, power=0, rounds=0)
+    with pytest.raises(ValueError, match="^rounds=0"):
+        wcme.estimate_sequence(reference, frames[:, :2], rounds=0)  # before the input's check

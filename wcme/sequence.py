@@ -610,6 +610,9 @@ class SequenceOptions(Mapping):
     of :func:`estimate_sequence`; ``weight_options`` is the
     :class:`wcme.options.WeightOptions` of every WCME pass.
 
+    It holds inputs only; what a run found (the energy test, the points
+    chosen per round, the fallback ...) is its :class:`SequenceOutcome`.
+
     Raises
     ------
     ValueError
@@ -866,9 +869,10 @@ def estimate_sequence(
         weights (``"energy"``: 1 on the chosen points, 0 elsewhere;
         ``outcome.test`` holds the last round's :class:`EnergyTest` and
         ``outcome.chosen_by_round`` the number of points chosen in each
-        round); ``options`` is the run's :class:`SequenceOptions` and
-        ``outcome`` its :class:`SequenceOutcome`; ``iterations`` counts the WCME iterations of all passes per
-        frame, ``converged`` is False where any of them reached the cap,
+        round); ``options`` is the run's :class:`SequenceOptions` (those of
+        ``method="denoised"`` when it answered for ``"energy"``) and
+        ``outcome`` its :class:`SequenceOutcome`; ``iterations`` counts the
+        WCME iterations of all passes per frame, ``converged`` is False where any of them reached the cap,
         ``floor_hit`` marks frames where the choice of points stopped at the
         floor. ``status`` follows :func:`wcme.estimate`: frames the first
         pass's screen cannot fit (too few points, degenerate, scale
@@ -882,9 +886,12 @@ def estimate_sequence(
     Raises
     ------
     ValueError
-        The errors of :func:`wcme.estimate` for the same bad input or option
-        (checked by the first pass, before anything else is done), or a bad
-        option of this function. Bad frames are not an error.
+        A bad option, before anything else is done: first those of the weight
+        loop (:func:`wcme.options.check_options`, the errors of
+        :func:`wcme.estimate`), then this function's own
+        (:class:`SequenceOptions`); then the errors of :func:`wcme.estimate`
+        for the same bad input (checked by the first pass). Bad frames are
+        not an error.
     """
     weight_options = check_options(
         power=power, tol=tol, max_iterations=max_iterations, min_rigid=min_rigid, acceleration=acceleration
