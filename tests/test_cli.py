@@ -312,6 +312,29 @@ def test_the_library_writes_what_the_command_writes(tmp_path, moving_face, capsy
         stabilization.write_stabilized(tmp_path / "library", read, result, reference_frame=0, options={})
 
 
+@pytest.mark.parametrize(
+    "flags, keywords, method",
+    [
+        ((), {}, "wcme"),
+        (("--sequence",), {"sequence": True}, "wcme_sequence"),
+        (("--predefined", "m0,m1,m2,m3"), {"predefined": ["m0", "m1", "m2", "m3"]}, "predefined"),
+    ],
+    ids=["wcme", "sequence", "predefined"],
+)
+def test_the_library_records_the_method_the_command_records(
+    tmp_path, moving_face, capsys, flags, keywords, method
+):
+    capture, _ = moving_face
+    source = cap.write_csv(tmp_path / "take.csv", capture)
+    code, _, err = run(["stabilize", str(source), "-o", str(tmp_path / "command"), "-q", *flags], capsys)
+    assert code == 0, err
+    read = wcme.read_capture(source)
+    result = stabilization.stabilize(read, **keywords)
+    stabilization.write_stabilized(tmp_path / "library", read, result, reference_frame=0, options={})
+    assert str(np.load(tmp_path / "command.npz")["method"]) == method
+    assert str(np.load(tmp_path / "library.npz")["method"]) == method
+
+
 def test_the_command_has_one_spelling(capsys):
     other = "stabili" + "se"  # the command is spelt with a z only
     code, _, err = run([other, "x.csv", "-o", "y"], capsys)

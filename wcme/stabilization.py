@@ -781,7 +781,7 @@ def write_stabilized(
         paths,
         source,
         reference_frame=reference_frame % capture.n_frames,
-        method="wcme" if result.method == "wcme" else "predefined",
+        method=result.method,  # "wcme", "wcme_sequence" or "predefined", as the command records it
         options=options,
     )
     try:
