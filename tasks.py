@@ -500,7 +500,7 @@ def mutants(names: list[str] | None = None) -> int:
     module has a survivor that is not marked equivalent.
     """
     config = tomllib.loads(MUTATION.read_text(encoding="utf-8"))
-    modules = config["modules"]
+    modules = _mutation_modules(config)
     unknown = [name for name in names or [] if name not in modules]
     if unknown:
         raise SystemExit(
@@ -514,13 +514,53 @@ def mutants(names: list[str] | None = None) -> int:
     return code
 
 
+def _mutation_modules(config: dict) -> dict[str, dict]:
+    """The modules of ``mutation.toml`` by dotted name (``capture.c3d``), each file checked to exist.
+
+    TOML reads ``[modules.capture.c3d]`` as a table nested in ``capture``: a table holding
+    ``tests`` is a module, and the tables inside any table are modules named with a dot.
+    """
+    found: dict[str, dict] = {}
+
+    def collect(prefix: str, table: dict) -> None:
+        for key, value in table.items():
+            if not isinstance(value, dict):
+                continue
+            name = f"{prefix}{key}"
+            if "tests" in value:
+                found[name] = value
+            collect(f"{name}.", value)
+
+    collect("", config.get("modules", {}))
+    missing = [name for name in found if not (ROOT / module_path(name)).is_file()]
+    if missing:
+        raise SystemExit(
+            f"mutation.toml names {', '.join(missing)}, but no such file "
+            f"({', '.join(module_path(name) for name in missing)}): fix the [modules.NAME] entry"
+        )
+    stray = sorted({e["module"] for e in config.get("equivalent", []) if e["module"] not in found})
+    if stray:
+        raise SystemExit(
+            f"mutation.toml: [[equivalent]] entries name module {', '.join(stray)}, which has no "
+            f"[modules.NAME] entry; use one of: {', '.join(found)}"
+        )
+    return found
+
+
+def module_path(name: str) -> str:
+    """The file of a module named as in ``mutation.toml``: ``capture.c3d`` -> ``wcme/capture/c3d.py``."""
+    return "wcme/" + name.replace(".", "/") + ".py"
+
+
 def _mutate_module(name: str, module: dict, equivalent: list[dict]) -> int:
     work = ROOT / "build" / "mutants" / name
     shutil.rmtree(work, ignore_errors=True)
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis")
     shutil.copytree(ROOT / "wcme", work / "wcme", ignore=ignore)
     shutil.copytree(ROOT / "tests", work / "tests", ignore=ignore)
-    target = work / "wcme" / f"{name}.py"
+    shutil.copytree(ROOT / "docs", work / "docs", ignore=ignore)  # tests that check the docs
+    shutil.copy2(ROOT / "README.md", work / "README.md")
+    target = work / module_path(name)
     if module.get("interpreted"):  # mutmut skips decorated functions: run this module interpreted
         text = target.read_text(encoding="utf-8")
         target.write_text(re.sub(r"(?m)^[ \t]*@numba\.njit\b.*\n", "", text), encoding="utf-8")
@@ -529,7 +569,8 @@ def _mutate_module(name: str, module: dict, equivalent: list[dict]) -> int:
     settings += (
         "\n[tool.mutmut]\n"
         'source_paths = ["wcme"]\n'
-        f'only_mutate = ["wcme/{name}.py"]\n'
+        'also_copy = ["docs", "README.md"]\n'
+        f'only_mutate = ["{module_path(name)}"]\n'
         f"pytest_add_cli_args_test_selection = {tests}\n"
         'pytest_add_cli_args = ["-p", "no:cacheprovider", "-p", "no:randomly", "-x", "-q"]\n'
         "use_git_change_detection = false\n"
@@ -537,7 +578,7 @@ def _mutate_module(name: str, module: dict, equivalent: list[dict]) -> int:
     (work / "pyproject.toml").write_text(settings, encoding="utf-8")
     env = {**THREADS, **os.environ}
     nice = ["nice", "-n", "15"] if os.name != "nt" else []
-    print(f"mutants of wcme/{name}.py, tests: {' '.join(module['tests'])}", flush=True)
+    print(f"mutants of {module_path(name)}, tests: {' '.join(module['tests'])}", flush=True)
     start = time.perf_counter()
     subprocess.run([*nice, str(PYTHON), "-m", "mutmut", "run", "--max-children", "1"], cwd=work, env=env)
     return _mutation_report(name, work, equivalent, time.perf_counter() - start)
@@ -592,7 +633,7 @@ def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: flo
     decided = counts["killed"] + counts["survived"] + counts["timeout"]
     score = 100.0 * (counts["killed"] + counts["timeout"]) / decided if decided else float("nan")
     summary = (
-        f"wcme/{name}.py: score {score:.1f} % of non-equivalent mutants killed "
+        f"{module_path(name)}: score {score:.1f} % of non-equivalent mutants killed "
         f"({', '.join(f'{count} {state}' for state, count in counts.items())}), "
         f"{seconds:.0f} s"
     )

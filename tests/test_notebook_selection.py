@@ -151,3 +151,71 @@ def test_unit_job_is_pytest_alone(monkeypatch):
     calls = _record_calls(monkeypatch, tasks)
     assert tasks.unit() == 0
     assert calls == [["-m", "pytest", "tests", "-q"]]
+
+
+# --- tasks.py mutants: the modules of mutation.toml ----------------------------------------------
+
+
+def test_a_dotted_module_name_is_a_module_of_a_package():
+    tasks = _tasks()
+    assert tasks.module_path("capture.c3d") == "wcme/capture/c3d.py"
+    assert tasks.module_path("capture._types") == "wcme/capture/_types.py"
+    assert tasks.module_path("stabilization") == "wcme/stabilization.py"
+
+
+def test_every_configured_module_is_a_file_and_every_equivalent_names_one():
+    import tomllib
+
+    tasks = _tasks()
+    config = tomllib.loads(tasks.MUTATION.read_text(encoding="utf-8"))
+    modules = tasks._mutation_modules(config)
+    assert {"capture.c3d", "capture.trc", "capture._dispatch", "stabilization", "sequence"} <= set(modules)
+    assert "capture" not in modules  # the package's __init__ only re-exports
+    for name, module in modules.items():
+        assert (ROOT / tasks.module_path(name)).is_file(), name
+        assert module["tests"] and all((ROOT / test).is_file() for test in module["tests"]), name
+    assert {entry["module"] for entry in config["equivalent"]} <= set(modules)
+
+
+def test_an_unknown_module_is_an_error_listing_the_known_ones(monkeypatch):
+    tasks = _tasks()
+    ran = []
+    monkeypatch.setattr(tasks, "_mutate_module", lambda *args: ran.append(args) or 0)
+    known = r"no module capture\.xyz in mutation\.toml; choose from: .*capture\.c3d"
+    with pytest.raises(SystemExit, match=known):
+        tasks.mutants(["capture.xyz"])
+    assert not ran
+
+
+def test_no_module_named_runs_every_module_with_its_equivalents(monkeypatch):
+    tasks = _tasks()
+    ran = {}
+
+    def record(name, module, equivalent):
+        ran[name] = equivalent
+        return 0
+
+    monkeypatch.setattr(tasks, "_mutate_module", record)
+    assert tasks.mutants([]) == 0
+    assert "capture.trc" in ran and "stabilization" in ran and "estimator" in ran
+    assert ran["sequence"] and all(entry["module"] == "sequence" for entry in ran["sequence"])
+    ran.clear()
+    tasks.mutants(["capture.npy"])
+    assert list(ran) == ["capture.npy"]
+
+
+def test_a_module_without_a_file_or_an_equivalent_without_a_module_is_a_clear_error(tmp_path, monkeypatch):
+    tasks = _tasks()
+    config = tmp_path / "mutation.toml"
+    monkeypatch.setattr(tasks, "MUTATION", config)
+    config.write_text('[modules.capture.xyz]\ntests = ["tests/test_capture.py"]\n', encoding="utf-8")
+    with pytest.raises(SystemExit, match=r"capture\.xyz, but no such file \(wcme/capture/xyz\.py\)"):
+        tasks.mutants([])
+    config.write_text(
+        '[modules.capture.c3d]\ntests = ["tests/test_capture.py"]\n'
+        '[[equivalent]]\nmodule = "capture"\nfunction = "x_f"\nlines = ["x"]\nreason = "r"\n',
+        encoding="utf-8",
+    )
+    stray = r"name module capture, which has no \[modules\.NAME\] entry; use one of: capture\.c3d"
+    with pytest.raises(SystemExit, match=stray):
+        tasks.mutants([])
