@@ -601,7 +601,7 @@ def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: flo
         text=True,
     ).stdout
     counts = {"killed": 0, "survived": 0, "equivalent": 0, "timeout": 0, "other": 0}
-    lines = []
+    lines, survivors = [], []
     for row in listed.splitlines():
         mutant, _, state = row.strip().rpartition(": ")
         if not mutant:
@@ -609,18 +609,14 @@ def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: flo
         state = state.strip()
         if state in ("killed", "timeout"):
             counts[state] += 1
-            continue
-        if state not in ("survived", "no tests"):  # suspicious, segfault, not checked...
+        elif state in ("survived", "no tests"):
+            survivors.append((mutant, state))
+        else:  # suspicious, segfault, not checked...
             counts["other"] += 1
             lines.append(f"{state}: {mutant}")
-            continue
-        diff = subprocess.run(
-            [str(PYTHON), "-m", "mutmut", "show", mutant],
-            cwd=work,
-            env=env,
-            stdout=subprocess.PIPE,
-            text=True,
-        ).stdout
+    diffs = _mutant_diffs(work, [mutant for mutant, _ in survivors])
+    for mutant, state in survivors:
+        diff = diffs[mutant]
         added = [d[1:].strip() for d in diff.splitlines() if d.startswith("+") and not d.startswith("+++")]
         function = mutant.split(".")[-1].split("__mutmut_")[0]
         reason = next((e["reason"] for e in equivalent if _marks(e, function, added)), None)
@@ -641,6 +637,30 @@ def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: flo
     (ROOT / "build" / "mutants" / f"{name}.txt").write_text(report, encoding="utf-8")
     print(report, flush=True)
     return 1 if counts["survived"] else 0
+
+
+#: Prints the diff of every mutant named on the command line, as JSON (one mutmut process for all,
+#: instead of one ``mutmut show`` each).
+_DIFFS = """
+import json, sys
+from mutmut.__main__ import find_mutant, get_diff_for_mutant
+print(json.dumps({name: get_diff_for_mutant(name, path=find_mutant(name).path) for name in sys.argv[1:]}))
+"""
+
+
+def _mutant_diffs(work: Path, mutants: list[str]) -> dict[str, str]:
+    """The diff of each mutant (``{name: diff}``), read in one mutmut process in ``work``."""
+    if not mutants:
+        return {}
+    shown = subprocess.run(
+        [str(PYTHON), "-c", _DIFFS, *mutants],
+        cwd=work,
+        env={**THREADS, **os.environ},
+        stdout=subprocess.PIPE,
+        text=True,
+        check=True,
+    ).stdout
+    return json.loads(shown.strip().splitlines()[-1])
 
 
 def _call(*args: str | os.PathLike, env: dict[str, str] | None = None) -> int:
