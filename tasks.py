@@ -577,6 +577,8 @@ def _mutate_module(name: str, module: dict, equivalent: list[dict]) -> int:
     )
     (work / "pyproject.toml").write_text(settings, encoding="utf-8")
     env = {**THREADS, **os.environ}
+    if module.get("jit_off"):  # numba.njit(f) called in the code: compile nothing, run f as Python
+        env["NUMBA_DISABLE_JIT"] = "1"
     nice = ["nice", "-n", "15"] if os.name != "nt" else []
     print(f"mutants of {module_path(name)}, tests: {' '.join(module['tests'])}", flush=True)
     start = time.perf_counter()
