@@ -1,0 +1,191 @@
+"""The rules of :func:`wcme.capture.read_trc` and the TRC writers: where the rate and the unit come
+from, the rows it reads, the times it keeps, and every table it refuses with the whole message
+(the file's path first, then what is wrong)."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+
+from wcme import capture as cap
+
+KEYS = "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits"
+
+
+def _trc(
+    tmp_path, rows, *, values="60\t60\t{n}\t2\tmm", names="Frame#\tTime\tA\t\t\tB", name="t.trc", keys=KEYS
+):
+    text = "\n".join(
+        [
+            "PathFileType\t4\t(X/Y/Z)\tt.trc",
+            keys,
+            values.format(n=len(rows)),
+            names,
+            "\t\tX1\tY1\tZ1\tX2\tY2\tZ2",
+            *rows,
+        ]
+    )
+    path = tmp_path / name
+    path.write_text(text + "\n", encoding="utf-8")
+    return path
+
+
+ROWS = ["1\t0.0\t1\t2\t3\t4\t5\t6", "2\t0.5\t1\t2\t3\t4\t5\t6", "3\t0.75\t1\t2\t3\t4\t5\t6"]
+
+
+def _refused(path, **kwargs):
+    with pytest.raises(ValueError) as error:
+        cap.read_trc(path, **kwargs)
+    return str(error.value)
+
+
+def test_a_table_is_read_with_its_times_rate_and_unit(tmp_path):
+    capture = cap.read_trc(_trc(tmp_path, ROWS))
+    assert capture.frame_rate == 60.0 and capture.marker_names == ["A", "B"] and capture.source == "t.trc"
+    np.testing.assert_allclose(capture.points[0], [[0.001, 0.002, 0.003], [0.004, 0.005, 0.006]])
+    np.testing.assert_array_equal(capture.times, [0.0, 0.5, 0.75])  # the Time column, gaps kept
+    assert capture.start_time == 0.0
+
+
+def test_the_camera_rate_stands_in_for_an_empty_data_rate(tmp_path):
+    capture = cap.read_trc(_trc(tmp_path, ROWS, values="\t120\t{n}\t2\tmm"))
+    assert capture.frame_rate == 120.0
+
+
+def test_the_unit_is_the_callers_then_the_files_then_millimetres(tmp_path):
+    in_cm = _trc(tmp_path, ROWS, values="60\t60\t{n}\t2\tcm", name="cm.trc")
+    assert cap.read_trc(in_cm).points[0, 0, 0] == pytest.approx(0.01)
+    assert cap.read_trc(in_cm, units="m").points[0, 0, 0] == 1.0
+    bare = _trc(tmp_path, ROWS, values="60\t60\t{n}\t2", keys="DataRate\tCameraRate\tNumFrames\tNumMarkers")
+    assert cap.read_trc(bare).points[0, 0, 0] == pytest.approx(0.001)
+    assert _refused(in_cm, units="zz").startswith(f"{in_cm}: length unit 'zz' is not known")
+
+
+def test_times_that_do_not_increase_are_not_kept(tmp_path):
+    rows = ["1\t0.25\t1\t2\t3\t4\t5\t6", "2\t0.25\t1\t2\t3\t4\t5\t6", "3\t0.5\t1\t2\t3\t4\t5\t6"]
+    capture = cap.read_trc(_trc(tmp_path, rows))
+    assert capture.time is None and capture.start_time == 0.25
+    np.testing.assert_allclose(capture.times, 0.25 + np.arange(3) / 60.0)
+    rows[0] = "1\t\t1\t2\t3\t4\t5\t6"
+    capture = cap.read_trc(_trc(tmp_path, rows, name="blank.trc"))
+    assert capture.time is None and capture.start_time == 0.0
+
+
+def test_blank_cells_and_the_origin_are_missing_and_more_rows_than_declared_warn(tmp_path):
+    rows = ["1\t0.0\t\t\t\t0\t0\t0", "2\t0.1\t1\t2\t3\t4\t5\t6", "3\t0.2\t1\t2\t3\t4\t5\t6", ""]
+    path = _trc(tmp_path, rows, values="60\t60\t2\t2\tmm")
+    with pytest.warns(cap.CaptureWarning) as record:
+        capture = cap.read_trc(path)
+    assert str(record[0].message) == (
+        "t.trc: its header says NumFrames 2 but the table has 3 rows; every row is read"
+    )
+    assert capture.n_frames == 3 and capture.missing[0].all() and not capture.missing[1:].any()
+
+
+def test_repeated_or_blank_names_are_made_unique(tmp_path):
+    path = _trc(tmp_path, ROWS, names="Frame#\tTime\tA\t\t\tA")
+    assert cap.read_trc(path).marker_names == ["A", "A_2"]
+
+
+def test_a_short_row_before_the_last_is_padded_with_missing_samples(tmp_path):
+    rows = ["1\t0.0\t1\t2\t3", *ROWS[1:]]
+    capture = cap.read_trc(_trc(tmp_path, rows))
+    assert capture.missing[0].tolist() == [False, True]
+
+
+def test_tables_that_are_refused_with_their_messages(tmp_path):
+    path = tmp_path / "short.trc"
+    path.write_text("PathFileType\t4\n1\n2\n3\n", encoding="utf-8")
+    assert _refused(path) == f"{path}: is not a TRC file (its first line should start with PathFileType)"
+    path = tmp_path / "other.trc"
+    path.write_text("Path\n1\n2\n3\n4\n5\n", encoding="utf-8")
+    assert _refused(path) == f"{path}: is not a TRC file (its first line should start with PathFileType)"
+    cases = [
+        ({"values": "fast\t60\t{n}\t2\tmm"}, "its header lacks DataRate, NumFrames or NumMarkers"),
+        ({"values": "60\t60\tmany\t2\tmm"}, "its header lacks DataRate, NumFrames or NumMarkers"),
+        ({"values": "60\t60\t{n}\t\tmm"}, "its header lacks DataRate, NumFrames or NumMarkers"),
+        (
+            {"keys": "DataRate\tNumFrames\tNumMarkers", "values": "\t{n}\t2"},
+            "its header lacks DataRate, NumFrames or NumMarkers",
+        ),
+        ({"values": "0\t60\t{n}\t2\tmm"}, "its header gives DataRate '0'; a positive rate in Hz is needed"),
+        ({"values": "-5\t60\t{n}\t2\tmm"}, "its header gives DataRate '-5'; a positive rate in Hz is needed"),
+        (
+            {"values": "inf\t60\t{n}\t2\tmm"},
+            "its header gives DataRate 'inf'; a positive rate in Hz is needed",
+        ),
+        (
+            {"values": "60\t60\t-1\t2\tmm"},
+            "its header gives NumFrames -1 and NumMarkers 2; they must count "
+            "the rows and markers of the table",
+        ),
+        (
+            {"values": "60\t60\t{n}\t0\tmm"},
+            "its header gives NumFrames 3 and NumMarkers 0; they must count "
+            "the rows and markers of the table",
+        ),
+        ({"values": "60\t60\t{n}\t3\tmm"}, "header declares 3 markers but names 2"),
+        ({"values": "60\t60\t4\t2\tmm"}, "holds 3 frames but its header declares 4 (truncated file?)"),
+    ]
+    for index, (kwargs, message) in enumerate(cases):
+        path = _trc(tmp_path, ROWS, name=f"bad{index}.trc", **kwargs)
+        assert _refused(path) == f"{path}: {message}", kwargs
+    path = _trc(tmp_path, [*ROWS[:2], "3\t0.75\t1\t2"], name="cut.trc")
+    assert _refused(path) == f"{path}: the last row has 4 of 8 cells (truncated file?)"
+    path = _trc(tmp_path, [ROWS[0], "2\t0.5\t1\tx\t3\t4\t5\t6", ROWS[2]], name="text.trc")
+    assert _refused(path) == f"{path}: row 7 holds a cell that is not a number"
+    path = _trc(tmp_path, [ROWS[0], ROWS[1], "3\t0.75\t1\t2\t3\t4\tinf\t6"], name="inf.trc")
+    assert _refused(path) == (
+        f"{path}: row 8, column 7 holds an infinite value (inf); mark missing samples with an empty "
+        "cell or NaN"
+    )
+
+
+def _capture():
+    points = np.array(
+        [[[0.001, 0.002, 0.003], [np.nan] * 3], [[0.004, 0.005, 0.006], [0.0071, 0.008, 0.009]]]
+    )
+    return cap.Capture(points, ["A", "B"], 50.0, start_time=0.25)
+
+
+def test_write_trc_writes_the_layout_read_trc_reads(tmp_path):
+    path = cap.write_trc(tmp_path / "out.trc", _capture(), units="mm")
+    assert path == tmp_path / "out.trc"
+    lines = path.read_text(encoding="utf-8").split("\n")
+    assert lines[:5] == [
+        "PathFileType\t4\t(X/Y/Z)\tout.trc",
+        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
+        "50.0\t50.0\t2\t2\tmm\t50.0\t1\t2",
+        "Frame#\tTime\tA\t\t\tB",
+        "\t\tX1\tY1\tZ1\tX2\tY2\tZ2",
+    ]
+    assert lines[5] == "1\t0.25\t1.0\t2.0\t3.0\t\t\t"
+    assert lines[6].startswith("2\t0.27\t4.0\t5.0\t6.0\t7.1") and lines[-1] == ""
+    back = cap.read_trc(path)
+    np.testing.assert_allclose(back.points, _capture().points, equal_nan=True)
+    in_m = cap.read_trc(cap.write_trc(tmp_path / "m.trc", _capture(), units="m"))
+    np.testing.assert_allclose(in_m.points, _capture().points, equal_nan=True)
+
+
+@pytest.mark.parametrize("first_frame", [1, 7])
+def test_the_streamed_writer_writes_the_same_header_and_numbers_frames(first_frame):
+    capture = _capture()
+    handle = io.StringIO()
+    writer = cap.TRCWriter(
+        handle, "out.trc", capture.marker_names, 50.0, 2, units="cm", first_frame=first_frame
+    )
+    writer.write(capture.points[:1], capture.times[:1])
+    writer.write(capture.points[1:], capture.times[1:])
+    lines = handle.getvalue().split("\n")
+    assert lines[2] == f"50.0\t50.0\t2\t2\tcm\t50.0\t{first_frame}\t2"
+    assert lines[3] == "Frame#\tTime\tA\t\t\tB" and lines[4] == "\t\tX1\tY1\tZ1\tX2\tY2\tZ2"
+    assert lines[5] == "1\t0.25\t0.1\t0.2\t0.3\t\t\t"
+    assert lines[6] == "2\t0.27\t0.4\t0.5\t0.6\t0.71\t0.8\t0.9"
+    assert writer.written == 2
+    handle = io.StringIO()
+    writer = cap.TRCWriter(handle, "out.trc", capture.marker_names, 50.0, 2)
+    writer.write(capture.points, capture.times, frames=[10, 12])
+    assert [line.split("\t")[0] for line in handle.getvalue().split("\n")[5:7]] == ["10", "12"]
+    assert handle.getvalue().split("\n")[2].split("\t")[4] == "mm"
