@@ -189,3 +189,16 @@ def test_the_writer_writes_what_the_reader_reads(tmp_path):
     back = cap.read_csv(path)
     np.testing.assert_allclose(back.points, points, equal_nan=True)
     assert back.frame_rate == 25.0 and back.start_time == 0.5
+
+
+def test_long_headers_and_cells_are_cut_in_the_message(tmp_path):
+    header = "M" * 70 + ",N_x"
+    path = _table(tmp_path, header + "\n1,2\n")
+    assert _refused(path) == (
+        f"{path}: its header has 2 column(s) ({header[:60]!r}); columns must be separated by ',' or ';'"
+    )
+    cell = "q" * 40
+    path = _table(tmp_path, f"A_x,A_y,A_z\n1,2,{cell}\n", name="cell.csv")
+    assert _refused(path, frame_rate=1.0).startswith(
+        f"{path}: holds a cell that is not a number ({cell[:30]!r});"
+    )
