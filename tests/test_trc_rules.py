@@ -189,3 +189,15 @@ def test_the_streamed_writer_writes_the_same_header_and_numbers_frames(first_fra
     writer.write(capture.points, capture.times, frames=[10, 12])
     assert [line.split("\t")[0] for line in handle.getvalue().split("\n")[5:7]] == ["10", "12"]
     assert handle.getvalue().split("\n")[2].split("\t")[4] == "mm"
+
+
+def test_write_trc_defaults_to_millimetres_and_keeps_names_as_given(tmp_path):
+    points = np.ones((1, 2, 3))
+    capture = cap.Capture(points, ["A", "Chin X"], 10.0)
+    lines = cap.write_trc(tmp_path / "n.trc", capture).read_text(encoding="utf-8").split("\n")
+    assert (
+        lines[2].split("\t")[4] == "mm"
+        and lines[5] == "1\t0.0\t1000.0\t1000.0\t1000.0\t1000.0\t1000.0\t1000.0"
+    )
+    assert lines[3] == "Frame#\tTime\tA\t\t\tChin X"
+    assert cap.read_trc(tmp_path / "n.trc").marker_names == ["A", "Chin X"]
