@@ -201,3 +201,27 @@ def test_write_trc_defaults_to_millimetres_and_keeps_names_as_given(tmp_path):
     )
     assert lines[3] == "Frame#\tTime\tA\t\t\tChin X"
     assert cap.read_trc(tmp_path / "n.trc").marker_names == ["A", "Chin X"]
+
+
+def test_a_header_with_no_rows_is_a_capture_of_no_frames(tmp_path):
+    path = tmp_path / "empty.trc"
+    header = [
+        "PathFileType\t4",
+        KEYS,
+        "60\t60\t0\t2\tmm",
+        "Frame#\tTime\tA\t\t\tB",
+        "\t\tX1\tY1\tZ1\tX2\tY2\tZ2",
+    ]
+    path.write_text("\n".join(header), encoding="utf-8")  # exactly the five header lines
+    capture = cap.read_trc(path)
+    assert capture.n_frames == 0 and capture.marker_names == ["A", "B"]
+
+
+def test_header_keys_and_values_are_matched_tab_by_tab(tmp_path):
+    path = _trc(tmp_path, ROWS, keys="DataRate\t\tNumFrames\tNumMarkers\tUnits", values="60\t99\t{n}\t2\tmm")
+    capture = cap.read_trc(path)  # the unnamed column is skipped, not shifted onto NumFrames
+    assert capture.n_frames == 3 and capture.frame_rate == 60.0
+
+
+def test_a_rate_below_one_hertz_is_a_rate(tmp_path):
+    assert cap.read_trc(_trc(tmp_path, ROWS, values="0.5\t0.5\t{n}\t2\tmm")).frame_rate == 0.5
