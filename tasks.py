@@ -491,6 +491,9 @@ MUTATION = ROOT / "mutation.toml"
 def mutants(names: list[str] | None = None) -> int:
     """Mutation testing with mutmut of the modules named (default: all in ``mutation.toml``).
 
+    A module is named as in ``mutation.toml`` (``sequence``, ``capture.c3d``); a package's name
+    (``capture``) stands for each of its modules there.
+
     One module at a time, at low priority (``nice -n 15``), in a copy of the package and
     tests under ``build/mutants/MODULE/`` (the working tree is never mutated), with only
     that module's tests. Prints, per module, the surviving mutants (each with its diff)
@@ -501,13 +504,22 @@ def mutants(names: list[str] | None = None) -> int:
     """
     config = tomllib.loads(MUTATION.read_text(encoding="utf-8"))
     modules = _mutation_modules(config)
-    unknown = [name for name in names or [] if name not in modules]
+    chosen = [  # a package's name (capture) stands for each of its modules (capture.c3d, ...)
+        module
+        for name in names or list(modules)
+        for module in ([name] if name in modules else [m for m in modules if m.startswith(f"{name}.")])
+    ]
+    unknown = [
+        name
+        for name in names or []
+        if name not in modules and not any(m.startswith(f"{name}.") for m in modules)
+    ]
     if unknown:
         raise SystemExit(
             f"no module {', '.join(unknown)} in mutation.toml; choose from: {', '.join(modules)}"
         )
     code = 0
-    for name in names or list(modules):
+    for name in dict.fromkeys(chosen):
         code |= _mutate_module(
             name, modules[name], [e for e in config.get("equivalent", []) if e["module"] == name]
         )

@@ -202,6 +202,10 @@ def test_no_module_named_runs_every_module_with_its_equivalents(monkeypatch):
     ran.clear()
     tasks.mutants(["capture.npy"])
     assert list(ran) == ["capture.npy"]
+    ran.clear()
+    tasks.mutants(["capture", "capture.npy"])  # a package stands for its modules, each run once
+    assert list(ran)[0] == "capture._types" and "capture.c3d" in ran and "cli" not in ran
+    assert sorted(ran) == sorted(name for name in ran if name.startswith("capture.")) and len(ran) == 9
 
 
 def test_a_module_without_a_file_or_an_equivalent_without_a_module_is_a_clear_error(tmp_path, monkeypatch):
