@@ -199,3 +199,12 @@ def test_an_infinite_cell_is_named_with_its_value():
         "t.csv: row 1 column 1 holds an infinite value (-inf); mark missing samples with an empty cell or NaN"
     )
     _types._refuse_infinite("t.csv", np.array([[np.nan, 1.0]]), lambda r, c: "never")
+
+
+@pytest.mark.parametrize(("n_markers", "more"), [(12, ""), (13, " ...")])
+def test_the_unknown_marker_error_shows_twelve_names_then_dots(n_markers, more):
+    capture = _capture(names=tuple(f"m{i}" for i in range(n_markers)))
+    shown = ", ".join(f"m{i}" for i in range(12)) + more
+    with pytest.raises(ValueError) as error:
+        capture.marker_indices(["zz"])
+    assert str(error.value) == f"marker(s) zz not in the capture; it has {shown}"
