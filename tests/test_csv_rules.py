@@ -202,3 +202,35 @@ def test_long_headers_and_cells_are_cut_in_the_message(tmp_path):
     assert _refused(path, frame_rate=1.0).startswith(
         f"{path}: holds a cell that is not a number ({cell[:30]!r});"
     )
+
+
+def test_without_a_time_column_the_capture_starts_at_zero(tmp_path):
+    capture = cap.read_csv(_table(tmp_path, "A_x,A_y,A_z\n1,2,3\n4,5,6\n"), frame_rate=2.0)
+    assert capture.start_time == 0.0 and capture.time is None
+    np.testing.assert_array_equal(capture.times, [0.0, 0.5])
+
+
+def test_the_time_columns_rate_is_kept_to_six_decimals(tmp_path):
+    path = _table(tmp_path, "time,A_x,A_y,A_z\n0,1,2,3\n0.4,1,2,3\n")
+    assert cap.read_csv(path).frame_rate == 2.5
+    path = _table(tmp_path, "time,A_x,A_y,A_z\n0,1,2,3\n0.03,1,2,3\n", name="thirty.csv")
+    assert cap.read_csv(path).frame_rate == 33.333333
+
+
+def test_uneven_times_are_kept_frame_by_frame(tmp_path):
+    capture = cap.read_csv(_table(tmp_path, "time,A_x,A_y,A_z\n0,1,2,3\n0.25,1,2,3\n1.0,1,2,3\n"))
+    np.testing.assert_array_equal(capture.time, [0.0, 0.25, 1.0])
+    np.testing.assert_array_equal(capture.times, [0.0, 0.25, 1.0])
+
+
+def test_the_rate_warning_points_at_the_caller(tmp_path):
+    path = _table(tmp_path, "time,A_x,A_y,A_z\n0,1,2,3\n0.04,1,2,3\n")
+    with pytest.warns(cap.CaptureWarning) as record:
+        cap.read_csv(path, frame_rate=50.0)
+    assert record[0].filename == __file__
+
+
+def test_write_csv_writes_metres_by_default(tmp_path):
+    capture = cap.Capture(np.ones((1, 1, 3)), ["A"], 10.0)
+    path = cap.write_csv(tmp_path / "m.csv", capture)
+    assert path.read_text(encoding="utf-8").splitlines()[:1] == ["# units: m"]
