@@ -53,7 +53,7 @@ def test_obj_vertices_and_faces_exactly_as_listed(tmp_path):
     np.testing.assert_array_equal(faces, [[0, 1, 2], [0, 2, 3], [3, 2, 1]])  # a fan; negative from the end
     assert vertices.dtype == float and faces.dtype == int
     empty_v, empty_f = cap.read_obj_vertices(_obj(tmp_path / "e.obj", "# nothing\n"))
-    assert empty_v.shape == (0, 3) and empty_f.shape == (0, 3)
+    assert empty_v.shape == (0, 3) and empty_f.shape == (0, 3) and empty_f.dtype == int
 
 
 def test_obj_lines_that_cannot_be_read(tmp_path):
@@ -109,7 +109,8 @@ def test_sequences_that_are_refused_with_their_messages(tmp_path):
         f"{fewer}: has 3 vertices but f1.obj has 4; every mesh needs the same topology"
     )
     other_faces = _obj(tmp_path / "f4.obj", TRIANGLES.replace("f 1 3 4", "f 2 3 4"))
-    assert _refused([first, first, other_faces]) == (
+    same = _obj(tmp_path / "f5.obj")
+    assert _refused([first, same, other_faces]) == (
         f"{other_faces}: its faces differ from those of f1.obj; every mesh needs the same topology"
     )
     broken = tmp_path / "bad.ply"
@@ -117,3 +118,40 @@ def test_sequences_that_are_refused_with_their_messages(tmp_path):
     assert _refused([broken]).startswith(f"{broken}: trimesh cannot read it (")
     with pytest.raises(ValueError, match="length unit 'zz' is not known"):
         cap.read_mesh_sequence([first], frame_rate=10.0, units="zz")
+
+
+def test_three_files_are_named_first_to_last(tmp_path):
+    files = [_obj(tmp_path / f"s{i}.obj") for i in (1, 2, 3)]
+    assert cap.read_mesh_sequence(files, frame_rate=10.0).source == "s1.obj..s3.obj"
+
+
+def test_an_obj_is_read_as_listed_even_with_texture_seams(tmp_path):
+    # vertex 1 has two texture coordinates: a mesh library splits it, the reader does not
+    text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvt 1 1\nvt 0.5 0.5\n"
+    text += "f 1/1 2/2 3/3\nf 2/5 4/4 3/3\n"
+    for name in ("seam.obj", "SEAM.OBJ"):
+        capture = cap.read_mesh_sequence([_obj(tmp_path / name, text)], frame_rate=10.0)
+        assert capture.n_markers == 4, name
+        np.testing.assert_array_equal(capture.faces, [[0, 1, 2], [1, 3, 2]])
+
+
+def test_bytes_that_are_not_utf8_in_an_obj_comment_are_harmless(tmp_path):
+    path = tmp_path / "latin.obj"
+    path.write_bytes("# caf\xe9\n".encode("latin-1") + TRIANGLES.encode())
+    vertices, faces = cap.read_obj_vertices(path)
+    assert vertices.shape == (4, 3) and faces.shape == (2, 3)
+
+
+def test_a_ply_keeps_repeated_and_unreferenced_vertices(tmp_path):
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 1, 0], [5, 5, 5]], float)
+    trimesh.Trimesh(vertices, [[0, 1, 2]], process=False).export(tmp_path / "dup.ply")
+    capture = cap.read_mesh_sequence([tmp_path / "dup.ply"], frame_rate=10.0)
+    np.testing.assert_array_equal(capture.points[0], vertices)
+    np.testing.assert_array_equal(capture.faces, [[0, 1, 2]])
+
+
+def test_the_natural_order_compares_names_in_lower_case(tmp_path):
+    for name in ("scanB.obj", "scan_1.obj", "Scan_2.obj"):
+        (tmp_path / name).write_text("", encoding="utf-8")
+    # in lower case "_" sorts before letters (in upper case it would sort after them)
+    assert [p.name for p in cap.mesh_files(tmp_path)] == ["scan_1.obj", "Scan_2.obj", "scanB.obj"]
