@@ -155,3 +155,8 @@ def test_the_natural_order_compares_names_in_lower_case(tmp_path):
         (tmp_path / name).write_text("", encoding="utf-8")
     # in lower case "_" sorts before letters (in upper case it would sort after them)
     assert [p.name for p in cap.mesh_files(tmp_path)] == ["scan_1.obj", "Scan_2.obj", "scanB.obj"]
+
+
+def test_a_name_without_glob_characters_is_one_file_even_if_missing(tmp_path):
+    # only "*", "?" and "[" make a pattern
+    assert cap.mesh_files(str(tmp_path / "TAKE_X.obj")) == [tmp_path / "TAKE_X.obj"]
