@@ -65,6 +65,9 @@ def test_statements_split_at_semicolons_outside_strings():
     )
     assert statements == ['a "x;y" 1', 'b \\"q\\"', "c 2"]
     assert trailing == "tail"
+    statements, trailing = maya._maya_statements('b "say \\"hi";c 1;d "open;string')
+    assert statements == ['b "say \\"hi"', "c 1"]  # an escaped quote does not close the string
+    assert trailing == 'd "open;string'
 
 
 def test_scenes_are_read_in_their_units_and_the_callers_unit_wins(tmp_path, values):
@@ -78,8 +81,8 @@ def test_scenes_are_read_in_their_units_and_the_callers_unit_wins(tmp_path, valu
 
 
 def test_curves_without_a_size_declaration_or_range_are_read_in_order(tmp_path, values):
-    text = maya_scene(values, times=np.arange(6.0), chunk=6, declare_size=False)
-    text = text.replace('".ktv[0:5]"', '".ktv"')
+    text = maya_scene(values, times=np.arange(6.0), chunk=6, declare_size=True)
+    text = text.replace('".ktv[0:5]"', '".ktv"')  # the keys count from 0 to the declared size
     capture = cap.read_maya_ascii(_scene(tmp_path, text))
     np.testing.assert_allclose(capture.points[:, 1], values["B"] / 100)
 
@@ -114,6 +117,10 @@ def test_key_lists_that_are_refused(tmp_path, values):
             "truncated file?)",
         ),
         (
+            base.replace('".ktv[3:5]"', '".ktv[3:4]"', 1),
+            "curve 'A_translateX' declares keys [3:4] but lists 3 (truncated file?)",
+        ),
+        (
             base.replace('setAttr -s 6 ".ktv"', 'setAttr -s 7 ".ktv"', 1),
             "curve 'A_translateX' declares 7 keys but holds 6 (truncated file?)",
         ),
@@ -139,3 +146,10 @@ def test_scenes_that_are_refused(tmp_path, values):
         tmp_path, base.replace('createNode animCurveTL -n "A_translateX"', "createNode animCurveTL")
     )
     assert _refused(path) == f"{path}: an animCurveTL node has no name ('createNode animCurveTL')"
+
+
+def test_bytes_that_are_not_utf8_in_a_scene_are_harmless(tmp_path, values):
+    text = maya_scene(values, times=np.arange(6.0)).replace("//Name: test.ma", "//Name: caf\xe9.ma")
+    path = tmp_path / "latin.ma"
+    path.write_bytes(text.encode("latin-1"))
+    assert cap.read_maya_ascii(path).marker_names == ["A", "B"]
