@@ -1,0 +1,116 @@
+"""The rules of the C3D reader and writers: the unit (one, one per marker, or the caller's), the
+start time from the first frame number, the frame numbers and counts written, and the refusals
+with their whole messages (the file's path first, then what is wrong)."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+
+from wcme import capture as cap
+
+ezc3d = pytest.importorskip("ezc3d", reason="the C3D tests need ezc3d: pip install ezc3d")
+pytest.importorskip("c3d", reason="the C3D tests need the c3d package: pip install c3d")
+
+
+def _ezc3d_file(path, *, units=None, n_markers=3, n_frames=4, rate=50.0, first_frame=None):
+    """A float C3D file written by ezc3d, coordinates 1, 2, 3 (+ marker index) in file units."""
+    c3d = ezc3d.c3d()
+    c3d["parameters"]["POINT"]["RATE"]["value"] = [rate]
+    c3d["parameters"]["POINT"]["LABELS"]["value"] = tuple(f"m{i}" for i in range(n_markers))
+    if units is not None:
+        c3d.add_parameter("POINT", "UNITS", list(units))
+    if first_frame is not None:
+        c3d["header"]["points"]["first_frame"] = first_frame
+    data = np.ones((4, n_markers, n_frames))
+    data[:3] = (np.array([1.0, 2.0, 3.0])[:, None] + np.arange(n_markers)[None, :])[:, :, None]
+    c3d["data"]["points"] = data
+    c3d.write(str(path))
+    return path
+
+
+def test_one_unit_repeated_per_marker_is_one_unit(tmp_path):
+    path = _ezc3d_file(tmp_path / "a.c3d", units=["cm", " cm", "cm "])
+    capture = cap.read_c3d(path)
+    np.testing.assert_allclose(capture.points[0, 0], [0.01, 0.02, 0.03])
+    blank = _ezc3d_file(tmp_path / "b.c3d", units=[" "])
+    np.testing.assert_allclose(cap.read_c3d(blank).points[0, 0], [0.001, 0.002, 0.003])  # C3D's mm
+
+
+def test_different_units_per_marker_scale_each_marker(tmp_path):
+    path = _ezc3d_file(tmp_path / "a.c3d", units=["mm", "m", "cm"])
+    points = cap.read_c3d(path).points[0]
+    np.testing.assert_allclose(points[:, 0], [0.001, 2.0, 0.03])
+    with cap.C3DStream(path) as stream:
+        assert stream.scale.shape == (3, 1)
+    extra = _ezc3d_file(tmp_path / "b.c3d", units=["mm", "m", "", "cm"])  # a blank entry is mm
+    np.testing.assert_allclose(cap.read_c3d(extra).points[0, :, 0], [0.001, 2.0, 0.003])
+    np.testing.assert_allclose(cap.read_c3d(path, units="m").points[0, :, 0], [1.0, 2.0, 3.0])
+
+
+def test_fewer_different_units_than_markers_is_an_error(tmp_path):
+    path = _ezc3d_file(tmp_path / "a.c3d", units=["mm", "m"])
+    with pytest.raises(ValueError) as error:
+        cap.read_c3d(path)
+    assert str(error.value) == (
+        f"{path}: POINT:UNITS lists 2 different units (m, mm) for 3 markers; pass units= to say "
+        "which one applies"
+    )
+    assert cap.read_c3d(path, units="cm").points[0, 0, 0] == pytest.approx(0.01)
+
+
+def test_an_unknown_unit_names_the_file(tmp_path):
+    path = _ezc3d_file(tmp_path / "a.c3d", units=["furlong"])
+    with pytest.raises(ValueError, match=rf"^{path}: length unit 'furlong' is not known"):
+        cap.read_c3d(path)
+
+
+@pytest.mark.parametrize(("first_frame", "start_time"), [(None, 0.0), (9, 0.18)])
+def test_the_start_time_is_the_first_frame_number_less_one_over_the_rate(tmp_path, first_frame, start_time):
+    capture = cap.read_c3d(_ezc3d_file(tmp_path / "a.c3d", first_frame=first_frame))
+    assert capture.start_time == pytest.approx(start_time)
+    assert capture.n_frames == 4 and capture.frame_rate == 50.0 and capture.source == "a.c3d"
+
+
+def test_write_c3d_numbers_the_first_frame_from_the_start_time(tmp_path):
+    points = np.ones((3, 2, 3))
+    for start_time, first in [(0.0, 0), (0.5, 5), (0.54, 5), (-1.0, 0), (7000.0, 0)]:
+        capture = cap.Capture(points, ["a", "b"], 10.0, start_time=start_time)
+        path = cap.write_c3d(tmp_path / "w.c3d", capture, units="cm")
+        assert path == tmp_path / "w.c3d"
+        written = ezc3d.c3d(str(path))
+        assert written["header"]["points"]["first_frame"] == first, start_time
+        assert written["parameters"]["POINT"]["UNITS"]["value"] == ["cm"]
+        np.testing.assert_allclose(written["data"]["points"][:3, :, 0].T, [[100.0] * 3] * 2)
+    default = cap.write_c3d(tmp_path / "d.c3d", cap.Capture(points, ["a", "b"], 10.0))
+    assert ezc3d.c3d(str(default))["parameters"]["POINT"]["UNITS"]["value"] == ["mm"]
+
+
+def test_the_stream_writer_counts_its_frames_and_pads_the_last_block():
+    handle = io.BytesIO()
+    writer = cap.C3DWriter(handle, ["a", "b"], 30.0, 2)
+    writer.write(np.zeros((1, 2, 3)))
+    with pytest.raises(ValueError) as error:
+        writer.close()
+    assert str(error.value) == "C3DWriter: 1 frames written but 2 declared"
+    writer.write(np.ones((1, 2, 3)))
+    writer.close()
+    assert len(handle.getvalue()) % 512 == 0 and writer.written == 2
+
+
+def test_a_label_longer_than_255_bytes_is_refused():
+    name = "é" * 130  # 260 bytes in UTF-8
+    with pytest.raises(ValueError) as error:
+        cap.C3DWriter(io.BytesIO(), ["a", name], 30.0, 1)
+    assert str(error.value) == f"LABELS entry {name[:40]!r}... is 260 bytes long; C3D holds at most 255"
+    cap.C3DWriter(io.BytesIO(), ["a", "x" * 255], 30.0, 1)  # 255 bytes fit
+
+
+def test_files_that_are_refused_with_their_messages(tmp_path):
+    junk = tmp_path / "junk.c3d"
+    junk.write_bytes(b"\x00" * 100)
+    with pytest.raises(ValueError) as error:
+        cap.read_c3d(junk)
+    assert str(error.value).startswith(f"{junk}: is not a readable C3D file (")
