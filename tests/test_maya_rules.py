@@ -153,3 +153,143 @@ def test_bytes_that_are_not_utf8_in_a_scene_are_harmless(tmp_path, values):
     path = tmp_path / "latin.ma"
     path.write_bytes(text.encode("latin-1"))
     assert cap.read_maya_ascii(path).marker_names == ["A", "B"]
+
+
+def _curves(curves, *, head="currentUnit -l centimeter -t film;", size=True, extra=(), connect=None):
+    """A scene of animCurveTL nodes: ``{curve name: [(time, value), ...]}``; ``connect`` maps a
+    curve to the attribute it drives (``"|grp|A.tx"``), written as ``connectAttr``."""
+    lines = ["//Maya ASCII 2020 scene", head]
+    for name, keys in curves.items():
+        lines.append(f'createNode animCurveTL -n "{name}";')
+        if size:
+            lines.append(f'\tsetAttr -s {len(keys)} ".ktv";')
+        if keys:
+            pairs = " ".join(f"{t!r} {v!r}" for t, v in keys)
+            lines.append(f'\tsetAttr ".ktv[0:{len(keys) - 1}]"  {pairs};')
+    for curve, target in (connect or {}).items():
+        lines.append(f'connectAttr "|anim|{curve}.output" "{target}";')
+    lines += list(extra)
+    lines.append("// End of s.ma")
+    return "\n".join(lines) + "\n"
+
+
+def _marker(name, keys):
+    return {f"{name}_translate{axis}": [(t, v + i) for t, v in keys] for i, axis in enumerate("XYZ")}
+
+
+KEYS = [(0.0, 1.0), (1.0, 2.0), (2.0, 3.0)]
+
+
+def test_a_scene_read_through_its_connections(tmp_path):
+    curves = {"c1": KEYS, "c2": KEYS, "c3": KEYS, "other": KEYS}
+    connect = {"c1": "|grp|Nose.tx", "c2": "|grp|Nose.translateY", "c3": "Nose.TZ", "other": "Nose.rx"}
+    capture = cap.read_maya_ascii(_scene(tmp_path, _curves(curves, connect=connect)))
+    assert capture.marker_names == ["Nose"] and capture.frame_rate == 24.0
+    np.testing.assert_allclose(capture.points[:, 0], np.array([[1, 1, 1], [2, 2, 2], [3, 3, 3]]) / 100)
+
+
+def test_a_curve_that_drives_no_translation_is_skipped(tmp_path):
+    curves = {"spin": KEYS, **_marker("A", KEYS)}
+    capture = cap.read_maya_ascii(_scene(tmp_path, _curves(curves, connect={"spin": "A.rotateX"})))
+    assert capture.marker_names == ["A"]
+
+
+def test_the_frame_rate_keeps_six_decimals_and_points_between_keys_are_missing(tmp_path):
+    keys = [(0.0, 1.0), (1.0, 2.0), (2.0, 3.0), (4.0, 4.0)]  # no key at frame 3
+    text = _curves(_marker("A", keys), head="currentUnit -l centimeter -t ntsc;", size=False)
+    capture = cap.read_maya_ascii(_scene(tmp_path, text))
+    assert capture.frame_rate == 30.0 and capture.n_frames == 5 and capture.missing[3, 0]
+    text = _curves(_marker("A", KEYS), head="currentUnit -l centimeter -t 29.97fps;")
+    assert cap.read_maya_ascii(_scene(tmp_path, text, name="d.ma")).frame_rate == 29.97003
+
+
+def test_scenes_refused_for_their_curves(tmp_path):
+    three = {**_marker("A", KEYS)}
+    cases = [
+        (
+            {},
+            "holds no marker curves (animCurveTL nodes driving translateX|Y|Z); is it a motion-capture "
+            "scene?",
+        ),
+        (
+            {**three, "A_tX": KEYS},
+            "marker 'A' has two curves for axis x ('A_translateX' and 'A_tX')",
+        ),
+        ({"A_translateY": KEYS}, "marker 'A' has no translateX/Z curve (truncated file?)"),
+        (
+            {"A_translateX": KEYS, "A_translateZ": KEYS},
+            "marker 'A' has no translateY curve (truncated file?)",
+        ),
+        ({**three, "A_translateY": []}, "curve 'A_translateY' has no keys"),
+        (
+            {**three, "A_translateZ": KEYS[:2]},
+            "curves of unequal length for marker 'A': A_translateX has 3 keys, A_translateY has 3 keys, "
+            "A_translateZ has 2 keys",
+        ),
+        (
+            {**three, "A_translateY": [(0.0, 1.0), (1.0, 2.0), (3.0, 3.0)]},
+            "the X, Y and Z curves of marker 'A' have different key times",
+        ),
+        (
+            {**three, "A_translateZ": [(0.0, 1.0), (1.0, 2.0), (3.0, 3.0)]},
+            "the X, Y and Z curves of marker 'A' have different key times",
+        ),
+        ({**_marker("A", [(0.0, 1.0), (0.0, 2.0)])}, "a curve has two keys at the same time"),
+        ({**_marker("A", [(1.0, 1.0)])}, "every curve has a single key, so no frame rate can be found"),
+        (
+            {**three, **_marker("B", [(0.0, 1.0), (1.5, 2.0), (2.0, 3.0)])},
+            "key times of marker 'B' are not on an even grid of frames 1 film apart",
+        ),
+        (
+            {**_marker("A", [(0.0, 1.0), (1.0, 2.0), (2.0, 3.0), (3.0, 3.0), (1000.0, 3.0)])},
+            "its key times span 1,001 frames of 1 film but only 5 of them have keys (a key far from the "
+            "others, at 1000 film?); remove the stray key",
+        ),
+    ]
+    for index, (curves, message) in enumerate(cases):
+        path = _scene(tmp_path, _curves(curves, size=False), name=f"c{index}.ma")
+        assert _refused(path) == f"{path}: {message}", message
+
+
+def test_a_declared_size_is_checked_against_the_keys(tmp_path):
+    text = _curves(_marker("A", KEYS)).replace('setAttr -s 3 ".ktv";', 'setAttr -s 4 ".ktv";', 1)
+    path = _scene(tmp_path, text)
+    assert _refused(path) == f"{path}: curve 'A_translateX' declares 4 keys but holds 3 (truncated file?)"
+    text = _curves(_marker("A", KEYS)).replace('".ktv[0:2]"', '".ktv[1:3]"', 1)
+    path = _scene(tmp_path, text, name="shifted.ma")
+    assert _refused(path) == f"{path}: curve 'A_translateX' declares 3 keys but holds 3 (truncated file?)"
+    text = _curves(_marker("A", KEYS)).replace('setAttr -s 3 ".ktv";', 'setAttr ".ktv";', 1)
+    assert cap.read_maya_ascii(_scene(tmp_path, text, name="nosize.ma")).n_frames == 3
+
+
+def test_truncated_and_nameless_statements_are_quoted_in_part(tmp_path):
+    tail = 'setAttr ".ktv[0:2]" ' + "1 2 " * 30
+    path = _scene(tmp_path, "createNode transform;\n" + tail)
+    assert (
+        _refused(path)
+        == f"{path}: ends inside a statement ({tail.strip()[:40]!r}...); the file looks truncated"
+    )
+    statement = "createNode animCurveTL -p " + '"|a|very|long|parent|path|of|nodes|in|the|scene"'
+    path = _scene(tmp_path, _curves(_marker("A", KEYS), extra=[statement + ";"]), name="n.ma")
+    assert _refused(path) == f"{path}: an animCurveTL node has no name ({statement[:60]!r})"
+
+
+def test_the_callers_unit_is_checked_and_names_the_file(tmp_path):
+    path = _scene(tmp_path, _curves(_marker("A", KEYS)))
+    with pytest.raises(ValueError, match=rf"^{path}: length unit 'zz' is not known"):
+        cap.read_maya_ascii(path, units="zz")
+    text = _curves(_marker("A", KEYS), head="currentUnit -l parsec -t film;")
+    path = _scene(tmp_path, text, name="p.ma")
+    with pytest.raises(ValueError, match=rf"^{path}: length unit 'parsec' is not known"):
+        cap.read_maya_ascii(path)
+    text = _curves(_marker("A", KEYS), head="currentUnit -l cm -t decade;")
+    path = _scene(tmp_path, text, name="t.ma")
+    with pytest.raises(ValueError, match=rf"^{path}: Maya time unit 'decade' is not known"):
+        cap.read_maya_ascii(path)
+
+
+def test_a_scene_without_a_maya_header_needs_no_closing_line(tmp_path):
+    text = (
+        _curves(_marker("A", KEYS)).replace("//Maya ASCII 2020 scene\n", "").replace("// End of s.ma\n", "")
+    )
+    assert cap.read_maya_ascii(_scene(tmp_path, text)).source == "s.ma"
