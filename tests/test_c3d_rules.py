@@ -114,3 +114,18 @@ def test_files_that_are_refused_with_their_messages(tmp_path):
     with pytest.raises(ValueError) as error:
         cap.read_c3d(junk)
     assert str(error.value).startswith(f"{junk}: is not a readable C3D file (")
+
+
+def test_the_raw_header_frame_count(tmp_path):
+    from wcme.capture.c3d import _c3d_declared_frames
+
+    assert _c3d_declared_frames(_ezc3d_file(tmp_path / "a.c3d", n_frames=7)) == 7
+    assert _c3d_declared_frames(_ezc3d_file(tmp_path / "b.c3d", n_frames=5, first_frame=9)) == 5
+    short = tmp_path / "short.c3d"
+    short.write_bytes(b"\x02")
+    assert _c3d_declared_frames(short) is None
+    assert _c3d_declared_frames(tmp_path / "missing.c3d") is None
+    backwards = bytearray(_ezc3d_file(tmp_path / "c.c3d").read_bytes())
+    backwards[6:10] = (9).to_bytes(2, "little") + (3).to_bytes(2, "little")  # first 9, last 3
+    (tmp_path / "d.c3d").write_bytes(bytes(backwards))
+    assert _c3d_declared_frames(tmp_path / "d.c3d") is None
