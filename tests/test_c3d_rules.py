@@ -129,3 +129,34 @@ def test_the_raw_header_frame_count(tmp_path):
     backwards[6:10] = (9).to_bytes(2, "little") + (3).to_bytes(2, "little")  # first 9, last 3
     (tmp_path / "d.c3d").write_bytes(bytes(backwards))
     assert _c3d_declared_frames(tmp_path / "d.c3d") is None
+
+
+def _stream_file(path, names, n_frames=1):
+    with open(path, "wb") as handle:
+        writer = cap.C3DWriter(handle, names, 30.0, n_frames)
+        writer.write(np.ones((n_frames, len(names), 3)))
+        writer.close()
+    return path
+
+
+def test_labels_past_255_continue_in_labels2_and_are_read_back(tmp_path):
+    import c3d
+
+    names = [f"m{i}" for i in range(300)]
+    path = _stream_file(tmp_path / "many.c3d", names)
+    assert cap.read_c3d(path).marker_names == names
+    with open(path, "rb") as handle:
+        reader = c3d.Reader(handle)
+        assert reader.get("POINT:LABELS").dimensions == [4, 255]
+        assert reader.get("POINT:LABELS2").dimensions == [4, 45]
+        assert reader.get("POINT:LABELS3") is None and reader.get("POINT:LABELS0") is None
+
+
+def test_labels_are_padded_to_the_longest_in_bytes(tmp_path):
+    import c3d
+
+    path = _stream_file(tmp_path / "short.c3d", ["a", "b"])
+    with open(path, "rb") as handle:
+        assert c3d.Reader(handle).get("POINT:LABELS").dimensions == [1, 2]
+    with pytest.raises(ValueError, match="is 256 bytes long; C3D holds at most 255"):
+        cap.C3DWriter(io.BytesIO(), ["x" * 256], 30.0, 1)
