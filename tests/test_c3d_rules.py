@@ -160,3 +160,64 @@ def test_labels_are_padded_to_the_longest_in_bytes(tmp_path):
         assert c3d.Reader(handle).get("POINT:LABELS").dimensions == [1, 2]
     with pytest.raises(ValueError, match="is 256 bytes long; C3D holds at most 255"):
         cap.C3DWriter(io.BytesIO(), ["x" * 256], 30.0, 1)
+
+
+def test_a_missing_sample_is_written_as_zeros_with_residual_minus_one():
+    handle = io.BytesIO()
+    writer = cap.C3DWriter(handle, ["a", "b"], 30.0, 1)
+    start = handle.tell()
+    writer.write(np.array([[[0.001, 0.002, 0.003], [np.nan, 0.5, 0.5]]]))
+    raw = np.frombuffer(handle.getvalue()[start : start + 32], "<f4").reshape(2, 4)
+    np.testing.assert_allclose(raw, [[1.0, 2.0, 3.0, 0.0], [0.0, 0.0, 0.0, -1.0]], rtol=1e-6)
+
+
+def test_the_stream_writers_parameters_and_defaults(tmp_path):
+    import c3d
+
+    path = _stream_file(tmp_path / "p.c3d", ["a", "b"], n_frames=3)
+    with open(path, "rb") as handle:
+        reader = c3d.Reader(handle)
+        point, analog = reader.get("POINT"), reader.get("ANALOG")
+        described = {name: param.desc for name, param in point.param_items()}
+        assert described["USED"] == "Number of point samples" and point.get("USED").uint16_value == 2
+        assert described["FRAMES"] == "Total frame count" and point.get("FRAMES").uint16_value == 3
+        assert "LONG_FRAMES" not in point.param_keys()
+        assert described["SCALE"] == "Point data scaling factor" and point.get("SCALE").float_value == -1.0
+        assert described["RATE"] == "Point data sample rate" and point.get("RATE").float_value == 30.0
+        assert described["UNITS"] == "Units used for point data measurements."
+        assert point.get("UNITS").string_value.strip() == "mm"
+        assert described["LABELS"] == "Point labels." and described["DESCRIPTIONS"] == "Channel descriptions."
+        assert described["DATA_START"] == "First data block containing frame samples."
+        assert point.get("DATA_START").uint16_value == reader.header.data_block
+        assert analog.get("USED").uint16_value == 0 and analog.get("USED").desc == "Analog channel count"
+        assert (
+            analog.get("RATE").float_value == 0.0 and analog.get("RATE").desc == "Analog samples per second"
+        )
+        assert analog.get("DESCRIPTIONS").desc == "Channel descriptions."
+        assert analog.get("DESCRIPTIONS").dimensions == [1, 0]
+        assert reader.first_frame == 1 and reader.last_frame == 3
+    capture = cap.read_c3d(path)
+    assert capture.n_frames == 3 and capture.points[0, 0, 0] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize(("n_frames", "long"), [(65534, False), (65535, True)])
+def test_long_captures_also_write_long_frames(tmp_path, n_frames, long):
+    import c3d
+
+    path = _stream_file(tmp_path / "long.c3d", ["a"], n_frames=n_frames)
+    with open(path, "rb") as handle:
+        point = c3d.Reader(handle).get("POINT")
+        assert point.get("FRAMES").uint16_value == min(n_frames, 65535)
+        assert ("LONG_FRAMES" in point.param_keys()) is long
+        if long:
+            assert point.get("LONG_FRAMES").float_value == n_frames
+            assert point.get("LONG_FRAMES").desc == "Total frame count"
+
+
+def test_a_float_file_is_read_in_chunks_of_ten_thousand_frames_in_bulk(tmp_path, monkeypatch):
+    import c3d
+
+    path = _stream_file(tmp_path / "bulk.c3d", ["a"], n_frames=10_001)
+    monkeypatch.setattr(c3d.Reader, "read_frames", lambda *a, **k: pytest.fail("read frame by frame"))
+    with cap.C3DStream(path) as stream:
+        assert [len(chunk) for chunk in stream.chunks()] == [10_000, 1]
