@@ -221,3 +221,58 @@ def test_a_float_file_is_read_in_chunks_of_ten_thousand_frames_in_bulk(tmp_path,
     monkeypatch.setattr(c3d.Reader, "read_frames", lambda *a, **k: pytest.fail("read frame by frame"))
     with cap.C3DStream(path) as stream:
         assert [len(chunk) for chunk in stream.chunks()] == [10_000, 1]
+
+
+def test_frame_by_frame_reading_gives_chunks_of_the_size_asked(tmp_path, monkeypatch):
+    path = _stream_file(tmp_path / "ff.c3d", ["a", "b"], n_frames=5)
+    with cap.C3DStream(path) as stream:
+        bulk = np.concatenate(list(stream.chunks(2)))
+    monkeypatch.setattr(cap.C3DStream, "_float_layout", lambda self: None)
+    with cap.C3DStream(path) as stream:
+        chunks = list(stream.chunks(2))
+    assert [len(chunk) for chunk in chunks] == [2, 2, 1]
+    np.testing.assert_array_equal(np.concatenate(chunks), bulk)
+
+
+def test_one_frame_one_marker_and_a_slow_rate_are_a_capture(tmp_path):
+    path = tmp_path / "one.c3d"
+    with open(path, "wb") as handle:
+        writer = cap.C3DWriter(handle, ["a"], 0.5, 1)
+        writer.write(np.full((1, 1, 3), 0.25))
+        writer.close()
+    capture = cap.read_c3d(path)
+    assert capture.points.shape == (1, 1, 3) and capture.frame_rate == 0.5
+    np.testing.assert_allclose(capture.points[0, 0], [0.25] * 3, rtol=1e-6)
+
+
+def test_unknown_units_name_the_file_whoever_gives_them(tmp_path):
+    path = _ezc3d_file(tmp_path / "a.c3d", units=["mm", "furlong", "cm"])
+    with pytest.raises(ValueError, match=rf"^{path}: length unit 'furlong' is not known"):
+        cap.read_c3d(path)
+    with pytest.raises(ValueError, match=rf"^{path}: length unit 'zz' is not known"):
+        cap.read_c3d(path, units="zz")
+
+
+def test_a_first_frame_beyond_the_header_field_is_not_written(tmp_path):
+    capture = cap.Capture(np.ones((2, 1, 3)), ["a"], 10.0, start_time=6553.5)  # frame 65535
+    written = ezc3d.c3d(str(cap.write_c3d(tmp_path / "w.c3d", capture)))
+    assert written["header"]["points"]["first_frame"] == 0
+
+
+@pytest.mark.parametrize(
+    ("package", "message"),
+    [
+        ("c3d", "reading C3D files frame by frame needs the c3d package: pip install c3d"),
+        ("ezc3d", "reading C3D files needs ezc3d: pip install ezc3d (or pip install wcme[capture])"),
+    ],
+)
+def test_a_missing_package_says_how_to_install_it(monkeypatch, package, message):
+    import sys
+
+    from wcme.capture import c3d as module
+
+    monkeypatch.setitem(sys.modules, package, None)
+    load = module._c3d_package if package == "c3d" else module._ezc3d
+    with pytest.raises(ImportError) as error:
+        load()
+    assert str(error.value) == message
