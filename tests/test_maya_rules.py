@@ -293,3 +293,19 @@ def test_a_scene_without_a_maya_header_needs_no_closing_line(tmp_path):
         _curves(_marker("A", KEYS)).replace("//Maya ASCII 2020 scene\n", "").replace("// End of s.ma\n", "")
     )
     assert cap.read_maya_ascii(_scene(tmp_path, text)).source == "s.ma"
+
+
+def test_fractional_frames_per_second_and_seconds(tmp_path):
+    assert maya.maya_time_unit_rate("0.5fps") == 0.5
+    keys = [(0.0, 1.0), (0.03, 2.0), (0.06, 3.0)]
+    text = _curves(_marker("A", keys), head="currentUnit -l centimeter -t sec;")
+    assert cap.read_maya_ascii(_scene(tmp_path, text)).frame_rate == 33.333333
+
+
+def test_a_span_of_exactly_the_ratio_is_read(tmp_path):
+    keys = [(float(t), 1.0) for t in (0, 1, 2, 3, 4, 10 * 5 - 1)]  # 50 frames, 6 keyed (ratio 10)
+    capture = cap.read_maya_ascii(_scene(tmp_path, _curves(_marker("A", keys), size=False)))
+    assert capture.n_frames == 50
+    keys = [(float(t), 1.0) for t in (0, 1, 2, 3, 4, 60)]  # 61 frames > 10 x 6
+    path = _scene(tmp_path, _curves(_marker("A", keys), size=False), name="far.ma")
+    assert "its key times span 61 frames" in _refused(path)
