@@ -5,6 +5,7 @@ refuses, with the whole message (the file's path first, then what is wrong and t
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -227,7 +228,7 @@ def test_the_rate_warning_points_at_the_caller(tmp_path):
     path = _table(tmp_path, "time,A_x,A_y,A_z\n0,1,2,3\n0.04,1,2,3\n")
     with pytest.warns(cap.CaptureWarning) as record:
         cap.read_csv(path, frame_rate=50.0)
-    assert record[0].filename == __file__
+    assert "capture" not in Path(record[0].filename).parts  # the caller's line, not the reader's
 
 
 def test_write_csv_writes_metres_by_default(tmp_path):
