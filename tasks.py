@@ -491,6 +491,9 @@ MUTATION = ROOT / "mutation.toml"
 def mutants(names: list[str] | None = None) -> int:
     """Mutation testing with mutmut of the modules named (default: all in ``mutation.toml``).
 
+    A module is named as in ``mutation.toml`` (``sequence``, ``capture.c3d``); a package's name
+    (``capture``) stands for each of its modules there.
+
     One module at a time, at low priority (``nice -n 15``), in a copy of the package and
     tests under ``build/mutants/MODULE/`` (the working tree is never mutated), with only
     that module's tests. Prints, per module, the surviving mutants (each with its diff)
@@ -500,18 +503,65 @@ def mutants(names: list[str] | None = None) -> int:
     module has a survivor that is not marked equivalent.
     """
     config = tomllib.loads(MUTATION.read_text(encoding="utf-8"))
-    modules = config["modules"]
-    unknown = [name for name in names or [] if name not in modules]
+    modules = _mutation_modules(config)
+    chosen = [  # a package's name (capture) stands for each of its modules (capture.c3d, ...)
+        module
+        for name in names or list(modules)
+        for module in ([name] if name in modules else [m for m in modules if m.startswith(f"{name}.")])
+    ]
+    unknown = [
+        name
+        for name in names or []
+        if name not in modules and not any(m.startswith(f"{name}.") for m in modules)
+    ]
     if unknown:
         raise SystemExit(
             f"no module {', '.join(unknown)} in mutation.toml; choose from: {', '.join(modules)}"
         )
     code = 0
-    for name in names or list(modules):
+    for name in dict.fromkeys(chosen):
         code |= _mutate_module(
             name, modules[name], [e for e in config.get("equivalent", []) if e["module"] == name]
         )
     return code
+
+
+def _mutation_modules(config: dict) -> dict[str, dict]:
+    """The modules of ``mutation.toml`` by dotted name (``capture.c3d``), each file checked to exist.
+
+    TOML reads ``[modules.capture.c3d]`` as a table nested in ``capture``: a table holding
+    ``tests`` is a module, and the tables inside any table are modules named with a dot.
+    """
+    found: dict[str, dict] = {}
+
+    def collect(prefix: str, table: dict) -> None:
+        for key, value in table.items():
+            if not isinstance(value, dict):
+                continue
+            name = f"{prefix}{key}"
+            if "tests" in value:
+                found[name] = value
+            collect(f"{name}.", value)
+
+    collect("", config.get("modules", {}))
+    missing = [name for name in found if not (ROOT / module_path(name)).is_file()]
+    if missing:
+        raise SystemExit(
+            f"mutation.toml names {', '.join(missing)}, but no such file "
+            f"({', '.join(module_path(name) for name in missing)}): fix the [modules.NAME] entry"
+        )
+    stray = sorted({e["module"] for e in config.get("equivalent", []) if e["module"] not in found})
+    if stray:
+        raise SystemExit(
+            f"mutation.toml: [[equivalent]] entries name module {', '.join(stray)}, which has no "
+            f"[modules.NAME] entry; use one of: {', '.join(found)}"
+        )
+    return found
+
+
+def module_path(name: str) -> str:
+    """The file of a module named as in ``mutation.toml``: ``capture.c3d`` -> ``wcme/capture/c3d.py``."""
+    return "wcme/" + name.replace(".", "/") + ".py"
 
 
 def _mutate_module(name: str, module: dict, equivalent: list[dict]) -> int:
@@ -520,7 +570,9 @@ def _mutate_module(name: str, module: dict, equivalent: list[dict]) -> int:
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis")
     shutil.copytree(ROOT / "wcme", work / "wcme", ignore=ignore)
     shutil.copytree(ROOT / "tests", work / "tests", ignore=ignore)
-    target = work / "wcme" / f"{name}.py"
+    shutil.copytree(ROOT / "docs", work / "docs", ignore=ignore)  # tests that check the docs
+    shutil.copy2(ROOT / "README.md", work / "README.md")
+    target = work / module_path(name)
     if module.get("interpreted"):  # mutmut skips decorated functions: run this module interpreted
         text = target.read_text(encoding="utf-8")
         target.write_text(re.sub(r"(?m)^[ \t]*@numba\.njit\b.*\n", "", text), encoding="utf-8")
@@ -529,15 +581,18 @@ def _mutate_module(name: str, module: dict, equivalent: list[dict]) -> int:
     settings += (
         "\n[tool.mutmut]\n"
         'source_paths = ["wcme"]\n'
-        f'only_mutate = ["wcme/{name}.py"]\n'
+        'also_copy = ["docs", "README.md"]\n'
+        f'only_mutate = ["{module_path(name)}"]\n'
         f"pytest_add_cli_args_test_selection = {tests}\n"
         'pytest_add_cli_args = ["-p", "no:cacheprovider", "-p", "no:randomly", "-x", "-q"]\n'
         "use_git_change_detection = false\n"
     )
     (work / "pyproject.toml").write_text(settings, encoding="utf-8")
     env = {**THREADS, **os.environ}
+    if module.get("jit_off"):  # numba.njit(f) called in the code: compile nothing, run f as Python
+        env["NUMBA_DISABLE_JIT"] = "1"
     nice = ["nice", "-n", "15"] if os.name != "nt" else []
-    print(f"mutants of wcme/{name}.py, tests: {' '.join(module['tests'])}", flush=True)
+    print(f"mutants of {module_path(name)}, tests: {' '.join(module['tests'])}", flush=True)
     start = time.perf_counter()
     subprocess.run([*nice, str(PYTHON), "-m", "mutmut", "run", "--max-children", "1"], cwd=work, env=env)
     return _mutation_report(name, work, equivalent, time.perf_counter() - start)
@@ -560,7 +615,7 @@ def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: flo
         text=True,
     ).stdout
     counts = {"killed": 0, "survived": 0, "equivalent": 0, "timeout": 0, "other": 0}
-    lines = []
+    lines, survivors = [], []
     for row in listed.splitlines():
         mutant, _, state = row.strip().rpartition(": ")
         if not mutant:
@@ -568,18 +623,14 @@ def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: flo
         state = state.strip()
         if state in ("killed", "timeout"):
             counts[state] += 1
-            continue
-        if state not in ("survived", "no tests"):  # suspicious, segfault, not checked...
+        elif state in ("survived", "no tests"):
+            survivors.append((mutant, state))
+        else:  # suspicious, segfault, not checked...
             counts["other"] += 1
             lines.append(f"{state}: {mutant}")
-            continue
-        diff = subprocess.run(
-            [str(PYTHON), "-m", "mutmut", "show", mutant],
-            cwd=work,
-            env=env,
-            stdout=subprocess.PIPE,
-            text=True,
-        ).stdout
+    diffs = _mutant_diffs(work, [mutant for mutant, _ in survivors])
+    for mutant, state in survivors:
+        diff = diffs[mutant]
         added = [d[1:].strip() for d in diff.splitlines() if d.startswith("+") and not d.startswith("+++")]
         function = mutant.split(".")[-1].split("__mutmut_")[0]
         reason = next((e["reason"] for e in equivalent if _marks(e, function, added)), None)
@@ -592,7 +643,7 @@ def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: flo
     decided = counts["killed"] + counts["survived"] + counts["timeout"]
     score = 100.0 * (counts["killed"] + counts["timeout"]) / decided if decided else float("nan")
     summary = (
-        f"wcme/{name}.py: score {score:.1f} % of non-equivalent mutants killed "
+        f"{module_path(name)}: score {score:.1f} % of non-equivalent mutants killed "
         f"({', '.join(f'{count} {state}' for state, count in counts.items())}), "
         f"{seconds:.0f} s"
     )
@@ -600,6 +651,30 @@ def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: flo
     (ROOT / "build" / "mutants" / f"{name}.txt").write_text(report, encoding="utf-8")
     print(report, flush=True)
     return 1 if counts["survived"] else 0
+
+
+#: Prints the diff of every mutant named on the command line, as JSON (one mutmut process for all,
+#: instead of one ``mutmut show`` each).
+_DIFFS = """
+import json, sys
+from mutmut.__main__ import find_mutant, get_diff_for_mutant
+print(json.dumps({name: get_diff_for_mutant(name, path=find_mutant(name).path) for name in sys.argv[1:]}))
+"""
+
+
+def _mutant_diffs(work: Path, mutants: list[str]) -> dict[str, str]:
+    """The diff of each mutant (``{name: diff}``), read in one mutmut process in ``work``."""
+    if not mutants:
+        return {}
+    shown = subprocess.run(
+        [str(PYTHON), "-c", _DIFFS, *mutants],
+        cwd=work,
+        env={**THREADS, **os.environ},
+        stdout=subprocess.PIPE,
+        text=True,
+        check=True,
+    ).stdout
+    return json.loads(shown.strip().splitlines()[-1])
 
 
 def _call(*args: str | os.PathLike, env: dict[str, str] | None = None) -> int:
