@@ -54,7 +54,8 @@ from scipy.spatial.transform import Rotation
 
 import wcme
 from wcme import reference as loop
-from wcme.motion import PER_FRAME_FIELDS, FrameScreen, usable_points
+from wcme.motion import PER_FRAME_FIELDS, usable_points
+from wcme.screen import FrameScreen
 from wcme.synthetic import make_sequence
 
 HERE = Path(__file__).resolve().parent
@@ -181,7 +182,7 @@ def speed(n_frames: int, repeats: int, seed: int) -> dict:
         }
     )
     rows, results = {}, {}
-    # the frame screen (wcme.motion.FrameScreen) that every estimator runs before any fit
+    # the frame screen (wcme.screen.FrameScreen) that every estimator runs before any fit
     finite = np.isfinite(reference).all(axis=1)
     screen = FrameScreen(reference, finite)
     screen_seconds, _ = timed(
@@ -544,7 +545,7 @@ def markdown(results: dict) -> str:
         lines += [
             "",
             f"The frame screen that every estimator runs before any fit (wild samples, scale, "
-            f"degenerate frames; `wcme.motion.FrameScreen`) alone ran at "
+            f"degenerate frames; `wcme.screen.FrameScreen`) alone ran at "
             f"{s['screen']['frames_per_s']:.0f} frames/s in this run (one thread): "
             f"{screen_s:.2f} s of the {fast_s:.2f} s of {fast_name} and of the {loop_s:.2f} s "
             f"of the per-frame loop. Without it, the weight loops would compare as "
