@@ -87,7 +87,9 @@ def test_each_refusal_is_one_whole_message_naming_the_option_and_the_fix():
     assert _message(solver="linearised", gauss_newton_iterations=0) == (
         "gauss_newton_iterations=0 must be at least 1; the paper uses 2"
     )
-    assert _message(acceleration="fast") == "acceleration='fast' is not known; use one of ('anderson', 'none')"
+    assert (
+        _message(acceleration="fast") == "acceleration='fast' is not known; use one of ('anderson', 'none')"
+    )
     assert _message(anderson_depth=0) == (
         "anderson_depth=0 must be a whole number from 1 to 8 (steps of history; default 3)"
     )
