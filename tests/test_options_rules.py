@@ -120,8 +120,9 @@ def test_the_floor_is_off_only_for_the_count_zero():
 def test_the_recorded_options_follow_the_acceleration():
     plain = opts.check_options(acceleration="none", anderson_depth=5)
     assert "anderson_depth" not in plain and "backend" not in plain
-    with pytest.raises(KeyError):
+    with pytest.raises(KeyError) as caught:
         plain["anderson_depth"]
+    assert caught.value.args == ("anderson_depth",)  # the missing name, as a dict says it
     assert len(plain) == len(opts.OPTION_NAMES) - 2 == len(list(plain))
     accelerated = opts.check_options(acceleration="anderson", anderson_depth=5, backend="numba")
     assert list(accelerated) == [*plain, "anderson_depth"] and accelerated["anderson_depth"] == 5
