@@ -264,3 +264,29 @@ def test_as_generator_seeds_reproducibly_and_rejects_other_things():
     for bad in [-1, True, 1.5, np.random.RandomState(0)]:
         with pytest.raises(ValueError, match=message):
             motion.as_generator(bad)
+
+
+def test_the_default_minimum_is_three_points():
+    reference = SPREAD[:4]
+    check = motion.UsableCheck(reference, np.ones(4, dtype=bool))
+    check.add(np.array([[True, True, True, False]]))
+    check.raise_errors()
+    assert check.minimum_points == 3
+
+
+def test_bad_frames_are_counted_over_every_chunk():
+    good = [True] * 4
+    few = [True, True, False, False]
+    check = _check(SPREAD[:4], [[few, good], [good, few], [few]])
+    assert check.n_few == 3
+    with pytest.raises(ValueError, match=r"^frame 0 has only 2 usable points .*\(3 frames are affected\)$"):
+        check.raise_errors()
+
+
+def test_full_frames_get_the_full_ratio_when_more_frames_are_partial_than_points():
+    # a line reference: every frame using all its points is flat, however many partial frames come first
+    on_line = np.vstack([SPREAD[[0, 1, 4]], [[0.3, 0.0, 0.0]]])
+    partial = [[False, True, True, True], [True, False, True, True], [True, True, False, True]] * 2
+    for n_full in range(1, 6):
+        check = _check(on_line, [partial + [[True] * 4] * n_full])
+        assert check.n_flat == 6 + n_full
