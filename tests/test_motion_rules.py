@@ -284,9 +284,11 @@ def test_bad_frames_are_counted_over_every_chunk():
 
 
 def test_full_frames_get_the_full_ratio_when_more_frames_are_partial_than_points():
-    # a line reference: every frame using all its points is flat, however many partial frames come first
+    # every frame using all the reference's points gets the full set's ratio, however many
+    # partial frames share its chunk: flat for a line reference, not flat for a spread one
     on_line = np.vstack([SPREAD[[0, 1, 4]], [[0.3, 0.0, 0.0]]])
     partial = [[False, True, True, True], [True, False, True, True], [True, True, False, True]] * 2
-    for n_full in range(1, 6):
-        check = _check(on_line, [partial + [[True] * 4] * n_full])
-        assert check.n_flat == 6 + n_full
+    for n_full in [1, 2, 5, 50, 30000]:
+        for reference, flat in [(on_line, True), (SPREAD[:4], False), (on_line, True)]:
+            check = _check(reference, [partial + [[True] * 4] * n_full])
+            assert check.n_flat == (6 + n_full if flat else 0)
