@@ -1,0 +1,166 @@
+"""The rules of the frame screen (:mod:`wcme.screen`), each pinned by a small case.
+
+The size the screen measures distances in, the row median it takes, the anchors it
+measures distances to, the point count below which a frame is too few points, and
+the defaults of its limits.
+"""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from wcme import motion, options
+from wcme import screen as frame_screen
+from wcme.status import STATUS_WIDTH
+
+
+def _screen(reference, frames, **kwargs):
+    finite = np.isfinite(reference).all(axis=1)
+    usable = motion.usable_points(frames, finite)
+    return frame_screen.FrameScreen(reference, finite, **kwargs).screen(frames, usable)
+
+
+# --- reference_size: RMS distance of the finite points to their centroid ----------------------
+
+
+def test_reference_size_is_the_rms_distance_to_the_centroid_of_the_finite_points():
+    reference = np.array([[0.0, 0, 0], [2.0, 0, 0], [np.nan, 0, 0], [0.0, 4, 0], [9.0, 9, 9]])
+    finite = np.array([True, True, False, True, False])
+    points = reference[finite]
+    expected = np.sqrt(((points - points.mean(axis=0)) ** 2).sum(axis=1).mean())
+    assert frame_screen.reference_size(reference, finite) == pytest.approx(expected, rel=1e-12)
+    # two points: half their distance
+    two = np.array([[0.0, 0, 0], [0.0, 0, 3.0]])
+    assert frame_screen.reference_size(two, np.ones(2, bool)) == pytest.approx(1.5, rel=1e-12)
+
+
+@pytest.mark.parametrize("n_finite", [0, 1])
+def test_reference_size_is_zero_below_two_finite_points(n_finite):
+    reference = np.array([[1.0, 2, 3], [4.0, 5, 6], [7.0, 8, 9]])
+    finite = np.arange(3) < n_finite
+    assert frame_screen.reference_size(reference, finite) == 0.0
+
+
+def test_reference_size_takes_a_list_and_returns_a_float():
+    size = frame_screen.reference_size([[0, 0, 0], [0, 0, 2]], np.ones(2, bool))
+    assert type(size) is float and size == pytest.approx(1.0, rel=1e-12)
+
+
+# --- the row median ---------------------------------------------------------------------------
+
+
+def test_row_median_of_full_partial_and_empty_rows():
+    values = np.array(
+        [
+            [1.0, 5.0, 3.0, 4.0],  # full: median of four
+            [np.nan, 7.0, 1.0, np.nan],  # partial
+            [np.nan, np.nan, np.nan, np.nan],  # empty
+            [2.0, 2.0, 8.0, 9.0],
+        ]
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        median = frame_screen._row_nanmedian(values)
+    np.testing.assert_array_equal(median[[0, 1, 3]], [3.5, 4.0, 5.0])
+    assert np.isnan(median[2]) and median.shape == (4,)
+
+
+def test_row_median_of_only_partial_rows_and_of_only_full_rows():
+    partial = np.array([[np.nan, 1.0, 2.0], [3.0, np.nan, 5.0]])
+    np.testing.assert_array_equal(frame_screen._row_nanmedian(partial), [1.5, 4.0])
+    full = np.array([[1.0, 2.0, 9.0], [3.0, 4.0, 5.0]])
+    np.testing.assert_array_equal(frame_screen._row_nanmedian(full), [2.0, 4.0])
+    empty = np.full((2, 3), np.nan)
+    assert np.isnan(frame_screen._row_nanmedian(empty)).all()
+
+
+# --- anchors and the stored reference -------------------------------------------------------
+
+
+def test_anchors_are_up_to_sixteen_finite_points_spread_over_the_index_range():
+    assert frame_screen.SCREEN_ANCHORS == 16
+    rng = np.random.default_rng(0)
+    reference = rng.normal(size=(40, 3))
+    finite = np.ones(40, bool)
+    finite[[0, 5, 39]] = False
+    reference[~finite] = np.nan
+    screen = frame_screen.FrameScreen(reference, finite)
+    anchors = screen.anchors
+    indices = np.flatnonzero(finite)
+    expected = indices[np.unique(np.linspace(0, indices.size - 1, 16).round().astype(int))]
+    np.testing.assert_array_equal(anchors, expected)
+    assert anchors[0] == indices[0] and anchors[-1] == indices[-1] and anchors.size == 16
+    # missing reference points are stored as zeros, and the distances are to the anchors
+    np.testing.assert_array_equal(screen.reference[~finite], 0.0)
+    np.testing.assert_array_equal(screen.reference[finite], reference[finite])
+    np.testing.assert_allclose(
+        screen.reference_distance,
+        np.linalg.norm(screen.reference[:, None] - screen.reference[anchors][None], axis=2),
+    )
+    np.testing.assert_array_equal(screen.self_anchor, np.arange(40)[:, None] == anchors[None])
+
+
+def test_every_finite_point_is_an_anchor_when_there_are_at_most_sixteen():
+    reference = np.random.default_rng(1).normal(size=(12, 3))
+    finite = np.ones(12, bool)
+    finite[3] = False
+    screen = frame_screen.FrameScreen(reference, finite)
+    np.testing.assert_array_equal(screen.anchors, np.flatnonzero(finite))
+
+
+def test_a_reference_with_no_finite_point_has_no_anchor_and_every_frame_is_too_few():
+    reference = np.full((5, 3), np.nan)
+    finite = np.zeros(5, bool)
+    screen = frame_screen.FrameScreen(reference, finite)
+    assert screen.anchors.size == 0 and screen.size == 0.0
+    frames = np.random.default_rng(2).normal(size=(2, 5, 3))
+    result = screen.screen(frames, motion.usable_points(frames, finite))
+    np.testing.assert_array_equal(result.status, [motion.STATUS_TOO_FEW] * 2)
+
+
+# --- defaults and the point count -------------------------------------------------------------
+
+
+def test_the_limits_default_to_the_options_defaults_and_are_stored_as_numbers():
+    reference = np.random.default_rng(3).normal(size=(6, 3))
+    screen = frame_screen.FrameScreen(reference, np.ones(6, bool))
+    assert screen.wild_factor == options.WILD_FACTOR and type(screen.wild_factor) is float
+    assert screen.scale_tolerance == options.SCALE_TOLERANCE and type(screen.scale_tolerance) is float
+    assert screen.minimum_points == 3 and type(screen.minimum_points) is int
+    given = frame_screen.FrameScreen(
+        reference, np.ones(6, bool), wild_factor=2, scale_tolerance=3, minimum_points=4.0
+    )
+    assert (given.wild_factor, given.scale_tolerance, given.minimum_points) == (2.0, 3.0, 4)
+    assert type(given.wild_factor) is float and type(given.minimum_points) is int
+
+
+@pytest.mark.parametrize("minimum_points", [3, 5])
+def test_a_frame_with_fewer_than_the_minimum_of_points_is_too_few(minimum_points):
+    rng = np.random.default_rng(4)
+    reference = rng.normal(scale=0.1, size=(8, 3))
+    frames = np.repeat(reference[None], 3, axis=0) + 1e-6 * rng.normal(size=(3, 8, 3))
+    frames[0, minimum_points:] = np.nan  # exactly the minimum
+    frames[1, minimum_points - 1 :] = np.nan  # one fewer
+    result = _screen(reference, frames, minimum_points=minimum_points)
+    np.testing.assert_array_equal(result.status, ["", motion.STATUS_TOO_FEW, ""])
+    assert not result.wild.any()
+    np.testing.assert_array_equal(result.usable, np.isfinite(frames).all(axis=2))
+
+
+def test_the_screen_returns_new_arrays_and_leaves_its_inputs_alone():
+    rng = np.random.default_rng(5)
+    reference = rng.normal(scale=0.1, size=(20, 3))
+    frames = np.repeat(reference[None], 2, axis=0) + 1e-6 * rng.normal(size=(2, 20, 3))
+    frames[1, 4] = 7.0  # a wild sample
+    finite = np.ones(20, bool)
+    usable = motion.usable_points(frames, finite)
+    before = usable.copy()
+    result = frame_screen.FrameScreen(reference, finite).screen(frames, usable)
+    np.testing.assert_array_equal(usable, before)
+    np.testing.assert_array_equal(result.status, ["", motion.STATUS_WILD])
+    assert result.status.dtype == np.dtype(f"<U{STATUS_WIDTH}")
+    expected = before.copy()
+    expected[1, 4] = False
+    np.testing.assert_array_equal(result.usable, expected)
+    np.testing.assert_array_equal(result.wild, before & ~expected)
