@@ -164,3 +164,68 @@ def test_the_screen_returns_new_arrays_and_leaves_its_inputs_alone():
     expected[1, 4] = False
     np.testing.assert_array_equal(result.usable, expected)
     np.testing.assert_array_equal(result.wild, before & ~expected)
+
+
+# --- the median ratio of step 2: self pairs count as 1, its interval is closed ----------------
+
+
+def _tetrahedron_frame(low, high):
+    """A regular tetrahedron of side 1 and a frame of it whose pairs are 3 at ``low``, 3 at ``high``.
+
+    Points 0-2 form a triangle of side ``low``, point 3 sits ``high`` from each: the 16
+    point-anchor ratios are 6 times ``low``, 6 times ``high`` and the 4 self pairs, which
+    decide the median.
+    """
+    reference = np.array([[1.0, 1, 1], [1.0, -1, -1], [-1.0, 1, -1], [-1.0, -1, 1]]) / np.sqrt(8.0)
+    corners = (
+        low / np.sqrt(3.0) * np.array([[1.0, 0, 0], [-0.5, np.sqrt(0.75), 0], [-0.5, -np.sqrt(0.75), 0]])
+    )
+    apex = [0.0, 0.0, np.sqrt(high**2 - low**2 / 3.0)]
+    return reference, np.vstack([corners, apex])[None]
+
+
+@pytest.mark.parametrize("scale_tolerance", [2.0, 1.5])
+def test_a_point_paired_with_itself_counts_as_ratio_one_in_the_median(scale_tolerance):
+    reference, frames = _tetrahedron_frame(0.1, 10.0)
+    # the frame's ratios are 0.1 and 10, so only the self pairs (ratio 1) put the median inside
+    result = _screen(reference, frames, wild_factor=np.inf, scale_tolerance=scale_tolerance)
+    np.testing.assert_array_equal(result.status, [""])
+
+
+@pytest.mark.parametrize("factor", [2.0, 0.5])
+def test_a_frame_exactly_at_the_scale_tolerance_is_fitted(factor):
+    """The scale check refuses ratios outside ``[1/scale_tolerance, scale_tolerance]``, ends included."""
+    reference = np.random.default_rng(6).normal(scale=0.1, size=(30, 3))
+    frames = reference[None] * factor  # a power of two: every ratio is exactly the factor
+    assert _screen(reference, frames, wild_factor=np.inf).status[0] == ""
+    assert _screen(reference, frames * 1.01, wild_factor=np.inf).status[0] == (
+        motion.STATUS_SCALE if factor > 1 else ""
+    )
+    assert _screen(reference, frames * 0.99, wild_factor=np.inf).status[0] == (
+        motion.STATUS_SCALE if factor < 1 else ""
+    )
+
+
+def test_missing_points_take_no_part_in_the_ratios_or_the_changes():
+    """Only pairs of a usable point and a usable anchor are measured (missing points are not at 0)."""
+    rng = np.random.default_rng(8)
+    reference = rng.normal(scale=0.1, size=(16, 3))
+    frames = reference[None] + [5.0, -3.0, 2.0]  # far from the origin
+    frames[0, 1::2] = np.nan  # half the points, and of the anchors, missing
+    result = _screen(reference, frames)
+    np.testing.assert_array_equal(result.status, [""])
+    assert not result.wild.any()
+
+
+def test_samples_near_the_largest_float_are_dropped_without_a_warning():
+    """Distances that overflow are infinite changes, not numpy warnings (the screen runs on threads)."""
+    rng = np.random.default_rng(0)
+    reference = rng.normal(scale=0.1, size=(16, 3))
+    frames = np.repeat(reference[None], 2, axis=0) + 1e-6 * rng.normal(size=(2, 16, 3))
+    frames[1, 3] = 1.7e308  # their difference overflows
+    frames[1, 4] = -1.7e308
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = _screen(reference, frames)
+    np.testing.assert_array_equal(result.status, ["", motion.STATUS_WILD])
+    np.testing.assert_array_equal(np.flatnonzero(result.wild), [16 + 3, 16 + 4])
