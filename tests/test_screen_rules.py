@@ -229,3 +229,38 @@ def test_samples_near_the_largest_float_are_dropped_without_a_warning():
         result = _screen(reference, frames)
     np.testing.assert_array_equal(result.status, ["", motion.STATUS_WILD])
     np.testing.assert_array_equal(np.flatnonzero(result.wild), [16 + 3, 16 + 4])
+
+
+# --- after the wild samples are dropped; what the quick pass may skip -------------------------
+
+
+@pytest.mark.parametrize("minimum_points", [10, 11])
+def test_a_frame_left_with_too_few_points_by_its_wild_samples_is_too_few(minimum_points):
+    """Each frame's points are counted again after its own wild samples are dropped."""
+    rng = np.random.default_rng(10)
+    reference = rng.normal(scale=0.1, size=(12, 3))
+    frames = np.repeat(reference[None], 2, axis=0)
+    frames[0, [1, 4]] += [[3.0, 0, 0], [0, -4.0, 0]]  # two wild samples: 10 points left
+    frames[1, 2] += [0, 0, 5.0]  # one: 11 points left
+    result = _screen(reference, frames, minimum_points=minimum_points)
+    expected = [motion.STATUS_TOO_FEW if minimum_points > 10 else motion.STATUS_WILD, motion.STATUS_WILD]
+    np.testing.assert_array_equal(result.status, expected)
+    np.testing.assert_array_equal(np.flatnonzero(result.wild), [1, 4, 12 + 2])
+
+
+def test_the_quick_pass_leaves_a_small_wild_sample_to_the_pairwise_screen():
+    """A sample moved by less than the reference's size, but more than wild_factor times it."""
+    rng = np.random.default_rng(12)
+    reference = rng.normal(scale=0.1, size=(30, 3))
+    frames = reference[None].copy()
+    frames[0, 9] += [0.02, 0.0, 0.0]
+    result = _screen(reference, frames, wild_factor=0.01)
+    np.testing.assert_array_equal(result.status, [motion.STATUS_WILD])
+    np.testing.assert_array_equal(np.flatnonzero(result.wild), [9])
+
+
+@pytest.mark.parametrize("factor", [2.5, 10.0])
+def test_the_quick_pass_leaves_a_frame_at_another_scale_to_the_pairwise_screen(factor):
+    reference = np.random.default_rng(13).normal(scale=0.1, size=(30, 3))
+    result = _screen(reference, reference[None] * factor, wild_factor=np.inf)
+    np.testing.assert_array_equal(result.status, [motion.STATUS_SCALE])
