@@ -7,6 +7,7 @@
     python3 tasks.py unit             # the unit tests alone
     python3 tasks.py book             # the HTML book from the executed notebooks (build/book/)
     python3 tasks.py mutants [MODULE] # mutation testing of the decision modules (mutation.toml)
+    python3 tasks.py mutants --resume MODULE  # go on from the module's last (interrupted) run
 
 Each first makes a virtual environment in ``.venv`` from ``environment.txt``
 (only when it is missing or ``environment.txt`` changed), then runs inside it.
@@ -494,14 +495,25 @@ def mutants(names: list[str] | None = None) -> int:
     A module is named as in ``mutation.toml`` (``sequence``, ``capture.c3d``); a package's name
     (``capture``) stands for each of its modules there.
 
-    One module at a time, at low priority (``nice -n 15``), in a copy of the package and
-    tests under ``build/mutants/MODULE/`` (the working tree is never mutated), with only
-    that module's tests. Prints, per module, the surviving mutants (each with its diff)
-    and the counts killed / survived / equivalent / timeout / other, and writes the same
-    to ``build/mutants/MODULE.txt``. A survivor listed under ``[[equivalent]]`` in
-    ``mutation.toml`` is counted as equivalent, with its reason. Exit code 1 when a
-    module has a survivor that is not marked equivalent.
+    One module at a time, at low priority (``nice -n 15``), one mutmut worker per core, in a
+    copy of the package and tests under ``build/mutants/MODULE/`` (the working tree is never
+    mutated), with only that module's tests. Prints, per module, the surviving mutants (each
+    with its diff) and the counts killed / survived / equivalent / timeout / other, and writes
+    the same to ``build/mutants/MODULE.txt``. A survivor listed under ``[[equivalent]]`` in
+    ``mutation.toml`` is counted as equivalent, with its reason. Exit code 1 when a module has
+    a survivor that is not marked equivalent.
+
+    ``--resume`` keeps a module's last run (one that was stopped, or one whose survivors have
+    new tests since): the copy is refreshed from the working tree, and mutmut tests again only
+    the mutants without a result, those in functions whose code changed and, for tests added or
+    edited, the mutants of the functions they cover. Without a last run it starts afresh.
     """
+    names = list(names or [])
+    resume = "--resume" in names
+    names = [name for name in names if name != "--resume"]
+    flags = [name for name in names if name.startswith("-")]
+    if flags:
+        raise SystemExit(f"tasks.py mutants: unknown option {', '.join(flags)}; the one option is --resume")
     config = tomllib.loads(MUTATION.read_text(encoding="utf-8"))
     modules = _mutation_modules(config)
     chosen = [  # a package's name (capture) stands for each of its modules (capture.c3d, ...)
@@ -521,7 +533,7 @@ def mutants(names: list[str] | None = None) -> int:
     code = 0
     for name in dict.fromkeys(chosen):
         code |= _mutate_module(
-            name, modules[name], [e for e in config.get("equivalent", []) if e["module"] == name]
+            name, modules[name], [e for e in config.get("equivalent", []) if e["module"] == name], resume
         )
     return code
 
@@ -564,18 +576,26 @@ def module_path(name: str) -> str:
     return "wcme/" + name.replace(".", "/") + ".py"
 
 
-def _mutate_module(name: str, module: dict, equivalent: list[dict]) -> int:
+def _mutate_module(name: str, module: dict, equivalent: list[dict], resume: bool = False) -> int:
     work = ROOT / "build" / "mutants" / name
-    shutil.rmtree(work, ignore_errors=True)
+    kept = resume and (work / "mutants").is_dir()
+    if resume and not kept:
+        print(f"no earlier run of {name} in {work.relative_to(ROOT)}: starting afresh", flush=True)
+    if not kept:
+        shutil.rmtree(work, ignore_errors=True)
+    # The copy of the tree under test; on a resumed run it replaces the last one. copytree keeps
+    # each file's time, by which mutmut tells an unchanged source file from an edited one.
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis")
-    shutil.copytree(ROOT / "wcme", work / "wcme", ignore=ignore)
-    shutil.copytree(ROOT / "tests", work / "tests", ignore=ignore)
-    shutil.copytree(ROOT / "docs", work / "docs", ignore=ignore)  # tests that check the docs
+    for folder in ("wcme", "tests", "docs"):  # docs and README: tests that check the docs
+        shutil.rmtree(work / folder, ignore_errors=True)
+        shutil.copytree(ROOT / folder, work / folder, ignore=ignore)
     shutil.copy2(ROOT / "README.md", work / "README.md")
     target = work / module_path(name)
     if module.get("interpreted"):  # mutmut skips decorated functions: run this module interpreted
         text = target.read_text(encoding="utf-8")
         target.write_text(re.sub(r"(?m)^[ \t]*@numba\.njit\b.*\n", "", text), encoding="utf-8")
+        source = (ROOT / module_path(name)).stat()
+        os.utime(target, ns=(source.st_atime_ns, source.st_mtime_ns))  # edited here, not in the tree
     tests = json.dumps(module["tests"])
     settings = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     settings += (
@@ -594,7 +614,8 @@ def _mutate_module(name: str, module: dict, equivalent: list[dict]) -> int:
     nice = ["nice", "-n", "15"] if os.name != "nt" else []
     print(f"mutants of {module_path(name)}, tests: {' '.join(module['tests'])}", flush=True)
     start = time.perf_counter()
-    subprocess.run([*nice, str(PYTHON), "-m", "mutmut", "run", "--max-children", "1"], cwd=work, env=env)
+    workers = str(os.cpu_count() or 1)
+    subprocess.run([*nice, str(PYTHON), "-m", "mutmut", "run", "--max-children", workers], cwd=work, env=env)
     return _mutation_report(name, work, equivalent, time.perf_counter() - start)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -191,7 +192,8 @@ def test_no_module_named_runs_every_module_with_its_equivalents(monkeypatch):
     tasks = _tasks()
     ran = {}
 
-    def record(name, module, equivalent):
+    def record(name, module, equivalent, resume):
+        assert resume is False
         ran[name] = equivalent
         return 0
 
@@ -223,3 +225,70 @@ def test_a_module_without_a_file_or_an_equivalent_without_a_module_is_a_clear_er
     stray = r"name module capture, which has no \[modules\.NAME\] entry; use one of: capture\.c3d"
     with pytest.raises(SystemExit, match=stray):
         tasks.mutants([])
+
+
+def _tree(root: Path, source: str) -> None:
+    for folder in ("wcme", "tests", "docs"):
+        (root / folder).mkdir(parents=True, exist_ok=True)
+    (root / "wcme" / "rule.py").write_text(source, encoding="utf-8")
+    (root / "tests" / "test_rule.py").write_text("def test_x():\n    pass\n", encoding="utf-8")
+    (root / "README.md").write_text("readme\n", encoding="utf-8")
+    (root / "pyproject.toml").write_text("[project]\nname = 'x'\n", encoding="utf-8")
+
+
+def _run_mutate(tasks, monkeypatch, tmp_path, resume):
+    calls = []
+    monkeypatch.setattr(tasks, "ROOT", tmp_path)
+    monkeypatch.setattr(tasks.subprocess, "run", lambda args, **kw: calls.append(args))
+    monkeypatch.setattr(tasks, "_mutation_report", lambda name, work, eq, seconds: 0)
+    assert tasks._mutate_module("rule", {"tests": ["tests/test_rule.py"]}, [], resume) == 0
+    return calls
+
+
+def test_a_resumed_mutation_run_keeps_the_last_results_and_refreshes_the_tree(monkeypatch, tmp_path):
+    tasks = _tasks()
+    _tree(tmp_path, "A = 1\n")
+    work = tmp_path / "build" / "mutants" / "rule"
+    (work / "mutants").mkdir(parents=True)
+    (work / "mutants" / "rule.py.meta").write_text("{}", encoding="utf-8")  # mutmut's results
+    (work / "wcme").mkdir()
+    (work / "wcme" / "gone.py").write_text("", encoding="utf-8")  # removed from the tree since
+    calls = _run_mutate(tasks, monkeypatch, tmp_path, resume=True)
+    assert (work / "mutants" / "rule.py.meta").is_file()  # the last run's results stand
+    assert not (work / "wcme" / "gone.py").exists()  # the copy is the tree as it is now
+    assert (work / "wcme" / "rule.py").read_text(encoding="utf-8") == "A = 1\n"
+    source_time = (tmp_path / "wcme" / "rule.py").stat().st_mtime_ns
+    assert (work / "wcme" / "rule.py").stat().st_mtime_ns == source_time
+    assert calls and calls[-1][-2:] == ["--max-children", str(os.cpu_count() or 1)]
+    _run_mutate(tasks, monkeypatch, tmp_path, resume=False)  # a fresh run starts from nothing
+    assert not (work / "mutants").exists()
+
+
+def test_an_interpreted_copy_keeps_the_source_time_so_a_resumed_run_sees_it_unchanged(monkeypatch, tmp_path):
+    tasks = _tasks()
+    _tree(tmp_path, "import numba\n\n\n@numba.njit(cache=True)\ndef f(x):\n    return x\n")
+    calls = []
+    monkeypatch.setattr(tasks, "ROOT", tmp_path)
+    monkeypatch.setattr(tasks.subprocess, "run", lambda args, **kw: calls.append(args))
+    monkeypatch.setattr(tasks, "_mutation_report", lambda name, work, eq, seconds: 0)
+    tasks._mutate_module("rule", {"tests": ["tests/test_rule.py"], "interpreted": True}, [])
+    copy = tmp_path / "build" / "mutants" / "rule" / "wcme" / "rule.py"
+    assert "@numba.njit" not in copy.read_text(encoding="utf-8")
+    assert copy.stat().st_mtime_ns == (tmp_path / "wcme" / "rule.py").stat().st_mtime_ns
+
+
+def test_resume_without_a_last_run_starts_afresh_and_an_unknown_option_is_refused(
+    monkeypatch, tmp_path, capsys
+):
+    tasks = _tasks()
+    ran = []
+    with monkeypatch.context() as patch:
+        patch.setattr(tasks, "_mutate_module", lambda *args: ran.append(args) or 0)
+        with pytest.raises(SystemExit, match="unknown option --fresh; the one option is --resume"):
+            tasks.mutants(["--fresh", "options"])
+        assert not ran
+        assert tasks.mutants(["--resume", "options"]) == 0
+        assert [(args[0], args[-1]) for args in ran] == [("options", True)]
+    _tree(tmp_path, "A = 1\n")
+    calls = _run_mutate(tasks, monkeypatch, tmp_path, resume=True)
+    assert "no earlier run of rule" in capsys.readouterr().out and calls
