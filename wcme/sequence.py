@@ -165,6 +165,7 @@ from .options import (
     DEFAULT_POWER,
     DEFAULT_TOL,
     WeightOptions,
+    _is_count,
     check_options,
 )
 
@@ -598,6 +599,11 @@ DENOISED_OPTIONS = (
 RECORDED_WEIGHT_OPTIONS = ("power", "tol", "max_iterations", "min_rigid", "acceleration")
 
 
+def _whole_at_least(value, least: int) -> bool:
+    """Whether ``value`` is an int (Python or NumPy, not a bool) of at least ``least``."""
+    return _is_count(value) and value >= least
+
+
 @dataclasses.dataclass(frozen=True)
 class SequenceOptions(Mapping):
     """The options of one run of :func:`estimate_sequence`, checked.
@@ -641,11 +647,10 @@ class SequenceOptions(Mapping):
         if self.on_rejection not in ON_REJECTIONS:
             raise ValueError(f"on_rejection={self.on_rejection!r} is not known; use 'denoised' or 'floor'")
         for name, value in (("rounds", self.rounds), ("max_components", self.max_components)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            if not _whole_at_least(value, 1):
                 raise ValueError(f"{name}={value!r} must be a whole number >= 1")
-        noise_order = self.noise_order
-        if isinstance(noise_order, bool) or not isinstance(noise_order, (int, np.integer)) or noise_order < 0:
-            raise ValueError(f"noise_order={noise_order!r} must be a whole number >= 0 (0: white noise)")
+        if not _whole_at_least(self.noise_order, 0):
+            raise ValueError(f"noise_order={self.noise_order!r} must be a whole number >= 0 (0: white noise)")
         if not (np.isfinite(self.false_rejections) and self.false_rejections > 0):
             raise ValueError(
                 f"false_rejections={self.false_rejections!r} must be a positive, finite expected count of "
@@ -663,9 +668,8 @@ class SequenceOptions(Mapping):
             raise ValueError(f"offset={self.offset!r} is not known; use one of {OFFSETS}")
         if self.final_fit not in FINAL_FITS:
             raise ValueError(f"final_fit={self.final_fit!r} is not known; use one of {FINAL_FITS}")
-        passes = self.passes
-        if isinstance(passes, bool) or not isinstance(passes, (int, np.integer)) or passes < 1:
-            raise ValueError(f"passes={passes!r} must be a whole number >= 1")
+        if not _whole_at_least(self.passes, 1):
+            raise ValueError(f"passes={self.passes!r} must be a whole number >= 1")
         if not (np.isfinite(self.trim_factor) and self.trim_factor > 1):
             raise ValueError(
                 f"trim_factor={self.trim_factor!r} must be a finite ratio > 1 (residual limit "
