@@ -654,7 +654,7 @@ class SequenceOptions(Mapping):
         if not (np.isfinite(self.false_rejections) and self.false_rejections > 0):
             raise ValueError(
                 f"false_rejections={self.false_rejections!r} must be a positive, finite expected count of "
-                "rigid points beyond the cut (default 1)"
+                f"rigid points beyond the cut (default {DEFAULT_FALSE_REJECTIONS})"
             )
         rank = self.rank
         if not (
