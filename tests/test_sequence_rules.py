@@ -6,9 +6,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import signal
 
-from wcme import sequence
+import wcme
+from wcme import rigid, sequence
 from wcme.sequence import SequenceOptions
+
+from conftest import move, random_rigid
 
 # --- the options: what is accepted, and the whole message naming what is not ----------------------
 
@@ -121,3 +125,81 @@ def test_rates_and_ratios_must_be_finite_and_in_range(options):
     name = next(iter(options))
     with pytest.raises(ValueError, match=f"^{name}="):
         SequenceOptions(**options)
+
+
+def test_a_name_a_method_does_not_record_is_a_key_error_naming_it():
+    denoised = SequenceOptions(method="denoised")
+    with pytest.raises(KeyError) as raised:
+        denoised["rounds"]
+    assert raised.value.args == ("rounds",)
+    energy = SequenceOptions()
+    with pytest.raises(KeyError) as raised:
+        energy["final_fit"]
+    assert raised.value.args == ("final_fit",)
+
+
+# --- method="energy": frames the chosen points cannot fit ------------------------------------------
+
+
+def test_a_frame_with_too_few_chosen_points_keeps_its_first_pass_motion():
+    """In a frame where fewer than three chosen points are present, the energy method keeps the
+    first pass's motion, weights and rigid points (floor_hit); every other frame is fitted by
+    least squares on the chosen points."""
+    rng = np.random.default_rng(3)
+    n_frames, n_points = 16, 30
+    reference = rng.normal(scale=0.1, size=(n_points, 3))
+    rotation, translation = random_rigid(rng, n_frames)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(n_frames, n_points, 3))
+    frames[:, :6] += np.sin(np.arange(n_frames))[:, None, None] * 0.01 * rng.normal(size=(1, 6, 3))
+    frames[5, 8:] = np.nan  # frame 5 holds the six deforming points and two others only
+    first = wcme.estimate(reference, frames)
+    result = wcme.estimate_sequence(reference, frames, method="energy")
+    chosen = result.rigid[0]
+    assert not chosen[:6].any() and (chosen & ~np.isnan(frames[5, :, 0])).sum() < 3
+    assert result.floor_hit[5] and not np.delete(result.floor_hit, 5).any()
+    for name in ("rotation", "translation", "weights", "rigid"):
+        np.testing.assert_array_equal(getattr(result, name)[5], getattr(first, name)[5], err_msg=name)
+    others = np.delete(np.arange(n_frames), 5)
+    np.testing.assert_array_equal(result.rigid[others], np.broadcast_to(chosen, (others.size, n_points)))
+    np.testing.assert_array_equal(result.weights[others], result.rigid[others].astype(float))
+    fitted_rotation, fitted_translation = rigid.kabsch(reference, frames[others], result.weights[others])
+    np.testing.assert_allclose(result.rotation[others], fitted_rotation, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(result.translation[others], fitted_translation, rtol=0, atol=1e-12)
+    assert np.abs(result.rotation[others] - first.rotation[others]).max() > 1e-6
+
+
+def test_the_floor_answer_fits_every_frame_on_the_floors_lowest_statistics():
+    """on_rejection="floor" with min_rigid=3: when the data reject the noise model, every frame is
+    fitted by least squares on the three points with the lowest statistics (three spread points
+    are enough for a pose: no frame hits the floor)."""
+    rng = np.random.default_rng(2)
+    reference = rng.normal(scale=0.1, size=(30, 3))
+    smooth = signal.lfilter([1.0], [1.0, -0.9], rng.normal(scale=0.001, size=(120, 30, 3)), axis=0)
+    frames = reference + smooth  # noise smoothed in time: no point looks like white noise
+    result = wcme.estimate_sequence(reference, frames, on_rejection="floor", min_rigid=3)
+    assert result.outcome.noise_model_rejected and result.outcome.fallback is None
+    lowest = np.zeros(30, bool)
+    lowest[np.argsort(result.outcome.test.statistic)[:3]] = True
+    np.testing.assert_array_equal(result.rigid, np.broadcast_to(lowest, result.rigid.shape))
+    assert result.outcome.chosen_by_round[-1] == 3
+    assert not result.floor_hit.any() and (result.status == "ok").all()
+    fitted_rotation, fitted_translation = rigid.kabsch(reference, frames, result.weights)
+    np.testing.assert_allclose(result.rotation, fitted_rotation, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(result.translation, fitted_translation, rtol=0, atol=1e-12)
+
+
+def test_two_frames_are_too_few_for_the_energy_test_and_three_are_enough():
+    """With two frames the energy method answers with the first pass (no test is run); with three
+    it runs the test."""
+    rng = np.random.default_rng(5)
+    reference = rng.normal(scale=0.1, size=(40, 3))
+    rotation, translation = random_rigid(rng, 3)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-3, size=(3, 40, 3))
+    two = wcme.estimate_sequence(reference, frames[:2])
+    first = wcme.estimate(reference, frames[:2])
+    assert two.outcome.test is None and two.outcome.chosen_by_round == ()
+    for name in ("rotation", "translation", "weights", "rigid", "floor_hit"):
+        np.testing.assert_array_equal(getattr(two, name), getattr(first, name), err_msg=name)
+    three = wcme.estimate_sequence(reference, frames)
+    assert three.outcome.test is not None and len(three.outcome.chosen_by_round) >= 1
+    assert set(np.unique(three.weights)) <= {0.0, 1.0}
