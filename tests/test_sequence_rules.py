@@ -203,3 +203,12 @@ def test_two_frames_are_too_few_for_the_energy_test_and_three_are_enough():
     three = wcme.estimate_sequence(reference, frames)
     assert three.outcome.test is not None and len(three.outcome.chosen_by_round) >= 1
     assert set(np.unique(three.weights)) <= {0.0, 1.0}
+
+
+def test_weight_options_that_are_not_checked_ones_are_refused_with_how_to_build_them():
+    with pytest.raises(TypeError) as raised:
+        SequenceOptions(weight_options={"power": 2.0})
+    assert str(raised.value) == (
+        "weight_options={'power': 2.0} must be a wcme.options.WeightOptions; "
+        "build it with wcme.options.check_options"
+    )
