@@ -212,3 +212,39 @@ def test_weight_options_that_are_not_checked_ones_are_refused_with_how_to_build_
         "weight_options={'power': 2.0} must be a wcme.options.WeightOptions; "
         "build it with wcme.options.check_options"
     )
+
+
+def _deforming_sequence(seed, n_frames=40, n_points=30, n_deforming=12):
+    rng = np.random.default_rng(seed)
+    reference = rng.normal(scale=0.1, size=(n_points, 3))
+    rotation, translation = random_rigid(rng, n_frames)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-3, size=(n_frames, n_points, 3))
+    wave = np.sin(np.arange(n_frames) / 3.0)[:, None, None] * 0.01 * rng.normal(size=(1, n_deforming, 3))
+    frames[:, :n_deforming] += wave
+    return reference, frames
+
+
+def test_the_first_round_tests_the_first_pass_residuals_with_the_callers_options():
+    """Round one of the energy method is energy_statistic on the first pass's residuals (frames
+    mapped into the reference pose, minus the reference) with the caller's max_components,
+    false_rejections, noise_order and remove_pose, and the floor min_rigid as its min_points."""
+    reference, frames = _deforming_sequence(7)
+    options = dict(max_components=4, false_rejections=2.0, noise_order=1, remove_pose=True)
+    result = wcme.estimate_sequence(
+        reference, frames, rounds=1, min_rigid=20, on_rejection="floor", **options
+    )
+    first = wcme.estimate(reference, frames, min_rigid=20)
+    residuals = rigid.apply(first.rotation, first.translation, frames) - reference
+    direct = sequence.energy_statistic(
+        residuals,
+        np.zeros(frames.shape[:2], bool),
+        sequence.rigid_motion_fields(reference),
+        min_points=20,
+        **options,
+    )
+    test = result.outcome.test
+    np.testing.assert_allclose(test.statistic, direct.statistic, rtol=1e-9)
+    np.testing.assert_allclose(test.cut, direct.cut, rtol=1e-12)
+    np.testing.assert_array_equal(test.degrees_of_freedom, direct.degrees_of_freedom)
+    assert test.components == direct.components
+    assert result.outcome.chosen_by_round == (max(int((~direct.deforming).sum()), 20),)  # the floor: 20
