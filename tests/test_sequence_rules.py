@@ -248,3 +248,16 @@ def test_the_first_round_tests_the_first_pass_residuals_with_the_callers_options
     np.testing.assert_array_equal(test.degrees_of_freedom, direct.degrees_of_freedom)
     assert test.components == direct.components
     assert result.outcome.chosen_by_round == (max(int((~direct.deforming).sum()), 20),)  # the floor: 20
+
+
+def test_the_noise_model_is_rejected_only_when_fewer_points_than_the_floor_are_below_the_cut():
+    """Exactly the floor's number of points below the cut is enough; one point fewer is a rejection,
+    answered (on_rejection="floor") with the floor's number of points."""
+    reference, frames = _deforming_sequence(7)
+    options = dict(rounds=1, remove_pose=False, on_rejection="floor")
+    for floor in (18, 19):  # on these data, 18 points fall below the cut with either floor
+        result = wcme.estimate_sequence(reference, frames, min_rigid=floor, **options)
+        below = int((~result.outcome.test.deforming).sum())
+        assert below == 18
+        assert result.outcome.noise_model_rejected == (below < floor)
+        assert result.outcome.chosen_by_round == (floor,)
