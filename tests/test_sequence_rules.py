@@ -4,12 +4,15 @@ broader tests of the estimator leave open."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from scipy import signal
 
 import wcme
-from wcme import rigid, sequence
+from wcme import motion, rigid, sequence
+from wcme.estimator import ConvergenceWarning
 from wcme.sequence import SequenceOptions
 
 from conftest import move, random_rigid
@@ -261,3 +264,40 @@ def test_the_noise_model_is_rejected_only_when_fewer_points_than_the_floor_are_b
         assert below == 18
         assert result.outcome.noise_model_rejected == (below < floor)
         assert result.outcome.chosen_by_round == (floor,)
+
+
+# --- what estimate_sequence announces, and the rounds' early stop --------------------------------
+
+
+def test_the_iteration_cap_and_bad_frames_are_announced_once_each_at_the_callers_line():
+    """One ConvergenceWarning counting the frames with a pose that reached max_iterations and
+    naming the first, and one BadFrameWarning; both point at the caller's line."""
+    reference, frames = _deforming_sequence(7)
+    frames[0] *= 1000.0  # a scale mismatch: no pose
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = wcme.estimate_sequence(reference, frames, max_iterations=2)
+    capped = [w for w in caught if issubclass(w.category, ConvergenceWarning)]
+    bad = [w for w in caught if issubclass(w.category, motion.BadFrameWarning)]
+    assert len(capped) == 1 and len(bad) == 1
+    unsettled = np.flatnonzero(~result.converged & (result.status != motion.STATUS_SCALE))
+    assert unsettled.size >= 2
+    assert str(capped[0].message) == (
+        f"{unsettled.size} of {frames.shape[0]} frames reached max_iterations=2 in at least one WCME "
+        f"pass (first: frame {unsettled[0]}); raise max_iterations or tol"
+    )
+    assert capped[0].filename == __file__ and bad[0].filename == __file__
+
+
+def test_the_result_is_a_sequence_estimate_even_when_no_frame_got_a_pose():
+    reference, frames = _deforming_sequence(7, n_frames=4)
+    with pytest.warns(motion.BadFrameWarning):
+        result = wcme.estimate_sequence(reference, frames * 1000.0)
+    assert result.method == "wcme_sequence"
+
+
+def test_the_rounds_stop_when_the_chosen_set_no_longer_changes():
+    reference, frames = _deforming_sequence(10)
+    result = wcme.estimate_sequence(reference, frames, rounds=5)
+    rounds = result.outcome.chosen_by_round
+    assert 2 <= len(rounds) < 5 and rounds[-1] == rounds[-2]
