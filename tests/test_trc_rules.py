@@ -225,3 +225,55 @@ def test_header_keys_and_values_are_matched_tab_by_tab(tmp_path):
 
 def test_a_rate_below_one_hertz_is_a_rate(tmp_path):
     assert cap.read_trc(_trc(tmp_path, ROWS, values="0.5\t0.5\t{n}\t2\tmm")).frame_rate == 0.5
+
+
+def test_both_writers_keep_a_trailing_space_of_the_last_marker_name(tmp_path):
+    """Only the empty cells after the last name are trimmed from the names line, not the name."""
+    capture = cap.Capture(np.ones((1, 2, 3)), ["A", "Chin "], 10.0)
+    lines = cap.write_trc(tmp_path / "n.trc", capture).read_text(encoding="utf-8").split("\n")
+    assert lines[3] == "Frame#\tTime\tA\t\t\tChin "
+    handle = io.StringIO()
+    cap.TRCWriter(handle, "n.trc", capture.marker_names, 10.0, 1)
+    assert handle.getvalue().split("\n")[3] == "Frame#\tTime\tA\t\t\tChin "
+
+
+def test_write_trc_writes_utf8_whatever_the_locale(tmp_path):
+    """A marker name outside ASCII is written as UTF-8 (what read_trc reads first), also where the
+    locale's encoding is ASCII (a C locale, UTF-8 mode off)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import wcme
+
+    path = tmp_path / "names.trc"
+    code = (
+        "import sys, numpy as np; from wcme import capture as cap; "
+        "cap.write_trc(sys.argv[1], cap.Capture(np.ones((1, 2, 3)), ['L\\u00e8vre', '\\u0152il'], 10.0))"
+    )
+    env = {**os.environ, "LC_ALL": "C", "LANG": "C", "PYTHONCOERCECLOCALE": "0", "PYTHONUTF8": "0"}
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(wcme.__file__).parents[1]), env.get("PYTHONPATH", "")])
+    done = subprocess.run(
+        [sys.executable, "-X", "utf8=0", "-c", code, str(path)], env=env, capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    assert path.read_bytes().split(b"\n")[3] == "Frame#\tTime\tLèvre\t\t\tŒil".encode()
+    assert cap.read_trc(path).marker_names == ["Lèvre", "Œil"]
+
+
+def test_a_table_with_exactly_the_declared_rows_reads_without_a_warning(tmp_path):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert cap.read_trc(_trc(tmp_path, ROWS)).n_frames == 3
+
+
+def test_the_extra_rows_warning_points_at_the_caller(tmp_path):
+    from pathlib import Path
+
+    path = _trc(tmp_path, ROWS, values="60\t60\t2\t2\tmm")
+    with pytest.warns(cap.CaptureWarning) as record:
+        cap.read_trc(path)
+    assert "capture" not in Path(record[0].filename).parts  # the caller's line, not the reader's
