@@ -277,3 +277,12 @@ def test_the_extra_rows_warning_points_at_the_caller(tmp_path):
     with pytest.warns(cap.CaptureWarning) as record:
         cap.read_trc(path)
     assert "capture" not in Path(record[0].filename).parts  # the caller's line, not the reader's
+
+
+def test_cells_beyond_the_declared_markers_are_ignored(tmp_path):
+    """A trailing tab or an extra column after the last marker's Z (some writers add one) is not
+    read as data."""
+    rows = [ROWS[0] + "\t", ROWS[1] + "\t9\t9\t9\t9", ROWS[2] + "\tnote"]
+    capture = cap.read_trc(_trc(tmp_path, rows))
+    assert capture.n_frames == 3 and capture.n_markers == 2
+    np.testing.assert_allclose(capture.points[:, 1], [[0.004, 0.005, 0.006]] * 3)
