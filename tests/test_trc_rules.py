@@ -286,3 +286,37 @@ def test_cells_beyond_the_declared_markers_are_ignored(tmp_path):
     capture = cap.read_trc(_trc(tmp_path, rows))
     assert capture.n_frames == 3 and capture.n_markers == 2
     np.testing.assert_allclose(capture.points[:, 1], [[0.004, 0.005, 0.006]] * 3)
+
+
+def test_the_streamed_writer_writes_write_trcs_header_by_default(tmp_path):
+    """TRCWriter with its defaults (millimetres, first frame 1) writes the five header lines that
+    write_trc writes, names ending in X or a space kept as given."""
+    capture = cap.Capture(np.ones((2, 3, 3)), ["A", "Chin X", "Jaw X"], 50.0)
+    whole = cap.write_trc(tmp_path / "out.trc", capture).read_text(encoding="utf-8").split("\n")
+    handle = io.StringIO()
+    cap.TRCWriter(handle, "out.trc", capture.marker_names, 50.0, 2)
+    assert handle.getvalue().split("\n")[:5] == whole[:5]
+    assert whole[1].split("\t") == [
+        "DataRate",
+        "CameraRate",
+        "NumFrames",
+        "NumMarkers",
+        "Units",
+        "OrigDataRate",
+        "OrigDataStartFrame",
+        "OrigNumFrames",
+    ]
+    assert whole[2].split("\t")[6] == "1" and whole[3].endswith("\tJaw X")
+
+
+def test_the_streamed_writer_scales_single_precision_points_in_double_precision():
+    """Points given as float32 are written as their exact values in the table's unit: the cells
+    are those of the same points as float64 (not rounded to float32 after scaling)."""
+    points = np.array([[[0.1, 0.2, 0.3], [1.234567, -0.0071, 2.5e-5]]], dtype=np.float32)
+    texts = []
+    for given in (points, points.astype(np.float64)):
+        handle = io.StringIO()
+        cap.TRCWriter(handle, "out.trc", ["A", "B"], 50.0, 1).write(given, [0.0])
+        texts.append(handle.getvalue())
+    assert texts[0] == texts[1]
+    assert texts[0].split("\n")[5].split("\t")[2] == f"{float(np.float32(0.1)) / 0.001:.9g}"
