@@ -264,3 +264,92 @@ def test_the_quick_pass_leaves_a_frame_at_another_scale_to_the_pairwise_screen(f
     reference = np.random.default_rng(13).normal(scale=0.1, size=(30, 3))
     result = _screen(reference, reference[None] * factor, wild_factor=np.inf)
     np.testing.assert_array_equal(result.status, [motion.STATUS_SCALE])
+
+
+# --- the quick pass's bound, where it is tight --------------------------------------------------
+
+
+def _two_clusters(sizes, spread, seed):
+    """Points in two small clusters 1 m apart on the x axis: pair distances are ~0 or ~1 m."""
+    rng = np.random.default_rng(seed)
+    side = np.arange(sum(sizes)) < sizes[0]
+    centres = np.where(side[:, None], [-0.5, 0.0, 0.0], [0.5, 0.0, 0.0])
+    return centres, centres + spread * rng.normal(size=centres.shape)
+
+
+@pytest.mark.parametrize("scale_tolerance, factor", [(2.0, 0.48), (1.5, 0.65)])
+def test_a_frame_just_smaller_than_the_scale_tolerance_allows_is_a_scale_mismatch(scale_tolerance, factor):
+    """Scaled by a factor just below ``1 / scale_tolerance``: a frame whose pair distances sit near
+    the bound of the quick pass (half the pairs nearly the largest distance), and still a scale
+    mismatch; the wild-sample check is off so that only the scale check decides."""
+    _, reference = _two_clusters((15, 15), 0.002, seed=20)
+    result = _screen(reference, reference[None] * factor, wild_factor=np.inf, scale_tolerance=scale_tolerance)
+    np.testing.assert_array_equal(result.status, [motion.STATUS_SCALE])
+
+
+def test_a_frame_whose_short_pairs_shrink_is_a_scale_mismatch_when_they_are_the_majority():
+    """The median ratio decides, not a large minority of pairs at ratio 1: of the 121 point-anchor
+    pairs of this layout (11 points, 3 and 8 in two clusters), 59 (the 11 self pairs and the pairs
+    across the clusters) keep their length and 62 (within a cluster) shrink to 0.3."""
+    centres, reference = _two_clusters((3, 8), 0.01, seed=1)
+    frames = (centres + 0.3 * (reference - centres))[None]
+    screen = frame_screen.FrameScreen(reference, np.ones(11, bool), wild_factor=np.inf)
+    assert screen._self_pairs + screen._pair_distances.size == 121
+    result = screen.screen(frames, np.ones((1, 11), bool))
+    np.testing.assert_array_equal(result.status, [motion.STATUS_SCALE])
+
+
+# --- step 4: collinear in the reference or in the frame, at the points left -------------------
+
+
+@pytest.mark.parametrize("path", ["compiled", "numpy"])
+def test_points_collinear_in_the_reference_are_degenerate_even_when_the_frame_spreads_them(path, monkeypatch):
+    """Collinear in the reference at the frame's usable points (after dropping its wild samples) is
+    degenerate, though the frame's own points are not collinear; a frame keeping a point off the
+    line passes."""
+    if path == "numpy":
+        monkeypatch.setattr(frame_screen, "_compiled_screen", lambda: None)
+    elif frame_screen._compiled_screen() is None:
+        pytest.skip("the compiled screen needs numba (environment.txt)")
+    rng = np.random.default_rng(3)
+    reference = np.outer(np.linspace(-1, 1, 12), [0.1, 0.05, 0.02])
+    reference[[3, 8]] += [[0.0, 0.08, -0.1], [0.05, -0.1, 0.0]]  # the two points off the line
+    frames = np.repeat(reference[None], 5, axis=0) + 0.02 * rng.normal(size=(5, 12, 3))
+    frames[0, [3, 8]] = np.nan  # both off-line points missing
+    frames[1, 3] = np.nan  # one missing, the other wild
+    frames[1, 8] += [3.0, 0.0, 0.0]
+    frames[2, 8] += [3.0, 0.0, 0.0]  # one wild, one left off the line
+    frames[3, 3] += [0.0, 3.0, 0.0]  # both wild
+    frames[3, 8] += [3.0, 0.0, 0.0]
+    frames[4] = reference + 1e-4 * rng.normal(size=(12, 3))
+    result = _screen(reference, frames, wild_factor=1.0, scale_tolerance=np.inf)
+    degenerate, wild = motion.STATUS_DEGENERATE, motion.STATUS_WILD
+    np.testing.assert_array_equal(result.status, [degenerate, degenerate, wild, degenerate, ""])
+    np.testing.assert_array_equal(np.flatnonzero(result.wild), [12 + 8, 24 + 8, 36 + 3, 36 + 8])
+    # a reference on a line: a full frame spread about it is degenerate too
+    line = np.outer(np.linspace(-1, 1, 12), [0.1, 0.05, 0.02])
+    frames = line[None] + 0.02 * rng.normal(size=(1, 12, 3))
+    result = _screen(line, frames, wild_factor=1.0, scale_tolerance=np.inf)
+    np.testing.assert_array_equal(result.status, [degenerate])
+    assert not result.wild.any()
+
+
+@pytest.mark.parametrize("path", ["compiled", "numpy"])
+def test_points_collinear_in_the_frame_are_degenerate_even_when_the_reference_spreads_them(path, monkeypatch):
+    """The frame's own usable points on a line (after dropping its wild samples) are degenerate,
+    whether the frame is full, misses points or lost a wild sample."""
+    if path == "numpy":
+        monkeypatch.setattr(frame_screen, "_compiled_screen", lambda: None)
+    elif frame_screen._compiled_screen() is None:
+        pytest.skip("the compiled screen needs numba (environment.txt)")
+    rng = np.random.default_rng(4)
+    line = np.outer(np.linspace(-1, 1, 12), [0.1, 0.05, 0.02])
+    reference = line + 0.01 * rng.normal(size=line.shape)  # spread about the line
+    frames = np.repeat(line[None], 4, axis=0)  # on it: changes of ~0.01, well below the size
+    frames[1, 5] = np.nan  # not full
+    frames[2, 5] += [0.0, 3.0, 0.0]  # a wild sample off the line; the rest on it
+    frames[3] = reference + 1e-4 * rng.normal(size=(12, 3))
+    result = _screen(reference, frames, wild_factor=1.0, scale_tolerance=np.inf)
+    degenerate = motion.STATUS_DEGENERATE
+    np.testing.assert_array_equal(result.status, [degenerate, degenerate, degenerate, ""])
+    np.testing.assert_array_equal(np.flatnonzero(result.wild), [24 + 5])
