@@ -320,3 +320,13 @@ def test_the_streamed_writer_scales_single_precision_points_in_double_precision(
         texts.append(handle.getvalue())
     assert texts[0] == texts[1]
     assert texts[0].split("\n")[5].split("\t")[2] == f"{float(np.float32(0.1)) / 0.001:.9g}"
+
+
+def test_the_streamed_writer_writes_whole_second_times_as_floats_like_write_trc(tmp_path):
+    capture = cap.Capture(np.ones((2, 1, 3)), ["A"], 1.0)
+    whole = cap.write_trc(tmp_path / "out.trc", capture).read_text(encoding="utf-8").split("\n")
+    handle = io.StringIO()
+    cap.TRCWriter(handle, "out.trc", ["A"], 1.0, 2).write(capture.points, [0, 1])  # integer times
+    streamed = handle.getvalue().split("\n")
+    assert [row.split("\t")[1] for row in streamed[5:7]] == ["0.0", "1.0"]
+    assert [row.split("\t")[1] for row in whole[5:7]] == ["0.0", "1.0"]
