@@ -353,3 +353,31 @@ def test_points_collinear_in_the_frame_are_degenerate_even_when_the_reference_sp
     degenerate = motion.STATUS_DEGENERATE
     np.testing.assert_array_equal(result.status, [degenerate, degenerate, degenerate, ""])
     np.testing.assert_array_equal(np.flatnonzero(result.wild), [24 + 5])
+
+
+@pytest.mark.parametrize("unit", [1.0, 1000.0, 1e-3])
+def test_the_screen_gives_the_same_result_in_any_length_unit(unit):
+    """The same frames and reference in metres, millimetres or kilometres get the same statuses
+    and wild samples: the screen's limits are relative to the reference's size."""
+    rng = np.random.default_rng(12)
+    reference = rng.normal(scale=0.1, size=(30, 3))
+    frames = np.repeat(reference[None], 3, axis=0) + 1e-6 * rng.normal(size=(3, 30, 3))
+    frames[1, 9] += [0.02, 0.0, 0.0]  # a small wild sample (for wild_factor 0.01)
+    frames[2] *= 2.5  # another scale
+    expected = [("", motion.STATUS_WILD, motion.STATUS_SCALE), [39]]
+    for wild_factor in (0.01, np.inf):
+        result = _screen(reference * unit, frames * unit, wild_factor=wild_factor)
+        status = list(expected[0]) if wild_factor < 1 else ["", "", motion.STATUS_SCALE]
+        np.testing.assert_array_equal(result.status, status)
+        np.testing.assert_array_equal(np.flatnonzero(result.wild), expected[1] if wild_factor < 1 else [])
+
+
+def test_a_scale_tolerance_of_one_refuses_every_other_scale_without_a_warning():
+    """scale_tolerance=1 allows no change of scale (its quick pass divides by 1 - 1/1 = 0 silently)."""
+    rng = np.random.default_rng(14)
+    reference = rng.normal(scale=0.1, size=(20, 3))
+    frames = np.stack([reference * 1.01, reference * 0.99])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = _screen(reference, frames, wild_factor=np.inf, scale_tolerance=1.0)
+    np.testing.assert_array_equal(result.status, [motion.STATUS_SCALE] * 2)
