@@ -330,3 +330,18 @@ def test_the_streamed_writer_writes_whole_second_times_as_floats_like_write_trc(
     streamed = handle.getvalue().split("\n")
     assert [row.split("\t")[1] for row in streamed[5:7]] == ["0.0", "1.0"]
     assert [row.split("\t")[1] for row in whole[5:7]] == ["0.0", "1.0"]
+
+
+def test_the_row_formatter_formats_magnitudes_from_1e_14_to_below_1e31_itself():
+    """The formatter's range is 1e-14 <= |v| < 1e31, ends as documented: rows holding only such
+    cells (or zeros, NaN) are exact; a cell outside leaves its row to Python's %.9g."""
+    pytest.importorskip("numba", reason="the TRC row formatter needs numba (environment.txt)")
+    from wcme.capture import trc
+
+    inside = np.array([[1e-14], [-1e-14], [9.999999e30], [0.0], [np.nan]])
+    outside = np.array([[np.nextafter(1e-14, 0.0)], [1e31], [-1e31], [np.inf]])
+    for values, exact in ((inside, True), (outside, False)):
+        bodies, flags = trc._g9_cells(values)
+        assert flags.tolist() == [exact] * len(values), values
+        if exact:
+            assert bodies == ["" if v != v else f"{v:.9g}" for v in values[:, 0].tolist()]
