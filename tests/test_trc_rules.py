@@ -345,3 +345,46 @@ def test_the_row_formatter_formats_magnitudes_from_1e_14_to_below_1e31_itself():
         assert flags.tolist() == [exact] * len(values), values
         if exact:
             assert bodies == ["" if v != v else f"{v:.9g}" for v in values[:, 0].tolist()]
+
+
+def test_the_row_formatter_writes_pythons_g9_at_its_edges():
+    """Each cell the formatter calls exact is Python's "%.9g" (NaN an empty cell, tab separated):
+    signs and signed zeros, both notations and the switch between them (1e-4 and 1e9), trailing
+    zeros dropped, a rounding that carries into a new digit, two-digit exponents of both signs."""
+    pytest.importorskip("numba", reason="the TRC row formatter needs numba (environment.txt)")
+    from wcme.capture import trc
+
+    edges = [0.0, -0.0, 1.0, -1.0, 5.0, 10.0, 1.5, 0.1, 0.25, 123.456, 1e8, 123456789.0, 999999999.7]
+    edges += [1e9, 1.5e9, 1234567891.0, 1e10, 1e15, -2.5e21, 9.87654321e30, 1e-4, 0.000123, 0.00012345678]
+    edges += [1e-5, 1.23e-5, -4.5e-12, 1e-14, 0.01, 0.0123, 99999.99999, 0.999999999, 7.0e-3, 314159.2653589]
+    rng = np.random.default_rng(30)
+    spread = rng.normal(size=60) * 10.0 ** rng.integers(-13, 30, size=60)
+    values = np.array(edges + spread.tolist() + [np.nan] * 3).reshape(-1, 3)  # rows of 3 cells
+    bodies, exact = trc._g9_cells(values)
+    expected = ["\t".join("" if v != v else f"{v:.9g}" for v in row) for row in values.tolist()]
+    assert exact.mean() > 0.9
+    assert [b for b, ok in zip(bodies, exact) if ok] == [e for e, ok in zip(expected, exact) if ok]
+    assert bodies[0] == "0\t-0\t1" and bodies[3:5] == [
+        "123.456\t100000000\t123456789",
+        "1e+09\t1e+09\t1.5e+09",
+    ]
+
+
+def test_the_row_formatter_leaves_a_ninth_digit_at_a_rounding_tie_to_python():
+    """A cell whose 9th significant digit sits at a rounding tie (10 digits ending in 5) leaves its
+    row to Python: one rounding error of the scaling could put it on the wrong side. The writer
+    still writes Python's "%.9g" there."""
+    pytest.importorskip("numba", reason="the TRC row formatter needs numba (environment.txt)")
+    from wcme.capture import trc
+
+    ties = np.array([[1.234567885], [123456788.5], [-0.0001234567885], [2.000000005e20], [0.5]])
+    bodies, exact = trc._g9_cells(ties)
+    assert exact.tolist() == [False, False, False, False, True]
+    handle = io.StringIO()
+    cap.TRCWriter(handle, "t.trc", ["A"], 1.0, 2, units="m").write(
+        ties[:2].repeat(3, axis=1)[:, None], [0.0, 1.0]
+    )
+    rows = handle.getvalue().split("\n")[5:7]
+    assert rows == [
+        f"{i + 1}\t{float(i)!r}\t" + "\t".join([f"{v:.9g}"] * 3) for i, v in enumerate(ties[:2, 0])
+    ]
