@@ -388,3 +388,19 @@ def test_the_row_formatter_leaves_a_ninth_digit_at_a_rounding_tie_to_python():
     assert rows == [
         f"{i + 1}\t{float(i)!r}\t" + "\t".join([f"{v:.9g}"] * 3) for i, v in enumerate(ties[:2, 0])
     ]
+
+
+def test_without_numba_the_writer_formats_every_row_in_python(monkeypatch):
+    """numba is optional: when it does not import, the row formatter is not built (None) and the
+    streamed writer writes Python's "%.9g" itself."""
+    import sys
+
+    from wcme.capture import trc
+
+    monkeypatch.setattr(trc, "_G9_COMPILED", None)
+    monkeypatch.setitem(sys.modules, "numba", None)  # import numba raises ImportError
+    values = np.array([[0.1, -2.5e-5, 1e9], [np.nan, 123456789.0, 7.0]])
+    assert trc._g9_cells(values) is None
+    handle = io.StringIO()
+    cap.TRCWriter(handle, "t.trc", ["A", "B"], 1.0, 2, units="m").write(values.reshape(2, 1, 3), [0.0, 1.0])
+    assert handle.getvalue().split("\n")[5:7] == ["1\t0.0\t0.1\t-2.5e-05\t1e+09", "2\t1.0\t\t123456789\t7"]
