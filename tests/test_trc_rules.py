@@ -404,3 +404,22 @@ def test_without_numba_the_writer_formats_every_row_in_python(monkeypatch):
     handle = io.StringIO()
     cap.TRCWriter(handle, "t.trc", ["A", "B"], 1.0, 2, units="m").write(values.reshape(2, 1, 3), [0.0, 1.0])
     assert handle.getvalue().split("\n")[5:7] == ["1\t0.0\t0.1\t-2.5e-05\t1e+09", "2\t1.0\t\t123456789\t7"]
+
+
+def test_the_row_formatter_is_built_on_first_use():
+    """numba is imported only when a TRC table is first written: the formatter is built then, and
+    kept for the next calls."""
+    pytest.importorskip("numba", reason="the TRC row formatter needs numba (environment.txt)")
+    from wcme.capture import trc
+
+    values = np.array([[0.1, -2.5e-5, 1e9]])
+    previous = trc._G9_COMPILED
+    try:
+        trc._G9_COMPILED = None
+        bodies, exact = trc._g9_cells(values)
+        built = trc._G9_COMPILED
+        assert callable(built) and exact.tolist() == [True] and bodies == ["0.1\t-2.5e-05\t1e+09"]
+        trc._g9_cells(values)
+        assert trc._G9_COMPILED is built
+    finally:
+        trc._G9_COMPILED = previous
