@@ -225,3 +225,201 @@ def test_header_keys_and_values_are_matched_tab_by_tab(tmp_path):
 
 def test_a_rate_below_one_hertz_is_a_rate(tmp_path):
     assert cap.read_trc(_trc(tmp_path, ROWS, values="0.5\t0.5\t{n}\t2\tmm")).frame_rate == 0.5
+
+
+def test_both_writers_keep_a_trailing_space_of_the_last_marker_name(tmp_path):
+    """Only the empty cells after the last name are trimmed from the names line, not the name."""
+    capture = cap.Capture(np.ones((1, 2, 3)), ["A", "Chin "], 10.0)
+    lines = cap.write_trc(tmp_path / "n.trc", capture).read_text(encoding="utf-8").split("\n")
+    assert lines[3] == "Frame#\tTime\tA\t\t\tChin "
+    handle = io.StringIO()
+    cap.TRCWriter(handle, "n.trc", capture.marker_names, 10.0, 1)
+    assert handle.getvalue().split("\n")[3] == "Frame#\tTime\tA\t\t\tChin "
+
+
+def test_write_trc_writes_utf8_whatever_the_locale(tmp_path):
+    """A marker name outside ASCII is written as UTF-8 (what read_trc reads first), also where the
+    locale's encoding is ASCII (a C locale, UTF-8 mode off)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import wcme
+
+    path = tmp_path / "names.trc"
+    code = (
+        "import sys, numpy as np; from wcme import capture as cap; "
+        "cap.write_trc(sys.argv[1], cap.Capture(np.ones((1, 2, 3)), ['L\\u00e8vre', '\\u0152il'], 10.0))"
+    )
+    env = {**os.environ, "LC_ALL": "C", "LANG": "C", "PYTHONCOERCECLOCALE": "0", "PYTHONUTF8": "0"}
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(wcme.__file__).parents[1]), env.get("PYTHONPATH", "")])
+    done = subprocess.run(
+        [sys.executable, "-X", "utf8=0", "-c", code, str(path)], env=env, capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    assert path.read_bytes().split(b"\n")[3] == "Frame#\tTime\tLèvre\t\t\tŒil".encode()
+    assert cap.read_trc(path).marker_names == ["Lèvre", "Œil"]
+
+
+def test_a_table_with_exactly_the_declared_rows_reads_without_a_warning(tmp_path):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert cap.read_trc(_trc(tmp_path, ROWS)).n_frames == 3
+
+
+def test_the_extra_rows_warning_points_at_the_caller(tmp_path):
+    from pathlib import Path
+
+    path = _trc(tmp_path, ROWS, values="60\t60\t2\t2\tmm")
+    with pytest.warns(cap.CaptureWarning) as record:
+        cap.read_trc(path)
+    assert "capture" not in Path(record[0].filename).parts  # the caller's line, not the reader's
+
+
+def test_cells_beyond_the_declared_markers_are_ignored(tmp_path):
+    """A trailing tab or an extra column after the last marker's Z (some writers add one) is not
+    read as data."""
+    rows = [ROWS[0] + "\t", ROWS[1] + "\t9\t9\t9\t9", ROWS[2] + "\tnote"]
+    capture = cap.read_trc(_trc(tmp_path, rows))
+    assert capture.n_frames == 3 and capture.n_markers == 2
+    np.testing.assert_allclose(capture.points[:, 1], [[0.004, 0.005, 0.006]] * 3)
+
+
+def test_the_streamed_writer_writes_write_trcs_header_by_default(tmp_path):
+    """TRCWriter with its defaults (millimetres, first frame 1) writes the five header lines that
+    write_trc writes, names ending in X or a space kept as given."""
+    capture = cap.Capture(np.ones((2, 3, 3)), ["A", "Chin X", "Jaw X"], 50.0)
+    whole = cap.write_trc(tmp_path / "out.trc", capture).read_text(encoding="utf-8").split("\n")
+    handle = io.StringIO()
+    cap.TRCWriter(handle, "out.trc", capture.marker_names, 50.0, 2)
+    assert handle.getvalue().split("\n")[:5] == whole[:5]
+    assert whole[1].split("\t") == [
+        "DataRate",
+        "CameraRate",
+        "NumFrames",
+        "NumMarkers",
+        "Units",
+        "OrigDataRate",
+        "OrigDataStartFrame",
+        "OrigNumFrames",
+    ]
+    assert whole[2].split("\t")[6] == "1" and whole[3].endswith("\tJaw X")
+
+
+def test_the_streamed_writer_scales_single_precision_points_in_double_precision():
+    """Points given as float32 are written as their exact values in the table's unit: the cells
+    are those of the same points as float64 (not rounded to float32 after scaling)."""
+    points = np.array([[[0.1, 0.2, 0.3], [1.234567, -0.0071, 2.5e-5]]], dtype=np.float32)
+    texts = []
+    for given in (points, points.astype(np.float64)):
+        handle = io.StringIO()
+        cap.TRCWriter(handle, "out.trc", ["A", "B"], 50.0, 1).write(given, [0.0])
+        texts.append(handle.getvalue())
+    assert texts[0] == texts[1]
+    assert texts[0].split("\n")[5].split("\t")[2] == f"{float(np.float32(0.1)) / 0.001:.9g}"
+
+
+def test_the_streamed_writer_writes_whole_second_times_as_floats_like_write_trc(tmp_path):
+    capture = cap.Capture(np.ones((2, 1, 3)), ["A"], 1.0)
+    whole = cap.write_trc(tmp_path / "out.trc", capture).read_text(encoding="utf-8").split("\n")
+    handle = io.StringIO()
+    cap.TRCWriter(handle, "out.trc", ["A"], 1.0, 2).write(capture.points, [0, 1])  # integer times
+    streamed = handle.getvalue().split("\n")
+    assert [row.split("\t")[1] for row in streamed[5:7]] == ["0.0", "1.0"]
+    assert [row.split("\t")[1] for row in whole[5:7]] == ["0.0", "1.0"]
+
+
+def test_the_row_formatter_formats_magnitudes_from_1e_14_to_below_1e31_itself():
+    """The formatter's range is 1e-14 <= |v| < 1e31, ends as documented: rows holding only such
+    cells (or zeros, NaN) are exact; a cell outside leaves its row to Python's %.9g."""
+    pytest.importorskip("numba", reason="the TRC row formatter needs numba (environment.txt)")
+    from wcme.capture import trc
+
+    inside = np.array([[1e-14], [-1e-14], [9.999999e30], [0.0], [np.nan]])
+    outside = np.array([[np.nextafter(1e-14, 0.0)], [1e31], [-1e31], [np.inf]])
+    for values, exact in ((inside, True), (outside, False)):
+        bodies, flags = trc._g9_cells(values)
+        assert flags.tolist() == [exact] * len(values), values
+        if exact:
+            assert bodies == ["" if v != v else f"{v:.9g}" for v in values[:, 0].tolist()]
+
+
+def test_the_row_formatter_writes_pythons_g9_at_its_edges():
+    """Each cell the formatter calls exact is Python's "%.9g" (NaN an empty cell, tab separated):
+    signs and signed zeros, both notations and the switch between them (1e-4 and 1e9), trailing
+    zeros dropped, a rounding that carries into a new digit, two-digit exponents of both signs."""
+    pytest.importorskip("numba", reason="the TRC row formatter needs numba (environment.txt)")
+    from wcme.capture import trc
+
+    edges = [0.0, -0.0, 1.0, -1.0, 5.0, 10.0, 1.5, 0.1, 0.25, 123.456, 1e8, 123456789.0, 999999999.7]
+    edges += [1e9, 1.5e9, 1234567891.0, 1e10, 1e15, -2.5e21, 9.87654321e30, 1e-4, 0.000123, 0.00012345678]
+    edges += [1e-5, 1.23e-5, -4.5e-12, 1e-14, 0.01, 0.0123, 99999.99999, 0.999999999, 7.0e-3, 314159.2653589]
+    rng = np.random.default_rng(30)
+    spread = rng.normal(size=60) * 10.0 ** rng.integers(-13, 30, size=60)
+    values = np.array(edges + spread.tolist() + [np.nan] * 3).reshape(-1, 3)  # rows of 3 cells
+    bodies, exact = trc._g9_cells(values)
+    expected = ["\t".join("" if v != v else f"{v:.9g}" for v in row) for row in values.tolist()]
+    assert exact.mean() > 0.9
+    assert [b for b, ok in zip(bodies, exact) if ok] == [e for e, ok in zip(expected, exact) if ok]
+    assert bodies[0] == "0\t-0\t1" and bodies[3:5] == [
+        "123.456\t100000000\t123456789",
+        "1e+09\t1e+09\t1.5e+09",
+    ]
+
+
+def test_the_row_formatter_leaves_a_ninth_digit_at_a_rounding_tie_to_python():
+    """A cell whose 9th significant digit sits at a rounding tie (10 digits ending in 5) leaves its
+    row to Python: one rounding error of the scaling could put it on the wrong side. The writer
+    still writes Python's "%.9g" there."""
+    pytest.importorskip("numba", reason="the TRC row formatter needs numba (environment.txt)")
+    from wcme.capture import trc
+
+    ties = np.array([[1.234567885], [123456788.5], [-0.0001234567885], [2.000000005e20], [0.5]])
+    bodies, exact = trc._g9_cells(ties)
+    assert exact.tolist() == [False, False, False, False, True]
+    handle = io.StringIO()
+    cap.TRCWriter(handle, "t.trc", ["A"], 1.0, 2, units="m").write(
+        ties[:2].repeat(3, axis=1)[:, None], [0.0, 1.0]
+    )
+    rows = handle.getvalue().split("\n")[5:7]
+    assert rows == [
+        f"{i + 1}\t{float(i)!r}\t" + "\t".join([f"{v:.9g}"] * 3) for i, v in enumerate(ties[:2, 0])
+    ]
+
+
+def test_without_numba_the_writer_formats_every_row_in_python(monkeypatch):
+    """numba is optional: when it does not import, the row formatter is not built (None) and the
+    streamed writer writes Python's "%.9g" itself."""
+    import sys
+
+    from wcme.capture import trc
+
+    monkeypatch.setattr(trc, "_G9_COMPILED", None)
+    monkeypatch.setitem(sys.modules, "numba", None)  # import numba raises ImportError
+    values = np.array([[0.1, -2.5e-5, 1e9], [np.nan, 123456789.0, 7.0]])
+    assert trc._g9_cells(values) is None
+    handle = io.StringIO()
+    cap.TRCWriter(handle, "t.trc", ["A", "B"], 1.0, 2, units="m").write(values.reshape(2, 1, 3), [0.0, 1.0])
+    assert handle.getvalue().split("\n")[5:7] == ["1\t0.0\t0.1\t-2.5e-05\t1e+09", "2\t1.0\t\t123456789\t7"]
+
+
+def test_the_row_formatter_is_built_on_first_use():
+    """numba is imported only when a TRC table is first written: the formatter is built then, and
+    kept for the next calls."""
+    pytest.importorskip("numba", reason="the TRC row formatter needs numba (environment.txt)")
+    from wcme.capture import trc
+
+    values = np.array([[0.1, -2.5e-5, 1e9]])
+    previous = trc._G9_COMPILED
+    try:
+        trc._G9_COMPILED = None
+        bodies, exact = trc._g9_cells(values)
+        built = trc._G9_COMPILED
+        assert callable(built) and exact.tolist() == [True] and bodies == ["0.1\t-2.5e-05\t1e+09"]
+        trc._g9_cells(values)
+        assert trc._G9_COMPILED is built
+    finally:
+        trc._G9_COMPILED = previous
