@@ -712,6 +712,7 @@ class OutputSet:
         path = self.paths["npz"]
         handle, temporary = _temporary(path.parent, f".{path.name}.", ".part")
         os.close(handle)
+        self.temporary["npz"] = temporary  # removed by abort() if the archive cannot be finished
         for column in self.columns.values():
             column.handle.close()
             if column.written != column.shape[0]:
