@@ -860,8 +860,9 @@ def test_an_interrupted_batch_cancels_the_captures_not_yet_run(small, tmp_path, 
 # ------------------------------------------------------------------ a Dask cluster (stand-in)
 
 
-def _fake_distributed(monkeypatch, *, fail=None):
-    """A stand-in ``distributed`` module whose Client runs each task where it is submitted."""
+def _fake_distributed(monkeypatch, *, fail=None, dies=()):
+    """A stand-in ``distributed`` module whose Client runs each task where it is submitted;
+    the tasks of the capture files named in ``dies`` lose their worker."""
     made = []
 
     class Future:
@@ -869,6 +870,8 @@ def _fake_distributed(monkeypatch, *, fail=None):
             self.function, self.args = function, args
 
         def result(self):
+            if Path(self.args[0]).name in dies:
+                raise RuntimeError("worker lost")
             return self.function(*self.args)
 
     class Client:
@@ -925,6 +928,33 @@ def test_a_cluster_runs_one_uniquely_named_task_per_capture_with_absolute_paths(
     run(["stabilize", "session", "-o", "again", "--formats", "npz", "--scheduler", "tcp://h:1"], capsys)
     assert made[1].submitted[0][2] != keys[0]  # a new run, new task names
     assert (folder.parent / "cluster" / "a.npz").is_file()
+
+
+def test_a_lost_cluster_worker_is_only_its_capture_s_failure(small, tmp_path, capsys, monkeypatch):
+    _fake_distributed(monkeypatch, dies=("b.trc",))
+    folder = _session(tmp_path, small, ("a.csv", "b.trc", "c.csv"))
+    code, _, err = run(
+        ["stabilize", folder, "-o", tmp_path / "out", "--formats", "npz", "--scheduler", "tcp://h:1"], capsys
+    )
+    assert code == 1
+    assert err.splitlines()[0] == (
+        f"wcme stabilize: error: {folder / 'b.trc'}: its worker stopped (RuntimeError: worker lost)"
+    )
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["a.npz", "c.npz"]
+
+
+def test_a_cluster_task_s_failure_names_the_capture_as_given(tmp_path, monkeypatch):
+    """The task runs on absolute paths; its reason names the capture's path as the user gave it."""
+    monkeypatch.chdir(tmp_path)
+
+    def defect(spec, target, arguments, *, progress=True):
+        assert Path(spec).is_absolute() and Path(target).is_absolute()
+        raise KeyError("x")
+
+    monkeypatch.setattr(cli, "stabilize_one", defect)
+    outcome, messages = cli._cluster_task(os.path.join("in", "a.csv"), "out", arguments())
+    reason = f"{os.path.join('in', 'a.csv')}: unexpected KeyError: 'x'"
+    assert outcome.error == reason and messages == [f"wcme stabilize: error: {reason}"]
 
 
 def test_a_cluster_task_reports_the_paths_as_given(small, tmp_path, monkeypatch):
