@@ -302,6 +302,11 @@ def test_the_median_of_markers_used_is_the_middle_frames_count():
     assert "markers used per frame 3-9 (median 5), floor hits 0" in cli._describe(outcome)
 
 
+def test_the_summary_line_leaves_out_markers_used_when_no_frame_was_fitted():
+    outcome = cli.Outcome(name="t.csv", n_frames=2, summary={"too few points": 2}, written=[Path("o.npz")])
+    assert cli._describe(outcome) == "t.csv: 2 frames (too few points 2), floor hits 0; wrote o.npz"
+
+
 def test_markers_used_per_frame_from_a_run(small, tmp_path, capsys):
     """min, median and max of the rigid-set sizes over the frames that got a pose."""
     source = cap.write_csv(tmp_path / "take.csv", small)

@@ -46,13 +46,14 @@ def source_of(capture, name="take.csv"):
     )
 
 
-def timed(capture, time, start_time=0.0):
+def timed(capture, time, start_time=0.0, source=""):
     return wcme.Capture(
         points=capture.points[: len(time)],
         marker_names=capture.marker_names,
         frame_rate=capture.frame_rate,
         time=None if time is None else np.asarray(time, float),
         start_time=start_time,
+        source=source,
     )
 
 
@@ -70,15 +71,16 @@ def test_a_capture_in_memory_is_read_in_chunks_in_frame_order(small):
 def test_a_c3d_file_is_streamed_with_its_times_from_its_first_frame(small, tmp_path):
     late = wcme.Capture(points=small.points, marker_names=small.marker_names, frame_rate=50.0, start_time=2.0)
     path = cap.write_c3d(tmp_path / "take.c3d", late).rename(tmp_path / "take.C3D")  # any case
-    source = stabilization.open_source(path, units="mm")
-    assert source.capture is None and source.stream_path == path and source.units == "mm"
+    source = stabilization.open_source(path, units="cm")  # the caller's unit overrides the file's
+    assert source.capture is None and source.stream_path == path and source.units == "cm"
     assert source.inputs == [path] and source.n_frames == 10 and source.frame_rate == 50.0
     assert source.start_time == pytest.approx(2.0) and source.name == "take.C3D"
     chunks = list(source.chunks(3))
     assert [start for start, _, _ in chunks] == [0, 3, 6, 9]
     np.testing.assert_allclose(np.concatenate([t for _, _, t in chunks]), 2.0 + np.arange(10) / 50.0)
-    whole = wcme.read_capture(path, units="mm")
+    whole = wcme.read_capture(path, units="cm")
     np.testing.assert_allclose(np.concatenate([p for _, p, _ in chunks]), whole.points)
+    np.testing.assert_allclose(whole.points, 10 * wcme.read_capture(path).points)
     np.testing.assert_allclose(source.frame(7), whole.points[7])
 
 
@@ -155,8 +157,13 @@ def test_stabilize_with_predefined_markers_fits_those_only(small):
 
 
 def test_stabilize_by_sequence_is_the_sequence_method(small):
-    result = stabilization.stabilize(small, sequence=True, power=3.0, min_rigid=5)
-    direct = wcme.estimate_sequence(small.points[0], small.points, power=3.0, min_rigid=5)
+    keywords = dict(power=3.0, min_rigid=5, max_iterations=7, tol=1e-5, acceleration="anderson")
+    result = stabilization.stabilize(small, sequence=True, **keywords)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wcme.estimator.ConvergenceWarning)
+        direct = wcme.estimate_sequence(small.points[0], small.points, **keywords)
+    assert result.options == direct.options  # every option reached the sequence method
+    assert result.options.weight_options == wcme.options.check_options(**keywords)
     np.testing.assert_allclose(result.rotation, direct.rotation, atol=1e-12)
     assert result.method == "wcme_sequence"
 
@@ -245,6 +252,7 @@ def test_a_wild_reference_sample_is_left_out_with_a_warning_naming_it(small):
     kept = reference.copy()
     with pytest.warns(UserWarning) as caught:
         cleaned = stabilization.drop_wild_reference_samples(reference, small.marker_names, "take.csv")
+    assert caught[0].filename == __file__  # the warning points at the caller's line
     assert str(caught[0].message) == (
         "take.csv: marker(s) m5 of the reference frame lie more than 10 times the median distance from "
         "the other markers (wild samples); they are left out of the reference, so no frame's fit uses them"
@@ -252,6 +260,15 @@ def test_a_wild_reference_sample_is_left_out_with_a_warning_naming_it(small):
     assert np.isnan(cleaned[5]).all() and np.isfinite(np.delete(cleaned, 5, axis=0)).all()
     np.testing.assert_array_equal(np.delete(cleaned, 5, axis=0), np.delete(kept, 5, axis=0))
     np.testing.assert_array_equal(reference, kept)  # the input is not modified
+
+
+def test_stabilize_leaves_a_wild_reference_sample_out_naming_the_capture(small):
+    points = small.points.copy()
+    points[2, 5] = [1e3, 0.0, 0.0]
+    capture = wcme.Capture(points=points, marker_names=small.marker_names, frame_rate=50.0, source="t.csv")
+    with pytest.warns(UserWarning, match="^t.csv: marker.s. m5 of the reference frame"):
+        result = stabilization.stabilize(capture, reference_frame=2)
+    assert not result.rigid[:, 5].any() and result.status[2] == "ok"
 
 
 def test_a_wild_reference_warning_names_at_most_five_markers_and_no_empty_capture(small):
@@ -340,6 +357,7 @@ def test_an_output_that_is_an_input_is_refused_before_any_other_check(tmp_path):
 def test_existing_outputs_are_replaced_only_with_force_and_only_files(tmp_path):
     existing = tmp_path / "o.npz"
     existing.write_text("x")
+    stabilization.check_outputs([existing], [tmp_path / "missing.csv"], force=True)  # a missing input
     with pytest.raises(ValueError) as error:
         stabilization.check_outputs([existing], [], force=False)
     assert str(error.value) == f"{existing} exists; pass --force to replace it, or choose another -o"
@@ -380,6 +398,7 @@ def test_a_first_frame_outside_the_c3d_range_becomes_1_with_a_warning(small, sta
     source = source_of(timed(small, start + np.arange(10) / 50.0))
     with pytest.warns(UserWarning) as caught:
         assert stabilization.frame_timeline(source) == (1, None)
+    assert caught[0].filename == __file__
     assert str(caught[0].message) == (
         f"take.csv: the first frame is at {start:g} s, which is frame {first} at 50 Hz, outside the C3D "
         "output's first frame numbers (1 to 65535); it starts at frame 1 (the times are in the npz, CSV "
@@ -403,6 +422,18 @@ def test_frames_left_out_of_the_timeline_get_their_place_on_the_grid(small):
     first, positions = stabilization.frame_timeline(source_of(timed(small, time)))
     assert first == 1 and positions.tolist() == [0, 1, 2, 5, 6, 7, 8, 9, 10, 12]
     assert positions.dtype == np.int64
+
+
+def test_two_frames_with_a_gap_keep_their_places(small):
+    first, positions = stabilization.frame_timeline(source_of(timed(small, [0.0, 3 / 50.0])))
+    assert first == 1 and positions.tolist() == [0, 3]
+
+
+def test_two_times_on_one_grid_step_are_off_the_grid(small):
+    time = np.arange(10) / 50.0
+    time[1] = 1e-6 / 50.0  # within the grid tolerance of frame 0's time
+    with pytest.warns(UserWarning, match="not on an even grid of 1/50 s"):
+        assert stabilization.frame_timeline(source_of(timed(small, time))) == (1, None)
 
 
 def test_times_off_the_grid_give_consecutive_c3d_frames_with_a_warning(small):
@@ -442,14 +473,14 @@ def test_a_timeline_too_sparse_to_pad_gives_consecutive_frames_with_a_warning(sm
 
 def test_a_c3d_output_holds_the_absent_frames_as_invalid_ones_with_a_warning(small, tmp_path):
     time = np.array([0, 1, 2, 5, 6, 7, 8, 9, 10, 12]) / 50.0
-    capture = timed(small, time)
+    capture = timed(small, time, source="t.csv")
     result = stabilization.stabilize(capture)
     with pytest.warns(UserWarning) as caught:
         stabilization.write_stabilized(tmp_path / "o", capture, result, reference_frame=0, options={})
     assert [str(w.message) for w in caught] == [
-        "the capture: 3 frames are absent from its timeline; the C3D output (evenly spaced frames) holds "
+        "t.csv: 3 frames are absent from its timeline; the C3D output (evenly spaced frames) holds "
         "them as frames of invalid samples"
-    ] or any("3 frames are absent from its timeline" in str(w.message) for w in caught)
+    ]
     read = wcme.read_capture(tmp_path / "o_stabilized.c3d")
     assert read.n_frames == 13
     assert np.isnan(read.points[[3, 4, 11]]).all()
@@ -463,6 +494,8 @@ def test_a_c3d_output_holds_the_absent_frames_as_invalid_ones_with_a_warning(sma
         )
     trc = wcme.read_capture(tmp_path / "t_stabilized.trc")
     np.testing.assert_allclose(trc.times, time, atol=1e-9)
+    rows = (tmp_path / "t_stabilized.trc").read_text().splitlines()[5:]
+    assert [int(row.split("\t")[0]) for row in rows] == [1, 2, 3, 6, 7, 8, 9, 10, 11, 13]  # Frame#
 
 
 def test_long_gaps_are_padded_a_chunk_at_a_time(small, tmp_path, monkeypatch):
@@ -481,7 +514,7 @@ def test_long_gaps_are_padded_a_chunk_at_a_time(small, tmp_path, monkeypatch):
 def test_the_archive_is_stored_uncompressed_with_fixed_dates(small, tmp_path):
     result = stabilization.stabilize(small)
     stabilization.write_stabilized(
-        tmp_path / "o", small, result, reference_frame=-1, options={"a": 1}, formats=("npz",)
+        tmp_path / "o", small, result, reference_frame=-1, options={"b": 1, "a": 2}, formats=("npz",)
     )
     with zipfile.ZipFile(tmp_path / "o.npz") as archive:
         members = archive.infolist()
@@ -493,7 +526,7 @@ def test_the_archive_is_stored_uncompressed_with_fixed_dates(small, tmp_path):
     ]  # fmt: skip
     data = np.load(tmp_path / "o.npz")
     assert int(data["reference_frame"]) == 9 and data["reference_frame"].dtype == np.int64
-    assert data["frame_rate"].dtype == np.float64 and str(data["options"]) == '{"a": 1}'
+    assert data["frame_rate"].dtype == np.float64 and str(data["options"]) == '{"a": 2, "b": 1}'
     assert data["status"].dtype == np.dtype(f"<U{max(len(s) for s in wcme.motion.STATUSES)}")
     assert (
         data["rigid_mask"].dtype == bool
