@@ -202,8 +202,11 @@ def test_the_help_documents_every_option_and_the_exit_statuses(capsys):
         "MARKER[,MARKER...]",
     ):
         assert phrase in text, phrase
+    for line in stabilization.OUTPUT_FORMAT.splitlines():  # the format table keeps its layout
+        assert line in out.splitlines(), line
     code, out, _ = run(["--help"], capsys)
     assert code == 0 and "Weight Compensated Motion Estimation (WCME) for facial captures." in out
+    assert "remove the rigid head motion from captures" in out
     assert "describe a capture (frames, markers, frame rate)" in out
     code, out, _ = run(["info", "--help"], capsys)
     assert code == 0 and "Read a capture and print what it holds." in out
@@ -247,6 +250,21 @@ def test_a_bad_option_is_refused_before_any_input_is_read(extra, message):
 
 def test_one_chunk_frame_and_one_job_are_allowed():
     cli._check_options(arguments("--chunk-frames", "1", "--jobs", "1", "--units", "mm"))
+
+
+def test_a_wild_reference_sample_is_warned_about_naming_the_capture(small, tmp_path, capsys):
+    points = small.points.copy()
+    points[0, 5] = [1e3, 0.0, 0.0]
+    source = cap.write_csv(
+        tmp_path / "take.csv", wcme.Capture(points=points, marker_names=small.marker_names, frame_rate=50.0)
+    )
+    with pytest.warns(UserWarning) as caught:
+        code, _, err = run(["stabilize", source, "-o", tmp_path / "o", "-q", "--formats", "npz"], capsys)
+    assert code == 0, err
+    assert str(caught[0].message).startswith(
+        "take.csv: marker(s) m5 of the reference frame lie more than 10 times"
+    )
+    assert not np.load(tmp_path / "o.npz")["rigid_mask"][:, 5].any()
 
 
 def test_bad_units_name_the_option_and_the_unit(small, tmp_path, capsys):
@@ -326,10 +344,26 @@ def test_markers_used_per_frame_from_a_run(small, tmp_path, capsys):
     assert outcome.posed == 9 and outcome.summary == json.loads(str(np.load(tmp_path / "w.npz")["summary"]))
 
 
+def test_the_median_of_markers_used_is_the_lower_middle_of_the_fitted_frames(small, tmp_path):
+    """Fitted on all 12 markers where visible: 4 frames use 12, 4 use 3 and 2 use 4 -> (3, 4, 12)."""
+    points = small.points.copy()
+    points[4:8, 3:] = np.nan
+    points[8:, 4:] = np.nan
+    source = cap.write_csv(
+        tmp_path / "take.csv", wcme.Capture(points=points, marker_names=small.marker_names, frame_rate=50.0)
+    )
+    every = ",".join(small.marker_names)
+    parsed = cli.build_parser().parse_args(
+        ["stabilize", str(source), "-o", str(tmp_path / "o"), "-q", "--predefined", every, "--formats", "npz"]
+    )
+    outcome = cli.stabilize_one(source, tmp_path / "o", parsed)
+    assert outcome.used == (3, 4, 12) and outcome.posed == 9
+
+
 def test_the_reference_frame_is_not_counted_as_posed(small, tmp_path):
     """Only frames besides the reference count as posed, wherever the reference is."""
     source = cap.write_csv(tmp_path / "take.csv", small)
-    for frame, chunk in ((7, "3"), (-1, "4"), (0, "20")):
+    for frame, chunk in ((7, "3"), (6, "3"), (-1, "4"), (0, "20")):
         parsed = cli.build_parser().parse_args(
             ["stabilize", str(source), "-o", str(tmp_path / f"r{frame}"), "-q",
              "--reference-frame", str(frame), "--chunk-frames", chunk]
