@@ -57,6 +57,12 @@ def test_an_output_is_named_after_the_capture_file_without_its_suffix(tmp_path):
     assert cli.output_stem("take") == "take"
 
 
+def test_a_name_without_wildcards_keeps_its_punctuation_and_letters(tmp_path):
+    """Only wildcards (and the separators they leave at the ends) are taken out of a name."""
+    assert cli.output_stem(tmp_path / "Take_X_.csv") == "Take_X_"  # no such file, no pattern
+    assert cli.output_stem(tmp_path / "take_X*.obj") == "take_X"
+
+
 def test_a_folder_gives_its_whole_name_even_with_a_dot(tmp_path):
     folder = tmp_path / "meshes.v2"
     folder.mkdir()
