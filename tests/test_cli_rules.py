@@ -382,14 +382,14 @@ def test_a_capture_with_only_the_reference_posed_fails_after_writing(small, tmp_
     points[1:, 2:] = np.nan  # only the reference frame has 3 markers or more
     damaged = wcme.Capture(points=points, marker_names=small.marker_names, frame_rate=50.0)
     source = cap.write_csv(tmp_path / "take.csv", damaged)
-    code, _, err = run(["stabilize", source, "-o", tmp_path / "o", "-q", "--formats", "npz"], capsys)
+    code, _, err = run(["stabilize", source, "-o", tmp_path / "o", "-q", "--formats", "npz,csv"], capsys)
     assert code == 1
     assert err.splitlines()[-1] == (
         "wcme stabilize: error: take.csv: no frame besides the reference got a pose "
-        f"(ok 1, too few points 9); the outputs were written ({tmp_path / 'o.npz'}), but check "
-        "--predefined, --min-rigid and the markers' visibility"
+        f"(ok 1, too few points 9); the outputs were written ({tmp_path / 'o.npz'}, "
+        f"{tmp_path / 'o_pose.csv'}), but check --predefined, --min-rigid and the markers' visibility"
     )
-    assert (tmp_path / "o.npz").is_file()
+    assert (tmp_path / "o.npz").is_file() and (tmp_path / "o_pose.csv").is_file()
 
 
 def test_a_single_frame_capture_needs_no_other_posed_frame():
