@@ -235,6 +235,8 @@ def test_a_reference_frame_needs_three_visible_markers(small):
     points[2, 3:] = np.nan
     assert stabilization.check_reference_frame(2, points, 10, "ref") == 2
     points[2, 2] = np.nan
+    with pytest.raises(ValueError, match="frame 2 has only 2 usable markers"):
+        stabilization.check_reference_frame(2, points, 10, "ref")
     with pytest.raises(ValueError) as error:
         stabilization.check_reference_frame(-8, lambda index: points[index], 10, "--ref")
     assert str(error.value) == (
@@ -496,6 +498,19 @@ def test_a_c3d_output_holds_the_absent_frames_as_invalid_ones_with_a_warning(sma
     np.testing.assert_allclose(trc.times, time, atol=1e-9)
     rows = (tmp_path / "t_stabilized.trc").read_text().splitlines()[5:]
     assert [int(row.split("\t")[0]) for row in rows] == [1, 2, 3, 6, 7, 8, 9, 10, 11, 13]  # Frame#
+
+
+def test_without_a_c3d_output_times_off_the_grid_are_not_warned_about(small, tmp_path):
+    time = np.array([0, 1, 2, 3.4, 4, 5, 6, 7, 8, 9]) / 50.0
+    capture = timed(small, time, source="t.csv")
+    result = stabilization.stabilize(capture)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        stabilization.write_stabilized(
+            tmp_path / "t", capture, result, reference_frame=0, options={}, formats=("trc", "npz")
+        )
+    with pytest.warns(UserWarning, match="not on an even grid"):
+        stabilization.write_stabilized(tmp_path / "c", capture, result, reference_frame=0, options={})
 
 
 def test_long_gaps_are_padded_a_chunk_at_a_time(small, tmp_path, monkeypatch):
