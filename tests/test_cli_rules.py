@@ -254,6 +254,16 @@ def test_a_bad_option_is_refused_before_any_input_is_read(extra, message):
     assert str(error.value).startswith(message), str(error.value)
 
 
+def test_an_option_s_message_names_the_option_as_typed_and_keeps_the_rest():
+    """Only the option's own name is respelled (tol= -> --tol); the '>=' of the reason stays."""
+    with pytest.raises(ValueError) as error:
+        cli._check_options(arguments("--tol", "-1"))
+    assert str(error.value) == (
+        f"--tol -1.0 must be a finite number >= 0 (relative to the size of the reference; default "
+        f"{options.DEFAULT_TOL:g})"
+    )
+
+
 def test_one_chunk_frame_and_one_job_are_allowed():
     cli._check_options(arguments("--chunk-frames", "1", "--jobs", "1", "--units", "mm"))
 
