@@ -1128,6 +1128,18 @@ def test_warnings_print_as_one_line_while_a_command_runs_and_are_restored_after(
     assert warnings.formatwarning is format_warning
 
 
+def test_a_warning_while_a_command_runs_names_that_command(monkeypatch):
+    seen = []
+
+    def warning_line(arguments):
+        seen.append(warnings.formatwarning(UserWarning("odd file"), UserWarning, "f.py", 1))
+        return 0
+
+    monkeypatch.setattr(cli, "_run_info", warning_line)
+    assert cli.main(["info", "x.csv"]) == 0
+    assert seen == ["wcme info: warning: odd file\n"]
+
+
 def test_signal_handlers_are_left_alone_off_the_main_thread():
     import threading
 
