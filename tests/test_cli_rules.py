@@ -530,6 +530,25 @@ def test_on_bad_frame_fail_names_the_first_bad_frame_of_the_whole_capture(small,
     assert code == 0, err
 
 
+def test_units_and_frame_rate_reach_the_reader(small, tmp_path, capsys):
+    npy = tmp_path / "take.npy"
+    np.save(npy, small.points * 1000)
+    code, _, err = run(["stabilize", npy, "-o", tmp_path / "n", "-q", "--formats", "npz", "--units", "mm",
+                        "--frame-rate", "20"], capsys)  # fmt: skip
+    assert code == 0, err
+    archive = np.load(tmp_path / "n.npz")
+    assert float(archive["frame_rate"]) == 20.0
+    np.testing.assert_allclose(archive["time"], np.arange(10) / 20.0)
+    np.testing.assert_allclose(archive["stabilized_points"][0], small.points[0], atol=1e-9)
+
+
+def test_the_progress_bar_of_one_capture_is_on_the_current_line(small, tmp_path, capsys):
+    source = cap.write_csv(tmp_path / "take.csv", small)
+    code, _, err = run(["stabilize", source, "-o", tmp_path / "b", "--chunk-frames", "3"], capsys)
+    assert code == 0 and "/10 [" in err
+    assert "\x1b[A" not in err and not err.startswith("\n")  # no cursor moves to another line
+
+
 def test_a_progress_bar_only_for_captures_longer_than_a_chunk(small, tmp_path, capsys):
     source = cap.write_csv(tmp_path / "take.csv", small)
     code, _, err = run(["stabilize", source, "-o", tmp_path / "a", "--chunk-frames", "10"], capsys)
@@ -1157,15 +1176,38 @@ def test_signal_handlers_are_left_alone_off_the_main_thread():
 
 
 def test_a_reader_leaving_the_pipe_is_not_an_error(monkeypatch, capsys):
+    """stdout is pointed at the null device (so closing it cannot fail again) and the exit is 0."""
+
     def broken(arguments):
         raise BrokenPipeError
 
     monkeypatch.setattr(cli, "_run_info", broken)
     dup2 = []
-    monkeypatch.setattr(os, "dup2", lambda a, b: dup2.append(b))
-    monkeypatch.setattr(sys.stdout, "fileno", lambda: 1, raising=False)
-    assert cli.main(["info", "x.csv"]) == 0
-    assert dup2 == [1]
+    with monkeypatch.context() as patch:  # undone before pytest's own capture uses dup2 again
+        patch.setattr(os, "dup2", lambda a, b: dup2.append((os.fstat(a), b)))
+        patch.setattr(sys.stdout, "fileno", lambda: 1, raising=False)
+        assert cli.main(["info", "x.csv"]) == 0
+    ((opened, target),) = dup2
+    null = os.stat(os.devnull)
+    assert target == 1 and (opened.st_dev, opened.st_ino) == (null.st_dev, null.st_ino)
+
+
+@pytest.mark.parametrize(
+    "failure", [OSError(errno.EBADF, "bad file"), ValueError("I/O operation on closed file")]
+)
+def test_a_stdout_that_cannot_be_redirected_after_a_broken_pipe_is_still_exit_0(monkeypatch, failure):
+    def broken(arguments):
+        raise BrokenPipeError
+
+    def dup2(a, b):
+        raise failure
+
+    monkeypatch.setattr(cli, "_run_info", broken)
+    with monkeypatch.context() as patch:  # undone before pytest's own capture uses dup2 again
+        patch.setattr(sys.stdout, "fileno", lambda: 1, raising=False)
+        patch.setattr(os, "dup2", dup2)
+        code = cli.main(["info", "x.csv"])
+    assert code == 0
 
 
 @pytest.mark.parametrize("error", [ValueError("bad\nvalue"), OSError("no disk"), ImportError("no module")])
