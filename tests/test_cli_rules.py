@@ -442,6 +442,37 @@ def test_unknown_predefined_markers_are_named_with_the_capture_s_first_markers(s
     assert code == 1 and err == f"wcme stabilize: error: marker(s) X not in few.csv; it has {shown}\n"
 
 
+def test_thirteen_markers_are_shown_as_twelve_and_more(small, tmp_path, capsys):
+    more = wcme.Capture(
+        points=np.concatenate([small.points, small.points[:, :1] + 0.5], axis=1),
+        marker_names=[f"m{i}" for i in range(13)],
+        frame_rate=50.0,
+    )
+    source = cap.write_csv(tmp_path / "take.csv", more)
+    code, _, err = run(["stabilize", source, "-o", tmp_path / "o", "--predefined", "m1,X,m2"], capsys)
+    shown = ", ".join(f"m{i}" for i in range(12))
+    assert code == 1 and err == f"wcme stabilize: error: marker(s) X not in take.csv; it has {shown} ...\n"
+
+
+def test_a_min_rigid_above_the_markers_is_refused_with_predefined_markers_too(small, tmp_path, capsys):
+    source = cap.write_csv(tmp_path / "take.csv", small)
+    code, _, err = run(
+        ["stabilize", source, "-o", tmp_path / "o", "--min-rigid", "13", "--predefined", "m1,m2,m3"], capsys
+    )
+    assert code == 1 and "min_rigid=13 is more than the 12 points" in err
+    assert not list(tmp_path.glob("o*"))
+
+
+def test_the_archive_records_the_predefined_markers(small, tmp_path, capsys):
+    source = cap.write_csv(tmp_path / "take.csv", small)
+    code, _, err = run(
+        ["stabilize", source, "-o", tmp_path / "p", "-q", "--formats", "npz", "--predefined", "m9,m4,m6"],
+        capsys,
+    )
+    assert code == 0, err
+    assert json.loads(str(np.load(tmp_path / "p.npz")["options"]))["predefined"] == ["m9", "m4", "m6"]
+
+
 def test_predefined_markers_are_fitted_in_the_order_given(small, tmp_path, capsys):
     source = cap.write_csv(tmp_path / "take.csv", small)
     code, _, err = run(["stabilize", source, "-o", tmp_path / "p", "-q", "--predefined", "m9,m4,m6"], capsys)
