@@ -499,7 +499,7 @@ def estimate_with(
             stacklevel=stacklevel + 1,
         )
     status = final_status(status, result.converged, result.floor_hit)
-    warn_bad_frames(status, stacklevel=stacklevel + 2)
+    warn_bad_frames(status, stacklevel=stacklevel + 1)
     mark_failed(result, failed)
     result.residuals[missing] = np.nan
     return MotionEstimate(
