@@ -270,6 +270,17 @@ def test_a_masked_reference_point_is_missing_in_every_frame():
     assert result.missing[:, 4].all() and result.missing.sum() == frames.shape[0]
 
 
+def test_a_masked_array_keeps_its_nan_points_missing_too():
+    reference, frames = _case()
+    data = frames.copy()
+    data[3, 2] = np.nan  # not masked, but not a number either
+    mask = np.zeros(frames.shape, dtype=bool)
+    mask[3, 6] = True
+    result = wcme.estimate(reference, np.ma.masked_array(data, mask=mask))
+    assert result.missing[3, [2, 6]].all() and result.missing.sum() == 2
+    assert np.isfinite(result.rotation).all()
+
+
 # --- the loop's options as the kernel sees them ----------------------------------------------------
 
 
@@ -642,6 +653,40 @@ def test_a_given_number_of_workers_is_used_as_is():
     assert type(estimator.worker_count(2.0, 10, 1)) is int
 
 
+class _Pools:
+    """Records the threads of every pool that estimate starts."""
+
+    def __init__(self, monkeypatch):
+        self.sizes = []
+        real = estimator.ThreadPoolExecutor
+        pools = self
+
+        class Recording(real):
+            def __init__(self, max_workers=None, *args, **kwargs):
+                pools.sizes.append(max_workers)
+                super().__init__(max_workers, *args, **kwargs)
+
+        monkeypatch.setattr(estimator, "ThreadPoolExecutor", Recording)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("workers", [2, 3])
+def test_the_given_number_of_threads_screens_then_fits_the_frames(monkeypatch, backend, workers):
+    if backend == "numba":
+        pytest.importorskip("numba", reason="the numba backend needs numba (environment.txt)")
+    pools = _Pools(monkeypatch)
+    reference, frames = _case(n_frames=10)
+    wcme.estimate(reference, frames, backend=backend, chunk_size=2, workers=workers)
+    assert pools.sizes == [workers, workers]
+
+
+def test_one_thread_runs_without_a_pool(monkeypatch):
+    pools = _Pools(monkeypatch)
+    reference, frames = _case(n_frames=10)
+    result = wcme.estimate(reference, frames, chunk_size=2, workers=1)
+    assert pools.sizes == [] and result.converged.all()
+
+
 # --- progress -------------------------------------------------------------------------------------
 
 
@@ -651,6 +696,18 @@ def test_progress_is_off_for_false_and_for_none():
     for progress in (False, None):
         result = wcme.estimate(reference, frames, progress=progress)
         np.testing.assert_array_equal(result.rotation, plain.rotation)
+
+
+def test_estimate_with_shows_no_progress_unless_asked(monkeypatch):
+    import tqdm.auto
+
+    def no_bar(**kwargs):
+        raise AssertionError(f"a progress bar was shown: {kwargs}")
+
+    monkeypatch.setattr(tqdm.auto, "tqdm", no_bar)
+    reference, frames = _case(n_frames=3)
+    result = estimator.estimate_with(reference, frames, check_options())
+    assert result.converged.all()
 
 
 def test_a_progress_callable_gets_the_frames_done_so_far_and_the_total():
@@ -730,3 +787,46 @@ def test_progress_that_is_neither_a_flag_nor_a_callable_is_refused(progress):
     with pytest.raises(ValueError) as error:
         estimator._progress_reporter(progress, 10)
     assert str(error.value) == f"progress={progress!r} must be True, False or a callable(done, total)"
+
+
+# --- the solver and the acceleration reach the loop --------------------------------------------------
+
+
+def test_the_numpy_backend_solves_kabsch_in_closed_form():
+    """A noise-free frame turned by 150°: exact in closed form, not after one linearised iteration."""
+    rng = np.random.default_rng(11)
+    reference = rng.normal(scale=0.05, size=(20, 3))
+    angle = np.radians(150.0)
+    turn = np.array(
+        [[np.cos(angle), -np.sin(angle), 0.0], [np.sin(angle), np.cos(angle), 0.0], [0.0, 0.0, 1.0]]
+    )
+    frame = reference @ turn.T + 0.01
+    closed = _quiet(wcme.estimate, reference, frame, backend="numpy", solver="kabsch", max_iterations=1)
+    linear = _quiet(wcme.estimate, reference, frame, backend="numpy", solver="linearised", max_iterations=1)
+    np.testing.assert_allclose(closed.rotation[0], turn.T, atol=1e-12)
+    assert np.abs(linear.rotation[0] - turn.T).max() > 1e-3
+
+
+def _anderson_case():
+    from conftest import paper_like_case
+
+    reference, frames, _, _, _ = paper_like_case(np.random.default_rng(4), n_frames=20)
+    return reference, frames
+
+
+def test_anderson_acceleration_reaches_the_loop_and_takes_fewer_fits():
+    pytest.importorskip("numba", reason="acceleration='anderson' needs numba (environment.txt)")
+    reference, frames = _anderson_case()
+    plain = wcme.estimate(reference, frames, acceleration="none")
+    fast = wcme.estimate(reference, frames, acceleration="anderson")
+    assert fast.iterations.sum() < plain.iterations.sum()
+    np.testing.assert_array_equal(fast.rigid, plain.rigid)
+
+
+def test_the_plain_loop_is_the_same_in_both_backends():
+    pytest.importorskip("numba", reason="the numba backend needs numba (environment.txt)")
+    reference, frames = _anderson_case()
+    compiled = wcme.estimate(reference, frames, backend="numba")
+    pool = wcme.estimate(reference, frames, backend="numpy")
+    np.testing.assert_array_equal(compiled.iterations, pool.iterations)
+    np.testing.assert_array_equal(compiled.rigid, pool.rigid)
