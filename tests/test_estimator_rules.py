@@ -698,7 +698,7 @@ def test_progress_is_off_for_false_and_for_none():
         np.testing.assert_array_equal(result.rotation, plain.rotation)
 
 
-def test_estimate_with_shows_no_progress_unless_asked(monkeypatch):
+def test_estimate_and_estimate_with_show_no_progress_unless_asked(monkeypatch):
     import tqdm.auto
 
     def no_bar(**kwargs):
@@ -706,8 +706,8 @@ def test_estimate_with_shows_no_progress_unless_asked(monkeypatch):
 
     monkeypatch.setattr(tqdm.auto, "tqdm", no_bar)
     reference, frames = _case(n_frames=3)
-    result = estimator.estimate_with(reference, frames, check_options())
-    assert result.converged.all()
+    assert estimator.estimate_with(reference, frames, check_options()).converged.all()
+    assert wcme.estimate(reference, frames).converged.all()
 
 
 def test_a_progress_callable_gets_the_frames_done_so_far_and_the_total():
