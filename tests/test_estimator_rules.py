@@ -830,3 +830,59 @@ def test_the_plain_loop_is_the_same_in_both_backends():
     pool = wcme.estimate(reference, frames, backend="numpy")
     np.testing.assert_array_equal(compiled.iterations, pool.iterations)
     np.testing.assert_array_equal(compiled.rigid, pool.rigid)
+
+
+# --- every option of estimate reaches the loop -----------------------------------------------------
+
+
+def test_wild_factor_reaches_the_screen():
+    reference, frames = _case(n_frames=3)
+    frames[1, 4] += 0.3  # one sample 30 cm off, on a shape 5 cm across
+    assert _quiet(wcme.estimate, reference, frames).status.tolist() == [STATUS_OK, STATUS_WILD, STATUS_OK]
+    kept = wcme.estimate(reference, frames, wild_factor=np.inf)
+    assert kept.status.tolist() == [STATUS_OK] * 3 and not kept.missing[1, 4]
+
+
+def test_scale_tolerance_reaches_the_screen():
+    reference, frames = _case(n_frames=3)
+    frames[2] *= 1.5
+    assert wcme.estimate(reference, frames).status.tolist() == [STATUS_OK] * 3
+    strict = _quiet(wcme.estimate, reference, frames, scale_tolerance=1.2)
+    assert strict.status.tolist() == [STATUS_OK, STATUS_OK, STATUS_SCALE]
+
+
+def test_anderson_depth_reaches_the_loop():
+    pytest.importorskip("numba", reason="acceleration='anderson' needs numba (environment.txt)")
+    reference, frames = _anderson_case()
+    fits = {
+        depth: wcme.estimate(
+            reference, frames, acceleration="anderson", anderson_depth=depth
+        ).iterations.sum()
+        for depth in (1, 3)
+    }
+    assert fits[1] != fits[3]
+
+
+def test_the_compiled_backend_reports_progress_after_every_chunk():
+    pytest.importorskip("numba", reason="the numba backend needs numba (environment.txt)")
+    reference, frames = _case(n_frames=5)
+    for chunk_size, expected in [(1, [1, 2, 3, 4, 5]), (256, [5])]:
+        calls = []
+        wcme.estimate(
+            reference, frames, backend="numba", chunk_size=chunk_size, workers=1, progress=_collect(calls)
+        )
+        assert calls == expected
+
+
+def _collect(calls):
+    """A progress callable that keeps the frames done."""
+    return lambda done, total: calls.append(done)
+
+
+def test_masked_entries_blank_whole_points_of_frames_too():
+    values = np.arange(24.0).reshape(2, 4, 3)
+    mask = np.zeros(values.shape, dtype=bool)
+    mask[0, 1, 2] = mask[1, 3, 0] = True
+    out = estimator.masked_as_nan(np.ma.masked_array(values, mask=mask))
+    assert np.isnan(out).any(axis=2).tolist() == [[False, True, False, False], [False, False, False, True]]
+    assert np.isnan(out[0, 1]).all() and np.isnan(out[1, 3]).all()
