@@ -886,3 +886,12 @@ def test_masked_entries_blank_whole_points_of_frames_too():
     out = estimator.masked_as_nan(np.ma.masked_array(values, mask=mask))
     assert np.isnan(out).any(axis=2).tolist() == [[False, True, False, False], [False, False, False, True]]
     assert np.isnan(out[0, 1]).all() and np.isnan(out[1, 3]).all()
+
+
+def test_the_result_names_the_method_and_keeps_the_options_it_ran_with():
+    reference, frames = _case(n_frames=2)
+    options = check_options(power=4.0, tol=1e-9)
+    result = estimator.estimate_with(reference, frames, options)
+    assert result.method == "wcme"
+    assert result.options is options
+    assert wcme.estimate(reference, frames, power=4.0, tol=1e-9).options == options
