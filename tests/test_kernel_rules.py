@@ -1,0 +1,477 @@
+"""The compiled weight loop's rules (wcme._kernel), each pinned on a small problem.
+
+Its passes over the points (weight rule, moments, residuals), its collinearity check, the
+pose parameters and the Anderson extrapolation are compared with the numpy code or the
+formulas they implement; the whole loop with :mod:`wcme.reference` (the paper's loop, one
+frame at a time) and with the numpy backend. The problems are small: the mutation tests
+run this module interpreted.
+"""
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import wcme
+from wcme import reference as reference_loop
+from wcme import rigid as _rigid
+from wcme._numpy_backend import reweight
+
+from conftest import move, random_rigid
+
+kernel = pytest.importorskip("wcme._kernel", reason="the compiled kernel needs numba (pip install numba)")
+
+UNSCREENED = dict(wild_factor=np.inf, scale_tolerance=np.inf)
+
+
+def assert_same_fit(fast, loop, atol=1e-9):
+    """Same rigid sets, iteration counts and outcomes; poses, weights and residuals to round-off."""
+    np.testing.assert_array_equal(fast.rigid, loop.rigid)
+    np.testing.assert_array_equal(fast.iterations, loop.iterations)
+    np.testing.assert_array_equal(fast.converged, loop.converged)
+    np.testing.assert_array_equal(fast.floor_hit, loop.floor_hit)
+    np.testing.assert_array_equal(fast.missing, loop.missing)
+    np.testing.assert_allclose(fast.rotation, loop.rotation, rtol=0, atol=atol)
+    np.testing.assert_allclose(fast.translation, loop.translation, rtol=0, atol=atol)
+    np.testing.assert_allclose(fast.weights, loop.weights, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(fast.residuals, loop.residuals, rtol=0, atol=atol)
+
+
+def small_problem(seed, n_points=14, n_frames=3, moved=4, noise=2e-4):
+    """A few frames of a small shape, ``moved`` of its points displaced (non-rigid), noisy."""
+    rng = np.random.default_rng(seed)
+    ref = rng.normal(scale=0.05, size=(n_points, 3))
+    rotation, translation = random_rigid(rng, n_frames, max_degrees=20, max_translation=0.05)
+    frames = move(ref, rotation, translation) + rng.normal(scale=noise, size=(n_frames, n_points, 3))
+    frames[:, :moved] += rng.normal(scale=0.01, size=(n_frames, moved, 3))
+    return ref, frames
+
+
+# --- the collinearity check: decide only far from the degeneracy ratio, else hand back
+
+
+def test_spread_ratio_is_that_of_the_rigid_module(rng):
+    points = rng.normal(size=(12, 3)) * [0.1, 0.03, 0.01] + [1.0, -2.0, 0.5]
+    sets = [rng.random(12) < 0.6 for _ in range(10)] + [np.arange(12) < 3]
+    for rigid in sets:
+        expected = _rigid.spread_ratio(points, rigid[None].astype(float))[0]
+        got = kernel._spread_ratio(np.ascontiguousarray(points.T), rigid)
+        assert got == pytest.approx(expected, rel=1e-9)
+
+
+def test_spread_ratio_of_an_empty_set_or_a_single_point_is_zero(rng):
+    target = np.ascontiguousarray(rng.normal(size=(3, 6)))
+    assert kernel._spread_ratio(target, np.zeros(6, dtype=bool)) == 0.0
+    assert kernel._spread_ratio(target, np.arange(6) == 2) == 0.0
+    same = np.ones((3, 6))  # six points at one place: no first singular value either
+    assert kernel._spread_ratio(same, np.ones(6, dtype=bool)) == 0.0
+
+
+def line_with_triangle():
+    """Points 0-7 on a slanted line, 8 and 9 off it; the witness (2, 5, 8) holds one of them."""
+    t = np.linspace(-0.1, 0.1, 8)
+    line = np.column_stack([t, 2 * t, t / 2])
+    points = np.vstack([line, [[0.05, -0.03, 0.02], [-0.04, 0.06, 0.01]]])
+    target = np.ascontiguousarray((points - points.mean(axis=0)).T)
+    witnesses = np.array([[0, 1, 9], [3, 4, 9], [2, 5, 8]], dtype=np.int64)  # (T, 3), T != 3 rows read
+    return target, witnesses
+
+
+def test_a_set_holding_a_witness_triangle_is_not_collinear():
+    target, witnesses = line_with_triangle()
+    rigid = np.zeros(10, dtype=bool)
+    rigid[[2, 5, 8]] = True  # only the last witness, whole
+    assert kernel._collinear(target, rigid, witnesses[[2, 0, 1]]) == 0
+    assert kernel._collinear(target, rigid, witnesses) == 0
+
+
+def test_a_line_holding_part_of_every_witness_is_handed_back():
+    target, witnesses = line_with_triangle()
+    line = np.arange(10) < 8  # the line holds two points of the last witness and of the first two
+    assert kernel._spread_ratio(target, line) < 1e-6
+    assert kernel._collinear(target, line, witnesses) == -1
+    for k in range(3):  # one point of the witness (2, 5, 8) missing, whichever it is
+        rigid = line.copy()
+        rigid[[2, 5, 8][k]] = False
+        rigid[[2, 5, 8][(k + 1) % 3]] = True
+        rigid[[2, 5, 8][(k + 2) % 3]] = True
+        if kernel._spread_ratio(target, rigid) < 1e-4:
+            assert kernel._collinear(target, rigid, witnesses[2:]) == -1
+
+
+def test_without_a_witness_a_spread_set_is_decided_and_a_doubtful_one_handed_back():
+    target, witnesses = line_with_triangle()
+    none = np.zeros((0, 3), dtype=np.int64)
+    spread = np.ones(10, dtype=bool)
+    assert kernel._spread_ratio(target, spread) > 1e-2
+    assert kernel._collinear(target, spread, none) == 0
+    # a line bent by a spread ratio of about 1e-5: above the degeneracy ratio (1e-6) but
+    # within the margin (1e-4) where the kernel does not decide itself
+    bent = target.copy()
+    bent[2, 3] += 2e-6
+    line = np.arange(10) < 8
+    ratio = kernel._spread_ratio(bent, line)
+    assert 1e-6 < ratio < 1e-4
+    assert kernel._collinear(bent, line, none) == -1
+    assert kernel._collinear(bent, line, witnesses[:2]) == -1
+
+
+# --- the passes over the points
+
+
+@pytest.mark.parametrize("power", [2.0, 1.0, 3.0])
+def test_weight_rule_is_the_numpy_backend_s(rng, power):
+    residuals = rng.exponential(0.002, size=40)
+    residuals[:5] = 1e-7  # below the resolution: floored
+    rigid = rng.random(40) < 0.8
+    resolution = 1e-5
+    count = int(rigid.sum())
+    expected_weights, expected_rigid = np.empty((1, 40)), np.empty((1, 40), dtype=bool)
+    reweight(
+        residuals[None], rigid[None], np.array([count]), power, resolution, np.empty((1, 40)),
+        expected_weights, expected_rigid,
+    )  # fmt: skip
+    floored = np.maximum(residuals, resolution)
+    mean = floored[rigid].sum() / count
+    scale = wcme._backend.ACOS_SQRT_HALF / np.pi
+    weights, new_rigid = np.full(40, 7.0), np.zeros(40, dtype=bool)
+    got = kernel._reweight(residuals, rigid, resolution, scale / mean, power / 2.0, weights, new_rigid)
+    np.testing.assert_array_equal(new_rigid, expected_rigid[0])
+    assert got == int(expected_rigid.sum())
+    assert 0 < got < count  # some points leave the rigid set, some stay
+    np.testing.assert_allclose(weights, expected_weights[0], rtol=1e-12, atol=1e-15)
+    assert (weights[~new_rigid] == 0.0).all() and (weights[new_rigid] > 0).all()
+
+
+def test_moments_are_the_weighted_sums(rng):
+    weights = rng.uniform(0.0, 1.0, 9)
+    source, target = rng.normal(size=(3, 9)), rng.normal(size=(3, 9))
+    moments = np.full(16, np.nan)
+    kernel._moments(weights, source, target, moments)
+    expected = np.concatenate(
+        [[weights.sum()], source @ weights, target @ weights, ((source * weights) @ target.T).ravel()]
+    )
+    np.testing.assert_allclose(moments, expected, rtol=1e-12, atol=1e-15)
+
+
+def residual_case(rng, n_points=11):
+    """A pose that maps the source near the target (residuals about 0.5), two points unusable."""
+    rotation = Rotation.from_rotvec(rng.normal(size=3)).as_matrix()
+    translation = rng.normal(size=3)
+    source = rng.normal(size=(3, n_points))
+    target = rotation @ source + translation[:, None] + rng.normal(scale=0.3, size=(3, n_points))
+    usable = np.ones(n_points, dtype=bool)
+    usable[[1, 6]] = False
+    rigid = usable.copy()
+    rigid[[3, 8]] = False
+    old = rng.uniform(0, 1, n_points)
+    return source, target, usable, rigid, rotation, translation, old
+
+
+def expected_residuals(source, target, usable, rigid, rotation, translation, resolution, old):
+    distances = np.linalg.norm(rotation @ source + translation[:, None] - target, axis=0) * usable
+    change = np.abs(distances - old).max()
+    return distances, change, np.maximum(distances, resolution)[rigid].sum()
+
+
+def test_residuals_are_distances_of_usable_points_with_the_largest_change_and_floored_sum(rng):
+    source, target, usable, rigid, rotation, translation, old = residual_case(rng)
+    resolution = 0.5  # floors some of the rigid points' residuals
+    out = np.full(11, np.nan)
+    change, floored = kernel._residuals(
+        source, target, usable, rigid, rotation, translation, resolution, old, out
+    )
+    distances, expected_change, expected_sum = expected_residuals(
+        source, target, usable, rigid, rotation, translation, resolution, old
+    )
+    assert (distances[rigid] < resolution).any()
+    np.testing.assert_allclose(out, distances, rtol=1e-12, atol=0)
+    assert out[~usable].tolist() == [0.0, 0.0]
+    assert change == pytest.approx(expected_change, rel=1e-12)
+    assert floored == pytest.approx(expected_sum, rel=1e-12)
+
+
+def test_residuals_of_a_fit_and_a_trial_pose_in_one_pass(rng):
+    source, target, usable, rigid, rotation, translation, old = residual_case(rng)
+    trial_rotation = Rotation.from_rotvec(rng.normal(scale=0.05, size=3)).as_matrix() @ rotation
+    trial_translation = translation + rng.normal(scale=0.05, size=3)
+    resolution = 0.5
+    out, trial_out = np.full(11, np.nan), np.full(11, np.nan)
+    change, floored, trial_sum = kernel._residuals_and_trial(
+        source, target, usable, rigid, rotation, translation, trial_rotation, trial_translation,
+        resolution, old, out, trial_out,
+    )  # fmt: skip
+    distances, expected_change, expected_sum = expected_residuals(
+        source, target, usable, rigid, rotation, translation, resolution, old
+    )
+    trial_distances, _, expected_trial_sum = expected_residuals(
+        source, target, usable, rigid, trial_rotation, trial_translation, resolution, old
+    )
+    np.testing.assert_allclose(out, distances, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(trial_out, trial_distances, rtol=1e-12, atol=0)
+    assert change == pytest.approx(expected_change, rel=1e-12)
+    assert floored == pytest.approx(expected_sum, rel=1e-12)
+    assert trial_sum == pytest.approx(expected_trial_sum, rel=1e-12)
+    assert (distances[rigid] < resolution).any() and (trial_distances[rigid] < resolution).any()
+
+
+# --- pose parameters (the coordinates of the extrapolation)
+
+
+def turn(axis, angle):
+    return Rotation.from_rotvec(angle * np.asarray(axis) / np.linalg.norm(axis))
+
+
+ROTATIONS = {  # one per branch of the quaternion extraction
+    "trace positive": turn([0.3, -0.2, 0.1], 0.4),
+    "x largest": turn([0.9, 0.3, 0.2], 0.9 * np.pi),
+    "y largest": turn([0.2, 0.9, 0.3], 0.9 * np.pi),
+    "z largest": turn([0.3, 0.2, 0.9], 0.9 * np.pi),
+}
+
+
+@pytest.mark.parametrize("name", ROTATIONS)
+def test_pose_parameters_are_the_quaternion_on_the_side_of_the_last_and_the_scaled_translation(name):
+    rotation = ROTATIONS[name]
+    matrix = rotation.as_matrix()
+    assert (np.trace(matrix) > 0) == (name == "trace positive")
+    x, y, z, w = rotation.as_quat()
+    quaternion = np.array([w, x, y, z])
+    translation = np.array([0.3, -0.6, 0.9])
+    for sign in (1.0, -1.0):
+        like = sign * quaternion + np.array([0.05, -0.02, 0.03, 0.01])
+        out = np.full(7, np.nan)
+        kernel._pose_parameters(matrix, translation, 3.0, like, out)
+        np.testing.assert_allclose(out[:4], sign * quaternion, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(out[4:], translation / 3.0, rtol=0, atol=1e-15)
+        back, shift = np.empty((3, 3)), np.empty(3)
+        kernel._pose_from_parameters(out, 3.0, back, shift)
+        np.testing.assert_allclose(back, matrix, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(shift, translation, rtol=0, atol=1e-15)
+
+
+def test_a_pose_from_parameters_normalises_the_quaternion():
+    rotation = Rotation.from_rotvec([0.4, 0.1, -0.7])
+    x, y, z, w = rotation.as_quat()
+    parameters = np.concatenate([2.5 * np.array([w, x, y, z]), [1.0, 2.0, -3.0]])
+    matrix, translation = np.empty((3, 3)), np.empty(3)
+    kernel._pose_from_parameters(parameters, 0.5, matrix, translation)
+    np.testing.assert_allclose(matrix, rotation.as_matrix(), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(translation, [0.5, 1.0, -1.5], rtol=0, atol=1e-15)
+
+
+# --- Anderson extrapolation and its history
+
+
+def anderson_formula(inputs, outputs):
+    """g_last - ΔG γ with γ = argmin |f_last - ΔF γ| (normal equations, ridge 1e-12 of the trace)."""
+    f = outputs - inputs
+    delta_f, delta_g = np.diff(f, axis=0), np.diff(outputs, axis=0)
+    system = delta_f @ delta_f.T
+    system += 1e-12 * np.trace(system) * np.eye(len(system))
+    gamma = np.linalg.solve(system, delta_f @ f[-1])
+    return outputs[-1] - delta_g.T @ gamma
+
+
+@pytest.mark.parametrize("pairs", [2, 3, 5])
+def test_anderson_step_is_the_least_squares_extrapolation(rng, pairs):
+    inputs, outputs = rng.normal(size=(6, 7)), rng.normal(size=(6, 7))
+    out = np.full(7, np.nan)
+    assert kernel._anderson_step(inputs, outputs, pairs, out)
+    np.testing.assert_allclose(out, anderson_formula(inputs[:pairs], outputs[:pairs]), rtol=1e-9, atol=1e-12)
+
+
+def test_anderson_step_finds_the_fixed_point_of_an_affine_map(rng):
+    """With as many differences as dimensions, one step lands on the fixed point of g(x) = A x + b."""
+    a = rng.normal(scale=0.3, size=(7, 7))
+    b = rng.normal(size=7)
+    inputs = rng.normal(size=(8, 7))
+    outputs = inputs @ a.T + b
+    out = np.empty(7)
+    assert kernel._anderson_step(inputs, outputs, 8, out)
+    np.testing.assert_allclose(out, np.linalg.solve(np.eye(7) - a, b), rtol=0, atol=1e-6)
+
+
+def test_anderson_step_gives_up_with_one_pair_or_no_change(rng):
+    inputs = rng.integers(-5, 5, size=(4, 7)).astype(float)
+    outputs = rng.normal(size=(4, 7))
+    out = np.full(7, 5.0)
+    assert not kernel._anderson_step(inputs, outputs, 1, out)
+    assert not kernel._anderson_step(inputs, outputs, 0, out)
+    same = inputs + rng.integers(-5, 5, size=7)  # f the same at every x (exactly): ΔF = 0
+    assert not kernel._anderson_step(inputs, same, 4, out)
+    assert (out == 5.0).all()  # untouched
+
+
+def test_history_appends_pairs_and_drops_the_oldest_when_full():
+    inputs, outputs = np.zeros((3, 7)), np.zeros((3, 7))
+    pairs = 0
+    for k in range(5):
+        pairs = kernel._push_pair(inputs, outputs, pairs, np.full(7, float(k)), np.full(7, 10.0 + k))
+        assert pairs == min(k + 1, 3)
+    assert inputs[:, 0].tolist() == [2.0, 3.0, 4.0] and (inputs == inputs[:, :1]).all()
+    assert outputs[:, 0].tolist() == [12.0, 13.0, 14.0] and (outputs == outputs[:, :1]).all()
+
+
+@pytest.mark.parametrize("depth", [0, 3])
+def test_scratch_holds_point_arrays_and_a_history_of_depth_plus_one(depth):
+    scratch = kernel._anderson_scratch(5, depth)
+    assert len(scratch) == 8
+    assert [item.shape for item in scratch[:6]] == [(5,)] * 6
+    assert [item.dtype for item in scratch[:6]] == [np.float64] * 5 + [np.bool_]
+    assert scratch[6].shape == scratch[7].shape == (depth + 1, 7)
+
+
+def test_restore_makes_the_last_fit_the_state_and_accept_makes_the_new_fit_the_last(rng):
+    residuals, fit_residuals = rng.normal(size=4), rng.normal(size=4)
+    rotation, translation = rng.normal(size=(3, 3)), rng.normal(size=3)
+    state_rotation, state_translation = np.zeros((3, 3)), np.zeros(3)
+    kernel._restore(residuals, fit_residuals, state_rotation, state_translation, rotation, translation)
+    assert (residuals == fit_residuals).all()
+    assert (state_rotation == rotation).all() and (state_translation == translation).all()
+    new = [rng.normal(size=(3, 3)), rng.normal(size=3), rng.normal(size=4), rng.random(4) < 0.5]
+    new.append(rng.normal(size=4))
+    last = [np.zeros((3, 3)), np.zeros(3), np.zeros(4), np.zeros(4, dtype=bool), np.zeros(4)]
+    rotation_last, translation_last, weights_last, rigid_last, residuals_last = last
+    kernel._accept(rotation_last, translation_last, weights_last, rigid_last, residuals_last, *new)
+    for got, expected in zip(last, new):
+        np.testing.assert_array_equal(got, expected)
+
+
+# --- the whole loop, frame by frame, as the paper's loop (wcme.reference)
+
+
+@pytest.mark.parametrize("power", [2.0, 3.0])
+def test_plain_loop_is_the_paper_s_loop(power):
+    ref, frames = small_problem(1)
+    frames[1, 9] = np.nan  # a missing point
+    options = dict(power=power, min_rigid=3, **UNSCREENED)
+    fast = wcme.estimate(ref, frames, backend="numba", **options)
+    assert_same_fit(fast, reference_loop.estimate(ref, frames, **options))
+    assert fast.converged.all() and (fast.iterations > 2).all()
+    assert not fast.rigid[:, :4].any() and fast.rigid[:, 4:].sum() >= 8  # the displaced points leave
+
+
+def test_plain_loop_stops_at_the_floor_as_the_paper_s_loop():
+    rng = np.random.default_rng(3)
+    ref = rng.normal(scale=0.05, size=(16, 3))
+    directions = rng.normal(size=(16, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    frame = ref + directions * (1e-4 * 2.0 ** np.arange(16))[:, None]  # each re-weighting halves the set
+    options = dict(min_rigid=6, **UNSCREENED)
+    fast = wcme.estimate(ref, frame, backend="numba", **options)
+    assert_same_fit(fast, reference_loop.estimate(ref, frame, **options))
+    assert fast.floor_hit[0] and fast.converged[0] and fast.n_rigid[0] >= 6
+
+
+def test_plain_loop_at_the_iteration_cap_is_not_converged():
+    ref, frames = small_problem(2, n_frames=2)
+    options = dict(max_iterations=2, min_rigid=3, **UNSCREENED)
+    with pytest.warns(wcme.ConvergenceWarning):
+        fast = wcme.estimate(ref, frames, backend="numba", **options)
+    with pytest.warns(wcme.ConvergenceWarning):
+        loop = reference_loop.estimate(ref, frames, **options)
+    assert_same_fit(fast, loop)
+    assert fast.iterations.tolist() == [2, 2] and not fast.converged.any()
+
+
+def line_and_movers():
+    """12 reference points on a slanted line and 4 off it that move: the rigid set shrinks to the line."""
+    rng = np.random.default_rng(5)
+    t = np.linspace(-0.1, 0.1, 12)
+    ref = np.vstack([np.column_stack([t, 2 * t, t / 2]), rng.normal(scale=0.05, size=(4, 3))])
+    frame = ref.copy()
+    frame[12:] += rng.normal(scale=0.02, size=(4, 3))
+    return ref, np.stack([ref + 1e-3, frame])
+
+
+def spy_on_hand_back(monkeypatch):
+    """The frames the kernel hands back to the numpy pool, one list per hand-back."""
+    handed = []
+    run_pool = kernel.run_pool
+
+    def spy(problem, result, capacity, report, source):
+        handed.append(source.frames.tolist())
+        return run_pool(problem, result, capacity, report, source)
+
+    monkeypatch.setattr(kernel, "run_pool", spy)
+    return handed
+
+
+def test_a_near_collinear_rigid_set_is_fitted_again_by_the_numpy_path(monkeypatch):
+    """A rigid set shrinking to a slanted line (spread ratio at round-off) is not decided by the kernel."""
+    ref, frames = line_and_movers()
+    options = dict(min_rigid=3, **UNSCREENED)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wcme.ConvergenceWarning)
+        pool = wcme.estimate(ref, frames, backend="numpy", **options)
+        handed = spy_on_hand_back(monkeypatch)
+        fast = wcme.estimate(ref, frames, backend="numba", **options)
+    assert handed == [[1]]
+    assert_same_fit(fast, pool, atol=1e-12)
+    for name in ("rotation", "translation", "residuals", "weights", "rigid", "iterations", "converged"):
+        np.testing.assert_array_equal(getattr(fast, name)[1], getattr(pool, name)[1], err_msg=name)
+    assert fast.floor_hit.tolist() == [False, True]
+
+
+def test_unguarded_loop_never_hands_a_frame_back(monkeypatch):
+    """min_rigid=0 (the paper's loop): no floor and no collinearity check, so the kernel fits every frame."""
+    ref, frames = line_and_movers()
+    handed = spy_on_hand_back(monkeypatch)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wcme.ConvergenceWarning)
+        fast = wcme.estimate(ref, frames, backend="numba", min_rigid=0, **UNSCREENED)
+    assert handed == []
+    assert not fast.floor_hit.any() and fast.n_rigid[1] <= 12
+
+
+def test_frames_around_a_failed_frame_and_over_several_batches_get_their_own_fits():
+    ref, frames = small_problem(6, n_frames=5)
+    frames[2, 2:] = np.nan  # too few points: no pose, the kernel gets frames 0, 1, 3, 4
+    with pytest.warns(wcme.BadFrameWarning):
+        fast = wcme.estimate(ref, frames, backend="numba", chunk_size=3, workers=1, **UNSCREENED)
+    with pytest.warns(wcme.BadFrameWarning):
+        pool = wcme.estimate(ref, frames, backend="numpy", **UNSCREENED)
+    assert_same_fit(fast, pool)
+    assert np.isnan(fast.rotation[2]).all() and np.isfinite(fast.rotation[[0, 1, 3, 4]]).all()
+    np.testing.assert_array_equal(fast.rigid[[0, 1, 3, 4]], pool.rigid[[0, 1, 3, 4]])
+
+
+# --- the accelerated loop: the plain loop's fixed point, in fewer fits
+
+
+@pytest.mark.parametrize("depth", [1, 4])
+def test_accelerated_loop_settles_on_the_plain_loop_s_fit_in_fewer_fits(depth):
+    ref, frames = small_problem(10, n_points=16, n_frames=3, moved=3)
+    options = dict(tol=1e-12, min_rigid=3, **UNSCREENED)
+    plain = wcme.estimate(ref, frames, **options)
+    fast = wcme.estimate(ref, frames, acceleration="anderson", anderson_depth=depth, **options)
+    assert plain.converged.all() and fast.converged.all()
+    assert_same_fit_but_iterations(fast, plain)
+    assert (fast.iterations < plain.iterations).all()
+
+
+def assert_same_fit_but_iterations(fast, plain):
+    np.testing.assert_array_equal(fast.rigid, plain.rigid)
+    np.testing.assert_array_equal(fast.floor_hit, plain.floor_hit)
+    np.testing.assert_allclose(fast.rotation, plain.rotation, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(fast.translation, plain.translation, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(fast.weights, plain.weights, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(fast.residuals, plain.residuals, rtol=0, atol=1e-10)
+
+
+def test_accelerated_loop_keeps_the_floor_and_the_iteration_cap():
+    rng = np.random.default_rng(3)
+    ref = rng.normal(scale=0.05, size=(16, 3))
+    directions = rng.normal(size=(16, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    frame = ref + directions * (1e-4 * 2.0 ** np.arange(16))[:, None]
+    options = dict(min_rigid=6, acceleration="anderson", **UNSCREENED)
+    fast = wcme.estimate(ref, frame, **options)
+    plain = wcme.estimate(ref, frame, min_rigid=6, **UNSCREENED)
+    assert fast.floor_hit[0] and fast.converged[0]
+    assert_same_fit_but_iterations(fast, plain)
+    with pytest.warns(wcme.ConvergenceWarning):
+        capped = wcme.estimate(ref, frame, max_iterations=2, **options)
+    assert capped.iterations[0] == 2 and not capped.converged[0]
