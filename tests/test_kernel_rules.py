@@ -353,16 +353,25 @@ def test_plain_loop_is_the_paper_s_loop(power):
     assert not fast.rigid[:, :4].any() and fast.rigid[:, 4:].sum() >= 8  # the displaced points leave
 
 
-def test_plain_loop_stops_at_the_floor_as_the_paper_s_loop():
+def halving_case():
+    """Residuals that double from point to point: each re-weighting drops a few points."""
     rng = np.random.default_rng(3)
     ref = rng.normal(scale=0.05, size=(16, 3))
     directions = rng.normal(size=(16, 3))
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    frame = ref + directions * (1e-4 * 2.0 ** np.arange(16))[:, None]  # each re-weighting halves the set
-    options = dict(min_rigid=6, **UNSCREENED)
+    return ref, ref + directions * (1e-4 * 2.0 ** np.arange(16))[:, None]
+
+
+@pytest.mark.parametrize("min_rigid", [6, 16])
+def test_plain_loop_stops_at_the_floor_as_the_paper_s_loop(min_rigid):
+    """The fit returned is the last one above the floor (the all-points fit when the first step is below)."""
+    ref, frame = halving_case()
+    options = dict(min_rigid=min_rigid, **UNSCREENED)
     fast = wcme.estimate(ref, frame, backend="numba", **options)
     assert_same_fit(fast, reference_loop.estimate(ref, frame, **options))
-    assert fast.floor_hit[0] and fast.converged[0] and fast.n_rigid[0] >= 6
+    assert fast.floor_hit[0] and fast.converged[0] and fast.n_rigid[0] >= min_rigid
+    if min_rigid == 16:
+        assert fast.iterations[0] == 0 and (fast.weights == 1.0).all()
 
 
 def test_plain_loop_at_the_iteration_cap_is_not_converged():
@@ -462,11 +471,7 @@ def assert_same_fit_but_iterations(fast, plain):
 
 
 def test_accelerated_loop_keeps_the_floor_and_the_iteration_cap():
-    rng = np.random.default_rng(3)
-    ref = rng.normal(scale=0.05, size=(16, 3))
-    directions = rng.normal(size=(16, 3))
-    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    frame = ref + directions * (1e-4 * 2.0 ** np.arange(16))[:, None]
+    ref, frame = halving_case()
     options = dict(min_rigid=6, acceleration="anderson", **UNSCREENED)
     fast = wcme.estimate(ref, frame, **options)
     plain = wcme.estimate(ref, frame, min_rigid=6, **UNSCREENED)
@@ -475,3 +480,17 @@ def test_accelerated_loop_keeps_the_floor_and_the_iteration_cap():
     with pytest.warns(wcme.ConvergenceWarning):
         capped = wcme.estimate(ref, frame, max_iterations=2, **options)
     assert capped.iterations[0] == 2 and not capped.converged[0]
+
+
+@pytest.mark.parametrize("depth", [1, 4])
+def test_accelerated_loop_takes_the_same_path_in_any_unit(depth):
+    """The pose parameters measure translation in the reference's RMS size, so the extrapolation
+    is unit-free: a capture scaled by 1024 (exact in binary) takes the same steps, scaled."""
+    ref, frames = small_problem(10, n_points=16, n_frames=3, moved=3)
+    options = dict(tol=1e-12, min_rigid=3, acceleration="anderson", anderson_depth=depth, **UNSCREENED)
+    metres = wcme.estimate(ref, frames, **options)
+    scaled = wcme.estimate(1024.0 * ref, 1024.0 * frames, **options)
+    np.testing.assert_array_equal(scaled.iterations, metres.iterations)
+    np.testing.assert_array_equal(scaled.rotation, metres.rotation)
+    np.testing.assert_array_equal(scaled.translation, 1024.0 * metres.translation)
+    np.testing.assert_array_equal(scaled.weights, metres.weights)
