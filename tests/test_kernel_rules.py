@@ -282,6 +282,29 @@ def test_anderson_step_is_the_least_squares_extrapolation(rng, pairs):
     np.testing.assert_allclose(out, anderson_formula(inputs[:pairs], outputs[:pairs]), rtol=1e-9, atol=1e-12)
 
 
+def test_anderson_step_ridge_is_relative_to_the_trace_of_the_whole_system(rng):
+    """Two nearly equal differences (smallest eigenvalue about the ridge, 1e-12 of the trace):
+    the extrapolation is the ridged least-squares one, neither the bare nor a smaller ridge."""
+    d, e = rng.normal(size=7), rng.normal(size=7)
+    d /= np.linalg.norm(d)
+    e -= (e @ d) * d
+    e /= np.linalg.norm(e)
+    f0 = rng.normal(size=7)
+    f = np.array([f0, f0 + d, f0 + 2 * d + 1.4e-6 * e])  # ΔF = [d, d + δe]
+    inputs = rng.normal(size=(3, 7))
+    outputs = inputs + f
+    out = np.empty(7)
+    assert kernel._anderson_step(inputs, outputs, 3, out)
+    expected = anderson_formula(inputs, outputs)
+    np.testing.assert_allclose(out, expected, rtol=1e-3, atol=0)
+    delta_f = np.diff(f, axis=0)
+    system = delta_f @ delta_f.T
+    for ridge in (0.5e-12, 2e-12):  # half or twice the ridge moves the result well beyond that
+        gamma = np.linalg.solve(system + ridge * np.trace(system) * np.eye(2), delta_f @ f[-1])
+        other = outputs[-1] - np.diff(outputs, axis=0).T @ gamma
+        assert np.abs(other - expected).max() > 0.1 * np.abs(expected).max()
+
+
 def test_anderson_step_finds_the_fixed_point_of_an_affine_map(rng):
     """With as many differences as dimensions, one step lands on the fixed point of g(x) = A x + b."""
     a = rng.normal(scale=0.3, size=(7, 7))
@@ -494,3 +517,18 @@ def test_accelerated_loop_takes_the_same_path_in_any_unit(depth):
     np.testing.assert_array_equal(scaled.rotation, metres.rotation)
     np.testing.assert_array_equal(scaled.translation, 1024.0 * metres.translation)
     np.testing.assert_array_equal(scaled.weights, metres.weights)
+
+
+def test_a_capture_far_from_the_origin_is_fitted_as_precisely_as_near_it():
+    """Each frame is shifted by the centroid of its usable points before the fit, as in the numpy path."""
+    ref, frames = small_problem(8, n_frames=2)
+    frames = frames + np.array([1e8, -2e8, 5e7])
+    frames[1, 5] = np.nan  # the centroid is of the usable points only
+    options = dict(min_rigid=3, **UNSCREENED)
+    fast = wcme.estimate(ref, frames, backend="numba", **options)
+    pool = wcme.estimate(ref, frames, backend="numpy", **options)
+    np.testing.assert_array_equal(fast.rigid, pool.rigid)
+    np.testing.assert_array_equal(fast.iterations, pool.iterations)
+    np.testing.assert_allclose(fast.rotation, pool.rotation, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(fast.residuals, pool.residuals, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(fast.translation, pool.translation, rtol=1e-14, atol=0)
