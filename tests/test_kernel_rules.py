@@ -493,13 +493,18 @@ def assert_same_fit_but_iterations(fast, plain):
     np.testing.assert_allclose(fast.residuals, plain.residuals, rtol=0, atol=1e-10)
 
 
-def test_accelerated_loop_keeps_the_floor_and_the_iteration_cap():
+@pytest.mark.parametrize("min_rigid", [6, 16])
+def test_accelerated_loop_keeps_the_floor_and_the_iteration_cap(min_rigid):
+    """At a floor hit, even at the first step, the fit returned is the last one above the floor."""
     ref, frame = halving_case()
-    options = dict(min_rigid=6, acceleration="anderson", **UNSCREENED)
+    options = dict(min_rigid=min_rigid, acceleration="anderson", **UNSCREENED)
     fast = wcme.estimate(ref, frame, **options)
-    plain = wcme.estimate(ref, frame, min_rigid=6, **UNSCREENED)
+    plain = wcme.estimate(ref, frame, min_rigid=min_rigid, **UNSCREENED)
     assert fast.floor_hit[0] and fast.converged[0]
     assert_same_fit_but_iterations(fast, plain)
+    if min_rigid == 16:  # the first re-weighting drops points: the all-points fit is returned
+        assert fast.iterations[0] == 0 and (fast.weights == 1.0).all()
+        return
     with pytest.warns(wcme.ConvergenceWarning):
         capped = wcme.estimate(ref, frame, max_iterations=2, **options)
     assert capped.iterations[0] == 2 and not capped.converged[0]
@@ -532,3 +537,143 @@ def test_a_capture_far_from_the_origin_is_fitted_as_precisely_as_near_it():
     np.testing.assert_allclose(fast.rotation, pool.rotation, rtol=0, atol=1e-11)
     np.testing.assert_allclose(fast.residuals, pool.residuals, rtol=0, atol=1e-11)
     np.testing.assert_allclose(fast.translation, pool.translation, rtol=1e-14, atol=0)
+
+
+def accelerated_loop(frame, ref, depth, tol, max_iterations, floor, resolution, power=2.0):
+    """The accelerated loop as its docstring states it, one frame, every point usable.
+
+    The weight rule, fit and residuals are the kernel's parts (pinned by the tests above);
+    the extrapolation is :func:`anderson_formula`. Returns the kernel's outputs.
+    """
+    target = np.ascontiguousarray((ref - ref.mean(axis=0)).T)
+    shift = frame.mean(axis=0)
+    source = np.ascontiguousarray((frame - shift).T)
+    n = len(ref)
+    usable = np.ones(n, dtype=bool)
+    length = np.sqrt((target**2).sum() / n)
+    scale = wcme._backend.ACOS_SQRT_HALF / np.pi
+
+    def fit(weights):
+        moments, rotation, translation = np.empty(16), np.empty((3, 3)), np.empty(3)
+        kernel._moments(weights, source, target, moments)
+        kernel._solve(moments, rotation, translation)
+        return rotation, translation
+
+    def residuals_of(pose, rigid, old):
+        out = np.empty(n)
+        change, total = kernel._residuals(source, target, usable, rigid, *pose, resolution, old, out)
+        return out, change, total
+
+    def parameters(pose, like):
+        out = np.empty(7)
+        kernel._pose_parameters(*pose, length, like, out)
+        return out
+
+    weights, rigid = np.ones(n), usable.copy()
+    fit_pose = fit(weights)
+    fit_residuals, _, fit_sum = residuals_of(fit_pose, rigid, np.zeros(n))
+    count = n
+    state_pose, state_residuals, state_sum = fit_pose, fit_residuals, fit_sum
+    trial, history, previous, iterations, rejected = False, [], 0.0, 0, 0
+    like = np.array([1.0, 0.0, 0.0, 0.0])
+    converged = floor_hit = False
+    while iterations < max_iterations:
+        new_weights, new_rigid = np.empty(n), np.empty(n, dtype=bool)
+        new_count = kernel._reweight(
+            state_residuals, rigid, resolution, scale * count / state_sum, power / 2, new_weights, new_rigid
+        )
+        changed = new_count < count
+        if trial and changed:  # back to the last fit, the history forgotten
+            state_pose, state_residuals, state_sum = fit_pose, fit_residuals, fit_sum
+            trial, history, rejected = False, [], rejected + 1
+            continue
+        if new_count < floor:
+            floor_hit = converged = True
+            break
+        new_pose = fit(new_weights)
+        iterations += 1
+        extrapolated = None
+        if not changed:
+            x = parameters(state_pose, like)
+            g = parameters(new_pose, x)
+            like = g[:4]
+            history = (history + [(x, g)])[-(depth + 1) :]
+            if rejected < kernel.MAX_REJECTED and len(history) >= 2:
+                extrapolated = anderson_formula(
+                    np.array([p[0] for p in history]), np.array([p[1] for p in history])
+                )
+        new_residuals, change, new_sum = residuals_of(new_pose, new_rigid, state_residuals)
+        if change <= tol and not changed:
+            fit_pose, weights, rigid, fit_residuals = new_pose, new_weights, new_rigid, new_residuals
+            converged = True
+            break
+        if trial and change >= previous:  # the trial did not help
+            state_pose, state_residuals, state_sum = fit_pose, fit_residuals, fit_sum
+            trial, history, rejected = False, [], rejected + 1
+            continue
+        fit_pose, weights, rigid, fit_residuals = new_pose, new_weights, new_rigid, new_residuals
+        count, fit_sum = new_count, new_sum
+        if changed:
+            history = []
+        if extrapolated is not None:
+            rotation, translation = np.empty((3, 3)), np.empty(3)
+            kernel._pose_from_parameters(extrapolated, length, rotation, translation)
+            state_pose = (rotation, translation)
+            state_residuals, _, state_sum = residuals_of(state_pose, new_rigid, state_residuals)
+            trial, previous = True, change
+        else:
+            state_pose, state_residuals, state_sum = fit_pose, fit_residuals, fit_sum
+            trial = False
+    rotation, translation = fit_pose
+    return (
+        rotation,
+        translation - rotation @ shift,
+        weights,
+        rigid,
+        fit_residuals,
+        iterations,
+        converged,
+        floor_hit,
+    )
+
+
+def even_noise_problem(seed=21):
+    """Every point displaced by 1 mm in a random direction: the first re-weightings keep them all."""
+    rng = np.random.default_rng(seed)
+    ref = rng.normal(scale=0.05, size=(16, 3))
+    rotation, translation = random_rigid(rng, 3, max_degrees=20, max_translation=0.05)
+    directions = rng.normal(size=(3, 16, 3))
+    directions /= np.linalg.norm(directions, axis=2, keepdims=True)
+    return ref, move(ref, rotation, translation) + 1e-3 * directions
+
+
+@pytest.mark.parametrize("depth", [1, 2, 5])
+@pytest.mark.parametrize("case", ["displaced 10", "displaced 13", "even noise"])
+def test_accelerated_loop_is_the_safeguarded_extrapolation_its_docstring_states(depth, case):
+    if case == "even noise":
+        ref, frames = even_noise_problem()
+    else:
+        ref, frames = small_problem(int(case.split()[1]), n_points=16, n_frames=3, moved=3)
+    n_frames, n_points = frames.shape[:2]
+    tol, max_iterations, floor, resolution = 1e-13, 60, 3, 1e-12
+    out = [
+        np.empty((n_frames, 3, 3)), np.empty((n_frames, 3)), np.empty((n_frames, n_points)),
+        np.empty((n_frames, n_points), dtype=bool), np.empty((n_frames, n_points)),
+        np.empty(n_frames, dtype=np.int64), np.empty(n_frames, dtype=bool), np.empty(n_frames, dtype=bool),
+    ]  # fmt: skip
+    deferred = np.empty(n_frames, dtype=bool)
+    target = np.ascontiguousarray((ref - ref.mean(axis=0)).T)
+    kernel.wcme_frames(
+        frames, np.zeros((n_frames, n_points), dtype=bool), target, np.zeros((0, 3), dtype=np.int64),
+        np.full(n_frames, floor), False, 2.0, resolution, tol, max_iterations, depth, *out, deferred,
+    )  # fmt: skip
+    assert not deferred.any()
+    for f in range(n_frames):
+        expected = accelerated_loop(frames[f], ref, depth, tol, max_iterations, floor, resolution)
+        rotation, translation, weights, rigid, residuals, iterations, converged, floor_hit = expected
+        assert out[5][f] == iterations and out[6][f] == converged and out[7][f] == floor_hit
+        np.testing.assert_array_equal(out[3][f], rigid)
+        np.testing.assert_allclose(out[0][f], rotation, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(out[1][f], translation, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(out[2][f], weights, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(out[4][f], residuals, rtol=0, atol=1e-12)
