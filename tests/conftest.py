@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import sys
+import warnings
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -72,6 +76,58 @@ def paper_like_case(rng, n_frames=120, deformation=0.02, noise=0.001):
     frames += np.einsum("fij,fnj->fni", rotation, offsets)
     frames += rng.normal(scale=noise, size=frames.shape)
     return reference, frames, rotation, translation, ~flexible
+
+
+def is_mutation_wrapper(frame) -> bool:
+    """A frame of the wrapper a mutation tool (mutmut) puts around each function it mutates."""
+    return "mutmut" in Path(frame.f_code.co_filename).parts
+
+
+class WarningSpy:
+    """Stands in for ``warnings.warn`` so that a warning points where it would without a mutation
+    tool's wrappers: its ``stacklevel`` counts frames up from the caller, not counting wrapper
+    frames, and the warning is then issued by Python's own ``warnings.warn`` (so filters apply).
+    The warnings issued while it is in place are recorded in ``caught``."""
+
+    def __init__(self, warn, caught):
+        self.warn, self.caught = warn, caught
+
+    def __call__(self, message, category=UserWarning, stacklevel=1, **options):
+        frame, level = sys._getframe(1), 1  # level 1: the caller of warnings.warn
+        for _ in range(stacklevel - 1):
+            frame, level = frame.f_back, level + 1
+            while frame is not None and is_mutation_wrapper(frame):
+                frame, level = frame.f_back, level + 1
+        self.warn(message, category, stacklevel=level + 1, **options)  # + 1: this frame
+
+    def of(self, category):
+        """The (message, file, line) of each warning of ``category``."""
+        return [
+            (str(w.message), w.filename, w.lineno) for w in self.caught if issubclass(w.category, category)
+        ]
+
+    def where(self, category):
+        """The (file, line) of the one warning of ``category``."""
+        found = self.of(category)
+        assert len(found) == 1, found
+        return found[0][1:]
+
+    def message(self, category):
+        """The text of the one warning of ``category``."""
+        found = self.of(category)
+        assert len(found) == 1, found
+        return found[0][0]
+
+
+@pytest.fixture
+def warning_spy(monkeypatch):
+    """A :class:`WarningSpy` in place of ``warnings.warn`` for the test, recording every warning."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        spy = WarningSpy(warnings.warn, caught)
+        monkeypatch.setattr(warnings, "warn", spy)
+        yield spy
+        monkeypatch.undo()
 
 
 def pytest_collection_modifyitems(config, items):

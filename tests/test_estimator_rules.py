@@ -439,71 +439,47 @@ def _quiet_bad(function, *args, **kwargs):
         return function(*args, **kwargs)
 
 
-def _is_wrapper(frame):
-    """A frame of the wrapper a mutation tool (mutmut) puts around each function it mutates."""
-    return "mutmut" in Path(frame.f_code.co_filename).parts
-
-
-class _WarningSpy:
-    """Records where each ``warnings.warn`` call points: its ``stacklevel``-th frame up, not counting
-    wrapper frames (so the test reads the same with and without a mutation tool's wrappers)."""
-
-    def __init__(self):
-        self.seen = []
-
-    def __call__(self, message, category=UserWarning, stacklevel=1, **_):
-        frame = sys._getframe(1)
-        for _ in range(stacklevel - 1):
-            frame = frame.f_back
-            while _is_wrapper(frame):
-                frame = frame.f_back
-        self.seen.append((category, frame.f_code.co_filename, frame.f_lineno))
-
-    def where(self, category):
-        found = [(name, line) for kind, name, line in self.seen if issubclass(kind, category)]
-        assert len(found) == 1, self.seen
-        return found[0]
-
-
-@pytest.fixture
-def spy(monkeypatch):
-    recorder = _WarningSpy()
-    monkeypatch.setattr(warnings, "warn", recorder)
-    return recorder
-
-
 def _warn_for_my_caller():
     warnings.warn("test", UserWarning, stacklevel=2)
 
 
-def test_the_spy_points_where_python_puts_a_warning(monkeypatch):
+def test_python_puts_a_warning_at_the_line_of_the_callers_call():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         line = sys._getframe().f_lineno + 1
         _warn_for_my_caller()
     assert (caught[0].filename, caught[0].lineno) == (__file__, line)
-    recorder = _WarningSpy()
-    monkeypatch.setattr(warnings, "warn", recorder)
+
+
+def test_the_spy_points_where_python_does_and_steps_over_a_mutation_tools_wrapper(warning_spy):
     line = sys._getframe().f_lineno + 1
     _warn_for_my_caller()
-    assert recorder.where(UserWarning) == (__file__, line)
+    assert warning_spy.where(UserWarning) == (__file__, line)
+    namespace = {}  # a wrapper frame whose file is in a folder named mutmut, as the tool's are
+    exec(
+        compile("def wrapper(f):\n    return f()\n", str(Path("tool", "mutmut", "wrap.py")), "exec"),
+        namespace,
+    )
+    line = sys._getframe().f_lineno + 1
+    namespace["wrapper"](_warn_for_my_caller)
+    assert [where for _, *where in warning_spy.of(UserWarning)][-1] == [__file__, line]
 
 
 @pytest.mark.parametrize("category", [wcme.ConvergenceWarning, BadFrameWarning])
-def test_the_warnings_name_the_line_that_called_estimate(spy, category):
+def test_the_warnings_name_the_line_that_called_estimate(warning_spy, category):
     reference, frames = _capped_case()
     line = sys._getframe().f_lineno + 1
     wcme.estimate(reference, frames, max_iterations=1)
-    assert spy.where(category) == (__file__, line)
+    assert warning_spy.where(category) == (__file__, line)
 
 
 @pytest.mark.parametrize("category", [wcme.ConvergenceWarning, BadFrameWarning])
-def test_the_warnings_name_the_line_that_called_estimate_with(spy, category):
+def test_the_warnings_name_the_line_that_called_estimate_with(warning_spy, category):
     reference, frames = _capped_case()
     options = check_options(max_iterations=1)
     line = sys._getframe().f_lineno + 1
     estimator.estimate_with(reference, frames, options)
-    assert spy.where(category) == (__file__, line)
+    assert warning_spy.where(category) == (__file__, line)
 
 
 def _relay(reference, frames, options):
@@ -512,12 +488,12 @@ def _relay(reference, frames, options):
 
 
 @pytest.mark.parametrize("category", [wcme.ConvergenceWarning, BadFrameWarning])
-def test_a_caller_of_estimate_with_passes_the_warnings_on_to_its_own_caller(spy, category):
+def test_a_caller_of_estimate_with_passes_the_warnings_on_to_its_own_caller(warning_spy, category):
     reference, frames = _capped_case()
     options = check_options(max_iterations=1)
     line = sys._getframe().f_lineno + 1
     _relay(reference, frames, options)
-    assert spy.where(category) == (__file__, line)
+    assert warning_spy.where(category) == (__file__, line)
 
 
 def _checker(status):
@@ -525,10 +501,10 @@ def _checker(status):
     estimator.warn_bad_frames(status)
 
 
-def test_warn_bad_frames_names_the_caller_of_its_caller_by_default(spy):
+def test_warn_bad_frames_names_the_caller_of_its_caller_by_default(warning_spy):
     line = sys._getframe().f_lineno + 1
     _checker(np.array([STATUS_TOO_FEW]))
-    assert spy.where(BadFrameWarning) == (__file__, line)
+    assert warning_spy.where(BadFrameWarning) == (__file__, line)
 
 
 # --- frames without a pose --------------------------------------------------------------------

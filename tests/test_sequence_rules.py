@@ -4,7 +4,7 @@ broader tests of the estimator leave open."""
 
 from __future__ import annotations
 
-import warnings
+import sys
 
 import numpy as np
 import pytest
@@ -269,24 +269,21 @@ def test_the_noise_model_is_rejected_only_when_fewer_points_than_the_floor_are_b
 # --- what estimate_sequence announces, and the rounds' early stop --------------------------------
 
 
-def test_the_iteration_cap_and_bad_frames_are_announced_once_each_at_the_callers_line():
+def test_the_iteration_cap_and_bad_frames_are_announced_once_each_at_the_callers_line(warning_spy):
     """One ConvergenceWarning counting the frames with a pose that reached max_iterations and
     naming the first, and one BadFrameWarning; both point at the caller's line."""
     reference, frames = _deforming_sequence(7)
     frames[0] *= 1000.0  # a scale mismatch: no pose
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        result = wcme.estimate_sequence(reference, frames, max_iterations=2)
-    capped = [w for w in caught if issubclass(w.category, ConvergenceWarning)]
-    bad = [w for w in caught if issubclass(w.category, motion.BadFrameWarning)]
-    assert len(capped) == 1 and len(bad) == 1
+    line = sys._getframe().f_lineno + 1
+    result = wcme.estimate_sequence(reference, frames, max_iterations=2)
     unsettled = np.flatnonzero(~result.converged & (result.status != motion.STATUS_SCALE))
     assert unsettled.size >= 2
-    assert str(capped[0].message) == (
+    assert warning_spy.message(ConvergenceWarning) == (
         f"{unsettled.size} of {frames.shape[0]} frames reached max_iterations=2 in at least one WCME "
         f"pass (first: frame {unsettled[0]}); raise max_iterations or tol"
     )
-    assert capped[0].filename == __file__ and bad[0].filename == __file__
+    assert warning_spy.where(ConvergenceWarning) == (__file__, line)
+    assert warning_spy.where(motion.BadFrameWarning) == (__file__, line)
 
 
 def test_the_result_is_a_sequence_estimate_even_when_no_frame_got_a_pose():

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import errno
 import os
+import sys
 import warnings
 import zipfile
 from pathlib import Path
@@ -248,14 +249,14 @@ def test_a_reference_frame_needs_three_visible_markers(small):
 # ------------------------------------------------------------------ wild reference samples
 
 
-def test_a_wild_reference_sample_is_left_out_with_a_warning_naming_it(small):
+def test_a_wild_reference_sample_is_left_out_with_a_warning_naming_it(small, warning_spy):
     reference = small.points[0].copy()
     reference[5] = [1e3, 0.0, 0.0]
     kept = reference.copy()
-    with pytest.warns(UserWarning) as caught:
-        cleaned = stabilization.drop_wild_reference_samples(reference, small.marker_names, "take.csv")
-    assert caught[0].filename == __file__  # the warning points at the caller's line
-    assert str(caught[0].message) == (
+    line = sys._getframe().f_lineno + 1
+    cleaned = stabilization.drop_wild_reference_samples(reference, small.marker_names, "take.csv")
+    assert warning_spy.where(UserWarning) == (__file__, line)  # the warning points at the caller's line
+    assert warning_spy.message(UserWarning) == (
         "take.csv: marker(s) m5 of the reference frame lie more than 10 times the median distance from "
         "the other markers (wild samples); they are left out of the reference, so no frame's fit uses them"
     )
@@ -396,19 +397,18 @@ def test_the_first_frame_number_comes_from_the_first_time(small):
 
 
 @pytest.mark.parametrize("start, first", [(-0.02, 0), (65535 / 50.0, 65536)])
-def test_a_first_frame_outside_the_c3d_range_becomes_1_with_a_warning(small, start, first):
+def test_a_first_frame_outside_the_c3d_range_becomes_1_with_a_warning(small, start, first, warning_spy):
     source = source_of(timed(small, start + np.arange(10) / 50.0))
-    with pytest.warns(UserWarning) as caught:
-        assert stabilization.frame_timeline(source) == (1, None)
-    assert caught[0].filename == __file__
-    assert str(caught[0].message) == (
+    line = sys._getframe().f_lineno + 1
+    assert stabilization.frame_timeline(source) == (1, None)
+    assert warning_spy.where(UserWarning) == (__file__, line)
+    assert warning_spy.message(UserWarning) == (
         f"take.csv: the first frame is at {start:g} s, which is frame {first} at 50 Hz, outside the C3D "
         "output's first frame numbers (1 to 65535); it starts at frame 1 (the times are in the npz, CSV "
         "and TRC outputs)"
     )
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        assert stabilization.frame_timeline(source, warn=False) == (1, None)
+    assert stabilization.frame_timeline(source, warn=False) == (1, None)
+    assert len(warning_spy.of(UserWarning)) == 1  # warn=False: no second warning
 
 
 def test_the_first_frames_1_and_65535_are_kept(small):
