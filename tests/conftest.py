@@ -50,6 +50,21 @@ def rng():
     return np.random.default_rng(20260101)
 
 
+@pytest.fixture
+def small_capture(rng):
+    """12 markers moving rigidly over 10 frames at 50 Hz (three deform a little from frame 5 on), as
+    a :class:`wcme.Capture`: a capture small enough for the command's and stabilize's rule tests."""
+    import wcme
+
+    reference = rng.uniform(-0.08, 0.08, (12, 3))
+    rotation, translation = random_rigid(rng, 10, max_degrees=5)
+    rotation[0], translation[0] = np.eye(3), 0.0
+    frames = move(reference, rotation, translation)
+    frames[5:, :3] += 0.004
+    frames += rng.normal(scale=1e-5, size=frames.shape)
+    return wcme.Capture(points=frames, marker_names=[f"m{i}" for i in range(12)], frame_rate=50.0)
+
+
 def paper_like_case(rng, n_frames=120, deformation=0.02, noise=0.001):
     """The paper's 651-vertex test model (face-sized) with a *separable* deformation.
 

@@ -23,20 +23,6 @@ import wcme
 from wcme import capture as cap
 from wcme import cli, motion, options, stabilization
 
-from conftest import move, random_rigid
-
-
-@pytest.fixture
-def small(rng):
-    """12 markers moving rigidly over 10 frames (three deform a little from frame 5 on)."""
-    reference = rng.uniform(-0.08, 0.08, (12, 3))
-    rotation, translation = random_rigid(rng, 10, max_degrees=5)
-    rotation[0], translation[0] = np.eye(3), 0.0
-    frames = move(reference, rotation, translation)
-    frames[5:, :3] += 0.004
-    frames += rng.normal(scale=1e-5, size=frames.shape)
-    return wcme.Capture(points=frames, marker_names=[f"m{i}" for i in range(12)], frame_rate=50.0)
-
 
 def run(argv, capsys):
     code = cli.main([str(a) for a in argv])
@@ -268,11 +254,12 @@ def test_one_chunk_frame_and_one_job_are_allowed():
     cli._check_options(arguments("--chunk-frames", "1", "--jobs", "1", "--units", "mm"))
 
 
-def test_a_wild_reference_sample_is_warned_about_naming_the_capture(small, tmp_path, capsys):
-    points = small.points.copy()
+def test_a_wild_reference_sample_is_warned_about_naming_the_capture(small_capture, tmp_path, capsys):
+    points = small_capture.points.copy()
     points[0, 5] = [1e3, 0.0, 0.0]
     source = cap.write_csv(
-        tmp_path / "take.csv", wcme.Capture(points=points, marker_names=small.marker_names, frame_rate=50.0)
+        tmp_path / "take.csv",
+        wcme.Capture(points=points, marker_names=small_capture.marker_names, frame_rate=50.0),
     )
     with pytest.warns(UserWarning) as caught:
         code, _, err = run(["stabilize", source, "-o", tmp_path / "o", "-q", "--formats", "npz"], capsys)
@@ -283,8 +270,8 @@ def test_a_wild_reference_sample_is_warned_about_naming_the_capture(small, tmp_p
     assert not np.load(tmp_path / "o.npz")["rigid_mask"][:, 5].any()
 
 
-def test_bad_units_name_the_option_and_the_unit(small, tmp_path, capsys):
-    source = cap.write_csv(tmp_path / "take.csv", small)
+def test_bad_units_name_the_option_and_the_unit(small_capture, tmp_path, capsys):
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     code, _, err = run(["stabilize", source, "-o", tmp_path / "o", "--units", "furlong", "-q"], capsys)
     assert code == 1 and err.startswith("wcme stabilize: error: --units: ") and "furlong" in err
     assert not list(tmp_path.glob("o*"))
@@ -293,8 +280,8 @@ def test_bad_units_name_the_option_and_the_unit(small, tmp_path, capsys):
 # ------------------------------------------------------------------ one capture
 
 
-def test_outputs_go_into_a_folder_given_with_a_slash_or_existing(small, tmp_path, capsys):
-    source = cap.write_csv(tmp_path / "take.csv", small)
+def test_outputs_go_into_a_folder_given_with_a_slash_or_existing(small_capture, tmp_path, capsys):
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     code, _, err = run(["stabilize", source, "-o", f"{tmp_path / 'new'}{os.sep}", "-q"], capsys)
     assert code == 0, err
     assert (tmp_path / "new" / "take.npz").is_file()
@@ -304,10 +291,10 @@ def test_outputs_go_into_a_folder_given_with_a_slash_or_existing(small, tmp_path
     assert sorted(p.name for p in (tmp_path / "there").iterdir()) == ["take_pose.csv"]
 
 
-def test_the_summary_line_counts_statuses_markers_used_and_floor_hits(small, tmp_path, capsys):
-    points = small.points.copy()
+def test_the_summary_line_counts_statuses_markers_used_and_floor_hits(small_capture, tmp_path, capsys):
+    points = small_capture.points.copy()
     points[4] = np.nan
-    damaged = wcme.Capture(points=points, marker_names=small.marker_names, frame_rate=50.0)
+    damaged = wcme.Capture(points=points, marker_names=small_capture.marker_names, frame_rate=50.0)
     source = cap.write_csv(tmp_path / "take.csv", damaged)
     code, _, err = run(["stabilize", source, "-o", tmp_path / "o", "--formats", "npz,csv"], capsys)
     assert code == 0, err
@@ -341,9 +328,9 @@ def test_the_summary_line_leaves_out_markers_used_when_no_frame_was_fitted():
     assert cli._describe(outcome) == "t.csv: 2 frames (too few points 2), floor hits 0; wrote o.npz"
 
 
-def test_markers_used_per_frame_from_a_run(small, tmp_path, capsys):
+def test_markers_used_per_frame_from_a_run(small_capture, tmp_path, capsys):
     """min, median and max of the rigid-set sizes over the frames that got a pose."""
-    source = cap.write_csv(tmp_path / "take.csv", small)
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     parsed = cli.build_parser().parse_args(
         ["stabilize", str(source), "-o", str(tmp_path / "o"), "-q", "--predefined", "m3,m4,m5,m6"]
     )
@@ -360,15 +347,16 @@ def test_markers_used_per_frame_from_a_run(small, tmp_path, capsys):
     assert outcome.posed == 9 and outcome.summary == json.loads(str(np.load(tmp_path / "w.npz")["summary"]))
 
 
-def test_the_median_of_markers_used_is_the_lower_middle_of_the_fitted_frames(small, tmp_path):
+def test_the_median_of_markers_used_is_the_lower_middle_of_the_fitted_frames(small_capture, tmp_path):
     """Fitted on all 12 markers where visible: 4 frames use 12, 4 use 3 and 2 use 4 -> (3, 4, 12)."""
-    points = small.points.copy()
+    points = small_capture.points.copy()
     points[4:8, 3:] = np.nan
     points[8:, 4:] = np.nan
     source = cap.write_csv(
-        tmp_path / "take.csv", wcme.Capture(points=points, marker_names=small.marker_names, frame_rate=50.0)
+        tmp_path / "take.csv",
+        wcme.Capture(points=points, marker_names=small_capture.marker_names, frame_rate=50.0),
     )
-    every = ",".join(small.marker_names)
+    every = ",".join(small_capture.marker_names)
     parsed = cli.build_parser().parse_args(
         ["stabilize", str(source), "-o", str(tmp_path / "o"), "-q", "--predefined", every, "--formats", "npz"]
     )
@@ -376,9 +364,9 @@ def test_the_median_of_markers_used_is_the_lower_middle_of_the_fitted_frames(sma
     assert outcome.used == (3, 4, 12) and outcome.posed == 9
 
 
-def test_the_reference_frame_is_not_counted_as_posed(small, tmp_path):
+def test_the_reference_frame_is_not_counted_as_posed(small_capture, tmp_path):
     """Only frames besides the reference count as posed, wherever the reference is."""
-    source = cap.write_csv(tmp_path / "take.csv", small)
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     for frame, chunk in ((7, "3"), (6, "3"), (-1, "4"), (0, "20")):
         parsed = cli.build_parser().parse_args(
             ["stabilize", str(source), "-o", str(tmp_path / f"r{frame}"), "-q",
@@ -387,10 +375,10 @@ def test_the_reference_frame_is_not_counted_as_posed(small, tmp_path):
         assert cli.stabilize_one(source, tmp_path / f"r{frame}", parsed).posed == 9
 
 
-def test_a_capture_with_only_the_reference_posed_fails_after_writing(small, tmp_path, capsys):
-    points = small.points.copy()
+def test_a_capture_with_only_the_reference_posed_fails_after_writing(small_capture, tmp_path, capsys):
+    points = small_capture.points.copy()
     points[1:, 2:] = np.nan  # only the reference frame has 3 markers or more
-    damaged = wcme.Capture(points=points, marker_names=small.marker_names, frame_rate=50.0)
+    damaged = wcme.Capture(points=points, marker_names=small_capture.marker_names, frame_rate=50.0)
     source = cap.write_csv(tmp_path / "take.csv", damaged)
     code, _, err = run(["stabilize", source, "-o", tmp_path / "o", "-q", "--formats", "npz,csv"], capsys)
     assert code == 1
@@ -419,7 +407,7 @@ def test_a_capture_without_frames_is_refused(tmp_path, capsys):
     assert not list(tmp_path.glob("o*"))
 
 
-def test_no_frames_is_said_so(small, tmp_path, monkeypatch):
+def test_no_frames_is_said_so(small_capture, tmp_path, monkeypatch):
     empty = stabilization.Source(name="nothing.csv", marker_names=["a", "b", "c"], frame_rate=1.0,
                                  n_frames=0, inputs=[])  # fmt: skip
     monkeypatch.setattr(cli, "open_source", lambda *a, **k: empty)
@@ -427,9 +415,11 @@ def test_no_frames_is_said_so(small, tmp_path, monkeypatch):
         cli.stabilize_one("nothing.csv", tmp_path / "o", arguments())
 
 
-def test_unknown_predefined_markers_are_named_with_the_capture_s_first_markers(small, tmp_path, capsys):
+def test_unknown_predefined_markers_are_named_with_the_capture_s_first_markers(
+    small_capture, tmp_path, capsys
+):
     many = wcme.Capture(
-        points=np.concatenate([small.points, small.points + 0.5], axis=1),
+        points=np.concatenate([small_capture.points, small_capture.points + 0.5], axis=1),
         marker_names=[f"m{i}" for i in range(24)],
         frame_rate=50.0,
     )
@@ -437,14 +427,14 @@ def test_unknown_predefined_markers_are_named_with_the_capture_s_first_markers(s
     code, _, err = run(["stabilize", source, "-o", tmp_path / "o", "--predefined", "m1,X,Y"], capsys)
     shown = ", ".join(f"m{i}" for i in range(12))
     assert code == 1 and err == f"wcme stabilize: error: marker(s) X, Y not in take.csv; it has {shown} ...\n"
-    source = cap.write_csv(tmp_path / "few.csv", small)
+    source = cap.write_csv(tmp_path / "few.csv", small_capture)
     code, _, err = run(["stabilize", source, "-o", tmp_path / "o", "--predefined", "m1,X,m2"], capsys)
     assert code == 1 and err == f"wcme stabilize: error: marker(s) X not in few.csv; it has {shown}\n"
 
 
-def test_thirteen_markers_are_shown_as_twelve_and_more(small, tmp_path, capsys):
+def test_thirteen_markers_are_shown_as_twelve_and_more(small_capture, tmp_path, capsys):
     more = wcme.Capture(
-        points=np.concatenate([small.points, small.points[:, :1] + 0.5], axis=1),
+        points=np.concatenate([small_capture.points, small_capture.points[:, :1] + 0.5], axis=1),
         marker_names=[f"m{i}" for i in range(13)],
         frame_rate=50.0,
     )
@@ -454,8 +444,10 @@ def test_thirteen_markers_are_shown_as_twelve_and_more(small, tmp_path, capsys):
     assert code == 1 and err == f"wcme stabilize: error: marker(s) X not in take.csv; it has {shown} ...\n"
 
 
-def test_a_min_rigid_above_the_markers_is_refused_with_predefined_markers_too(small, tmp_path, capsys):
-    source = cap.write_csv(tmp_path / "take.csv", small)
+def test_a_min_rigid_above_the_markers_is_refused_with_predefined_markers_too(
+    small_capture, tmp_path, capsys
+):
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     code, _, err = run(
         ["stabilize", source, "-o", tmp_path / "o", "--min-rigid", "13", "--predefined", "m1,m2,m3"], capsys
     )
@@ -463,8 +455,8 @@ def test_a_min_rigid_above_the_markers_is_refused_with_predefined_markers_too(sm
     assert not list(tmp_path.glob("o*"))
 
 
-def test_the_archive_records_the_predefined_markers(small, tmp_path, capsys):
-    source = cap.write_csv(tmp_path / "take.csv", small)
+def test_the_archive_records_the_predefined_markers(small_capture, tmp_path, capsys):
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     code, _, err = run(
         ["stabilize", source, "-o", tmp_path / "p", "-q", "--formats", "npz", "--predefined", "m9,m4,m6"],
         capsys,
@@ -473,8 +465,8 @@ def test_the_archive_records_the_predefined_markers(small, tmp_path, capsys):
     assert json.loads(str(np.load(tmp_path / "p.npz")["options"]))["predefined"] == ["m9", "m4", "m6"]
 
 
-def test_predefined_markers_are_fitted_in_the_order_given(small, tmp_path, capsys):
-    source = cap.write_csv(tmp_path / "take.csv", small)
+def test_predefined_markers_are_fitted_in_the_order_given(small_capture, tmp_path, capsys):
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     code, _, err = run(["stabilize", source, "-o", tmp_path / "p", "-q", "--predefined", "m9,m4,m6"], capsys)
     assert code == 0, err
     archive = np.load(tmp_path / "p.npz")
@@ -482,8 +474,8 @@ def test_predefined_markers_are_fitted_in_the_order_given(small, tmp_path, capsy
     assert str(archive["method"]) == "predefined"
 
 
-def test_the_archive_records_every_option_of_the_run(small, tmp_path, capsys):
-    source = cap.write_csv(tmp_path / "take.csv", small)
+def test_the_archive_records_every_option_of_the_run(small_capture, tmp_path, capsys):
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     code, _, err = run(
         ["stabilize", source, "-o", tmp_path / "o", "-q", "--formats", "npz", "--reference-frame", "-2",
          "--power", "3", "--min-rigid", "4", "--max-iterations", "30", "--tol", "1e-6", "--units", "m",
@@ -500,15 +492,17 @@ def test_the_archive_records_every_option_of_the_run(small, tmp_path, capsys):
     assert int(archive["reference_frame"]) == 8 and str(archive["method"]) == "wcme"
 
 
-def test_the_sequence_method_is_recorded_and_refuses_oversized_captures(small, tmp_path, capsys, monkeypatch):
-    source = cap.write_csv(tmp_path / "take.csv", small)
+def test_the_sequence_method_is_recorded_and_refuses_oversized_captures(
+    small_capture, tmp_path, capsys, monkeypatch
+):
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     code, _, err = run(
         ["stabilize", source, "-o", tmp_path / "s", "-q", "--sequence", "--chunk-frames", "4"], capsys
     )
     assert code == 0, err
     archive = np.load(tmp_path / "s.npz")
     assert str(archive["method"]) == "wcme_sequence" and json.loads(str(archive["options"]))["sequence"]
-    whole = wcme.estimate_sequence(small.points[0], wcme.read_capture(source).points)
+    whole = wcme.estimate_sequence(small_capture.points[0], wcme.read_capture(source).points)
     np.testing.assert_allclose(archive["pose_rotation"], whole.pose()[0], atol=1e-9)
     monkeypatch.setattr(cli, "check_sequence_size", stabilization.check_sequence_size)
     monkeypatch.setattr(stabilization, "SEQUENCE_MAX_SAMPLES", 119)
@@ -517,7 +511,7 @@ def test_the_sequence_method_is_recorded_and_refuses_oversized_captures(small, t
     assert not list(tmp_path.glob("big*"))
 
 
-def test_the_fit_options_reach_the_estimate(small, tmp_path, capsys, monkeypatch):
+def test_the_fit_options_reach_the_estimate(small_capture, tmp_path, capsys, monkeypatch):
     seen = {}
     real = cli.estimate_chunk
 
@@ -527,7 +521,7 @@ def test_the_fit_options_reach_the_estimate(small, tmp_path, capsys, monkeypatch
         return real(reference, points, **keywords)
 
     monkeypatch.setattr(cli, "estimate_chunk", spy)
-    source = cap.write_csv(tmp_path / "take.csv", small)
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     code, _, err = run(
         ["stabilize", source, "-o", tmp_path / "o", "-q", "--power", "3", "--min-rigid", "4",
          "--max-iterations", "30", "--tol", "1e-6", "--acceleration", "anderson", "--reference-frame", "2"],
@@ -541,10 +535,10 @@ def test_the_fit_options_reach_the_estimate(small, tmp_path, capsys, monkeypatch
     np.testing.assert_array_equal(seen["reference"], wcme.read_capture(source).points[2])
 
 
-def test_on_bad_frame_fail_names_the_first_bad_frame_of_the_whole_capture(small, tmp_path, capsys):
-    points = small.points.copy()
+def test_on_bad_frame_fail_names_the_first_bad_frame_of_the_whole_capture(small_capture, tmp_path, capsys):
+    points = small_capture.points.copy()
     points[[7, 8], 2:] = np.nan
-    damaged = wcme.Capture(points=points, marker_names=small.marker_names, frame_rate=50.0)
+    damaged = wcme.Capture(points=points, marker_names=small_capture.marker_names, frame_rate=50.0)
     source = cap.write_csv(tmp_path / "take.csv", damaged)
     code, _, err = run(
         ["stabilize", source, "-o", tmp_path / "f", "-q", "--on-bad-frame", "fail", "--chunk-frames", "3"],
@@ -556,32 +550,32 @@ def test_on_bad_frame_fail_names_the_first_bad_frame_of_the_whole_capture(small,
         "there; nothing was written (use --on-bad-frame skip to give such frames a NaN pose)\n"
     )
     assert not list(tmp_path.glob("f*"))
-    code, _, err = run(["stabilize", cap.write_csv(tmp_path / "good.csv", small), "-o", tmp_path / "g", "-q",
-                        "--on-bad-frame", "fail"], capsys)  # fmt: skip
+    good = cap.write_csv(tmp_path / "good.csv", small_capture)
+    code, _, err = run(["stabilize", good, "-o", tmp_path / "g", "-q", "--on-bad-frame", "fail"], capsys)
     assert code == 0, err
 
 
-def test_units_and_frame_rate_reach_the_reader(small, tmp_path, capsys):
+def test_units_and_frame_rate_reach_the_reader(small_capture, tmp_path, capsys):
     npy = tmp_path / "take.npy"
-    np.save(npy, small.points * 1000)
+    np.save(npy, small_capture.points * 1000)
     code, _, err = run(["stabilize", npy, "-o", tmp_path / "n", "-q", "--formats", "npz", "--units", "mm",
                         "--frame-rate", "20"], capsys)  # fmt: skip
     assert code == 0, err
     archive = np.load(tmp_path / "n.npz")
     assert float(archive["frame_rate"]) == 20.0
     np.testing.assert_allclose(archive["time"], np.arange(10) / 20.0)
-    np.testing.assert_allclose(archive["stabilized_points"][0], small.points[0], atol=1e-9)
+    np.testing.assert_allclose(archive["stabilized_points"][0], small_capture.points[0], atol=1e-9)
 
 
-def test_the_progress_bar_of_one_capture_is_on_the_current_line(small, tmp_path, capsys):
-    source = cap.write_csv(tmp_path / "take.csv", small)
+def test_the_progress_bar_of_one_capture_is_on_the_current_line(small_capture, tmp_path, capsys):
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     code, _, err = run(["stabilize", source, "-o", tmp_path / "b", "--chunk-frames", "3"], capsys)
     assert code == 0 and "/10 [" in err
     assert "\x1b[A" not in err and not err.startswith("\n")  # no cursor moves to another line
 
 
-def test_a_progress_bar_only_for_captures_longer_than_a_chunk(small, tmp_path, capsys):
-    source = cap.write_csv(tmp_path / "take.csv", small)
+def test_a_progress_bar_only_for_captures_longer_than_a_chunk(small_capture, tmp_path, capsys):
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     code, _, err = run(["stabilize", source, "-o", tmp_path / "a", "--chunk-frames", "10"], capsys)
     assert code == 0 and "frame/s" not in err and "/10 [" not in err
     code, _, err = run(["stabilize", source, "-o", tmp_path / "b", "--chunk-frames", "9"], capsys)
@@ -611,12 +605,14 @@ def test_a_write_error_without_a_file_name_names_the_outputs(tmp_path):
     assert error.value is bare
 
 
-def test_a_full_disk_while_writing_names_the_outputs_and_leaves_nothing(small, tmp_path, capsys, monkeypatch):
+def test_a_full_disk_while_writing_names_the_outputs_and_leaves_nothing(
+    small_capture, tmp_path, capsys, monkeypatch
+):
     def full(self, *args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(stabilization.OutputSet, "write", full)
-    source = cap.write_csv(tmp_path / "take.csv", small)
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     (tmp_path / "out").mkdir()
     code, _, err = run(["stabilize", source, "-o", tmp_path / "out" / "t", "-q", "--formats", "npz,trc",
                         "--chunk-frames", "4"], capsys)  # fmt: skip
@@ -630,7 +626,7 @@ def test_a_full_disk_while_writing_names_the_outputs_and_leaves_nothing(small, t
 
 @pytest.mark.parametrize("fail_at", [0, 1, 2])
 def test_a_failure_on_any_chunk_or_the_commit_names_the_outputs(
-    small, tmp_path, capsys, monkeypatch, fail_at
+    small_capture, tmp_path, capsys, monkeypatch, fail_at
 ):
     """The first chunk's write, the last chunk's write, or the commit: the same one-line error."""
     calls = [0]
@@ -647,7 +643,7 @@ def test_a_failure_on_any_chunk_or_the_commit_names_the_outputs(
 
     monkeypatch.setattr(stabilization.OutputSet, "write", counted(write))
     monkeypatch.setattr(stabilization.OutputSet, "commit", counted(commit))
-    source = cap.write_csv(tmp_path / "take.csv", small)
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     code, _, err = run(["stabilize", source, "-o", tmp_path / "t", "-q", "--formats", "npz",
                         "--chunk-frames", "5"], capsys)  # fmt: skip
     assert code == 1
@@ -661,21 +657,21 @@ def test_a_failure_on_any_chunk_or_the_commit_names_the_outputs(
 # ------------------------------------------------------------------ batches
 
 
-def _session(tmp_path, small, names=("a.csv", "b.trc")):
+def _session(tmp_path, small_capture, names=("a.csv", "b.trc")):
     folder = tmp_path / "session"
     folder.mkdir()
     for name in names:
         if name.endswith(".csv"):
-            cap.write_csv(folder / name, small)
+            cap.write_csv(folder / name, small_capture)
         elif name.endswith(".trc"):
-            cap.write_trc(folder / name, small)
+            cap.write_trc(folder / name, small_capture)
         else:
             (folder / name).write_text("not a capture\n")
     return folder
 
 
-def test_a_batch_into_a_file_is_refused(small, tmp_path, capsys):
-    folder = _session(tmp_path, small)
+def test_a_batch_into_a_file_is_refused(small_capture, tmp_path, capsys):
+    folder = _session(tmp_path, small_capture)
     (tmp_path / "out").write_text("a file")
     code, _, err = run(["stabilize", folder, "-o", tmp_path / "out", "-q"], capsys)
     assert code == 1
@@ -684,8 +680,8 @@ def test_a_batch_into_a_file_is_refused(small, tmp_path, capsys):
     )
 
 
-def test_captures_that_would_share_output_names_are_refused(small, tmp_path, capsys):
-    folder = _session(tmp_path, small, ("a.csv", "b.csv", "a.trc", "b.trc", "c.csv"))
+def test_captures_that_would_share_output_names_are_refused(small_capture, tmp_path, capsys):
+    folder = _session(tmp_path, small_capture, ("a.csv", "b.csv", "a.trc", "b.trc", "c.csv"))
     code, _, err = run(["stabilize", folder, "-o", tmp_path / "out", "-q"], capsys)
     assert code == 1
     assert err == (
@@ -695,12 +691,13 @@ def test_captures_that_would_share_output_names_are_refused(small, tmp_path, cap
     assert not (tmp_path / "out").exists()
 
 
-def test_a_batch_reports_each_capture_in_order_and_a_table(small, tmp_path, capsys):
-    points = small.points.copy()
+def test_a_batch_reports_each_capture_in_order_and_a_table(small_capture, tmp_path, capsys):
+    points = small_capture.points.copy()
     points[3, 2:] = np.nan
-    folder = _session(tmp_path, small, ("a.csv", "c.csv"))
+    folder = _session(tmp_path, small_capture, ("a.csv", "c.csv"))
     cap.write_csv(
-        folder / "b.csv", wcme.Capture(points=points, marker_names=small.marker_names, frame_rate=50.0)
+        folder / "b.csv",
+        wcme.Capture(points=points, marker_names=small_capture.marker_names, frame_rate=50.0),
     )
     (folder / "d.csv").write_text("not,a,capture\n1,2\n")
     code, _, err = run(["stabilize", folder, "-o", tmp_path / "out", "-q", "--formats", "npz"], capsys)
@@ -739,8 +736,8 @@ def test_a_batch_reports_each_capture_in_order_and_a_table(small, tmp_path, caps
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["a.npz", "b.npz", "c.npz"]
 
 
-def test_a_batch_of_good_captures_exits_0_with_the_table_only(small, tmp_path, capsys):
-    folder = _session(tmp_path, small)
+def test_a_batch_of_good_captures_exits_0_with_the_table_only(small_capture, tmp_path, capsys):
+    folder = _session(tmp_path, small_capture)
     code, out, err = run(["stabilize", folder, "-o", tmp_path / "out", "--formats", "npz"], capsys)
     assert code == 0 and out == ""
     assert err.splitlines()[0].startswith("capture  frames  ok")
@@ -764,12 +761,12 @@ def test_the_table_is_padded_to_the_longest_entry():
     assert len(lines) == 3
 
 
-def test_an_input_of_any_capture_of_a_batch_is_never_an_output(small, tmp_path, capsys):
+def test_an_input_of_any_capture_of_a_batch_is_never_an_output(small_capture, tmp_path, capsys):
     """b's outputs would replace a capture of the same run, a_pose.csv: refused even with --force."""
     folder = tmp_path / "session"
     folder.mkdir()
-    cap.write_csv(folder / "a_pose.csv", small)
-    cap.write_csv(folder / "a.csv", small)
+    cap.write_csv(folder / "a_pose.csv", small_capture)
+    cap.write_csv(folder / "a.csv", small_capture)
     before = (folder / "a_pose.csv").read_bytes()
     code, _, err = run(
         ["stabilize", folder / "a.csv", folder / "a_pose.csv", "-o", folder, "-q", "--force"], capsys
@@ -778,8 +775,8 @@ def test_an_input_of_any_capture_of_a_batch_is_never_an_output(small, tmp_path, 
     assert (folder / "a_pose.csv").read_bytes() == before
 
 
-def test_existing_outputs_need_force_in_a_batch_too(small, tmp_path, capsys):
-    folder = _session(tmp_path, small)
+def test_existing_outputs_need_force_in_a_batch_too(small_capture, tmp_path, capsys):
+    folder = _session(tmp_path, small_capture)
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "a.npz").write_bytes(b"precious")
     code, _, err = run(["stabilize", folder, "-o", tmp_path / "out", "-q", "--formats", "npz"], capsys)
@@ -816,11 +813,12 @@ def test_a_failed_capture_s_reason_is_one_line_and_names_unexpected_errors(tmp_p
         assert messages == [f"wcme stabilize: error: {reason}"]
 
 
-def test_a_good_capture_s_task_gives_its_outcome_and_warnings(small, tmp_path, monkeypatch):
-    points = small.points.copy()
+def test_a_good_capture_s_task_gives_its_outcome_and_warnings(small_capture, tmp_path, monkeypatch):
+    points = small_capture.points.copy()
     points[2] = np.nan
     source = cap.write_csv(
-        tmp_path / "a.csv", wcme.Capture(points=points, marker_names=small.marker_names, frame_rate=50.0)
+        tmp_path / "a.csv",
+        wcme.Capture(points=points, marker_names=small_capture.marker_names, frame_rate=50.0),
     )
     seen = {}
     real = cli.stabilize_one
@@ -898,12 +896,14 @@ class _Pool:
         return future
 
 
-def test_jobs_run_at_most_one_process_per_capture_without_progress_bars(small, tmp_path, capsys, monkeypatch):
+def test_jobs_run_at_most_one_process_per_capture_without_progress_bars(
+    small_capture, tmp_path, capsys, monkeypatch
+):
     import concurrent.futures
 
     _Pool.made.clear()
     monkeypatch.setattr(concurrent.futures, "ProcessPoolExecutor", _Pool)
-    folder = _session(tmp_path, small, ("a.csv", "b.trc", "c.csv"))
+    folder = _session(tmp_path, small_capture, ("a.csv", "b.trc", "c.csv"))
     code, _, serial = run(["stabilize", folder, "-o", tmp_path / "serial", "--formats", "npz"], capsys)
     code_jobs, _, parallel = run(
         ["stabilize", folder, "-o", tmp_path / "jobs", "--formats", "npz", "--jobs", "8"], capsys
@@ -918,7 +918,7 @@ def test_jobs_run_at_most_one_process_per_capture_without_progress_bars(small, t
     assert _Pool.made[0].workers == 2
 
 
-def test_a_crashed_process_is_only_its_capture_s_failure(small, tmp_path, capsys, monkeypatch):
+def test_a_crashed_process_is_only_its_capture_s_failure(small_capture, tmp_path, capsys, monkeypatch):
     import concurrent.futures
 
     class Crashing(_Pool):
@@ -933,7 +933,7 @@ def test_a_crashed_process_is_only_its_capture_s_failure(small, tmp_path, capsys
             return super().submit(function, *args, **kwargs)
 
     monkeypatch.setattr(concurrent.futures, "ProcessPoolExecutor", Crashing)
-    folder = _session(tmp_path, small, ("a.csv", "b.trc", "c.csv"))
+    folder = _session(tmp_path, small_capture, ("a.csv", "b.trc", "c.csv"))
     code, _, err = run(
         ["stabilize", folder, "-o", tmp_path / "out", "--formats", "npz", "--jobs", "2"], capsys
     )
@@ -944,12 +944,12 @@ def test_a_crashed_process_is_only_its_capture_s_failure(small, tmp_path, capsys
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["a.npz", "c.npz"]
 
 
-def test_an_interrupted_batch_cancels_the_captures_not_yet_run(small, tmp_path, monkeypatch):
+def test_an_interrupted_batch_cancels_the_captures_not_yet_run(small_capture, tmp_path, monkeypatch):
     import concurrent.futures
 
     _Pool.made.clear()
     monkeypatch.setattr(concurrent.futures, "ProcessPoolExecutor", _Pool)
-    folder = _session(tmp_path, small, ("a.csv", "b.trc", "c.csv"))
+    folder = _session(tmp_path, small_capture, ("a.csv", "b.trc", "c.csv"))
     captures = cli.expand_inputs([str(folder)])
     targets = [tmp_path / "out" / cli.output_stem(c) for c in captures]
     results = cli._run_in_processes(captures, targets, arguments("--formats", "npz", "-q", "--jobs", "2"))
@@ -1010,10 +1010,10 @@ def _fake_distributed(monkeypatch, *, fail=None, dies=()):
 
 
 def test_a_cluster_runs_one_uniquely_named_task_per_capture_with_absolute_paths(
-    small, tmp_path, capsys, monkeypatch
+    small_capture, tmp_path, capsys, monkeypatch
 ):
     made = _fake_distributed(monkeypatch)
-    folder = _session(tmp_path, small, ("a.csv", "b.trc"))
+    folder = _session(tmp_path, small_capture, ("a.csv", "b.trc"))
     monkeypatch.chdir(tmp_path)
     code, _, serial = run(["stabilize", "session", "-o", "serial", "--formats", "npz"], capsys)
     code_cluster, _, err = run(["stabilize", "session", "-o", "cluster", "--formats", "npz",
@@ -1035,9 +1035,9 @@ def test_a_cluster_runs_one_uniquely_named_task_per_capture_with_absolute_paths(
     assert (folder.parent / "cluster" / "a.npz").is_file()
 
 
-def test_a_lost_cluster_worker_is_only_its_capture_s_failure(small, tmp_path, capsys, monkeypatch):
+def test_a_lost_cluster_worker_is_only_its_capture_s_failure(small_capture, tmp_path, capsys, monkeypatch):
     _fake_distributed(monkeypatch, dies=("b.trc",))
-    folder = _session(tmp_path, small, ("a.csv", "b.trc", "c.csv"))
+    folder = _session(tmp_path, small_capture, ("a.csv", "b.trc", "c.csv"))
     code, _, err = run(
         ["stabilize", folder, "-o", tmp_path / "out", "--formats", "npz", "--scheduler", "tcp://h:1"], capsys
     )
@@ -1062,9 +1062,9 @@ def test_a_cluster_task_s_failure_names_the_capture_as_given(tmp_path, monkeypat
     assert outcome.error == reason and messages == [f"wcme stabilize: error: {reason}"]
 
 
-def test_a_cluster_task_reports_the_paths_as_given(small, tmp_path, monkeypatch):
+def test_a_cluster_task_reports_the_paths_as_given(small_capture, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    cap.write_csv(tmp_path / "a.csv", small)
+    cap.write_csv(tmp_path / "a.csv", small_capture)
     (tmp_path / "bad.csv").write_text("not,a,capture\n1,2\n")
     seen = []
     real = cli._stabilize_task
@@ -1074,10 +1074,11 @@ def test_a_cluster_task_reports_the_paths_as_given(small, tmp_path, monkeypatch)
         return real(spec, target, arguments, progress=progress)
 
     monkeypatch.setattr(cli, "_stabilize_task", spy)
-    points = small.points.copy()
+    points = small_capture.points.copy()
     points[1] = np.nan
     cap.write_csv(
-        tmp_path / "c.csv", wcme.Capture(points=points, marker_names=small.marker_names, frame_rate=50.0)
+        tmp_path / "c.csv",
+        wcme.Capture(points=points, marker_names=small_capture.marker_names, frame_rate=50.0),
     )
     outcome, messages = cli._cluster_task("c.csv", "out/c", arguments("--formats", "npz,csv", "-q"))
     assert seen[-1] == (str(tmp_path / "c.csv"), str(tmp_path / "out" / "c"), False)
@@ -1097,9 +1098,9 @@ def test_a_cluster_task_reports_the_paths_as_given(small, tmp_path, monkeypatch)
     assert str(tmp_path) not in outcome.error
 
 
-def test_without_dask_the_scheduler_option_says_what_to_install(small, tmp_path, capsys, monkeypatch):
+def test_without_dask_the_scheduler_option_says_what_to_install(small_capture, tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed raises ImportError
-    folder = _session(tmp_path, small)
+    folder = _session(tmp_path, small_capture)
     code, _, err = run(["stabilize", folder, "-o", tmp_path / "out", "--scheduler", "tcp://h:1"], capsys)
     assert code == 1
     assert err == (
@@ -1109,9 +1110,9 @@ def test_without_dask_the_scheduler_option_says_what_to_install(small, tmp_path,
 
 
 @pytest.mark.parametrize("failure", [OSError("refused"), TimeoutError("timed out")])
-def test_a_scheduler_that_does_not_answer_is_one_line(small, tmp_path, capsys, monkeypatch, failure):
+def test_a_scheduler_that_does_not_answer_is_one_line(small_capture, tmp_path, capsys, monkeypatch, failure):
     _fake_distributed(monkeypatch, fail=failure)
-    folder = _session(tmp_path, small)
+    folder = _session(tmp_path, small_capture)
     code, _, err = run(["stabilize", folder, "-o", tmp_path / "out", "--scheduler", "tcp://h:1"], capsys)
     assert code == 1
     assert err == (
@@ -1121,9 +1122,9 @@ def test_a_scheduler_that_does_not_answer_is_one_line(small, tmp_path, capsys, m
     assert not (tmp_path / "out").exists()
 
 
-def test_one_capture_ignores_the_batch_options(small, tmp_path, capsys, monkeypatch):
+def test_one_capture_ignores_the_batch_options(small_capture, tmp_path, capsys, monkeypatch):
     _fake_distributed(monkeypatch, fail=OSError("must not connect"))
-    source = cap.write_csv(tmp_path / "take.csv", small)
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
     code, _, err = run(["stabilize", source, "-o", tmp_path / "o", "-q", "--scheduler", "tcp://h:1"], capsys)
     assert code == 0, err
     code, _, err = run(["stabilize", source, "-o", tmp_path / "p", "-q", "--jobs", "4"], capsys)
@@ -1269,18 +1270,19 @@ def test_version_and_usage_errors_give_their_exit_status(capsys):
 # ------------------------------------------------------------------ info
 
 
-def test_info_counts_missing_samples_and_the_duration(small, tmp_path, capsys):
-    points = small.points.copy()
+def test_info_counts_missing_samples_and_the_duration(small_capture, tmp_path, capsys):
+    points = small_capture.points.copy()
     points[2, 1] = np.nan
     points[3, 1:4] = np.nan
     source = cap.write_csv(
-        tmp_path / "take.csv", wcme.Capture(points=points, marker_names=small.marker_names, frame_rate=4.0)
+        tmp_path / "take.csv",
+        wcme.Capture(points=points, marker_names=small_capture.marker_names, frame_rate=4.0),
     )
     code, out, _ = run(["info", source], capsys)
     assert code == 0
     assert out.splitlines() == [
         "take.csv: 10 frames x 12 markers at 4 Hz (2.50 s), 4 missing samples",
-        "markers: " + ", ".join(small.marker_names),
+        "markers: " + ", ".join(small_capture.marker_names),
     ]
     npy = tmp_path / "take.npy"
     np.save(npy, points * 1000)
