@@ -4,7 +4,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from test_estimator import UNSCREENED, collapsing_case
 
@@ -24,17 +24,20 @@ except ImportError:  # the numpy path alone
     BACKENDS = ["numpy"]
 
 
-def assert_same_estimate(fast, loop, atol=1e-9):
-    """Rotation and translation within ``atol``, the same rigid sets and iteration counts."""
-    np.testing.assert_allclose(fast.rotation, loop.rotation, rtol=0, atol=atol)
-    np.testing.assert_allclose(fast.translation, loop.translation, rtol=0, atol=atol)
+def assert_same_estimate(fast, loop, atol=1e-9, residual_atol=1e-9):
+    """Rotation and translation within ``atol``, residuals within ``residual_atol`` (None: checked
+    by the caller), the same rigid sets and iteration counts."""
+    if atol is not None:
+        np.testing.assert_allclose(fast.rotation, loop.rotation, rtol=0, atol=atol)
+        np.testing.assert_allclose(fast.translation, loop.translation, rtol=0, atol=atol)
     np.testing.assert_array_equal(fast.rigid, loop.rigid)
     np.testing.assert_array_equal(fast.iterations, loop.iterations)
     np.testing.assert_array_equal(fast.converged, loop.converged)
     np.testing.assert_array_equal(fast.floor_hit, loop.floor_hit)
     np.testing.assert_array_equal(fast.missing, loop.missing)
     np.testing.assert_allclose(fast.weights, loop.weights, rtol=0, atol=1e-6)
-    np.testing.assert_allclose(fast.residuals, loop.residuals, rtol=0, atol=1e-9)
+    if residual_atol is not None:
+        np.testing.assert_allclose(fast.residuals, loop.residuals, rtol=0, atol=residual_atol)
 
 
 def assert_identical(a, b):
@@ -142,6 +145,23 @@ def test_fast_path_equals_the_reference_loop_for_other_powers(rng, power, backen
     )
 
 
+#: How closely the weights of two runs agree (relative round-off of the weight loop, with margin).
+WEIGHT_ROUND_OFF = 1e-11
+
+
+def rotation_tolerance(points, weights, atol=1e-9):
+    """Per frame, how far two correct fits' rotations may differ: ``atol``, or more where the
+    weighted point set is nearly collinear. There the rotation about the line is fixed only by
+    the small second singular value s₂ of the weighted, centred points (each point scaled by the
+    square root of its weight), and round-off of the weights moves it by about that round-off
+    over s₂ / s₁."""
+    weights = np.asarray(weights, dtype=float)
+    centre = (weights[..., None] * points).sum(axis=-2) / weights.sum(axis=-1)[..., None]
+    spread = np.sqrt(weights)[..., None] * (points - centre[..., None, :])
+    singular = np.linalg.svd(spread, compute_uv=False)
+    return np.maximum(atol, WEIGHT_ROUND_OFF / (singular[..., 1] / singular[..., 0]))
+
+
 @settings(max_examples=15, deadline=None)
 @given(
     seed=st.integers(0, 2**32 - 1),
@@ -149,6 +169,7 @@ def test_fast_path_equals_the_reference_loop_for_other_powers(rng, power, backen
     n_points=st.integers(8, 80),
     backend=st.sampled_from(BACKENDS),
 )
+@example(seed=131073, noise=1e-4, n_points=8, backend=BACKENDS[0])  # a frame left with 2 weighted points
 def test_fast_path_equals_the_reference_loop_on_random_problems(seed, noise, n_points, backend):
     rng = np.random.default_rng(seed)
     ref = rng.normal(scale=0.1, size=(n_points, 3))
@@ -159,7 +180,14 @@ def test_fast_path_equals_the_reference_loop_on_random_problems(seed, noise, n_p
         warnings.simplefilter("ignore", wcme.ConvergenceWarning)
         fast = wcme.estimate(ref, frames, min_rigid=3, backend=backend)
         loop = reference.estimate(ref, frames, min_rigid=3)
-    assert_same_estimate(fast, loop)
+    tolerance = rotation_tolerance(ref, loop.weights)  # per frame, in radians
+    length = max(1.0, np.linalg.norm(ref, axis=1).max())  # a rotation's change moves points this far
+    assert (np.abs(fast.rotation - loop.rotation) <= tolerance[:, None, None]).all()
+    assert (np.abs(fast.translation - loop.translation) <= length * tolerance[:, None]).all()
+    gap = np.abs(fast.residuals - loop.residuals)
+    assert (np.isnan(gap) == np.isnan(loop.residuals)).all()
+    assert (np.nan_to_num(gap) <= length * tolerance[:, None]).all()
+    assert_same_estimate(fast, loop, atol=None, residual_atol=None)  # the rest as strictly as elsewhere
 
 
 @pytest.mark.parametrize("solver, backend", [("kabsch", b) for b in BACKENDS] + [("linearised", "numpy")])
