@@ -699,7 +699,7 @@ class OutputSet:
                 os.fsync(handle.fileno())
                 handle.close()
             if self.columns:
-                self.temporary["npz"] = self._write_archive()
+                self._write_archive()
             for key in self.paths:
                 os.replace(self.temporary[key], self.paths[key])
         except BaseException:
@@ -708,11 +708,13 @@ class OutputSet:
         self._remove_columns()
         return list(self.paths.values())
 
-    def _write_archive(self) -> Path:
+    def _write_archive(self) -> None:
+        """Write the npz archive to a temporary file, registered before it is written: abort()
+        removes it if the archive cannot be finished, and close() moves it into place."""
         path = self.paths["npz"]
         handle, temporary = _temporary(path.parent, f".{path.name}.", ".part")
         os.close(handle)
-        self.temporary["npz"] = temporary  # removed by abort() if the archive cannot be finished
+        self.temporary["npz"] = temporary
         for column in self.columns.values():
             column.handle.close()
             if column.written != column.shape[0]:
@@ -737,7 +739,6 @@ class OutputSet:
                     archive.open(_archive_member(name), "w", force_zip64=True) as member,
                 ):
                     shutil.copyfileobj(data, member, 1 << 20)
-        return Path(temporary)
 
     def _remove_columns(self):
         for column in self.columns.values():
