@@ -45,6 +45,17 @@ def load_tasks():
     return module
 
 
+def cross_covariance(rng, singular, proper=True, scale=1.0):
+    """H = U S Vᵀ with the given singular values, random U, V (det H > 0 when ``proper``)."""
+    u, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    v, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    if np.linalg.det(u) * np.linalg.det(v) < 0:
+        v[:, 0] *= -1
+    if not proper:
+        v[:, 2] *= -1
+    return scale * (u * np.asarray(singular)) @ v.T
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(20260101)

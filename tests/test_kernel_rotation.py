@@ -5,6 +5,8 @@ import pytest
 
 from wcme._numpy_backend import kabsch_rotation
 
+from conftest import cross_covariance
+
 kernel = pytest.importorskip("wcme._kernel", reason="the compiled kernel needs numba (pip install numba)")
 rotation_solve = pytest.importorskip(
     "wcme._rotation", reason="the compiled kernel needs numba (pip install numba)"
@@ -14,17 +16,6 @@ rotation_solve = pytest.importorskip(
 def svd_kabsch(cross):
     """The numpy backend's Kabsch rotation of one cross-covariance (batched SVD with the reflection fix)."""
     return kabsch_rotation(np.asarray(cross)[None])[0]
-
-
-def cross_covariance(rng, singular, proper=True, scale=1.0):
-    """H = U S Vᵀ with the given singular values, random U, V (det H > 0 when ``proper``)."""
-    u, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-    v, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-    if np.linalg.det(u) * np.linalg.det(v) < 0:
-        v[:, 0] *= -1
-    if not proper:
-        v[:, 2] *= -1
-    return scale * (u * np.asarray(singular)) @ v.T
 
 
 @pytest.mark.parametrize("scale", [1e-9, 1.0, 1e6])

@@ -7,6 +7,8 @@ import pytest
 
 from wcme._numpy_backend import kabsch_rotation
 
+from conftest import cross_covariance
+
 rotation_solve = pytest.importorskip(
     "wcme._rotation", reason="the compiled rotation solve needs numba (pip install numba)"
 )
@@ -17,22 +19,11 @@ def _python(function):
     return getattr(function, "py_func", function)
 
 
-def _cross(rng, singular, proper=True, scale=1.0):
-    """H = U S Vᵀ with the given singular values and random U, V (det H > 0 when ``proper``)."""
-    u, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-    v, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-    if np.linalg.det(u) * np.linalg.det(v) < 0:
-        v[:, 0] *= -1
-    if not proper:
-        v[:, 2] *= -1
-    return scale * (u * np.asarray(singular)) @ v.T
-
-
 @pytest.mark.parametrize("proper", [True, False])
 def test_svd_rotation_is_the_proper_rotation_of_the_kabsch_fit(rng, proper):
     # with det H < 0 the SVD's V Uᵀ is a reflection: the fix flips the last singular direction
     for _ in range(100):
-        cross = _cross(rng, np.sort(rng.uniform(0.01, 1.0, 3))[::-1], proper=proper)
+        cross = cross_covariance(rng, np.sort(rng.uniform(0.01, 1.0, 3))[::-1], proper=proper)
         rotation = np.full((3, 3), np.nan)
         rotation_solve.svd_rotation(cross, rotation)
         np.testing.assert_allclose(np.linalg.det(rotation), 1.0, atol=1e-12)
@@ -40,7 +31,7 @@ def test_svd_rotation_is_the_proper_rotation_of_the_kabsch_fit(rng, proper):
 
 
 def test_polar_rotation_gives_up_after_its_step_cap(rng, monkeypatch):
-    cross = _cross(rng, [1.0, 0.5, 0.2])
+    cross = cross_covariance(rng, [1.0, 0.5, 0.2])
     rotation = np.full((3, 3), 7.0)
     monkeypatch.setattr(rotation_solve, "POLAR_MAX_STEPS", 1)  # one Newton step never settles
     assert not _python(rotation_solve.polar_rotation)(cross, rotation)
@@ -54,7 +45,8 @@ def test_scaled_polar_iteration_settles_in_few_steps_whatever_the_units(rng, mon
     monkeypatch.setattr(rotation_solve, "POLAR_MAX_STEPS", 10)
     polar = _python(rotation_solve.polar_rotation)
     for _ in range(50):
-        cross = _cross(rng, [1.0, 10.0 ** rng.uniform(-2.5, 0), 10.0 ** rng.uniform(-2.5, 0)], scale=scale)
+        singular = [1.0, 10.0 ** rng.uniform(-2.5, 0), 10.0 ** rng.uniform(-2.5, 0)]
+        cross = cross_covariance(rng, singular, scale=scale)
         rotation = np.full((3, 3), np.nan)
         assert polar(cross, rotation)
         np.testing.assert_allclose(rotation, kabsch_rotation(cross[None])[0], rtol=0, atol=1e-12)
