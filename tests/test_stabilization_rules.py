@@ -631,6 +631,20 @@ def test_outputs_written_a_chunk_at_a_time_are_those_written_at_once(small_captu
     np.testing.assert_array_equal(c3d_whole.points, c3d_parts.points)
 
 
+def test_a_capture_without_a_source_name_is_called_the_capture_in_the_writer_s_warnings(
+    small_capture, tmp_path
+):
+    time = np.array([0, 1, 2, 5, 6, 7, 8, 9, 10, 12]) / 50.0
+    capture = timed(small_capture, time)  # no source name
+    result = stabilization.stabilize(capture)
+    with pytest.warns(UserWarning) as caught:
+        stabilization.write_stabilized(tmp_path / "o", capture, result, reference_frame=0, options={})
+    assert [str(w.message) for w in caught] == [
+        "the capture: 3 frames are absent from its timeline; the C3D output (evenly spaced frames) "
+        "holds them as frames of invalid samples"
+    ]
+
+
 def test_write_stabilized_refuses_existing_outputs_without_force(small_capture, tmp_path):
     result = stabilization.stabilize(small_capture)
     stabilization.write_stabilized(

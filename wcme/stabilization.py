@@ -770,7 +770,7 @@ def write_stabilized(
 ) -> list:
     """Write a :func:`stabilize` result in the format of :data:`OUTPUT_FORMAT`; returns the paths."""
     source = Source(
-        name=capture.source,
+        name=capture.source or "the capture",  # a label for its warnings
         marker_names=capture.marker_names,
         frame_rate=capture.frame_rate,
         n_frames=capture.n_frames,
