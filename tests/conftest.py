@@ -3,12 +3,20 @@
 from __future__ import annotations
 
 import sys
+import threading
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
+from tqdm import tqdm
+
+# Progress bars in the tests share a lock within this process only. tqdm's default lock also
+# holds a semaphore shared with every process forked from this one (a mutation run forks one per
+# mutant): a process killed while writing a bar would leave it taken, and every later bar in
+# every fork would wait for it forever.
+tqdm.set_lock(threading.RLock())
 
 
 def random_rigid(rng, n_frames, max_degrees=10.0, max_translation=0.01):
