@@ -24,20 +24,32 @@ except ImportError:  # the numpy path alone
     BACKENDS = ["numpy"]
 
 
-def assert_same_estimate(fast, loop, atol=1e-9, residual_atol=1e-9):
-    """Rotation and translation within ``atol``, residuals within ``residual_atol`` (None: checked
-    by the caller), the same rigid sets and iteration counts."""
-    if atol is not None:
-        np.testing.assert_allclose(fast.rotation, loop.rotation, rtol=0, atol=atol)
-        np.testing.assert_allclose(fast.translation, loop.translation, rtol=0, atol=atol)
+def assert_within(name, actual, desired, tolerance, trailing):
+    """``actual`` within ``tolerance`` of ``desired`` (a scalar, or one per frame over the
+    ``trailing`` axes after the frame), with NaNs in the same places."""
+    tolerance = np.asarray(tolerance, float)
+    tolerance = tolerance.reshape(tolerance.shape + (1,) * trailing) if tolerance.ndim else tolerance
+    np.testing.assert_array_equal(np.isnan(actual), np.isnan(desired), err_msg=f"{name}: NaN places")
+    gap = np.nan_to_num(np.abs(actual - desired))
+    worst = tuple(int(i) for i in np.unravel_index(np.argmax(gap - tolerance), gap.shape))
+    assert (gap <= tolerance).all(), (
+        f"{name} {worst}: off by {gap[worst]:.3g}, allowed {np.broadcast_to(tolerance, gap.shape)[worst]:.3g}"
+    )
+
+
+def assert_same_estimate(fast, loop, atol=1e-9, residual_atol=1e-9, length=1.0):
+    """Rotation within ``atol``, translation within ``length * atol`` (``length``: how far a
+    rotation's change moves the points), residuals within ``residual_atol`` (each tolerance a
+    scalar or one per frame; NaNs in the same places), the same rigid sets and iteration counts."""
+    assert_within("rotation", fast.rotation, loop.rotation, atol, 2)
+    assert_within("translation", fast.translation, loop.translation, length * np.asarray(atol), 1)
     np.testing.assert_array_equal(fast.rigid, loop.rigid)
     np.testing.assert_array_equal(fast.iterations, loop.iterations)
     np.testing.assert_array_equal(fast.converged, loop.converged)
     np.testing.assert_array_equal(fast.floor_hit, loop.floor_hit)
     np.testing.assert_array_equal(fast.missing, loop.missing)
     np.testing.assert_allclose(fast.weights, loop.weights, rtol=0, atol=1e-6)
-    if residual_atol is not None:
-        np.testing.assert_allclose(fast.residuals, loop.residuals, rtol=0, atol=residual_atol)
+    assert_within("residuals", fast.residuals, loop.residuals, residual_atol, 1)
 
 
 def assert_identical(a, b):
@@ -182,12 +194,7 @@ def test_fast_path_equals_the_reference_loop_on_random_problems(seed, noise, n_p
         loop = reference.estimate(ref, frames, min_rigid=3)
     tolerance = rotation_tolerance(ref, loop.weights)  # per frame, in radians
     length = max(1.0, np.linalg.norm(ref, axis=1).max())  # a rotation's change moves points this far
-    assert (np.abs(fast.rotation - loop.rotation) <= tolerance[:, None, None]).all()
-    assert (np.abs(fast.translation - loop.translation) <= length * tolerance[:, None]).all()
-    gap = np.abs(fast.residuals - loop.residuals)
-    assert (np.isnan(gap) == np.isnan(loop.residuals)).all()
-    assert (np.nan_to_num(gap) <= length * tolerance[:, None]).all()
-    assert_same_estimate(fast, loop, atol=None, residual_atol=None)  # the rest as strictly as elsewhere
+    assert_same_estimate(fast, loop, atol=tolerance, residual_atol=length * tolerance, length=length)
 
 
 @pytest.mark.parametrize("solver, backend", [("kabsch", b) for b in BACKENDS] + [("linearised", "numpy")])
