@@ -677,3 +677,172 @@ def test_accelerated_loop_is_the_safeguarded_extrapolation_its_docstring_states(
         np.testing.assert_allclose(out[1][f], translation, rtol=0, atol=1e-12)
         np.testing.assert_allclose(out[2][f], weights, rtol=0, atol=1e-9)
         np.testing.assert_allclose(out[4][f], residuals, rtol=0, atol=1e-12)
+
+
+# --- rules pinned by the mutation tests: the edges of each rule
+
+
+def test_a_witness_counts_only_when_all_three_of_its_points_are_in_the_set():
+    """A line holding two points of a witness triangle (the third, off the line, not in the set)
+    is handed back, whichever of the triangle's three places that third point holds."""
+    target, _ = line_with_triangle()
+    line = np.arange(10) < 8
+    for witness in ([8, 2, 5], [2, 8, 5], [2, 5, 8]):
+        assert kernel._collinear(target, line, np.array([witness], dtype=np.int64)) == -1
+        whole = line.copy()
+        whole[8] = True
+        assert kernel._collinear(target, whole, np.array([witness], dtype=np.int64)) == 0
+
+
+def test_a_point_at_half_the_norm_leaves_the_rigid_set():
+    """x = max(e, resolution) / norm: rigid where x < 0.5, so a point at exactly x = 0.5 leaves
+    the set (weight 0) and one a unit of round-off below it stays."""
+    factor = 0.5  # 1 / norm
+    residuals = np.array([1.0, np.nextafter(1.0, 0.0), 0.2])  # x = 0.5, just below 0.5, 0.1
+    weights, new_rigid = np.full(3, 7.0), np.zeros(3, dtype=bool)
+    count = kernel._reweight(residuals, np.ones(3, dtype=bool), 1e-9, factor, 1.0, weights, new_rigid)
+    assert new_rigid.tolist() == [False, True, True] and count == 2
+    assert weights[0] == 0.0 and 0.0 < weights[1] < 1e-30
+
+
+def test_weight_is_the_squared_cosine_to_round_off_up_to_the_edge_of_the_rigid_set():
+    """With p = 2 the weight is cos²(π x); its polynomial holds cos(π x) to round-off of 1 over the
+    whole rigid range 0 <= x < 0.5, also where the cosine is small (near the edge)."""
+    x = np.concatenate([np.linspace(0.0, 0.49, 50), 0.5 - np.geomspace(1e-2, 1e-6, 30)])
+    weights, new_rigid = np.empty(x.size), np.empty(x.size, dtype=bool)
+    resolution = 1e-300  # no floor: x = residual / norm with norm = 1
+    kernel._reweight(x, np.ones(x.size, dtype=bool), resolution, 1.0, 1.0, weights, new_rigid)
+    assert new_rigid.all()
+    np.testing.assert_allclose(np.sqrt(weights), np.cos(np.pi * x), rtol=0, atol=2e-15)
+
+
+@pytest.mark.parametrize("power", [4.0, 1.0])
+def test_weight_is_the_cosine_to_the_power_p(power):
+    """w = cos^p(π x): for p = 4, the square of p = 2's weight; for p = 1, its square root."""
+    x = np.linspace(0.0, 0.45, 10)
+    rigid = np.ones(10, dtype=bool)
+    squared, weights = np.empty(10), np.empty(10)
+    kernel._reweight(x, rigid, 1e-300, 1.0, 1.0, squared, np.empty(10, dtype=bool))
+    kernel._reweight(x, rigid, 1e-300, 1.0, power / 2.0, weights, np.empty(10, dtype=bool))
+    np.testing.assert_allclose(weights, squared ** (power / 2.0), rtol=1e-14, atol=0)
+    np.testing.assert_allclose(weights, np.cos(np.pi * x) ** power, rtol=1e-12, atol=1e-15)
+
+
+HALF_TURNS = {  # axes with zero or tiny components: a quaternion component 0 or nearly so
+    "0.7 half turn near the z axis": turn([1e-6, 0.0, 1.0], 0.7 * np.pi),
+    "half turn about (1, 0, 1)": turn([1.0, 0.0, 1.0], np.pi),
+    "half turn about (-1, 0, 1)": turn([-1.0, 0.0, 1.0], np.pi),
+    "half turn about (0, 1, 1)": turn([0.0, 1.0, 1.0], np.pi),
+    "half turn about (1, 1, 0)": turn([1.0, 1.0, 0.0], np.pi),
+    "half turn about z": turn([0.0, 0.0, 1.0], np.pi),
+}
+
+
+@pytest.mark.parametrize("name", HALF_TURNS)
+def test_pose_parameters_are_precise_for_turns_with_a_quaternion_component_near_zero(name):
+    """The quaternion is read off its largest component, so a rotation whose quaternion has zero
+    or tiny components (large turns about an axis in a coordinate plane) is as precise as any."""
+    rotation = HALF_TURNS[name]
+    x, y, z, w = rotation.as_quat()
+    quaternion = np.array([w, x, y, z])
+    out = np.full(7, np.nan)
+    kernel._pose_parameters(rotation.as_matrix(), np.zeros(3), 1.0, quaternion, out)
+    np.testing.assert_allclose(out[:4], quaternion, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("name", ROTATIONS)
+def test_pose_parameters_take_the_side_of_the_last_quaternion_by_their_dot_product(rng, name):
+    """Of q and -q, the one whose dot product with the previous (unit) quaternion is positive,
+    for previous quaternions in every direction (nearly orthogonal ones included)."""
+    rotation = ROTATIONS[name]
+    x, y, z, w = rotation.as_quat()
+    quaternion = np.array([w, x, y, z])
+    likes = rng.normal(size=(200, 4))
+    likes /= np.linalg.norm(likes, axis=1, keepdims=True)
+    for like in likes:
+        out = np.full(7, np.nan)
+        kernel._pose_parameters(rotation.as_matrix(), np.zeros(3), 1.0, like, out)
+        side = 1.0 if quaternion @ like > 0 else -1.0
+        np.testing.assert_allclose(out[:4], side * quaternion, rtol=0, atol=1e-14)
+
+
+def test_accelerated_loop_hands_a_near_collinear_rigid_set_back_too(monkeypatch):
+    """With Anderson acceleration, as in the plain loop: the frame whose rigid set shrinks to a
+    line is handed back and refitted by the numpy path (its plain loop); the other is the kernel's."""
+    ref, frames = line_and_movers()
+    options = dict(min_rigid=3, **UNSCREENED)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wcme.ConvergenceWarning)
+        pool = wcme.estimate(ref, frames, backend="numpy", **options)
+        handed = spy_on_hand_back(monkeypatch)
+        fast = wcme.estimate(ref, frames, backend="numba", acceleration="anderson", **options)
+    assert handed == [[1]]
+    for name in ("rotation", "translation", "residuals", "weights", "rigid", "iterations", "converged"):
+        np.testing.assert_array_equal(getattr(fast, name)[1], getattr(pool, name)[1], err_msg=name)
+    assert fast.floor_hit.tolist() == [False, True]
+
+
+@pytest.mark.parametrize("acceleration", ["none", "anderson"])
+def test_a_rigid_set_that_shrinks_but_stays_spread_is_fitted_by_the_kernel(monkeypatch, acceleration):
+    """Only a changed rigid set that might be collinear is handed back: a spread one is not."""
+    ref, frames = small_problem(1)
+    handed = spy_on_hand_back(monkeypatch)
+    fast = wcme.estimate(ref, frames, backend="numba", acceleration=acceleration, min_rigid=3, **UNSCREENED)
+    assert handed == []
+    assert fast.converged.all() and not fast.rigid[:, :4].any()  # the displaced points left the set
+
+
+@pytest.mark.parametrize("acceleration", ["none", "anderson"])
+def test_tol_zero_stops_once_no_residual_changes_at_all(acceleration):
+    """tol=0: converged when a step changes no residual (a step equal to the one before, bit for
+    bit). The rigid points of these frames fit to round-off (below the resolution), so their
+    weights, then the fit, stop changing exactly."""
+    rng = np.random.default_rng(4)
+    ref = rng.normal(scale=0.05, size=(12, 3))
+    rotation, translation = random_rigid(rng, 2, max_degrees=20, max_translation=0.05)
+    frames = move(ref, rotation, translation)
+    frames[:, :3] += rng.normal(scale=0.01, size=(2, 3, 3))  # three points move: they leave the set
+    options = dict(tol=0.0, max_iterations=50, min_rigid=3, **UNSCREENED)
+    fast = wcme.estimate(ref, frames, backend="numba", acceleration=acceleration, **options)
+    assert fast.converged.all() and (fast.iterations < 50).all()
+    assert not fast.rigid[:, :3].any() and fast.rigid[:, 3:].all()
+
+
+def record_progress():
+    calls = []
+    return calls, lambda done, total: calls.append((done, total))
+
+
+def test_progress_counts_each_frame_once_a_handed_back_frame_included():
+    """The kernel reports the frames it fitted; a frame it hands back is reported by the numpy
+    pool when refitted: the count reaches the number of frames, never more."""
+    ref, frames = line_and_movers()
+    calls, progress = record_progress()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wcme.ConvergenceWarning)
+        wcme.estimate(ref, frames, backend="numba", min_rigid=3, progress=progress, workers=1, **UNSCREENED)
+    assert calls == [(1, 2), (2, 2)]
+
+
+@pytest.mark.parametrize("chunk_size", [1, 2])
+def test_kernel_is_called_on_at_most_chunk_size_frames_and_each_batch_gets_its_own_fits(
+    monkeypatch, chunk_size
+):
+    """The numba backend calls its kernel on at most ``chunk_size`` (and 64) frames at a time,
+    reports progress after each call, and frames over several consecutive batches get the fits
+    the numpy backend gives them."""
+    ref, frames = small_problem(6, n_frames=5)
+    sizes, kernel_frames = [], kernel.wcme_frames
+
+    def spy(batch, *args):
+        sizes.append(batch.shape[0])
+        return kernel_frames(batch, *args)
+
+    monkeypatch.setattr(kernel, "wcme_frames", spy)
+    calls, progress = record_progress()
+    options = dict(chunk_size=chunk_size, workers=1, **UNSCREENED)
+    fast = wcme.estimate(ref, frames, backend="numba", progress=progress, **options)
+    pool = wcme.estimate(ref, frames, backend="numpy", **UNSCREENED)
+    assert sizes == [chunk_size] * (5 // chunk_size) + [5 % chunk_size] * (5 % chunk_size > 0)
+    assert [done for done, _ in calls] == np.cumsum(sizes).tolist()
+    assert_same_fit(fast, pool)
