@@ -648,10 +648,13 @@ def even_noise_problem(seed=21):
 
 
 @pytest.mark.parametrize("depth", [1, 2, 5])
-@pytest.mark.parametrize("case", ["displaced 10", "displaced 13", "even noise"])
+@pytest.mark.parametrize("case", ["displaced 10", "displaced 13", "even noise", "turned 170 degrees"])
 def test_accelerated_loop_is_the_safeguarded_extrapolation_its_docstring_states(depth, case):
     if case == "even noise":
         ref, frames = even_noise_problem()
+    elif case == "turned 170 degrees":  # quaternions far from (1, 0, 0, 0), each on the side of the last
+        ref, frames = small_problem(10, n_points=16, n_frames=3, moved=3)
+        frames = frames @ turn([0.9, -0.3, 0.3], np.radians(170.0)).as_matrix().T
     else:
         ref, frames = small_problem(int(case.split()[1]), n_points=16, n_frames=3, moved=3)
     n_frames, n_points = frames.shape[:2]
