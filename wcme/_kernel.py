@@ -460,7 +460,6 @@ def _anderson_loop(
     half_power,
     tol,
     max_iterations,
-    depth,
     length,
     rotation,
     translation,
@@ -483,7 +482,8 @@ def _anderson_loop(
     weighted fit gives the next pose. While the rigid set does not change,
     the map is smooth in the pose, and its fixed point is approached by
     Anderson extrapolation (:func:`_anderson_step`) over the pose parameters
-    (:func:`_pose_parameters`) of the last ``depth + 1`` steps: the next state
+    (:func:`_pose_parameters`) of the last steps (as many as the history arrays in
+    ``scratch`` hold: ``depth + 1``, from :func:`_anderson_scratch`): the next state
     is a *trial* pose. A trial is kept only if the step from it leaves the
     rigid set unchanged and moves the residuals by less than the step that
     produced it; otherwise the loop goes back to the last fit (a state of the
@@ -788,7 +788,6 @@ def wcme_frames(
                 half_power,
                 tol,
                 max_iterations,
-                depth,
                 length,
                 rotation,
                 translation,
