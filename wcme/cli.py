@@ -177,6 +177,11 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     statuses = ", ".join(_motion.STATUSES)
+    # both commands read captures alike
+    units_help = "length unit of the capture, overriding the file's: " + ", ".join(
+        sorted(set(LENGTH_UNITS), key=lambda unit: (LENGTH_UNITS[unit], unit))
+    )
+    rate_help = "frame rate for captures that do not declare one (meshes, CSV)"
     stabilize = commands.add_parser(
         "stabilize",
         help="remove the rigid head motion from captures",
@@ -294,18 +299,8 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="T",
         help=f"stopping tolerance, relative to the size of the reference (default {DEFAULT_TOL:g})",
     )
-    stabilize.add_argument(
-        "--units",
-        metavar="UNIT",
-        help="length unit of the capture, overriding the file's: "
-        + ", ".join(sorted(set(LENGTH_UNITS), key=lambda unit: (LENGTH_UNITS[unit], unit))),
-    )
-    stabilize.add_argument(
-        "--frame-rate",
-        type=float,
-        metavar="HZ",
-        help="frame rate for captures that do not declare one (meshes, CSV)",
-    )
+    stabilize.add_argument("--units", metavar="UNIT", help=units_help)
+    stabilize.add_argument("--frame-rate", type=float, metavar="HZ", help=rate_help)
     stabilize.add_argument(
         "--chunk-frames",
         type=int,
@@ -337,9 +332,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="describe a capture (frames, markers, frame rate)",
         description="Read a capture and print what it holds.",
     )
-    info.add_argument("capture", metavar="CAPTURE")
-    info.add_argument("--units", metavar="UNIT")
-    info.add_argument("--frame-rate", type=float, metavar="HZ")
+    info.add_argument(
+        "capture", metavar="CAPTURE", help="capture file, or a folder / glob pattern of mesh files"
+    )
+    info.add_argument("--units", metavar="UNIT", help=units_help)
+    info.add_argument("--frame-rate", type=float, metavar="HZ", help=rate_help)
     info.set_defaults(run=_run_info)
     return parser
 

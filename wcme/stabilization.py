@@ -107,7 +107,7 @@ OUT is FOLDER/<capture name without suffix>):
     converged          (F,) bool     the weights settled before --max-iterations
     status             (F,) str      ok, floor hit, wild samples dropped, not converged,
                                      too few points, degenerate or scale mismatch
-    method             ()  str       "wcme" or "predefined"
+    method             ()  str       "wcme", "wcme_sequence" (--sequence) or "predefined"
     options            ()  str       JSON of the options used and the input file name
     summary            ()  str       JSON: number of frames of each status
   OUT_pose.csv (one row per frame)
