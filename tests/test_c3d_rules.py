@@ -200,7 +200,7 @@ def test_the_stream_writers_parameters_and_defaults(tmp_path):
     assert capture.n_frames == 3 and capture.points[0, 0, 0] == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize(("n_frames", "long"), [(65534, False), (65535, True)])
+@pytest.mark.parametrize(("n_frames", "long"), [(65534, False), (65535, True), (70_000, True)])
 def test_long_captures_also_write_long_frames(tmp_path, n_frames, long):
     import c3d
 
@@ -254,9 +254,15 @@ def test_unknown_units_name_the_file_whoever_gives_them(tmp_path):
 
 
 def test_a_first_frame_beyond_the_header_field_is_not_written(tmp_path):
-    capture = cap.Capture(np.ones((2, 1, 3)), ["a"], 10.0, start_time=6553.5)  # frame 65535
+    """Frame 65536 (1-based) does not fit the header's 16 bits: the file starts at frame 1."""
+    import c3d
+
+    capture = cap.Capture(np.ones((2, 1, 3)), ["a"], 10.0, start_time=6553.5)  # frame 65535, 0-based
     written = ezc3d.c3d(str(cap.write_c3d(tmp_path / "w.c3d", capture)))
     assert written["header"]["points"]["first_frame"] == 0
+    with open(tmp_path / "w.c3d", "rb") as handle:
+        reader = c3d.Reader(handle)
+        assert (reader.first_frame, reader.last_frame) == (1, 2)
 
 
 @pytest.mark.parametrize(
@@ -276,3 +282,176 @@ def test_a_missing_package_says_how_to_install_it(monkeypatch, package, message)
     with pytest.raises(ImportError) as error:
         load()
     assert str(error.value) == message
+
+
+def _raw_c3d_header(path, first, last, *, processor=84, parameter_block=2):
+    """The first blocks of a C3D file: the header (parameter block number in byte 0, first and last
+    frame numbers in bytes 6 to 9) and a parameter block whose byte 3 is 83 + the processor type
+    (84 Intel, 85 DEC, 86 MIPS); the frame numbers in the processor's byte order."""
+    import struct
+
+    raw = bytearray(512 * (parameter_block + 1))
+    raw[0], raw[1] = parameter_block, 0x50
+    raw[6:10] = struct.pack((">" if processor == 86 else "<") + "HH", first, last)
+    raw[(parameter_block - 1) * 512 + 3] = processor
+    path.write_bytes(bytes(raw))
+    return path
+
+
+@pytest.mark.parametrize(("processor", "name"), [(84, "Intel"), (85, "DEC"), (86, "MIPS")])
+def test_the_raw_header_frame_count_is_read_in_the_processors_byte_order(tmp_path, processor, name):
+    """A MIPS file's header holds big-endian frame numbers, Intel and DEC files little-endian ones;
+    the processor type is read from the parameter block the header points to (here block 2 or 3)."""
+    from wcme.capture.c3d import _c3d_declared_frames
+
+    for block in (2, 3):
+        path = _raw_c3d_header(
+            tmp_path / f"{name}{block}.c3d", 3, 260, processor=processor, parameter_block=block
+        )
+        assert _c3d_declared_frames(path) == 258, (name, block)
+
+
+def test_the_raw_header_frame_numbers_are_unsigned_and_one_frame_counts(tmp_path):
+    """Frame numbers are 16-bit unsigned (a last frame of 40,000 is not negative); first = last is
+    one frame, not an unreadable header."""
+    from wcme.capture.c3d import _c3d_declared_frames
+
+    assert _c3d_declared_frames(_raw_c3d_header(tmp_path / "long.c3d", 1, 40_000)) == 40_000
+    assert _c3d_declared_frames(_raw_c3d_header(tmp_path / "mips.c3d", 1, 40_000, processor=86)) == 40_000
+    assert _c3d_declared_frames(_raw_c3d_header(tmp_path / "one.c3d", 7, 7)) == 1
+
+
+def test_the_stream_writers_labels_are_c3d_text_padded_on_the_right(tmp_path):
+    """POINT:LABELS is a character parameter (C3D type -1), each label padded with spaces on its
+    right to the longest, and ezc3d reads the names back as written; POINT:DESCRIPTIONS is blank."""
+    import c3d
+
+    path = _stream_file(tmp_path / "labels.c3d", ["a", "bbb"])
+    with open(path, "rb") as handle:
+        reader = c3d.Reader(handle)
+        labels = reader.get("POINT:LABELS")
+        assert labels.bytes == b"a  bbb" and labels.bytes_per_element == -1
+        descriptions = reader.get("POINT:DESCRIPTIONS")
+        assert descriptions.bytes == b"  " and descriptions.bytes_per_element == -1
+    point = ezc3d.c3d(str(path))["parameters"]["POINT"]
+    assert point["LABELS"]["type"] == -1 and point["LABELS"]["value"] == ["a", "bbb"]
+    assert point["DESCRIPTIONS"]["value"] == ["", ""]
+
+
+def _patched(path, old, new, name):
+    """A copy of a C3D file with every occurrence of the bytes ``old`` replaced by ``new``."""
+    raw = path.read_bytes()
+    assert raw.count(old) == 2, "the header and the parameter each hold the value once"
+    copy = path.with_name(name)
+    copy.write_bytes(raw.replace(old, new))
+    return copy
+
+
+def test_files_refused_for_their_points_frames_or_rate_with_their_messages(tmp_path):
+    """No 3-D points, a first frame after the last, a rate that is not a positive number: each is
+    refused with the file's path and what is wrong."""
+    import struct
+
+    empty = _stream_file(tmp_path / "empty.c3d", [])
+    with pytest.raises(cap.CaptureError) as error:
+        cap.read_c3d(empty)
+    assert str(error.value) == f"{empty}: holds no 3-D points"
+    with open(tmp_path / "backwards.c3d", "wb") as handle:
+        cap.C3DWriter(handle, ["a"], 30.0, 0, first_frame=5).close()  # frames 5 to 4
+    with pytest.raises(cap.CaptureError) as error:
+        cap.read_c3d(tmp_path / "backwards.c3d")
+    assert str(error.value) == (
+        f"{tmp_path / 'backwards.c3d'}: declares first frame 5 after last frame 4 (header or "
+        "POINT:FRAMES damaged); it cannot be read"
+    )
+    with open(tmp_path / "rate.c3d", "wb") as handle:
+        writer = cap.C3DWriter(handle, ["a"], 37.0, 1)
+        writer.write(np.ones((1, 1, 3)))
+        writer.close()
+    for rate in (0.0, -5.0, np.inf):
+        path = _patched(
+            tmp_path / "rate.c3d", struct.pack("<f", 37.0), struct.pack("<f", rate), f"r{rate}.c3d"
+        )
+        with pytest.raises(cap.CaptureError) as error:
+            cap.read_c3d(path)
+        assert (
+            str(error.value)
+            == f"{path}: declares a POINT:RATE of {rate!r} Hz; pass a file with a positive rate"
+        )
+    assert cap.read_c3d(tmp_path / "rate.c3d").frame_rate == 37.0
+
+
+def _integer_file(path, scale):
+    """An integer-coded C3D file (POINT:SCALE > 0: coordinates stored as 16-bit integers times the
+    scale), written by the c3d package: 3 frames of 2 markers, in mm."""
+    import warnings
+
+    import c3d
+
+    writer = c3d.Writer(point_rate=30.0, point_scale=scale)
+    points = np.zeros((2, 5))
+    points[:, :3] = [[10.0, 20.0, 30.0], [1.5, 2.5, -3.5]]
+    writer.add_frames([(points + k, np.zeros((0, 0))) for k in range(3)])
+    writer.set_point_labels(["a", "b"])
+    with open(path, "wb") as handle, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        writer.write(handle)
+    return path
+
+
+def _read_frames(path):
+    """The points as the c3d package's own frame loop reads them, in metres (NaN where invalid)."""
+    import warnings
+
+    import c3d
+
+    with open(path, "rb") as handle, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        frames = [points.copy() for _, points, _ in c3d.Reader(handle).read_frames()]
+    points = np.stack(frames)
+    xyz = points[..., :3] / 1000.0
+    xyz[points[..., 3] < 0] = np.nan
+    xyz[(xyz == 0).all(axis=2)] = np.nan
+    return xyz
+
+
+def test_integer_coded_files_are_read_as_the_c3d_package_reads_them(tmp_path):
+    """A positive POINT:SCALE (0.1 here, or 0: anything not negative) marks 16-bit integer
+    coordinates, which are read frame by frame as integers times the scale, not as floats."""
+    import struct
+
+    path = _integer_file(tmp_path / "int.c3d", 0.1)
+    expected = _read_frames(path)
+    assert np.isfinite(expected).all() and expected[0, 0, 2] == pytest.approx(0.03, abs=2e-4)
+    np.testing.assert_allclose(cap.read_c3d(path).points, expected, rtol=1e-6)
+    zero = _patched(path, struct.pack("<f", 0.1), struct.pack("<f", 0.0), "zero.c3d")
+    assert np.isnan(_read_frames(zero)).all()  # every coordinate times 0: at the origin, missing
+    assert np.isnan(cap.read_c3d(zero).points).all()
+
+
+def test_an_empty_part_of_a_string_list_is_skipped_not_its_end():
+    """A LABELS part with no entries (dimensions [w, 0]) is skipped, and the list goes on in
+    LABELS2; a part that is absent ends it."""
+    import c3d
+
+    from wcme.capture.c3d import _c3d_strings
+
+    writer = c3d.Writer()
+    group = writer.point_group
+    group.add_param("LABELS", bytes_per_element=-1, bytes=b"", dimensions=[2, 0])
+    group.add_param("LABELS2", bytes_per_element=-1, bytes=b"a bb", dimensions=[2, 2])
+    group.add_param("LABELS4", bytes_per_element=-1, bytes=b"cc", dimensions=[2, 1])
+    assert _c3d_strings(writer, "POINT:LABELS") == ["a", "bb"]
+
+
+def test_the_reader_class_is_made_once_per_c3d_package_and_reused(monkeypatch):
+    """The c3d.Reader subclass (frame numbers as Python integers) is made on first use and the
+    same class is returned after."""
+    import c3d
+
+    from wcme.capture import c3d as module
+
+    monkeypatch.setattr(module, "_READER_CLASSES", {})
+    made = module._c3d_reader_class(c3d)
+    assert isinstance(made, type) and issubclass(made, c3d.Reader)
+    assert module._c3d_reader_class(c3d) is made and module._READER_CLASSES == {c3d: made}
