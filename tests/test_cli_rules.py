@@ -291,6 +291,18 @@ def test_outputs_go_into_a_folder_given_with_a_slash_or_existing(small_capture, 
     assert sorted(p.name for p in (tmp_path / "there").iterdir()) == ["take_pose.csv"]
 
 
+def test_an_output_ending_in_a_forward_slash_is_a_folder_where_the_separator_is_a_backslash(
+    small_capture, tmp_path, capsys, monkeypatch
+):
+    """``-o OUT/`` names a folder on every system, also where os.sep is a backslash (Windows)."""
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
+    monkeypatch.setattr(os, "sep", "\\")
+    code, _, err = run(["stabilize", source, "-o", f"{tmp_path / 'new'}/", "-q", "--formats", "csv"], capsys)
+    monkeypatch.undo()
+    assert code == 0, err
+    assert sorted(p.name for p in (tmp_path / "new").iterdir()) == ["take_pose.csv"]
+
+
 def test_the_summary_line_counts_statuses_markers_used_and_floor_hits(small_capture, tmp_path, capsys):
     points = small_capture.points.copy()
     points[4] = np.nan

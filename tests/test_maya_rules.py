@@ -303,9 +303,39 @@ def test_fractional_frames_per_second_and_seconds(tmp_path):
 
 
 def test_a_span_of_exactly_the_ratio_is_read(tmp_path):
-    keys = [(float(t), 1.0) for t in (0, 1, 2, 3, 4, 10 * 5 - 1)]  # 50 frames, 6 keyed (ratio 10)
+    keys = [(float(t), 1.0) for t in (0, 1, 2, 3, 4, 10 * 6 - 1)]  # 60 frames, 6 keyed (ratio 10)
     capture = cap.read_maya_ascii(_scene(tmp_path, _curves(_marker("A", keys), size=False)))
-    assert capture.n_frames == 50
+    assert capture.n_frames == 60
     keys = [(float(t), 1.0) for t in (0, 1, 2, 3, 4, 60)]  # 61 frames > 10 x 6
     path = _scene(tmp_path, _curves(_marker("A", keys), size=False), name="far.ma")
     assert "its key times span 61 frames" in _refused(path)
+
+
+def test_units_are_named_as_the_scene_writes_them_less_their_quotes(tmp_path):
+    """An unknown unit is quoted in the message as the scene spells it, only the quotes around it
+    removed (not other characters, not the quotes kept)."""
+    for head, message in [
+        ('currentUnit -l "XparsecX" -t film;', "length unit 'XparsecX' is not known"),
+        ('currentUnit -l cm -t "XdecadeX";', "Maya time unit 'XdecadeX' is not known"),
+        ('currentUnit -l cm -t "decade";', "Maya time unit 'decade' is not known"),
+    ]:
+        path = _scene(tmp_path, _curves(_marker("A", KEYS), head=head), name="u.ma")
+        assert _refused(path).startswith(f"{path}: {message}"), head
+    assert maya._maya_current_unit('currentUnit -l "mm" -t "ntsc"', "p") == ("mm", "ntsc")
+
+
+def test_key_lists_apply_only_to_the_marker_curve_they_follow(tmp_path):
+    """A key list before any node, after a node of another type (an animCurveTA, a rotation) or
+    after a ``select`` (Maya's way of editing another node) is not a marker curve's."""
+    stray = 'setAttr ".ktv[0:2]"  0.0 9.0 1.0 9.0 2.0 9.0;'
+    curves = _marker("A", KEYS)
+    text = _curves(
+        curves,
+        head=f"currentUnit -l centimeter -t film;\n{stray}",
+        extra=['createNode animCurveTA -n "A_rotateX";', f"\t{stray}", "select -ne :time1;", f"\t{stray}"],
+    )
+    capture = cap.read_maya_ascii(_scene(tmp_path, text))
+    np.testing.assert_allclose(capture.points[:, 0], np.array([[1, 2, 3], [2, 3, 4], [3, 4, 5]]) / 100)
+    after_select = _curves(curves, extra=["select -ne :time1;", stray])  # after the last curve
+    capture = cap.read_maya_ascii(_scene(tmp_path, after_select, name="select.ma"))
+    np.testing.assert_allclose(capture.points[:, 0, 2], [0.03, 0.04, 0.05])
