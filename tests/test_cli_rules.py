@@ -10,6 +10,7 @@ import argparse
 import errno
 import json
 import os
+import re
 import signal
 import sys
 import types
@@ -192,13 +193,24 @@ def test_the_help_documents_every_option_and_the_exit_statuses(capsys):
         "no progress bar or summary",
         "F[,F...]",
         "MARKER[,MARKER...]",
-    ):
-        assert phrase in text, phrase
+        "is not ok or floor hit, writing nothing",
+        "-o OUT, --output OUT",
+        "[--reference-frame F]",
+        "[--power P]",
+        "[--min-rigid M]",
+        "CAPTURE [CAPTURE ...]",
+    ):  # each a whole run of words: not inside a longer word
+        assert re.search(rf"(?<!\w){re.escape(phrase)}(?!\w)", text), phrase
     for line in stabilization.OUTPUT_FORMAT.splitlines():  # the format table keeps its layout
         assert line in out.splitlines(), line
     code, out, _ = run(["--help"], capsys)
-    assert code == 0 and "Weight Compensated Motion Estimation (WCME) for facial captures." in out
-    assert "remove the rigid head motion from captures" in out
+    words = " ".join(out.split())
+    for phrase in (
+        "Weight Compensated Motion Estimation (WCME) for facial captures.",
+        "remove the rigid head motion from captures",
+        "usage: wcme [-h] [--version] COMMAND",
+    ):
+        assert code == 0 and re.search(rf"(?<!\w){re.escape(phrase)}(?!\w)", words), phrase
     assert "describe a capture (frames, markers, frame rate)" in out
     code, out, _ = run(["info", "--help"], capsys)
     assert code == 0 and "Read a capture and print what it holds." in out
