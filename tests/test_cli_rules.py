@@ -218,6 +218,81 @@ def test_the_help_documents_every_option_and_the_exit_statuses(capsys):
     assert code == 0 and out.strip() == f"wcme {wcme.__version__}"
 
 
+def _whole(phrase, text):
+    """Whether ``phrase`` is in ``text`` as a whole run of words (not inside a longer word)."""
+    return re.search(rf"(?<!\w){re.escape(phrase)}(?!\w)", text) is not None
+
+
+def test_the_help_reads_whole_as_written(capsys):
+    """The help prints every usage line, description and option help whole and as written: its
+    case, each metavar, and no word glued to another (the unit list and the format table are
+    checked on their own)."""
+    stabilize = (
+        "usage: wcme stabilize [-h] -o OUT [--force] [--formats F[,F...]] [--on-bad-frame {skip,fail}] "
+        "[--reference-frame F] [--power P] [--min-rigid M] [--predefined MARKER[,MARKER...]] [--sequence] "
+        "[--acceleration {anderson,none}] [--max-iterations N] [--tol T] [--units UNIT] [--frame-rate HZ] "
+        "[--chunk-frames N] [--jobs N | --scheduler ADDRESS] [-q] CAPTURE [CAPTURE ...] Read captures, "
+        "estimate the head pose of every frame with WCME (or a predefined marker set), and write the pose, "
+        "the stabilized points and the rigid mask. Captures: Maya ASCII (.ma, animCurveTL marker curves), "
+        "C3D (streamed a chunk at a time), TRC, CSV (columns <marker>_x,_y,_z; optional time in s; "
+        "'# units: mm' and '# frame_rate: 60' lines), or a folder / glob of OBJ/PLY meshes with one "
+        "topology, or NumPy .npy/.npz arrays (F, N, 3) with --units and --frame-rate. A folder of capture "
+        f"files ({', '.join(cli.FILE_SUFFIXES)}), or several captures, give one output set each in the "
+        "folder -o. positional arguments: CAPTURE capture file, a folder of capture files, or a folder / "
+        "glob pattern of mesh files options: -h, --help show this help message and exit -o OUT, --output "
+        "OUT output path: writes OUT.npz, OUT_pose.csv, OUT_stabilized.c3d and OUT_stabilized.trc (a "
+        "folder for several captures; OUT ending in / is a folder, created if needed) --force replace "
+        "existing output files (never an input) --formats F[,F...] output files to write (default "
+        "npz,csv,c3d,trc) --on-bad-frame {skip,fail} skip: frames that cannot be fitted get a NaN pose and "
+        "are counted (default); fail: stop at the first frame whose status is not ok or floor hit, "
+        "writing nothing --reference-frame F frame the head motion is measured against (default 0; "
+        "negative counts from the end) --power P exponent of the cos^P weight function (default "
+        f"{options.DEFAULT_POWER:g}, the paper's) --min-rigid M floor on the rigid set: a count (>= 3) or "
+        f"a fraction of the markers (default {options.DEFAULT_MIN_RIGID:g}) --predefined "
+        "MARKER[,MARKER...] fit by least squares on these markers (at least 3, each once) instead of "
+        "WCME, e.g. ForeHead_L,ForeHead_M,ForeHead_R,NoseTop,NoseHead --sequence choose the rigid "
+        "markers from the whole sequence (wcme.estimate_sequence, beyond the paper) instead of frame by "
+        "frame; it holds the whole capture in memory (about 270 bytes per marker per frame) and refuses "
+        f"captures of more than {stabilization.SEQUENCE_MAX_SAMPLES:,} markers x frames --acceleration "
+        "{anderson,none} none: the paper's plain weight loop (default); anderson: its fixed point "
+        "reached by Anderson extrapolation (needs numba), about 1.8 times fewer fits on the synthetic "
+        "test with the same rigid sets, but other rigid sets in 1-4 % of the frames of real marker clips "
+        f"--max-iterations N cap on WCME iterations per frame (default {options.DEFAULT_MAX_ITERATIONS}) "
+        "--tol T stopping tolerance, relative to the size of the reference (default "
+        f"{options.DEFAULT_TOL:g}) --units UNIT length unit of the capture, overriding the file's:",
+        "--frame-rate HZ frame rate for captures that do not declare one (meshes, CSV) --chunk-frames N "
+        f"frames read and estimated per step (default {stabilization.DEFAULT_CHUNK_FRAMES}); bounds the "
+        "memory --jobs N with several captures, stabilize N at a time in local processes (default 1: "
+        "one after the other); outputs, messages and the table are those of the serial run --scheduler "
+        "ADDRESS with several captures, run each as a task on the Dask distributed scheduler at ADDRESS "
+        "(e.g. tcp://10.0.0.5:8786; pip install wcme[cluster]); its workers must see the captures and -o "
+        "at the same paths -q, --quiet no progress bar or summary",
+        "An input of the run is never an output, even with --force. Times are kept from the capture (a "
+        "CSV time or TRC Time column) and written in full precision; a declared frame rate that "
+        "disagrees with a time column is warned about, and the time column wins.",
+    )
+    info = (
+        "usage: wcme info [-h] [--units UNIT] [--frame-rate HZ] CAPTURE Read a capture and print what it "
+        "holds. positional arguments: CAPTURE options: -h, --help show this help message and exit "
+        "--units UNIT --frame-rate HZ",
+    )
+    main = (
+        "usage: wcme [-h] [--version] COMMAND ... Weight Compensated Motion Estimation (WCME) for facial "
+        "captures. positional arguments: COMMAND stabilize remove the rigid head motion from captures "
+        "info describe a capture (frames, markers, frame rate)",
+    )
+    for argv, phrases in (
+        (["stabilize", "--help"], stabilize),
+        (["info", "--help"], info),
+        (["--help"], main),
+    ):
+        code, out, _ = run(argv, capsys)
+        text = " ".join(out.split())
+        assert code == 0
+        for phrase in phrases:
+            assert _whole(phrase, text), (argv, phrase[:60])
+
+
 def test_units_are_listed_from_the_smallest_scale_up(capsys):
     """--units lists every unit in order of its size in metres (ties alphabetically)."""
     units = cap.LENGTH_UNITS
