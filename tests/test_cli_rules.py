@@ -1389,3 +1389,44 @@ def test_info_counts_missing_samples_and_the_duration(small_capture, tmp_path, c
     assert code == 0 and out.startswith(
         "take.npy: 10 frames x 12 markers at 20 Hz (0.50 s), 4 missing samples"
     )
+
+
+def test_the_progress_bar_names_the_capture_on_its_own_line_and_is_cleared(
+    small_capture, tmp_path, monkeypatch
+):
+    """A capture longer than one chunk shows a bar on stderr named after the capture, counting its
+    frames, on the line given (one per capture with --jobs), refreshed at most twice a second and
+    cleared when done."""
+    import tqdm
+
+    made = []
+
+    class Bar:
+        def __init__(self, **settings):
+            made.append(settings)
+            self.n = 0
+
+        def update(self, n):
+            self.n += n
+
+        def close(self):
+            made.append(self.n)
+
+    monkeypatch.setattr(tqdm, "tqdm", Bar)
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
+    outcome = cli.stabilize_one(
+        source, tmp_path / "s", arguments("--chunk-frames", "4", "--formats", "csv"), progress_position=3
+    )
+    assert outcome.error is None and outcome.n_frames == 10
+    assert made == [
+        {
+            "total": 10,
+            "unit": "frame",
+            "file": sys.stderr,
+            "desc": "take.csv",
+            "leave": False,
+            "mininterval": 0.5,
+            "position": 3,
+        },
+        10,
+    ]
