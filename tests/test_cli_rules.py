@@ -1430,3 +1430,18 @@ def test_the_progress_bar_names_the_capture_on_its_own_line_and_is_cleared(
         },
         10,
     ]
+
+
+def test_predefined_markers_win_over_sequence(small_capture, tmp_path):
+    """--predefined with --sequence fits the predefined markers (least squares on them, every
+    frame), not WCME on the whole sequence."""
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
+    given = ["m3", "m4", "m5", "m6"]
+    options = arguments("--sequence", "--predefined", ",".join(given), "--formats", "npz", "-q")
+    outcome = cli.stabilize_one(source, tmp_path / "s", options)
+    assert outcome.error is None and outcome.used == (4, 4, 4)
+    archive = np.load(tmp_path / "s.npz")
+    assert str(archive["method"]) == "predefined"
+    np.testing.assert_array_equal(
+        archive["rigid_mask"], np.isin(small_capture.marker_names, given)[None].repeat(10, 0)
+    )
