@@ -10,6 +10,7 @@ import argparse
 import errno
 import json
 import os
+import re
 import signal
 import sys
 import types
@@ -192,18 +193,104 @@ def test_the_help_documents_every_option_and_the_exit_statuses(capsys):
         "no progress bar or summary",
         "F[,F...]",
         "MARKER[,MARKER...]",
-    ):
-        assert phrase in text, phrase
+        "is not ok or floor hit, writing nothing",
+        "-o OUT, --output OUT",
+        "[--reference-frame F]",
+        "[--power P]",
+        "[--min-rigid M]",
+        "CAPTURE [CAPTURE ...]",
+    ):  # each a whole run of words: not inside a longer word
+        assert re.search(rf"(?<!\w){re.escape(phrase)}(?!\w)", text), phrase
     for line in stabilization.OUTPUT_FORMAT.splitlines():  # the format table keeps its layout
         assert line in out.splitlines(), line
     code, out, _ = run(["--help"], capsys)
-    assert code == 0 and "Weight Compensated Motion Estimation (WCME) for facial captures." in out
-    assert "remove the rigid head motion from captures" in out
+    words = " ".join(out.split())
+    for phrase in (
+        "Weight Compensated Motion Estimation (WCME) for facial captures.",
+        "remove the rigid head motion from captures",
+        "usage: wcme [-h] [--version] COMMAND",
+    ):
+        assert code == 0 and re.search(rf"(?<!\w){re.escape(phrase)}(?!\w)", words), phrase
     assert "describe a capture (frames, markers, frame rate)" in out
     code, out, _ = run(["info", "--help"], capsys)
     assert code == 0 and "Read a capture and print what it holds." in out
     code, out, _ = run(["--version"], capsys)
     assert code == 0 and out.strip() == f"wcme {wcme.__version__}"
+
+
+def _whole(phrase, text):
+    """Whether ``phrase`` is in ``text`` as a whole run of words (not inside a longer word)."""
+    return re.search(rf"(?<!\w){re.escape(phrase)}(?!\w)", text) is not None
+
+
+def test_the_help_reads_whole_as_written(capsys):
+    """The help prints every usage line, description and option help whole and as written: its
+    case, each metavar, and no word glued to another (the unit list and the format table are
+    checked on their own)."""
+    stabilize = (
+        "usage: wcme stabilize [-h] -o OUT [--force] [--formats F[,F...]] [--on-bad-frame {skip,fail}] "
+        "[--reference-frame F] [--power P] [--min-rigid M] [--predefined MARKER[,MARKER...]] [--sequence] "
+        "[--acceleration {anderson,none}] [--max-iterations N] [--tol T] [--units UNIT] [--frame-rate HZ] "
+        "[--chunk-frames N] [--jobs N | --scheduler ADDRESS] [-q] CAPTURE [CAPTURE ...] Read captures, "
+        "estimate the head pose of every frame with WCME (or a predefined marker set), and write the pose, "
+        "the stabilized points and the rigid mask. Captures: Maya ASCII (.ma, animCurveTL marker curves), "
+        "C3D (streamed a chunk at a time), TRC, CSV (columns <marker>_x,_y,_z; optional time in s; "
+        "'# units: mm' and '# frame_rate: 60' lines), or a folder / glob of OBJ/PLY meshes with one "
+        "topology, or NumPy .npy/.npz arrays (F, N, 3) with --units and --frame-rate. A folder of capture "
+        f"files ({', '.join(cli.FILE_SUFFIXES)}), or several captures, give one output set each in the "
+        "folder -o. positional arguments: CAPTURE capture file, a folder of capture files, or a folder / "
+        "glob pattern of mesh files options: -h, --help show this help message and exit -o OUT, --output "
+        "OUT output path: writes OUT.npz, OUT_pose.csv, OUT_stabilized.c3d and OUT_stabilized.trc (a "
+        "folder for several captures; OUT ending in / is a folder, created if needed) --force replace "
+        "existing output files (never an input) --formats F[,F...] output files to write (default "
+        "npz,csv,c3d,trc) --on-bad-frame {skip,fail} skip: frames that cannot be fitted get a NaN pose and "
+        "are counted (default); fail: stop at the first frame whose status is not ok or floor hit, "
+        "writing nothing --reference-frame F frame the head motion is measured against (default 0; "
+        "negative counts from the end) --power P exponent of the cos^P weight function (default "
+        f"{options.DEFAULT_POWER:g}, the paper's) --min-rigid M floor on the rigid set: a count (>= 3) or "
+        f"a fraction of the markers (default {options.DEFAULT_MIN_RIGID:g}) --predefined "
+        "MARKER[,MARKER...] fit by least squares on these markers (at least 3, each once) instead of "
+        "WCME, e.g. ForeHead_L,ForeHead_M,ForeHead_R,NoseTop,NoseHead --sequence choose the rigid "
+        "markers from the whole sequence (wcme.estimate_sequence, beyond the paper) instead of frame by "
+        "frame; it holds the whole capture in memory (about 270 bytes per marker per frame) and refuses "
+        f"captures of more than {stabilization.SEQUENCE_MAX_SAMPLES:,} markers x frames --acceleration "
+        "{anderson,none} none: the paper's plain weight loop (default); anderson: its fixed point "
+        "reached by Anderson extrapolation (needs numba), about 1.8 times fewer fits on the synthetic "
+        "test with the same rigid sets, but other rigid sets in 1-4 % of the frames of real marker clips "
+        f"--max-iterations N cap on WCME iterations per frame (default {options.DEFAULT_MAX_ITERATIONS}) "
+        "--tol T stopping tolerance, relative to the size of the reference (default "
+        f"{options.DEFAULT_TOL:g}) --units UNIT length unit of the capture, overriding the file's:",
+        "--frame-rate HZ frame rate for captures that do not declare one (meshes, CSV) --chunk-frames N "
+        f"frames read and estimated per step (default {stabilization.DEFAULT_CHUNK_FRAMES}); bounds the "
+        "memory --jobs N with several captures, stabilize N at a time in local processes (default 1: "
+        "one after the other); outputs, messages and the table are those of the serial run --scheduler "
+        "ADDRESS with several captures, run each as a task on the Dask distributed scheduler at ADDRESS "
+        "(e.g. tcp://10.0.0.5:8786; pip install wcme[cluster]); its workers must see the captures and -o "
+        "at the same paths -q, --quiet no progress bar or summary",
+        "An input of the run is never an output, even with --force. Times are kept from the capture (a "
+        "CSV time or TRC Time column) and written in full precision; a declared frame rate that "
+        "disagrees with a time column is warned about, and the time column wins.",
+    )
+    info = (
+        "usage: wcme info [-h] [--units UNIT] [--frame-rate HZ] CAPTURE Read a capture and print what it "
+        "holds. positional arguments: CAPTURE options: -h, --help show this help message and exit "
+        "--units UNIT --frame-rate HZ",
+    )
+    main = (
+        "usage: wcme [-h] [--version] COMMAND ... Weight Compensated Motion Estimation (WCME) for facial "
+        "captures. positional arguments: COMMAND stabilize remove the rigid head motion from captures "
+        "info describe a capture (frames, markers, frame rate)",
+    )
+    for argv, phrases in (
+        (["stabilize", "--help"], stabilize),
+        (["info", "--help"], info),
+        (["--help"], main),
+    ):
+        code, out, _ = run(argv, capsys)
+        text = " ".join(out.split())
+        assert code == 0
+        for phrase in phrases:
+            assert _whole(phrase, text), (argv, phrase[:60])
 
 
 def test_units_are_listed_from_the_smallest_scale_up(capsys):
@@ -289,6 +376,18 @@ def test_outputs_go_into_a_folder_given_with_a_slash_or_existing(small_capture, 
     code, _, err = run(["stabilize", source, "-o", tmp_path / "there", "-q", "--formats", "csv"], capsys)
     assert code == 0, err
     assert sorted(p.name for p in (tmp_path / "there").iterdir()) == ["take_pose.csv"]
+
+
+def test_an_output_ending_in_a_forward_slash_is_a_folder_where_the_separator_is_a_backslash(
+    small_capture, tmp_path, capsys, monkeypatch
+):
+    """``-o OUT/`` names a folder on every system, also where os.sep is a backslash (Windows)."""
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
+    monkeypatch.setattr(os, "sep", "\\")
+    code, _, err = run(["stabilize", source, "-o", f"{tmp_path / 'new'}/", "-q", "--formats", "csv"], capsys)
+    monkeypatch.undo()
+    assert code == 0, err
+    assert sorted(p.name for p in (tmp_path / "new").iterdir()) == ["take_pose.csv"]
 
 
 def test_the_summary_line_counts_statuses_markers_used_and_floor_hits(small_capture, tmp_path, capsys):
@@ -1289,4 +1388,60 @@ def test_info_counts_missing_samples_and_the_duration(small_capture, tmp_path, c
     code, out, _ = run(["info", npy, "--units", "mm", "--frame-rate", "20"], capsys)
     assert code == 0 and out.startswith(
         "take.npy: 10 frames x 12 markers at 20 Hz (0.50 s), 4 missing samples"
+    )
+
+
+def test_the_progress_bar_names_the_capture_on_its_own_line_and_is_cleared(
+    small_capture, tmp_path, monkeypatch
+):
+    """A capture longer than one chunk shows a bar on stderr named after the capture, counting its
+    frames, on the line given (one per capture with --jobs), refreshed at most twice a second and
+    cleared when done."""
+    import tqdm
+
+    made = []
+
+    class Bar:
+        def __init__(self, **settings):
+            made.append(settings)
+            self.n = 0
+
+        def update(self, n):
+            self.n += n
+
+        def close(self):
+            made.append(self.n)
+
+    monkeypatch.setattr(tqdm, "tqdm", Bar)
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
+    outcome = cli.stabilize_one(
+        source, tmp_path / "s", arguments("--chunk-frames", "4", "--formats", "csv"), progress_position=3
+    )
+    assert outcome.error is None and outcome.n_frames == 10
+    assert made == [
+        {
+            "total": 10,
+            "unit": "frame",
+            "file": sys.stderr,
+            "desc": "take.csv",
+            "leave": False,
+            "mininterval": 0.5,
+            "position": 3,
+        },
+        10,
+    ]
+
+
+def test_predefined_markers_win_over_sequence(small_capture, tmp_path):
+    """--predefined with --sequence fits the predefined markers (least squares on them, every
+    frame), not WCME on the whole sequence."""
+    source = cap.write_csv(tmp_path / "take.csv", small_capture)
+    given = ["m3", "m4", "m5", "m6"]
+    options = arguments("--sequence", "--predefined", ",".join(given), "--formats", "npz", "-q")
+    outcome = cli.stabilize_one(source, tmp_path / "s", options)
+    assert outcome.error is None and outcome.used == (4, 4, 4)
+    archive = np.load(tmp_path / "s.npz")
+    assert str(archive["method"]) == "predefined"
+    np.testing.assert_array_equal(
+        archive["rigid_mask"], np.isin(small_capture.marker_names, given)[None].repeat(10, 0)
     )
