@@ -116,21 +116,6 @@ def test_files_that_are_refused_with_their_messages(tmp_path):
     assert str(error.value).startswith(f"{junk}: is not a readable C3D file (")
 
 
-def test_the_raw_header_frame_count(tmp_path):
-    from wcme.capture.c3d import _c3d_declared_frames
-
-    assert _c3d_declared_frames(_ezc3d_file(tmp_path / "a.c3d", n_frames=7)) == 7
-    assert _c3d_declared_frames(_ezc3d_file(tmp_path / "b.c3d", n_frames=5, first_frame=9)) == 5
-    short = tmp_path / "short.c3d"
-    short.write_bytes(b"\x02")
-    assert _c3d_declared_frames(short) is None
-    assert _c3d_declared_frames(tmp_path / "missing.c3d") is None
-    backwards = bytearray(_ezc3d_file(tmp_path / "c.c3d").read_bytes())
-    backwards[6:10] = (9).to_bytes(2, "little") + (3).to_bytes(2, "little")  # first 9, last 3
-    (tmp_path / "d.c3d").write_bytes(bytes(backwards))
-    assert _c3d_declared_frames(tmp_path / "d.c3d") is None
-
-
 def _stream_file(path, names, n_frames=1):
     with open(path, "wb") as handle:
         writer = cap.C3DWriter(handle, names, 30.0, n_frames)
@@ -282,43 +267,6 @@ def test_a_missing_package_says_how_to_install_it(monkeypatch, package, message)
     with pytest.raises(ImportError) as error:
         load()
     assert str(error.value) == message
-
-
-def _raw_c3d_header(path, first, last, *, processor=84, parameter_block=2):
-    """The first blocks of a C3D file: the header (parameter block number in byte 0, first and last
-    frame numbers in bytes 6 to 9) and a parameter block whose byte 3 is 83 + the processor type
-    (84 Intel, 85 DEC, 86 MIPS); the frame numbers in the processor's byte order."""
-    import struct
-
-    raw = bytearray(512 * (parameter_block + 1))
-    raw[0], raw[1] = parameter_block, 0x50
-    raw[6:10] = struct.pack((">" if processor == 86 else "<") + "HH", first, last)
-    raw[(parameter_block - 1) * 512 + 3] = processor
-    path.write_bytes(bytes(raw))
-    return path
-
-
-@pytest.mark.parametrize(("processor", "name"), [(84, "Intel"), (85, "DEC"), (86, "MIPS")])
-def test_the_raw_header_frame_count_is_read_in_the_processors_byte_order(tmp_path, processor, name):
-    """A MIPS file's header holds big-endian frame numbers, Intel and DEC files little-endian ones;
-    the processor type is read from the parameter block the header points to (here block 2 or 3)."""
-    from wcme.capture.c3d import _c3d_declared_frames
-
-    for block in (2, 3):
-        path = _raw_c3d_header(
-            tmp_path / f"{name}{block}.c3d", 3, 260, processor=processor, parameter_block=block
-        )
-        assert _c3d_declared_frames(path) == 258, (name, block)
-
-
-def test_the_raw_header_frame_numbers_are_unsigned_and_one_frame_counts(tmp_path):
-    """Frame numbers are 16-bit unsigned (a last frame of 40,000 is not negative); first = last is
-    one frame, not an unreadable header."""
-    from wcme.capture.c3d import _c3d_declared_frames
-
-    assert _c3d_declared_frames(_raw_c3d_header(tmp_path / "long.c3d", 1, 40_000)) == 40_000
-    assert _c3d_declared_frames(_raw_c3d_header(tmp_path / "mips.c3d", 1, 40_000, processor=86)) == 40_000
-    assert _c3d_declared_frames(_raw_c3d_header(tmp_path / "one.c3d", 7, 7)) == 1
 
 
 def test_the_stream_writers_labels_are_c3d_text_padded_on_the_right(tmp_path):

@@ -32,24 +32,6 @@ def _ezc3d():
     return ezc3d
 
 
-def _c3d_declared_frames(path: Path) -> int | None:
-    """Frame count in the raw C3D header (ezc3d reports what it could read instead).
-
-    None when the header cannot be decoded; 16-bit header fields saturate on
-    very long captures, which only makes the truncation check lenient.
-    """
-    try:
-        with path.open("rb") as handle:
-            header = handle.read(512)
-            handle.seek((header[0] - 1) * 512)
-            parameter_header = handle.read(4)
-        endian = ">" if parameter_header[3] - 83 == 3 else "<"  # 3 = MIPS (big-endian)
-        first, last = struct.unpack(endian + "HH", header[6:10])
-    except (OSError, IndexError, struct.error):
-        return None
-    return last - first + 1 if last >= first else None
-
-
 def _c3d_strings(reader, name: str) -> list[str]:
     """Entries of a C3D string parameter and its continuations (``LABELS``, ``LABELS2``, ...).
 
