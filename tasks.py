@@ -619,10 +619,16 @@ def _mutate_module(name: str, module: dict, equivalent: list[dict], resume: bool
     return _mutation_report(name, work, equivalent, time.perf_counter() - start)
 
 
-def _marks(entry: dict, function: str, added: list[str]) -> bool:
-    """Whether an ``[[equivalent]]`` entry of mutation.toml names this mutant (function, mutated line)."""
+def _marks(entry: dict, function: str, added: list[str], removed: list[str] = ()) -> bool:
+    """Whether an ``[[equivalent]]`` entry of mutation.toml names this mutant: its function and a
+    line the mutant writes (``lines``), or, for a mutant that only deletes, a line it deletes
+    (``deleted``)."""
+    if entry["function"] != function:
+        return False
+    if "deleted" in entry:
+        return not added and any(line.strip() in removed for line in entry["deleted"])
     lines = entry["lines"] if "lines" in entry else [entry["line"]]
-    return entry["function"] == function and any(line.strip() in added for line in lines)
+    return any(line.strip() in added for line in lines)
 
 
 def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: float) -> int:
@@ -653,8 +659,9 @@ def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: flo
     for mutant, state in survivors:
         diff = diffs[mutant]
         added = [d[1:].strip() for d in diff.splitlines() if d.startswith("+") and not d.startswith("+++")]
+        removed = [d[1:].strip() for d in diff.splitlines() if d.startswith("-") and not d.startswith("---")]
         function = mutant.split(".")[-1].split("__mutmut_")[0]
-        reason = next((e["reason"] for e in equivalent if _marks(e, function, added)), None)
+        reason = next((e["reason"] for e in equivalent if _marks(e, function, added, removed)), None)
         if reason:
             counts["equivalent"] += 1
             lines.append(f"equivalent: {mutant} ({reason})")

@@ -178,6 +178,31 @@ def test_every_configured_module_is_a_file_and_every_equivalent_names_one():
     assert {entry["module"] for entry in config["equivalent"]} <= set(modules)
 
 
+def test_an_equivalent_entry_names_a_mutant_by_its_function_and_a_line_it_writes_or_deletes():
+    marks = _tasks()._marks
+    entry = {"function": "x_f", "lines": ["y = 2", "y = 3"], "reason": "r"}
+    assert marks(entry, "x_f", ["y = 3"], ["y = 1"])
+    assert not marks(entry, "x_g", ["y = 3"], ["y = 1"])  # another function's mutant
+    assert not marks(entry, "x_f", ["y = 4"], ["y = 1"])
+    assert not marks(entry, "x_f", [], ["y = 2"])  # a deletion of the line is another mutant
+    assert marks({"function": "x_f", "line": "y = 2"}, "x_f", ["y = 2"])
+    deleted = {"function": "x_f", "deleted": ["z = 1,"], "reason": "r"}
+    assert marks(deleted, "x_f", [], ["z = 1,"])
+    assert not marks(deleted, "x_f", ["z = 2,"], ["z = 1,"])  # the mutant also writes a line
+    assert not marks(deleted, "x_f", [], ["w = 1,"])
+    assert not marks(deleted, "x_g", [], ["z = 1,"])
+
+
+def test_every_equivalent_entry_has_a_reason_and_a_line_to_match():
+    import tomllib
+
+    tasks = _tasks()
+    for entry in tomllib.loads(tasks.MUTATION.read_text(encoding="utf-8"))["equivalent"]:
+        assert entry.get("reason", "").strip(), entry
+        matched = entry.get("lines") or entry.get("deleted") or [entry.get("line")]
+        assert all(isinstance(line, str) and line.strip() for line in matched), entry
+
+
 def test_an_unknown_module_is_an_error_listing_the_known_ones(monkeypatch):
     tasks = _tasks()
     ran = []
