@@ -431,17 +431,21 @@ def spy_on_hand_back(monkeypatch):
     return handed
 
 
-def test_a_near_collinear_rigid_set_is_fitted_again_by_the_numpy_path(monkeypatch):
-    """A rigid set shrinking to a slanted line (spread ratio at round-off) is not decided by the kernel."""
+@pytest.mark.parametrize("acceleration", ["none", "anderson"])
+def test_a_near_collinear_rigid_set_is_fitted_again_by_the_numpy_path(monkeypatch, acceleration):
+    """A rigid set shrinking to a slanted line (spread ratio at round-off) is not decided by the
+    kernel, plain or accelerated: that frame is handed back and refitted by the numpy path (its
+    plain loop); the other is the kernel's (with the plain loop, the same fit to round-off)."""
     ref, frames = line_and_movers()
     options = dict(min_rigid=3, **UNSCREENED)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", wcme.ConvergenceWarning)
         pool = wcme.estimate(ref, frames, backend="numpy", **options)
         handed = spy_on_hand_back(monkeypatch)
-        fast = wcme.estimate(ref, frames, backend="numba", **options)
+        fast = wcme.estimate(ref, frames, backend="numba", acceleration=acceleration, **options)
     assert handed == [[1]]
-    assert_same_fit(fast, pool, atol=1e-12)
+    if acceleration == "none":
+        assert_same_fit(fast, pool, atol=1e-12)
     for name in ("rotation", "translation", "residuals", "weights", "rigid", "iterations", "converged"):
         np.testing.assert_array_equal(getattr(fast, name)[1], getattr(pool, name)[1], err_msg=name)
     assert fast.floor_hit.tolist() == [False, True]
@@ -767,22 +771,6 @@ def test_pose_parameters_take_the_side_of_the_last_quaternion_by_their_dot_produ
         kernel._pose_parameters(rotation.as_matrix(), np.zeros(3), 1.0, like, out)
         side = 1.0 if quaternion @ like > 0 else -1.0
         np.testing.assert_allclose(out[:4], side * quaternion, rtol=0, atol=1e-14)
-
-
-def test_accelerated_loop_hands_a_near_collinear_rigid_set_back_too(monkeypatch):
-    """With Anderson acceleration, as in the plain loop: the frame whose rigid set shrinks to a
-    line is handed back and refitted by the numpy path (its plain loop); the other is the kernel's."""
-    ref, frames = line_and_movers()
-    options = dict(min_rigid=3, **UNSCREENED)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", wcme.ConvergenceWarning)
-        pool = wcme.estimate(ref, frames, backend="numpy", **options)
-        handed = spy_on_hand_back(monkeypatch)
-        fast = wcme.estimate(ref, frames, backend="numba", acceleration="anderson", **options)
-    assert handed == [[1]]
-    for name in ("rotation", "translation", "residuals", "weights", "rigid", "iterations", "converged"):
-        np.testing.assert_array_equal(getattr(fast, name)[1], getattr(pool, name)[1], err_msg=name)
-    assert fast.floor_hit.tolist() == [False, True]
 
 
 @pytest.mark.parametrize("acceleration", ["none", "anderson"])
