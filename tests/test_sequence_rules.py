@@ -5,14 +5,17 @@ broader tests of the estimator leave open."""
 from __future__ import annotations
 
 import sys
+import warnings
 
 import numpy as np
 import pytest
 from scipy import signal
+from scipy.ndimage import uniform_filter1d
 
 import wcme
-from wcme import motion, rigid, sequence
+from wcme import motion, rigid, sequence, synthetic
 from wcme.estimator import ConvergenceWarning
+from wcme.options import WeightOptions
 from wcme.sequence import SequenceOptions
 
 from conftest import move, random_rigid
@@ -298,3 +301,177 @@ def test_the_rounds_stop_when_the_chosen_set_no_longer_changes():
     result = wcme.estimate_sequence(reference, frames, rounds=5)
     rounds = result.outcome.chosen_by_round
     assert 2 <= len(rounds) < 5 and rounds[-1] == rounds[-2]
+
+
+# --- method="denoised": what each step is given, and what it reports --------------------------------
+
+
+def _spy(monkeypatch, name):
+    """Record every call of ``wcme.sequence.NAME`` (args, kwargs, result), passing it through."""
+    calls = []
+    real = getattr(sequence, name)
+
+    def spy(*args, **kwargs):
+        result = real(*args, **kwargs)
+        calls.append((args, kwargs, result))
+        return result
+
+    monkeypatch.setattr(sequence, name, spy)
+    return calls
+
+
+def test_the_denoised_selection_runs_on_the_denoised_frames_with_the_callers_options(monkeypatch):
+    """The denoising is given the frames mapped into the reference pose with the first pass's
+    motion, minus the reference, with the caller's rank and offset; the selection WCME runs on the
+    reference plus the constant offsets and on that plus the low-rank displacement (NaN where a
+    sample is missing); every WCME pass gets the caller's workers."""
+    reference, frames = _deforming_sequence(7)
+    frames[3, 5] = np.nan
+    denoisings = _spy(monkeypatch, "denoise_displacements")
+    passes = _spy(monkeypatch, "estimate_with")
+    wcme.estimate_sequence(
+        reference,
+        frames,
+        method="denoised",
+        rank=3,
+        offset="mean",
+        final_fit="wcme",
+        smooth_frames=1,
+        workers=1,
+    )
+    first = passes[0][2]
+    (displacement, missing), options, (low_rank, constant, kept) = denoisings[0]
+    np.testing.assert_allclose(
+        np.where(missing[..., None], 0.0, displacement),
+        np.nan_to_num(rigid.apply(first.rotation, first.translation, frames) - reference),
+        rtol=0,
+        atol=1e-15,
+    )
+    assert options == dict(rank=3, offset="mean") and kept == 3
+    np.testing.assert_array_equal(missing, np.isnan(frames[..., 0]))
+    selection_reference, selection_frames = passes[1][0][:2]
+    np.testing.assert_allclose(selection_reference, reference + constant, rtol=0, atol=1e-15)
+    expected = reference + constant + low_rank
+    expected[3, 5] = np.nan
+    np.testing.assert_allclose(selection_frames, expected, rtol=0, atol=1e-15)
+    assert len(passes) == 3  # first pass, selection, the final WCME fit
+    assert [kwargs.get("workers") for _, kwargs, _ in passes] == [1, 1, 1]
+
+
+def test_a_frame_is_not_converged_when_any_wcme_pass_reached_the_cap_there(monkeypatch):
+    """converged is False in a frame where the first pass, the selection or the final WCME fit
+    reached max_iterations (each pass standing in for one frame here), True elsewhere."""
+    reference, frames = _deforming_sequence(7, n_frames=12)
+    real = sequence.estimate_with
+    calls = []
+
+    def capped(*args, **kwargs):
+        result = real(*args, **kwargs)
+        result.converged[len(calls) + 1] = False  # pass 0: frame 1, pass 1: frame 2, pass 2: frame 3
+        calls.append(result)
+        return result
+
+    monkeypatch.setattr(sequence, "estimate_with", capped)
+    with pytest.warns(ConvergenceWarning):
+        result = wcme.estimate_sequence(
+            reference, frames, method="denoised", final_fit="wcme", smooth_frames=1
+        )
+    assert len(calls) == 3
+    np.testing.assert_array_equal(np.flatnonzero(~result.converged), [1, 2, 3])
+    assert list(result.status[1:4]) == [motion.STATUS_NOT_CONVERGED] * 3
+
+
+def test_two_frames_are_enough_for_the_denoised_method():
+    """With a single frame the method is the first pass; from two frames on it denoises."""
+    reference, frames = _deforming_sequence(7, n_frames=2)
+    result = wcme.estimate_sequence(reference, frames, method="denoised")
+    assert len(result.outcome.components_kept) == 1
+
+
+def test_smoothing_over_two_frames_averages_each_weight_with_its_neighbour():
+    """smooth_frames=2, the smallest window that smooths: the weights are the chosen sets averaged
+    over two frames (scipy's uniform_filter1d, as for any window)."""
+    rng = np.random.default_rng(7)
+    reference = rng.normal(scale=0.1, size=(30, 3))
+    rotation, translation = random_rigid(rng, 24)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(24, 30, 3))
+    frames[5:9, :3] += 0.02  # three points deform in a burst: the chosen sets change in time
+    raw = wcme.estimate_sequence(reference, frames, method="denoised", smooth_frames=1)
+    smoothed = wcme.estimate_sequence(reference, frames, method="denoised", smooth_frames=2)
+    assert not (raw.weights == raw.weights[:1]).all()
+    expected = uniform_filter1d(raw.weights, size=2, axis=0, mode="nearest")
+    np.testing.assert_allclose(smoothed.weights, expected, atol=1e-12)
+
+
+def test_the_trims_floor_is_min_rigid_of_the_points_present_in_each_frame():
+    """min_rigid as a fraction: the trim keeps at least that share of each frame's points."""
+    rng = np.random.default_rng(11)
+    reference = rng.normal(scale=0.1, size=(40, 3))
+    rotation, translation = random_rigid(rng, 12)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(12, 40, 3))
+    frames[:, :8] += rng.normal(scale=0.01, size=(12, 8, 3))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", motion.BadFrameWarning)
+        floored = wcme.estimate_sequence(reference, frames, method="denoised", smooth_frames=1, min_rigid=0.9)
+    assert (floored.rigid.sum(axis=1) >= 36).all()
+
+
+def test_the_trim_may_stop_exactly_at_the_floor():
+    """Of 40 chosen points 8 are displaced far beyond the noise: with a floor of 32 the trim drops
+    all 8 (exactly the floor is allowed), with a floor of 33 it keeps the set it had."""
+    rng = np.random.default_rng(4)
+    reference = rng.normal(scale=0.1, size=(40, 3))
+    rotation, translation = random_rigid(rng, 3)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(3, 40, 3))
+    frames[:, :8] += 0.01
+    chosen = np.ones((3, 40), bool)
+    missing = np.zeros((3, 40), bool)
+
+    def trimmed(floor):
+        return sequence._final_fit(
+            reference, frames, chosen, missing, "trimmed", WeightOptions(), None, np.full(3, floor), 2.62, 10
+        ).rigid
+
+    np.testing.assert_array_equal(trimmed(32), np.arange(40) >= 8 + np.zeros((3, 1)))
+    np.testing.assert_array_equal(trimmed(33), chosen)
+
+
+def test_the_denoised_reference_frame_keeps_its_points_whatever_the_round_off():
+    """As for the energy method (test_sequence): the trim compares residuals raised to the data's
+    resolution, so a frame equal to the reference up to a few ulps keeps the same points."""
+    seq = synthetic.make_sequence(np.random.default_rng(5), n_frames=40)
+    frames = seq.frames.copy()
+    sets = []
+    for seed in range(4):
+        ulps = np.random.default_rng(seed).integers(-4, 5, size=seq.reference.shape)
+        frames[0] = seq.reference + ulps * np.spacing(np.abs(seq.reference))
+        sets.append(
+            wcme.estimate_sequence(seq.reference, frames, method="denoised", smooth_frames=1).rigid[0]
+        )
+    assert sets[0].sum() > 0.5 * sets[0].size
+    for chosen in sets[1:]:
+        np.testing.assert_array_equal(chosen, sets[0])
+
+
+def test_the_unknown_noise_threshold_uses_the_cubic_term_of_omega():
+    """ω(β) = 0.56 β³ - 0.95 β² + 1.82 β + 1.43: at β = 1/2, 2.1725; a value at 2.16 times the
+    median is below it, one at 2.18 times above."""
+    assert sequence.gavish_donoho_rank([2.16, 1.0, 1.0, 1.0, 1.0], (50, 100)) == 0
+    assert sequence.gavish_donoho_rank([2.18, 1.0, 1.0, 1.0, 1.0], (50, 100)) == 1
+
+
+def test_a_point_missing_from_the_reference_is_never_among_the_floors_points():
+    """on_rejection="floor": the floor's points are the lowest statistics among the points the
+    reference has."""
+    rng = np.random.default_rng(2)
+    reference = rng.normal(scale=0.1, size=(30, 3))
+    smooth = signal.lfilter([1.0], [1.0, -0.9], rng.normal(scale=0.001, size=(120, 30, 3)), axis=0)
+    frames = reference + smooth
+    holed = reference.copy()
+    holed[7] = np.nan
+    result = wcme.estimate_sequence(holed, frames, on_rejection="floor", min_rigid=3)
+    assert result.outcome.noise_model_rejected
+    statistic = np.where(np.arange(30) == 7, np.inf, result.outcome.test.statistic)
+    lowest = np.zeros(30, bool)
+    lowest[np.argsort(statistic)[:3]] = True
+    np.testing.assert_array_equal(result.rigid, np.broadcast_to(lowest, result.rigid.shape))
