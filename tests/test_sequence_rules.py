@@ -475,3 +475,49 @@ def test_a_point_missing_from_the_reference_is_never_among_the_floors_points():
     lowest = np.zeros(30, bool)
     lowest[np.argsort(statistic)[:3]] = True
     np.testing.assert_array_equal(result.rigid, np.broadcast_to(lowest, result.rigid.shape))
+
+
+@pytest.mark.parametrize("collinear", [False, True])
+def test_a_frame_with_three_chosen_points_is_fitted_on_them_unless_they_are_collinear(collinear):
+    """A frame where exactly three chosen points are present is fitted by least squares on them
+    (not floor_hit, whatever the first pass did in its frames); if the three lie on a line, the
+    frame keeps its first-pass motion (floor_hit)."""
+    rng = np.random.default_rng(3)
+    n_frames, n_points = 16, 30
+    reference = rng.normal(scale=0.1, size=(n_points, 3))
+    if collinear:
+        reference[22] = (reference[20] + reference[21]) / 2
+    rotation, translation = random_rigid(rng, n_frames)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(n_frames, n_points, 3))
+    frames[:, :6] += np.sin(np.arange(n_frames))[:, None, None] * 0.01 * rng.normal(size=(1, 6, 3))
+    present = np.isin(np.arange(n_points), [0, 1, 2, 3, 4, 5, 20, 21, 22])
+    frames[5, ~present] = np.nan  # frame 5: the six deforming points and three others
+    first = wcme.estimate(reference, frames)
+    result = wcme.estimate_sequence(reference, frames, method="energy")
+    chosen = result.rigid[0]
+    assert not chosen[:6].any() and chosen[20:23].all()
+    assert first.floor_hit.any()
+    np.testing.assert_array_equal(np.flatnonzero(result.floor_hit), [5] if collinear else [])
+    if collinear:
+        np.testing.assert_array_equal(result.rotation[5], first.rotation[5])
+    else:
+        fitted, _ = rigid.kabsch(reference, frames[5:6], result.weights[5:6])
+        np.testing.assert_allclose(result.rotation[5], fitted[0], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(result.weights[5], chosen & present)
+
+
+def test_a_point_that_cannot_be_judged_is_never_among_the_floors_points():
+    """on_rejection="floor": a point present in two frames only has no statistic (NaN), and the
+    floor's points are the lowest statistics among the others."""
+    rng = np.random.default_rng(2)
+    reference = rng.normal(scale=0.1, size=(30, 3))
+    smooth = signal.lfilter([1.0], [1.0, -0.9], rng.normal(scale=0.001, size=(120, 30, 3)), axis=0)
+    frames = reference + smooth
+    frames[2:, 7] = np.nan
+    result = wcme.estimate_sequence(reference, frames, on_rejection="floor", min_rigid=3)
+    statistic = result.outcome.test.statistic
+    assert result.outcome.noise_model_rejected and np.isnan(statistic[7])
+    lowest = np.zeros(30, bool)
+    lowest[np.argsort(np.nan_to_num(statistic, nan=np.inf))[:3]] = True
+    assert not lowest[7]
+    np.testing.assert_array_equal(result.rigid.any(axis=0), lowest)
