@@ -427,3 +427,72 @@ def test_the_range_finder_is_the_documented_one(rng):
         expected_vectors, expected_values = documented(4, seed, power)
         np.testing.assert_allclose(values, expected_values, rtol=1e-10, err_msg=str(call))
         np.testing.assert_allclose(np.abs(vectors), np.abs(expected_vectors), atol=1e-10, err_msg=str(call))
+
+
+@pytest.mark.parametrize("noise_order", [0, 1])
+def test_the_seed_is_the_range_finders(rng, noise_order):
+    """The seed reaches the range finder (before and after whitening): on a matrix wider than its
+    sketch, another seed gives other components, the same seed the same."""
+    residuals, fields, *_ = _planted(rng, n_frames=120)
+    missing = np.zeros(residuals.shape[:2], bool)
+
+    def run(seed):
+        return sequence.energy_statistic(residuals, missing, fields, noise_order=noise_order, seed=seed)
+
+    np.testing.assert_array_equal(run(3).statistic, run(3).statistic)
+    assert run(3).noise_level != run(0).noise_level
+
+
+@pytest.mark.parametrize(
+    "n_frames, n_points, max_components",
+    [
+        (40, 40, EXACT),  # max_components bounds the components looked for after whitening
+        (12, 12, 16),  # F' - 2 does (F' = F - 1 frames whitened)
+        (20, 4, 16),  # 3N - 7 does
+        (4, 12, 16),  # three whitened frames: one component looked for
+    ],
+)
+def test_after_whitening_the_noise_level_and_threshold_are_those_of_the_whitened_frames(
+    rng, n_frames, n_points, max_components
+):
+    """noise_order=1: the noise level, the components looked for and the threshold are computed
+    again on the whitened frames (F' = F - 1 of them) as for white noise: K' = max(1, min(
+    max_components, F' - 2, 3N - 7)), σ² = E_out / ((F' - K')(3N - 6 - K')), λ*(β) √n σ."""
+    residuals, fields, *_ = _planted(rng, n_frames=n_frames, n_points=n_points, n_deforming=2)
+    residuals[1:] += 0.5 * residuals[:-1]
+    missing = np.zeros(residuals.shape[:2], bool)
+    test = sequence.energy_statistic(residuals, missing, fields, noise_order=1, max_components=max_components)
+    matrix = (residuals - residuals.mean(axis=0)).reshape(n_frames, -1)
+    projected = matrix - (matrix @ fields) @ fields.T
+    u, _, _ = np.linalg.svd(projected, full_matrices=False)
+    first = _looked_for(n_frames, n_points, max_components)
+    noise = projected - u[:, :first] @ (u[:, :first].T @ projected)
+    phi = np.sum(noise[1:] * noise[:-1]) / np.sum(noise * noise)
+    whitened = matrix[1:] - phi * matrix[:-1]
+    projected = whitened - (whitened @ fields) @ fields.T
+    singular = np.linalg.svd(projected, compute_uv=False)
+    looked_for = _looked_for(n_frames - 1, n_points, max_components)
+    outside = np.sum(projected**2) - np.sum(singular[:looked_for] ** 2)
+    level = np.sqrt(outside / ((n_frames - 1 - looked_for) * (3 * n_points - 6 - looked_for)))
+    assert test.noise_level == pytest.approx(level, rel=1e-8)
+    threshold = _known_noise_threshold(n_frames - 1, n_points, level)
+    assert test.components == int(np.sum(singular[:looked_for] > threshold))
+
+
+def test_whitening_uses_the_seed_in_both_range_finders(rng):
+    """noise_order=1 on a sequence longer than the finder's sketch: the components before and
+    after whitening both come from the range finder with the caller's seed."""
+    residuals, fields, *_ = _planted(rng, n_frames=120)
+    residuals[1:] += 0.5 * residuals[:-1]
+    missing = np.zeros(residuals.shape[:2], bool)
+    test = sequence.energy_statistic(residuals, missing, fields, noise_order=1, seed=3)
+    matrix = (residuals - residuals.mean(axis=0)).reshape(120, -1)
+    projected = matrix - (matrix @ fields) @ fields.T
+    vectors, _ = sequence.leading_components(projected, 16, seed=3)
+    noise = projected - vectors @ (vectors.T @ projected)
+    phi = np.sum(noise[1:] * noise[:-1]) / np.sum(noise * noise)
+    whitened = matrix[1:] - phi * matrix[:-1]
+    projected = whitened - (whitened @ fields) @ fields.T
+    _, singular = sequence.leading_components(projected, 16, seed=3)
+    level = np.sqrt((np.sum(projected**2) - np.sum(singular**2)) / ((119 - 16) * (114 - 16)))
+    assert test.noise_level == pytest.approx(level, rel=1e-9)
