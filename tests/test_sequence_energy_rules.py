@@ -140,16 +140,20 @@ def test_degrees_of_freedom_and_cut_follow_the_frames_each_point_is_present_in(r
     missing[:12, 10] = True
     missing[::2, 11] = True
     missing[2:, 12] = True  # present in two frames only
+    missing[3:, 13] = True  # three
+    missing[4:, 14] = True  # four: with k = 1, 2 or 3 components one of 12-14 has F_n - 1 - k = 0
     test = sequence.energy_statistic(residuals, missing, fields, false_rejections=2.0)
     k = test.components
     assert k >= 1
     counts = (~missing).sum(axis=0)
     np.testing.assert_array_equal(test.degrees_of_freedom[:, 0], 3.0 * k)
     np.testing.assert_array_equal(test.degrees_of_freedom[:, 1], 3.0 * (counts - 1 - k))
-    judged = np.arange(40) != 12
+    judged = counts - 1 - k > 0
+    assert (counts - 1 - k == 0).any() and (counts - 1 - k < 0).any()  # both sides of the limit
     expected = stats.f.isf(2.0 / 40, 3 * k, 3 * (counts[judged] - 1 - k))
     np.testing.assert_allclose(test.cut[judged], expected, rtol=1e-12)
-    assert np.isnan(test.cut[12]) and np.isnan(test.statistic[12]) and test.deforming[12]
+    assert np.isnan(test.cut[~judged]).all() and np.isnan(test.statistic[~judged]).all()
+    assert test.deforming[~judged].all() and judged.sum() >= 37
     assert np.isfinite(test.statistic[judged]).all()
 
 
