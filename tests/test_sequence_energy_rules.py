@@ -283,12 +283,16 @@ def test_without_updates_the_start_that_leaves_more_points_below_the_cut_is_take
     np.testing.assert_allclose(test.statistic, best, rtol=1e-8)
 
 
-def test_the_first_update_from_every_point_takes_the_half_with_the_lowest_statistics(rng):
+@pytest.mark.parametrize("min_points", [3, 21])
+def test_the_first_update_from_every_point_takes_the_half_with_the_lowest_statistics(rng, min_points):
     """pose_iterations=1: the start from every point moves once, to the half (rounded up) of the
-    points with the lowest statistics; the other start, to the points below the cut."""
+    points with the lowest statistics, also when that half is exactly min_points; the other
+    start (if it holds min_points), to the points below the cut (at least min_points)."""
     residuals, fields = _with_pose_error(rng, n_points=41)
     missing = np.zeros(residuals.shape[:2], bool)
-    test = sequence.energy_statistic(residuals, missing, fields, pose_iterations=1, max_components=EXACT)
+    test = sequence.energy_statistic(
+        residuals, missing, fields, pose_iterations=1, max_components=EXACT, min_points=min_points
+    )
     k = test.components
     cut = test.cut
 
@@ -300,9 +304,19 @@ def test_the_first_update_from_every_point_takes_the_half_with_the_lowest_statis
     every = _by_the_rule(residuals, missing, fields, k, rigid=np.ones(41, bool))
     halved = _by_the_rule(residuals, missing, fields, k, rigid=lowest(every, 21))
     raw = _by_the_rule(residuals, missing, fields, k)
-    trusting = _by_the_rule(residuals, missing, fields, k, rigid=raw <= cut)
-    moved = _by_the_rule(residuals, missing, fields, k, rigid=trusting <= cut)
-    candidates = [halved, moved]
+    candidates = [halved]
+    if (raw <= cut).sum() >= min_points:
+        trusting = _by_the_rule(residuals, missing, fields, k, rigid=raw <= cut)
+        below = trusting <= cut
+        candidates.append(
+            _by_the_rule(
+                residuals,
+                missing,
+                fields,
+                k,
+                rigid=below if below.sum() >= min_points else lowest(trusting, min_points),
+            )
+        )
     best = max(candidates, key=lambda values: (values <= cut).sum())
     np.testing.assert_allclose(test.statistic, best, rtol=1e-8)
 
