@@ -521,3 +521,23 @@ def test_a_point_that_cannot_be_judged_is_never_among_the_floors_points():
     lowest[np.argsort(np.nan_to_num(statistic, nan=np.inf))[:3]] = True
     assert not lowest[7]
     np.testing.assert_array_equal(result.rigid.any(axis=0), lowest)
+
+
+def test_collinear_chosen_points_fit_no_frame_of_a_complete_sequence():
+    """No point missing, and the chosen points (the three rigid ones) on a line: no frame can be
+    fitted on them, so every frame keeps its first-pass motion (floor_hit)."""
+    rng = np.random.default_rng(2)
+    reference = rng.normal(scale=0.1, size=(10, 3))
+    reference[2] = (reference[0] + reference[1]) / 2
+    rotation, translation = random_rigid(rng, 40)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(40, 10, 3))
+    t = np.arange(40)[:, None, None]
+    frames[:, 3:] += 0.01 * (
+        np.sin(t / 3) * rng.normal(size=(1, 7, 3)) + np.cos(t / 5) * rng.normal(size=(1, 7, 3))
+    )
+    first = wcme.estimate(reference, frames, min_rigid=3)
+    result = wcme.estimate_sequence(reference, frames, min_rigid=3, on_rejection="floor")
+    assert not result.outcome.noise_model_rejected and result.outcome.chosen_by_round[-1] == 3
+    np.testing.assert_array_equal(~result.outcome.test.deforming, np.arange(10) < 3)
+    assert result.floor_hit.all()
+    np.testing.assert_array_equal(result.rotation, first.rotation)
