@@ -514,3 +514,19 @@ def test_whitening_uses_the_seed_in_both_range_finders(rng):
     _, singular = sequence.leading_components(projected, 16, seed=3)
     level = np.sqrt((np.sum(projected**2) - np.sum(singular**2)) / ((119 - 16) * (114 - 16)))
     assert test.noise_level == pytest.approx(level, rel=1e-9)
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_a_small_rotation_about_each_axis_is_a_rigid_field(rng, axis):
+    """The fields hold the infinitesimal rotation ω × (v - centroid) about x, y and z alike."""
+    reference = rng.normal(scale=0.1, size=(20, 3))
+    fields = sequence.rigid_motion_fields(reference)
+    motion = np.cross(np.eye(3)[axis], reference - reference.mean(axis=0)).ravel()
+    assert np.linalg.norm(motion - fields @ (fields.T @ motion)) < 1e-12 * np.linalg.norm(motion)
+
+
+def test_the_known_noise_factor_is_the_documented_formula_off_the_square_case():
+    """λ*(β) = √(2(β + 1) + 8β / (β + 1 + √(β² + 14β + 1))), here at β = 1/2 and 1/10."""
+    for beta in (0.5, 0.1):
+        expected = np.sqrt(2 * (beta + 1) + 8 * beta / (beta + 1 + np.sqrt(beta**2 + 14 * beta + 1)))
+        assert sequence.gavish_donoho_known_noise_factor(beta) == pytest.approx(expected, rel=1e-12)
