@@ -541,3 +541,15 @@ def test_collinear_chosen_points_fit_no_frame_of_a_complete_sequence():
     np.testing.assert_array_equal(~result.outcome.test.deforming, np.arange(10) < 3)
     assert result.floor_hit.all()
     np.testing.assert_array_equal(result.rotation, first.rotation)
+
+
+def test_the_weight_loop_s_acceleration_is_checked_and_reaches_every_pass(monkeypatch):
+    """``acceleration`` is a weight-loop option like the others: an unknown one is refused by
+    name, and the one given is what every WCME pass runs with (and what the estimate records)."""
+    reference, frames = _deforming_sequence(7)
+    with pytest.raises(ValueError, match="acceleration"):
+        wcme.estimate_sequence(reference, frames, acceleration="fastest")
+    passes = _spy(monkeypatch, "estimate_with")
+    result = wcme.estimate_sequence(reference, frames, method="denoised", acceleration="anderson")
+    assert len(passes) >= 2 and all(args[2].acceleration == "anderson" for args, _, _ in passes)
+    assert result.options["acceleration"] == "anderson"
