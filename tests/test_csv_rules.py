@@ -4,8 +4,8 @@ refuses, with the whole message (the file's path first, then what is wrong and t
 
 from __future__ import annotations
 
+import sys
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -224,11 +224,29 @@ def test_uneven_times_are_kept_frame_by_frame(tmp_path):
     np.testing.assert_array_equal(capture.times, [0.0, 0.25, 1.0])
 
 
-def test_the_rate_warning_points_at_the_caller(tmp_path):
+def test_the_rate_warning_points_at_the_caller(tmp_path, warning_spy):
     path = _table(tmp_path, "time,A_x,A_y,A_z\n0,1,2,3\n0.04,1,2,3\n")
-    with pytest.warns(cap.CaptureWarning) as record:
-        cap.read_csv(path, frame_rate=50.0)
-    assert "capture" not in Path(record[0].filename).parts  # the caller's line, not the reader's
+    line = sys._getframe().f_lineno + 1
+    cap.read_csv(path, frame_rate=50.0)
+    assert warning_spy.where(cap.CaptureWarning) == (__file__, line)  # the caller's line
+
+
+def test_a_rate_off_by_exactly_the_tolerance_is_the_time_columns_without_a_warning(tmp_path):
+    """The declared rate disagrees only beyond the tolerance: 1001 Hz against a 1000 Hz time
+    column is off by exactly 1e-3 of it (1 Hz, exact in binary), and is not warned about."""
+    path = _table(tmp_path, "time,A_x,A_y,A_z\n0,1,2,3\n0.001,1,2,3\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert cap.read_csv(path, frame_rate=1001.0).frame_rate == 1000.0
+        assert cap.read_csv(path, frame_rate=999.0).frame_rate == 1000.0
+
+
+def test_a_metadata_value_is_read_as_written_less_quotes_and_blanks_around_it(tmp_path):
+    """Only quotes and blanks around a '# key: value' line's value are dropped: 'Xmm' is not 'mm'."""
+    message = _refused(_table(tmp_path, "# units: Xmm\nA_x,A_y,A_z\n1,2,3\n"))
+    assert "'Xmm'" in message
+    quoted = _table(tmp_path, "# units: ' \"mm\" '\nA_x,A_y,A_z\n1,2,3\n", name="q.csv")
+    np.testing.assert_allclose(cap.read_csv(quoted, frame_rate=1.0).points, [[[0.001, 0.002, 0.003]]])
 
 
 def test_write_csv_writes_metres_by_default(tmp_path):
