@@ -122,8 +122,10 @@ def test_smoothing_averages_each_points_weight_over_frames():
 # --- the floor under the trim ------------------------------------------------------------------
 
 
-def test_trim_never_goes_below_min_rigid():
-    """8 of 40 points deform strongly; with ``min_rigid=36`` the trim may not drop them all."""
+@pytest.mark.parametrize("min_rigid", [36, 0.9], ids=["count", "fraction"])
+def test_trim_never_goes_below_min_rigid(min_rigid):
+    """8 of 40 points deform strongly; with ``min_rigid=36`` (or 0.9, the same share of each
+    frame's 40 points) the trim may not drop them all."""
     rng = np.random.default_rng(11)
     reference = rng.normal(scale=0.1, size=(40, 3))
     rotation, translation = random_rigid(rng, 12)
@@ -133,7 +135,9 @@ def test_trim_never_goes_below_min_rigid():
     assert (free.rigid.sum(axis=1) < 36).any(), "the test needs a trim that would go below the floor"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", wcme.motion.BadFrameWarning)
-        floored = estimate_denoised(reference, frames, final_fit="trimmed", smooth_frames=1, min_rigid=36)
+        floored = estimate_denoised(
+            reference, frames, final_fit="trimmed", smooth_frames=1, min_rigid=min_rigid
+        )
     assert (floored.rigid.sum(axis=1) >= 36).all()
 
 

@@ -5,7 +5,6 @@ broader tests of the estimator leave open."""
 from __future__ import annotations
 
 import sys
-import warnings
 
 import numpy as np
 import pytest
@@ -401,19 +400,6 @@ def test_smoothing_over_two_frames_averages_each_weight_with_its_neighbour():
     assert not (raw.weights == raw.weights[:1]).all()
     expected = uniform_filter1d(raw.weights, size=2, axis=0, mode="nearest")
     np.testing.assert_allclose(smoothed.weights, expected, atol=1e-12)
-
-
-def test_the_trims_floor_is_min_rigid_of_the_points_present_in_each_frame():
-    """min_rigid as a fraction: the trim keeps at least that share of each frame's points."""
-    rng = np.random.default_rng(11)
-    reference = rng.normal(scale=0.1, size=(40, 3))
-    rotation, translation = random_rigid(rng, 12)
-    frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(12, 40, 3))
-    frames[:, :8] += rng.normal(scale=0.01, size=(12, 8, 3))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", motion.BadFrameWarning)
-        floored = wcme.estimate_sequence(reference, frames, method="denoised", smooth_frames=1, min_rigid=0.9)
-    assert (floored.rigid.sum(axis=1) >= 36).all()
 
 
 def test_the_trim_may_stop_exactly_at_the_floor():
