@@ -472,14 +472,18 @@ def test_a_timeline_too_sparse_to_pad_gives_consecutive_frames_with_a_warning(sm
 # ------------------------------------------------------------------ the outputs
 
 
-def test_a_c3d_output_holds_the_absent_frames_as_invalid_ones_with_a_warning(small_capture, tmp_path):
+@pytest.mark.parametrize(("source", "named"), [("t.csv", "t.csv"), ("", "the capture")])
+def test_a_c3d_output_holds_the_absent_frames_as_invalid_ones_with_a_warning(
+    small_capture, tmp_path, source, named
+):
+    """The warning names the capture (a capture without a source name is "the capture")."""
     time = np.array([0, 1, 2, 5, 6, 7, 8, 9, 10, 12]) / 50.0
-    capture = timed(small_capture, time, source="t.csv")
+    capture = timed(small_capture, time, source=source)
     result = stabilization.stabilize(capture)
     with pytest.warns(UserWarning) as caught:
         stabilization.write_stabilized(tmp_path / "o", capture, result, reference_frame=0, options={})
     assert [str(w.message) for w in caught] == [
-        "t.csv: 3 frames are absent from its timeline; the C3D output (evenly spaced frames) holds "
+        f"{named}: 3 frames are absent from its timeline; the C3D output (evenly spaced frames) holds "
         "them as frames of invalid samples"
     ]
     read = wcme.read_capture(tmp_path / "o_stabilized.c3d")
@@ -629,20 +633,6 @@ def test_outputs_written_a_chunk_at_a_time_are_those_written_at_once(small_captu
     c3d_whole = wcme.read_capture(tmp_path / "whole_stabilized.c3d")
     c3d_parts = wcme.read_capture(tmp_path / "parts_stabilized.c3d")
     np.testing.assert_array_equal(c3d_whole.points, c3d_parts.points)
-
-
-def test_a_capture_without_a_source_name_is_called_the_capture_in_the_writer_s_warnings(
-    small_capture, tmp_path
-):
-    time = np.array([0, 1, 2, 5, 6, 7, 8, 9, 10, 12]) / 50.0
-    capture = timed(small_capture, time)  # no source name
-    result = stabilization.stabilize(capture)
-    with pytest.warns(UserWarning) as caught:
-        stabilization.write_stabilized(tmp_path / "o", capture, result, reference_frame=0, options={})
-    assert [str(w.message) for w in caught] == [
-        "the capture: 3 frames are absent from its timeline; the C3D output (evenly spaced frames) "
-        "holds them as frames of invalid samples"
-    ]
 
 
 def test_write_stabilized_refuses_existing_outputs_without_force(small_capture, tmp_path):
