@@ -957,14 +957,16 @@ def test_a_crashed_process_is_only_its_capture_s_failure(small_capture, tmp_path
             return super().submit(function, *args, **kwargs)
 
     monkeypatch.setattr(concurrent.futures, "ProcessPoolExecutor", Crashing)
+    _only_b_fails(tmp_path, small_capture, capsys, ["--jobs", "2"], "BrokenProcessPool: killed")
+
+
+def _only_b_fails(tmp_path, small_capture, capsys, flags, reason):
+    """A batch of a.csv, b.trc and c.csv whose worker for b.trc is lost: exit status 1, the first
+    error line names b.trc and the reason, and the other two captures are written."""
     folder = _session(tmp_path, small_capture, ("a.csv", "b.trc", "c.csv"))
-    code, _, err = run(
-        ["stabilize", folder, "-o", tmp_path / "out", "--formats", "npz", "--jobs", "2"], capsys
-    )
+    code, _, err = run(["stabilize", folder, "-o", tmp_path / "out", "--formats", "npz", *flags], capsys)
     assert code == 1
-    assert err.splitlines()[0] == (
-        f"wcme stabilize: error: {folder / 'b.trc'}: its worker stopped (BrokenProcessPool: killed)"
-    )
+    assert err.splitlines()[0] == f"wcme stabilize: error: {folder / 'b.trc'}: its worker stopped ({reason})"
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["a.npz", "c.npz"]
 
 
@@ -1061,15 +1063,7 @@ def test_a_cluster_runs_one_uniquely_named_task_per_capture_with_absolute_paths(
 
 def test_a_lost_cluster_worker_is_only_its_capture_s_failure(small_capture, tmp_path, capsys, monkeypatch):
     _fake_distributed(monkeypatch, dies=("b.trc",))
-    folder = _session(tmp_path, small_capture, ("a.csv", "b.trc", "c.csv"))
-    code, _, err = run(
-        ["stabilize", folder, "-o", tmp_path / "out", "--formats", "npz", "--scheduler", "tcp://h:1"], capsys
-    )
-    assert code == 1
-    assert err.splitlines()[0] == (
-        f"wcme stabilize: error: {folder / 'b.trc'}: its worker stopped (RuntimeError: worker lost)"
-    )
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["a.npz", "c.npz"]
+    _only_b_fails(tmp_path, small_capture, capsys, ["--scheduler", "tcp://h:1"], "RuntimeError: worker lost")
 
 
 def test_a_cluster_task_s_failure_names_the_capture_as_given(tmp_path, monkeypatch):
