@@ -49,8 +49,19 @@ sequence, by a test of each point's residual against its own noise.
    points (the oracle's estimator on the chosen set), then steps 2-5 again
    from that motion, until the set no longer changes (at most ``rounds``
    times, default 5). A first pass far off (handle offsets straight out of the
-   plane make per-frame WCME tens of times the oracle) can leave the first
-   round with few points; the refit on them brings the next round closer.
+   plane make per-frame WCME tens of times the oracle) makes the pose error of
+   step 4 large, and the concentration steps from every point can settle on a
+   mix of rigid and deforming points; hence, by default
+   (``pose_search="elemental"``), step 4 also starts from random sets of three
+   points, as many as make missing every set of rigid points no likelier than
+   the cut's own error rate when half of the points deform
+   (:func:`elemental_start_count`), and keeps the start that leaves the most
+   points below the cut. A point near the cut can then enter and leave the set
+   in alternate rounds; the rounds also stop when the set below the cut
+   repeats that of an earlier round (after the refit on it; not the floor's
+   set when the data reject the noise model, which is no verdict of the
+   test). ``pose_search="half"`` is the earlier search (the two starts only,
+   and no stop at a cycle).
 
 When fewer points than the floor fall below the cut, the data reject the
 noise model (no point looks like noise), and by default the result is
@@ -58,7 +69,9 @@ that of ``method="denoised"`` instead (``on_rejection``).
 
 No number in this chain is set by hand: the component threshold follows
 from the estimated noise level, the cut from the F distribution that
-the noise model gives, at the stated error rate. The floor: never fewer
+the noise model gives, at the stated error rate, and the number of elemental
+starts from the same error rate and the assumption that at most half of the
+points deform. The floor: never fewer
 than ``min_rigid`` points (the lowest statistics are kept if the cut would
 leave fewer), and a frame with fewer than three usable chosen points, or
 collinear ones, keeps its first-pass motion (``floor_hit``).
@@ -338,6 +351,37 @@ def leading_components(
     return basis @ small_u[:, :wanted], values[:wanted]
 
 
+#: How :func:`energy_statistic` searches for the points the pose error is fitted to (``pose_search``).
+POSE_SEARCHES = ("elemental", "half")
+
+#: Default of ``pose_search``: the two starts of ``"half"`` and random elemental starts.
+DEFAULT_POSE_SEARCH = "elemental"
+
+#: Points that determine a rigid field ``t + ω × v`` (six unknowns, three coordinates a point;
+#: two points leave the rotation about the line through them free).
+ELEMENTAL_SIZE = 3
+
+#: Share of deforming points the elemental starts are counted for: the method assumes no more
+#: than about half of the points deform (the start of the search is the better half).
+ELEMENTAL_CONTAMINATION = 0.5
+
+
+def elemental_start_count(n_points: int, false_rejections: float) -> int:
+    """Random elemental starts of ``pose_search="elemental"`` for ``n_points`` judged points.
+
+    The count ``m`` for which all ``m`` random sets of :data:`ELEMENTAL_SIZE` points
+    hold a deforming point with no more probability than the cut rejects a rigid point,
+    ``false_rejections / n_points``, when a share :data:`ELEMENTAL_CONTAMINATION` of the
+    points deforms: ``m = ⌈log(false_rejections / n_points) / log(1 - (1 - ε)^3)⌉``
+    (the count of random starts of RANSAC and FAST-LTS), at least 1.
+    """
+    miss = false_rejections / max(int(n_points), 1)
+    clean = (1.0 - ELEMENTAL_CONTAMINATION) ** ELEMENTAL_SIZE
+    if miss >= 1.0:
+        return 1
+    return max(1, int(np.ceil(np.log(miss) / np.log1p(-clean))))
+
+
 @dataclasses.dataclass(frozen=True)
 class EnergyTest:
     """The per-point test of :func:`energy_statistic` on one sequence.
@@ -382,6 +426,7 @@ def energy_statistic(
     pose_iterations: int = 50,
     min_points: int = 3,
     seed: int = 0,
+    pose_search: str = DEFAULT_POSE_SEARCH,
 ) -> EnergyTest:
     """Per-point energy in the leading temporal components over its noise level, and the cut.
 
@@ -420,12 +465,29 @@ def energy_statistic(
     pose_iterations, min_points : int
         See ``remove_pose``.
     seed : int
-        Seed of the range finder's random matrix (:func:`leading_components`).
+        Seed of the range finder's random matrix (:func:`leading_components`) and of the
+        elemental starts (``pose_search``).
+    pose_search : {"elemental", "half"}
+        Where the search for the points taken as rigid (``remove_pose``) starts; of
+        all starts, the one that leaves the most points below the cut is kept (the
+        first on a tie). ``"half"``: two starts, every point (then trimmed to the
+        better half) and the points below the cut as the current fit stands. The
+        concentration steps find a local optimum only: when the current fit is far
+        off and the deforming points move nearly as one rigid body (offsets straight
+        out of the plane), the pose error fitted to every point is a mixture, and its
+        better half mixes rigid and deforming points. ``"elemental"`` (default): those
+        two, then :func:`elemental_start_count` starts from random sets of three
+        judged points (FAST-LTS's elemental starts; Rousseeuw and Van Driessen,
+        "Computing LTS regression for large data sets", Data Min. Knowl. Disc. 12,
+        2006), as many as make missing every set of rigid points no likelier than
+        the cut's error rate.
 
     Returns
     -------
     EnergyTest
     """
+    if pose_search not in POSE_SEARCHES:
+        raise ValueError(f"pose_search={pose_search!r} is not known; use one of {POSE_SEARCHES}")
     n_frames, n_points = missing.shape
     present = ~missing
     counts = present.sum(axis=0)
@@ -494,6 +556,68 @@ def energy_statistic(
         values[judged] = (energy[judged] / numerator[judged]) / (outside_energy[judged] / denominator[judged])
         return values
 
+    if remove_pose and pose_search == "elemental":
+        # the same fit through the normal equations, summed from each point's own 6 x 6 block,
+        # for many sets at once, and each point's energy as a quadratic form in the pose: the
+        # elemental starts (the best one's set is settled again by ``statistics``)
+        point_fields = fields.reshape(n_points, 3, 6)
+        blocks = np.einsum("nci,ncj->nij", point_fields, point_fields).reshape(n_points, 36)
+        moments = np.einsum("nci,nck->nik", point_fields, inside.reshape(shape)).reshape(n_points, -1)
+        inside_energy = np.einsum("nck,nck->n", inside.reshape(shape), inside.reshape(shape))
+        noise_energy = np.where(judged, outside_energy / np.where(judged, denominator, 1.0), np.nan)
+
+    def many_statistics(rigid):
+        """:func:`statistics` of each row of ``rigid`` (S, N) by the normal equations."""
+        weights = rigid.astype(float)
+        gram = (weights @ blocks).reshape(-1, 6, 6)
+        moment = (weights @ moments).reshape(-1, 6, components)
+        try:
+            pose = np.linalg.solve(gram, moment)  # (S, 6, k)
+        except np.linalg.LinAlgError:  # a collinear set leaves a field free
+            pose = np.linalg.pinv(gram) @ moment
+        # |inside_n - F_n pose|^2 = |inside_n|^2 - 2 pose . F_n' inside_n + pose' F_n' F_n pose
+        cross = pose.reshape(-1, 6 * components) @ moments.T
+        square = (pose @ pose.transpose(0, 2, 1)).reshape(-1, 36) @ blocks.T
+        energy = np.maximum(inside_energy - 2 * cross + square, 0.0)
+        return (energy / numerator) / noise_energy
+
+    def many_lowest(values, count):
+        chosen = np.zeros(values.shape, bool)
+        order = np.argpartition(np.where(judged, values, np.inf), count - 1, axis=1)[:, :count]
+        np.put_along_axis(chosen, order, True, axis=1)
+        return chosen
+
+    def settle_many(rigid):
+        """:func:`settle` of every row of ``rigid`` at once (each trimmed first); the best row's
+        points taken as rigid (the most below the cut, the first on a tie)."""
+        half = int(np.ceil(judged.sum() / 2))
+        trimming = np.full(rigid.shape[0], half >= min_points)
+        done = np.zeros(rigid.shape[0], bool)
+        values = many_statistics(rigid)
+        for _ in range(int(pose_iterations)):
+            # starts that have reached the same set go on as one (the first of them)
+            keys = np.packbits(np.column_stack([rigid, trimming, done]), axis=1)
+            first = np.array(
+                sorted({row.tobytes(): i for i, row in reversed(list(enumerate(keys)))}.values())
+            )
+            rigid, trimming, done, values = rigid[first], trimming[first], done[first], values[first]
+            below = judged & (values <= cut)
+            few = below.sum(axis=1) < min_points
+            if few.any():  # too few for a pose: the lowest statistics
+                below[few] = many_lowest(values[few], min_points)
+            new = below
+            if trimming.any():
+                new[trimming] = many_lowest(values[trimming], half)
+            unchanged = (new == rigid).all(axis=1)
+            done |= ~trimming & unchanged
+            trimming &= ~unchanged
+            if done.all():
+                break
+            rigid[~done] = new[~done]
+            values[~done] = many_statistics(rigid[~done])
+        counts = (judged & (values <= cut)).sum(axis=1)
+        return rigid[int(np.argmax(counts))]
+
     def lowest(values, count):
         chosen = np.zeros(n_points, bool)
         chosen[np.argsort(np.where(judged, values, np.inf))[:count]] = True
@@ -530,6 +654,16 @@ def energy_statistic(
         if trusting.sum() >= min_points:
             starts.append((trusting, False))
         settled = [settle(rigid, trimming) for rigid, trimming in starts]
+        candidates = np.flatnonzero(judged)
+        if pose_search == "elemental" and candidates.size > ELEMENTAL_SIZE:
+            # random elemental sets (FAST-LTS): with enough of them, one holds rigid points only;
+            # the best is settled again by the same fit as the other starts
+            generator = np.random.default_rng((int(seed), 1))
+            count = elemental_start_count(candidates.size, false_rejections)
+            elemental = np.zeros((count, n_points), bool)
+            for row in elemental:
+                row[generator.choice(candidates, ELEMENTAL_SIZE, replace=False)] = True
+            settled.append(settle(settle_many(elemental), False))
         statistic = max(settled, key=lambda result: result[1])[0]
     return EnergyTest(statistic, cut, components, noise_level, degrees)
 
@@ -581,7 +715,15 @@ DEFAULT_PASSES = 1
 DEFAULT_SMOOTH_FRAMES = 5
 
 #: The options of ``method="energy"`` a sequence estimate records, in order.
-ENERGY_OPTIONS = ("method", "rounds", "max_components", "false_rejections", "noise_order", "remove_pose")
+ENERGY_OPTIONS = (
+    "method",
+    "rounds",
+    "max_components",
+    "false_rejections",
+    "noise_order",
+    "remove_pose",
+    "pose_search",
+)
 
 #: The options of ``method="denoised"`` a sequence estimate records, in order.
 DENOISED_OPTIONS = (
@@ -631,6 +773,7 @@ class SequenceOptions(Mapping):
     false_rejections: float = DEFAULT_FALSE_REJECTIONS
     noise_order: int = DEFAULT_NOISE_ORDER
     remove_pose: bool = DEFAULT_REMOVE_POSE
+    pose_search: str = DEFAULT_POSE_SEARCH
     on_rejection: str = DEFAULT_ON_REJECTION
     rank: int | str = DEFAULT_RANK
     offset: str = DEFAULT_OFFSET
@@ -644,6 +787,8 @@ class SequenceOptions(Mapping):
     def __post_init__(self):
         if self.method not in METHODS:
             raise ValueError(f"method={self.method!r} is not known; use one of {METHODS}")
+        if self.pose_search not in POSE_SEARCHES:
+            raise ValueError(f"pose_search={self.pose_search!r} is not known; use one of {POSE_SEARCHES}")
         if self.on_rejection not in ON_REJECTIONS:
             raise ValueError(f"on_rejection={self.on_rejection!r} is not known; use 'denoised' or 'floor'")
         for name, value in (("rounds", self.rounds), ("max_components", self.max_components)):
@@ -750,6 +895,7 @@ def estimate_sequence(
     false_rejections: float = DEFAULT_FALSE_REJECTIONS,
     noise_order: int = DEFAULT_NOISE_ORDER,
     remove_pose: bool = DEFAULT_REMOVE_POSE,
+    pose_search: str = DEFAULT_POSE_SEARCH,
     on_rejection: str = DEFAULT_ON_REJECTION,
     rank=DEFAULT_RANK,
     offset: str = DEFAULT_OFFSET,
@@ -791,7 +937,9 @@ def estimate_sequence(
     rounds : int
         ``"energy"``: most rounds of test and refit; they stop earlier
         when the chosen set no longer changes (two or three rounds on the
-        default synthetic test). Default 5, a cap on the cost, not tuned
+        default synthetic test), or, with ``pose_search="elemental"``, when
+        the set below the cut repeats that of an earlier round (after the
+        refit on it). Default 5, a cap on the cost, not tuned
         (the notebook ``beyond_sequence`` shows 1-5 rounds).
     max_components : int
         ``"energy"``: most temporal components looked for (default 16,
@@ -814,6 +962,16 @@ def estimate_sequence(
         ``"energy"``: remove the current fit's pose error from the leading
         components before the test (default True; see
         :func:`energy_statistic`).
+    pose_search : {"elemental", "half"}
+        ``"energy"``: where the search for the points the pose error is fitted
+        to starts (:func:`energy_statistic`). ``"elemental"`` (default): the two
+        starts of ``"half"`` and random sets of three points, as many as
+        :func:`elemental_start_count` gives, keeping the start that leaves the
+        most points below the cut; ``"half"``: every point trimmed to the
+        better half, and the points below the cut as the current fit stands
+        (the earlier default; with handle offsets straight out of the plane
+        it can settle on a mix of rigid and deforming points, and the data
+        then reject the noise model).
     on_rejection : {"denoised", "floor"}
         ``"energy"``: what to do when the data reject its noise model, i.e.
         when fewer points than the floor ``min_rigid`` fall below the cut in
@@ -907,6 +1065,7 @@ def estimate_sequence(
         false_rejections=false_rejections,
         noise_order=noise_order,
         remove_pose=remove_pose,
+        pose_search=pose_search,
         on_rejection=on_rejection,
         rank=rank,
         offset=offset,
@@ -985,6 +1144,7 @@ def _energy_from_first_pass(reference, finite_reference, frames, first, options:
     motion_rotation, motion_translation = first.rotation, first.translation
     weights, rigid, floor_hit = first.weights, first.rigid, first.floor_hit.copy()
     chosen_by_round, test, chosen, rejected = [], None, None, False
+    earlier = set()  # the cut's sets of the rounds so far (pose_search="elemental": stop at a cycle)
     if n_frames > 2:
         reference_filled = np.where(finite_reference[:, None], reference, 0.0)
         fields = rigid_motion_fields(np.where(finite_reference[:, None], reference, np.nan))
@@ -1005,6 +1165,7 @@ def _energy_from_first_pass(reference, finite_reference, frames, first, options:
                 false_rejections=options.false_rejections,
                 noise_order=options.noise_order,
                 remove_pose=options.remove_pose,
+                pose_search=options.pose_search,
                 min_points=floor,
             )
             new = ~test.deforming & finite_reference
@@ -1018,7 +1179,11 @@ def _energy_from_first_pass(reference, finite_reference, frames, first, options:
             chosen_by_round.append(int(new.sum()))
             if chosen is not None and (new == chosen).all():
                 break
+            # the cut's set of an earlier round: a cycle, which further rounds would only repeat
+            cycle = options.pose_search == "elemental" and not rejected and new.tobytes() in earlier
             chosen = new
+            if not rejected:
+                earlier.add(chosen.tobytes())
             rigid = usable & chosen[None, :]
             weights = rigid.astype(float)
             # a frame that cannot be fitted on the chosen points keeps its first-pass motion
@@ -1037,6 +1202,8 @@ def _energy_from_first_pass(reference, finite_reference, frames, first, options:
             )
             motion_rotation, motion_translation = rotation, translation
             floor_hit = ~fittable
+            if cycle:
+                break
         if chosen is not None:
             rigid = np.where(floor_hit[:, None], first.rigid, usable & chosen[None, :])
             weights = np.where(floor_hit[:, None], first.weights, rigid.astype(float))
