@@ -269,11 +269,13 @@ def test_too_few_points_below_the_cut_fit_the_pose_to_the_lowest_statistics(rng)
 
 
 def test_without_updates_the_start_that_leaves_more_points_below_the_cut_is_taken(rng):
-    """pose_iterations=0: the two starts as they are, the pose fitted to every point or to the
+    """pose_search="half", pose_iterations=0: the two starts as they are, the pose fitted to every point or to the
     points below the cut before any removal; the one leaving more points below the cut wins."""
     residuals, fields = _with_pose_error(rng)
     missing = np.zeros(residuals.shape[:2], bool)
-    test = sequence.energy_statistic(residuals, missing, fields, pose_iterations=0, max_components=EXACT)
+    test = sequence.energy_statistic(
+        residuals, missing, fields, pose_iterations=0, max_components=EXACT, pose_search="half"
+    )
     k = test.components
     raw = _by_the_rule(residuals, missing, fields, k)
     every = _by_the_rule(residuals, missing, fields, k, rigid=np.ones(40, bool))
@@ -285,13 +287,19 @@ def test_without_updates_the_start_that_leaves_more_points_below_the_cut_is_take
 
 @pytest.mark.parametrize("min_points", [3, 21])
 def test_the_first_update_from_every_point_takes_the_half_with_the_lowest_statistics(rng, min_points):
-    """pose_iterations=1: the start from every point moves once, to the half (rounded up) of the
+    """pose_search="half", pose_iterations=1: the start from every point moves once, to the half (rounded up) of the
     points with the lowest statistics, also when that half is exactly min_points; the other
     start (if it holds min_points), to the points below the cut (at least min_points)."""
     residuals, fields = _with_pose_error(rng, n_points=41)
     missing = np.zeros(residuals.shape[:2], bool)
     test = sequence.energy_statistic(
-        residuals, missing, fields, pose_iterations=1, max_components=EXACT, min_points=min_points
+        residuals,
+        missing,
+        fields,
+        pose_iterations=1,
+        max_components=EXACT,
+        min_points=min_points,
+        pose_search="half",
     )
     k = test.components
     cut = test.cut
@@ -389,12 +397,20 @@ def test_whitening_applies_the_yule_walker_filter_of_what_the_components_leave(r
 def test_the_defaults_of_the_energy_test(rng):
     """Called without options, the test is the documented one: max_components 16 (the sequence
     method's default), false_rejections 1 (where the largest of N noise statistics is expected to
-    fall), white noise (noise_order 0), the pose error removed, the range finder's seed 0, and
+    fall), white noise (noise_order 0), the pose error removed with the elemental search, the
+    range finder's seed 0, and
     three points below the cut enough to fit the pose (a rigid field needs three). Built where
     each matters: 120 frames (more than the finder's sketch), 12 points of which 3 are rigid."""
     residuals, fields, *_ = _planted(rng, n_frames=120, n_points=12, n_deforming=9, size=0.003)
     missing = np.zeros(residuals.shape[:2], bool)
-    documented = dict(max_components=16, false_rejections=1.0, noise_order=0, remove_pose=True, seed=0)
+    documented = dict(
+        max_components=16,
+        false_rejections=1.0,
+        noise_order=0,
+        remove_pose=True,
+        seed=0,
+        pose_search="elemental",
+    )
     default = sequence.energy_statistic(residuals, missing, fields)
     explicit = sequence.energy_statistic(residuals, missing, fields, min_points=3, **documented)
     assert sequence.DEFAULT_MAX_COMPONENTS == 16
