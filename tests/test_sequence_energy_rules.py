@@ -363,6 +363,40 @@ def test_whitening_loses_the_first_frames_and_each_missing_samples_successors(rn
         assert kept.sum(axis=0)[30] == 40 - order - (5 if order == 1 else 7)
 
 
+def test_a_whitened_frame_that_reaches_a_missing_sample_counts_in_no_energy(rng):
+    """noise_order=1 with missing samples: the whitened residual x_t - φ x_(t-1) of a point is
+    left out (zero) wherever x_t or x_(t-1) is missing, in the components as in the point's
+    energy, as its degrees of freedom leave those frames out."""
+    residuals, fields, *_ = _planted(rng)
+    residuals[1:] += 0.5 * residuals[:-1]  # noise correlated in time
+    missing = np.zeros(residuals.shape[:2], bool)
+    missing[[10, 25], 3] = True
+    missing[17, 12] = True
+    test = sequence.energy_statistic(
+        residuals, missing, fields, noise_order=1, remove_pose=False, max_components=EXACT
+    )
+    present = ~missing
+    counts = present.sum(axis=0)
+    mean = np.where(present[..., None], residuals, 0.0).sum(axis=0) / counts[:, None]
+    matrix = np.where(present[..., None], residuals - mean, 0.0).reshape(40, -1)
+    projected = matrix - (matrix @ fields) @ fields.T
+    u, _, _ = np.linalg.svd(projected, full_matrices=False)
+    looked_for = _looked_for(40, 40, EXACT)
+    noise = projected - u[:, :looked_for] @ (u[:, :looked_for].T @ projected)
+    phi = np.sum(noise[1:] * noise[:-1]) / np.sum(noise * noise)
+    keep = present[1:] & present[:-1]
+    whitened = np.where(np.repeat(keep, 3, axis=1), matrix[1:] - phi * matrix[:-1], 0.0)
+    projected = whitened - (whitened @ fields) @ fields.T
+    u, _, _ = np.linalg.svd(projected, full_matrices=False)
+    k = test.components
+    assert k >= 1
+    inside = (u[:, :k].T @ whitened).T.reshape(40, 3 * k)
+    energy = (inside**2).sum(axis=1)
+    outside = (whitened.reshape(39, 40, 3) ** 2).sum(axis=(0, 2)) - energy
+    expected = (energy / (3 * k)) / (outside / (3 * (keep.sum(axis=0) - 1 - k)))
+    np.testing.assert_allclose(test.statistic, expected, rtol=1e-8)
+
+
 def test_whitening_applies_the_yule_walker_filter_of_what_the_components_leave(rng):
     """noise_order=1 on complete data: the residuals are passed through x_t - φ x_(t-1), with φ the
     lag-1 autocorrelation, pooled over all points, of the residual matrix without its rigid fields

@@ -451,7 +451,10 @@ def energy_statistic(
         autoregressive process of order ``p`` for the noise of every point,
         fitted (Yule-Walker, pooled over all points) to what the leading
         components leave, and every point's residual passed through its
-        inverse filter before the test (the first ``p`` frames are lost).
+        inverse filter before the test. A whitened frame needs the ``p``
+        frames before it: the first ``p`` frames are lost, and so, for each
+        point, the ``p`` frames after each of its missing samples (they count
+        neither in its energy nor in its degrees of freedom).
     remove_pose : bool
         True (default): the part of the leading components that is a pose
         error of the current fit (per component, a rigid field ``t + ω × v``
@@ -512,11 +515,13 @@ def energy_statistic(
         whitened = matrix[noise_order:].copy()
         for lag, coefficient in enumerate(coefficients, start=1):
             whitened -= coefficient * matrix[noise_order - lag : n_frames - lag]
-        matrix = whitened
-        values = matrix.reshape(-1, n_points, 3)
         keep = present[noise_order:]
         for lag in range(1, noise_order + 1):
             keep = keep & present[noise_order - lag : n_frames - lag]
+        # a frame whose filter reaches a missing sample is lost: it counts neither in the
+        # point's energy nor in its degrees of freedom
+        matrix = np.where(np.repeat(keep, 3, axis=1), whitened, 0.0)
+        values = matrix.reshape(-1, n_points, 3)
         counts = keep.sum(axis=0)
         n_frames = matrix.shape[0]
         projected = matrix - (matrix @ fields) @ fields.T
