@@ -54,6 +54,7 @@ from scipy.spatial.transform import Rotation
 
 import wcme
 from wcme import reference as loop
+from wcme.goal_data import SEQUENCE_SPEED
 from wcme.motion import PER_FRAME_FIELDS, usable_points
 from wcme.screen import FrameScreen
 from wcme.synthetic import make_sequence
@@ -429,8 +430,9 @@ def chunking_identical(seed: int) -> dict:
     return same
 
 
-#: The speed goal of wcme.estimate_sequence: at least this share of wcme.estimate's throughput.
-SEQUENCE_GOAL_SHARE = 1 / 5
+#: The speed goal of wcme.estimate_sequence: at least this share of wcme.estimate's throughput
+#: (the ledger's rule, figures/goals.csv).
+SEQUENCE_GOAL_SHARE = SEQUENCE_SPEED.holds
 
 
 def sequence_timing(n_frames: int, repeats: int, seed: int) -> dict:
@@ -452,6 +454,7 @@ def sequence_timing(n_frames: int, repeats: int, seed: int) -> dict:
         print(f"  {name}: {n_frames / seconds:.0f} frames/s", flush=True)
     ratio = rows["wcme.estimate_sequence"]["seconds"] / rows["wcme.estimate"]["seconds"]
     return dict(
+        machine=machine(),
         n_frames=n_frames,
         n_points=reference.shape[0],
         methods=rows,
@@ -464,11 +467,15 @@ def sequence_timing(n_frames: int, repeats: int, seed: int) -> dict:
 
 def sequence_markdown(timing: dict) -> str:
     """The estimate_sequence section of the report."""
+    timed = timing.get("machine")
+    when = (
+        f" Timed on {timed['date']}, load average at start {timed['load_average_at_start']}." if timed else ""
+    )
     lines = [
         "## wcme.estimate_sequence (beyond the paper)",
         "",
         f"The same synthetic sequence, {timing['n_frames']} frames × {timing['n_points']} "
-        "vertices, default options of each (best of the runs).",
+        f"vertices, default options of each (best of the runs).{when}",
         "",
         "| method | frames/s | seconds |",
         "| --- | ---: | ---: |",
@@ -640,12 +647,29 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--sequence-only",
         action="store_true",
-        help="only time wcme.estimate_sequence against wcme.estimate; writes nothing",
+        help="only time wcme.estimate_sequence against wcme.estimate; writes nothing unless --write",
+    )
+    parser.add_argument(
+        "--write",
+        action="store_true",
+        help="with --sequence-only: replace the estimate_sequence section of results.json and "
+        "results.md (the other sections are kept as they were measured)",
     )
     args = parser.parse_args(argv)
+    if args.write and not args.sequence_only:
+        parser.error("--write goes with --sequence-only (a full run always writes its results)")
     if args.sequence_only:
         timing = sequence_timing(args.frames, args.repeats, args.seed)
         print(sequence_markdown(timing))
+        if args.write:
+            path = HERE / "results.json"
+            if not path.exists():
+                parser.error(f"{HERE.name}/results.json does not exist: run the full benchmark first")
+            results = json.loads(path.read_text())
+            results["sequence"] = timing
+            path.write_text(json.dumps(results, indent=2) + "\n")
+            (HERE / "results.md").write_text(markdown(results))
+            print(f"replaced the estimate_sequence section of {HERE.name}/results.json and results.md")
         return 0
     if args.quick:
         args.frames, args.short_frames, args.long_frames = 300, 2000, 10_000

@@ -49,9 +49,17 @@
 # 3. no hand thresholds: every cut from a noise model estimated from the
 #    data (the docstring states the rules), the options chosen on the tuning
 #    seeds only;
-# 4. (beside the goals) the generated talking face: head-pose error below
+# 4. speed: at least a fifth of per-frame WCME's throughput on the speed
+#    benchmark's sequence (timed by `benchmarks/speed.py`, read here);
+# 5. (beside the goals) the generated talking face: head-pose error below
 #    per-frame WCME's and below the forehead-point fit's; and no collapse:
 #    never fewer points than the rigid floor.
+#
+# The energy test first fits the pose error shared by the points it takes as
+# rigid; its search for those points (`pose_search`) starts, by default, also
+# from random sets of three points (`"elemental"`). The earlier search, from
+# every point and from the points below the cut only (`"half"`), is shown
+# beside it on goal 1's models as `sequence_half`.
 #
 # The real clips (AnimFace markers: jitter and agreement with the
 # skull-marker fit; GRID speech: jitter and distance left against
@@ -318,6 +326,22 @@ print(face_table.round(3).to_string())
 print("floor:", face_floor)
 
 # %% [markdown]
+# ## Goal 4: speed
+#
+# Timings move with the machine and its load, so they are the benchmark's
+# to measure, both methods and per-frame WCME in one run on its 2,000-frame
+# sequence; this reads what it recorded.
+
+# %%
+# NBVAL_CHECK_OUTPUT
+speed = study.recorded_speed()
+print(
+    f"estimate_sequence's throughput over wcme.estimate's: {speed['speed_share_sequence']:.2f} "
+    f"(denoised: {speed['speed_share_sequence_denoised']:.2f}); "
+    f"{speed['speed_frames']} frames x {speed['speed_points']} points, timed on {speed['speed_timed_on']}"
+)
+
+# %% [markdown]
 # ## Figures
 # Left: rot x error per frame on the first test seed of the default model,
 # with the deformation amplitude. Right: worst ratio to the oracle over the
@@ -381,7 +405,7 @@ design_constants = dict(
     grid_percent_beyond=round(100 * GRID_FRACTIONS[-1]),
     widths_m=list(WIDTHS_M),
 )
-measurements.record("beyond_sequence", **headline, **design_constants)
+measurements.record("beyond_sequence", **headline, **design_constants, **speed)
 
 # %% [markdown]
 # ## What we found
@@ -396,7 +420,9 @@ measurements.findings(
 * **Synthetic models (test seeds)**: the worst of the six ratios to the oracle over the three offset
   directions and two widths is {models_max_worst_ratio_sequence:.2f} for the default method (worst model:
   {models_worst_model_sequence}), {models_max_worst_ratio_denoised:.2f} for `"denoised"` and
-  {models_max_worst_ratio_wcme:.2f} for per-frame WCME; the goal is {goal_ratio:.2g}, met: {goal1_met}. Per
+  {models_max_worst_ratio_wcme:.2f} for per-frame WCME; the goal is {goal_ratio:.2g}, met: {goal1_met}. With
+  its earlier search for the pose error (`pose_search="half"`) the energy test's worst is
+  {models_max_worst_ratio_sequence_half:.2f} (per model: {models_worst_ratio_sequence_half}). Per
   model (direction_width): {models_worst_ratio_sequence}. On the default model the mean rot x error is
   {out_of_plane_mean_rot_x_ratio_sequence:.2f}x the oracle's (per-frame WCME
   {out_of_plane_mean_rot_x_ratio_wcme:.2f}x, `"denoised"` {out_of_plane_mean_rot_x_ratio_denoised:.2f}x). On
@@ -421,6 +447,9 @@ measurements.findings(
   the forehead fit and {talking_face_error_denoised_deg:.3g}° for `"denoised"` (the {prior_percent} % prior:
   {talking_face_error_prior_deg:.3g}°; `"denoised"` with a plain least-squares final fit:
   {talking_face_error_denoised_least_squares_deg:.3g}°).
+* **Speed** (`benchmarks/speed.py`, timed on {speed_timed_on}): the default runs at
+  {speed_share_sequence:.2f} of per-frame WCME's throughput on {speed_frames} frames x {speed_points}
+  points (`"denoised"`: {speed_share_sequence_denoised:.2f}); the goal is at least 0.2.
 * **No collapse**: the fewest points used are {min_points_over_floor_synthetic:.2g}x the floor on the
   synthetic models and {min_points_over_floor_talking_face:.2g}x on the talking face.
 """,

@@ -202,6 +202,12 @@ def made_up_measurements():
             "models_max_worst_ratio_sequence": 1.08,
             "models_max_worst_ratio_wcme": 36.0,
             "models_max_worst_ratio_denoised": 22.0,
+            "models_max_worst_ratio_sequence_half": 30.0,
+            "speed_share_sequence": 0.35,
+            "speed_share_sequence_denoised": 0.3,
+            "speed_frames": 2000,
+            "speed_points": 651,
+            "speed_timed_on": "2026-12-18",
         },
         "beyond_sequence_real": {
             "jitter_cutoff_hz": 5.0,
@@ -563,6 +569,7 @@ def test_sequence_goals_follow_the_numbers():
     values["beyond_sequence_real"]["cheeks_median_angle_sequence_deg"] = 0.5  # equal: not below
     values["beyond_sequence_real"]["grid_distance_ratio_sequence"] = 1.01  # a little worse: partly
     values["beyond_sequence_real"]["animface_worst_jitter_over_skull"] = 2.5
+    values["beyond_sequence"]["speed_share_sequence"] = 0.19  # below a fifth: no partly
     table = claims.goals(values).set_index("label")["verdict"]
     assert table["Sequence WCME: synthetic models / oracle"] == "partly"
     assert table["Sequence WCME: robustness grid (in-plane) / oracle"] == "partly"
@@ -574,3 +581,14 @@ def test_sequence_goals_follow_the_numbers():
     assert table["Sequence WCME: real speech distance / MediaPipe's weights"] == "partly"
     assert table["Sequence WCME: real speech jitter / MediaPipe's weights"] == "holds"
     assert table["Sequence WCME: real jitter / skull fit's (stretch)"] == "differs"
+    assert table["Sequence WCME: throughput / per-frame WCME's"] == "differs"
+
+
+@pytest.mark.parametrize("share, verdict", [(0.2, "holds"), (0.1999, "differs")])
+def test_the_speed_goal_holds_from_a_fifth_of_per_frame_throughput_on(share, verdict):
+    values = made_up_measurements()
+    values["beyond_sequence"]["speed_share_sequence"] = share
+    table = claims.goals(values).set_index("label")
+    row = table.loc["Sequence WCME: throughput / per-frame WCME's"]
+    assert row["verdict"] == verdict
+    assert "2000 frames x 651 points" in row["claim"] and "timed on 2026-12-18" in row["claim"]

@@ -269,8 +269,9 @@ def test_too_few_points_below_the_cut_fit_the_pose_to_the_lowest_statistics(rng)
 
 
 def test_without_updates_the_start_that_leaves_more_points_below_the_cut_is_taken(rng):
-    """pose_search="half", pose_iterations=0: the two starts as they are, the pose fitted to every point or to the
-    points below the cut before any removal; the one leaving more points below the cut wins."""
+    """pose_search="half", pose_iterations=0: the two starts as they are, the pose fitted to
+    every point or to the points below the cut before any removal; the one leaving more points
+    below the cut wins."""
     residuals, fields = _with_pose_error(rng)
     missing = np.zeros(residuals.shape[:2], bool)
     test = sequence.energy_statistic(
@@ -287,9 +288,10 @@ def test_without_updates_the_start_that_leaves_more_points_below_the_cut_is_take
 
 @pytest.mark.parametrize("min_points", [3, 21])
 def test_the_first_update_from_every_point_takes_the_half_with_the_lowest_statistics(rng, min_points):
-    """pose_search="half", pose_iterations=1: the start from every point moves once, to the half (rounded up) of the
-    points with the lowest statistics, also when that half is exactly min_points; the other
-    start (if it holds min_points), to the points below the cut (at least min_points)."""
+    """pose_search="half", pose_iterations=1: the start from every point moves once, to the half
+    (rounded up) of the points with the lowest statistics, also when that half is exactly
+    min_points; the other start (if it holds min_points), to the points below the cut (at least
+    min_points)."""
     residuals, fields = _with_pose_error(rng, n_points=41)
     missing = np.zeros(residuals.shape[:2], bool)
     test = sequence.energy_statistic(

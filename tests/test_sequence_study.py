@@ -1,5 +1,6 @@
 """The whole-sequence study's pieces: statistics, fits from the registry, ratios, the grid's breakdown."""
 
+import json
 import math
 
 import numpy as np
@@ -102,3 +103,38 @@ def test_the_rule_is_checked_against_the_package_defaults():
     }
     assert study.rule_matches_defaults(energy, denoised)
     assert not study.rule_matches_defaults(energy, {**denoised, "passes": defaults["passes"] + 1})
+
+
+def _benchmark_file(tmp_path, *, dated=True):
+    timing = {
+        "n_frames": 2000,
+        "n_points": 651,
+        "methods": {
+            "wcme.estimate": {"seconds": 0.5},
+            "wcme.estimate_sequence": {"seconds": 2.0},
+            'wcme.estimate_sequence, method="denoised"': {"seconds": 4.0},
+        },
+    }
+    if dated:
+        timing["machine"] = {"date": "2026-12-18"}
+    path = tmp_path / "results.json"
+    path.write_text(json.dumps({"speed": {}, "sequence": timing}))
+    return path
+
+
+def test_the_speed_reading_is_the_benchmarks_ratio_of_times_in_one_run(tmp_path):
+    speed = study.recorded_speed(_benchmark_file(tmp_path))
+    assert speed == {
+        "speed_share_sequence": 0.25,
+        "speed_share_sequence_denoised": 0.125,
+        "speed_frames": 2000,
+        "speed_points": 651,
+        "speed_timed_on": "2026-12-18",
+    }
+
+
+def test_the_speed_reading_says_how_to_get_a_missing_or_undated_timing(tmp_path):
+    with pytest.raises(FileNotFoundError, match=r"run `python benchmarks/speed.py`"):
+        study.recorded_speed(tmp_path / "absent.json")
+    with pytest.raises(ValueError, match=r"no dated estimate_sequence timing.*--sequence-only --write"):
+        study.recorded_speed(_benchmark_file(tmp_path, dated=False))

@@ -42,6 +42,9 @@ def _lower_ratio(key, *others):
 #: Beyond the paper: the robustness grid's goal, within 1.5x of the oracle (partly within 2x).
 NEAR_ORACLE_GRID = Threshold("below", 1.5, 2.0, "worst ratio to the oracle over seeds and fractions to 65 %")
 
+#: The speed goal: at least a fifth of per-frame WCME's throughput (no partly).
+SEQUENCE_SPEED = Threshold("above", 0.2, 0.2, "estimate_sequence's throughput over wcme.estimate's")
+
 #: The synthetic models of the sequence goal: handle-offset direction and model width.
 _MODEL_READINGS = {
     "0°, 0.2 m": "0deg_0.2m",
@@ -63,8 +66,8 @@ def _sequence_goals():
     Measured on seeds and clips not used to choose the method's options (the
     notebooks say which). "Never fewer points than the floor" is not a goal
     here: it holds by construction and the unit tests check it
-    (tests/test_sequence.py); nor is the method's speed, which
-    ``benchmarks/speed.py`` judges against its goal in the same run.
+    (tests/test_sequence.py). The speed goal reads what ``benchmarks/speed.py``
+    measured (:func:`wcme.studies.sequence_study.recorded_speed`).
     """
     notebook = SEQUENCE_NOTEBOOK
     source = "Beyond the paper (Sec. 2.1)"
@@ -77,7 +80,8 @@ def _sequence_goals():
                 "and 0.7 m: estimate_sequence within 1.1x of the oracle on the mean and the max of "
                 "every rotation axis (the worst of the six ratios, worst model; per-frame WCME: "
                 "{models_max_worst_ratio_wcme:.3g}, the earlier method: "
-                "{models_max_worst_ratio_denoised:.3g})"
+                "{models_max_worst_ratio_denoised:.3g}, the energy test with its earlier search "
+                "for the pose error: {models_max_worst_ratio_sequence_half:.3g})"
             ),
             source=source,
             paper="goal: ≤ 1.1x the oracle",
@@ -112,6 +116,24 @@ def _sequence_goals():
                 readings=lambda v: {label: v[k] for label, k in _GRID_READINGS.items()},
             )
         )
+    claims.append(
+        Claim(
+            kind=GOAL,
+            label="Sequence WCME: throughput / per-frame WCME's",
+            claim=(
+                "Speed: estimate_sequence's throughput at least a fifth of wcme.estimate's on the "
+                "benchmark's synthetic sequence ({speed_frames} frames x {speed_points} points; "
+                "benchmarks/speed.py, timed on {speed_timed_on}; the denoised method: "
+                "{speed_share_sequence_denoised:.2g})"
+            ),
+            source=source,
+            paper="goal: ≥ 0.2",
+            notebook=notebook,
+            keys=("speed_share_sequence",),
+            measure=_key("speed_share_sequence"),
+            rule=SEQUENCE_SPEED,
+        )
+    )
     face = (
         "talking_face_error_sequence_deg",
         "talking_face_error_wcme_deg",

@@ -327,7 +327,8 @@ register(
     )
 )
 # The whole-sequence methods of :func:`wcme.estimate_sequence` (its ``method`` names,
-# :data:`wcme.sequence.METHODS`) and a simple per-point prior beside them.
+# :data:`wcme.sequence.METHODS`; ``"sequence_half"``: the energy test with its earlier search for
+# the pose error, ``pose_search="half"``) and a simple per-point prior beside them.
 register(
     Method(
         "sequence",
@@ -345,6 +346,16 @@ register(
         "tab:olive",
         estimate_sequence,
         options={"method": "denoised"},
+        studies={"sequence": 2},
+    )
+)
+register(
+    Method(
+        "sequence_half",
+        "estimate_sequence (energy, pose_search='half')",
+        "mediumorchid",
+        estimate_sequence,
+        options={"method": "energy", "pose_search": "half"},
         studies={"sequence": 2},
     )
 )

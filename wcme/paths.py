@@ -10,6 +10,8 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 FIGURES = REPO_ROOT / "figures"
 #: The notebooks, one per figure or table of the paper.
 NOTEBOOKS = REPO_ROOT / "notebooks"
+#: What ``benchmarks/speed.py`` last wrote (its speed readings).
+BENCHMARK_RESULTS = REPO_ROOT / "benchmarks" / "results.json"
 
 
 def figure_path(name: str, suffix: str = ".png") -> Path:

@@ -14,6 +14,7 @@ registry (:mod:`wcme.methods`, study ``"sequence"``):
 * where the excess error sits, by band of deformation amplitude (:func:`band_ratios`);
 * goal 2, the robustness study's grid of flexible fractions (:func:`grid_table`);
 * the generated talking face (:func:`fit_all` with :data:`TALKING_FACE_METHODS`);
+* the speed goal's reading, as ``benchmarks/speed.py`` recorded it (:func:`recorded_speed`);
 * the recorded numbers (:func:`headline`).
 
 Every statistic is one of the six of Table 1's rotation rows: the mean and
@@ -24,8 +25,10 @@ from __future__ import annotations
 
 import inspect
 import itertools
+import json
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -36,6 +39,7 @@ from .. import methods as registry
 from .. import robustness, synthetic, table1
 from ..estimator import ConvergenceWarning
 from ..motion import MotionEstimate
+from ..paths import BENCHMARK_RESULTS, relative
 from ..plotting import decorate, deformation_axis, mark_onsets
 from ..sequence import estimate_sequence
 
@@ -352,6 +356,44 @@ def worst_by_seed(ratio: pd.DataFrame, method: str, seeds: Iterable[int]) -> dic
     return {str(seed): float(ratio.loc[(seed, method)].max()) for seed in seeds}
 
 
+def recorded_speed(path: Path | str = BENCHMARK_RESULTS) -> dict:
+    """The speed goal's reading: ``estimate_sequence``'s throughput over ``estimate``'s.
+
+    Timings belong to a benchmark, not to a notebook (they move with the
+    machine and its load): this reads what ``benchmarks/speed.py`` measured
+    in one run of both, on its synthetic sequence, and says when.
+
+    Returns
+    -------
+    dict
+        ``speed_share_sequence`` (the default method's throughput over
+        ``wcme.estimate``'s), ``speed_share_sequence_denoised``,
+        ``speed_frames``, ``speed_points`` and ``speed_timed_on`` (the date).
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(
+            f"{relative(path)} does not exist: run `python benchmarks/speed.py` (or with "
+            "`--sequence-only --write` to time estimate_sequence alone)"
+        )
+    results = json.loads(path.read_text(encoding="utf-8"))
+    timing = results.get("sequence")
+    if not timing or "machine" not in timing:
+        raise ValueError(
+            f"{relative(path)} has no dated estimate_sequence timing: run "
+            "`python benchmarks/speed.py --sequence-only --write`"
+        )
+    seconds = {name: row["seconds"] for name, row in timing["methods"].items()}
+    per_frame = seconds["wcme.estimate"]
+    return {
+        "speed_share_sequence": per_frame / seconds["wcme.estimate_sequence"],
+        "speed_share_sequence_denoised": per_frame / seconds['wcme.estimate_sequence, method="denoised"'],
+        "speed_frames": int(timing["n_frames"]),
+        "speed_points": int(timing["n_points"]),
+        "speed_timed_on": str(timing["machine"]["date"]),
+    }
+
+
 def headline(
     *,
     goals: Mapping[str, float],
@@ -439,6 +481,11 @@ def headline(
         for direction in ("out of plane", "in plane"):
             key = direction.replace(" ", "_")
             values[f"grid_worst_ratio_{method}_{key}"] = float(grid_goal_worst[direction, method])
+    # the energy test with its earlier search for the pose error, on goal 1's models only
+    values["models_worst_ratio_sequence_half"] = {
+        model_name(k): float(v) for k, v in goal1["sequence_half"].items()
+    }
+    values["models_max_worst_ratio_sequence_half"] = float(goal1["sequence_half"].max())
     for method, key in (
         ("sequence", "sequence"),
         ("denoised", "denoised"),
