@@ -203,6 +203,10 @@ def made_up_measurements():
             "models_max_worst_ratio_wcme": 36.0,
             "models_max_worst_ratio_denoised": 22.0,
             "models_max_worst_ratio_sequence_half": 30.0,
+            "rule_matches_defaults": True,
+            "chosen_options": "false_rejections=0.1",
+            "chosen_options_denoised": "passes=1, smooth_frames=5",
+            "tuning_worst_ratio_chosen": 1.06,
             "speed_share_sequence": 0.35,
             "speed_share_sequence_denoised": 0.3,
             "speed_frames": 2000,
@@ -582,6 +586,15 @@ def test_sequence_goals_follow_the_numbers():
     assert table["Sequence WCME: real speech jitter / MediaPipe's weights"] == "holds"
     assert table["Sequence WCME: real jitter / skull fit's (stretch)"] == "differs"
     assert table["Sequence WCME: throughput / per-frame WCME's"] == "differs"
+
+
+@pytest.mark.parametrize("matches, verdict, shown", [(True, "holds", "yes"), (False, "differs", "no")])
+def test_the_options_goal_holds_only_when_the_defaults_are_the_rules_choice(matches, verdict, shown):
+    values = made_up_measurements()
+    values["beyond_sequence"]["rule_matches_defaults"] = matches
+    row = claims.goals(values).set_index("label").loc["Sequence WCME: options chosen on the tuning seeds"]
+    assert row["verdict"] == verdict
+    assert row["measured"] == f"{shown} (energy: false_rejections=0.1; denoised: passes=1, smooth_frames=5)"
 
 
 @pytest.mark.parametrize("share, verdict", [(0.2, "holds"), (0.1999, "differs")])

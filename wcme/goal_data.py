@@ -42,6 +42,9 @@ def _lower_ratio(key, *others):
 #: Beyond the paper: the robustness grid's goal, within 1.5x of the oracle (partly within 2x).
 NEAR_ORACLE_GRID = Threshold("below", 1.5, 2.0, "worst ratio to the oracle over seeds and fractions to 65 %")
 
+#: Options chosen by the stated rule: 1 when the package defaults are the rule's choice, else 0.
+RULE_CHOSE_DEFAULTS = Threshold("above", 1.0, 1.0, "1 if the package defaults are the rule's choice, else 0")
+
 #: The speed goal: at least a fifth of per-frame WCME's throughput (no partly).
 SEQUENCE_SPEED = Threshold("above", 0.2, 0.2, "estimate_sequence's throughput over wcme.estimate's")
 
@@ -116,6 +119,29 @@ def _sequence_goals():
                 readings=lambda v: {label: v[k] for label, k in _GRID_READINGS.items()},
             )
         )
+    claims.append(
+        Claim(
+            kind=GOAL,
+            label="Sequence WCME: options chosen on the tuning seeds",
+            claim=(
+                "No hand-set options: the options of both sequence methods that have no answer "
+                "before looking at data are those the notebook's rule (the lowest worst ratio to "
+                "the oracle on the tuning seeds, {tuning_worst_ratio_chosen:.3g}) chooses, and the "
+                "package's defaults follow it (the cuts themselves follow from noise models, as "
+                "the docstrings state)"
+            ),
+            source=source,
+            paper="goal: the defaults are the rule's choice",
+            notebook=notebook,
+            keys=("rule_matches_defaults", "chosen_options", "chosen_options_denoised"),
+            measure=lambda v: float(bool(v["rule_matches_defaults"])),
+            rule=RULE_CHOSE_DEFAULTS,
+            show=lambda v: (
+                f"{'yes' if v['rule_matches_defaults'] else 'no'} (energy: {v['chosen_options']}; "
+                f"denoised: {v['chosen_options_denoised']})"
+            ),
+        )
+    )
     claims.append(
         Claim(
             kind=GOAL,
