@@ -93,14 +93,15 @@ def test_a_component_just_above_the_known_noise_threshold_is_kept_and_one_just_b
     rng, n_frames, n_points
 ):
     """The noise level is the energy outside the K = max(1, min(max_components, F - 2, 3N - 7))
-    components looked for, per degree of freedom left, σ² = E_out / ((F - K)(3N - 6 - K)); a
+    components looked for, per degree of freedom left, σ² = E_out / ((F - 1 - K)(3N - 6 - K))
+    (each point's mean taken out leaves F - 1 per column); a
     component is kept when its singular value exceeds λ*(β) √n σ (Gavish-Donoho, known noise;
     β = m / n of the F x (3N - 6) matrix). Built with an exact spectrum: the K leading values at
     0.1 % above and below that threshold, the rest equal."""
     looked_for = _looked_for(n_frames, n_points, 16)
     rank = min(n_frames - 1, 3 * n_points - 6)
     tail = np.full(rank - looked_for, 1e-3)
-    level = np.sqrt(np.sum(tail**2) / ((n_frames - looked_for) * (3 * n_points - 6 - looked_for)))
+    level = np.sqrt(np.sum(tail**2) / ((n_frames - 1 - looked_for) * (3 * n_points - 6 - looked_for)))
     threshold = _known_noise_threshold(n_frames, n_points, level)
     factors = [3.0, 1.001, 0.999] if looked_for > 1 else [1.001]
     factors += list(np.linspace(0.99, 1.05e-3 / threshold, max(looked_for - 3, 0)))

@@ -467,7 +467,8 @@ def test_a_point_missing_from_the_reference_is_never_among_the_floors_points():
 def test_a_frame_with_three_chosen_points_is_fitted_on_them_unless_they_are_collinear(collinear):
     """A frame where exactly three chosen points are present is fitted by least squares on them
     (not floor_hit, whatever the first pass did in its frames); if the three lie on a line, the
-    frame keeps its first-pass motion (floor_hit)."""
+    frame keeps its first-pass motion (floor_hit). The deforming points are at rest in that
+    frame, so its first-pass motion holds for the three (and the test keeps them)."""
     rng = np.random.default_rng(3)
     n_frames, n_points = 16, 30
     reference = rng.normal(scale=0.1, size=(n_points, 3))
@@ -475,14 +476,14 @@ def test_a_frame_with_three_chosen_points_is_fitted_on_them_unless_they_are_coll
         reference[22] = (reference[20] + reference[21]) / 2
     rotation, translation = random_rigid(rng, n_frames)
     frames = move(reference, rotation, translation) + rng.normal(scale=1e-4, size=(n_frames, n_points, 3))
-    frames[:, :6] += np.sin(np.arange(n_frames))[:, None, None] * 0.01 * rng.normal(size=(1, 6, 3))
+    frames[:, :6] += np.sin(np.arange(n_frames) - 5)[:, None, None] * 0.01 * rng.normal(size=(1, 6, 3))
     present = np.isin(np.arange(n_points), [0, 1, 2, 3, 4, 5, 20, 21, 22])
     frames[5, ~present] = np.nan  # frame 5: the six deforming points and three others
     first = wcme.estimate(reference, frames)
     result = wcme.estimate_sequence(reference, frames, method="energy")
     chosen = result.rigid[0]
     assert not chosen[:6].any() and chosen[20:23].all()
-    assert first.floor_hit.any()
+    assert first.floor_hit[5] != result.floor_hit[5]  # not the first pass's decision
     np.testing.assert_array_equal(np.flatnonzero(result.floor_hit), [5] if collinear else [])
     if collinear:
         np.testing.assert_array_equal(result.rotation[5], first.rotation[5])

@@ -27,7 +27,10 @@ sequence, by a test of each point's residual against its own noise.
    the hard threshold of Gavish and Donoho for *known* noise ("The optimal
    hard threshold for singular values is 4/√3", IEEE Trans. Inf. Theory 60,
    2014), ``λ*(β) · √n · σ``, with the noise level ``σ`` estimated from the
-   energy outside the ``max_components`` strongest components.
+   energy outside the ``K = max_components`` strongest components, per
+   degree of freedom left: ``σ² = E_out / ((F - 1 - K)(3N - 6 - K))``, since
+   each point's mean over the frames is taken out (``F - K`` for whitened
+   frames, ``noise_order > 0``, which are not centred again).
 4. **Statistic and cut** (:func:`energy_statistic`): for each point, the
    energy of its residual in the ``k`` kept components, over ``3k``,
    divided by its energy outside them, over ``3 (F_n - 1 - k)`` (``F_n`` the
@@ -504,6 +507,8 @@ def energy_statistic(
     projected = matrix - (matrix @ fields) @ fields.T
     looked_for = int(max(1, min(max_components, n_frames - 2, 3 * n_points - 7)))
     vectors, singular = leading_components(projected, looked_for, seed=seed)
+    # each point's mean over the frames is taken out: a column has F - 1 degrees of freedom
+    frame_dof = n_frames - 1
     if noise_order > 0:
         # the noise model: one autoregressive process of order p for every point's noise, fitted
         # (Yule-Walker) to what the leading components leave; its inverse filter whitens all
@@ -527,10 +532,11 @@ def energy_statistic(
         projected = matrix - (matrix @ fields) @ fields.T
         looked_for = int(max(1, min(max_components, n_frames - 2, 3 * n_points - 7)))
         vectors, singular = leading_components(projected, looked_for, seed=seed)
+        frame_dof = n_frames  # the filtered frames are not centred again
     total = float(np.einsum("ij,ij->", projected, projected))
     small, large = sorted((n_frames, 3 * n_points - 6))
     outside = max(total - float(np.sum(singular**2)), 0.0)
-    noise_level = float(np.sqrt(outside / max((n_frames - looked_for) * (3 * n_points - 6 - looked_for), 1)))
+    noise_level = float(np.sqrt(outside / max((frame_dof - looked_for) * (3 * n_points - 6 - looked_for), 1)))
     threshold = gavish_donoho_known_noise_factor(small / large) * np.sqrt(large) * noise_level
     components = int(np.count_nonzero(singular > threshold))
     numerator = np.full(n_points, 3.0 * components)
