@@ -318,3 +318,104 @@ def sequence_headline(
     headline["stretch_jitter_ratio"] = stretch_jitter_ratio
     headline["noise_order"] = noise_order
     return headline
+
+
+def noise_model_diagnosis(
+    reference,
+    frames,
+    result,
+    *,
+    points: Sequence[int] | None = None,
+    max_components: int = wcme.sequence.DEFAULT_MAX_COMPONENTS,
+    false_rejections: float = wcme.sequence.DEFAULT_FALSE_REJECTIONS,
+    min_points: int = 3,
+) -> dict:
+    """What the energy test's noise model assumes, checked on one clip's residuals.
+
+    The residuals are the frames mapped into the reference pose by ``result``'s motion (any
+    :class:`wcme.motion.MotionEstimate`, for instance a fit on a reference set of points),
+    minus the reference, minus each point's mean. The noise model of
+    :func:`wcme.sequence.energy_statistic` (``noise_order=0``) holds when the components
+    above its threshold are fewer than it looks for, its noise level agrees with the level
+    of the frame-to-frame differences (``√(mean Δ² / 2)``, which white noise gives and slow
+    motion does not reach), and what the leading components leave has no correlation from
+    one frame to the next.
+
+    Parameters
+    ----------
+    reference : (N, 3) array, metres
+    frames : (F, N, 3) array, metres; NaN marks a missing point
+    result : MotionEstimate
+        The motion the residuals are taken under.
+    points : int indices, optional
+        A set of points to report on (for instance the skull markers): their statistics over
+        the cut and their ranks. Only reported; the test is run on all points.
+    max_components, false_rejections, min_points
+        Those of :func:`wcme.sequence.energy_statistic`.
+
+    Returns
+    -------
+    dict
+        ``components`` and ``components looked for``; ``test noise level [mm]`` and the
+        median over the points of the ``frame-difference noise level [mm]``; the spread of
+        the latter over the points (``noise level max / min``); the ``lag-1
+        autocorrelation`` (pooled over the points) of what the leading components leave;
+        ``points below the cut`` and ``lowest statistic / cut``; with ``points``, the
+        ``points' statistic / cut`` (median), their median rank by the statistic
+        (``points' rank by statistic``, 0 the lowest) and by the residual's RMS.
+    """
+    frames = np.asarray(frames, float)
+    reference = np.asarray(reference, float)
+    present = np.isfinite(frames).all(axis=2) & np.isfinite(reference).all(axis=1)
+    filled = np.where(present[..., None], frames, 0.0)
+    residuals = wcme.rigid.apply(result.rotation, result.translation, filled) - np.nan_to_num(reference)
+    fields = wcme.sequence.rigid_motion_fields(reference)
+    test = wcme.sequence.energy_statistic(
+        residuals,
+        ~present,
+        fields,
+        max_components=max_components,
+        false_rejections=false_rejections,
+        min_points=min_points,
+    )
+    n_frames, n_points = present.shape
+    counts = np.maximum(present.sum(axis=0), 1)
+    centred = np.where(present[..., None], residuals, 0.0)
+    centred = np.where(present[..., None], centred - centred.sum(axis=0) / counts[:, None], 0.0)
+    both = present[1:] & present[:-1]
+    steps = np.where(both[..., None], np.diff(centred, axis=0), 0.0)
+    level = np.sqrt((steps**2).sum(axis=(0, 2)) / np.maximum(both.sum(axis=0), 1) / 3 / 2)
+    matrix = centred.reshape(n_frames, -1)
+    projected = matrix - (matrix @ fields) @ fields.T
+    looked_for = int(max(1, min(max_components, n_frames - 2, 3 * n_points - 7)))
+    vectors, _ = wcme.sequence.leading_components(projected, looked_for)
+    left = (projected - vectors @ (vectors.T @ projected)).reshape(n_frames, n_points, 3)
+    left = np.where(present[..., None], left, 0.0)
+    lag = float(
+        np.einsum("fnc,fnc->", left[1:] * both[..., None], left[:-1]) / np.einsum("fnc,fnc->", left, left)
+    )
+    ratio = test.statistic / test.cut
+    judged = np.isfinite(ratio)
+    positive = level[level > 0]
+    summary = {
+        "components": test.components,
+        "components looked for": looked_for,
+        "test noise level [mm]": 1000 * test.noise_level,
+        "frame-difference noise level [mm]": 1000 * float(np.median(level)),
+        "noise level max / min": float(positive.max() / positive.min()) if positive.size else np.nan,
+        "lag-1 autocorrelation": lag,
+        "points below the cut": int((~test.deforming).sum()),
+        "lowest statistic / cut": float(np.nanmin(ratio)) if judged.any() else np.nan,
+    }
+    if points is not None:
+        chosen = np.asarray(points, int)
+        rms = np.sqrt((centred**2).sum(axis=(0, 2)) / counts)
+        by_statistic = np.argsort(np.argsort(np.where(judged, ratio, np.inf)))
+        summary.update(
+            {
+                "points' statistic / cut": float(np.nanmedian(ratio[chosen])),
+                "points' rank by statistic": float(np.median(by_statistic[chosen])),
+                "points' rank by RMS": float(np.median(np.argsort(np.argsort(rms))[chosen])),
+            }
+        )
+    return summary
