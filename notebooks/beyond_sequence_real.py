@@ -173,6 +173,27 @@ skull_kept = {
 print(f"skull markers (of {len(SKULL)}) among the floor's markers:", skull_kept)
 
 # %% [markdown]
+# Why the noise model does not hold: the test's own quantities under the
+# skull-marker fit, the motion under which the skull markers are as rigid
+# as the data make them. Per clip: the temporal components above the noise
+# threshold against those looked for, the test's noise level against the
+# level of the frame-to-frame differences (the median over the markers;
+# white noise gives both the same), the spread of the latter over the
+# markers, the lag-1 autocorrelation of what the leading components leave
+# (0 for white noise), and the skull markers' median statistic over the
+# cut and their median ranks (0 the lowest) by the statistic and by the
+# residual's RMS.
+
+# %%
+diagnosis = real_sequence_study.diagnose_clips(
+    captures, results, CLIPS, reference_frame=REFERENCE_FRAME, skull=SKULL
+)
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print(diagnosis.to_string(float_format=lambda v: f"{v:.2g}"))
+
+# %% [markdown]
 # ## Jitter and agreement per clip
 # Top: jitter of the head pose above 5 Hz per method (log scale). Bottom:
 # median angle to the skull-marker fit.
@@ -244,7 +265,12 @@ headline = real_sequence_study.sequence_headline(
 workbook.print_headline(headline)
 
 # %%
-measurements.record("beyond_sequence_real", **headline, collapse_degrees=COLLAPSE_DEGREES)
+measurements.record(
+    "beyond_sequence_real",
+    **headline,
+    **real_sequence_study.diagnosis_headline(diagnosis),
+    collapse_degrees=COLLAPSE_DEGREES,
+)
 
 # %% [markdown]
 # ## What we found

@@ -4,6 +4,7 @@ energy test's model holds, and on noise smoothed in time, where it does not."""
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy import signal
 
@@ -62,3 +63,39 @@ def test_without_points_the_diagnosis_reports_no_ranks():
     found = real_sequence_study.noise_model_diagnosis(reference, frames, fit)
     assert not any(key.startswith("points'") for key in found)
     assert found["noise level max / min"] >= 1
+
+
+def test_the_quietest_points_rank_lowest_by_their_frame_difference_noise():
+    """Five rigid points with less noise than the others: by the frame-difference level, as by
+    their RMS, they are the five lowest (ranks 0-4, median 2)."""
+    reference, frames, _, rigid = _clip(0.0)
+    rng = np.random.default_rng(1)
+    quiet = np.arange(35, 40)
+    exact = baselines.fit_points(reference, frames, rigid)
+    frames = frames.copy()
+    frames[:, quiet] += rng.normal(scale=NOISE, size=(frames.shape[0], 5, 3))  # the others get more
+    others = np.setdiff1d(np.arange(40), quiet)
+    frames[:, others] += rng.normal(scale=2 * NOISE, size=(frames.shape[0], others.size, 3))
+    found = real_sequence_study.noise_model_diagnosis(reference, frames, exact, points=quiet)
+    assert found["points' rank by frame-difference noise"] == 2
+    assert found["points' rank by RMS"] == 2
+
+
+def test_the_record_of_the_diagnosis_names_every_clip_and_quantity():
+    table = pd.DataFrame(
+        {
+            "jaw": {column: 2.0 for column in real_sequence_study.DIAGNOSIS_KEYS},
+            "cheeks": {column: 3.0 for column in real_sequence_study.DIAGNOSIS_KEYS},
+        }
+    ).T
+    table.loc["cheeks", "test noise level [mm]"] = 0.6
+    table.loc["cheeks", "frame-difference noise level [mm]"] = 0.2
+    record = real_sequence_study.diagnosis_headline(table)
+    assert set(record) == {
+        f"{clip}_{key}"
+        for clip in ("jaw", "cheeks")
+        for key in (*real_sequence_study.DIAGNOSIS_KEYS.values(), "noise_level_ratio")
+    }
+    assert record["cheeks_noise_level_ratio"] == pytest.approx(3.0)
+    assert record["jaw_noise_components"] == 2 and isinstance(record["jaw_noise_components"], int)
+    assert isinstance(record["jaw_noise_lag1"], float)

@@ -60,6 +60,26 @@ the default:
   per segment (rigid in the pauses, moving in the words) would not change this: the lowest
   statistic is far beyond the cut on whole clips. With no ground truth the skull fit is a
   reference, not the truth.
+* **Why the noise model fails on these markers**, checked under the skull-marker fit, where the
+  skull markers are as rigid as the data make them (jaw, cheeks, eyebrows): every temporal component
+  looked for is above the threshold ({jaw_noise_components}, {cheeks_noise_components} and
+  {eyebrows_noise_components} of {jaw_noise_components_looked_for}), so the spectrum never reaches a
+  noise floor; the test's noise level ({jaw_noise_level_test_mm:.2g}, {cheeks_noise_level_test_mm:.2g},
+  {eyebrows_noise_level_test_mm:.2g} mm) is {jaw_noise_level_ratio:.2g}x, {cheeks_noise_level_ratio:.2g}x
+  and {eyebrows_noise_level_ratio:.2g}x the level the frame-to-frame differences give
+  ({jaw_noise_level_difference_mm:.2g}, {cheeks_noise_level_difference_mm:.2g},
+  {eyebrows_noise_level_difference_mm:.2g} mm, the median over the markers); and what the leading
+  components leave is correlated from one frame to the next (lag-1 autocorrelation
+  {jaw_noise_lag1:.2f}, {cheeks_noise_lag1:.2f}, {eyebrows_noise_lag1:.2f}): the markers drift slowly
+  against one another, which is no white noise. The skull markers' median statistic is
+  {jaw_skull_statistic_over_cut:.2g}x, {cheeks_skull_statistic_over_cut:.2g}x and
+  {eyebrows_skull_statistic_over_cut:.2g}x the cut; by their RMS they rank
+  {jaw_skull_rank_by_rms:.0f}, {cheeks_skull_rank_by_rms:.0f} and {eyebrows_skull_rank_by_rms:.0f}
+  (median, 0 the lowest, of {jaw_n_markers}), by the statistic only {jaw_skull_rank_by_statistic:.0f},
+  {cheeks_skull_rank_by_statistic:.0f} and {eyebrows_skull_rank_by_statistic:.0f}, and by their
+  frame-to-frame noise {jaw_skull_rank_by_difference_noise:.0f},
+  {cheeks_skull_rank_by_difference_noise:.0f} and {eyebrows_skull_rank_by_difference_noise:.0f}: the
+  statistic divides each marker's slow energy by its own fast noise.
 * **GRID speech** (means over {grid_n_clips} clips): jitter default {grid_jitter_sequence_deg:.3g}°,
   `"denoised"` {grid_jitter_denoised_deg:.3g}°, per-frame WCME {grid_jitter_wcme_deg:.3g}°, MediaPipe's
   weights {grid_jitter_mediapipe_procrustes_deg:.3g}°, all landmarks {grid_jitter_all_points_deg:.3g}°;
@@ -362,7 +382,8 @@ def noise_model_diagnosis(
         autocorrelation`` (pooled over the points) of what the leading components leave;
         ``points below the cut`` and ``lowest statistic / cut``; with ``points``, the
         ``points' statistic / cut`` (median), their median rank by the statistic
-        (``points' rank by statistic``, 0 the lowest) and by the residual's RMS.
+        (``points' rank by statistic``, 0 the lowest), by the residual's RMS and by the
+        frame-difference noise level.
     """
     frames = np.asarray(frames, float)
     reference = np.asarray(reference, float)
@@ -416,6 +437,68 @@ def noise_model_diagnosis(
                 "points' statistic / cut": float(np.nanmedian(ratio[chosen])),
                 "points' rank by statistic": float(np.median(by_statistic[chosen])),
                 "points' rank by RMS": float(np.median(np.argsort(np.argsort(rms))[chosen])),
+                "points' rank by frame-difference noise": float(
+                    np.median(np.argsort(np.argsort(level))[chosen])
+                ),
             }
         )
     return summary
+
+
+#: The columns of :func:`noise_model_diagnosis` that :func:`diagnosis_headline` records, by key suffix.
+DIAGNOSIS_KEYS = {
+    "markers": "n_markers",
+    "components": "noise_components",
+    "components looked for": "noise_components_looked_for",
+    "test noise level [mm]": "noise_level_test_mm",
+    "frame-difference noise level [mm]": "noise_level_difference_mm",
+    "noise level max / min": "noise_level_spread",
+    "lag-1 autocorrelation": "noise_lag1",
+    "points' statistic / cut": "skull_statistic_over_cut",
+    "points' rank by statistic": "skull_rank_by_statistic",
+    "points' rank by RMS": "skull_rank_by_rms",
+    "points' rank by frame-difference noise": "skull_rank_by_difference_noise",
+}
+
+
+#: The keys of :func:`diagnosis_headline` that are counts.
+WHOLE_NUMBERS = ("n_markers", "noise_components", "noise_components_looked_for")
+
+
+def diagnose_clips(captures, results, clips, *, reference_frame: int, skull: Sequence[str]) -> pd.DataFrame:
+    """:func:`noise_model_diagnosis` of every clip under its skull-marker fit, the skull markers reported.
+
+    The skull-marker fit (``results[clip]["predefined"]``, from :func:`fit_clip`) is
+    the motion under which the skull markers are as rigid as this data can make
+    them: if the noise model held anywhere, it would hold for them there.
+    """
+    rows = {}
+    for clip in clips:
+        capture = captures[clip]
+        rows[clip] = {
+            "markers": capture.n_markers,
+            **noise_model_diagnosis(
+                capture.points[reference_frame],
+                capture.points,
+                results[clip]["predefined"],
+                points=capture.marker_indices(skull),
+            ),
+        }
+    return pd.DataFrame(rows).T
+
+
+def diagnosis_headline(table: pd.DataFrame) -> dict:
+    """:func:`diagnose_clips`' numbers by key (``<clip>_<DIAGNOSIS_KEYS value>``), for the record."""
+    return {
+        **{
+            f"{clip}_{key}": (int(row[column]) if key in WHOLE_NUMBERS else float(row[column]))
+            for clip, row in table.iterrows()
+            for column, key in DIAGNOSIS_KEYS.items()
+        },
+        **{
+            f"{clip}_noise_level_ratio": float(
+                row["test noise level [mm]"] / row["frame-difference noise level [mm]"]
+            )
+            for clip, row in table.iterrows()
+        },
+    }
