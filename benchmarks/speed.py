@@ -449,10 +449,17 @@ def sequence_timing(n_frames: int, repeats: int, seed: int) -> dict:
             lambda: wcme.estimate_sequence(reference, frames, method="denoised"),
         ),
     ):
-        seconds, _ = timed(function, repeats)
-        rows[name] = dict(frames=n_frames, seconds=seconds, frames_per_s=n_frames / seconds)
+        spread = []
+        seconds, _ = timed(function, repeats, spread)
+        rows[name] = dict(
+            frames=n_frames,
+            seconds=seconds,
+            frames_per_s=n_frames / seconds,
+            median_seconds=float(np.median(spread)),
+        )
         print(f"  {name}: {n_frames / seconds:.0f} frames/s", flush=True)
     ratio = rows["wcme.estimate_sequence"]["seconds"] / rows["wcme.estimate"]["seconds"]
+    median_ratio = rows["wcme.estimate_sequence"]["median_seconds"] / rows["wcme.estimate"]["median_seconds"]
     return dict(
         machine=machine(),
         n_frames=n_frames,
@@ -460,8 +467,10 @@ def sequence_timing(n_frames: int, repeats: int, seed: int) -> dict:
         methods=rows,
         sequence_over_per_frame_time=ratio,
         throughput_share=1 / ratio,
+        median_throughput_share=1 / median_ratio,
+        repeats=repeats,
         goal_share=SEQUENCE_GOAL_SHARE,
-        goal_met=bool(1 / ratio >= SEQUENCE_GOAL_SHARE),
+        goal_met=bool(min(1 / ratio, 1 / median_ratio) >= SEQUENCE_GOAL_SHARE),
     )
 
 
@@ -483,15 +492,17 @@ def sequence_markdown(timing: dict) -> str:
     for name, row in timing["methods"].items():
         lines.append(f"| {name} | {row['frames_per_s']:.0f} | {row['seconds']:.2f} |")
     share = timing.get("throughput_share", 1 / timing["sequence_over_per_frame_time"])
+    median = timing.get("median_throughput_share", share)
     goal = timing.get("goal_share", SEQUENCE_GOAL_SHARE)
-    verdict = "reached" if share >= goal else "not reached"
+    verdict = "reached" if min(share, median) >= goal else "not reached"
     lines += [
         "",
         f'The default (`method="energy"`) runs at {share:.2f} of per-frame WCME\'s throughput '
+        f"in the best runs and {median:.2f} in the median runs of {timing.get('repeats', 'several')} "
         f"({timing['sequence_over_per_frame_time']:.1f} times as long): one WCME pass, then "
         "rounds of a randomized SVD of the compensated sequence and one least-squares fit, "
         "until the chosen set no longer changes. "
-        f"Goal: at least {goal:.2g} of it; {verdict}.",
+        f"Goal: at least {goal:.2g} of it in both; {verdict}.",
         "",
     ]
     return "\n".join(lines)

@@ -336,7 +336,8 @@ print("floor:", face_floor)
 # NBVAL_CHECK_OUTPUT
 speed = study.recorded_speed()
 print(
-    f"estimate_sequence's throughput over wcme.estimate's: {speed['speed_share_sequence']:.2f} "
+    f"estimate_sequence's throughput over wcme.estimate's: {speed['speed_share_sequence_best']:.2f} "
+    f"in the best runs, {speed['speed_share_sequence_median']:.2f} in the median runs "
     f"(denoised: {speed['speed_share_sequence_denoised']:.2f}); "
     f"{speed['speed_frames']} frames x {speed['speed_points']} points, timed on {speed['speed_timed_on']}"
 )
@@ -448,8 +449,9 @@ measurements.findings(
   {talking_face_error_prior_deg:.3g}°; `"denoised"` with a plain least-squares final fit:
   {talking_face_error_denoised_least_squares_deg:.3g}°).
 * **Speed** (`benchmarks/speed.py`, timed on {speed_timed_on}): the default runs at
-  {speed_share_sequence:.2f} of per-frame WCME's throughput on {speed_frames} frames x {speed_points}
-  points (`"denoised"`: {speed_share_sequence_denoised:.2f}); the goal is at least 0.2.
+  {speed_share_sequence_best:.2f} of per-frame WCME's throughput in the best runs and
+  {speed_share_sequence_median:.2f} in the median runs, on {speed_frames} frames x {speed_points} points
+  (`"denoised"`: {speed_share_sequence_denoised:.2f}); the goal is at least 0.2 in both.
 * **No collapse**: the fewest points used are {min_points_over_floor_synthetic:.2g}x the floor on the
   synthetic models and {min_points_over_floor_talking_face:.2g}x on the talking face.
 """,

@@ -208,6 +208,8 @@ def made_up_measurements():
             "chosen_options_denoised": "passes=1, smooth_frames=5",
             "tuning_worst_ratio_chosen": 1.06,
             "speed_share_sequence": 0.35,
+            "speed_share_sequence_best": 0.36,
+            "speed_share_sequence_median": 0.35,
             "speed_share_sequence_denoised": 0.3,
             "speed_frames": 2000,
             "speed_points": 651,

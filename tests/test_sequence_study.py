@@ -126,11 +126,27 @@ def test_the_speed_reading_is_the_benchmarks_ratio_of_times_in_one_run(tmp_path)
     speed = study.recorded_speed(_benchmark_file(tmp_path))
     assert speed == {
         "speed_share_sequence": 0.25,
+        "speed_share_sequence_best": 0.25,
+        "speed_share_sequence_median": 0.25,
         "speed_share_sequence_denoised": 0.125,
         "speed_frames": 2000,
         "speed_points": 651,
         "speed_timed_on": "2026-12-18",
     }
+
+
+@pytest.mark.parametrize("median_sequence, expected", [(2.5, 0.2), (1.6, 0.25)])
+def test_the_speed_goal_reads_the_lower_of_the_best_and_the_median_runs_share(
+    tmp_path, median_sequence, expected
+):
+    path = _benchmark_file(tmp_path)
+    results = json.loads(path.read_text())
+    results["sequence"]["methods"]["wcme.estimate"]["median_seconds"] = 0.5
+    results["sequence"]["methods"]["wcme.estimate_sequence"]["median_seconds"] = median_sequence
+    path.write_text(json.dumps(results))
+    speed = study.recorded_speed(path)
+    assert speed["speed_share_sequence_median"] == pytest.approx(0.5 / median_sequence)
+    assert speed["speed_share_sequence"] == pytest.approx(expected)
 
 
 def test_the_speed_reading_says_how_to_get_a_missing_or_undated_timing(tmp_path):

@@ -149,8 +149,9 @@ def _sequence_goals():
             claim=(
                 "Speed: estimate_sequence's throughput at least a fifth of wcme.estimate's on the "
                 "benchmark's synthetic sequence ({speed_frames} frames x {speed_points} points; "
-                "benchmarks/speed.py, timed on {speed_timed_on}; the denoised method: "
-                "{speed_share_sequence_denoised:.2g})"
+                "benchmarks/speed.py, timed on {speed_timed_on}; the lower of the best runs' "
+                "{speed_share_sequence_best:.2f} and the median runs' {speed_share_sequence_median:.2f}; "
+                "the denoised method: {speed_share_sequence_denoised:.2g})"
             ),
             source=source,
             paper="goal: ≥ 0.2",

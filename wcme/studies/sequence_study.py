@@ -367,7 +367,9 @@ def recorded_speed(path: Path | str = BENCHMARK_RESULTS) -> dict:
     -------
     dict
         ``speed_share_sequence`` (the default method's throughput over
-        ``wcme.estimate``'s), ``speed_share_sequence_denoised``,
+        ``wcme.estimate``'s: the lower of the best runs' ratio,
+        ``speed_share_sequence_best``, and the median runs',
+        ``speed_share_sequence_median``), ``speed_share_sequence_denoised`` (best runs),
         ``speed_frames``, ``speed_points`` and ``speed_timed_on`` (the date).
     """
     path = Path(path)
@@ -385,8 +387,12 @@ def recorded_speed(path: Path | str = BENCHMARK_RESULTS) -> dict:
         )
     seconds = {name: row["seconds"] for name, row in timing["methods"].items()}
     per_frame = seconds["wcme.estimate"]
+    best = per_frame / seconds["wcme.estimate_sequence"]
+    median = {name: row.get("median_seconds", row["seconds"]) for name, row in timing["methods"].items()}
     return {
-        "speed_share_sequence": per_frame / seconds["wcme.estimate_sequence"],
+        "speed_share_sequence": min(best, median["wcme.estimate"] / median["wcme.estimate_sequence"]),
+        "speed_share_sequence_best": best,
+        "speed_share_sequence_median": median["wcme.estimate"] / median["wcme.estimate_sequence"],
         "speed_share_sequence_denoised": per_frame / seconds['wcme.estimate_sequence, method="denoised"'],
         "speed_frames": int(timing["n_frames"]),
         "speed_points": int(timing["n_points"]),
