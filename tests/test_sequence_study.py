@@ -154,3 +154,105 @@ def test_the_speed_reading_says_how_to_get_a_missing_or_undated_timing(tmp_path)
         study.recorded_speed(tmp_path / "absent.json")
     with pytest.raises(ValueError, match=r"no dated estimate_sequence timing.*--sequence-only --write"):
         study.recorded_speed(_benchmark_file(tmp_path, dated=False))
+
+
+def test_points_off_counts_the_flexible_points_kept_and_the_rigid_points_dropped():
+    rigid = np.array([True] * 8 + [False] * 4)
+    chosen = rigid.copy()
+    chosen[[0, 1, 2]] = False  # 3 rigid points dropped
+    chosen[[9, 10]] = True  # 2 flexible points kept
+    assert study.points_off(chosen, rigid) == 5
+    assert study.points_off(rigid, rigid) == 0
+    per_frame = np.stack([rigid, chosen, rigid])
+    assert study.points_off(per_frame, rigid) == 5  # the largest difference over the frames
+    with pytest.raises(ValueError, match="boolean masks"):
+        study.points_off(chosen.astype(int), rigid)
+    with pytest.raises(ValueError, match="same number of points"):
+        study.points_off(chosen[:-1], rigid)
+
+
+def _fits_choosing(sequence, chosen):
+    """Fits of one sequence as synthetic_fits gives them, the default method choosing ``chosen``."""
+    return {
+        "sequence": baselines.fit_points(sequence.reference, sequence.frames, chosen),
+        "oracle": study.fit_one("oracle", sequence),
+    }
+
+
+@pytest.fixture(scope="module")
+def thinned(sequence):
+    """The truly rigid set less 5 points: a set 5 points from the truth, wrong at random."""
+    chosen = sequence.rigid_mask.copy()
+    chosen[np.flatnonzero(chosen)[::40][:5]] = False
+    return {"model": {2: (sequence, _fits_choosing(sequence, chosen))}}
+
+
+def test_the_chance_band_of_the_truth_itself_is_exactly_one(sequence):
+    fits = {"model": {2: (sequence, _fits_choosing(sequence, sequence.rigid_mask.copy()))}}
+    band = study.chance_band(fits, draws=3)
+    assert band.loc["model", "points off"] == 0
+    assert band.loc["model", ["sequence", "band median", "band quantile"]].tolist() == [1.0, 1.0, 1.0]
+    assert not band.loc["model", "above band"]
+
+
+def test_an_unbiased_set_as_far_from_the_truth_lies_in_a_band_around_one(sequence, thinned):
+    band = study.chance_band(thinned, draws=20, seed=1)
+    row = band.loc["model"]
+    assert row["points off"] == 5
+    assert 0.9 < row["band median"] < 1.2  # thinning alone moves the statistic little ...
+    assert row["band median"] <= row["band quantile"] <= row["band quantile, worst seed"]
+    assert row["band quantile"] > 1.0  # ... but it does move it
+    ratios = study.chance_ratios(sequence, 5, 200, np.random.default_rng(0))
+    # the set chosen here is one more draw from the same law: not beyond its far tail
+    assert row["sequence"] <= np.quantile(ratios, 0.995)
+    assert row["above band"] == (row["sequence"] > row["band quantile, worst seed"])
+
+
+def test_the_chance_draws_are_seeded(thinned):
+    first, again = study.chance_band(thinned, draws=5, seed=3), study.chance_band(thinned, draws=5, seed=3)
+    pd.testing.assert_frame_equal(first, again)
+    other = study.chance_band(thinned, draws=5, seed=4)
+    assert other.loc["model", "band median"] != first.loc["model", "band median"]
+
+
+def test_the_chance_band_says_what_is_wrong_with_its_parameters(sequence, thinned):
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match="draws=.*positive whole number"):
+            study.chance_band(thinned, draws=bad)
+    with pytest.raises(ValueError, match="quantile=.*between 0 and 1"):
+        study.chance_band(thinned, quantile=90)
+    with pytest.raises(ValueError, match="fits is empty"):
+        study.chance_band({})
+    with pytest.raises(ValueError, match=r"no \['denoised'\].*choose method="):
+        study.chance_band(thinned, method="denoised")
+    n_rigid = int(sequence.rigid_mask.sum())
+    with pytest.raises(ValueError, match=f"m must be in 0..{n_rigid - 3}"):
+        study.chance_ratios(sequence, n_rigid - 2, 1, np.random.default_rng(0))
+
+
+def test_synthetic_fits_keep_what_the_table_was_computed_from():
+    options = dict(n_frames=12, rest_frames=3, deform_frames=3)
+    table, fits = study.synthetic_fits((7,), **options)
+    pd.testing.assert_frame_equal(table, study.synthetic_table((7,), **options))
+    sequence, results = fits[7]
+    assert tuple(results) == study.METHODS
+    assert (
+        table.loc[(7, "sequence"), ("mean", "rot x [deg]")]
+        == study.axis_errors(sequence, results["sequence"])[("mean", "rot x [deg]")]
+    )
+
+
+def test_the_chance_bands_share_within_the_goal_and_its_recorded_numbers(sequence, thinned):
+    fits = {("30° (default)", 0.2): thinned["model"]}
+    band = study.chance_band(fits, draws=10, seed=1, goal=1.1)
+    loose = study.chance_band(fits, draws=10, seed=1, goal=10.0)
+    assert loose.iloc[0]["band within goal"] == 1.0 and 0.0 <= band.iloc[0]["band within goal"] < 1.0
+    values = study.chance_band_headline(band)
+    assert values["models_chance_band_median"] == {"30deg_0.2m": band.iloc[0]["band median"]}
+    assert values["models_chance_points_off"] == {"30deg_0.2m": 5}
+    assert values["chance_band_q90_highest"] == band.iloc[0]["band quantile"]
+    assert (
+        values["chance_band_above_count"] == int(band.iloc[0]["above band"])
+        and values["chance_band_models"] == 1
+    )
+    json.dumps(values)  # measurements are saved as JSON

@@ -215,16 +215,31 @@ def synthetic_table(seeds: Iterable[int], **sequence_options) -> pd.DataFrame:
     One :func:`wcme.synthetic.make_sequence` per seed (``default_rng(seed)``),
     every method of :data:`METHODS` fitted to it.
     """
-    rows = {}
+    return synthetic_fits(seeds, **sequence_options)[0]
+
+
+def synthetic_fits(seeds: Iterable[int], **sequence_options) -> tuple[pd.DataFrame, dict]:
+    """:func:`synthetic_table` and what it was computed from, without fitting twice.
+
+    Returns
+    -------
+    table : pandas.DataFrame
+        :func:`synthetic_table`.
+    fits : dict of {seed: (SyntheticSequence, {method: MotionEstimate})}
+        Each seed's sequence and every method's result on it (for
+        :func:`chance_band`, which needs the default method's chosen points).
+    """
+    rows, fits = {}, {}
     for seed in seeds:
         sequence = synthetic.make_sequence(np.random.default_rng(seed), **sequence_options)
-        for name, result in fit_all(sequence).items():
+        fits[seed] = (sequence, fit_all(sequence))
+        for name, result in fits[seed][1].items():
             rows[(seed, name)] = pd.concat(
                 [axis_errors(sequence, result), pd.Series({("min points used", ""): result.n_rigid.min()})]
             )
     table = pd.DataFrame(rows).T
     table.index.names = ["seed", "method"]
-    return table
+    return table, fits
 
 
 def ratios_to_oracle(table: pd.DataFrame) -> pd.DataFrame:
@@ -253,6 +268,170 @@ def models_table(model_ratios: Mapping[tuple, pd.DataFrame]) -> pd.DataFrame:
 def by_method(ratio: pd.DataFrame, how: str) -> pd.DataFrame:
     """A model's ratios pooled over the seeds (``how``: ``"mean"`` or ``"max"``), one row per method."""
     return getattr(ratio.groupby(level="method"), how)().loc[list(registry.study(STUDY))]
+
+
+# ---------------------------------------------------------------------------------------------
+# How far goal 1's ratio moves by chance
+
+
+def points_off(chosen, rigid_mask) -> int:
+    """How many points a chosen set differs from the truly rigid set by: the flexible points it
+    keeps plus the rigid points it drops.
+
+    Parameters
+    ----------
+    chosen : (N,) or (F, N) bool array
+        The points chosen (per frame for ``(F, N)``, as :attr:`wcme.MotionEstimate.rigid`);
+        with a set per frame, the largest difference over the frames.
+    rigid_mask : (N,) bool array
+        The truly rigid points.
+    """
+    chosen, rigid = np.asarray(chosen), np.asarray(rigid_mask)
+    if chosen.dtype != bool or rigid.dtype != bool:
+        raise ValueError("chosen and rigid_mask must be boolean masks of the points (True: rigid)")
+    if rigid.ndim != 1 or chosen.ndim not in (1, 2) or chosen.shape[-1] != rigid.shape[0]:
+        raise ValueError(
+            f"chosen has shape {chosen.shape} and rigid_mask {rigid.shape}: expected (N,) or (F, N) "
+            "and (N,), with the same number of points N"
+        )
+    return int(np.max((chosen != rigid).sum(axis=-1)))
+
+
+def chance_ratios(sequence, m: int, draws: int, rng: np.random.Generator) -> np.ndarray:
+    """The worst of the six ratios to the oracle of least squares on the truly rigid points
+    less ``m`` of them drawn at random, ``(draws,)``.
+
+    The fit is the oracle's estimator (the registry's ``"predefined"`` least squares) on the
+    thinned set; the oracle is the same fit on every truly rigid point, so ``m=0`` gives 1.
+    """
+    rigid = np.flatnonzero(sequence.rigid_mask)
+    if not 0 <= m <= rigid.size - 3:
+        raise ValueError(
+            f"m={m} points cannot be removed from {rigid.size} rigid points: "
+            f"a rigid fit keeps at least 3, so m must be in 0..{rigid.size - 3}"
+        )
+    oracle = axis_errors(sequence, fit_one("oracle", sequence))
+    ratios = np.empty(draws)
+    for draw in range(draws):
+        kept = np.asarray(sequence.rigid_mask, dtype=bool).copy()
+        kept[rng.choice(rigid, size=m, replace=False)] = False
+        fit = registry.fit("predefined", sequence.reference, sequence.frames, predefined=kept)
+        ratios[draw] = float((axis_errors(sequence, fit) / oracle).max())
+    return ratios
+
+
+def chance_band(
+    fits: Mapping[object, Mapping[int, tuple]],
+    *,
+    method: str = "sequence",
+    draws: int = 20,
+    quantile: float = 0.9,
+    seed: int = 0,
+    goal: float | None = None,
+) -> pd.DataFrame:
+    """Goal 1's ratio against how far it moves by chance: per model, the worst ratio of
+    ``method`` beside the same statistic for sets as far from the truth, wrong at random.
+
+    On each sequence, ``m`` = :func:`points_off` of the set ``method`` chose (its flexible
+    points kept plus its rigid points dropped); then ``draws`` times, least squares on the
+    truly rigid points less ``m`` of them at random (:func:`chance_ratios`): a set as far from
+    the truth as the method's, wrong among the rigid points only, so with no bias added. The
+    band is what the statistic does by the thinning alone.
+
+    Parameters
+    ----------
+    fits : dict of {model: {seed: (SyntheticSequence, {method: MotionEstimate})}}
+        Per model, :func:`synthetic_fits`' second output (``"oracle"`` among the methods).
+    method : str
+        The method whose chosen sets set ``m`` (default: the default method, ``"sequence"``).
+    draws : int
+        Random sets per sequence.
+    quantile : float in (0, 1)
+        The band's high quantile.
+    seed : int
+        Seeds the draws: one generator per model and sequence, spawned in order from
+        ``numpy.random.SeedSequence(seed)``.
+    goal : float, optional
+        Goal 1's ratio: when given, also the share of the draws whose worst over the seeds
+        is within it (column ``band within goal``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per model: ``method`` (its worst of the six ratios over the seeds, goal 1's
+        reading), ``points off`` (the largest ``m`` over the seeds), ``band median`` and
+        ``band quantile`` (over the draws and seeds, of each draw's worst of the six ratios),
+        ``band quantile, worst seed`` (over the draws, of the worst over the seeds: the band of
+        goal 1's reading itself), ``above band`` (``method``'s worst above that last one) and,
+        with ``goal``, ``band within goal``.
+    """
+    if isinstance(draws, bool) or not isinstance(draws, (int, np.integer)) or draws < 1:
+        raise ValueError(f"draws={draws!r} must be a positive whole number of random sets per sequence")
+    if not 0.0 < quantile < 1.0:
+        raise ValueError(f"quantile={quantile!r} must lie strictly between 0 and 1 (e.g. 0.9)")
+    if not fits:
+        raise ValueError("fits is empty: pass {model: synthetic_fits(seeds, ...)[1]} for at least one model")
+    rows = {}
+    for model_seed, (model, by_seed) in zip(np.random.SeedSequence(seed).spawn(len(fits)), fits.items()):
+        if not by_seed:
+            raise ValueError(f"model {model!r} has no sequences: give it at least one seed's fits")
+        worst, offs, band = [], [], []
+        for sequence_seed, (sequence, results) in zip(model_seed.spawn(len(by_seed)), by_seed.values()):
+            missing = [name for name in (method, "oracle") if name not in results]
+            if missing:
+                raise ValueError(
+                    f"model {model!r}: the fits have no {missing}: fit them (synthetic_fits fits every "
+                    f"method of the study) or choose method= among {sorted(results)}"
+                )
+            oracle = axis_errors(sequence, results["oracle"])
+            worst.append(float((axis_errors(sequence, results[method]) / oracle).max()))
+            offs.append(points_off(results[method].rigid, sequence.rigid_mask))
+            band.append(chance_ratios(sequence, offs[-1], draws, np.random.default_rng(sequence_seed)))
+        band = np.array(band)  # (seeds, draws)
+        rows[model] = {
+            method: max(worst),
+            "points off": max(offs),
+            "band median": float(np.median(band)),
+            "band quantile": float(np.quantile(band, quantile)),
+            "band quantile, worst seed": float(np.quantile(band.max(axis=0), quantile)),
+        }
+        rows[model]["above band"] = bool(rows[model][method] > rows[model]["band quantile, worst seed"])
+        if goal is not None:
+            rows[model]["band within goal"] = float(np.mean(band.max(axis=0) <= goal))
+    table = pd.DataFrame(rows).T
+    floats = [c for c in table.columns if c not in ("points off", "above band")]
+    return table.astype({**dict.fromkeys(floats, float), "points off": int, "above band": bool})
+
+
+def chance_band_headline(band: pd.DataFrame) -> dict:
+    """:func:`chance_band`'s recorded numbers, dicts keyed by :func:`model_name` (as
+    ``models_worst_ratio_sequence``) and their range over the models.
+
+    Keys: ``models_chance_band_median``, ``models_chance_band_q90`` (the band's quantile
+    over draws and seeds), ``models_chance_band_worst_seed_q90``, ``models_chance_points_off``,
+    ``models_above_chance_band``, with ``goal`` ``models_chance_band_within_goal``; and
+    ``chance_band_median_lowest`` / ``_highest``, ``chance_band_q90_lowest`` / ``_highest``,
+    ``chance_band_above_count``, ``chance_band_models``.
+    """
+    columns = {
+        "models_chance_band_median": "band median",
+        "models_chance_band_q90": "band quantile",
+        "models_chance_band_worst_seed_q90": "band quantile, worst seed",
+        "models_chance_points_off": "points off",
+        "models_above_chance_band": "above band",
+        "models_chance_band_within_goal": "band within goal",
+    }
+    values = {
+        key: {model_name(m): v for m, v in zip(band.index, band[column].tolist())}
+        for key, column in columns.items()
+        if column in band
+    }
+    for key, column in (("median", "band median"), ("q90", "band quantile")):
+        values[f"chance_band_{key}_lowest"] = float(band[column].min())
+        values[f"chance_band_{key}_highest"] = float(band[column].max())
+    values["chance_band_above_count"] = int(band["above band"].sum())
+    values["chance_band_models"] = len(band)
+    return values
 
 
 def band_ratios(seeds: Iterable[int], bands_mm: Sequence[float]) -> tuple[pd.DataFrame, pd.DataFrame]:
