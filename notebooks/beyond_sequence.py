@@ -227,7 +227,8 @@ print(
 
 # %%
 models = study.models(DIRECTIONS_DEG, WIDTHS_M)
-model_tables = {key: study.synthetic_table(TEST_SEEDS, **options) for key, options in models.items()}
+model_fits = {key: study.synthetic_fits(TEST_SEEDS, **options) for key, options in models.items()}
+model_tables = {key: table for key, (table, _) in model_fits.items()}
 model_ratios = {key: study.ratios_to_oracle(table) for key, table in model_tables.items()}
 
 # %% [markdown]
@@ -244,6 +245,35 @@ workbook.save_table(goal1, "beyond_sequence_models", float_format="%.4g")
 # %%
 # NBVAL_CHECK_OUTPUT
 goal1.drop(columns="oracle").round(2)
+
+# %% [markdown]
+# How far that reading moves by chance. On each sequence the default's set is some points
+# off the truly rigid one (`points off`: the flexible points it keeps plus the rigid ones
+# it drops; the largest over the test seeds is shown). Least squares on the truly rigid
+# points less as many of them, drawn at random, is a set as far from the truth with no
+# bias added: its worst of the six ratios, over the draws and test seeds (`band median`,
+# `band quantile`), and over the draws of the worst test seed (`band quantile, worst seed`,
+# the band of goal 1's reading itself), beside the default's (`sequence`); `above band`:
+# the default's reading beyond that last quantile; `band within goal`: the share of the
+# draws whose worst test seed meets goal 1.
+
+# %%
+CHANCE_DRAWS = 20  # random sets per test sequence
+CHANCE_QUANTILE = 0.9  # the band's high quantile
+CHANCE_SEED = RANDOM_SEED  # seeds the draws
+chance = study.chance_band(
+    {key: fits for key, (_, fits) in model_fits.items()},
+    draws=CHANCE_DRAWS,
+    quantile=CHANCE_QUANTILE,
+    seed=CHANCE_SEED,
+    goal=GOAL_RATIO,
+)
+chance_values = study.chance_band_headline(chance)
+
+# %%
+# NBVAL_CHECK_OUTPUT
+print(f"band quantile: {CHANCE_QUANTILE:.0%}; {CHANCE_DRAWS} draws per test sequence")
+chance.round(2)
 
 # %% [markdown]
 # Per axis on the default model (≈30°, 0.2 m), mean over the test seeds:
@@ -406,7 +436,15 @@ design_constants = dict(
     grid_percent_beyond=round(100 * GRID_FRACTIONS[-1]),
     widths_m=list(WIDTHS_M),
 )
-measurements.record("beyond_sequence", **headline, **design_constants, **speed)
+measurements.record(
+    "beyond_sequence",
+    **headline,
+    **design_constants,
+    **speed,
+    **chance_values,
+    chance_band_draws=CHANCE_DRAWS,
+    chance_band_quantile_percent=round(100 * CHANCE_QUANTILE),
+)
 
 # %% [markdown]
 # ## What we found
@@ -430,6 +468,15 @@ measurements.findings(
   the first test seed the test keeps {example_rigid_kept_share:.0%} of the truly rigid points and
   {example_flexible_kept_share:.0%} of the flexible ones: those whose offset fades to a fraction of the
   noise, which no statistic can tell from noise and which bias the fit less than the noise does.
+* **How far goal 1's reading moves by chance**: least squares on the truly rigid points less as many of
+  them, drawn at random, as the default's set is off the truth (its flexible points kept plus its rigid
+  points dropped, largest over the test seeds: {models_chance_points_off}) gives a median worst ratio of
+  {chance_band_median_lowest:.2f}-{chance_band_median_highest:.2f} over the models and a
+  {chance_band_quantile_percent} % quantile of {chance_band_q90_lowest:.2f}-{chance_band_q90_highest:.2f}
+  ({chance_band_draws} draws per test sequence); such a set, wrong at random with no bias, meets goal 1 on
+  its worst test seed in {chance_band_within_goal_lowest:.0%}-{chance_band_within_goal_highest:.0%} of the
+  draws, and the default lies above that band (its {chance_band_quantile_percent} % quantile) on
+  {chance_band_above_count} of {chance_band_models} models.
 * **Robustness grid** ({grid_frames}-frame sequences, {grid_percent_low}-{grid_percent_goal} % flexible):
   worst ratio {grid_worst_ratio_sequence_out_of_plane:.2f} out of the plane and
   {grid_worst_ratio_sequence_in_plane:.2f} in it (`"denoised"` {grid_worst_ratio_denoised_out_of_plane:.2f}

@@ -411,7 +411,8 @@ def chance_band_headline(band: pd.DataFrame) -> dict:
     over draws and seeds), ``models_chance_band_worst_seed_q90``, ``models_chance_points_off``,
     ``models_above_chance_band``, with ``goal`` ``models_chance_band_within_goal``; and
     ``chance_band_median_lowest`` / ``_highest``, ``chance_band_q90_lowest`` / ``_highest``,
-    ``chance_band_above_count``, ``chance_band_models``.
+    (with ``goal``) ``chance_band_within_goal_lowest`` / ``_highest``, ``chance_band_above_count``,
+    ``chance_band_models``.
     """
     columns = {
         "models_chance_band_median": "band median",
@@ -426,7 +427,13 @@ def chance_band_headline(band: pd.DataFrame) -> dict:
         for key, column in columns.items()
         if column in band
     }
-    for key, column in (("median", "band median"), ("q90", "band quantile")):
+    for key, column in (
+        ("median", "band median"),
+        ("q90", "band quantile"),
+        ("within_goal", "band within goal"),
+    ):
+        if column not in band:
+            continue
         values[f"chance_band_{key}_lowest"] = float(band[column].min())
         values[f"chance_band_{key}_highest"] = float(band[column].max())
     values["chance_band_above_count"] = int(band["above band"].sum())
