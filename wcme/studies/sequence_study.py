@@ -11,6 +11,8 @@ registry (:mod:`wcme.methods`, study ``"sequence"``):
   the lowest worst ratio to the oracle (:func:`worst_ratio`, :func:`choose`);
 * goal 1, the synthetic test at several offset directions and model widths
   (:func:`synthetic_table`, :func:`ratios_to_oracle`, :func:`models_table`);
+* how far goal 1's reading moves by chance: the same statistic for sets as far from the
+  truly rigid set as the default's, wrong at random with no bias (:func:`chance_band`);
 * where the excess error sits, by band of deformation amplitude (:func:`band_ratios`);
 * goal 2, the robustness study's grid of flexible fractions (:func:`grid_table`);
 * the generated talking face (:func:`fit_all` with :data:`TALKING_FACE_METHODS`);
