@@ -472,7 +472,7 @@ measurements.findings(
   them, drawn at random, as the default's set is off the truth (its flexible points kept plus its rigid
   points dropped, largest over the test seeds: {models_chance_points_off}) gives a median worst ratio of
   {chance_band_median_lowest:.2f}-{chance_band_median_highest:.2f} over the models and a
-  {chance_band_quantile_percent} % quantile of {chance_band_q90_lowest:.2f}-{chance_band_q90_highest:.2f}
+  {chance_band_quantile_percent} % quantile of {chance_band_quantile_lowest:.2f}-{chance_band_quantile_highest:.2f}
   ({chance_band_draws} draws per test sequence); such a set, wrong at random with no bias, meets goal 1 on
   its worst test seed in {chance_band_within_goal_lowest:.0%}-{chance_band_within_goal_highest:.0%} of the
   draws, and the default lies above that band (its {chance_band_quantile_percent} % quantile) on

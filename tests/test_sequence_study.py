@@ -250,7 +250,7 @@ def test_the_chance_bands_share_within_the_goal_and_its_recorded_numbers(sequenc
     values = study.chance_band_headline(band)
     assert values["models_chance_band_median"] == {"30deg_0.2m": band.iloc[0]["band median"]}
     assert values["models_chance_points_off"] == {"30deg_0.2m": 5}
-    assert values["chance_band_q90_highest"] == band.iloc[0]["band quantile"]
+    assert values["chance_band_quantile_highest"] == band.iloc[0]["band quantile"]
     assert values["chance_band_within_goal_lowest"] == band.iloc[0]["band within goal"]
     assert "chance_band_within_goal_lowest" not in study.chance_band_headline(
         band.drop(columns="band within goal")

@@ -84,7 +84,11 @@ def _sequence_goals():
                 "every rotation axis (the worst of the six ratios, worst model; per-frame WCME: "
                 "{models_max_worst_ratio_wcme:.3g}, the earlier method: "
                 "{models_max_worst_ratio_denoised:.3g}, the energy test with its earlier search "
-                "for the pose error: {models_max_worst_ratio_sequence_half:.3g})"
+                "for the pose error: {models_max_worst_ratio_sequence_half:.3g}; least squares on "
+                "sets as far from the truly rigid one, wrong at random with no bias: median "
+                "{chance_band_median_lowest:.2f}-{chance_band_median_highest:.2f} over the models, "
+                "the default above their {chance_band_quantile_percent} % quantile on "
+                "{chance_band_above_count} of {chance_band_models})"
             ),
             source=source,
             paper="goal: ≤ 1.1x the oracle",

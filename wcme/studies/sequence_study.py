@@ -409,17 +409,17 @@ def chance_band_headline(band: pd.DataFrame) -> dict:
     """:func:`chance_band`'s recorded numbers, dicts keyed by :func:`model_name` (as
     ``models_worst_ratio_sequence``) and their range over the models.
 
-    Keys: ``models_chance_band_median``, ``models_chance_band_q90`` (the band's quantile
-    over draws and seeds), ``models_chance_band_worst_seed_q90``, ``models_chance_points_off``,
+    Keys: ``models_chance_band_median``, ``models_chance_band_quantile`` (the band's quantile
+    over draws and seeds), ``models_chance_band_worst_seed_quantile``, ``models_chance_points_off``,
     ``models_above_chance_band``, with ``goal`` ``models_chance_band_within_goal``; and
-    ``chance_band_median_lowest`` / ``_highest``, ``chance_band_q90_lowest`` / ``_highest``,
+    ``chance_band_median_lowest`` / ``_highest``, ``chance_band_quantile_lowest`` / ``_highest``,
     (with ``goal``) ``chance_band_within_goal_lowest`` / ``_highest``, ``chance_band_above_count``,
     ``chance_band_models``.
     """
     columns = {
         "models_chance_band_median": "band median",
-        "models_chance_band_q90": "band quantile",
-        "models_chance_band_worst_seed_q90": "band quantile, worst seed",
+        "models_chance_band_quantile": "band quantile",
+        "models_chance_band_worst_seed_quantile": "band quantile, worst seed",
         "models_chance_points_off": "points off",
         "models_above_chance_band": "above band",
         "models_chance_band_within_goal": "band within goal",
@@ -431,7 +431,7 @@ def chance_band_headline(band: pd.DataFrame) -> dict:
     }
     for key, column in (
         ("median", "band median"),
-        ("q90", "band quantile"),
+        ("quantile", "band quantile"),
         ("within_goal", "band within goal"),
     ):
         if column not in band:
