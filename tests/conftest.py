@@ -34,6 +34,18 @@ def move(reference, rotation, translation):
     return np.einsum("fij,nj->fni", rotation, reference) + translation[:, None, :]
 
 
+def deforming_sequence(seed, n_frames=40, n_points=30, n_deforming=12):
+    """Rigid points with noise (1 mm), the first ``n_deforming`` moved by one slow wave (about
+    1 cm): the reference and the frames of a small sequence for the whole-sequence methods."""
+    rng = np.random.default_rng(seed)
+    reference = rng.normal(scale=0.1, size=(n_points, 3))
+    rotation, translation = random_rigid(rng, n_frames)
+    frames = move(reference, rotation, translation) + rng.normal(scale=1e-3, size=(n_frames, n_points, 3))
+    wave = np.sin(np.arange(n_frames) / 3.0)[:, None, None] * 0.01 * rng.normal(size=(1, n_deforming, 3))
+    frames[:, :n_deforming] += wave
+    return reference, frames
+
+
 def rotation_error_degrees(estimated_compensation, applied_rotation):
     """Angle of R_est @ R_applied, which is the identity for a perfect estimate."""
     product = np.einsum("fij,fjk->fik", estimated_compensation, applied_rotation)

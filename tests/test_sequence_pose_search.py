@@ -11,7 +11,7 @@ import pytest
 import wcme
 from wcme import rigid, sequence, synthetic
 
-from conftest import move, random_rigid
+from conftest import deforming_sequence
 
 
 def _first_pass_test_inputs(seed, **model):
@@ -130,22 +130,12 @@ def test_an_unknown_search_is_refused_by_name(call, out_of_plane_first_round):
             sequence.energy_statistic(residuals, missing, fields, pose_search="random")
 
 
-def _two_point_cycle_sequence(seed=10, n_frames=40, n_points=30, n_deforming=12):
-    """Rigid points with noise, the first ``n_deforming`` moved by one wave: on these data two rigid
-    points near the cut enter and leave the chosen set in alternate rounds of the default search."""
-    rng = np.random.default_rng(seed)
-    reference = rng.normal(scale=0.1, size=(n_points, 3))
-    rotation, translation = random_rigid(rng, n_frames)
-    frames = move(reference, rotation, translation) + rng.normal(scale=1e-3, size=(n_frames, n_points, 3))
-    wave = np.sin(np.arange(n_frames) / 3.0)[:, None, None] * 0.01 * rng.normal(size=(1, n_deforming, 3))
-    frames[:, :n_deforming] += wave
-    return reference, frames
-
-
 def test_the_rounds_stop_at_a_cycle_after_the_refit_on_the_repeated_set():
     """Round 1 chooses a set, round 2 another of the same size, round 3 the first again: the
     rounds stop there (not at the cap), with the fit on the repeated set."""
-    reference, frames = _two_point_cycle_sequence()
+    # on these data two rigid points near the cut enter and leave the chosen set in alternate
+    # rounds of the default search
+    reference, frames = deforming_sequence(10)
     by_rounds = {r: wcme.estimate_sequence(reference, frames, rounds=r) for r in (1, 2, 5)}
     first_set, second_set = by_rounds[1].rigid[0], by_rounds[2].rigid[0]
     assert first_set.sum() == second_set.sum() and (first_set != second_set).any()

@@ -17,7 +17,7 @@ from wcme.estimator import ConvergenceWarning
 from wcme.options import WeightOptions
 from wcme.sequence import SequenceOptions
 
-from conftest import move, random_rigid
+from conftest import deforming_sequence, move, random_rigid
 
 # --- the options: what is accepted, and the whole message naming what is not ----------------------
 
@@ -219,21 +219,11 @@ def test_weight_options_that_are_not_checked_ones_are_refused_with_how_to_build_
     )
 
 
-def _deforming_sequence(seed, n_frames=40, n_points=30, n_deforming=12):
-    rng = np.random.default_rng(seed)
-    reference = rng.normal(scale=0.1, size=(n_points, 3))
-    rotation, translation = random_rigid(rng, n_frames)
-    frames = move(reference, rotation, translation) + rng.normal(scale=1e-3, size=(n_frames, n_points, 3))
-    wave = np.sin(np.arange(n_frames) / 3.0)[:, None, None] * 0.01 * rng.normal(size=(1, n_deforming, 3))
-    frames[:, :n_deforming] += wave
-    return reference, frames
-
-
 def test_the_first_round_tests_the_first_pass_residuals_with_the_callers_options():
     """Round one of the energy method is energy_statistic on the first pass's residuals (frames
     mapped into the reference pose, minus the reference) with the caller's max_components,
     false_rejections, noise_order and remove_pose, and the floor min_rigid as its min_points."""
-    reference, frames = _deforming_sequence(7)
+    reference, frames = deforming_sequence(7)
     options = dict(max_components=4, false_rejections=2.0, noise_order=1, remove_pose=True)
     result = wcme.estimate_sequence(
         reference, frames, rounds=1, min_rigid=20, on_rejection="floor", **options
@@ -258,7 +248,7 @@ def test_the_first_round_tests_the_first_pass_residuals_with_the_callers_options
 def test_the_noise_model_is_rejected_only_when_fewer_points_than_the_floor_are_below_the_cut():
     """Exactly the floor's number of points below the cut is enough; one point fewer is a rejection,
     answered (on_rejection="floor") with the floor's number of points."""
-    reference, frames = _deforming_sequence(7)
+    reference, frames = deforming_sequence(7)
     options = dict(rounds=1, remove_pose=False, on_rejection="floor")
     for floor in (18, 19):  # on these data, 18 points fall below the cut with either floor
         result = wcme.estimate_sequence(reference, frames, min_rigid=floor, **options)
@@ -274,7 +264,7 @@ def test_the_noise_model_is_rejected_only_when_fewer_points_than_the_floor_are_b
 def test_the_iteration_cap_and_bad_frames_are_announced_once_each_at_the_callers_line(warning_spy):
     """One ConvergenceWarning counting the frames with a pose that reached max_iterations and
     naming the first, and one BadFrameWarning; both point at the caller's line."""
-    reference, frames = _deforming_sequence(7)
+    reference, frames = deforming_sequence(7)
     frames[0] *= 1000.0  # a scale mismatch: no pose
     line = sys._getframe().f_lineno + 1
     result = wcme.estimate_sequence(reference, frames, max_iterations=2)
@@ -289,14 +279,14 @@ def test_the_iteration_cap_and_bad_frames_are_announced_once_each_at_the_callers
 
 
 def test_the_result_is_a_sequence_estimate_even_when_no_frame_got_a_pose():
-    reference, frames = _deforming_sequence(7, n_frames=4)
+    reference, frames = deforming_sequence(7, n_frames=4)
     with pytest.warns(motion.BadFrameWarning):
         result = wcme.estimate_sequence(reference, frames * 1000.0)
     assert result.method == "wcme_sequence"
 
 
 def test_the_rounds_stop_when_the_chosen_set_no_longer_changes():
-    reference, frames = _deforming_sequence(10)
+    reference, frames = deforming_sequence(10)
     result = wcme.estimate_sequence(reference, frames, rounds=5)
     rounds = result.outcome.chosen_by_round
     assert 2 <= len(rounds) < 5 and rounds[-1] == rounds[-2]
@@ -324,7 +314,7 @@ def test_the_denoised_selection_runs_on_the_denoised_frames_with_the_callers_opt
     motion, minus the reference, with the caller's rank and offset; the selection WCME runs on the
     reference plus the constant offsets and on that plus the low-rank displacement (NaN where a
     sample is missing); every WCME pass gets the caller's workers."""
-    reference, frames = _deforming_sequence(7)
+    reference, frames = deforming_sequence(7)
     frames[3, 5] = np.nan
     denoisings = _spy(monkeypatch, "denoise_displacements")
     passes = _spy(monkeypatch, "estimate_with")
@@ -360,7 +350,7 @@ def test_the_denoised_selection_runs_on_the_denoised_frames_with_the_callers_opt
 def test_a_frame_is_not_converged_when_any_wcme_pass_reached_the_cap_there(monkeypatch):
     """converged is False in a frame where the first pass, the selection or the final WCME fit
     reached max_iterations (each pass standing in for one frame here), True elsewhere."""
-    reference, frames = _deforming_sequence(7, n_frames=12)
+    reference, frames = deforming_sequence(7, n_frames=12)
     real = sequence.estimate_with
     calls = []
 
@@ -382,7 +372,7 @@ def test_a_frame_is_not_converged_when_any_wcme_pass_reached_the_cap_there(monke
 
 def test_two_frames_are_enough_for_the_denoised_method():
     """With a single frame the method is the first pass; from two frames on it denoises."""
-    reference, frames = _deforming_sequence(7, n_frames=2)
+    reference, frames = deforming_sequence(7, n_frames=2)
     result = wcme.estimate_sequence(reference, frames, method="denoised")
     assert len(result.outcome.components_kept) == 1
 
@@ -533,7 +523,7 @@ def test_collinear_chosen_points_fit_no_frame_of_a_complete_sequence():
 def test_the_weight_loop_s_acceleration_is_checked_and_reaches_every_pass(monkeypatch):
     """``acceleration`` is a weight-loop option like the others: an unknown one is refused by
     name, and the one given is what every WCME pass runs with (and what the estimate records)."""
-    reference, frames = _deforming_sequence(7)
+    reference, frames = deforming_sequence(7)
     with pytest.raises(ValueError, match="acceleration"):
         wcme.estimate_sequence(reference, frames, acceleration="fastest")
     passes = _spy(monkeypatch, "estimate_with")
