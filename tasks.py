@@ -501,7 +501,8 @@ def mutants(names: list[str] | None = None) -> int:
     with its diff) and the counts killed / survived / equivalent / timeout / other, and writes
     the same to ``build/mutants/MODULE.txt``. A survivor listed under ``[[equivalent]]`` in
     ``mutation.toml`` is counted as equivalent, with its reason. Exit code 1 when a module has
-    a survivor that is not marked equivalent.
+    a survivor that is not marked equivalent, or mutants that were not checked (a run that
+    stopped, or whose tests failed before any mutant ran).
 
     ``--resume`` keeps a module's last run (one that was stopped, or one whose survivors have
     new tests since): the copy is refreshed from the working tree, and mutmut tests again only
@@ -642,7 +643,7 @@ def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: flo
         text=True,
     ).stdout
     counts = {"killed": 0, "survived": 0, "equivalent": 0, "timeout": 0, "other": 0}
-    lines, survivors = [], []
+    lines, survivors, unchecked = [], [], 0
     for row in listed.splitlines():
         mutant, _, state = row.strip().rpartition(": ")
         if not mutant:
@@ -654,6 +655,7 @@ def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: flo
             survivors.append((mutant, state))
         else:  # suspicious, segfault, not checked...
             counts["other"] += 1
+            unchecked += state == "not checked"
             lines.append(f"{state}: {mutant}")
     diffs = _mutant_diffs(work, [mutant for mutant, _ in survivors])
     for mutant, state in survivors:
@@ -675,10 +677,15 @@ def _mutation_report(name: str, work: Path, equivalent: list[dict], seconds: flo
         f"({', '.join(f'{count} {state}' for state, count in counts.items())}), "
         f"{seconds:.0f} s"
     )
+    if unchecked:  # a run that stopped, or whose tests could not even be collected, is no score
+        summary += (
+            f"\n{unchecked} mutants were not checked (the run stopped, or its tests failed before any "
+            f"mutant ran: see above); run again, or delete build/mutants/{name} to start afresh"
+        )
     report = "\n".join(lines + [summary]) + "\n"
     (ROOT / "build" / "mutants" / f"{name}.txt").write_text(report, encoding="utf-8")
     print(report, flush=True)
-    return 1 if counts["survived"] else 0
+    return 1 if counts["survived"] or unchecked else 0
 
 
 #: Prints the diff of every mutant named on the command line, as JSON (one mutmut process for all,

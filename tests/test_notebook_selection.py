@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -317,3 +318,26 @@ def test_resume_without_a_last_run_starts_afresh_and_an_unknown_option_is_refuse
     _tree(tmp_path, "A = 1\n")
     calls = _run_mutate(tasks, monkeypatch, tmp_path, resume=True)
     assert "no earlier run of rule" in capsys.readouterr().out and calls
+
+
+@pytest.mark.parametrize(
+    "states, code",
+    [
+        (["killed", "killed"], 0),
+        (["killed", "suspicious"], 0),  # a mutant that crashes its runner is no survivor
+        (["killed", "not checked"], 1),  # a run that stopped is no score
+        (["not checked", "not checked"], 1),  # nor one whose tests failed before any mutant ran
+    ],
+)
+def test_a_mutation_report_fails_while_mutants_are_not_checked(monkeypatch, tmp_path, capsys, states, code):
+    tasks = _tasks()
+    monkeypatch.setattr(tasks, "ROOT", tmp_path)
+    (tmp_path / "build" / "mutants").mkdir(parents=True)
+    listed = "".join(f"    wcme.rule.x_f__mutmut_{i}: {state}\n" for i, state in enumerate(states, 1))
+    monkeypatch.setattr(
+        tasks.subprocess, "run", lambda args, **kw: subprocess.CompletedProcess(args, 0, stdout=listed)
+    )
+    assert tasks._mutation_report("rule", tmp_path, [], 1.0) == code
+    report = (tmp_path / "build" / "mutants" / "rule.txt").read_text(encoding="utf-8")
+    assert ("were not checked" in report) == bool(code)
+    assert ("delete build/mutants/rule to start afresh" in capsys.readouterr().out) == bool(code)
