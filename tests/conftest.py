@@ -46,6 +46,32 @@ def deforming_sequence(seed, n_frames=40, n_points=30, n_deforming=12):
     return reference, frames
 
 
+#: Components looked for in the tests that compare with a full SVD: with F <= max_components + 8
+#: the range finder's sketch spans every frame, so its components are the SVD's to round-off.
+EXACT = 32
+
+
+def energy_by_the_rule(residuals, missing, fields, components, rigid=None):
+    """Each point's F ratio as the module notes state it, with a full SVD: the residual minus the
+    point's mean over its frames; components from the residual matrix without its rigid fields;
+    energy inside the first ``components`` (minus the pose error fitted to ``rigid``) over 3k,
+    over the energy outside them over 3 (F_n - 1 - k)."""
+    present = ~missing
+    counts = present.sum(axis=0)
+    mean = np.where(present[..., None], residuals, 0.0).sum(axis=0) / np.maximum(counts, 1)[:, None]
+    values = np.where(present[..., None], residuals - mean, 0.0)
+    matrix = values.reshape(len(values), -1)
+    u, _, _ = np.linalg.svd(matrix - (matrix @ fields) @ fields.T, full_matrices=False)
+    inside = (u[:, :components].T @ matrix).T  # (3N, k)
+    outside = (values**2).sum(axis=(0, 2)) - (inside**2).reshape(-1, 3 * components).sum(axis=1)
+    if rigid is not None:
+        rows = np.repeat(rigid, 3)
+        pose, *_ = np.linalg.lstsq(fields[rows], inside[rows], rcond=None)
+        inside = inside - fields @ pose
+    energy = (inside**2).reshape(-1, 3 * components).sum(axis=1)
+    return (energy / (3 * components)) / (outside / (3 * (counts - 1 - components)))
+
+
 def rotation_error_degrees(estimated_compensation, applied_rotation):
     """Angle of R_est @ R_applied, which is the identity for a perfect estimate."""
     product = np.einsum("fij,fjk->fik", estimated_compensation, applied_rotation)

@@ -11,6 +11,9 @@ from scipy import stats
 
 from wcme import sequence
 
+from conftest import EXACT
+from conftest import energy_by_the_rule as _by_the_rule
+
 
 def _orthonormal_beside(fixed, count, rng):
     """``count`` orthonormal columns orthogonal to the columns of ``fixed``."""
@@ -38,27 +41,6 @@ def _known_noise_threshold(n_frames, n_points, noise_level):
     return sequence.gavish_donoho_known_noise_factor(small / large) * np.sqrt(large) * noise_level
 
 
-def _by_the_rule(residuals, missing, fields, components, rigid=None):
-    """Each point's F ratio as the module notes state it, with a full SVD: the residual minus the
-    point's mean over its frames; components from the residual matrix without its rigid fields;
-    energy inside the first ``components`` (minus the pose error fitted to ``rigid``) over 3k,
-    over the energy outside them over 3 (F_n - 1 - k)."""
-    present = ~missing
-    counts = present.sum(axis=0)
-    mean = np.where(present[..., None], residuals, 0.0).sum(axis=0) / np.maximum(counts, 1)[:, None]
-    values = np.where(present[..., None], residuals - mean, 0.0)
-    matrix = values.reshape(len(values), -1)
-    u, _, _ = np.linalg.svd(matrix - (matrix @ fields) @ fields.T, full_matrices=False)
-    inside = (u[:, :components].T @ matrix).T  # (3N, k)
-    outside = (values**2).sum(axis=(0, 2)) - (inside**2).reshape(-1, 3 * components).sum(axis=1)
-    if rigid is not None:
-        rows = np.repeat(rigid, 3)
-        pose, *_ = np.linalg.lstsq(fields[rows], inside[rows], rcond=None)
-        inside = inside - fields @ pose
-    energy = (inside**2).reshape(-1, 3 * components).sum(axis=1)
-    return (energy / (3 * components)) / (outside / (3 * (counts - 1 - components)))
-
-
 def _planted(rng, n_frames=40, n_points=40, n_deforming=6, size=0.004, noise=0.001):
     """White noise on every point and a slow deformation (two time courses) on the first points:
     the residuals, the reference's rigid fields, and the time courses."""
@@ -72,11 +54,6 @@ def _planted(rng, n_frames=40, n_points=40, n_deforming=6, size=0.004, noise=0.0
     return residuals, sequence.rigid_motion_fields(reference), reference, courses
 
 
-#: Components looked for in the tests that compare with a full SVD: with F <= max_components + 8
-#: the range finder's sketch spans every frame, so its components are the SVD's to round-off.
-EXACT = 32
-
-
 # --- the noise level and the component threshold ----------------------------------------------------
 
 
@@ -87,6 +64,7 @@ EXACT = 32
         (10, 12),  # F - 2 does
         (20, 4),  # 3N - 7 does
         (3, 12),  # three frames: one component looked for
+        (7, 4),  # one degree of freedom left on each side: (F - 1 - K)(3N - 6 - K) = 1
     ],
 )
 def test_a_component_just_above_the_known_noise_threshold_is_kept_and_one_just_below_is_not(
@@ -245,12 +223,16 @@ def test_the_pose_error_shared_by_the_rigid_points_is_removed_before_the_test(rn
     assert removed.deforming[:6].all() and removed.deforming[6:].sum() <= 1
 
 
-def test_the_points_taken_as_rigid_settle_on_those_below_the_cut(rng):
+@pytest.mark.parametrize("pose_search", sequence.POSE_SEARCHES)
+def test_the_points_taken_as_rigid_settle_on_those_below_the_cut(rng, pose_search):
     """At the end, the pose error removed is the one fitted to the points below the cut: the
-    statistics are those the rule gives with that set (the set no longer changes)."""
+    statistics are those the rule gives with that set (the set no longer changes), with either
+    search."""
     residuals, fields = _with_pose_error(rng)
     missing = np.zeros(residuals.shape[:2], bool)
-    test = sequence.energy_statistic(residuals, missing, fields, max_components=EXACT)
+    test = sequence.energy_statistic(
+        residuals, missing, fields, max_components=EXACT, pose_search=pose_search
+    )
     below = ~test.deforming
     expected = _by_the_rule(residuals, missing, fields, test.components, rigid=below)
     np.testing.assert_allclose(test.statistic, expected, rtol=1e-8)

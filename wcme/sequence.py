@@ -385,6 +385,20 @@ def elemental_start_count(n_points: int, false_rejections: float) -> int:
     return max(1, int(np.ceil(np.log(miss) / np.log1p(-clean))))
 
 
+def elemental_sets(candidates: np.ndarray, n_points: int, count: int, seed: int) -> np.ndarray:
+    """``count`` random sets of :data:`ELEMENTAL_SIZE` distinct points among ``candidates``.
+
+    Returns a ``(count, n_points)`` bool array, a set a row, drawn (without
+    replacement within a set) by a generator seeded from ``(seed, 1)``, so the
+    range finder's seed also fixes the elemental starts.
+    """
+    generator = np.random.default_rng((int(seed), 1))
+    sets = np.zeros((count, n_points), bool)
+    for row in sets:
+        row[generator.choice(candidates, ELEMENTAL_SIZE, replace=False)] = True
+    return sets
+
+
 @dataclasses.dataclass(frozen=True)
 class EnergyTest:
     """The per-point test of :func:`energy_statistic` on one sequence.
@@ -669,11 +683,8 @@ def energy_statistic(
         if pose_search == "elemental" and candidates.size > ELEMENTAL_SIZE:
             # random elemental sets (FAST-LTS): with enough of them, one holds rigid points only;
             # the best is settled again by the same fit as the other starts
-            generator = np.random.default_rng((int(seed), 1))
             count = elemental_start_count(candidates.size, false_rejections)
-            elemental = np.zeros((count, n_points), bool)
-            for row in elemental:
-                row[generator.choice(candidates, ELEMENTAL_SIZE, replace=False)] = True
+            elemental = elemental_sets(candidates, n_points, count, seed)
             settled.append(settle(settle_many(elemental), False))
         statistic = max(settled, key=lambda result: result[1])[0]
     return EnergyTest(statistic, cut, components, noise_level, degrees)
