@@ -76,3 +76,89 @@ def test_the_earlier_search_stops_its_rounds_when_the_set_repeats():
     reference, frames = deforming_sequence(7)
     rounds = wcme.estimate_sequence(reference, frames, rounds=5, pose_search="half").outcome.chosen_by_round
     assert 2 <= len(rounds) < 5 and rounds[-1] == rounds[-2]
+
+
+def test_the_start_from_every_point_is_trimmed_also_when_its_half_is_exactly_the_floor(rng):
+    """pose_search="half", one update, 41 points and min_points 21: the better half is 21 points,
+    exactly min_points, and the start from every point still moves to it (the concentration
+    step), not to the points below the cut, of which there are more here."""
+    residuals = rng.normal(scale=1e-3, size=(10, 41, 3))
+    time = np.linspace(0, 2 * np.pi, 10)
+    residuals[:, :6] += 0.004 * np.sin(time)[:, None, None] * rng.normal(size=(1, 6, 3))
+    reference = rng.normal(scale=0.1, size=(41, 3))
+    fields = sequence.rigid_motion_fields(reference)
+    # a pose error every point shares (a rotation about x in time with the deformation): as the
+    # fit stands, fewer than min_points points are below the cut, so the start from every point
+    # is the only one
+    spin = np.cross([1.0, 0.0, 0.0], reference - reference.mean(axis=0))
+    residuals += 0.02 * np.sin(time)[:, None, None] * spin
+    missing = np.zeros((10, 41), bool)
+    # 10 frames and 2 components looked for: the range finder's sketch spans every frame
+    options = dict(pose_iterations=1, max_components=2, min_points=21, pose_search="half")
+    test = sequence.energy_statistic(residuals, missing, fields, **options)
+    k, cut = test.components, test.cut
+    every = energy_by_the_rule(residuals, missing, fields, k, rigid=np.ones(41, bool))
+    assert (every <= cut).sum() > 21  # the cut would keep more than the half
+    half = np.zeros(41, bool)
+    half[np.argsort(every)[:21]] = True
+    assert (energy_by_the_rule(residuals, missing, fields, k) <= cut).sum() < 21
+    halved = energy_by_the_rule(residuals, missing, fields, k, rigid=half)
+    np.testing.assert_allclose(test.statistic, halved, rtol=1e-8)
+
+
+def _search_by_the_rule(residuals, missing, fields, test, min_points, iterations=50):
+    """The energy test's default search for the points taken as rigid, as the module notes state it,
+    one start at a time with a full SVD: each start settles (the better half first where asked,
+    then the points below the cut, never fewer than min_points), and the start leaving the most
+    points below the cut wins (the first on a tie); the elemental starts compete as one, the best
+    of them settled again from where it ended."""
+    k, cut = test.components, test.cut
+    n_points = cut.size
+    half = int(np.ceil(n_points / 2))
+
+    def lowest(values, count):
+        chosen = np.zeros(n_points, bool)
+        chosen[np.argsort(values)[:count]] = True
+        return chosen
+
+    def settle(rigid, trimming):
+        trimming = trimming and half >= min_points
+        values = energy_by_the_rule(residuals, missing, fields, k, rigid=rigid)
+        for _ in range(iterations):
+            if trimming:
+                new = lowest(values, half)
+                trimming = not (new == rigid).all()
+            else:
+                new = values <= cut
+                if new.sum() < min_points:
+                    new = lowest(values, min_points)
+                if (new == rigid).all():
+                    break
+            rigid = new
+            values = energy_by_the_rule(residuals, missing, fields, k, rigid=rigid)
+        return rigid, values, int((values <= cut).sum())
+
+    raw = energy_by_the_rule(residuals, missing, fields, k)
+    settled = [settle(np.ones(n_points, bool), True)]
+    if (raw <= cut).sum() >= min_points:
+        settled.append(settle(raw <= cut, False))
+    count = sequence.elemental_start_count(n_points, 1.0)
+    ends = [settle(row, True) for row in sequence.elemental_sets(np.arange(n_points), n_points, count, 0)]
+    best = max(ends, key=lambda end: end[2])
+    settled.append(settle(best[0], False))
+    return max(settled, key=lambda end: end[2])[1]
+
+
+def test_the_default_search_ends_where_the_starts_settled_one_at_a_time_end():
+    """The elemental starts are searched all at once (normal equations, shared bookkeeping); the
+    statistic is the one the rule gives searching from each start on its own, here where the
+    better half of every start is exactly min_points (41 points, min_points 21)."""
+    rng = np.random.default_rng(53)
+    residuals = rng.normal(scale=1e-3, size=(10, 41, 3))
+    time = np.linspace(0, 2 * np.pi, 10)
+    residuals[:, :14] += 0.004 * np.sin(time)[:, None, None] * rng.normal(size=(1, 14, 3))
+    fields = sequence.rigid_motion_fields(rng.normal(scale=0.1, size=(41, 3)))
+    missing = np.zeros((10, 41), bool)
+    test = sequence.energy_statistic(residuals, missing, fields, max_components=2, min_points=21)
+    expected = _search_by_the_rule(residuals, missing, fields, test, min_points=21)
+    np.testing.assert_allclose(test.statistic, expected, rtol=1e-8)
