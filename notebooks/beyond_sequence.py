@@ -450,59 +450,7 @@ measurements.record(
 # ## What we found
 
 # %%
-measurements.findings(
-    "beyond_sequence",
-    """
-* **Options, chosen by the rule on the tuning seeds**: `"energy"` {chosen_options} (worst ratio to the
-  oracle {tuning_worst_ratio_chosen:.3g} there), `"denoised"` {chosen_options_denoised}
-  ({tuning_worst_ratio_chosen_denoised:.3g}); the package defaults follow the rule: {rule_matches_defaults}.
-* **Synthetic models (test seeds)**: the worst of the six ratios to the oracle over the three offset
-  directions and two widths is {models_max_worst_ratio_sequence:.2f} for the default method (worst model:
-  {models_worst_model_sequence}), {models_max_worst_ratio_denoised:.2f} for `"denoised"` and
-  {models_max_worst_ratio_wcme:.2f} for per-frame WCME; the goal is {goal_ratio:.2g}, met: {goal1_met}. With
-  its earlier search for the pose error (`pose_search="half"`) the energy test's worst is
-  {models_max_worst_ratio_sequence_half:.2f} (per model: {models_worst_ratio_sequence_half}). Per
-  model (direction_width): {models_worst_ratio_sequence}. On the default model the mean rot x error is
-  {out_of_plane_mean_rot_x_ratio_sequence:.2f}x the oracle's (per-frame WCME
-  {out_of_plane_mean_rot_x_ratio_wcme:.2f}x, `"denoised"` {out_of_plane_mean_rot_x_ratio_denoised:.2f}x). On
-  the first test seed the test keeps {example_rigid_kept_share:.0%} of the truly rigid points and
-  {example_flexible_kept_share:.0%} of the flexible ones: those whose offset fades to a fraction of the
-  noise, which no statistic can tell from noise and which bias the fit less than the noise does.
-* **How far goal 1's reading moves by chance**: least squares on the truly rigid points less as many of
-  them, drawn at random, as the default's set is off the truth (its flexible points kept plus its rigid
-  points dropped, largest over the test seeds: {models_chance_points_off}) gives a median worst ratio of
-  {chance_band_median_lowest:.2f}-{chance_band_median_highest:.2f} over the models and a
-  {chance_band_quantile_percent} % quantile of {chance_band_quantile_lowest:.2f}-{chance_band_quantile_highest:.2f}
-  ({chance_band_draws} draws per test sequence); such a set, wrong at random with no bias, meets goal 1 on
-  its worst test seed in {chance_band_within_goal_lowest:.0%}-{chance_band_within_goal_highest:.0%} of the
-  draws, and the default lies above that band (its {chance_band_quantile_percent} % quantile) on
-  {chance_band_above_count} of {chance_band_models} models.
-* **Robustness grid** ({grid_frames}-frame sequences, {grid_percent_low}-{grid_percent_goal} % flexible):
-  worst ratio {grid_worst_ratio_sequence_out_of_plane:.2f} out of the plane and
-  {grid_worst_ratio_sequence_in_plane:.2f} in it (`"denoised"` {grid_worst_ratio_denoised_out_of_plane:.2f}
-  and {grid_worst_ratio_denoised_in_plane:.2f}, per-frame WCME {grid_worst_ratio_wcme_out_of_plane:.2f} and
-  {grid_worst_ratio_wcme_in_plane:.2f}); the goal is {grid_goal_ratio:.2g}, met: {goal2_met}. By fraction
-  out of the plane: {grid_worst_ratio_sequence_by_fraction_out_of_plane}; in the plane:
-  {grid_worst_ratio_sequence_by_fraction_in_plane}. It first exceeds the goal at a flexible fraction of
-  {grid_breakdown_fraction_sequence_out_of_plane:.2g} out of the plane and
-  {grid_breakdown_fraction_sequence_in_plane:.2g} in it (nan: nowhere up to {grid_percent_beyond} %). With
-  {grid_frames} frames the test has few degrees of freedom and the max over a few frames is noisy.
-* **No hand thresholds**: the number of temporal components follows from the noise level estimated from the
-  data (Gavish-Donoho, known noise), the cut from the noise-only F distribution at the stated error rate;
-  the options were chosen on the tuning seeds above.
-* **Talking face** (beside the goals): mean head-rotation error {talking_face_error_sequence_deg:.3g}°
-  against {talking_face_error_wcme_deg:.3g}° for per-frame WCME, {talking_face_error_forehead_deg:.3g}° for
-  the forehead fit and {talking_face_error_denoised_deg:.3g}° for `"denoised"` (the {prior_percent} % prior:
-  {talking_face_error_prior_deg:.3g}°; `"denoised"` with a plain least-squares final fit:
-  {talking_face_error_denoised_least_squares_deg:.3g}°).
-* **Speed** (`benchmarks/speed.py`, timed on {speed_timed_on}): the default runs at
-  {speed_share_sequence_best:.2f} of per-frame WCME's throughput in the best runs and
-  {speed_share_sequence_median:.2f} in the median runs, on {speed_frames} frames x {speed_points} points
-  (`"denoised"`: {speed_share_sequence_denoised:.2f}); the goal is at least 0.2 in both.
-* **No collapse**: the fewest points used are {min_points_over_floor_synthetic:.2g}x the floor on the
-  synthetic models and {min_points_over_floor_talking_face:.2g}x on the talking face.
-""",
-)
+measurements.findings("beyond_sequence", study.FINDINGS)
 
 # %%
 workbook.print_versions()
