@@ -14,6 +14,16 @@ SCRIPTS = sorted(NOTEBOOKS.glob("*.py"))
 HEADING = "## What we found"
 
 
+def _study_aliases(script: Path) -> dict[str, str]:
+    """``{name used: study module}`` of the script's ``from wcme.studies import X as Y``."""
+    return {
+        alias.asname or alias.name: alias.name
+        for node in ast.walk(ast.parse(script.read_text(encoding="utf-8")))
+        if isinstance(node, ast.ImportFrom) and node.module == "wcme.studies"
+        for alias in node.names
+    }
+
+
 def closing_template(script: Path) -> str:
     """The template of the ``measurements.findings`` call that follows the closing heading."""
     cells = jupytext.read(script).cells
@@ -39,7 +49,8 @@ def closing_template(script: Path) -> str:
             stem, template = node.args[:2]
             assert stem.value == script.stem, f"{script.name} renders the findings of {stem.value!r}"
             if isinstance(template, ast.Attribute):  # kept in a study module: <module>.<NAME>
-                return getattr(importlib.import_module(f"wcme.studies.{template.value.id}"), template.attr)
+                module = _study_aliases(script).get(template.value.id, template.value.id)
+                return getattr(importlib.import_module(f"wcme.studies.{module}"), template.attr)
             return template.value
     raise AssertionError(f"{script.name}: the closing cell does not call measurements.findings")
 

@@ -117,6 +117,7 @@ def _benchmark_file(tmp_path, *, dated=True):
     }
     if dated:
         timing["machine"] = {"date": "2026-12-18"}
+        timing["goal_share"] = 0.2
     path = tmp_path / "results.json"
     path.write_text(json.dumps({"speed": {}, "sequence": timing}))
     return path
@@ -132,6 +133,7 @@ def test_the_speed_reading_is_the_benchmarks_ratio_of_times_in_one_run(tmp_path)
         "speed_frames": 2000,
         "speed_points": 651,
         "speed_timed_on": "2026-12-18",
+        "speed_goal_share": 0.2,
     }
 
 

@@ -69,13 +69,14 @@ the default:
   and {eyebrows_noise_level_ratio:.2g}x the level the frame-to-frame differences give
   ({jaw_noise_level_difference_mm:.2g}, {cheeks_noise_level_difference_mm:.2g},
   {eyebrows_noise_level_difference_mm:.2g} mm, the median over the markers); and what the leading
-  components leave is correlated from one frame to the next (lag-1 autocorrelation
+  components leave is correlated from one frame to the next (autocorrelation at one frame's lag
   {jaw_noise_lag1:.2f}, {cheeks_noise_lag1:.2f}, {eyebrows_noise_lag1:.2f}): the markers drift slowly
   against one another, which is no white noise. The skull markers' median statistic is
   {jaw_skull_statistic_over_cut:.2g}x, {cheeks_skull_statistic_over_cut:.2g}x and
   {eyebrows_skull_statistic_over_cut:.2g}x the cut; by their RMS they rank
   {jaw_skull_rank_by_rms:.0f}, {cheeks_skull_rank_by_rms:.0f} and {eyebrows_skull_rank_by_rms:.0f}
-  (median, 0 the lowest, of {jaw_n_markers}), by the statistic only {jaw_skull_rank_by_statistic:.0f},
+  (median, counted from the lowest, of {jaw_n_markers}), by the statistic only
+  {jaw_skull_rank_by_statistic:.0f},
   {cheeks_skull_rank_by_statistic:.0f} and {eyebrows_skull_rank_by_statistic:.0f}, and by their
   frame-to-frame noise {jaw_skull_rank_by_difference_noise:.0f},
   {cheeks_skull_rank_by_difference_noise:.0f} and {eyebrows_skull_rank_by_difference_noise:.0f}: the

@@ -62,13 +62,15 @@ FINDINGS = """
   the first test seed the test keeps {example_rigid_kept_share:.0%} of the truly rigid points and
   {example_flexible_kept_share:.0%} of the flexible ones: those whose offset fades to a fraction of the
   noise, which no statistic can tell from noise and which bias the fit less than the noise does.
-* **How far goal 1's reading moves by chance**: least squares on the truly rigid points less as many of
+* **How far the synthetic goal's reading moves by chance**: least squares on the truly rigid points less
+  as many of
   them, drawn at random, as the default's set is off the truth (its flexible points kept plus its rigid
   points dropped, largest over the test seeds: {models_chance_points_off}) gives a median worst ratio of
   {chance_band_median_lowest:.2f}-{chance_band_median_highest:.2f} over the models and a
   {chance_band_quantile_percent} % quantile of
   {chance_band_quantile_lowest:.2f}-{chance_band_quantile_highest:.2f}
-  ({chance_band_draws} draws per test sequence); such a set, wrong at random with no bias, meets goal 1 on
+  ({chance_band_draws} draws per test sequence); such a set, wrong at random with no bias, meets the
+  synthetic goal on
   its worst test seed in {chance_band_within_goal_lowest:.0%}-{chance_band_within_goal_highest:.0%} of the
   draws, and the default lies above that band (its {chance_band_quantile_percent} % quantile) on
   {chance_band_above_count} of {chance_band_models} models.
@@ -93,7 +95,7 @@ FINDINGS = """
 * **Speed** (`benchmarks/speed.py`, timed on {speed_timed_on}): the default runs at
   {speed_share_sequence_best:.2f} of per-frame WCME's throughput in the best runs and
   {speed_share_sequence_median:.2f} in the median runs, on {speed_frames} frames x {speed_points} points
-  (`"denoised"`: {speed_share_sequence_denoised:.2f}); the goal is at least 0.2 in both.
+  (`"denoised"`: {speed_share_sequence_denoised:.2f}); the goal is at least {speed_goal_share:.2g} in both.
 * **No collapse**: the fewest points used are {min_points_over_floor_synthetic:.2g}x the floor on the
   synthetic models and {min_points_over_floor_talking_face:.2g}x on the talking face.
 """
@@ -611,7 +613,8 @@ def recorded_speed(path: Path | str = BENCHMARK_RESULTS) -> dict:
         ``wcme.estimate``'s: the lower of the best runs' ratio,
         ``speed_share_sequence_best``, and the median runs',
         ``speed_share_sequence_median``), ``speed_share_sequence_denoised`` (best runs),
-        ``speed_frames``, ``speed_points`` and ``speed_timed_on`` (the date).
+        ``speed_frames``, ``speed_points``, ``speed_timed_on`` (the date) and
+        ``speed_goal_share`` (the goal the benchmark judged it against).
     """
     path = Path(path)
     if not path.exists():
@@ -638,6 +641,7 @@ def recorded_speed(path: Path | str = BENCHMARK_RESULTS) -> dict:
         "speed_frames": int(timing["n_frames"]),
         "speed_points": int(timing["n_points"]),
         "speed_timed_on": str(timing["machine"]["date"]),
+        "speed_goal_share": float(timing["goal_share"]),
     }
 
 
