@@ -354,12 +354,15 @@ def points_off(chosen, rigid_mask) -> int:
     return int(np.max((chosen != rigid).sum(axis=-1)))
 
 
-def chance_ratios(sequence, m: int, draws: int, rng: np.random.Generator) -> np.ndarray:
+def chance_ratios(
+    sequence, m: int, draws: int, rng: np.random.Generator, oracle: pd.Series | None = None
+) -> np.ndarray:
     """The worst of the six ratios to the oracle of least squares on the truly rigid points
     less ``m`` of them drawn at random, ``(draws,)``.
 
     The fit is the oracle's estimator (the registry's ``"predefined"`` least squares) on the
     thinned set; the oracle is the same fit on every truly rigid point, so ``m=0`` gives 1.
+    ``oracle``: its :func:`axis_errors` on ``sequence`` when already fitted (else fitted here).
     """
     rigid = np.flatnonzero(sequence.rigid_mask)
     if not 0 <= m <= rigid.size - 3:
@@ -367,7 +370,8 @@ def chance_ratios(sequence, m: int, draws: int, rng: np.random.Generator) -> np.
             f"m={m} points cannot be removed from {rigid.size} rigid points: "
             f"a rigid fit keeps at least 3, so m must be in 0..{rigid.size - 3}"
         )
-    oracle = axis_errors(sequence, fit_one("oracle", sequence))
+    if oracle is None:
+        oracle = axis_errors(sequence, fit_one("oracle", sequence))
     ratios = np.empty(draws)
     for draw in range(draws):
         kept = np.asarray(sequence.rigid_mask, dtype=bool).copy()
@@ -443,7 +447,9 @@ def chance_band(
             oracle = axis_errors(sequence, results["oracle"])
             worst.append(float((axis_errors(sequence, results[method]) / oracle).max()))
             offs.append(points_off(results[method].rigid, sequence.rigid_mask))
-            band.append(chance_ratios(sequence, offs[-1], draws, np.random.default_rng(sequence_seed)))
+            band.append(
+                chance_ratios(sequence, offs[-1], draws, np.random.default_rng(sequence_seed), oracle)
+            )
         band = np.array(band)  # (seeds, draws)
         rows[model] = {
             method: max(worst),
@@ -633,10 +639,11 @@ def recorded_speed(path: Path | str = BENCHMARK_RESULTS) -> dict:
     per_frame = seconds["wcme.estimate"]
     best = per_frame / seconds["wcme.estimate_sequence"]
     median = {name: row.get("median_seconds", row["seconds"]) for name, row in timing["methods"].items()}
+    median_share = median["wcme.estimate"] / median["wcme.estimate_sequence"]
     return {
-        "speed_share_sequence": min(best, median["wcme.estimate"] / median["wcme.estimate_sequence"]),
+        "speed_share_sequence": min(best, median_share),
         "speed_share_sequence_best": best,
-        "speed_share_sequence_median": median["wcme.estimate"] / median["wcme.estimate_sequence"],
+        "speed_share_sequence_median": median_share,
         "speed_share_sequence_denoised": per_frame / seconds['wcme.estimate_sequence, method="denoised"'],
         "speed_frames": int(timing["n_frames"]),
         "speed_points": int(timing["n_points"]),
